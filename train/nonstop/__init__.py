@@ -1,0 +1,1 @@
+"""Nonstop: data, training and ONNX export for "You Never Stop Dancing" (Sun et al. 2022)."""

@@ -1,0 +1,48 @@
+"""Forward kinematics on the SMPL skeleton, exactly as spec/README.md (numpy and torch).
+
+G_0 = R_0, p_0 = trans + offset_0; for j > 0: G_j = G_parent R_j, p_j = p_parent + G_parent offset_j.
+"""
+import numpy as np
+import torch
+
+from .skeleton import OFFSETS, PARENTS
+
+
+def fk(rotmat: np.ndarray, trans: np.ndarray, offsets: np.ndarray = OFFSETS, parents=PARENTS,
+       return_global: bool = False):
+    """(..., J, 3, 3) local rotations, (..., 3) trans -> (..., J, 3) world joints [, (..., J, 3, 3) global rots]."""
+    rotmat = np.asarray(rotmat, dtype=np.float64)
+    trans = np.asarray(trans, dtype=np.float64)
+    offsets = np.asarray(offsets, dtype=np.float64)
+    J = rotmat.shape[-3]
+    G = [None] * J
+    P = [None] * J
+    for j in range(J):
+        p = parents[j]
+        if p < 0:
+            G[j] = rotmat[..., j, :, :]
+            P[j] = trans + offsets[j]
+        else:
+            G[j] = G[p] @ rotmat[..., j, :, :]
+            P[j] = P[p] + (G[p] @ offsets[j][..., None])[..., 0]
+    pos = np.stack(P, -2)
+    return (pos, np.stack(G, -3)) if return_global else pos
+
+
+def fk_torch(rotmat: torch.Tensor, trans: torch.Tensor, offsets=None, parents=PARENTS, return_global: bool = False):
+    """Torch FK: (..., J, 3, 3), (..., 3) -> (..., J, 3) [, (..., J, 3, 3)]. offsets: (J,3) or (..., J, 3) tensor."""
+    if offsets is None:
+        offsets = torch.as_tensor(OFFSETS, dtype=rotmat.dtype, device=rotmat.device)
+    J = rotmat.shape[-3]
+    G, P = [None] * J, [None] * J
+    for j in range(J):
+        p = parents[j]
+        off = offsets[..., j, :]
+        if p < 0:
+            G[j] = rotmat[..., j, :, :]
+            P[j] = trans + off
+        else:
+            G[j] = G[p] @ rotmat[..., j, :, :]
+            P[j] = P[p] + (G[p] @ off[..., None])[..., 0]
+    pos = torch.stack(P, -2)
+    return (pos, torch.stack(G, -3)) if return_global else pos
