@@ -1,0 +1,257 @@
+"""The whole Nonstop model in one file, in the order data flows (Sun et al. 2022, "You Never Stop Dancing").
+
+1. Predictor: motion transformer + audio transformer -> cross-modal transformer -> next K frames (FACT-style).
+2. RefineBank (RB): encoder E -> n latents over the window -> soft projection onto a bank B -> decoder D.
+3. TransitBank (TB): query encoder (a frozen copy of E) -> mean-pool -> read keys K / values V -> read decoder
+   -> P extra tokens for the predictor.
+
+Every module takes and returns raw model-space motion (spec/README.md): normalisation is inside, as buffers.
+"""
+import math
+from dataclasses import dataclass, asdict
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+DIM, FEAT, PAST, MUSIC, K = 219, 35, 120, 240, 20
+
+
+@dataclass
+class Config:
+    d: int = 96            # transformer width (predictor, RB, TB)
+    heads: int = 4
+    ff: int = 192          # MLP hidden width
+    motion_layers: int = 1
+    audio_layers: int = 1
+    cross_layers: int = 2
+    motion_stride: int = 2  # past motion frames per token
+    music_stride: int = 4   # music frames per token
+    rb_layers: int = 1      # layers in E and in D
+    z: int = 64            # latent size Z (RB bank, TB keys/values)
+    n: int = 4             # latents per l=120 window
+    bank: int = 256        # N codes per bank
+    prior: int = 4         # P extra tokens from TB
+
+    @staticmethod
+    def from_dict(d):
+        return Config(**{k: v for k, v in d.items() if k in Config.__dataclass_fields__})
+
+    def to_dict(self):
+        return asdict(self)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# shared pieces
+
+class Block(nn.Module):
+    """Pre-LN transformer block: (B,T,d) -> (B,T,d)."""
+
+    def __init__(self, d, heads, ff):
+        super().__init__()
+        self.heads = heads
+        self.ln1, self.ln2 = nn.LayerNorm(d), nn.LayerNorm(d)
+        self.qkv, self.proj = nn.Linear(d, 3 * d), nn.Linear(d, d)
+        self.mlp = nn.Sequential(nn.Linear(d, ff), nn.GELU(), nn.Linear(ff, d))
+
+    def attend(self, x):
+        # (B,T,d) -> (B,T,d): full (unmasked) multi-head self-attention
+        B, T, d = x.shape
+        q, k, v = self.qkv(x).reshape(B, T, 3, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
+        w = torch.softmax(q @ k.transpose(-1, -2) / math.sqrt(d // self.heads), dim=-1)
+        return self.proj((w @ v).transpose(1, 2).reshape(B, T, d))
+
+    def forward(self, x):
+        x = x + self.attend(self.ln1(x))
+        return x + self.mlp(self.ln2(x))
+
+
+class Stats(nn.Module):
+    """Normalisation buffers: raw (…,D) <-> normalised (…,D)."""
+
+    def __init__(self, dim):
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("std", torch.ones(dim))
+
+    def set(self, mean, std):
+        self.mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
+        self.std.copy_(torch.as_tensor(std, dtype=torch.float32))
+
+    def norm(self, x):
+        return (x - self.mean) / self.std
+
+    def denorm(self, x):
+        return x * self.std + self.mean
+
+
+def recentre(x, ref):
+    """(B,T,219) with trans x,z made relative to ref (B,1,219)'s trans x,z."""
+    off = torch.zeros_like(x[:, :1])
+    off[..., 216] = ref[..., 216]
+    off[..., 218] = ref[..., 218]
+    return x - off
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 1. Predictor
+
+class Predictor(nn.Module):
+    """motion [B,120,219] + music [B,240,35] (+ prior [B,P,d]) -> future [B,20,219] (same reference as motion)."""
+
+    def __init__(self, c: Config, use_prior: bool):
+        super().__init__()
+        self.c, self.use_prior = c, use_prior
+        self.mstats, self.fstats = Stats(DIM), Stats(FEAT)
+        self.m_tokens, self.a_tokens = PAST // c.motion_stride, MUSIC // c.music_stride
+        self.m_in = nn.Linear(DIM * c.motion_stride, c.d)
+        self.a_in = nn.Linear(FEAT * c.music_stride, c.d)
+        self.m_pos = nn.Parameter(torch.randn(self.m_tokens, c.d) * 0.02)
+        self.a_pos = nn.Parameter(torch.randn(self.a_tokens, c.d) * 0.02)
+        self.motion_tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.motion_layers)])
+        self.audio_tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.audio_layers)])
+        if use_prior:
+            self.p_in = nn.Linear(c.d, c.d)
+            self.p_pos = nn.Parameter(torch.randn(c.prior, c.d) * 0.02)
+        self.cross_tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.cross_layers)])
+        self.ln = nn.LayerNorm(c.d)
+        self.out_tokens = K // c.motion_stride
+        self.head = nn.Linear(c.d, DIM * c.motion_stride)
+        nn.init.zeros_(self.head.weight)
+        nn.init.zeros_(self.head.bias)
+
+    def embed_motion(self, xn):
+        # normalised motion (B,120,219) -> motion tokens (B,60,d), stride-2 frame pairs
+        B = xn.shape[0]
+        return self.motion_tf(self.m_in(xn.reshape(B, self.m_tokens, -1)) + self.m_pos)
+
+    def embed_music(self, mn):
+        # normalised music (B,240,35) -> audio tokens (B,60,d), stride-4 frame groups
+        B = mn.shape[0]
+        return self.audio_tf(self.a_in(mn.reshape(B, self.a_tokens, -1)) + self.a_pos)
+
+    def decode(self, h, xn):
+        # cross-modal output (B,T,d) -> normalised future (B,20,219): residual on the last past frame,
+        # read from the last K/stride motion tokens
+        B = h.shape[0]
+        m_end = h.shape[1] - self.a_tokens
+        tok = self.ln(h[:, m_end - self.out_tokens:m_end])
+        return xn[:, -1:] + self.head(tok).reshape(B, K, DIM)
+
+    def forward(self, motion, music, prior=None):
+        xn, mn = self.mstats.norm(motion), self.fstats.norm(music)
+        parts = [self.embed_motion(xn), self.embed_music(mn)]
+        if self.use_prior:
+            parts.insert(0, self.p_in(prior) + self.p_pos)
+        h = self.cross_tf(torch.cat(parts, dim=1))
+        return self.mstats.denorm(self.decode(h, xn))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 2. RefineBank
+
+class Encoder(nn.Module):
+    """E: motion (B,T<=120,219), recentred -> per-frame latents (B,T,Z)."""
+
+    def __init__(self, c: Config):
+        super().__init__()
+        self.stats = Stats(DIM)
+        self.inp = nn.Linear(DIM, c.d)
+        self.pos = nn.Parameter(torch.randn(PAST, c.d) * 0.02)
+        self.tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.rb_layers)])
+        self.out = nn.Linear(c.d, c.z)
+
+    def forward(self, x):
+        T = x.shape[1]
+        return self.out(self.tf(self.inp(self.stats.norm(x)) + self.pos[:T]))
+
+
+class Decoder(nn.Module):
+    """D: n latents (B,n,Z) -> motion (B,120,219)."""
+
+    def __init__(self, c: Config):
+        super().__init__()
+        self.n, self.stats = c.n, Stats(DIM)
+        self.inp = nn.Linear(c.z, c.d)
+        self.pos = nn.Parameter(torch.randn(PAST, c.d) * 0.02)
+        self.tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.rb_layers)])
+        self.out = nn.Linear(c.d, DIM)
+
+    def forward(self, z):
+        h = self.inp(z).repeat_interleave(PAST // self.n, dim=1) + self.pos
+        return self.stats.denorm(self.out(self.tf(h)))
+
+
+def pool_latents(lat, n):
+    """per-frame latents (B,120,Z) -> n latents (B,n,Z), each the mean of one 120/n-frame segment."""
+    B, T, Z = lat.shape
+    return lat.reshape(B, n, T // n, Z).mean(dim=2)
+
+
+def soft_project(z, bank):
+    """z (B,n,Z), bank (N,Z) -> (z' = B softmax(B^T z), weights (B,n,N))."""
+    w = torch.softmax(z @ bank.t(), dim=-1)
+    return w @ bank, w
+
+
+def nearest_project(z, bank):
+    """z (B,n,Z), bank (N,Z) -> (nearest code (B,n,Z), index (B,n))."""
+    d = (z.pow(2).sum(-1, keepdim=True) - 2 * z @ bank.t() + bank.pow(2).sum(-1))
+    idx = d.argmin(-1)
+    return bank[idx], idx
+
+
+class RefineBank(nn.Module):
+    """motion [B,120,219] (recentred on frame 0), bank [N,Z] -> refined [B,120,219]."""
+
+    def __init__(self, c: Config):
+        super().__init__()
+        self.c = c
+        self.E, self.D = Encoder(c), Decoder(c)
+
+    def encode(self, x):
+        # motion (B,120,219) -> n latents (B,n,Z)
+        return pool_latents(self.E(x), self.c.n)
+
+    def forward(self, motion, bank):
+        zp, _ = soft_project(self.encode(motion), bank)
+        return self.D(zp)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 3. TransitBank
+
+class TransitBank(nn.Module):
+    """past [B,120,219], keys [N,Z], values [N,Z] -> prior [B,P,d].
+
+    q = mean-pooled encoding of the last l/2 past frames (recentred), r = V softmax(K^T q), read decoder r -> P tokens.
+    """
+
+    def __init__(self, c: Config):
+        super().__init__()
+        self.c = c
+        self.E = Encoder(c)  # query encoder: a frozen copy of RB's stage-1 encoder (keys were made with it)
+        self.read = nn.Sequential(nn.Linear(c.z, c.d), nn.GELU(), nn.Linear(c.d, c.prior * c.d))
+
+    def query(self, past):
+        # past (B,120,219) -> q (B,Z): recent half, recentred on its first frame, encoded and averaged
+        half = past[:, PAST // 2:]
+        return self.E(recentre(half, half[:, :1])).mean(dim=1)
+
+    def forward(self, past, keys, values):
+        w = torch.softmax(self.query(past) @ keys.t(), dim=-1)
+        r = w @ values
+        return self.read(r).reshape(past.shape[0], self.c.prior, self.c.d)
+
+
+def code_halves(rb: RefineBank, enc: Encoder, bank):
+    """bank (N,Z) -> (keys, values) (N,Z): decode each code to l frames, encode each half (recentred), average."""
+    motion = rb.D(bank[:, None, :].expand(-1, rb.c.n, -1))
+    first, second = motion[:, :PAST // 2], motion[:, PAST // 2:]
+    keys = enc(recentre(first, first[:, :1])).mean(dim=1)
+    values = enc(recentre(second, second[:, :1])).mean(dim=1)
+    return keys, values
+
+
+def count_params(m):
+    return sum(p.numel() for p in m.parameters())
