@@ -1,0 +1,182 @@
+// The generation loop of spec/README.md, environment-agnostic: seed, then steps of K frames (TB -> predictor -> RB),
+// orthonormalise, undo the recentring, append, until ceil(duration * fps) frames. Frames are yielded as they appear.
+// generate(store, request) -> AsyncGenerator<{ start, data }>; generateClip(store, request) -> MotionClip.
+
+import { VARIANT_MODULES, genreFiles, type Manifest, type Variant } from './manifest.ts';
+import type { ModelStore, Session } from './sessions.ts';
+import type { MotionClip } from '../motion/motion.ts';
+import { orthonormalize } from '../motion/rotations.ts';
+
+/** Shortest song: the seed alone covers the first 2 s. */
+export const MIN_SECONDS = 2;
+/** Longest song. 15 min = 54,000 frames: 47 MB of motion + 159 MB of 44.1 kHz samples in the page (see bench/). */
+export const MAX_SECONDS = 15 * 60;
+/** Peak below this (-80 dBFS) is silence: there is nothing to dance to. */
+export const SILENCE_PEAK = 1e-4;
+
+export interface Features {
+  frames: number;
+  data: Float32Array; // frames * featureDim, raw (normalisation is inside the graphs)
+}
+
+export interface GenerateRequest {
+  features: Features;
+  frames: number; // output length: ceil(duration * fps)
+  genre: string; // a manifest genre, or 'all'
+  variant: Variant;
+  onProgress?: (done: number, total: number) => void;
+  signal?: AbortSignal;
+  out?: Float32Array; // optional frames * 219 buffer to write the clip into
+}
+
+export interface FrameChunk {
+  start: number; // first frame index
+  data: Float32Array; // (n * 219) world-space frames; a view into the clip buffer, stable after yield
+}
+
+/** Number of output frames for a song: exactly ceil(seconds * fps). */
+export function framesForSong(samples: number, sampleRate: number, fps: number): number {
+  return Math.ceil((samples * fps) / sampleRate - 1e-9);
+}
+
+/** Throws a clear error naming `name` when a decoded song cannot be danced to (too short, too long, silent). */
+export function checkSong(samples: Float32Array, sampleRate: number, name: string): void {
+  if (!(sampleRate > 0) || !Number.isFinite(sampleRate)) throw new Error(`${name}: bad sample rate ${sampleRate}`);
+  const seconds = samples.length / sampleRate;
+  if (seconds < MIN_SECONDS) throw new Error(`${name}: the song is ${seconds.toFixed(2)} s long; Nonstop needs at least ${MIN_SECONDS} s`);
+  if (seconds > MAX_SECONDS) throw new Error(`${name}: the song is ${(seconds / 60).toFixed(1)} min long; the limit is ${MAX_SECONDS / 60} min`);
+  let peak = 0;
+  for (let i = 0; i < samples.length; i++) {
+    const a = Math.abs(samples[i]);
+    if (a > peak) peak = a;
+    if (a !== a) throw new Error(`${name}: decoded audio holds NaN at sample ${i}`);
+  }
+  if (peak < SILENCE_PEAK) throw new Error(`${name}: the song is silent (peak ${peak.toExponential(1)}); there is nothing to dance to`);
+}
+
+// features -> throws if the buffer length or a value is wrong
+function checkFeatures(f: Features, m: Manifest): void {
+  if (f.data.length !== f.frames * m.featureDim) throw new Error(`features: ${f.data.length} floats for ${f.frames} frames of ${m.featureDim}`);
+  for (let i = 0; i < f.data.length; i++) {
+    if (!Number.isFinite(f.data[i])) throw new Error(`features: non-finite value at frame ${Math.floor(i / m.featureDim)}`);
+  }
+}
+
+// (buffer, label) -> throws if any value is not finite
+function checkFinite(x: Float32Array, file: string, t: number, frames: number): void {
+  for (let i = 0; i < x.length; i++) {
+    if (!Number.isFinite(x[i])) throw new Error(`models/${file} gave a non-finite value at the step for frames [${t}, ${t + frames}); generation stopped`);
+  }
+}
+
+// (clip, frames [a, a+n), ref x/z) -> out: those frames with trans x,z minus the reference
+function recentre(src: Float32Array, srcFrame: number, n: number, out: Float32Array, outFrame: number, rx: number, rz: number): void {
+  const D = 219;
+  out.set(src.subarray(srcFrame * D, (srcFrame + n) * D), outFrame * D);
+  for (let f = 0; f < n; f++) {
+    const o = (outFrame + f) * D + 216;
+    out[o] -= rx;
+    out[o + 2] -= rz;
+  }
+}
+
+// (features, window start s) -> music buffer: feature frames [s, s + len), padded with the manifest mean past the end
+function fillMusic(f: Features, s: number, out: Float32Array, m: Manifest): void {
+  const F = m.featureDim;
+  const len = out.length / F;
+  const have = Math.max(0, Math.min(len, f.frames - s));
+  out.set(f.data.subarray(s * F, (s + have) * F), 0);
+  for (let i = have; i < len; i++) out.set(m.featureMean, i * F);
+}
+
+// session + feeds -> the named output's data (float32)
+async function run(s: Session, feeds: Record<string, unknown>, output: string): Promise<Float32Array> {
+  const out = await s.run(feeds as Parameters<Session['run']>[0]);
+  const t = out[output];
+  const data = t.data as Float32Array;
+  return data;
+}
+
+/** Generates `frames` frames: the genre's seed, then K-frame steps. Yields each chunk as soon as it is ready. */
+export async function* generate(store: ModelStore, req: GenerateRequest): AsyncGenerator<FrameChunk> {
+  const m = store.manifest, ort = store.ort;
+  const D = m.dim, T = m.past, K = m.future, L = m.window, F = m.featureDim;
+  const use = VARIANT_MODULES[req.variant];
+  if (!use) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
+  const g = genreFiles(m, req.genre);
+  if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
+  checkFeatures(req.features, m);
+
+  // load everything first, so a missing or corrupt file fails before any frame is shown
+  const predFile = m.predictors[req.variant];
+  const [predictor, rb, tb, banks, seed] = await Promise.all([
+    store.session(predFile, use.tb ? 'predictorPrior' : 'predictor'),
+    use.rb ? store.session(m.rb, 'rb') : null,
+    use.tb ? store.session(m.tb, 'tb') : null,
+    use.rb || use.tb ? store.banks(g.bank) : null,
+    store.seed(g.seed),
+  ]);
+
+  // preallocated buffers and the tensors that wrap them (ort copies input data on every run)
+  const clip = req.out ?? new Float32Array(req.frames * D);
+  if (clip.length !== req.frames * D) throw new Error(`output buffer holds ${clip.length} floats, expected ${req.frames} x ${D}`);
+  const past = new Float32Array(T * D), music = new Float32Array(m.music * F), win = new Float32Array(L * D);
+  const pastT = new ort.Tensor('float32', past, [1, T, D]);
+  const musicT = new ort.Tensor('float32', music, [1, m.music, F]);
+  const winT = new ort.Tensor('float32', win, [1, L, D]);
+  const bankT = banks && new ort.Tensor('float32', banks.B, [m.N, m.Z]);
+  const keysT = banks && new ort.Tensor('float32', banks.K, [m.N, m.Z]);
+  const valuesT = banks && new ort.Tensor('float32', banks.V, [m.N, m.Z]);
+
+  clip.set(seed, 0);
+  req.onProgress?.(T, req.frames);
+  yield { start: 0, data: clip.subarray(0, T * D) };
+
+  for (let t = T; t < req.frames; t += K) {
+    if (req.signal?.aborted) throw new Error('generation cancelled');
+    const n = Math.min(K, req.frames - t);
+    // 1. past = frames [t-T, t) recentred on frame t-T; music = features [t-T, t+T)
+    const rx = clip[(t - T) * D + 216], rz = clip[(t - T) * D + 218];
+    recentre(clip, t - T, T, past, 0, rx, rz);
+    fillMusic(req.features, t - T, music, m);
+    // 2. prior (tb/full), then the predictor
+    const feeds: Record<string, unknown> = { motion: pastT, music: musicT };
+    if (tb) {
+      const out = await tb.run({ past: pastT, keys: keysT!, values: valuesT! });
+      checkFinite(out.prior.data as Float32Array, m.tb, t, n);
+      feeds.prior = out.prior;
+    }
+    let fresh = await run(predictor, feeds, 'future'); // [K, D] relative to frame t-T
+    checkFinite(fresh, predFile, t, n);
+    let ox = rx, oz = rz, from = 0;
+    // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L)
+    if (rb) {
+      const keep = L - K;
+      win.set(past.subarray((T - keep) * D, T * D), 0);
+      win.set(fresh.subarray(0, K * D), keep * D);
+      const wx = win[216], wz = win[218];
+      for (let f = 0; f < L; f++) { win[f * D + 216] -= wx; win[f * D + 218] -= wz; }
+      fresh = await run(rb, { motion: winT, bank: bankT! }, 'refined');
+      checkFinite(fresh, m.rb, t, n);
+      ox += wx; oz += wz; from = keep;
+    }
+    // 4. orthonormalise, undo the recentring, append the first n of the K new frames
+    const dst = t * D;
+    clip.set(fresh.subarray(from * D, (from + n) * D), dst);
+    for (let f = 0; f < n; f++) {
+      const o = dst + f * D;
+      for (let j = 0; j < 24; j++) orthonormalize(clip, clip, o + j * 9, o + j * 9);
+      clip[o + 216] += ox;
+      clip[o + 218] += oz;
+    }
+    req.onProgress?.(t + n, req.frames);
+    yield { start: t, data: clip.subarray(dst, dst + n * D) };
+  }
+}
+
+/** Runs generate() to the end and returns the whole clip. */
+export async function generateClip(store: ModelStore, req: GenerateRequest): Promise<MotionClip> {
+  const data = new Float32Array(req.frames * store.manifest.dim);
+  for await (const _ of generate(store, { ...req, out: data }));
+  return { frames: req.frames, fps: 60, data };
+}

@@ -1,0 +1,86 @@
+// onnxruntime-web sessions, banks and seeds for Node and the browser, loaded once and checked against spec/README.md.
+// openModels(ort, manifest, load) -> ModelStore; load(file) returns the bytes of models/<file> (fs in Node, fetch in a page).
+
+import type * as OrtModule from 'onnxruntime-web';
+import type { Manifest } from './manifest.ts';
+import { readBanks, readSeed, type Banks } from './seed.ts';
+
+export type Ort = typeof OrtModule;
+export type Session = OrtModule.InferenceSession;
+export type LoadFile = (file: string) => Promise<Uint8Array>;
+
+/** Input names each graph must have (spec/README.md "ONNX graphs"). */
+const GRAPH_INPUTS: Record<string, { inputs: string[]; output: string }> = {
+  rb: { inputs: ['motion', 'bank'], output: 'refined' },
+  tb: { inputs: ['past', 'keys', 'values'], output: 'prior' },
+  predictor: { inputs: ['motion', 'music'], output: 'future' },
+  predictorPrior: { inputs: ['motion', 'music', 'prior'], output: 'future' },
+};
+export type GraphKind = keyof typeof GRAPH_INPUTS;
+
+export interface ModelStore {
+  manifest: Manifest;
+  ort: Ort;
+  session(file: string, kind: GraphKind): Promise<Session>;
+  banks(file: string): Promise<Banks>;
+  seed(file: string): Promise<Float32Array>;
+}
+
+// session + expected graph kind -> throws naming the file if its inputs/outputs differ from the contract
+function checkGraph(s: Session, file: string, kind: GraphKind): void {
+  const want = GRAPH_INPUTS[kind];
+  const have = [...s.inputNames].sort().join(',');
+  if (have !== [...want.inputs].sort().join(',') || !s.outputNames.includes(want.output)) {
+    throw new Error(`models/${file}: graph inputs [${s.inputNames.join(', ')}] -> [${s.outputNames.join(', ')}], expected [${want.inputs.join(', ')}] -> [${want.output}]`);
+  }
+}
+
+// file -> its bytes, with an error naming the file when it is missing or empty
+async function fetchBytes(load: LoadFile, file: string): Promise<Uint8Array> {
+  let bytes: Uint8Array;
+  try {
+    bytes = await load(file);
+  } catch (e) {
+    throw new Error(`models/${file}: cannot be read (${(e as Error).message})`);
+  }
+  if (bytes.byteLength === 0) throw new Error(`models/${file}: the file is empty`);
+  return bytes;
+}
+
+/** Memoising store: each file is read and each session created at most once. */
+export function openModels(ort: Ort, manifest: Manifest, load: LoadFile): ModelStore {
+  const cache = new Map<string, Promise<unknown>>();
+  const once = <T>(key: string, make: () => Promise<T>): Promise<T> => {
+    if (!cache.has(key)) cache.set(key, make());
+    return cache.get(key) as Promise<T>;
+  };
+  return {
+    manifest,
+    ort,
+    session: (file, kind) =>
+      once(`s:${file}`, async () => {
+        const bytes = await fetchBytes(load, file);
+        let s: Session;
+        try {
+          s = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+        } catch (e) {
+          throw new Error(`models/${file}: not a loadable ONNX model (${(e as Error).message ?? e})`);
+        }
+        checkGraph(s, file, kind);
+        return s;
+      }),
+    banks: (file) => once(`b:${file}`, async () => readBanks(await fetchBytes(load, file), manifest, file)),
+    seed: (file) => once(`z:${file}`, async () => readSeed(await fetchBytes(load, file), manifest, file)),
+  };
+}
+
+/** A LoadFile for the page/worker: models/<file> -> URL (vite-emitted), fetched. */
+export function urlLoader(urls: Record<string, string>): LoadFile {
+  return async (file) => {
+    const url = urls[file];
+    if (!url) throw new Error('missing from this build (not in models/)');
+    const res = await fetch(url);
+    if (!res.ok) throw new Error(`HTTP ${res.status} for ${url}`);
+    return new Uint8Array(await res.arrayBuffer());
+  };
+}
