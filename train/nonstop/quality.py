@@ -1,0 +1,310 @@
+"""Dance-quality metrics as the paper reports them: FID_k, FID_g, Dist_k, Dist_g, BeatAlign, delta_pose, delta_trans.
+
+Reimplemented from the published definitions (no code copied):
+- kinetic features (fairmotion / AIST++): per joint the mean squared horizontal speed, the mean squared vertical speed
+  and the mean acceleration magnitude, velocities averaged over a +-2 frame sliding window, 60 fps -> 72 numbers.
+  Units are SI (m^2/s^2, m/s^2). fairmotion's acceleration has an operator-precedence slip
+  (`p[i] - p[i-1] / dt`) that mixes a position term into it; we use the true second difference instead.
+- geometric features (Mueller et al. 2005, the 32 boolean relations of fairmotion's manual features as AIST++ and
+  Bailando use them on SMPL joints), averaged over frames. Thresholds are multiples of humerus length, shoulder width
+  and hip width measured on our rest skeleton (spec/skeleton.json); velocities use the true 60 fps frame time
+  (fairmotion hard-codes 1/120 s). F_move(j1, j2, j3, j4) is Mueller's: velocity of j4 relative to j3 along j1 -> j2
+  (fairmotion drops j4 and moves j3, which makes "hand moving up" measure the chest).
+- FID: features normalised by the reference (ground-truth) set's mean and std, then the Frechet distance of Gaussians.
+- Dist: mean pairwise Euclidean distance inside a set (same normalisation).
+- BeatAlign (FACT's convention): motion beats are local minima (argrelextrema, order 10 at 60 fps) of the summed joint
+  speed; score = mean over motion beats of exp(-d^2 / (2 sigma^2)), d = frames to the nearest music beat, sigma = 3.
+- delta_pose / delta_trans: spec/README.md "Freezing" over a whole motion (per window: nonstop.metrics).
+
+Input everywhere: world joint positions (T, 24, 3) in metres (nonstop.fk) or the canonical (rotmat, trans).
+"""
+import numpy as np
+from scipy.signal import argrelextrema
+from scipy.spatial.distance import pdist
+
+from .fk import fk
+from .metrics import frame_angles
+from .skeleton import JOINT_INDEX, rest_joints
+
+FPS = 60
+BEAT_CHANNEL = 34  # spec/features.json "beat"
+
+
+# ---------------------------------------------------------------- input checks
+
+def check_positions(pos, name: str = "motion") -> np.ndarray:
+    """Any array -> float64 (T, J, 3) with T >= 3, finite; else ValueError naming `name`."""
+    pos = np.asarray(pos, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[-1] != 3:
+        raise ValueError(f"{name}: joint positions must be (T, J, 3), got {pos.shape}")
+    if pos.shape[0] < 3:
+        raise ValueError(f"{name}: needs at least 3 frames, got {pos.shape[0]}")
+    if not np.isfinite(pos).all():
+        raise ValueError(f"{name}: joint positions contain NaN or inf")
+    return pos
+
+
+def positions(rotmat, trans) -> np.ndarray:
+    """Canonical motion (T,24,3,3), (T,3) -> world joints (T,24,3) by the shared FK."""
+    return fk(rotmat, trans)
+
+
+# ---------------------------------------------------------------- kinetic features
+
+def _window_mean(x: np.ndarray, w: int) -> np.ndarray:
+    # (N, ...) -> (N, ...): mean of x[k-w .. k+w] clipped to [0, N-1] (fairmotion's truncated sliding window)
+    n = len(x)
+    c = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, 0)], 0)
+    k = np.arange(n)
+    lo, hi = np.maximum(k - w, 0), np.minimum(k + w, n - 1) + 1
+    shape = (n,) + (1,) * (x.ndim - 1)
+    return (c[hi] - c[lo]) / (hi - lo).reshape(shape)
+
+
+def kinetic_features(pos, fps: int = FPS, sliding_window: int = 2, name: str = "motion") -> np.ndarray:
+    """World joints (T,J,3), y up -> (3J,) per joint [mean sq. horizontal speed, mean sq. vertical speed, mean |acc|]."""
+    pos = check_positions(pos, name)
+    dt = 1.0 / fps
+    T = len(pos)
+    vel = _window_mean(np.diff(pos, axis=0), sliding_window) / dt  # (T-1, J, 3), one per frame i = 1..T-1
+    ke_h = np.mean(vel[..., 0] ** 2 + vel[..., 2] ** 2, axis=0)
+    ke_v = np.mean(vel[..., 1] ** 2, axis=0)
+    acc = (pos[2:] - 2 * pos[1:-1] + pos[:-2]) / dt**2  # (T-2, J, 3) centred on frames 1..T-2
+    # frame i (1..T-1) averages the accelerations centred on [i-w, i+w] within [1, T-2]
+    c = np.concatenate([np.zeros((1,) + acc.shape[1:]), np.cumsum(acc, 0)], 0)
+    i = np.arange(1, T)
+    lo, hi = np.maximum(i - sliding_window, 1) - 1, np.minimum(i + sliding_window, T - 2)
+    a_mean = (c[hi] - c[lo]) / (hi - lo)[:, None, None]
+    energy = np.linalg.norm(a_mean, axis=-1).sum(0) / (T - 1)
+    return np.stack([ke_h, ke_v, energy], -1).reshape(-1).astype(np.float64)
+
+
+# ---------------------------------------------------------------- geometric features
+
+def body_scale(offsets=None) -> dict:
+    """Rest skeleton -> {'hl': humerus length, 'sw': shoulder width, 'hw': hip width} in metres."""
+    r = rest_joints() if offsets is None else rest_joints(offsets)
+    J = JOINT_INDEX
+    d = lambda a, b: float(np.linalg.norm(r[J[a]] - r[J[b]]))
+    return {"hl": d("left_shoulder", "left_elbow"), "sw": d("left_shoulder", "right_shoulder"),
+            "hw": d("left_hip", "right_hip")}
+
+
+_ALIAS = {"root": "pelvis", "lhip": "left_hip", "rhip": "right_hip", "belly": "spine1", "lknee": "left_knee",
+          "rknee": "right_knee", "spine": "spine2", "lankle": "left_ankle", "rankle": "right_ankle", "chest": "spine3",
+          "ltoes": "left_foot", "rtoes": "right_foot", "neck": "neck", "head": "head",
+          "lshoulder": "left_shoulder", "rshoulder": "right_shoulder", "lelbow": "left_elbow",
+          "relbow": "right_elbow", "lwrist": "left_wrist", "rwrist": "right_wrist"}
+
+
+def _point(pos: np.ndarray, key: str) -> np.ndarray:
+    # (T,J,3), Mueller point name -> (T,3): a joint, or the fixed points zero / y_unit / minus_y_unit / y_min
+    T = len(pos)
+    if key == "zero":
+        return np.zeros((T, 3))
+    if key == "y_unit":
+        return np.tile([0.0, 1.0, 0.0], (T, 1))
+    if key == "minus_y_unit":
+        return np.tile([0.0, -1.0, 0.0], (T, 1))
+    if key == "y_min":
+        out = np.zeros((T, 3))
+        out[:, 1] = pos[..., 1].min(1)
+        return out
+    return pos[:, JOINT_INDEX[_ALIAS[key]]]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    # (T,3) -> (T,3) unit vectors (zero stays zero)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.maximum(n, 1e-12)
+
+
+def _plane(P, a, b, c, p, th):
+    # plane through a, b, c (normal (c-a) x (b-a)); is p farther than th on the normal's side? -> (T,) bool
+    n = _unit(np.cross(P(c) - P(a), P(b) - P(a)))
+    return ((P(p) - P(a)) * n).sum(-1) > th
+
+
+def _nplane(P, a, b, c, p, th):
+    # plane with normal (b - a) through c; is p farther than th along the normal? -> (T,) bool
+    n = _unit(P(b) - P(a))
+    return ((P(p) - P(c)) * n).sum(-1) > th
+
+
+def _angle(P, a, b, c, d, lo, hi):
+    # angle in degrees between bones (b - a) and (d - c) strictly inside (lo, hi)? -> (T,) bool
+    u, v = _unit(P(b) - P(a)), _unit(P(d) - P(c))
+    ang = np.degrees(np.arccos(np.clip((u * v).sum(-1), -1.0, 1.0)))
+    return (ang > lo) & (ang < hi)
+
+
+def _move(P, Q, a, b, c, p, th, dt):
+    # velocity of p relative to c (frame t-1 -> t) along direction (b - a) above th (m/s)? -> (T,) bool
+    vel = ((P(p) - P(c)) - (Q(p) - Q(c))) / dt
+    return (vel * _unit(P(b) - P(a))).sum(-1) > th
+
+
+def _nmove(P, Q, a, b, c, p, th, dt):
+    # velocity of p relative to a along the normal (c - a) x (b - a) of plane (a, b, c) above th? -> (T,) bool
+    vel = ((P(p) - P(a)) - (Q(p) - Q(a))) / dt
+    return (vel * _unit(np.cross(P(c) - P(a), P(b) - P(a)))).sum(-1) > th
+
+
+def _fast(P, Q, p, th, dt):
+    # speed of p above th (m/s)? -> (T,) bool
+    return np.linalg.norm(P(p) - Q(p), axis=-1) / dt > th
+
+
+def geometric_features(pos, fps: int = FPS, scale: dict | None = None, name: str = "motion") -> np.ndarray:
+    """World joints (T,24,3), y up -> (32,) fraction of frames 1..T-1 where each Mueller relation holds."""
+    pos = check_positions(pos, name)
+    s = body_scale() if scale is None else scale
+    hl, sw, hw, dt = s["hl"], s["sw"], s["hw"], 1.0 / fps
+    cur, prev = pos[1:], pos[:-1]
+    P = lambda k: _point(cur, k)
+    Q = lambda k: _point(prev, k)
+    f = [
+        _nmove(P, Q, "neck", "rhip", "lhip", "rwrist", 1.8 * hl, dt),
+        _nmove(P, Q, "neck", "lhip", "rhip", "lwrist", 1.8 * hl, dt),
+        _nplane(P, "chest", "neck", "neck", "rwrist", 0.2 * hl),
+        _nplane(P, "chest", "neck", "neck", "lwrist", 0.2 * hl),
+        _move(P, Q, "belly", "chest", "chest", "rwrist", 1.8 * hl, dt),
+        _move(P, Q, "belly", "chest", "chest", "lwrist", 1.8 * hl, dt),
+        _angle(P, "relbow", "rshoulder", "relbow", "rwrist", 0, 110),
+        _angle(P, "lelbow", "lshoulder", "lelbow", "lwrist", 0, 110),
+        _nplane(P, "lshoulder", "rshoulder", "lwrist", "rwrist", 2.5 * sw),
+        _move(P, Q, "lwrist", "rwrist", "rwrist", "lwrist", 1.4 * hl, dt),
+        _move(P, Q, "rwrist", "root", "lwrist", "root", 1.4 * hl, dt),
+        _move(P, Q, "lwrist", "root", "rwrist", "root", 1.4 * hl, dt),
+        _fast(P, Q, "rwrist", 2.5 * hl, dt),
+        _fast(P, Q, "lwrist", 2.5 * hl, dt),
+        _plane(P, "root", "lhip", "ltoes", "rankle", 0.38 * hl),
+        _plane(P, "root", "rhip", "rtoes", "lankle", 0.38 * hl),
+        _nplane(P, "zero", "y_unit", "y_min", "rankle", 1.2 * hl),
+        _nplane(P, "zero", "y_unit", "y_min", "lankle", 1.2 * hl),
+        _nplane(P, "lhip", "rhip", "lankle", "rankle", 2.1 * hw),
+        _angle(P, "rknee", "rhip", "rknee", "rankle", 0, 110),
+        _angle(P, "lknee", "lhip", "lknee", "lankle", 0, 110),
+        _fast(P, Q, "rankle", 2.5 * hl, dt),
+        _fast(P, Q, "lankle", 2.5 * hl, dt),
+        _angle(P, "neck", "root", "rshoulder", "relbow", 25, 180),
+        _angle(P, "neck", "root", "lshoulder", "lelbow", 25, 180),
+        _angle(P, "neck", "root", "rhip", "rknee", 50, 180),
+        _angle(P, "neck", "root", "lhip", "lknee", 50, 180),
+        _plane(P, "rankle", "neck", "lankle", "root", 0.5 * hl),
+        _angle(P, "neck", "root", "zero", "y_unit", 70, 110),
+        _nplane(P, "zero", "minus_y_unit", "y_min", "rwrist", -1.2 * hl),
+        _nplane(P, "zero", "minus_y_unit", "y_min", "lwrist", -1.2 * hl),
+        _fast(P, Q, "root", 2.3 * hl, dt),
+    ]
+    return np.stack(f, -1).astype(np.float64).mean(0)
+
+
+# ---------------------------------------------------------------- set metrics
+
+def normalise(gen: np.ndarray, ref: np.ndarray):
+    """(N,D), (M,D) -> both scaled by the reference set's mean and std (a constant reference feature: std 1)."""
+    ref = np.asarray(ref, dtype=np.float64)
+    gen = np.asarray(gen, dtype=np.float64)
+    mu, sd = ref.mean(0), ref.std(0)
+    sd = np.where(sd < 1e-8, 1.0, sd)
+    return (gen - mu) / sd, (ref - mu) / sd
+
+
+def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Two feature sets (N,D), (M,D) -> |mu_a - mu_b|^2 + tr(S_a + S_b - 2 (S_a S_b)^(1/2))."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    if len(a) < 2 or len(b) < 2:
+        raise ValueError(f"FID needs at least 2 motions per set, got {len(a)} and {len(b)}")
+    sa, sb = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
+    # tr sqrt(Sa Sb) = sum of sqrt eigenvalues of the symmetric PSD matrix Sa^1/2 Sb Sa^1/2
+    w, V = np.linalg.eigh(sa)
+    ra = (V * np.sqrt(np.clip(w, 0, None))) @ V.T
+    ev = np.linalg.eigvalsh(ra @ sb @ ra)
+    tr_cross = np.sqrt(np.clip(ev, 0, None)).sum()
+    d = a.mean(0) - b.mean(0)
+    return float(max(d @ d + np.trace(sa) + np.trace(sb) - 2 * tr_cross, 0.0))
+
+
+def fid(gen_feats, ref_feats) -> float:
+    """Generated and reference raw features -> FID after normalising by the reference statistics."""
+    g, r = normalise(gen_feats, ref_feats)
+    return frechet_distance(g, r)
+
+
+def diversity(gen_feats, ref_feats) -> float:
+    """Dist: mean pairwise Euclidean distance inside the generated set (normalised by the reference)."""
+    g, _ = normalise(gen_feats, ref_feats)
+    if len(g) < 2:
+        raise ValueError(f"Dist needs at least 2 motions, got {len(g)}")
+    return float(pdist(g).mean())
+
+
+# ---------------------------------------------------------------- beat alignment
+
+def motion_beats(pos, order: int = 10, name: str = "motion") -> np.ndarray:
+    """World joints (T,J,3) -> frame indices of local minima of the summed joint speed (frame 0 has speed 0)."""
+    pos = check_positions(pos, name)
+    env = np.zeros(len(pos))
+    env[1:] = np.linalg.norm(np.diff(pos, axis=0), axis=-1).sum(-1)
+    return argrelextrema(env, np.less, order=order)[0]
+
+
+def music_beats(features, name: str = "features") -> np.ndarray:
+    """Music features (T,35) -> frame indices where the beat channel (feature 34) is set."""
+    f = np.asarray(features)
+    if f.ndim != 2 or f.shape[1] <= BEAT_CHANNEL:
+        raise ValueError(f"{name}: music features must be (T, 35), got {f.shape}")
+    return np.nonzero(f[:, BEAT_CHANNEL] > 0.5)[0]
+
+
+def beat_align(motion_beat_idx, music_beat_idx, sigma: float = 3.0) -> float | None:
+    """Motion and music beat frames -> mean over motion beats of exp(-d^2/(2 sigma^2)); 0 with no motion beat,
+    None when there is no music beat to score against."""
+    mb, ab = np.asarray(motion_beat_idx, np.float64), np.asarray(music_beat_idx, np.float64)
+    if len(ab) == 0:
+        return None
+    if len(mb) == 0:
+        return 0.0
+    d = np.abs(mb[:, None] - ab[None, :]).min(1)
+    return float(np.exp(-d**2 / (2 * sigma**2)).mean())
+
+
+def shift_beats(music_beat_idx, n_frames: int, rng: np.random.Generator, lo: int = 2, hi: int = 10) -> np.ndarray:
+    """Music beats shifted by one random +-[lo, hi] frames (beats that leave [0, n_frames) are dropped)."""
+    k = int(rng.integers(lo, hi + 1)) * (1 if rng.random() < 0.5 else -1)
+    b = np.asarray(music_beat_idx, np.int64) + k
+    return b[(b >= 0) & (b < n_frames)]
+
+
+# ---------------------------------------------------------------- frame-to-frame change
+
+def frame_deltas(rotmat, trans, name: str = "motion"):
+    """(T,24,3,3), (T,3) -> per frame pair (T-1,): mean geodesic angle over joints (rad, metrics.frame_angles),
+    |trans step| (m)."""
+    R = np.asarray(rotmat, np.float64)
+    t = np.asarray(trans, np.float64)
+    if R.ndim != 4 or R.shape[1:] != (24, 3, 3) or t.shape != (len(R), 3):
+        raise ValueError(f"{name}: expected rotmat (T,24,3,3) and trans (T,3), got {R.shape} and {t.shape}")
+    if len(R) < 2:
+        raise ValueError(f"{name}: needs at least 2 frames, got {len(R)}")
+    if not (np.isfinite(R).all() and np.isfinite(t).all()):
+        raise ValueError(f"{name}: motion contains NaN or inf")
+    dp = frame_angles(R).mean(-1)
+    dt = np.linalg.norm(np.diff(t, axis=0), axis=-1)
+    return dp, dt
+
+
+def delta_pose_trans(rotmat, trans, name: str = "motion"):
+    """Whole motion -> (delta_pose rad, delta_trans m): means over all consecutive frame pairs."""
+    dp, dt = frame_deltas(rotmat, trans, name)
+    return float(dp.mean()), float(dt.mean())
+
+
+# ---------------------------------------------------------------- one motion, all per-motion numbers
+
+def motion_features(pos, name: str = "motion") -> dict:
+    """World joints (T,24,3) -> {'kinetic': (72,), 'geometric': (32,), 'beats': motion beat frames}."""
+    pos = check_positions(pos, name)
+    return {"kinetic": kinetic_features(pos, name=name), "geometric": geometric_features(pos, name=name),
+            "beats": motion_beats(pos, name=name)}
