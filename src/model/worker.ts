@@ -1,0 +1,47 @@
+// Web Worker: features + generation off the main thread. The page posts decoded samples (OfflineAudioContext is not
+// available in workers); the worker posts progress, features, frame chunks as they are generated, done or error.
+
+import mjsUrl from 'onnxruntime-web/ort-wasm-simd-threaded.mjs?url';
+import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
+import { computeFeatures } from '../audio/features.ts';
+import { bundledManifest, modelUrls } from './assets.ts';
+import { checkSong, framesForSong, generate } from './generate.ts';
+import { openModels, urlLoader, type Ort } from './sessions.ts';
+import type { StartMessage, WorkerMessage } from './client.ts';
+
+const post = (m: WorkerMessage, transfer: Transferable[] = []) => (self as unknown as Worker).postMessage(m, transfer);
+
+// (nothing) -> the wasm build of onnxruntime-web with explicit file URLs (toolchain.md: else its pthread worker loads the app)
+async function loadOrt(): Promise<Ort> {
+  const ort = (await import('onnxruntime-web/wasm')) as unknown as Ort;
+  ort.env.wasm.wasmPaths = { mjs: mjsUrl, wasm: wasmUrl };
+  return ort;
+}
+
+// start message -> posts features, frames, done
+async function run(msg: StartMessage): Promise<void> {
+  const manifest = bundledManifest();
+  checkSong(msg.samples, msg.sampleRate, msg.name);
+  const store = openModels(await loadOrt(), manifest, urlLoader(modelUrls()));
+  const frames = framesForSong(msg.samples.length, msg.sampleRate, manifest.fps);
+  let features = msg.features;
+  if (!features) {
+    post({ type: 'progress', phase: 'features', done: 0, total: 1 });
+    features = computeFeatures(msg.samples, msg.sampleRate, (done: number, total: number) => post({ type: 'progress', phase: 'features', done, total }));
+    post({ type: 'features', data: features.data.slice(), frames: features.frames });
+  }
+  post({ type: 'progress', phase: 'models', done: 0, total: 1 });
+  const chunks = generate(store, {
+    features, frames, genre: msg.genre, variant: msg.variant,
+    onProgress: (done, total) => post({ type: 'progress', phase: 'generate', done, total }),
+  });
+  for await (const c of chunks) {
+    const data = c.data.slice();
+    post({ type: 'frames', start: c.start, data }, [data.buffer]);
+  }
+  post({ type: 'done', frames });
+}
+
+self.onmessage = (e: MessageEvent<StartMessage>) => {
+  run(e.data).catch((err: unknown) => post({ type: 'error', message: err instanceof Error ? err.message : String(err) }));
+};

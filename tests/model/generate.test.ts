@@ -1,0 +1,106 @@
+// The generation loop on the real exported models (onnxruntime-web's wasm backend in Node): exact length, no NaN,
+// proper rotations, streaming, recentring undone (a shifted seed shifts the whole dance), and clear errors.
+import { describe, expect, it } from 'vitest';
+import * as ort from 'onnxruntime-web';
+import { readFile } from 'node:fs/promises';
+import { readFileSync } from 'node:fs';
+import { join, resolve } from 'node:path';
+import { VARIANTS, parseManifest } from '../../src/model/manifest.ts';
+import { openModels, type LoadFile } from '../../src/model/sessions.ts';
+import { checkSong, framesForSong, generate, generateClip, type Features } from '../../src/model/generate.ts';
+
+const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
+const manifest = parseManifest(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8')));
+const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODELS, f)));
+const store = openModels(ort as any, manifest, fromDisk);
+
+// frames -> smooth synthetic features (a 2 Hz beat in channel 0 and 34, slow drifts elsewhere)
+function features(frames: number): Features {
+  const data = new Float32Array(frames * 35);
+  for (let i = 0; i < frames; i++) for (let k = 0; k < 35; k++) data[i * 35 + k] = k === 34 ? +(i % 30 === 0) : Math.sin(i / 40 + k);
+  return { frames, data };
+}
+
+// clip data -> largest |R R^T - I| entry and smallest det over all joints of all frames
+function rotationError(d: Float32Array): { ortho: number; minDet: number } {
+  let ortho = 0, minDet = Infinity;
+  for (let o = 0; o < d.length; o += 219) for (let j = 0; j < 24; j++) {
+    const r = d.subarray(o + j * 9, o + j * 9 + 9);
+    for (let a = 0; a < 3; a++) for (let b = 0; b < 3; b++) {
+      const dot = r[a * 3] * r[b * 3] + r[a * 3 + 1] * r[b * 3 + 1] + r[a * 3 + 2] * r[b * 3 + 2];
+      ortho = Math.max(ortho, Math.abs(dot - (a === b ? 1 : 0)));
+    }
+    minDet = Math.min(minDet, r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) + r[2] * (r[3] * r[7] - r[4] * r[6]));
+  }
+  return { ortho, minDet };
+}
+
+describe('generate (real models)', () => {
+  const genre = Object.keys(manifest.genres).find((g) => g !== 'all') ?? 'all';
+
+  it.each(VARIANTS)('%s: exactly ceil(seconds*60) frames, finite, rotations, seed first', async (variant) => {
+    const frames = framesForSong(44100 * 5.31, 44100, 60); // 5.31 s -> 319 frames: the last step is trimmed
+    expect(frames).toBe(319);
+    const clip = await generateClip(store, { features: features(frames - 3), frames, genre, variant });
+    expect(clip.frames).toBe(frames);
+    expect(clip.data.length).toBe(frames * 219);
+    expect(clip.data.every(Number.isFinite)).toBe(true);
+    const { ortho, minDet } = rotationError(clip.data);
+    expect(ortho).toBeLessThan(1e-5);
+    expect(minDet).toBeGreaterThan(0.9999);
+    const seed = new Float32Array((await fromDisk(manifest.genres[genre].seed)).buffer.slice(0));
+    expect(Array.from(clip.data.subarray(0, 120 * 219))).toEqual(Array.from(seed));
+    // generated frames move (not a copy of the last seed frame)
+    const last = clip.data.subarray((frames - 1) * 219, frames * 219), seedLast = seed.subarray(119 * 219);
+    expect(last.some((x, i) => Math.abs(x - seedLast[i]) > 1e-4)).toBe(true);
+  });
+
+  it('streams: the seed first, then one chunk per K-frame step, in order', async () => {
+    const frames = 120 + 20 * 3 + 7, seen: number[][] = [], progress: number[] = [];
+    for await (const c of generate(store, { features: features(frames), frames, genre: 'all', variant: 'full', onProgress: (d) => progress.push(d) })) {
+      seen.push([c.start, c.data.length / 219]);
+    }
+    expect(seen).toEqual([[0, 120], [120, 20], [140, 20], [160, 20], [180, 7]]);
+    expect(progress).toEqual([120, 140, 160, 180, 187]);
+  });
+
+  it('undoes the recentring: a seed moved 5 m in x,z gives the same dance moved 5 m', async () => {
+    const shifted: LoadFile = async (f) => {
+      const b = await fromDisk(f);
+      if (f !== manifest.genres.all.seed) return b;
+      const s = new Float32Array(b.buffer.slice(0));
+      for (let i = 0; i < 120; i++) { s[i * 219 + 216] += 5; s[i * 219 + 218] -= 5; }
+      return new Uint8Array(s.buffer);
+    };
+    const frames = 300, req = { features: features(frames), frames, genre: 'all', variant: 'full' as const };
+    const a = await generateClip(store, req);
+    const b = await generateClip(openModels(ort as any, manifest, shifted), req);
+    let err = 0;
+    for (let i = 0; i < a.data.length; i++) {
+      const k = i % 219, off = k === 216 ? 5 : k === 218 ? -5 : 0;
+      err = Math.max(err, Math.abs(b.data[i] - off - a.data[i]));
+    }
+    expect(err).toBeLessThan(2e-3);
+  });
+
+  it('fails clearly: unknown genre, missing or corrupt model, NaN from a model, bad song', async () => {
+    const req = { features: features(200), frames: 200, genre: 'all', variant: 'full' as const };
+    await expect(generateClip(store, { ...req, genre: 'polka-xyz' })).rejects.toThrow(/unknown genre "polka-xyz": choose one of .*all/);
+    const missing = openModels(ort as any, manifest, async (f) => { if (f === manifest.rb) throw new Error('ENOENT'); return fromDisk(f); });
+    await expect(generateClip(missing, req)).rejects.toThrow(`models/${manifest.rb}: cannot be read (ENOENT)`);
+    const corrupt = openModels(ort as any, manifest, async (f) => (f === manifest.predictors.full ? new Uint8Array(5000).fill(7) : fromDisk(f)));
+    await expect(generateClip(corrupt, req)).rejects.toThrow(`models/${manifest.predictors.full}: not a loadable ONNX model`);
+    const wrongGraph = openModels(ort as any, manifest, async (f) => fromDisk(f === manifest.predictors.full ? manifest.rb : f));
+    await expect(generateClip(wrongGraph, req)).rejects.toThrow(/graph inputs \[.*\] -> \[refined\], expected \[motion, music, prior\]/);
+    const huge = openModels(ort as any, manifest, async (f) => {
+      if (f !== manifest.genres.all.bank) return fromDisk(f);
+      return new Uint8Array(new Float32Array(3 * manifest.N * manifest.Z).fill(3e38).buffer);
+    });
+    await expect(generateClip(huge, req)).rejects.toThrow(/gave a non-finite value at the step for frames \[120, 140\)/);
+    const sr = 8000, tone = (s: number, a = 0.5) => Float32Array.from({ length: s * sr }, (_, i) => a * Math.sin(i / 3));
+    expect(() => checkSong(tone(1.5), sr, 'a.wav')).toThrow('a.wav: the song is 1.50 s long; Nonstop needs at least 2 s');
+    expect(() => checkSong(tone(3, 0), sr, 'b.wav')).toThrow(/b.wav: the song is silent/);
+    expect(() => checkSong(new Float32Array(16 * 60 * 100), 100, 'c.wav')).toThrow('c.wav: the song is 16.0 min long; the limit is 15 min');
+    expect(() => checkSong(tone(3), sr, 'ok.wav')).not.toThrow();
+  });
+});

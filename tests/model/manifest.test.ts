@@ -1,0 +1,48 @@
+// models/manifest.json (the shipped one) parses, names files that exist with the right sizes; bad manifests fail clearly.
+import { describe, expect, it } from 'vitest';
+import { existsSync, readFileSync, statSync } from 'node:fs';
+import { join, resolve } from 'node:path';
+import { ManifestError, VARIANTS, filesFor, parseManifest } from '../../src/model/manifest.ts';
+import { readBanks, readSeed } from '../../src/model/seed.ts';
+
+const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
+const raw = () => JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
+
+describe('shipped manifest', () => {
+  it('parses and every file it names is there with the size the contract says', () => {
+    const m = parseManifest(raw());
+    expect([m.dim, m.past, m.music, m.future, m.window, m.featureDim]).toEqual([219, 120, 240, 20, 120, 35]);
+    expect(m.genres.all).toBeDefined();
+    expect(m.freezing.poseThreshold).toBeGreaterThan(0);
+    expect(m.freezing.transThreshold).toBeGreaterThan(0);
+    for (const g of Object.keys(m.genres)) {
+      for (const v of VARIANTS) for (const f of filesFor(m, g, v)) expect(existsSync(join(MODELS, f)), `models/${f}`).toBe(true);
+      const bank = new Uint8Array(readFileSync(join(MODELS, m.genres[g].bank)));
+      const b = readBanks(bank, m, m.genres[g].bank);
+      expect(b.B.length).toBe(m.N * m.Z);
+      const seed = readSeed(new Uint8Array(readFileSync(join(MODELS, m.genres[g].seed))), m, m.genres[g].seed);
+      expect(seed[216]).toBe(0); // trans x, z start at 0
+      expect(seed[218]).toBe(0);
+    }
+    for (const v of VARIANTS) expect(statSync(join(MODELS, m.predictors[v])).size).toBeGreaterThan(1000);
+  });
+});
+
+describe('bad manifests', () => {
+  const bad = (edit: (j: any) => void) => { const j = raw(); edit(j); return () => parseManifest(j, 'x/manifest.json'); };
+  it('names the source and the field', () => {
+    expect(() => parseManifest(null, 'x/manifest.json')).toThrow(/x\/manifest.json: "\(root\)" must be an object/);
+    expect(bad((j) => { j.genres = { waltz: j.genres.waltz ?? Object.values(j.genres)[0] }; })).toThrow(/must include "all"/);
+    expect(bad((j) => { j.features.mean = j.features.mean.slice(1); })).toThrow(/features.mean/);
+    expect(bad((j) => { j.freezing = {}; })).toThrow(/freezing.pose_threshold/);
+    expect(bad((j) => { j.genres.all.bank = '../../etc/passwd'; })).toThrow(/genres.all.bank.*relative file name/);
+    expect(bad((j) => { delete j.variants.full; })).toThrow(/variants.full/);
+    expect(() => parseManifest(raw(), 'x')).not.toThrow(ManifestError);
+  });
+  it('rejects bank and seed files of the wrong size or with NaN', () => {
+    const m = parseManifest(raw());
+    expect(() => readBanks(new Uint8Array(12), m, 'banks/all.bin')).toThrow(/models\/banks\/all.bin: a bank file .* has 12 bytes/);
+    const seed = new Float32Array(m.past * m.dim); seed[5] = NaN;
+    expect(() => readSeed(new Uint8Array(seed.buffer), m, 'seeds/all.bin')).toThrow(/seeds\/all.bin.*non-finite value at index 5/);
+  });
+});
