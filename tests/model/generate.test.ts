@@ -83,6 +83,30 @@ describe('generate (real models)', () => {
     expect(err).toBeLessThan(2e-3);
   });
 
+  it('each step is the spec step: tb -> predictor -> rb on [t-100, t) ++ future, recentred, then undone', async () => {
+    const frames = 160, f = features(frames);
+    const clip = (await generateClip(store, { features: f, frames, genre: 'all', variant: 'full' })).data;
+    const s = (file: string, kind: any) => store.session(file, kind);
+    const [tb, pred, rb] = [await s(manifest.tb, 'tb'), await s(manifest.predictors.full, 'predictorPrior'), await s(manifest.rb, 'rb')];
+    const banks = await store.banks(manifest.genres.all.bank);
+    const T = (d: Float32Array, dims: number[]) => new ort.Tensor('float32', d, dims);
+    const rel = (d: Float32Array, x: number, z: number) => { const o = d.slice(); for (let i = 0; i < o.length; i += 219) { o[i + 216] -= x; o[i + 218] -= z; } return o; };
+    for (const t of [120, 140]) {
+      const ref = clip.subarray((t - 120) * 219, t * 219);
+      const past = rel(ref, ref[216], ref[218]);
+      const music = new Float32Array(240 * 35);
+      for (let i = 0; i < 240; i++) music.set(t - 120 + i < frames ? f.data.subarray((t - 120 + i) * 35, (t - 119 + i) * 35) : manifest.featureMean, i * 35);
+      const prior = (await tb.run({ past: T(past, [1, 120, 219]), keys: T(banks.K, [manifest.N, manifest.Z]), values: T(banks.V, [manifest.N, manifest.Z]) })).prior;
+      const future = (await pred.run({ motion: T(past, [1, 120, 219]), music: T(music, [1, 240, 35]), prior })).future.data as Float32Array;
+      const w0 = new Float32Array(120 * 219); w0.set(past.subarray(20 * 219)); w0.set(future, 100 * 219);
+      const win = rel(w0, w0[216], w0[218]);
+      const refined = (await rb.run({ motion: T(win, [1, 120, 219]), bank: T(banks.B, [manifest.N, manifest.Z]) })).refined.data as Float32Array;
+      for (let k = 0; k < 20; k++) for (const [c, off] of [[216, ref[216] + w0[216]], [217, 0], [218, ref[218] + w0[218]]]) {
+        expect(clip[(t + k) * 219 + c]).toBeCloseTo(refined[(100 + k) * 219 + c] + off, 4);
+      }
+    }
+  });
+
   it('fails clearly: unknown genre, missing or corrupt model, NaN from a model, bad song', async () => {
     const req = { features: features(200), frames: 200, genre: 'all', variant: 'full' as const };
     await expect(generateClip(store, { ...req, genre: 'polka-xyz' })).rejects.toThrow(/unknown genre "polka-xyz": choose one of .*all/);
