@@ -91,9 +91,11 @@ function frameLine(
   return values.join(' ');
 }
 
-// rotation entries at offset -> the nearest rotation (Float64Array view); throws if they are far from one
+// rotation entries at offset -> them, or the nearest rotation when they are not orthonormal to 1e-6; throws if far from one
 function checkedRotation(d: Float32Array, offset: number, f: number, j: number, source: string): Float64Array {
   const r = scratchR;
+  for (let i = 0; i < 9; i++) r[i] = d[offset + i];
+  if (orthonormalityError(r) < 1e-6) return r;
   orthonormalize(d, r, offset, 0);
   let err = 0;
   for (let i = 0; i < 9; i++) err = Math.max(err, Math.abs(r[i] - d[offset + i]));
@@ -101,6 +103,17 @@ function checkedRotation(d: Float32Array, offset: number, f: number, j: number, 
     throw new Error(`${source}: frame ${f}, joint ${JOINT_NAMES[j]}: not a rotation matrix (differs from the nearest rotation by ${err.toPrecision(3)})`);
   }
   return r;
+}
+
+// 3x3 r -> max |R R^T - I| entry, or Infinity when det <= 0
+function orthonormalityError(r: Float64Array): number {
+  let e = 0;
+  for (let i = 0; i < 3; i++) for (let k = i; k < 3; k++) {
+    const dot = r[i * 3] * r[k * 3] + r[i * 3 + 1] * r[k * 3 + 1] + r[i * 3 + 2] * r[k * 3 + 2];
+    e = Math.max(e, Math.abs(dot - (i === k ? 1 : 0)));
+  }
+  const det = r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) + r[2] * (r[3] * r[7] - r[4] * r[6]);
+  return det > 0 ? e : Infinity;
 }
 const scratchR = new Float64Array(9);
 

@@ -9,7 +9,7 @@ export type OutVec = Float32Array | Float64Array | number[];
 const SMALL = 1e-6; // below this angle (radians) the Taylor series are exact to double precision
 
 /** Axis-angle (rotation vector, radians) -> row-major 3x3 (Rodrigues). */
-export function axisAngleToMatrix<T extends OutVec>(aa: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
+export function axisAngleToMatrix<T extends OutVec = Float64Array>(aa: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
   const x = aa[srcOffset], y = aa[srcOffset + 1], z = aa[srcOffset + 2];
   const t2 = x * x + y * y + z * z, t = Math.sqrt(t2);
   const a = t < SMALL ? 1 - t2 / 6 : Math.sin(t) / t; // sin t / t
@@ -23,7 +23,7 @@ export function axisAngleToMatrix<T extends OutVec>(aa: Vec, out: T = new Float6
 }
 
 /** Axis-angle -> unit quaternion (w, x, y, z), w >= 0 for angles <= pi. */
-export function axisAngleToQuat<T extends OutVec>(aa: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
+export function axisAngleToQuat<T extends OutVec = Float64Array>(aa: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
   const x = aa[srcOffset], y = aa[srcOffset + 1], z = aa[srcOffset + 2];
   const t2 = x * x + y * y + z * z, t = Math.sqrt(t2);
   const s = t < SMALL ? 0.5 - t2 / 48 : Math.sin(t / 2) / t; // sin(t/2) / t
@@ -32,7 +32,7 @@ export function axisAngleToQuat<T extends OutVec>(aa: Vec, out: T = new Float64A
 }
 
 /** Quaternion (w, x, y, z), normalised first -> axis-angle with angle in [0, pi]. */
-export function quatToAxisAngle<T extends OutVec>(q: Vec, out: T = new Float64Array(3) as T, srcOffset = 0, outOffset = 0): T {
+export function quatToAxisAngle<T extends OutVec = Float64Array>(q: Vec, out: T = new Float64Array(3) as T, srcOffset = 0, outOffset = 0): T {
   let w = q[srcOffset], x = q[srcOffset + 1], y = q[srcOffset + 2], z = q[srcOffset + 3];
   const n = Math.hypot(w, x, y, z);
   if (!(n > 0) || !Number.isFinite(n)) throw new Error(`rotations: cannot convert quaternion (${w}, ${x}, ${y}, ${z})`);
@@ -46,7 +46,7 @@ export function quatToAxisAngle<T extends OutVec>(q: Vec, out: T = new Float64Ar
 }
 
 /** Quaternion (w, x, y, z), normalised first -> row-major 3x3. */
-export function quatToMatrix<T extends OutVec>(q: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
+export function quatToMatrix<T extends OutVec = Float64Array>(q: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
   let w = q[srcOffset], x = q[srcOffset + 1], y = q[srcOffset + 2], z = q[srcOffset + 3];
   const n = Math.hypot(w, x, y, z);
   if (!(n > 0) || !Number.isFinite(n)) throw new Error(`rotations: cannot convert quaternion (${w}, ${x}, ${y}, ${z})`);
@@ -59,7 +59,7 @@ export function quatToMatrix<T extends OutVec>(q: Vec, out: T = new Float64Array
 }
 
 /** Rotation matrix -> unit quaternion with w >= 0 (Shepperd's method: stable for every angle, pi included). */
-export function matrixToQuat<T extends OutVec>(m: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
+export function matrixToQuat<T extends OutVec = Float64Array>(m: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
   const o = srcOffset;
   const m00 = m[o], m01 = m[o + 1], m02 = m[o + 2], m10 = m[o + 3], m11 = m[o + 4], m12 = m[o + 5];
   const m20 = m[o + 6], m21 = m[o + 7], m22 = m[o + 8];
@@ -85,14 +85,14 @@ export function matrixToQuat<T extends OutVec>(m: Vec, out: T = new Float64Array
 }
 
 /** Rotation matrix -> axis-angle, angle in [0, pi] (via the quaternion, so it is stable near 0 and pi). */
-export function matrixToAxisAngle<T extends OutVec>(m: Vec, out: T = new Float64Array(3) as T, srcOffset = 0, outOffset = 0): T {
+export function matrixToAxisAngle<T extends OutVec = Float64Array>(m: Vec, out: T = new Float64Array(3) as T, srcOffset = 0, outOffset = 0): T {
   const q = matrixToQuat(m, scratchQ, srcOffset, 0);
   return quatToAxisAngle(q, out, 0, outOffset);
 }
 const scratchQ = new Float64Array(4);
 
 /** Matrix -> 6D: the first two columns [R00,R10,R20, R01,R11,R21]. */
-export function matrixToSixD<T extends OutVec>(m: Vec, out: T = new Float64Array(6) as T, srcOffset = 0, outOffset = 0): T {
+export function matrixToSixD<T extends OutVec = Float64Array>(m: Vec, out: T = new Float64Array(6) as T, srcOffset = 0, outOffset = 0): T {
   const o = srcOffset;
   out[outOffset] = m[o]; out[outOffset + 1] = m[o + 3]; out[outOffset + 2] = m[o + 6];
   out[outOffset + 3] = m[o + 1]; out[outOffset + 4] = m[o + 4]; out[outOffset + 5] = m[o + 7];
@@ -100,7 +100,7 @@ export function matrixToSixD<T extends OutVec>(m: Vec, out: T = new Float64Array
 }
 
 /** 6D -> matrix by Gram-Schmidt: c0 = a/|a|, c1 = normalise(b - (c0.b) c0), c2 = c0 x c1. Throws on degenerate input. */
-export function sixDToMatrix<T extends OutVec>(d: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
+export function sixDToMatrix<T extends OutVec = Float64Array>(d: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
   const i = srcOffset;
   let ax = d[i], ay = d[i + 1], az = d[i + 2];
   let bx = d[i + 3], by = d[i + 4], bz = d[i + 5];
@@ -123,18 +123,20 @@ export function sixDToMatrix<T extends OutVec>(d: Vec, out: T = new Float64Array
 /** Geodesic angle (radians, [0, pi]) between rotations A and B: the angle of A^T B, via atan2 (accurate near 0 and pi). */
 export function geodesicAngle(a: Vec, b: Vec, aOffset = 0, bOffset = 0): number {
   const p = aOffset, q = bOffset;
-  // M = A^T B; M_ij = sum_k A_ki B_kj
-  let tr = 0;
-  for (let k = 0; k < 9; k++) tr += a[p + k] * b[q + k];
-  const mij = (r: number, c: number) => a[p + r] * b[q + c] + a[p + 3 + r] * b[q + 3 + c] + a[p + 6 + r] * b[q + 6 + c];
-  const sx = mij(2, 1) - mij(1, 2), sy = mij(0, 2) - mij(2, 0), sz = mij(1, 0) - mij(0, 1);
-  return Math.atan2(0.5 * Math.hypot(sx, sy, sz), 0.5 * (tr - 1));
+  const a0 = a[p], a1 = a[p + 1], a2 = a[p + 2], a3 = a[p + 3], a4 = a[p + 4], a5 = a[p + 5], a6 = a[p + 6], a7 = a[p + 7], a8 = a[p + 8];
+  const b0 = b[q], b1 = b[q + 1], b2 = b[q + 2], b3 = b[q + 3], b4 = b[q + 4], b5 = b[q + 5], b6 = b[q + 6], b7 = b[q + 7], b8 = b[q + 8];
+  // M = A^T B, M_rc = A_0r B_0c + A_1r B_1c + A_2r B_2c; trace(M) = sum A_ij B_ij
+  const tr = a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5 + a6 * b6 + a7 * b7 + a8 * b8;
+  const sx = (a2 * b1 + a5 * b4 + a8 * b7) - (a1 * b2 + a4 * b5 + a7 * b8); // M21 - M12
+  const sy = (a0 * b2 + a3 * b5 + a6 * b8) - (a2 * b0 + a5 * b3 + a8 * b6); // M02 - M20
+  const sz = (a1 * b0 + a4 * b3 + a7 * b6) - (a0 * b1 + a3 * b4 + a6 * b7); // M10 - M01
+  return Math.atan2(0.5 * Math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (tr - 1));
 }
 
 /** Nearest rotation (Frobenius norm, det +1) to a 3x3 matrix: Higham's scaled Newton polar iteration,
  * and, when det <= 0 (the polar factor would be a reflection) or the matrix is near singular, an SVD from a
  * Jacobi eigen-solve. Throws on non-finite input. */
-export function orthonormalize<T extends OutVec>(m: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
+export function orthonormalize<T extends OutVec = Float64Array>(m: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
   const a = polarA;
   for (let i = 0; i < 9; i++) {
     a[i] = m[srcOffset + i];
@@ -246,7 +248,7 @@ function normalize(a: number[]): number {
   if (n > 0) { a[0] /= n; a[1] /= n; a[2] /= n; }
   return n;
 }
-function writeIdentity<T extends OutVec>(out: T, o: number): T {
+function writeIdentity<T extends OutVec = Float64Array>(out: T, o: number): T {
   for (let i = 0; i < 9; i++) out[o + i] = i % 4 === 0 ? 1 : 0;
   return out;
 }
