@@ -189,16 +189,16 @@ def pool_latents(lat, n):
 
 
 def soft_project(z, bank):
-    """z (B,n,Z), bank (N,Z) -> (z' = B softmax(B^T z), weights (B,n,N))."""
-    w = torch.softmax(z @ bank.t(), dim=-1)
+    """z (B,n,Z), bank (N,Z) or one per sample (B,N,Z) -> (z' = B softmax(B^T z), weights (B,n,N))."""
+    w = torch.softmax(z @ bank.transpose(-1, -2), dim=-1)
     return w @ bank, w
 
 
 def nearest_project(z, bank):
-    """z (B,n,Z), bank (N,Z) -> (nearest code (B,n,Z), index (B,n))."""
-    d = (z.pow(2).sum(-1, keepdim=True) - 2 * z @ bank.t() + bank.pow(2).sum(-1))
+    """z (B,n,Z), bank (B,N,Z) one per sample -> (nearest code (B,n,Z), index (B,n))."""
+    d = z.pow(2).sum(-1, keepdim=True) - 2 * z @ bank.transpose(-1, -2) + bank.pow(2).sum(-1)[:, None, :]
     idx = d.argmin(-1)
-    return bank[idx], idx
+    return torch.gather(bank, 1, idx[..., None].expand(-1, -1, bank.shape[-1])), idx
 
 
 class RefineBank(nn.Module):
@@ -239,8 +239,9 @@ class TransitBank(nn.Module):
         return self.E(recentre(half, half[:, :1])).mean(dim=1)
 
     def forward(self, past, keys, values):
-        w = torch.softmax(self.query(past) @ keys.t(), dim=-1)
-        r = w @ values
+        # keys/values (N,Z), or one pair per sample (B,N,Z) in training
+        w = torch.softmax(self.query(past)[:, None, :] @ keys.transpose(-1, -2), dim=-1)
+        r = (w @ values)[:, 0]
         return self.read(r).reshape(past.shape[0], self.c.prior, self.c.d)
 
 

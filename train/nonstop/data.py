@@ -1,0 +1,281 @@
+"""Training windows from the canonical motion files + the feature cache, with augmentations.
+
+Model-space motion (spec/README.md): (T,219) = 216 rotation-matrix entries + 3 translation; in every window the
+translation x,z is relative to the window's first frame. Motion frame i <-> feature frame round(audio_offset*60) + i.
+"""
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .model import DIM, FEAT, PAST, MUSIC, K
+
+FPS = 60
+SKELETON = Path(__file__).resolve().parents[2] / "spec" / "skeleton.json"
+ONE_HOT = (33, 34)  # onset_peak, beat (spec/features.json)
+
+
+@dataclass
+class Seq:
+    name: str
+    genre: str
+    split: str
+    source: str
+    motion: np.ndarray            # (T,219) float32, world translation
+    feat: np.ndarray | None       # (Tf,35) float32 song features, or None (motion only)
+    offset: int                   # feature frame of motion frame 0
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# loading
+
+def load_motion(path):
+    """canonical .npz -> (T,219) float32 model-space (world translation) and its metadata; clear errors."""
+    try:
+        z = np.load(path, allow_pickle=False)
+        rot, trans = z["rotmat"], z["trans"]
+        meta = {k: z[k].item() if z[k].shape == () else z[k] for k in ("genre", "split", "source", "audio", "audio_offset")
+                if k in z.files}
+    except Exception as e:
+        raise ValueError(f"{path}: cannot read canonical motion ({e})") from e
+    if rot.ndim != 4 or rot.shape[1:] != (24, 3, 3) or trans.shape != (len(rot), 3):
+        raise ValueError(f"{path}: expected rotmat (T,24,3,3) and trans (T,3), got {rot.shape} and {trans.shape}")
+    m = np.concatenate([rot.reshape(len(rot), 216), trans], 1).astype(np.float32)
+    if not np.isfinite(m).all():
+        raise ValueError(f"{path}: motion has NaN or Inf")
+    return m, meta
+
+
+def load_feature_file(path):
+    """data/features/<stem>.npy -> (T,35) float32; uses nonstop.features.load_features when it exists."""
+    try:
+        from .features import load_features  # owned by the audio engineer
+        f = np.asarray(load_features(path), dtype=np.float32)
+    except ImportError:
+        f = np.load(path).astype(np.float32)
+    if f.ndim != 2 or f.shape[1] != FEAT:
+        raise ValueError(f"{path}: expected features (T,{FEAT}), got {f.shape}")
+    if not np.isfinite(f).all():
+        raise ValueError(f"{path}: features have NaN or Inf")
+    return f
+
+
+def load_dataset(data_dir, min_frames=PAST + K):
+    """data dir with motion/index.json (+ features/) -> list of Seq; stops at once on an empty list or bad file."""
+    data_dir = Path(data_dir)
+    index = data_dir / "motion" / "index.json"
+    if not index.exists():
+        raise FileNotFoundError(f"{index}: no motion index (run python -m nonstop.build_data)")
+    entries = json.loads(index.read_text())
+    if not entries:
+        raise ValueError(f"{index}: the motion list is empty")
+    seqs = []
+    for e in entries:
+        path = data_dir / "motion" / f"{e['name']}.npz"
+        if int(e.get("frames", min_frames)) < min_frames:
+            continue
+        motion, _ = load_motion(path)
+        if len(motion) < min_frames:
+            continue
+        feat, offset = None, 0
+        if e.get("audio"):
+            fpath = data_dir / "features" / f"{Path(e['audio']).stem}.npy"
+            if fpath.exists():
+                feat = load_feature_file(fpath)
+                offset = int(round(float(e.get("audio_offset", 0.0)) * FPS))
+        seqs.append(Seq(e["name"], e.get("genre", "unknown"), e.get("split", "train"), e.get("source", ""),
+                        motion, feat, offset))
+    if not seqs:
+        raise ValueError(f"{index}: no motion of at least {min_frames} frames")
+    return seqs
+
+
+def data_hash(data_dir):
+    """sha256 of the sorted training data list (name, frames, split) in index.json."""
+    import hashlib
+    entries = json.loads((Path(data_dir) / "motion" / "index.json").read_text())
+    rows = sorted(f"{e['name']}|{e.get('frames')}|{e.get('split')}" for e in entries)
+    return hashlib.sha256("\n".join(rows).encode()).hexdigest()
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# windows and augmentation
+
+def recentre(x):
+    """(T,219) window -> same with trans x,z relative to frame 0."""
+    x = x.copy()
+    x[:, 216] -= x[0, 216]
+    x[:, 218] -= x[0, 218]
+    return x
+
+
+def mirror_tables():
+    """-> (joint permutation (24,), sign per rotation entry (216,)) for left-right mirroring across x=0."""
+    names = json.loads(SKELETON.read_text())["joint_names"]
+    swap = {n: n.replace("left_", "right_") if n.startswith("left_") else n.replace("right_", "left_") for n in names}
+    perm = np.array([names.index(swap[n]) for n in names])
+    m = np.array([-1.0, 1.0, 1.0])
+    sign = np.tile(np.outer(m, m).reshape(9), 24).astype(np.float32)  # R' = M R M
+    return perm, sign
+
+
+_PERM, _SIGN = mirror_tables()
+
+
+def mirror(x):
+    """model-space motion (T,219) -> its left-right mirror image (swap joints, reflect rotations and trans x)."""
+    rot = (x[:, :216] * _SIGN).reshape(len(x), 24, 9)[:, _PERM].reshape(len(x), 216)
+    trans = x[:, 216:] * np.array([-1.0, 1.0, 1.0], np.float32)
+    return np.concatenate([rot, trans], 1)
+
+
+def resample(x, start, step, n):
+    """(T,D) -> (n,D) linearly interpolated at start + step*i (clamped to the ends)."""
+    pos = np.clip(start + step * np.arange(n), 0, len(x) - 1)
+    i0 = np.floor(pos).astype(int)
+    i1 = np.minimum(i0 + 1, len(x) - 1)
+    a = (pos - i0)[:, None].astype(np.float32)
+    return x[i0] * (1 - a) + x[i1] * a
+
+
+def music_window(feat, start, step, n, pad):
+    """song features (Tf,35), first feature frame, time step -> (n,35), padded with pad outside the song, one-hots kept."""
+    pos = start + step * np.arange(n)
+    out = np.tile(pad, (n, 1)).astype(np.float32)
+    inside = (pos >= 0) & (pos <= len(feat) - 1)
+    if inside.any():
+        out[inside] = resample(feat, pos[inside][0], step, int(inside.sum()))
+        for d in ONE_HOT:  # one-hot dims: a source 1 lands on the nearest output frame
+            out[inside, d] = 0.0
+            src = np.nonzero(feat[:, d] > 0.5)[0]
+            j = np.round((src - start) / step).astype(int)
+            j = j[(j >= 0) & (j < n)]
+            out[j[inside[j]], d] = 1.0
+    return out
+
+
+class Windows:
+    """Random training windows: rb_batch for the banks, pred_batch for the predictor."""
+
+    def __init__(self, seqs, genres, feat_mean, mirror_aug=True, tempo=0.1):
+        self.seqs, self.genres, self.feat_mean = seqs, list(genres), feat_mean
+        self.mirror_aug, self.tempo = mirror_aug, tempo
+        self.paired = [s for s in seqs if s.feat is not None and s.split == "train"]
+        self.motion = [s for s in seqs if s.split in ("train", "motion_only")]
+        self.held_out = [s for s in seqs if s.split == "test"]
+
+    def genre_id(self, s, rng, p_all):
+        # sequence -> bank index: its genre, or 'all' (index len(genres)) with probability p_all or when unknown
+        if s.genre in self.genres and rng.random() >= p_all:
+            return self.genres.index(s.genre)
+        return len(self.genres)
+
+    def stretch(self, rng, aug):
+        return float(rng.uniform(1 - self.tempo, 1 + self.tempo)) if aug and self.tempo > 0 else 1.0
+
+    def rb_window(self, s, rng, aug, n=PAST):
+        # sequence -> (n,219) recentred window at a random start
+        step = self.stretch(rng, aug)
+        span = step * (n - 1)
+        t0 = rng.uniform(0, len(s.motion) - 1 - span)
+        x = resample(s.motion, t0, step, n)
+        if aug and self.mirror_aug and rng.random() < 0.5:
+            x = mirror(x)
+        return recentre(x)
+
+    def rb_batch(self, rng, B, pool=None, aug=True, p_all=0.5):
+        """-> motion (B,120,219), bank index (B,)"""
+        pool = pool if pool is not None else self.motion
+        ss = [pool[i] for i in rng.integers(0, len(pool), B)]
+        return (np.stack([self.rb_window(s, rng, aug) for s in ss]),
+                np.array([self.genre_id(s, rng, p_all) for s in ss]))
+
+    def pred_sample(self, s, rng, aug):
+        # paired sequence -> past (120,219), music (240,35), future (20,219), all relative to past frame 0
+        step = self.stretch(rng, aug)
+        n = PAST + K
+        t0 = rng.uniform(0, len(s.motion) - 1 - step * (n - 1))
+        x = resample(s.motion, t0, step, n)
+        music = music_window(s.feat, s.offset + t0, step, MUSIC, self.feat_mean)
+        if aug and self.mirror_aug and rng.random() < 0.5:
+            x = mirror(x)
+        x = recentre(x)
+        return x[:PAST], music, x[PAST:]
+
+    def pred_batch(self, rng, B, pool=None, aug=True, p_all=0.3):
+        """-> past (B,120,219), music (B,240,35), future (B,20,219), bank index (B,)"""
+        pool = pool if pool is not None else self.paired
+        if not pool:
+            raise ValueError("no paired training sequence (motion with features) for the predictor")
+        ss = [pool[i] for i in rng.integers(0, len(pool), B)]
+        past, music, fut = zip(*[self.pred_sample(s, rng, aug) for s in ss])
+        return np.stack(past), np.stack(music), np.stack(fut), np.array([self.genre_id(s, rng, p_all) for s in ss])
+
+
+def motion_stats(win, rng, n=512):
+    """-> (mean, std) (219,) over random recentred windows (std floored at 0.02)."""
+    x = np.concatenate([win.rb_window(win.motion[i], rng, False) for i in rng.integers(0, len(win.motion), n)])
+    return x.mean(0), np.maximum(x.std(0), 0.02)
+
+
+def feature_stats(seqs):
+    """-> (mean, std) (35,) over every training song frame (std floored at 1e-3)."""
+    f = np.concatenate([s.feat for s in seqs if s.feat is not None and s.split == "train"])
+    return f.mean(0), np.maximum(f.std(0), 1e-3)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# fixtures (synthetic data in the canonical layout, for tests and the tiny config)
+
+def _axis_angle_to_matrix(v):
+    """(...,3) rotation vectors -> (...,3,3) matrices (Rodrigues)."""
+    a = np.linalg.norm(v, axis=-1, keepdims=True)
+    k = v / np.maximum(a, 1e-9)
+    Kx = np.zeros(v.shape[:-1] + (3, 3))
+    Kx[..., 0, 1], Kx[..., 0, 2], Kx[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+    Kx = Kx - np.swapaxes(Kx, -1, -2)
+    a = a[..., None]
+    return np.eye(3) + np.sin(a) * Kx + (1 - np.cos(a)) * Kx @ Kx
+
+
+def make_fixture(out_dir, genres=("waltz", "tango"), per_genre=3, frames=900, seed=0):
+    """writes <out_dir>/motion/*.npz + index.json and <out_dir>/features/*.npy: smooth random dances to synthetic
+    songs with a beat, where the motion's speed follows the music's onset envelope."""
+    rng = np.random.default_rng(seed)
+    out = Path(out_dir)
+    (out / "motion").mkdir(parents=True, exist_ok=True)
+    (out / "features").mkdir(parents=True, exist_ok=True)
+    index = []
+    for g, genre in enumerate(genres):
+        for i in range(per_genre):
+            name = f"fixture_{genre}_{i}"
+            split = "test" if i == per_genre - 1 else "train"
+            T, Tf = frames, frames + 240
+            bpm = 90 + 30 * g + 5 * i
+            t = np.arange(Tf) / FPS
+            phase = 2 * np.pi * t * bpm / 60
+            feat = rng.normal(0, 0.3, (Tf, FEAT)).astype(np.float32)
+            feat[:, 0] = np.maximum(np.cos(phase), 0) ** 4
+            feat[:, 1:21] += np.sin(phase[:, None] * (1 + np.arange(20)) / 7)
+            feat[:, 33] = 0
+            feat[:, 34] = 0
+            beats = np.nonzero(np.diff(np.floor(phase / (2 * np.pi))) > 0)[0] + 1
+            feat[beats, 34] = 1
+            feat[beats[::2], 33] = 1
+            np.save(out / "features" / f"{name}.npy", feat)
+            offset = 2.0
+            o = int(offset * FPS)
+            amp = rng.uniform(0.1, 0.5, (24, 3))
+            ph = rng.uniform(0, 2 * np.pi, (24, 3))
+            tm = t[o:o + T]
+            aa = amp * np.sin(2 * np.pi * (bpm / 60 / (1 + (np.arange(24) % 3)))[None, :, None] * tm[:, None, None] + ph)
+            rot = _axis_angle_to_matrix(aa).astype(np.float32)
+            trans = np.stack([0.3 * np.sin(0.2 * tm + g), 0.9 + 0.02 * np.sin(phase[o:o + T]), 0.3 * np.cos(0.2 * tm)], -1)
+            np.savez(out / "motion" / f"{name}.npz", rotmat=rot, trans=trans.astype(np.float32), fps=FPS, name=name,
+                     genre=genre, source="fixture", split=split, audio=f"/fixture/{name}.wav", audio_offset=offset)
+            index.append({"name": name, "genre": genre, "source": "fixture", "split": split, "frames": T,
+                          "audio": f"/fixture/{name}.wav", "audio_offset": offset})
+    (out / "motion" / "index.json").write_text(json.dumps(index, indent=1))
+    return out

@@ -1,0 +1,207 @@
+"""Export a run: ONNX graphs + banks + seeds + manifest.  python -m nonstop.export --run runs/X --out ../models
+
+Graphs, banks and seeds follow spec/README.md "ONNX graphs". Dynamo exporter, opset 18, dynamic batch (example B=2).
+"""
+import argparse
+import json
+import logging
+import warnings
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.export import Dim
+
+from . import data as D
+from . import metrics
+from .model import Config, Predictor, RefineBank, TransitBank, PAST, MUSIC, DIM, FEAT
+from .train import VARIANTS, load_checkpoint
+
+OPSET = 18
+VERSION = "0.2.0"
+
+
+def load_run(run_dir, device="cpu"):
+    """run dir -> (checkpoint dict, Config, rb, tb, {variant: predictor}) in eval mode."""
+    ck = load_checkpoint(Path(run_dir) / "ckpt.pt", device)
+    c = Config.from_dict(ck["cfg"].get("model", {}))
+    rb, tb = RefineBank(c), TransitBank(c)
+    rb.load_state_dict(ck["rb"])
+    tb.load_state_dict(ck["tb"])
+    preds = {}
+    for v in VARIANTS:
+        preds[v] = Predictor(c, v in ("tb", "full"))
+        preds[v].load_state_dict(ck["preds"][v])
+    for m in [rb, tb, *preds.values()]:
+        m.eval()
+    return ck, c, rb, tb, preds
+
+
+def example_inputs(c, seed=0):
+    """fixed example inputs (batch 2) for every graph input name -> tensor."""
+    g = torch.Generator().manual_seed(seed)
+    motion = torch.randn(2, PAST, DIM, generator=g) * 0.3
+    return {"motion": motion, "past": motion.clone(), "music": torch.randn(2, MUSIC, FEAT, generator=g),
+            "prior": torch.randn(2, c.prior, c.d, generator=g), "bank": torch.randn(c.bank, c.z, generator=g),
+            "keys": torch.randn(c.bank, c.z, generator=g), "values": torch.randn(c.bank, c.z, generator=g)}
+
+
+GRAPHS = {  # file -> (inputs, output)
+    "rb.onnx": (["motion", "bank"], "refined"),
+    "tb.onnx": (["past", "keys", "values"], "prior"),
+    **{f"predictor_{v}.onnx": (["motion", "music"] + (["prior"] if v in ("tb", "full") else []), "future")
+       for v in VARIANTS},
+}
+
+
+def graph_module(name, rb, tb, preds):
+    return rb if name == "rb.onnx" else tb if name == "tb.onnx" else preds[name[len("predictor_"):-len(".onnx")]]
+
+
+def export_graph(module, inputs, output, ex, path):
+    """module + input names -> ONNX file at path (dynamic batch on the batched inputs)."""
+    logging.getLogger("torch.onnx").setLevel(logging.ERROR)
+    warnings.filterwarnings("ignore", module="torch.onnx")
+    B = Dim("B", min=1, max=1024)
+    dyn = {k: ({0: B} if k in ("motion", "past", "music", "prior") else None) for k in inputs}
+    onnx_prog = torch.onnx.export(module, tuple(ex[k] for k in inputs), input_names=inputs, output_names=[output],
+                                  dynamic_shapes=dyn, dynamo=True, opset_version=OPSET, verbose=False)
+    onnx_prog.save(str(path))
+
+
+def orthonormalise(rot):
+    """(...,3,3) -> nearest rotations (SVD, det +1)."""
+    u, _, vt = np.linalg.svd(rot)
+    d = np.sign(np.linalg.det(u @ vt))
+    u[..., :, -1] *= d[..., None]
+    return u @ vt
+
+
+def make_seed(rb, bank):
+    """bank (N,Z) -> world-space seed (120,219) float32: the decoded code at the 90th percentile of motion energy."""
+    with torch.no_grad():
+        motion = rb.D(bank[:, None, :].expand(-1, rb.c.n, -1)).numpy()
+    energy = np.abs(np.diff(motion, axis=1) / rb.D.stats.std.numpy()).mean(axis=(1, 2))
+    pick = np.argsort(energy)[int(0.9 * (len(energy) - 1))]
+    m = motion[pick].copy()
+    m[:, :216] = orthonormalise(m[:, :216].reshape(PAST, 24, 3, 3)).reshape(PAST, 216)
+    m[:, 216] -= m[0, 216]
+    m[:, 218] -= m[0, 218]
+    return m.astype(np.float32), float(energy[pick])
+
+
+def freezing_stats(data_dir):
+    """data dir -> {pose_threshold, trans_threshold, ground_truth_rate (train), test_rate} per spec."""
+    seqs = D.load_dataset(data_dir, min_frames=60)
+    as_rt = lambda ss: [(s.motion[:, :216].reshape(-1, 24, 3, 3), s.motion[:, 216:]) for s in ss]
+    train, test = as_rt([s for s in seqs if s.split == "train"]), as_rt([s for s in seqs if s.split == "test"])
+    th = metrics.thresholds(train)
+    return {**th, "window": metrics.WINDOW,
+            "ground_truth_rate": metrics.freezing_rate(train, th["pose_threshold"], th["trans_threshold"]),
+            "ground_truth_test_rate": metrics.freezing_rate(test, th["pose_threshold"], th["trans_threshold"]) if test else None}
+
+
+def write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, st):
+    """out_dir/parity/: fixed inputs (the 'all' seed, synthetic music) and PyTorch's outputs of every graph, float32 .bin
+    + index.json {name: {file, shape}}; the TS parity test runs onnxruntime-web on the shipped graphs against them."""
+    pdir = out_dir / "parity"
+    pdir.mkdir(exist_ok=True)
+    g = np.random.default_rng(1)
+    motion = torch.as_tensor(seed[None])
+    music = torch.as_tensor((st["feat_mean"] + g.normal(0, 1, (1, MUSIC, FEAT)) * st["feat_std"]).astype(np.float32))
+    with torch.no_grad():
+        arrays = {"motion": motion, "music": music, "prior": tb(motion, keys, values),
+                  "refined": rb(motion, bank)}
+        for v, p in preds.items():
+            arrays[f"future_{v}"] = p(motion, music, arrays["prior"] if p.use_prior else None)
+    index = {}
+    for k, t in arrays.items():
+        a = t.numpy().astype("<f4")
+        check_finite(f"parity/{k}.bin", a)
+        a.tofile(pdir / f"{k}.bin")
+        index[k] = {"file": f"{k}.bin", "shape": list(a.shape)}
+    (pdir / "index.json").write_text(json.dumps({"bank": "banks/all.bin", "arrays": index}, indent=1))
+
+
+def check_finite(name, arr):
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name}: NaN or Inf in the exported values")
+
+
+def export(run_dir, out_dir, log=print):
+    """run dir -> out_dir/{*.onnx, banks/, seeds/, manifest.json}."""
+    t0 = time.time()
+    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    ck, c, rb, tb, preds = load_run(run_dir)
+    (out_dir / "banks").mkdir(parents=True, exist_ok=True)
+    (out_dir / "seeds").mkdir(parents=True, exist_ok=True)
+    ex = example_inputs(c)
+    for name, (inputs, output) in GRAPHS.items():
+        export_graph(graph_module(name, rb, tb, preds), inputs, output, ex, out_dir / name)
+    names = list(ck["genres"]) + ["all"]
+    genres = {}
+    for g, name in enumerate(names):
+        bank, keys, values = (ck[k][g].detach().cpu().float() for k in ("banks", "keys", "values"))
+        blob = np.concatenate([bank.numpy(), keys.numpy(), values.numpy()]).astype("<f4")
+        check_finite(f"banks/{name}.bin", blob)
+        blob.tofile(out_dir / "banks" / f"{name}.bin")
+        seed, energy = make_seed(rb, bank)
+        check_finite(f"seeds/{name}.bin", seed)
+        seed.astype("<f4").tofile(out_dir / "seeds" / f"{name}.bin")
+        genres[name] = {"banks": f"banks/{name}.bin", "seed": f"seeds/{name}.bin", "seed_energy": energy}
+        if name == "all":
+            write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, {k: np.asarray(v) for k, v in ck["stats"].items()})
+    data_dir = Path(ck["data_dir"])
+    fixture = ck["cfg"]["data"] == "fixture"
+    st = {k: np.asarray(v, dtype=np.float64) for k, v in ck["stats"].items()}
+    manifest = {
+        "version": VERSION + ("-fixture-placeholder" if fixture else "") + (
+            "" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "dims": {"motion": DIM, "music": FEAT, "past": PAST, "music_frames": MUSIC, "future": 20, "prior_d": c.d},
+        "fps": 60, "K": 20, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
+        "opset": OPSET,
+        "rb": "rb.onnx", "tb": "tb.onnx",
+        "genres": genres,
+        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": v in ("rb", "full"), "tb": v in ("tb", "full")}
+                     for v in VARIANTS},
+        "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
+        "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
+        "freezing": freezing_stats(data_dir),
+        "data_hash": D.data_hash(data_dir),
+        "training": {"done": ck["done"], "in_progress": ck["cur"] and {k: ck["cur"][k] for k in ("stage", "step")}},
+        "config": ck["cfg"],
+    }
+    for k in ("feature_norm", "motion_norm"):
+        check_finite(f"manifest {k}", np.array(manifest[k]["mean"] + manifest[k]["std"]))
+    (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    total = sum(p.stat().st_size for p in out_dir.rglob("*") if p.is_file())
+    log(f"export {run_dir} -> {out_dir}: {len(GRAPHS)} graphs, {len(names)} banks/seeds, {total / 1e6:.2f} MB, "
+        f"{time.time() - t0:.0f} s")
+    return manifest
+
+
+def load_manifest(path):
+    """manifest.json -> dict; a clear error when missing, corrupt or incomplete."""
+    try:
+        m = json.loads(Path(path).read_text())
+    except Exception as e:
+        raise ValueError(f"{path}: corrupt or unreadable manifest ({e})") from e
+    need = {"version", "dims", "genres", "variants", "feature_norm", "motion_norm", "freezing", "N", "Z", "P", "D"}
+    if not isinstance(m, dict) or not need <= set(m):
+        raise ValueError(f"{path}: manifest lacks {sorted(need - set(m) if isinstance(m, dict) else need)}")
+    return m
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--run", required=True)
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    export(a.run, a.out)
+
+
+if __name__ == "__main__":
+    main()

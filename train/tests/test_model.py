@@ -1,0 +1,109 @@
+"""Model and data pieces: shapes, projections, residual head, augmentations, bad-input errors."""
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from nonstop import data as D
+from nonstop.model import (Config, Predictor, RefineBank, TransitBank, code_halves, nearest_project, soft_project,
+                           recentre)
+
+C = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2)
+
+
+def rand_motion(B=3, T=120):
+    rot = D._axis_angle_to_matrix(np.random.default_rng(0).normal(0, 0.4, (B, T, 24, 3)))
+    trans = np.random.default_rng(1).normal(0, 0.3, (B, T, 3))
+    return np.concatenate([rot.reshape(B, T, 216), trans], -1).astype(np.float32)
+
+
+def test_graph_shapes_and_batch_independence():
+    torch.manual_seed(0)
+    x = torch.as_tensor(rand_motion())
+    music = torch.randn(3, 240, 35)
+    bank, keys, values = torch.randn(16, 16), torch.randn(16, 16), torch.randn(16, 16)
+    rb, tb = RefineBank(C).eval(), TransitBank(C).eval()
+    full = Predictor(C, True).eval()
+    torch.nn.init.normal_(full.head.weight, 0, 0.02)
+    prior = tb(x, keys, values)
+    assert prior.shape == (3, 2, 32)
+    assert rb(x, bank).shape == (3, 120, 219)
+    out = full(x, music, prior)
+    assert out.shape == (3, 20, 219)
+    # each batch row depends only on its own inputs
+    one = full(x[1:2], music[1:2], prior[1:2])
+    assert torch.allclose(out[1:2], one, atol=1e-5)
+    # per-sample keys/values (training) equal shared ones (export)
+    assert torch.allclose(tb(x, keys.expand(3, -1, -1), values.expand(3, -1, -1)), prior, atol=1e-6)
+
+
+def test_fresh_predictor_repeats_the_last_frame():
+    # the head starts at zero: the residual design predicts "hold the last pose" before training
+    p = Predictor(C, False).eval()
+    x = torch.as_tensor(rand_motion(2))
+    out = p(x, torch.randn(2, 240, 35))
+    assert torch.allclose(out, x[:, -1:].expand(-1, 20, -1), atol=1e-5)
+
+
+def test_soft_projection_is_a_convex_mix_and_nearest_finds_the_code():
+    bank = torch.randn(16, 16) * 3
+    z = bank[[3, 7]][None]  # (1,2,Z): exactly two codes
+    zq, idx = nearest_project(z, bank[None])
+    assert idx.tolist() == [[3, 7]] and torch.equal(zq, z)
+    zp, w = soft_project(torch.randn(4, 4, 16), bank)
+    assert torch.allclose(w.sum(-1), torch.ones(4, 4), atol=1e-6) and (w >= 0).all()
+    assert (zp.max(1).values <= bank.max(0).values + 1e-5).all()
+
+
+def test_code_halves_shapes_and_recentre():
+    rb = RefineBank(C).eval()
+    with torch.no_grad():
+        k, v = code_halves(rb, rb.E, torch.randn(16, 16))
+    assert k.shape == v.shape == (16, 16) and not torch.allclose(k, v)
+    x = torch.as_tensor(rand_motion(2))
+    r = recentre(x, x[:, :1])
+    assert torch.allclose(r[:, 0, [216, 218]], torch.zeros(2, 2)) and torch.equal(r[..., 217], x[..., 217])
+
+
+def test_mirror_is_an_involution_and_keeps_rotations():
+    x = rand_motion(1, 10)[0]
+    m = D.mirror(x)
+    assert np.allclose(D.mirror(m), x, atol=1e-6)
+    R = m[:, :216].reshape(10, 24, 3, 3)
+    assert np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-5)
+    assert np.allclose(np.linalg.det(R), 1, atol=1e-5)
+    names = json.loads(D.SKELETON.read_text())["joint_names"]
+    l, r = names.index("left_wrist"), names.index("right_wrist")
+    Rl = x[:, :216].reshape(10, 24, 3, 3)[:, l]
+    M = np.diag([-1.0, 1, 1])
+    assert np.allclose(R[:, r], M @ Rl @ M, atol=1e-6)
+    assert np.allclose(m[:, 216], -x[:, 216])
+
+
+def test_tempo_stretch_keeps_one_hots_one_hot():
+    feat = np.zeros((300, 35), np.float32)
+    feat[::25, 34] = 1
+    feat[:, 0] = np.arange(300)
+    pad = np.full(35, -1, np.float32)
+    out = D.music_window(feat, 10, 1.1, 240, pad)
+    assert set(np.unique(out[:, 34])) <= {0.0, 1.0}
+    assert out[:, 34].sum() == ((np.arange(0, 300, 25) >= 10) & (np.arange(0, 300, 25) <= 10 + 1.1 * 239 + 0.55)).sum()
+    assert np.allclose(out[:5, 0], 10 + 1.1 * np.arange(5), atol=1e-4)
+    tail = D.music_window(feat, 200, 1.0, 240, pad)  # past the song's end: padded
+    assert (tail[100:, 0] == -1).all() and tail[99, 0] == 299
+
+
+def test_bad_data_gets_a_clear_error(tmp_path):
+    d = D.make_fixture(tmp_path / "d", genres=("waltz",), per_genre=2, frames=200)
+    z = dict(np.load(d / "motion" / "fixture_waltz_0.npz"))
+    z["trans"][5, 1] = np.nan
+    np.savez(d / "motion" / "fixture_waltz_0.npz", **z)
+    with pytest.raises(ValueError, match="fixture_waltz_0.npz: motion has NaN"):
+        D.load_dataset(d)
+    (d / "motion" / "index.json").write_text("[]")
+    with pytest.raises(ValueError, match="index.json: the motion list is empty"):
+        D.load_dataset(d)
+    np.save(d / "features" / "bad.npy", np.zeros((10, 7), np.float32))
+    with pytest.raises(ValueError, match="bad.npy: expected features"):
+        D.load_feature_file(d / "features" / "bad.npy")
