@@ -1,6 +1,6 @@
 // The three.js stage: floor, lights, soft shadow and an orbit camera that follows the dancer.
 import {
-  Color, DirectionalLight, Fog, GridHelper, HemisphereLight, Mesh, MeshStandardMaterial, PCFSoftShadowMap,
+  Color, DirectionalLight, Fog, GridHelper, HemisphereLight, Mesh, MeshStandardMaterial, PCFShadowMap,
   PerspectiveCamera, PlaneGeometry, Scene, SRGBColorSpace, Vector3, WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
@@ -58,11 +58,11 @@ export function createStage(canvas: HTMLCanvasElement): Stage {
   renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
   renderer.outputColorSpace = SRGBColorSpace;
   renderer.shadowMap.enabled = true;
-  renderer.shadowMap.type = PCFSoftShadowMap;
+  renderer.shadowMap.type = PCFShadowMap;
   const scene = new Scene();
   const sun = buildSet(scene);
   const camera = new PerspectiveCamera(40, 1, 0.05, 60);
-  camera.position.set(0.6, 1.5, 4.6);
+  camera.position.set(0.5, 1.4, 4.1);
   const controls = new OrbitControls(camera, canvas);
   controls.target.set(0, 0.95, 0);
   controls.enableDamping = true;

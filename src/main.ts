@@ -1,0 +1,433 @@
+// Nonstop page: drop a song -> decode here -> features + generation in a worker (Nonstop and Baseline) -> the avatar
+// dances in sync with the audio, the freezing meter runs live -> download BVH / GLB. Test hook: window.__nonstop.
+import { Vector3 } from 'three';
+import { toBvh } from './export/bvh.ts';
+import { avatarScene, toGlb } from './export/glb.ts';
+import { loadManifest, startGeneration, type Phase } from './model/client.ts';
+import { framesForSong, MAX_SECONDS, MIN_SECONDS } from './model/generate.ts';
+import type { Manifest, Variant } from './model/manifest.ts';
+import { DIM } from './motion/motion.ts';
+import { loadAvatar, type Dancer } from './render/avatar.ts';
+import { SMPL_SOLE_Y } from './render/pose.ts';
+import { createStage, type Stage } from './render/stage.ts';
+import { createStickFigure } from './render/stick.ts';
+import { createMeter, TRACKS, type Meter, type Track } from './ui/meter.ts';
+import { createPlayer, type Player } from './ui/player.ts';
+import { audioContext, decodeSong, SONG_TYPES, type Song } from './ui/song.ts';
+import { createTimeline } from './ui/timeline.ts';
+
+const FPS = 60;
+const VARIANT_OF: Record<Track, Variant> = { nonstop: 'full', baseline: 'baseline' };
+const AHEAD = FPS; // frames generated past the playhead before playback resumes
+
+// id -> element (throws if the page lacks it)
+const $ = <T extends HTMLElement>(id: string) => {
+  const el = document.getElementById(id);
+  if (!el) throw new Error(`page: #${id} is missing`);
+  return el as T;
+};
+
+const ui = {
+  stage: $<HTMLCanvasElement>('stage'), stageNote: $('stage-note'), play: $<HTMLButtonElement>('play'),
+  seek: $<HTMLInputElement>('seek'), marks: $<HTMLCanvasElement>('marks'), clock: $('clock'), message: $('message'),
+  drop: $('drop'), file: $<HTMLInputElement>('file'), dropTitle: $('drop-title'), dropSub: $('drop-sub'), limits: $('limits'),
+  genre: $<HTMLSelectElement>('genre'), dance: $<HTMLButtonElement>('dance'), bar: $('bar'), phase: $('phase'),
+  showNonstop: $<HTMLButtonElement>('show-nonstop'), showBaseline: $<HTMLButtonElement>('show-baseline'),
+  rateNonstop: $('rate-nonstop'), rateBaseline: $('rate-baseline'), meter: $<HTMLCanvasElement>('meter'),
+  dlBvh: $<HTMLButtonElement>('dl-bvh'), dlGlb: $<HTMLButtonElement>('dl-glb'), avatarFile: $<HTMLInputElement>('avatar-file'),
+};
+
+interface Run { data: Float32Array; generated: number; done: boolean; error: string | null; cancel: () => void }
+
+/** What the page is doing; mirrored in window.__nonstop for tests and `npm run bench`. */
+const state = {
+  phase: 'idle' as 'idle' | 'loading' | 'decoding' | Phase | 'ready' | 'error',
+  error: null as string | null,
+  song: null as Song | null,
+  frames: 0,
+  runs: {} as Partial<Record<Track, Run>>,
+  shown: 'nonstop' as Track,
+  waiting: false, // playback paused because generation is behind
+  danceAt: null as number | null,
+  firstFramesAt: null as number | null,
+  firstMovingFrameAt: null as number | null,
+  lastShownFrame: -1,
+};
+
+let manifest: Manifest | null = null;
+let stage: Stage | null = null;
+let dancer: Dancer | null = null;
+let avatarBytes: ArrayBuffer | null = null;
+let meter: Meter | null = null;
+let player: Player | null = null;
+const restFrame = makeRestFrame();
+
+// (nothing) -> one 219-vector: identity rotations, feet on the floor
+function makeRestFrame(): Float32Array {
+  const f = new Float32Array(DIM);
+  for (let j = 0; j < 24; j++) f.set([1, 0, 0, 0, 1, 0, 0, 0, 1], j * 9);
+  f[217] = -SMPL_SOLE_Y;
+  return f;
+}
+
+// text, kind -> the message box shown (or hidden for null)
+function say(text: string | null, kind: 'error' | 'info' = 'error'): void {
+  ui.message.hidden = !text;
+  ui.message.textContent = text ?? '';
+  ui.message.classList.toggle('info', kind === 'info');
+}
+
+// error -> page message, state.phase 'error'
+function fail(err: unknown): void {
+  const text = err instanceof Error ? err.message : String(err);
+  state.phase = 'error';
+  state.error = text;
+  say(text);
+  ui.phase.textContent = 'Stopped.';
+  ui.dance.disabled = !state.song || !manifest;
+  console.error('[nonstop]', text);
+}
+
+// seconds -> m:ss
+const mmss = (s: number) => `${Math.floor(s / 60)}:${String(Math.floor(s % 60)).padStart(2, '0')}`;
+
+// phase, fraction -> progress bar and label
+function progress(label: string, fraction: number): void {
+  ui.bar.style.width = `${Math.round(Math.min(1, Math.max(0, fraction)) * 100)}%`;
+  ui.phase.textContent = label;
+}
+
+// --- set-up -----------------------------------------------------------------------------------------------------
+
+// (nothing) -> the stage with the avatar (or the stick figure) in its rest pose; a clear note when WebGL is missing
+async function setUpStage(): Promise<void> {
+  try {
+    stage = createStage(ui.stage);
+  } catch (e) {
+    ui.stageNote.hidden = false;
+    ui.stageNote.textContent = (e as Error).message;
+    return;
+  }
+  try {
+    const res = await fetch(`${import.meta.env.BASE_URL}avatar.glb`);
+    if (!res.ok) throw new Error(`avatar.glb: HTTP ${res.status}`);
+    avatarBytes = await res.arrayBuffer();
+    setDancer(await loadAvatar(avatarBytes.slice(0), 'avatar.glb'));
+  } catch (e) {
+    avatarBytes = null;
+    setDancer(createStickFigure());
+    say(`The avatar could not be loaded (${(e as Error).message}); showing a stick figure.`, 'info');
+  }
+}
+
+// dancer -> shown on the stage at the current frame
+function setDancer(d: Dancer): void {
+  dancer = d;
+  stage?.setDancer(d);
+  d.pose(restFrame, 0);
+}
+
+// (nothing) -> manifest genres in the picker, thresholds into the meter; a clear message when models are missing
+async function setUpModels(): Promise<void> {
+  try {
+    manifest = await loadManifest();
+  } catch (e) {
+    fail(new Error(`The dance models could not be loaded: ${(e as Error).message}`));
+    return;
+  }
+  for (const g of Object.keys(manifest.genres).filter((g) => g !== 'all').sort()) {
+    const o = document.createElement('option');
+    o.value = g;
+    o.textContent = g;
+    ui.genre.append(o);
+  }
+  meter = createMeter(ui.meter, manifest.freezing);
+}
+
+// --- song in ----------------------------------------------------------------------------------------------------
+
+// file -> decoded song ready to dance, or a message
+async function takeSong(file: File): Promise<void> {
+  stopAll();
+  state.song = null;
+  state.error = null;
+  say(null);
+  ui.dance.disabled = true;
+  ui.dropTitle.textContent = file.name;
+  ui.dropSub.textContent = 'decoding…';
+  ui.drop.classList.add('loaded');
+  state.phase = 'decoding';
+  progress('Decoding the song…', 0.02);
+  try {
+    const song = await decodeSong(file);
+    const d = song.audio.duration;
+    if (d < MIN_SECONDS) throw new Error(`${file.name}: the song is ${d.toFixed(2)} s long; Nonstop needs at least ${MIN_SECONDS} s`);
+    if (d > MAX_SECONDS) throw new Error(`${file.name}: the song is ${(d / 60).toFixed(1)} min long; the limit is ${MAX_SECONDS / 60} min`);
+    state.song = song;
+    ui.dropSub.textContent = `${mmss(d)} · ${song.audio.channels === 1 ? 'mono' : `${song.audio.channels} channels`}`;
+    state.phase = 'idle';
+    progress('Ready: press Dance.', 0);
+    ui.dance.disabled = !manifest;
+    player = createPlayer(audioContext(), song.buffer);
+    player.onended = () => { ui.play.textContent = '▶'; };
+    ui.clock.textContent = `0:00 / ${mmss(d)}`;
+  } catch (e) {
+    ui.dropSub.textContent = 'could not use this file';
+    fail(e);
+  }
+}
+
+// --- generation -------------------------------------------------------------------------------------------------
+
+// (nothing) -> both variants generating; playback starts once Nonstop's first steps are there
+function dance(): void {
+  const song = state.song;
+  if (!song || !manifest) return;
+  audioContext(); // resume inside the click, so audio may start later
+  stopAll();
+  say(null);
+  state.error = null;
+  state.danceAt = performance.now();
+  state.firstFramesAt = state.firstMovingFrameAt = null;
+  state.lastShownFrame = -1;
+  state.frames = framesForSong(song.audio.samples.length, song.audio.sampleRate, FPS);
+  meter?.reset(song.audio.duration);
+  player?.seek(0);
+  ui.dlBvh.disabled = ui.dlGlb.disabled = true;
+  const genre = ui.genre.value || 'all';
+  state.phase = 'features';
+  progress('Listening to the music…', 0.03);
+  const nonstop = launch('nonstop', genre, undefined);
+  state.runs.nonstop = nonstop.run;
+  nonstop.featuresReady.then((features) => {
+    if (state.runs.nonstop !== nonstop.run || !features) return;
+    state.runs.baseline = launch('baseline', genre, features).run;
+  });
+}
+
+// track -> a worker run filling its frame buffer; resolves its features for reuse by the other variant
+function launch(track: Track, genre: string, features: { data: Float32Array; frames: number } | undefined) {
+  const song = state.song!;
+  const run: Run = { data: new Float32Array(state.frames * DIM), generated: 0, done: false, error: null, cancel: () => {} };
+  let gotFeatures: (f: { data: Float32Array; frames: number } | null) => void = () => {};
+  const featuresReady = new Promise<{ data: Float32Array; frames: number } | null>((r) => (gotFeatures = r));
+  const job = startGeneration(
+    { samples: song.audio.samples, sampleRate: song.audio.sampleRate, genre, variant: VARIANT_OF[track], name: song.name, features },
+    {
+      onProgress(phase, done, total) {
+        if (track !== 'nonstop') return;
+        if (phase === 'features') { state.phase = 'features'; progress('Listening to the music…', 0.03 + 0.27 * (total ? done / total : 0)); }
+        if (phase === 'models') { state.phase = 'models'; progress('Loading the dance models…', 0.32); }
+        if (phase === 'generate') { state.phase = 'generate'; progress(`Dancing ahead: ${Math.round((100 * done) / Math.max(1, total))}%`, 0.35 + 0.65 * (total ? done / total : 0)); }
+      },
+      onFeatures(data, frames) { gotFeatures({ data, frames }); },
+      onFrames(start, data) {
+        const n = Math.min(data.length / DIM, state.frames - start);
+        if (n <= 0) return;
+        run.data.set(data.subarray(0, n * DIM), start * DIM);
+        run.generated = Math.max(run.generated, start + n);
+        meter?.add(track, run.data, 0, run.generated);
+        if (track === 'nonstop' && state.firstFramesAt === null) {
+          state.firstFramesAt = performance.now();
+          if (player && !player.playing) { player.play(); ui.play.textContent = '❚❚'; }
+        }
+        ui.play.disabled = ui.seek.disabled = false;
+      },
+      onDone() {
+        run.done = true;
+        run.generated = state.frames;
+        gotFeatures(null);
+        if (track === 'nonstop') {
+          state.phase = 'ready';
+          progress('Done: the whole song is danced.', 1);
+          ui.dlBvh.disabled = ui.dlGlb.disabled = false;
+        }
+      },
+      onError(err) {
+        run.error = err.message;
+        gotFeatures(null);
+        if (track === 'nonstop' || state.shown === track) fail(err);
+        else say(`Baseline: ${err.message}`, 'info');
+      },
+    },
+  );
+  run.cancel = job.cancel;
+  return { run, featuresReady };
+}
+
+// (nothing) -> every run cancelled, playback stopped
+function stopAll(): void {
+  for (const t of TRACKS) state.runs[t]?.cancel();
+  state.runs = {};
+  player?.pause();
+  state.waiting = false;
+}
+
+// --- playback loop ----------------------------------------------------------------------------------------------
+
+// (nothing) -> the frame under the playhead shown, playback held while generation is behind, meter redrawn
+function tick(): void {
+  requestAnimationFrame(tick);
+  const run = state.runs[state.shown];
+  const t = player?.time() ?? 0;
+  const duration = state.song?.audio.duration ?? 0;
+  if (run && run.generated > 0 && dancer) {
+    const frame = Math.min(Math.floor(t * FPS), state.frames - 1);
+    hold(run, frame);
+    const show = Math.min(frame, run.generated - 1);
+    dancer.pose(run.data, show);
+    if (show !== state.lastShownFrame && player?.playing && state.lastShownFrame >= 0 && state.firstMovingFrameAt === null) {
+      state.firstMovingFrameAt = performance.now();
+    }
+    state.lastShownFrame = show;
+  }
+  ui.clock.textContent = `${mmss(t)} / ${mmss(duration)}`;
+  timeline.setTime(t, duration || 1);
+  if (run) timeline.draw(run.generated / Math.max(1, state.frames), meter?.windows(state.shown) ?? [], state.frames);
+  if (meter && state.song) {
+    meter.draw(t, state.shown, !!state.runs.baseline);
+    for (const tr of TRACKS) {
+      const el = tr === 'nonstop' ? ui.rateNonstop : ui.rateBaseline;
+      el.textContent = meter.windows(tr).length ? `${(meter.rate(tr) * 100).toFixed(1)}%` : '–';
+    }
+  }
+  stage?.render();
+}
+
+// run, wanted frame -> pause while the frame is not generated yet, resume once AHEAD frames are ready
+function hold(run: Run, frame: number): void {
+  if (!player) return;
+  if (player.playing && frame >= run.generated && !run.done) {
+    player.pause();
+    state.waiting = true;
+    ui.phase.textContent = 'Waiting for the dance to catch up…';
+  } else if (state.waiting && (run.done || run.generated > frame + AHEAD || run.error)) {
+    state.waiting = false;
+    if (!run.error) player.play();
+  }
+}
+
+// --- controls ---------------------------------------------------------------------------------------------------
+
+const timeline = createTimeline(ui.seek, ui.marks, (s) => player?.seek(s));
+
+function togglePlay(): void {
+  if (!player) return;
+  audioContext();
+  if (player.playing || state.waiting) { player.pause(); state.waiting = false; ui.play.textContent = '▶'; }
+  else { player.play(); ui.play.textContent = '❚❚'; }
+}
+
+function show(track: Track): void {
+  state.shown = track;
+  ui.showNonstop.classList.toggle('on', track === 'nonstop');
+  ui.showBaseline.classList.toggle('on', track === 'baseline');
+  ui.showNonstop.setAttribute('aria-checked', String(track === 'nonstop'));
+  ui.showBaseline.setAttribute('aria-checked', String(track === 'baseline'));
+}
+
+// blob, name -> a download of it
+function save(blob: Blob, name: string): void {
+  const a = document.createElement('a');
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+}
+
+// shown track -> its whole clip (or throws when not finished)
+function shownClip() {
+  const run = state.runs[state.shown];
+  if (!run || !run.done) throw new Error('The dance is not finished yet.');
+  return { frames: state.frames, fps: 60 as const, data: run.data };
+}
+
+const stem = () => `${(state.song?.name ?? 'song').replace(/\.[^.]+$/, '')}-${state.shown}`;
+
+async function downloadBvh(): Promise<void> {
+  try {
+    save(new Blob([toBvh(shownClip(), { source: stem() })], { type: 'text/plain' }), `${stem()}.bvh`);
+  } catch (e) { say((e as Error).message); }
+}
+
+async function downloadGlb(): Promise<void> {
+  ui.dlGlb.disabled = true;
+  try {
+    const scene = avatarBytes ? await avatarScene(avatarBytes.slice(0)) : undefined;
+    save(new Blob([await toGlb(shownClip(), scene, stem())], { type: 'model/gltf-binary' }), `${stem()}.glb`);
+  } catch (e) { say((e as Error).message); }
+  ui.dlGlb.disabled = false;
+}
+
+async function takeAvatar(file: File): Promise<void> {
+  try {
+    const bytes = await file.arrayBuffer();
+    if (bytes.byteLength === 0) throw new Error(`${file.name}: the file is empty`);
+    const d = await loadAvatar(bytes.slice(0), file.name);
+    avatarBytes = bytes;
+    setDancer(d);
+    say(`${file.name}: your avatar is dancing.`, 'info');
+  } catch (e) { say((e as Error).message); }
+}
+
+function wire(): void {
+  ui.limits.textContent = `${MIN_SECONDS} s to ${MAX_SECONDS / 60} min`;
+  ui.file.accept = [...SONG_TYPES, 'audio/*'].join(',');
+  ui.file.addEventListener('change', () => { const f = ui.file.files?.[0]; if (f) void takeSong(f); ui.file.value = ''; });
+  for (const ev of ['dragenter', 'dragover'] as const) {
+    window.addEventListener(ev, (e) => { e.preventDefault(); ui.drop.classList.add('over'); });
+  }
+  window.addEventListener('dragleave', (e) => { if (e.target === ui.drop || !e.relatedTarget) ui.drop.classList.remove('over'); });
+  window.addEventListener('drop', (e) => {
+    e.preventDefault();
+    ui.drop.classList.remove('over');
+    const f = e.dataTransfer?.files?.[0];
+    if (!f) { say('Nothing to use in what was dropped: drop an audio file.'); return; }
+    if (/\.glb$/i.test(f.name)) void takeAvatar(f); else void takeSong(f);
+  });
+  ui.dance.addEventListener('click', dance);
+  ui.play.addEventListener('click', togglePlay);
+  ui.showNonstop.addEventListener('click', () => show('nonstop'));
+  ui.showBaseline.addEventListener('click', () => show('baseline'));
+  ui.dlBvh.addEventListener('click', () => void downloadBvh());
+  ui.dlGlb.addEventListener('click', () => void downloadGlb());
+  ui.avatarFile.addEventListener('change', () => { const f = ui.avatarFile.files?.[0]; if (f) void takeAvatar(f); ui.avatarFile.value = ''; });
+  window.addEventListener('keydown', (e) => { if (e.code === 'Space' && e.target === document.body) { e.preventDefault(); togglePlay(); } });
+}
+
+// --- test / bench hook ------------------------------------------------------------------------------------------
+
+const pelvis = new Vector3();
+const hook = {
+  get phase() { return state.phase; },
+  get error() { return state.error; },
+  get frames() { return state.frames; },
+  get generated() { return { nonstop: state.runs.nonstop?.generated ?? 0, baseline: state.runs.baseline?.generated ?? 0 }; },
+  get done() { return { nonstop: !!state.runs.nonstop?.done, baseline: !!state.runs.baseline?.done }; },
+  get time() { return player?.time() ?? 0; },
+  get playing() { return !!player?.playing; },
+  get waiting() { return state.waiting; },
+  get shown() { return state.shown; },
+  get shownFrame() { return state.lastShownFrame; },
+  get danceAt() { return state.danceAt; },
+  get firstFramesAt() { return state.firstFramesAt; },
+  get firstMovingFrameAt() { return state.firstMovingFrameAt; },
+  get freezing() { return meter ? { nonstop: meter.rate('nonstop'), baseline: meter.rate('baseline'), windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length } } : null; },
+  get dancer() { return dancer?.kind ?? null; },
+  get webgl() { return !!stage; },
+  get pelvis() { return dancer ? dancer.pelvis(pelvis).toArray() : null; },
+  showDancer(v: boolean) { stage?.showDancer(v); stage?.render(); },
+  play() { if (player && !player.playing) togglePlay(); },
+  pause() { if (player?.playing) togglePlay(); },
+  seek(s: number) { player?.seek(s); },
+  show,
+};
+declare global { interface Window { __nonstop: typeof hook } }
+window.__nonstop = hook;
+
+wire();
+requestAnimationFrame(tick);
+state.phase = 'loading';
+Promise.all([setUpStage(), setUpModels()]).then(() => { if (state.phase === 'loading') state.phase = 'idle'; });

@@ -1,0 +1,116 @@
+// Live freezing meter: per 60-frame window delta_pose and delta_trans (src/motion/freezing.ts) against the manifest's
+// thresholds, plotted over song time for Nonstop and Baseline, with the running frozen rate.
+import { DIM } from '../motion/motion.ts';
+import { FreezingMeter, WINDOW, type FreezingThresholds, type FreezingWindow } from '../motion/freezing.ts';
+
+export type Track = 'nonstop' | 'baseline';
+export const TRACKS: readonly Track[] = ['nonstop', 'baseline'];
+export const TRACK_COLOR: Record<Track, string> = { nonstop: '#3b5bdb', baseline: '#e8590c' };
+
+export interface Meter {
+  /** forget everything (new song); `duration` sets the time axis */
+  reset(duration: number): void;
+  /** feed frames [from, to) of a track's flat 219-vector array */
+  add(track: Track, data: Float32Array, from: number, to: number): void;
+  windows(track: Track): readonly FreezingWindow[];
+  /** running frozen rate in [0, 1] (0 before the first full window) */
+  rate(track: Track): number;
+  /** redraw with the playback cursor at `time`; `shown` is drawn on top, the other faint when `both` */
+  draw(time: number, shown: Track, both: boolean): void;
+}
+
+/** A meter drawing into `canvas`. */
+export function createMeter(canvas: HTMLCanvasElement, thresholds: FreezingThresholds): Meter {
+  const meters: Record<Track, FreezingMeter> = { nonstop: new FreezingMeter(thresholds), baseline: new FreezingMeter(thresholds) };
+  const fed: Record<Track, number> = { nonstop: 0, baseline: 0 };
+  let duration = 1;
+  return {
+    reset(d) {
+      duration = Math.max(d, 1);
+      for (const t of TRACKS) { meters[t].reset(); fed[t] = 0; }
+    },
+    add(track, data, from, to) {
+      // frames arrive in order; only frames not yet fed count
+      for (let f = Math.max(from, fed[track]); f < to; f++) meters[track].push(data, f * DIM);
+      fed[track] = Math.max(fed[track], to);
+    },
+    windows: (t) => meters[t].windows,
+    rate: (t) => meters[t].rate,
+    draw(time, shown, both) {
+      drawPlot(canvas, meters, thresholds, duration, time, shown, both);
+    },
+  };
+}
+
+// canvas -> 2D context sized to its CSS box at device pixel ratio, plus that box's width and height
+function fitCanvas(canvas: HTMLCanvasElement): { g: CanvasRenderingContext2D; w: number; h: number } {
+  const dpr = Math.min(window.devicePixelRatio || 1, 2);
+  const w = canvas.clientWidth || 600, h = canvas.clientHeight || 160;
+  if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
+    canvas.width = Math.round(w * dpr);
+    canvas.height = Math.round(h * dpr);
+  }
+  const g = canvas.getContext('2d')!;
+  g.setTransform(dpr, 0, 0, dpr, 0, 0);
+  return { g, w, h };
+}
+
+// meters + view -> two stacked panels (delta_pose, delta_trans), threshold lines, frozen windows, cursor
+function drawPlot(canvas: HTMLCanvasElement, meters: Record<Track, FreezingMeter>, th: FreezingThresholds, duration: number,
+  time: number, shown: Track, both: boolean): void {
+  const { g, w, h } = fitCanvas(canvas);
+  g.clearRect(0, 0, w, h);
+  const left = 58, right = 8, gap = 14, top = 6, bottom = 16;
+  const ph = (h - top - bottom - gap) / 2;
+  const xOf = (s: number) => left + (s / duration) * (w - left - right);
+  const order: Track[] = both ? [shown === 'nonstop' ? 'baseline' : 'nonstop', shown] : [shown];
+  const panels = [
+    { label: 'Δpose', unit: 'rad', key: 'deltaPose' as const, thr: th.poseThreshold, y0: top },
+    { label: 'Δtrans', unit: 'm', key: 'deltaTrans' as const, thr: th.transThreshold, y0: top + ph + gap },
+  ];
+  for (const p of panels) {
+    let max = p.thr * 3;
+    for (const t of order) for (const win of meters[t].windows) max = Math.max(max, win[p.key]);
+    const yOf = (v: number) => p.y0 + ph - (Math.min(v, max) / max) * ph;
+    g.fillStyle = '#f4f6fa';
+    g.fillRect(left, p.y0, w - left - right, ph);
+    // frozen windows of the shown track
+    g.fillStyle = 'rgba(224, 49, 49, 0.18)';
+    meters[shown].windows.forEach((win, i) => {
+      if (win.frozen) g.fillRect(xOf((i * WINDOW) / 60), p.y0, xOf(WINDOW / 60) - xOf(0), ph);
+    });
+    // threshold
+    g.strokeStyle = '#e03131';
+    g.setLineDash([4, 3]);
+    g.lineWidth = 1;
+    g.beginPath(); g.moveTo(left, yOf(p.thr)); g.lineTo(w - right, yOf(p.thr)); g.stroke();
+    g.setLineDash([]);
+    for (const t of order) {
+      g.strokeStyle = TRACK_COLOR[t];
+      g.globalAlpha = t === shown ? 1 : 0.45;
+      g.lineWidth = t === shown ? 2 : 1.5;
+      g.beginPath();
+      meters[t].windows.forEach((win, i) => {
+        const x = xOf(((i + 0.5) * WINDOW) / 60), y = yOf(win[p.key]);
+        if (i === 0) g.moveTo(x, y); else g.lineTo(x, y);
+      });
+      g.stroke();
+      g.globalAlpha = 1;
+    }
+    g.fillStyle = '#495057';
+    g.font = '11px system-ui, sans-serif';
+    g.textBaseline = 'middle';
+    g.fillText(p.label, 4, p.y0 + ph / 2 - 7);
+    g.fillStyle = '#868e96';
+    g.fillText(`${p.unit}/frame`, 4, p.y0 + ph / 2 + 7);
+  }
+  // playback cursor and time axis
+  g.strokeStyle = '#212529';
+  g.lineWidth = 1;
+  g.beginPath(); g.moveTo(xOf(time), top); g.lineTo(xOf(time), h - bottom); g.stroke();
+  g.fillStyle = '#868e96';
+  g.textBaseline = 'alphabetic';
+  g.fillText('0 s', left, h - 3);
+  const end = `${duration.toFixed(0)} s`;
+  g.fillText(end, w - right - g.measureText(end).width, h - 3);
+}
