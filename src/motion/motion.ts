@@ -56,17 +56,18 @@ export function frameOffset(frame: number): number {
 }
 
 /** Copies joint j's local rotation (row-major 3x3) at frame f into out. */
-export function rotationAt<T extends Float32Array | Float64Array | number[]>(
+export function rotationAt<T extends Float32Array | Float64Array | number[] = Float64Array>(
   clip: MotionClip, frame: number, joint: number, out: T = new Float64Array(9) as T,
 ): T {
   checkIndex(clip, frame);
+  if (!(Number.isInteger(joint) && joint >= 0 && joint < 24)) throw new Error(`motion: joint ${joint} out of range [0, 24)`);
   const o = frame * DIM + joint * 9;
   for (let i = 0; i < 9; i++) out[i] = clip.data[o + i];
   return out;
 }
 
 /** Copies the root translation (metres) at frame f into out. */
-export function translationAt<T extends Float32Array | Float64Array | number[]>(
+export function translationAt<T extends Float32Array | Float64Array | number[] = Float64Array>(
   clip: MotionClip, frame: number, out: T = new Float64Array(3) as T,
 ): T {
   checkIndex(clip, frame);
