@@ -97,6 +97,23 @@ async function run(s: Session, feeds: Record<string, unknown>, output: string): 
   return data;
 }
 
+// (store, genre, variant) -> the sessions, banks and seed that variant needs (memoised in the store)
+function loadAll(store: ModelStore, genre: string, variant: Variant) {
+  const m = store.manifest, use = VARIANT_MODULES[variant], g = genreFiles(m, genre);
+  return Promise.all([
+    store.session(m.predictors[variant], use.tb ? 'predictorPrior' : 'predictor'),
+    use.rb ? store.session(m.rb, 'rb') : null,
+    use.tb ? store.session(m.tb, 'tb') : null,
+    use.rb || use.tb ? store.banks(g.bank) : null,
+    store.seed(g.seed),
+  ]);
+}
+
+/** Loads (once) what generate() will need for this genre and variant. */
+export async function preload(store: ModelStore, genre: string, variant: Variant): Promise<void> {
+  await loadAll(store, genre, variant);
+}
+
 /** Generates `frames` frames: the genre's seed, then K-frame steps. Yields each chunk as soon as it is ready. */
 export async function* generate(store: ModelStore, req: GenerateRequest): AsyncGenerator<FrameChunk> {
   const m = store.manifest, ort = store.ort;
@@ -109,13 +126,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
 
   // load everything first, so a missing or corrupt file fails before any frame is shown
   const predFile = m.predictors[req.variant];
-  const [predictor, rb, tb, banks, seed] = await Promise.all([
-    store.session(predFile, use.tb ? 'predictorPrior' : 'predictor'),
-    use.rb ? store.session(m.rb, 'rb') : null,
-    use.tb ? store.session(m.tb, 'tb') : null,
-    use.rb || use.tb ? store.banks(g.bank) : null,
-    store.seed(g.seed),
-  ]);
+  const [predictor, rb, tb, banks, seed] = await loadAll(store, req.genre, req.variant);
 
   // preallocated buffers and the tensors that wrap them (ort copies input data on every run)
   const clip = req.out ?? new Float32Array(req.frames * D);

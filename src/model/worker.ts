@@ -5,7 +5,8 @@ import mjsUrl from 'onnxruntime-web/ort-wasm-simd-threaded.mjs?url';
 import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
 import { computeFeatures } from '../audio/features.ts';
 import { bundledManifest, modelUrls } from './assets.ts';
-import { checkSong, framesForSong, generate } from './generate.ts';
+import { checkSong, framesForSong, generate, preload } from './generate.ts';
+import { genreFiles } from './manifest.ts';
 import { openModels, urlLoader, type Ort } from './sessions.ts';
 import type { StartMessage, WorkerMessage } from './client.ts';
 
@@ -24,10 +25,14 @@ async function run(msg: StartMessage): Promise<void> {
   checkSong(msg.samples, msg.sampleRate, msg.name);
   const store = openModels(await loadOrt(), manifest, urlLoader(modelUrls()));
   const frames = framesForSong(msg.samples.length, msg.sampleRate, manifest.fps);
+  // the seed is the first 2 s of the dance and needs no music: show it while features are computed
+  preload(store, msg.genre, msg.variant).catch(() => {}); // errors surface again in generate()
+  const seed = await store.seed(genreFiles(manifest, msg.genre).seed);
+  post({ type: 'frames', start: 0, data: seed.slice() });
   let features = msg.features;
   if (!features) {
     post({ type: 'progress', phase: 'features', done: 0, total: 1 });
-    features = computeFeatures(msg.samples, msg.sampleRate, (done: number, total: number) => post({ type: 'progress', phase: 'features', done, total }));
+    features = computeFeatures(msg.samples, msg.sampleRate, (done: number) => post({ type: 'progress', phase: 'features', done, total: 1 }));
     post({ type: 'features', data: features.data.slice(), frames: features.frames });
   }
   post({ type: 'progress', phase: 'models', done: 0, total: 1 });
@@ -36,6 +41,7 @@ async function run(msg: StartMessage): Promise<void> {
     onProgress: (done, total) => post({ type: 'progress', phase: 'generate', done, total }),
   });
   for await (const c of chunks) {
+    if (c.start === 0) continue; // the seed, posted above
     const data = c.data.slice();
     post({ type: 'frames', start: c.start, data }, [data.buffer]);
   }
