@@ -1,0 +1,597 @@
+"""Score the shipped models like the paper: the "paper" and "song" protocols -> models/eval.json, EVAL.md, figure.
+
+    cd train && ../.venv/bin/python -m nonstop.evaluate --models ../models --data ../data --out ../models
+
+Every generated motion comes from the shipped ONNX graphs through the app's own generation code, the Node CLI
+(`npm run generate`, src/model/cli.ts), and is read back from its output file; nothing is generated in PyTorch.
+- paper: every test song (data/motion/index.json, split test) is cut into non-overlapping 20-s segments; segment k is
+  motion frames [120 + 1200 k, 120 + 1200 (k+1)), seeded with the 120 ground-truth frames right before it. The FID
+  reference is all ground-truth dance (train and test) cut the same way.
+- song: every test song from start to end with the app's own seed; freezing per minute per variant. The
+  FID/Dist/BeatAlign columns score the generated songs cut into the same 20-s segments.
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import data as D
+from . import metrics, quality
+from .fk import fk
+
+REPO = Path(__file__).resolve().parents[2]
+VARIANTS = ("baseline", "rb", "tb", "full")
+ROW_KEYS = ("fid_k", "fid_g", "dist_k", "dist_g", "beat_align", "beat_align_shifted", "delta_pose", "delta_trans",
+            "freeze")
+FPS, SEED, SEG = 60, 120, 1200
+
+
+# ---------------------------------------------------------------- segments
+
+def segment_starts(n_frames: int, seg: int = SEG, seed: int = SEED) -> list[int]:
+    """Motion length -> first frames s of the non-overlapping segments [s, s+seg), s = seed + k*seg, that fit."""
+    return [s for s in range(seed, n_frames - seg + 1, seg)]
+
+
+def split_motion(m: np.ndarray):
+    """(T,219) model-space frames -> rotmat (T,24,3,3) float64, trans (T,3) float64."""
+    m = np.asarray(m, np.float64)
+    return m[:, :216].reshape(-1, 24, 3, 3), m[:, 216:219]
+
+
+def seed_frames(m: np.ndarray, s: int, seed: int = SEED) -> np.ndarray:
+    """Ground truth (T,219), segment start s -> float32 (seed,219) frames [s-seed, s), trans x,z from 0 (world)."""
+    x = np.array(m[s - seed:s], np.float32)
+    x[:, 216] -= x[0, 216]
+    x[:, 218] -= x[0, 218]
+    return x
+
+
+# ---------------------------------------------------------------- generation through the app's CLI
+
+def _axis_rot(axis: str, ang: np.ndarray) -> np.ndarray:
+    # 'X'|'Y'|'Z', angles (N,) radians -> (N,3,3) rotations about that axis
+    c, s = np.cos(ang), np.sin(ang)
+    o, l = np.zeros_like(ang), np.ones_like(ang)
+    rows = {"X": [[l, o, o], [o, c, -s], [o, s, c]], "Y": [[c, o, s], [o, l, o], [-s, o, c]],
+            "Z": [[c, -s, o], [s, c, o], [o, o, l]]}[axis]
+    return np.stack([np.stack(r, -1) for r in rows], -2)
+
+
+def _bvh_hierarchy(tokens: list[str], path):
+    # HIERARCHY tokens -> joint names, {joint: OFFSET}, [(joint, channel names)] (End Site offsets skipped)
+    joints, offsets, channels, end_site = [], {}, [], False
+    for i, t in enumerate(tokens):
+        if t in ("ROOT", "JOINT"):
+            joints.append(tokens[i + 1])
+        elif t == "End":
+            end_site = True
+        elif t == "OFFSET":
+            if not end_site and joints and joints[-1] not in offsets:
+                offsets[joints[-1]] = np.array([float(v) for v in tokens[i + 1:i + 4]])
+            end_site = False
+        elif t == "CHANNELS":
+            n = int(tokens[i + 1])
+            channels.append((joints[-1], tokens[i + 2:i + 2 + n]))
+    return joints, offsets, channels
+
+
+def read_bvh(path) -> np.ndarray:
+    """A BVH on the SMPL joints (src/export/bvh.ts: any Euler channel order, cm or m) -> (N,219) canonical frames.
+
+    R = R_c1 R_c2 R_c3 in the listed channel order; the root position is the pelvis, so trans = position - offset_0.
+    """
+    from .skeleton import JOINT_INDEX, OFFSETS
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read the BVH ({e})") from e
+    head, sep, motion = text.partition("MOTION")
+    if not sep:
+        raise ValueError(f"{path}: no MOTION section")
+    joints, offsets, channels = _bvh_hierarchy(head.split(), path)
+    unknown = [j for j in joints if j not in JOINT_INDEX]
+    if unknown or len(joints) != 24:
+        raise ValueError(f"{path}: expected the 24 SMPL joints, got {len(joints)} (unknown: {unknown[:5]})")
+    lines = [ln for ln in motion.strip().splitlines() if ln.strip()]
+    try:
+        n_frames = int(lines[0].split(":")[1])
+        vals = np.array([[float(v) for v in ln.split()] for ln in lines[2:2 + n_frames]], np.float64)
+    except (IndexError, ValueError) as e:
+        raise ValueError(f"{path}: unreadable MOTION section ({e})") from e
+    width = sum(len(c) for _, c in channels)
+    if vals.shape != (n_frames, width):
+        raise ValueError(f"{path}: MOTION holds {vals.shape}, expected ({n_frames}, {width})")
+    if not np.isfinite(vals).all():
+        raise ValueError(f"{path}: MOTION holds NaN or inf")
+    ref = "left_hip"
+    scale = np.linalg.norm(offsets[ref]) / np.linalg.norm(OFFSETS[JOINT_INDEX[ref]])  # file units per metre
+    rot = np.tile(np.eye(3), (n_frames, 24, 1, 1))
+    trans = np.zeros((n_frames, 3))
+    k = 0
+    for name, chans in channels:
+        R = np.tile(np.eye(3), (n_frames, 1, 1))
+        for c in chans:
+            if c.endswith("position"):
+                trans[:, "XYZ".index(c[0])] = vals[:, k] / scale
+            else:
+                R = R @ _axis_rot(c[0], np.radians(vals[:, k]))
+            k += 1
+        rot[:, JOINT_INDEX[name]] = R
+    trans -= OFFSETS[0]
+    return np.concatenate([rot.reshape(n_frames, 216), trans], 1)
+
+
+def cli_flags(cli=REPO / "src" / "model" / "cli.ts") -> set[str]:
+    """Which of the paper protocol's options (--seed, --start, --frames) the CLI parses."""
+    text = Path(cli).read_text() if Path(cli).exists() else ""
+    return {f for f in ("--seed", "--start", "--frames") if f"'{f}'" in text or f'"{f}"' in text}
+
+
+def cli_command(song, variant: str, out_bvh, models=None, seed=None, start: float | None = None,
+                frames: int | None = None, genre: str | None = None) -> list[str]:
+    """Arguments -> the `npm run generate` command line (src/model/cli.ts)."""
+    cmd = ["npm", "run", "-s", "generate", "--", str(song), "--variant", variant, "--out", str(out_bvh), "--json",
+           "--quiet"]
+    if models is not None:
+        cmd += ["--models", str(Path(models).resolve())]
+    if genre:
+        cmd += ["--genre", genre]
+    if seed is not None:
+        cmd += ["--seed", str(seed)]
+    if start is not None:
+        cmd += ["--start", f"{start:.6f}"]
+    if frames is not None:
+        cmd += ["--frames", str(int(frames))]
+    return cmd
+
+
+def excerpt(song, start: float, seconds: float, out_wav) -> Path:
+    """ffmpeg: song [start, start + seconds) -> mono 44.1 kHz WAV of exactly that many samples."""
+    n = int(round(seconds * 44100))
+    cmd = ["ffmpeg", "-v", "error", "-y", "-ss", f"{start:.6f}", "-i", str(song), "-ac", "1", "-ar", "44100",
+           "-af", f"apad=whole_len={n}", "-frames:a", str(n), str(out_wav)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"{song}: ffmpeg could not cut [{start:.2f}, {start + seconds:.2f}) s: {r.stderr[-500:]}")
+    return Path(out_wav)
+
+
+def generate(song, variant: str, workdir, models=None, return_summary: bool = False, **kw):
+    """One CLI call -> (N,219) frames read back from the BVH it writes [, the CLI's --json summary].
+    Raises with the CLI's own message on failure."""
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    bvh = workdir / f"{Path(song).stem}_{variant}.bvh"
+    cmd = cli_command(song, variant, bvh, models=models, **kw)
+    r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr.strip()[-2000:]}")
+    x = read_bvh(bvh)
+    try:
+        summary = json.loads(r.stdout.strip().splitlines()[-1])
+    except (json.JSONDecodeError, IndexError):
+        summary = None
+    if summary and int(summary.get("frames", len(x))) != len(x):
+        raise ValueError(f"{bvh}: {len(x)} frames, but the CLI reported {summary['frames']}")
+    return (x, summary) if return_summary else x
+
+
+# ---------------------------------------------------------------- scoring
+
+def record(m: np.ndarray, beats, name: str) -> dict:
+    """(T,219) frames + the music beat frames inside them -> everything the rows need for this motion."""
+    rot, trans = split_motion(m)
+    pos = fk(rot, trans)
+    f = quality.motion_features(pos, name=name)
+    dp, dt = quality.delta_pose_trans(rot, trans, name=name)
+    return {"name": name, "kinetic": f["kinetic"], "geometric": f["geometric"], "motion_beats": f["beats"],
+            "music_beats": np.asarray(beats, np.int64), "frames": len(m), "delta_pose": dp, "delta_trans": dt}
+
+
+def music_beats_in(feat, first: int, n: int) -> np.ndarray:
+    """Song features (Tf,35), first feature frame, length -> beat frames relative to `first` within [0, n)."""
+    if feat is None:
+        return np.zeros(0, np.int64)
+    b = quality.music_beats(feat)
+    b = b[(b >= first) & (b < first + n)] - first
+    return b.astype(np.int64)
+
+
+def _mean(xs):
+    xs = [x for x in xs if x is not None]
+    return float(np.mean(xs)) if xs else None
+
+
+def _safe(fn, *a):
+    # a set metric, or None where it is undefined (fewer than 2 motions)
+    try:
+        v = fn(*a)
+    except ValueError:
+        return None
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+def score_row(name: str, recs: list[dict], ref_k: np.ndarray, ref_g: np.ndarray, freeze: float | None,
+              shift_seed: int = 0) -> dict:
+    """One set of motion records -> a table row (every key of ROW_KEYS; None where undefined, never NaN)."""
+    k = np.stack([r["kinetic"] for r in recs])
+    g = np.stack([r["geometric"] for r in recs])
+    rng = np.random.default_rng(shift_seed)  # the same shifts, in the same order, for every row
+    ba, bas = [], []
+    for r in recs:
+        ba.append(quality.beat_align(r["motion_beats"], r["music_beats"]))
+        bas.append(quality.beat_align(r["motion_beats"], quality.shift_beats(r["music_beats"], r["frames"], rng)))
+    return {"name": name, "fid_k": _safe(quality.fid, k, ref_k), "fid_g": _safe(quality.fid, g, ref_g),
+            "dist_k": _safe(quality.diversity, k, ref_k), "dist_g": _safe(quality.diversity, g, ref_g),
+            "beat_align": _mean(ba), "beat_align_shifted": _mean(bas),
+            "delta_pose": _mean([r["delta_pose"] for r in recs]), "delta_trans": _mean([r["delta_trans"] for r in recs]),
+            "freeze": freeze}
+
+
+def freeze_flags(m: np.ndarray, th: dict) -> np.ndarray:
+    """(T,219) -> per 60-frame window frozen flags under the manifest thresholds."""
+    rot, trans = split_motion(m)
+    dp, dt = metrics.window_deltas(rot, trans)
+    return metrics.frozen_flags(dp, dt, th["pose_threshold"], th["trans_threshold"])
+
+
+def freeze_rate(motions: list[np.ndarray], th: dict) -> float | None:
+    """[(T,219)] -> fraction of all their windows that are frozen (None with no window)."""
+    flags = [freeze_flags(m, th) for m in motions]
+    flags = np.concatenate(flags) if flags else np.zeros(0, bool)
+    return float(flags.mean()) if len(flags) else None
+
+
+def freeze_per_minute(motions: list[np.ndarray], th: dict) -> list[float]:
+    """[(T,219)] -> frozen fraction per song minute (windows 60m .. 60m+59 of every song that reaches them)."""
+    flags = [freeze_flags(m, th) for m in motions]
+    n = max((len(f) for f in flags), default=0)
+    out = []
+    for m in range(math.ceil(n / 60)):
+        sel = np.concatenate([f[60 * m:60 * (m + 1)] for f in flags])
+        out.append(float(sel.mean()))
+    return out
+
+
+def protocol_entry(protocol: str, count: int, rows: list[dict], **extra) -> dict:
+    """-> one eval.json object {"protocol", "count", "rows", ...extra}, checked against the schema."""
+    if protocol not in ("paper", "song"):
+        raise ValueError(f"protocol must be 'paper' or 'song', got {protocol!r}")
+    for r in rows:
+        missing = [k for k in ("name",) + ROW_KEYS if k not in r]
+        if missing:
+            raise ValueError(f"row {r.get('name')!r} lacks {missing}")
+    return {"protocol": protocol, "count": int(count), "rows": rows, **extra}
+
+
+def write_json(entries: list[dict], path) -> None:
+    """eval.json: the list of protocol entries; refuses NaN/inf (they become null before this point)."""
+    Path(path).write_text(json.dumps(entries, indent=1, allow_nan=False) + "\n")
+
+
+# ---------------------------------------------------------------- the markdown report
+
+def _fmt(v, nd=3):
+    if v is None:
+        return "n/a"
+    if isinstance(v, float):
+        return f"{v:.{nd}f}" if abs(v) < 1e4 else f"{v:.3g}"
+    return str(v)
+
+
+def table(rows: list[dict]) -> str:
+    """Rows -> a markdown table with the ROW_KEYS columns."""
+    head = "| name | " + " | ".join(ROW_KEYS) + " |"
+    sep = "|---|" + "---|" * len(ROW_KEYS)
+    body = ["| " + r["name"] + " | " + " | ".join(_fmt(r[k]) for k in ROW_KEYS) + " |" for r in rows]
+    return "\n".join([head, sep, *body])
+
+
+def aims(entries: list[dict]) -> list[str]:
+    """eval.json entries -> one line per aim of the issue: met / not met, with the numbers."""
+    out = []
+    by = {e["protocol"]: {r["name"]: r for r in e["rows"]} for e in entries}
+
+    def cmp(label, a, b, ok):
+        if a is None or b is None:
+            return f"- {label}: not measurable here (n/a)."
+        return f"- {label}: {'**met**' if ok(a, b) else '**not met**'} ({_fmt(a)} vs {_fmt(b)})."
+
+    for p, rows in by.items():
+        if "full" not in rows or "baseline" not in rows:
+            continue
+        f, b = rows["full"], rows["baseline"]
+        out.append(cmp(f"[{p}] full freezes >= 25% less than baseline (full vs baseline)", f["freeze"], b["freeze"],
+                       lambda x, y: (y == 0 and x == 0) or (y > 0 and x <= 0.75 * y)))
+        out.append(cmp(f"[{p}] FID_k lower than baseline (full vs baseline)", f["fid_k"], b["fid_k"],
+                       lambda x, y: x < y))
+        out.append(cmp(f"[{p}] BeatAlign >= baseline (full vs baseline)", f["beat_align"], b["beat_align"],
+                       lambda x, y: x >= y))
+    song = next((e for e in entries if e["protocol"] == "song"), None)
+    if song and "full" in song.get("freeze_per_minute", {}):
+        pm = song["freeze_per_minute"]["full"]
+        if len(pm) >= 2:
+            out.append(cmp("[song] full's last minute no worse than its first (last vs first)", pm[-1], pm[0],
+                           lambda x, y: x <= y))
+    return out
+
+
+def write_markdown(entries: list[dict], path, info: dict) -> None:
+    """eval.json entries + run info -> EVAL.md (tables, freezing per minute, aims, caveats)."""
+    L = ["# Evaluation of the shipped models", "",
+         f"Generated by `{info['command']}` on {info['machine']}, {info['date']}; took {info['seconds']:.0f} s.",
+         f"Models: `{info['models']}` (manifest version `{info['version']}`). {info.get('label', '')}".rstrip(), "",
+         "Metrics (train/nonstop/quality.py): FID_k / FID_g = Frechet distance of kinetic (72) / geometric (32) "
+         "features, normalised by the reference set's mean and std; Dist = mean pairwise distance inside the set; "
+         "BeatAlign = FACT's score (sigma 3 frames); beat_align_shifted = the same motions against their music's beats "
+         "shifted 2-10 frames (a control: alignment above it is real); delta_pose (rad/frame), delta_trans "
+         "(m/frame); freeze = frozen fraction of 60-frame windows under the manifest thresholds "
+         f"(pose {info['thresholds']['pose_threshold']:.5f} rad, trans {info['thresholds']['trans_threshold']:.5f} m).",
+         ""]
+    for e in entries:
+        L += [f"## Protocol `{e['protocol']}` ({e['count']} {'segments' if e['protocol'] == 'paper' else 'songs'})", "",
+              e.get("description", ""), "", table(e["rows"]), ""]
+        if "freeze_per_minute" in e:
+            pm = e["freeze_per_minute"]
+            n = max(len(v) for v in pm.values()) if pm else 0
+            L += ["Frozen fraction per song minute (all test songs that reach that minute):", "",
+                  "| variant | " + " | ".join(f"min {i + 1}" for i in range(n)) + " |",
+                  "|---|" + "---|" * n]
+            for v, xs in pm.items():
+                L.append(f"| {v} | " + " | ".join(_fmt(x) for x in xs) + " |")
+            L.append("")
+    L += ["## Ground truth's own freezing", "",
+          f"Under the manifest thresholds the ground truth freezes {_fmt(info['gt_freeze_train'])} of its training "
+          f"windows and {_fmt(info['gt_freeze_test'])} of its test windows (the thresholds are the 25th percentiles "
+          "of training windows, so a frozen window needs both quantities in their lowest quarter).", "",
+          "## Against the aims", "", *aims(entries), "", "## Discussion", "", *info.get("discussion", []), ""]
+    if info.get("figure"):
+        L += ["## Figure", "", f"![delta_pose and delta_trans over time]({info['figure']})", "",
+              info.get("figure_caption", ""), ""]
+    Path(path).write_text("\n".join(L))
+
+
+def plot_freezing(curves: dict, th: dict, path, title: str) -> None:
+    """{variant: (T,219)} for one song -> Figure-5-style plot: per-window delta_pose, delta_trans; frozen shaded."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    colors = {"baseline": "tab:red", "full": "tab:blue", "rb": "tab:green", "tb": "tab:orange", "gt": "black"}
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    for v, m in curves.items():
+        rot, trans = split_motion(m)
+        dp, dt = metrics.window_deltas(rot, trans)
+        frozen = metrics.frozen_flags(dp, dt, th["pose_threshold"], th["trans_threshold"])
+        t = np.arange(len(dp)) + 0.5
+        c = colors.get(v, None)
+        axes[0].plot(t, dp, color=c, label=f"{v} ({frozen.mean():.0%} frozen)")
+        axes[1].plot(t, dt, color=c, label=v)
+        for ax in axes:
+            for w in np.nonzero(frozen)[0]:
+                ax.axvspan(w, w + 1, color=c, alpha=0.15, lw=0)
+    axes[0].axhline(th["pose_threshold"], color="gray", ls="--", lw=1, label="threshold")
+    axes[1].axhline(th["trans_threshold"], color="gray", ls="--", lw=1)
+    axes[0].set_ylabel("delta_pose (rad/frame)")
+    axes[1].set_ylabel("delta_trans (m/frame)")
+    axes[1].set_xlabel("song time (s); shaded: frozen 1-s windows")
+    axes[0].set_title(title)
+    axes[0].legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------- the driver
+
+def load_thresholds(manifest: dict, path="manifest.json") -> dict:
+    """manifest -> {pose_threshold, trans_threshold} (either key spelling of src/model/manifest.ts)."""
+    fz = manifest.get("freezing") or {}
+    p = fz.get("pose_threshold", fz.get("delta_pose"))
+    t = fz.get("trans_threshold", fz.get("delta_trans"))
+    if not (isinstance(p, (int, float)) and isinstance(t, (int, float)) and math.isfinite(p) and math.isfinite(t)):
+        raise ValueError(f"{path}: freezing.pose_threshold / trans_threshold missing or not numbers")
+    return {"pose_threshold": float(p), "trans_threshold": float(t)}
+
+
+class Generator:
+    """Runs the CLI once per (song, variant, segment), caching what it reads back under `cache` (.npy).
+
+    The paper protocol needs the CLI's --seed/--start/--frames. Where the CLI lacks them, it falls back to cutting the
+    song to the segment's [start, start + frames) with ffmpeg and generating from the app's own seed (self.fallback).
+    """
+
+    def __init__(self, models, cache, log=print):
+        self.models, self.cache, self.log = Path(models), Path(cache), log
+        self.calls, self.seconds, self.fallback = 0, 0.0, False
+        self.flags = cli_flags()
+
+    def __call__(self, song, variant, genre=None, seed=None, start=None, frames=None, tag=""):
+        seeded = seed is not None and {"--seed", "--start", "--frames"} <= self.flags
+        mode = "song" if seed is None else ("seeded" if seeded else "cut")
+        hit = self.cache / f"{Path(song).stem}__{variant}__{tag}__{mode}.npy"
+        if seed is not None and not seeded:
+            self.fallback = True
+        if hit.exists():
+            return np.load(hit).astype(np.float64)
+        t0 = time.time()
+        with tempfile.TemporaryDirectory() as tmp:
+            if seeded:
+                np.save(Path(tmp) / "seed.npy", np.asarray(seed, np.float32))
+                x = generate(song, variant, tmp, models=self.models, genre=genre, seed=Path(tmp) / "seed.npy",
+                             start=start, frames=frames)
+            elif seed is not None:
+                wav = excerpt(song, start, frames / FPS, Path(tmp) / f"{Path(song).stem}_{tag}.wav")
+                x = generate(wav, variant, tmp, models=self.models, genre=genre)
+            else:
+                x = generate(song, variant, tmp, models=self.models, genre=genre)
+        self.calls += 1
+        self.seconds += time.time() - t0
+        self.cache.mkdir(parents=True, exist_ok=True)
+        np.save(hit, x.astype(np.float32))
+        return x
+
+
+def genre_for(seq, manifest: dict) -> str:
+    """A motion's genre if the models have a bank for it, else 'all'."""
+    return seq.genre if seq.genre in (manifest.get("genres") or {}) else "all"
+
+
+def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), max_segments=None, max_songs=None,
+             cache=None, log=print) -> list[dict]:
+    """Run the protocols; write eval.json, EVAL.md and fig_freezing.png into `out`; return the eval.json entries."""
+    t0 = time.time()
+    models, data, out = Path(models), Path(data), Path(out)
+    mpath = models / "manifest.json"
+    if not mpath.exists():
+        raise FileNotFoundError(f"{mpath}: no manifest (export the models first: python -m nonstop.export)")
+    manifest = json.loads(mpath.read_text())
+    th = load_thresholds(manifest, mpath)
+    version = str(manifest.get("version", "unknown"))
+    index = {e["name"]: e for e in json.loads((data / "motion" / "index.json").read_text())}
+    seqs = D.load_dataset(data, min_frames=60)
+    test = [s for s in seqs if s.split == "test" and s.feat is not None and index[s.name].get("audio")]
+    if not test:
+        raise ValueError(f"{data}: no test song with features (run npm run data)")
+    test = test[:max_songs] if max_songs else test
+    stamp = f"{version}_{manifest.get('created', '')}".replace(":", "").replace("/", "_")
+    gen = Generator(models, cache or (data / "eval_cache" / stamp), log)
+
+    # FID reference: all ground-truth dance (train and test) cut into the same 20-s segments
+    ref = []
+    for s in seqs:
+        if s.split in ("train", "test"):
+            for a in segment_starts(len(s.motion)):
+                ref.append(record(s.motion[a:a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}"))
+    if len(ref) < 2:
+        raise ValueError(f"{data}: only {len(ref)} ground-truth 20-s segments; FID needs at least 2")
+    ref_k, ref_g = np.stack([r["kinetic"] for r in ref]), np.stack([r["geometric"] for r in ref])
+    log(f"reference: {len(ref)} ground-truth segments of {SEG} frames")
+
+    entries, curves = [], {}
+    if "paper" in protocols:
+        segs = [(s, a) for s in test for a in segment_starts(len(s.motion))]
+        segs = segs[:max_segments] if max_segments else segs
+        sets = {"gt": [record(s.motion[a:a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
+                       for s, a in segs]}
+        gt_motion = [s.motion[a:a + SEG] for s, a in segs]
+        rows = [score_row("gt", sets["gt"], ref_k, ref_g, freeze_rate(gt_motion, th))]
+        for v in variants:
+            recs, motions = [], []
+            for s, a in segs:
+                x = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest), seed=seed_frames(s.motion, a),
+                        start=(s.offset + a - SEED) / FPS, frames=SEED + SEG, tag=f"paper{a}")
+                x = x[SEED:SEED + SEG] if len(x) >= SEED + SEG else x
+                if len(x) != SEG:
+                    raise ValueError(f"{s.name}@{a} {v}: the CLI returned {len(x)} frames, expected {SEG} (+{SEED})")
+                motions.append(x)
+                recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{v}"))
+            rows.append(score_row(v, recs, ref_k, ref_g, freeze_rate(motions, th)))
+            log(f"paper {v}: {len(recs)} segments, {gen.calls} CLI calls, {time.time() - t0:.0f} s")
+        entries.append(protocol_entry(
+            "paper", len(segs), rows,
+            description=f"{len(segs)} non-overlapping 20-s segments of {len(test)} test songs, " + (
+                "**each generated from the app's own seed on the song cut to [segment start - 2 s, segment end) "
+                "(the CLI has no --seed/--start/--frames yet), not from its ground-truth frames**; "
+                if gen.fallback else "each seeded with its own 120 ground-truth frames; ") +
+                f"{SEG} generated frames scored against the music of the segment. FID reference: {len(ref)} "
+                "ground-truth segments (train and test)."))
+
+    if "song" in protocols:
+        gt_whole = [s.motion for s in test]
+        gt_recs = [record(s.motion[a:a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
+                   for s in test for a in segment_starts(len(s.motion))]
+        rows = [score_row("gt", gt_recs, ref_k, ref_g, freeze_rate(gt_whole, th))]
+        per_minute = {"gt": freeze_per_minute(gt_whole, th)}
+        for v in variants:
+            whole, recs = [], []
+            for s in test:
+                x = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest))
+                whole.append(x)
+                recs += [record(x[a:a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{v}")
+                         for a in segment_starts(len(x))]
+                curves.setdefault(s.name, {})[v] = x
+            rows.append(score_row(v, recs, ref_k, ref_g, freeze_rate(whole, th)))
+            per_minute[v] = freeze_per_minute(whole, th)
+            log(f"song {v}: {len(whole)} songs, {gen.calls} CLI calls, {time.time() - t0:.0f} s")
+        entries.append(protocol_entry(
+            "song", len(test), rows, freeze_per_minute=per_minute,
+            description=f"{len(test)} whole test songs from start to end with the app's own seed (genre seed, or "
+                        "'all'); freeze over whole songs, the other columns over their 20-s segments."))
+
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(entries, out / "eval.json")
+    fig = None
+    if curves:
+        song = max(curves, key=lambda n: len(next(iter(curves[n].values()))))
+        pick = {v: curves[song][v] for v in ("baseline", "full") if v in curves[song]}
+        if pick:
+            fig = "fig_freezing.png"
+            plot_freezing(pick, th, out / fig, f"{song}: per-window change, baseline vs full")
+    train_gt = [s.motion for s in seqs if s.split == "train"]
+    info = {"command": "cd train && ../.venv/bin/python -m nonstop.evaluate " + " ".join(sys.argv[1:]),
+            "machine": os.environ.get("NONSTOP_MACHINE", "2-core CPU, Debian 12"),
+            "date": time.strftime("%Y-%m-%d %H:%M"), "seconds": time.time() - t0, "models": str(models),
+            "version": version, "thresholds": th, "gt_freeze_train": freeze_rate(train_gt, th),
+            "gt_freeze_test": freeze_rate([s.motion for s in test], th), "figure": fig,
+            "figure_caption": "Per 1-s window: mean joint rotation change and root translation change per frame "
+                              "(spec/README.md Freezing) on one whole test song; shaded windows are frozen.",
+            "label": ("**These are placeholder/fixture models, not trained ones: the numbers test the pipeline, "
+                      "not the method.**" if is_placeholder(version) else ""),
+            "discussion": discussion(entries, len(ref), gen)}
+    write_markdown(entries, out / "EVAL.md", info)
+    log(f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{', ' + str(out / fig) if fig else ''} "
+        f"in {time.time() - t0:.0f} s ({gen.calls} CLI calls, {gen.seconds:.0f} s in the CLI)")
+    return entries
+
+
+def is_placeholder(version: str) -> bool:
+    """Manifest version -> True for fixture / placeholder / partial exports."""
+    v = version.lower()
+    return any(w in v for w in ("fixture", "placeholder", "partial"))
+
+
+def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
+    """Caveats that follow from the run itself (sizes, controls), as report lines."""
+    out = [f"- Scale: the FID reference holds {n_ref} ground-truth 20-s segments for 72 kinetic and 32 geometric "
+           "dimensions, so every covariance is rank-deficient and FID differences of a few units are within noise; "
+           "compare rows with each other, not with the paper's AIST++ numbers.",
+           f"- Generation: {gen.calls} CLI calls ({gen.seconds:.0f} s) this run; cached outputs were reused where "
+           "present."]
+    for e in entries:
+        rows = {r["name"]: r for r in e["rows"]}
+        for v in ("gt", "baseline", "full"):
+            r = rows.get(v)
+            if r and r["beat_align"] is not None and r["beat_align_shifted"] is not None:
+                gap = r["beat_align"] - r["beat_align_shifted"]
+                out.append(f"- [{e['protocol']}] {v}: BeatAlign {r['beat_align']:.3f} vs {r['beat_align_shifted']:.3f} "
+                           f"with the beats shifted ({'above' if gap > 0.01 else 'not above'} the control).")
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="Score the shipped models like the paper (eval.json, EVAL.md, figure).")
+    ap.add_argument("--models", default="../models")
+    ap.add_argument("--data", default="../data")
+    ap.add_argument("--out", default="../models")
+    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--protocols", default="paper,song")
+    ap.add_argument("--max-segments", type=int, default=None, help="cap the paper protocol's segment count")
+    ap.add_argument("--max-songs", type=int, default=None, help="cap the number of test songs")
+    ap.add_argument("--cache", default=None, help="where generated motions are cached (default <data>/eval_cache/<version>)")
+    a = ap.parse_args(argv)
+    evaluate(a.models, a.data, a.out, variants=tuple(a.variants.split(",")), protocols=tuple(a.protocols.split(",")),
+             max_segments=a.max_segments, max_songs=a.max_songs, cache=a.cache,
+             log=lambda s: print(s, flush=True))
+
+
+if __name__ == "__main__":
+    main()
