@@ -1,0 +1,103 @@
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nonstop.datasets import tang2018 as tg
+from nonstop.datasets.ik import marker_positions
+from nonstop.datasets.ik_report import metrics
+from nonstop.fk import fk
+from nonstop.motion_io import validate
+from nonstop.rotations import axis_angle_to_matrix
+from nonstop.skeleton import JOINT_INDEX as J, OFFSETS
+
+SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", Path(__file__).resolve().parents[2] / ".." / "shared" / "data"))
+TANG = SHARED / "tang2018"
+
+
+def render_points(R, trans, off, head_half=0.055):
+    """Known rotations on a skeleton -> the 23-point Tang layout (joint points, head points, heels, hand extras)."""
+    pos, G = fk(R, trans, off, return_global=True)
+    P = np.zeros((len(R), 23, 3))
+    for s, n in tg.JOINT_POINTS.items():
+        P[:, s] = pos[:, J[n]]
+    for s, side in tg.HEAD_POINTS.items():
+        P[:, s] = pos[:, J["head"]] + G[:, J["head"]] @ np.array([side * head_half, 0, 0])
+    extra = {19: [0, -0.05, -0.06], 10: [0, -0.05, -0.06], 21: [0.02, 0.0, 0.04], 22: [-0.02, 0.0, 0.04]}
+    for s, loc in extra.items():
+        j = J[tg.EXTRA_POINTS[s]]
+        P[:, s] = pos[:, j] + G[:, j] @ np.array(loc)
+    return P
+
+
+def synthetic_dance(T=100, seed=0):
+    """Smooth known rotations (every moving joint, up to ~0.5 rad) on a dancer-sized skeleton."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(T)[:, None, None] / tg.SRC_FPS
+    amp = rng.uniform(0.1, 0.5, size=(1, 24, 3))
+    freq = rng.uniform(0.3, 1.2, size=(1, 24, 3))
+    phase = rng.uniform(0, 2 * np.pi, size=(1, 24, 3))
+    aa = amp * np.sin(2 * np.pi * freq * t + phase)
+    for n in tg.FIXED:
+        aa[:, J[n]] = 0
+    for n in ("spine1", "spine2", "spine3"):
+        aa[:, J[n]] = 0.3 * aa[:, J["spine1"]]
+    aa[:, J["left_knee"], 0] = np.abs(aa[:, J["left_knee"], 0]) * 2  # knees bend forward
+    aa[:, J["right_knee"], 0] = np.abs(aa[:, J["right_knee"], 0]) * 2
+    aa[:, J["left_collar"]] *= 0.1
+    aa[:, J["right_collar"]] *= 0.1
+    R = axis_angle_to_matrix(aa)
+    trans = np.stack([0.3 * t[:, 0, 0], 0.02 * np.sin(t[:, 0, 0] * 6), 0 * t[:, 0, 0]], -1)
+    return R, trans, OFFSETS * 1.05
+
+
+def test_ik_recovers_synthetic_points_under_1cm():
+    R, trans, off = synthetic_dance()
+    P = render_points(R, trans, off)
+    fit = tg.fit_points(P, iters=60)
+    mk = marker_positions(fit.R, fit.trans, fit.markers, fit.offsets)
+    err = np.linalg.norm(mk - fit.targets, axis=-1)
+    assert err[:, : len(tg.JOINT_POINTS)].mean() < 0.01, err.mean(0)
+    assert err.mean() < 0.01
+    # the skeleton estimate finds the limb lengths it was rendered with
+    assert np.allclose(fit.offsets[J["left_knee"]], off[J["left_knee"]], atol=1e-6)
+
+
+def test_floor_from_feet_keeps_feet_above_zero():
+    R, _, _ = synthetic_dance(T=100)
+    xz = np.zeros((100, 2))
+    y = tg.floor_height(R, xz)
+    t = np.stack([xz[:, 0], y, xz[:, 1]], -1)
+    feet = fk(R, t)[:, list(tg.FOOT_JOINTS), 1].min(-1)
+    assert feet.min() > -1e-9 and np.median(feet) < 0.05
+
+
+def test_bad_file_is_named(tmp_path):
+    p = tmp_path / "DANCE_X_1.npz"
+    np.savez(p, positions=np.zeros((10, 21, 3), np.float32), center=np.zeros((10, 3)), start_position=0, fps=25,
+             genre="W")
+    with pytest.raises(ValueError, match="DANCE_X_1.npz.*positions"):
+        tg.read_tang(p)
+
+
+@pytest.mark.skipif(not TANG.exists(), reason=f"Tang 2018 data not found at {TANG} (set NONSTOP_SHARED_DATA)")
+@pytest.mark.parametrize("name", ["DANCE_C_8", "DANCE_W_24"])
+def test_real_file_meets_the_bars(name):
+    tf = tg.read_tang(TANG / f"{name}.npz")
+    n = 250  # 10 s keeps CI fast; the full files are covered by ik_report
+    tf = tg.TangFile(tf.name, tf.genre, tf.points[:n], tf.center[:n], tf.start_position)
+    fit = tg.fit_points(tf.points)
+    m = tg.to_motion(tf, fit, tg.split_of(TANG, name, False), str(TANG / f"{name}.mp3"))
+    validate(m, name)
+    r = metrics(m, fit, tf)
+    assert r["mean_err_cm"] <= 4.0
+    assert r["over_30_unexcused"] == 0
+    assert r["feet_min_cm"] >= -2.0
+    assert m.split == "test" and m.genre in ("cha-cha", "waltz")
+    assert m.audio_offset == tf.start_position / 25
+    assert len(m.rotmat) == int((n - 1) * 60 / 25) + 1
+    # the head stays above the pelvis and the pelvis at standing height on the standard skeleton
+    pos = fk(m.rotmat, m.trans)
+    assert (pos[:, J["head"], 1] > pos[:, 0, 1] + 0.3).all()
+    assert 0.7 < np.median(pos[:, 0, 1]) < 1.1
