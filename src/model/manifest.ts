@@ -47,12 +47,6 @@ export class ManifestError extends Error {
 
 type Obj = Record<string, unknown>;
 
-// first present key of obj among names -> its value (or undefined)
-function pick(obj: Obj, ...names: string[]): unknown {
-  for (const n of names) if (obj[n] !== undefined) return obj[n];
-  return undefined;
-}
-
 // value -> positive integer, or ManifestError naming the field
 function int(source: string, field: string, v: unknown): number {
   if (typeof v !== 'number' || !Number.isInteger(v) || v <= 0) throw new ManifestError(source, `"${field}" must be a positive integer, got ${JSON.stringify(v)}`);
@@ -79,57 +73,54 @@ function obj(source: string, field: string, v: unknown): Obj {
   return v as Obj;
 }
 
-/** Validate a parsed manifest.json and return the runtime's view of it. */
+/** Validate a parsed manifest.json (as train/nonstop/export.py writes it) and return the runtime's view of it. */
 export function parseManifest(json: unknown, source = 'models/manifest.json'): Manifest {
   const m = obj(source, '(root)', json);
-  const dims = (m.dims && typeof m.dims === 'object' ? (m.dims as Obj) : m) as Obj;
-  const get = (...names: string[]) => pick(dims, ...names) ?? pick(m, ...names);
-  const fps = int(source, 'fps', get('fps'));
-  const dim = int(source, 'dim', get('dim', 'motion_dim'));
-  const past = int(source, 'past_frames', get('past_frames', 'past'));
-  const music = int(source, 'music_frames', get('music_frames', 'music'));
-  const future = int(source, 'K', get('K', 'future_frames'));
-  const window = int(source, 'l', get('l', 'window'));
-  const featureDim = int(source, 'feature_dim', get('feature_dim', 'features_dim', 'music_dim') ?? 35);
-  const N = int(source, 'N', get('N'));
-  const Z = int(source, 'Z', get('Z'));
-  const P = int(source, 'P', get('P'));
-  const D = int(source, 'D', get('D', 'd_model'));
-  if (dim !== 219) throw new ManifestError(source, `"dim" must be 219 (spec/motion.json), got ${dim}`);
+  const dims = obj(source, 'dims', m.dims);
+  const fps = int(source, 'fps', m.fps);
+  const dim = int(source, 'dims.motion', dims.motion);
+  const featureDim = int(source, 'dims.music', dims.music);
+  const past = int(source, 'dims.past', dims.past);
+  const music = int(source, 'dims.music_frames', dims.music_frames);
+  const future = int(source, 'K', m.K);
+  const window = int(source, 'l', m.l);
+  const N = int(source, 'N', m.N), Z = int(source, 'Z', m.Z), P = int(source, 'P', m.P), D = int(source, 'D', m.D);
+  if (dim !== 219) throw new ManifestError(source, `"dims.motion" must be 219 (spec/motion.json), got ${dim}`);
   if (window !== past || future >= window) throw new ManifestError(source, `window sizes do not fit the generation step: past ${past}, l ${window}, K ${future}`);
-  if (music !== 2 * past) throw new ManifestError(source, `"music_frames" must be twice "past_frames" (frames [t-${past}, t+${past})), got ${music}`);
+  if (music !== 2 * past) throw new ManifestError(source, `"dims.music_frames" must be twice "dims.past" (frames [t-${past}, t+${past})), got ${music}`);
 
-  const files = (m.files && typeof m.files === 'object' ? (m.files as Obj) : m) as Obj;
-  const rb = file(source, 'rb', pick(files, 'rb'));
-  const tb = file(source, 'tb', pick(files, 'tb'));
-
-  const vraw = obj(source, 'variants', pick(m, 'variants') ?? pick(files, 'variants'));
+  const rb = file(source, 'rb', m.rb);
+  const tb = file(source, 'tb', m.tb);
+  const vraw = obj(source, 'variants', m.variants);
   const predictors = {} as Record<Variant, string>;
   for (const v of VARIANTS) {
-    const entry = vraw[v];
-    const f = entry && typeof entry === 'object' ? pick(entry as Obj, 'predictor', 'file') : entry;
-    predictors[v] = file(source, `variants.${v}`, f);
+    const entry = obj(source, `variants.${v}`, vraw[v]);
+    predictors[v] = file(source, `variants.${v}.predictor`, entry.predictor);
+    for (const mod of ['rb', 'tb'] as const) {
+      if (entry[mod] !== undefined && entry[mod] !== VARIANT_MODULES[v][mod]) {
+        throw new ManifestError(source, `"variants.${v}.${mod}" is ${entry[mod]}, but spec/README.md says ${VARIANT_MODULES[v][mod]}`);
+      }
+    }
   }
 
   const graw = obj(source, 'genres', m.genres);
   const genres: Record<string, GenreFiles> = {};
   for (const [g, e] of Object.entries(graw)) {
     const ge = obj(source, `genres.${g}`, e);
-    genres[g] = { bank: file(source, `genres.${g}.bank`, ge.bank), seed: file(source, `genres.${g}.seed`, ge.seed) };
+    genres[g] = { bank: file(source, `genres.${g}.banks`, ge.banks), seed: file(source, `genres.${g}.seed`, ge.seed) };
   }
   if (!genres.all) throw new ManifestError(source, 'genres must include "all" (the all-genre bank pair)');
 
-  const fraw = obj(source, 'features', pick(m, 'features', 'feature_stats'));
-  const mean = fraw.mean;
-  if (!Array.isArray(mean) || mean.length !== featureDim) throw new ManifestError(source, `"features.mean" must be ${featureDim} numbers`);
+  const mean = obj(source, 'feature_norm', m.feature_norm).mean;
+  if (!Array.isArray(mean) || mean.length !== featureDim) throw new ManifestError(source, `"feature_norm.mean" must be ${featureDim} numbers`);
   const featureMean = new Float32Array(featureDim);
-  mean.forEach((x, i) => (featureMean[i] = num(source, `features.mean[${i}]`, x)));
+  mean.forEach((x, i) => (featureMean[i] = num(source, `feature_norm.mean[${i}]`, x)));
 
   const fz = obj(source, 'freezing', m.freezing);
-  const poseThreshold = num(source, 'freezing.pose_threshold', pick(fz, 'pose_threshold', 'delta_pose'));
-  const transThreshold = num(source, 'freezing.trans_threshold', pick(fz, 'trans_threshold', 'delta_trans'));
-  const gt = pick(fz, 'gt_rate', 'ground_truth_rate', 'groundtruth_rate');
-  const groundTruthRate = gt === undefined ? null : num(source, 'freezing.gt_rate', gt);
+  const poseThreshold = num(source, 'freezing.pose_threshold', fz.pose_threshold);
+  const transThreshold = num(source, 'freezing.trans_threshold', fz.trans_threshold);
+  const groundTruthRate = fz.ground_truth_rate == null ? null : num(source, 'freezing.ground_truth_rate', fz.ground_truth_rate);
+  if (fz.window !== undefined && fz.window !== fps) throw new ManifestError(source, `"freezing.window" must be ${fps} frames (spec), got ${fz.window}`);
 
   const version = String(m.version ?? 'unknown');
   return { version, fps, dim, past, music, future, window, featureDim, N, Z, P, D, genres, rb, tb, predictors, featureMean,

@@ -11,7 +11,7 @@ const REPO = resolve(__dirname, '../..');
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? join(REPO, 'models');
 const dir = mkdtempSync(join(tmpdir(), 'nonstop-cli-'));
 const manifestJson = JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
-const FULL: string = manifestJson.variants?.full?.predictor ?? manifestJson.variants?.full;
+const FULL: string = manifestJson.variants.full.predictor;
 
 // (seconds, amplitude) -> 16-bit mono 44.1 kHz WAV bytes: a 2 Hz kick plus an A-major chord
 function wav(seconds: number, amp = 0.4, rate = 44100): Buffer {

@@ -33,10 +33,12 @@ describe('bad manifests', () => {
   it('names the source and the field', () => {
     expect(() => parseManifest(null, 'x/manifest.json')).toThrow(/x\/manifest.json: "\(root\)" must be an object/);
     expect(bad((j) => { j.genres = { waltz: j.genres.waltz ?? Object.values(j.genres)[0] }; })).toThrow(/must include "all"/);
-    expect(bad((j) => { j.features.mean = j.features.mean.slice(1); })).toThrow(/features.mean/);
+    expect(bad((j) => { j.feature_norm.mean = j.feature_norm.mean.slice(1); })).toThrow(/feature_norm.mean/);
     expect(bad((j) => { j.freezing = {}; })).toThrow(/freezing.pose_threshold/);
-    expect(bad((j) => { j.genres.all.bank = '../../etc/passwd'; })).toThrow(/genres.all.bank.*relative file name/);
+    expect(bad((j) => { j.genres.all.banks = '../../etc/passwd'; })).toThrow(/genres.all.banks.*relative file name/);
     expect(bad((j) => { delete j.variants.full; })).toThrow(/variants.full/);
+    expect(bad((j) => { j.variants.rb.tb = true; })).toThrow(/variants.rb.tb/);
+    expect(bad((j) => { j.dims.music_frames = 200; })).toThrow(/dims.music_frames/);
     expect(() => parseManifest(raw(), 'x')).not.toThrow(ManifestError);
   });
   it('rejects bank and seed files of the wrong size or with NaN', () => {
