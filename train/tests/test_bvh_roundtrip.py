@@ -1,6 +1,8 @@
-"""Round trip: the TypeScript BVH writer (src/export/bvh.ts) -> the Python BVH reader (nonstop.datasets.bvh)
-gives the TypeScript FK joint positions to within 1 mm on every frame (gimbal-lock frames included).
-The fixture is written by `npx tsx tests/export/write-bvh-fixture.ts DIR FRAMES`."""
+"""Round trip: the TypeScript BVH writer (src/export/bvh.ts) read back by the Python BVH readers gives the
+TypeScript FK joint positions to within 1 mm on every frame (gimbal-lock frames included).
+The fixture (a random plausible motion, its BVH in cm, and its FK) is written by
+`npx tsx tests/export/write-bvh-fixture.ts DIR FRAMES`."""
+import importlib
 import json
 import shutil
 import subprocess
@@ -9,8 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nonstop import fk as fkm
+
 REPO = Path(__file__).resolve().parents[2]
-bvh = pytest.importorskip("nonstop.datasets.bvh", reason="nonstop.datasets.bvh (the Python BVH reader) is not written yet")
+FRAMES = 240
 
 
 @pytest.fixture(scope="module")
@@ -18,24 +22,35 @@ def fixture_dir(tmp_path_factory):
     if shutil.which("npx") is None or not (REPO / "node_modules" / ".bin" / "tsx").exists():
         pytest.skip("npx / tsx not installed: cannot run the TypeScript BVH writer")
     out = tmp_path_factory.mktemp("bvh")
-    subprocess.run(["npx", "tsx", "tests/export/write-bvh-fixture.ts", str(out), "240"], cwd=REPO, check=True, timeout=120)
+    subprocess.run(["npx", "tsx", "tests/export/write-bvh-fixture.ts", str(out), str(FRAMES)], cwd=REPO, check=True, timeout=120)
     return out
 
 
-def test_python_reader_matches_typescript_fk(fixture_dir):
-    expected = json.loads((fixture_dir / "fixture_joints.json").read_text())
-    want = np.asarray(expected["joints"], dtype=np.float64)  # (T, 24, 3) metres, SMPL order
-    parsed = bvh.read_bvh(fixture_dir / "fixture.bvh")
-    got, names = bvh_positions(parsed)
-    order = [names.index(n) for n in json.load(open(REPO / "spec" / "skeleton.json"))["joint_names"]]
-    got = got[:, order] / 100.0  # the BVH is in centimetres
-    assert got.shape == want.shape == (240, 24, 3)
-    err = np.abs(got - want).max()
-    print(f"python BVH reader round trip: worst joint difference {err * 1000:.2e} mm")
+def ts_joints(fixture_dir):
+    """fixture -> the TypeScript FK joints (T, 24, 3), metres, SMPL order"""
+    return np.asarray(json.loads((fixture_dir / "fixture_joints.json").read_text())["joints"], dtype=np.float64)
+
+
+def test_evaluate_reader_then_python_fk_matches_typescript_fk(fixture_dir):
+    from nonstop.evaluate import read_bvh  # BVH -> (T, 219) canonical frames
+    frames = read_bvh(fixture_dir / "fixture.bvh")
+    assert frames.shape == (FRAMES, 219) and np.isfinite(frames).all()
+    got = fkm.fk(frames[:, :216].reshape(FRAMES, 24, 3, 3), frames[:, 216:])
+    err = np.abs(got - ts_joints(fixture_dir)).max()
+    print(f"nonstop.evaluate.read_bvh + nonstop.fk.fk: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
     assert err < 1e-3
 
 
-def bvh_positions(parsed):
-    """the reader's result -> (world positions (T, J, 3) in file units, joint names in the same order)"""
+def test_datasets_reader_matches_typescript_fk(fixture_dir):
+    try:
+        bvh = importlib.import_module("nonstop.datasets.bvh")
+    except ModuleNotFoundError:
+        pytest.skip("nonstop.datasets.bvh (read_bvh + bvh_fk, the dataset BVH reader) is not written yet")
+    parsed = bvh.read_bvh(fixture_dir / "fixture.bvh")
     pos = np.asarray(bvh.bvh_fk(parsed), dtype=np.float64)
-    return pos, list(parsed["names"] if isinstance(parsed, dict) else parsed.names)
+    names = list(parsed["names"] if isinstance(parsed, dict) else parsed.names)
+    order = [names.index(n) for n in json.loads((REPO / "spec" / "skeleton.json").read_text())["joint_names"]]
+    got = pos[:, order] / 100.0  # the BVH is in centimetres
+    err = np.abs(got - ts_joints(fixture_dir)).max()
+    print(f"nonstop.datasets.bvh: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
+    assert err < 1e-3
