@@ -1,0 +1,66 @@
+"""Exported graphs: PyTorch vs onnxruntime (Python) <= 1e-4 on fixed inputs, any batch size; parity files; manifest."""
+import json
+
+import numpy as np
+import onnx
+import onnxruntime as ort
+import pytest
+import torch
+
+from nonstop import export as E
+from nonstop import train as T
+from test_train_tiny import tiny_cfg
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    d = tmp_path_factory.mktemp("parity")
+    T.train(tiny_cfg(s3=6), d / "run")
+    E.export(d / "run", d / "models")
+    return d
+
+
+def test_onnx_matches_pytorch(exported):
+    ck, c, rb, tb, preds = E.load_run(exported / "run")
+    g = torch.Generator().manual_seed(5)
+    for name, (inputs, output) in E.GRAPHS.items():
+        model = onnx.load(exported / "models" / name)
+        assert model.opset_import[0].version >= 18
+        assert [i.name for i in model.graph.input] == inputs and [o.name for o in model.graph.output] == [output]
+        sess = ort.InferenceSession(str(exported / "models" / name), providers=["CPUExecutionProvider"])
+        module = E.graph_module(name, rb, tb, preds)
+        for B in (1, 3):  # dynamic batch, incl. 1 (the page) though exported with 2
+            ex = {"motion": torch.randn(B, 120, 219, generator=g) * 0.3, "music": torch.randn(B, 240, 35, generator=g),
+                  "prior": torch.randn(B, c.prior, c.d, generator=g), "bank": ck["banks"][-1],
+                  "keys": ck["keys"][-1], "values": ck["values"][-1]}
+            ex["past"] = ex["motion"]
+            with torch.no_grad():
+                want = module(*[ex[k] for k in inputs]).numpy()
+            got = sess.run(None, {k: ex[k].numpy() for k in inputs})[0]
+            assert got.shape == want.shape
+            assert np.abs(got - want).max() <= 1e-4, (name, B, np.abs(got - want).max())
+
+
+def test_parity_files_replay_in_onnxruntime(exported):
+    m = exported / "models"
+    idx = json.loads((m / "parity" / "index.json").read_text())["arrays"]
+    arr = {k: np.fromfile(m / "parity" / v["file"], "<f4").reshape(v["shape"]) for k, v in idx.items()}
+    man = E.load_manifest(m / "manifest.json")
+    N, Z = man["N"], man["Z"]
+    bank, keys, values = np.fromfile(m / "banks" / "all.bin", "<f4").reshape(3, N, Z)
+    feeds = {"motion": arr["motion"], "past": arr["motion"], "music": arr["music"], "prior": arr["prior"],
+             "bank": bank, "keys": keys, "values": values}
+    for name, (inputs, output) in E.GRAPHS.items():
+        sess = ort.InferenceSession(str(m / name), providers=["CPUExecutionProvider"])
+        got = sess.run(None, {k: feeds[k] for k in inputs})[0]
+        key = output if output != "future" else f"future_{name[len('predictor_'):-5]}"
+        assert np.abs(got - arr[key]).max() <= 1e-4, name
+
+
+def test_corrupt_manifest_is_named(tmp_path):
+    (tmp_path / "manifest.json").write_text("{not json")
+    with pytest.raises(ValueError, match="manifest.json: corrupt or unreadable manifest"):
+        E.load_manifest(tmp_path / "manifest.json")
+    (tmp_path / "manifest.json").write_text("{}")
+    with pytest.raises(ValueError, match="manifest lacks"):
+        E.load_manifest(tmp_path / "manifest.json")
