@@ -46,10 +46,10 @@ def test_datasets_reader_matches_typescript_fk(fixture_dir):
         bvh = importlib.import_module("nonstop.datasets.bvh")
     except ModuleNotFoundError:
         pytest.skip("nonstop.datasets.bvh (read_bvh + bvh_fk, the dataset BVH reader) is not written yet")
-    parsed = bvh.read_bvh(fixture_dir / "fixture.bvh")
+    parsed = bvh.read_bvh(fixture_dir / "fixture.bvh")  # uses the file's own OFFSETs and channel order
+    assert abs(parsed.frame_time - 1 / 60) < 1e-6 and parsed.motion.shape == (FRAMES, 6 + 23 * 3)
     pos = np.asarray(bvh.bvh_fk(parsed), dtype=np.float64)
-    names = list(parsed["names"] if isinstance(parsed, dict) else parsed.names)
-    order = [names.index(n) for n in json.loads((REPO / "spec" / "skeleton.json").read_text())["joint_names"]]
+    order = [parsed.names.index(n) for n in json.loads((REPO / "spec" / "skeleton.json").read_text())["joint_names"]]
     got = pos[:, order] / 100.0  # the BVH is in centimetres
     err = np.abs(got - ts_joints(fixture_dir)).max()
     print(f"nonstop.datasets.bvh: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
