@@ -9,7 +9,7 @@ type Out = Float32Array | Float64Array | number[];
 /** One pose -> 24 world joint positions (metres), flat [72] at jointsOffset.
  * rot: 24 row-major 3x3 local rotations at rotOffset (216 floats); trans: root translation at transOffset.
  * globals (optional, [216]) receives the world rotations G_j. */
-export function forwardKinematics<T extends Out>(
+export function forwardKinematics<T extends Out = Float64Array>(
   rot: Vec, trans: Vec, joints: T = new Float64Array(NUM_JOINTS * 3) as T,
   rotOffset = 0, transOffset = 0, jointsOffset = 0, globals: Float64Array = scratchGlobals,
 ): T {
@@ -34,7 +34,7 @@ export function forwardKinematics<T extends Out>(
 const scratchGlobals = new Float64Array(NUM_JOINTS * 9);
 
 /** Frame f of a clip -> 24 joint positions, flat [72] at outOffset. */
-export function fkFrame<T extends Out>(clip: MotionClip, frame: number, out: T = new Float64Array(NUM_JOINTS * 3) as T, outOffset = 0): T {
+export function fkFrame<T extends Out = Float64Array>(clip: MotionClip, frame: number, out: T = new Float64Array(NUM_JOINTS * 3) as T, outOffset = 0): T {
   if (!(Number.isInteger(frame) && frame >= 0 && frame < clip.frames)) throw new Error(`fk: frame ${frame} out of range [0, ${clip.frames})`);
   const o = frame * DIM;
   return forwardKinematics(clip.data, clip.data, out, o, o + ROT_DIMS, outOffset);
