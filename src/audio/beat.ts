@@ -10,6 +10,8 @@
  * 3. DP: best score of a beat at frame i = local score + max over the previous beat j in [i - 2p, i - p/2] of
  *    (its score - tightness * log((i - j) / p)^2). Backtrack from the last strong local maximum.
  * 4. Trim weak beats at both ends (before the music starts and after it ends).
+ * 5. Metrical level: when the points half-way between the beats are about as strong as the beats themselves (a
+ *    click track at 180 BPM tracked at 90), the tempo is doubled and steps 2-4 rerun.
  */
 
 export interface BeatOptions {
@@ -19,6 +21,8 @@ export interface BeatOptions {
   minBpm: number;
   windowSeconds: number; // autocorrelation window
   tightness: number;     // how strongly beat spacing sticks to the period
+  offbeatRatio: number;  // double the tempo when the half-way points are this strong relative to the beats
+  maxDoubledBpm: number; // ... and the doubled tempo is at most this
 }
 
 export const defaultBeatOptions: BeatOptions = {
@@ -28,6 +32,8 @@ export const defaultBeatOptions: BeatOptions = {
   minBpm: 30,
   windowSeconds: 4,
   tightness: 100,
+  offbeatRatio: 0.8,
+  maxDoubledBpm: 200,
 };
 
 export interface Beats {
@@ -39,13 +45,35 @@ export interface Beats {
 /** onset envelope at `fps` -> tempo and beat frames (no beats for a flat envelope). */
 export function trackBeats(env: Float64Array, fps: number, options: Partial<BeatOptions> = {}): Beats {
   const opt = { ...defaultBeatOptions, ...options };
-  const period = estimatePeriod(env, fps, opt);
-  const bpm = (60 * fps) / period;
+  let period = estimatePeriod(env, fps, opt);
+  let beats = beatsAtPeriod(env, period, opt.tightness);
+  if ((120 * fps) / period <= opt.maxDoubledBpm && offbeatStrength(env, beats) >= opt.offbeatRatio) {
+    period /= 2;
+    beats = beatsAtPeriod(env, period, opt.tightness);
+  }
+  return { bpm: (60 * fps) / period, period, beats };
+}
+
+// envelope, period, tightness -> beat frames (steps 2-4)
+function beatsAtPeriod(env: Float64Array, period: number, tightness: number): number[] {
   const local = localScore(env, period);
-  if (!local) return { bpm, period, beats: [] };
-  const { cumulative, backlink } = dynamicProgram(local, period, opt.tightness);
-  const beats = trimWeakBeats(backtrack(cumulative, backlink), local);
-  return { bpm, period, beats };
+  if (!local) return [];
+  const { cumulative, backlink } = dynamicProgram(local, period, tightness);
+  return trimWeakBeats(backtrack(cumulative, backlink), local);
+}
+
+// envelope, beats -> mean envelope half-way between consecutive beats / mean envelope at the beats (each the max
+// within +-1 frame); near 1 when the "beat" skips every other equally strong pulse (a metrical level too slow)
+export function offbeatStrength(env: Float64Array, beats: number[]): number {
+  if (beats.length < 4) return 0;
+  const near = (i: number) => Math.max(env[i - 1] ?? 0, env[i] ?? 0, env[i + 1] ?? 0);
+  let on = 0;
+  let off = 0;
+  for (let k = 0; k + 1 < beats.length; k++) {
+    on += near(beats[k]);
+    off += near(Math.round((beats[k] + beats[k + 1]) / 2));
+  }
+  return on > 0 ? off / on : 0;
 }
 
 /** envelope -> best beat period in frames (fractional) */

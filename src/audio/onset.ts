@@ -87,19 +87,20 @@ function toDecibels(power: Float64Array): Float64Array {
  * envelope -> frame indices of onset peaks. On the envelope scaled to [0, 1], frame n is a peak when it is the
  * maximum of the previous 30 ms up to n, it exceeds the mean of +-100 ms by 0.07, and it is 30 ms after the last peak.
  */
-export function onsetPeaks(env: Float64Array, fps: number): number[] {
+export function onsetPeaks(env: Float64Array, fps: number, o = { max: 0.03, post: 0, delta: 0.07 }): number[] {
   const x = scaleToUnit(env);
-  const preMax = Math.max(1, Math.round(0.03 * fps));
+  const preMax = Math.max(1, Math.round(o.max * fps));
+  const postMax = Math.max(1, Math.round(o.post * fps));
   const avg = Math.max(1, Math.round(0.1 * fps));
   const wait = Math.max(1, Math.round(0.03 * fps));
-  const delta = 0.07;
+  const delta = o.delta;
   const peaks: number[] = [];
   let last = -Infinity;
   for (let n = 0; n < x.length; n++) {
     if (n - last <= wait) continue;
     let isMax = true;
     for (let k = Math.max(0, n - preMax); k < n; k++) if (x[k] > x[n]) isMax = false;
-    if (n + 1 < x.length && x[n + 1] > x[n]) isMax = false;
+    for (let k = n + 1; k <= n + postMax && k < x.length; k++) if (x[k] > x[n]) isMax = false;
     if (!isMax) continue;
     let sum = 0;
     const lo = Math.max(0, n - avg);
