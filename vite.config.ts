@@ -1,4 +1,4 @@
-import { defineConfig } from 'vite';
+import { defineConfig } from 'vitest/config';
 
 // COOP/COEP make the page cross-origin isolated, so onnxruntime-web can use threads.
 const isolation = {
