@@ -1,0 +1,187 @@
+// npm run bench: the runtime in real headless Chromium on the production build, plus Node and native references.
+// Prints a table and writes bench/results.json. A script, not a test: run it on a quiet machine.
+//   npm run bench [-- --quick]   (--quick: 60 s songs instead of 3 and 10 minutes)
+
+import { build, preview } from 'vite';
+import { chromium, type Page } from 'playwright-core';
+import * as ort from 'onnxruntime-web';
+import { execFileSync } from 'node:child_process';
+import { mkdtempSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { cpus, tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { parseManifest } from '../src/model/manifest.ts';
+import { openModels, type Ort } from '../src/model/sessions.ts';
+import { generateClip, preload } from '../src/model/generate.ts';
+
+const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
+const QUICK = process.argv.includes('--quick');
+const SONG = QUICK ? 60 : 180, LONG = QUICK ? 60 : 600, APP_SONG = 40;
+const CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+  '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'];
+
+// (seconds) -> 16-bit mono 44.1 kHz WAV: a 2 Hz kick, hats and a chord that changes every 2 s
+function wav(seconds: number, rate = 44100): Buffer {
+  const n = Math.round(seconds * rate), b = Buffer.alloc(44 + 2 * n);
+  b.write('RIFF', 0); b.writeUInt32LE(36 + 2 * n, 4); b.write('WAVEfmt ', 8); b.writeUInt32LE(16, 16);
+  b.writeUInt16LE(1, 20); b.writeUInt16LE(1, 22); b.writeUInt32LE(rate, 24); b.writeUInt32LE(2 * rate, 28);
+  b.writeUInt16LE(2, 32); b.writeUInt16LE(16, 34); b.write('data', 36); b.writeUInt32LE(2 * n, 40);
+  const chords = [[220, 277.18, 329.63], [196, 246.94, 293.66], [174.61, 220, 261.63], [164.81, 207.65, 246.94]];
+  for (let i = 0; i < n; i++) {
+    const t = i / rate, beat = t % 0.5, half = t % 0.25, c = chords[Math.floor(t / 2) % 4];
+    const x = 0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 55 * beat) + 0.05 * Math.exp(-half * 80) * Math.sin(i * 1.7)
+      + 0.08 * (Math.sin(2 * Math.PI * c[0] * t) + Math.sin(2 * Math.PI * c[1] * t) + Math.sin(2 * Math.PI * c[2] * t));
+    b.writeInt16LE(Math.round(0.6 * x * 32767), 44 + 2 * i);
+  }
+  return b;
+}
+
+// (nothing) -> a free TCP port
+function freePort(): Promise<number> {
+  return new Promise((done) => {
+    const s = createServer().listen(0, () => { const p = (s.address() as { port: number }).port; s.close(() => done(p)); });
+  });
+}
+
+// (page, fn, ms) -> polls fn in the page until it returns truthy (a function, not a string: the app's CSP forbids eval)
+async function until(page: Page, fn: () => unknown, ms: number): Promise<void> {
+  await page.waitForFunction(fn, undefined, { timeout: ms, polling: 100 });
+}
+
+// the bench page -> features, generation speed, seed/first-frame latency, memory of a long song
+async function benchWorker(page: Page, base: string, genre: string) {
+  await page.goto(`${base}/bench/index.html`);
+  await until(page, () => (window as any).bench?.ready, 30000);
+  const dec = await page.evaluate((u) => (window as any).bench.decode(u), `${base}/song-${SONG}.wav`);
+  const first = await page.evaluate((g) => (window as any).bench.generate('full', g, false), genre); // cold: features + models
+  const full = await page.evaluate((g) => (window as any).bench.generate('full', g, true), genre);
+  const baseline = await page.evaluate((g) => (window as any).bench.generate('baseline', g, true), genre);
+  // long song: peak memory of page + worker while it generates
+  await page.evaluate((u) => (window as any).bench.decode(u), `${base}/song-${LONG}.wav`);
+  let peak = 0, running = true;
+  const run = page.evaluate((g) => (window as any).bench.generate('full', g, false), genre).finally(() => (running = false));
+  while (running) {
+    const b = await page.evaluate(() => (window as any).bench.memory()).catch(() => null);
+    if (b) peak = Math.max(peak, b);
+    await new Promise((r) => setTimeout(r, 1500));
+  }
+  const long = await run;
+  const heap = await page.evaluate(() => (performance as any).memory?.usedJSHeapSize ?? null);
+  return { dec, first, full, baseline, long, peakBytes: peak || null, pageHeapAfter: heap };
+}
+
+// the app page -> Dance click to first frames / first moving frame, render fps while playing
+async function benchApp(page: Page, base: string, wavPath: string) {
+  await page.goto(`${base}/`);
+  await until(page, () => (window as any).__nonstop && (window as any).__nonstop.phase !== 'loading', 30000);
+  const t0 = Date.now();
+  await page.setInputFiles('#file', wavPath);
+  await until(page, () => !(document.querySelector('#dance') as HTMLButtonElement).disabled, 30000);
+  const decodeMs = Date.now() - t0;
+  await page.click('#dance');
+  await until(page, () => (window as any).__nonstop.firstMovingFrameAt !== null || (window as any).__nonstop.error, 60000);
+  const h = await page.evaluate(() => { const n = (window as any).__nonstop; return { dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error }; });
+  if (h.error) throw new Error(`app: ${h.error}`);
+  const fps = await page.evaluate(() => new Promise<number>((done) => {
+    let n = 0; const t = performance.now();
+    const tick = () => { n++; if (performance.now() - t < 5000) requestAnimationFrame(tick); else done((1000 * n) / (performance.now() - t)); };
+    requestAnimationFrame(tick);
+  }));
+  const shown = await page.evaluate(() => (window as any).__nonstop.shownFrame);
+  return { decodeMs, firstFramesMs: h.frames - h.dance, firstMovingMs: h.moving - h.dance, renderFps: fps, shownFrame: shown };
+}
+
+// (models dir, manifest) -> Node onnxruntime-web ms per step for baseline and full (60 s of dance)
+async function benchNode(models: string) {
+  const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
+  const store = openModels(ort as unknown as Ort, m, async (f) => new Uint8Array(readFileSync(join(models, f))));
+  const frames = 120 + 20 * 150, features = { frames, data: new Float32Array(frames * 35) };
+  for (let i = 0; i < frames; i++) features.data.set(m.featureMean, i * 35);
+  const out: Record<string, number> = {};
+  for (const variant of ['baseline', 'full'] as const) {
+    await preload(store, 'all', variant);
+    const t = performance.now();
+    await generateClip(store, { features, frames, genre: 'all', variant });
+    out[variant] = (performance.now() - t) / 150;
+  }
+  return out;
+}
+
+// manifest -> bytes of every shipped model file, and of onnxruntime-web's wasm
+function modelBytes(models: string): { models: number; ortWasm: number } {
+  const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
+  const files = new Set([m.rb, m.tb, ...Object.values(m.predictors), ...Object.values(m.genres).flatMap((g) => [g.bank, g.seed]), 'manifest.json']);
+  let models_ = 0;
+  for (const f of files) models_ += statSync(join(models, f)).size;
+  return { models: models_, ortWasm: statSync(join(REPO, 'node_modules/onnxruntime-web/dist/ort-wasm-simd-threaded.wasm')).size };
+}
+
+async function main() {
+  const models = join(REPO, 'models');
+  const manifest = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
+  const genre = 'all';
+  const out = mkdtempSync(join(tmpdir(), 'nonstop-bench-'));
+  const dist = join(out, 'dist');
+  const configFile = join(REPO, 'vite.config.ts');
+  process.stderr.write(`building ${dist} ...\n`);
+  await build({ configFile, root: REPO, logLevel: 'warn',
+    build: { outDir: dist, emptyOutDir: true, rollupOptions: { input: { index: join(REPO, 'index.html'), bench: join(REPO, 'bench/index.html') } } } });
+  for (const s of new Set([SONG, LONG])) writeFileSync(join(dist, `song-${s}.wav`), wav(s));
+  writeFileSync(join(out, 'app.wav'), wav(APP_SONG));
+  const port = await freePort();
+  const server = await preview({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist }, preview: { port, strictPort: true, host: '127.0.0.1' } });
+  const base = `http://127.0.0.1:${port}`;
+  const ctx = await chromium.launchPersistentContext(mkdtempSync(join(out, 'profile-')), { executablePath: '/usr/bin/chromium', headless: true, args: CHROMIUM_ARGS });
+  const results: Record<string, unknown> = { date: new Date().toISOString(), machine: `${cpus().length} cores, ${cpus()[0]?.model}`, models: manifest.version, quick: QUICK };
+  try {
+    const page = await ctx.newPage();
+    const errors: string[] = [];
+    page.on('pageerror', (e) => errors.push(e.message));
+    process.stderr.write(`worker bench (${SONG} s and ${LONG} s songs) ...\n`);
+    const w = await benchWorker(page, base, genre);
+    process.stderr.write('app bench ...\n');
+    const appPage = await ctx.newPage();
+    let app: Awaited<ReturnType<typeof benchApp>> | { error: string };
+    try { app = await benchApp(appPage, base, join(out, 'app.wav')); } catch (e) { app = { error: (e as Error).message }; }
+    process.stderr.write('node + native ...\n');
+    const node = await benchNode(models);
+    let native: { error?: string; full?: number; baseline?: number };
+    try {
+      native = JSON.parse(execFileSync(join(REPO, '.venv/bin/python'), [join(REPO, 'bench/native.py'), models, '100', '2'], { encoding: 'utf8' }).trim().split('\n').pop()!);
+    } catch (e) { native = { error: (e as Error).message.split('\n')[0] }; }
+    const steps = (frames: number) => Math.ceil((frames - manifest.past) / manifest.future);
+    const webMs = { full: w.full.generateMs / steps(w.full.frames), baseline: w.baseline.generateMs / steps(w.baseline.frames) };
+    Object.assign(results, { worker: w, app, node_ms_per_step: node, native_ms_per_step: native, web_ms_per_step: webMs, bytes: modelBytes(models), pageErrors: errors });
+    const n = native as Record<string, number>;
+    const rows: [string, string, string][] = [
+      [`decode ${SONG} s WAV (page)`, `${(w.dec.decodeMs / 1000).toFixed(2)} s`, ''],
+      [`features ${SONG} s (worker)`, `${((w.first.featuresMs! - w.first.seedMs) / 1000).toFixed(2)} s`, 'target <= 3 s'],
+      ['start -> seed frames (worker)', `${(w.first.seedMs / 1000).toFixed(2)} s`, ''],
+      ['start -> first predicted frames (worker, cold)', `${(w.first.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
+      ['speed full (s of dance / s of compute)', `${(w.full.frames / 60 / (w.full.generateMs / 1000)).toFixed(1)}x`, 'target >= 10x'],
+      ['speed baseline', `${(w.baseline.frames / 60 / (w.baseline.generateMs / 1000)).toFixed(1)}x`, ''],
+      ['ms per step full / baseline (page)', `${webMs.full.toFixed(1)} / ${webMs.baseline.toFixed(1)}`, ''],
+      ['ms per step full / baseline (Node ort-web)', `${node.full.toFixed(1)} / ${node.baseline.toFixed(1)}`, ''],
+      ['ms per step full / baseline (native ort, 2 thr)', native.error ?? `${n.full.toFixed(1)} / ${n.baseline.toFixed(1)}`, ''],
+      ['page / native (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(1)}x slower`, ''],
+      ['app: Dance -> first frames', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
+      ['app: Dance -> first moving frame', 'error' in app ? '-' : `${(app.firstMovingMs / 1000).toFixed(2)} s`, 'target <= 2 s'],
+      ['app: rendering (rAF while playing)', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
+      [`peak memory, ${LONG} s song (page+worker)`, w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', ''],
+      [`  ${LONG} s song: generation total`, `${(w.long.totalMs / 1000).toFixed(1)} s`, ''],
+      ['model files (all genres) / ort wasm', `${(modelBytes(models).models / 1e6).toFixed(2)} MB / ${(modelBytes(models).ortWasm / 1e6).toFixed(1)} MB`, ''],
+    ];
+    const wdt = Math.max(...rows.map((r) => r[0].length));
+    const table = rows.map((r) => `| ${r[0].padEnd(wdt)} | ${r[1].padEnd(16)} | ${r[2].padEnd(13)} |`).join('\n');
+    process.stdout.write(`models ${manifest.version}; ${results.machine}\n${table}\n`);
+    results.table = table;
+    writeFileSync(join(REPO, 'bench/results.json'), JSON.stringify(results, null, 1));
+  } finally {
+    await ctx.close();
+    await new Promise<void>((r) => server.httpServer.close(() => r()));
+    rmSync(out, { recursive: true, force: true });
+  }
+}
+
+main().then(() => process.exit(0), (e) => { process.stderr.write(`bench failed: ${(e as Error).stack ?? e}\n`); process.exit(1); });
