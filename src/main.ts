@@ -61,6 +61,7 @@ let avatarBytes: ArrayBuffer | null = null;
 let meter: Meter | null = null;
 let player: Player | null = null;
 const restFrame = makeRestFrame();
+let shownRun: Run | null = null; // the run whose frame the dancer shows
 
 // (nothing) -> one 219-vector: identity rotations, feet on the floor
 function makeRestFrame(): Float32Array {
@@ -125,6 +126,8 @@ function setDancer(d: Dancer): void {
   dancer = d;
   stage?.setDancer(d);
   d.pose(restFrame, 0);
+  shownRun = null;
+  stage?.invalidate();
 }
 
 // (nothing) -> manifest genres in the picker, thresholds into the meter; a clear message when models are missing
@@ -275,7 +278,7 @@ function tick(): void {
     const frame = Math.min(Math.floor(t * FPS), state.frames - 1);
     hold(run, frame);
     const show = Math.min(frame, run.generated - 1);
-    dancer.pose(run.data, show);
+    if (show !== state.lastShownFrame || run !== shownRun) { dancer.pose(run.data, show); stage?.invalidate(); shownRun = run; }
     if (show !== state.lastShownFrame && player?.playing && state.lastShownFrame >= 0 && state.firstMovingFrameAt === null) {
       state.firstMovingFrameAt = performance.now();
     }

@@ -15,7 +15,9 @@ export interface Stage {
   setDancer(d: Dancer | null): void;
   /** Hides/shows the dancer without removing it (test hook). */
   showDancer(visible: boolean): void;
-  /** Moves the camera with the dancer and draws one frame. */
+  /** Marks the picture stale (a new pose was set); render() draws only when something changed. */
+  invalidate(): void;
+  /** Moves the camera with the dancer and draws one frame if the pose, the camera or the size changed. */
   render(): void;
   dispose(): void;
 }
@@ -74,27 +76,30 @@ export function createStage(canvas: HTMLCanvasElement): Stage {
   const p = new Vector3();
 
   // canvas size -> renderer and camera aspect
-  const resize = () => {
+  const resize = (): boolean => {
     const w = canvas.clientWidth || 640, h = canvas.clientHeight || 480;
-    if (canvas.width !== Math.round(w * renderer.getPixelRatio()) || canvas.height !== Math.round(h * renderer.getPixelRatio())) {
-      renderer.setSize(w, h, false);
-      camera.aspect = w / h;
-      camera.updateProjectionMatrix();
-    }
+    if (canvas.width === Math.round(w * renderer.getPixelRatio()) && canvas.height === Math.round(h * renderer.getPixelRatio())) return false;
+    renderer.setSize(w, h, false);
+    camera.aspect = w / h;
+    camera.updateProjectionMatrix();
+    return true;
   };
 
   // dancer pelvis -> camera target and shadow box eased towards it (height kept steady)
-  const follow = () => {
-    if (!dancer) return;
+  const follow = (): boolean => {
+    if (!dancer) return false;
     dancer.pelvis(p);
-    if (!Number.isFinite(p.x + p.z)) return;
+    if (!Number.isFinite(p.x + p.z)) return false;
     const dx = (p.x - focus.x) * 0.08, dz = (p.z - focus.z) * 0.08;
+    if (Math.abs(dx) + Math.abs(dz) < 1e-5) return false;
     focus.x += dx; focus.z += dz;
     controls.target.x += dx; controls.target.z += dz;
     camera.position.x += dx; camera.position.z += dz;
     sun.position.set(focus.x + 2.5, 5, focus.z + 3.5);
     sun.target.position.set(focus.x, 0, focus.z);
+    return true;
   };
+  let stale = true;
 
   return {
     renderer,
@@ -102,14 +107,19 @@ export function createStage(canvas: HTMLCanvasElement): Stage {
       if (dancer) scene.remove(dancer.object);
       dancer = d;
       if (d) scene.add(d.object);
+      stale = true;
     },
     showDancer(visible) {
       if (dancer) dancer.object.visible = visible;
+      stale = true;
+    },
+    invalidate() {
+      stale = true;
     },
     render() {
-      resize();
-      follow();
-      controls.update();
+      const sized = resize(), followed = follow(), moved = controls.update();
+      if (!(stale || sized || followed || moved)) return;
+      stale = false;
       renderer.render(scene, camera);
     },
     dispose() {

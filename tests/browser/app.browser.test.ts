@@ -1,0 +1,244 @@
+// The app on the production build in headless Debian chromium: drop a synthetic 40 s song, the avatar dances (pixels
+// move, the body covers a plausible share of the stage), the meter shows a rate, A/B switches, BVH/GLB download and
+// parse; bad input (empty, corrupt, not audio, too short, silent, corrupt model, no WebGL) gives a clear message.
+import { spawn, type ChildProcess } from 'node:child_process';
+import { existsSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { tmpdir } from 'node:os';
+import { join, resolve } from 'node:path';
+import { chromium, type BrowserContext, type Page } from 'playwright-core';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { encodeWav } from '../../src/audio/wav.ts';
+
+const ROOT = resolve(__dirname, '../..');
+const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
+const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html'));
+const CHROMIUM = process.env.CHROMIUM_PATH ?? '/usr/bin/chromium';
+const FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+  '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required'];
+const tmp = mkdtempSync(join(tmpdir(), 'nonstop-app-'));
+
+if (!HAS_BUILD) console.warn('app.browser.test: skipped, no dist/ build (run `npm run test:browser`, which builds first)');
+if (!HAS_MODELS) console.warn('app.browser.test: dance tests skipped, models/manifest.json is missing (export the models first)');
+
+// seconds, seed -> a music-like WAV (kick on the beat at 120 bpm, hats, a chord changing every 2 s), 44.1 kHz mono
+function musicWav(seconds: number, silent = false): Uint8Array {
+  const sr = 44100, n = Math.round(seconds * sr), x = new Float32Array(n);
+  const chords = [[220, 277.18, 329.63], [196, 246.94, 293.66], [174.61, 220, 261.63], [164.81, 207.65, 246.94]];
+  let noise = 12345;
+  for (let i = 0; i < n && !silent; i++) {
+    const t = i / sr, b = t % 0.5, h = t % 0.25;
+    const kick = b < 0.12 ? Math.sin(2 * Math.PI * (50 + 80 * Math.exp(-b * 30)) * b) * Math.exp(-b * 25) : 0;
+    noise = (noise * 1103515245 + 12345) & 0x7fffffff;
+    const hat = h < 0.03 ? ((noise / 0x7fffffff) * 2 - 1) * Math.exp(-h * 150) : 0;
+    const chord = chords[Math.floor(t / 2) % 4].reduce((a, f) => a + Math.sin(2 * Math.PI * f * t), 0) / 3;
+    x[i] = 0.55 * kick + 0.15 * hat + 0.22 * chord;
+  }
+  return encodeWav([x], sr, 'pcm16');
+}
+
+// (nothing) -> a free TCP port on localhost
+function freePort(): Promise<number> {
+  return new Promise((ok, bad) => {
+    const s = createServer();
+    s.once('error', bad);
+    s.listen(0, '127.0.0.1', () => { const p = (s.address() as { port: number }).port; s.close(() => ok(p)); });
+  });
+}
+
+// port -> `vite preview` of dist/ serving there, once it answers
+async function preview(port: number): Promise<ChildProcess> {
+  const proc = spawn(join(ROOT, 'node_modules/.bin/vite'), ['preview', '--port', String(port), '--strictPort', '--host', '127.0.0.1'], { cwd: ROOT, stdio: 'ignore', detached: true });
+  for (let i = 0; i < 100; i++) {
+    try { if ((await fetch(`http://127.0.0.1:${port}/`)).ok) return proc; } catch { /* not yet */ }
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`vite preview did not start on port ${port}`);
+}
+
+// extra flags -> a fresh chromium profile
+const launch = (extra: string[] = []) => chromium.launchPersistentContext(mkdtempSync(join(tmp, 'profile-')), {
+  executablePath: CHROMIUM, headless: true, acceptDownloads: true, viewport: { width: 1200, height: 800 }, args: [...FLAGS, ...extra],
+});
+
+// page -> the stage canvas downsampled to 160 x 100 RGB (the renderer keeps its drawing buffer)
+const stagePixels = (page: Page) => page.evaluate(() => {
+  const src = document.getElementById('stage') as HTMLCanvasElement;
+  const c = document.createElement('canvas');
+  c.width = 160; c.height = 100;
+  const g = c.getContext('2d')!;
+  g.drawImage(src, 0, 0, 160, 100);
+  return Array.from(g.getImageData(0, 0, 160, 100).data);
+});
+
+// two RGBA arrays -> share of pixels whose RGB differs by more than `tol` in sum
+function differing(a: number[], b: number[], tol = 40): number {
+  let n = 0;
+  for (let i = 0; i < a.length; i += 4) if (Math.abs(a[i] - b[i]) + Math.abs(a[i + 1] - b[i + 1]) + Math.abs(a[i + 2] - b[i + 2]) > tol) n++;
+  return n / (a.length / 4);
+}
+
+// page, file path -> the song dropped on the drop zone as a real DataTransfer drop
+async function dropFile(page: Page, path: string, name: string): Promise<void> {
+  const b64 = readFileSync(path).toString('base64');
+  const dt = await page.evaluateHandle(([data, fileName]) => {
+    const bytes = Uint8Array.from(atob(data), (c) => c.charCodeAt(0));
+    const t = new DataTransfer();
+    t.items.add(new File([bytes], fileName, { type: 'audio/wav' }));
+    return t;
+  }, [b64, name] as const);
+  await page.dispatchEvent('#drop', 'dragenter', { dataTransfer: dt });
+  await page.dispatchEvent('#drop', 'drop', { dataTransfer: dt });
+}
+
+const messageOf = async (page: Page) => (await page.locator('#message').textContent()) ?? '';
+
+describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)', () => {
+  let server: ChildProcess;
+  let url: string;
+  let ctx: BrowserContext;
+
+  beforeAll(async () => {
+    const port = await freePort();
+    server = await preview(port);
+    url = `http://127.0.0.1:${port}/`;
+    ctx = await launch();
+  }, 60_000);
+
+  afterAll(async () => {
+    await ctx?.close();
+    if (server?.pid) process.kill(-server.pid);
+  });
+
+  // fresh page of the app, ready for a song
+  async function openPage(): Promise<Page> {
+    const page = await ctx.newPage();
+    page.on('pageerror', (e) => console.error('pageerror:', e.message));
+    await page.goto(url);
+    await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
+    return page;
+  }
+
+  it.skipIf(!HAS_MODELS)('dances a dropped 40 s song: moving avatar, live meter, A/B, BVH of 60 x duration frames, GLB', async () => {
+    const wav = join(tmp, 'song.wav');
+    writeFileSync(wav, musicWav(40));
+    const page = await openPage();
+    expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
+    await dropFile(page, wav, 'song.wav');
+    await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, { polling: 100, timeout: 30_000 });
+    expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+    await page.click('#dance');
+    await page.waitForFunction(() => window.__nonstop.firstMovingFrameAt !== null || window.__nonstop.error, null, { polling: 100, timeout: 90_000 });
+    expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+
+    // body share: the stage with the dancer against the same stage with the dancer hidden
+    await page.evaluate(() => window.__nonstop.pause());
+    const withBody = await stagePixels(page);
+    await page.evaluate(() => window.__nonstop.showDancer(false));
+    const floorOnly = await stagePixels(page);
+    await page.evaluate(() => window.__nonstop.showDancer(true));
+    const share = differing(withBody, floorOnly);
+    expect(share).toBeGreaterThan(0.02);
+    expect(share).toBeLessThan(0.5);
+
+    // movement: two moments of the dance look different
+    await page.evaluate(() => window.__nonstop.play());
+    await page.waitForFunction(() => window.__nonstop.generated.nonstop >= 600 || window.__nonstop.done.nonstop, null, { polling: 100, timeout: 90_000 });
+    await page.evaluate(() => { window.__nonstop.seek(1); window.__nonstop.pause(); });
+    await page.waitForTimeout(300);
+    const a = await stagePixels(page);
+    await page.evaluate(() => window.__nonstop.seek(7));
+    await page.waitForTimeout(300);
+    const b = await stagePixels(page);
+    expect(differing(a, b, 24)).toBeGreaterThan(0.002);
+
+    // live meter and A/B
+    await page.evaluate(() => window.__nonstop.play());
+    await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-nonstop')!.textContent ?? ''), null, { polling: 100, timeout: 60_000 });
+    await page.click('#show-baseline');
+    expect(await page.evaluate(() => window.__nonstop.shown)).toBe('baseline');
+    await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-baseline')!.textContent ?? ''), null, { polling: 100, timeout: 90_000 });
+    await page.click('#show-nonstop');
+
+    // BVH: 60 x 40 s frames (+-1), finite numbers, 3 + 24 x 3 channels per frame
+    await page.waitForFunction(() => window.__nonstop.phase === 'ready' || window.__nonstop.error, null, { polling: 100, timeout: 240_000 });
+    expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+    const [bvhDl] = await Promise.all([page.waitForEvent('download'), page.click('#dl-bvh')]);
+    expect(bvhDl.suggestedFilename()).toBe('song-nonstop.bvh');
+    const bvh = readFileSync((await bvhDl.path())!, 'utf8');
+    const frames = Number(/Frames:\s*(\d+)/.exec(bvh)?.[1]);
+    expect(Math.abs(frames - 60 * 40)).toBeLessThanOrEqual(1);
+    expect(Number(/Frame Time:\s*([\d.]+)/.exec(bvh)?.[1])).toBeCloseTo(1 / 60, 5);
+    const motion = bvh.slice(bvh.indexOf('Frame Time:')).trim().split('\n').slice(1);
+    expect(motion).toHaveLength(frames);
+    for (const line of [motion[0], motion[frames >> 1], motion[frames - 1]]) {
+      const v = line.trim().split(/\s+/).map(Number);
+      expect(v).toHaveLength(75);
+      expect(v.every(Number.isFinite)).toBe(true);
+    }
+
+    // GLB: binary glTF with one animation
+    const [glbDl] = await Promise.all([page.waitForEvent('download', { timeout: 60_000 }), page.click('#dl-glb')]);
+    const glb = readFileSync((await glbDl.path())!);
+    expect(glb.readUInt32LE(0)).toBe(0x46546c67);
+    const json = JSON.parse(glb.subarray(20, 20 + glb.readUInt32LE(12)).toString('utf8'));
+    expect(json.animations).toHaveLength(1);
+    expect(json.skins).toHaveLength(1);
+    await page.close();
+  }, 420_000);
+
+  it('says clearly what is wrong with an empty, corrupt, non-audio, too short or silent file', async () => {
+    const page = await openPage();
+    const cases: [string, Uint8Array, RegExp][] = [
+      ['empty.mp3', new Uint8Array(0), /empty\.mp3: the file is empty/],
+      ['corrupt.mp3', Uint8Array.from({ length: 5000 }, (_, i) => (i * 7919) % 251), /corrupt\.mp3: .*(decode|corrupt)/],
+      ['notes.wav', new TextEncoder().encode('these are my notes, not a song\n'.repeat(50)), /notes\.wav: .*(decode|corrupt)/],
+      ['short.wav', musicWav(1.2), /short\.wav: the song is 1\.20 s long; Nonstop needs at least 2 s/],
+      ['quiet.wav', musicWav(3, true), /quiet\.wav: the song is silent/],
+    ];
+    for (const [name, bytes, want] of cases) {
+      const path = join(tmp, name);
+      writeFileSync(path, bytes);
+      await page.setInputFiles('#file', path);
+      await page.waitForFunction((n) => (document.getElementById('message')!.textContent ?? '').includes(n), name, { polling: 100, timeout: 15_000 });
+      expect(await messageOf(page)).toMatch(want);
+      expect(await page.locator('#dance').isDisabled()).toBe(true);
+    }
+    // the page still works: a good song is accepted after the bad ones
+    const ok = join(tmp, 'ok.wav');
+    writeFileSync(ok, musicWav(3));
+    await page.setInputFiles('#file', ok);
+    await page.waitForFunction(() => document.getElementById('drop-sub')!.textContent!.startsWith('0:03'), null, { polling: 100, timeout: 15_000 });
+    expect(await page.locator('#message').isHidden()).toBe(true);
+    await page.close();
+  }, 120_000);
+
+  it.skipIf(!HAS_MODELS)('names the model file when a model is corrupt', async () => {
+    const page = await ctx.newPage();
+    await page.route(/\.onnx$/, (r) => r.fulfill({ status: 200, contentType: 'application/octet-stream', body: Buffer.from('not an onnx model') }));
+    await page.goto(url);
+    await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
+    const wav = join(tmp, 'five.wav');
+    writeFileSync(wav, musicWav(5));
+    await page.setInputFiles('#file', wav);
+    await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled, null, { polling: 100, timeout: 15_000 });
+    await page.click('#dance');
+    await page.waitForFunction(() => window.__nonstop.error, null, { polling: 100, timeout: 60_000 });
+    expect(await messageOf(page)).toMatch(/\.onnx/);
+    await page.close();
+  }, 90_000);
+
+  it('shows a clear message, not a blank page, when WebGL is unavailable', async () => {
+    const noGl = await launch(['--disable-3d-apis', '--disable-webgl']);
+    try {
+      const page = noGl.pages()[0] ?? (await noGl.newPage());
+      await page.goto(url);
+      await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
+      expect(await page.evaluate(() => window.__nonstop.webgl)).toBe(false);
+      expect(await page.locator('#stage-note').textContent()).toMatch(/WebGL is not available/);
+      expect(await page.locator('#drop').isVisible()).toBe(true);
+    } finally {
+      await noGl.close();
+    }
+  }, 60_000);
+});
