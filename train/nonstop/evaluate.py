@@ -367,7 +367,8 @@ def plot_freezing(curves: dict, th: dict, path, title: str) -> None:
     import matplotlib.pyplot as plt
     colors = {"baseline": "tab:red", "full": "tab:blue", "rb": "tab:green", "tb": "tab:orange", "gt": "black"}
     fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
-    for v, m in curves.items():
+    band = 1.0 / max(len(curves), 1)
+    for i, (v, m) in enumerate(curves.items()):
         rot, trans = split_motion(m)
         dp, dt = metrics.window_deltas(rot, trans)
         frozen = metrics.frozen_flags(dp, dt, th["pose_threshold"], th["trans_threshold"])
@@ -375,14 +376,16 @@ def plot_freezing(curves: dict, th: dict, path, title: str) -> None:
         c = colors.get(v, None)
         axes[0].plot(t, dp, color=c, label=f"{v} ({frozen.mean():.0%} frozen)")
         axes[1].plot(t, dt, color=c, label=v)
-        for ax in axes:
+        for ax in axes:  # each variant shades its own horizontal band (first variant at the bottom)
             for w in np.nonzero(frozen)[0]:
-                ax.axvspan(w, w + 1, color=c, alpha=0.15, lw=0)
+                ax.axvspan(w, w + 1, ymin=i * band, ymax=(i + 1) * band, color=c, alpha=0.18, lw=0)
     axes[0].axhline(th["pose_threshold"], color="gray", ls="--", lw=1, label="threshold")
     axes[1].axhline(th["trans_threshold"], color="gray", ls="--", lw=1)
     axes[0].set_ylabel("delta_pose (rad/frame)")
     axes[1].set_ylabel("delta_trans (m/frame)")
-    axes[1].set_xlabel("song time (s); shaded: frozen 1-s windows")
+    axes[1].set_xlabel("song time (s); shaded: frozen 1-s windows (" +
+                       ", ".join(f"{v}: {'lower' if i == 0 else 'upper'} band" if len(curves) == 2 else v
+                                 for i, v in enumerate(curves)) + ")")
     axes[0].set_title(title)
     axes[0].legend(fontsize=8, loc="upper right")
     fig.tight_layout()
@@ -446,7 +449,7 @@ def genre_for(seq, manifest: dict) -> str:
 
 
 def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), max_segments=None, max_songs=None,
-             cache=None, log=print) -> list[dict]:
+             cache=None, songs=None, song_variants=None, log=print) -> list[dict]:
     """Run the protocols; write eval.json, EVAL.md and fig_freezing.png into `out`; return the eval.json entries."""
     t0 = time.time()
     models, data, out = Path(models), Path(data), Path(out)
@@ -506,14 +509,17 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
                 "ground-truth segments (train and test)."))
 
     if "song" in protocols:
-        gt_whole = [s.motion for s in test]
+        song_test = [s for s in test if not songs or s.name in songs]
+        if not song_test:
+            raise ValueError(f"--songs {sorted(songs)}: none of them is a test song with features")
+        gt_whole = [s.motion for s in song_test]
         gt_recs = [record(s.motion[a:a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
-                   for s in test for a in segment_starts(len(s.motion))]
+                   for s in song_test for a in segment_starts(len(s.motion))]
         rows = [score_row("gt", gt_recs, ref_k, ref_g, freeze_rate(gt_whole, th))]
         per_minute = {"gt": freeze_per_minute(gt_whole, th)}
-        for v in variants:
+        for v in song_variants or variants:
             whole, recs = [], []
-            for s in test:
+            for s in song_test:
                 x = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest))
                 whole.append(x)
                 recs += [record(x[a:a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{v}")
@@ -523,9 +529,11 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
             per_minute[v] = freeze_per_minute(whole, th)
             log(f"song {v}: {len(whole)} songs, {gen.calls} CLI calls, {time.time() - t0:.0f} s")
         entries.append(protocol_entry(
-            "song", len(test), rows, freeze_per_minute=per_minute,
-            description=f"{len(test)} whole test songs from start to end with the app's own seed (genre seed, or "
-                        "'all'); freeze over whole songs, the other columns over their 20-s segments."))
+            "song", len(song_test), rows, freeze_per_minute=per_minute,
+            description=f"{len(song_test)} whole test songs ({', '.join(s.name for s in song_test)}) from start "
+                        "to end with the app's own seed (its genre's, or all); freeze over whole songs, the other "
+                        "columns over their 20-s segments. The gt row covers only the span the dancers were "
+                        "captured (part of each song)."))
 
     out.mkdir(parents=True, exist_ok=True)
     write_json(entries, out / "eval.json")
@@ -586,10 +594,14 @@ def main(argv=None):
     ap.add_argument("--protocols", default="paper,song")
     ap.add_argument("--max-segments", type=int, default=None, help="cap the paper protocol's segment count")
     ap.add_argument("--max-songs", type=int, default=None, help="cap the number of test songs")
+    ap.add_argument("--songs", default=None, help="comma-separated test motions for the song protocol (default all)")
+    ap.add_argument("--song-variants", default=None, help="variants for the song protocol (default --variants)")
     ap.add_argument("--cache", default=None, help="where generated motions are cached (default <data>/eval_cache/<version>)")
     a = ap.parse_args(argv)
     evaluate(a.models, a.data, a.out, variants=tuple(a.variants.split(",")), protocols=tuple(a.protocols.split(",")),
              max_segments=a.max_segments, max_songs=a.max_songs, cache=a.cache,
+             songs=set(a.songs.split(",")) if a.songs else None,
+             song_variants=tuple(a.song_variants.split(",")) if a.song_variants else None,
              log=lambda s: print(s, flush=True))
 
 
