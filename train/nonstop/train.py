@@ -22,7 +22,7 @@ from . import data as D
 from .model import (Config, Predictor, RefineBank, TransitBank, code_halves, count_params, nearest_project, recentre,
                     soft_project, PAST, K)
 
-VARIANTS = ("baseline", "rb", "full", "tb")  # full trains the TB read decoder; tb reuses it frozen
+VARIANTS = ("full", "baseline", "rb", "tb")  # full first: it trains the TB read decoder that tb reuses frozen
 
 
 class Run:

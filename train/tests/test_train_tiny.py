@@ -32,7 +32,7 @@ def test_tiny_chain_cli(tmp_path):
     assert ae[-1] < ae[0]
     ex = out / "export"
     m = json.loads((ex / "manifest.json").read_text())
-    assert m["training"]["done"] == ["s1_ae", "s1_init", "s1_vq", "s1_tb", "s2", "s3_baseline", "s3_rb", "s3_full",
+    assert m["training"]["done"] == ["s1_ae", "s1_init", "s1_vq", "s1_tb", "s2", "s3_full", "s3_baseline", "s3_rb",
                                      "s3_tb"]
     assert m["version"].endswith("fixture-placeholder")
     for f in ["rb.onnx", "tb.onnx"] + [v["predictor"] for v in m["variants"].values()]:
@@ -73,7 +73,7 @@ def test_resumes_mid_stage(tmp_path, capsys):
     capsys.readouterr()
     T.train(cfg, tmp_path)
     out = capsys.readouterr().out
-    assert "s2: steps 2..4" in out and "s3_full: steps" in out and "s1_vq: steps" not in out
+    assert "s2: steps 2..4" in out and "s3_tb: steps" in out and "s1_vq: steps" not in out
 
 
 def test_corrupt_checkpoint_and_nan_data_stop_with_the_file_named(tmp_path):
