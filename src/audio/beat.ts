@@ -4,7 +4,7 @@
  *
  *   const { bpm, period, beats } = trackBeats(onsetEnvelope, 60);   // beats: frame indices, ascending
  *
- * 1. Tempo: mean over 4 s Hann windows of the envelope's autocorrelation (each window normalised at lag 0), scored
+ * 1. Tempo: mean over 12 s Hann windows of the envelope's autocorrelation (each window normalised at lag 0), scored
  *    log1p(1e6 * ac) plus a log-normal prior on BPM (centre 120, one octave std); best lag refined by a parabola.
  * 2. Local score: the envelope over its standard deviation, smoothed by a Gaussian of width period / 32.
  * 3. DP: best score of a beat at frame i = local score + max over the previous beat j in [i - 2p, i - p/2] of
@@ -30,7 +30,7 @@ export const defaultBeatOptions: BeatOptions = {
   stdOctaves: 1,
   maxBpm: 320,
   minBpm: 30,
-  windowSeconds: 4,
+  windowSeconds: 12,
   tightness: 100,
   offbeatRatio: 0.8,
   maxDoubledBpm: 200,

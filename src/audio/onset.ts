@@ -83,14 +83,23 @@ function toDecibels(power: Float64Array): Float64Array {
   return out;
 }
 
+export interface PeakOptions {
+  preMax: number;  // seconds before n that n must be the maximum of
+  postMax: number; // seconds after n that n must be the maximum of (at least one frame)
+  delta: number;   // how far above the +-100 ms mean, on the envelope scaled to [0, 1]
+}
+
+/** librosa.onset.onset_detect's windows, with delta 0.15 instead of 0.07 (0.07 fires on steady noise) */
+export const defaultPeakOptions: PeakOptions = { preMax: 0.03, postMax: 0, delta: 0.15 };
+
 /**
  * envelope -> frame indices of onset peaks. On the envelope scaled to [0, 1], frame n is a peak when it is the
- * maximum of the previous 30 ms up to n, it exceeds the mean of +-100 ms by 0.07, and it is 30 ms after the last peak.
+ * maximum of [n - preMax, n + postMax], it exceeds the mean of +-100 ms by delta, and it is 30 ms after the last peak.
  */
-export function onsetPeaks(env: Float64Array, fps: number, o = { max: 0.03, post: 0, delta: 0.07 }): number[] {
+export function onsetPeaks(env: Float64Array, fps: number, o: PeakOptions = defaultPeakOptions): number[] {
   const x = scaleToUnit(env);
-  const preMax = Math.max(1, Math.round(o.max * fps));
-  const postMax = Math.max(1, Math.round(o.post * fps));
+  const preMax = Math.max(1, Math.round(o.preMax * fps));
+  const postMax = Math.max(1, Math.round(o.postMax * fps));
   const avg = Math.max(1, Math.round(0.1 * fps));
   const wait = Math.max(1, Math.round(0.03 * fps));
   const delta = o.delta;

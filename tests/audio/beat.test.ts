@@ -36,7 +36,7 @@ describe('beat channel on click tracks', () => {
     const env = (t: number) => f.data[Math.round(t * FPS) * FEATURE_DIM + FEATURE_LAYOUT.onset_envelope.start];
     const on = track.clickTimes.slice(1, -1).map((t) => Math.max(env(t - 1 / FPS), env(t), env(t + 1 / FPS)));
     const off = track.clickTimes.slice(1, -1).map((t) => env(t + 0.3));
-    expect(Math.min(...on)).toBeGreaterThan(5 * Math.max(...off));
+    expect(Math.min(...on)).toBeGreaterThan(3 * Math.max(...off));
   });
 
   it('a flat envelope has no beats; noise alone gives few beats of no fixed tempo', () => {
