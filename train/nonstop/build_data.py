@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 
 from .datasets import aistpp, bvh, ik_report, tang2018
-from .motion_io import Motion, save_motion
+from .motion_io import Motion, load_motion, save_motion
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -25,15 +25,28 @@ def _entry(m: Motion) -> dict:
             "audio": m.audio, "audio_offset": m.audio_offset}
 
 
+def _cached_tang(path: Path, split: str, out: Path):
+    """source npz -> (Motion, IK row) from an earlier build newer than the source, else (None, None): the build resumes."""
+    npz, row = out / f"{path.stem}.npz", out / f"{path.stem}.ik.json"
+    if not (npz.exists() and row.exists()) or min(npz.stat().st_mtime, row.stat().st_mtime) < path.stat().st_mtime:
+        return None, None
+    m = load_motion(npz)
+    return (m, json.loads(row.read_text())) if m.split == split else (None, None)
+
+
 def build_tang(root: Path, out: Path, limit: int) -> tuple[list, list]:
     """tang2018/ -> saved motions and IK report rows."""
     files = tang2018.list_files(root)[: limit or None]
     entries, rows = [], []
     for path, split, audio in files:
-        m, fit, tf = tang2018.convert_file(path, split, audio)
-        save_motion(out / f"{m.name}.npz", m)
+        m, row = _cached_tang(path, split, out)
+        if m is None:
+            m, fit, tf = tang2018.convert_file(path, split, audio)
+            row = ik_report.metrics(m, fit, tf)
+            save_motion(out / f"{m.name}.npz", m)
+            (out / f"{m.name}.ik.json").write_text(json.dumps(row))
         entries.append(_entry(m))
-        rows.append(ik_report.metrics(m, fit, tf))
+        rows.append(row)
         print(f"  tang2018 {m.name}: {m.frames} frames, IK {rows[-1]['mean_err_cm']:.2f} cm", flush=True)
     return entries, rows
 
