@@ -25,7 +25,8 @@ export interface GenerationCallbacks {
 }
 
 export interface StartMessage {
-  samples: Float32Array;
+  samples: Float32Array; // empty when features are given (the worker needs only the length then)
+  sampleCount: number;
   sampleRate: number;
   genre: string;
   variant: Variant;
@@ -62,8 +63,10 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
   };
   worker.onerror = (e: ErrorEvent) => { e.preventDefault(); fail(`generation worker failed to start: ${e.message || 'script error'}`); };
   worker.onmessageerror = () => fail('generation worker sent an unreadable message');
+  // with features from an earlier run the song was already checked: send its length, not another copy of the samples
   const msg: StartMessage = {
-    samples: input.samples, sampleRate: input.sampleRate, genre: input.genre, variant: input.variant,
+    samples: input.features ? new Float32Array(0) : input.samples, sampleCount: input.samples.length,
+    sampleRate: input.sampleRate, genre: input.genre, variant: input.variant,
     name: input.name ?? 'song', features: input.features,
   };
   worker.postMessage(msg);

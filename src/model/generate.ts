@@ -92,9 +92,7 @@ function fillMusic(f: Features, s: number, out: Float32Array, m: Manifest): void
 // session + feeds -> the named output's data (float32)
 async function run(s: Session, feeds: Record<string, unknown>, output: string): Promise<Float32Array> {
   const out = await s.run(feeds as Parameters<Session['run']>[0]);
-  const t = out[output];
-  const data = t.data as Float32Array;
-  return data;
+  return out[output].data as Float32Array;
 }
 
 // (store, genre, variant) -> the sessions, banks and seed that variant needs (memoised in the store)

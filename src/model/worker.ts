@@ -22,9 +22,9 @@ async function loadOrt(): Promise<Ort> {
 // start message -> posts features, frames, done
 async function run(msg: StartMessage): Promise<void> {
   const manifest = bundledManifest();
-  checkSong(msg.samples, msg.sampleRate, msg.name);
+  if (!msg.features) checkSong(msg.samples, msg.sampleRate, msg.name);
   const store = openModels(await loadOrt(), manifest, urlLoader(modelUrls()));
-  const frames = framesForSong(msg.samples.length, msg.sampleRate, manifest.fps);
+  const frames = framesForSong(msg.sampleCount, msg.sampleRate, manifest.fps);
   // the seed is the first 2 s of the dance and needs no music: show it while features are computed
   preload(store, msg.genre, msg.variant).catch(() => {}); // errors surface again in generate()
   const seed = await store.seed(genreFiles(manifest, msg.genre).seed);
@@ -35,6 +35,7 @@ async function run(msg: StartMessage): Promise<void> {
     features = computeFeatures(msg.samples, msg.sampleRate, (done: number) => post({ type: 'progress', phase: 'features', done, total: 1 }));
     post({ type: 'features', data: features.data.slice(), frames: features.frames });
   }
+  msg.samples = new Float32Array(0); // let the song's samples go: generation needs only the features
   post({ type: 'progress', phase: 'models', done: 0, total: 1 });
   const chunks = generate(store, {
     features, frames, genre: msg.genre, variant: msg.variant,
