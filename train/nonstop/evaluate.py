@@ -439,8 +439,9 @@ class Generator:
         self.calls += 1
         self.seconds += time.time() - t0
         self.cache.mkdir(parents=True, exist_ok=True)
-        np.save(hit, x.astype(np.float32))
-        return x
+        x = x.astype(np.float32)  # score exactly what the cache holds, so a rerun from cache gives the same numbers
+        np.save(hit, x)
+        return x.astype(np.float64)
 
 
 def genre_for(seq, manifest: dict) -> str:
@@ -567,21 +568,45 @@ def is_placeholder(version: str) -> bool:
     return any(w in v for w in ("fixture", "placeholder", "partial"))
 
 
+def _rel(a, b):
+    # a relative to b as a signed percentage string, or n/a
+    if a is None or b is None or b == 0:
+        return "n/a"
+    return f"{100 * (a - b) / b:+.0f}%"
+
+
 def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
-    """Caveats that follow from the run itself (sizes, controls), as report lines."""
-    out = [f"- Scale: the FID reference holds {n_ref} ground-truth 20-s segments for 72 kinetic and 32 geometric "
-           "dimensions, so every covariance is rank-deficient and FID differences of a few units are within noise; "
-           "compare rows with each other, not with the paper's AIST++ numbers.",
-           f"- Generation: {gen.calls} CLI calls ({gen.seconds:.0f} s) this run; cached outputs were reused where "
-           "present."]
+    """Observations that follow from the run's own numbers (no judgement typed in by hand), as report lines."""
+    out = []
+    if gen.fallback:
+        out.append("- The paper protocol here is **not** seeded from ground truth: the CLI has no --seed/--start/--frames, "
+                   "so each segment is generated from the app's seed on the song cut 2 s before the segment. Numbers "
+                   "measure 20 s of generation after a 2-s seed, on the right music, not continuation of the dancer.")
     for e in entries:
         rows = {r["name"]: r for r in e["rows"]}
+        b = rows.get("baseline")
+        for v in ("rb", "tb", "full"):
+            r = rows.get(v)
+            if r and b:
+                out.append(f"- [{e['protocol']}] {v} vs baseline: freeze {_fmt(r['freeze'])} vs {_fmt(b['freeze'])} "
+                           f"({_rel(r['freeze'], b['freeze'])}), FID_k {_fmt(r['fid_k'])} vs {_fmt(b['fid_k'])}, "
+                           f"FID_g {_fmt(r['fid_g'])} vs {_fmt(b['fid_g'])}, Dist_k {_fmt(r['dist_k'])} vs "
+                           f"{_fmt(b['dist_k'])}.")
         for v in ("gt", "baseline", "full"):
             r = rows.get(v)
             if r and r["beat_align"] is not None and r["beat_align_shifted"] is not None:
                 gap = r["beat_align"] - r["beat_align_shifted"]
                 out.append(f"- [{e['protocol']}] {v}: BeatAlign {r['beat_align']:.3f} vs {r['beat_align_shifted']:.3f} "
                            f"with the beats shifted ({'above' if gap > 0.01 else 'not above'} the control).")
+        for v, pm in (e.get("freeze_per_minute") or {}).items():
+            if v != "gt" and len(pm) >= 2:
+                out.append(f"- [{e['protocol']}] {v}: frozen {_fmt(pm[0])} in the first minute, {_fmt(pm[-1])} in the "
+                           f"last ({len(pm)} minutes; later minutes hold fewer songs).")
+    out += [f"- Scale: the FID reference holds {n_ref} ground-truth 20-s segments for 72 kinetic and 32 geometric "
+            "dimensions, so the covariances are rank-deficient and FID differences of a few units are within noise; "
+            "compare rows with each other, not with the paper's AIST++ numbers.",
+            f"- Generation: {gen.calls} CLI calls ({gen.seconds:.0f} s) this run; cached outputs were reused for the "
+            "rest."]
     return out
 
 
