@@ -50,6 +50,7 @@ const state = {
   waiting: false, // playback paused because generation is behind
   danceAt: null as number | null,
   firstFramesAt: null as number | null,
+  autoPlayed: false,
   firstMovingFrameAt: null as number | null,
   lastShownFrame: -1,
 };
@@ -192,6 +193,7 @@ function dance(): void {
   state.error = null;
   state.danceAt = performance.now();
   state.firstFramesAt = state.firstMovingFrameAt = null;
+  state.autoPlayed = false;
   state.lastShownFrame = -1;
   state.frames = framesForSong(song.audio.samples.length, song.audio.sampleRate, FPS);
   meter?.reset(song.audio.duration);
@@ -200,16 +202,22 @@ function dance(): void {
   const genre = ui.genre.value || 'all';
   state.phase = 'features';
   progress('Listening to the music…', 0.03);
-  const nonstop = launch('nonstop', genre, undefined);
-  state.runs.nonstop = nonstop.run;
-  nonstop.featuresReady.then((features) => {
-    if (state.runs.nonstop !== nonstop.run || !features) return;
+  // Baseline starts once Nonstop has its models loaded and a first step done, so it does not delay Nonstop's start
+  let features: { data: Float32Array; frames: number } | null = null;
+  let baselineStarted = false;
+  const firstStep = manifest.past + manifest.future;
+  const nonstop = launch('nonstop', genre, undefined, () => {
+    if (baselineStarted || !features || state.runs.nonstop !== nonstop.run) return;
+    if (nonstop.run.generated <= firstStep && !nonstop.run.done) return;
+    baselineStarted = true;
     state.runs.baseline = launch('baseline', genre, features).run;
   });
+  state.runs.nonstop = nonstop.run;
+  nonstop.featuresReady.then((f) => { features = f; });
 }
 
-// track -> a worker run filling its frame buffer; resolves its features for reuse by the other variant
-function launch(track: Track, genre: string, features: { data: Float32Array; frames: number } | undefined) {
+// track -> a worker run filling its frame buffer (onStep after each chunk); resolves its features for the other variant
+function launch(track: Track, genre: string, features: { data: Float32Array; frames: number } | undefined, onStep: () => void = () => {}) {
   const song = state.song!;
   const run: Run = { data: new Float32Array(state.frames * DIM), generated: 0, done: false, error: null, cancel: () => {} };
   let gotFeatures: (f: { data: Float32Array; frames: number } | null) => void = () => {};
@@ -230,11 +238,14 @@ function launch(track: Track, genre: string, features: { data: Float32Array; fra
         run.data.set(data.subarray(0, n * DIM), start * DIM);
         run.generated = Math.max(run.generated, start + n);
         meter?.add(track, run.data, 0, run.generated);
-        if (track === 'nonstop' && state.firstFramesAt === null) {
-          state.firstFramesAt = performance.now();
+        if (track === 'nonstop' && state.firstFramesAt === null) state.firstFramesAt = performance.now();
+        // start playing once the first generated step (past the seed) is there
+        if (track === 'nonstop' && !state.autoPlayed && run.generated > (manifest?.past ?? 0)) {
+          state.autoPlayed = true;
           if (player && !player.playing) { player.play(); ui.play.textContent = '❚❚'; }
         }
         ui.play.disabled = ui.seek.disabled = false;
+        onStep();
       },
       onDone() {
         run.done = true;
@@ -244,7 +255,9 @@ function launch(track: Track, genre: string, features: { data: Float32Array; fra
           state.phase = 'ready';
           progress('Done: the whole song is danced.', 1);
           ui.dlBvh.disabled = ui.dlGlb.disabled = false;
+          if (!state.autoPlayed && player && !player.playing) { state.autoPlayed = true; player.play(); ui.play.textContent = '❚❚'; }
         }
+        onStep();
       },
       onError(err) {
         run.error = err.message;
