@@ -83,17 +83,19 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   await until(page, () => (window as any).__nonstop.firstMovingFrameAt !== null || (window as any).__nonstop.error, 60000);
   const h = await page.evaluate(() => { const n = (window as any).__nonstop; return { dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error }; });
   if (h.error) throw new Error(`app: ${h.error}`);
-  const fps = await page.evaluate(() => new Promise<number>((done) => {
+  // a string, so tsx adds no __name() helpers to code that runs in the page
+  const fps: number = await page.evaluate(`new Promise((done) => {
     let n = 0; const t = performance.now();
     const tick = () => { n++; if (performance.now() - t < 5000) requestAnimationFrame(tick); else done((1000 * n) / (performance.now() - t)); };
     requestAnimationFrame(tick);
-  }));
+  })`);
   const shown = await page.evaluate(() => (window as any).__nonstop.shownFrame);
   return { decodeMs, firstFramesMs: h.frames - h.dance, firstMovingMs: h.moving - h.dance, renderFps: fps, shownFrame: shown };
 }
 
 // (models dir, manifest) -> Node onnxruntime-web ms per step for baseline and full (60 s of dance)
 async function benchNode(models: string) {
+  ort.env.wasm.numThreads = 1; // as the page gets on 2 cores (onnxruntime-web: half the cores)
   const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
   const store = openModels(ort as unknown as Ort, m, async (f) => new Uint8Array(readFileSync(join(models, f))));
   const frames = 120 + 20 * 150, features = { frames, data: new Float32Array(frames * 35) };
@@ -148,7 +150,7 @@ async function main() {
     const node = await benchNode(models);
     let native: { error?: string; full?: number; baseline?: number };
     try {
-      native = JSON.parse(execFileSync(join(REPO, '.venv/bin/python'), [join(REPO, 'bench/native.py'), models, '100', '2'], { encoding: 'utf8' }).trim().split('\n').pop()!);
+      native = JSON.parse(execFileSync(join(REPO, '.venv/bin/python'), [join(REPO, 'bench/native.py'), models, '100', '1'], { encoding: 'utf8' }).trim().split('\n').pop()!);
     } catch (e) { native = { error: (e as Error).message.split('\n')[0] }; }
     const steps = (frames: number) => Math.ceil((frames - manifest.past) / manifest.future);
     const webMs = { full: w.full.generateMs / steps(w.full.frames), baseline: w.baseline.generateMs / steps(w.baseline.frames) };
@@ -156,15 +158,15 @@ async function main() {
     const n = native as Record<string, number>;
     const rows: [string, string, string][] = [
       [`decode ${SONG} s WAV (page)`, `${(w.dec.decodeMs / 1000).toFixed(2)} s`, ''],
-      [`features ${SONG} s (worker)`, `${((w.first.featuresMs! - w.first.seedMs) / 1000).toFixed(2)} s`, 'target <= 3 s'],
+      [`features ${SONG} s (worker)`, `${(w.first.featuresMs! / 1000).toFixed(2)} s`, 'target <= 3 s'],
       ['start -> seed frames (worker)', `${(w.first.seedMs / 1000).toFixed(2)} s`, ''],
       ['start -> first predicted frames (worker, cold)', `${(w.first.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
       ['speed full (s of dance / s of compute)', `${(w.full.frames / 60 / (w.full.generateMs / 1000)).toFixed(1)}x`, 'target >= 10x'],
       ['speed baseline', `${(w.baseline.frames / 60 / (w.baseline.generateMs / 1000)).toFixed(1)}x`, ''],
       ['ms per step full / baseline (page)', `${webMs.full.toFixed(1)} / ${webMs.baseline.toFixed(1)}`, ''],
       ['ms per step full / baseline (Node ort-web)', `${node.full.toFixed(1)} / ${node.baseline.toFixed(1)}`, ''],
-      ['ms per step full / baseline (native ort, 2 thr)', native.error ?? `${n.full.toFixed(1)} / ${n.baseline.toFixed(1)}`, ''],
-      ['page / native (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(1)}x slower`, ''],
+      ['ms per step full / baseline (native ort, 1 thr)', native.error ?? `${n.full.toFixed(1)} / ${n.baseline.toFixed(1)}`, ''],
+      ['page ms / native ms (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(2)}`, ''],
       ['app: Dance -> first frames', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
       ['app: Dance -> first moving frame', 'error' in app ? '-' : `${(app.firstMovingMs / 1000).toFixed(2)} s`, 'target <= 2 s'],
       ['app: rendering (rAF while playing)', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],

@@ -1,9 +1,9 @@
-// The page's side of the generation worker: a tiny API over postMessage.
+// The page's side of the generation workers: a tiny API over postMessage.
 // startGeneration(input, callbacks) -> { cancel() }; loadManifest() -> Promise<Manifest>.
 
 import { bundledManifest } from './assets.ts';
 import type { Manifest, Variant } from './manifest.ts';
-import type { Features } from './generate.ts';
+import { checkSong, framesForSong, type Features } from './generate.ts';
 
 export type Phase = 'features' | 'models' | 'generate';
 
@@ -24,15 +24,9 @@ export interface GenerationCallbacks {
   onError?(err: Error): void;
 }
 
-export interface StartMessage {
-  samples: Float32Array; // empty when features are given (the worker needs only the length then)
-  sampleCount: number;
-  sampleRate: number;
-  genre: string;
-  variant: Variant;
-  name: string;
-  features?: Features;
-}
+export interface ComputeMessage { type: 'compute'; samples: Float32Array; sampleRate: number; name: string }
+export interface GenerateMessage { type: 'generate'; frames: number; genre: string; variant: Variant }
+export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; features: Features };
 
 export type WorkerMessage =
   | { type: 'progress'; phase: Phase; done: number; total: number }
@@ -46,29 +40,47 @@ export async function loadManifest(): Promise<Manifest> {
   return bundledManifest();
 }
 
-/** Starts features + generation in a fresh worker. cancel() stops it at once; no callback fires after cancel. */
+/** Starts generation in a worker (and features in a second one, in parallel with model loading, unless `features`
+ * is given). The seed frames arrive first. cancel() stops both at once; no callback fires after cancel or error. */
 export function startGeneration(input: GenerationInput, cb: GenerationCallbacks): { cancel(): void } {
-  const worker = new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
+  const spawn = () => new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
+  const workers: Worker[] = [];
   let finished = false;
-  const stop = () => { finished = true; worker.terminate(); };
+  const stop = () => { finished = true; for (const w of workers) w.terminate(); };
   const fail = (message: string) => { if (!finished) { stop(); cb.onError?.(new Error(message)); } };
-  worker.onmessage = (e: MessageEvent<WorkerMessage>) => {
-    if (finished) return;
-    const m = e.data;
-    if (m.type === 'progress') cb.onProgress?.(m.phase, m.done, m.total);
-    else if (m.type === 'features') cb.onFeatures?.(m.data, m.frames);
-    else if (m.type === 'frames') cb.onFrames?.(m.start, m.data);
-    else if (m.type === 'done') { stop(); cb.onDone?.(m.frames); }
-    else if (m.type === 'error') fail(m.message);
+  // worker -> its messages routed to the callbacks
+  const listen = (w: Worker) => {
+    workers.push(w);
+    w.onmessage = (e: MessageEvent<WorkerMessage>) => {
+      if (finished) return;
+      const m = e.data;
+      if (m.type === 'progress') cb.onProgress?.(m.phase, m.done, m.total);
+      else if (m.type === 'features') {
+        gen.postMessage({ type: 'features', features: { data: m.data, frames: m.frames } } satisfies ToWorker);
+        if (w !== gen) w.terminate(); // the features worker is done
+        cb.onFeatures?.(m.data, m.frames);
+      } else if (m.type === 'frames') cb.onFrames?.(m.start, m.data);
+      else if (m.type === 'done') { stop(); cb.onDone?.(m.frames); }
+      else if (m.type === 'error') fail(m.message);
+    };
+    w.onerror = (e: ErrorEvent) => { e.preventDefault(); fail(`generation worker failed: ${e.message || 'script error'}`); };
+    w.onmessageerror = () => fail('generation worker sent an unreadable message');
+    return w;
   };
-  worker.onerror = (e: ErrorEvent) => { e.preventDefault(); fail(`generation worker failed to start: ${e.message || 'script error'}`); };
-  worker.onmessageerror = () => fail('generation worker sent an unreadable message');
-  // with features from an earlier run the song was already checked: send its length, not another copy of the samples
-  const msg: StartMessage = {
-    samples: input.features ? new Float32Array(0) : input.samples, sampleCount: input.samples.length,
-    sampleRate: input.sampleRate, genre: input.genre, variant: input.variant,
-    name: input.name ?? 'song', features: input.features,
-  };
-  worker.postMessage(msg);
+  let frames: number;
+  try {
+    if (!input.features) checkSong(input.samples, input.sampleRate, input.name ?? 'song'); // fail before any frame shows
+    frames = framesForSong(input.samples.length, input.sampleRate, bundledManifest().fps);
+  } catch (e) {
+    queueMicrotask(() => fail((e as Error).message));
+    return { cancel: stop };
+  }
+  const gen = listen(spawn());
+  gen.postMessage({ type: 'generate', frames, genre: input.genre, variant: input.variant } satisfies ToWorker);
+  if (input.features) {
+    gen.postMessage({ type: 'features', features: input.features } satisfies ToWorker);
+  } else {
+    listen(spawn()).postMessage({ type: 'compute', samples: input.samples, sampleRate: input.sampleRate, name: input.name ?? 'song' } satisfies ToWorker);
+  }
   return { cancel: stop };
 }

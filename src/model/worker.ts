@@ -1,16 +1,19 @@
-// Web Worker: features + generation off the main thread. The page posts decoded samples (OfflineAudioContext is not
-// available in workers); the worker posts progress, features, frame chunks as they are generated, done or error.
+// Web Worker for features and generation, so the page never blocks. The page decodes (OfflineAudioContext is not
+// available in workers) and client.ts runs two of these: one computes features while the other loads the models and
+// posts the seed, then generates from the features it is handed. Messages: see client.ts (ToWorker / WorkerMessage).
 
 import mjsUrl from 'onnxruntime-web/ort-wasm-simd-threaded.mjs?url';
 import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
 import { computeFeatures } from '../audio/features.ts';
 import { bundledManifest, modelUrls } from './assets.ts';
-import { checkSong, framesForSong, generate, preload } from './generate.ts';
+import { checkSong, generate, preload, type Features } from './generate.ts';
 import { genreFiles } from './manifest.ts';
 import { openModels, urlLoader, type Ort } from './sessions.ts';
-import type { StartMessage, WorkerMessage } from './client.ts';
+import type { ComputeMessage, GenerateMessage, ToWorker, WorkerMessage } from './client.ts';
 
 const post = (m: WorkerMessage, transfer: Transferable[] = []) => (self as unknown as Worker).postMessage(m, transfer);
+let giveFeatures: (f: Features) => void = () => {};
+const featuresArrive = new Promise<Features>((resolve) => (giveFeatures = resolve));
 
 // (nothing) -> the wasm build of onnxruntime-web with explicit file URLs (toolchain.md: else its pthread worker loads the app)
 async function loadOrt(): Promise<Ort> {
@@ -19,26 +22,28 @@ async function loadOrt(): Promise<Ort> {
   return ort;
 }
 
-// start message -> posts features, frames, done
-async function run(msg: StartMessage): Promise<void> {
+// samples -> checked, features posted (transferred: this worker is done with them)
+function computeJob(msg: ComputeMessage): void {
+  checkSong(msg.samples, msg.sampleRate, msg.name);
+  post({ type: 'progress', phase: 'features', done: 0, total: 1 });
+  const f = computeFeatures(msg.samples, msg.sampleRate, (done: number) => post({ type: 'progress', phase: 'features', done, total: 1 }));
+  post({ type: 'features', data: f.data, frames: f.frames }, [f.data.buffer]);
+}
+
+// generate message -> models loaded, seed posted at once, then (once features arrive) every chunk, then done
+async function generateJob(msg: GenerateMessage): Promise<void> {
   const manifest = bundledManifest();
-  if (!msg.features) checkSong(msg.samples, msg.sampleRate, msg.name);
   const store = openModels(await loadOrt(), manifest, urlLoader(modelUrls()));
-  const frames = framesForSong(msg.sampleCount, msg.sampleRate, manifest.fps);
+  let loaded = false;
+  const loading = preload(store, msg.genre, msg.variant).then(() => { loaded = true; });
+  loading.catch(() => {}); // awaited below
   // the seed is the first 2 s of the dance and needs no music: show it while features are computed
-  preload(store, msg.genre, msg.variant).catch(() => {}); // errors surface again in generate()
-  const seed = await store.seed(genreFiles(manifest, msg.genre).seed);
-  post({ type: 'frames', start: 0, data: seed.slice() });
-  let features = msg.features;
-  if (!features) {
-    post({ type: 'progress', phase: 'features', done: 0, total: 1 });
-    features = computeFeatures(msg.samples, msg.sampleRate, (done: number) => post({ type: 'progress', phase: 'features', done, total: 1 }));
-    post({ type: 'features', data: features.data.slice(), frames: features.frames });
-  }
-  msg.samples = new Float32Array(0); // let the song's samples go: generation needs only the features
-  post({ type: 'progress', phase: 'models', done: 0, total: 1 });
+  post({ type: 'frames', start: 0, data: (await store.seed(genreFiles(manifest, msg.genre).seed)).slice() });
+  const features = await featuresArrive;
+  if (!loaded) post({ type: 'progress', phase: 'models', done: 0, total: 1 });
+  await loading;
   const chunks = generate(store, {
-    features, frames, genre: msg.genre, variant: msg.variant,
+    features, frames: msg.frames, genre: msg.genre, variant: msg.variant,
     onProgress: (done, total) => post({ type: 'progress', phase: 'generate', done, total }),
   });
   for await (const c of chunks) {
@@ -46,9 +51,17 @@ async function run(msg: StartMessage): Promise<void> {
     const data = c.data.slice();
     post({ type: 'frames', start: c.start, data }, [data.buffer]);
   }
-  post({ type: 'done', frames });
+  post({ type: 'done', frames: msg.frames });
 }
 
-self.onmessage = (e: MessageEvent<StartMessage>) => {
-  run(e.data).catch((err: unknown) => post({ type: 'error', message: err instanceof Error ? err.message : String(err) }));
+self.onmessage = (e: MessageEvent<ToWorker>) => {
+  const m = e.data;
+  const fail = (err: unknown) => post({ type: 'error', message: err instanceof Error ? err.message : String(err) });
+  try {
+    if (m.type === 'compute') computeJob(m);
+    else if (m.type === 'generate') generateJob(m).catch(fail);
+    else if (m.type === 'features') giveFeatures(m.features);
+  } catch (err) {
+    fail(err);
+  }
 };
