@@ -300,7 +300,7 @@ function tick(): void {
   ui.clock.textContent = `${mmss(t)} / ${mmss(duration)}`;
   timeline.setTime(t, duration || 1);
   if (run) timeline.draw(run.generated / Math.max(1, state.frames), meter?.windows(state.shown) ?? [], state.frames);
-  if (meter && state.song) {
+  if (meter) {
     meter.draw(t, state.shown, !!state.runs.baseline);
     for (const tr of TRACKS) {
       const el = tr === 'nonstop' ? ui.rateNonstop : ui.rateBaseline;

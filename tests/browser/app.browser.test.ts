@@ -1,24 +1,19 @@
 // The app on the production build in headless Debian chromium: drop a synthetic 40 s song, the avatar dances (pixels
 // move, the body covers a plausible share of the stage), the meter shows a rate, A/B switches, BVH/GLB download and
 // parse; bad input (empty, corrupt, not audio, too short, silent, corrupt model, no WebGL) gives a clear message.
-import { spawn, type ChildProcess } from 'node:child_process';
 import { existsSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
-import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
-import { join, resolve } from 'node:path';
-import { chromium, type BrowserContext, type Page } from 'playwright-core';
+import { join } from 'node:path';
+import type { BrowserContext, Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
+import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
 
-const ROOT = resolve(__dirname, '../..');
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
-const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html'));
-const CHROMIUM = process.env.CHROMIUM_PATH ?? '/usr/bin/chromium';
-const FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-  '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required'];
+const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;
 const tmp = mkdtempSync(join(tmpdir(), 'nonstop-app-'));
 
-if (!HAS_BUILD) console.warn('app.browser.test: skipped, no dist/ build (run `npm run test:browser`, which builds first)');
+if (!HAS_BUILD) console.warn('app.browser.test: skipped, needs /usr/bin/chromium and a dist/ build (`npm run test:browser` builds first)');
 if (!HAS_MODELS) console.warn('app.browser.test: dance tests skipped, models/manifest.json is missing (export the models first)');
 
 // seconds, seed -> a music-like WAV (kick on the beat at 120 bpm, hats, a chord changing every 2 s), 44.1 kHz mono
@@ -36,30 +31,6 @@ function musicWav(seconds: number, silent = false): Uint8Array {
   }
   return encodeWav([x], sr, 'pcm16');
 }
-
-// (nothing) -> a free TCP port on localhost
-function freePort(): Promise<number> {
-  return new Promise((ok, bad) => {
-    const s = createServer();
-    s.once('error', bad);
-    s.listen(0, '127.0.0.1', () => { const p = (s.address() as { port: number }).port; s.close(() => ok(p)); });
-  });
-}
-
-// port -> `vite preview` of dist/ serving there, once it answers
-async function preview(port: number): Promise<ChildProcess> {
-  const proc = spawn(join(ROOT, 'node_modules/.bin/vite'), ['preview', '--port', String(port), '--strictPort', '--host', '127.0.0.1'], { cwd: ROOT, stdio: 'ignore', detached: true });
-  for (let i = 0; i < 100; i++) {
-    try { if ((await fetch(`http://127.0.0.1:${port}/`)).ok) return proc; } catch { /* not yet */ }
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`vite preview did not start on port ${port}`);
-}
-
-// extra flags -> a fresh chromium profile
-const launch = (extra: string[] = []) => chromium.launchPersistentContext(mkdtempSync(join(tmp, 'profile-')), {
-  executablePath: CHROMIUM, headless: true, acceptDownloads: true, viewport: { width: 1200, height: 800 }, args: [...FLAGS, ...extra],
-});
 
 // page -> the stage canvas downsampled to 160 x 100 RGB (the renderer keeps its drawing buffer)
 const stagePixels = (page: Page) => page.evaluate(() => {
@@ -94,20 +65,19 @@ async function dropFile(page: Page, path: string, name: string): Promise<void> {
 const messageOf = async (page: Page) => (await page.locator('#message').textContent()) ?? '';
 
 describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)', () => {
-  let server: ChildProcess;
+  let server: Server;
   let url: string;
   let ctx: BrowserContext;
 
   beforeAll(async () => {
-    const port = await freePort();
-    server = await preview(port);
-    url = `http://127.0.0.1:${port}/`;
-    ctx = await launch();
+    server = await startVite('preview');
+    url = `${server.url}/`;
+    ctx = await launchChromium();
   }, 60_000);
 
   afterAll(async () => {
     await ctx?.close();
-    if (server?.pid) process.kill(-server.pid);
+    await server?.stop();
   });
 
   // fresh page of the app, ready for a song
@@ -229,7 +199,7 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
   }, 90_000);
 
   it('shows a clear message, not a blank page, when WebGL is unavailable', async () => {
-    const noGl = await launch(['--disable-3d-apis', '--disable-webgl']);
+    const noGl = await launchChromium(['--disable-3d-apis', '--disable-webgl']);
     try {
       const page = noGl.pages()[0] ?? (await noGl.newPage());
       await page.goto(url);

@@ -1,19 +1,16 @@
 // Privacy: a whole session (load, drop a song, dance to the end, download) makes requests to the page's own origin
 // only, GET only (nothing uploads the audio), and the page carries the strict Content-Security-Policy.
-import { spawn, type ChildProcess } from 'node:child_process';
 import { existsSync, mkdtempSync, writeFileSync } from 'node:fs';
-import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
-import { join, resolve } from 'node:path';
-import { chromium } from 'playwright-core';
+import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
+import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
 
-const ROOT = resolve(__dirname, '../..');
-const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html'));
+const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
 const tmp = mkdtempSync(join(tmpdir(), 'nonstop-privacy-'));
-if (!HAS_BUILD || !HAS_MODELS) console.warn('privacy.browser.test: skipped, needs dist/ (npm run test:browser builds it) and models/manifest.json');
+if (!HAS_BUILD || !HAS_MODELS) console.warn('privacy.browser.test: skipped, needs /usr/bin/chromium, dist/ (npm run test:browser builds it) and models/manifest.json');
 
 // seconds -> a beat + chord WAV, 44.1 kHz mono
 function songWav(seconds: number): Uint8Array {
@@ -25,35 +22,15 @@ function songWav(seconds: number): Uint8Array {
   return encodeWav([x], sr, 'pcm16');
 }
 
-// (nothing) -> a free localhost port
-const freePort = () => new Promise<number>((ok, bad) => {
-  const s = createServer();
-  s.once('error', bad);
-  s.listen(0, '127.0.0.1', () => { const p = (s.address() as { port: number }).port; s.close(() => ok(p)); });
-});
-
 describe.skipIf(!HAS_BUILD || !HAS_MODELS)('privacy (production build, headless chromium)', () => {
-  let server: ChildProcess;
-  let port: number;
+  let server: Server;
 
-  beforeAll(async () => {
-    port = await freePort();
-    server = spawn(join(ROOT, 'node_modules/.bin/vite'), ['preview', '--port', String(port), '--strictPort', '--host', '127.0.0.1'], { cwd: ROOT, stdio: 'ignore', detached: true });
-    for (let i = 0; i < 100; i++) {
-      try { if ((await fetch(`http://127.0.0.1:${port}/`)).ok) return; } catch { /* not yet */ }
-      await new Promise((r) => setTimeout(r, 100));
-    }
-    throw new Error('vite preview did not start');
-  }, 60_000);
-
-  afterAll(() => { if (server?.pid) process.kill(-server.pid); });
+  beforeAll(async () => { server = await startVite('preview'); }, 60_000);
+  afterAll(async () => { await server?.stop(); });
 
   it('a full session talks to its own origin only and never sends the song anywhere', async () => {
-    const origin = `http://127.0.0.1:${port}`;
-    const ctx = await chromium.launchPersistentContext(mkdtempSync(join(tmp, 'profile-')), {
-      executablePath: process.env.CHROMIUM_PATH ?? '/usr/bin/chromium', headless: true, acceptDownloads: true,
-      args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-    });
+    const origin = server.url;
+    const ctx = await launchChromium();
     const requests: { url: string; method: string; body: number }[] = [];
     ctx.on('request', (r) => requests.push({ url: r.url(), method: r.method(), body: r.postDataBuffer()?.length ?? 0 }));
     const violations: string[] = [];
