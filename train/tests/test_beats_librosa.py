@@ -24,7 +24,8 @@ CACHE = REPO / "data" / "features"
 SECONDS = 120.0
 
 
-def run_cli(args, tmp):
+def run_cli(args):
+    """args -> the features CLI run with them (CompletedProcess)."""
     r = subprocess.run(["node", "--import", "tsx", "src/audio/cli.ts", *args], cwd=REPO, capture_output=True, text=True)
     return r
 
@@ -35,7 +36,7 @@ def our_beats(songs, tmp_path):
                                         and (CACHE / f"{s.stem}.npy").stat().st_mtime > s.stat().st_mtime)]
     out = {}
     if missing:
-        r = run_cli([*map(str, missing), "--out", str(tmp_path)], tmp_path)
+        r = run_cli([*map(str, missing), "--out", str(tmp_path)])
         assert r.returncode == 0, r.stderr
     fps = feature_spec()["fps"]
     beat = feature_slices()["beat"]
@@ -89,7 +90,7 @@ def test_reads_cli_output(tmp_path):
         w.setframerate(sr)
         w.writeframes((x * 32767).astype("<i2").tobytes())
     out = tmp_path / "clicks.npy"
-    r = run_cli([str(wav), "--out", str(out)], tmp_path)
+    r = run_cli([str(wav), "--out", str(out)])
     assert r.returncode == 0, r.stderr
     f = load_features(out)
     assert f.shape == (180, 35) and f.dtype == np.float32
