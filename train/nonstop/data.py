@@ -62,8 +62,9 @@ def load_feature_file(path):
     return f
 
 
-def load_dataset(data_dir, min_frames=PAST + K):
-    """data dir with motion/index.json (+ features/) -> list of Seq; stops at once on an empty list or bad file."""
+def load_dataset(data_dir, min_frames=160):
+    """data dir with motion/index.json (+ features/) -> list of Seq (>= min_frames: room for a 140-frame window
+    stretched by 10%); stops at once on an empty list or a bad file."""
     data_dir = Path(data_dir)
     index = data_dir / "motion" / "index.json"
     if not index.exists():

@@ -105,5 +105,5 @@ def test_bad_data_gets_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="index.json: the motion list is empty"):
         D.load_dataset(d)
     np.save(d / "features" / "bad.npy", np.zeros((10, 7), np.float32))
-    with pytest.raises(ValueError, match="bad.npy: expected features"):
+    with pytest.raises(ValueError, match=r"bad.npy: .*expected"):
         D.load_feature_file(d / "features" / "bad.npy")

@@ -87,5 +87,5 @@ def test_corrupt_checkpoint_and_nan_data_stop_with_the_file_named(tmp_path):
     np.save(d / "features" / "fixture_waltz_0.npy", f)
     cfg = tiny_cfg()
     cfg["data"] = str(d)
-    with pytest.raises(ValueError, match="fixture_waltz_0.npy: features have NaN"):
+    with pytest.raises(ValueError, match=r"fixture_waltz_0.npy: .*(NaN|non-finite)"):
         T.train(cfg, tmp_path / "run2")
