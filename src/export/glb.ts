@@ -7,7 +7,7 @@ import { clone as cloneSkinned } from 'three/addons/utils/SkeletonUtils.js';
 import { validateClip, type MotionClip } from '../motion/motion.ts';
 import { JOINT_NAMES, NUM_JOINTS, OFFSETS, PARENTS } from '../motion/skeleton.ts';
 import { avatarFromScene, smplJointOf } from '../render/avatar.ts';
-import { createPose, readPose } from '../render/pose.ts';
+import { createPose, readPose, SMPL_SOLE_Y } from '../render/pose.ts';
 
 interface Rig {
   root: Object3D;
@@ -112,10 +112,10 @@ export async function toGlb(clip: MotionClip, avatar?: Object3D, name = 'nonstop
   if (clip.frames < 1) throw new Error('toGlb: the clip has no frames');
   const rig = avatar ? avatarRig(avatar) : plainSkeleton();
   const animation = sampleAnimation(rig, clip, name);
-  // leave the exported scene in its rest pose: the animation carries the dance
+  // leave the exported nodes in the bind pose (identity rotations, feet on the floor): the animation carries the dance
   const rest = new Float32Array(219);
   for (let j = 0; j < NUM_JOINTS; j++) rest.set([1, 0, 0, 0, 1, 0, 0, 0, 1], j * 9);
-  rest.set(clip.data.subarray(216, 219), 216);
+  rest.set([clip.data[216], -SMPL_SOLE_Y, clip.data[218]], 216); // standing on the floor where the dance starts
   rig.pose(rest, 0);
   ensureFileReader();
   const out = await new GLTFExporter().parseAsync(rig.root, { binary: true, animations: [animation] });

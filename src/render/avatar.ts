@@ -30,6 +30,9 @@ interface Binding {
 
 // loaded scene -> one bone per SMPL joint (the first bone of that name) or throws naming what is missing
 function bindSkeleton(root: Object3D, source: string): Binding {
+  let skinned = false;
+  root.traverse((o) => { skinned ||= !!(o as SkinnedMesh).isSkinnedMesh; });
+  if (!skinned) throw new Error(`${source}: no skinned mesh in the file (a body skinned to SMPL-named bones is needed)`);
   const bones: (Bone | null)[] = new Array(NUM_JOINTS).fill(null);
   root.traverse((o) => {
     if ((o as Bone).isBone) {
@@ -42,7 +45,7 @@ function bindSkeleton(root: Object3D, source: string): Binding {
   root.updateMatrixWorld(true);
   const restWorld = bones.map((b) => (b ? b.getWorldQuaternion(new Quaternion()) : new Quaternion()));
   const pelvisRest = bones[0]!.getWorldPosition(new Vector3());
-  const sole = soleOf(root);
+  const sole = soleOf(root, source);
   // scale SMPL translations by the ratio of pelvis heights above the sole
   const scale = (pelvisRest.y - sole) / (OFFSETS[1] - SMPL_SOLE_Y);
   if (!(scale > 0.05 && scale < 50)) throw new Error(`${source}: cannot size the avatar (pelvis ${pelvisRest.y.toFixed(3)} vs sole ${sole.toFixed(3)})`);
@@ -52,7 +55,7 @@ function bindSkeleton(root: Object3D, source: string): Binding {
 }
 
 // object -> lowest world y of its meshes in the bind pose
-function soleOf(root: Object3D): number {
+function soleOf(root: Object3D, source: string): number {
   const box = new Box3();
   root.traverse((o) => {
     const m = o as Mesh;
@@ -60,7 +63,7 @@ function soleOf(root: Object3D): number {
     m.geometry.computeBoundingBox();
     box.union(m.geometry.boundingBox!.clone().applyMatrix4((m as SkinnedMesh).isSkinnedMesh ? (m as SkinnedMesh).bindMatrix.clone().premultiply(m.parent!.matrixWorld) : m.matrixWorld));
   });
-  if (box.isEmpty()) throw new Error('avatar: the file has no mesh');
+  if (box.isEmpty()) throw new Error(`${source}: the file has no mesh`);
   return box.min.y;
 }
 

@@ -7,6 +7,8 @@ import { join } from 'node:path';
 import type { BrowserContext, Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
+import { avatarScene, toGlb } from '../../src/export/glb.ts';
+import { createClip } from '../../src/motion/motion.ts';
 import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
 
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
@@ -197,6 +199,28 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     expect(await messageOf(page)).toMatch(/\.onnx/);
     await page.close();
   }, 90_000);
+
+  it.skipIf(HAS_MODELS)('says the dance models are missing when the build has none', async () => {
+    const page = await openPage();
+    expect(await page.evaluate(() => window.__nonstop.phase)).toBe('error');
+    expect(await messageOf(page)).toMatch(/dance models could not be loaded: models\/manifest\.json is missing/);
+    await page.close();
+  }, 60_000);
+
+  it('takes the user\'s own SMPL-named GLB avatar and rejects a GLB without a body', async () => {
+    const bytes = readFileSync(join(ROOT, 'public/avatar.glb'));
+    const mine = join(tmp, 'my-avatar.glb'), bare = join(tmp, 'skeleton-only.glb');
+    writeFileSync(mine, Buffer.from(await toGlb(createClip(2), await avatarScene(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength)))));
+    writeFileSync(bare, Buffer.from(await toGlb(createClip(2))));
+    const page = await openPage();
+    await page.setInputFiles('#avatar-file', bare);
+    await page.waitForFunction(() => /skeleton-only\.glb/.test(document.getElementById('message')!.textContent ?? ''), null, { polling: 100, timeout: 15_000 });
+    expect(await messageOf(page)).toMatch(/skeleton-only\.glb: no skinned mesh/);
+    await page.setInputFiles('#avatar-file', mine);
+    await page.waitForFunction(() => /my-avatar\.glb: your avatar is dancing/.test(document.getElementById('message')!.textContent ?? ''), null, { polling: 100, timeout: 15_000 });
+    expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
+    await page.close();
+  }, 60_000);
 
   it('shows a clear message, not a blank page, when WebGL is unavailable', async () => {
     const noGl = await launchChromium(['--disable-3d-apis', '--disable-webgl']);

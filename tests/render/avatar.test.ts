@@ -162,9 +162,17 @@ describe('retargeting a user GLB skeleton (SMPL add-on names, non-identity rests
     });
   }
 
-  it('rejects a GLB without SMPL joint names, naming the file', () => {
+  it('rejects a GLB without SMPL joint names or without a skinned body, naming the file', () => {
     const g = new Group();
     const b = new Bone(); b.name = 'Hips'; g.add(b);
+    expect(() => avatarFromScene(g, 'bones.glb')).toThrow(/bones\.glb: no skinned mesh/);
+    const geo = new BufferGeometry();
+    geo.setAttribute('position', new BufferAttribute(new Float32Array(9), 3));
+    geo.setAttribute('skinIndex', new BufferAttribute(new Uint16Array(12), 4));
+    geo.setAttribute('skinWeight', new BufferAttribute(new Float32Array(12).fill(0.25), 4));
+    const mesh = new SkinnedMesh(geo, new MeshBasicMaterial());
+    g.add(mesh);
+    mesh.bind(new Skeleton([b]));
     expect(() => avatarFromScene(g, 'robot.glb')).toThrow(/robot\.glb: the skeleton has no pelvis/);
   });
 });
