@@ -2,7 +2,7 @@
 // window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings; window.bench.memory() -> bytes.
 
 import { decodeAudioBytes } from '../src/audio/decode-browser.ts';
-import { startGeneration, type Phase } from '../src/model/client.ts';
+import { prepare, startGeneration, type Phase } from '../src/model/client.ts';
 import type { Variant } from '../src/model/manifest.ts';
 
 let song: { samples: Float32Array; sampleRate: number } | null = null;
@@ -58,4 +58,4 @@ async function memory(): Promise<number | null> {
   return (await p.measureUserAgentSpecificMemory()).bytes;
 }
 
-(window as unknown as { bench: unknown }).bench = { decode, generate, memory, ready: true };
+(window as unknown as { bench: unknown }).bench = { decode, generate, memory, prepare, ready: true };

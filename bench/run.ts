@@ -57,6 +57,10 @@ async function benchWorker(page: Page, base: string, genre: string) {
   const first = await page.evaluate((g) => (window as any).bench.generate('full', g, false), genre); // cold: features + models
   const full = await page.evaluate((g) => (window as any).bench.generate('full', g, true), genre);
   const baseline = await page.evaluate((g) => (window as any).bench.generate('baseline', g, true), genre);
+  // warm: prepare() a few seconds before the song arrives (as the page can on load)
+  await page.evaluate((g) => (window as any).bench.prepare(g, 'full'), genre);
+  await new Promise((r) => setTimeout(r, 5000));
+  const warm = await page.evaluate((g) => (window as any).bench.generate('full', g, false), genre);
   // long song: peak memory of page + worker while it generates
   await page.evaluate((u) => (window as any).bench.decode(u), `${base}/song-${LONG}.wav`);
   let peak = 0, running = true;
@@ -68,7 +72,7 @@ async function benchWorker(page: Page, base: string, genre: string) {
   }
   const long = await run;
   const heap = await page.evaluate(() => (performance as any).memory?.usedJSHeapSize ?? null);
-  return { dec, first, full, baseline, long, peakBytes: peak || null, pageHeapAfter: heap };
+  return { dec, first, full, baseline, warm, long, peakBytes: peak || null, pageHeapAfter: heap };
 }
 
 // the app page -> Dance click to first frames / first moving frame, render fps while playing
@@ -161,6 +165,7 @@ async function main() {
       [`features ${SONG} s (worker)`, `${(w.first.featuresMs! / 1000).toFixed(2)} s`, 'target <= 3 s'],
       ['start -> seed frames (worker)', `${(w.first.seedMs / 1000).toFixed(2)} s`, ''],
       ['start -> first predicted frames (worker, cold)', `${(w.first.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
+      ['  same after prepare() 5 s before', `${(w.warm.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
       ['speed full (s of dance / s of compute)', `${(w.full.frames / 60 / (w.full.generateMs / 1000)).toFixed(1)}x`, 'target >= 10x'],
       ['speed baseline', `${(w.baseline.frames / 60 / (w.baseline.generateMs / 1000)).toFixed(1)}x`, ''],
       ['ms per step full / baseline (page)', `${webMs.full.toFixed(1)} / ${webMs.baseline.toFixed(1)}`, ''],

@@ -26,7 +26,7 @@ export interface GenerationCallbacks {
 
 export interface ComputeMessage { type: 'compute'; samples: Float32Array; sampleRate: number; name: string }
 export interface GenerateMessage { type: 'generate'; frames: number; genre: string; variant: Variant }
-export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; features: Features };
+export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; features: Features } | { type: 'load'; genre: string; variant: Variant };
 
 export type WorkerMessage =
   | { type: 'progress'; phase: Phase; done: number; total: number }
@@ -40,10 +40,23 @@ export async function loadManifest(): Promise<Manifest> {
   return bundledManifest();
 }
 
+const spawn = () => new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
+const warm = new Map<string, Worker>();
+
+/** Optional: start a generation worker now (onnxruntime + this variant's models load before the song arrives), so
+ * the next startGeneration with the same genre and variant begins sooner. Call it e.g. on page load or genre change. */
+export function prepare(genre: string, variant: Variant): void {
+  const key = `${genre}/${variant}`;
+  if (warm.has(key)) return;
+  const w = spawn();
+  w.onerror = () => { warm.delete(key); w.terminate(); }; // startGeneration then spawns afresh and reports the error
+  w.postMessage({ type: 'load', genre, variant } satisfies ToWorker);
+  warm.set(key, w);
+}
+
 /** Starts generation in a worker (and features in a second one, in parallel with model loading, unless `features`
  * is given). The seed frames arrive first. cancel() stops both at once; no callback fires after cancel or error. */
 export function startGeneration(input: GenerationInput, cb: GenerationCallbacks): { cancel(): void } {
-  const spawn = () => new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
   const workers: Worker[] = [];
   let finished = false;
   const stop = () => { finished = true; for (const w of workers) w.terminate(); };
@@ -75,7 +88,9 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
     queueMicrotask(() => fail((e as Error).message));
     return { cancel: stop };
   }
-  const gen = listen(spawn());
+  const key = `${input.genre}/${input.variant}`;
+  const gen = listen(warm.get(key) ?? spawn());
+  warm.delete(key);
   gen.postMessage({ type: 'generate', frames, genre: input.genre, variant: input.variant } satisfies ToWorker);
   if (input.features) {
     gen.postMessage({ type: 'features', features: input.features } satisfies ToWorker);

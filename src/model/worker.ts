@@ -7,8 +7,8 @@ import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
 import { computeFeatures } from '../audio/features.ts';
 import { bundledManifest, modelUrls } from './assets.ts';
 import { checkSong, generate, preload, type Features } from './generate.ts';
-import { genreFiles } from './manifest.ts';
-import { openModels, urlLoader, type Ort } from './sessions.ts';
+import { genreFiles, type Variant } from './manifest.ts';
+import { openModels, urlLoader, type ModelStore, type Ort } from './sessions.ts';
 import type { ComputeMessage, GenerateMessage, ToWorker, WorkerMessage } from './client.ts';
 
 const post = (m: WorkerMessage, transfer: Transferable[] = []) => (self as unknown as Worker).postMessage(m, transfer);
@@ -30,13 +30,23 @@ function computeJob(msg: ComputeMessage): void {
   post({ type: 'features', data: f.data, frames: f.frames }, [f.data.buffer]);
 }
 
+let storeP: Promise<ModelStore> | null = null;
+
+// (genre, variant) -> the store with that variant's sessions loading (started once per worker: 'load' or 'generate')
+function load(genre: string, variant: Variant): { store: Promise<ModelStore>; loading: Promise<void> } {
+  storeP ??= loadOrt().then((ort) => openModels(ort, bundledManifest(), urlLoader(modelUrls())));
+  const loading = storeP.then((s) => preload(s, genre, variant));
+  loading.catch(() => {}); // awaited by generateJob; a 'load' alone reports nothing
+  return { store: storeP, loading };
+}
+
 // generate message -> models loaded, seed posted at once, then (once features arrive) every chunk, then done
 async function generateJob(msg: GenerateMessage): Promise<void> {
   const manifest = bundledManifest();
-  const store = openModels(await loadOrt(), manifest, urlLoader(modelUrls()));
+  const job = load(msg.genre, msg.variant);
+  const store = await job.store;
   let loaded = false;
-  const loading = preload(store, msg.genre, msg.variant).then(() => { loaded = true; });
-  loading.catch(() => {}); // awaited below
+  const loading = job.loading.then(() => { loaded = true; });
   // the seed is the first 2 s of the dance and needs no music: show it while features are computed
   post({ type: 'frames', start: 0, data: (await store.seed(genreFiles(manifest, msg.genre).seed)).slice() });
   const features = await featuresArrive;
@@ -61,6 +71,7 @@ self.onmessage = (e: MessageEvent<ToWorker>) => {
     if (m.type === 'compute') computeJob(m);
     else if (m.type === 'generate') generateJob(m).catch(fail);
     else if (m.type === 'features') giveFeatures(m.features);
+    else if (m.type === 'load') load(m.genre, m.variant);
   } catch (err) {
     fail(err);
   }
