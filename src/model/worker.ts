@@ -34,7 +34,10 @@ let storeP: Promise<ModelStore> | null = null;
 
 // (genre, variant) -> the store with that variant's sessions loading (started once per worker: 'load' or 'generate')
 function load(genre: string, variant: Variant): { store: Promise<ModelStore>; loading: Promise<void> } {
-  storeP ??= loadOrt().then((ort) => openModels(ort, bundledManifest(), urlLoader(modelUrls())));
+  if (!storeP) {
+    storeP = loadOrt().then((ort) => openModels(ort, bundledManifest(), urlLoader(modelUrls())));
+    storeP.catch(() => {}); // awaited by generateJob
+  }
   const loading = storeP.then((s) => preload(s, genre, variant));
   loading.catch(() => {}); // awaited by generateJob; a 'load' alone reports nothing
   return { store: storeP, loading };
