@@ -2,7 +2,6 @@
 // dances in sync with the audio, the freezing meter runs live -> download BVH / GLB. Test hook: window.__nonstop.
 import { Vector3 } from 'three';
 import { toBvh } from './export/bvh.ts';
-import { avatarScene, toGlb } from './export/glb.ts';
 import { loadManifest, startGeneration, type Phase } from './model/client.ts';
 import { framesForSong, MAX_SECONDS, MIN_SECONDS } from './model/generate.ts';
 import type { Manifest, Variant } from './model/manifest.ts';
@@ -371,6 +370,7 @@ async function downloadBvh(): Promise<void> {
 async function downloadGlb(): Promise<void> {
   ui.dlGlb.disabled = true;
   try {
+    const { avatarScene, toGlb } = await import('./export/glb.ts'); // the exporter loads on first use
     const scene = avatarBytes ? await avatarScene(avatarBytes.slice(0)) : undefined;
     save(new Blob([await toGlb(shownClip(), scene, stem())], { type: 'model/gltf-binary' }), `${stem()}.glb`);
   } catch (e) { say((e as Error).message); }
