@@ -280,27 +280,26 @@ class Run:
 
 
 def affinity_centres(x, n_target, rng, tries=8):
-    """windows (M,F) -> indices of about n_target affinity-propagation exemplars (bisection on the preference)."""
+    """windows (M,F) -> indices of about n_target affinity-propagation exemplars (bisection on the preference,
+    as a percentile of the off-diagonal similarities)."""
     from sklearn.cluster import AffinityPropagation
-    S = -((x[:, None, :] - x[None, :, :]) ** 2).sum(-1) if len(x) <= 600 else None
-    if S is None:
-        sq = (x ** 2).sum(1)
-        S = -(sq[:, None] + sq[None, :] - 2 * x @ x.T)
+    x = x.astype(np.float64)
+    sq = (x ** 2).sum(1)
+    S = np.minimum(-(sq[:, None] + sq[None, :] - 2 * x @ x.T), 0.0)
     off = S[~np.eye(len(x), dtype=bool)]
-    lo, hi = np.log(-off.max() + 1e-9), np.log(-off.min() + 1e-9)  # preference = -exp(p)
-    best = None
+    lo, hi, best = 0.0, 100.0, None
     for _ in range(tries):
-        p = 0.5 * (lo + hi)
-        ap = AffinityPropagation(affinity="precomputed", preference=-np.exp(p), random_state=0, max_iter=300,
-                                 convergence_iter=15, damping=0.7).fit(S)
+        q = 0.5 * (lo + hi)
+        ap = AffinityPropagation(affinity="precomputed", preference=float(np.percentile(off, q)), random_state=0,
+                                 max_iter=200, convergence_iter=15, damping=0.7).fit(S)
         c = ap.cluster_centers_indices_
         c = np.zeros(0, int) if c is None else np.asarray(c)
         if best is None or abs(len(c) - n_target) < abs(len(best) - n_target):
             best = c
         if len(c) > n_target:
-            lo = p  # too many centres: lower (more negative) preference
+            hi = q  # too many centres: lower preference
         else:
-            hi = p
+            lo = q
         if abs(len(c) - n_target) <= max(2, n_target // 20):
             break
     if len(best) > n_target:

@@ -107,3 +107,14 @@ def test_bad_data_gets_a_clear_error(tmp_path):
     np.save(d / "features" / "bad.npy", np.zeros((10, 7), np.float32))
     with pytest.raises(ValueError, match=r"bad.npy: .*expected"):
         D.load_feature_file(d / "features" / "bad.npy")
+
+
+def test_affinity_centres_find_the_clusters_and_survive_duplicates():
+    from nonstop.train import affinity_centres
+    rng = np.random.default_rng(0)
+    centres = rng.normal(0, 10, (6, 20))
+    x = np.concatenate([c + rng.normal(0, 0.1, (30, 20)) for c in centres])
+    x[1] = x[0]  # exact duplicates gave a NaN preference once
+    got = affinity_centres(x, 6, rng)
+    assert len(got) == 6 and len(set(np.asarray(got) // 30)) == 6  # one exemplar per cluster
+    assert len(affinity_centres(x, 40, rng)) >= 30
