@@ -15,6 +15,8 @@ import { ManifestError, isVariant, parseManifest, type Variant } from './manifes
 import { openModels, type Ort } from './sessions.ts';
 import { checkSong, framesForSong, generateClip, preload } from './generate.ts';
 
+// one wasm thread: on the 2-core machine 2 threads measured slower (41 vs 27 ms per full step)
+ort.env.wasm.numThreads = 1;
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
 const USAGE = `usage: npm run generate -- SONG --out dance.bvh [--genre all|<genre>] [--glb dance.glb]
                             [--no-banks | --variant baseline|rb|tb|full] [--json] [--models DIR] [--quiet]`;
