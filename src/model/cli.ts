@@ -1,5 +1,8 @@
 // Node CLI on the same src/ code as the page: song -> features -> generation (onnxruntime-web, wasm) -> BVH [+ GLB].
 //   npm run generate -- song.mp3 --genre waltz --out dance.bvh [--glb out.glb] [--no-banks | --variant rb] [--json]
+// Evaluation options: --seed seed.npy (120 ground-truth frames instead of the genre's seed), --start S (the dance and
+// its features begin S seconds into the song), --frames N (exactly N frames), --features song.npy (precomputed
+// `npm run features` output: the song is then only read for its duration, and not at all when --frames is given).
 // Progress on stderr; freezing rate at the end; --json prints a machine-readable summary on stdout. Exit 1 on any error.
 
 import * as ort from 'onnxruntime-web';
@@ -9,20 +12,26 @@ import { basename, dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { decodeAudioFile } from '../audio/decode-node.ts';
 import { computeFeatures } from '../audio/features.ts';
+import { decodeNpy } from '../audio/npy.ts';
 import { toBvh } from '../export/bvh.ts';
 import { freezing } from '../motion/freezing.ts';
-import { ManifestError, isVariant, parseManifest, type Variant } from './manifest.ts';
+import { ManifestError, isVariant, parseManifest, type Manifest, type Variant } from './manifest.ts';
 import { openModels, type Ort } from './sessions.ts';
-import { checkSong, framesForSong, generateClip, preload } from './generate.ts';
+import { MAX_SECONDS, checkSong, framesForSong, generateClip, preload, type Features } from './generate.ts';
 
 // one wasm thread: on the 2-core machine 2 threads measured slower (41 vs 27 ms per full step)
 ort.env.wasm.numThreads = 1;
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
 const USAGE = `usage: npm run generate -- SONG --out dance.bvh [--genre all|<genre>] [--glb dance.glb]
-                            [--no-banks | --variant baseline|rb|tb|full] [--json] [--models DIR] [--quiet]`;
+                            [--no-banks | --variant baseline|rb|tb|full] [--json] [--models DIR] [--quiet]
+                            [--seed seed.npy] [--start SECONDS] [--frames N] [--features song.npy]
+  --seed      float32 (120, 219) world-space frames (rotmat row-major + trans) used as the seed
+  --start     the dance starts this many seconds into the song (features and output both begin there)
+  --frames    generate exactly N frames (default: to the song's end)
+  --features  float32 (T, 35) features of the song from npm run features; SONG may then be left out if --frames is given`;
 
 interface Args {
-  song: string;
+  song: string | null;
   out: string;
   glb: string | null;
   genre: string;
@@ -30,13 +39,20 @@ interface Args {
   json: boolean;
   quiet: boolean;
   models: string;
+  seed: string | null;
+  start: number;
+  frames: number | null;
+  features: string | null;
 }
 
 class UsageError extends Error {}
 
 // argv -> Args, or UsageError
 function parseArgs(argv: string[]): Args {
-  const a: Partial<Args> = { genre: 'all', variant: 'full', json: false, quiet: false, glb: null, models: join(REPO, 'models') };
+  const a: Partial<Args> = {
+    song: null, genre: 'all', variant: 'full', json: false, quiet: false, glb: null, models: join(REPO, 'models'),
+    seed: null, start: 0, frames: null, features: null,
+  };
   const value = (i: number, flag: string) => {
     const v = argv[i + 1];
     if (v === undefined || v.startsWith('--')) throw new UsageError(`${flag} needs a value`);
@@ -49,7 +65,17 @@ function parseArgs(argv: string[]): Args {
     else if (x === '--glb') a.glb = value(i++, x);
     else if (x === '--genre') a.genre = value(i++, x);
     else if (x === '--models') a.models = resolve(value(i++, x));
-    else if (x === '--variant') {
+    else if (x === '--seed') a.seed = value(i++, x);
+    else if (x === '--features') a.features = value(i++, x);
+    else if (x === '--start') {
+      const v = value(i++, x), s = Number(v);
+      if (!/^\s*[0-9.eE+]+\s*$/.test(v) || !Number.isFinite(s) || s < 0) throw new UsageError(`--start "${v}": give seconds, a number >= 0`);
+      a.start = s;
+    } else if (x === '--frames') {
+      const v = value(i++, x), n = Number(v);
+      if (!/^\d+$/.test(v) || n < 1) throw new UsageError(`--frames "${v}": give a whole number of frames`);
+      a.frames = n;
+    } else if (x === '--variant') {
       const v = value(i++, x);
       if (!isVariant(v)) throw new UsageError(`unknown variant "${v}": choose baseline, rb, tb or full`);
       a.variant = v; variantGiven = true;
@@ -63,9 +89,45 @@ function parseArgs(argv: string[]): Args {
   }
   if (noBanks && variantGiven && a.variant !== 'baseline') throw new UsageError('--no-banks is --variant baseline; give one of them');
   if (noBanks) a.variant = 'baseline';
-  if (!a.song) throw new UsageError('no song given');
-  if (!a.out) a.out = join(dirname(a.song), basename(a.song).replace(/\.[^.]*$/, '') + '.bvh');
+  if (!a.song && !a.features) throw new UsageError('no song given');
+  if (!a.song && a.frames === null) throw new UsageError('--features without a song needs --frames (the song gives the duration otherwise)');
+  if (!a.out && !a.song) throw new UsageError('--out is needed when no song is given');
+  if (!a.out) a.out = join(dirname(a.song!), basename(a.song!).replace(/\.[^.]*$/, '') + '.bvh');
   return a as Args;
+}
+
+// (.npy path, manifest) -> the seed override: float32 (past, 219); throws naming the file
+async function readSeedNpy(path: string, m: Manifest): Promise<Float32Array> {
+  const { data, shape } = decodeNpy(await readBytes(path, 'seed'), path);
+  if (shape.length !== 2 || shape[0] !== m.past || shape[1] !== m.dim) {
+    throw new Error(`${path}: a seed must be float32 (${m.past}, ${m.dim}) world-space frames, the file holds (${shape.join(', ')})`);
+  }
+  const bad = data.findIndex((x) => !Number.isFinite(x));
+  if (bad >= 0) throw new Error(`${path}: the seed holds a non-finite value at frame ${Math.floor(bad / m.dim)}, column ${bad % m.dim}`);
+  return data;
+}
+
+// (.npy path, manifest) -> precomputed song features: float32 (T, 35); throws naming the file
+async function readFeaturesNpy(path: string, m: Manifest): Promise<Features> {
+  const { data, shape } = decodeNpy(await readBytes(path, 'features'), path);
+  if (shape.length !== 2 || shape[1] !== m.featureDim || shape[0] < 1) {
+    throw new Error(`${path}: features must be float32 (T, ${m.featureDim}) from npm run features, the file holds (${shape.join(', ')})`);
+  }
+  const bad = data.findIndex((x) => !Number.isFinite(x));
+  if (bad >= 0) throw new Error(`${path}: the features hold a non-finite value at frame ${Math.floor(bad / m.featureDim)}`);
+  return { frames: shape[0], data };
+}
+
+// (path, what) -> bytes, or an error naming the file
+async function readBytes(path: string, what: string): Promise<Uint8Array> {
+  if (!existsSync(path)) throw new Error(`${path}: ${what} file not found`);
+  return new Uint8Array(await readFile(path));
+}
+
+// (features, first frame) -> the features from that frame on (a view)
+function fromFrame(f: Features, first: number, dim: number): Features {
+  const k = Math.min(first, f.frames);
+  return { frames: f.frames - k, data: f.data.subarray(k * dim) };
 }
 
 // (label, done, total) -> a progress bar on stderr (redrawn in place on a terminal, a line per phase otherwise)
@@ -101,22 +163,48 @@ async function main(args: Args) {
   const manifest = parseManifest(json, manifestPath);
   if (!manifest.genres[args.genre]) throw new Error(`unknown genre "${args.genre}": choose one of ${Object.keys(manifest.genres).join(', ')}`);
 
-  show('decode', 0, 1);
-  const audio = await decodeAudioFile(args.song);
-  checkSong(audio.samples, audio.sampleRate, args.song);
-  show('decode', 1, 1);
+  const fps = manifest.fps;
+  const seed = args.seed ? await readSeedNpy(args.seed, manifest) : undefined;
+  const given = args.features ? await readFeaturesNpy(args.features, manifest) : null;
+
+  // the song: decoded for its features, or (with --features) only for its duration when --frames is not given
+  let songFrames: number | null = null, songSeconds: number | null = null, all = given;
   const tFeat = performance.now();
-  const features = computeFeatures(audio.samples, audio.sampleRate, (d) => show('features', d, 1));
-  show('features', 1, 1);
+  if (!given || args.frames === null) {
+    show('decode', 0, 1);
+    const audio = await decodeAudioFile(args.song!);
+    checkSong(audio.samples, audio.sampleRate, args.song!);
+    show('decode', 1, 1);
+    songSeconds = audio.samples.length / audio.sampleRate;
+    songFrames = framesForSong(audio.samples.length, audio.sampleRate, fps);
+    if (given && Math.abs(given.frames - songFrames) > 2) {
+      throw new Error(`${args.features}: ${given.frames} feature frames, but ${args.song} is ${songFrames} frames (${songSeconds.toFixed(2)} s) long: features of another song?`);
+    }
+    if (!all) all = computeFeatures(audio.samples, audio.sampleRate, (d) => show('features', d, 1));
+    show('features', 1, 1);
+  } else if (args.song && !existsSync(args.song)) throw new Error(`${args.song}: file not found`);
+
+  // --start and --frames -> the first feature frame and the output length
+  const first = Math.round(args.start * fps);
+  const source = args.features ?? args.song!;
+  const available = songFrames ?? all!.frames;
+  if (first >= available) throw new Error(`${source}: --start ${args.start} s is past the song's end (${(available / fps).toFixed(2)} s)`);
+  const frames = args.frames ?? songFrames! - first;
+  if (frames < manifest.past) {
+    throw new Error(args.frames !== null
+      ? `--frames ${frames}: the seed alone is ${manifest.past} frames; give at least ${manifest.past}`
+      : `${source}: from --start ${args.start} s the song has ${(frames / fps).toFixed(2)} s left; Nonstop needs at least ${manifest.past / fps} s`);
+  }
+  if (frames > MAX_SECONDS * fps) throw new Error(`--frames ${frames}: the limit is ${MAX_SECONDS * fps} (${MAX_SECONDS / 60} min)`);
+  const features = fromFrame(all!, first, manifest.featureDim);
 
   const store = openModels(ort as unknown as Ort, manifest, async (f) => new Uint8Array(await readFile(join(args.models, f))));
-  const frames = framesForSong(audio.samples.length, audio.sampleRate, manifest.fps);
   show('models', 0, 1);
   const tLoad = performance.now();
   await preload(store, args.genre, args.variant);
   show('models', 1, 1);
   const tGen = performance.now();
-  const clip = await generateClip(store, { features, frames, genre: args.genre, variant: args.variant, onProgress: (d, t) => show('dance', d, t) });
+  const clip = await generateClip(store, { features, frames, seed, genre: args.genre, variant: args.variant, onProgress: (d, t) => show('dance', d, t) });
   const tDone = performance.now();
 
   await writeFile(args.out, toBvh(clip, { source: args.out }));
@@ -127,10 +215,11 @@ async function main(args: Args) {
     await writeFile(args.glb, new Uint8Array(await toGlb(clip, avatar)));
   }
   const fz = freezing(clip, manifest.freezing);
-  const seconds = audio.samples.length / audio.sampleRate;
+  const seconds = clip.frames / fps;
   return {
     song: args.song, out: args.out, glb: args.glb, genre: args.genre, variant: args.variant, models: manifest.version,
-    seconds, frames: clip.frames, fps: manifest.fps,
+    seconds, song_seconds: songSeconds, start: first / fps, seed: args.seed, features: args.features,
+    frames: clip.frames, fps,
     freeze_rate: fz.rate, frozen_windows: fz.frozen,
     thresholds: { pose: manifest.freezing.poseThreshold, trans: manifest.freezing.transThreshold },
     timing_s: { features: (tLoad - tFeat) / 1000, load_models: (tGen - tLoad) / 1000, generate: (tDone - tGen) / 1000, total: (performance.now() - t0) / 1000 },
@@ -149,7 +238,7 @@ try {
 }
 main(args).then(
   (s) => {
-    process.stderr.write(`${s.frames} frames (${s.seconds.toFixed(2)} s) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
+    process.stderr.write(`${s.frames} frames (${s.seconds.toFixed(2)} s${s.start ? ` from ${s.start.toFixed(2)} s` : ''}) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
       `${s.variant}, genre ${s.genre}; ${s.realtime_factor.toFixed(1)}x real time\n` +
       `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n`);
     if (args.json) process.stdout.write(JSON.stringify(s) + '\n');

@@ -24,6 +24,7 @@ export interface GenerateRequest {
   frames: number; // output length: ceil(duration * fps)
   genre: string; // a manifest genre, or 'all'
   variant: Variant;
+  seed?: Float32Array; // optional [past*219] world-space frames used instead of the genre's seed (e.g. ground truth)
   onProgress?: (done: number, total: number) => void;
   signal?: AbortSignal;
   out?: Float32Array; // optional frames * 219 buffer to write the clip into
@@ -59,6 +60,14 @@ function checkFeatures(f: Features, m: Manifest): void {
   if (f.data.length !== f.frames * m.featureDim) throw new Error(`features: ${f.data.length} floats for ${f.frames} frames of ${m.featureDim}`);
   for (let i = 0; i < f.data.length; i++) {
     if (!Number.isFinite(f.data[i])) throw new Error(`features: non-finite value at frame ${Math.floor(i / m.featureDim)}`);
+  }
+}
+
+// seed override -> throws if its length or a value is wrong
+function checkSeed(seed: Float32Array, m: Manifest): void {
+  if (seed.length !== m.past * m.dim) throw new Error(`seed: ${seed.length} floats, expected ${m.past} frames x ${m.dim}`);
+  for (let i = 0; i < seed.length; i++) {
+    if (!Number.isFinite(seed[i])) throw new Error(`seed: non-finite value at frame ${Math.floor(i / m.dim)}, column ${i % m.dim}`);
   }
 }
 
@@ -112,7 +121,7 @@ export async function preload(store: ModelStore, genre: string, variant: Variant
   await loadAll(store, genre, variant);
 }
 
-/** Generates `frames` frames: the genre's seed, then K-frame steps. Yields each chunk as soon as it is ready. */
+/** Generates `frames` frames: the genre's seed (or `req.seed`), then K-frame steps. Yields each chunk as soon as it is ready. */
 export async function* generate(store: ModelStore, req: GenerateRequest): AsyncGenerator<FrameChunk> {
   const m = store.manifest, ort = store.ort;
   const D = m.dim, T = m.past, K = m.future, L = m.window, F = m.featureDim;
@@ -121,6 +130,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const g = genreFiles(m, req.genre);
   if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
   checkFeatures(req.features, m);
+  if (req.seed) checkSeed(req.seed, m);
 
   // load everything first, so a missing or corrupt file fails before any frame is shown
   const predFile = m.predictors[req.variant];
@@ -137,7 +147,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const keysT = banks && new ort.Tensor('float32', banks.K, [m.N, m.Z]);
   const valuesT = banks && new ort.Tensor('float32', banks.V, [m.N, m.Z]);
 
-  clip.set(seed, 0);
+  clip.set(req.seed ?? seed, 0);
   req.onProgress?.(T, req.frames);
   yield { start: 0, data: clip.subarray(0, T * D) };
 

@@ -6,6 +6,10 @@ import { cpSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
+import { decodeAudioFile } from '../../src/audio/decode-node.ts';
+import { computeFeatures } from '../../src/audio/features.ts';
+import { encodeNpy } from '../../src/audio/npy.ts';
+import { framesForSong } from '../../src/model/generate.ts';
 
 const REPO = resolve(__dirname, '../..');
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? join(REPO, 'models');
@@ -35,13 +39,48 @@ function cli(args: string[]): Promise<{ code: number; stdout: string; stderr: st
   });
 }
 
-beforeAll(() => {
+// frames -> (frames, 219) world-space motion standing still: identity rotations, pelvis 0.9 m up
+function stillSeed(frames = 120): Float32Array {
+  const d = new Float32Array(frames * 219);
+  for (let f = 0; f < frames; f++) {
+    for (let j = 0; j < 24; j++) for (const k of [0, 4, 8]) d[f * 219 + j * 9 + k] = 1;
+    d[f * 219 + 217] = 0.9;
+  }
+  return d;
+}
+
+// frames -> (frames, 35) synthetic features that change over time (so a shifted start changes the dance)
+function synthFeatures(frames: number): Float32Array {
+  const d = new Float32Array(frames * 35);
+  for (let i = 0; i < frames; i++) for (let k = 0; k < 35; k++) d[i * 35 + k] = k === 34 ? +(i % 30 === 0) : Math.sin(i / 13 + 2 * k) * (1 + k / 10);
+  return d;
+}
+
+// BVH text -> its MOTION lines (the header names the output file)
+function motionLines(path: string): string[] {
+  return readFileSync(path, 'utf8').split('MOTION')[1].trim().split('\n').slice(2);
+}
+
+beforeAll(async () => {
   writeFileSync(join(dir, 'song.wav'), wav(6.45));
   writeFileSync(join(dir, 'short.wav'), wav(1.5));
   writeFileSync(join(dir, 'silent.wav'), wav(4, 0));
   writeFileSync(join(dir, 'empty.mp3'), Buffer.alloc(0));
   const junk = Buffer.alloc(20000); for (let i = 0; i < junk.length; i++) junk[i] = (i * 7919) % 251;
   writeFileSync(join(dir, 'corrupt.mp3'), junk);
+  writeFileSync(join(dir, 'still.npy'), encodeNpy(stillSeed(), [120, 219]));
+  writeFileSync(join(dir, 'seed-short.npy'), encodeNpy(stillSeed(100), [100, 219]));
+  const nan = stillSeed(); nan[7 * 219 + 3] = NaN;
+  const nanNpy = encodeNpy(new Float32Array(nan.length), [120, 219]); // encodeNpy refuses NaN: patch the bytes
+  new DataView(nanNpy.buffer).setFloat32(nanNpy.length - nan.length * 4 + (7 * 219 + 3) * 4, NaN, true);
+  writeFileSync(join(dir, 'seed-nan.npy'), nanNpy);
+  const audio = await decodeAudioFile(join(dir, 'song.wav'));
+  const f = computeFeatures(audio.samples, audio.sampleRate);
+  writeFileSync(join(dir, 'song.npy'), encodeNpy(f.data, [f.frames, 35]));
+  const syn = synthFeatures(400);
+  writeFileSync(join(dir, 'f0.npy'), encodeNpy(syn, [400, 35]));
+  writeFileSync(join(dir, 'f60.npy'), encodeNpy(syn.slice(60 * 35), [340, 35]));
+  writeFileSync(join(dir, 'f-bad.npy'), encodeNpy(syn.slice(0, 40 * 35), [40, 7, 5]));
   cpSync(MODELS, join(dir, 'broken-models'), { recursive: true });
   writeFileSync(join(dir, 'broken-models', FULL), junk);
 });
@@ -99,5 +138,66 @@ describe('npm run generate', () => {
     const r = await cli(['--variant', 'nope', 'x.wav']);
     expect(r.code).toBe(2);
     expect(r.stderr).toMatch(/unknown variant "nope"/);
+    const [a, b, c] = await Promise.all([
+      cli(['--features', join(dir, 'f0.npy'), '--out', join(dir, 'x.bvh')]),
+      cli([join(dir, 'song.wav'), '--start', '-1']),
+      cli([join(dir, 'song.wav'), '--frames', '2.5']),
+    ]);
+    expect([a.code, b.code, c.code]).toEqual([2, 2, 2]);
+    expect(a.stderr).toMatch(/--features without a song needs --frames/);
+    expect(b.stderr).toMatch(/--start "-1"/);
+    expect(c.stderr).toMatch(/--frames "2.5"/);
+  });
+});
+
+describe('npm run generate: evaluation options (--seed, --start, --frames, --features)', () => {
+  it('--seed starts the dance with those frames; --start cuts the song; --features gives the same dance', async () => {
+    const a = join(dir, 'seeded.bvh'), b = join(dir, 'seeded-features.bvh');
+    const expected = framesForSong(Math.round(6.45 * 44100), 44100, 60) - 90;
+    const ra = await cli([join(dir, 'song.wav'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--out', a, '--json', '--quiet', '--models', MODELS]);
+    expect(ra.code, ra.stderr).toBe(0);
+    const s = JSON.parse(ra.stdout);
+    expect(s.frames).toBe(expected); // to the song's end from 1.5 s
+    expect(s.start).toBe(1.5);
+    // the still seed is frames 0-119: two windows with no change at all, and the BVH repeats one line 120 times
+    expect(s.windows.slice(0, 2).map((w: { delta_pose: number; delta_trans: number }) => [w.delta_pose, w.delta_trans])).toEqual([[0, 0], [0, 0]]);
+    const lines = motionLines(a);
+    expect(lines.length).toBe(expected);
+    expect(new Set(lines.slice(0, 120)).size).toBe(1);
+    expect(lines[120]).not.toBe(lines[0]);
+    // the same song's features from a file, no song: the same dance, line for line
+    const rb = await cli(['--features', join(dir, 'song.npy'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--frames', String(expected), '--out', b, '--json', '--quiet', '--models', MODELS]);
+    expect(rb.code, rb.stderr).toBe(0);
+    expect(JSON.parse(rb.stdout).frames).toBe(expected);
+    expect(motionLines(b)).toEqual(lines);
+  });
+
+  it('--start 1 on features is the same dance as the features from frame 60; --start 0 is another', async () => {
+    const run = (f: string, out: string, extra: string[]) =>
+      cli(['--features', join(dir, f), '--frames', '200', '--variant', 'baseline', '--out', join(dir, out), '--quiet', '--models', MODELS, ...extra]);
+    const [c, d, e] = await Promise.all([run('f0.npy', 'c.bvh', ['--start', '1']), run('f60.npy', 'd.bvh', []), run('f0.npy', 'e.bvh', [])]);
+    for (const r of [c, d, e]) expect(r.code, r.stderr).toBe(0);
+    const lc = motionLines(join(dir, 'c.bvh'));
+    expect(lc.length).toBe(200);
+    expect(motionLines(join(dir, 'd.bvh'))).toEqual(lc);
+    expect(motionLines(join(dir, 'e.bvh')).slice(120)).not.toEqual(lc.slice(120));
+  });
+
+  it.each([
+    [['--seed', 'seed-short.npy'], /seed-short.npy: a seed must be float32 \(120, 219\).*holds \(100, 219\)/],
+    [['--seed', 'seed-nan.npy'], /seed-nan.npy: the seed holds a non-finite value at frame 7, column 3/],
+    [['--seed', 'nothing.npy'], /nothing.npy: seed file not found/],
+    [['--features', 'f-bad.npy'], /f-bad.npy: features must be float32 \(T, 35\).*holds \(40, 7, 5\)/],
+    [['--features', 'f0.npy'], /f0.npy: 400 feature frames, but .*song.wav is 387 frames .*features of another song/],
+    [['--start', '7'], /song.wav: --start 7 s is past the song's end \(6.45 s\)/],
+    [['--start', '5'], /song.wav: from --start 5 s the song has 1.45 s left; Nonstop needs at least 2 s/],
+    [['--frames', '50'], /--frames 50: the seed alone is 120 frames/],
+  ])('%j fails with a clear message', async (extra, message) => {
+    const args = [join(dir, 'song.wav'), '--out', join(dir, 'x.bvh'), '--quiet', '--models', MODELS,
+      ...extra.map((x) => (x.endsWith('.npy') ? join(dir, x) : x))];
+    const r = await cli(args);
+    expect(r.code).toBe(1);
+    expect(r.stderr).toMatch(message);
+    expect(r.stderr).not.toMatch(/at .*\.ts:\d+/);
   });
 });

@@ -107,6 +107,24 @@ describe('generate (real models)', () => {
     }
   });
 
+  it('a seed override (ground-truth frames) replaces the genre seed, and the dance goes on from it', async () => {
+    const frames = 180, f = features(frames);
+    const seed = new Float32Array(120 * 219);
+    for (let i = 0; i < 120; i++) {
+      for (let j = 0; j < 24; j++) { const c = Math.cos(0.3 * Math.sin(i / 9 + j)), s = Math.sin(0.3 * Math.sin(i / 9 + j)); seed.set([c, -s, 0, s, c, 0, 0, 0, 1], i * 219 + j * 9); }
+      seed.set([0.01 * i, 0.9, 0], i * 219 + 216);
+    }
+    const own = await generateClip(store, { features: f, frames, genre: 'all', variant: 'full' });
+    const given = await generateClip(store, { features: f, frames, genre: 'all', variant: 'full', seed });
+    expect(Array.from(given.data.subarray(0, 120 * 219))).toEqual(Array.from(seed));
+    expect(given.data.every(Number.isFinite)).toBe(true);
+    // the seed drives what follows: generated frames differ from the genre-seeded dance
+    expect(given.data.subarray(120 * 219).some((x, i) => Math.abs(x - own.data[120 * 219 + i]) > 1e-3)).toBe(true);
+    await expect(generateClip(store, { features: f, frames, genre: 'all', variant: 'full', seed: seed.subarray(219) })).rejects.toThrow('seed: 26061 floats, expected 120 frames x 219');
+    const bad = seed.slice(); bad[5 * 219 + 216] = NaN;
+    await expect(generateClip(store, { features: f, frames, genre: 'all', variant: 'full', seed: bad })).rejects.toThrow('seed: non-finite value at frame 5, column 216');
+  });
+
   it('fails clearly: unknown genre, missing or corrupt model, NaN from a model, bad song', async () => {
     const req = { features: features(200), frames: 200, genre: 'all', variant: 'full' as const };
     await expect(generateClip(store, { ...req, genre: 'polka-xyz' })).rejects.toThrow(/unknown genre "polka-xyz": choose one of .*all/);
