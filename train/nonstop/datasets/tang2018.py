@@ -1,8 +1,10 @@
 """Tang et al. 2018 "Dance with Melody" points (25 fps, cm, 23 root-relative points + drifting centre) -> SMPL motion.
 
-Steps: per-file SMPL skeleton scaled to the dancer (bone lengths = median source distances) -> aim initialisation ->
-batched LBFGS marker IK over all frames (pass 1 on joint points and head points; pass 2 adds heel and extra hand
-points with offsets measured from pass 1) -> slerp to 60 fps -> horizontal path from the centre, scaled by leg length
+Steps: per-file SMPL skeleton scaled to the dancer (bone lengths = median source distances) -> find the source's
+interpolated frames (runs where every point moves on a straight line: the source filled gaps linearly, so bones
+shrink to chords there) -> aim initialisation -> batched LBFGS marker IK over the measured frames (pass 1 on joint points and head points; pass 2 adds heel and extra hand
+points with offsets measured from pass 1) -> interpolated frames slerped between the measured frames around them
+-> slerp to 60 fps -> horizontal path from the centre, scaled by leg length
 to the standard SMPL skeleton -> root height re-derived from the feet (lower envelope of the lowest foot, so feet touch
 y = 0 and never go under). Motion frame 0 plays at start_position / 25 s of the song.
 """
@@ -15,7 +17,7 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d
 
 from ..fk import fk
 from ..motion_io import FPS, Motion
-from ..rotations import resample_linear, resample_rotations
+from ..rotations import matrix_to_quat, quat_to_matrix, resample_linear, resample_rotations, slerp_quat
 from ..skeleton import JOINT_INDEX as J, OFFSETS, PARENTS, rest_joints
 from . import ik
 
@@ -40,6 +42,10 @@ BONES = {
     "left_hand": (14, 15), "right_hand": (5, 6),
 }
 TORSO = ("spine1", "spine2", "spine3", "neck", "left_collar", "right_collar", "left_shoulder", "right_shoulder")
+# (joint, child) pairs whose twist about the joint's bone no marker sees: unwrapped for continuity after each pass
+TWIST_PAIRS = tuple((J[a], J[b]) for side in ("left", "right") for a, b in (
+    (f"{side}_elbow", f"{side}_wrist"), (f"{side}_shoulder", f"{side}_elbow"),
+    (f"{side}_knee", f"{side}_ankle"), (f"{side}_hip", f"{side}_knee")))
 FIXED = ("left_foot", "right_foot", "left_hand", "right_hand")  # no marker sees these rotations
 WEIGHTS = ik.IKWeights(strong_prior=(J["left_collar"], J["right_collar"]), strong=2e-3,
                        equal_groups=((J["spine1"], J["spine2"], J["spine3"]),), equal=1e-2)
@@ -62,6 +68,7 @@ class Fit:
     markers: ik.Markers
     targets: np.ndarray  # (N,M,3)
     names: list  # source index per marker
+    interpolated: np.ndarray  # (N,) bool: frames the source filled by linear interpolation (no measurement)
 
 
 def read_tang(path) -> TangFile:
@@ -118,6 +125,43 @@ def dancer_skeleton(P: np.ndarray) -> np.ndarray:
     return off
 
 
+def interpolated_frames(P: np.ndarray, tol: float = 1e-5) -> np.ndarray:
+    """Points (N,23,3) metres -> (N,) bool: frames strictly inside a straight-line run, where the second difference
+    of every point is below tol (the source's linear gap filling; the runs' end frames are measured)."""
+    out = np.zeros(len(P), bool)
+    if len(P) > 2:
+        acc = np.linalg.norm(P[2:] - 2 * P[1:-1] + P[:-2], axis=-1)
+        out[1:-1] = (acc < tol).all(-1)
+    return out
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    # (N,) bool -> [(first, last)] of each run of True
+    d = np.diff(np.r_[0, mask.astype(np.int8), 0])
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1))
+
+
+def fill_gaps(R: np.ndarray, trans: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (N,24,3,3) and trans (N,3) -> copies with each run of gap frames slerped (rotations) and lerped
+    (trans) between the frames just before and after it."""
+    R, trans = R.copy(), trans.copy()
+    for a, b in _runs(gap):
+        lo, hi = max(a - 1, 0), min(b + 1, len(R) - 1)
+        t = (np.arange(a, b + 1) - lo) / max(hi - lo, 1)
+        q0, q1 = matrix_to_quat(R[lo]), matrix_to_quat(R[hi])
+        w = np.broadcast_to(t[:, None], (len(t), R.shape[1]))
+        R[a:b + 1] = quat_to_matrix(slerp_quat(q0[None], q1[None], w))
+        trans[a:b + 1] = (1 - t[:, None]) * trans[lo] + t[:, None] * trans[hi]
+    return R, trans
+
+
+def unwrap_twists(R: np.ndarray, off: np.ndarray) -> np.ndarray:
+    """(N,24,3,3) -> the same FK with the unseen limb twists made continuous (ik.unwrap_twist on TWIST_PAIRS)."""
+    for j, c in TWIST_PAIRS:
+        R = ik.unwrap_twist(R, off, j, c)
+    return R
+
+
 def _markers(P: np.ndarray, extra_local: dict | None = None) -> tuple[ik.Markers, np.ndarray, list]:
     # points (N,23,3) [+ measured offsets of the extra points] -> markers, targets (N,M,3), source index per marker
     idx, joint, local, weight = [], [], [], []
@@ -153,7 +197,7 @@ def _init(P: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _local_offsets(fit_R, fit_t, off, P) -> dict:
-    # pass-1 fit -> median offset of each extra point in its joint's frame
+    # pass-1 fit on measured frames -> median offset of each extra point in its joint's frame
     pos, G = fk(fit_R, fit_t, off, return_global=True)
     out = {}
     for s, n in EXTRA_POINTS.items():
@@ -164,15 +208,20 @@ def _local_offsets(fit_R, fit_t, off, P) -> dict:
 
 def fit_points(P: np.ndarray, iters: int = ITERS) -> Fit:
     """Root-relative source points (N,23,3) metres -> IK fit on the dancer-scaled SMPL skeleton (25 fps)."""
-    off = dancer_skeleton(P)
-    R0, t0 = _init(P, off)
+    gap = interpolated_frames(P)
+    meas = ~gap if (~gap).any() else np.ones(len(P), bool)
+    off = dancer_skeleton(P[meas])
+    R0, t0 = fill_gaps(*_init(P, off), gap)
     fixed = [J[n] for n in FIXED]
     w = ik.IKWeights(**{**WEIGHTS.__dict__, "iters": iters})
-    m1, tg1, _ = _markers(P)
-    R1, t1 = ik.solve(tg1, m1, off, R0, t0, w, fixed)
-    m2, tg2, names = _markers(P, _local_offsets(R1, t1, off, P))
-    R2, t2 = ik.solve(tg2, m2, off, R1, t1, ik.IKWeights(**{**w.__dict__, "iters": max(iters // 2, 10)}), fixed)
-    return Fit(R2, t2, off, m2, tg2, names)
+    m1, _, idx1 = _markers(P[meas])
+    R1, t1 = fill_gaps(*ik.solve(P[:, idx1], m1, off, R0, t0, w, fixed, meas.astype(float)), gap)
+    R1 = unwrap_twists(R1, off)
+    m2, _, names = _markers(P[meas], _local_offsets(R1[meas], t1[meas], off, P[meas]))
+    tg2 = P[:, names]
+    w2 = ik.IKWeights(**{**w.__dict__, "iters": max(iters // 2, 10)})
+    R2, t2 = fill_gaps(*ik.solve(tg2, m2, off, R1, t1, w2, fixed, meas.astype(float)), gap)
+    return Fit(unwrap_twists(R2, off), t2, off, m2, tg2, names, gap)
 
 
 def floor_height(rotmat: np.ndarray, trans_xz: np.ndarray, window: int = 15) -> np.ndarray:
