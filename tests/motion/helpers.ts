@@ -2,17 +2,9 @@
 import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
 import { createClip, DIM, ROT_DIMS, type MotionClip } from '../../src/motion/motion.ts';
 
-/** Deterministic uniform [0, 1) generator (mulberry32). */
-export function rng(seed: number): () => number {
-  let a = seed >>> 0;
-  return () => {
-    a = (a + 0x6d2b79f5) >>> 0;
-    let t = a;
-    t = Math.imul(t ^ (t >>> 15), t | 1);
-    t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
-    return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
-  };
-}
+/** Deterministic uniform [0, 1) generator: the one the audio fixtures use. */
+import { seededRandom as rng } from '../audio/synth.ts';
+export { rng };
 
 /** Random unit axis times an angle. */
 export function randomAxisAngle(rand: () => number, angle: number): number[] {
