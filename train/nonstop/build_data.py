@@ -26,12 +26,16 @@ def _entry(m: Motion) -> dict:
 
 
 def _cached_tang(path: Path, split: str, out: Path):
-    """source npz -> (Motion, IK row) from an earlier build newer than the source, else (None, None): the build resumes."""
+    """source npz -> (Motion, IK row) from an earlier build newer than the source and made by this converter version
+    (ik_report.VERSION), else (None, None): the build resumes."""
     npz, row = out / f"{path.stem}.npz", out / f"{path.stem}.ik.json"
     if not (npz.exists() and row.exists()) or min(npz.stat().st_mtime, row.stat().st_mtime) < path.stat().st_mtime:
         return None, None
+    r = json.loads(row.read_text())
+    if r.get("version") != ik_report.VERSION:
+        return None, None
     m = load_motion(npz)
-    return (m, json.loads(row.read_text())) if m.split == split else (None, None)
+    return (m, r) if m.split == split else (None, None)
 
 
 def build_tang(root: Path, out: Path, limit: int) -> tuple[list, list]:

@@ -18,6 +18,7 @@ from . import tang2018 as tg
 from .ik import marker_positions
 
 MAX_DEG = 30.0
+VERSION = 2  # of the converter and of these rows: build_data reconverts files whose cached row is older
 
 
 def _segments() -> list[tuple[object, object, set]]:
@@ -89,7 +90,7 @@ def metrics(motion, fit: tg.Fit, tf: tg.TangFile) -> dict:
               - np.median(np.linalg.norm(tf.points[:, c] - tf.points[:, d], axis=-1)))
           for (a, b), (c, d) in zip(list(tg.BONES.values())[0::2], list(tg.BONES.values())[1::2])]
     return {
-        "name": tf.name, "genre": tg.GENRES.get(tf.genre, "unknown"), "frames25": len(fit.R),
+        "version": VERSION, "name": tf.name, "genre": tg.GENRES.get(tf.genre, "unknown"), "frames25": len(fit.R),
         "mean_err_cm": float(err[:, :n_joint].mean() * 100),
         "measured_err_cm": float(err[meas, :n_joint].mean() * 100),
         "interpolated_frames": int(fit.interpolated.sum()),
