@@ -114,7 +114,9 @@ def main(argv=None) -> None:
     if rows:
         with open(a.out / "tang2018_ik.json", "w") as f:
             json.dump(rows, f, indent=1)
-        ik_report.print_report(rows, time.time() - t0)
+        spreads = [ik_report.point_spread(tang2018.read_tang(p).points)
+                   for p, _, _ in tang2018.list_files(a.shared / "tang2018")[: a.limit or None]]
+        ik_report.print_report(rows, time.time() - t0, spreads)
     print(f"wrote {len(entries)} motions and {a.out / 'index.json'} in {time.time() - t0:.0f} s")
 
 

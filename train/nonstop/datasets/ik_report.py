@@ -107,13 +107,25 @@ def metrics(motion, fit: tg.Fit, tf: tg.TangFile) -> dict:
     }
 
 
+def point_spread(P: np.ndarray) -> dict:
+    """(N,23,3) source points -> {point: mean std (cm) over the frames of the length of each source bone at that
+    point}: how much the source itself stretches where a rigid skeleton has to meet it."""
+    out = {}
+    for s in range(P.shape[1]):
+        stds = [np.std(np.linalg.norm(P[:, a] - P[:, b], axis=-1)) for a, b, _ in SEGMENTS
+                if isinstance(a, int) and isinstance(b, int) and s in (a, b)]
+        out[s] = float(np.mean(stds) * 100) if stds else float("nan")
+    return out
+
+
 def _per_point(r: dict) -> dict:
     # a row's per-point errors keyed by int (json turns the keys into strings)
     return {int(k): v for k, v in r["per_point_err_cm"].items()}
 
 
-def print_report(rows: list, seconds: float) -> None:
-    """Per-file, per-genre and per-point tables (plain text, also pasted into DATA_REPORT.md)."""
+def print_report(rows: list, seconds: float, spreads: list | None = None) -> None:
+    """Per-file, per-genre and per-point tables (plain text, also pasted into DATA_REPORT.md); spreads: point_spread
+    of each file, printed next to the per-point errors."""
     print(f"{'file':<12} {'genre':<8} {'frames':>6} {'interp':>6} {'err cm':>6} {'measured':>8} {'all pts':>7} "
           f"{'bone std':>8} {'L/R diff':>8} {'max deg':>7} {'>30':>4} {'>30 src slow':>12} {'feet min cm':>11}")
     for r in rows:
@@ -131,12 +143,13 @@ def print_report(rows: list, seconds: float) -> None:
         print(f"  {g:<8} files {len(rs):>2}  err {np.average([r['mean_err_cm'] for r in rs], weights=w):.2f} cm"
               f"  worst {max(r['mean_err_cm'] for r in rs):.2f}  bone std {np.mean([r['bone_std_cm'] for r in rs]):.2f}"
               f"  L/R {np.mean([r['lr_diff_cm'] for r in rs]):.2f}  max deg {max(r['max_deg_per_frame60'] for r in rs):.1f}")
-    print("\nper source point (mean over files, cm):")
+    print("\nper source point (mean over files, cm): fit error | std of the source's own bone lengths at that point")
     pts = sorted(int(k) for k in rows[0]["per_point_err_cm"])
     names = {**{s: n for s, n in tg.JOINT_POINTS.items()}, 0: "head A", 1: "head B", 19: "L heel", 10: "R heel",
              21: "L hand extra", 22: "R hand extra"}
     for s in pts:
-        print(f"  {s:>2} {names[s]:<16} {np.mean([_per_point(r)[s] for r in rows]):.2f}")
+        sp = f"  | {np.mean([x[s] for x in spreads]):5.2f}" if spreads else ""
+        print(f"  {s:>2} {names[s]:<16} {np.mean([_per_point(r)[s] for r in rows]):5.2f}{sp}")
     allw = np.array([r["frames25"] for r in rows], float)
     print(f"\nALL {len(rows)} files: mapped-joint error {np.average([r['mean_err_cm'] for r in rows], weights=allw):.2f}"
           f" cm (worst file {max(r['mean_err_cm'] for r in rows):.2f}); max rotation per 60 fps frame "
@@ -167,15 +180,16 @@ def main() -> None:
     files = files[: a.limit] if a.limit else files
     lo, hi = (int(x) if x else None for x in a.frames.split(":")) if a.frames else (None, None)
     t0 = time.time()
-    rows = []
+    rows, spreads = [], []
     for path, split, audio in files:
         tf = tg.read_tang(path)
         tf = tg.TangFile(tf.name, tf.genre, tf.points[lo:hi], tf.center[lo:hi], tf.start_position + (lo or 0))
         fit = tg.fit_points(tf.points, a.iters)
         m = tg.to_motion(tf, fit, split, audio)
         rows.append(metrics(m, fit, tf))
+        spreads.append(point_spread(tf.points))
         print(f"  {tf.name}: {rows[-1]['mean_err_cm']:.2f} cm", flush=True)
-    print_report(rows, time.time() - t0)
+    print_report(rows, time.time() - t0, spreads)
 
 
 if __name__ == "__main__":
