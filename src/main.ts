@@ -2,8 +2,8 @@
 // dances in sync with the audio, the freezing meter runs live -> download BVH / GLB. Test hook: window.__nonstop.
 import { Vector3 } from 'three';
 import { toBvh } from './export/bvh.ts';
-import { loadManifest, startGeneration, type Phase } from './model/client.ts';
-import { framesForSong, MAX_SECONDS, MIN_SECONDS } from './model/generate.ts';
+import { loadManifest, prepare, songFeatures, startGeneration, type Phase } from './model/client.ts';
+import { framesForSong, MAX_SECONDS, MIN_SECONDS, type Features } from './model/generate.ts';
 import type { Manifest, Variant } from './model/manifest.ts';
 import { DIM } from './motion/motion.ts';
 import { loadAvatar, type Dancer } from './render/avatar.ts';
@@ -43,6 +43,7 @@ const state = {
   phase: 'idle' as 'idle' | 'loading' | 'decoding' | Phase | 'ready' | 'error',
   error: null as string | null,
   song: null as Song | null,
+  early: null as { features: Promise<Features>; cancel(): void } | null, // the song's features, computed on drop
   frames: 0,
   runs: {} as Partial<Record<Track, Run>>,
   shown: 'nonstop' as Track,
@@ -145,6 +146,15 @@ async function setUpModels(): Promise<void> {
     ui.genre.append(o);
   }
   meter = createMeter(ui.meter, manifest.freezing);
+  warmUp();
+}
+
+// (nothing) -> Nonstop's, then Baseline's worker loading this genre's models in the background, so a Dance starts
+// at once (not while a dance is generating: the runs call it again when they end)
+function warmUp(): void {
+  if (!manifest || TRACKS.some((t) => { const r = state.runs[t]; return r && !r.done && !r.error; })) return;
+  const genre = ui.genre.value || 'all';
+  prepare(genre, 'full').then(() => prepare(genre, 'baseline')).catch(() => {}); // a failure shows on Dance
 }
 
 // --- song in ----------------------------------------------------------------------------------------------------
@@ -152,6 +162,8 @@ async function setUpModels(): Promise<void> {
 // file -> decoded song ready to dance, or a message
 async function takeSong(file: File): Promise<void> {
   stopAll();
+  state.early?.cancel();
+  state.early = null;
   state.song = null;
   state.error = null;
   say(null);
@@ -167,6 +179,9 @@ async function takeSong(file: File): Promise<void> {
     if (d < MIN_SECONDS) throw new Error(`${file.name}: the song is ${d.toFixed(2)} s long; Nonstop needs at least ${MIN_SECONDS} s`);
     if (d > MAX_SECONDS) throw new Error(`${file.name}: the song is ${(d / 60).toFixed(1)} min long; the limit is ${MAX_SECONDS / 60} min`);
     state.song = song;
+    // features start now, while the user picks a style and presses Dance
+    state.early = songFeatures(song.audio.samples, song.audio.sampleRate, song.name);
+    warmUp();
     ui.dropSub.textContent = `${mmss(d)} · ${song.audio.channels === 1 ? 'mono' : `${song.audio.channels} channels`}`;
     state.phase = 'idle';
     progress('Ready: press Dance.', 0);
@@ -202,21 +217,22 @@ function dance(): void {
   state.phase = 'features';
   progress('Listening to the music…', 0.03);
   // Baseline starts once Nonstop has its models loaded and a first step done, so it does not delay Nonstop's start
-  let features: { data: Float32Array; frames: number } | null = null;
+  let features: Features | null = null;
   let baselineStarted = false;
   const firstStep = manifest.past + manifest.future;
-  const nonstop = launch('nonstop', genre, undefined, () => {
+  const early = state.early?.features;
+  const nonstop = launch('nonstop', genre, early, () => {
     if (baselineStarted || !features || state.runs.nonstop !== nonstop.run) return;
     if (nonstop.run.generated <= firstStep && !nonstop.run.done) return;
     baselineStarted = true;
     state.runs.baseline = launch('baseline', genre, features).run;
   });
   state.runs.nonstop = nonstop.run;
-  nonstop.featuresReady.then((f) => { features = f; });
+  (early ?? nonstop.featuresReady).then((f) => { features = f; }, () => {});
 }
 
 // track -> a worker run filling its frame buffer (onStep after each chunk); resolves its features for the other variant
-function launch(track: Track, genre: string, features: { data: Float32Array; frames: number } | undefined, onStep: () => void = () => {}) {
+function launch(track: Track, genre: string, features: Features | Promise<Features> | undefined, onStep: () => void = () => {}) {
   const song = state.song!;
   const run: Run = { data: new Float32Array(state.frames * DIM), generated: 0, done: false, error: null, cancel: () => {} };
   let gotFeatures: (f: { data: Float32Array; frames: number } | null) => void = () => {};
@@ -257,12 +273,14 @@ function launch(track: Track, genre: string, features: { data: Float32Array; fra
           if (!state.autoPlayed && player && !player.playing) { state.autoPlayed = true; player.play(); ui.play.textContent = '❚❚'; }
         }
         onStep();
+        warmUp();
       },
       onError(err) {
         run.error = err.message;
         gotFeatures(null);
         if (track === 'nonstop' || state.shown === track) fail(err);
         else say(`Baseline: ${err.message}`, 'info');
+        warmUp();
       },
     },
   );
@@ -280,33 +298,61 @@ function stopAll(): void {
 
 // --- playback loop ----------------------------------------------------------------------------------------------
 
-// (nothing) -> the frame under the playhead shown, playback held while generation is behind, meter redrawn
-function tick(): void {
+const UI_EVERY_MS = 100; // clock, seek bar, meter and rates redraw at most 10 times a second (and only on change)
+let uiAt = -Infinity;
+let uiKey = '';
+const cost = { frames: 0, poseMs: 0, uiMs: 0, stageMs: 0 }; // summed per-frame main-thread cost (test/bench hook)
+
+// rAF time -> the dancer posed at the playhead, the panel redrawn (throttled), the stage drawn if anything changed
+function tick(now: number): void {
   requestAnimationFrame(tick);
+  const c0 = performance.now();
+  showFrame();
+  const c1 = performance.now();
+  if (now - uiAt >= UI_EVERY_MS) { uiAt = now; drawPanel(); }
+  const c2 = performance.now();
+  stage?.render();
+  cost.frames++; cost.poseMs += c1 - c0; cost.uiMs += c2 - c1; cost.stageMs += performance.now() - c2;
+}
+
+// (nothing) -> the frame under the playhead on the dancer (posed only when it changed); playback held while behind
+function showFrame(): void {
+  const run = state.runs[state.shown];
+  if (!run || run.generated === 0 || !dancer) return;
+  const t = player?.time() ?? 0;
+  const frame = Math.min(Math.floor(t * FPS), state.frames - 1);
+  hold(run, frame);
+  const show = Math.min(frame, run.generated - 1);
+  if (show !== state.lastShownFrame || run !== shownRun) { dancer.pose(run.data, show); stage?.invalidate(); shownRun = run; }
+  if (show !== state.lastShownFrame && player?.playing && state.lastShownFrame >= 0 && state.firstMovingFrameAt === null) {
+    state.firstMovingFrameAt = performance.now();
+  }
+  state.lastShownFrame = show;
+}
+
+// element, text -> textContent set only when it differs (no needless relayout)
+function setText(el: HTMLElement, text: string): void {
+  if (el.textContent !== text) el.textContent = text;
+}
+
+// (nothing) -> clock, seek bar, meter plot and rates redrawn when what they show changed
+function drawPanel(): void {
   const run = state.runs[state.shown];
   const t = player?.time() ?? 0;
   const duration = state.song?.audio.duration ?? 0;
-  if (run && run.generated > 0 && dancer) {
-    const frame = Math.min(Math.floor(t * FPS), state.frames - 1);
-    hold(run, frame);
-    const show = Math.min(frame, run.generated - 1);
-    if (show !== state.lastShownFrame || run !== shownRun) { dancer.pose(run.data, show); stage?.invalidate(); shownRun = run; }
-    if (show !== state.lastShownFrame && player?.playing && state.lastShownFrame >= 0 && state.firstMovingFrameAt === null) {
-      state.firstMovingFrameAt = performance.now();
-    }
-    state.lastShownFrame = show;
-  }
-  ui.clock.textContent = `${mmss(t)} / ${mmss(duration)}`;
+  const nw = meter ? `${meter.windows('nonstop').length},${meter.windows('baseline').length}` : '';
+  const key = `${Math.round(t * 10)}|${duration}|${run?.generated ?? -1}|${state.shown}|${!!state.runs.baseline}|${nw}|${state.frames}`;
+  if (key === uiKey) return;
+  uiKey = key;
+  setText(ui.clock, `${mmss(t)} / ${mmss(duration)}`);
   timeline.setTime(t, duration || 1);
   if (run) timeline.draw(run.generated / Math.max(1, state.frames), meter?.windows(state.shown) ?? [], state.frames);
-  if (meter) {
-    meter.draw(t, state.shown, !!state.runs.baseline);
-    for (const tr of TRACKS) {
-      const el = tr === 'nonstop' ? ui.rateNonstop : ui.rateBaseline;
-      el.textContent = meter.windows(tr).length ? `${(meter.rate(tr) * 100).toFixed(1)}%` : '–';
-    }
+  if (!meter) return;
+  meter.draw(t, state.shown, !!state.runs.baseline);
+  for (const tr of TRACKS) {
+    const el = tr === 'nonstop' ? ui.rateNonstop : ui.rateBaseline;
+    setText(el, meter.windows(tr).length ? `${(meter.rate(tr) * 100).toFixed(1)}%` : '–');
   }
-  stage?.render();
 }
 
 // run, wanted frame -> pause while the frame is not generated yet, resume once AHEAD frames are ready
@@ -404,6 +450,7 @@ function wire(): void {
     if (/\.glb$/i.test(f.name)) void takeAvatar(f); else void takeSong(f);
   });
   ui.dance.addEventListener('click', dance);
+  ui.genre.addEventListener('change', warmUp);
   ui.play.addEventListener('click', togglePlay);
   ui.showNonstop.addEventListener('click', () => show('nonstop'));
   ui.showBaseline.addEventListener('click', () => show('baseline'));
@@ -431,6 +478,7 @@ const hook = {
   get firstFramesAt() { return state.firstFramesAt; },
   get firstMovingFrameAt() { return state.firstMovingFrameAt; },
   get freezing() { return meter ? { nonstop: meter.rate('nonstop'), baseline: meter.rate('baseline'), windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length } } : null; },
+  get frameCost() { const r = { ...cost }; cost.frames = cost.poseMs = cost.uiMs = cost.stageMs = 0; return r; },
   get dancer() { return dancer?.kind ?? null; },
   get webgl() { return !!stage; },
   get pelvis() { return dancer ? dancer.pelvis(pelvis).toArray() : null; },

@@ -1,5 +1,6 @@
 // The page's side of the generation workers: a tiny API over postMessage.
-// startGeneration(input, callbacks) -> { cancel() }; loadManifest() -> Promise<Manifest>.
+// startGeneration(input, callbacks) -> { cancel() }; prepare(genre, variant) -> Promise (models warm);
+// songFeatures(samples, rate, name) -> { features, cancel() }; loadManifest() -> Promise<Manifest>.
 
 import { bundledManifest } from './assets.ts';
 import type { Manifest, Variant } from './manifest.ts';
@@ -13,7 +14,7 @@ export interface GenerationInput {
   genre: string; // a manifest genre or 'all'
   variant: Variant;
   name?: string; // file name for error messages
-  features?: Features; // reuse features from an earlier run (A/B) instead of computing them again
+  features?: Features | Promise<Features>; // features computed earlier (songFeatures, or the other variant's run)
 }
 
 export interface GenerationCallbacks {
@@ -30,6 +31,7 @@ export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; fe
 
 export type WorkerMessage =
   | { type: 'progress'; phase: Phase; done: number; total: number }
+  | { type: 'loaded'; genre: string; variant: Variant }
   | { type: 'features'; data: Float32Array; frames: number }
   | { type: 'frames'; start: number; data: Float32Array }
   | { type: 'done'; frames: number }
@@ -41,17 +43,51 @@ export async function loadManifest(): Promise<Manifest> {
 }
 
 const spawn = () => new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
-const warm = new Map<string, Worker>();
+const warm = new Map<Variant, Worker>(); // one prepared worker per variant (any genre: sessions are genre-free)
 
-/** Optional: start a generation worker now (onnxruntime + this variant's models load before the song arrives), so
- * the next startGeneration with the same genre and variant begins sooner. Call it e.g. on page load or genre change. */
-export function prepare(genre: string, variant: Variant): void {
-  const key = `${genre}/${variant}`;
-  if (warm.has(key)) return;
+/** Optional: start (or reuse) this variant's generation worker now, so onnxruntime, the sessions and the genre's
+ * banks and seed are loaded before the song arrives; the next startGeneration of that variant takes it. Call it on
+ * page load and on genre change. Resolves once loaded; rejects (and drops the worker) when loading fails. */
+export function prepare(genre: string, variant: Variant): Promise<void> {
+  let w = warm.get(variant);
+  if (!w) { w = spawn(); warm.set(variant, w); }
+  const worker = w;
+  return new Promise((resolve, reject) => {
+    const drop = (message: string) => {
+      if (warm.get(variant) === worker) warm.delete(variant);
+      worker.terminate();
+      reject(new Error(message));
+    };
+    worker.onmessage = (e: MessageEvent<WorkerMessage>) => {
+      const m = e.data;
+      if (m.type === 'loaded' && m.genre === genre && m.variant === variant) resolve();
+      else if (m.type === 'error') drop(m.message);
+    };
+    worker.onerror = (e: ErrorEvent) => { e.preventDefault(); drop(`generation worker failed: ${e.message || 'script error'}`); };
+    worker.postMessage({ type: 'load', genre, variant } satisfies ToWorker);
+  });
+}
+
+/** Computes a song's features in a worker now (e.g. as soon as the song is decoded), for startGeneration's
+ * `features`. Rejects with a message naming the song when it cannot be danced to; cancel() stops the worker. */
+export function songFeatures(samples: Float32Array, sampleRate: number, name: string): { features: Promise<Features>; cancel(): void } {
   const w = spawn();
-  w.onerror = () => { warm.delete(key); w.terminate(); }; // startGeneration then spawns afresh and reports the error
-  w.postMessage({ type: 'load', genre, variant } satisfies ToWorker);
-  warm.set(key, w);
+  let settle: { resolve(f: Features): void; reject(e: Error): void } | null = null;
+  const features = new Promise<Features>((resolve, reject) => { settle = { resolve, reject }; });
+  features.catch(() => {}); // the caller may never await a cancelled job
+  const end = (f: Features | Error) => {
+    w.terminate();
+    const s = settle; settle = null;
+    if (s) f instanceof Error ? s.reject(f) : s.resolve(f);
+  };
+  w.onmessage = (e: MessageEvent<WorkerMessage>) => {
+    const m = e.data;
+    if (m.type === 'features') end({ data: m.data, frames: m.frames });
+    else if (m.type === 'error') end(new Error(m.message));
+  };
+  w.onerror = (e: ErrorEvent) => { e.preventDefault(); end(new Error(`features worker failed: ${e.message || 'script error'}`)); };
+  w.postMessage({ type: 'compute', samples, sampleRate, name } satisfies ToWorker);
+  return { features, cancel: () => end(new Error('features cancelled')) };
 }
 
 /** Starts generation in a worker (and features in a second one, in parallel with model loading, unless `features`
@@ -88,12 +124,14 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
     queueMicrotask(() => fail((e as Error).message));
     return { cancel: stop };
   }
-  const key = `${input.genre}/${input.variant}`;
-  const gen = listen(warm.get(key) ?? spawn());
-  warm.delete(key);
+  const gen = listen(warm.get(input.variant) ?? spawn());
+  warm.delete(input.variant);
   gen.postMessage({ type: 'generate', frames, genre: input.genre, variant: input.variant } satisfies ToWorker);
   if (input.features) {
-    gen.postMessage({ type: 'features', features: input.features } satisfies ToWorker);
+    Promise.resolve(input.features).then(
+      (features) => { if (!finished) gen.postMessage({ type: 'features', features } satisfies ToWorker); },
+      (e: unknown) => fail(e instanceof Error ? e.message : String(e)),
+    );
   } else {
     listen(spawn()).postMessage({ type: 'compute', samples: input.samples, sampleRate: input.sampleRate, name: input.name ?? 'song' } satisfies ToWorker);
   }

@@ -39,7 +39,7 @@ function load(genre: string, variant: Variant): { store: Promise<ModelStore>; lo
     storeP.catch(() => {}); // awaited by generateJob
   }
   const loading = storeP.then((s) => preload(s, genre, variant));
-  loading.catch(() => {}); // awaited by generateJob; a 'load' alone reports nothing
+  loading.catch(() => {}); // awaited by generateJob (or reported by the 'load' message)
   return { store: storeP, loading };
 }
 
@@ -74,7 +74,7 @@ self.onmessage = (e: MessageEvent<ToWorker>) => {
     if (m.type === 'compute') computeJob(m);
     else if (m.type === 'generate') generateJob(m).catch(fail);
     else if (m.type === 'features') giveFeatures(m.features);
-    else if (m.type === 'load') load(m.genre, m.variant);
+    else if (m.type === 'load') load(m.genre, m.variant).loading.then(() => post({ type: 'loaded', genre: m.genre, variant: m.variant }), fail);
   } catch (err) {
     fail(err);
   }

@@ -1,7 +1,10 @@
-// The three.js stage: floor, lights, soft shadow and an orbit camera that follows the dancer.
+// The three.js stage: floor, lights, shadow and an orbit camera that follows the dancer.
+// On a GPU: antialiasing, a 1024 PCF shadow map, pixel ratio up to 1.5. When WebGL runs in software (SwiftShader,
+// llvmpipe: every pixel and the skinning run on the CPU), a cheaper set: no antialiasing, a blob shadow instead of a
+// shadow pass, 0.75 pixel ratio (measured in headless SwiftShader: 327 -> 59 ms per frame at 842x490, see bench/).
 import {
-  Color, DirectionalLight, Fog, GridHelper, HemisphereLight, Mesh, MeshStandardMaterial, PCFShadowMap,
-  PerspectiveCamera, PlaneGeometry, Scene, SRGBColorSpace, Vector3, WebGLRenderer,
+  Color, DataTexture, DirectionalLight, Fog, GridHelper, HemisphereLight, Mesh, MeshBasicMaterial, MeshLambertMaterial,
+  PCFShadowMap, PerspectiveCamera, PlaneGeometry, Scene, SRGBColorSpace, Vector3, WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import type { Dancer } from './avatar.ts';
@@ -11,6 +14,7 @@ export const BACKGROUND = 0xe8ecf2;
 
 export interface Stage {
   renderer: WebGLRenderer;
+  quality: Quality;
   /** Replaces the shown dancer (or removes it with null). */
   setDancer(d: Dancer | null): void;
   /** Hides/shows the dancer without removing it (test hook). */
@@ -22,30 +26,79 @@ export interface Stage {
   dispose(): void;
 }
 
-/** True when a WebGL2 context can be created in this browser. */
-export function hasWebGL(): boolean {
+/** How the stage draws: chosen once, from the WebGL renderer's name. */
+export interface Quality {
+  software: boolean; // WebGL runs on the CPU
+  antialias: boolean;
+  pixelRatio: number;
+  shadow: 'map' | 'blob'; // a real shadow pass, or a soft disc under the pelvis
+}
+
+/** Renderer name, device pixel ratio -> the drawing settings (software renderers get the cheap set). */
+export function qualityFor(rendererName: string, devicePixelRatio: number): Quality {
+  const software = /swiftshader|llvmpipe|softpipe|software|basic render/i.test(rendererName);
+  const dpr = devicePixelRatio > 0 ? devicePixelRatio : 1;
+  return software
+    ? { software, antialias: false, pixelRatio: Math.min(dpr, 1) * 0.75, shadow: 'blob' }
+    : { software, antialias: true, pixelRatio: Math.min(dpr, 1.5), shadow: 'map' };
+}
+
+/** The WebGL2 renderer's name ('' when it is hidden), or null when no WebGL2 context can be created. */
+export function probeWebGL(): string | null {
   try {
-    return !!document.createElement('canvas').getContext('webgl2');
+    const gl = document.createElement('canvas').getContext('webgl2');
+    if (!gl) return null;
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER) ?? '');
+    gl.getExtension('WEBGL_lose_context')?.loseContext();
+    return name;
   } catch {
-    return false;
+    return null;
   }
 }
 
-// scene -> the floor disc, grid and lights added
-function buildSet(scene: Scene): DirectionalLight {
+/** True when a WebGL2 context can be created in this browser. */
+export function hasWebGL(): boolean {
+  return probeWebGL() !== null;
+}
+
+// size -> a soft round shadow texture (alpha falls off from the centre), no DOM needed
+function blobTexture(size = 64): DataTexture {
+  const px = new Uint8Array(size * size * 4);
+  for (let y = 0; y < size; y++) for (let x = 0; x < size; x++) {
+    const r = Math.hypot(x + 0.5 - size / 2, y + 0.5 - size / 2) / (size / 2);
+    const o = (y * size + x) * 4;
+    px.set([40, 48, 60, Math.round(255 * Math.max(0, 1 - r * r) ** 1.5)], o);
+  }
+  const t = new DataTexture(px, size, size);
+  t.needsUpdate = true;
+  return t;
+}
+
+// (nothing) -> a flat disc a little above the floor, to follow the dancer's pelvis
+function buildBlob(): Mesh {
+  const blob = new Mesh(new PlaneGeometry(1.1, 1.1), new MeshBasicMaterial({ map: blobTexture(), transparent: true, depthWrite: false, opacity: 0.55 }));
+  blob.rotation.x = -Math.PI / 2;
+  blob.position.y = 0.003;
+  blob.renderOrder = 1;
+  return blob;
+}
+
+// scene, shadow kind -> the floor, grid and lights added; returns the sun
+function buildSet(scene: Scene, shadow: Quality['shadow']): DirectionalLight {
   scene.background = new Color(BACKGROUND);
   scene.fog = new Fog(BACKGROUND, 9, 22);
   scene.add(new HemisphereLight(0xffffff, 0xb9c2cf, 1.6));
   const sun = new DirectionalLight(0xffffff, 2.2);
   sun.position.set(2.5, 5, 3.5);
-  sun.castShadow = true;
+  sun.castShadow = shadow === 'map';
   sun.shadow.mapSize.set(1024, 1024);
   Object.assign(sun.shadow.camera, { left: -2.5, right: 2.5, top: 2.5, bottom: -2.5, near: 0.5, far: 15 });
   sun.shadow.bias = -0.0005;
   scene.add(sun, sun.target);
-  const floor = new Mesh(new PlaneGeometry(60, 60), new MeshStandardMaterial({ color: 0xd5dbe4, roughness: 0.95 }));
+  const floor = new Mesh(new PlaneGeometry(60, 60), new MeshLambertMaterial({ color: 0xd5dbe4 }));
   floor.rotation.x = -Math.PI / 2;
-  floor.receiveShadow = true;
+  floor.receiveShadow = shadow === 'map';
   scene.add(floor);
   const grid = new GridHelper(60, 120, 0xb4bfcd, 0xc6cfda);
   grid.position.y = 0.001;
@@ -53,16 +106,20 @@ function buildSet(scene: Scene): DirectionalLight {
   return sun;
 }
 
-/** Creates the stage in `canvas`; throws a clear error when WebGL is not available. */
-export function createStage(canvas: HTMLCanvasElement): Stage {
-  if (!hasWebGL()) throw new Error('WebGL is not available in this browser, so the dancer cannot be drawn. Try another browser or enable hardware acceleration.');
-  const renderer = new WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+/** Creates the stage in `canvas`; throws a clear error when WebGL is not available. `quality` overrides the choice. */
+export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage {
+  const name = probeWebGL();
+  if (name === null) throw new Error('WebGL is not available in this browser, so the dancer cannot be drawn. Try another browser or enable hardware acceleration.');
+  const q = quality ?? qualityFor(name, window.devicePixelRatio);
+  const renderer = new WebGLRenderer({ canvas, antialias: q.antialias, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(q.pixelRatio);
   renderer.outputColorSpace = SRGBColorSpace;
-  renderer.shadowMap.enabled = true;
+  renderer.shadowMap.enabled = q.shadow === 'map';
   renderer.shadowMap.type = PCFShadowMap;
   const scene = new Scene();
-  const sun = buildSet(scene);
+  const sun = buildSet(scene, q.shadow);
+  const blob = q.shadow === 'blob' ? buildBlob() : null;
+  if (blob) scene.add(blob);
   const camera = new PerspectiveCamera(40, 1, 0.05, 60);
   camera.position.set(0.5, 1.4, 4.1);
   const controls = new OrbitControls(camera, canvas);
@@ -91,7 +148,7 @@ export function createStage(canvas: HTMLCanvasElement): Stage {
     dancer.pelvis(p);
     if (!Number.isFinite(p.x + p.z)) return false;
     const dx = (p.x - focus.x) * 0.08, dz = (p.z - focus.z) * 0.08;
-    if (Math.abs(dx) + Math.abs(dz) < 1e-5) return false;
+    if (Math.abs(dx) + Math.abs(dz) < 5e-4) return false; // settled within ~6 mm: stop redrawing
     focus.x += dx; focus.z += dz;
     controls.target.x += dx; controls.target.z += dz;
     camera.position.x += dx; camera.position.z += dz;
@@ -103,6 +160,7 @@ export function createStage(canvas: HTMLCanvasElement): Stage {
 
   return {
     renderer,
+    quality: q,
     setDancer(d) {
       if (dancer) scene.remove(dancer.object);
       dancer = d;
@@ -111,6 +169,7 @@ export function createStage(canvas: HTMLCanvasElement): Stage {
     },
     showDancer(visible) {
       if (dancer) dancer.object.visible = visible;
+      if (blob) blob.visible = visible;
       stale = true;
     },
     invalidate() {
@@ -120,6 +179,7 @@ export function createStage(canvas: HTMLCanvasElement): Stage {
       const sized = resize(), followed = follow(), moved = controls.update();
       if (!(stale || sized || followed || moved)) return;
       stale = false;
+      if (blob && dancer) { dancer.pelvis(p); if (Number.isFinite(p.x + p.z)) blob.position.set(p.x, 0.003, p.z); }
       renderer.render(scene, camera);
     },
     dispose() {
