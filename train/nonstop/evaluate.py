@@ -133,20 +133,23 @@ def read_bvh(path) -> np.ndarray:
 def cli_flags(cli=REPO / "src" / "model" / "cli.ts") -> set[str]:
     """Which of the paper protocol's options (--seed, --start, --frames) the CLI parses."""
     text = Path(cli).read_text() if Path(cli).exists() else ""
-    return {f for f in ("--seed", "--start", "--frames") if f"'{f}'" in text or f'"{f}"' in text}
+    return {f for f in ("--seed", "--start", "--frames", "--features") if f"'{f}'" in text or f'"{f}"' in text}
 
 
 def cli_command(song, variant: str, out_bvh, models=None, seed=None, start: float | None = None,
-                frames: int | None = None, genre: str | None = None) -> list[str]:
-    """Arguments -> the `npm run generate` command line (src/model/cli.ts)."""
-    cmd = ["npm", "run", "-s", "generate", "--", str(song), "--variant", variant, "--out", str(out_bvh), "--json",
-           "--quiet"]
+                frames: int | None = None, genre: str | None = None, features=None) -> list[str]:
+    """Arguments -> the `npm run generate` command line (src/model/cli.ts); song may be None with features+frames."""
+    absolute = lambda p: str(Path(p).resolve())  # the CLI runs from the repository root
+    cmd = ["npm", "run", "-s", "generate", "--"] + ([absolute(song)] if song is not None else []) + [
+        "--variant", variant, "--out", absolute(out_bvh), "--json", "--quiet"]
+    if features is not None:
+        cmd += ["--features", absolute(features)]
     if models is not None:
         cmd += ["--models", str(Path(models).resolve())]
     if genre:
         cmd += ["--genre", genre]
     if seed is not None:
-        cmd += ["--seed", str(seed)]
+        cmd += ["--seed", absolute(seed)]
     if start is not None:
         cmd += ["--start", f"{start:.6f}"]
     if frames is not None:
@@ -170,7 +173,7 @@ def generate(song, variant: str, workdir, models=None, return_summary: bool = Fa
     Raises with the CLI's own message on failure."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    bvh = workdir / f"{Path(song).stem}_{variant}.bvh"
+    bvh = workdir / f"{Path(song if song is not None else kw.get('features')).stem}_{variant}.bvh"
     cmd = cli_command(song, variant, bvh, models=models, **kw)
     r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
     if r.returncode != 0:
@@ -417,8 +420,9 @@ class Generator:
         self.calls, self.seconds, self.fallback = 0, 0.0, False
         self.flags = cli_flags()
 
-    def __call__(self, song, variant, genre=None, seed=None, start=None, frames=None, tag=""):
+    def __call__(self, song, variant, genre=None, seed=None, start=None, frames=None, tag="", features=None):
         seeded = seed is not None and {"--seed", "--start", "--frames"} <= self.flags
+        feats = features if features is not None and "--features" in self.flags and Path(features).exists() else None
         mode = "song" if seed is None else ("seeded" if seeded else "cut")
         hit = self.cache / f"{Path(song).stem}__{variant}__{tag}__{mode}.npy"
         if seed is not None and not seeded:
@@ -429,11 +433,14 @@ class Generator:
         with tempfile.TemporaryDirectory() as tmp:
             if seeded:
                 np.save(Path(tmp) / "seed.npy", np.asarray(seed, np.float32))
-                x = generate(song, variant, tmp, models=self.models, genre=genre, seed=Path(tmp) / "seed.npy",
-                             start=start, frames=frames)
+                x = generate(None if feats else song, variant, tmp, models=self.models, genre=genre,
+                             seed=Path(tmp) / "seed.npy", start=start, frames=frames, features=feats)
             elif seed is not None:
                 wav = excerpt(song, start, frames / FPS, Path(tmp) / f"{Path(song).stem}_{tag}.wav")
                 x = generate(wav, variant, tmp, models=self.models, genre=genre)
+            elif feats is not None:  # the whole song from its precomputed features (npm run features)
+                x = generate(None, variant, tmp, models=self.models, genre=genre, features=feats,
+                             frames=int(np.load(feats, mmap_mode="r").shape[0]))
             else:
                 x = generate(song, variant, tmp, models=self.models, genre=genre)
         self.calls += 1
@@ -442,6 +449,11 @@ class Generator:
         x = x.astype(np.float32)  # score exactly what the cache holds, so a rerun from cache gives the same numbers
         np.save(hit, x)
         return x.astype(np.float64)
+
+
+def feature_file(data, entry: dict) -> Path:
+    """data dir + index entry -> data/features/<song stem>.npy (npm run features; the same file BeatAlign reads)."""
+    return Path(data) / "features" / f"{Path(entry['audio']).stem}.npy"
 
 
 def genre_for(seq, manifest: dict) -> str:
@@ -492,7 +504,8 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
             recs, motions = [], []
             for s, a in segs:
                 x = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest), seed=seed_frames(s.motion, a),
-                        start=(s.offset + a - SEED) / FPS, frames=SEED + SEG, tag=f"paper{a}")
+                        start=(s.offset + a - SEED) / FPS, frames=SEED + SEG, tag=f"paper{a}",
+                        features=feature_file(data, index[s.name]))
                 x = x[SEED:SEED + SEG] if len(x) >= SEED + SEG else x
                 if len(x) != SEG:
                     raise ValueError(f"{s.name}@{a} {v}: the CLI returned {len(x)} frames, expected {SEG} (+{SEED})")
@@ -521,7 +534,7 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
         for v in song_variants or variants:
             whole, recs = [], []
             for s in song_test:
-                x = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest))
+                x = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest), features=feature_file(data, index[s.name]))
                 whole.append(x)
                 recs += [record(x[a:a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{v}")
                          for a in segment_starts(len(x))]
