@@ -8,7 +8,7 @@ import * as ort from 'onnxruntime-web';
 import { execFileSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { createServer } from 'node:net';
-import { cpus, tmpdir } from 'node:os';
+import { cpus, loadavg, tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { parseManifest } from '../src/model/manifest.ts';
@@ -75,26 +75,46 @@ async function benchWorker(page: Page, base: string, genre: string) {
   return { dec, first, full, baseline, warm, long, peakBytes: peak || null, pageHeapAfter: heap };
 }
 
-// the app page -> Dance click to first frames / first moving frame, render fps while playing
+// (page, ms) -> requestAnimationFrame callbacks per second over that long (a string, so tsx adds no __name() helpers
+// to code that runs in the page)
+const rafRate = (page: Page, ms: number): Promise<number> => page.evaluate(`new Promise((done) => {
+  let n = 0; const t = performance.now();
+  const tick = () => { n++; if (performance.now() - t < ${ms}) requestAnimationFrame(tick); else done((1000 * n) / (performance.now() - t)); };
+  requestAnimationFrame(tick);
+})`);
+
+// the app page, models warm (as after a few seconds on the page) -> drop / Dance click to first frames and first
+// moving frame, render fps while both variants generate and after they are done, main-thread cost per frame
 async function benchApp(page: Page, base: string, wavPath: string) {
   await page.goto(`${base}/`);
   await until(page, () => (window as any).__nonstop && (window as any).__nonstop.phase !== 'loading', 30000);
+  const tw = Date.now();
+  await until(page, () => (window as any).__nonstop.warm.full, 60000);
+  const warmMs = Date.now() - tw;
   const t0 = Date.now();
   await page.setInputFiles('#file', wavPath);
   await until(page, () => !(document.querySelector('#dance') as HTMLButtonElement).disabled, 30000);
   const decodeMs = Date.now() - t0;
   await page.click('#dance');
   await until(page, () => (window as any).__nonstop.firstMovingFrameAt !== null || (window as any).__nonstop.error, 60000);
-  const h = await page.evaluate(() => { const n = (window as any).__nonstop; return { dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error }; });
+  const h = await page.evaluate(() => { const n = (window as any).__nonstop; return { drop: n.droppedAt, dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error }; });
   if (h.error) throw new Error(`app: ${h.error}`);
-  // a string, so tsx adds no __name() helpers to code that runs in the page
-  const fps: number = await page.evaluate(`new Promise((done) => {
-    let n = 0; const t = performance.now();
-    const tick = () => { n++; if (performance.now() - t < 5000) requestAnimationFrame(tick); else done((1000 * n) / (performance.now() - t)); };
-    requestAnimationFrame(tick);
-  })`);
+  await page.evaluate(() => (window as any).__nonstop.frameCost);
+  const load1 = loadavg()[0];
+  const fps = await rafRate(page, 5000);
+  const busyCost = await page.evaluate(() => (window as any).__nonstop.frameCost);
   const shown = await page.evaluate(() => (window as any).__nonstop.shownFrame);
-  return { decodeMs, firstFramesMs: h.frames - h.dance, firstMovingMs: h.moving - h.dance, renderFps: fps, shownFrame: shown };
+  await until(page, () => { const n = (window as any).__nonstop; return (n.done.nonstop && n.done.baseline) || n.error; }, 120000);
+  await page.evaluate(() => { const n = (window as any).__nonstop; n.seek(1); n.play(); });
+  await page.evaluate(() => (window as any).__nonstop.frameCost);
+  const load2 = loadavg()[0];
+  const quietFps = await rafRate(page, 5000);
+  const quietCost = await page.evaluate(() => (window as any).__nonstop.frameCost);
+  const perFrame = (c: { frames: number; poseMs: number; uiMs: number; stageMs: number; panelDraws: number; seconds: number }) =>
+    ({ poseMs: c.poseMs / c.frames, panelMs: c.uiMs / c.frames, stageMs: c.stageMs / c.frames, panelDrawsPerS: c.panelDraws / c.seconds });
+  const quality = await page.evaluate(() => (window as any).__nonstop.quality);
+  return { warmMs, decodeMs, dropToMovingMs: h.moving - h.drop, firstFramesMs: h.frames - h.dance, firstMovingMs: h.moving - h.dance,
+    renderFps: fps, renderFpsQuiet: quietFps, loadavg: [load1, load2], busyPerFrame: perFrame(busyCost), quietPerFrame: perFrame(quietCost), quality, shownFrame: shown };
 }
 
 // (models dir, manifest) -> Node onnxruntime-web ms per step for baseline and full (60 s of dance)
@@ -139,7 +159,7 @@ async function main() {
   const server = await preview({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist }, preview: { port, strictPort: true, host: '127.0.0.1' } });
   const base = `http://127.0.0.1:${port}`;
   const ctx = await chromium.launchPersistentContext(mkdtempSync(join(out, 'profile-')), { executablePath: '/usr/bin/chromium', headless: true, args: CHROMIUM_ARGS });
-  const results: Record<string, unknown> = { date: new Date().toISOString(), machine: `${cpus().length} cores, ${cpus()[0]?.model}`, models: manifest.version, quick: QUICK };
+  const results: Record<string, unknown> = { date: new Date().toISOString(), machine: `${cpus().length} cores, ${cpus()[0]?.model}`, models: manifest.version, quick: QUICK, loadavgAtStart: loadavg() };
   try {
     const page = await ctx.newPage();
     const errors: string[] = [];
@@ -172,9 +192,12 @@ async function main() {
       ['ms per step full / baseline (Node ort-web)', `${node.full.toFixed(1)} / ${node.baseline.toFixed(1)}`, ''],
       ['ms per step full / baseline (native ort, 1 thr)', native.error ?? `${n.full.toFixed(1)} / ${n.baseline.toFixed(1)}`, ''],
       ['page ms / native ms (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(2)}`, ''],
-      ['app: Dance -> first frames', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
+      ['app: Dance -> first frames (models warm)', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
       ['app: Dance -> first moving frame', 'error' in app ? '-' : `${(app.firstMovingMs / 1000).toFixed(2)} s`, 'target <= 2 s'],
-      ['app: rendering (rAF while playing)', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
+      ['app: drop -> first moving frame', 'error' in app ? '-' : `${(app.dropToMovingMs / 1000).toFixed(2)} s`, ''],
+      ['app: fps while both variants generate', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
+      ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, ''],
+      ['app: load average (1 min) then', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],
       [`peak memory, ${LONG} s song (page+worker)`, w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', ''],
       [`  ${LONG} s song: generation total`, `${(w.long.totalMs / 1000).toFixed(1)} s`, ''],
       ['model files (all genres) / ort wasm', `${(modelBytes(models).models / 1e6).toFixed(2)} MB / ${(modelBytes(models).ortWasm / 1e6).toFixed(1)} MB`, ''],

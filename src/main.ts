@@ -48,7 +48,9 @@ const state = {
   runs: {} as Partial<Record<Track, Run>>,
   shown: 'nonstop' as Track,
   waiting: false, // playback paused because generation is behind
+  droppedAt: null as number | null,
   danceAt: null as number | null,
+  warm: { full: false, baseline: false } as Record<Variant, boolean>, // prepared workers waiting for a Dance
   firstFramesAt: null as number | null,
   autoPlayed: false,
   firstMovingFrameAt: null as number | null,
@@ -154,13 +156,17 @@ async function setUpModels(): Promise<void> {
 function warmUp(): void {
   if (!manifest || TRACKS.some((t) => { const r = state.runs[t]; return r && !r.done && !r.error; })) return;
   const genre = ui.genre.value || 'all';
-  prepare(genre, 'full').then(() => prepare(genre, 'baseline')).catch(() => {}); // a failure shows on Dance
+  const ready = (v: Variant) => () => { if (ui.genre.value === genre) state.warm[v] = true; };
+  state.warm.full = state.warm.baseline = false;
+  prepare(genre, 'full').then(ready('full')).then(() => prepare(genre, 'baseline')).then(ready('baseline'))
+    .catch(() => {}); // a failure shows on Dance
 }
 
 // --- song in ----------------------------------------------------------------------------------------------------
 
 // file -> decoded song ready to dance, or a message
 async function takeSong(file: File): Promise<void> {
+  state.droppedAt = performance.now();
   stopAll();
   state.early?.cancel();
   state.early = null;
@@ -206,6 +212,7 @@ function dance(): void {
   say(null);
   state.error = null;
   state.danceAt = performance.now();
+  state.warm.full = state.warm.baseline = false; // the runs take the prepared workers
   state.firstFramesAt = state.firstMovingFrameAt = null;
   state.autoPlayed = false;
   state.lastShownFrame = -1;
@@ -301,7 +308,7 @@ function stopAll(): void {
 const UI_EVERY_MS = 100; // clock, seek bar, meter and rates redraw at most 10 times a second (and only on change)
 let uiAt = -Infinity;
 let uiKey = '';
-const cost = { frames: 0, poseMs: 0, uiMs: 0, stageMs: 0 }; // summed per-frame main-thread cost (test/bench hook)
+const cost = { frames: 0, panelDraws: 0, poseMs: 0, uiMs: 0, stageMs: 0, since: 0 }; // main-thread cost (test/bench hook)
 
 // rAF time -> the dancer posed at the playhead, the panel redrawn (throttled), the stage drawn if anything changed
 function tick(now: number): void {
@@ -344,6 +351,7 @@ function drawPanel(): void {
   const key = `${Math.round(t * 10)}|${duration}|${run?.generated ?? -1}|${state.shown}|${!!state.runs.baseline}|${nw}|${state.frames}`;
   if (key === uiKey) return;
   uiKey = key;
+  cost.panelDraws++;
   setText(ui.clock, `${mmss(t)} / ${mmss(duration)}`);
   timeline.setTime(t, duration || 1);
   if (run) timeline.draw(run.generated / Math.max(1, state.frames), meter?.windows(state.shown) ?? [], state.frames);
@@ -478,7 +486,15 @@ const hook = {
   get firstFramesAt() { return state.firstFramesAt; },
   get firstMovingFrameAt() { return state.firstMovingFrameAt; },
   get freezing() { return meter ? { nonstop: meter.rate('nonstop'), baseline: meter.rate('baseline'), windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length } } : null; },
-  get frameCost() { const r = { ...cost }; cost.frames = cost.poseMs = cost.uiMs = cost.stageMs = 0; return r; },
+  /** main-thread cost since the last read: frames, panel redraws, ms in posing / panel / stage.render, seconds */
+  get frameCost() {
+    const now = performance.now(), r = { ...cost, seconds: (now - cost.since) / 1000 };
+    Object.assign(cost, { frames: 0, panelDraws: 0, poseMs: 0, uiMs: 0, stageMs: 0, since: now });
+    return r;
+  },
+  get quality() { return stage?.quality ?? null; },
+  get warm() { return { ...state.warm }; },
+  get droppedAt() { return state.droppedAt; },
   get dancer() { return dancer?.kind ?? null; },
   get webgl() { return !!stage; },
   get pelvis() { return dancer ? dancer.pelvis(pelvis).toArray() : null; },

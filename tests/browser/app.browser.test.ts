@@ -96,12 +96,27 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     writeFileSync(wav, musicWav(40));
     const page = await openPage();
     expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
+    // headless chromium draws WebGL in software (SwiftShader): the page picks the cheap drawing set
+    expect(await page.evaluate(() => window.__nonstop.quality)).toEqual({ software: true, antialias: false, pixelRatio: 0.75, shadow: 'blob' });
+    const [cssWidth, bufferWidth] = await page.evaluate(() => { const c = document.getElementById('stage') as HTMLCanvasElement; return [c.clientWidth, c.width]; });
+    expect(Math.abs(bufferWidth - 0.75 * cssWidth)).toBeLessThanOrEqual(1);
+    // the models load while the page waits for a song
+    await page.waitForFunction(() => window.__nonstop.warm.full, null, { polling: 100, timeout: 60_000 });
     await dropFile(page, wav, 'song.wav');
     await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, { polling: 100, timeout: 30_000 });
     expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
     await page.click('#dance');
     await page.waitForFunction(() => window.__nonstop.firstMovingFrameAt !== null || window.__nonstop.error, null, { polling: 100, timeout: 90_000 });
     expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+    // warm models: the seed is on the stage well within a second of Dance (about 0.1 s measured under load)
+    const seedMs = await page.evaluate(() => window.__nonstop.firstFramesAt! - window.__nonstop.danceAt!);
+    expect(seedMs).toBeLessThan(1500);
+    // while playing, the clock, seek bar and meter redraw at most ~10 times a second, and they do redraw
+    await page.evaluate(() => window.__nonstop.frameCost);
+    await page.waitForTimeout(2000);
+    const cost = await page.evaluate(() => window.__nonstop.frameCost);
+    expect(cost.panelDraws).toBeGreaterThan(0);
+    expect(cost.panelDraws / cost.seconds).toBeLessThanOrEqual(11);
 
     // body share: the stage with the dancer against the same stage with the dancer hidden
     await page.evaluate(() => window.__nonstop.pause());
