@@ -323,8 +323,11 @@ def aims(entries: list[dict]) -> list[str]:
     if song and "full" in song.get("freeze_per_minute", {}):
         pm = song["freeze_per_minute"]["full"]
         if len(pm) >= 2:
-            out.append(cmp("[song] full's last minute no worse than its first (last vs first)", pm[-1], pm[0],
-                           lambda x, y: x <= y))
+            line = cmp("[song] full's last minute no worse than its first (last vs first)", pm[-1], pm[0],
+                       lambda x, y: x <= y)
+            if min(pm) == 1.0:
+                line = line[:-1] + ", but only because full is frozen from its first minute on)."
+            out.append(line)
     return out
 
 
@@ -346,11 +349,13 @@ def write_markdown(entries: list[dict], path, info: dict) -> None:
         if "freeze_per_minute" in e:
             pm = e["freeze_per_minute"]
             n = max(len(v) for v in pm.values()) if pm else 0
-            L += ["Frozen fraction per song minute (all test songs that reach that minute):", "",
+            L += ["Frozen fraction per song minute (all test songs that reach that minute; gt: minutes of the "
+                  "captured dance):", "",
                   "| variant | " + " | ".join(f"min {i + 1}" for i in range(n)) + " |",
                   "|---|" + "---|" * n]
             for v, xs in pm.items():
-                L.append(f"| {v} | " + " | ".join(_fmt(x) for x in xs) + " |")
+                cells = [_fmt(x) for x in xs] + ["-"] * (n - len(xs))  # '-': no song (or capture) that long
+                L.append(f"| {v} | " + " | ".join(cells) + " |")
             L.append("")
     L += ["## Ground truth's own freezing", "",
           f"Under the manifest thresholds the ground truth freezes {_fmt(info['gt_freeze_train'])} of its training "
