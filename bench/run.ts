@@ -97,7 +97,7 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   const decodeMs = Date.now() - t0;
   await page.click('#dance');
   await until(page, () => (window as any).__nonstop.firstMovingFrameAt !== null || (window as any).__nonstop.error, 60000);
-  const h = await page.evaluate(() => { const n = (window as any).__nonstop; return { drop: n.droppedAt, dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error }; });
+  const h = await page.evaluate(() => { const n = (window as any).__nonstop; return { drop: n.droppedAt, ready: n.songReadyAt, dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error }; });
   if (h.error) throw new Error(`app: ${h.error}`);
   await page.evaluate(() => (window as any).__nonstop.frameCost);
   const load1 = loadavg()[0];
@@ -113,7 +113,7 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   const perFrame = (c: { frames: number; poseMs: number; uiMs: number; stageMs: number; panelDraws: number; seconds: number }) =>
     ({ poseMs: c.poseMs / c.frames, panelMs: c.uiMs / c.frames, stageMs: c.stageMs / c.frames, panelDrawsPerS: c.panelDraws / c.seconds });
   const quality = await page.evaluate(() => (window as any).__nonstop.quality);
-  return { warmMs, decodeMs, dropToMovingMs: h.moving - h.drop, firstFramesMs: h.frames - h.dance, firstMovingMs: h.moving - h.dance,
+  return { warmMs, decodeMs, dropToReadyMs: h.ready - h.drop, dropToMovingMs: h.moving - h.drop, firstFramesMs: h.frames - h.dance, firstMovingMs: h.moving - h.dance,
     renderFps: fps, renderFpsQuiet: quietFps, loadavg: [load1, load2], busyPerFrame: perFrame(busyCost), quietPerFrame: perFrame(quietCost), quality, shownFrame: shown };
 }
 
@@ -194,7 +194,7 @@ async function main() {
       ['page ms / native ms (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(2)}`, ''],
       ['app: Dance -> first frames (models warm)', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
       ['app: Dance -> first moving frame', 'error' in app ? '-' : `${(app.firstMovingMs / 1000).toFixed(2)} s`, 'target <= 2 s'],
-      ['app: drop -> first moving frame', 'error' in app ? '-' : `${(app.dropToMovingMs / 1000).toFixed(2)} s`, ''],
+      ['app: drop -> song decoded, Dance enabled', 'error' in app ? '-' : `${(app.dropToReadyMs / 1000).toFixed(2)} s`, ''],
       ['app: fps while both variants generate', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
       ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, ''],
       ['app: load average (1 min) then', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],

@@ -49,6 +49,7 @@ const state = {
   shown: 'nonstop' as Track,
   waiting: false, // playback paused because generation is behind
   droppedAt: null as number | null,
+  songReadyAt: null as number | null, // decoded and checked: Dance enabled
   danceAt: null as number | null,
   warm: { full: false, baseline: false } as Record<Variant, boolean>, // prepared workers waiting for a Dance
   firstFramesAt: null as number | null,
@@ -195,6 +196,7 @@ async function takeSong(file: File): Promise<void> {
     player = createPlayer(audioContext(), song.buffer);
     player.onended = () => { ui.play.textContent = '▶'; };
     ui.clock.textContent = `0:00 / ${mmss(d)}`;
+    state.songReadyAt = performance.now();
   } catch (e) {
     ui.dropSub.textContent = 'could not use this file';
     fail(e);
@@ -495,6 +497,7 @@ const hook = {
   get quality() { return stage?.quality ?? null; },
   get warm() { return { ...state.warm }; },
   get droppedAt() { return state.droppedAt; },
+  get songReadyAt() { return state.songReadyAt; },
   get dancer() { return dancer?.kind ?? null; },
   get webgl() { return !!stage; },
   get pelvis() { return dancer ? dancer.pelvis(pelvis).toArray() : null; },
