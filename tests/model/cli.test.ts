@@ -154,7 +154,11 @@ describe('npm run generate: evaluation options (--seed, --start, --frames, --fea
   it('--seed starts the dance with those frames; --start cuts the song; --features gives the same dance', async () => {
     const a = join(dir, 'seeded.bvh'), b = join(dir, 'seeded-features.bvh');
     const expected = framesForSong(Math.round(6.45 * 44100), 44100, 60) - 90;
-    const ra = await cli([join(dir, 'song.wav'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--out', a, '--json', '--quiet', '--models', MODELS]);
+    // the song decoded here, and the same song's features from a file with no song: run side by side
+    const [ra, rb] = await Promise.all([
+      cli([join(dir, 'song.wav'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--out', a, '--json', '--quiet', '--models', MODELS]),
+      cli(['--features', join(dir, 'song.npy'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--frames', String(expected), '--out', b, '--json', '--quiet', '--models', MODELS]),
+    ]);
     expect(ra.code, ra.stderr).toBe(0);
     const s = JSON.parse(ra.stdout);
     expect(s.frames).toBe(expected); // to the song's end from 1.5 s
@@ -165,8 +169,7 @@ describe('npm run generate: evaluation options (--seed, --start, --frames, --fea
     expect(lines.length).toBe(expected);
     expect(new Set(lines.slice(0, 120)).size).toBe(1);
     expect(lines[120]).not.toBe(lines[0]);
-    // the same song's features from a file, no song: the same dance, line for line
-    const rb = await cli(['--features', join(dir, 'song.npy'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--frames', String(expected), '--out', b, '--json', '--quiet', '--models', MODELS]);
+    // the features file gives the same dance, line for line
     expect(rb.code, rb.stderr).toBe(0);
     expect(JSON.parse(rb.stdout).frames).toBe(expected);
     expect(motionLines(b)).toEqual(lines);
@@ -183,21 +186,23 @@ describe('npm run generate: evaluation options (--seed, --start, --frames, --fea
     expect(motionLines(join(dir, 'e.bvh')).slice(120)).not.toEqual(lc.slice(120));
   });
 
-  it.each([
-    [['--seed', 'seed-short.npy'], /seed-short.npy: a seed must be float32 \(120, 219\).*holds \(100, 219\)/],
-    [['--seed', 'seed-nan.npy'], /seed-nan.npy: the seed holds a non-finite value at frame 7, column 3/],
-    [['--seed', 'nothing.npy'], /nothing.npy: seed file not found/],
-    [['--features', 'f-bad.npy'], /f-bad.npy: features must be float32 \(T, 35\).*holds \(40, 7, 5\)/],
-    [['--features', 'f0.npy'], /f0.npy: 400 feature frames, but .*song.wav is 387 frames .*features of another song/],
-    [['--start', '7'], /song.wav: --start 7 s is past the song's end \(6.45 s\)/],
-    [['--start', '5'], /song.wav: from --start 5 s the song has 1.45 s left; Nonstop needs at least 2 s/],
-    [['--frames', '50'], /--frames 50: the seed alone is 120 frames/],
-  ])('%j fails with a clear message', async (extra, message) => {
-    const args = [join(dir, 'song.wav'), '--out', join(dir, 'x.bvh'), '--quiet', '--models', MODELS,
-      ...extra.map((x) => (x.endsWith('.npy') ? join(dir, x) : x))];
-    const r = await cli(args);
-    expect(r.code).toBe(1);
-    expect(r.stderr).toMatch(message);
-    expect(r.stderr).not.toMatch(/at .*\.ts:\d+/);
+  it('bad --seed, --features, --start or --frames fail with a clear message', async () => {
+    const cases: [string[], RegExp][] = [
+      [['--seed', 'seed-short.npy'], /seed-short.npy: a seed must be float32 \(120, 219\).*holds \(100, 219\)/],
+      [['--seed', 'seed-nan.npy'], /seed-nan.npy: the seed holds a non-finite value at frame 7, column 3/],
+      [['--seed', 'nothing.npy'], /nothing.npy: seed file not found/],
+      [['--features', 'f-bad.npy'], /f-bad.npy: features must be float32 \(T, 35\).*holds \(40, 7, 5\)/],
+      [['--features', 'f0.npy'], /f0.npy: 400 feature frames, but .*song.wav is 387 frames .*features of another song/],
+      [['--start', '7'], /song.wav: --start 7 s is past the song's end \(6.45 s\)/],
+      [['--start', '5'], /song.wav: from --start 5 s the song has 1.45 s left; Nonstop needs at least 2 s/],
+      [['--frames', '50'], /--frames 50: the seed alone is 120 frames/],
+    ];
+    const runs = await Promise.all(cases.map(([extra]) => cli([join(dir, 'song.wav'), '--out', join(dir, 'x.bvh'), '--quiet', '--models', MODELS,
+      ...extra.map((x) => (x.endsWith('.npy') ? join(dir, x) : x))])));
+    runs.forEach((r, i) => {
+      expect(r.code, cases[i][0].join(' ')).toBe(1);
+      expect(r.stderr).toMatch(cases[i][1]);
+      expect(r.stderr).not.toMatch(/at .*\.ts:\d+/);
+    });
   });
 });
