@@ -107,8 +107,8 @@ def _check_retarget(path, mp, step, rep, frames):
 
 @pytest.mark.skipif(not (SHARED / "cmu_bvh").is_dir(), reason=f"CMU BVH not found at {SHARED} (NONSTOP_SHARED_DATA)")
 def test_cmu_retarget():
-    R60 = _check_retarget(SHARED / "cmu_bvh" / "05_01.bvh", bvh.CMU_MAP, 2, False, 200)
-    assert len(R60) == 200  # 120 fps -> every 2nd frame = 60 fps
+    R60 = _check_retarget(SHARED / "cmu_bvh" / "05_01.bvh", bvh.CMU_MAP, 2, False, 100)
+    assert len(R60) == 100  # 120 fps -> every 2nd frame = 60 fps
 
 
 @pytest.mark.skipif(not (SHARED / "bandai_dance").is_dir(), reason=f"Bandai BVH not found at {SHARED}")

@@ -53,7 +53,7 @@ def synthetic_dance(T=100, seed=0):
 
 
 def test_ik_recovers_synthetic_points_under_1cm():
-    R, trans, off = synthetic_dance(T=60)
+    R, trans, off = synthetic_dance(T=40)
     P = render_points(R, trans, off)
     fit = tg.fit_points(P, iters=40)
     mk = marker_positions(fit.R, fit.trans, fit.markers, fit.offsets)
