@@ -221,6 +221,12 @@ def motion_stats(win, rng, n=512):
     return x.mean(0), np.maximum(x.std(0), 0.02)
 
 
+def velocity_stats(win, rng, n=512):
+    """-> std (219,) of frame-to-frame differences over random windows (floored at 1e-3)."""
+    x = np.stack([win.rb_window(win.motion[i], rng, False) for i in rng.integers(0, len(win.motion), n)])
+    return np.maximum(np.diff(x, axis=1).reshape(-1, x.shape[-1]).std(0), 1e-3)
+
+
 def feature_stats(seqs):
     """-> (mean, std) (35,) over every training song frame (std floored at 1e-3)."""
     f = np.concatenate([s.feat for s in seqs if s.feat is not None and s.split == "train"])

@@ -27,7 +27,8 @@ class Config:
     cross_layers: int = 2
     motion_stride: int = 2  # past motion frames per token
     music_stride: int = 4   # music frames per token
-    rb_layers: int = 1      # layers in E and in D
+    rb_layers: int = 1      # layers in E
+    rb_dec_layers: int = 2  # layers in D (a transformer over the 120 frame tokens)
     z: int = 64            # latent size Z (RB bank, TB keys/values)
     n: int = 4             # latents per l=120 window
     bank: int = 256        # N codes per bank
@@ -166,20 +167,43 @@ class Encoder(nn.Module):
         return self.out(self.tf(self.inp(self.stats.norm(x)) + self.pos[:T]))
 
 
+def interp_matrix(n, T=PAST):
+    """-> (T,n) weights that linearly interpolate n segment-centre values at every frame (clamped at the ends)."""
+    centres = (torch.arange(n, dtype=torch.float32) + 0.5) * T / n - 0.5
+    t = torch.arange(T, dtype=torch.float32)[:, None]
+    w = torch.clamp(1 - (t - centres[None]).abs() / (T / n), min=0)
+    w[t[:, 0] <= centres[0], 0] = 1
+    w[t[:, 0] >= centres[-1], -1] = 1
+    return w / w.sum(1, keepdim=True)
+
+
 class Decoder(nn.Module):
-    """D: n latents (B,n,Z) -> motion (B,120,219)."""
+    """D: n latents (B,n,Z) -> motion (B,120,219).
+
+    Every frame token = its learned positional query + the latents interpolated at its time; the n latents also
+    ride along as n extra tokens, so every frame can attend to all of them; a transformer over the n+120 tokens,
+    then a linear read of the 120 frame tokens.
+    """
 
     def __init__(self, c: Config):
         super().__init__()
         self.n, self.stats = c.n, Stats(DIM)
         self.inp = nn.Linear(c.z, c.d)
         self.pos = nn.Parameter(torch.randn(PAST, c.d) * 0.02)
-        self.tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.rb_layers)])
+        self.lat_pos = nn.Parameter(torch.randn(c.n, c.d) * 0.02)
+        self.register_buffer("interp", interp_matrix(c.n))
+        self.tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.rb_dec_layers)])
+        self.ln = nn.LayerNorm(c.d)
         self.out = nn.Linear(c.d, DIM)
 
+    def tokens(self, z):
+        # latents (B,n,Z) -> tokens (B,n+120,d): n latent tokens, then 120 frame queries
+        e = self.inp(z)
+        return torch.cat([e + self.lat_pos, self.interp @ e + self.pos], dim=1)
+
     def forward(self, z):
-        h = self.inp(z).repeat_interleave(PAST // self.n, dim=1) + self.pos
-        return self.stats.denorm(self.out(self.tf(h)))
+        h = self.tf(self.tokens(z))[:, self.n:]
+        return self.stats.denorm(self.out(self.ln(h)))
 
 
 def pool_latents(lat, n):

@@ -66,7 +66,8 @@ class Run:
         self.win = D.Windows(seqs, genres, fmean, cfg.get("mirror", True), cfg.get("tempo", 0.1))
         self.genres = genres
         mmean, mstd = D.motion_stats(self.win, np.random.default_rng(cfg["seed"]))
-        self.stats = {"motion_mean": mmean, "motion_std": mstd, "feat_mean": fmean, "feat_std": fstd}
+        vstd = D.velocity_stats(self.win, np.random.default_rng(cfg["seed"]))
+        self.stats = {"motion_mean": mmean, "motion_std": mstd, "vel_std": vstd, "feat_mean": fmean, "feat_std": fstd}
         mins = {g: sum(len(s.motion) for s in seqs if s.genre == g) / D.FPS / 60 for g in sorted({s.genre for s in seqs})}
         self.log(f"data {data_dir}: {len(seqs)} sequences ({len(self.win.paired)} paired train, "
                  f"{len(self.win.motion)} bank train, {len(self.win.held_out)} held out); minutes per genre "
@@ -120,7 +121,7 @@ class Run:
         return True
 
     # ---- a generic training loop with checkpoints
-    def loop(self, stage, params, steps, step_fn, lr):
+    def loop(self, stage, params, steps, step_fn, lr, every_held=0):
         """runs step_fn(rng, step) -> {loss: tensor, ...} for `steps` steps, resuming mid-stage."""
         if stage in self.done:
             return
@@ -149,6 +150,8 @@ class Run:
                 self.record(stage, i, **vals)
                 self.log(f"{stage} {i}/{steps} " + " ".join(f"{k} {v:.4f}" for k, v in vals.items())
                          + f" ({(time.time() - t_stage) / (i - start + 1):.2f} s/step)")
+            if every_held and ((i + 1) % every_held == 0 or i == steps - 1):
+                self.held_recon(stage, i + 1)
             if time.time() - last_save > self.cfg.get("ckpt_seconds", 120):
                 self.save(stage, i + 1, opt, rng)
                 last_save = time.time()
@@ -163,14 +166,41 @@ class Run:
         # raw model-space a, b -> mean squared error in normalised units
         return (((a - b) / self.rb.E.stats.std) ** 2).mean()
 
+    def recon(self, a, b, before=None):
+        # raw output a, target b (B,T,219) (+ the frame before both) -> (loss, pose, vel); see recon_loss
+        if not hasattr(self, "w_dim"):
+            self.w_dim = dim_weights(self.cfg.get("trans_weight", 1.0), self.dev)
+            self.vstd = torch.as_tensor(self.stats["vel_std"], dtype=torch.float32, device=self.dev)
+        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.w_dim, self.cfg.get("vel_weight", 1.0), before)
+
+    def held_recon(self, stage, step):
+        """logs RB reconstruction (deg, cm) of 64 fixed held-out windows through the all-genre bank (soft projection;
+        before the banks exist, through the continuous latents)."""
+        from .metrics import joint_angle_error, trans_error_cm
+        if not hasattr(self, "held_x"):
+            pool = self.win.held_out or self.win.motion
+            rng = np.random.default_rng(77)
+            self.held_x = np.stack([self.win.rb_window(pool[i], rng, False) for i in rng.integers(0, len(pool), 64)])
+        with torch.no_grad():
+            x, = self.tensor(self.held_x)
+            z = self.rb.encode(x)
+            out = self.rb.D(soft_project(z, self.banks[-1])[0] if "s1_init" in self.done else z).cpu().numpy()
+        deg, cm = joint_angle_error(out, self.held_x), trans_error_cm(out, self.held_x)
+        mv = float(np.abs(np.diff(out[:, PAST - K:], axis=1)).mean() / max(np.abs(np.diff(self.held_x[:, PAST - K:], axis=1)).mean(), 1e-9))
+        self.record(f"{stage}_held", step, recon_deg=deg, recon_cm=cm, last20_motion_ratio=mv)
+        self.log(f"{stage} held-out RB recon at step {step}: {deg:.2f} deg, {cm:.1f} cm, last-20-frame motion "
+                 f"{mv:.2f} x truth")
+
     # ---- stage 1
     def stage_ae(self):
         B = self.cfg["batch"]["rb"]
 
         def step(rng, i):
             x, = self.tensor(self.win.rb_batch(rng, B)[0])
-            return {"loss": self.nloss(self.rb.D(self.rb.encode(x)), x)}
-        self.loop("s1_ae", list(self.rb.parameters()), self.cfg["steps"]["ae"], step, self.cfg["lr"])
+            loss, pose, vel = self.recon(self.rb.D(self.rb.encode(x)), x)
+            return {"loss": loss, "pose": pose, "vel": vel}
+        self.loop("s1_ae", list(self.rb.parameters()), self.cfg["steps"]["ae"], step, self.cfg["lr"],
+                  self.cfg.get("held_every", 0))
 
     def stage_init(self):
         if "s1_init" in self.done:
@@ -204,15 +234,16 @@ class Run:
             gid = torch.as_tensor(gid, device=self.dev)
             z = self.rb.encode(x)
             zq, idx = nearest_project(z, self.banks[gid])
-            rec = self.nloss(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
+            rec, pose, vel = self.recon(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
             code = (z.detach() - zq).pow(2).mean()
             commit = (z - zq.detach()).pow(2).mean()
             usage.index_put_((gid[:, None].expand_as(idx), idx), torch.ones_like(idx, dtype=torch.float), accumulate=True)
             if (i + 1) % self.cfg.get("reset_every", 100) == 0:
                 self.reset_dead(usage, z.detach().reshape(-1, z.shape[-1]), rng)
                 usage.zero_()
-            return {"loss": rec + code + 0.2 * commit, "rec": rec, "code": code}
-        self.loop("s1_vq", list(self.rb.parameters()) + [self.banks], self.cfg["steps"]["vq"], step, self.cfg["lr"])
+            return {"loss": rec + code + 0.2 * commit, "pose": pose, "vel": vel, "code": code}
+        self.loop("s1_vq", list(self.rb.parameters()) + [self.banks], self.cfg["steps"]["vq"], step, self.cfg["lr"],
+                  self.cfg.get("held_every", 0))
         self.banks = self.banks.detach()
 
     def reset_dead(self, usage, zs, rng):
@@ -244,8 +275,10 @@ class Run:
             noisy = x + torch.randn_like(x) * torch.rand(B, 1, 1, device=self.dev) * sig if sig > 0 else x
             bank = self.banks[torch.as_tensor(gid, device=self.dev)]
             zp, _ = soft_project(self.rb.encode(noisy), bank)
-            return {"loss": self.nloss(self.rb.D(zp), x)}
-        self.loop("s2", list(self.rb.parameters()), self.cfg["steps"]["s2"], step, self.cfg["lr"])
+            loss, pose, vel = self.recon(self.rb.D(zp), x)
+            return {"loss": loss, "pose": pose, "vel": vel}
+        self.loop("s2", list(self.rb.parameters()), self.cfg["steps"]["s2"], step, self.cfg.get("lr_s2", self.cfg["lr"]),
+                  self.cfg.get("held_every", 0))
 
     # ---- stage 3
     def refine(self, past, future, bank):
@@ -271,12 +304,31 @@ class Run:
             gid = torch.as_tensor(gid, device=self.dev)
             prior = self.tb(past, self.keys[gid], self.values[gid]) if v in ("tb", "full") else None
             out = pred(past, music, prior)
-            raw = self.nloss(out, fut)
+            raw = self.recon(out, fut, past[:, -1:])[0]
             if v in ("rb", "full"):
-                ref = self.nloss(self.refine(past, out, self.banks[gid]), fut)
+                ref = self.recon(self.refine(past, out, self.banks[gid]), fut, past[:, -1:])[0]
                 return {"loss": ref + raw, "refined": ref, "raw": raw}
             return {"loss": raw}
         self.loop(f"s3_{v}", params, self.cfg["steps"]["s3"], step, self.cfg["lr"])
+
+
+def dim_weights(trans_weight, device="cpu"):
+    """-> (219,) loss weight per model-space dim: rotations 1, translation trans_weight, scaled to mean 1."""
+    w = torch.ones(219, device=device)
+    w[216:] = trans_weight
+    return w / w.mean()
+
+
+def recon_loss(a, b, std, vstd, w_dim, vel_weight=1.0, before=None):
+    """raw (B,T,219) output a, target b (+ the frame before both, (B,1,219)) -> (loss, pose, vel): weighted MSE on
+    poses over the pose std and on frame differences over the velocity std; a still output pays the whole
+    velocity term (about 1 per dim)."""
+    pose = ((((a - b) / std) ** 2) * w_dim).mean()
+    if before is not None:
+        a, b = torch.cat([before, a], 1), torch.cat([before, b], 1)
+    dv = (a[:, 1:] - a[:, :-1]) - (b[:, 1:] - b[:, :-1])
+    vel = (((dv / vstd) ** 2) * w_dim).mean()
+    return pose + vel_weight * vel, pose, vel
 
 
 def affinity_centres(x, n_target, rng, tries=8):

@@ -118,3 +118,33 @@ def test_affinity_centres_find_the_clusters_and_survive_duplicates():
     got = affinity_centres(x, 6, rng)
     assert len(got) == 6 and len(set(np.asarray(got) // 30)) == 6  # one exemplar per cluster
     assert len(affinity_centres(x, 40, rng)) >= 30
+
+
+def test_decoder_interpolates_latents_and_can_move():
+    from nonstop.model import interp_matrix
+    w = interp_matrix(4)
+    assert w.shape == (120, 4) and torch.allclose(w.sum(1), torch.ones(120))
+    assert torch.allclose(w[[0, 44, 119]], torch.eye(4)[[0, 1, 3]], atol=0.02)  # frame 44.5 is latent 1's centre
+    # one latent repeated 4 times still decodes to a moving window: every frame has its own query
+    torch.manual_seed(0)
+    rb = RefineBank(C).eval()
+    with torch.no_grad():
+        out = rb.D(torch.randn(1, 1, 16).expand(-1, 4, -1))
+    assert out.shape == (1, 120, 219) and (out[0, 1:] - out[0, :-1]).abs().mean() > 1e-3
+
+
+def test_recon_loss_charges_a_still_output_for_velocity():
+    from nonstop.train import dim_weights, recon_loss
+    x = torch.as_tensor(rand_motion(2))
+    std, vstd = torch.full((219,), 0.3), (x[:, 1:] - x[:, :-1]).reshape(-1, 219).std(0)
+    w = dim_weights(8.0)
+    assert torch.isclose(w.mean(), torch.tensor(1.0)) and torch.isclose(w[216] / w[0], torch.tensor(8.0))
+    still = x.mean(1, keepdim=True).expand_as(x)
+    _, pose_s, vel_s = recon_loss(still, x, std, vstd, w)
+    loss, pose, vel = recon_loss(x, x, std, vstd, w)
+    assert loss == 0 and vel_s > 0.9  # a still output pays about the whole velocity variance
+    # the frame before the window counts: a jump from it is a velocity error
+    _, _, vel_b = recon_loss(x, x, std, vstd, w, before=x[:, :1] + 1.0)
+    assert vel_b == 0
+    _, _, vel_k = recon_loss(x + 0.5, x, std, vstd, w, before=x[:, :1])
+    assert vel_k > 0
