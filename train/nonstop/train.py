@@ -171,7 +171,8 @@ class Run:
         if not hasattr(self, "w_dim"):
             self.w_dim = dim_weights(self.cfg.get("trans_weight", 1.0), self.dev)
             self.vstd = torch.as_tensor(self.stats["vel_std"], dtype=torch.float32, device=self.dev)
-        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.w_dim, self.cfg.get("vel_weight", 1.0), before)
+        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.w_dim, self.cfg.get("vel_weight", 1.0), before,
+                          self.cfg.get("speed_weight", 0.0))
 
     def held_recon(self, stage, step):
         """logs RB reconstruction (deg, cm) of 64 fixed held-out windows through the all-genre bank (soft projection;
@@ -197,8 +198,8 @@ class Run:
 
         def step(rng, i):
             x, = self.tensor(self.win.rb_batch(rng, B)[0])
-            loss, pose, vel = self.recon(self.rb.D(self.rb.encode(x)), x)
-            return {"loss": loss, "pose": pose, "vel": vel}
+            loss, pose, vel, speed = self.recon(self.rb.D(self.rb.encode(x)), x)
+            return {"loss": loss, "pose": pose, "vel": vel, "speed": speed}
         self.loop("s1_ae", list(self.rb.parameters()), self.cfg["steps"]["ae"], step, self.cfg["lr"],
                   self.cfg.get("held_every", 0))
 
@@ -234,14 +235,14 @@ class Run:
             gid = torch.as_tensor(gid, device=self.dev)
             z = self.rb.encode(x)
             zq, idx = nearest_project(z, self.banks[gid])
-            rec, pose, vel = self.recon(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
+            rec, pose, vel, speed = self.recon(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
             code = (z.detach() - zq).pow(2).mean()
             commit = (z - zq.detach()).pow(2).mean()
             usage.index_put_((gid[:, None].expand_as(idx), idx), torch.ones_like(idx, dtype=torch.float), accumulate=True)
             if (i + 1) % self.cfg.get("reset_every", 100) == 0:
                 self.reset_dead(usage, z.detach().reshape(-1, z.shape[-1]), rng)
                 usage.zero_()
-            return {"loss": rec + code + 0.2 * commit, "pose": pose, "vel": vel, "code": code}
+            return {"loss": rec + code + 0.2 * commit, "pose": pose, "vel": vel, "speed": speed, "code": code}
         self.loop("s1_vq", list(self.rb.parameters()) + [self.banks], self.cfg["steps"]["vq"], step, self.cfg["lr"],
                   self.cfg.get("held_every", 0))
         self.banks = self.banks.detach()
@@ -275,8 +276,8 @@ class Run:
             noisy = x + torch.randn_like(x) * torch.rand(B, 1, 1, device=self.dev) * sig if sig > 0 else x
             bank = self.banks[torch.as_tensor(gid, device=self.dev)]
             zp, _ = soft_project(self.rb.encode(noisy), bank)
-            loss, pose, vel = self.recon(self.rb.D(zp), x)
-            return {"loss": loss, "pose": pose, "vel": vel}
+            loss, pose, vel, speed = self.recon(self.rb.D(zp), x)
+            return {"loss": loss, "pose": pose, "vel": vel, "speed": speed}
         self.loop("s2", list(self.rb.parameters()), self.cfg["steps"]["s2"], step, self.cfg.get("lr_s2", self.cfg["lr"]),
                   self.cfg.get("held_every", 0))
 
@@ -319,16 +320,29 @@ def dim_weights(trans_weight, device="cpu"):
     return w / w.mean()
 
 
-def recon_loss(a, b, std, vstd, w_dim, vel_weight=1.0, before=None):
-    """raw (B,T,219) output a, target b (+ the frame before both, (B,1,219)) -> (loss, pose, vel): weighted MSE on
-    poses over the pose std and on frame differences over the velocity std; a still output pays the whole
-    velocity term (about 1 per dim)."""
+def joint_speeds(x):
+    """raw (B,T,219) -> (B,T-1,25): per frame pair, each joint's |R_t - R_{t-1}|_F (2 sqrt2 sin(angle/2)) and the
+    root's displacement |trans_t - trans_{t-1}|."""
+    d = x[:, 1:] - x[:, :-1]
+    rot = d[..., :216].reshape(*d.shape[:2], 24, 9)
+    return torch.cat([(rot.pow(2).sum(-1) + 1e-8).sqrt(), (d[..., 216:].pow(2).sum(-1, keepdim=True) + 1e-8).sqrt()], -1)
+
+
+def recon_loss(a, b, std, vstd, w_dim, vel_weight=1.0, before=None, speed_weight=0.0):
+    """raw (B,T,219) output a, target b (+ the frame before both, (B,1,219)) -> (loss, pose, vel, speed): weighted MSE
+    on poses over the pose std and on frame differences over the velocity std; a still output pays the whole
+    velocity term (about 1 per dim). speed: squared error of each joint's speed (not its direction), over the
+    target's mean squared speed: MSE alone lets a smooth, slow output win where the motion is not predictable; the
+    speed term keeps the output moving as fast as the truth (a still output pays 1)."""
     pose = ((((a - b) / std) ** 2) * w_dim).mean()
     if before is not None:
         a, b = torch.cat([before, a], 1), torch.cat([before, b], 1)
     dv = (a[:, 1:] - a[:, :-1]) - (b[:, 1:] - b[:, :-1])
     vel = (((dv / vstd) ** 2) * w_dim).mean()
-    return pose + vel_weight * vel, pose, vel
+    sa, sb = joint_speeds(a), joint_speeds(b)
+    speed = ((sa - sb) ** 2).mean((0, 1)) / (sb.pow(2).mean((0, 1)) + 1e-8)
+    speed = speed.mean()
+    return pose + vel_weight * vel + speed_weight * speed, pose, vel, speed
 
 
 def affinity_centres(x, n_target, rng, tries=8):

@@ -140,11 +140,15 @@ def test_recon_loss_charges_a_still_output_for_velocity():
     w = dim_weights(8.0)
     assert torch.isclose(w.mean(), torch.tensor(1.0)) and torch.isclose(w[216] / w[0], torch.tensor(8.0))
     still = x.mean(1, keepdim=True).expand_as(x)
-    _, pose_s, vel_s = recon_loss(still, x, std, vstd, w)
-    loss, pose, vel = recon_loss(x, x, std, vstd, w)
+    _, pose_s, vel_s, speed_s = recon_loss(still, x, std, vstd, w, speed_weight=1.0)
+    loss, pose, vel, speed = recon_loss(x, x, std, vstd, w, speed_weight=1.0)
     assert loss == 0 and vel_s > 0.9  # a still output pays about the whole velocity variance
+    assert speed_s > 0.99 and speed < 1e-6
+    # the speed term does not care about direction: the motion played backwards moves as fast
+    _, _, vel_r, speed_r = recon_loss(x.flip(1), x, std, vstd, w)
+    assert vel_r > 1.0 and speed_r < vel_r / 4
     # the frame before the window counts: a jump from it is a velocity error
-    _, _, vel_b = recon_loss(x, x, std, vstd, w, before=x[:, :1] + 1.0)
+    _, _, vel_b, _ = recon_loss(x, x, std, vstd, w, before=x[:, :1] + 1.0)
     assert vel_b == 0
-    _, _, vel_k = recon_loss(x + 0.5, x, std, vstd, w, before=x[:, :1])
+    _, _, vel_k, _ = recon_loss(x + 0.5, x, std, vstd, w, before=x[:, :1])
     assert vel_k > 0
