@@ -215,12 +215,20 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     await page.close();
   }, 90_000);
 
-  it.skipIf(HAS_MODELS)('says the dance models are missing when the build has none', async () => {
-    const page = await openPage();
-    expect(await page.evaluate(() => window.__nonstop.phase)).toBe('error');
-    expect(await messageOf(page)).toMatch(/dance models could not be loaded: models\/manifest\.json is missing/);
+  it.skipIf(!HAS_MODELS)('names the model file when a model file is missing', async () => {
+    const page = await ctx.newPage();
+    await page.route(/\.onnx$/, (r) => r.fulfill({ status: 404, body: 'not found' }));
+    await page.goto(url);
+    await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
+    const wav = join(tmp, 'five-missing.wav');
+    writeFileSync(wav, musicWav(5));
+    await page.setInputFiles('#file', wav);
+    await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled, null, { polling: 100, timeout: 15_000 });
+    await page.click('#dance');
+    await page.waitForFunction(() => window.__nonstop.error, null, { polling: 100, timeout: 60_000 });
+    expect(await messageOf(page)).toMatch(/\.onnx/);
     await page.close();
-  }, 60_000);
+  }, 90_000);
 
   it('takes the user\'s own SMPL-named GLB avatar and rejects a GLB without a body', async () => {
     const bytes = readFileSync(join(ROOT, 'public/avatar.glb'));
