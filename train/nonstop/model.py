@@ -33,6 +33,7 @@ class Config:
     n: int = 4             # latents per l=120 window
     bank: int = 256        # N codes per bank
     prior: int = 4         # P extra tokens from TB
+    seam: int = 0          # RB: fade the gap to the last kept input frame out over this many frames (0: off)
 
     @staticmethod
     def from_dict(d):
@@ -232,6 +233,7 @@ class RefineBank(nn.Module):
         super().__init__()
         self.c = c
         self.E, self.D = Encoder(c), Decoder(c)
+        self.register_buffer("fade", seam_fade(max(c.seam, 1)), persistent=False)
 
     def encode(self, x):
         # motion (B,120,219) -> n latents (B,n,Z)
@@ -239,7 +241,21 @@ class RefineBank(nn.Module):
 
     def forward(self, motion, bank):
         zp, _ = soft_project(self.encode(motion), bank)
-        return self.D(zp)
+        out = self.D(zp)
+        return seam(out, motion, self.fade) if self.c.seam else out
+
+
+def seam_fade(k, T=PAST, last=PAST - K - 1):
+    """-> (T,1) weights: 1 at the last input frame a generation step keeps (99), fading to 0 over k frames, 0 before."""
+    t = torch.arange(T, dtype=torch.float32)
+    return torch.where(t >= last, torch.clamp(1 - (t - last) / k, min=0), torch.zeros(())).reshape(T, 1)
+
+
+def seam(out, motion, fade):
+    """decoded (B,120,219), RB input, fade (120,1) -> decoded + fade * (input - decoded at frame 99): a generation step
+    keeps frames 100..119, so they start where the real past ends instead of jumping to the bank's reconstruction."""
+    last = PAST - K - 1
+    return out + fade * (motion[:, last:last + 1] - out[:, last:last + 1])
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -152,3 +152,18 @@ def test_recon_loss_charges_a_still_output_for_velocity():
     assert vel_b == 0
     _, _, vel_k, _ = recon_loss(x + 0.5, x, std, vstd, w, before=x[:, :1])
     assert vel_k > 0
+
+
+def test_seam_starts_the_kept_frames_at_the_real_past():
+    # a generation step keeps refined[100:120]: with seam=k they start from input frame 99, the bank's own pose by 99+k
+    from dataclasses import replace
+    torch.manual_seed(0)
+    x, bank = torch.as_tensor(rand_motion(2)), torch.randn(16, 16)
+    plain, sewn = RefineBank(C).eval(), RefineBank(replace(C, seam=20)).eval()
+    sewn.load_state_dict(plain.state_dict())
+    with torch.no_grad():
+        a, b = plain(x, bank), sewn(x, bank)
+    assert torch.allclose(b[:, 99], x[:, 99], atol=1e-6) and not torch.allclose(a[:, 99], x[:, 99], atol=1e-2)
+    assert torch.equal(a[:, :99], b[:, :99]) and torch.allclose(a[:, 119], b[:, 119], atol=1e-6)
+    gap100 = (b[:, 100] - a[:, 100]).abs().max() / (x[:, 99] - a[:, 99]).abs().max()
+    assert abs(float(gap100) - 0.95) < 1e-4
