@@ -166,13 +166,14 @@ class Run:
         # raw model-space a, b -> mean squared error in normalised units
         return (((a - b) / self.rb.E.stats.std) ** 2).mean()
 
-    def recon(self, a, b, before=None):
+    def recon(self, a, b, before=None, stage=""):
         # raw output a, target b (B,T,219) (+ the frame before both) -> (loss, pose, vel); see recon_loss
         if not hasattr(self, "w_dim"):
             self.w_dim = dim_weights(self.cfg.get("trans_weight", 1.0), self.dev)
             self.vstd = torch.as_tensor(self.stats["vel_std"], dtype=torch.float32, device=self.dev)
-        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.w_dim, self.cfg.get("vel_weight", 1.0), before,
-                          self.cfg.get("speed_weight", 0.0))
+        get = lambda k, d: self.cfg.get(f"{stage}{k}", self.cfg.get(k, d))  # e.g. s3_vel_weight overrides vel_weight
+        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.w_dim, get("vel_weight", 1.0), before,
+                          get("speed_weight", 0.0))
 
     def held_recon(self, stage, step):
         """logs RB reconstruction (deg, cm) of 64 fixed held-out windows through the all-genre bank (soft projection;
@@ -305,9 +306,9 @@ class Run:
             gid = torch.as_tensor(gid, device=self.dev)
             prior = self.tb(past, self.keys[gid], self.values[gid]) if v in ("tb", "full") else None
             out = pred(past, music, prior)
-            raw = self.recon(out, fut, past[:, -1:])[0]
+            raw = self.recon(out, fut, past[:, -1:], "s3_")[0]
             if v in ("rb", "full"):
-                ref = self.recon(self.refine(past, out, self.banks[gid]), fut, past[:, -1:])[0]
+                ref = self.recon(self.refine(past, out, self.banks[gid]), fut, past[:, -1:], "s3_")[0]
                 return {"loss": ref + raw, "refined": ref, "raw": raw}
             return {"loss": raw}
         self.loop(f"s3_{v}", params, self.cfg["steps"]["s3"], step, self.cfg["lr"])
