@@ -89,7 +89,7 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   await page.goto(`${base}/`);
   await until(page, () => (window as any).__nonstop && (window as any).__nonstop.phase !== 'loading', 30000);
   const tw = Date.now();
-  await until(page, () => (window as any).__nonstop.warm.full, 60000);
+  await until(page, () => (window as any).__nonstop.warm.nonstop, 60000);
   const warmMs = Date.now() - tw;
   const t0 = Date.now();
   await page.setInputFiles('#file', wavPath);

@@ -16,7 +16,8 @@ import { audioContext, decodeSong, SONG_TYPES, type Song } from './ui/song.ts';
 import { createTimeline } from './ui/timeline.ts';
 
 const FPS = 60;
-const VARIANT_OF: Record<Track, Variant> = { nonstop: 'full', baseline: 'baseline' };
+// track -> the variant it runs: Nonstop runs the manifest's app_variant (the banks that keep the dance alive)
+const variantOf = (track: Track): Variant => (track === 'nonstop' ? manifest?.appVariant ?? 'full' : 'baseline');
 const AHEAD = FPS; // frames generated past the playhead before playback resumes
 
 // id -> element (throws if the page lacks it)
@@ -51,7 +52,7 @@ const state = {
   droppedAt: null as number | null,
   songReadyAt: null as number | null, // decoded and checked: Dance enabled
   danceAt: null as number | null,
-  warm: { full: false, baseline: false } as Record<Variant, boolean>, // prepared workers waiting for a Dance
+  warm: { nonstop: false, baseline: false } as Record<Track, boolean>, // prepared workers waiting for a Dance
   firstFramesAt: null as number | null,
   autoPlayed: false,
   firstMovingFrameAt: null as number | null,
@@ -157,9 +158,9 @@ async function setUpModels(): Promise<void> {
 function warmUp(): void {
   if (!manifest || TRACKS.some((t) => { const r = state.runs[t]; return r && !r.done && !r.error; })) return;
   const genre = ui.genre.value || 'all';
-  const ready = (v: Variant) => () => { if (ui.genre.value === genre) state.warm[v] = true; };
-  state.warm.full = state.warm.baseline = false;
-  prepare(genre, 'full').then(ready('full')).then(() => prepare(genre, 'baseline')).then(ready('baseline'))
+  const ready = (t: Track) => () => { if (ui.genre.value === genre) state.warm[t] = true; };
+  state.warm.nonstop = state.warm.baseline = false;
+  prepare(genre, variantOf('nonstop')).then(ready('nonstop')).then(() => prepare(genre, 'baseline')).then(ready('baseline'))
     .catch(() => {}); // a failure shows on Dance
 }
 
@@ -214,7 +215,7 @@ function dance(): void {
   say(null);
   state.error = null;
   state.danceAt = performance.now();
-  state.warm.full = state.warm.baseline = false; // the runs take the prepared workers
+  state.warm.nonstop = state.warm.baseline = false; // the runs take the prepared workers
   state.firstFramesAt = state.firstMovingFrameAt = null;
   state.autoPlayed = false;
   state.lastShownFrame = -1;
@@ -247,7 +248,7 @@ function launch(track: Track, genre: string, features: Features | Promise<Featur
   let gotFeatures: (f: { data: Float32Array; frames: number } | null) => void = () => {};
   const featuresReady = new Promise<{ data: Float32Array; frames: number } | null>((r) => (gotFeatures = r));
   const job = startGeneration(
-    { samples: song.audio.samples, sampleRate: song.audio.sampleRate, genre, variant: VARIANT_OF[track], name: song.name, features },
+    { samples: song.audio.samples, sampleRate: song.audio.sampleRate, genre, variant: variantOf(track), name: song.name, features },
     {
       onProgress(phase, done, total) {
         if (track !== 'nonstop') return;

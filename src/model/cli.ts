@@ -25,6 +25,7 @@ const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
 const USAGE = `usage: npm run generate -- SONG --out dance.bvh [--genre all|<genre>] [--glb dance.glb]
                             [--no-banks | --variant baseline|rb|tb|full] [--json] [--models DIR] [--quiet]
                             [--seed seed.npy] [--start SECONDS] [--frames N] [--features song.npy]
+  --variant   default: the manifest's app_variant (what the page's Nonstop mode runs)
   --seed      float32 (120, 219) world-space frames (rotmat row-major + trans) used as the seed
   --start     the dance starts this many seconds into the song (features and output both begin there)
   --frames    generate exactly N frames (default: to the song's end)
@@ -35,7 +36,7 @@ interface Args {
   out: string;
   glb: string | null;
   genre: string;
-  variant: Variant;
+  variant: Variant | null; // null: the manifest's app_variant
   json: boolean;
   quiet: boolean;
   models: string;
@@ -50,7 +51,7 @@ class UsageError extends Error {}
 // argv -> Args, or UsageError
 function parseArgs(argv: string[]): Args {
   const a: Partial<Args> = {
-    song: null, genre: 'all', variant: 'full', json: false, quiet: false, glb: null, models: join(REPO, 'models'),
+    song: null, genre: 'all', variant: null, json: false, quiet: false, glb: null, models: join(REPO, 'models'),
     seed: null, start: 0, frames: null, features: null,
   };
   const value = (i: number, flag: string) => {
@@ -201,10 +202,11 @@ async function main(args: Args) {
   const store = openModels(ort as unknown as Ort, manifest, async (f) => new Uint8Array(await readFile(join(args.models, f))));
   show('models', 0, 1);
   const tLoad = performance.now();
-  await preload(store, args.genre, args.variant);
+  const variant = args.variant ?? manifest.appVariant;
+  await preload(store, args.genre, variant);
   show('models', 1, 1);
   const tGen = performance.now();
-  const clip = await generateClip(store, { features, frames, seed, genre: args.genre, variant: args.variant, onProgress: (d, t) => show('dance', d, t) });
+  const clip = await generateClip(store, { features, frames, seed, genre: args.genre, variant, onProgress: (d, t) => show('dance', d, t) });
   const tDone = performance.now();
 
   await writeFile(args.out, toBvh(clip, { source: args.out }));
@@ -217,7 +219,7 @@ async function main(args: Args) {
   const fz = freezing(clip, manifest.freezing);
   const seconds = clip.frames / fps;
   return {
-    song: args.song, out: args.out, glb: args.glb, genre: args.genre, variant: args.variant, models: manifest.version,
+    song: args.song, out: args.out, glb: args.glb, genre: args.genre, variant, models: manifest.version,
     seconds, song_seconds: songSeconds, start: first / fps, seed: args.seed, features: args.features,
     frames: clip.frames, fps,
     freeze_rate: fz.rate, frozen_windows: fz.frozen,

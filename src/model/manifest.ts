@@ -19,6 +19,8 @@ export interface GenreFiles {
 
 export interface Manifest {
   version: string;
+  /** the variant the app's Nonstop mode and the CLI run by default */
+  appVariant: Variant;
   fps: number;
   dim: number; // 219
   past: number; // motion frames given to the predictor (120)
@@ -123,7 +125,9 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   if (fz.window !== undefined && fz.window !== fps) throw new ManifestError(source, `"freezing.window" must be ${fps} frames (spec), got ${fz.window}`);
 
   const version = String(m.version ?? 'unknown');
-  return { version, fps, dim, past, music, future, window, featureDim, N, Z, P, D, genres, rb, tb, predictors, featureMean,
+  const appVariant = (m.app_variant ?? 'full') as Variant;
+  if (!VARIANTS.includes(appVariant)) throw new ManifestError(source, `"app_variant" must be one of ${VARIANTS.join(', ')}, got ${String(m.app_variant)}`);
+  return { version, appVariant, fps, dim, past, music, future, window, featureDim, N, Z, P, D, genres, rb, tb, predictors, featureMean,
     freezing: { poseThreshold, transThreshold, groundTruthRate } };
 }
 

@@ -101,7 +101,7 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     const [cssWidth, bufferWidth] = await page.evaluate(() => { const c = document.getElementById('stage') as HTMLCanvasElement; return [c.clientWidth, c.width]; });
     expect(Math.abs(bufferWidth - 0.75 * cssWidth)).toBeLessThanOrEqual(1);
     // the models load while the page waits for a song
-    await page.waitForFunction(() => window.__nonstop.warm.full, null, { polling: 100, timeout: 60_000 });
+    await page.waitForFunction(() => window.__nonstop.warm.nonstop, null, { polling: 100, timeout: 60_000 });
     await dropFile(page, wav, 'song.wav');
     await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, { polling: 100, timeout: 30_000 });
     expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();

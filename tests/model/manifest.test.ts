@@ -13,6 +13,7 @@ describe('shipped manifest', () => {
     const m = parseManifest(raw());
     expect([m.dim, m.past, m.music, m.future, m.window, m.featureDim]).toEqual([219, 120, 240, 20, 120, 35]);
     expect(m.genres.all).toBeDefined();
+    expect(VARIANTS).toContain(m.appVariant);
     expect(m.freezing.poseThreshold).toBeGreaterThan(0);
     expect(m.freezing.transThreshold).toBeGreaterThan(0);
     for (const g of Object.keys(m.genres)) {
@@ -38,6 +39,7 @@ describe('bad manifests', () => {
     expect(bad((j) => { j.genres.all.banks = '../../etc/passwd'; })).toThrow(/genres.all.banks.*relative file name/);
     expect(bad((j) => { delete j.variants.full; })).toThrow(/variants.full/);
     expect(bad((j) => { j.variants.rb.tb = true; })).toThrow(/variants.rb.tb/);
+    expect(bad((j) => { j.app_variant = 'fast'; })).toThrow(/"app_variant" must be one of baseline, rb, tb, full/);
     expect(bad((j) => { j.dims.music_frames = 200; })).toThrow(/dims.music_frames/);
     expect(() => parseManifest(raw(), 'x')).not.toThrow(ManifestError);
   });

@@ -19,7 +19,7 @@ from .model import Config, Predictor, RefineBank, TransitBank, PAST, MUSIC, DIM,
 from .train import VARIANTS, load_checkpoint
 
 OPSET = 18
-VERSION = "0.2.0"
+VERSION = "0.3.0"
 
 
 def load_run(run_dir, device="cpu"):
@@ -158,6 +158,7 @@ def export(run_dir, out_dir, log=print):
     manifest = {
         "version": VERSION + ("-fixture-placeholder" if fixture else "") + (
             "" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
+        "app_variant": ck["cfg"].get("app_variant", "full"),  # what the page's Nonstop mode and the CLI run
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "dims": {"motion": DIM, "music": FEAT, "past": PAST, "music_frames": MUSIC, "future": 20, "prior_d": c.d},
         "fps": 60, "K": 20, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
