@@ -4,7 +4,7 @@
 import { existsSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import type { BrowserContext, Page } from 'playwright-core';
+import type { BrowserContext, Page, Route } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
 import { avatarScene, toGlb } from '../../src/export/glb.ts';
@@ -200,34 +200,30 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     await page.close();
   }, 120_000);
 
-  it.skipIf(!HAS_MODELS)('names the model file when a model is corrupt', async () => {
+  // (what every .onnx request gets, a name) -> the page's message after Dance on a 5-s song
+  async function danceWithModels(reply: (r: Route) => Promise<void>, name: string): Promise<string> {
     const page = await ctx.newPage();
-    await page.route(/\.onnx$/, (r) => r.fulfill({ status: 200, contentType: 'application/octet-stream', body: Buffer.from('not an onnx model') }));
+    await page.route(/\.onnx$/, reply);
     await page.goto(url);
     await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
-    const wav = join(tmp, 'five.wav');
+    const wav = join(tmp, `${name}.wav`);
     writeFileSync(wav, musicWav(5));
     await page.setInputFiles('#file', wav);
     await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled, null, { polling: 100, timeout: 15_000 });
     await page.click('#dance');
     await page.waitForFunction(() => window.__nonstop.error, null, { polling: 100, timeout: 60_000 });
-    expect(await messageOf(page)).toMatch(/\.onnx/);
+    const message = await messageOf(page);
     await page.close();
+    return message;
+  }
+
+  it.skipIf(!HAS_MODELS)('names the model file when a model is corrupt', async () => {
+    const corrupt = (r: Route) => r.fulfill({ status: 200, contentType: 'application/octet-stream', body: Buffer.from('not an onnx model') });
+    expect(await danceWithModels(corrupt, 'five')).toMatch(/\.onnx/);
   }, 90_000);
 
   it.skipIf(!HAS_MODELS)('names the model file when a model file is missing', async () => {
-    const page = await ctx.newPage();
-    await page.route(/\.onnx$/, (r) => r.fulfill({ status: 404, body: 'not found' }));
-    await page.goto(url);
-    await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
-    const wav = join(tmp, 'five-missing.wav');
-    writeFileSync(wav, musicWav(5));
-    await page.setInputFiles('#file', wav);
-    await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled, null, { polling: 100, timeout: 15_000 });
-    await page.click('#dance');
-    await page.waitForFunction(() => window.__nonstop.error, null, { polling: 100, timeout: 60_000 });
-    expect(await messageOf(page)).toMatch(/\.onnx/);
-    await page.close();
+    expect(await danceWithModels((r: Route) => r.fulfill({ status: 404, body: 'not found' }), 'five-missing')).toMatch(/\.onnx/);
   }, 90_000);
 
   it('takes the user\'s own SMPL-named GLB avatar and rejects a GLB without a body', async () => {
