@@ -15,7 +15,8 @@ const REPO = resolve(__dirname, '../..');
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? join(REPO, 'models');
 const dir = mkdtempSync(join(tmpdir(), 'nonstop-cli-'));
 const manifestJson = JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
-const FULL: string = manifestJson.variants.full.predictor;
+const APP_VARIANT: string = manifestJson.app_variant ?? 'full'; // what the CLI runs without --variant
+const APP_PREDICTOR: string = manifestJson.variants[APP_VARIANT].predictor;
 
 // (seconds, amplitude) -> 16-bit mono 44.1 kHz WAV bytes: a 2 Hz kick plus an A-major chord
 function wav(seconds: number, amp = 0.4, rate = 44100): Buffer {
@@ -82,7 +83,7 @@ beforeAll(async () => {
   writeFileSync(join(dir, 'f60.npy'), encodeNpy(syn.slice(60 * 35), [340, 35]));
   writeFileSync(join(dir, 'f-bad.npy'), encodeNpy(syn.slice(0, 40 * 35), [40, 7, 5]));
   cpSync(MODELS, join(dir, 'broken-models'), { recursive: true });
-  writeFileSync(join(dir, 'broken-models', FULL), junk);
+  writeFileSync(join(dir, 'broken-models', APP_PREDICTOR), junk);
 });
 
 describe('npm run generate', () => {
@@ -92,7 +93,7 @@ describe('npm run generate', () => {
     expect(r.code, r.stderr).toBe(0);
     const s = JSON.parse(r.stdout);
     expect(Math.abs(s.frames - 60 * 6.45)).toBeLessThanOrEqual(1);
-    expect(s.variant).toBe('full');
+    expect(s.variant).toBe(APP_VARIANT);
     expect(s.windows.length).toBe(Math.floor(s.frames / 60));
     expect(s.freeze_rate).toBeGreaterThanOrEqual(0);
     expect(s.freeze_rate).toBeLessThanOrEqual(1);
@@ -125,7 +126,7 @@ describe('npm run generate', () => {
     ['corrupt.mp3', [], /corrupt.mp3/],
     ['song.wav', ['--genre', 'polka-xyz'], /unknown genre "polka-xyz": choose one of/],
     ['song.wav', ['--models', join(dir, 'nowhere')], /nowhere\/manifest.json: missing/],
-    ['song.wav', ['--models', join(dir, 'broken-models')], new RegExp(`models/${FULL}: not a loadable ONNX model`)],
+    ['song.wav', ['--models', join(dir, 'broken-models')], new RegExp(`models/${APP_PREDICTOR}: not a loadable ONNX model`)],
   ])('%s %j fails with a clear message', async (file, extra, message) => {
     const args = [join(dir, file), '--out', join(dir, 'x.bvh'), '--quiet', '--models', MODELS, ...(extra as string[])];
     const r = await cli(args);
