@@ -56,78 +56,26 @@ def seed_frames(m: np.ndarray, s: int, seed: int = SEED) -> np.ndarray:
 
 # ---------------------------------------------------------------- generation through the app's CLI
 
-def _axis_rot(axis: str, ang: np.ndarray) -> np.ndarray:
-    # 'X'|'Y'|'Z', angles (N,) radians -> (N,3,3) rotations about that axis
-    c, s = np.cos(ang), np.sin(ang)
-    o, l = np.zeros_like(ang), np.ones_like(ang)
-    rows = {"X": [[l, o, o], [o, c, -s], [o, s, c]], "Y": [[c, o, s], [o, l, o], [-s, o, c]],
-            "Z": [[c, -s, o], [s, c, o], [o, o, l]]}[axis]
-    return np.stack([np.stack(r, -1) for r in rows], -2)
-
-
-def _bvh_hierarchy(tokens: list[str], path):
-    # HIERARCHY tokens -> joint names, {joint: OFFSET}, [(joint, channel names)] (End Site offsets skipped)
-    joints, offsets, channels, end_site = [], {}, [], False
-    for i, t in enumerate(tokens):
-        if t in ("ROOT", "JOINT"):
-            joints.append(tokens[i + 1])
-        elif t == "End":
-            end_site = True
-        elif t == "OFFSET":
-            if not end_site and joints and joints[-1] not in offsets:
-                offsets[joints[-1]] = np.array([float(v) for v in tokens[i + 1:i + 4]])
-            end_site = False
-        elif t == "CHANNELS":
-            n = int(tokens[i + 1])
-            channels.append((joints[-1], tokens[i + 2:i + 2 + n]))
-    return joints, offsets, channels
-
-
 def read_bvh(path) -> np.ndarray:
     """A BVH on the SMPL joints (src/export/bvh.ts: any Euler channel order, cm or m) -> (N,219) canonical frames.
 
-    R = R_c1 R_c2 R_c3 in the listed channel order; the root position is the pelvis, so trans = position - offset_0.
+    Parsed by nonstop.datasets.bvh; the root position is the pelvis, so trans = position - offset_0.
     """
+    from .datasets import bvh as bvh_io
     from .skeleton import JOINT_INDEX, OFFSETS
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read the BVH ({e})") from e
-    head, sep, motion = text.partition("MOTION")
-    if not sep:
-        raise ValueError(f"{path}: no MOTION section")
-    joints, offsets, channels = _bvh_hierarchy(head.split(), path)
-    unknown = [j for j in joints if j not in JOINT_INDEX]
-    if unknown or len(joints) != 24:
-        raise ValueError(f"{path}: expected the 24 SMPL joints, got {len(joints)} (unknown: {unknown[:5]})")
-    lines = [ln for ln in motion.strip().splitlines() if ln.strip()]
-    try:
-        n_frames = int(lines[0].split(":")[1])
-        vals = np.array([[float(v) for v in ln.split()] for ln in lines[2:2 + n_frames]], np.float64)
-    except (IndexError, ValueError) as e:
-        raise ValueError(f"{path}: unreadable MOTION section ({e})") from e
-    width = sum(len(c) for _, c in channels)
-    if vals.shape != (n_frames, width):
-        raise ValueError(f"{path}: MOTION holds {vals.shape}, expected ({n_frames}, {width})")
-    if not np.isfinite(vals).all():
-        raise ValueError(f"{path}: MOTION holds NaN or inf")
-    ref = "left_hip"
-    scale = np.linalg.norm(offsets[ref]) / np.linalg.norm(OFFSETS[JOINT_INDEX[ref]])  # file units per metre
-    rot = np.tile(np.eye(3), (n_frames, 24, 1, 1))
-    trans = np.zeros((n_frames, 3))
-    k = 0
-    for name, chans in channels:
-        R = np.tile(np.eye(3), (n_frames, 1, 1))
-        for c in chans:
-            if c.endswith("position"):
-                trans[:, "XYZ".index(c[0])] = vals[:, k] / scale
-            else:
-                R = R @ _axis_rot(c[0], np.radians(vals[:, k]))
-            k += 1
+    b = bvh_io.read_bvh(path)
+    unknown = [j for j in b.names if j not in JOINT_INDEX]
+    if unknown or len(b.names) != 24:
+        raise ValueError(f"{path}: expected the 24 SMPL joints, got {len(b.names)} (unknown: {unknown[:5]})")
+    ref = b.names.index("left_hip")
+    scale = np.linalg.norm(b.offsets[ref]) / np.linalg.norm(OFFSETS[JOINT_INDEX["left_hip"]])  # file units per metre
+    rots, poss = bvh_io.local_transforms(b)
+    n = len(b.motion)
+    rot = np.empty((n, 24, 3, 3))
+    for name, R in zip(b.names, rots):
         rot[:, JOINT_INDEX[name]] = R
-    trans -= OFFSETS[0]
-    return np.concatenate([rot.reshape(n_frames, 216), trans], 1)
+    trans = poss[b.names.index("pelvis")] / scale - OFFSETS[0]
+    return np.concatenate([rot.reshape(n, 216), trans], 1)
 
 
 def cli_flags(cli=REPO / "src" / "model" / "cli.ts") -> set[str]:

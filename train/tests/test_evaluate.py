@@ -82,10 +82,12 @@ def test_read_bvh_recovers_rotations_and_translation(tmp_path):
     x = E.read_bvh(tmp_path / "a.bvh")
     assert x.shape == (T, 219)
     z, xr, y = (np.radians(ang[..., i]) for i in range(3))
-    Rz, Rx, Ry = (E._axis_rot(a, v.reshape(-1)).reshape(T, 24, 3, 3) for a, v in (("Z", z), ("X", xr), ("Y", y)))
+    axis = {"X": [1.0, 0, 0], "Y": [0, 1.0, 0], "Z": [0, 0, 1.0]}
+    rot = lambda a, v: axis_angle_to_matrix(np.asarray(axis[a]) * v[..., None])  # rotation by v about axis a
+    Rz, Rx, Ry = rot("Z", z), rot("X", xr), rot("Y", y)
     assert np.allclose(x[:, :216].reshape(T, 24, 3, 3), Rz @ Rx @ Ry, atol=1e-7)
     assert np.allclose(x[:, 216:], pelvis / 100 - OFFSETS[0], atol=1e-7)
-    rx = E._axis_rot("X", np.array([0.3]))[0]
+    rx = rot("X", np.array(0.3))
     assert np.allclose(rx @ np.array([0, 1.0, 0]), [0, np.cos(0.3), np.sin(0.3)])  # right-handed, column vectors
 
 
@@ -94,7 +96,7 @@ def test_read_bvh_names_the_file_on_bad_input(tmp_path):
     text = (tmp_path / "b.bvh").read_text().splitlines()
     text[-1] = text[-1].replace("0.000000", "nan", 1)
     (tmp_path / "b.bvh").write_text("\n".join(text))
-    with pytest.raises(ValueError, match="b.bvh.*NaN"):
+    with pytest.raises(ValueError, match="b.bvh: non-finite numbers in MOTION"):
         E.read_bvh(tmp_path / "b.bvh")
     (tmp_path / "c.bvh").write_text("HIERARCHY\nROOT hips\n{\n}\n")
     with pytest.raises(ValueError, match="c.bvh: no MOTION"):

@@ -97,7 +97,7 @@ def read_bvh(path) -> Bvh:
 _AXES = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
 
 
-def _local(bvh: Bvh):
+def local_transforms(bvh: Bvh):
     # Bvh -> per joint (T,3,3) local rotations and (T,3) position channels (in file channel order)
     T = len(bvh.motion)
     col = 0
@@ -123,7 +123,7 @@ def bvh_fk(bvh: Bvh, replace_offsets: bool = False) -> np.ndarray:
 
     Default = three.js BVHLoader: local position = OFFSET + position channels. replace_offsets=True: a joint's
     position channels replace its OFFSET (files such as Bandai's that repeat the OFFSET in every joint's channels)."""
-    rots, poss = _local(bvh)
+    rots, poss = local_transforms(bvh)
     G, P = [None] * len(bvh.names), [None] * len(bvh.names)
     has_pos = [any(c.endswith("position") for c in ch) for ch in bvh.channels]
     for j, p in enumerate(bvh.parents):
