@@ -1,11 +1,13 @@
 // The generation loop of spec/README.md, environment-agnostic: seed, then steps of K frames (TB -> predictor -> RB),
-// orthonormalise, undo the recentring, append, until ceil(duration * fps) frames. Frames are yielded as they appear.
+// orthonormalise, undo the recentring, ground (spec/motion.json "ground"), append, until ceil(duration * fps) frames.
+// Frames are yielded as they appear. The seed is used as given; only generated frames are grounded.
 // generate(store, request) -> AsyncGenerator<{ start, data }>; generateClip(store, request) -> MotionClip.
 
 import { VARIANT_MODULES, genreFiles, type Manifest, type Variant } from './manifest.ts';
 import type { ModelStore, Session } from './sessions.ts';
 import type { MotionClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
+import { groundFrame } from '../motion/ground.ts';
 
 /** Shortest song: the seed alone covers the first 2 s. */
 export const MIN_SECONDS = 2;
@@ -179,7 +181,8 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       checkFinite(fresh, m.rb, t, n);
       ox += wx; oz += wz; from = keep;
     }
-    // 4. orthonormalise, undo the recentring, append the first n of the K new frames
+    // 4. orthonormalise, undo the recentring, ground (lowest foot joint at the floor), append the first n of the K new
+    // frames; the next step reads its past back from the clip, so it sees the grounded frames
     const dst = t * D;
     clip.set(fresh.subarray(from * D, (from + n) * D), dst);
     for (let f = 0; f < n; f++) {
@@ -187,6 +190,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       for (let j = 0; j < 24; j++) orthonormalize(clip, clip, o + j * 9, o + j * 9);
       clip[o + 216] += ox;
       clip[o + 218] += oz;
+      groundFrame(clip, o);
     }
     req.onProgress?.(t + n, req.frames);
     yield { start: t, data: clip.subarray(dst, dst + n * D) };

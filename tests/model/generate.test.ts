@@ -1,5 +1,5 @@
 // The generation loop on the real exported models (onnxruntime-web's wasm backend in Node): exact length, no NaN,
-// proper rotations, streaming, recentring undone (a shifted seed shifts the whole dance), and clear errors.
+// proper rotations, grounded frames, streaming, recentring undone (a shifted seed shifts the whole dance), and clear errors.
 import { describe, expect, it } from 'vitest';
 import * as ort from 'onnxruntime-web';
 import { readFile } from 'node:fs/promises';
@@ -8,6 +8,10 @@ import { join, resolve } from 'node:path';
 import { VARIANTS, parseManifest } from '../../src/model/manifest.ts';
 import { openModels, type LoadFile } from '../../src/model/sessions.ts';
 import { checkSong, framesForSong, generate, generateClip, type Features } from '../../src/model/generate.ts';
+import { forwardKinematics } from '../../src/motion/fk.ts';
+import { orthonormalize } from '../../src/motion/rotations.ts';
+import { jointIndex } from '../../src/motion/skeleton.ts';
+import motionSpec from '../../spec/motion.json';
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
 const manifest = parseManifest(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8')));
@@ -35,10 +39,17 @@ function rotationError(d: Float32Array): { ortho: number; minDet: number } {
   return { ortho, minDet };
 }
 
+// (clip data, frame) -> lowest y of the spec's ground joints (spec/motion.json "ground"), by fk.ts
+const groundJoints = motionSpec.ground.joints.map(jointIndex);
+function lowestFoot(d: Float32Array, f: number): number {
+  const p = forwardKinematics(d, d, new Float64Array(72), f * 219, f * 219 + 216);
+  return Math.min(...groundJoints.map((j) => p[j * 3 + 1]));
+}
+
 describe('generate (real models)', () => {
   const genre = Object.keys(manifest.genres).find((g) => g !== 'all') ?? 'all';
 
-  it.each(VARIANTS)('%s: exactly ceil(seconds*60) frames, finite, rotations, seed first', async (variant) => {
+  it.each(VARIANTS)('%s: exactly ceil(seconds*60) frames, finite, rotations, seed first, every generated frame grounded', async (variant) => {
     const frames = framesForSong(44100 * 5.31, 44100, 60); // 5.31 s -> 319 frames: the last step is trimmed
     expect(frames).toBe(319);
     const clip = await generateClip(store, { features: features(frames - 3), frames, genre, variant });
@@ -53,6 +64,10 @@ describe('generate (real models)', () => {
     // generated frames move (not a copy of the last seed frame)
     const last = clip.data.subarray((frames - 1) * 219, frames * 219), seedLast = seed.subarray(119 * 219);
     expect(last.some((x, i) => Math.abs(x - seedLast[i]) > 1e-4)).toBe(true);
+    // grounding: every generated frame has its lowest foot joint on the floor (the seed is left as given)
+    let worst = 0;
+    for (let f = 120; f < frames; f++) worst = Math.max(worst, Math.abs(lowestFoot(clip.data, f) - motionSpec.ground.height_m));
+    expect(worst).toBeLessThan(1e-5);
   });
 
   it('streams: the seed first, then one chunk per K-frame step, in order', async () => {
@@ -83,7 +98,7 @@ describe('generate (real models)', () => {
     expect(err).toBeLessThan(2e-3);
   });
 
-  it('each step is the spec step: tb -> predictor -> rb on [t-100, t) ++ future, recentred, then undone', async () => {
+  it('each step is the spec step: tb -> predictor -> rb on [t-100, t) ++ future, recentred, undone, orthonormalised, grounded', async () => {
     const frames = 160, f = features(frames);
     const clip = (await generateClip(store, { features: f, frames, genre: 'all', variant: 'full' })).data;
     const s = (file: string, kind: any) => store.session(file, kind);
@@ -91,6 +106,7 @@ describe('generate (real models)', () => {
     const banks = await store.banks(manifest.genres.all.bank);
     const T = (d: Float32Array, dims: number[]) => new ort.Tensor('float32', d, dims);
     const rel = (d: Float32Array, x: number, z: number) => { const o = d.slice(); for (let i = 0; i < o.length; i += 219) { o[i + 216] -= x; o[i + 218] -= z; } return o; };
+    let moved = 0; // largest root-y shift grounding made
     for (const t of [120, 140]) {
       const ref = clip.subarray((t - 120) * 219, t * 219);
       const past = rel(ref, ref[216], ref[218]);
@@ -101,10 +117,24 @@ describe('generate (real models)', () => {
       const w0 = new Float32Array(120 * 219); w0.set(past.subarray(20 * 219)); w0.set(future, 100 * 219);
       const win = rel(w0, w0[216], w0[218]);
       const refined = (await rb.run({ motion: T(win, [1, 120, 219]), bank: T(banks.B, [manifest.N, manifest.Z]) })).refined.data as Float32Array;
-      for (let k = 0; k < 20; k++) for (const [c, off] of [[216, ref[216] + w0[216]], [217, 0], [218, ref[218] + w0[218]]]) {
-        expect(clip[(t + k) * 219 + c]).toBeCloseTo(refined[(100 + k) * 219 + c] + off, 4);
+      // expected frame: refined, rotations orthonormalised, x,z back in world space, then root y shifted so the lowest
+      // ground joint (fk.ts) is at the floor
+      const want = new Float32Array(219);
+      for (let k = 0; k < 20; k++) {
+        want.set(refined.subarray((100 + k) * 219, (101 + k) * 219));
+        for (let j = 0; j < 24; j++) orthonormalize(want, want, j * 9, j * 9);
+        want[216] += ref[216] + w0[216];
+        want[218] += ref[218] + w0[218];
+        want[217] += motionSpec.ground.height_m - lowestFoot(want, 0);
+        const got = clip.subarray((t + k) * 219, (t + k + 1) * 219);
+        let err = 0;
+        for (let c = 0; c < 219; c++) err = Math.max(err, Math.abs(got[c] - want[c]));
+        expect(err).toBeLessThan(5e-5);
+        moved = Math.max(moved, Math.abs(refined[(100 + k) * 219 + 217] - want[217]));
       }
     }
+    // grounding is part of the step: the model's own root y would miss these frames by far more than the tolerance
+    expect(moved).toBeGreaterThan(1e-2);
   });
 
   it('a seed override (ground-truth frames) replaces the genre seed, and the dance goes on from it', async () => {
