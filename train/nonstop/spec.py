@@ -1,0 +1,28 @@
+"""The shared numbers, read from spec/*.json (the only place they are written; TypeScript reads the same files).
+
+FPS, DIM, ROT, PAST, MUSIC, K, WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT:
+spec/motion.json "ground" (joint indices into spec/skeleton.json's order).
+"""
+import json
+from pathlib import Path
+
+SPEC_DIR = Path(__file__).resolve().parents[2] / "spec"
+
+
+def read(name: str) -> dict:
+    """spec file name (e.g. "motion.json") -> its parsed contents."""
+    return json.loads((SPEC_DIR / name).read_text())
+
+
+_motion, _features, _skeleton = read("motion.json"), read("features.json"), read("skeleton.json")
+
+FPS: int = int(_motion["fps"])
+DIM: int = int(_motion["dim"])
+ROT: int = int(_motion["rotation_dims"])
+PAST: int = int(_motion["past_frames"])
+MUSIC: int = int(_motion["music_frames"])
+K: int = int(_motion["future_frames"])
+WINDOW: int = int(_motion["window"])
+FEAT: int = int(_features["dim"])
+GROUND_JOINTS: tuple[int, ...] = tuple(_skeleton["joint_names"].index(n) for n in _motion["ground"]["joints"])
+GROUND_HEIGHT: float = float(_motion["ground"]["height_m"])
