@@ -9,6 +9,15 @@ Every generated motion comes from the shipped ONNX graphs through the app's own 
   reference is all ground-truth dance (train and test) cut the same way.
 - song: every test song from start to end with the app's own seed; freezing per minute per variant. The
   FID/Dist/BeatAlign columns score the generated songs cut into the same 20-s segments.
+Both protocols also get the viewer measures (quality.py "what a viewer sees": jitter, speed, loop score, motion
+period, music sensitivity, grounding, travel), the bar targets for `full`, and models/fig_dance.png (a contact sheet of
+stick figures on one test song).
+- music sensitivity, paper: each segment is generated a second time from the same ground-truth seed on the music of
+  the next segment (in list order) of another test song; the two are compared 10-20 s into the segment. The gt row
+  compares the two ground-truth segments themselves.
+- music sensitivity, song: every pair of test songs that share the app's seed (the same genre bank) is compared
+  10-60 s into the song; the gt row compares the captured dances of those pairs. One song is generated a second time
+  by a separate CLI call (another cache key) to check that the same song gives 0.
 """
 import argparse
 import json
@@ -30,6 +39,9 @@ REPO = Path(__file__).resolve().parents[2]
 VARIANTS = ("baseline", "rb", "tb", "full")
 ROW_KEYS = ("fid_k", "fid_g", "dist_k", "dist_g", "beat_align", "beat_align_shifted", "delta_pose", "delta_trans",
             "freeze")
+VIEW_KEYS = ("jitter", "jitter_ratio", "speed", "speed_ratio", "loop_score", "loop_lag_s", "period_s",
+             "period_strength", "music_sensitivity", "music_pairs", "grounding", "travel", "travel_ratio")
+TARGET_VARIANT = "full"
 FPS, SEED, SEG = 60, 120, 1200
 
 
@@ -213,6 +225,104 @@ def freeze_per_minute(motions: list[np.ndarray], th: dict) -> list[float]:
     return out
 
 
+# ---------------------------------------------------------------- what a viewer sees (quality.py)
+
+def view_parts(m: np.ndarray, name: str = "motion") -> dict:
+    """(T,219) frames -> quality.viewer_parts of their FK joints (what viewer_measures pools)."""
+    return quality.viewer_parts(fk(*split_motion(m)), name=name)
+
+
+def sensitivity_over_pairs(pairs: list, start_s: float = 10.0, end_s: float = 60.0) -> tuple:
+    """[((T,219), (T,219))] dances from one seed on two songs -> (mean music sensitivity over the pairs that define
+    one, that number of pairs); (None, 0) with none."""
+    vals = []
+    for a, b in pairs:
+        v = quality.music_sensitivity(fk(*split_motion(a)), fk(*split_motion(b)), start_s=start_s, end_s=end_s)
+        if v is not None:
+            vals.append(v)
+    return (float(np.mean(vals)) if vals else None), len(vals)
+
+
+def same_key_pairs(keys: list) -> list[tuple[int, int]]:
+    """Per-song keys (the seed each was generated from) -> every index pair i < j with the same key."""
+    return [(i, j) for i in range(len(keys)) for j in range(i + 1, len(keys)) if keys[i] == keys[j]]
+
+
+def music_partners(songs: list[str]) -> list[int | None]:
+    """Song name of each paper segment -> the index of the next segment (cyclically) of another song, or None."""
+    n = len(songs)
+    return [next(((i + k) % n for k in range(1, n) if songs[(i + k) % n] != songs[i]), None) for i in range(n)]
+
+
+def _ratio(a, b):
+    # a / b, or None where either is missing or b is 0
+    return None if a is None or b is None or b == 0 else float(a / b)
+
+
+def view_row(name: str, parts: list[dict], sensitivity, pairs: int, gt: dict | None = None) -> dict:
+    """One set's viewer_parts + its music sensitivity -> a viewer row (every VIEW_KEYS key; ratios against the gt
+    viewer row, or against itself when gt is None)."""
+    v = quality.viewer_measures(parts)
+    ref = v if gt is None else gt
+    return {"name": name, **{k: v[k] for k in ("jitter", "speed", "loop_score", "loop_lag_s", "period_s",
+                                               "period_strength", "grounding", "travel")},
+            "jitter_ratio": _ratio(v["jitter"], ref["jitter"]), "speed_ratio": _ratio(v["speed"], ref["speed"]),
+            "travel_ratio": _ratio(v["travel"], ref["travel"]), "music_sensitivity": sensitivity,
+            "music_pairs": int(pairs)}
+
+
+def bar_targets(entry: dict, variant: str = TARGET_VARIANT) -> list[dict]:
+    """One protocol entry (rows, viewer rows, freeze_per_minute) -> [{target, value, bound, pass}] for `variant`
+    against gt and baseline; pass is None where a number is missing."""
+    rows = {r["name"]: r for r in entry.get("rows", [])}
+    view = {r["name"]: r for r in entry.get("viewer", [])}
+    f, g, b = rows.get(variant, {}), rows.get("gt", {}), rows.get("baseline", {})
+    fv, gv = view.get(variant, {}), view.get("gt", {})
+    out = []
+
+    def add(target, value, bound, ok):
+        known = value is not None and bound is not None and None not in np.atleast_1d(bound).tolist()
+        out.append({"target": target, "value": value, "bound": bound, "pass": bool(ok()) if known else None})
+
+    scale = lambda x, k: None if x is None else k * x
+    sp = fv.get("speed_ratio")
+    add("jitter <= 1.3 x gt", fv.get("jitter"), scale(gv.get("jitter"), 1.3),
+        lambda: fv["jitter"] <= 1.3 * gv["jitter"])
+    add("speed 0.7-1.3 x gt", sp, [0.7, 1.3], lambda: 0.7 <= sp <= 1.3)
+    plus = lambda x, k: None if x is None else x + k
+    add("loop score <= gt + 0.2", fv.get("loop_score"), plus(gv.get("loop_score"), 0.2),
+        lambda: fv["loop_score"] <= gv["loop_score"] + 0.2)
+    add("music sensitivity >= 0.6", fv.get("music_sensitivity"), 0.6, lambda: fv["music_sensitivity"] >= 0.6)
+    add("grounding >= 95%", fv.get("grounding"), 0.95, lambda: fv["grounding"] >= 0.95)
+    add("freeze <= gt + 3 points", f.get("freeze"), plus(g.get("freeze"), 0.03),
+        lambda: f["freeze"] <= g["freeze"] + 0.03)
+    pm = (entry.get("freeze_per_minute") or {}).get(variant) or []
+    if len(pm) >= 2:
+        add("freeze in the last minute <= the first", pm[-1], pm[0], lambda: pm[-1] <= pm[0])
+    add("FID_k <= 3 x gt", f.get("fid_k"), scale(g.get("fid_k"), 3.0), lambda: f["fid_k"] <= 3 * g["fid_k"])
+    add("FID_k below baseline", f.get("fid_k"), b.get("fid_k"), lambda: f["fid_k"] < b["fid_k"])
+    return out
+
+
+def target_lines(targets: list[dict]) -> list[str]:
+    """bar_targets output -> markdown checklist lines '- [x] PASS target: value (bound)'."""
+    out = []
+    for t in targets:
+        mark = {True: "[x] PASS", False: "[ ] FAIL", None: "[ ] n/a"}[t["pass"]]
+        bound = t["bound"]
+        bound = "-".join(_fmt(x) for x in bound) if isinstance(bound, (list, tuple)) else _fmt(bound)
+        out.append(f"- {mark} {t['target']}: {_fmt(t['value'])} (bound {bound})")
+    return out
+
+
+def view_table(rows: list[dict]) -> str:
+    """Viewer rows -> a markdown table with the VIEW_KEYS columns."""
+    head = "| name | " + " | ".join(VIEW_KEYS) + " |"
+    sep = "|---|" + "---|" * len(VIEW_KEYS)
+    body = ["| " + r["name"] + " | " + " | ".join(_fmt(r[k]) for k in VIEW_KEYS) + " |" for r in rows]
+    return "\n".join([head, sep, *body])
+
+
 def protocol_entry(protocol: str, count: int, rows: list[dict], **extra) -> dict:
     """-> one eval.json object {"protocol", "count", "rows", ...extra}, checked against the schema."""
     if protocol not in ("paper", "song"):
@@ -279,6 +389,14 @@ def aims(entries: list[dict]) -> list[str]:
     return out
 
 
+def repeat_line(r: dict) -> str:
+    """repeat_check output -> the EVAL.md sentence on one song generated twice."""
+    where = "" if r["fresh_call"] else " (that second output was read from an earlier run's cache)"
+    return (f"Same song twice: {r['song']} ({r['frames']} frames, {r['variant']}) generated by a second CLI call under "
+            f"another cache key{where}: music sensitivity {_fmt(r['music_sensitivity'])}, largest frame difference "
+            f"{_fmt(r['max_abs_diff'], 6)} (0 and 0 when the CLI is deterministic).")
+
+
 def write_markdown(entries: list[dict], path, info: dict) -> None:
     """eval.json entries + run info -> EVAL.md (tables, freezing per minute, aims, caveats)."""
     L = ["# Evaluation of the shipped models", "",
@@ -290,10 +408,27 @@ def write_markdown(entries: list[dict], path, info: dict) -> None:
          "shifted 2-10 frames (a control: alignment above it is real); delta_pose (rad/frame), delta_trans "
          "(m/frame); freeze = frozen fraction of 60-frame windows under the manifest thresholds "
          f"(pose {info['thresholds']['pose_threshold']:.5f} rad, trans {info['thresholds']['trans_threshold']:.5f} m).",
+         "",
+         "What a viewer sees (quality.py, on FK joints at 60 fps): jitter = mean over joints and frames of the "
+         "one-frame path over a tenth of the 10-frame chord (1 = smooth; chords under 1 mm skipped); speed = median "
+         f"over 1-s windows of the mean joint speed in body heights per second (body height {quality.body_height():.3f}"
+         " m: head joint to lowest foot joint at rest); loop_score = highest cosine autocorrelation of the centred "
+         "root-relative pose at lags 2-20 s (at least 2 s of overlap), loop_lag_s its lag; period_s / "
+         "period_strength = the highest autocorrelation peak at 0.25-4 s (medians over motions); music_sensitivity = "
+         "same-time pose distance of two dances from one seed on different songs over the distance between random "
+         "moments of one dance (music_pairs pairs; ~1 for unrelated dances, 0 for the same); grounding = share of 1-s "
+         "windows whose lowest foot joint is within -3..+10 cm of the floor; travel = the pelvis's horizontal path "
+         "(m/min).",
          ""]
     for e in entries:
         L += [f"## Protocol `{e['protocol']}` ({e['count']} {'segments' if e['protocol'] == 'paper' else 'songs'})", "",
               e.get("description", ""), "", table(e["rows"]), ""]
+        if e.get("viewer"):
+            L += ["What a viewer sees (quality.py; *_ratio = against the gt row):", "", view_table(e["viewer"]), ""]
+        if e.get("targets"):
+            L += [f"Bar targets for `{TARGET_VARIANT}` ({e['protocol']}):", "", *target_lines(e["targets"]), ""]
+        if e.get("repeat"):
+            L += [repeat_line(e["repeat"]), ""]
         if "freeze_per_minute" in e:
             pm = e["freeze_per_minute"]
             n = max(len(v) for v in pm.values()) if pm else 0
@@ -310,9 +445,13 @@ def write_markdown(entries: list[dict], path, info: dict) -> None:
           f"windows and {_fmt(info['gt_freeze_test'])} of its test windows (the thresholds are the 25th percentiles "
           "of training windows, so a frozen window needs both quantities in their lowest quarter).", "",
           "## Against the aims", "", *aims(entries), "", "## Discussion", "", *info.get("discussion", []), ""]
+    if info.get("figure") or info.get("dance_figure"):
+        L += ["## Figures", ""]
     if info.get("figure"):
-        L += ["## Figure", "", f"![delta_pose and delta_trans over time]({info['figure']})", "",
-              info.get("figure_caption", ""), ""]
+        L += [f"![delta_pose and delta_trans over time]({info['figure']})", "", info.get("figure_caption", ""), ""]
+    if info.get("dance_figure"):
+        L += [f"![stick figures of every variant on one song]({info['dance_figure']})", "",
+              info.get("dance_caption", ""), ""]
     Path(path).write_text("\n".join(L))
 
 
@@ -414,9 +553,49 @@ def genre_for(seq, manifest: dict) -> str:
     return seq.genre if seq.genre in (manifest.get("genres") or {}) else "all"
 
 
+def paper_segment(gen, index: dict, data, manifest: dict, variant: str, s, a: int, music=None) -> np.ndarray:
+    """Test motion s, segment start a [, (motion, start) whose music to dance to instead] -> the (SEG,219) segment
+    generated from s's 120 ground-truth frames before a (s's genre bank either way)."""
+    ms, mb = music or (s, a)
+    tag = f"paper{a}" if music is None else f"paper{mb}_seed_{s.name}@{a}"
+    x = gen(index[ms.name]["audio"], variant, genre=genre_for(s, manifest), seed=seed_frames(s.motion, a),
+            start=(ms.offset + mb - SEED) / FPS, frames=SEED + SEG, tag=tag,
+            features=feature_file(data, index[ms.name]))
+    x = x[SEED:SEED + SEG] if len(x) >= SEED + SEG else x
+    if len(x) != SEG:
+        raise ValueError(f"{ms.name}@{mb} (seed {s.name}@{a}) {variant}: the CLI returned {len(x)} frames, "
+                         f"expected {SEG} (+{SEED})")
+    return x
+
+
+def repeat_check(gen, index: dict, data, manifest: dict, songs: list, variants: tuple, curves: dict) -> dict:
+    """The shortest test song generated again under another cache key (a second CLI call) with the app's variant ->
+    {song, variant, frames, fresh_call, music_sensitivity, max_abs_diff}: 0 and 0 when the CLI is deterministic."""
+    v = manifest.get("app_variant") if manifest.get("app_variant") in variants else variants[-1]
+    s = min(songs, key=lambda q: len(curves[q.name][v]))
+    calls = gen.calls
+    again = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest), features=feature_file(data, index[s.name]),
+                tag="repeat")
+    first = np.asarray(curves[s.name][v], np.float64)
+    same = len(again) == len(first)
+    return {"song": s.name, "variant": v, "frames": len(again), "fresh_call": gen.calls > calls,
+            "music_sensitivity": quality.music_sensitivity(fk(*split_motion(first)), fk(*split_motion(again))),
+            "max_abs_diff": float(np.abs(again - first).max()) if same else None}
+
+
+def plot_dance(s, generated: dict, path, seconds: float = 36.0) -> None:
+    """Test motion s + {variant: (T,219) its whole generated song} -> the contact sheet PNG: gt first, every row
+    in song time from the capture's start."""
+    from .contact_sheet import plot_contact_sheet
+    motions = {"gt": s.motion, **{v: x[s.offset:] for v, x in generated.items()}}
+    plot_contact_sheet(motions, path, f"{s.name}: every 2 s from song time {s.offset / FPS:.1f} s", seconds=seconds,
+                       start_s=s.offset / FPS)
+
+
 def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), max_segments=None, max_songs=None,
-             cache=None, songs=None, song_variants=None, log=print) -> list[dict]:
-    """Run the protocols; write eval.json, EVAL.md and fig_freezing.png into `out`; return the eval.json entries."""
+             cache=None, songs=None, song_variants=None, music_swap: bool = True, log=print) -> list[dict]:
+    """Run the protocols; write eval.json, EVAL.md, fig_freezing.png and fig_dance.png into `out`; return the
+    eval.json entries."""
     t0 = time.time()
     models, data, out = Path(models), Path(data), Path(out)
     mpath = models / "manifest.json"
@@ -453,27 +632,34 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
                        for s, a in segs]}
         gt_motion = [s.motion[a:a + SEG] for s, a in segs]
         rows = [score_row("gt", sets["gt"], ref_k, ref_g, freeze_rate(gt_motion, th))]
+        partner = music_partners([s.name for s, _ in segs]) if music_swap else [None] * len(segs)
+        gt_view = view_row("gt", [view_parts(m) for m in gt_motion], *sensitivity_over_pairs(
+            [(gt_motion[i], gt_motion[j]) for i, j in enumerate(partner) if j is not None], end_s=SEG / FPS))
+        view = [gt_view]
         for v in variants:
-            recs, motions = [], []
-            for s, a in segs:
-                x = gen(index[s.name]["audio"], v, genre=genre_for(s, manifest), seed=seed_frames(s.motion, a),
-                        start=(s.offset + a - SEED) / FPS, frames=SEED + SEG, tag=f"paper{a}",
-                        features=feature_file(data, index[s.name]))
-                x = x[SEED:SEED + SEG] if len(x) >= SEED + SEG else x
-                if len(x) != SEG:
-                    raise ValueError(f"{s.name}@{a} {v}: the CLI returned {len(x)} frames, expected {SEG} (+{SEED})")
+            recs, motions, twins = [], [], []
+            for i, (s, a) in enumerate(segs):
+                x = paper_segment(gen, index, data, manifest, v, s, a)
                 motions.append(x)
                 recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{v}"))
+                if partner[i] is not None:  # the same seed on another song's music
+                    twins.append((x, paper_segment(gen, index, data, manifest, v, s, a, music=segs[partner[i]])))
             rows.append(score_row(v, recs, ref_k, ref_g, freeze_rate(motions, th)))
+            view.append(view_row(v, [view_parts(m) for m in motions], *sensitivity_over_pairs(twins, end_s=SEG / FPS),
+                                 gt=gt_view))
             log(f"paper {v}: {len(recs)} segments, {gen.calls} CLI calls, {time.time() - t0:.0f} s")
         entries.append(protocol_entry(
-            "paper", len(segs), rows,
+            "paper", len(segs), rows, viewer=view,
             description=f"{len(segs)} non-overlapping 20-s segments of {len(test)} test songs, " + (
                 "**each generated from the app's own seed on the song cut to [segment start - 2 s, segment end) "
                 "(the CLI has no --seed/--start/--frames yet), not from its ground-truth frames**; "
                 if gen.fallback else "each seeded with its own 120 ground-truth frames; ") +
                 f"{SEG} generated frames scored against the music of the segment. FID reference: {len(ref)} "
-                "ground-truth segments (train and test)."))
+                "ground-truth segments (train and test). Music sensitivity: " + (
+                    "each segment generated again from the same seed on the music of the next segment of another "
+                    "test song, the two compared 10-20 s into the segment (gt: the two ground-truth segments)."
+                    if music_swap else "not measured (--no-music-swap).")))
+        entries[-1]["targets"] = bar_targets(entries[-1])
 
     if "song" in protocols:
         song_test = [s for s in test if not songs or s.name in songs]
@@ -484,6 +670,10 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
                    for s in song_test for a in segment_starts(len(s.motion))]
         rows = [score_row("gt", gt_recs, ref_k, ref_g, freeze_rate(gt_whole, th))]
         per_minute = {"gt": freeze_per_minute(gt_whole, th)}
+        pairs = same_key_pairs([genre_for(s, manifest) for s in song_test])  # songs of one genre share its seed
+        gt_view = view_row("gt", [view_parts(m) for m in gt_whole],
+                           *sensitivity_over_pairs([(gt_whole[i], gt_whole[j]) for i, j in pairs]))
+        view = [gt_view]
         for v in song_variants or variants:
             whole, recs = [], []
             for s in song_test:
@@ -491,26 +681,35 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
                 whole.append(x)
                 recs += [record(x[a:a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{v}")
                          for a in segment_starts(len(x))]
-                curves.setdefault(s.name, {})[v] = x
+                curves.setdefault(s.name, {})[v] = x.astype(np.float32)  # what the cache holds, half the memory
             rows.append(score_row(v, recs, ref_k, ref_g, freeze_rate(whole, th)))
             per_minute[v] = freeze_per_minute(whole, th)
+            view.append(view_row(v, [view_parts(m) for m in whole],
+                                 *sensitivity_over_pairs([(whole[i], whole[j]) for i, j in pairs]), gt=gt_view))
             log(f"song {v}: {len(whole)} songs, {gen.calls} CLI calls, {time.time() - t0:.0f} s")
+        repeat = repeat_check(gen, index, data, manifest, song_test, tuple(song_variants or variants), curves)
         entries.append(protocol_entry(
-            "song", len(song_test), rows, freeze_per_minute=per_minute,
+            "song", len(song_test), rows, freeze_per_minute=per_minute, viewer=view, repeat=repeat,
             description=f"{len(song_test)} whole test songs ({', '.join(s.name for s in song_test)}) from start "
                         "to end with the app's own seed (its genre's, or all); freeze over whole songs, the other "
                         "columns over their 20-s segments. The gt row covers only the span the dancers were "
-                        "captured (part of each song)."))
+                        "captured (part of each song). Music sensitivity: every pair of test songs sharing a seed "
+                        f"(the same genre; {len(pairs)} pairs), compared 10-60 s into the song; gt: the captured "
+                        "dances of the same pairs."))
+        entries[-1]["targets"] = bar_targets(entries[-1])
+        sheet_song = max(song_test, key=lambda s: len(s.motion))
 
     out.mkdir(parents=True, exist_ok=True)
     write_json(entries, out / "eval.json")
-    fig = None
+    fig = dance_fig = None
     if curves:
         song = max(curves, key=lambda n: len(next(iter(curves[n].values()))))
         pick = {v: curves[song][v] for v in ("baseline", "full") if v in curves[song]}
         if pick:
             fig = "fig_freezing.png"
             plot_freezing(pick, th, out / fig, f"{song}: per-window change, baseline vs full")
+        dance_fig = "fig_dance.png"
+        plot_dance(sheet_song, curves[sheet_song.name], out / dance_fig)
     train_gt = [s.motion for s in seqs if s.split == "train"]
     info = {"command": "cd train && ../.venv/bin/python -m nonstop.evaluate " + " ".join(sys.argv[1:]),
             "machine": os.environ.get("NONSTOP_MACHINE", "2-core CPU, Debian 12"),
@@ -519,11 +718,18 @@ def evaluate(models, data, out, variants=VARIANTS, protocols=("paper", "song"), 
             "gt_freeze_test": freeze_rate([s.motion for s in test], th), "figure": fig,
             "figure_caption": "Per 1-s window: mean joint rotation change and root translation change per frame "
                               "(spec/README.md Freezing) on one whole test song; shaded windows are frozen.",
+            "dance_figure": dance_fig,
+            "dance_caption": (f"Stick figures every 2 s over the first 36 s of {sheet_song.name} (the longest "
+                              "captured test dance), in song time from the capture's start; gt first, then every "
+                              "variant on the same music. A dance repeating with a period that divides 2 s shows the "
+                              "same pose in every column: read the sheet with period_s and loop_score." if dance_fig
+                             else ""),
             "label": ("**These are placeholder/fixture models, not trained ones: the numbers test the pipeline, "
                       "not the method.**" if is_placeholder(version) else ""),
             "discussion": discussion(entries, len(ref), gen)}
     write_markdown(entries, out / "EVAL.md", info)
-    log(f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{', ' + str(out / fig) if fig else ''} "
+    figs = "".join(f", {out / f}" for f in (fig, dance_fig) if f)
+    log(f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{figs} "
         f"in {time.time() - t0:.0f} s ({gen.calls} CLI calls, {gen.seconds:.0f} s in the CLI)")
     return entries
 
@@ -564,6 +770,10 @@ def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
                 gap = r["beat_align"] - r["beat_align_shifted"]
                 out.append(f"- [{e['protocol']}] {v}: BeatAlign {r['beat_align']:.3f} vs {r['beat_align_shifted']:.3f} "
                            f"with the beats shifted ({'above' if gap > 0.01 else 'not above'} the control).")
+        for t in e.get("targets") or []:
+            if t["pass"] is False:
+                out.append(f"- [{e['protocol']}] {TARGET_VARIANT} misses the bar \"{t['target']}\": "
+                           f"{_fmt(t['value'])}.")
         for v, pm in (e.get("freeze_per_minute") or {}).items():
             if v != "gt" and len(pm) >= 2:
                 out.append(f"- [{e['protocol']}] {v}: frozen {_fmt(pm[0])} in the first minute, {_fmt(pm[-1])} in the "
@@ -588,11 +798,15 @@ def main(argv=None):
     ap.add_argument("--songs", default=None, help="comma-separated test motions for the song protocol (default all)")
     ap.add_argument("--song-variants", default=None, help="variants for the song protocol (default --variants)")
     ap.add_argument("--cache", default=None, help="where generated motions are cached (default <data>/eval_cache/<version>)")
+    ap.add_argument("--no-music-swap", action="store_true",
+                    help="paper protocol: skip the second generation per segment on another song's music "
+                         "(music sensitivity is then not measured there)")
     a = ap.parse_args(argv)
     evaluate(a.models, a.data, a.out, variants=tuple(a.variants.split(",")), protocols=tuple(a.protocols.split(",")),
              max_segments=a.max_segments, max_songs=a.max_songs, cache=a.cache,
              songs=set(a.songs.split(",")) if a.songs else None,
              song_variants=tuple(a.song_variants.split(",")) if a.song_variants else None,
+             music_swap=not a.no_music_swap,
              log=lambda s: print(s, flush=True))
 
 

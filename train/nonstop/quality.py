@@ -308,3 +308,212 @@ def motion_features(pos, name: str = "motion") -> dict:
     pos = check_positions(pos, name)
     return {"kinetic": kinetic_features(pos, name=name), "geometric": geometric_features(pos, name=name),
             "beats": motion_beats(pos, name=name)}
+
+
+# ---------------------------------------------------------------- what a viewer sees
+#
+# Measures of what someone watching the dance notices, on world joints (T, 24, 3) from nonstop.fk at 60 fps, y up:
+# - jitter: per joint and frame t, |p_t+1 - p_t| / (|p_t+10 - p_t| / 10): the one-frame path over the mean one-frame
+#   share of the 10-frame chord. 1 for a joint moving on a straight line at constant speed, >> 1 for vibration. Pairs
+#   whose 10-frame chord is under 1 mm (a joint standing still, or turning back within 10 frames) are skipped.
+# - speed: per 1-s window (frames [60w, 60w+60), its 59 steps) the mean joint speed over joints and steps, in body
+#   heights per second; the median over windows. Body height = the rest skeleton's head joint y minus its lowest
+#   ankle/foot joint y (1.50 m on spec/skeleton.json; no head-top margin is added).
+# - loop score: the highest mean cosine between the centred root-relative pose at t and at t + lag (the motion's mean
+#   pose subtracted first), over lags of 2-20 s that leave at least 2 s of overlap. ~1 for a dance that repeats.
+# - motion period: the lag (0.25-4 s) of the highest local maximum of that same autocorrelation, and its height.
+# - music sensitivity: the mean distance between two dances' root-relative poses at the same time (10 s to 60 s, or
+#   the shorter end) over the mean distance between two random moments of one dance (2000 pairs from a fixed rng,
+#   inside the same span, for each dance; the two averaged). Pose distance = mean joint distance (m). ~1 for two
+#   unrelated dances, 0 for the same dance twice.
+# - grounding: the share of 1-s windows whose lowest foot point (min over the window of the lowest of the ankle and
+#   foot joints' y) lies within -3 .. +10 cm of the floor y = 0.
+# - travel: the pelvis's horizontal path length (sum of |(dx, dz)| per frame) per minute of motion (m/min).
+
+FEET = ("left_ankle", "right_ankle", "left_foot", "right_foot")
+VIEW_WINDOW = 60  # frames: the 1-s windows of speed and grounding (as nonstop.metrics.window_deltas)
+FLOOR_BAND = (-0.03, 0.10)  # m: a window is grounded when its lowest foot point lies in this band around y = 0
+
+
+def body_height(offsets=None) -> float:
+    """Rest skeleton offsets (default spec/skeleton.json) -> head joint y minus the lowest ankle/foot joint y (m)."""
+    r = rest_joints() if offsets is None else rest_joints(offsets)
+    return float(r[JOINT_INDEX["head"], 1] - min(r[JOINT_INDEX[j], 1] for j in FEET))
+
+
+def root_relative(pos) -> np.ndarray:
+    """World joints (T,J,3) -> (T, 3J) joint positions minus the pelvis (joint 0), flattened per frame."""
+    pos = np.asarray(pos, np.float64)
+    return (pos - pos[:, :1]).reshape(len(pos), -1)
+
+
+def jitter_ratios(pos, step: int = 10, min_chord: float = 1e-3, name: str = "motion") -> np.ndarray:
+    """World joints (T,J,3) -> 1-D |p_t+1 - p_t| / (|p_t+step - p_t| / step) over joints and t < T - step, skipping
+    pairs whose step-frame chord is below min_chord (m)."""
+    pos = check_positions(pos, name)
+    if len(pos) <= step:
+        return np.zeros(0)
+    one = np.linalg.norm(pos[1:len(pos) - step + 1] - pos[:len(pos) - step], axis=-1)
+    chord = np.linalg.norm(pos[step:] - pos[:-step], axis=-1)
+    keep = chord >= min_chord
+    return one[keep] / (chord[keep] / step)
+
+
+def jitter(pos, step: int = 10, min_chord: float = 1e-3, name: str = "motion") -> float | None:
+    """World joints (T,J,3) -> mean jitter ratio (1 = smooth straight motion); None when no pair is kept."""
+    r = jitter_ratios(pos, step, min_chord, name)
+    return float(r.mean()) if r.size else None
+
+
+def window_speeds(pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None,
+                  name: str = "motion") -> np.ndarray:
+    """World joints (T,J,3) -> (T // window,) mean joint speed per window over joints and its steps, body heights/s."""
+    pos = check_positions(pos, name)
+    h = body_height() if height is None else height
+    W = len(pos) // window
+    w = pos[:W * window].reshape(W, window, *pos.shape[1:])
+    v = np.linalg.norm(np.diff(w, axis=1), axis=-1) * fps  # (W, window-1, J) m/s
+    return v.mean(axis=(1, 2)) / h
+
+
+def speed(pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None,
+          name: str = "motion") -> float | None:
+    """World joints (T,J,3) -> median over 1-s windows of the mean joint speed (body heights/s); None under 1 s."""
+    s = window_speeds(pos, fps, window, height, name)
+    return float(np.median(s)) if len(s) else None
+
+
+def cosine_autocorrelation(x, max_lag: int) -> np.ndarray:
+    """(T,D) per-frame vectors -> (max_lag+1,) mean over t < T-lag of cos(x_t, x_t+lag), lag 0..max_lag (a zero
+    vector counts as cosine 0)."""
+    x = np.asarray(x, np.float64)
+    T = len(x)
+    max_lag = min(int(max_lag), T - 1)
+    n = np.linalg.norm(x, axis=1, keepdims=True)
+    u = np.where(n > 1e-12, x / np.maximum(n, 1e-12), 0.0)
+    size = 1 << int(np.ceil(np.log2(2 * T)))
+    F = np.fft.rfft(u, size, axis=0)
+    s = np.fft.irfft((F.real ** 2 + F.imag ** 2).sum(1), size)[:max_lag + 1]  # sum_t u_t . u_t+lag
+    return s / (T - np.arange(max_lag + 1))
+
+
+def centred_pose(pos) -> np.ndarray:
+    """World joints (T,J,3) -> (T,3J) root-relative poses minus the motion's mean root-relative pose."""
+    x = root_relative(pos)
+    return x - x.mean(0)
+
+
+def loop_score(pos, fps: int = FPS, lo_s: float = 2.0, hi_s: float = 20.0, min_overlap_s: float = 2.0,
+               name: str = "motion"):
+    """World joints (T,J,3) -> (highest centred-pose cosine autocorrelation over lags lo_s..hi_s, its lag in s);
+    lags leave >= min_overlap_s of overlap; (None, None) when the motion is too short for any lag."""
+    pos = check_positions(pos, name)
+    lo, hi = int(round(lo_s * fps)), min(int(round(hi_s * fps)), len(pos) - int(round(min_overlap_s * fps)))
+    if hi < lo:
+        return None, None
+    ac = cosine_autocorrelation(centred_pose(pos), hi)[lo:]
+    k = int(np.argmax(ac))
+    return float(ac[k]), (lo + k) / fps
+
+
+def motion_period(pos, fps: int = FPS, lo_s: float = 0.25, hi_s: float = 4.0, name: str = "motion"):
+    """World joints (T,J,3) -> (lag in s of the highest local maximum of the centred-pose cosine autocorrelation
+    within lo_s..hi_s, its height); (None, None) without a local maximum there."""
+    pos = check_positions(pos, name)
+    lo, hi = max(int(round(lo_s * fps)), 1), min(int(round(hi_s * fps)), len(pos) - 2)
+    if hi < lo:
+        return None, None
+    ac = cosine_autocorrelation(centred_pose(pos), hi + 1)
+    lags = np.arange(lo, hi + 1)
+    peak = lags[(ac[lags] > ac[lags - 1]) & (ac[lags] >= ac[lags + 1])]
+    if not len(peak):
+        return None, None
+    k = int(peak[np.argmax(ac[peak])])
+    return k / fps, float(ac[k])
+
+
+def pose_distance(a, b) -> np.ndarray:
+    """Two (N,J,3) world-joint arrays -> (N,) mean over joints of the distance of their root-relative joints (m)."""
+    ra, rb = root_relative(a).reshape(len(a), -1, 3), root_relative(b).reshape(len(b), -1, 3)
+    return np.linalg.norm(ra - rb, axis=-1).mean(-1)
+
+
+def random_moment_distance(pos, n_pairs: int = 2000, seed: int = 0) -> float:
+    """World joints (T,J,3) -> mean pose_distance between n_pairs random pairs of distinct frames (fixed rng)."""
+    rng = np.random.default_rng(seed)
+    T = len(pos)
+    i = rng.integers(0, T, n_pairs)
+    j = (i + rng.integers(1, T, n_pairs)) % T  # never the same frame
+    return float(pose_distance(pos[i], pos[j]).mean())
+
+
+def music_sensitivity(pos_a, pos_b, fps: int = FPS, start_s: float = 10.0, end_s: float = 60.0,
+                      n_pairs: int = 2000, seed: int = 0) -> float | None:
+    """Two dances (Ta,J,3), (Tb,J,3) from the same seed -> mean same-time pose distance over [start_s, end_s) (or the
+    shorter end) / mean random-moment distance inside that span (both dances averaged); None under 1 s of span."""
+    a, b = check_positions(pos_a, "dance a"), check_positions(pos_b, "dance b")
+    lo, hi = int(round(start_s * fps)), min(int(round(end_s * fps)), len(a), len(b))
+    if hi - lo < fps:
+        return None
+    a, b = a[lo:hi], b[lo:hi]
+    ref = 0.5 * (random_moment_distance(a, n_pairs, seed) + random_moment_distance(b, n_pairs, seed))
+    if ref < 1e-9:
+        return None  # both dances hold one pose: nothing to compare against
+    return float(pose_distance(a, b).mean() / ref)
+
+
+def window_floor(pos, window: int = VIEW_WINDOW, name: str = "motion") -> np.ndarray:
+    """World joints (T,24,3) -> (T // window,) lowest ankle/foot joint y per window (m)."""
+    pos = check_positions(pos, name)
+    W = len(pos) // window
+    feet = pos[:W * window, [JOINT_INDEX[j] for j in FEET], 1]
+    return feet.reshape(W, -1).min(1)
+
+
+def grounding(pos, lo: float = FLOOR_BAND[0], hi: float = FLOOR_BAND[1], window: int = VIEW_WINDOW,
+              name: str = "motion") -> float | None:
+    """World joints (T,24,3) -> share of 1-s windows whose lowest foot y is in [lo, hi] m; None under one window."""
+    f = window_floor(pos, window, name)
+    return float(((f >= lo) & (f <= hi)).mean()) if len(f) else None
+
+
+def path_length(pos, name: str = "motion") -> float:
+    """World joints (T,J,3) -> the pelvis's horizontal path length sum |(dx, dz)| (m)."""
+    pos = check_positions(pos, name)
+    return float(np.linalg.norm(np.diff(pos[:, 0, [0, 2]], axis=0), axis=-1).sum())
+
+
+def travel(pos, fps: int = FPS, name: str = "motion") -> float:
+    """World joints (T,J,3) -> horizontal pelvis path per minute of motion (m/min; duration = (T-1) frame steps)."""
+    pos = check_positions(pos, name)
+    return path_length(pos, name) / ((len(pos) - 1) / fps / 60.0)
+
+
+def viewer_parts(pos, fps: int = FPS, name: str = "motion") -> dict:
+    """World joints (T,24,3) of one motion -> the pieces viewer_measures pools over a set of motions."""
+    pos = check_positions(pos, name)
+    r = jitter_ratios(pos, name=name)
+    loop, lag = loop_score(pos, fps, name=name)
+    period, strength = motion_period(pos, fps, name=name)
+    return {"frames": len(pos), "jitter_sum": float(r.sum()), "jitter_n": int(r.size),
+            "window_speed": window_speeds(pos, fps, name=name), "window_floor": window_floor(pos, name=name),
+            "path": path_length(pos, name), "loop": loop, "loop_lag": lag, "period": period,
+            "period_strength": strength}
+
+
+def viewer_measures(parts: list[dict], fps: int = FPS) -> dict:
+    """[viewer_parts] -> {jitter: pooled mean ratio, speed: median over all windows (body heights/s), loop_score: mean
+    over motions, loop_lag_s / period_s / period_strength: medians, grounding: share of all windows, travel: m/min};
+    None where undefined."""
+    med = lambda k: float(np.median(v)) if (v := [p[k] for p in parts if p[k] is not None]) else None
+    n = sum(p["jitter_n"] for p in parts)
+    sp = np.concatenate([p["window_speed"] for p in parts]) if parts else np.zeros(0)
+    fl = np.concatenate([p["window_floor"] for p in parts]) if parts else np.zeros(0)
+    steps = sum(p["frames"] - 1 for p in parts)
+    loops = [p["loop"] for p in parts if p["loop"] is not None]
+    return {"jitter": sum(p["jitter_sum"] for p in parts) / n if n else None,
+            "speed": float(np.median(sp)) if len(sp) else None,
+            "loop_score": float(np.mean(loops)) if loops else None, "loop_lag_s": med("loop_lag"),
+            "period_s": med("period"), "period_strength": med("period_strength"),
+            "grounding": float(((fl >= FLOOR_BAND[0]) & (fl <= FLOOR_BAND[1])).mean()) if len(fl) else None,
+            "travel": sum(p["path"] for p in parts) / (steps / fps / 60.0) if steps > 0 else None}
