@@ -10,9 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import DIM, FEAT, PAST, MUSIC, K
-
-FPS = 60
+from .spec import FPS, FEAT, PAST, MUSIC, K
 SKELETON = Path(__file__).resolve().parents[2] / "spec" / "skeleton.json"
 ONE_HOT = (33, 34)  # onset_peak, beat (spec/features.json)
 
@@ -193,25 +191,25 @@ class Windows:
         return (np.stack([self.rb_window(s, rng, aug) for s in ss]),
                 np.array([self.genre_id(s, rng, p_all) for s in ss]))
 
-    def pred_sample(self, s, rng, aug):
-        # paired sequence -> past (120,219), music (240,35), future (20,219), all relative to past frame 0
+    def pred_sample(self, s, rng, aug, steps=1):
+        # paired sequence -> past (120,219), music (240+(steps-1)K,35), future (steps*K,219), relative to past frame 0
         step = self.stretch(rng, aug)
-        n = PAST + K
+        n = PAST + steps * K
         t0 = rng.uniform(0, len(s.motion) - 1 - step * (n - 1))
         x = resample(s.motion, t0, step, n)
-        music = music_window(s.feat, s.offset + t0, step, MUSIC, self.feat_mean)
+        music = music_window(s.feat, s.offset + t0, step, MUSIC + (steps - 1) * K, self.feat_mean)
         if aug and self.mirror_aug and rng.random() < 0.5:
             x = mirror(x)
         x = recentre(x)
         return x[:PAST], music, x[PAST:]
 
-    def pred_batch(self, rng, B, pool=None, aug=True, p_all=0.3):
-        """-> past (B,120,219), music (B,240,35), future (B,20,219), bank index (B,)"""
+    def pred_batch(self, rng, B, pool=None, aug=True, p_all=0.3, steps=1):
+        """-> past (B,120,219), music (B,240+(steps-1)K,35), future (B,steps*K,219), bank index (B,)"""
         pool = pool if pool is not None else self.paired
         if not pool:
             raise ValueError("no paired training sequence (motion with features) for the predictor")
         ss = [pool[i] for i in rng.integers(0, len(pool), B)]
-        past, music, fut = zip(*[self.pred_sample(s, rng, aug) for s in ss])
+        past, music, fut = zip(*[self.pred_sample(s, rng, aug, steps) for s in ss])
         return np.stack(past), np.stack(music), np.stack(fut), np.array([self.genre_id(s, rng, p_all) for s in ss])
 
 
@@ -222,9 +220,12 @@ def motion_stats(win, rng, n=512):
 
 
 def velocity_stats(win, rng, n=512):
-    """-> std (219,) of frame-to-frame differences over random windows (floored at 1e-3)."""
+    """-> std (219,) of frame-to-frame differences and std (219,) of second differences over random windows
+    (floored at 1e-3 and 1e-4)."""
     x = np.stack([win.rb_window(win.motion[i], rng, False) for i in rng.integers(0, len(win.motion), n)])
-    return np.maximum(np.diff(x, axis=1).reshape(-1, x.shape[-1]).std(0), 1e-3)
+    v = np.diff(x, axis=1)
+    a = np.diff(v, axis=1)
+    return np.maximum(v.reshape(-1, x.shape[-1]).std(0), 1e-3), np.maximum(a.reshape(-1, x.shape[-1]).std(0), 1e-4)
 
 
 def feature_stats(seqs):

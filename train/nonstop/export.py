@@ -22,17 +22,24 @@ OPSET = 18
 VERSION = "0.3.0"
 
 
-def load_run(run_dir, device="cpu"):
-    """run dir -> (checkpoint dict, Config, rb, tb, {variant: predictor}) in eval mode."""
-    ck = load_checkpoint(Path(run_dir) / "ckpt.pt", device)
+def load_run(run_dirs, device="cpu"):
+    """run dir, or [the run with the banks, runs that trained some predictors beside it] -> (checkpoint dict,
+    Config, rb, tb, {variant: predictor}) in eval mode. Each predictor comes from the last run that finished it."""
+    run_dirs = [Path(r) for r in (run_dirs if isinstance(run_dirs, (list, tuple)) else [run_dirs])]
+    cks = [load_checkpoint(r / "ckpt.pt", device) for r in run_dirs]
+    ck = dict(cks[0])
     c = Config.from_dict(ck["cfg"].get("model", {}))
     rb, tb = RefineBank(c), TransitBank(c)
     rb.load_state_dict(ck["rb"])
     tb.load_state_dict(ck["tb"])
-    preds = {}
+    preds, done = {}, [s for s in ck["done"]]
     for v in VARIANTS:
+        src = next((k for k in reversed(cks) if f"s3_{v}" in k["done"]), cks[0])
         preds[v] = Predictor(c, v in ("tb", "full"))
-        preds[v].load_state_dict(ck["preds"][v])
+        preds[v].load_state_dict(src["preds"][v])
+        if f"s3_{v}" in src["done"] and f"s3_{v}" not in done:
+            done.append(f"s3_{v}")
+    ck["done"] = done
     for m in [rb, tb, *preds.values()]:
         m.eval()
     return ck, c, rb, tb, preds
@@ -132,8 +139,9 @@ def check_finite(name, arr):
 def export(run_dir, out_dir, log=print):
     """run dir -> out_dir/{*.onnx, banks/, seeds/, manifest.json}."""
     t0 = time.time()
-    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    out_dir = Path(out_dir)
     ck, c, rb, tb, preds = load_run(run_dir)
+    run_dir = run_dir[0] if isinstance(run_dir, (list, tuple)) else run_dir
     (out_dir / "banks").mkdir(parents=True, exist_ok=True)
     (out_dir / "seeds").mkdir(parents=True, exist_ok=True)
     ex = example_inputs(c)
@@ -197,11 +205,12 @@ def load_manifest(path):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--run", required=True)
+    ap.add_argument("--run", required=True, action="append",
+                    help="run dir; give it again for a run that trained some predictors beside the first")
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
     torch.set_num_threads(1)
-    export(a.run, a.out)
+    export([Path(r) for r in a.run], a.out)
 
 
 if __name__ == "__main__":

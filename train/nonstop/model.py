@@ -14,7 +14,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-DIM, FEAT, PAST, MUSIC, K = 219, 35, 120, 240, 20
+from .spec import DIM, FEAT, PAST, MUSIC, K, ROT, GROUND_JOINTS, GROUND_HEIGHT
 
 
 @dataclass
@@ -33,11 +33,19 @@ class Config:
     n: int = 4             # latents per l=120 window
     bank: int = 256        # N codes per bank
     prior: int = 4         # P extra tokens from TB
-    seam: int = 0          # RB: fade the gap to the last kept input frame out over this many frames (0: off)
+    seam: int = 20         # RB: fade the gap to the last kept input frame out over this many frames (0: off)
+    proj: str = "cosine"   # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)
+    proj_scale: float = 10.0  # initial learned inverse temperature of the cosine projection
+    noise: int = 0         # predictor: size of the per-step random input (one extra token; 0: deterministic)
 
     @staticmethod
     def from_dict(d):
-        return Config(**{k: v for k, v in d.items() if k in Config.__dataclass_fields__})
+        unknown = sorted(set(d) - set(Config.__dataclass_fields__))
+        if unknown:
+            raise ValueError(f"model config: unknown key(s) {unknown}; known: {sorted(Config.__dataclass_fields__)}")
+        if d.get("proj", "cosine") not in ("cosine", "dot"):
+            raise ValueError(f"model config: proj must be 'cosine' or 'dot', got {d['proj']!r}")
+        return Config(**d)
 
     def to_dict(self):
         return asdict(self)
@@ -90,8 +98,8 @@ class Stats(nn.Module):
 def recentre(x, ref):
     """(B,T,219) with trans x,z made relative to ref (B,1,219)'s trans x,z."""
     off = torch.zeros_like(x[:, :1])
-    off[..., 216] = ref[..., 216]
-    off[..., 218] = ref[..., 218]
+    off[..., ROT] = ref[..., ROT]
+    off[..., ROT + 2] = ref[..., ROT + 2]
     return x - off
 
 
@@ -115,6 +123,8 @@ class Predictor(nn.Module):
         if use_prior:
             self.p_in = nn.Linear(c.d, c.d)
             self.p_pos = nn.Parameter(torch.randn(c.prior, c.d) * 0.02)
+        if c.noise:
+            self.n_in = nn.Linear(c.noise, c.d)
         self.cross_tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.cross_layers)])
         self.ln = nn.LayerNorm(c.d)
         self.out_tokens = K // c.motion_stride
@@ -140,11 +150,14 @@ class Predictor(nn.Module):
         tok = self.ln(h[:, m_end - self.out_tokens:m_end])
         return xn[:, -1:] + self.head(tok).reshape(B, K, DIM)
 
-    def forward(self, motion, music, prior=None):
+    def forward(self, motion, music, prior=None, noise=None):
+        # noise (B,c.noise) ~ N(0,1) per step when c.noise: one more token, so a step can take one of many futures
         xn, mn = self.mstats.norm(motion), self.fstats.norm(music)
         parts = [self.embed_motion(xn), self.embed_music(mn)]
         if self.use_prior:
             parts.insert(0, self.p_in(prior) + self.p_pos)
+        if self.c.noise:
+            parts.insert(0, self.n_in(noise)[:, None])
         h = self.cross_tf(torch.cat(parts, dim=1))
         return self.mstats.denorm(self.decode(h, xn))
 
@@ -213,9 +226,16 @@ def pool_latents(lat, n):
     return lat.reshape(B, n, T // n, Z).mean(dim=2)
 
 
-def soft_project(z, bank):
-    """z (B,n,Z), bank (N,Z) or one per sample (B,N,Z) -> (z' = B softmax(B^T z), weights (B,n,N))."""
-    w = torch.softmax(z @ bank.transpose(-1, -2), dim=-1)
+def soft_project(z, bank, scale=None):
+    """z (B,n,Z), bank (N,Z) or one per sample (B,N,Z) -> (z' = B softmax(s), weights (B,n,N)).
+
+    scale None: s = B^T z (the paper's dot product, which saturates to one code on raw vectors);
+    scale given: s = scale * cos(z, B) (cosine similarity with a temperature: a real convex mix of codes)."""
+    if scale is None:
+        s = z @ bank.transpose(-1, -2)
+    else:
+        s = scale * F.normalize(z, dim=-1) @ F.normalize(bank, dim=-1).transpose(-1, -2)
+    w = torch.softmax(s, dim=-1)
     return w @ bank, w
 
 
@@ -227,22 +247,34 @@ def nearest_project(z, bank):
 
 
 class RefineBank(nn.Module):
-    """motion [B,120,219] (recentred on frame 0), bank [N,Z] -> refined [B,120,219]."""
+    """motion [B,120,219] (recentred on frame 0), bank [N,Z] -> refined [B,120,219].
+
+    The rotations go through the bank; the root translation passes through unchanged (it stays outside the bank:
+    the bank holds body motion, and the loop's grounding sets the root height)."""
 
     def __init__(self, c: Config):
         super().__init__()
         self.c = c
         self.E, self.D = Encoder(c), Decoder(c)
+        self.log_scale = nn.Parameter(torch.tensor(math.log(c.proj_scale)))
         self.register_buffer("fade", seam_fade(max(c.seam, 1)), persistent=False)
 
     def encode(self, x):
         # motion (B,120,219) -> n latents (B,n,Z)
         return pool_latents(self.E(x), self.c.n)
 
+    def scale(self):
+        # -> the cosine projection's inverse temperature, or None for the dot product
+        return self.log_scale.exp() if self.c.proj == "cosine" else None
+
+    def project(self, z, bank):
+        # latents (B,n,Z), bank -> (projected latents, weights)
+        return soft_project(z, bank, self.scale())
+
     def forward(self, motion, bank):
-        zp, _ = soft_project(self.encode(motion), bank)
-        out = self.D(zp)
-        return seam(out, motion, self.fade) if self.c.seam else out
+        out = self.D(self.project(self.encode(motion), bank)[0])
+        out = seam(out, motion, self.fade) if self.c.seam else out
+        return torch.cat([out[..., :ROT], motion[..., ROT:]], dim=-1)
 
 
 def seam_fade(k, T=PAST, last=PAST - K - 1):
@@ -292,6 +324,62 @@ def code_halves(rb: RefineBank, enc: Encoder, bank):
     keys = enc(recentre(first, first[:, :1])).mean(dim=1)
     values = enc(recentre(second, second[:, :1])).mean(dim=1)
     return keys, values
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 4. The generation step (spec/README.md; the same step as src/model/generate.ts), for training rollouts and any
+#    Python-side generation
+
+def orthonormalise(x, iters=8):
+    """(...,219) frames -> the same with each 3x3 rotation replaced by its nearest rotation (polar factor by
+    Frobenius-scaled Newton iterations X <- (g X + (g X)^-T) / 2, differentiable; the app uses the exact polar factor)."""
+    R = x[..., :ROT].reshape(*x.shape[:-1], 24, 3, 3)
+    for _ in range(iters):
+        inv_t = torch.linalg.inv(R).transpose(-1, -2)
+        g = (inv_t.pow(2).sum((-1, -2), keepdim=True) / R.pow(2).sum((-1, -2), keepdim=True)).sqrt().sqrt()
+        R = 0.5 * (g * R + inv_t / g)
+    return torch.cat([R.reshape(*x.shape[:-1], ROT), x[..., ROT:]], dim=-1)
+
+
+def ground(x):
+    """(...,219) world frames -> the same with root y shifted so the lowest of spec's ground joints is at
+    spec's ground height (spec/motion.json "ground")."""
+    from .fk import fk_torch
+    pos = fk_torch(x[..., :ROT].reshape(*x.shape[:-1], 24, 3, 3), x[..., ROT:])
+    low = pos[..., list(GROUND_JOINTS), 1].min(dim=-1).values
+    shift = torch.zeros_like(x[..., ROT:])
+    shift[..., 1] = low - GROUND_HEIGHT
+    return torch.cat([x[..., :ROT], x[..., ROT:] - shift], dim=-1)
+
+
+def generation_step(pred, past, music, rb=None, bank=None, tb=None, keys=None, values=None, noise=None):
+    """One step of the loop. past (B,120,219) world frames, music (B,240,35) (+ noise (B,c.noise) when the predictor
+    takes one) -> next K world frames (B,K,219).
+
+    1. recentre the past on its first frame; 2. prior = TB(past) when the predictor takes one; 3. future =
+    predictor(past, music, prior); 4. with RB: refine [past[-(l-K):] ++ future] recentred on its first frame and keep
+    its last K frames; 5. orthonormalise, undo the recentring, ground."""
+    ref = past[:, :1]
+    local = recentre(past, ref)
+    prior = tb(local, keys, values) if pred.use_prior else None
+    fut = pred(local, music, prior, noise)
+    if rb is not None:
+        win = torch.cat([local[:, K:], fut], dim=1)
+        wref = win[:, :1]
+        fut = recentre(rb(recentre(win, wref), bank)[:, -K:], -wref)
+    return ground(recentre(orthonormalise(fut), -ref))
+
+
+def rollout(pred, past, music, steps, noise=None, **modules):
+    """past (B,120,219) world frames, music (B,240+(steps-1)K,35) (+ noise (B,steps,c.noise)) -> (B,steps*K,219):
+    `steps` generation steps, each fed the frames before it (its own output after the first step)."""
+    frames, outs = past, []
+    for r in range(steps):
+        nz = None if noise is None else noise[:, r]
+        new = generation_step(pred, frames[:, -PAST:], music[:, r * K:r * K + MUSIC], noise=nz, **modules)
+        outs.append(new)
+        frames = torch.cat([frames, new], dim=1)
+    return torch.cat(outs, dim=1)
 
 
 def count_params(m):

@@ -5,14 +5,18 @@ Stages (Sun et al. 2022):
   s1_init  bank init: affinity-propagation centres of l-frame windows, encoded and averaged over frames (per genre + all)
   s1_vq    E, D, banks with nearest-code projection: recon + ||sg[z]-z'||^2 + 0.2||z-sg[z']||^2 (straight-through)
   s1_tb    TB keys/values: decode each code, encode first half -> key, second half -> value; banks frozen from here
-  s2       E, D with the soft projection on reconstruction (denoising: noisy input, clean target)
-  s3_<v>   predictor variants baseline, rb, full, tb: L2 on the future frames (after RB for rb/full), banks frozen
+  s2       E, D with the soft (cosine) projection on reconstruction (denoising: noisy input, clean target)
+  s3_<v>   predictor variants baseline, rb, full, tb, banks frozen: rollouts of the app's generation step
+           (model.generation_step) on the model's own output, scored per frame against the truth on pose,
+           velocity and acceleration (every term has one right answer per frame)
 Every stage checkpoints to <out>/ckpt.pt (atomic) and resumes from it. Logs: <out>/log.txt, <out>/losses.jsonl.
+A second process can train some predictors beside the first (config "variants", "banks_from": it waits for the
+banks of that run); nonstop.export takes both runs.
 """
 import argparse
-import copy
 import json
 import time
+from dataclasses import dataclass, field, fields, asdict
 from pathlib import Path
 
 import numpy as np
@@ -20,15 +24,82 @@ import torch
 
 from . import data as D
 from .model import (Config, Predictor, RefineBank, TransitBank, code_halves, count_params, nearest_project, recentre,
-                    soft_project, PAST, K)
+                    generation_step, rollout, PAST, K, ROT, MUSIC)
 
 VARIANTS = ("full", "baseline", "rb", "tb")  # full first: it trains the TB read decoder that tb reuses frozen
+S1_STAGES = ("s1_ae", "s1_init", "s1_vq", "s1_tb", "s2")
+
+
+@dataclass
+class TrainConfig:
+    """The training config, defaults in one place (configs/*.json override them; an unknown key is an error)."""
+    data: str = "../data"                 # data dir (motion/, features/) or "fixture"
+    fixture: dict = field(default_factory=dict)  # make_fixture arguments when data is "fixture"
+    seed: int = 0
+    threads: int = 1                      # torch CPU threads
+    model: dict = field(default_factory=dict)    # model.Config fields
+    batch: dict = field(default_factory=lambda: {"rb": 32, "pred": 32})
+    steps: dict = field(default_factory=lambda: {"ae": 1200, "vq": 600, "s2": 1500, "s3": 1500})  # s3: int or per variant
+    lr: float = 1e-3
+    lr_s2: float = 1e-3
+    ap_samples: int = 1000                # windows per bank for affinity propagation
+    noise_sigma: float = 0.1              # RB input noise (raw units), uniform in [0, sigma] per window, every RB stage
+    p_all: float = 0.5                    # RB stages: probability of the all-genre bank
+    p_all_pred: float = 0.3               # s3: the same
+    mirror: bool = True                   # left-right mirroring
+    tempo: float = 0.1                    # +-10% tempo stretch of music and motion together
+    log_every: int = 50
+    reset_every: int = 100                # s1_vq dead-code reset period (steps)
+    ckpt_seconds: float = 90
+    held_every: int = 500                 # RB held-out reconstruction log period (steps)
+    vel_weight: float = 1.0               # velocity term (over the velocity std)
+    acc_weight: float = 1.0               # acceleration term (over the acceleration std)
+    trans_weight: float = 8.0             # predictor: root translation weight (y in the pose term; x,y,z in vel/acc)
+    last_weight: float = 3.0              # RB: extra weight on the last K frames of a window (the ones a step keeps)
+    raw_weight: float = 0.5               # rb/full: weight of the predictor's own output before RB
+    past_drop: float = 0.0                # s3: probability that a sample's past, but its last K frames, is the mean pose
+    rollout: list = field(default_factory=lambda: [[0, 1]])  # s3: [[from_step, steps_fed_its_own_output], ...]
+    probe_every: int = 200                # s3: music probe + rollout probe period (steps; 0: off)
+    best_of: int = 1                      # s3 with a noise input: draws per sample, the closest one is scored
+    variants: list = field(default_factory=lambda: list(VARIANTS))  # s3 variants this run trains
+    banks_from: str = ""                  # run dir whose RB/TB/banks this run uses instead of training its own
+    app_variant: str = "full"             # what the page's Nonstop mode and the CLI default run
+
+    @staticmethod
+    def from_dict(d: dict) -> "TrainConfig":
+        known = {f.name for f in fields(TrainConfig)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"training config: unknown key(s) {unknown}; known: {sorted(known)}")
+        cfg = TrainConfig(**d)
+        Config.from_dict(cfg.model)  # checks the model keys
+        for k in set(cfg.batch) - {"rb", "pred"}:
+            raise ValueError(f"training config: unknown batch key {k!r}")
+        for k in set(cfg.steps) - {"ae", "vq", "s2", "s3"}:
+            raise ValueError(f"training config: unknown steps key {k!r}")
+        for v in cfg.variants:
+            if v not in VARIANTS:
+                raise ValueError(f"training config: unknown variant {v!r}; known: {list(VARIANTS)}")
+        if cfg.app_variant not in VARIANTS:
+            raise ValueError(f"training config: app_variant {cfg.app_variant!r} is not one of {list(VARIANTS)}")
+        return cfg
+
+    def s3_steps(self, v: str) -> int:
+        s = self.steps["s3"]
+        return int(s[v] if isinstance(s, dict) else s)
+
+    def rollout_steps(self, step: int) -> int:
+        r = 1
+        for start, n in self.rollout:
+            if step >= start:
+                r = int(n)
+        return r
 
 
 class Run:
     """Everything a run trains and its bookkeeping; saved whole in ckpt.pt."""
 
-    def __init__(self, cfg, out):
+    def __init__(self, cfg: TrainConfig, out):
         self.cfg, self.out = cfg, Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.dev = torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -53,21 +124,22 @@ class Run:
     # ---- data
     def load_data(self):
         cfg = self.cfg
-        if cfg["data"] == "fixture":
-            data_dir = D.make_fixture(self.out / "fixture_data", **cfg.get("fixture", {}))
+        if cfg.data == "fixture":
+            data_dir = D.make_fixture(self.out / "fixture_data", **cfg.fixture)
         else:
-            data_dir = Path(cfg["data"])
+            data_dir = Path(cfg.data)
         self.data_dir = data_dir
         seqs = D.load_dataset(data_dir)
         genres = sorted({s.genre for s in seqs if s.genre != "unknown" and s.split != "test"})
         if not any(s.feat is not None and s.split == "train" for s in seqs):
             raise ValueError(f"{data_dir}: no training motion has features in {data_dir / 'features'}")
         fmean, fstd = D.feature_stats(seqs)
-        self.win = D.Windows(seqs, genres, fmean, cfg.get("mirror", True), cfg.get("tempo", 0.1))
+        self.win = D.Windows(seqs, genres, fmean, cfg.mirror, cfg.tempo)
         self.genres = genres
-        mmean, mstd = D.motion_stats(self.win, np.random.default_rng(cfg["seed"]))
-        vstd = D.velocity_stats(self.win, np.random.default_rng(cfg["seed"]))
-        self.stats = {"motion_mean": mmean, "motion_std": mstd, "vel_std": vstd, "feat_mean": fmean, "feat_std": fstd}
+        mmean, mstd = D.motion_stats(self.win, np.random.default_rng(cfg.seed))
+        vstd, astd = D.velocity_stats(self.win, np.random.default_rng(cfg.seed))
+        self.stats = {"motion_mean": mmean, "motion_std": mstd, "vel_std": vstd, "acc_std": astd, "feat_mean": fmean,
+                      "feat_std": fstd}
         mins = {g: sum(len(s.motion) for s in seqs if s.genre == g) / D.FPS / 60 for g in sorted({s.genre for s in seqs})}
         self.log(f"data {data_dir}: {len(seqs)} sequences ({len(self.win.paired)} paired train, "
                  f"{len(self.win.motion)} bank train, {len(self.win.held_out)} held out); minutes per genre "
@@ -75,7 +147,7 @@ class Run:
 
     # ---- models
     def build(self):
-        c = self.c = Config.from_dict(self.cfg.get("model", {}))
+        c = self.c = Config.from_dict(self.cfg.model)
         G = len(self.genres) + 1  # + the all-genre bank (last)
         self.rb = RefineBank(c).to(self.dev)
         self.tb = TransitBank(c).to(self.dev)
@@ -94,7 +166,7 @@ class Run:
                  f"device {self.dev}, threads {torch.get_num_threads()}")
 
     def state(self):
-        return {"cfg": self.cfg, "genres": self.genres, "stats": self.stats, "done": self.done, "cur": self.cur,
+        return {"cfg": asdict(self.cfg), "genres": self.genres, "stats": self.stats, "done": self.done, "cur": self.cur,
                 "rb": self.rb.state_dict(), "tb": self.tb.state_dict(),
                 "preds": {v: p.state_dict() for v, p in self.preds.items()},
                 "banks": self.banks, "keys": self.keys, "values": self.values, "data_dir": str(self.data_dir)}
@@ -121,12 +193,12 @@ class Run:
         return True
 
     # ---- a generic training loop with checkpoints
-    def loop(self, stage, params, steps, step_fn, lr, every_held=0):
+    def loop(self, stage, params, steps, step_fn, lr, every_held=0, probe=None):
         """runs step_fn(rng, step) -> {loss: tensor, ...} for `steps` steps, resuming mid-stage."""
         if stage in self.done:
             return
         opt = torch.optim.AdamW(params, lr=lr, weight_decay=0.01)
-        rng = np.random.default_rng(self.cfg["seed"] + len(self.done))
+        rng = np.random.default_rng(self.cfg.seed + len(self.done))
         start = 0
         if self.cur and self.cur["stage"] == stage:
             start = self.cur["step"]
@@ -135,7 +207,7 @@ class Run:
             if self.cur["rng"]:
                 rng.bit_generator.state = self.cur["rng"]
         sched = lambda i: lr * min(1.0, (i + 1) / 50) * (0.1 + 0.9 * 0.5 * (1 + np.cos(np.pi * i / max(steps, 1))))
-        every, last_save, t_stage = self.cfg.get("log_every", 50), time.time(), time.time()
+        every, last_save, t_stage = self.cfg.log_every, time.time(), time.time()
         self.log(f"{stage}: steps {start}..{steps}")
         for i in range(start, steps):
             for g in opt.param_groups:
@@ -152,7 +224,9 @@ class Run:
                          + f" ({(time.time() - t_stage) / (i - start + 1):.2f} s/step)")
             if every_held and ((i + 1) % every_held == 0 or i == steps - 1):
                 self.held_recon(stage, i + 1)
-            if time.time() - last_save > self.cfg.get("ckpt_seconds", 120):
+            if probe and ((i + 1) % self.cfg.probe_every == 0 or i == steps - 1 or i == start):
+                probe(i + 1)
+            if time.time() - last_save > self.cfg.ckpt_seconds:
                 self.save(stage, i + 1, opt, rng)
                 last_save = time.time()
         self.done.append(stage)
@@ -162,23 +236,27 @@ class Run:
     def tensor(self, *xs):
         return [torch.as_tensor(x, dtype=torch.float32, device=self.dev) for x in xs]
 
-    def nloss(self, a, b):
-        # raw model-space a, b -> mean squared error in normalised units
-        return (((a - b) / self.rb.E.stats.std) ** 2).mean()
-
-    def recon(self, a, b, before=None, stage=""):
-        # raw output a, target b (B,T,219) (+ the frame before both) -> (loss, pose, vel); see recon_loss
-        if not hasattr(self, "w_dim"):
-            self.w_dim = dim_weights(self.cfg.get("trans_weight", 1.0), self.dev)
-            self.vstd = torch.as_tensor(self.stats["vel_std"], dtype=torch.float32, device=self.dev)
-        get = lambda k, d: self.cfg.get(f"{stage}{k}", self.cfg.get(k, d))  # e.g. s3_vel_weight overrides vel_weight
-        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.w_dim, get("vel_weight", 1.0), before,
-                          get("speed_weight", 0.0))
+    def recon(self, a, b, before=None, who="rb", per_sample=False):
+        # raw output a, target b (B,T,219) (+ the 2 frames before both) -> (loss, pose, vel, acc); see recon_loss.
+        # who "rb": rotations only (translation passes RB unchanged), the last K frames weighted up;
+        # who "pred": rotations + root y in the pose term, translation in velocity and acceleration
+        if not hasattr(self, "weights"):
+            t = lambda k: torch.as_tensor(self.stats[k], dtype=torch.float32, device=self.dev)
+            self.vstd, self.astd = t("vel_std"), t("acc_std")
+            self.weights = {"rb": dim_weights(0.0, 0.0, self.dev), "pred": dim_weights(self.cfg.trans_weight, 0.0, self.dev)}
+            self.weights_motion = {"rb": dim_weights(0.0, 0.0, self.dev),
+                                   "pred": dim_weights(self.cfg.trans_weight, self.cfg.trans_weight, self.dev)}
+            fw = torch.ones(PAST, device=self.dev)
+            fw[PAST - K:] += self.cfg.last_weight
+            self.frame_w = fw / fw.mean()
+        fw = self.frame_w if who == "rb" else None
+        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.astd, self.weights[who], self.weights_motion[who],
+                          self.cfg.vel_weight, self.cfg.acc_weight, before, fw, per_sample)
 
     def held_recon(self, stage, step):
         """logs RB reconstruction (deg, cm) of 64 fixed held-out windows through the all-genre bank (soft projection;
         before the banks exist, through the continuous latents)."""
-        from .metrics import joint_angle_error, trans_error_cm
+        from .run_report import joint_angle_error, trans_error_cm
         if not hasattr(self, "held_x"):
             pool = self.win.held_out or self.win.motion
             rng = np.random.default_rng(77)
@@ -186,30 +264,41 @@ class Run:
         with torch.no_grad():
             x, = self.tensor(self.held_x)
             z = self.rb.encode(x)
-            out = self.rb.D(soft_project(z, self.banks[-1])[0] if "s1_init" in self.done else z).cpu().numpy()
+            out = self.rb.D(self.rb.project(z, self.banks[-1])[0] if "s1_init" in self.done else z).cpu().numpy()
         deg, cm = joint_angle_error(out, self.held_x), trans_error_cm(out, self.held_x)
+        if "s1_init" in self.done:
+            w = soft_project_weights(self.rb, x, self.banks[-1])
+            ent = float(-(w * (w + 1e-12).log()).sum(-1).mean())
+            used = int(torch.unique(w.argmax(-1)).numel())
+            self.record(f"{stage}_held", step, top_weight=float(w.max(-1).values.mean()), entropy=ent, codes_used=used,
+                        scale=float(self.rb.log_scale.exp()))
         mv = float(np.abs(np.diff(out[:, PAST - K:], axis=1)).mean() / max(np.abs(np.diff(self.held_x[:, PAST - K:], axis=1)).mean(), 1e-9))
         self.record(f"{stage}_held", step, recon_deg=deg, recon_cm=cm, last20_motion_ratio=mv)
         self.log(f"{stage} held-out RB recon at step {step}: {deg:.2f} deg, {cm:.1f} cm, last-20-frame motion "
                  f"{mv:.2f} x truth")
 
     # ---- stage 1
+    def noisy(self, x):
+        # clean windows (B,T,219) -> the same plus Gaussian noise of a std uniform in [0, noise_sigma] per window
+        sig = self.cfg.noise_sigma
+        return x + torch.randn_like(x) * torch.rand(x.shape[0], 1, 1, device=self.dev) * sig if sig > 0 else x
+
     def stage_ae(self):
-        B = self.cfg["batch"]["rb"]
+        B = self.cfg.batch["rb"]
 
         def step(rng, i):
             x, = self.tensor(self.win.rb_batch(rng, B)[0])
-            loss, pose, vel, speed = self.recon(self.rb.D(self.rb.encode(x)), x)
-            return {"loss": loss, "pose": pose, "vel": vel, "speed": speed}
-        self.loop("s1_ae", list(self.rb.parameters()), self.cfg["steps"]["ae"], step, self.cfg["lr"],
-                  self.cfg.get("held_every", 0))
+            loss, pose, vel, acc = self.recon(self.rb.D(self.rb.encode(self.noisy(x))), x)
+            return {"loss": loss, "pose": pose, "vel": vel, "acc": acc}
+        self.loop("s1_ae", [p for n, p in self.rb.named_parameters() if n != "log_scale"], self.cfg.steps["ae"], step,
+                  self.cfg.lr, self.cfg.held_every)
 
     def stage_init(self):
         if "s1_init" in self.done:
             return
         from sklearn.cluster import AffinityPropagation
-        rng = np.random.default_rng(self.cfg["seed"])
-        N, M = self.c.bank, self.cfg["ap_samples"]
+        rng = np.random.default_rng(self.cfg.seed)
+        N, M = self.c.bank, self.cfg.ap_samples
         pools = [[s for s in self.win.motion if s.genre == g] for g in self.genres] + [self.win.motion]
         for g, pool in enumerate(pools):
             x = np.stack([self.win.rb_window(pool[j], rng, False) for j in rng.integers(0, len(pool), M)])
@@ -226,26 +315,26 @@ class Run:
         self.save()
 
     def stage_vq(self):
-        B, G, N = self.cfg["batch"]["rb"], self.banks.shape[0], self.c.bank
+        B, G, N = self.cfg.batch["rb"], self.banks.shape[0], self.c.bank
         self.banks.requires_grad_(True)
         usage = torch.zeros(G, N, device=self.dev)
 
         def step(rng, i):
-            xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.get("p_all", 0.5))
+            xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
             x, = self.tensor(xn)
             gid = torch.as_tensor(gid, device=self.dev)
-            z = self.rb.encode(x)
+            z = self.rb.encode(self.noisy(x))
             zq, idx = nearest_project(z, self.banks[gid])
-            rec, pose, vel, speed = self.recon(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
+            rec, pose, vel, acc = self.recon(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
             code = (z.detach() - zq).pow(2).mean()
             commit = (z - zq.detach()).pow(2).mean()
             usage.index_put_((gid[:, None].expand_as(idx), idx), torch.ones_like(idx, dtype=torch.float), accumulate=True)
-            if (i + 1) % self.cfg.get("reset_every", 100) == 0:
+            if (i + 1) % self.cfg.reset_every == 0:
                 self.reset_dead(usage, z.detach().reshape(-1, z.shape[-1]), rng)
                 usage.zero_()
-            return {"loss": rec + code + 0.2 * commit, "pose": pose, "vel": vel, "speed": speed, "code": code}
-        self.loop("s1_vq", list(self.rb.parameters()) + [self.banks], self.cfg["steps"]["vq"], step, self.cfg["lr"],
-                  self.cfg.get("held_every", 0))
+            return {"loss": rec + code + 0.2 * commit, "pose": pose, "vel": vel, "acc": acc, "code": code}
+        self.loop("s1_vq", [p for n, p in self.rb.named_parameters() if n != "log_scale"] + [self.banks],
+                  self.cfg.steps["vq"], step, self.cfg.lr, self.cfg.held_every)
         self.banks = self.banks.detach()
 
     def reset_dead(self, usage, zs, rng):
@@ -269,81 +358,194 @@ class Run:
 
     # ---- stage 2
     def stage_s2(self):
-        B, sig = self.cfg["batch"]["rb"], self.cfg.get("noise_sigma", 0.05)
+        B = self.cfg.batch["rb"]
 
         def step(rng, i):
-            xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.get("p_all", 0.5))
+            xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
             x, = self.tensor(xn)
-            noisy = x + torch.randn_like(x) * torch.rand(B, 1, 1, device=self.dev) * sig if sig > 0 else x
             bank = self.banks[torch.as_tensor(gid, device=self.dev)]
-            zp, _ = soft_project(self.rb.encode(noisy), bank)
-            loss, pose, vel, speed = self.recon(self.rb.D(zp), x)
-            return {"loss": loss, "pose": pose, "vel": vel, "speed": speed}
-        self.loop("s2", list(self.rb.parameters()), self.cfg["steps"]["s2"], step, self.cfg.get("lr_s2", self.cfg["lr"]),
-                  self.cfg.get("held_every", 0))
+            loss, pose, vel, acc = self.recon(self.rb(self.noisy(x), bank), x)
+            return {"loss": loss, "pose": pose, "vel": vel, "acc": acc, "scale": self.rb.log_scale.exp().detach()}
+        self.loop("s2", list(self.rb.parameters()), self.cfg.steps["s2"], step, self.cfg.lr_s2, self.cfg.held_every)
 
     # ---- stage 3
-    def refine(self, past, future, bank):
-        """RB step of generation, batched: past (B,120,219), future (B,20,219) -> new frames (B,20,219)."""
-        window = torch.cat([past[:, K:], future], dim=1)
-        ref = window[:, :1]
-        refined = self.rb(recentre(window, ref), bank)
-        return recentre(refined[:, PAST - K:], -ref)
+    def modules(self, v, gid):
+        # variant, bank index (B,) -> the generation_step keyword arguments that variant runs with
+        use_rb, use_tb = v in ("rb", "full"), v in ("tb", "full")
+        return {"rb": self.rb if use_rb else None, "bank": self.banks[gid] if use_rb else None,
+                "tb": self.tb if use_tb else None, "keys": self.keys[gid] if use_tb else None,
+                "values": self.values[gid] if use_tb else None}
 
     def stage_s3(self, v):
-        B, pred = self.cfg["batch"]["pred"], self.preds[v]
-        frozen = list(self.rb.parameters()) + list(self.tb.E.parameters())
-        frozen += list(self.tb.read.parameters()) if v != "full" else []
-        for p in frozen:
+        B, pred, cfg = self.cfg.batch["pred"], self.preds[v], self.cfg
+        for p in list(self.rb.parameters()) + list(self.tb.E.parameters()):
             p.requires_grad_(False)
         for p in self.tb.read.parameters():
             p.requires_grad_(v == "full")
         params = list(pred.parameters()) + (list(self.tb.read.parameters()) if v == "full" else [])
-
         def step(rng, i):
-            past, music, fut, gid = self.win.pred_batch(rng, B, p_all=self.cfg.get("p_all_pred", 0.3))
+            R = cfg.rollout_steps(i)
+            past, music, fut, gid = self.win.pred_batch(rng, B, p_all=cfg.p_all_pred, steps=R)
             past, music, fut = self.tensor(past, music, fut)
             gid = torch.as_tensor(gid, device=self.dev)
-            prior = self.tb(past, self.keys[gid], self.values[gid]) if v in ("tb", "full") else None
-            out = pred(past, music, prior)
-            raw = self.recon(out, fut, past[:, -1:], "s3_")[0]
-            if v in ("rb", "full"):
-                ref = self.recon(self.refine(past, out, self.banks[gid]), fut, past[:, -1:], "s3_")[0]
-                return {"loss": ref + raw, "refined": ref, "raw": raw}
-            return {"loss": raw}
-        self.loop(f"s3_{v}", params, self.cfg["steps"]["s3"], step, self.cfg["lr"])
+            before = past[:, -2:]  # the true frames the future continues from
+            if cfg.past_drop > 0:  # motion-input dropout: the far past becomes the mean pose, the last K frames stay
+                drop = torch.as_tensor(rng.random(B) < cfg.past_drop, device=self.dev)[:, None, None]
+                mean = recentre(pred.mstats.mean.expand_as(past[:, :PAST - K]).clone(), -past[:, :1])
+                past = torch.cat([torch.where(drop, mean, past[:, :PAST - K]), past[:, PAST - K:]], dim=1)
+            mods = self.modules(v, gid)
+            if self.c.noise and cfg.best_of > 1:
+                loss, pose, vel, acc = self.best_of_rollout(pred, past, music, fut, before, R, gid, v)
+            else:
+                noise = torch.randn(B, R, self.c.noise, device=self.dev) if self.c.noise else None
+                out = rollout(pred, past, music, R, noise=noise, **mods)
+                loss, pose, vel, acc = self.recon(out, fut, before, "pred")
+            losses = {"pose": pose, "vel": vel, "acc": acc, "rollout": torch.tensor(float(R))}
+            if mods["rb"] is not None and cfg.raw_weight > 0:  # the predictor's own first step, before RB
+                nz = torch.randn(B, self.c.noise, device=self.dev) if self.c.noise else None
+                raw = generation_step(pred, past, music[:, :MUSIC], noise=nz, **{**mods, "rb": None, "bank": None})
+                losses["raw"] = self.recon(raw, fut[:, :K], before, "pred")[0]
+                loss = loss + cfg.raw_weight * losses["raw"]
+            return {"loss": loss, **losses}
+        self.loop(f"s3_{v}", params, cfg.s3_steps(v), step, cfg.lr, probe=lambda n: self.probe(v, n))
+
+    def best_of_rollout(self, pred, past, music, fut, before, R, gid, v):
+        """R steps; at each, best_of noise draws per sample, the one closest to the truth is scored and fed on
+        (implicit maximum likelihood: every draw must land near some true future, so no draw is the mean of all)
+        -> (loss, pose, vel, acc) means over samples and steps."""
+        M, B = self.cfg.best_of, past.shape[0]
+        mods = self.modules(v, gid.repeat_interleave(M))
+        frames, prev_true, terms = past, before, []
+        for r in range(R):
+            x = frames[:, -PAST:].repeat_interleave(M, 0)
+            mu = music[:, r * K:r * K + MUSIC].repeat_interleave(M, 0)
+            new = generation_step(pred, x, mu, noise=torch.randn(B * M, self.c.noise, device=self.dev), **mods)
+            truth = fut[:, r * K:(r + 1) * K].repeat_interleave(M, 0)
+            prev = (frames[:, -2:].repeat_interleave(M, 0), prev_true.repeat_interleave(M, 0))
+            ls = self.recon(new, truth, prev, "pred", per_sample=True)
+            best = ls[0].reshape(B, M).argmin(1) + torch.arange(B, device=self.dev) * M
+            terms.append([t[best] for t in ls])
+            frames = torch.cat([frames, new[best]], dim=1)
+            prev_true = fut[:, (r + 1) * K - 2:(r + 1) * K]
+        return [torch.stack([t[i] for t in terms]).mean() for i in range(4)]
+
+    def probe_data(self):
+        """-> fixed held-out probe inputs: pasts (S,120,219), their songs' music (S,240+L,35), the truth that follows
+        (S,L,219), and 8 music windows (8,240,35) from other songs (the one-step music probe)."""
+        if hasattr(self, "_probe"):
+            return self._probe
+        rng = np.random.default_rng(123)
+        pool = [s for s in self.win.held_out if s.feat is not None] or self.win.paired
+        L = min(10 * D.FPS, min(len(s.motion) for s in pool) - PAST - 1)
+        L -= L % K
+        pasts, musics, truths = [], [], []
+        for j in range(4):
+            s = pool[j % len(pool)]
+            t0 = int(rng.integers(0, len(s.motion) - PAST - L))
+            x = D.recentre(s.motion[t0:t0 + PAST + L])
+            pasts.append(x[:PAST]), truths.append(x[PAST:])
+            musics.append(D.music_window(s.feat, s.offset + t0, 1.0, MUSIC + L - K, self.win.feat_mean))
+        other = []
+        for j in range(8):
+            s = pool[(j * 3 + 1) % len(pool)]
+            t0 = int(rng.integers(0, max(1, len(s.feat) - MUSIC)))
+            other.append(D.music_window(s.feat, t0, 1.0, MUSIC, self.win.feat_mean))
+        self._probe = [np.stack(pasts), np.stack(musics), np.stack(truths), np.stack(other)]
+        return self._probe
+
+    def probe(self, v, step):
+        """logs, for predictor variant v: the one-step music probe (mean change of a prediction across 8 music windows
+        over its mean frame-to-frame change) and a 10-s rollout from 4 held-out pasts: speed and jitter of its
+        rotations against the truth's, and music sensitivity (the 4 pasts with their songs swapped)."""
+        pasts, musics, truths, other = self.probe_data()
+        pred = self.preds[v]
+        was = pred.training
+        pred.eval()
+        with torch.no_grad():
+            gid = torch.full((len(other),), len(self.genres), device=self.dev)
+            p, = self.tensor(np.repeat(pasts[:1], len(other), 0))
+            o, = self.tensor(other)
+            g = torch.Generator().manual_seed(0)
+            nz = lambda n, *shape: torch.randn(n, *shape, self.c.noise, generator=g) if self.c.noise else None
+            y = generation_step(pred, p, o, noise=nz(1).expand(len(o), -1) if self.c.noise else None,
+                                **self.modules(v, gid))[..., :ROT]
+            change = (y[:, None] - y[None]).abs().mean((2, 3)).sum() / (len(y) * (len(y) - 1))
+            music_probe = float(change / (y[:, 1:] - y[:, :-1]).abs().mean())
+            P, Mu, T = self.tensor(pasts, musics, truths)
+            gid = torch.full((len(P),), len(self.genres), device=self.dev)
+            steps = T.shape[1] // K
+            noise = nz(len(P), steps)
+            gen = rollout(pred, P, Mu, steps, noise=noise, **self.modules(v, gid))
+            swapped = rollout(pred, P, Mu.roll(1, 0), steps, noise=noise, **self.modules(v, gid))
+        pred.train(was)
+        g, t, sw = gen[..., :ROT].numpy(), T[..., :ROT].numpy(), swapped[..., :ROT].numpy()
+        speed = float(np.abs(np.diff(g, axis=1)).mean() / np.abs(np.diff(t, axis=1)).mean())
+        jit = lambda x: float((np.abs(np.diff(x, axis=1)).sum(-1)[:, :-9].mean()) /
+                              (np.abs(x[:, 10:] - x[:, :-10]).sum(-1).mean() / 10))
+        half = g.shape[1] // 2
+        apart = np.abs(g[:, half:] - sw[:, half:]).mean()
+        rng = np.random.default_rng(0)
+        i, j = rng.integers(0, g.shape[1], 256), rng.integers(0, g.shape[1], 256)
+        within = np.abs(g[:, i] - g[:, j]).mean()
+        vals = {"music_probe": music_probe, "roll_speed_ratio": speed, "roll_jitter": jit(g), "gt_jitter": jit(t),
+                "music_sensitivity": float(apart / max(within, 1e-9))}
+        self.record(f"s3_{v}_probe", step, **vals)
+        self.log(f"s3_{v} probe at step {step}: " + " ".join(f"{k} {x:.3f}" for k, x in vals.items()))
+
+    def import_banks(self, need=()):
+        """waits until the run in banks_from has finished stage 2 (and `need`), then takes its RB, TB and banks."""
+        path = Path(self.cfg.banks_from) / "ckpt.pt"
+        while True:
+            ck = load_checkpoint(path, self.dev) if path.exists() else None
+            if ck and "s2" in ck["done"] and all(n in ck["done"] for n in need):
+                break
+            self.log(f"waiting for {path} to finish s2{' and ' + ', '.join(need) if need else ''}")
+            time.sleep(60)
+        for k in ("motion_mean", "motion_std", "feat_mean", "feat_std"):
+            if not np.allclose(np.asarray(ck["stats"][k]), np.asarray(self.stats[k]), atol=1e-5):
+                raise ValueError(f"{path}: its {k} differs from this run's: not the same data and seed")
+        self.rb.load_state_dict(ck["rb"])
+        self.tb.load_state_dict(ck["tb"])
+        self.banks, self.keys, self.values = ck["banks"], ck["keys"], ck["values"]
+        self.done += [s for s in S1_STAGES if s not in self.done]
+        self.imported = list(need)
+        self.save()
+        self.log(f"took RB, TB and banks from {path} (its stages {ck['done']})")
 
 
-def dim_weights(trans_weight, device="cpu"):
-    """-> (219,) loss weight per model-space dim: rotations 1, translation trans_weight, scaled to mean 1."""
-    w = torch.ones(219, device=device)
-    w[216:] = trans_weight
-    return w / w.mean()
+def dim_weights(y_weight, xz_weight, device="cpu"):
+    """-> (219,) loss weight per model-space dim: rotations 1, root y y_weight, root x,z xz_weight."""
+    w = torch.ones(ROT + 3, device=device)
+    w[ROT] = w[ROT + 2] = xz_weight
+    w[ROT + 1] = y_weight
+    return w
 
 
-def joint_speeds(x):
-    """raw (B,T,219) -> (B,T-1,25): per frame pair, each joint's |R_t - R_{t-1}|_F (2 sqrt2 sin(angle/2)) and the
-    root's displacement |trans_t - trans_{t-1}|."""
-    d = x[:, 1:] - x[:, :-1]
-    rot = d[..., :216].reshape(*d.shape[:2], 24, 9)
-    return torch.cat([(rot.pow(2).sum(-1) + 1e-8).sqrt(), (d[..., 216:].pow(2).sum(-1, keepdim=True) + 1e-8).sqrt()], -1)
+def recon_loss(a, b, std, vstd, astd, w_pose, w_motion, vel_weight=1.0, acc_weight=1.0, before=None, frame_w=None,
+               per_sample=False):
+    """raw (B,T,219) output a, target b (+ the 2 frames before each: before (B,2,219) for both, or a pair
+    (a's, b's)) -> (loss, pose, vel, acc), each a mean, or with per_sample each (B,).
 
-
-def recon_loss(a, b, std, vstd, w_dim, vel_weight=1.0, before=None, speed_weight=0.0):
-    """raw (B,T,219) output a, target b (+ the frame before both, (B,1,219)) -> (loss, pose, vel, speed): weighted MSE
-    on poses over the pose std and on frame differences over the velocity std; a still output pays the whole
-    velocity term (about 1 per dim). speed: squared error of each joint's speed (not its direction), over the
-    target's mean squared speed: MSE alone lets a smooth, slow output win where the motion is not predictable; the
-    speed term keeps the output moving as fast as the truth (a still output pays 1)."""
-    pose = ((((a - b) / std) ** 2) * w_dim).mean()
+    Weighted MSE of poses over the pose std (w_pose per dim, frame_w (T,) per frame), of frame differences over the
+    velocity std and of second differences over the acceleration std (w_motion per dim). Every term compares the
+    output with the one true frame at the same time: none rewards motion in a direction the truth does not take."""
+    dims = (1, 2) if per_sample else (0, 1, 2)
+    fw = torch.ones(a.shape[1], device=a.device) if frame_w is None else frame_w
+    pose = ((((a - b) / std) ** 2) * w_pose * fw[:, None]).mean(dims) / w_pose.mean()
     if before is not None:
-        a, b = torch.cat([before, a], 1), torch.cat([before, b], 1)
+        ba, bb = before if isinstance(before, tuple) else (before, before)
+        a, b = torch.cat([ba, a], 1), torch.cat([bb, b], 1)
+        fw = torch.cat([fw[:1].expand(ba.shape[1]), fw])
     dv = (a[:, 1:] - a[:, :-1]) - (b[:, 1:] - b[:, :-1])
-    vel = (((dv / vstd) ** 2) * w_dim).mean()
-    sa, sb = joint_speeds(a), joint_speeds(b)
-    speed = ((sa - sb) ** 2).mean((0, 1)) / (sb.pow(2).mean((0, 1)) + 1e-8)
-    speed = speed.mean()
-    return pose + vel_weight * vel + speed_weight * speed, pose, vel, speed
+    vel = ((((dv / vstd) ** 2) * w_motion) * fw[1:, None]).mean(dims) / w_motion.mean()
+    da = (dv[:, 1:] - dv[:, :-1])
+    acc = ((((da / astd) ** 2) * w_motion) * fw[2:, None]).mean(dims) / w_motion.mean()
+    return pose + vel_weight * vel + acc_weight * acc, pose, vel, acc
+
+
+def soft_project_weights(rb, x, bank):
+    """RB, windows (B,120,219), bank (N,Z) -> projection weights (B,n,N)."""
+    return rb.project(rb.encode(x), bank)[1]
 
 
 def affinity_centres(x, n_target, rng, tries=8):
@@ -387,19 +589,27 @@ def load_checkpoint(path, device="cpu"):
 
 
 def train(cfg, out):
-    torch.set_num_threads(cfg.get("threads", 1))
-    torch.manual_seed(cfg["seed"])
+    """config dict or TrainConfig, run dir -> the finished Run (trains every missing stage, resuming)."""
+    cfg = cfg if isinstance(cfg, TrainConfig) else TrainConfig.from_dict(cfg)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
     run = Run(cfg, out)
-    run.log(f"config {json.dumps(cfg)}")
+    run.log(f"config {json.dumps(asdict(cfg))}")
     run.load_data()
     run.build()
     run.resume()
-    run.stage_ae()
-    run.stage_init()
-    run.stage_vq()
-    run.stage_tb()
-    run.stage_s2()
-    for v in VARIANTS:
+    if not cfg.banks_from:
+        run.stage_ae()
+        run.stage_init()
+        run.stage_vq()
+        run.stage_tb()
+        run.stage_s2()
+    for v in [v for v in VARIANTS if v in cfg.variants]:
+        if cfg.banks_from and f"s3_{v}" not in run.done:
+            need = ("s3_full",) if v == "tb" and "full" not in cfg.variants else ()
+            if v in ("rb", "tb", "full") and not set(need) <= set(getattr(run, "imported", [])) or "s2" not in run.done:
+                if v in ("rb", "tb", "full") or "s2" not in run.done and v != "baseline":
+                    run.import_banks(need)
         run.stage_s3(v)
     run.log(f"training done in {time.time() - run.t0:.0f} s (this process)")
     return run
@@ -411,11 +621,11 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--no-export", action="store_true")
     a = ap.parse_args()
-    cfg = json.loads(Path(a.config).read_text())
+    cfg = TrainConfig.from_dict(json.loads(Path(a.config).read_text()))
     run = train(cfg, a.out)
     if not a.no_export:
         from .export import export
-        export(Path(a.out), Path(a.out) / "export", log=run.log)
+        export([Path(a.out)], Path(a.out) / "export", log=run.log)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ from nonstop import data as D
 from nonstop.model import (Config, Predictor, RefineBank, TransitBank, code_halves, nearest_project, soft_project,
                            recentre)
 
-C = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2)
+C = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0)
 
 
 def rand_motion(B=3, T=120):
@@ -133,25 +133,92 @@ def test_decoder_interpolates_latents_and_can_move():
     assert out.shape == (1, 120, 219) and (out[0, 1:] - out[0, :-1]).abs().mean() > 1e-3
 
 
-def test_recon_loss_charges_a_still_output_for_velocity():
+def test_recon_loss_has_one_right_answer_per_frame():
     from nonstop.train import dim_weights, recon_loss
     x = torch.as_tensor(rand_motion(2))
-    std, vstd = torch.full((219,), 0.3), (x[:, 1:] - x[:, :-1]).reshape(-1, 219).std(0)
-    w = dim_weights(8.0)
-    assert torch.isclose(w.mean(), torch.tensor(1.0)) and torch.isclose(w[216] / w[0], torch.tensor(8.0))
+    std = torch.full((219,), 0.3)
+    v = x[:, 1:] - x[:, :-1]
+    vstd, astd = v.reshape(-1, 219).std(0), (v[:, 1:] - v[:, :-1]).reshape(-1, 219).std(0)
+    wp, wm = dim_weights(8.0, 0.0), dim_weights(8.0, 8.0)
+    assert wp[216] == 0 and wp[218] == 0 and wp[217] == 8 and wm[216] == 8 and wp[0] == 1
+    loss = lambda a, **k: recon_loss(a, x, std, vstd, astd, wp, wm, **k)
+    assert loss(x)[0] == 0
     still = x.mean(1, keepdim=True).expand_as(x)
-    _, pose_s, vel_s, speed_s = recon_loss(still, x, std, vstd, w, speed_weight=1.0)
-    loss, pose, vel, speed = recon_loss(x, x, std, vstd, w, speed_weight=1.0)
-    assert loss == 0 and vel_s > 0.9  # a still output pays about the whole velocity variance
-    assert speed_s > 0.99 and speed < 1e-6
-    # the speed term does not care about direction: the motion played backwards moves as fast
-    _, _, vel_r, speed_r = recon_loss(x.flip(1), x, std, vstd, w)
-    assert vel_r > 1.0 and speed_r < vel_r / 4
-    # the frame before the window counts: a jump from it is a velocity error
-    _, _, vel_b, _ = recon_loss(x, x, std, vstd, w, before=x[:, :1] + 1.0)
-    assert vel_b == 0
-    _, _, vel_k, _ = recon_loss(x + 0.5, x, std, vstd, w, before=x[:, :1])
-    assert vel_k > 0
+    _, _, vel_s, acc_s = loss(still)
+    assert vel_s > 0.9 and acc_s > 0.9  # a still output pays about the whole velocity and acceleration variance
+    # moving in the wrong direction costs more than standing still: the motion played backwards
+    _, _, vel_r, _ = loss(x.flip(1))
+    assert vel_r > vel_s
+    # vibration around the truth costs more than the still output on velocity and acceleration
+    sign = torch.tensor([1.0, -1.0]).repeat(60)[None, :, None]
+    _, _, vel_v, acc_v = loss(x + sign * 3 * vstd)
+    assert vel_v > 4 * vel_s and acc_v > 4 * acc_s
+    # the frames before the window count: a jump from them is a velocity error
+    before = x[:, :2] - (x[:, 2:3] - x[:, 1:2])  # continues the motion backwards
+    _, _, vel_b, _ = loss(x + 0.5, before=before)
+    assert vel_b > 0
+    # root x,z are judged by their motion only (a constant offset costs nothing), root y by its value
+    shifted = x.clone()
+    shifted[..., 216] += 3.0
+    assert loss(shifted)[0] < 1e-10
+    shifted[..., 217] += 0.1
+    assert loss(shifted)[1] > 0
+
+
+def test_strict_configs_name_the_unknown_key():
+    from nonstop.train import TrainConfig
+    with pytest.raises(ValueError, match="speed_weight"):
+        TrainConfig.from_dict({"speed_weight": 1.0})
+    with pytest.raises(ValueError, match="widht"):
+        TrainConfig.from_dict({"model": {"widht": 3}})
+    with pytest.raises(ValueError, match="s4"):
+        TrainConfig.from_dict({"steps": {"s4": 3}})
+    with pytest.raises(ValueError, match="cosin"):
+        Config.from_dict({"proj": "cosin"})
+    cfg = TrainConfig.from_dict({"rollout": [[0, 1], [10, 3]], "steps": {"s3": {"full": 7}}})
+    assert cfg.rollout_steps(9) == 1 and cfg.rollout_steps(10) == 3 and cfg.s3_steps("full") == 7
+
+
+def test_generation_step_orthonormalises_grounds_and_undoes_the_recentring():
+    from nonstop.fk import fk_torch
+    from nonstop.model import generation_step
+    from nonstop.spec import GROUND_JOINTS
+    torch.manual_seed(0)
+    past = torch.as_tensor(rand_motion(2))
+    music = torch.randn(2, 240, 35)
+    bank, keys, values = torch.randn(16, 16), torch.randn(16, 16), torch.randn(16, 16)
+    pred, rb, tb = Predictor(C, True).eval(), RefineBank(C).eval(), TransitBank(C).eval()
+    torch.nn.init.normal_(pred.head.weight, 0, 0.05)
+    mods = {"rb": rb, "bank": bank, "tb": tb, "keys": keys, "values": values}
+    with torch.no_grad():
+        out = generation_step(pred, past, music, **mods)
+        moved = past.clone()
+        moved[..., 216] += 5.0
+        moved[..., 218] -= 2.0
+        out2 = generation_step(pred, moved, music, **mods)
+    assert out.shape == (2, 20, 219)
+    R = out[..., :216].reshape(-1, 3, 3)
+    assert torch.allclose(R @ R.transpose(-1, -2), torch.eye(3).expand_as(R), atol=1e-5)
+    low = fk_torch(R.reshape(2, 20, 24, 3, 3), out[..., 216:])[..., list(GROUND_JOINTS), 1].min(-1).values
+    assert low.abs().max() < 1e-5
+    shift = out2 - out
+    assert torch.allclose(shift[..., 216], torch.tensor(5.0), atol=1e-4)
+    assert torch.allclose(shift[..., 218], torch.tensor(-2.0), atol=1e-4)
+    assert torch.allclose(shift[..., :216], torch.zeros(()), atol=1e-4)
+
+
+def test_cosine_projection_is_soft_and_keeps_the_root_outside_the_bank():
+    torch.manual_seed(0)
+    bank = torch.randn(16, 16) * 5  # large raw codes: the dot product saturates, the cosine does not
+    z = torch.randn(3, 4, 16)
+    _, w_dot = soft_project(z, bank)
+    _, w_cos = soft_project(z, bank, torch.tensor(3.0))
+    assert w_dot.max(-1).values.mean() > 0.9 and w_cos.max(-1).values.mean() < 0.5
+    rb = RefineBank(C).eval()
+    x = torch.as_tensor(rand_motion(2))
+    with torch.no_grad():
+        out = rb(x, bank)
+    assert torch.equal(out[..., 216:], x[..., 216:])
 
 
 def test_seam_starts_the_kept_frames_at_the_real_past():
