@@ -3,6 +3,7 @@
 // Evaluation options: --seed seed.npy (120 ground-truth frames instead of the genre's seed), --start S (the dance and
 // its features begin S seconds into the song), --frames N (exactly N frames), --features song.npy (precomputed
 // `npm run features` output: the song is then only read for its duration, and not at all when --frames is given).
+// --take N picks one of many dances for the same song (the predictors' noise input, spec/README.md "Takes"; default 0).
 // Progress on stderr; freezing rate at the end; --json prints a machine-readable summary on stdout. Exit 1 on any error.
 
 import * as ort from 'onnxruntime-web';
@@ -17,6 +18,7 @@ import { toBvh } from '../export/bvh.ts';
 import { freezing } from '../motion/freezing.ts';
 import { ManifestError, isVariant, parseManifest, type Manifest, type Variant } from './manifest.ts';
 import { openModels, type Ort } from './sessions.ts';
+import { MAX_TAKE } from './noise.ts';
 import { MAX_SECONDS, checkSong, framesForSong, generateClip, preload, type Features } from './generate.ts';
 
 // one wasm thread: on the 2-core machine 2 threads measured slower (41 vs 27 ms per full step)
@@ -24,8 +26,10 @@ ort.env.wasm.numThreads = 1;
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
 const USAGE = `usage: npm run generate -- SONG --out dance.bvh [--genre all|<genre>] [--glb dance.glb]
                             [--no-banks | --variant baseline|rb|tb|full] [--json] [--models DIR] [--quiet]
-                            [--seed seed.npy] [--start SECONDS] [--frames N] [--features song.npy]
+                            [--seed seed.npy] [--start SECONDS] [--frames N] [--features song.npy] [--take N]
   --variant   default: the manifest's app_variant (what the page's Nonstop mode runs)
+  --take      which take of the dance, 0..4294967295 (default 0): same song + same take = the same dance
+              (models with a noise input only; others dance every take alike)
   --seed      float32 (120, 219) world-space frames (rotmat row-major + trans) used as the seed
   --start     the dance starts this many seconds into the song (features and output both begin there)
   --frames    generate exactly N frames (default: to the song's end)
@@ -44,6 +48,7 @@ interface Args {
   start: number;
   frames: number | null;
   features: string | null;
+  take: number;
 }
 
 class UsageError extends Error {}
@@ -52,7 +57,7 @@ class UsageError extends Error {}
 function parseArgs(argv: string[]): Args {
   const a: Partial<Args> = {
     song: null, genre: 'all', variant: null, json: false, quiet: false, glb: null, models: join(REPO, 'models'),
-    seed: null, start: 0, frames: null, features: null,
+    seed: null, start: 0, frames: null, features: null, take: 0,
   };
   const value = (i: number, flag: string) => {
     const v = argv[i + 1];
@@ -76,6 +81,10 @@ function parseArgs(argv: string[]): Args {
       const v = value(i++, x), n = Number(v);
       if (!/^\d+$/.test(v) || n < 1) throw new UsageError(`--frames "${v}": give a whole number of frames`);
       a.frames = n;
+    } else if (x === '--take') {
+      const v = value(i++, x), n = Number(v);
+      if (!/^\d+$/.test(v) || n > MAX_TAKE) throw new UsageError(`--take "${v}": give a take number, a whole number from 0 to ${MAX_TAKE}`);
+      a.take = n;
     } else if (x === '--variant') {
       const v = value(i++, x);
       if (!isVariant(v)) throw new UsageError(`unknown variant "${v}": choose baseline, rb, tb or full`);
@@ -206,7 +215,7 @@ async function main(args: Args) {
   await preload(store, args.genre, variant);
   show('models', 1, 1);
   const tGen = performance.now();
-  const clip = await generateClip(store, { features, frames, seed, genre: args.genre, variant, onProgress: (d, t) => show('dance', d, t) });
+  const clip = await generateClip(store, { features, frames, seed, take: args.take, genre: args.genre, variant, onProgress: (d, t) => show('dance', d, t) });
   const tDone = performance.now();
 
   await writeFile(args.out, toBvh(clip, { source: args.out }));
@@ -221,6 +230,7 @@ async function main(args: Args) {
   return {
     song: args.song, out: args.out, glb: args.glb, genre: args.genre, variant, models: manifest.version,
     seconds, song_seconds: songSeconds, start: first / fps, seed: args.seed, features: args.features,
+    take: args.take, noise: manifest.noise,
     frames: clip.frames, fps,
     freeze_rate: fz.rate, frozen_windows: fz.frozen,
     thresholds: { pose: manifest.freezing.poseThreshold, trans: manifest.freezing.transThreshold },
@@ -241,7 +251,7 @@ try {
 main(args).then(
   (s) => {
     process.stderr.write(`${s.frames} frames (${s.seconds.toFixed(2)} s${s.start ? ` from ${s.start.toFixed(2)} s` : ''}) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
-      `${s.variant}, genre ${s.genre}; ${s.realtime_factor.toFixed(1)}x real time\n` +
+      `${s.variant}, genre ${s.genre}${s.take ? `, take ${s.take}${s.noise ? '' : ' (these models have no noise input: every take is the same dance)'}` : ''}; ${s.realtime_factor.toFixed(1)}x real time\n` +
       `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n`);
     if (args.json) process.stdout.write(JSON.stringify(s) + '\n');
     process.exit(0);

@@ -5,6 +5,7 @@
 import { bundledManifest } from './assets.ts';
 import type { Manifest, Variant } from './manifest.ts';
 import { checkSong, framesForSong, type Features } from './generate.ts';
+import { checkTake } from './noise.ts';
 
 export type Phase = 'features' | 'models' | 'generate';
 
@@ -15,6 +16,7 @@ export interface GenerationInput {
   variant: Variant;
   name?: string; // file name for error messages
   features?: Features | Promise<Features>; // features computed earlier (songFeatures, or the other variant's run)
+  take?: number; // which take of the dance (0..2^32-1, default 0): another take is another dance of the same song
 }
 
 export interface GenerationCallbacks {
@@ -26,7 +28,7 @@ export interface GenerationCallbacks {
 }
 
 export interface ComputeMessage { type: 'compute'; samples: Float32Array; sampleRate: number; name: string }
-export interface GenerateMessage { type: 'generate'; frames: number; genre: string; variant: Variant }
+export interface GenerateMessage { type: 'generate'; frames: number; genre: string; variant: Variant; take: number }
 export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; features: Features } | { type: 'load'; genre: string; variant: Variant };
 
 export type WorkerMessage =
@@ -91,7 +93,8 @@ export function songFeatures(samples: Float32Array, sampleRate: number, name: st
 }
 
 /** Starts generation in a worker (and features in a second one, in parallel with model loading, unless `features`
- * is given). The seed frames arrive first. cancel() stops both at once; no callback fires after cancel or error. */
+ * is given). The seed frames arrive first; input.take (default 0) picks the take (another take: another dance of the
+ * song, with models that have a noise input). cancel() stops both at once; no callback fires after cancel or error. */
 export function startGeneration(input: GenerationInput, cb: GenerationCallbacks): { cancel(): void } {
   const workers: Worker[] = [];
   let finished = false;
@@ -116,8 +119,9 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
     w.onmessageerror = () => fail('generation worker sent an unreadable message');
     return w;
   };
-  let frames: number;
+  let frames: number, take: number;
   try {
+    take = checkTake(input.take ?? 0);
     if (!input.features) checkSong(input.samples, input.sampleRate, input.name ?? 'song'); // fail before any frame shows
     frames = framesForSong(input.samples.length, input.sampleRate, bundledManifest().fps);
   } catch (e) {
@@ -126,7 +130,7 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
   }
   const gen = listen(warm.get(input.variant) ?? spawn());
   warm.delete(input.variant);
-  gen.postMessage({ type: 'generate', frames, genre: input.genre, variant: input.variant } satisfies ToWorker);
+  gen.postMessage({ type: 'generate', frames, genre: input.genre, variant: input.variant, take } satisfies ToWorker);
   if (input.features) {
     Promise.resolve(input.features).then(
       (features) => { if (!finished) gen.postMessage({ type: 'features', features } satisfies ToWorker); },

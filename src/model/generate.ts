@@ -1,6 +1,7 @@
 // The generation loop of spec/README.md, environment-agnostic: seed, then steps of K frames (TB -> predictor -> RB),
 // orthonormalise, undo the recentring, ground (spec/motion.json "ground"), append, until ceil(duration * fps) frames.
-// Frames are yielded as they appear. The seed is used as given; only generated frames are grounded.
+// Frames are yielded as they appear. The seed is used as given; only generated frames are grounded. When the manifest
+// has "noise" > 0 each step also feeds the predictor the next D_n normals of the request's take (noise.ts).
 // generate(store, request) -> AsyncGenerator<{ start, data }>; generateClip(store, request) -> MotionClip.
 
 import { VARIANT_MODULES, genreFiles, type Manifest, type Variant } from './manifest.ts';
@@ -8,6 +9,7 @@ import type { ModelStore, Session } from './sessions.ts';
 import type { MotionClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
 import { groundFrame } from '../motion/ground.ts';
+import { TakeNoise, checkTake } from './noise.ts';
 
 /** Shortest song: the seed alone covers the first 2 s. */
 export const MIN_SECONDS = 2;
@@ -27,6 +29,7 @@ export interface GenerateRequest {
   genre: string; // a manifest genre, or 'all'
   variant: Variant;
   seed?: Float32Array; // optional [past*219] world-space frames used instead of the genre's seed (e.g. ground truth)
+  take?: number; // which take (0..2^32-1, default 0): seeds the predictor's noise input; ignored by models without one
   onProgress?: (done: number, total: number) => void;
   signal?: AbortSignal;
   out?: Float32Array; // optional frames * 219 buffer to write the clip into
@@ -106,6 +109,26 @@ async function run(s: Session, feeds: Record<string, unknown>, output: string): 
   return out[output].data as Float32Array;
 }
 
+/** The predictor's noise input for one generate() call: `data` ([D_n], wrapped by `tensor` [1, D_n]) is refilled
+ * from `source` (the take's normals) at every step. */
+export interface StepNoise<T> {
+  tensor: T;
+  data: Float32Array;
+  source: TakeNoise;
+}
+
+/** One step's predictor feeds: motion and music, prior (tb/full) when given, and when `noise` is given (manifest
+ * "noise" > 0) the step's noise vector: the take's next D_n normals, written into noise.data before it is fed. */
+export function stepFeeds<T>(motion: T, music: T, prior: T | null, noise: StepNoise<T> | null): Record<string, T> {
+  const feeds: Record<string, T> = { motion, music };
+  if (prior) feeds.prior = prior;
+  if (noise) {
+    noise.source.fill(noise.data);
+    feeds.noise = noise.tensor;
+  }
+  return feeds;
+}
+
 // (store, genre, variant) -> the sessions, banks and seed that variant needs (memoised in the store)
 function loadAll(store: ModelStore, genre: string, variant: Variant) {
   const m = store.manifest, use = VARIANT_MODULES[variant], g = genreFiles(m, genre);
@@ -133,6 +156,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
   checkFeatures(req.features, m);
   if (req.seed) checkSeed(req.seed, m);
+  const take = checkTake(req.take ?? 0);
 
   // load everything first, so a missing or corrupt file fails before any frame is shown
   const predFile = m.predictors[req.variant];
@@ -148,6 +172,9 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const bankT = banks && new ort.Tensor('float32', banks.B, [m.N, m.Z]);
   const keysT = banks && new ort.Tensor('float32', banks.K, [m.N, m.Z]);
   const valuesT = banks && new ort.Tensor('float32', banks.V, [m.N, m.Z]);
+  // one PRNG per call, seeded with the take; each step (in order, from the first after the seed) takes the next D_n
+  const noiseData = m.noise > 0 ? new Float32Array(m.noise) : null;
+  const noise = noiseData && { tensor: new ort.Tensor('float32', noiseData, [1, m.noise]), data: noiseData, source: new TakeNoise(take) };
 
   clip.set(req.seed ?? seed, 0);
   req.onProgress?.(T, req.frames);
@@ -160,14 +187,14 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     const rx = clip[(t - T) * D + 216], rz = clip[(t - T) * D + 218];
     recentre(clip, t - T, T, past, 0, rx, rz);
     fillMusic(req.features, t - T, music, m);
-    // 2. prior (tb/full), then the predictor
-    const feeds: Record<string, unknown> = { motion: pastT, music: musicT };
+    // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise")
+    let prior: unknown = null;
     if (tb) {
       const out = await tb.run({ past: pastT, keys: keysT!, values: valuesT! });
       checkFinite(out.prior.data as Float32Array, m.tb, t, n);
-      feeds.prior = out.prior;
+      prior = out.prior;
     }
-    let fresh = await run(predictor, feeds, 'future'); // [K, D] relative to frame t-T
+    let fresh = await run(predictor, stepFeeds<unknown>(pastT, musicT, prior, noise), 'future'); // [K, D] relative to frame t-T
     checkFinite(fresh, predFile, t, n);
     let ox = rx, oz = rz, from = 0;
     // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L)

@@ -9,7 +9,8 @@ export type Ort = typeof OrtModule;
 export type Session = OrtModule.InferenceSession;
 export type LoadFile = (file: string) => Promise<Uint8Array>;
 
-/** Input names each graph must have (spec/README.md "ONNX graphs"). */
+/** Input names each graph must have (spec/README.md "ONNX graphs"); the predictors also take "noise" when the
+ * manifest's "noise" is > 0 (graphContract). */
 const GRAPH_INPUTS: Record<string, { inputs: string[]; output: string }> = {
   rb: { inputs: ['motion', 'bank'], output: 'refined' },
   tb: { inputs: ['past', 'keys', 'values'], output: 'prior' },
@@ -26,12 +27,26 @@ export interface ModelStore {
   seed(file: string): Promise<Float32Array>;
 }
 
-// session + expected graph kind -> throws naming the file if its inputs/outputs differ from the contract
-function checkGraph(s: Session, file: string, kind: GraphKind): void {
-  const want = GRAPH_INPUTS[kind];
-  const have = [...s.inputNames].sort().join(',');
-  if (have !== [...want.inputs].sort().join(',') || !s.outputNames.includes(want.output)) {
-    throw new Error(`models/${file}: graph inputs [${s.inputNames.join(', ')}] -> [${s.outputNames.join(', ')}], expected [${want.inputs.join(', ')}] -> [${want.output}]`);
+/** (graph kind, manifest) -> the input names and output name that graph must have. */
+export function graphContract(kind: GraphKind, manifest: Pick<Manifest, 'noise'>): { inputs: string[]; output: string } {
+  const c = GRAPH_INPUTS[kind];
+  const noisy = (kind === 'predictor' || kind === 'predictorPrior') && manifest.noise > 0;
+  return { inputs: noisy ? [...c.inputs, 'noise'] : c.inputs, output: c.output };
+}
+
+/** Session (its input/output names) + expected graph kind -> throws naming the file, the missing and the unexpected
+ * inputs if they differ from the contract. */
+export function checkGraph(s: Pick<Session, 'inputNames' | 'outputNames'>, file: string, kind: GraphKind, manifest: Pick<Manifest, 'noise'>): void {
+  const want = graphContract(kind, manifest);
+  const missing = want.inputs.filter((x) => !s.inputNames.includes(x));
+  const extra = s.inputNames.filter((x) => !want.inputs.includes(x));
+  if (missing.length || extra.length || !s.outputNames.includes(want.output)) {
+    const why = [
+      ...missing.map((x) => `missing input "${x}"${x === 'noise' ? ` (manifest "noise" is ${manifest.noise})` : ''}`),
+      ...extra.map((x) => `unexpected input "${x}"${x === 'noise' ? ' (manifest "noise" is 0 or absent)' : ''}`),
+      ...(s.outputNames.includes(want.output) ? [] : [`missing output "${want.output}"`]),
+    ];
+    throw new Error(`models/${file}: graph inputs [${s.inputNames.join(', ')}] -> [${s.outputNames.join(', ')}], expected [${want.inputs.join(', ')}] -> [${want.output}]: ${why.join(', ')}`);
   }
 }
 
@@ -66,7 +81,7 @@ export function openModels(ort: Ort, manifest: Manifest, load: LoadFile): ModelS
         } catch (e) {
           throw new Error(`models/${file}: not a loadable ONNX model (${(e as Error).message ?? e})`);
         }
-        checkGraph(s, file, kind);
+        checkGraph(s, file, kind, manifest);
         return s;
       }),
     banks: (file) => once(`b:${file}`, async () => readBanks(await fetchBytes(load, file), manifest, file)),

@@ -56,7 +56,7 @@ async function generateJob(msg: GenerateMessage): Promise<void> {
   if (!loaded) post({ type: 'progress', phase: 'models', done: 0, total: 1 });
   await loading;
   const chunks = generate(store, {
-    features, frames: msg.frames, genre: msg.genre, variant: msg.variant,
+    features, frames: msg.frames, genre: msg.genre, variant: msg.variant, take: msg.take ?? 0,
     onProgress: (done, total) => post({ type: 'progress', phase: 'generate', done, total }),
   });
   for await (const c of chunks) {

@@ -119,6 +119,19 @@ describe('npm run generate', () => {
     expect(JSON.parse(b.stdout).variant).toBe('tb');
   });
 
+  it('--take N is in the JSON summary (default 0); with a noise input in the models another take is another dance', async () => {
+    const run = (out: string, extra: string[]) =>
+      cli(['--features', join(dir, 'f0.npy'), '--frames', '200', '--variant', 'baseline', '--out', join(dir, out), '--json', '--quiet', '--models', MODELS, ...extra]);
+    const [a, b, c] = await Promise.all([run('take0.bvh', []), run('take3.bvh', ['--take', '3']), run('take3b.bvh', ['--take', '3'])]);
+    for (const r of [a, b, c]) expect(r.code, r.stderr).toBe(0);
+    const [sa, sb] = [JSON.parse(a.stdout), JSON.parse(b.stdout)];
+    expect([sa.take, sb.take]).toEqual([0, 3]);
+    expect(sb.noise).toBe(manifestJson.noise ?? 0);
+    expect(motionLines(join(dir, 'take3b.bvh'))).toEqual(motionLines(join(dir, 'take3.bvh'))); // same take: same dance
+    const same = motionLines(join(dir, 'take0.bvh')).join() === motionLines(join(dir, 'take3.bvh')).join();
+    expect(same).toBe(!(manifestJson.noise > 0));
+  });
+
   it.each([
     ['short.wav', [], /short.wav: the song is 1.50 s long; Nonstop needs at least 2 s/],
     ['silent.wav', [], /silent.wav: the song is silent/],
@@ -148,6 +161,11 @@ describe('npm run generate', () => {
     expect(a.stderr).toMatch(/--features without a song needs --frames/);
     expect(b.stderr).toMatch(/--start "-1"/);
     expect(c.stderr).toMatch(/--frames "2.5"/);
+    const takes = await Promise.all(['-1', '1.5', 'two', '4294967296'].map((v) => cli([join(dir, 'song.wav'), '--take', v])));
+    takes.forEach((r, i) => {
+      expect(r.code).toBe(2);
+      expect(r.stderr).toContain(`--take "${['-1', '1.5', 'two', '4294967296'][i]}": give a take number, a whole number from 0 to 4294967295`);
+    });
   });
 });
 

@@ -43,6 +43,16 @@ describe('bad manifests', () => {
     expect(bad((j) => { j.dims.music_frames = 200; })).toThrow(/dims.music_frames/);
     expect(() => parseManifest(raw(), 'x')).not.toThrow(ManifestError);
   });
+  it('"noise" (the size of the predictors random input): absent or 0 = none, a non-negative integer, else a clear error', () => {
+    const withNoise = (v: unknown) => { const j = raw(); if (v === undefined) delete j.noise; else j.noise = v; return j; };
+    expect(parseManifest(withNoise(undefined)).noise).toBe(0);
+    expect(parseManifest(withNoise(0)).noise).toBe(0);
+    expect(parseManifest(withNoise(16)).noise).toBe(16);
+    for (const v of [-1, 1.5, '8', true, [8]]) {
+      expect(() => parseManifest(withNoise(v), 'x/manifest.json'))
+        .toThrow(`x/manifest.json: "noise" must be a non-negative integer (0 or absent: none), got ${JSON.stringify(v)}`);
+    }
+  });
   it('rejects bank and seed files of the wrong size or with NaN', () => {
     const m = parseManifest(raw());
     expect(() => readBanks(new Uint8Array(12), m, 'banks/all.bin')).toThrow(/models\/banks\/all.bin: a bank file .* has 12 bytes/);
