@@ -19,7 +19,7 @@ from .model import Config, Predictor, RefineBank, TransitBank, PAST, MUSIC, DIM,
 from .train import VARIANTS, load_checkpoint
 
 OPSET = 18
-VERSION = "0.3.0"
+VERSION = "0.4.0"
 
 
 def load_run(run_dirs, device="cpu"):
@@ -51,19 +51,35 @@ def example_inputs(c, seed=0):
     motion = torch.randn(2, PAST, DIM, generator=g) * 0.3
     return {"motion": motion, "past": motion.clone(), "music": torch.randn(2, MUSIC, FEAT, generator=g),
             "prior": torch.randn(2, c.prior, c.d, generator=g), "bank": torch.randn(c.bank, c.z, generator=g),
-            "keys": torch.randn(c.bank, c.z, generator=g), "values": torch.randn(c.bank, c.z, generator=g)}
+            "keys": torch.randn(c.bank, c.z, generator=g), "values": torch.randn(c.bank, c.z, generator=g),
+            "noise": torch.randn(2, max(c.noise, 1), generator=g)}
 
 
-GRAPHS = {  # file -> (inputs, output)
-    "rb.onnx": (["motion", "bank"], "refined"),
-    "tb.onnx": (["past", "keys", "values"], "prior"),
-    **{f"predictor_{v}.onnx": (["motion", "music"] + (["prior"] if v in ("tb", "full") else []), "future")
-       for v in VARIANTS},
-}
+def graphs(c) -> dict:
+    """Config -> {file: (input names, output name)} of every exported graph (spec/README.md "ONNX graphs")."""
+    return {"rb.onnx": (["motion", "bank"], "refined"),
+            "tb.onnx": (["past", "keys", "values"], "prior"),
+            **{f"predictor_{v}.onnx": (["motion", "music"] + (["prior"] if v in ("tb", "full") else [])
+                                       + (["noise"] if c.noise else []), "future") for v in VARIANTS}}
+
+
+class WithNoise(torch.nn.Module):
+    """predictor -> a module whose positional inputs are (motion, music[, prior], noise), for export."""
+
+    def __init__(self, pred):
+        super().__init__()
+        self.pred = pred
+
+    def forward(self, motion, music, *rest):
+        prior = rest[0] if self.pred.use_prior else None
+        return self.pred(motion, music, prior, rest[-1])
 
 
 def graph_module(name, rb, tb, preds):
-    return rb if name == "rb.onnx" else tb if name == "tb.onnx" else preds[name[len("predictor_"):-len(".onnx")]]
+    if name in ("rb.onnx", "tb.onnx"):
+        return rb if name == "rb.onnx" else tb
+    p = preds[name[len("predictor_"):-len(".onnx")]]
+    return WithNoise(p) if p.c.noise else p
 
 
 def export_graph(module, inputs, output, ex, path):
@@ -71,7 +87,7 @@ def export_graph(module, inputs, output, ex, path):
     logging.getLogger("torch.onnx").setLevel(logging.ERROR)
     warnings.filterwarnings("ignore", module="torch.onnx")
     B = Dim("B", min=1, max=1024)
-    dyn = {k: ({0: B} if k in ("motion", "past", "music", "prior") else None) for k in inputs}
+    dyn = {k: ({0: B} if k in ("motion", "past", "music", "prior", "noise") else None) for k in inputs}
     onnx_prog = torch.onnx.export(module, tuple(ex[k] for k in inputs), input_names=inputs, output_names=[output],
                                   dynamic_shapes=dyn, dynamo=True, opset_version=OPSET, verbose=False)
     onnx_prog.save(str(path))
@@ -117,11 +133,15 @@ def write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, st):
     g = np.random.default_rng(1)
     motion = torch.as_tensor(seed[None])
     music = torch.as_tensor((st["feat_mean"] + g.normal(0, 1, (1, MUSIC, FEAT)) * st["feat_std"]).astype(np.float32))
+    noise = torch.as_tensor(g.normal(0, 1, (1, max(rb.c.noise, 1))).astype(np.float32))
     with torch.no_grad():
         arrays = {"motion": motion, "music": music, "prior": tb(motion, keys, values),
                   "refined": rb(motion, bank)}
+        if rb.c.noise:
+            arrays["noise"] = noise
         for v, p in preds.items():
-            arrays[f"future_{v}"] = p(motion, music, arrays["prior"] if p.use_prior else None)
+            arrays[f"future_{v}"] = p(motion, music, arrays["prior"] if p.use_prior else None,
+                                      noise if p.c.noise else None)
     index = {}
     for k, t in arrays.items():
         a = t.numpy().astype("<f4")
@@ -145,7 +165,7 @@ def export(run_dir, out_dir, log=print):
     (out_dir / "banks").mkdir(parents=True, exist_ok=True)
     (out_dir / "seeds").mkdir(parents=True, exist_ok=True)
     ex = example_inputs(c)
-    for name, (inputs, output) in GRAPHS.items():
+    for name, (inputs, output) in graphs(c).items():
         export_graph(graph_module(name, rb, tb, preds), inputs, output, ex, out_dir / name)
     names = list(ck["genres"]) + ["all"]
     genres = {}
@@ -171,6 +191,7 @@ def export(run_dir, out_dir, log=print):
         "dims": {"motion": DIM, "music": FEAT, "past": PAST, "music_frames": MUSIC, "future": 20, "prior_d": c.d},
         "fps": 60, "K": 20, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
         "opset": OPSET,
+        "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
         "rb": "rb.onnx", "tb": "tb.onnx",
         "genres": genres,
         "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": v in ("rb", "full"), "tb": v in ("tb", "full")}
@@ -186,7 +207,7 @@ def export(run_dir, out_dir, log=print):
         check_finite(f"manifest {k}", np.array(manifest[k]["mean"] + manifest[k]["std"]))
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=1))
     total = sum(p.stat().st_size for p in out_dir.rglob("*") if p.is_file())
-    log(f"export {run_dir} -> {out_dir}: {len(GRAPHS)} graphs, {len(names)} banks/seeds, {total / 1e6:.2f} MB, "
+    log(f"export {run_dir} -> {out_dir}: {len(graphs(c))} graphs, {len(names)} banks/seeds, {total / 1e6:.2f} MB, "
         f"{time.time() - t0:.0f} s")
     return manifest
 

@@ -107,14 +107,18 @@ def recentre(x, ref):
 # 1. Predictor
 
 class Predictor(nn.Module):
-    """motion [B,120,219] + music [B,240,35] (+ prior [B,P,d]) -> future [B,20,219] (same reference as motion)."""
+    """motion [B,120,219] + music [B,240,35] (+ prior [B,P,d]) -> future [B,20,219] (same reference as motion).
+
+    The motion goes in as pose and velocity (each over its own std, so a frame's motion is as visible as its pose);
+    the future comes out as velocities (over the velocity std) added to the last frame's velocity and integrated
+    from the last frame: an untrained predictor keeps moving as the past did."""
 
     def __init__(self, c: Config, use_prior: bool):
         super().__init__()
         self.c, self.use_prior = c, use_prior
-        self.mstats, self.fstats = Stats(DIM), Stats(FEAT)
+        self.mstats, self.fstats, self.vstats = Stats(DIM), Stats(FEAT), Stats(DIM)
         self.m_tokens, self.a_tokens = PAST // c.motion_stride, MUSIC // c.music_stride
-        self.m_in = nn.Linear(DIM * c.motion_stride, c.d)
+        self.m_in = nn.Linear(2 * DIM * c.motion_stride, c.d)
         self.a_in = nn.Linear(FEAT * c.music_stride, c.d)
         self.m_pos = nn.Parameter(torch.randn(self.m_tokens, c.d) * 0.02)
         self.a_pos = nn.Parameter(torch.randn(self.a_tokens, c.d) * 0.02)
@@ -132,34 +136,37 @@ class Predictor(nn.Module):
         nn.init.zeros_(self.head.weight)
         nn.init.zeros_(self.head.bias)
 
-    def embed_motion(self, xn):
-        # normalised motion (B,120,219) -> motion tokens (B,60,d), stride-2 frame pairs
+    def embed_motion(self, xn, vn):
+        # normalised pose and velocity (B,120,219) each -> motion tokens (B,120/stride,d), one per stride frames
         B = xn.shape[0]
-        return self.motion_tf(self.m_in(xn.reshape(B, self.m_tokens, -1)) + self.m_pos)
+        return self.motion_tf(self.m_in(torch.cat([xn, vn], -1).reshape(B, self.m_tokens, -1)) + self.m_pos)
 
     def embed_music(self, mn):
         # normalised music (B,240,35) -> audio tokens (B,60,d), stride-4 frame groups
         B = mn.shape[0]
         return self.audio_tf(self.a_in(mn.reshape(B, self.a_tokens, -1)) + self.a_pos)
 
-    def decode(self, h, xn):
-        # cross-modal output (B,T,d) -> normalised future (B,20,219): residual on the last past frame,
-        # read from the last K/stride motion tokens
+    def decode(self, h, motion, vel):
+        # cross-modal output (B,T,d), raw past and its velocity (B,120,219) -> raw future (B,20,219): per frame a
+        # velocity = the past's last velocity (mean of its last 4) + a correction read from the last K/stride motion
+        # tokens, integrated from the last past frame
         B = h.shape[0]
         m_end = h.shape[1] - self.a_tokens
         tok = self.ln(h[:, m_end - self.out_tokens:m_end])
-        return xn[:, -1:] + self.head(tok).reshape(B, K, DIM)
+        v = vel[:, -4:].mean(1, keepdim=True) + self.head(tok).reshape(B, K, DIM) * self.vstats.std
+        return motion[:, -1:] + torch.cumsum(v, dim=1)
 
     def forward(self, motion, music, prior=None, noise=None):
         # noise (B,c.noise) ~ N(0,1) per step when c.noise: one more token, so a step can take one of many futures
         xn, mn = self.mstats.norm(motion), self.fstats.norm(music)
-        parts = [self.embed_motion(xn), self.embed_music(mn)]
+        vel = torch.cat([motion[:, 1:2] - motion[:, :1], motion[:, 1:] - motion[:, :-1]], dim=1)
+        parts = [self.embed_motion(xn, vel / self.vstats.std), self.embed_music(mn)]
         if self.use_prior:
             parts.insert(0, self.p_in(prior) + self.p_pos)
         if self.c.noise:
             parts.insert(0, self.n_in(noise)[:, None])
         h = self.cross_tf(torch.cat(parts, dim=1))
-        return self.mstats.denorm(self.decode(h, xn))
+        return self.decode(h, motion, vel)
 
 
 # ---------------------------------------------------------------------------------------------------------------

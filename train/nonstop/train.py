@@ -157,6 +157,7 @@ class Run:
             st.set(self.stats["motion_mean"], self.stats["motion_std"])
         for p in self.preds.values():
             p.fstats.set(self.stats["feat_mean"], self.stats["feat_std"])
+            p.vstats.set(np.zeros_like(self.stats["vel_std"]), self.stats["vel_std"])
         self.banks = torch.zeros(G, c.bank, c.z, device=self.dev)
         self.keys = torch.zeros_like(self.banks)
         self.values = torch.zeros_like(self.banks)
@@ -185,10 +186,11 @@ class Run:
         ck = load_checkpoint(path, self.dev)
         self.rb.load_state_dict(ck["rb"])
         self.tb.load_state_dict(ck["tb"])
-        for v, p in self.preds.items():
-            p.load_state_dict(ck["preds"][v])
-        self.banks, self.keys, self.values = ck["banks"], ck["keys"], ck["values"]
         self.done, self.cur = ck["done"], ck["cur"]
+        for v, p in self.preds.items():  # a predictor whose stage has not started is built fresh from the config
+            if f"s3_{v}" in self.done or (self.cur and self.cur["stage"] == f"s3_{v}"):
+                p.load_state_dict(ck["preds"][v])
+        self.banks, self.keys, self.values = ck["banks"], ck["keys"], ck["values"]
         self.log(f"resumed from {path}: done {self.done}, in progress {self.cur and (self.cur['stage'], self.cur['step'])}")
         return True
 
@@ -364,7 +366,8 @@ class Run:
             xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
             x, = self.tensor(xn)
             bank = self.banks[torch.as_tensor(gid, device=self.dev)]
-            loss, pose, vel, acc = self.recon(self.rb(self.noisy(x), bank), x)
+            # the decoder's output itself (RB's seam is fixed arithmetic on the kept frames, applied in the loop)
+            loss, pose, vel, acc = self.recon(self.rb.D(self.rb.project(self.rb.encode(self.noisy(x)), bank)[0]), x)
             return {"loss": loss, "pose": pose, "vel": vel, "acc": acc, "scale": self.rb.log_scale.exp().detach()}
         self.loop("s2", list(self.rb.parameters()), self.cfg.steps["s2"], step, self.cfg.lr_s2, self.cfg.held_every)
 

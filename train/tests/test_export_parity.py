@@ -23,7 +23,7 @@ def exported(tmp_path_factory):
 def test_onnx_matches_pytorch(exported):
     ck, c, rb, tb, preds = E.load_run(exported / "run")
     g = torch.Generator().manual_seed(5)
-    for name, (inputs, output) in E.GRAPHS.items():
+    for name, (inputs, output) in E.graphs(c).items():
         model = onnx.load(exported / "models" / name)
         assert model.opset_import[0].version >= 18
         assert [i.name for i in model.graph.input] == inputs and [o.name for o in model.graph.output] == [output]
@@ -32,7 +32,7 @@ def test_onnx_matches_pytorch(exported):
         for B in (1, 3):  # dynamic batch, incl. 1 (the page) though exported with 2
             ex = {"motion": torch.randn(B, 120, 219, generator=g) * 0.3, "music": torch.randn(B, 240, 35, generator=g),
                   "prior": torch.randn(B, c.prior, c.d, generator=g), "bank": ck["banks"][-1],
-                  "keys": ck["keys"][-1], "values": ck["values"][-1]}
+                  "keys": ck["keys"][-1], "values": ck["values"][-1], "noise": torch.randn(B, max(c.noise, 1), generator=g)}
             ex["past"] = ex["motion"]
             with torch.no_grad():
                 want = module(*[ex[k] for k in inputs]).numpy()
@@ -49,8 +49,10 @@ def test_parity_files_replay_in_onnxruntime(exported):
     N, Z = man["N"], man["Z"]
     bank, keys, values = np.fromfile(m / "banks" / "all.bin", "<f4").reshape(3, N, Z)
     feeds = {"motion": arr["motion"], "past": arr["motion"], "music": arr["music"], "prior": arr["prior"],
-             "bank": bank, "keys": keys, "values": values}
-    for name, (inputs, output) in E.GRAPHS.items():
+             "bank": bank, "keys": keys, "values": values, "noise": arr.get("noise")}
+    c = E.Config.from_dict(man["config"]["model"])
+    assert man["noise"] == c.noise and ("noise" in arr) == bool(c.noise)
+    for name, (inputs, output) in E.graphs(c).items():
         sess = ort.InferenceSession(str(m / name), providers=["CPUExecutionProvider"])
         got = sess.run(None, {k: feeds[k] for k in inputs})[0]
         key = output if output != "future" else f"future_{name[len('predictor_'):-5]}"

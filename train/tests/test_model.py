@@ -38,12 +38,14 @@ def test_graph_shapes_and_batch_independence():
     assert torch.allclose(tb(x, keys.expand(3, -1, -1), values.expand(3, -1, -1)), prior, atol=1e-6)
 
 
-def test_fresh_predictor_repeats_the_last_frame():
-    # the head starts at zero: the residual design predicts "hold the last pose" before training
+def test_fresh_predictor_keeps_the_last_velocity():
+    # the head starts at zero: before training the predictor goes on at the past's last velocity (mean of 4 frames)
     p = Predictor(C, False).eval()
-    x = torch.as_tensor(rand_motion(2))
+    t = torch.arange(120, dtype=torch.float32)[None, :, None]
+    x = torch.as_tensor(rand_motion(2))[:, :1] + 0.001 * t * torch.linspace(-1, 1, 219)
     out = p(x, torch.randn(2, 240, 35))
-    assert torch.allclose(out, x[:, -1:].expand(-1, 20, -1), atol=1e-5)
+    k = torch.arange(1, 21, dtype=torch.float32)[None, :, None]
+    assert torch.allclose(out, x[:, -1:] + 0.001 * k * torch.linspace(-1, 1, 219), atol=1e-5)
 
 
 def test_soft_projection_is_a_convex_mix_and_nearest_finds_the_code():

@@ -35,6 +35,7 @@ def test_tiny_chain_cli(tmp_path):
     assert m["training"]["done"] == ["s1_ae", "s1_init", "s1_vq", "s1_tb", "s2", "s3_full", "s3_baseline", "s3_rb",
                                      "s3_tb"]
     assert m["version"].endswith("fixture-placeholder")
+    assert m["app_variant"] == "full"
     for f in ["rb.onnx", "tb.onnx"] + [v["predictor"] for v in m["variants"].values()]:
         assert (ex / f).stat().st_size > 10000, f
     assert set(m["genres"]) == {"tango", "waltz", "all"}
@@ -53,6 +54,30 @@ def test_tiny_chain_cli(tmp_path):
                          "--no-export"], cwd=TRAIN, capture_output=True, text=True, timeout=120)
     assert r2.returncode == 0, r2.stderr[-3000:]
     assert "resumed from" in r2.stdout and "steps 0.." not in r2.stdout.split("resumed from")[1]
+
+
+def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
+    """the tiny run's models rolled out for 8 s per variant through model.rollout (the app's step in PyTorch; the
+    export parity tests hold the ONNX graphs to it): finite, and frozen in at most half of the 1-s windows."""
+    from nonstop import data as D
+    from nonstop.export import freezing_stats, load_run, make_seed
+    from nonstop.metrics import freezing_rate
+    from nonstop.run_report import generate_dance, variant_modules
+    out = tmp_path / "run"
+    T.train(TINY, out)
+    ck, c, rb, tb, preds = load_run(out)
+    song = next(s for s in D.load_dataset(out / "fixture_data") if s.split == "test")
+    th = freezing_stats(ck["data_dir"])
+    bank, keys, values = ck["banks"][-1], ck["keys"][-1], ck["values"][-1]
+    seed, _ = make_seed(rb, bank)
+    feat_mean = np.asarray(ck["stats"]["feat_mean"])
+    for v, p in preds.items():
+        m = generate_dance(p, seed, song.feat[song.offset:], feat_mean, 600,
+                           **variant_modules(v, rb, tb, bank, keys, values))
+        assert np.isfinite(m).all(), v
+        rate = freezing_rate([(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])], th["pose_threshold"],
+                             th["trans_threshold"])
+        assert rate <= 0.5, f"{v}: the tiny model's 8-s rollout is frozen in {rate:.0%} of its windows"
 
 
 def tiny_cfg(**steps):
