@@ -64,22 +64,30 @@ def graphs(c) -> dict:
 
 
 class WithNoise(torch.nn.Module):
-    """predictor -> a module whose positional inputs are (motion, music[, prior], noise), for export."""
+    """predictor without a prior -> a module taking (motion, music, noise), for export. The arguments are named like
+    the graph inputs: torch.export matches export_graph's dynamic_shapes dict to them (a *rest signature fails)."""
 
     def __init__(self, pred):
         super().__init__()
         self.pred = pred
+        self.train(pred.training)
 
-    def forward(self, motion, music, *rest):
-        prior = rest[0] if self.pred.use_prior else None
-        return self.pred(motion, music, prior, rest[-1])
+    def forward(self, motion, music, noise):
+        return self.pred(motion, music, None, noise)
+
+
+class WithPriorNoise(WithNoise):
+    """predictor with a prior -> a module taking (motion, music, prior, noise), for export."""
+
+    def forward(self, motion, music, prior, noise):
+        return self.pred(motion, music, prior, noise)
 
 
 def graph_module(name, rb, tb, preds):
     if name in ("rb.onnx", "tb.onnx"):
         return rb if name == "rb.onnx" else tb
     p = preds[name[len("predictor_"):-len(".onnx")]]
-    return WithNoise(p) if p.c.noise else p
+    return ((WithPriorNoise if p.use_prior else WithNoise)(p)) if p.c.noise else p
 
 
 def export_graph(module, inputs, output, ex, path):

@@ -22,6 +22,7 @@ import torch
 from . import data as D
 from .export import freezing_stats, load_run, make_seed, orthonormalise
 from .metrics import freezing_rate
+from .noise import take_noise
 from .model import rollout, PAST, K, ROT, MUSIC
 from .train import VARIANTS
 
@@ -50,15 +51,18 @@ def motion_ratio(a, b, frames=slice(PAST - K, PAST)) -> float:
 
 # ---------------------------------------------------------------- generation
 
-def generate_dance(pred, seed, feat, feat_mean, frames, **modules) -> np.ndarray:
+def generate_dance(pred, seed, feat, feat_mean, frames, take: int = 0, **modules) -> np.ndarray:
     """seed (120,219) world frames, song features (Tf,35) -> (frames,219): model.rollout one step at a time, the music
-    window padded with the feature mean past the song's end (as the app does)."""
+    window padded with the feature mean past the song's end (as the app does). A predictor with a noise input
+    (pred.c.noise > 0) is fed take `take`'s normals (nonstop.noise, the twin of src/model/noise.ts), one row per step,
+    so the dance is the app's dance of the same take."""
     steps = -(-(frames - PAST) // K)
     need = steps * K + MUSIC
     pad = np.tile(feat_mean, (max(0, need - len(feat)), 1))
     music = torch.as_tensor(np.concatenate([feat[:need], pad]).astype(np.float32)[None])
+    noise = torch.as_tensor(take_noise(take, steps, pred.c.noise)[None]) if pred.c.noise else None
     with torch.no_grad():
-        out = rollout(pred, torch.as_tensor(seed[None].astype(np.float32)), music, steps, **modules)
+        out = rollout(pred, torch.as_tensor(seed[None].astype(np.float32)), music, steps, noise=noise, **modules)
     return np.concatenate([seed, out[0].numpy()])[:frames]
 
 

@@ -1,10 +1,22 @@
-"""Writes spec/vectors/fk.json: random poses with every rotation form and FK joints, for the TS tests.
+"""Shared test vectors, written by Python and checked by both languages' tests.
 
-Run from train/: ../.venv/bin/python -m nonstop.vectors
+- spec/vectors/fk.json: random poses with every rotation form and FK joints (tests/motion/fk.test.ts).
+- spec/vectors/generate.json + spec/vectors/generate/: the generation loop pinned across languages. A small fixed model
+  (train/configs/tiny.json's sizes, a noise input) exported like a real run (ONNX graphs, banks, seed, manifest) plus its
+  weights; a seed, music and a take; and every variant's frames from the PyTorch loop (run_report.generate_dance ->
+  model.rollout). train/tests/test_vector_generate.py replays them in PyTorch, tests/model/generate-vector.test.ts
+  through the app's generate() on the ONNX graphs.
+
+Run from train/:
+    ../.venv/bin/python -m nonstop.vectors                            # fk.json
+    ../.venv/bin/python -m nonstop.vectors --generate ../spec/vectors  # generate.json + generate/
 """
+import argparse
 import json
+from pathlib import Path
 
 import numpy as np
+import torch
 
 from .fk import fk
 from .rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
@@ -45,12 +57,235 @@ def _list(a: np.ndarray) -> list:
     return _round(np.asarray(a, dtype=np.float64)).tolist()
 
 
-def main() -> None:
+def write_fk() -> None:
     out = SPEC_DIR / "vectors" / "fk.json"
     out.parent.mkdir(exist_ok=True)
     with open(out, "w") as f:
         json.dump(make_vectors(), f, separators=(",", ":"))
     print(f"wrote {out} ({out.stat().st_size} bytes)")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the generation-loop vector
+
+GEN_SEED = 20250       # torch.manual_seed of the fixed model, numpy seed of its stats, codes, seed motion and music
+GEN_TAKE = 3           # the take whose noise the predictors are fed
+GEN_STEPS = 4          # generation steps after the seed: frames 120 + 4 * 20
+GEN_MUSIC_FRAMES = 300  # feature frames: exactly what the 4 steps read ([t-120, t+120) for t = 120..180)
+HEAD_STD = 0.2         # predictor heads: small random weights (a zero head only continues the past's velocity)
+IN_DECIMALS = 5        # seed and music are written with this many decimals; both languages read them as float32
+OUT_DECIMALS = 6       # generated frames: rounding error 5e-7, far below the 1e-4 the tests allow
+TOLERANCE = 1e-4
+
+
+def generate_config():
+    """-> the vector model's Config: train/configs/tiny.json "model" + a 4-wide noise input, n 4, seam 20."""
+    from .model import Config
+    tiny = json.loads((Path(__file__).resolve().parents[1] / "configs" / "tiny.json").read_text())["model"]
+    return Config.from_dict({**tiny, "noise": 4, "n": 4, "seam": 20})
+
+
+def _exact16(module) -> None:
+    # every parameter rounded to float16 precision (kept float32): weights.npz stores them as float16, exactly
+    with torch.no_grad():
+        for t in module.parameters():
+            t.copy_(t.half().float())
+
+
+def _r16(a) -> np.ndarray:
+    # array -> float64 of its float16 rounding (stats buffers: exact in float16 too)
+    return np.asarray(a, dtype=np.float64).astype(np.float16).astype(np.float64)
+
+
+def generate_inputs(seed: int = GEN_SEED):
+    """-> (seed motion (120,219) float32: a smooth grounded dance, trans x,z from 0; features (300,35) float32), both
+    exactly what their IN_DECIMALS-decimal JSON text reads back as."""
+    from .model import PAST, ground
+    rng = np.random.default_rng(seed)
+    t = np.arange(PAST)[:, None] / 60.0
+    amp, freq, phase = rng.uniform(0.05, 0.4, (1, 24, 3)), rng.uniform(0.3, 1.5, (1, 24, 3)), rng.uniform(0, 6.3, (1, 24, 3))
+    aa = rng.normal(0, 0.15, (1, 24, 3)) + amp * np.sin(2 * np.pi * freq * t[..., None] + phase)
+    trans = np.concatenate([0.3 * np.sin(2 * np.pi * 0.4 * t), 1.1 + 0 * t, 0.25 * t], axis=1)
+    x = np.concatenate([axis_angle_to_matrix(aa).reshape(PAST, -1), trans], axis=1)
+    x[:, 216] -= x[0, 216]
+    x[:, 218] -= x[0, 218]
+    x = ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64)
+    motion = _f32(x, IN_DECIMALS)
+    i = np.arange(GEN_MUSIC_FRAMES)[:, None]
+    f = rng.normal(0, 1, (1, 35)) + rng.uniform(0.3, 1.5, (1, 35)) * np.sin(i / rng.uniform(5, 60, (1, 35)) + rng.uniform(0, 6.3, (1, 35)))
+    f[:, 34] = (i[:, 0] % 30 == 0)  # a 2 Hz beat
+    return motion, _f32(f, IN_DECIMALS)
+
+
+def _f32(a, decimals):
+    # float64 array -> float32 of its `decimals`-decimal rounding: json.dump writes each float64 so that it reads back
+    # exactly (shortest repr), and both languages round that float64 to float32
+    return np.round(np.asarray(a, dtype=np.float64), decimals).astype(np.float32)
+
+
+def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=None):
+    """-> (Config, rb, tb, {variant: predictor}, bank, keys, values, stats): the fixed vector model, deterministic
+    (torch.manual_seed); stats buffers from the vector's seed motion and music; predictor heads small and random;
+    random all-genre codes; every parameter, stats buffer and code exactly float16-representable."""
+    from .model import Predictor, RefineBank, TransitBank
+    from .train import VARIANTS
+    c = c or generate_config()
+    if motion is None:
+        motion, features = generate_inputs(seed)
+    torch.manual_seed(seed)
+    rb, tb = RefineBank(c), TransitBank(c)
+    preds = {v: Predictor(c, v in ("tb", "full")) for v in VARIANTS}
+    with torch.no_grad():
+        for p in preds.values():
+            torch.nn.init.normal_(p.head.weight, std=HEAD_STD)
+            torch.nn.init.normal_(p.head.bias, std=HEAD_STD)
+        bank, keys, values = (torch.randn(c.bank, c.z).half().float() for _ in range(3))
+    local = motion.astype(np.float64)
+    vel = np.diff(local, axis=0)
+    stats = {"motion_mean": _r16(local.mean(0)), "motion_std": _r16(np.maximum(local.std(0), 0.05)),
+             "vel_std": _r16(np.maximum(vel.std(0), 2e-3)),
+             "feat_mean": _r16(features.mean(0)), "feat_std": _r16(np.maximum(features.std(0), 0.1))}
+    for m in (rb.E, rb.D, tb.E):
+        m.stats.set(stats["motion_mean"], stats["motion_std"])
+    for p in preds.values():
+        p.mstats.set(stats["motion_mean"], stats["motion_std"])
+        p.fstats.set(stats["feat_mean"], stats["feat_std"])
+        p.vstats.set(np.zeros(len(stats["vel_std"])), stats["vel_std"])
+    for m in (rb, tb, *preds.values()):
+        _exact16(m)
+        m.eval()
+    return c, rb, tb, preds, bank, keys, values, stats
+
+
+def _modules(rb, tb, preds) -> dict:
+    return {"rb": rb, "tb": tb, **{f"predictor_{v}": p for v, p in preds.items()}}
+
+
+def save_weights(path, rb, tb, preds) -> None:
+    """modules -> .npz of their state dicts ("<module>/<key>"), float16 where that is exact, else float32."""
+    arrays = {}
+    for name, m in _modules(rb, tb, preds).items():
+        for k, t in m.state_dict().items():
+            a = t.detach().cpu().numpy().astype(np.float32)
+            h = a.astype(np.float16)
+            arrays[f"{name}/{k}"] = h if np.array_equal(h.astype(np.float32), a) else a
+    np.savez_compressed(path, **arrays)
+
+
+def load_generate_model(folder):
+    """spec/vectors/generate/ -> (manifest, Config, rb, tb, {variant: predictor}, bank, keys, values): the modules
+    rebuilt from weights.npz (strict state dicts), the codes from banks/all.bin."""
+    from .model import Config, Predictor, RefineBank, TransitBank
+    from .train import VARIANTS
+    folder = Path(folder)
+    man = json.loads((folder / "manifest.json").read_text())
+    c = Config.from_dict(man["config"]["model"])
+    rb, tb = RefineBank(c), TransitBank(c)
+    preds = {v: Predictor(c, v in ("tb", "full")) for v in VARIANTS}
+    w = np.load(folder / "weights.npz")
+    for name, m in _modules(rb, tb, preds).items():
+        sd = {k[len(name) + 1:]: torch.as_tensor(w[k].astype(np.float32)) for k in w.files if k.split("/")[0] == name}
+        m.load_state_dict(sd, strict=True)
+        m.eval()
+    blob = np.fromfile(folder / man["genres"]["all"]["banks"], "<f4").reshape(3, c.bank, c.z)
+    bank, keys, values = (torch.as_tensor(b.copy()) for b in blob)
+    return man, c, rb, tb, preds, bank, keys, values
+
+
+def generate_variants(rb, tb, preds, bank, keys, values, motion, features, feat_mean, take=GEN_TAKE,
+                      steps=GEN_STEPS) -> dict:
+    """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (run_report.generate_dance) on the vector's inputs."""
+    from .model import PAST, K
+    from .run_report import generate_dance, variant_modules
+    return {v: generate_dance(p, motion, features, feat_mean, PAST + steps * K, take=take,
+                              **variant_modules(v, rb, tb, bank, keys, values)) for v, p in preds.items()}
+
+
+def _strip_metadata(path) -> None:
+    # ONNX file -> the same graph without the exporter's per-node metadata (FX node text, stack info: ~30% of a tiny file)
+    import onnx
+    m = onnx.load(str(path))
+    for node in m.graph.node:
+        del node.metadata_props[:]
+    onnx.save(m, str(path))
+
+
+def write_generate(vectors_dir, log=print) -> dict:
+    """-> writes <vectors_dir>/generate/ (a models/-like folder) and <vectors_dir>/generate.json; returns the JSON."""
+    from .export import OPSET, VERSION, example_inputs, export_graph, graph_module, graphs
+    from .model import DIM, FEAT, PAST, MUSIC, K
+    from .noise import take_noise
+    from .train import VARIANTS
+    vectors_dir = Path(vectors_dir)
+    out = vectors_dir / "generate"
+    (out / "banks").mkdir(parents=True, exist_ok=True)
+    (out / "seeds").mkdir(parents=True, exist_ok=True)
+    motion, features = generate_inputs()
+    c, rb, tb, preds, bank, keys, values, st = build_generate_model(motion=motion, features=features)
+    ex = example_inputs(c)
+    for name, (inputs, output) in graphs(c).items():
+        export_graph(graph_module(name, rb, tb, preds), inputs, output, ex, out / name)
+        _strip_metadata(out / name)
+    np.concatenate([bank.numpy(), keys.numpy(), values.numpy()]).astype("<f4").tofile(out / "banks" / "all.bin")
+    motion.astype("<f4").tofile(out / "seeds" / "all.bin")
+    save_weights(out / "weights.npz", rb, tb, preds)
+    manifest = {
+        "version": VERSION + "-vector",
+        "app_variant": "full",
+        "description": "the fixed model of spec/vectors/generate.json (train/nonstop/vectors.py): tiny sizes, "
+                       "untrained (deterministic random weights), for the cross-language generation-loop test",
+        "dims": {"motion": DIM, "music": FEAT, "past": PAST, "music_frames": MUSIC, "future": K, "prior_d": c.d},
+        "fps": 60, "K": K, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
+        "opset": OPSET, "noise": c.noise, "rb": "rb.onnx", "tb": "tb.onnx",
+        "genres": {"all": {"banks": "banks/all.bin", "seed": "seeds/all.bin"}},
+        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": v in ("rb", "full"), "tb": v in ("tb", "full")}
+                     for v in VARIANTS},
+        "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
+        "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
+        "freezing": {"pose_threshold": 0.005, "trans_threshold": 0.001, "window": 60, "ground_truth_rate": None},
+        "weights": "weights.npz",
+        "config": {"model": c.to_dict(), "seed": GEN_SEED, "head_std": HEAD_STD},
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    frames = generate_variants(rb, tb, preds, bank, keys, values, motion, features, st["feat_mean"])
+    for v, f in frames.items():
+        if not np.isfinite(f).all():
+            raise ValueError(f"vector: variant {v} generated a non-finite value")
+        if not np.array_equal(f[:PAST], motion):
+            raise ValueError(f"vector: variant {v} does not start with the seed")
+    noise = take_noise(GEN_TAKE, GEN_STEPS, c.noise)
+    vec = {"description": "The generation loop pinned across languages (train/nonstop/vectors.py --generate): the model in "
+                          "generate/ (ONNX graphs for the app, weights.npz for PyTorch), genre 'all', the seed (world "
+                          "frames, = generate/seeds/all.bin), music features, the take, and per variant the frames "
+                          f"[{PAST}, {PAST + GEN_STEPS * K}) generated by the PyTorch loop (run_report.generate_dance -> "
+                          f"model.rollout). Inputs are float32 of the numbers written; frames rounded to {OUT_DECIMALS} "
+                          f"decimals; both languages must match them to {TOLERANCE}.",
+           "models": "generate", "genre": "all", "take": GEN_TAKE, "frames": PAST + GEN_STEPS * K,
+           "tolerance": TOLERANCE,
+           "noise": [[float(x) for x in row] for row in noise],  # the take's noise per step (float32 values, exact)
+           "seed": np.round(motion.astype(np.float64), IN_DECIMALS).tolist(),
+           "features": np.round(features.astype(np.float64), IN_DECIMALS).tolist(),
+           "generated": {v: np.round(f[PAST:].astype(np.float64), OUT_DECIMALS).tolist() for v, f in frames.items()}}
+    path = vectors_dir / "generate.json"
+    path.write_text(json.dumps(vec, separators=(",", ":")))
+    sizes = {p.relative_to(vectors_dir).as_posix(): p.stat().st_size
+             for p in [path, *sorted(out.rglob("*"))] if p.is_file()}
+    log(f"wrote {path} and {out}/: " + ", ".join(f"{k} {v / 1e3:.0f} kB" for k, v in sizes.items())
+        + f"; {sum(sizes.values()) / 1e6:.2f} MB in all")
+    return vec
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description="write shared test vectors")
+    ap.add_argument("--generate", metavar="VECTORS_DIR",
+                    help="write the generation-loop vector (VECTORS_DIR/generate.json + VECTORS_DIR/generate/) instead "
+                         "of fk.json")
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    if a.generate:
+        write_generate(a.generate)
+    else:
+        write_fk()
 
 
 if __name__ == "__main__":
