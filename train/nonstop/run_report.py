@@ -212,12 +212,15 @@ def write_report(res: dict, path, info: dict) -> None:
               "torch thread each).", "",
           "## RefineBank (held-out windows, all-genre bank)", ""]
     rb = res["rb"]
-    L += [f"- Reconstruction: {rb['without_bank_deg']:.2f} deg without the bank (continuous latents), "
-          f"{rb['through_bank_deg']:.2f} deg through it ({rb['through_bank_deg'] / rb['without_bank_deg']:.2f}x); "
-          f"the root translation passes RB unchanged. {rb['windows']} windows of {rb['held_out_sequences']} "
-          "held-out sequences.",
-          f"- Speed of the 20 frames a step keeps, over the truth's: {rb['kept_speed_ratio']:.2f} through the bank, "
-          f"{rb['kept_speed_ratio_without_bank']:.2f} without.",
+    ae = [r for r in res["held"].get("s1_ae_held", []) if "recon_deg" in r]
+    ae_deg = ae[-1]["recon_deg"] if ae else None
+    L += [f"- Reconstruction through the bank: {rb['through_bank_deg']:.2f} deg ({rb['windows']} windows of "
+          f"{rb['held_out_sequences']} held-out sequences); the plain autoencoder at the end of stage 1 (continuous "
+          f"latents, 64 held-out windows, training log): {_f(ae_deg, 2)} deg"
+          + (f" ({rb['through_bank_deg'] / ae_deg:.2f}x)." if ae_deg else ".")
+          + " The root translation passes RB unchanged. (The stage-2 decoder fed continuous latents, which it was "
+          f"not trained on, gives {rb['without_bank_deg']:.2f} deg.)",
+          f"- Speed of the 20 frames a step keeps, over the truth's: {rb['kept_speed_ratio']:.2f} through the bank.",
           f"- Projection: cosine similarity times a learned scale of {_f(rb['scale'], 2)}.", "",
           "| input noise sigma | error before RB (deg) | after RB (deg) |", "|---|---|---|"]
     L += [f"| {d['sigma']} | {d['noisy_deg']:.2f} | {d['refined_deg']:.2f} |" for d in rb["denoise"]]
@@ -227,12 +230,19 @@ def write_report(res: dict, path, info: dict) -> None:
           f"{b['mean_max_weight']:.3f} |" for n, b in res["banks"].items()]
     held = res["held"]
     if held:
-        L += ["", "Held-out reconstruction logged during training (64 windows):", "",
-              "| stage | step | deg | cm | last-20 speed / truth |", "|---|---|---|---|---|"]
+        L += ["", "Held-out reconstruction logged during training (64 windows, the decoder's own output, rotations; "
+                  "after the bank exists, through the all-genre bank):", "",
+              "| stage | step | deg | last-20 speed / truth | mean largest weight | entropy (nats) | codes used |",
+              "|---|---|---|---|---|---|---|"]
         for stage, rows in held.items():
+            merged = {}
             for r in rows:
-                L.append(f"| {stage[:-5]} | {r['step']} | {r['recon_deg']:.2f} | {r['recon_cm']:.1f} | "
-                         f"{r['last20_motion_ratio']:.2f} |")
+                merged.setdefault(r["step"], {}).update(r)
+            for step, r in merged.items():
+                if "recon_deg" not in r:
+                    continue
+                L.append(f"| {stage[:-5]} | {step} | {r['recon_deg']:.2f} | {r['last20_motion_ratio']:.2f} | "
+                         f"{_f(r.get('top_weight'))} | {_f(r.get('entropy'), 2)} | {_f(r.get('codes_used'))} |")
     L += ["", "## Predictor probes during training", "",
           "One-step music probe: one held-out past with 8 music windows; the mean change of the prediction between "
           "windows over its mean frame-to-frame change. Rollout: 10 s from 4 held-out pasts with their own music; "
@@ -282,7 +292,7 @@ def main():
     a = ap.parse_args()
     t0 = time.time()
     runs = [Path(r) for r in a.run]
-    res = evaluate_runs(runs, a.seconds)
+    res = json.loads(json.dumps(evaluate_runs(runs, a.seconds), default=float))
     out = Path(a.out)
     (out / "run_eval.json").write_text(json.dumps(res, indent=1, default=float))
     plot_losses(runs, out / "loss_curves.png")
