@@ -8,6 +8,7 @@ import { join, resolve } from 'node:path';
 import { VARIANTS, parseManifest } from '../../src/model/manifest.ts';
 import { openModels, type LoadFile } from '../../src/model/sessions.ts';
 import { checkSong, framesForSong, generate, generateClip, type Features } from '../../src/model/generate.ts';
+import { TakeNoise } from '../../src/model/noise.ts';
 import { forwardKinematics } from '../../src/motion/fk.ts';
 import { orthonormalize } from '../../src/motion/rotations.ts';
 import { jointIndex } from '../../src/motion/skeleton.ts';
@@ -99,13 +100,16 @@ describe('generate (real models)', () => {
   });
 
   it('each step is the spec step: tb -> predictor -> rb on [t-100, t) ++ future, recentred, undone, orthonormalised, grounded', async () => {
-    const frames = 160, f = features(frames);
-    const clip = (await generateClip(store, { features: f, frames, genre: 'all', variant: 'full' })).data;
+    const frames = 160, f = features(frames), take = 5, STEP_TOL = 5e-5;
+    const clip = (await generateClip(store, { features: f, frames, genre: 'all', variant: 'full', take })).data;
     const s = (file: string, kind: any) => store.session(file, kind);
     const [tb, pred, rb] = [await s(manifest.tb, 'tb'), await s(manifest.predictors.full, 'predictorPrior'), await s(manifest.rb, 'rb')];
     const banks = await store.banks(manifest.genres.all.bank);
     const T = (d: Float32Array, dims: number[]) => new ort.Tensor('float32', d, dims);
     const rel = (d: Float32Array, x: number, z: number) => { const o = d.slice(); for (let i = 0; i < o.length; i += 219) { o[i + 216] -= x; o[i + 218] -= z; } return o; };
+    // models with a noise input (manifest "noise" = D_n > 0): each step, in order from the first, takes the take's
+    // next D_n normals
+    const takeNoise = new TakeNoise(take);
     let moved = 0; // largest root-y shift grounding made
     for (const t of [120, 140]) {
       const ref = clip.subarray((t - 120) * 219, t * 219);
@@ -113,7 +117,16 @@ describe('generate (real models)', () => {
       const music = new Float32Array(240 * 35);
       for (let i = 0; i < 240; i++) music.set(t - 120 + i < frames ? f.data.subarray((t - 120 + i) * 35, (t - 119 + i) * 35) : manifest.featureMean, i * 35);
       const prior = (await tb.run({ past: T(past, [1, 120, 219]), keys: T(banks.K, [manifest.N, manifest.Z]), values: T(banks.V, [manifest.N, manifest.Z]) })).prior;
-      const future = (await pred.run({ motion: T(past, [1, 120, 219]), music: T(music, [1, 240, 35]), prior })).future.data as Float32Array;
+      const feeds: Record<string, ort.Tensor> = { motion: T(past, [1, 120, 219]), music: T(music, [1, 240, 35]), prior };
+      if (manifest.noise > 0) feeds.noise = T(takeNoise.fill(new Float32Array(manifest.noise)), [1, manifest.noise]);
+      const future = (await pred.run(feeds)).future.data as Float32Array;
+      if (manifest.noise > 0) {
+        // the noise is part of the step: another take's noise for this step moves the future past the step tolerance
+        const other = (await pred.run({ ...feeds, noise: T(new TakeNoise(take + 1).fill(new Float32Array(manifest.noise)), [1, manifest.noise]) })).future.data as Float32Array;
+        let d = 0;
+        for (let i = 0; i < future.length; i++) d = Math.max(d, Math.abs(other[i] - future[i]));
+        expect(d).toBeGreaterThan(2 * STEP_TOL);
+      }
       const w0 = new Float32Array(120 * 219); w0.set(past.subarray(20 * 219)); w0.set(future, 100 * 219);
       const win = rel(w0, w0[216], w0[218]);
       const refined = (await rb.run({ motion: T(win, [1, 120, 219]), bank: T(banks.B, [manifest.N, manifest.Z]) })).refined.data as Float32Array;
@@ -129,7 +142,7 @@ describe('generate (real models)', () => {
         const got = clip.subarray((t + k) * 219, (t + k + 1) * 219);
         let err = 0;
         for (let c = 0; c < 219; c++) err = Math.max(err, Math.abs(got[c] - want[c]));
-        expect(err).toBeLessThan(5e-5);
+        expect(err).toBeLessThan(STEP_TOL);
         moved = Math.max(moved, Math.abs(refined[(100 + k) * 219 + 217] - want[217]));
       }
     }
@@ -163,7 +176,8 @@ describe('generate (real models)', () => {
     const corrupt = openModels(ort as any, manifest, async (f) => (f === manifest.predictors.full ? new Uint8Array(5000).fill(7) : fromDisk(f)));
     await expect(generateClip(corrupt, req)).rejects.toThrow(`models/${manifest.predictors.full}: not a loadable ONNX model`);
     const wrongGraph = openModels(ort as any, manifest, async (f) => fromDisk(f === manifest.predictors.full ? manifest.rb : f));
-    await expect(generateClip(wrongGraph, req)).rejects.toThrow(/graph inputs \[.*\] -> \[refined\], expected \[motion, music, prior\]/);
+    const want = ['motion', 'music', 'prior', ...(manifest.noise > 0 ? ['noise'] : [])].join(', '); // spec: + noise when D_n > 0
+    await expect(generateClip(wrongGraph, req)).rejects.toThrow(`models/${manifest.predictors.full}: graph inputs [motion, bank] -> [refined], expected [${want}] -> [future]`);
     const huge = openModels(ort as any, manifest, async (f) => {
       if (f !== manifest.genres.all.bank) return fromDisk(f);
       return new Uint8Array(new Float32Array(3 * manifest.N * manifest.Z).fill(3e38).buffer);

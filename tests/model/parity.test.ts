@@ -1,5 +1,6 @@
 // onnxruntime-web (wasm, Node) on the shipped graphs in models/ vs the PyTorch outputs export.py wrote to
-// models/parity/ for the same inputs: max abs difference <= 1e-4.
+// models/parity/ for the same inputs: max abs difference <= 1e-4. With a manifest "noise" = D_n > 0 the predictors also
+// take the stored noise vector (parity "noise", [1, D_n]), and a different noise vector must change their output.
 import { describe, expect, it } from 'vitest';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -10,7 +11,7 @@ const TOL = 1e-4;
 
 interface ParityIndex { bank: string; arrays: Record<string, { file: string; shape: number[] }> }
 interface Manifest {
-  N: number; Z: number; P: number; D: number; rb: string; tb: string;
+  N: number; Z: number; P: number; D: number; rb: string; tb: string; noise?: number;
   variants: Record<string, { predictor: string; rb: boolean; tb: boolean }>;
   genres: Record<string, { banks: string; seed: string }>;
 }
@@ -70,13 +71,32 @@ describe('exported graphs in onnxruntime-web match PyTorch', () => {
     expect(maxAbsDiff(refined, arr('refined'))).toBeLessThanOrEqual(TOL);
   });
 
+  const Dn = manifest.noise ?? 0;
+
+  it(`parity inputs match the manifest: a "noise" array [1, D_n] exactly when "noise" = D_n > 0 (here ${Dn})`, () => {
+    if (Dn > 0) {
+      expect(index.arrays.noise?.shape).toEqual([1, Dn]);
+      expect((arr('noise').data as Float32Array).every(Number.isFinite)).toBe(true);
+    } else {
+      expect(index.arrays.noise).toBeUndefined();
+    }
+  });
+
   for (const [v, info] of Object.entries(manifest.variants)) {
     it(info.predictor, async () => {
       const feeds: Record<string, ort.Tensor> = { motion, music };
       if (info.tb) feeds.prior = arr('prior');
+      if (Dn > 0) feeds.noise = arr('noise');
       const future = await run(info.predictor, feeds);
       expect(future.dims).toEqual([1, 20, 219]);
       expect(maxAbsDiff(future, arr(`future_${v}`))).toBeLessThanOrEqual(TOL);
+      if (Dn > 0) {
+        // the noise input is live: another noise vector (sign flipped) moves the output well past the tolerance (the
+        // shipped 0.4.0 graphs: 1.4e-3 (tb) to 1.6e-2 (full))
+        const flipped = new ort.Tensor('float32', (arr('noise').data as Float32Array).map((x) => -x), [1, Dn]);
+        const other = await run(info.predictor, { ...feeds, noise: flipped });
+        expect(maxAbsDiff(other, future)).toBeGreaterThan(5 * TOL);
+      }
     });
   }
 

@@ -1,7 +1,7 @@
 // Takes (spec/README.md "Takes (noise input)"): the generation loop feeds the predictor "noise" = the take's next D_n
-// normals at every step when the manifest says "noise" > 0, and nothing new otherwise. The loop runs on a fake store
-// (recording sessions around real ort tensors) because the shipped models have no noise input yet; the contract check
-// and the no-noise behaviour run on the shipped models.
+// normals at every step when the manifest says "noise" > 0, and nothing new otherwise. The exact feeds are checked on a
+// fake store (recording sessions around real ort tensors) for any D_n, with and without noise; the contract check
+// (a manifest that disagrees with the graphs) and takes end to end run on the shipped models, as their manifest says.
 import { describe, expect, it } from 'vitest';
 import * as ort from 'onnxruntime-web';
 import { readFile } from 'node:fs/promises';
@@ -131,18 +131,41 @@ describe('graph contract with "noise"', () => {
       .toThrow('expected [motion, music, noise] -> [future]: missing input "noise" (manifest "noise" is 4)');
   });
 
-  it('shipped graphs (no noise input) with a manifest saying "noise": 8 -> an error naming the file and the missing input', async () => {
-    const m = manifestWith(8);
-    const store = openModels(ort as any, m, fromDisk);
-    await expect(generateClip(store, { features: features(200), frames: 200, genre: 'all', variant: 'full' }))
-      .rejects.toThrow(`models/${m.predictors.full}: graph inputs [motion, music, prior] -> [future], expected [motion, music, prior, noise] -> [future]: missing input "noise" (manifest "noise" is 8)`);
+  const shipped = parseManifest(raw());
+
+  it(`shipped graphs with a manifest that disagrees about "noise" (shipped: ${shipped.noise}) -> an error naming the file and the input`, async () => {
+    const run = (m: Manifest) => generateClip(openModels(ort as any, m, fromDisk), { features: features(200), frames: 200, genre: 'all', variant: 'full' });
+    if (shipped.noise > 0) {
+      // the shipped predictors take "noise"; a manifest saying "noise": 0 (or none) does not expect it
+      for (const m of [manifestWith(0), manifestWith(undefined)]) {
+        await expect(run(m)).rejects.toThrow(`models/${m.predictors.full}: graph inputs [motion, music, prior, noise] -> [future], expected [motion, music, prior] -> [future]: unexpected input "noise" (manifest "noise" is 0 or absent)`);
+      }
+    } else {
+      const m = manifestWith(8);
+      await expect(run(m)).rejects.toThrow(`models/${m.predictors.full}: graph inputs [motion, music, prior] -> [future], expected [motion, music, prior, noise] -> [future]: missing input "noise" (manifest "noise" is 8)`);
+    }
   });
 
-  it('shipped graphs with the shipped manifest: the take changes nothing', async () => {
-    const m = parseManifest(raw());
-    if (m.noise > 0) return; // models with a noise input: covered by the fake-session tests above and generate.test.ts
-    const store = openModels(ort as any, m, fromDisk), req = { features: features(160), frames: 160, genre: 'all', variant: 'baseline' as const };
-    const a = await generateClip(store, { ...req, take: 0 }), b = await generateClip(store, { ...req, take: 7 });
-    expect(Array.from(b.data)).toEqual(Array.from(a.data));
+  it(`shipped models, full, 3 s: same take = the same dance, ${shipped.noise > 0 ? 'another take = another dance, no take = take 0' : 'and without a noise input every take is that dance'}`, async () => {
+    const store = openModels(ort as any, shipped, fromDisk), D = shipped.dim, T = shipped.past;
+    const frames = T + 3 * shipped.fps, req = { features: features(frames), frames, genre: 'all', variant: 'full' as const };
+    const a = (await generateClip(store, { ...req, take: 7 })).data, b = (await generateClip(store, { ...req, take: 7 })).data;
+    expect(a.every(Number.isFinite)).toBe(true);
+    expect(Array.from(b)).toEqual(Array.from(a)); // same take: bit for bit
+    const c = (await generateClip(store, { ...req, take: 8 })).data;
+    if (shipped.noise === 0) {
+      expect(Array.from(c)).toEqual(Array.from(a));
+      return;
+    }
+    expect(Array.from(c.subarray(0, T * D))).toEqual(Array.from(a.subarray(0, T * D))); // the seed is the seed
+    // every generated second differs: rotations or root by more than 1e-3 (float noise between runs is 0: see b)
+    for (let s = 0; s < 3; s++) {
+      let d = 0;
+      for (let i = (T + s * shipped.fps) * D; i < (T + (s + 1) * shipped.fps) * D; i++) d = Math.max(d, Math.abs(c[i] - a[i]));
+      expect(d, `second ${s + 1} of the dance: take 8 vs take 7`).toBeGreaterThan(1e-3);
+    }
+    const none = (await generateClip(store, { ...req })).data, zero = (await generateClip(store, { ...req, take: 0 })).data;
+    expect(Array.from(none)).toEqual(Array.from(zero));
+    expect(Array.from(zero)).not.toEqual(Array.from(a));
   });
 });
