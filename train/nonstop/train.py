@@ -63,6 +63,7 @@ class TrainConfig:
     best_of: int = 1                      # s3 with a noise input: draws per sample, the closest one is scored
     variants: list = field(default_factory=lambda: list(VARIANTS))  # s3 variants this run trains
     banks_from: str = ""                  # run dir whose RB/TB/banks this run uses instead of training its own
+    full_trains_read: bool = True         # s3_full also trains TB's read decoder (tb reuses it frozen)
     app_variant: str = "full"             # what the page's Nonstop mode and the CLI default run
 
     @staticmethod
@@ -383,9 +384,10 @@ class Run:
         B, pred, cfg = self.cfg.batch["pred"], self.preds[v], self.cfg
         for p in list(self.rb.parameters()) + list(self.tb.E.parameters()):
             p.requires_grad_(False)
+        read = v == "full" and cfg.full_trains_read
         for p in self.tb.read.parameters():
-            p.requires_grad_(v == "full")
-        params = list(pred.parameters()) + (list(self.tb.read.parameters()) if v == "full" else [])
+            p.requires_grad_(read)
+        params = list(pred.parameters()) + (list(self.tb.read.parameters()) if read else [])
         def step(rng, i):
             R = cfg.rollout_steps(i)
             past, music, fut, gid = self.win.pred_batch(rng, B, p_all=cfg.p_all_pred, steps=R)
