@@ -22,6 +22,8 @@ for v in ("baseline", "full"):
     use = m["variants"][v]
     def step():
         feeds = {"motion": seed, "music": music}
+        if m.get("noise"):
+            feeds["noise"] = np.zeros((1, m["noise"]), np.float32)
         if use["tb"]:
             feeds["prior"] = tb.run(None, {"past": seed, "keys": blob[1], "values": blob[2]})[0]
         fut = pred.run(None, feeds)[0]

@@ -94,7 +94,7 @@ def rb_measurements(rb, win, bank, n_windows=256) -> dict:
     return {"windows": n_windows, "held_out_sequences": len(win.held_out),
             "without_bank_deg": joint_angle_error(plain, x), "through_bank_deg": joint_angle_error(through, x),
             "kept_speed_ratio": motion_ratio(through, x), "kept_speed_ratio_without_bank": motion_ratio(plain, x),
-            "scale": float(rb.log_scale.exp()) if rb.c.proj == "cosine" else None, "denoise": denoise}
+            "scale": float(rb.log_scale.detach().exp()) if rb.c.proj == "cosine" else None, "denoise": denoise}
 
 
 def bank_usage(rb, win, banks, names, n_windows=256) -> dict:
