@@ -119,6 +119,8 @@ def make_seed(rb, bank):
     m[:, :216] = orthonormalise(m[:, :216].reshape(PAST, 24, 3, 3)).reshape(PAST, 216)
     m[:, 216] -= m[0, 216]
     m[:, 218] -= m[0, 218]
+    from .model import ground  # the seed stands on the floor like every generated frame (spec/motion.json "ground")
+    m = ground(torch.as_tensor(m, dtype=torch.float64)).numpy()
     return m.astype(np.float32), float(energy[pick])
 
 
