@@ -610,11 +610,10 @@ def train(cfg, out):
         run.stage_tb()
         run.stage_s2()
     for v in [v for v in VARIANTS if v in cfg.variants]:
-        if cfg.banks_from and f"s3_{v}" not in run.done:
-            need = ("s3_full",) if v == "tb" and "full" not in cfg.variants else ()
-            if v in ("rb", "tb", "full") and not set(need) <= set(getattr(run, "imported", [])) or "s2" not in run.done:
-                if v in ("rb", "tb", "full") or "s2" not in run.done and v != "baseline":
-                    run.import_banks(need)
+        if cfg.banks_from and v != "baseline" and f"s3_{v}" not in run.done:  # baseline needs no bank
+            need = ("s3_full",) if v == "tb" and "full" not in cfg.variants else ()  # tb reuses full's read decoder
+            if "s2" not in run.done or not set(need) <= set(getattr(run, "imported", [])):
+                run.import_banks(need)
         run.stage_s3(v)
     run.log(f"training done in {time.time() - run.t0:.0f} s (this process)")
     return run
