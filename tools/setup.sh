@@ -1,21 +1,22 @@
 #!/usr/bin/env bash
-# Sets up everything Nonstop needs on a fresh Debian machine (run as root):
-# Debian chromium + ffmpeg, the npm packages from the lockfile, and the pinned Python env in .venv.
+# Sets up everything Nonstop needs on a fresh Debian machine (run as root): the app (tools/setup-app.sh: Node.js and
+# the npm packages from the lockfile), then what the tests and training add: Debian chromium + ffmpeg, and the pinned
+# Python env in .venv (NONSTOP_SKIP_PYTHON=1 leaves it out).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+bash tools/setup-app.sh
 
 need_apt=()
 command -v chromium >/dev/null 2>&1 || need_apt+=(chromium)
 command -v ffmpeg >/dev/null 2>&1 || need_apt+=(ffmpeg)
+if [ "${NONSTOP_SKIP_PYTHON:-0}" != 1 ] && ! python3 -c 'import venv, ensurepip' >/dev/null 2>&1; then
+  need_apt+=(python3 python3-venv)
+fi
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "setup: installing ${need_apt[*]} from Debian"
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}"
-fi
-
-if [ ! -d node_modules ] || [ package-lock.json -nt node_modules/.package-lock.json ]; then
-  echo "setup: npm ci"
-  npm ci --no-audit --no-fund
 fi
 
 if [ "${NONSTOP_SKIP_PYTHON:-0}" != 1 ]; then
