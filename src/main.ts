@@ -6,8 +6,8 @@ import { loadManifest, prepare, songFeatures, startGeneration, type Phase } from
 import { framesForSong, MAX_SECONDS, MIN_SECONDS, type Features } from './model/generate.ts';
 import type { Manifest, Variant } from './model/manifest.ts';
 import { DIM } from './motion/motion.ts';
+import { restFrame } from './motion/rest.ts';
 import { loadAvatar, type Dancer } from './render/avatar.ts';
-import { SMPL_SOLE_Y } from './render/pose.ts';
 import { createStage, type Stage } from './render/stage.ts';
 import { createStickFigure } from './render/stick.ts';
 import { createMeter, TRACKS, type Meter, type Track } from './ui/meter.ts';
@@ -65,16 +65,8 @@ let dancer: Dancer | null = null;
 let avatarBytes: ArrayBuffer | null = null;
 let meter: Meter | null = null;
 let player: Player | null = null;
-const restFrame = makeRestFrame();
+const rest = restFrame(); // the pose before a dance: identity rotations, feet on the floor
 let shownRun: Run | null = null; // the run whose frame the dancer shows
-
-// (nothing) -> one 219-vector: identity rotations, feet on the floor
-function makeRestFrame(): Float32Array {
-  const f = new Float32Array(DIM);
-  for (let j = 0; j < 24; j++) f.set([1, 0, 0, 0, 1, 0, 0, 0, 1], j * 9);
-  f[217] = -SMPL_SOLE_Y;
-  return f;
-}
 
 // text, kind -> the message box shown (or hidden for null)
 function say(text: string | null, kind: 'error' | 'info' = 'error'): void {
@@ -130,7 +122,7 @@ async function setUpStage(): Promise<void> {
 function setDancer(d: Dancer): void {
   dancer = d;
   stage?.setDancer(d);
-  d.pose(restFrame, 0);
+  d.pose(rest, 0);
   shownRun = null;
   stage?.invalidate();
 }

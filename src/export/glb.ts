@@ -4,10 +4,12 @@ import { AnimationClip, Bone, Group, Object3D, Quaternion, QuaternionKeyframeTra
 import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { clone as cloneSkinned } from 'three/addons/utils/SkeletonUtils.js';
-import { validateClip, type MotionClip } from '../motion/motion.ts';
+import { ROT_DIMS, validateClip, type MotionClip } from '../motion/motion.ts';
+import { createPose, readPose } from '../motion/pose.ts';
+import { restFrame } from '../motion/rest.ts';
+import { retarget } from '../motion/retarget.ts';
 import { JOINT_NAMES, NUM_JOINTS, OFFSETS, PARENTS } from '../motion/skeleton.ts';
-import { avatarFromScene, smplJointOf } from '../render/avatar.ts';
-import { createPose, readPose, SMPL_SOLE_Y } from '../render/pose.ts';
+import { smplNodes } from '../motion/smpl-bones.ts';
 
 interface Rig {
   root: Object3D;
@@ -39,16 +41,14 @@ function plainSkeleton(): Rig {
   };
 }
 
-// pristine avatar scene -> a retargeted copy (its rest pose kept as the GLB's bind pose)
+// pristine avatar scene -> a retargeted copy under one root node (its rest pose kept as the GLB's bind pose)
 function avatarRig(avatar: Object3D): Rig {
   const scene = cloneSkinned(avatar);
-  const dancer = avatarFromScene(scene, 'avatar');
-  const bones: (Object3D | null)[] = new Array(NUM_JOINTS).fill(null);
-  scene.traverse((o) => {
-    const j = (o as Bone).isBone ? smplJointOf(o.name) : -1;
-    if (j >= 0 && !bones[j]) bones[j] = o;
-  });
-  return { root: dancer.object, bones, pose: (d, f) => dancer.pose(d, f) };
+  const root = new Group();
+  root.name = 'dancer';
+  root.add(scene);
+  const rig = retarget(scene, 'avatar');
+  return { root, bones: rig.bones, pose: (d, f) => rig.pose(d, f) };
 }
 
 // rig + clip -> one AnimationClip: a quaternion track per joint bone, a position track for the pelvis
@@ -112,11 +112,9 @@ export async function toGlb(clip: MotionClip, avatar?: Object3D, name = 'nonstop
   if (clip.frames < 1) throw new Error('toGlb: the clip has no frames');
   const rig = avatar ? avatarRig(avatar) : plainSkeleton();
   const animation = sampleAnimation(rig, clip, name);
-  // leave the exported nodes in the bind pose (identity rotations, feet on the floor): the animation carries the dance
-  const rest = new Float32Array(219);
-  for (let j = 0; j < NUM_JOINTS; j++) rest.set([1, 0, 0, 0, 1, 0, 0, 0, 1], j * 9);
-  rest.set([clip.data[216], -SMPL_SOLE_Y, clip.data[218]], 216); // standing on the floor where the dance starts
-  rig.pose(rest, 0);
+  // leave the exported nodes in the bind pose (identity rotations, feet on the floor where the dance starts): the
+  // animation carries the dance
+  rig.pose(restFrame(clip.data[ROT_DIMS], clip.data[ROT_DIMS + 2]), 0);
   ensureFileReader();
   const out = await new GLTFExporter().parseAsync(rig.root, { binary: true, animations: [animation] });
   if (!(out instanceof ArrayBuffer)) throw new Error('toGlb: the exporter did not return binary glTF');
@@ -127,9 +125,6 @@ export async function toGlb(clip: MotionClip, avatar?: Object3D, name = 'nonstop
 export function jointWorldPositions(root: Object3D): Vector3[] {
   root.updateMatrixWorld(true);
   const out: Vector3[] = new Array(NUM_JOINTS);
-  root.traverse((o) => {
-    const j = smplJointOf(o.name);
-    if (j >= 0 && !out[j]) out[j] = o.getWorldPosition(new Vector3());
-  });
+  smplNodes(root, false).forEach((o, j) => { if (o) out[j] = o.getWorldPosition(new Vector3()); });
   return out;
 }

@@ -2,7 +2,7 @@
 import { describe, expect, it } from 'vitest';
 import { GROUND, groundFrame, lowestGroundY, makeGround } from '../../src/motion/ground.ts';
 import { fkFrame, forwardKinematics } from '../../src/motion/fk.ts';
-import { jointIndex, PARENTS } from '../../src/motion/skeleton.ts';
+import { jointIndex } from '../../src/motion/skeleton.ts';
 import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
 import motionSpec from '../../spec/motion.json';
@@ -19,15 +19,10 @@ function fkLowest(data: Float32Array | Float64Array, o = 0, joints = groundIdx):
 }
 
 describe('grounding', () => {
-  it('reads its rule from spec/motion.json: the four foot joints, floor at height_m, FK over their chain only', () => {
+  it('reads its rule from spec/motion.json: the four foot joints, floor at height_m', () => {
     expect(rule.joints).toEqual(['left_ankle', 'right_ankle', 'left_foot', 'right_foot']);
     expect(GROUND.joints).toEqual(groundIdx);
     expect(GROUND.height).toBe(rule.height_m);
-    const ancestors = new Set<number>();
-    for (let j of groundIdx) for (; j >= 0; j = PARENTS[j]) ancestors.add(j);
-    expect(Array.from(GROUND.chain)).toEqual([...ancestors].sort((a, b) => a - b));
-    expect(Array.from(GROUND.chain, (j) => skeletonJson.joint_names[j])).toEqual(
-      ['pelvis', 'left_hip', 'right_hip', 'left_knee', 'right_knee', 'left_ankle', 'right_ankle', 'left_foot', 'right_foot']);
     expect(() => makeGround({ joints: ['left_foot', 'tail'], height_m: 0 })).toThrow(/unknown joint name "tail"/);
   });
 
@@ -72,7 +67,7 @@ describe('grounding', () => {
     const before = clip.data.slice(), lowestJoint = new Set<number>();
     for (let f = 0; f < clip.frames; f++) {
       const o = f * DIM, y0 = clip.data[o + ROT_DIMS + 1];
-      // the chain-only FK gives exactly the numbers of fk.ts
+      // grounding reads its joints from fk.ts
       expect(lowestGroundY(clip.data, o)).toBe(fkLowest(clip.data, o));
       const shift = groundFrame(clip.data, o);
       expect(clip.data[o + ROT_DIMS + 1]).toBeCloseTo(y0 + shift, 6);
@@ -89,8 +84,7 @@ describe('grounding', () => {
   it('works on float64 frames, at any offset, with another rule (a hand on a 0.25 m table)', () => {
     const clip = randomMotion(3, 2);
     const d = Float64Array.from(clip.data), table = makeGround({ joints: ['left_hand'], height_m: 0.25 });
-    expect(Array.from(table.chain, (j) => skeletonJson.joint_names[j])).toEqual(
-      ['pelvis', 'spine1', 'spine2', 'spine3', 'left_collar', 'left_shoulder', 'left_elbow', 'left_wrist', 'left_hand']);
+    expect(table.joints).toEqual([jointIndex('left_hand')]);
     groundFrame(d, 2 * DIM, table);
     expect(fkLowest(d, 2 * DIM, [jointIndex('left_hand')])).toBeCloseTo(0.25, 12);
     expect(Array.from(d.subarray(0, 2 * DIM))).toEqual(Array.from(Float64Array.from(clip.data.subarray(0, 2 * DIM))));
