@@ -5,6 +5,7 @@ import { toBvh } from './export/bvh.ts';
 import { loadManifest, prepare, songFeatures, startGeneration, type Phase } from './model/client.ts';
 import { framesForSong, MAX_SECONDS, MIN_SECONDS, type Features } from './model/generate.ts';
 import type { Manifest, Variant } from './model/manifest.ts';
+import { JITTER } from './motion/jitter.ts';
 import { DIM } from './motion/motion.ts';
 import { restFrame } from './motion/rest.ts';
 import { loadAvatar, type Dancer } from './render/avatar.ts';
@@ -34,6 +35,7 @@ const ui = {
   genre: $<HTMLSelectElement>('genre'), dance: $<HTMLButtonElement>('dance'), bar: $('bar'), phase: $('phase'),
   showNonstop: $<HTMLButtonElement>('show-nonstop'), showBaseline: $<HTMLButtonElement>('show-baseline'),
   rateNonstop: $('rate-nonstop'), rateBaseline: $('rate-baseline'), meter: $<HTMLCanvasElement>('meter'),
+  jitterNonstop: $('jitter-nonstop'), jitterBaseline: $('jitter-baseline'),
   dlBvh: $<HTMLButtonElement>('dl-bvh'), dlGlb: $<HTMLButtonElement>('dl-glb'), avatarFile: $<HTMLInputElement>('avatar-file'),
 };
 
@@ -355,6 +357,10 @@ function drawPanel(): void {
   for (const tr of TRACKS) {
     const el = tr === 'nonstop' ? ui.rateNonstop : ui.rateBaseline;
     setText(el, meter.windows(tr).length ? `${(meter.rate(tr) * 100).toFixed(1)}%` : '–');
+    // jitter over the last seconds up to the playhead; red above the ground truth's band
+    const jel = tr === 'nonstop' ? ui.jitterNonstop : ui.jitterBaseline, j = meter.jitter(tr, t);
+    setText(jel, j === null ? '–' : j.toFixed(2));
+    jel.classList.toggle('rough', j !== null && j > JITTER.truthBand[1]);
   }
 }
 
