@@ -13,6 +13,7 @@ import { createStage, type Stage } from './render/stage.ts';
 import { createStickFigure } from './render/stick.ts';
 import { createMeter, TRACKS, type Meter, type Track } from './ui/meter.ts';
 import { createPlayer, type Player } from './ui/player.ts';
+import { wireVideoButton, type Filming } from './ui/share.ts';
 import { audioContext, decodeSong, SONG_TYPES, type Song } from './ui/song.ts';
 import { createTimeline } from './ui/timeline.ts';
 
@@ -37,6 +38,7 @@ const ui = {
   rateNonstop: $('rate-nonstop'), rateBaseline: $('rate-baseline'), meter: $<HTMLCanvasElement>('meter'),
   jitterNonstop: $('jitter-nonstop'), jitterBaseline: $('jitter-baseline'),
   dlBvh: $<HTMLButtonElement>('dl-bvh'), dlGlb: $<HTMLButtonElement>('dl-glb'), avatarFile: $<HTMLInputElement>('avatar-file'),
+  dlVideo: $<HTMLButtonElement>('dl-video'), videoCancel: $<HTMLButtonElement>('video-cancel'), videoStatus: $('video-status'),
 };
 
 interface Run { data: Float32Array; generated: number; done: boolean; error: string | null; cancel: () => void }
@@ -69,6 +71,7 @@ let meter: Meter | null = null;
 let player: Player | null = null;
 const rest = restFrame(); // the pose before a dance: identity rotations, feet on the floor
 let shownRun: Run | null = null; // the run whose frame the dancer shows
+let filming = false; // a video is being rendered on the stage: the playback loop leaves the stage alone
 
 // text, kind -> the message box shown (or hidden for null)
 function say(text: string | null, kind: 'error' | 'info' = 'error'): void {
@@ -216,7 +219,7 @@ function dance(): void {
   state.frames = framesForSong(song.audio.samples.length, song.audio.sampleRate, FPS);
   meter?.reset(song.audio.duration);
   player?.seek(0);
-  ui.dlBvh.disabled = ui.dlGlb.disabled = true;
+  ui.dlBvh.disabled = ui.dlGlb.disabled = ui.dlVideo.disabled = true;
   const genre = ui.genre.value || 'all';
   state.phase = 'features';
   progress('Listening to the music…', 0.03);
@@ -273,7 +276,7 @@ function launch(track: Track, genre: string, features: Features | Promise<Featur
         if (track === 'nonstop') {
           state.phase = 'ready';
           progress('Done: the whole song is danced.', 1);
-          ui.dlBvh.disabled = ui.dlGlb.disabled = false;
+          ui.dlBvh.disabled = ui.dlGlb.disabled = ui.dlVideo.disabled = false;
           if (!state.autoPlayed && player && !player.playing) { state.autoPlayed = true; player.play(); ui.play.textContent = '❚❚'; }
         }
         onStep();
@@ -310,6 +313,7 @@ const cost = { frames: 0, panelDraws: 0, poseMs: 0, uiMs: 0, stageMs: 0, since: 
 // rAF time -> the dancer posed at the playhead, the panel redrawn (throttled), the stage drawn if anything changed
 function tick(now: number): void {
   requestAnimationFrame(tick);
+  if (filming) return;
   const c0 = performance.now();
   showFrame();
   const c1 = performance.now();
@@ -382,7 +386,7 @@ function hold(run: Run, frame: number): void {
 const timeline = createTimeline(ui.seek, ui.marks, (s) => player?.seek(s));
 
 function togglePlay(): void {
-  if (!player) return;
+  if (!player || filming) return; // while a video is filmed the stage belongs to it
   audioContext();
   if (player.playing || state.waiting) { player.pause(); state.waiting = false; ui.play.textContent = '▶'; }
   else { player.play(); ui.play.textContent = '❚❚'; }
@@ -432,6 +436,37 @@ async function downloadGlb(): Promise<void> {
   ui.dlGlb.disabled = false;
 }
 
+// shown track -> its finished dance filmed on the stage at the page's camera, with the song (playback paused)
+function filmShown(): Filming {
+  const clip = shownClip();
+  const song = state.song, st = stage, d = dancer;
+  if (!song || !st || !d) throw new Error('There is no dance on the stage to film (WebGL is not available).');
+  player?.pause();
+  state.waiting = false;
+  ui.play.textContent = '▶';
+  filming = true;
+  const buffer = song.buffer;
+  return {
+    audio: { channels: Array.from({ length: buffer.numberOfChannels }, (_, c) => buffer.getChannelData(c)), sampleRate: buffer.sampleRate },
+    duration: buffer.duration,
+    name: stem(),
+    render(t) {
+      d.pose(clip.data, Math.min(Math.floor(t * clip.fps + 1e-6), clip.frames - 1));
+      st.invalidate();
+      st.render();
+      return ui.stage;
+    },
+    end() {
+      filming = false;
+      state.lastShownFrame = -1;
+      shownRun = null; // the playback loop poses the playhead's frame again
+      st.invalidate();
+      const run = state.runs.nonstop;
+      ui.dlVideo.disabled = !run?.done;
+    },
+  };
+}
+
 async function takeAvatar(file: File): Promise<void> {
   try {
     const bytes = await file.arrayBuffer();
@@ -465,6 +500,7 @@ function wire(): void {
   ui.showBaseline.addEventListener('click', () => show('baseline'));
   ui.dlBvh.addEventListener('click', () => void downloadBvh());
   ui.dlGlb.addEventListener('click', () => void downloadGlb());
+  wireVideoButton({ button: ui.dlVideo, cancel: ui.videoCancel, status: ui.videoStatus }, filmShown, say, save);
   ui.avatarFile.addEventListener('change', () => { const f = ui.avatarFile.files?.[0]; if (f) void takeAvatar(f); ui.avatarFile.value = ''; });
   window.addEventListener('keydown', (e) => { if (e.code === 'Space' && e.target === document.body) { e.preventDefault(); togglePlay(); } });
 }
