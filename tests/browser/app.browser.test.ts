@@ -1,6 +1,7 @@
 // The app on the production build in headless Debian chromium: drop a synthetic 40 s song, the avatar dances (pixels
-// move, the body covers a plausible share of the stage), the meter shows a rate, A/B switches, BVH/GLB download and
-// parse; bad input (empty, corrupt, not audio, too short, silent, corrupt model, no WebGL) gives a clear message.
+// move, the body covers a plausible share of the stage), the meter shows a rate and a jitter figure, A/B switches,
+// BVH/GLB download and parse; bad input (empty, corrupt, not audio, too short, silent, corrupt model, no WebGL) gives
+// a clear message.
 import { existsSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -9,6 +10,7 @@ import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
 import { avatarScene, toGlb } from '../../src/export/glb.ts';
 import { createClip } from '../../src/motion/motion.ts';
+import motionSpec from '../../spec/motion.json';
 import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
 
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
@@ -142,6 +144,12 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     // live meter and A/B
     await page.evaluate(() => window.__nonstop.play());
     await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-nonstop')!.textContent ?? ''), null, { polling: 100, timeout: 60_000 });
+    // jitter beside the rate: a figure at the playhead, red exactly when above the ground truth's band
+    await page.waitForFunction(() => /^\d+\.\d\d$/.test(document.getElementById('jitter-nonstop')!.textContent ?? ''), null, { polling: 100, timeout: 30_000 });
+    const shown = await page.evaluate(() => { const el = document.getElementById('jitter-nonstop')!; return { value: Number(el.textContent), rough: el.classList.contains('rough') }; });
+    expect(shown.value).toBeGreaterThan(0.5);
+    expect(shown.value).toBeLessThan(5);
+    expect(shown.rough).toBe(shown.value > motionSpec.jitter.truth_band[1]);
     await page.click('#show-baseline');
     expect(await page.evaluate(() => window.__nonstop.shown)).toBe('baseline');
     await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-baseline')!.textContent ?? ''), null, { polling: 100, timeout: 90_000 });
