@@ -20,8 +20,6 @@ export interface VideoControls {
   status: HTMLElement;
 }
 
-const FPS = 30;
-
 /** Wires the button: take() -> a video saved with save(), progress in `status`, messages through say(). */
 export function wireVideoButton(
   els: VideoControls,
@@ -52,7 +50,6 @@ export function wireVideoButton(
     try {
       const { renderVideo } = await import('../export/video.ts');
       const blob = await renderVideo(job.render, job.audio, job.duration, {
-        fps: FPS,
         signal,
         onProgress(done) {
           const speed = (done * job.duration) / Math.max(1e-3, (performance.now() - t0) / 1000);
