@@ -10,6 +10,11 @@ import type { MotionClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
 import { groundFrame } from '../motion/ground.ts';
 import { TakeNoise, checkTake } from './noise.ts';
+import { musicInput } from '../audio/phase.ts';
+import featureSpec from '../../spec/features.json';
+
+/** the beat column of a feature row (spec/features.json) */
+const BEAT_COLUMN = featureSpec.layout.find((l) => l.name === 'beat')!.start;
 
 /** Shortest song: the seed alone covers the first 2 s. */
 export const MIN_SECONDS = 2;
@@ -94,12 +99,13 @@ function recentre(src: Float32Array, srcFrame: number, n: number, out: Float32Ar
   }
 }
 
-// (features, window start s) -> music buffer: feature frames [s, s + len), padded with the manifest mean past the end
-function fillMusic(f: Features, s: number, out: Float32Array, m: Manifest): void {
-  const F = m.featureDim;
+// (music input frames x musicDim, window start s) -> music buffer: frames [s, s + len), padded with the manifest
+// mean past the end
+function fillMusic(song: Float32Array, frames: number, s: number, out: Float32Array, m: Manifest): void {
+  const F = m.musicDim;
   const len = out.length / F;
-  const have = Math.max(0, Math.min(len, f.frames - s));
-  out.set(f.data.subarray(s * F, (s + have) * F), 0);
+  const have = Math.max(0, Math.min(len, frames - s));
+  out.set(song.subarray(s * F, (s + have) * F), 0);
   for (let i = have; i < len; i++) out.set(m.featureMean, i * F);
 }
 
@@ -149,12 +155,14 @@ export async function preload(store: ModelStore, genre: string, variant: Variant
 /** Generates `frames` frames: the genre's seed (or `req.seed`), then K-frame steps. Yields each chunk as soon as it is ready. */
 export async function* generate(store: ModelStore, req: GenerateRequest): AsyncGenerator<FrameChunk> {
   const m = store.manifest, ort = store.ort;
-  const D = m.dim, T = m.past, K = m.future, L = m.window, F = m.featureDim;
+  const D = m.dim, T = m.past, K = m.future, L = m.window, F = m.musicDim;
   const use = VARIANT_MODULES[req.variant];
   if (!use) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
   const g = genreFiles(m, req.genre);
   if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
   checkFeatures(req.features, m);
+  // the predictor's music input: the features followed by their beat phase (spec/features.json "beat_phase")
+  const song = musicInput(req.features.data, req.features.frames, m.featureDim, BEAT_COLUMN, m.beatPhase);
   if (req.seed) checkSeed(req.seed, m);
   const take = checkTake(req.take ?? 0);
 
@@ -183,10 +191,10 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   for (let t = T; t < req.frames; t += K) {
     if (req.signal?.aborted) throw new Error('generation cancelled');
     const n = Math.min(K, req.frames - t);
-    // 1. past = frames [t-T, t) recentred on frame t-T; music = features [t-T, t+T)
+    // 1. past = frames [t-T, t) recentred on frame t-T; music = music input [t-T, t+T)
     const rx = clip[(t - T) * D + 216], rz = clip[(t - T) * D + 218];
     recentre(clip, t - T, T, past, 0, rx, rz);
-    fillMusic(req.features, t - T, music, m);
+    fillMusic(song, req.features.frames, t - T, music, m);
     // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise")
     let prior: unknown = null;
     if (tb) {

@@ -27,7 +27,10 @@ export interface Manifest {
   music: number; // music frames given to the predictor (240)
   future: number; // K, frames predicted per step (20)
   window: number; // l, RefineBank window (120)
-  featureDim: number; // 35
+  featureDim: number; // 35: the song features the app computes (spec/features.json)
+  /** cycles of the beat-phase channels appended to the features (spec/features.json "beat_phase"); [] for none */
+  beatPhase: number[];
+  musicDim: number; // the predictor's music input per frame: featureDim + 2 * beatPhase.length
   N: number;
   Z: number;
   P: number;
@@ -38,7 +41,7 @@ export interface Manifest {
   rb: string;
   tb: string;
   predictors: Record<Variant, string>;
-  featureMean: Float32Array; // padding past the song's end
+  featureMean: Float32Array; // musicDim values: padding past the song's end
   freezing: { poseThreshold: number; transThreshold: number; groundTruthRate: number | null };
 }
 
@@ -62,6 +65,15 @@ function count(source: string, field: string, v: unknown): number {
   if (v === undefined || v === null) return 0;
   if (typeof v !== 'number' || !Number.isInteger(v) || v < 0) throw new ManifestError(source, `"${field}" must be a non-negative integer (0 or absent: none), got ${JSON.stringify(v)}`);
   return v;
+}
+
+// value (absent = none) -> list of beat-phase cycles (positive integers)
+function cycles(source: string, v: unknown): number[] {
+  if (v === undefined || v === null) return [];
+  if (!Array.isArray(v) || !v.every((c) => typeof c === 'number' && Number.isInteger(c) && c > 0)) {
+    throw new ManifestError(source, `"beat_phase" must be a list of positive integers (beats per cycle), got ${JSON.stringify(v)}`);
+  }
+  return v as number[];
 }
 
 // value -> finite number
@@ -97,6 +109,11 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   const window = int(source, 'l', m.l);
   const N = int(source, 'N', m.N), Z = int(source, 'Z', m.Z), P = int(source, 'P', m.P), D = int(source, 'D', m.D);
   const noise = count(source, 'noise', m.noise);
+  const beatPhase = cycles(source, m.beat_phase);
+  const musicDim = dims.music_input === undefined ? featureDim : int(source, 'dims.music_input', dims.music_input);
+  if (musicDim !== featureDim + 2 * beatPhase.length) {
+    throw new ManifestError(source, `"dims.music_input" must be "dims.music" + 2 x the ${beatPhase.length} beat-phase cycles = ${featureDim + 2 * beatPhase.length}, got ${musicDim}`);
+  }
   if (dim !== 219) throw new ManifestError(source, `"dims.motion" must be 219 (spec/motion.json), got ${dim}`);
   if (window !== past || future >= window) throw new ManifestError(source, `window sizes do not fit the generation step: past ${past}, l ${window}, K ${future}`);
   if (music !== 2 * past) throw new ManifestError(source, `"dims.music_frames" must be twice "dims.past" (frames [t-${past}, t+${past})), got ${music}`);
@@ -124,8 +141,8 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   if (!genres.all) throw new ManifestError(source, 'genres must include "all" (the all-genre bank pair)');
 
   const mean = obj(source, 'feature_norm', m.feature_norm).mean;
-  if (!Array.isArray(mean) || mean.length !== featureDim) throw new ManifestError(source, `"feature_norm.mean" must be ${featureDim} numbers`);
-  const featureMean = new Float32Array(featureDim);
+  if (!Array.isArray(mean) || mean.length !== musicDim) throw new ManifestError(source, `"feature_norm.mean" must be ${musicDim} numbers`);
+  const featureMean = new Float32Array(musicDim);
   mean.forEach((x, i) => (featureMean[i] = num(source, `feature_norm.mean[${i}]`, x)));
 
   const fz = obj(source, 'freezing', m.freezing);
@@ -137,7 +154,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   const version = String(m.version ?? 'unknown');
   const appVariant = (m.app_variant ?? 'full') as Variant;
   if (!VARIANTS.includes(appVariant)) throw new ManifestError(source, `"app_variant" must be one of ${VARIANTS.join(', ')}, got ${String(m.app_variant)}`);
-  return { version, appVariant, fps, dim, past, music, future, window, featureDim, N, Z, P, D, noise, genres, rb, tb, predictors, featureMean,
+  return { version, appVariant, fps, dim, past, music, future, window, featureDim, beatPhase, musicDim, N, Z, P, D, noise, genres, rb, tb, predictors, featureMean,
     freezing: { poseThreshold, transThreshold, groundTruthRate } };
 }
 

@@ -27,8 +27,8 @@ const features = { frames: vec.features.length, data: flat(vec.features) };
 const seed = flat(vec.seed);
 
 describe('generation-loop vector (PyTorch loop == app loop)', () => {
-  it('the vector: a noise model, the take\'s noise as Python drew it, the seed file = the JSON seed', async () => {
-    expect(manifest.noise).toBe(4);
+  it('the vector: a hypotheses model, the take\'s noise as Python drew it, the seed file = the JSON seed', async () => {
+    expect(manifest.noise).toBe(1); // one normal per step draws the hypothesis (train/nonstop/model.py modes)
     const steps = (vec.frames - manifest.past) / manifest.future;
     expect(vec.noise.length).toBe(steps);
     const n = new TakeNoise(vec.take), buf = new Float32Array(manifest.noise);

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .spec import FPS, FEAT, PAST, MUSIC, K
+from .spec import FPS, FEAT, MUSIC_DIM, PAST, MUSIC, K, ROT
+from .phase import music_input
 SKELETON = Path(__file__).resolve().parents[2] / "spec" / "skeleton.json"
 ONE_HOT = (33, 34)  # onset_peak, beat (spec/features.json)
 
@@ -22,7 +23,7 @@ class Seq:
     split: str
     source: str
     motion: np.ndarray            # (T,219) float32, world translation
-    feat: np.ndarray | None       # (Tf,35) float32 song features, or None (motion only)
+    feat: np.ndarray | None       # (Tf,MUSIC_DIM) float32 music input (35 features ++ beat phase), or None (motion only)
     offset: int                   # feature frame of motion frame 0
 
 
@@ -82,7 +83,7 @@ def load_dataset(data_dir, min_frames=160):
         if e.get("audio"):
             fpath = data_dir / "features" / f"{Path(e['audio']).stem}.npy"
             if fpath.exists():
-                feat = load_feature_file(fpath)
+                feat = music_input(load_feature_file(fpath))
                 offset = int(round(float(e.get("audio_offset", 0.0)) * FPS))
         seqs.append(Seq(e["name"], e.get("genre", "unknown"), e.get("split", "train"), e.get("source", ""),
                         motion, feat, offset))
@@ -140,7 +141,8 @@ def resample(x, start, step, n):
 
 
 def music_window(feat, start, step, n, pad):
-    """song features (Tf,35), first feature frame, time step -> (n,35), padded with pad outside the song, one-hots kept."""
+    """song music input (Tf,MUSIC_DIM), first frame, time step -> (n,MUSIC_DIM), padded with pad outside the song,
+    one-hots kept."""
     pos = start + step * np.arange(n)
     out = np.tile(pad, (n, 1)).astype(np.float32)
     inside = (pos >= 0) & (pos <= len(feat) - 1)
@@ -192,7 +194,7 @@ class Windows:
                 np.array([self.genre_id(s, rng, p_all) for s in ss]))
 
     def pred_sample(self, s, rng, aug, steps=1):
-        # paired sequence -> past (120,219), music (240+(steps-1)K,35), future (steps*K,219), relative to past frame 0
+        # paired sequence -> past (120,219), music (240+(steps-1)K,MUSIC_DIM), future (steps*K,219), relative to past frame 0
         step = self.stretch(rng, aug)
         n = PAST + steps * K
         t0 = rng.uniform(0, len(s.motion) - 1 - step * (n - 1))
@@ -204,7 +206,7 @@ class Windows:
         return x[:PAST], music, x[PAST:]
 
     def pred_batch(self, rng, B, pool=None, aug=True, p_all=0.3, steps=1):
-        """-> past (B,120,219), music (B,240+(steps-1)K,35), future (B,steps*K,219), bank index (B,)"""
+        """-> past (B,120,219), music (B,240+(steps-1)K,MUSIC_DIM), future (B,steps*K,219), bank index (B,)"""
         pool = pool if pool is not None else self.paired
         if not pool:
             raise ValueError("no paired training sequence (motion with features) for the predictor")
@@ -228,10 +230,39 @@ def velocity_stats(win, rng, n=512):
     return np.maximum(v.reshape(-1, x.shape[-1]).std(0), 1e-3), np.maximum(a.reshape(-1, x.shape[-1]).std(0), 1e-4)
 
 
+def future_anchors(win, vstd, modes: int, fade: np.ndarray, rng, n: int = 8192, iters: int = 25) -> np.ndarray:
+    """-> (modes, K, 219) float32 anchors of the predictor's hypotheses: the true futures' velocity corrections
+    (frame velocity minus fade (K,) times the past's last velocity, rotations; the velocity itself, root translation;
+    over the velocity std) of n random paired training windows, clustered on the rotations (k-means); per cluster the
+    sample nearest its centre (a real future: a mean of futures would move less than any of them)."""
+    corr = []
+    for i in rng.integers(0, len(win.paired), n):
+        past, _, fut = win.pred_sample(win.paired[i], rng, False)
+        v = np.diff(np.concatenate([past[-5:], fut]), axis=0)  # (4 + K, 219)
+        carry = v[:4].mean(0)
+        carry[ROT:] = 0.0
+        corr.append((v[4:] - fade[:, None] * carry) / vstd)
+    corr = np.stack(corr).astype(np.float64)  # (n, K, 219)
+    flat = corr[..., :ROT].reshape(n, -1)
+    centres = flat[rng.choice(n, modes, replace=False)]
+    for _ in range(iters):  # Lloyd's k-means; an empty cluster takes the sample farthest from its centre
+        d = (flat ** 2).sum(1)[:, None] - 2 * flat @ centres.T + (centres ** 2).sum(1)[None]
+        lab = d.argmin(1)
+        for m in range(modes):
+            if not (lab == m).any():
+                lab[d.min(1).argmax()] = m
+            centres[m] = flat[lab == m].mean(0)
+    d = (flat ** 2).sum(1)[:, None] - 2 * flat @ centres.T + (centres ** 2).sum(1)[None]
+    return corr[d.argmin(0)].astype(np.float32)  # each cluster's medoid: a real future, as lively as the truth
+
+
 def feature_stats(seqs):
-    """-> (mean, std) (35,) over every training song frame (std floored at 1e-3)."""
+    """-> (mean, std) (MUSIC_DIM,) over every training song frame (std floored at 1e-3). The beat-phase channels'
+    mean is 0 (spec/features.json: the padding past a song's end is the mean, and 0 in those channels)."""
     f = np.concatenate([s.feat for s in seqs if s.feat is not None and s.split == "train"])
-    return f.mean(0), np.maximum(f.std(0), 1e-3)
+    mean = f.mean(0)
+    mean[FEAT:] = 0.0
+    return mean, np.maximum(f.std(0), 1e-3)
 
 
 # ---------------------------------------------------------------------------------------------------------------

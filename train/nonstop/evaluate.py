@@ -39,7 +39,8 @@ REPO = Path(__file__).resolve().parents[2]
 VARIANTS = ("baseline", "rb", "tb", "full")
 ROW_KEYS = ("fid_k", "fid_g", "dist_k", "dist_g", "beat_align", "beat_align_shifted", "delta_pose", "delta_trans",
             "freeze")
-VIEW_KEYS = ("jitter", "jitter_ratio", "speed", "speed_ratio", "loop_score", "loop_lag_s", "period_s",
+VIEW_KEYS = ("jitter", "jitter_ratio", "speed", "speed_ratio", "limb_speed", "limb_speed_ratio", "limb_sustain",
+             "loop_score", "loop_lag_s", "period_s",
              "period_strength", "music_sensitivity", "music_pairs", "grounding", "travel", "travel_ratio")
 TARGET_VARIANT = "full"
 FPS, SEED, SEG = 60, 120, 1200
@@ -264,9 +265,10 @@ def view_row(name: str, parts: list[dict], sensitivity, pairs: int, gt: dict | N
     viewer row, or against itself when gt is None)."""
     v = quality.viewer_measures(parts)
     ref = v if gt is None else gt
-    return {"name": name, **{k: v[k] for k in ("jitter", "speed", "loop_score", "loop_lag_s", "period_s",
-                                               "period_strength", "grounding", "travel")},
+    return {"name": name, **{k: v[k] for k in ("jitter", "speed", "limb_speed", "limb_sustain", "loop_score",
+                                               "loop_lag_s", "period_s", "period_strength", "grounding", "travel")},
             "jitter_ratio": _ratio(v["jitter"], ref["jitter"]), "speed_ratio": _ratio(v["speed"], ref["speed"]),
+            "limb_speed_ratio": _ratio(v["limb_speed"], ref["limb_speed"]),
             "travel_ratio": _ratio(v["travel"], ref["travel"]), "music_sensitivity": sensitivity,
             "music_pairs": int(pairs)}
 
@@ -289,6 +291,8 @@ def bar_targets(entry: dict, variant: str = TARGET_VARIANT) -> list[dict]:
     add("jitter <= 1.3 x gt", fv.get("jitter"), scale(gv.get("jitter"), 1.3),
         lambda: fv["jitter"] <= 1.3 * gv["jitter"])
     add("speed 0.7-1.3 x gt", sp, [0.7, 1.3], lambda: 0.7 <= sp <= 1.3)
+    lp = fv.get("limb_speed_ratio")  # a body sliding across the floor passes the world speed, not this one
+    add("limb speed 0.7-1.3 x gt", lp, [0.7, 1.3], lambda: 0.7 <= lp <= 1.3)
     plus = lambda x, k: None if x is None else x + k
     add("loop score <= gt + 0.2", fv.get("loop_score"), plus(gv.get("loop_score"), 0.2),
         lambda: fv["loop_score"] <= gv["loop_score"] + 0.2)

@@ -15,11 +15,12 @@ from torch.export import Dim
 
 from . import data as D
 from . import metrics
-from .model import Config, Predictor, RefineBank, TransitBank, PAST, MUSIC, DIM, FEAT
+from .model import Config, Predictor, RefineBank, TransitBank
+from .spec import FPS, K, PAST, MUSIC, DIM, FEAT, MUSIC_DIM, PHASE_CYCLES
 from .train import VARIANTS, load_checkpoint
 
 OPSET = 18
-VERSION = "0.4.0"
+VERSION = "0.5.0"
 
 
 def load_run(run_dirs, device="cpu"):
@@ -49,7 +50,7 @@ def example_inputs(c, seed=0):
     """fixed example inputs (batch 2) for every graph input name -> tensor."""
     g = torch.Generator().manual_seed(seed)
     motion = torch.randn(2, PAST, DIM, generator=g) * 0.3
-    return {"motion": motion, "past": motion.clone(), "music": torch.randn(2, MUSIC, FEAT, generator=g),
+    return {"motion": motion, "past": motion.clone(), "music": torch.randn(2, MUSIC, MUSIC_DIM, generator=g),
             "prior": torch.randn(2, c.prior, c.d, generator=g), "bank": torch.randn(c.bank, c.z, generator=g),
             "keys": torch.randn(c.bank, c.z, generator=g), "values": torch.randn(c.bank, c.z, generator=g),
             "noise": torch.randn(2, max(c.noise, 1), generator=g)}
@@ -142,7 +143,7 @@ def write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, st):
     pdir.mkdir(exist_ok=True)
     g = np.random.default_rng(1)
     motion = torch.as_tensor(seed[None])
-    music = torch.as_tensor((st["feat_mean"] + g.normal(0, 1, (1, MUSIC, FEAT)) * st["feat_std"]).astype(np.float32))
+    music = torch.as_tensor((st["feat_mean"] + g.normal(0, 1, (1, MUSIC, MUSIC_DIM)) * st["feat_std"]).astype(np.float32))
     noise = torch.as_tensor(g.normal(0, 1, (1, max(rb.c.noise, 1))).astype(np.float32))
     with torch.no_grad():
         arrays = {"motion": motion, "music": music, "prior": tb(motion, keys, values),
@@ -198,8 +199,10 @@ def export(run_dir, out_dir, log=print):
             "" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
         "app_variant": ck["cfg"].get("app_variant", "full"),  # what the page's Nonstop mode and the CLI run
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
-        "dims": {"motion": DIM, "music": FEAT, "past": PAST, "music_frames": MUSIC, "future": 20, "prior_d": c.d},
-        "fps": 60, "K": 20, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
+        "dims": {"motion": DIM, "music": FEAT, "music_input": MUSIC_DIM, "past": PAST, "music_frames": MUSIC, "future": K,
+                 "prior_d": c.d},
+        "beat_phase": list(PHASE_CYCLES),  # the cycles of the beat-phase channels after the features (spec/features.json)
+        "fps": FPS, "K": K, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
         "opset": OPSET,
         "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
         "rb": "rb.onnx", "tb": "tb.onnx",

@@ -10,11 +10,12 @@ Every module takes and returns raw model-space motion (spec/README.md): normalis
 import math
 from dataclasses import dataclass, asdict
 
+import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .spec import DIM, FEAT, PAST, MUSIC, K, ROT, GROUND_JOINTS, GROUND_HEIGHT
+from .spec import DIM, MUSIC_DIM, PAST, MUSIC, K, ROT, GROUND_JOINTS, GROUND_HEIGHT
 
 
 @dataclass
@@ -36,13 +37,19 @@ class Config:
     seam: int = 20         # RB: fade the gap to the last kept input frame out over this many frames (0: off)
     proj: str = "cosine"   # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)
     proj_scale: float = 10.0  # initial learned inverse temperature of the cosine projection
-    noise: int = 0         # predictor: size of the per-step random input (one extra token; 0: deterministic)
+    noise: int = 0         # predictor: size of the per-step random input (FiLM on the output tokens; 0: deterministic)
+    modes: int = 0         # predictor: choose the next K frames' motion among this many real futures of the training
+                           # data (anchors), each with a learned probability: training scores the one closest to the
+                           # truth; generation draws one with the step's noise. 0: regress one future (the noise, if
+                           # any, modulates it)
 
     @staticmethod
     def from_dict(d):
         unknown = sorted(set(d) - set(Config.__dataclass_fields__))
         if unknown:
             raise ValueError(f"model config: unknown key(s) {unknown}; known: {sorted(Config.__dataclass_fields__)}")
+        if d.get("modes", 0) and not d.get("noise", 0):
+            raise ValueError("model config: modes needs a noise input (noise >= 1) to draw the hypothesis with")
         if d.get("proj", "cosine") not in ("cosine", "dot"):
             raise ValueError(f"model config: proj must be 'cosine' or 'dot', got {d['proj']!r}")
         return Config(**d)
@@ -106,8 +113,17 @@ def recentre(x, ref):
 # ---------------------------------------------------------------------------------------------------------------
 # 1. Predictor
 
+CARRY_FADE = 8  # modes: frames over which the past's velocity hands over to the anchor's
+
+
+def carry_fade() -> np.ndarray:
+    """-> (K,) weight of the past's velocity in each future frame when the predictor chooses among anchors: 1 at the
+    first frame, 0 from frame CARRY_FADE on (data.future_anchors measures the anchors the same way)."""
+    return np.clip(1.0 - np.arange(K) / CARRY_FADE, 0.0, 1.0).astype(np.float32)
+
+
 class Predictor(nn.Module):
-    """motion [B,120,219] + music [B,240,35] (+ prior [B,P,d]) -> future [B,20,219] (same reference as motion).
+    """motion [B,120,219] + music [B,240,MUSIC_DIM] (+ prior [B,P,d]) -> future [B,20,219] (same reference as motion).
 
     The motion goes in as pose and velocity (each over its own std, so a frame's motion is as visible as its pose);
     the future comes out as velocities (over the velocity std) added to the last frame's velocity and integrated
@@ -116,10 +132,10 @@ class Predictor(nn.Module):
     def __init__(self, c: Config, use_prior: bool):
         super().__init__()
         self.c, self.use_prior = c, use_prior
-        self.mstats, self.fstats, self.vstats = Stats(DIM), Stats(FEAT), Stats(DIM)
+        self.mstats, self.fstats, self.vstats = Stats(DIM), Stats(MUSIC_DIM), Stats(DIM)
         self.m_tokens, self.a_tokens = PAST // c.motion_stride, MUSIC // c.music_stride
         self.m_in = nn.Linear(2 * DIM * c.motion_stride, c.d)
-        self.a_in = nn.Linear(FEAT * c.music_stride, c.d)
+        self.a_in = nn.Linear(MUSIC_DIM * c.music_stride, c.d)
         self.m_pos = nn.Parameter(torch.randn(self.m_tokens, c.d) * 0.02)
         self.a_pos = nn.Parameter(torch.randn(self.a_tokens, c.d) * 0.02)
         self.motion_tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.motion_layers)])
@@ -127,14 +143,18 @@ class Predictor(nn.Module):
         if use_prior:
             self.p_in = nn.Linear(c.d, c.d)
             self.p_pos = nn.Parameter(torch.randn(c.prior, c.d) * 0.02)
-        if c.noise:
-            self.n_in = nn.Linear(c.noise, c.d)
+        if c.noise and not c.modes:  # the step's noise modulates the output tokens (FiLM): one draw = one future
+            self.n_in = nn.Sequential(nn.Linear(c.noise, c.d), nn.GELU(), nn.Linear(c.d, 2 * c.d))
         self.cross_tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.cross_layers)])
         self.ln = nn.LayerNorm(c.d)
         self.out_tokens = K // c.motion_stride
-        self.head = nn.Linear(c.d, DIM * c.motion_stride)
-        nn.init.zeros_(self.head.weight)
-        nn.init.zeros_(self.head.bias)
+        if c.modes:  # hypothesis m: anchor m's velocities (data.future_anchors), taken over from the past's
+            self.register_buffer("anchors", torch.zeros(c.modes, K, DIM))
+            self.mode_head = nn.Linear(c.d, c.modes)
+        else:
+            self.head = nn.Linear(c.d, DIM * c.motion_stride)
+            nn.init.zeros_(self.head.weight)
+            nn.init.zeros_(self.head.bias)
 
     def embed_motion(self, xn, vn):
         # normalised pose and velocity (B,120,219) each -> motion tokens (B,120/stride,d), one per stride frames
@@ -142,31 +162,65 @@ class Predictor(nn.Module):
         return self.motion_tf(self.m_in(torch.cat([xn, vn], -1).reshape(B, self.m_tokens, -1)) + self.m_pos)
 
     def embed_music(self, mn):
-        # normalised music (B,240,35) -> audio tokens (B,60,d), stride-4 frame groups
+        # normalised music (B,240,MUSIC_DIM) -> audio tokens (B,60,d), stride-4 frame groups
         B = mn.shape[0]
         return self.audio_tf(self.a_in(mn.reshape(B, self.a_tokens, -1)) + self.a_pos)
 
-    def decode(self, h, motion, vel):
-        # cross-modal output (B,T,d), raw past and its velocity (B,120,219) -> raw future (B,20,219): per frame a
-        # velocity = the past's last velocity (mean of its last 4) + a correction read from the last K/stride motion
-        # tokens, integrated from the last past frame
-        B = h.shape[0]
-        m_end = h.shape[1] - self.a_tokens
-        tok = self.ln(h[:, m_end - self.out_tokens:m_end])
-        v = vel[:, -4:].mean(1, keepdim=True) + self.head(tok).reshape(B, K, DIM) * self.vstats.std
-        return motion[:, -1:] + torch.cumsum(v, dim=1)
+    def decode(self, v, motion, vel):
+        # velocity corrections (B,[M,]20,219) over the velocity std, raw past and its velocity (B,120,219) -> raw
+        # future (B,[M,]20,219): per frame a velocity, integrated from the last past frame. Rotations: the past's last
+        # velocity (mean of its last 4; with modes fading out over the first CARRY_FADE frames) + the correction;
+        # root translation: the correction alone (no velocity carried over, so no drift builds up)
+        lead = v.shape[:-2]
+        v = v * self.vstats.std
+        carry = vel[:, -4:].mean(1)
+        carry = carry * (torch.arange(DIM, device=carry.device) < ROT)
+        if self.c.modes:
+            carry = carry[:, None] * torch.as_tensor(carry_fade(), device=carry.device)[:, None]  # (B,K,DIM)
+            carry = carry.reshape(carry.shape[0], *([1] * (len(lead) - 1)), K, DIM)
+            last = motion[:, -1:].reshape(motion.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
+            return last + torch.cumsum(carry + v, dim=-2)
+        carry = carry.reshape(carry.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
+        last = motion[:, -1:].reshape(motion.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
+        return last + torch.cumsum(carry + v, dim=-2)
 
-    def forward(self, motion, music, prior=None, noise=None):
-        # noise (B,c.noise) ~ N(0,1) per step when c.noise: one more token, so a step can take one of many futures
+    def tokens(self, motion, music, prior=None):
+        # -> output tokens (B,K/stride,d) and the past's velocity (B,120,219)
         xn, mn = self.mstats.norm(motion), self.fstats.norm(music)
         vel = torch.cat([motion[:, 1:2] - motion[:, :1], motion[:, 1:] - motion[:, :-1]], dim=1)
         parts = [self.embed_motion(xn, vel / self.vstats.std), self.embed_music(mn)]
         if self.use_prior:
             parts.insert(0, self.p_in(prior) + self.p_pos)
-        if self.c.noise:
-            parts.insert(0, self.n_in(noise)[:, None])
         h = self.cross_tf(torch.cat(parts, dim=1))
-        return self.decode(h, motion, vel)
+        m_end = h.shape[1] - self.a_tokens
+        tok = self.ln(h[:, m_end - self.out_tokens:m_end])
+        return tok, vel
+
+    def hypotheses(self, motion, music, prior=None):
+        """c.modes: -> every hypothesis (B,modes,20,219) (its velocity: the past's, fading into its anchor's) and their
+        logits (B,modes)."""
+        tok, vel = self.tokens(motion, music, prior)
+        v = self.anchors.expand(tok.shape[0], -1, -1, -1)
+        return self.decode(v, motion, vel), self.mode_head(tok.mean(1))
+
+    def forward(self, motion, music, prior=None, noise=None):
+        # noise (B,c.noise) ~ N(0,1) per step when c.noise. With c.modes its first entry draws the hypothesis (inverse
+        # CDF of the hypotheses' probabilities at Phi(noise)). Without, it modulates the output tokens, or (B,M,c.noise)
+        # gives M draws at once (training's best-of-M)
+        if self.c.modes:
+            fut, logits = self.hypotheses(motion, music, prior)
+            u = 0.5 * (1 + torch.erf(noise[:, :1] / math.sqrt(2.0)))
+            pick = (torch.cumsum(torch.softmax(logits, -1), -1) < u).sum(-1).clamp(max=self.c.modes - 1)
+            return fut.gather(1, pick[:, None, None, None].expand(-1, 1, K, DIM))[:, 0]
+        tok, vel = self.tokens(motion, music, prior)
+        if self.c.noise:
+            many = noise.dim() == 3
+            z = noise if many else noise[:, None]
+            scale, shift = self.n_in(z)[:, :, None].chunk(2, dim=-1)
+            tok = tok[:, None] * (1 + scale) + shift
+            if not many:
+                tok = tok[:, 0]
+        return self.decode(self.head(tok).reshape(*tok.shape[:-2], K, DIM), motion, vel)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -359,27 +413,49 @@ def ground(x):
     return torch.cat([x[..., :ROT], x[..., ROT:] - shift], dim=-1)
 
 
-def generation_step(pred, past, music, rb=None, bank=None, tb=None, keys=None, values=None, noise=None):
-    """One step of the loop. past (B,120,219) world frames, music (B,240,35) (+ noise (B,c.noise) when the predictor
-    takes one) -> next K world frames (B,K,219).
+def generation_step(pred, past, music, rb=None, bank=None, tb=None, keys=None, values=None, noise=None, choose=None):
+    """One step of the loop. past (B,120,219) world frames, music (B,240,MUSIC_DIM) (+ noise (B,c.noise) when the
+    predictor takes one) -> next K world frames (B,K,219).
 
     1. recentre the past on its first frame; 2. prior = TB(past) when the predictor takes one; 3. future =
     predictor(past, music, prior); 4. with RB: refine [past[-(l-K):] ++ future] recentred on its first frame and keep
-    its last K frames; 5. orthonormalise, undo the recentring, ground."""
+    its last K frames; 5. orthonormalise, undo the recentring, ground.
+    Training's best-of-M: the predictor's hypotheses (c.modes), or M futures from noise (B,M,c.noise), at step 3;
+    choose(world futures (B,M,K,219)) -> (B,) picks one per sample, and the step goes on with it; it then returns
+    (frames, the chosen future before RB and orthonormalisation in world frames, the cross-entropy of the hypotheses'
+    logits against the pick (0 without c.modes))."""
     ref = past[:, :1]
     local = recentre(past, ref)
     prior = tb(local, keys, values) if pred.use_prior else None
-    fut = pred(local, music, prior, noise)
+    pick_loss = None
+    if choose is not None and pred.c.modes:
+        fut, logits = pred.hypotheses(local, music, prior)
+    else:
+        fut = pred(local, music, prior, noise)
+    if choose is not None:
+        pick = choose(fut + _offset(ref)[:, None])
+        fut = fut[torch.arange(fut.shape[0], device=fut.device), pick]
+        pick_loss = F.cross_entropy(logits, pick) if pred.c.modes else torch.zeros((), device=fut.device)
+    raw = fut
     if rb is not None:
         win = torch.cat([local[:, K:], fut], dim=1)
         wref = win[:, :1]
         fut = recentre(rb(recentre(win, wref), bank)[:, -K:], -wref)
-    return ground(recentre(orthonormalise(fut), -ref))
+    out = ground(recentre(orthonormalise(fut), -ref))
+    return out if choose is None else (out, recentre(raw, -ref), pick_loss)
+
+
+def _offset(ref):
+    # (B,1,219) reference frame -> (B,1,219) holding only its trans x,z (what recentre subtracts)
+    off = torch.zeros_like(ref)
+    off[..., ROT] = ref[..., ROT]
+    off[..., ROT + 2] = ref[..., ROT + 2]
+    return off
 
 
 def rollout(pred, past, music, steps, noise=None, **modules):
-    """past (B,120,219) world frames, music (B,240+(steps-1)K,35) (+ noise (B,steps,c.noise)) -> (B,steps*K,219):
-    `steps` generation steps, each fed the frames before it (its own output after the first step)."""
+    """past (B,120,219) world frames, music (B,240+(steps-1)K,MUSIC_DIM) (+ noise (B,steps,c.noise)) ->
+    (B,steps*K,219): `steps` generation steps, each fed the frames before it (its own output after the first step)."""
     frames, outs = past, []
     for r in range(steps):
         nz = None if noise is None else noise[:, r]

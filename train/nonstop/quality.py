@@ -383,6 +383,25 @@ def speed(pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None =
     return float(np.median(s)) if len(s) else None
 
 
+def limb_speed(pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None,
+               name: str = "motion") -> float | None:
+    """World joints (T,J,3) -> speed() of the root-relative joints: how fast the body moves around its pelvis (a
+    statue sliding across the floor scores 0 here, not its sliding speed); None under 1 s."""
+    pos = check_positions(pos, name)
+    return speed(pos - pos[:, :1], fps, window, height, name)
+
+
+def sustain(window_speed: np.ndarray, part: float = 0.25) -> float | None:
+    """(W,) per-window speeds of one motion -> median of its last `part` of windows over the median of its first
+    (1 = the motion keeps its liveliness, -> 0 = it dies down); None with under 4 windows or a still start."""
+    w = np.asarray(window_speed, np.float64)
+    n = int(len(w) * part)
+    if n < 1 or len(w) < 4:
+        return None
+    first = float(np.median(w[:n]))
+    return float(np.median(w[-n:])) / first if first > 1e-9 else None
+
+
 def cosine_autocorrelation(x, max_lag: int) -> np.ndarray:
     """(T,D) per-frame vectors -> (max_lag+1,) mean over t < T-lag of cos(x_t, x_t+lag), lag 0..max_lag (a zero
     vector counts as cosine 0)."""
@@ -497,22 +516,28 @@ def viewer_parts(pos, fps: int = FPS, name: str = "motion") -> dict:
     period, strength = motion_period(pos, fps, name=name)
     return {"frames": len(pos), "jitter_sum": float(r.sum()), "jitter_n": int(r.size),
             "window_speed": window_speeds(pos, fps, name=name), "window_floor": window_floor(pos, name=name),
+            "window_limb_speed": window_speeds(pos - pos[:, :1], fps, name=name),
             "path": path_length(pos, name), "loop": loop, "loop_lag": lag, "period": period,
             "period_strength": strength}
 
 
 def viewer_measures(parts: list[dict], fps: int = FPS) -> dict:
-    """[viewer_parts] -> {jitter: pooled mean ratio, speed: median over all windows (body heights/s), loop_score: mean
-    over motions, loop_lag_s / period_s / period_strength: medians, grounding: share of all windows, travel: m/min};
-    None where undefined."""
+    """[viewer_parts] -> {jitter: pooled mean ratio, speed / limb_speed: median over all windows of the world /
+    root-relative joint speed (body heights/s), limb_sustain: median over motions of sustain(limb speed), loop_score:
+    mean over motions, loop_lag_s / period_s / period_strength: medians, grounding: share of all windows, travel:
+    m/min}; None where undefined."""
     med = lambda k: float(np.median(v)) if (v := [p[k] for p in parts if p[k] is not None]) else None
     n = sum(p["jitter_n"] for p in parts)
     sp = np.concatenate([p["window_speed"] for p in parts]) if parts else np.zeros(0)
     fl = np.concatenate([p["window_floor"] for p in parts]) if parts else np.zeros(0)
+    ls = np.concatenate([p["window_limb_speed"] for p in parts]) if parts else np.zeros(0)
+    su = [x for p in parts if (x := sustain(p["window_limb_speed"])) is not None]
     steps = sum(p["frames"] - 1 for p in parts)
     loops = [p["loop"] for p in parts if p["loop"] is not None]
     return {"jitter": sum(p["jitter_sum"] for p in parts) / n if n else None,
             "speed": float(np.median(sp)) if len(sp) else None,
+            "limb_speed": float(np.median(ls)) if len(ls) else None,
+            "limb_sustain": float(np.median(su)) if su else None,
             "loop_score": float(np.mean(loops)) if loops else None, "loop_lag_s": med("loop_lag"),
             "period_s": med("period"), "period_strength": med("period_strength"),
             "grounding": float(((fl >= FLOOR_BAND[0]) & (fl <= FLOOR_BAND[1])).mean()) if len(fl) else None,

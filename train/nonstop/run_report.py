@@ -52,7 +52,8 @@ def motion_ratio(a, b, frames=slice(PAST - K, PAST)) -> float:
 # ---------------------------------------------------------------- generation
 
 def generate_dance(pred, seed, feat, feat_mean, frames, take: int = 0, **modules) -> np.ndarray:
-    """seed (120,219) world frames, song features (Tf,35) -> (frames,219): model.rollout one step at a time, the music
+    """seed (120,219) world frames, song music input (Tf,MUSIC_DIM: features ++ beat phase, nonstop.phase) ->
+    (frames,219): model.rollout one step at a time, the music
     window padded with the feature mean past the song's end (as the app does). A predictor with a noise input
     (pred.c.noise > 0) is fed take `take`'s normals (nonstop.noise, the twin of src/model/noise.ts), one row per step,
     so the dance is the app's dance of the same take."""

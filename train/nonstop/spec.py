@@ -26,3 +26,8 @@ WINDOW: int = int(_motion["window"])
 FEAT: int = int(_features["dim"])
 GROUND_JOINTS: tuple[int, ...] = tuple(_skeleton["joint_names"].index(n) for n in _motion["ground"]["joints"])
 GROUND_HEIGHT: float = float(_motion["ground"]["height_m"])
+PHASE_CYCLES: tuple[int, ...] = tuple(int(c) for c in _features["beat_phase"]["cycles"])
+MUSIC_DIM: int = int(_features["music_dim"])  # the predictor's music input: FEAT features ++ beat phase
+BEAT_COLUMN: int = next(l["start"] for l in _features["layout"] if l["name"] == "beat")
+if MUSIC_DIM != FEAT + 2 * len(PHASE_CYCLES):
+    raise ValueError("spec/features.json: music_dim must be dim + 2 * len(beat_phase.cycles)")

@@ -21,10 +21,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from . import data as D
 from .model import (Config, Predictor, RefineBank, TransitBank, code_halves, count_params, nearest_project, recentre,
-                    generation_step, rollout, PAST, K, ROT, MUSIC)
+                    carry_fade, generation_step, rollout, PAST, K, ROT, MUSIC)
 
 VARIANTS = ("full", "baseline", "rb", "tb")  # full first: it trains the TB read decoder that tb reuses frozen
 S1_STAGES = ("s1_ae", "s1_init", "s1_vq", "s1_tb", "s2")
@@ -61,6 +62,7 @@ class TrainConfig:
     rollout: list = field(default_factory=lambda: [[0, 1]])  # s3: [[from_step, steps_fed_its_own_output], ...]
     probe_every: int = 200                # s3: music probe + rollout probe period (steps; 0: off)
     best_of: int = 1                      # s3 with a noise input: draws per sample, the closest one is scored
+    pick_weight: float = 0.1              # s3 with hypotheses (model.modes): weight of learning which one wins
     variants: list = field(default_factory=lambda: list(VARIANTS))  # s3 variants this run trains
     banks_from: str = ""                  # run dir whose RB/TB/banks this run uses instead of training its own
     full_trains_read: bool = True         # s3_full also trains TB's read decoder (tb reuses it frozen)
@@ -159,6 +161,11 @@ class Run:
         for p in self.preds.values():
             p.fstats.set(self.stats["feat_mean"], self.stats["feat_std"])
             p.vstats.set(np.zeros_like(self.stats["vel_std"]), self.stats["vel_std"])
+        if c.modes:  # the hypotheses' anchors: kinds of true futures in the training data (data.future_anchors)
+            anchors = torch.as_tensor(D.future_anchors(self.win, self.stats["vel_std"], c.modes, carry_fade(),
+                                                       np.random.default_rng(self.cfg.seed + 1)), device=self.dev)
+            for p in self.preds.values():
+                p.anchors.copy_(anchors)
         self.banks = torch.zeros(G, c.bank, c.z, device=self.dev)
         self.keys = torch.zeros_like(self.banks)
         self.values = torch.zeros_like(self.banks)
@@ -399,40 +406,60 @@ class Run:
                 mean = recentre(pred.mstats.mean.expand_as(past[:, :PAST - K]).clone(), -past[:, :1])
                 past = torch.cat([torch.where(drop, mean, past[:, :PAST - K]), past[:, PAST - K:]], dim=1)
             mods = self.modules(v, gid)
-            if self.c.noise and cfg.best_of > 1:
-                loss, pose, vel, acc = self.best_of_rollout(pred, past, music, fut, before, R, gid, v)
+            raw, losses = None, {}
+            if self.c.modes or (self.c.noise and cfg.best_of > 1):
+                loss, pose, vel, acc, raw, pick = self.best_of_rollout(pred, past, music, fut, before, R, gid, v)
+                losses["pick"] = pick
+                loss = loss + cfg.pick_weight * pick
             else:
                 noise = torch.randn(B, R, self.c.noise, device=self.dev) if self.c.noise else None
                 out = rollout(pred, past, music, R, noise=noise, **mods)
                 loss, pose, vel, acc = self.recon(out, fut, before, "pred")
-            losses = {"pose": pose, "vel": vel, "acc": acc, "rollout": torch.tensor(float(R))}
-            if mods["rb"] is not None and cfg.raw_weight > 0:  # the predictor's own first step, before RB
-                nz = torch.randn(B, self.c.noise, device=self.dev) if self.c.noise else None
-                raw = generation_step(pred, past, music[:, :MUSIC], noise=nz, **{**mods, "rb": None, "bank": None})
-                losses["raw"] = self.recon(raw, fut[:, :K], before, "pred")[0]
-                loss = loss + cfg.raw_weight * losses["raw"]
+            losses.update({"pose": pose, "vel": vel, "acc": acc, "rollout": torch.tensor(float(R))})
+            if mods["rb"] is not None and cfg.raw_weight > 0:  # the predictor's own output, before RB
+                if raw is None:
+                    nz = torch.randn(B, self.c.noise, device=self.dev) if self.c.noise else None
+                    first = generation_step(pred, past, music[:, :MUSIC], noise=nz, **{**mods, "rb": None, "bank": None})
+                    raw = self.recon(first, fut[:, :K], before, "pred")[0]
+                losses["raw"] = raw
+                loss = loss + cfg.raw_weight * raw
             return {"loss": loss, **losses}
-        self.loop(f"s3_{v}", params, cfg.s3_steps(v), step, cfg.lr, probe=lambda n: self.probe(v, n))
+        self.loop(f"s3_{v}", params, cfg.s3_steps(v), step, cfg.lr,
+                  probe=(lambda n: self.probe(v, n)) if cfg.probe_every else None)
 
     def best_of_rollout(self, pred, past, music, fut, before, R, gid, v):
-        """R steps; at each, best_of noise draws per sample, the one closest to the truth is scored and fed on
-        (implicit maximum likelihood: every draw must land near some true future, so no draw is the mean of all)
-        -> (loss, pose, vel, acc) means over samples and steps."""
-        M, B = self.cfg.best_of, past.shape[0]
-        mods = self.modules(v, gid.repeat_interleave(M))
-        frames, prev_true, terms = past, before, []
+        """R steps; at each, the predictor's hypotheses (c.modes) or best_of noise draws per sample from one predictor
+        pass; the one closest to the truth is scored and fed on (winner takes all: every true future gets a
+        hypothesis near it, so none has to be the mean of all) -> (loss, pose, vel, acc, raw, pick) means over
+        samples and steps; raw: the loss of the chosen future before RB; pick: the cross-entropy of the hypotheses'
+        probabilities against the winner (0 without c.modes)."""
+        M, B = (self.c.modes or self.cfg.best_of), past.shape[0]
+        mods = self.modules(v, gid)
+        self.rot_vstd = torch.as_tensor(self.stats["vel_std"][:ROT], dtype=torch.float32, device=self.dev)
+        frames, prev_true, terms, raws, picks = past, before, [], [], []
         for r in range(R):
-            x = frames[:, -PAST:].repeat_interleave(M, 0)
-            mu = music[:, r * K:r * K + MUSIC].repeat_interleave(M, 0)
-            new = generation_step(pred, x, mu, noise=torch.randn(B * M, self.c.noise, device=self.dev), **mods)
-            truth = fut[:, r * K:(r + 1) * K].repeat_interleave(M, 0)
-            prev = (frames[:, -2:].repeat_interleave(M, 0), prev_true.repeat_interleave(M, 0))
-            ls = self.recon(new, truth, prev, "pred", per_sample=True)
-            best = ls[0].reshape(B, M).argmin(1) + torch.arange(B, device=self.dev) * M
-            terms.append([t[best] for t in ls])
-            frames = torch.cat([frames, new[best]], dim=1)
+            truth = fut[:, r * K:(r + 1) * K]
+            prev = (frames[:, -2:], prev_true)
+
+            def choose(draws):  # world futures (B,M,K,219) -> (B,) the draw whose body moves most like the truth:
+                with torch.no_grad():  # the highest cosine of the rotation velocities over their std (the root's path
+                    # would pick for every joint; a distance would pick the stillest draw whenever the future is unsure)
+                    own = torch.cat([prev[0][:, None, -1:].expand(-1, draws.shape[1], -1, -1), draws], dim=2)
+                    true = torch.cat([prev[1][:, -1:], truth], dim=1)[:, None]
+                    a = (own.diff(dim=2)[..., :ROT] / self.rot_vstd).flatten(2)
+                    t = (true.diff(dim=2)[..., :ROT] / self.rot_vstd).flatten(2)
+                    return F.cosine_similarity(a, t, dim=-1).argmax(1)
+
+            noise = None if self.c.modes else torch.randn(B, M, self.c.noise, device=self.dev)
+            new, raw, pick = generation_step(pred, frames[:, -PAST:], music[:, r * K:r * K + MUSIC], noise=noise,
+                                       choose=choose, **mods)
+            terms.append(self.recon(new, truth, prev, "pred"))
+            raws.append(self.recon(raw, truth, prev, "pred")[0])
+            picks.append(pick)
+            frames = torch.cat([frames, new], dim=1)
             prev_true = fut[:, (r + 1) * K - 2:(r + 1) * K]
-        return [torch.stack([t[i] for t in terms]).mean() for i in range(4)]
+        return [torch.stack([t[i] for t in terms]).mean() for i in range(4)] + [torch.stack(raws).mean(),
+                                                                                 torch.stack(picks).mean()]
 
     def probe_data(self):
         """-> fixed held-out probe inputs: pasts (S,120,219), their songs' music (S,240+L,35), the truth that follows
@@ -506,7 +533,7 @@ class Run:
                 break
             self.log(f"waiting for {path} to finish s2{' and ' + ', '.join(need) if need else ''}")
             time.sleep(60)
-        for k in ("motion_mean", "motion_std", "feat_mean", "feat_std"):
+        for k in ("motion_mean", "motion_std"):  # the banks see motion only
             if not np.allclose(np.asarray(ck["stats"][k]), np.asarray(self.stats[k]), atol=1e-5):
                 raise ValueError(f"{path}: its {k} differs from this run's: not the same data and seed")
         self.rb.load_state_dict(ck["rb"])

@@ -10,6 +10,7 @@
 Run from train/:
     ../.venv/bin/python -m nonstop.vectors                            # fk.json
     ../.venv/bin/python -m nonstop.vectors --generate ../spec/vectors  # generate.json + generate/
+    ../.venv/bin/python -m nonstop.vectors --phase                     # phase.json
 """
 import argparse
 import json
@@ -21,6 +22,8 @@ import torch
 from .fk import fk
 from .rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
 from .skeleton import NUM_JOINTS, SPEC_DIR
+from .phase import beat_phase, music_input
+from .spec import BEAT_COLUMN, FEAT, PHASE_CYCLES
 
 SEED, COUNT = 20221, 50
 DIGITS = 12  # significant digits: far below the 1e-5 the TS test checks, a third smaller than full repr
@@ -72,17 +75,18 @@ GEN_SEED = 20250       # torch.manual_seed of the fixed model, numpy seed of its
 GEN_TAKE = 3           # the take whose noise the predictors are fed
 GEN_STEPS = 4          # generation steps after the seed: frames 120 + 4 * 20
 GEN_MUSIC_FRAMES = 300  # feature frames: exactly what the 4 steps read ([t-120, t+120) for t = 120..180)
-HEAD_STD = 0.2         # predictor heads: small random weights (a zero head only continues the past's velocity)
+HEAD_STD = 0.1         # predictor heads: small random weights (a zero head only continues the past's velocity)
 IN_DECIMALS = 5        # seed and music are written with this many decimals; both languages read them as float32
 OUT_DECIMALS = 6       # generated frames: rounding error 5e-7, far below the 1e-4 the tests allow
 TOLERANCE = 1e-4
 
 
 def generate_config():
-    """-> the vector model's Config: train/configs/tiny.json "model" + a 4-wide noise input, n 4, seam 20."""
+    """-> the vector model's Config: train/configs/tiny.json "model" (4 hypotheses drawn with a 1-wide noise input),
+    n 4, seam 20."""
     from .model import Config
     tiny = json.loads((Path(__file__).resolve().parents[1] / "configs" / "tiny.json").read_text())["model"]
-    return Config.from_dict({**tiny, "noise": 4, "n": 4, "seam": 20})
+    return Config.from_dict({**tiny, "n": 4, "seam": 20})
 
 
 def _exact16(module) -> None:
@@ -137,14 +141,20 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     preds = {v: Predictor(c, v in ("tb", "full")) for v in VARIANTS}
     with torch.no_grad():
         for p in preds.values():
-            torch.nn.init.normal_(p.head.weight, std=HEAD_STD)
-            torch.nn.init.normal_(p.head.bias, std=HEAD_STD)
+            if c.modes:  # anchors apart (drawing the wrong one shows), rotations still near rotations
+                p.anchors.copy_((torch.randn_like(p.anchors) * 0.1).half().float())
+            else:
+                torch.nn.init.normal_(p.head.weight, std=HEAD_STD)
+                torch.nn.init.normal_(p.head.bias, std=HEAD_STD)
         bank, keys, values = (torch.randn(c.bank, c.z).half().float() for _ in range(3))
     local = motion.astype(np.float64)
     vel = np.diff(local, axis=0)
+    music = music_input(features).astype(np.float64)
+    fmean = music.mean(0)
+    fmean[FEAT:] = 0.0  # the beat-phase channels' padding is 0 (spec/features.json)
     stats = {"motion_mean": _r16(local.mean(0)), "motion_std": _r16(np.maximum(local.std(0), 0.05)),
              "vel_std": _r16(np.maximum(vel.std(0), 2e-3)),
-             "feat_mean": _r16(features.mean(0)), "feat_std": _r16(np.maximum(features.std(0), 0.1))}
+             "feat_mean": _r16(fmean), "feat_std": _r16(np.maximum(music.std(0), 0.1))}
     for m in (rb.E, rb.D, tb.E):
         m.stats.set(stats["motion_mean"], stats["motion_std"])
     for p in preds.values():
@@ -194,10 +204,11 @@ def load_generate_model(folder):
 
 def generate_variants(rb, tb, preds, bank, keys, values, motion, features, feat_mean, take=GEN_TAKE,
                       steps=GEN_STEPS) -> dict:
-    """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (run_report.generate_dance) on the vector's inputs."""
+    """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (run_report.generate_dance) on the vector's inputs
+    (features (T,35): their music input, features ++ beat phase, is what the predictors read)."""
     from .model import PAST, K
     from .run_report import generate_dance, variant_modules
-    return {v: generate_dance(p, motion, features, feat_mean, PAST + steps * K, take=take,
+    return {v: generate_dance(p, motion, music_input(features), feat_mean, PAST + steps * K, take=take,
                               **variant_modules(v, rb, tb, bank, keys, values)) for v, p in preds.items()}
 
 
@@ -213,7 +224,7 @@ def _strip_metadata(path) -> None:
 def write_generate(vectors_dir, log=print) -> dict:
     """-> writes <vectors_dir>/generate/ (a models/-like folder) and <vectors_dir>/generate.json; returns the JSON."""
     from .export import OPSET, VERSION, example_inputs, export_graph, graph_module, graphs
-    from .model import DIM, FEAT, PAST, MUSIC, K
+    from .spec import DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, PAST, MUSIC, K
     from .noise import take_noise
     from .train import VARIANTS
     vectors_dir = Path(vectors_dir)
@@ -234,7 +245,9 @@ def write_generate(vectors_dir, log=print) -> dict:
         "app_variant": "full",
         "description": "the fixed model of spec/vectors/generate.json (train/nonstop/vectors.py): tiny sizes, "
                        "untrained (deterministic random weights), for the cross-language generation-loop test",
-        "dims": {"motion": DIM, "music": FEAT, "past": PAST, "music_frames": MUSIC, "future": K, "prior_d": c.d},
+        "dims": {"motion": DIM, "music": FEAT, "music_input": MUSIC_DIM, "past": PAST, "music_frames": MUSIC,
+                 "future": K, "prior_d": c.d},
+        "beat_phase": list(PHASE_CYCLES),
         "fps": 60, "K": K, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
         "opset": OPSET, "noise": c.noise, "rb": "rb.onnx", "tb": "tb.onnx",
         "genres": {"all": {"banks": "banks/all.bin", "seed": "seeds/all.bin"}},
@@ -275,14 +288,36 @@ def write_generate(vectors_dir, log=print) -> dict:
     return vec
 
 
+def make_phase_vectors() -> dict:
+    """-> beat columns with every case of the beat grid (regular, uneven, a beat on frame 0, one beat, none) and their
+    beat phase (phase.beat_phase), for spec/vectors/phase.json."""
+    cases = {"regular": (200, list(range(13, 200, 30))), "uneven": (180, [20, 41, 75, 100, 131, 170]),
+             "first_frame": (90, [0, 25, 50, 75]), "one_beat": (60, [30]), "none": (40, [])}
+    out = []
+    for name, (T, beats) in cases.items():
+        f = np.zeros((T, FEAT), np.float32)
+        f[beats, BEAT_COLUMN] = 1.0
+        out.append({"name": name, "frames": T, "beats": beats,
+                    "phase": [float(f"{x:.7g}") for x in beat_phase(f).reshape(-1)]})
+    return {"description": "Beat phase vectors (train/nonstop/vectors.py --phase; spec/features.json beat_phase): per "
+                           "case the frames, the beat frames (beat column 1) and the beat phase channels, row-major "
+                           "(frames x 2 * len(cycles)), float32 to 7 significant digits.",
+            "cycles": list(PHASE_CYCLES), "cases": out}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description="write shared test vectors")
     ap.add_argument("--generate", metavar="VECTORS_DIR",
                     help="write the generation-loop vector (VECTORS_DIR/generate.json + VECTORS_DIR/generate/) instead "
                          "of fk.json")
+    ap.add_argument("--phase", action="store_true", help="write spec/vectors/phase.json instead of fk.json")
     a = ap.parse_args()
     torch.set_num_threads(1)
-    if a.generate:
+    if a.phase:
+        path = SPEC_DIR / "vectors" / "phase.json"
+        path.write_text(json.dumps(make_phase_vectors(), separators=(",", ":")))
+        print(f"wrote {path}")
+    elif a.generate:
         write_generate(a.generate)
     else:
         write_fk()

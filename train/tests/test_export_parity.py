@@ -9,6 +9,7 @@ import torch
 
 from nonstop import export as E
 from nonstop import train as T
+from nonstop.spec import MUSIC_DIM
 from test_train_tiny import tiny_cfg
 
 
@@ -30,7 +31,7 @@ def test_onnx_matches_pytorch(exported):
         sess = ort.InferenceSession(str(exported / "models" / name), providers=["CPUExecutionProvider"])
         module = E.graph_module(name, rb, tb, preds)
         for B in (1, 3):  # dynamic batch, incl. 1 (the page) though exported with 2
-            ex = {"motion": torch.randn(B, 120, 219, generator=g) * 0.3, "music": torch.randn(B, 240, 35, generator=g),
+            ex = {"motion": torch.randn(B, 120, 219, generator=g) * 0.3, "music": torch.randn(B, 240, MUSIC_DIM, generator=g),
                   "prior": torch.randn(B, c.prior, c.d, generator=g), "bank": ck["banks"][-1],
                   "keys": ck["keys"][-1], "values": ck["values"][-1], "noise": torch.randn(B, max(c.noise, 1), generator=g)}
             ex["past"] = ex["motion"]

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from nonstop import data as D
+from nonstop.spec import MUSIC_DIM
 from nonstop.model import (Config, Predictor, RefineBank, TransitBank, code_halves, nearest_project, soft_project,
                            recentre)
 
@@ -21,7 +22,7 @@ def rand_motion(B=3, T=120):
 def test_graph_shapes_and_batch_independence():
     torch.manual_seed(0)
     x = torch.as_tensor(rand_motion())
-    music = torch.randn(3, 240, 35)
+    music = torch.randn(3, 240, MUSIC_DIM)
     bank, keys, values = torch.randn(16, 16), torch.randn(16, 16), torch.randn(16, 16)
     rb, tb = RefineBank(C).eval(), TransitBank(C).eval()
     full = Predictor(C, True).eval()
@@ -39,13 +40,45 @@ def test_graph_shapes_and_batch_independence():
 
 
 def test_fresh_predictor_keeps_the_last_velocity():
-    # the head starts at zero: before training the predictor goes on at the past's last velocity (mean of 4 frames)
+    # the head starts at zero: before training the predictor's rotations go on at the past's last velocity (mean of 4
+    # frames); the root translation's velocity is read, never carried over (no drift builds up), so it stands
     p = Predictor(C, False).eval()
     t = torch.arange(120, dtype=torch.float32)[None, :, None]
     x = torch.as_tensor(rand_motion(2))[:, :1] + 0.001 * t * torch.linspace(-1, 1, 219)
-    out = p(x, torch.randn(2, 240, 35))
+    out = p(x, torch.randn(2, 240, MUSIC_DIM))
     k = torch.arange(1, 21, dtype=torch.float32)[None, :, None]
-    assert torch.allclose(out, x[:, -1:] + 0.001 * k * torch.linspace(-1, 1, 219), atol=1e-5)
+    assert torch.allclose(out[..., :216], (x[:, -1:] + 0.001 * k * torch.linspace(-1, 1, 219))[..., :216], atol=1e-5)
+    assert torch.allclose(out[..., 216:], x[:, -1:, 216:].expand(-1, 20, -1), atol=1e-6)
+
+
+def test_hypotheses_are_drawn_by_their_probabilities_with_the_noise():
+    torch.manual_seed(0)
+    c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, modes=4, noise=1)
+    p = Predictor(c, False).eval()
+    with torch.no_grad():
+        p.anchors.normal_(0, 0.5)  # training sets them to real futures (data.future_anchors)
+    x, music = torch.as_tensor(rand_motion(2)), torch.randn(2, 240, MUSIC_DIM)
+    x[..., [216, 218]] -= x[:, :1, [216, 218]]  # already recentred on its first frame, as generation_step feeds it
+    with torch.no_grad():
+        futs, logits = p.hypotheses(x, music)
+        assert futs.shape == (2, 4, 20, 219) and logits.shape == (2, 4)
+        assert (futs[:, 0] - futs[:, 1]).abs().max() > 1e-4  # the hypotheses are apart: their anchors are
+        cdf = torch.cumsum(torch.softmax(logits, -1), -1)
+        for u in (0.001, 0.3, 0.6, 0.999):  # noise z draws the first hypothesis whose cumulative probability passes Phi(z)
+            z = torch.full((2, 1), float(torch.special.ndtri(torch.tensor(u))))
+            want = (cdf < u).sum(-1)
+            got = p(x, music, noise=z)
+            for b in range(2):
+                assert torch.allclose(got[b], futs[b, want[b]], atol=1e-6)
+    # training: the hypothesis closest to the truth wins and is fed on; its probability is learned (cross-entropy)
+    from nonstop.model import generation_step
+    truth = futs[:, 2].detach()
+    pick = lambda w: ((w[..., :216] - truth[:, None, :, :216]) ** 2).mean((2, 3)).argmin(1)
+    out, raw, ce = generation_step(p, x, music, choose=pick)
+    assert out.shape == (2, 20, 219) and torch.allclose(raw, futs[:, 2], atol=1e-5)
+    assert torch.allclose(ce, torch.nn.functional.cross_entropy(logits, torch.tensor([2, 2])), atol=1e-5)
+    with pytest.raises(ValueError, match="modes needs a noise input"):
+        Config.from_dict({"modes": 4})
 
 
 def test_soft_projection_is_a_convex_mix_and_nearest_finds_the_code():
@@ -187,7 +220,7 @@ def test_generation_step_orthonormalises_grounds_and_undoes_the_recentring():
     from nonstop.spec import GROUND_JOINTS
     torch.manual_seed(0)
     past = torch.as_tensor(rand_motion(2))
-    music = torch.randn(2, 240, 35)
+    music = torch.randn(2, 240, MUSIC_DIM)
     bank, keys, values = torch.randn(16, 16), torch.randn(16, 16), torch.randn(16, 16)
     pred, rb, tb = Predictor(C, True).eval(), RefineBank(C).eval(), TransitBank(C).eval()
     torch.nn.init.normal_(pred.head.weight, 0, 0.05)

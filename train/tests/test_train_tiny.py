@@ -48,7 +48,9 @@ def test_tiny_chain_cli(tmp_path):
         assert np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-4)
     fz = m["freezing"]
     assert fz["pose_threshold"] > 0 and fz["trans_threshold"] > 0 and 0 <= fz["ground_truth_rate"] <= 0.3
-    assert len(m["feature_norm"]["mean"]) == 35 and len(m["motion_norm"]["std"]) == 219
+    # the predictors read the features and their beat phase (spec/features.json), normalised with these
+    assert len(m["feature_norm"]["mean"]) == m["dims"]["music_input"] == 43 and len(m["motion_norm"]["std"]) == 219
+    assert m["beat_phase"] == [1, 2, 3, 4] and m["dims"]["music"] == 35
     # a second run finds everything done and trains nothing
     r2 = subprocess.run([sys.executable, "-m", "nonstop.train", "--config", "configs/tiny.json", "--out", str(out),
                          "--no-export"], cwd=TRAIN, capture_output=True, text=True, timeout=120)

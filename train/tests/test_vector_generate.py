@@ -11,6 +11,8 @@ import torch
 from nonstop import vectors as V
 from nonstop.model import K, MUSIC, PAST, rollout
 from nonstop.noise import take_noise
+from nonstop.phase import music_input
+from nonstop.spec import MUSIC_DIM
 from nonstop.run_report import generate_dance, variant_modules
 from nonstop.skeleton import SPEC_DIR
 from nonstop.train import VARIANTS
@@ -26,13 +28,14 @@ def vec():
     man, c, rb, tb, preds, bank, keys, values = V.load_generate_model(DIR)
     return {"json": v, "man": man, "c": c, "rb": rb, "tb": tb, "preds": preds, "bank": bank, "keys": keys,
             "values": values, "seed": np.asarray(v["seed"], dtype=np.float32),
-            "features": np.asarray(v["features"], dtype=np.float32)}
+            "features": np.asarray(v["features"], dtype=np.float32),
+            "music": music_input(np.asarray(v["features"], dtype=np.float32))}
 
 
 def test_vector_shape_and_files(vec):
     v, c = vec["json"], vec["c"]
     assert vec["seed"].shape == (PAST, 219) and vec["features"].shape == (V.GEN_MUSIC_FRAMES, 35)
-    assert c.noise == vec["man"]["noise"] == 4 and c.d == 32 and c.n == 4 and c.seam == 20
+    assert c.noise == vec["man"]["noise"] == 1 and c.modes == 4 and c.d == 32 and c.n == 4 and c.seam == 20
     assert set(v["generated"]) == set(VARIANTS)
     for frames in v["generated"].values():
         assert np.asarray(frames).shape == (v["frames"] - PAST, 219) and v["frames"] - PAST >= 60
@@ -47,7 +50,7 @@ def test_rollout_reproduces_the_stored_frames(vec, variant):
     v, c = vec["json"], vec["c"]
     steps = (v["frames"] - PAST) // K
     mods = variant_modules(variant, vec["rb"], vec["tb"], vec["bank"], vec["keys"], vec["values"])
-    music = torch.as_tensor(vec["features"][None, :(steps - 1) * K + MUSIC])
+    music = torch.as_tensor(vec["music"][None, :(steps - 1) * K + MUSIC])
     noise = torch.as_tensor(take_noise(v["take"], steps, c.noise)[None])
     with torch.no_grad():
         got = rollout(vec["preds"][variant], torch.as_tensor(vec["seed"][None]), music, steps, noise=noise, **mods)[0]
@@ -58,7 +61,7 @@ def test_rollout_reproduces_the_stored_frames(vec, variant):
     # the frames move: not the seed's last frame held, nor one variant's frames for another's
     assert np.abs(want - vec["seed"][-1]).max() > 0.05
     # generate_dance (the wrapper the reports use) is the same loop, seed first
-    dance = generate_dance(vec["preds"][variant], vec["seed"], vec["features"], np.asarray(vec["man"]["feature_norm"]["mean"]),
+    dance = generate_dance(vec["preds"][variant], vec["seed"], vec["music"], np.asarray(vec["man"]["feature_norm"]["mean"]),
                            v["frames"], take=v["take"], **mods)
     assert np.array_equal(dance[:PAST], vec["seed"])
     assert np.abs(dance[PAST:] - want).max() <= v["tolerance"]
@@ -71,7 +74,7 @@ def test_variants_and_takes_differ(vec):
             if a < b:
                 assert np.abs(g[a] - g[b]).max() > 1e-2, (a, b)
     p = vec["preds"]["baseline"]
-    other = generate_dance(p, vec["seed"], vec["features"], np.zeros(35), PAST + 2 * K, take=vec["json"]["take"] + 1)
+    other = generate_dance(p, vec["seed"], vec["music"], np.zeros(MUSIC_DIM), PAST + 2 * K, take=vec["json"]["take"] + 1)
     assert np.abs(other[PAST:] - g["baseline"][:2 * K]).max() > 1e-3  # another take, another dance
 
 
@@ -82,7 +85,7 @@ def test_onnx_graphs_are_the_stored_modules(vec):
     c = vec["c"]
     g = torch.Generator().manual_seed(3)
     past = torch.as_tensor(vec["seed"][None])
-    ex = {"motion": past, "past": past, "music": torch.as_tensor(vec["features"][None, :MUSIC]),
+    ex = {"motion": past, "past": past, "music": torch.as_tensor(vec["music"][None, :MUSIC]),
           "prior": torch.randn(1, c.prior, c.d, generator=g), "bank": vec["bank"], "keys": vec["keys"],
           "values": vec["values"], "noise": torch.randn(1, c.noise, generator=g)}
     for name, (inputs, output) in graphs(c).items():

@@ -102,6 +102,22 @@ def test_speed_is_joint_speed_in_body_heights_per_second():
     assert Q.speed(pos[:59]) is None
 
 
+def test_limb_speed_ignores_sliding_and_sustain_sees_a_dance_dying_down():
+    h = Q.body_height()
+    T = 60 * 8
+    slide = rest_joints()[None] + np.arange(T)[:, None, None] * np.array([1.0 / FPS, 0, 0])  # a statue at 1 m/s
+    assert Q.speed(slide) == pytest.approx(1.0 / h) and Q.limb_speed(slide) == pytest.approx(0.0, abs=1e-9)
+    wave = slide.copy()
+    wave[:, 20, 1] += 0.1 * np.sin(2 * np.pi * np.arange(T) / FPS)  # the left wrist bobs 0.1 m at 1 Hz
+    lw = Q.window_speeds(wave - wave[:, :1])
+    assert np.allclose(lw, lw[0]) and lw[0] == pytest.approx(0.4 / 24 / h, rel=1e-2)  # 4 * 0.1 m/s over 24 joints
+    assert Q.sustain(lw) == pytest.approx(1.0)
+    fade = wave.copy()
+    fade[:, 20, 1] = slide[:, 20, 1] + 0.1 * np.sin(2 * np.pi * np.arange(T) / FPS) * np.linspace(1, 0, T)
+    assert Q.sustain(Q.window_speeds(fade - fade[:, :1])) < 0.3
+    assert Q.sustain(lw[:3]) is None
+
+
 # ---------------------------------------------------------------- loop score and period
 
 def test_a_dance_that_repeats_every_3_s_has_loop_score_one():
@@ -210,8 +226,9 @@ def test_viewer_measures_pool_over_motions():
     assert m["speed"] == pytest.approx(0.5 / Q.body_height())  # 30 windows: 20 of b at 0.5 m/s, 10 still ones
     assert m["grounding"] == pytest.approx(20 / 30)
     assert m["travel"] == pytest.approx(1200 * 0.5 / FPS / ((599 + 1200) / FPS / 60))  # 10 m over 1799 steps
-    assert set(m) == {"jitter", "speed", "loop_score", "loop_lag_s", "period_s", "period_strength", "grounding",
-                      "travel"}
+    assert m["limb_speed"] == pytest.approx(0, abs=1e-9) and m["limb_sustain"] is None  # nothing moves around its pelvis
+    assert set(m) == {"jitter", "speed", "limb_speed", "limb_sustain", "loop_score", "loop_lag_s", "period_s",
+                      "period_strength", "grounding", "travel"}
 
 
 # ---------------------------------------------------------------- in the evaluation

@@ -1,0 +1,102 @@
+"""What a viewer sees, from a training checkpoint, before any export: dances of every held-out song from one seed
+through model.rollout (the PyTorch twin of the app's loop), scored with nonstop.quality.
+
+    python -m nonstop.song_probe --run runs/ship --run runs/probe_phase --variant baseline --seconds 60
+
+Prints one JSON line: music sensitivity (mean over pairs of consecutive held-out songs, the same seed and take),
+speed and limb (root-relative) speed over the truth's, limb sustain (last quarter over first), the mean |frame
+difference| of the rotation entries and of the root translation (m) per 10 s (truth's rotation figure beside), jitter, loop score, travel over the truth's, and the freezing rate. A checkpoint from before
+the beat phase (35-wide music input) is read with a 35-wide predictor and fed the 35 features.
+"""
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from . import data as D
+from . import model as M
+from . import quality as Q
+from .export import freezing_stats, make_seed
+from .metrics import freezing_rate
+from .run_report import generate_dance, variant_modules
+from .spec import ROT
+from .train import load_checkpoint
+
+
+def load(run_dirs, variant):
+    """[banks run, predictor runs...] -> (ckpt of the first, rb, tb, the variant's predictor from the last run that
+    finished it or is training it, its music width, that run's checkpoint)."""
+    cks = [load_checkpoint(f"{r}/ckpt.pt") for r in run_dirs]
+    ck = cks[0]
+    c = M.Config.from_dict(ck["cfg"]["model"])
+    rb, tb = M.RefineBank(c), M.TransitBank(c)
+    rb.load_state_dict(ck["rb"]), tb.load_state_dict(ck["tb"])
+    src = next(k for k in reversed(cks)  # the last run that finished the variant or is training it
+               if f"s3_{variant}" in k["done"] or (k["cur"] or {}).get("stage") == f"s3_{variant}")
+    sd = src["preds"][variant]
+    width = sd["fstats.mean"].shape[0]
+    keep = M.MUSIC_DIM
+    M.MUSIC_DIM = width  # the predictor is built at the checkpoint's music width
+    try:
+        pred = M.Predictor(M.Config.from_dict(src["cfg"]["model"]), variant in ("tb", "full"))
+    finally:
+        M.MUSIC_DIM = keep
+    pred.load_state_dict(sd)
+    for m in (rb, tb, pred):
+        m.eval()
+    return ck, rb, tb, pred, width, src
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--run", action="append", required=True)
+    ap.add_argument("--variant", default="baseline")
+    ap.add_argument("--seconds", type=int, default=60)
+    ap.add_argument("--take", type=int, default=0)
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    t0 = time.time()
+    ck, rb, tb, pred, width, src = load(a.run, a.variant)
+    seqs = D.load_dataset(ck["data_dir"])
+    songs = [s for s in seqs if s.split == "test" and s.feat is not None][:8]
+    st = {k: np.asarray(v) for k, v in src["stats"].items()}
+    bank, keys, values = ck["banks"][-1], ck["keys"][-1], ck["values"][-1]
+    seed, _ = make_seed(rb, bank)
+    mods = variant_modules(a.variant, rb, tb, bank, keys, values)
+    frames = a.seconds * 60
+    pos, truth, gen = [], [], []
+    for s in songs:
+        music = s.feat[max(s.offset, 0):, :width]
+        m = generate_dance(pred, seed, music, st["feat_mean"][:width], frames, take=a.take, **mods)
+        gen.append(m[M.PAST:])
+        pos.append(Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]))
+        t = s.motion[:frames]
+        truth.append(Q.positions(t[:, :ROT].reshape(-1, 24, 3, 3), t[:, ROT:]))
+    sens = [Q.music_sensitivity(pos[i], pos[(i + 1) % len(pos)]) for i in range(len(pos))]
+    vm = Q.viewer_measures([Q.viewer_parts(p[M.PAST:]) for p in pos])
+    vt = Q.viewer_measures([Q.viewer_parts(p) for p in truth])
+    fz = freezing_stats(ck["data_dir"])
+    frozen = freezing_rate([(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]) for m in gen], fz["pose_threshold"],
+                           fz["trans_threshold"])
+    rot_speed = lambda ms: [float(np.mean([np.abs(np.diff(m[i:i + 600, :ROT], axis=0)).mean() for m in ms]))
+                            for i in range(0, min(len(m) for m in ms) - 599, 600)]
+    gen_trans = [float(np.mean([np.linalg.norm(np.diff(m[i:i + 600, ROT:], axis=0), axis=-1).mean() for m in gen]))
+                 for i in range(0, min(len(m) for m in gen) - 599, 600)]
+    out = {"runs": a.run, "variant": a.variant, "music_width": width, "seconds": a.seconds,
+           "music_sensitivity": float(np.mean([x for x in sens if x is not None])),
+           "speed_ratio": vm["speed"] / vt["speed"], "limb_speed_ratio": vm["limb_speed"] / vt["limb_speed"],
+           "limb_sustain": vm["limb_sustain"], "gt_limb_sustain": vt["limb_sustain"],
+           "rot_speed_per_10s": [round(x, 5) for x in rot_speed(gen)],
+           "gt_rot_speed": round(float(np.mean(rot_speed([s.motion[:frames] for s in songs]))), 5),
+           "trans_speed_per_10s": [round(x, 5) for x in gen_trans],
+           "jitter": vm["jitter"], "gt_jitter": vt["jitter"],
+           "loop": vm["loop_score"], "gt_loop": vt["loop_score"], "travel_ratio": vm["travel"] / vt["travel"],
+           "grounding": vm["grounding"], "freezing": frozen,
+           "gt_freezing": fz["ground_truth_test_rate"], "wall_s": round(time.time() - t0)}
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
