@@ -1,26 +1,54 @@
-// Retargeting: a skinned scene whose skeleton uses SMPL joint names, driven by 219-vector frames. Each bone takes the
-// SMPL world rotation (src/motion/pose.ts, i.e. fk.ts) on top of its own rest world rotation; the pelvis takes the SMPL
-// pelvis position, scaled by the ratio of rest pelvis heights above the sole. Used by the renderer and the GLB export.
-import { Box3, Quaternion, Vector3, type Bone, type Mesh, type Object3D, type SkinnedMesh } from 'three';
+// Retargeting: a skinned scene whose skeleton maps to the 24 SMPL joints (SMPL or Mixamo bone names, or nodes handed
+// in, e.g. a VRM's normalised humanoid bones), driven by 219-vector frames. Each bone takes the SMPL world rotation
+// (src/motion/pose.ts, i.e. fk.ts) on top of its own rest world rotation; the limb bones (hip to knee to ankle, shoulder
+// to elbow to wrist) first turn from the rig's rest direction to SMPL's, so an A-pose rig dances like a T-pose one
+// (each bone's children follow its turn); torso, neck, head and collars keep the rig's own upright rest, so its anatomy
+// is not bent to SMPL's joint placement. A rig facing away from +z is turned to face +z first. The pelvis takes the
+// SMPL pelvis position, scaled by the ratio of rest pelvis heights above the sole. Used by the renderer and the GLB export.
+import { Box3, Quaternion, Vector3, type Mesh, type Object3D, type SkinnedMesh } from 'three';
+import { MIXAMO_NAMES, mixamoNodes } from './mixamo-bones.ts';
 import { createPose, readPose, type FramePose } from './pose.ts';
 import { SMPL_SOLE_Y } from './rest.ts';
-import { JOINT_NAMES, NUM_JOINTS, OFFSETS } from './skeleton.ts';
+import { JOINT_NAMES, NUM_JOINTS, OFFSETS, PARENTS } from './skeleton.ts';
 import { smplNodes } from './smpl-bones.ts';
 
 /** A bound scene: its SMPL bones (null where it has none) and how to pose them. */
 export interface Retarget {
-  /** bone per SMPL joint, in SMPL order */
-  bones: (Bone | null)[];
+  /** node per SMPL joint, in SMPL order */
+  bones: (Object3D | null)[];
   /** poses the bones with frame `frame` of a flat [n * 219] world-space motion array */
   pose(data: ArrayLike<number>, frame: number): void;
 }
 
-const REQUIRED = ['pelvis', 'spine1', 'left_hip', 'right_hip', 'head'];
+/** How the rig's bones are found; by default by name (SMPL or Mixamo names, whichever names more joints). */
+export interface RigOptions {
+  /** node per SMPL joint, in SMPL order (null where none), instead of looking bones up by name */
+  bones?: (Object3D | null)[];
+  /** the rig's own bone name per SMPL joint and what they are ('VRM humanoid'), for the missing-bones message */
+  names?: readonly string[];
+  naming?: string;
+  /** runs after each pose, before the world matrices update (a VRM copies its normalised bones to its skinned ones) */
+  afterPose?: () => void;
+}
 
-/** (scene, name for errors) -> the scene bound to SMPL, its rest pose stood on the floor (the scene's y moves); throws
- * naming `source` when there is no skinned mesh, a required bone is missing or the avatar cannot be sized. */
-export function retarget(root: Object3D, source = 'avatar'): Retarget {
-  const bind = bindSkeleton(root, source);
+/** The joints a rig must have to dance: pelvis, spine, head and every limb joint down to the wrists and ankles. */
+export const REQUIRED_JOINTS: readonly string[] = Object.freeze([
+  'pelvis', 'spine1', 'head', 'left_hip', 'right_hip', 'left_knee', 'right_knee', 'left_ankle', 'right_ankle',
+  'left_shoulder', 'right_shoulder', 'left_elbow', 'right_elbow', 'left_wrist', 'right_wrist',
+]);
+
+// limb joint -> the joint its bone points at, whose rest direction it takes from SMPL
+const LIMB_CHILD: Record<string, string> = {
+  left_hip: 'left_knee', right_hip: 'right_knee', left_knee: 'left_ankle', right_knee: 'right_ankle',
+  left_shoulder: 'left_elbow', right_shoulder: 'right_elbow', left_elbow: 'left_wrist', right_elbow: 'right_wrist',
+  left_wrist: 'left_hand', right_wrist: 'right_hand',
+};
+
+/** (scene, name for errors, how to find its bones) -> the scene bound to SMPL, its rest pose stood on the floor (the
+ * scene's y moves, and it turns to face +z); throws naming `source` when there is no skinned mesh, a required bone is
+ * missing (naming them all) or the avatar cannot be sized. */
+export function retarget(root: Object3D, source = 'avatar', options: RigOptions = {}): Retarget {
+  const bind = bindSkeleton(root, source, options);
   const pose: FramePose = createPose();
   const pelvisOffset = new Vector3(OFFSETS[0], OFFSETS[1] - SMPL_SOLE_Y, OFFSETS[2]);
   const tq = new Quaternion(), pq = new Quaternion(), tp = new Vector3();
@@ -31,8 +59,8 @@ export function retarget(root: Object3D, source = 'avatar'): Retarget {
       for (let j = 0; j < NUM_JOINTS; j++) {
         const bone = bind.bones[j];
         if (!bone) continue;
-        // world target = SMPL world rotation applied on top of the bone's rest world rotation
-        tq.multiplyQuaternions(pose.world[j], bind.restWorld[j]);
+        // world target = SMPL world rotation applied on top of the bone's rest world rotation turned to SMPL's rest
+        tq.multiplyQuaternions(pose.world[j], bind.restTurn[j]).multiply(bind.restWorld[j]);
         bone.parent!.updateWorldMatrix(true, false);
         bone.parent!.getWorldQuaternion(pq);
         bone.quaternion.copy(pq.invert().multiply(tq));
@@ -42,28 +70,38 @@ export function retarget(root: Object3D, source = 'avatar'): Retarget {
           bone.position.copy(bone.parent!.worldToLocal(tp));
         }
       }
+      options.afterPose?.();
       root.updateMatrixWorld(true);
     },
   };
 }
 
 interface Binding {
-  bones: (Bone | null)[];
+  bones: (Object3D | null)[];
   restWorld: Quaternion[];
+  /** per joint: the turn from the rig's rest direction to SMPL's (identity off the limbs, inherited down a limb) */
+  restTurn: Quaternion[];
   pelvisRest: Vector3;
   scale: number;
 }
 
-// loaded scene -> one bone per SMPL joint (the first bone of that name), rest rotations, scale; or throws naming what is missing
-function bindSkeleton(root: Object3D, source: string): Binding {
+// loaded scene -> one bone per SMPL joint, the scene turned to face +z, rest rotations and turns, scale; or throws
+// naming what is missing
+function bindSkeleton(root: Object3D, source: string, options: RigOptions): Binding {
   let skinned = false;
   root.traverse((o) => { skinned ||= !!(o as SkinnedMesh).isSkinnedMesh; });
-  if (!skinned) throw new Error(`${source}: no skinned mesh in the file (a body skinned to SMPL-named bones is needed)`);
-  const bones = smplNodes(root) as (Bone | null)[];
-  const missing = JOINT_NAMES.filter((n, j) => !bones[j] && REQUIRED.includes(n));
-  if (missing.length) throw new Error(`${source}: the skeleton has no ${missing.join(', ')} bone (SMPL joint names expected)`);
+  if (!skinned) throw new Error(`${source}: no skinned mesh in the file (a body skinned to a humanoid skeleton is needed)`);
+  const { bones, names, naming } = options.bones ? { bones: options.bones, names: options.names ?? JOINT_NAMES, naming: options.naming ?? 'given' } : namedBones(root);
+  const missing = JOINT_NAMES.flatMap((n, j) => (!bones[j] && REQUIRED_JOINTS.includes(n) ? [names[j]] : []));
+  if (missing.length) {
+    throw new Error(`${source}: the skeleton has no ${missing.join(', ')} bone${missing.length > 1 ? 's' : ''} (read as ${naming} names; `
+      + 'a skeleton with SMPL joint names, Mixamo names or a VRM humanoid can dance)');
+  }
+  faceForward(root, bones);
+  inMetres(root, bones[0]!, source);
   root.updateMatrixWorld(true);
   const restWorld = bones.map((b) => (b ? b.getWorldQuaternion(new Quaternion()) : new Quaternion()));
+  const restTurn = restTurns(bones);
   const pelvisRest = bones[0]!.getWorldPosition(new Vector3());
   const sole = soleOf(root, source);
   // scale SMPL translations by the ratio of pelvis heights above the sole
@@ -71,7 +109,51 @@ function bindSkeleton(root: Object3D, source: string): Binding {
   if (!(scale > 0.05 && scale < 50)) throw new Error(`${source}: cannot size the avatar (pelvis ${pelvisRest.y.toFixed(3)} vs sole ${sole.toFixed(3)})`);
   root.position.y -= sole; // stand the rest pose on the floor
   root.updateMatrixWorld(true);
-  return { bones, restWorld, pelvisRest: bones[0]!.getWorldPosition(new Vector3()), scale };
+  return { bones, restWorld, restTurn, pelvisRest: bones[0]!.getWorldPosition(new Vector3()), scale };
+}
+
+// scene -> its bones per SMPL joint by SMPL or Mixamo names (whichever names more joints), their names and the naming
+function namedBones(root: Object3D): { bones: (Object3D | null)[]; names: readonly string[]; naming: string } {
+  const smpl = smplNodes(root), mixamo = mixamoNodes(root);
+  const count = (b: (Object3D | null)[]) => b.filter(Boolean).length;
+  return count(mixamo) > count(smpl) ? { bones: mixamo, names: MIXAMO_NAMES, naming: 'Mixamo' } : { bones: smpl, names: JOINT_NAMES, naming: 'SMPL joint' };
+}
+
+// scene + bones -> the scene turned about its parent's y so the left hip lies towards +x as in SMPL, when the rig faces
+// more than 30 deg away from +z (a VRM 0.x or a rig exported facing -z); small asymmetries are left alone
+function faceForward(root: Object3D, bones: (Object3D | null)[]): void {
+  root.updateMatrixWorld(true);
+  const v = bones[1]!.getWorldPosition(new Vector3()).sub(bones[2]!.getWorldPosition(new Vector3()));
+  // angle about +y of a horizontal vector, measured from +x
+  const yaw = (x: number, z: number) => Math.atan2(-z, x);
+  let turn = yaw(OFFSETS[3] - OFFSETS[6], OFFSETS[5] - OFFSETS[8]) - yaw(v.x, v.z);
+  turn = Math.atan2(Math.sin(turn), Math.cos(turn));
+  if (Math.abs(turn) > Math.PI / 6) root.quaternion.premultiply(new Quaternion().setFromAxisAngle(new Vector3(0, 1, 0), turn));
+}
+
+// scene + its pelvis bone -> the scene scaled by 1/100 when the rig stands in centimetres (Mixamo's FBX files: a
+// pelvis more than 20 times as high above the sole as SMPL's)
+function inMetres(root: Object3D, pelvis: Object3D, source: string): void {
+  root.updateMatrixWorld(true);
+  const height = pelvis.getWorldPosition(new Vector3()).y - soleOf(root, source);
+  if (height > 20 * (OFFSETS[1] - SMPL_SOLE_Y)) root.scale.multiplyScalar(0.01);
+}
+
+// bones in their (world-updated) rest -> per joint the turn taking the rig's limb direction to SMPL's rest direction
+// (from the bone to its limb child); joints off the limbs, or without the child bone, take their parent's turn
+function restTurns(bones: (Object3D | null)[]): Quaternion[] {
+  const turns: Quaternion[] = [];
+  const a = new Vector3(), b = new Vector3();
+  for (let j = 0; j < NUM_JOINTS; j++) {
+    turns[j] = PARENTS[j] < 0 ? new Quaternion() : turns[PARENTS[j]].clone();
+    const child = LIMB_CHILD[JOINT_NAMES[j]];
+    const c = child ? JOINT_NAMES.indexOf(child) : -1;
+    if (c < 0 || !bones[j] || !bones[c]) continue;
+    bones[c]!.getWorldPosition(a).sub(bones[j]!.getWorldPosition(b));
+    if (a.lengthSq() < 1e-12) continue;
+    turns[j].setFromUnitVectors(a.normalize(), b.set(OFFSETS[c * 3], OFFSETS[c * 3 + 1], OFFSETS[c * 3 + 2]).normalize());
+  }
+  return turns;
 }
 
 // object -> lowest world y of its meshes in the bind pose

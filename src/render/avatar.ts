@@ -1,8 +1,9 @@
-// A skinned GLB avatar whose skeleton uses SMPL joint names, on the stage, driven by 219-vector frames
-// (the retargeting itself is src/motion/retarget.ts, shared with the GLB export).
+// A skinned avatar (GLB with SMPL or Mixamo bone names, VRM 0.x / 1.0, Mixamo FBX) on the stage, driven by 219-vector
+// frames (reading the file is src/render/avatar-file.ts; the retargeting is src/motion/retarget.ts, shared with the
+// GLB export).
 import { Group, Mesh, Object3D, Vector3 } from 'three';
-import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
-import { retarget } from '../motion/retarget.ts';
+import { retarget, type RigOptions } from '../motion/retarget.ts';
+import { readAvatarFile } from './avatar-file.ts';
 
 /** Anything the stage can show dancing: the skinned avatar or the stick figure. */
 export interface Dancer {
@@ -14,36 +15,37 @@ export interface Dancer {
   pelvis(out: Vector3): Vector3;
 }
 
-/** Wraps a loaded glTF scene as a Dancer; `source` names the file in errors. */
-export function avatarFromScene(scene: Object3D, source = 'avatar'): Dancer {
+/** Wraps a loaded scene as a Dancer; `source` names the file in errors, `rig` says how its bones are found. */
+export function avatarFromScene(scene: Object3D, source = 'avatar', rig: RigOptions = {}): Dancer {
   const object = new Group();
   object.name = 'dancer';
   object.add(scene);
   scene.traverse((o) => {
     if ((o as Mesh).isMesh) { o.castShadow = true; o.frustumCulled = false; }
   });
-  const rig = retarget(scene, source);
+  const bound = retarget(scene, source, rig);
   return {
     kind: 'avatar',
     object,
     pose(data, frame) {
-      rig.pose(data, frame);
+      bound.pose(data, frame);
       object.updateMatrixWorld(true);
     },
     pelvis(out) {
-      return rig.bones[0]!.getWorldPosition(out);
+      return bound.bones[0]!.getWorldPosition(out);
     },
   };
 }
 
-/** Loads a GLB (URL or bytes) and binds it; throws a clear error naming `source` on a bad file. */
+/** Loads an avatar file (URL or bytes: GLB, VRM or FBX) and binds it; throws a clear error naming `source` on a bad
+ * file or a rig that cannot be mapped. */
 export async function loadAvatar(input: string | ArrayBuffer, source = typeof input === 'string' ? input : 'avatar file'): Promise<Dancer> {
-  const loader = new GLTFLoader();
-  let gltf;
-  try {
-    gltf = typeof input === 'string' ? await loader.loadAsync(input) : await loader.parseAsync(input, '');
-  } catch (e) {
-    throw new Error(`${source}: not a readable glTF/GLB file (${(e as Error).message ?? e})`);
+  let bytes = input;
+  if (typeof bytes === 'string') {
+    const res = await fetch(bytes);
+    if (!res.ok) throw new Error(`${source}: HTTP ${res.status}`);
+    bytes = await res.arrayBuffer();
   }
-  return avatarFromScene(gltf.scene, source);
+  const file = await readAvatarFile(bytes, source);
+  return avatarFromScene(file.scene, source, file.rig);
 }

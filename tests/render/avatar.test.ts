@@ -164,7 +164,7 @@ describe('retargeting a user GLB skeleton (SMPL add-on names, non-identity rests
     });
   }
 
-  it('rejects a GLB without SMPL joint names or without a skinned body, naming the file', () => {
+  it('rejects a GLB without a mappable skeleton or without a skinned body, naming the file', () => {
     const g = new Group();
     const b = new Bone(); b.name = 'Hips'; g.add(b);
     expect(() => avatarFromScene(g, 'bones.glb')).toThrow(/bones\.glb: no skinned mesh/);
@@ -175,7 +175,8 @@ describe('retargeting a user GLB skeleton (SMPL add-on names, non-identity rests
     const mesh = new SkinnedMesh(geo, new MeshBasicMaterial());
     g.add(mesh);
     mesh.bind(new Skeleton([b]));
-    expect(() => avatarFromScene(g, 'robot.glb')).toThrow(/robot\.glb: the skeleton has no pelvis/);
+    // its one bone is named like Mixamo's pelvis, so the message names the Mixamo bones it lacks
+    expect(() => avatarFromScene(g, 'robot.glb')).toThrow(/robot\.glb: the skeleton has no LeftUpLeg, RightUpLeg, Spine, .* bones \(read as Mixamo names/);
   });
 });
 
