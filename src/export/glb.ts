@@ -1,6 +1,10 @@
-// Motion clip -> binary glTF (GLB): the avatar (or a plain SMPL skeleton) with the whole dance as one animation.
+// Motion clip -> binary glTF (GLB): the avatar (or a plain SMPL skeleton) with the whole dance as one animation; or
+// the user's own avatar (any rig the page can dance: VRM, Mixamo FBX/GLB) with the dance on its skinned bones.
 // Works in the page and in Node (three's GLTFExporter; Node gets a tiny FileReader below).
-import { AnimationClip, Bone, Group, Object3D, Quaternion, QuaternionKeyframeTrack, Vector3, VectorKeyframeTrack } from 'three';
+import {
+  AnimationClip, Bone, Group, Material, MeshStandardMaterial, Object3D, Quaternion, QuaternionKeyframeTrack, Vector3,
+  VectorKeyframeTrack, type Color, type Mesh, type SkinnedMesh, type Texture,
+} from 'three';
 import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { clone as cloneSkinned } from 'three/addons/utils/SkeletonUtils.js';
@@ -118,6 +122,81 @@ export async function toGlb(clip: MotionClip, avatar?: Object3D, name = 'nonstop
   ensureFileReader();
   const out = await new GLTFExporter().parseAsync(rig.root, { binary: true, animations: [animation] });
   if (!(out instanceof ArrayBuffer)) throw new Error('toGlb: the exporter did not return binary glTF');
+  return out;
+}
+
+/** An own avatar, already bound and posable (the page's Dancer fits): its root and how to pose it with a frame. */
+export interface PosedAvatar {
+  object: Object3D;
+  pose(data: ArrayLike<number>, frame: number): void;
+}
+
+// avatar root -> every bone its skinned meshes are bound to, once each
+function skinBones(root: Object3D): Bone[] {
+  const bones = new Set<Bone>();
+  root.traverse((o) => { if ((o as SkinnedMesh).isSkinnedMesh) (o as SkinnedMesh).skeleton.bones.forEach((b) => bones.add(b)); });
+  return [...bones];
+}
+
+// posable avatar + its skinned bones + clip -> one AnimationClip with a track for each rotation and position the dance
+// changes (tracks name bones by uuid, which the exporter resolves)
+function sampleBones(avatar: PosedAvatar, bones: Bone[], clip: MotionClip, name: string): AnimationClip {
+  const n = clip.frames;
+  const times = new Float32Array(n).map((_, f) => f / clip.fps);
+  const rot = bones.map(() => new Float32Array(n * 4)), pos = bones.map(() => new Float32Array(n * 3));
+  const moved = bones.map(() => ({ rot: false, pos: false }));
+  const q = new Quaternion();
+  for (let f = 0; f < n; f++) {
+    avatar.pose(clip.data, f);
+    bones.forEach((b, i) => {
+      q.copy(b.quaternion);
+      // keep consecutive keys in the same hemisphere so interpolation takes the short way
+      if (f > 0 && q.x * rot[i][f * 4 - 4] + q.y * rot[i][f * 4 - 3] + q.z * rot[i][f * 4 - 2] + q.w * rot[i][f * 4 - 1] < 0) q.set(-q.x, -q.y, -q.z, -q.w);
+      rot[i].set([q.x, q.y, q.z, q.w], f * 4);
+      b.position.toArray(pos[i], f * 3);
+      if (f > 0) {
+        moved[i].rot ||= Math.abs(q.dot(new Quaternion().fromArray(rot[i], 0))) < 1 - 1e-9;
+        moved[i].pos ||= b.position.distanceToSquared(new Vector3().fromArray(pos[i], 0)) > 1e-12;
+      }
+    });
+  }
+  const tracks = bones.flatMap((b, i) => [
+    ...(moved[i].rot || n === 1 ? [new QuaternionKeyframeTrack(`${b.uuid}.quaternion`, times, rot[i])] : []),
+    ...(moved[i].pos ? [new VectorKeyframeTrack(`${b.uuid}.position`, times, pos[i])] : []),
+  ]);
+  return new AnimationClip(name, n > 1 ? (n - 1) / clip.fps : 0, tracks);
+}
+
+// avatar root -> its shader materials (VRM's MToon, which GLTFExporter cannot write) replaced by standard materials
+// with the same colour, colour map and transparency
+function standardMaterials(root: Object3D): void {
+  const plain = (m: Material): Material => {
+    if (!(m as { isShaderMaterial?: boolean }).isShaderMaterial) return m;
+    const toon = m as Material & { color?: Color; map?: Texture | null };
+    return new MeshStandardMaterial({
+      name: m.name, color: toon.color, map: toon.map ?? null, transparent: m.transparent, opacity: m.opacity,
+      alphaTest: m.alphaTest, side: m.side, roughness: 1, metalness: 0,
+    });
+  };
+  root.traverse((o) => {
+    const mesh = o as Mesh;
+    if (mesh.isMesh) mesh.material = Array.isArray(mesh.material) ? mesh.material.map(plain) : plain(mesh.material);
+  });
+}
+
+/** The clip on the user's own avatar as a GLB: `avatar` freshly loaded and bound (it is posed and its materials are
+ * changed), every skinned bone the dance moves animated, the nodes left in the rest pose. */
+export async function toAvatarGlb(clip: MotionClip, avatar: PosedAvatar, name = 'nonstop'): Promise<ArrayBuffer> {
+  validateClip(clip, 'toAvatarGlb');
+  if (clip.frames < 1) throw new Error('toAvatarGlb: the clip has no frames');
+  const bones = skinBones(avatar.object);
+  if (!bones.length) throw new Error('toAvatarGlb: the avatar has no skinned bones');
+  const animation = sampleBones(avatar, bones, clip, name);
+  avatar.pose(restFrame(clip.data[ROT_DIMS], clip.data[ROT_DIMS + 2]), 0);
+  standardMaterials(avatar.object);
+  ensureFileReader();
+  const out = await new GLTFExporter().parseAsync(avatar.object, { binary: true, animations: [animation] });
+  if (!(out instanceof ArrayBuffer)) throw new Error('toAvatarGlb: the exporter did not return binary glTF');
   return out;
 }
 

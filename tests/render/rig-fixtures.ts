@@ -2,6 +2,7 @@
 // A-pose, facing +z or -z, in metres or centimetres, written as a GLB (optionally with the VRM 1.0 VRMC_vrm or the
 // VRM 0.x VRM extension) or as an ASCII FBX. Every bone carries one small triangle of the body, skinned to it alone.
 import { Matrix4, Quaternion, Vector3 } from 'three';
+import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
 
 /** The fixture's bones, named by their VRM humanoid names, parents first. */
 export const KEYS = [
@@ -230,4 +231,16 @@ export function fbx(bones: FixtureBone[], skinned = true, units = 1): ArrayBuffe
     + '\t\tP: "CoordAxisSign", "int", "Integer", "",1\n\t\tP: "UnitScaleFactor", "double", "Number", "",1\n\t}\n}\n'
     + `Objects:  {\n${objects}}\nConnections:  {\n${connections}}\n`;
   return new TextEncoder().encode(text).buffer as ArrayBuffer;
+}
+
+/** (joint, axis, degrees) pairs -> one 219-float frame: those joints rotated locally, every other joint at rest. */
+export function frameWith(...turns: [number, [number, number, number], number][]): Float32Array {
+  const f = new Float32Array(219);
+  for (let j = 0; j < 24; j++) f.set([1, 0, 0, 0, 1, 0, 0, 0, 1], j * 9);
+  for (const [j, axis, deg] of turns) {
+    const e = new Matrix4().makeRotationAxis(new Vector3(...axis).normalize(), (deg * Math.PI) / 180).elements; // column-major
+    for (let r = 0; r < 3; r++) for (let c = 0; c < 3; c++) f[j * 9 + r * 3 + c] = e[c * 4 + r];
+  }
+  f.set([0.1, -SMPL_SOLE_Y, -0.2], 216);
+  return f;
 }

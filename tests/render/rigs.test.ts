@@ -6,9 +6,8 @@ import { Matrix4, PropertyBinding, Vector3, type Object3D, type SkinnedMesh } fr
 import { describe, expect, it } from 'vitest';
 import { mixamoJointOf } from '../../src/motion/mixamo-bones.ts';
 import { readPose } from '../../src/motion/pose.ts';
-import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
 import { loadAvatar, type Dancer } from '../../src/render/avatar.ts';
-import { fbx, glb, humanoid, MIXAMO, vertexOfBone, vrm0, vrm1, type FixtureOptions, type Key } from './rig-fixtures.ts';
+import { fbx, frameWith, glb, humanoid, MIXAMO, vertexOfBone, vrm0, vrm1, type FixtureOptions, type Key } from './rig-fixtures.ts';
 
 // SMPL limb (joint -> the joint its bone points at) and the fixture bones standing for both ends
 const LIMBS: [number, number, Key, Key][] = [
@@ -16,18 +15,6 @@ const LIMBS: [number, number, Key, Key][] = [
   [17, 19, 'rightUpperArm', 'rightLowerArm'], [19, 21, 'rightLowerArm', 'rightHand'], [21, 23, 'rightHand', 'rightMiddleProximal'],
   [1, 4, 'leftUpperLeg', 'leftLowerLeg'], [4, 7, 'leftLowerLeg', 'leftFoot'], [2, 5, 'rightUpperLeg', 'rightLowerLeg'], [5, 8, 'rightLowerLeg', 'rightFoot'],
 ];
-
-// (joint, axis, degrees) pairs -> one 219-float frame: those joints rotated locally, every other joint at rest
-function frameWith(...turns: [number, [number, number, number], number][]): Float32Array {
-  const f = new Float32Array(219);
-  for (let j = 0; j < 24; j++) f.set([1, 0, 0, 0, 1, 0, 0, 0, 1], j * 9);
-  for (const [j, axis, deg] of turns) {
-    const e = new Matrix4().makeRotationAxis(new Vector3(...axis).normalize(), (deg * Math.PI) / 180).elements; // column-major
-    for (let r = 0; r < 3; r++) for (let c = 0; c < 3; c++) f[j * 9 + r * 3 + c] = e[c * 4 + r];
-  }
-  f.set([0.1, -SMPL_SOLE_Y, -0.2], 216);
-  return f;
-}
 
 // seeded random -> a frame with every joint rotated up to 0.7 rad
 function randomFrame(seed: number): Float32Array {
