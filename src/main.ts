@@ -38,6 +38,7 @@ const ui = {
   rateNonstop: $('rate-nonstop'), rateBaseline: $('rate-baseline'), meter: $<HTMLCanvasElement>('meter'),
   jitterNonstop: $('jitter-nonstop'), jitterBaseline: $('jitter-baseline'),
   dlBvh: $<HTMLButtonElement>('dl-bvh'), dlGlb: $<HTMLButtonElement>('dl-glb'), avatarFile: $<HTMLInputElement>('avatar-file'),
+  dlMine: $<HTMLButtonElement>('dl-mine'),
   dlVideo: $<HTMLButtonElement>('dl-video'), videoCancel: $<HTMLButtonElement>('video-cancel'), videoStatus: $('video-status'),
 };
 
@@ -66,7 +67,8 @@ const state = {
 let manifest: Manifest | null = null;
 let stage: Stage | null = null;
 let dancer: Dancer | null = null;
-let avatarBytes: ArrayBuffer | null = null;
+let avatarBytes: ArrayBuffer | null = null; // the shipped avatar (SMPL skeleton): what Download GLB writes
+let ownAvatar: { bytes: ArrayBuffer; name: string } | null = null; // the user's avatar file, for GLB of my avatar
 let meter: Meter | null = null;
 let player: Player | null = null;
 const rest = restFrame(); // the pose before a dance: identity rotations, feet on the floor
@@ -219,7 +221,7 @@ function dance(): void {
   state.frames = framesForSong(song.audio.samples.length, song.audio.sampleRate, FPS);
   meter?.reset(song.audio.duration);
   player?.seek(0);
-  ui.dlBvh.disabled = ui.dlGlb.disabled = ui.dlVideo.disabled = true;
+  ui.dlBvh.disabled = ui.dlGlb.disabled = ui.dlMine.disabled = ui.dlVideo.disabled = true;
   const genre = ui.genre.value || 'all';
   state.phase = 'features';
   progress('Listening to the music…', 0.03);
@@ -276,7 +278,7 @@ function launch(track: Track, genre: string, features: Features | Promise<Featur
         if (track === 'nonstop') {
           state.phase = 'ready';
           progress('Done: the whole song is danced.', 1);
-          ui.dlBvh.disabled = ui.dlGlb.disabled = ui.dlVideo.disabled = false;
+          ui.dlBvh.disabled = ui.dlGlb.disabled = ui.dlMine.disabled = ui.dlVideo.disabled = false;
           if (!state.autoPlayed && player && !player.playing) { state.autoPlayed = true; player.play(); ui.play.textContent = '❚❚'; }
         }
         onStep();
@@ -436,6 +438,19 @@ async function downloadGlb(): Promise<void> {
   ui.dlGlb.disabled = false;
 }
 
+// shown dance + the user's avatar file -> a download of that avatar (loaded afresh) dancing it
+async function downloadMine(): Promise<void> {
+  if (!ownAvatar) return;
+  ui.dlMine.disabled = true;
+  try {
+    const { toAvatarGlb } = await import('./export/glb.ts');
+    const avatar = await loadAvatar(ownAvatar.bytes.slice(0), ownAvatar.name);
+    const name = `${stem()}-${ownAvatar.name.replace(/\.[^.]+$/, '')}`;
+    save(new Blob([await toAvatarGlb(shownClip(), avatar, name)], { type: 'model/gltf-binary' }), `${name}.glb`);
+  } catch (e) { say((e as Error).message); }
+  ui.dlMine.disabled = false;
+}
+
 // shown track -> its finished dance filmed on the stage at the page's camera, with the song (playback paused)
 function filmShown(): Filming {
   const clip = shownClip();
@@ -467,12 +482,16 @@ function filmShown(): Filming {
   };
 }
 
+const AVATAR_FILE = /\.(glb|gltf|vrm|fbx)$/i; // dropped files read as an avatar, not a song
+
 async function takeAvatar(file: File): Promise<void> {
   try {
     const bytes = await file.arrayBuffer();
     if (bytes.byteLength === 0) throw new Error(`${file.name}: the file is empty`);
     const d = await loadAvatar(bytes.slice(0), file.name);
-    avatarBytes = bytes;
+    ownAvatar = { bytes, name: file.name };
+    ui.dlMine.hidden = false;
+    ui.dlMine.disabled = ui.dlGlb.disabled; // ready when the dance is
     setDancer(d);
     say(`${file.name}: your avatar is dancing.`, 'info');
   } catch (e) { say((e as Error).message); }
@@ -491,7 +510,7 @@ function wire(): void {
     ui.drop.classList.remove('over');
     const f = e.dataTransfer?.files?.[0];
     if (!f) { say('Nothing to use in what was dropped: drop an audio file.'); return; }
-    if (/\.glb$/i.test(f.name)) void takeAvatar(f); else void takeSong(f);
+    if (AVATAR_FILE.test(f.name)) void takeAvatar(f); else void takeSong(f);
   });
   ui.dance.addEventListener('click', dance);
   ui.genre.addEventListener('change', warmUp);
@@ -500,6 +519,7 @@ function wire(): void {
   ui.showBaseline.addEventListener('click', () => show('baseline'));
   ui.dlBvh.addEventListener('click', () => void downloadBvh());
   ui.dlGlb.addEventListener('click', () => void downloadGlb());
+  ui.dlMine.addEventListener('click', () => void downloadMine());
   wireVideoButton({ button: ui.dlVideo, cancel: ui.videoCancel, status: ui.videoStatus }, filmShown, say, save);
   ui.avatarFile.addEventListener('change', () => { const f = ui.avatarFile.files?.[0]; if (f) void takeAvatar(f); ui.avatarFile.value = ''; });
   window.addEventListener('keydown', (e) => { if (e.code === 'Space' && e.target === document.body) { e.preventDefault(); togglePlay(); } });

@@ -20,7 +20,8 @@ export async function readAvatarFile(bytes: ArrayBuffer, source: string): Promis
   if (isFbx(bytes, source)) return readFbx(bytes, source);
   const json = gltfJson(bytes);
   const vrm = json && vrmVersionOf(json);
-  if (/\.vrm$/i.test(source) && !vrm) throw new Error(`${source}: not a VRM file (no VRMC_vrm or VRM extension in a readable glTF)`);
+  if (/\.vrm$/i.test(source) && !json) throw new Error(`${source}: not a readable VRM file (no glTF data in it could be read: broken or cut short?)`);
+  if (/\.vrm$/i.test(source) && !vrm) throw new Error(`${source}: not a VRM file (a glTF without the VRMC_vrm or VRM extension)`);
   return vrm ? readVrm(bytes, source, vrm) : readGltf(bytes, source);
 }
 
