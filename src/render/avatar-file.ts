@@ -1,11 +1,10 @@
 // Avatar file bytes -> a scene and how its skeleton maps to SMPL, by format: VRM 0.x / 1.0 (normalised humanoid
 // bones), FBX (three's FBXLoader; Mixamo bone names) or any other glTF/GLB (SMPL or Mixamo bone names, found by
 // src/motion/retarget.ts). Every unreadable file becomes one error that names the file and says what is wrong.
+// The VRM and FBX readers load on first use, so the page's own GLB avatar does not wait for them.
 import type { Object3D } from 'three';
-import { FBXLoader } from 'three/addons/loaders/FBXLoader.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import type { RigOptions } from '../motion/retarget.ts';
-import { vrmRig, vrmVersionOf, withVrm } from './vrm.ts';
 
 /** A parsed avatar file. */
 export interface AvatarFile {
@@ -31,6 +30,13 @@ function isFbx(bytes: ArrayBuffer, source: string): boolean {
   return head.startsWith('Kaydara FBX Binary') || /^\s*; FBX/.test(head) || /\.fbx$/i.test(source);
 }
 
+/** (GLB/glTF JSON chunk) -> the VRM version the file declares, or null for a plain glTF. */
+function vrmVersionOf(json: { extensions?: Record<string, unknown>; extensionsUsed?: string[] }): '0.x' | '1.0' | null {
+  if (json.extensions?.VRMC_vrm || json.extensionsUsed?.includes('VRMC_vrm')) return '1.0';
+  if (json.extensions?.VRM || json.extensionsUsed?.includes('VRM')) return '0.x';
+  return null;
+}
+
 // GLB or glTF JSON bytes -> its JSON document, or null when the bytes are neither
 function gltfJson(bytes: ArrayBuffer): { extensions?: Record<string, unknown>; extensionsUsed?: string[] } | null {
   try {
@@ -46,7 +52,8 @@ function gltfJson(bytes: ArrayBuffer): { extensions?: Record<string, unknown>; e
 }
 
 // FBX bytes -> its scene (Mixamo names are found by name); a file FBXLoader cannot parse becomes a clear error
-function readFbx(bytes: ArrayBuffer, source: string): AvatarFile {
+async function readFbx(bytes: ArrayBuffer, source: string): Promise<AvatarFile> {
+  const { FBXLoader } = await import('three/addons/loaders/FBXLoader.js');
   let scene: Object3D;
   try {
     scene = new FBXLoader().parse(bytes, '');
@@ -58,6 +65,7 @@ function readFbx(bytes: ArrayBuffer, source: string): AvatarFile {
 
 // VRM bytes -> its scene facing +z and its normalised humanoid rig; three-vrm's complaints become clear errors
 async function readVrm(bytes: ArrayBuffer, source: string, version: '0.x' | '1.0'): Promise<AvatarFile> {
+  const { vrmRig, withVrm } = await import('./vrm.ts');
   let gltf;
   try {
     gltf = await withVrm(new GLTFLoader()).parseAsync(bytes, '');

@@ -20,13 +20,6 @@ export function withVrm(loader: GLTFLoader): GLTFLoader {
   return loader.register((parser) => new VRMLoaderPlugin(parser));
 }
 
-/** (GLB/glTF JSON chunk) -> the VRM version the file declares, or null for a plain glTF. */
-export function vrmVersionOf(json: { extensions?: Record<string, unknown>; extensionsUsed?: string[] }): '0.x' | '1.0' | null {
-  if (json.extensions?.VRMC_vrm || json.extensionsUsed?.includes('VRMC_vrm')) return '1.0';
-  if (json.extensions?.VRM || json.extensionsUsed?.includes('VRM')) return '0.x';
-  return null;
-}
-
 /** (parsed glTF with userData.vrm, file name for errors) -> the VRM's scene facing +z and its rig; throws naming the file. */
 export function vrmRig(gltf: GLTF, source: string): VrmRig {
   const vrm = gltf.userData.vrm as VRM | undefined;
