@@ -230,30 +230,22 @@ def velocity_stats(win, rng, n=512):
     return np.maximum(v.reshape(-1, x.shape[-1]).std(0), 1e-3), np.maximum(a.reshape(-1, x.shape[-1]).std(0), 1e-4)
 
 
-def future_anchors(win, vstd, modes: int, fade: np.ndarray, rng, n: int = 8192, iters: int = 25) -> np.ndarray:
-    """-> (modes, K, 219) float32 anchors of the predictor's hypotheses: the true futures' velocity corrections
-    (frame velocity minus fade (K,) times the past's last velocity, rotations; the velocity itself, root translation;
-    over the velocity std) of n random paired training windows, clustered on the rotations (k-means); per cluster the
-    sample nearest its centre (a real future: a mean of futures would move less than any of them)."""
-    corr = []
-    for i in rng.integers(0, len(win.paired), n):
+def future_anchors(win, modes: int, fade: np.ndarray, rng) -> np.ndarray:
+    """-> (modes, K, 219) float32 anchors of the predictor's hypotheses (model.Predictor.take_over): the futures of
+    `modes` random paired training windows as raw velocities. Rotations: each frame's velocity minus fade (K,) times
+    the past's last velocity (mean of its last 4), in each joint's frame at the past's last frame (R_last^T @ dR);
+    root translation: its velocity. Real futures drawn at random move as the data moves (a cluster mean, or the
+    sample nearest it, moves less than the futures it stands for)."""
+    out = []
+    for i in rng.integers(0, len(win.paired), modes):
         past, _, fut = win.pred_sample(win.paired[i], rng, False)
-        v = np.diff(np.concatenate([past[-5:], fut]), axis=0)  # (4 + K, 219)
-        carry = v[:4].mean(0)
-        carry[ROT:] = 0.0
-        corr.append((v[4:] - fade[:, None] * carry) / vstd)
-    corr = np.stack(corr).astype(np.float64)  # (n, K, 219)
-    flat = corr[..., :ROT].reshape(n, -1)
-    centres = flat[rng.choice(n, modes, replace=False)]
-    for _ in range(iters):  # Lloyd's k-means; an empty cluster takes the sample farthest from its centre
-        d = (flat ** 2).sum(1)[:, None] - 2 * flat @ centres.T + (centres ** 2).sum(1)[None]
-        lab = d.argmin(1)
-        for m in range(modes):
-            if not (lab == m).any():
-                lab[d.min(1).argmax()] = m
-            centres[m] = flat[lab == m].mean(0)
-    d = (flat ** 2).sum(1)[:, None] - 2 * flat @ centres.T + (centres ** 2).sum(1)[None]
-    return corr[d.argmin(0)].astype(np.float32)  # each cluster's medoid: a real future, as lively as the truth
+        v = np.diff(np.concatenate([past[-5:], fut]), axis=0).astype(np.float64)  # (4 + K, 219)
+        carry = v[:4, :ROT].mean(0)
+        rot = (v[4:, :ROT] - fade[:, None] * carry).reshape(K, 24, 3, 3)
+        R = past[-1, :ROT].reshape(24, 3, 3).astype(np.float64)
+        local = np.swapaxes(R, -1, -2)[None] @ rot
+        out.append(np.concatenate([local.reshape(K, ROT), v[4:, ROT:]], axis=1))
+    return np.stack(out).astype(np.float32)
 
 
 def feature_stats(seqs):

@@ -42,6 +42,7 @@ class Config:
                            # data (anchors), each with a learned probability: training scores the one closest to the
                            # truth; generation draws one with the step's noise. 0: regress one future (the noise, if
                            # any, modulates it)
+    temperature: float = 1.0  # modes: generation draws from softmax(logits / temperature) (> 1: more varied choices)
 
     @staticmethod
     def from_dict(d):
@@ -149,7 +150,7 @@ class Predictor(nn.Module):
         self.ln = nn.LayerNorm(c.d)
         self.out_tokens = K // c.motion_stride
         if c.modes:  # hypothesis m: anchor m's velocities (data.future_anchors), taken over from the past's
-            self.register_buffer("anchors", torch.zeros(c.modes, K, DIM))
+            self.register_buffer("anchors", torch.zeros(c.modes, K, DIM))  # raw; rotations in each joint's own frame
             self.mode_head = nn.Linear(c.d, c.modes)
         else:
             self.head = nn.Linear(c.d, DIM * c.motion_stride)
@@ -169,20 +170,29 @@ class Predictor(nn.Module):
     def decode(self, v, motion, vel):
         # velocity corrections (B,[M,]20,219) over the velocity std, raw past and its velocity (B,120,219) -> raw
         # future (B,[M,]20,219): per frame a velocity, integrated from the last past frame. Rotations: the past's last
-        # velocity (mean of its last 4; with modes fading out over the first CARRY_FADE frames) + the correction;
-        # root translation: the correction alone (no velocity carried over, so no drift builds up)
+        # velocity (mean of its last 4) + the correction; root translation: the correction alone (no velocity carried
+        # over, so no drift builds up)
         lead = v.shape[:-2]
         v = v * self.vstats.std
         carry = vel[:, -4:].mean(1)
         carry = carry * (torch.arange(DIM, device=carry.device) < ROT)
-        if self.c.modes:
-            carry = carry[:, None] * torch.as_tensor(carry_fade(), device=carry.device)[:, None]  # (B,K,DIM)
-            carry = carry.reshape(carry.shape[0], *([1] * (len(lead) - 1)), K, DIM)
-            last = motion[:, -1:].reshape(motion.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
-            return last + torch.cumsum(carry + v, dim=-2)
         carry = carry.reshape(carry.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
         last = motion[:, -1:].reshape(motion.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
         return last + torch.cumsum(carry + v, dim=-2)
+
+    def take_over(self, motion, vel):
+        # raw past and its velocity (B,120,219) -> every hypothesis (B,modes,20,219): per frame a velocity integrated
+        # from the last past frame. Rotations: the past's last velocity (mean of its last 4) fading out over
+        # CARRY_FADE frames, plus the anchor's joint velocities carried from its own joint frames into the past's
+        # last ones (R_last @ anchor, so an anchor moves every pose as it moved its own); root translation: the
+        # anchor's velocity
+        B, M = motion.shape[0], self.c.modes
+        fade = torch.as_tensor(carry_fade(), device=motion.device)[:, None]
+        carry = vel[:, -4:].mean(1)[:, :ROT]
+        R = motion[:, -1, :ROT].reshape(B, 1, 1, 24, 3, 3)
+        rot = (R @ self.anchors[..., :ROT].reshape(1, M, K, 24, 3, 3)).reshape(B, M, K, ROT)
+        v = torch.cat([fade * carry[:, None, None] + rot, self.anchors[..., ROT:].expand(B, -1, -1, -1)], dim=-1)
+        return motion[:, -1:][:, None] + torch.cumsum(v, dim=-2)
 
     def tokens(self, motion, music, prior=None):
         # -> output tokens (B,K/stride,d) and the past's velocity (B,120,219)
@@ -197,11 +207,10 @@ class Predictor(nn.Module):
         return tok, vel
 
     def hypotheses(self, motion, music, prior=None):
-        """c.modes: -> every hypothesis (B,modes,20,219) (its velocity: the past's, fading into its anchor's) and their
-        logits (B,modes)."""
+        """c.modes: -> every hypothesis (B,modes,20,219) (take_over: the past's velocity handing over to the anchor's)
+        and their logits (B,modes)."""
         tok, vel = self.tokens(motion, music, prior)
-        v = self.anchors.expand(tok.shape[0], -1, -1, -1)
-        return self.decode(v, motion, vel), self.mode_head(tok.mean(1))
+        return self.take_over(motion, vel), self.mode_head(tok.mean(1))
 
     def forward(self, motion, music, prior=None, noise=None):
         # noise (B,c.noise) ~ N(0,1) per step when c.noise. With c.modes its first entry draws the hypothesis (inverse
@@ -210,7 +219,8 @@ class Predictor(nn.Module):
         if self.c.modes:
             fut, logits = self.hypotheses(motion, music, prior)
             u = 0.5 * (1 + torch.erf(noise[:, :1] / math.sqrt(2.0)))
-            pick = (torch.cumsum(torch.softmax(logits, -1), -1) < u).sum(-1).clamp(max=self.c.modes - 1)
+            probs = torch.softmax(logits / self.c.temperature, -1)
+            pick = (torch.cumsum(probs, -1) < u).sum(-1).clamp(max=self.c.modes - 1)
             return fut.gather(1, pick[:, None, None, None].expand(-1, 1, K, DIM))[:, 0]
         tok, vel = self.tokens(motion, music, prior)
         if self.c.noise:

@@ -162,7 +162,7 @@ class Run:
             p.fstats.set(self.stats["feat_mean"], self.stats["feat_std"])
             p.vstats.set(np.zeros_like(self.stats["vel_std"]), self.stats["vel_std"])
         if c.modes:  # the hypotheses' anchors: kinds of true futures in the training data (data.future_anchors)
-            anchors = torch.as_tensor(D.future_anchors(self.win, self.stats["vel_std"], c.modes, carry_fade(),
+            anchors = torch.as_tensor(D.future_anchors(self.win, c.modes, carry_fade(),
                                                        np.random.default_rng(self.cfg.seed + 1)), device=self.dev)
             for p in self.preds.values():
                 p.anchors.copy_(anchors)

@@ -142,7 +142,7 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     with torch.no_grad():
         for p in preds.values():
             if c.modes:  # anchors apart (drawing the wrong one shows), rotations still near rotations
-                p.anchors.copy_((torch.randn_like(p.anchors) * 0.1).half().float())
+                p.anchors.copy_((torch.randn_like(p.anchors) * 0.01).half().float())
             else:
                 torch.nn.init.normal_(p.head.weight, std=HEAD_STD)
                 torch.nn.init.normal_(p.head.bias, std=HEAD_STD)
