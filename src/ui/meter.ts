@@ -99,15 +99,9 @@ function drawPlot(canvas: HTMLCanvasElement, meters: Record<Track, FreezingMeter
       if (win.frozen) g.fillRect(xOf((i * WINDOW) / 60), p.y0, xOf(WINDOW / 60) - xOf(0), ph);
     });
     // threshold
-    g.strokeStyle = '#e03131';
-    g.setLineDash([4, 3]);
-    g.lineWidth = 1;
-    g.beginPath(); g.moveTo(left, yOf(p.thr)); g.lineTo(w - right, yOf(p.thr)); g.stroke();
-    g.setLineDash([]);
+    guide(g, '#e03131', left, w - right, yOf(p.thr));
     for (const t of order) {
-      g.strokeStyle = TRACK_COLOR[t];
-      g.globalAlpha = t === shown ? 1 : 0.45;
-      g.lineWidth = t === shown ? 2 : 1.5;
+      trackPen(g, t, shown);
       g.beginPath();
       meters[t].windows.forEach((win, i) => {
         const x = xOf(((i + 0.5) * WINDOW) / 60), y = yOf(win[p.key]);
@@ -147,15 +141,9 @@ function drawJitter(g: CanvasRenderingContext2D, smooth: Record<Track, (number |
   g.fillRect(box.x0, box.y0, box.x1 - box.x0, box.h);
   g.fillStyle = 'rgba(47, 158, 68, 0.16)';
   g.fillRect(box.x0, yOf(hi), box.x1 - box.x0, yOf(lo) - yOf(hi));
-  g.strokeStyle = '#2f9e44';
-  g.setLineDash([4, 3]);
-  g.lineWidth = 1;
-  g.beginPath(); g.moveTo(box.x0, yOf(JITTER.truth)); g.lineTo(box.x1, yOf(JITTER.truth)); g.stroke();
-  g.setLineDash([]);
+  guide(g, '#2f9e44', box.x0, box.x1, yOf(JITTER.truth));
   for (const t of order) {
-    g.strokeStyle = TRACK_COLOR[t];
-    g.globalAlpha = t === shown ? 1 : 0.45;
-    g.lineWidth = t === shown ? 2 : 1.5;
+    trackPen(g, t, shown);
     g.beginPath();
     let pen = false;
     smooth[t].forEach((v, k) => {
@@ -177,4 +165,20 @@ function drawJitter(g: CanvasRenderingContext2D, smooth: Record<Track, (number |
   g.textBaseline = 'top';
   const label = `truth ${lo.toFixed(2)}–${hi.toFixed(2)}`;
   g.fillText(label, box.x1 - g.measureText(label).width - 4, box.y0 + 2);
+}
+
+// context, colour, x range, y -> a dashed horizontal guide line (a threshold or the truth's value)
+function guide(g: CanvasRenderingContext2D, color: string, x0: number, x1: number, y: number): void {
+  g.strokeStyle = color;
+  g.setLineDash([4, 3]);
+  g.lineWidth = 1;
+  g.beginPath(); g.moveTo(x0, y); g.lineTo(x1, y); g.stroke();
+  g.setLineDash([]);
+}
+
+// context, track, the track shown -> the pen for that track's line (the shown one bold and opaque)
+function trackPen(g: CanvasRenderingContext2D, t: Track, shown: Track): void {
+  g.strokeStyle = TRACK_COLOR[t];
+  g.globalAlpha = t === shown ? 1 : 0.45;
+  g.lineWidth = t === shown ? 2 : 1.5;
 }

@@ -34,6 +34,7 @@ import numpy as np
 from . import data as D
 from . import metrics, quality
 from .fk import fk
+from .spec import FPS, PAST
 
 REPO = Path(__file__).resolve().parents[2]
 VARIANTS = ("baseline", "rb", "tb", "full")
@@ -43,7 +44,7 @@ VIEW_KEYS = ("jitter", "jitter_ratio", "speed", "speed_ratio", "limb_speed", "li
              "loop_score", "loop_lag_s", "period_s",
              "period_strength", "music_sensitivity", "music_pairs", "grounding", "travel", "travel_ratio")
 TARGET_VARIANT = "full"
-FPS, SEED, SEG = 60, 120, 1200
+SEED, SEG = PAST, 20 * FPS  # the seed's frames; the paper's 20-s segments
 
 
 # ---------------------------------------------------------------- segments

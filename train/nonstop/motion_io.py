@@ -11,7 +11,7 @@ import numpy as np
 from .rotations import is_rotation
 from .skeleton import NUM_JOINTS
 
-FPS = 60
+from .spec import FPS  # spec/motion.json
 SOURCES = ("tang2018", "aistpp", "cmu", "bandai")
 SPLITS = ("train", "test", "motion_only")
 

@@ -26,8 +26,7 @@ from .fk import fk
 from .metrics import frame_angles
 from .skeleton import JOINT_INDEX, rest_joints
 
-FPS = 60
-BEAT_CHANNEL = 34  # spec/features.json "beat"
+from .spec import BEAT_COLUMN as BEAT_CHANNEL, FPS  # spec/features.json "beat", spec/motion.json "fps"
 
 
 # ---------------------------------------------------------------- input checks

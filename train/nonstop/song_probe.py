@@ -56,12 +56,15 @@ def main():
     ap.add_argument("--seconds", type=int, default=60)
     ap.add_argument("--take", type=int, default=0)
     ap.add_argument("--temperature", type=float, help="draw the hypotheses at this temperature (default: the model's)")
+    ap.add_argument("--rb-sharpen", type=float, default=1.0, help="multiply RefineBank's projection scale by this")
     a = ap.parse_args()
     torch.set_num_threads(1)
     t0 = time.time()
     ck, rb, tb, pred, width, src = load(a.run, a.variant)
     if a.temperature:
         pred.c.temperature = a.temperature
+    with torch.no_grad():
+        rb.log_scale += float(np.log(a.rb_sharpen))
     seqs = D.load_dataset(ck["data_dir"])
     songs = [s for s in seqs if s.split == "test" and s.feat is not None][:8]
     st = {k: np.asarray(v) for k, v in src["stats"].items()}
@@ -88,7 +91,7 @@ def main():
     gen_trans = [float(np.mean([np.linalg.norm(np.diff(m[i:i + 600, ROT:], axis=0), axis=-1).mean() for m in gen]))
                  for i in range(0, min(len(m) for m in gen) - 599, 600)]
     out = {"runs": a.run, "variant": a.variant, "music_width": width, "seconds": a.seconds,
-           "temperature": getattr(pred.c, "temperature", None),
+           "temperature": getattr(pred.c, "temperature", None), "rb_scale": float(rb.log_scale.exp()),
            "music_sensitivity": float(np.mean([x for x in sens if x is not None])),
            "speed_ratio": vm["speed"] / vt["speed"], "limb_speed_ratio": vm["limb_speed"] / vt["limb_speed"],
            "limb_sustain": vm["limb_sustain"], "gt_limb_sustain": vt["limb_sustain"],
