@@ -196,11 +196,11 @@ describe('npm run generate: evaluation options (--seed, --start, --frames, --fea
 
   it('--start 1 on features is the same dance as the features from frame 60; --start 0 is another', async () => {
     const run = (f: string, out: string, extra: string[]) =>
-      cli(['--features', join(dir, f), '--frames', '200', '--variant', 'baseline', '--out', join(dir, out), '--quiet', '--models', MODELS, ...extra]);
+      cli(['--features', join(dir, f), '--frames', '320', '--variant', 'baseline', '--out', join(dir, out), '--quiet', '--models', MODELS, ...extra]);
     const [c, d, e] = await Promise.all([run('f0.npy', 'c.bvh', ['--start', '1']), run('f60.npy', 'd.bvh', []), run('f0.npy', 'e.bvh', [])]);
     for (const r of [c, d, e]) expect(r.code, r.stderr).toBe(0);
     const lc = motionLines(join(dir, 'c.bvh'));
-    expect(lc.length).toBe(200);
+    expect(lc.length).toBe(320);
     expect(motionLines(join(dir, 'd.bvh'))).toEqual(lc);
     expect(motionLines(join(dir, 'e.bvh')).slice(120)).not.toEqual(lc.slice(120));
   });

@@ -9,10 +9,14 @@ import { VARIANTS, parseManifest } from '../../src/model/manifest.ts';
 import { openModels, type LoadFile } from '../../src/model/sessions.ts';
 import { checkSong, framesForSong, generate, generateClip, type Features } from '../../src/model/generate.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
+import { musicInput } from '../../src/audio/phase.ts';
+import featureSpec from '../../spec/features.json';
 import { forwardKinematics } from '../../src/motion/fk.ts';
 import { orthonormalize } from '../../src/motion/rotations.ts';
 import { jointIndex } from '../../src/motion/skeleton.ts';
 import motionSpec from '../../spec/motion.json';
+
+const BEAT = featureSpec.layout.find((l) => l.name === 'beat')!.start;
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
 const manifest = parseManifest(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8')));
@@ -114,17 +118,23 @@ describe('generate (real models)', () => {
     for (const t of [120, 140]) {
       const ref = clip.subarray((t - 120) * 219, t * 219);
       const past = rel(ref, ref[216], ref[218]);
-      const music = new Float32Array(240 * 35);
-      for (let i = 0; i < 240; i++) music.set(t - 120 + i < frames ? f.data.subarray((t - 120 + i) * 35, (t - 119 + i) * 35) : manifest.featureMean, i * 35);
+      // music = the music input (the features, then their beat phase: spec/features.json), the mean past the end
+      const M = manifest.musicDim, song = musicInput(f.data, frames, manifest.featureDim, BEAT, manifest.beatPhase);
+      const music = new Float32Array(240 * M);
+      for (let i = 0; i < 240; i++) music.set(t - 120 + i < frames ? song.subarray((t - 120 + i) * M, (t - 119 + i) * M) : manifest.featureMean, i * M);
       const prior = (await tb.run({ past: T(past, [1, 120, 219]), keys: T(banks.K, [manifest.N, manifest.Z]), values: T(banks.V, [manifest.N, manifest.Z]) })).prior;
-      const feeds: Record<string, ort.Tensor> = { motion: T(past, [1, 120, 219]), music: T(music, [1, 240, 35]), prior };
+      const feeds: Record<string, ort.Tensor> = { motion: T(past, [1, 120, 219]), music: T(music, [1, 240, M]), prior };
       if (manifest.noise > 0) feeds.noise = T(takeNoise.fill(new Float32Array(manifest.noise)), [1, manifest.noise]);
       const future = (await pred.run(feeds)).future.data as Float32Array;
       if (manifest.noise > 0) {
-        // the noise is part of the step: another take's noise for this step moves the future past the step tolerance
-        const other = (await pred.run({ ...feeds, noise: T(new TakeNoise(take + 1).fill(new Float32Array(manifest.noise)), [1, manifest.noise]) })).future.data as Float32Array;
+        // the noise is part of the step: it draws the future (the first hypothesis for a very low draw, the last for a
+        // very high one), and another draw moves the future past the step tolerance
+        const far = (z: number) => T(new Float32Array(manifest.noise).fill(z), [1, manifest.noise]);
         let d = 0;
-        for (let i = 0; i < future.length; i++) d = Math.max(d, Math.abs(other[i] - future[i]));
+        for (const z of [-4, 4]) {
+          const other = (await pred.run({ ...feeds, noise: far(z) })).future.data as Float32Array;
+          for (let i = 0; i < future.length; i++) d = Math.max(d, Math.abs(other[i] - future[i]));
+        }
         expect(d).toBeGreaterThan(2 * STEP_TOL);
       }
       const w0 = new Float32Array(120 * 219); w0.set(past.subarray(20 * 219)); w0.set(future, 100 * 219);
