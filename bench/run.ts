@@ -122,8 +122,8 @@ async function benchNode(models: string) {
   ort.env.wasm.numThreads = 1; // as the page gets on 2 cores (onnxruntime-web: half the cores)
   const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
   const store = openModels(ort as unknown as Ort, m, async (f) => new Uint8Array(readFileSync(join(models, f))));
-  const frames = 120 + 20 * 150, features = { frames, data: new Float32Array(frames * 35) };
-  for (let i = 0; i < frames; i++) features.data.set(m.featureMean, i * 35);
+  const F = m.featureDim, frames = 120 + 20 * 150, features = { frames, data: new Float32Array(frames * F) };
+  for (let i = 0; i < frames; i++) features.data.set(m.featureMean.subarray(0, F), i * F); // the features' mean (the beat phase follows)
   const out: Record<string, number> = {};
   for (const variant of ['baseline', 'full'] as const) {
     await preload(store, 'all', variant);
