@@ -16,7 +16,7 @@ from torch.export import Dim
 from . import data as D
 from . import metrics
 from .model import Config, Predictor, RefineBank, TransitBank
-from .spec import FPS, K, PAST, MUSIC, DIM, FEAT, MUSIC_DIM, PHASE_CYCLES
+from .spec import FPS, K, PAST, MUSIC, DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, ROT
 from .train import VARIANTS, load_checkpoint
 
 OPSET = 18
@@ -117,9 +117,9 @@ def make_seed(rb, bank):
     energy = np.abs(np.diff(motion, axis=1) / rb.D.stats.std.numpy()).mean(axis=(1, 2))
     pick = np.argsort(energy)[int(0.9 * (len(energy) - 1))]
     m = motion[pick].copy()
-    m[:, :216] = orthonormalise(m[:, :216].reshape(PAST, 24, 3, 3)).reshape(PAST, 216)
-    m[:, 216] -= m[0, 216]
-    m[:, 218] -= m[0, 218]
+    m[:, :ROT] = orthonormalise(m[:, :ROT].reshape(PAST, -1, 3, 3)).reshape(PAST, ROT)
+    m[:, ROT] -= m[0, ROT]  # trans x, z from 0
+    m[:, ROT + 2] -= m[0, ROT + 2]
     from .model import ground  # the seed stands on the floor like every generated frame (spec/motion.json "ground")
     m = ground(torch.as_tensor(m, dtype=torch.float64)).numpy()
     return m.astype(np.float32), float(energy[pick])
@@ -127,8 +127,8 @@ def make_seed(rb, bank):
 
 def freezing_stats(data_dir):
     """data dir -> {pose_threshold, trans_threshold, ground_truth_rate (train), test_rate} per spec."""
-    seqs = D.load_dataset(data_dir, min_frames=60)
-    as_rt = lambda ss: [(s.motion[:, :216].reshape(-1, 24, 3, 3), s.motion[:, 216:]) for s in ss]
+    seqs = D.load_dataset(data_dir, min_frames=metrics.WINDOW)
+    as_rt = lambda ss: [(s.motion[:, :ROT].reshape(-1, 24, 3, 3), s.motion[:, ROT:]) for s in ss]
     train, test = as_rt([s for s in seqs if s.split == "train"]), as_rt([s for s in seqs if s.split == "test"])
     th = metrics.thresholds(train)
     return {**th, "window": metrics.WINDOW,
