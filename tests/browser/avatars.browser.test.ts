@@ -5,11 +5,11 @@
 import { existsSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import type { BrowserContext, Page } from 'playwright-core';
-import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import type { Page } from 'playwright-core';
+import { describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
 import { fbx, glb, humanoid, MIXAMO, vrm0, vrm1 } from '../render/rig-fixtures.ts';
-import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
+import { hasChromium, previewApp, ROOT } from './harness.ts';
 
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
 const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;
@@ -38,18 +38,7 @@ function song(seconds: number): Uint8Array {
 const messageOf = async (page: Page) => (await page.locator('#message').textContent()) ?? '';
 
 describe.skipIf(!HAS_BUILD)('own avatars on the page', () => {
-  let server: Server;
-  let ctx: BrowserContext;
-
-  beforeAll(async () => {
-    server = await startVite('preview');
-    ctx = await launchChromium();
-  }, 60_000);
-
-  afterAll(async () => {
-    await ctx?.close();
-    await server?.stop();
-  });
+  const app = previewApp();
 
   // page, file path, file name -> the page's message once it names the file
   async function takeAvatar(page: Page, path: string, name: string): Promise<string> {
@@ -59,10 +48,10 @@ describe.skipIf(!HAS_BUILD)('own avatars on the page', () => {
   }
 
   it('dances VRM 1.0, VRM 0.x and Mixamo FBX avatars and names what is missing in rigs it cannot map', async () => {
-    const page = await ctx.newPage();
+    const page = await app.ctx.newPage();
     const errors: string[] = [];
     page.on('pageerror', (e) => errors.push(e.message));
-    await page.goto(`${server.url}/`);
+    await page.goto(`${app.server.url}/`);
     await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
     expect(await page.locator('#dl-mine').isVisible()).toBe(false);
 

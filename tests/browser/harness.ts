@@ -18,6 +18,7 @@ import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import { type BrowserContext, chromium, type Page } from 'playwright-core';
+import { afterAll, beforeAll } from 'vitest';
 
 export const ROOT = resolve(import.meta.dirname, '../..');
 export const CHROMIUM = process.env.CHROMIUM_PATH ?? '/usr/bin/chromium';
@@ -117,4 +118,20 @@ function stopProcess(proc: ChildProcess): Promise<void> {
       }
     }, 3000).unref();
   });
+}
+
+/** In a describe block: the production build served and a browser for its tests, started before them (after
+ * `before`, if given) and stopped after them -> { server, ctx }, set once the tests run */
+export function previewApp(before?: () => void): { server: Server; ctx: BrowserContext } {
+  const app = {} as { server: Server; ctx: BrowserContext };
+  beforeAll(async () => {
+    before?.();
+    app.server = await startVite('preview');
+    app.ctx = await launchChromium();
+  }, 60_000);
+  afterAll(async () => {
+    await app.ctx?.close();
+    await app.server?.stop();
+  });
+  return app;
 }

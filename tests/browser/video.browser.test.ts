@@ -7,9 +7,9 @@ import { existsSync, mkdtempSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import type { BrowserContext, Page } from 'playwright-core';
-import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
-import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
+import { hasChromium, launchChromium, previewApp, ROOT } from './harness.ts';
 
 const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
@@ -57,26 +57,14 @@ function differing(a: Buffer, b: Buffer, tol = 24): number {
 }
 
 describe.skipIf(!HAS_BUILD || !HAS_MODELS || !HAS_FFMPEG)('Download video (production build, headless chromium)', () => {
-  let server: Server;
-  let ctx: BrowserContext;
   const wav = join(tmp, 'song.wav');
-
-  beforeAll(async () => {
-    writeFileSync(wav, stereoSong(SECONDS));
-    server = await startVite('preview');
-    ctx = await launchChromium();
-  }, 60_000);
-
-  afterAll(async () => {
-    await ctx?.close();
-    await server?.stop();
-  });
+  const app = previewApp(() => writeFileSync(wav, stereoSong(SECONDS)));
 
   // context -> a page of the app with the song danced to the end and playback paused
   async function dancedPage(context: BrowserContext): Promise<Page> {
     const page = await context.newPage();
     page.on('pageerror', (e) => console.error('pageerror:', e.message));
-    await page.goto(`${server.url}/`);
+    await page.goto(`${app.server.url}/`);
     await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
     await page.setInputFiles('#file', wav);
     await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, { polling: 100, timeout: 30_000 });
@@ -91,7 +79,7 @@ describe.skipIf(!HAS_BUILD || !HAS_MODELS || !HAS_FFMPEG)('Download video (produ
   const statusOf = async (page: Page) => (await page.locator('#video-status').textContent()) ?? '';
 
   it('downloads the dance with its song: 30 fps for the song\'s length, a sound track, frames that change; cancel says so', async () => {
-    const page = await dancedPage(ctx);
+    const page = await dancedPage(app.ctx);
     const [download] = await Promise.all([page.waitForEvent('download', { timeout: 240_000 }), page.click('#dl-video')]);
     const path = join(tmp, download.suggestedFilename());
     await download.saveAs(path);
