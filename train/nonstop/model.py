@@ -180,18 +180,18 @@ class Predictor(nn.Module):
         last = motion[:, -1:].reshape(motion.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
         return last + torch.cumsum(carry + v, dim=-2)
 
-    def take_over(self, motion, vel):
-        # raw past and its velocity (B,120,219) -> every hypothesis (B,modes,20,219): per frame a velocity integrated
-        # from the last past frame. Rotations: the past's last velocity (mean of its last 4) fading out over
-        # CARRY_FADE frames, plus the anchor's joint velocities carried from its own joint frames into the past's
-        # last ones (R_last @ anchor, so an anchor moves every pose as it moved its own); root translation: the
-        # anchor's velocity
-        B, M = motion.shape[0], self.c.modes
+    def take_over(self, motion, vel, anchors):
+        # raw past and its velocity (B,120,219), anchors (B,M,20,219) -> those hypotheses (B,M,20,219): per frame a
+        # velocity integrated from the last past frame. Rotations: the past's last velocity (mean of its last 4)
+        # fading out over CARRY_FADE frames, plus the anchor's joint velocities carried from its own joint frames into
+        # the past's last ones (R_last @ anchor, so an anchor moves every pose as it moved its own); root translation:
+        # the anchor's velocity
+        B, M = anchors.shape[:2]
         fade = torch.as_tensor(carry_fade(), device=motion.device)[:, None]
         carry = vel[:, -4:].mean(1)[:, :ROT]
         R = motion[:, -1, :ROT].reshape(B, 1, 1, 24, 3, 3)
-        rot = (R @ self.anchors[..., :ROT].reshape(1, M, K, 24, 3, 3)).reshape(B, M, K, ROT)
-        v = torch.cat([fade * carry[:, None, None] + rot, self.anchors[..., ROT:].expand(B, -1, -1, -1)], dim=-1)
+        rot = (R @ anchors[..., :ROT].reshape(B, M, K, 24, 3, 3)).reshape(B, M, K, ROT)
+        v = torch.cat([fade * carry[:, None, None] + rot, anchors[..., ROT:]], dim=-1)
         return motion[:, -1:][:, None] + torch.cumsum(v, dim=-2)
 
     def tokens(self, motion, music, prior=None):
@@ -210,19 +210,19 @@ class Predictor(nn.Module):
         """c.modes: -> every hypothesis (B,modes,20,219) (take_over: the past's velocity handing over to the anchor's)
         and their logits (B,modes)."""
         tok, vel = self.tokens(motion, music, prior)
-        return self.take_over(motion, vel), self.mode_head(tok.mean(1))
+        anchors = self.anchors.expand(motion.shape[0], -1, -1, -1)
+        return self.take_over(motion, vel, anchors), self.mode_head(tok.mean(1))
 
     def forward(self, motion, music, prior=None, noise=None):
         # noise (B,c.noise) ~ N(0,1) per step when c.noise. With c.modes its first entry draws the hypothesis (inverse
         # CDF of the hypotheses' probabilities at Phi(noise)). Without, it modulates the output tokens, or (B,M,c.noise)
         # gives M draws at once (training's best-of-M)
-        if self.c.modes:
-            fut, logits = self.hypotheses(motion, music, prior)
-            u = 0.5 * (1 + torch.erf(noise[:, :1] / math.sqrt(2.0)))
-            probs = torch.softmax(logits / self.c.temperature, -1)
-            pick = (torch.cumsum(probs, -1) < u).sum(-1).clamp(max=self.c.modes - 1)
-            return fut.gather(1, pick[:, None, None, None].expand(-1, 1, K, DIM))[:, 0]
         tok, vel = self.tokens(motion, music, prior)
+        if self.c.modes:  # draw first, then integrate only the drawn anchor (the probabilities do not need the rest)
+            u = 0.5 * (1 + torch.erf(noise[:, :1] / math.sqrt(2.0)))
+            probs = torch.softmax(self.mode_head(tok.mean(1)) / self.c.temperature, -1)
+            pick = (torch.cumsum(probs, -1) < u).sum(-1).clamp(max=self.c.modes - 1)
+            return self.take_over(motion, vel, self.anchors[pick][:, None])[:, 0]
         if self.c.noise:
             many = noise.dim() == 3
             z = noise if many else noise[:, None]
