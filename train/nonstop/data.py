@@ -248,6 +248,27 @@ def future_anchors(win, modes: int, fade: np.ndarray, rng) -> np.ndarray:
     return np.stack(out).astype(np.float32)
 
 
+def match_anchors(win, modes: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """-> anchors (modes, K, 219) and starts (modes, 432) float32 for a predictor that blends into real futures
+    (model.Predictor.match): the futures of `modes` random paired training windows, turned about y so that the root
+    faces +z at the window's last past frame. anchors: the future's poses, and its root translation as offsets from
+    that frame's; starts: that frame's rotations and their velocity (mean of the last 4 frame differences)."""
+    futs, starts = [], []
+    for i in rng.integers(0, len(win.paired), modes):
+        past, _, fut = win.pred_sample(win.paired[i], rng, False)
+        x = np.concatenate([past[-5:], fut]).astype(np.float64)  # (5 + K, 219)
+        f = x[4, :9].reshape(3, 3)[[0, 2], 2]
+        s, c = f / max(np.linalg.norm(f), 1e-6)
+        Yt = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])  # the turn that takes the facing to +z
+        rot = x[:, :ROT].reshape(-1, 24, 3, 3).copy()
+        rot[:, 0] = Yt @ rot[:, 0]
+        rot = rot.reshape(-1, ROT)
+        trans = (x[:, ROT:] - x[4, ROT:]) @ Yt.T
+        futs.append(np.concatenate([rot[5:], trans[5:]], axis=1))
+        starts.append(np.concatenate([rot[4], np.diff(rot[:5], axis=0).mean(0)]))
+    return np.stack(futs).astype(np.float32), np.stack(starts).astype(np.float32)
+
+
 def feature_stats(seqs):
     """-> (mean, std) (MUSIC_DIM,) over every training song frame (std floored at 1e-3). The beat-phase channels'
     mean is 0 (spec/features.json: the padding past a song's end is the mean, and 0 in those channels)."""

@@ -20,7 +20,7 @@ from .spec import FPS, K, PAST, MUSIC, DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, ROT
 from .train import VARIANTS, load_checkpoint
 
 OPSET = 18
-VERSION = "0.5.0"
+VERSION = "0.6.0"
 
 
 def load_run(run_dirs, device="cpu"):

@@ -43,6 +43,10 @@ class Config:
                            # truth; generation draws one with the step's noise. 0: regress one future (the noise, if
                            # any, modulates it)
     temperature: float = 1.0  # modes: generation draws from softmax(logits / temperature) (> 1: more varied choices)
+    blend: float = 0.0     # modes: > 0: the anchors are real futures as poses (data.match_anchors), which the past
+                           # blends into over about this many frames (a critically damped offset), and their logits
+                           # pay for the distance from the past's last pose and velocity to each anchor's start;
+                           # 0: the anchors are velocities carried into the past's last pose (data.future_anchors)
 
     @staticmethod
     def from_dict(d):
@@ -123,6 +127,24 @@ def carry_fade() -> np.ndarray:
     return np.clip(1.0 - np.arange(K) / CARRY_FADE, 0.0, 1.0).astype(np.float32)
 
 
+def blend_weights(frames: float) -> np.ndarray:
+    """-> (K,2) float32: per future frame k = 1..K, the weights of the past's pose offset and velocity offset in a
+    critically damped blend at rate 1/frames: x(k) = (x0 (1 + k/f) + v0 k) exp(-k/f), so x(0) = x0, x'(0) = v0."""
+    k = np.arange(1, K + 1, dtype=np.float64)
+    e = np.exp(-k / frames)
+    return np.stack([(1 + k / frames) * e, k * e], axis=1).astype(np.float32)
+
+
+def facing(R0):
+    """root rotations (...,3,3) -> (...,3,3) the turn about y that takes +z to the root's facing (its z axis on the
+    floor): [[c,0,s],[0,1,0],[-s,0,c]] with (s, c) the facing's normalised (x, z)."""
+    f = R0[..., [0, 2], 2]
+    f = f / f.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+    s, c = f[..., 0], f[..., 1]
+    z, o = torch.zeros_like(s), torch.ones_like(s)
+    return torch.stack([c, z, s, z, o, z, -s, z, c], dim=-1).reshape(*s.shape, 3, 3)
+
+
 class Predictor(nn.Module):
     """motion [B,120,219] + music [B,240,MUSIC_DIM] (+ prior [B,P,d]) -> future [B,20,219] (same reference as motion).
 
@@ -152,6 +174,10 @@ class Predictor(nn.Module):
         if c.modes:  # hypothesis m: anchor m's velocities (data.future_anchors), taken over from the past's
             self.register_buffer("anchors", torch.zeros(c.modes, K, DIM))  # raw; rotations in each joint's own frame
             self.mode_head = nn.Linear(c.d, c.modes)
+        if c.modes and c.blend:  # or anchor m's future poses (data.match_anchors), blended into from the past's
+            self.register_buffer("starts", torch.zeros(c.modes, 2 * ROT))  # each anchor's last past pose, velocity
+            self.register_buffer("blend_w", torch.as_tensor(blend_weights(c.blend)))
+            self.cost_w = nn.Parameter(torch.zeros(2))  # softplus -> the logits' price of pose / velocity distance
         else:
             self.head = nn.Linear(c.d, DIM * c.motion_stride)
             nn.init.zeros_(self.head.weight)
@@ -194,6 +220,31 @@ class Predictor(nn.Module):
         v = torch.cat([fade * carry[:, None, None] + rot, anchors[..., ROT:]], dim=-1)
         return motion[:, -1:][:, None] + torch.cumsum(v, dim=-2)
 
+    def match(self, motion, vel, pick=None):
+        # raw past and its velocity (B,120,219) (+ pick (B,) one anchor each) -> the hypotheses (B,M or 1,20,219) and
+        # the cost of blending into each (B,M or 1) (data.match_anchors). The anchors face +z at their start: they are
+        # turned about y to face as the past's last root does. Rotations: the anchor's future poses plus a critically
+        # damped offset from the past's last pose and velocity (the anchor's start and its velocity there), so the
+        # first frame continues the past and the anchor's own poses take over within about c.blend frames. Root
+        # translation: the past's last plus the anchor's offsets from its start
+        B = motion.shape[0]
+        last, v = motion[:, -1], vel[:, -4:].mean(1)
+        fut, starts = (self.anchors, self.starts) if pick is None else (self.anchors[pick][:, None], self.starts[pick][:, None])
+        fut, starts = fut.expand(B, -1, -1, -1), starts.expand(B, -1, -1)
+        Y = facing(last[:, :9].reshape(B, 3, 3))[:, None]  # (B,1,3,3)
+        def turn(rot):  # (B,M,...,216) -> the same with joint 0 turned by Y
+            r0 = rot[..., :9].reshape(*rot.shape[:-1], 3, 3)
+            y = Y.reshape(B, 1, *([1] * (rot.dim() - 3)), 3, 3)
+            return torch.cat([(y @ r0).flatten(-2), rot[..., 9:]], dim=-1)
+        x0 = last[:, None, :ROT] - turn(starts[..., :ROT])
+        v0 = v[:, None, :ROT] - turn(starts[..., ROT:])
+        w_pose, w_vel = self.blend_w[:, :1], self.blend_w[:, 1:]  # (K,1) each
+        rot = turn(fut[..., :ROT]) + w_pose * x0[:, :, None] + w_vel * v0[:, :, None]
+        trans = last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0]
+        cw = F.softplus(self.cost_w)
+        cost = cw[0] * (x0 / self.mstats.std[:ROT]).pow(2).mean(-1) + cw[1] * (v0 / self.vstats.std[:ROT]).pow(2).mean(-1)
+        return torch.cat([rot, trans], dim=-1), cost
+
     def tokens(self, motion, music, prior=None):
         # -> output tokens (B,K/stride,d) and the past's velocity (B,120,219)
         xn, mn = self.mstats.norm(motion), self.fstats.norm(music)
@@ -210,6 +261,9 @@ class Predictor(nn.Module):
         """c.modes: -> every hypothesis (B,modes,20,219) (take_over: the past's velocity handing over to the anchor's)
         and their logits (B,modes)."""
         tok, vel = self.tokens(motion, music, prior)
+        if self.c.blend:
+            hyp, cost = self.match(motion, vel)
+            return hyp, self.mode_head(tok.mean(1)) - cost
         anchors = self.anchors.expand(motion.shape[0], -1, -1, -1)
         return self.take_over(motion, vel, anchors), self.mode_head(tok.mean(1))
 
@@ -220,8 +274,13 @@ class Predictor(nn.Module):
         tok, vel = self.tokens(motion, music, prior)
         if self.c.modes:  # draw first, then integrate only the drawn anchor (the probabilities do not need the rest)
             u = 0.5 * (1 + torch.erf(noise[:, :1] / math.sqrt(2.0)))
-            probs = torch.softmax(self.mode_head(tok.mean(1)) / self.c.temperature, -1)
+            logits = self.mode_head(tok.mean(1))
+            if self.c.blend:
+                logits = logits - self.match(motion, vel)[1]
+            probs = torch.softmax(logits / self.c.temperature, -1)
             pick = (torch.cumsum(probs, -1) < u).sum(-1).clamp(max=self.c.modes - 1)
+            if self.c.blend:
+                return self.match(motion, vel, pick)[0][:, 0]
             return self.take_over(motion, vel, self.anchors[pick][:, None])[:, 0]
         if self.c.noise:
             many = noise.dim() == 3

@@ -56,6 +56,9 @@ def main():
     ap.add_argument("--seconds", type=int, default=60)
     ap.add_argument("--take", type=int, default=0)
     ap.add_argument("--temperature", type=float, help="draw the hypotheses at this temperature (default: the model's)")
+    ap.add_argument("--modules", help="run the variant's predictor in this variant's loop (default: its own), e.g. "
+                                      "baseline's predictor with RefineBank: --variant baseline --modules rb")
+    ap.add_argument("--sheet", help="also write a contact sheet PNG here: the first 3 songs' dances and truths")
     ap.add_argument("--rb-sharpen", type=float, default=1.0, help="multiply RefineBank's projection scale by this")
     a = ap.parse_args()
     torch.set_num_threads(1)
@@ -70,7 +73,7 @@ def main():
     st = {k: np.asarray(v) for k, v in src["stats"].items()}
     bank, keys, values = ck["banks"][-1], ck["keys"][-1], ck["values"][-1]
     seed, _ = make_seed(rb, bank)
-    mods = variant_modules(a.variant, rb, tb, bank, keys, values)
+    mods = variant_modules(a.modules or a.variant, rb, tb, bank, keys, values)
     frames = a.seconds * 60
     pos, truth, gen = [], [], []
     for s in songs:
@@ -80,6 +83,14 @@ def main():
         pos.append(Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]))
         t = s.motion[:frames]
         truth.append(Q.positions(t[:, :ROT].reshape(-1, 24, 3, 3), t[:, ROT:]))
+    if a.sheet:
+        from .contact_sheet import plot_contact_sheet
+        rows = {}
+        for i in range(min(3, len(songs))):
+            rows[songs[i].name[:12]] = gen[i]
+            rows[f"truth {i + 1}"] = songs[i].motion[:frames]
+        plot_contact_sheet(rows, a.sheet, f"{a.variant} in the {a.modules or a.variant} loop, from the app's seed",
+                           seconds=min(a.seconds, 36))
     sens = [Q.music_sensitivity(pos[i], pos[(i + 1) % len(pos)]) for i in range(len(pos))]
     vm = Q.viewer_measures([Q.viewer_parts(p[M.PAST:]) for p in pos])
     vt = Q.viewer_measures([Q.viewer_parts(p) for p in truth])
@@ -90,7 +101,7 @@ def main():
                             for i in range(0, min(len(m) for m in ms) - 599, 600)]
     gen_trans = [float(np.mean([np.linalg.norm(np.diff(m[i:i + 600, ROT:], axis=0), axis=-1).mean() for m in gen]))
                  for i in range(0, min(len(m) for m in gen) - 599, 600)]
-    out = {"runs": a.run, "variant": a.variant, "music_width": width, "seconds": a.seconds,
+    out = {"runs": a.run, "variant": a.variant, "modules": a.modules or a.variant, "music_width": width, "seconds": a.seconds,
            "temperature": getattr(pred.c, "temperature", None), "rb_scale": float(rb.log_scale.exp()),
            "music_sensitivity": float(np.mean([x for x in sens if x is not None])),
            "speed_ratio": vm["speed"] / vt["speed"], "limb_speed_ratio": vm["limb_speed"] / vt["limb_speed"],

@@ -161,11 +161,17 @@ class Run:
         for p in self.preds.values():
             p.fstats.set(self.stats["feat_mean"], self.stats["feat_std"])
             p.vstats.set(np.zeros_like(self.stats["vel_std"]), self.stats["vel_std"])
-        if c.modes:  # the hypotheses' anchors: kinds of true futures in the training data (data.future_anchors)
-            anchors = torch.as_tensor(D.future_anchors(self.win, c.modes, carry_fade(),
-                                                       np.random.default_rng(self.cfg.seed + 1)), device=self.dev)
+        if c.modes:  # the hypotheses' anchors: true futures in the training data (data.match_anchors or
+            rng = np.random.default_rng(self.cfg.seed + 1)  # data.future_anchors)
+            if c.blend:
+                anchors, starts = (torch.as_tensor(a, device=self.dev) for a in D.match_anchors(self.win, c.modes, rng))
+            else:
+                anchors, starts = torch.as_tensor(D.future_anchors(self.win, c.modes, carry_fade(), rng),
+                                                  device=self.dev), None
             for p in self.preds.values():
                 p.anchors.copy_(anchors)
+                if starts is not None:
+                    p.starts.copy_(starts)
         self.banks = torch.zeros(G, c.bank, c.z, device=self.dev)
         self.keys = torch.zeros_like(self.banks)
         self.values = torch.zeros_like(self.banks)
@@ -441,13 +447,18 @@ class Run:
             truth = fut[:, r * K:(r + 1) * K]
             prev = (frames[:, -2:], prev_true)
 
-            def choose(draws):  # world futures (B,M,K,219) -> (B,) the draw whose body moves most like the truth:
-                with torch.no_grad():  # the highest cosine of the rotation velocities over their std (the root's path
-                    # would pick for every joint; a distance would pick the stillest draw whenever the future is unsure)
+            def choose(draws):  # world futures (B,M,K,219) -> (B,) the draw whose body moves most like the truth
+                with torch.no_grad():
                     own = torch.cat([prev[0][:, None, -1:].expand(-1, draws.shape[1], -1, -1), draws], dim=2)
                     true = torch.cat([prev[1][:, -1:], truth], dim=1)[:, None]
                     a = (own.diff(dim=2)[..., :ROT] / self.rot_vstd).flatten(2)
                     t = (true.diff(dim=2)[..., :ROT] / self.rot_vstd).flatten(2)
+                    if self.c.blend:  # real poses: the nearest in pose and velocity over their stds (every draw
+                        # moves as the data moves, so the nearest is not the stillest)
+                        pose = ((draws - truth[:, None])[..., :ROT] / pred.mstats.std[:ROT]).pow(2).mean((-1, -2))
+                        return (pose + (a - t).pow(2).mean(-1)).argmin(1)
+                    # velocities: the highest cosine of the rotation velocities over their std (the root's path would
+                    # pick for every joint; a distance would pick the stillest draw whenever the future is unsure)
                     return F.cosine_similarity(a, t, dim=-1).argmax(1)
 
             noise = None if self.c.modes else torch.randn(B, M, self.c.noise, device=self.dev)

@@ -23,7 +23,7 @@ from .fk import fk
 from .rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
 from .skeleton import NUM_JOINTS, SPEC_DIR
 from .phase import beat_phase, music_input
-from .spec import BEAT_COLUMN, FEAT, PHASE_CYCLES
+from .spec import BEAT_COLUMN, FEAT, K, PHASE_CYCLES, ROT
 
 SEED, COUNT = 20221, 50
 DIGITS = 12  # significant digits: far below the 1e-5 the TS test checks, a third smaller than full repr
@@ -141,7 +141,13 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     preds = {v: Predictor(c, v in ("tb", "full")) for v in VARIANTS}
     with torch.no_grad():
         for p in preds.values():
-            if c.modes:  # anchors apart (drawing the wrong one shows), rotations still near rotations
+            if c.modes and c.blend:  # poses near the rest pose, apart (drawing the wrong one shows)
+                eye = torch.eye(3).flatten().repeat(24)
+                p.anchors.copy_(torch.cat([eye + 0.1 * torch.randn(c.modes, K, ROT),
+                                           0.01 * torch.randn(c.modes, K, 3).cumsum(1)], -1).half().float())
+                p.starts.copy_(torch.cat([eye + 0.1 * torch.randn(c.modes, ROT),
+                                          0.005 * torch.randn(c.modes, ROT)], -1).half().float())
+            elif c.modes:  # anchors apart (drawing the wrong one shows), rotations still near rotations
                 p.anchors.copy_((torch.randn_like(p.anchors) * 0.01).half().float())
             else:
                 torch.nn.init.normal_(p.head.weight, std=HEAD_STD)

@@ -269,3 +269,80 @@ def test_seam_starts_the_kept_frames_at_the_real_past():
     assert torch.equal(a[:, :99], b[:, :99]) and torch.allclose(a[:, 119], b[:, 119], atol=1e-6)
     gap100 = (b[:, 100] - a[:, 100]).abs().max() / (x[:, 99] - a[:, 99]).abs().max()
     assert abs(float(gap100) - 0.95) < 1e-4
+
+
+def _yaw(theta):
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _turn(x, theta):
+    # (...,219) frames -> the same dance turned about y by theta (root rotation and translation)
+    x = x.copy()
+    Y = _yaw(theta)
+    r0 = x[..., :9].reshape(*x.shape[:-1], 3, 3)
+    x[..., :9] = (Y @ r0).reshape(*x.shape[:-1], 9)
+    x[..., 216:] = x[..., 216:] @ Y.T
+    return x
+
+
+class _OneDance:
+    """the smallest Windows stand-in for data.match_anchors: every sample is one window of a given dance."""
+
+    def __init__(self, dance):
+        self.paired, self.dance = [0], dance
+
+    def pred_sample(self, s, rng, aug):
+        return self.dance[:120], None, self.dance[120:140]
+
+
+def _blend_predictor(dance, modes=3):
+    from nonstop.model import Predictor
+    c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, modes=modes, noise=1, blend=4.0)
+    p = Predictor(c, False).eval()
+    anchors, starts = D.match_anchors(_OneDance(dance), modes, np.random.default_rng(0))
+    with torch.no_grad():
+        p.anchors.copy_(torch.as_tensor(anchors))
+        p.starts.copy_(torch.as_tensor(starts))
+    return p, anchors, starts
+
+
+def test_blended_hypotheses_continue_a_past_that_is_their_own_start_exactly_whichever_way_it_faces():
+    # an anchor cut from the same dance as the past: the offsets are 0, so the hypothesis is the dance's own future,
+    # and it is, turned, for the same dance turned about y (anchors face +z at their start; the past's facing turns them)
+    dance = rand_motion(1, 140)[0]
+    dance[:, 216:] = np.cumsum(np.full((140, 3), 0.01), 0)
+    p, anchors, starts = _blend_predictor(dance)
+    R0 = starts[0, :9].reshape(3, 3)
+    assert abs(R0[0, 2]) < 1e-5 and R0[2, 2] > 0  # the start faces +z
+    music = torch.randn(1, 240, MUSIC_DIM)
+    for theta in (0.0, 1.0, -2.5):
+        x = _turn(dance, theta)
+        past = torch.as_tensor(x[None, :120], dtype=torch.float32)
+        vel = torch.cat([past[:, 1:2] - past[:, :1], past[:, 1:] - past[:, :-1]], 1)
+        with torch.no_grad():
+            hyp, cost = p.match(past, vel)
+            drawn = p(past, music, noise=torch.zeros(1, 1))
+        assert hyp.shape == (1, 3, 20, 219) and cost.shape == (1, 3)
+        assert np.abs(hyp[0, 0].numpy() - x[120:]).max() < 1e-4
+        assert float(cost.abs().max()) < 1e-6  # blending into one's own continuation costs nothing
+        assert np.abs(drawn[0].numpy() - x[120:]).max() < 1e-4
+
+
+def test_blended_hypotheses_start_from_the_past_and_end_near_the_anchors_poses():
+    # a past from another dance: frame k is the anchor's pose plus the critically damped offset (weights
+    # model.blend_weights); the offset's pose weight falls from 1 to near 0 within the step, its cost is positive
+    from nonstop.model import blend_weights
+    dance = rand_motion(1, 140)[0]
+    p, anchors, starts = _blend_predictor(dance, modes=1)
+    other = torch.as_tensor(rand_motion(2, 120)[1:], dtype=torch.float32)  # yaw-free enough: check the body joints
+    vel = torch.cat([other[:, 1:2] - other[:, :1], other[:, 1:] - other[:, :-1]], 1)
+    with torch.no_grad():
+        hyp, cost = p.match(other, vel)
+    w = blend_weights(4.0)
+    x0 = other[0, -1, 9:216].numpy() - starts[0, 9:216]
+    v0 = vel[0, -4:].mean(0)[9:216].numpy() - starts[0, 216 + 9:]
+    want = anchors[0, :, 9:216] + w[:, :1] * x0 + w[:, 1:] * v0
+    assert np.abs(hyp[0, 0, :, 9:216].numpy() - want).max() < 1e-5
+    assert w[0, 0] > 0.9 and w[-1, 0] < 0.05 and w[0, 1] > 0.7  # x(1) ~ x0 + v0, x(20) ~ 0
+    assert float(cost[0, 0]) > 0.1
