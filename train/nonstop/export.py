@@ -17,7 +17,7 @@ from . import data as D
 from . import metrics
 from .model import Config, Predictor, RefineBank, TransitBank
 from .spec import FPS, K, PAST, MUSIC, DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, ROT
-from .train import VARIANTS, load_checkpoint
+from .checkpoint import VARIANTS, load_checkpoint, uses_rb, uses_tb
 
 OPSET = 18
 VERSION = "0.6.0"
@@ -36,7 +36,7 @@ def load_run(run_dirs, device="cpu"):
     preds, done = {}, [s for s in ck["done"]]
     for v in VARIANTS:
         src = next((k for k in reversed(cks) if f"s3_{v}" in k["done"]), cks[0])
-        preds[v] = Predictor(c, v in ("tb", "full"))
+        preds[v] = Predictor(c, uses_tb(v))
         preds[v].load_state_dict(src["preds"][v])
         if f"s3_{v}" in src["done"] and f"s3_{v}" not in done:
             done.append(f"s3_{v}")
@@ -60,7 +60,7 @@ def graphs(c) -> dict:
     """Config -> {file: (input names, output name)} of every exported graph (spec/README.md "ONNX graphs")."""
     return {"rb.onnx": (["motion", "bank"], "refined"),
             "tb.onnx": (["past", "keys", "values"], "prior"),
-            **{f"predictor_{v}.onnx": (["motion", "music"] + (["prior"] if v in ("tb", "full") else [])
+            **{f"predictor_{v}.onnx": (["motion", "music"] + (["prior"] if uses_tb(v) else [])
                                        + (["noise"] if c.noise else []), "future") for v in VARIANTS}}
 
 
@@ -207,7 +207,7 @@ def export(run_dir, out_dir, log=print):
         "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
         "rb": "rb.onnx", "tb": "tb.onnx",
         "genres": genres,
-        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": v in ("rb", "full"), "tb": v in ("tb", "full")}
+        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)}
                      for v in VARIANTS},
         "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
         "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},

@@ -24,7 +24,7 @@ from .export import freezing_stats, load_run, make_seed, orthonormalise
 from .metrics import freezing_rate
 from .noise import take_noise
 from .model import rollout, PAST, K, ROT, MUSIC
-from .train import VARIANTS
+from .checkpoint import VARIANTS, step_modules
 
 
 # ---------------------------------------------------------------- errors
@@ -65,13 +65,6 @@ def generate_dance(pred, seed, feat, feat_mean, frames, take: int = 0, **modules
     with torch.no_grad():
         out = rollout(pred, torch.as_tensor(seed[None].astype(np.float32)), music, steps, noise=noise, **modules)
     return np.concatenate([seed, out[0].numpy()])[:frames]
-
-
-def variant_modules(v, rb, tb, bank, keys, values) -> dict:
-    """variant name + modules -> the generation_step keyword arguments it runs with."""
-    use_rb, use_tb = v in ("rb", "full"), v in ("tb", "full")
-    return {"rb": rb if use_rb else None, "bank": bank if use_rb else None, "tb": tb if use_tb else None,
-            "keys": keys if use_tb else None, "values": values if use_tb else None}
 
 
 # ---------------------------------------------------------------- measurements
@@ -130,7 +123,7 @@ def generation(ck, rb, tb, preds, win, seconds) -> dict:
         gen = []
         for s in songs:
             m = generate_dance(p, seed, s.feat[max(s.offset, 0):], st["feat_mean"], seconds * 60,
-                               **variant_modules(v, rb, tb, bank, keys, values))
+                               **step_modules(v, rb, tb, bank, keys, values))
             if not np.isfinite(m).all():
                 raise ValueError(f"variant {v}: NaN in the generated dance of {s.name}")
             gen.append(m)

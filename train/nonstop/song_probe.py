@@ -20,9 +20,9 @@ from . import model as M
 from . import quality as Q
 from .export import freezing_stats, make_seed
 from .metrics import freezing_rate
-from .run_report import generate_dance, variant_modules
+from .checkpoint import load_checkpoint, step_modules, uses_tb
+from .run_report import generate_dance
 from .spec import ROT
-from .train import load_checkpoint
 
 
 def load(run_dirs, variant):
@@ -40,7 +40,7 @@ def load(run_dirs, variant):
     keep = M.MUSIC_DIM
     M.MUSIC_DIM = width  # the predictor is built at the checkpoint's music width
     try:
-        pred = M.Predictor(M.Config.from_dict(src["cfg"]["model"]), variant in ("tb", "full"))
+        pred = M.Predictor(M.Config.from_dict(src["cfg"]["model"]), uses_tb(variant))
     finally:
         M.MUSIC_DIM = keep
     pred.load_state_dict(sd)
@@ -73,7 +73,7 @@ def main():
     st = {k: np.asarray(v) for k, v in src["stats"].items()}
     bank, keys, values = ck["banks"][-1], ck["keys"][-1], ck["values"][-1]
     seed, _ = make_seed(rb, bank)
-    mods = variant_modules(a.modules or a.variant, rb, tb, bank, keys, values)
+    mods = step_modules(a.modules or a.variant, rb, tb, bank, keys, values)
     frames = a.seconds * 60
     pos, truth, gen = [], [], []
     for s in songs:

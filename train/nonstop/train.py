@@ -24,10 +24,10 @@ import torch
 import torch.nn.functional as F
 
 from . import data as D
+from .checkpoint import VARIANTS, load_checkpoint, step_modules, uses_tb
 from .model import (Config, Predictor, RefineBank, TransitBank, code_halves, count_params, nearest_project, recentre,
                     carry_fade, generation_step, rollout, PAST, K, ROT, MUSIC)
 
-VARIANTS = ("full", "baseline", "rb", "tb")  # full first: it trains the TB read decoder that tb reuses frozen
 S1_STAGES = ("s1_ae", "s1_init", "s1_vq", "s1_tb", "s2")
 
 
@@ -154,7 +154,7 @@ class Run:
         G = len(self.genres) + 1  # + the all-genre bank (last)
         self.rb = RefineBank(c).to(self.dev)
         self.tb = TransitBank(c).to(self.dev)
-        self.preds = {v: Predictor(c, v in ("tb", "full")).to(self.dev) for v in VARIANTS}
+        self.preds = {v: Predictor(c, uses_tb(v)).to(self.dev) for v in VARIANTS}
         for m in [self.rb.E, self.rb.D, self.tb.E] + [p for p in self.preds.values()]:
             st = m.mstats if isinstance(m, Predictor) else m.stats
             st.set(self.stats["motion_mean"], self.stats["motion_std"])
@@ -388,10 +388,7 @@ class Run:
     # ---- stage 3
     def modules(self, v, gid):
         # variant, bank index (B,) -> the generation_step keyword arguments that variant runs with
-        use_rb, use_tb = v in ("rb", "full"), v in ("tb", "full")
-        return {"rb": self.rb if use_rb else None, "bank": self.banks[gid] if use_rb else None,
-                "tb": self.tb if use_tb else None, "keys": self.keys[gid] if use_tb else None,
-                "values": self.values[gid] if use_tb else None}
+        return step_modules(v, self.rb, self.tb, self.banks[gid], self.keys[gid], self.values[gid])
 
     def stage_s3(self, v):
         B, pred, cfg = self.cfg.batch["pred"], self.preds[v], self.cfg
@@ -617,18 +614,6 @@ def affinity_centres(x, n_target, rng, tries=8):
     if len(best) > n_target:
         best = rng.choice(best, n_target, replace=False)
     return best
-
-
-def load_checkpoint(path, device="cpu"):
-    """ckpt.pt -> dict; a clear error when it is missing or corrupt."""
-    try:
-        ck = torch.load(path, map_location=device, weights_only=False)
-    except Exception as e:
-        raise ValueError(f"{path}: corrupt or unreadable checkpoint ({e})") from e
-    need = {"cfg", "genres", "stats", "done", "rb", "tb", "preds", "banks", "keys", "values"}
-    if not isinstance(ck, dict) or not need <= set(ck):
-        raise ValueError(f"{path}: not a Nonstop checkpoint (missing {sorted(need - set(ck) if isinstance(ck, dict) else need)})")
-    return ck
 
 
 def train(cfg, out):

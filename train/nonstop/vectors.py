@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .checkpoint import VARIANTS, step_modules, uses_rb, uses_tb
 from .fk import fk
 from .rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
 from .skeleton import NUM_JOINTS, SPEC_DIR
@@ -132,13 +133,12 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     (torch.manual_seed); stats buffers from the vector's seed motion and music; predictor heads small and random;
     random all-genre codes; every parameter, stats buffer and code exactly float16-representable."""
     from .model import Predictor, RefineBank, TransitBank
-    from .train import VARIANTS
     c = c or generate_config()
     if motion is None:
         motion, features = generate_inputs(seed)
     torch.manual_seed(seed)
     rb, tb = RefineBank(c), TransitBank(c)
-    preds = {v: Predictor(c, v in ("tb", "full")) for v in VARIANTS}
+    preds = {v: Predictor(c, uses_tb(v)) for v in VARIANTS}
     with torch.no_grad():
         for p in preds.values():
             if c.modes and c.blend:  # poses near the rest pose, apart (drawing the wrong one shows)
@@ -192,12 +192,11 @@ def load_generate_model(folder):
     """spec/vectors/generate/ -> (manifest, Config, rb, tb, {variant: predictor}, bank, keys, values): the modules
     rebuilt from weights.npz (strict state dicts), the codes from banks/all.bin."""
     from .model import Config, Predictor, RefineBank, TransitBank
-    from .train import VARIANTS
     folder = Path(folder)
     man = json.loads((folder / "manifest.json").read_text())
     c = Config.from_dict(man["config"]["model"])
     rb, tb = RefineBank(c), TransitBank(c)
-    preds = {v: Predictor(c, v in ("tb", "full")) for v in VARIANTS}
+    preds = {v: Predictor(c, uses_tb(v)) for v in VARIANTS}
     w = np.load(folder / "weights.npz")
     for name, m in _modules(rb, tb, preds).items():
         sd = {k[len(name) + 1:]: torch.as_tensor(w[k].astype(np.float32)) for k in w.files if k.split("/")[0] == name}
@@ -213,9 +212,9 @@ def generate_variants(rb, tb, preds, bank, keys, values, motion, features, feat_
     """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (run_report.generate_dance) on the vector's inputs
     (features (T,35): their music input, features ++ beat phase, is what the predictors read)."""
     from .model import PAST, K
-    from .run_report import generate_dance, variant_modules
+    from .run_report import generate_dance
     return {v: generate_dance(p, motion, music_input(features), feat_mean, PAST + steps * K, take=take,
-                              **variant_modules(v, rb, tb, bank, keys, values)) for v, p in preds.items()}
+                              **step_modules(v, rb, tb, bank, keys, values)) for v, p in preds.items()}
 
 
 def _strip_metadata(path) -> None:
@@ -232,7 +231,6 @@ def write_generate(vectors_dir, log=print) -> dict:
     from .export import OPSET, VERSION, example_inputs, export_graph, graph_module, graphs
     from .spec import DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, PAST, MUSIC, K
     from .noise import take_noise
-    from .train import VARIANTS
     vectors_dir = Path(vectors_dir)
     out = vectors_dir / "generate"
     (out / "banks").mkdir(parents=True, exist_ok=True)
@@ -257,7 +255,7 @@ def write_generate(vectors_dir, log=print) -> dict:
         "fps": 60, "K": K, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
         "opset": OPSET, "noise": c.noise, "rb": "rb.onnx", "tb": "tb.onnx",
         "genres": {"all": {"banks": "banks/all.bin", "seed": "seeds/all.bin"}},
-        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": v in ("rb", "full"), "tb": v in ("tb", "full")}
+        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)}
                      for v in VARIANTS},
         "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
         "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},

@@ -68,7 +68,8 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
     from nonstop.export import freezing_stats, load_run
     from nonstop.fk import fk
     from nonstop.metrics import freezing_rate
-    from nonstop.run_report import generate_dance, variant_modules
+    from nonstop.checkpoint import step_modules
+    from nonstop.run_report import generate_dance
     out = tmp_path / "run"
     T.train(TINY, out)
     ck, c, rb, tb, preds = load_run(out)
@@ -79,7 +80,7 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
     feat_mean = np.asarray(ck["stats"]["feat_mean"])
     for v, p in preds.items():
         m = generate_dance(p, seed, song.feat[song.offset:], feat_mean, 600,
-                           **variant_modules(v, rb, tb, bank, keys, values))
+                           **step_modules(v, rb, tb, bank, keys, values))
         assert m.shape == (600, 219) and np.isfinite(m).all(), v
         low = fk(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])[:, [7, 8, 10, 11], 1].min(1)
         assert np.abs(low).max() < 1e-4, v

@@ -13,9 +13,9 @@ from nonstop.model import K, MUSIC, PAST, rollout
 from nonstop.noise import take_noise
 from nonstop.phase import music_input
 from nonstop.spec import MUSIC_DIM
-from nonstop.run_report import generate_dance, variant_modules
+from nonstop.checkpoint import VARIANTS, step_modules
+from nonstop.run_report import generate_dance
 from nonstop.skeleton import SPEC_DIR
-from nonstop.train import VARIANTS
 
 VEC = SPEC_DIR / "vectors" / "generate.json"
 DIR = SPEC_DIR / "vectors" / "generate"
@@ -49,7 +49,7 @@ def test_vector_shape_and_files(vec):
 def test_rollout_reproduces_the_stored_frames(vec, variant):
     v, c = vec["json"], vec["c"]
     steps = (v["frames"] - PAST) // K
-    mods = variant_modules(variant, vec["rb"], vec["tb"], vec["bank"], vec["keys"], vec["values"])
+    mods = step_modules(variant, vec["rb"], vec["tb"], vec["bank"], vec["keys"], vec["values"])
     music = torch.as_tensor(vec["music"][None, :(steps - 1) * K + MUSIC])
     noise = torch.as_tensor(take_noise(v["take"], steps, c.noise)[None])
     with torch.no_grad():
