@@ -2,9 +2,11 @@
 // delta_pose = mean over the 59 pairs of the mean over 24 joints of angle(R_{t-1}^T R_t); delta_trans = mean |trans_t - trans_{t-1}|;
 // a window is frozen when both are <= their thresholds (from models/manifest.json "freezing").
 import { geodesicAngle } from './rotations.ts';
+import spec from '../../spec/motion.json';
 import { DIM, ROT_DIMS, type MotionClip } from './motion.ts';
 
-export const WINDOW = 60;
+/** spec/motion.json "freezing_window": frames per window. */
+export const WINDOW: number = spec.freezing_window;
 
 /** The manifest's thresholds (same shape as the parsed manifest's `freezing`). */
 export interface FreezingThresholds { poseThreshold: number; transThreshold: number }

@@ -1,7 +1,7 @@
 """Freezing metric (spec/README.md "Freezing"): per-window pose and translation speed, thresholds, frozen rate."""
 import numpy as np
 
-WINDOW = 60
+from .spec import FREEZING_WINDOW as WINDOW
 
 
 def frame_angles(rotmat):

@@ -1,6 +1,6 @@
 """The shared numbers, read from spec/*.json (the only place they are written; TypeScript reads the same files).
 
-FPS, DIM, ROT, PAST, MUSIC, K, WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT:
+FPS, DIM, ROT, PAST, MUSIC, K, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT:
 spec/motion.json "ground" (joint indices into spec/skeleton.json's order).
 """
 import json
@@ -23,6 +23,7 @@ PAST: int = int(_motion["past_frames"])
 MUSIC: int = int(_motion["music_frames"])
 K: int = int(_motion["future_frames"])
 WINDOW: int = int(_motion["window"])
+FREEZING_WINDOW: int = int(_motion["freezing_window"])
 FEAT: int = int(_features["dim"])
 GROUND_JOINTS: tuple[int, ...] = tuple(_skeleton["joint_names"].index(n) for n in _motion["ground"]["joints"])
 GROUND_HEIGHT: float = float(_motion["ground"]["height_m"])
