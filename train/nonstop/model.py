@@ -47,6 +47,8 @@ class Config:
                            # blends into over about this many frames (a critically damped offset), and their logits
                            # pay for the distance from the past's last pose and velocity to each anchor's start;
                            # 0: the anchors are velocities carried into the past's last pose (data.future_anchors)
+    velocity_price: bool = True  # blend: the logits also pay for the distance from the past's last velocity to each
+                                 # anchor's start velocity (the blend carries the velocity over either way)
 
     @staticmethod
     def from_dict(d):
@@ -242,7 +244,9 @@ class Predictor(nn.Module):
         rot = turn(fut[..., :ROT]) + w_pose * x0[:, :, None] + w_vel * v0[:, :, None]
         trans = last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0]
         cw = F.softplus(self.cost_w)
-        cost = cw[0] * (x0 / self.mstats.std[:ROT]).pow(2).mean(-1) + cw[1] * (v0 / self.vstats.std[:ROT]).pow(2).mean(-1)
+        cost = cw[0] * (x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
+        if self.c.velocity_price:
+            cost = cost + cw[1] * (v0 / self.vstats.std[:ROT]).pow(2).mean(-1)
         return torch.cat([rot, trans], dim=-1), cost
 
     def tokens(self, motion, music, prior=None):

@@ -346,3 +346,18 @@ def test_blended_hypotheses_start_from_the_past_and_end_near_the_anchors_poses()
     assert np.abs(hyp[0, 0, :, 9:216].numpy() - want).max() < 1e-5
     assert w[0, 0] > 0.9 and w[-1, 0] < 0.05 and w[0, 1] > 0.7  # x(1) ~ x0 + v0, x(20) ~ 0
     assert float(cost[0, 0]) > 0.1
+
+
+def test_without_the_velocity_price_a_blend_costs_its_pose_distance_alone():
+    import dataclasses
+    from nonstop.model import Predictor
+    dance = rand_motion(1, 140)[0]
+    p, anchors, starts = _blend_predictor(dance, modes=1)
+    q = Predictor(dataclasses.replace(p.c, velocity_price=False), False).eval()
+    q.load_state_dict(p.state_dict())
+    other = torch.as_tensor(rand_motion(2, 120)[1:], dtype=torch.float32)
+    vel = torch.cat([other[:, 1:2] - other[:, :1], other[:, 1:] - other[:, :-1]], 1)
+    with torch.no_grad():
+        (hp, cp), (hq, cq) = p.match(other, vel), q.match(other, vel)
+    assert torch.equal(hp, hq)  # the same hypotheses: the blend carries the velocity over either way
+    assert 0 < float(cq[0, 0]) < float(cp[0, 0])
