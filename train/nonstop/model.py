@@ -222,9 +222,10 @@ class Predictor(nn.Module):
         v = torch.cat([fade * carry[:, None, None] + rot, anchors[..., ROT:]], dim=-1)
         return motion[:, -1:][:, None] + torch.cumsum(v, dim=-2)
 
-    def match(self, motion, vel, pick=None):
-        # raw past and its velocity (B,120,219) (+ pick (B,) one anchor each) -> the hypotheses (B,M or 1,20,219) and
-        # the cost of blending into each (B,M or 1) (data.match_anchors). The anchors face +z at their start: they are
+    def match(self, motion, vel, pick=None, hypotheses=True):
+        # raw past and its velocity (B,120,219) (+ pick (B,) one anchor each) -> the hypotheses (B,M or 1,20,219)
+        # (None when not `hypotheses`: generation prices every anchor but plays one) and the cost of blending into
+        # each (B,M or 1) (data.match_anchors). The anchors face +z at their start: they are
         # turned about y to face as the past's last root does. Rotations: the anchor's future poses plus a critically
         # damped offset from the past's last pose and velocity (the anchor's start and its velocity there), so the
         # first frame continues the past and the anchor's own poses take over within about c.blend frames. Root
@@ -240,13 +241,15 @@ class Predictor(nn.Module):
             return torch.cat([(y @ r0).flatten(-2), rot[..., 9:]], dim=-1)
         x0 = last[:, None, :ROT] - turn(starts[..., :ROT])
         v0 = v[:, None, :ROT] - turn(starts[..., ROT:])
-        w_pose, w_vel = self.blend_w[:, :1], self.blend_w[:, 1:]  # (K,1) each
-        rot = turn(fut[..., :ROT]) + w_pose * x0[:, :, None] + w_vel * v0[:, :, None]
-        trans = last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0]
         cw = F.softplus(self.cost_w)
         cost = cw[0] * (x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
         if self.c.velocity_price:
             cost = cost + cw[1] * (v0 / self.vstats.std[:ROT]).pow(2).mean(-1)
+        if not hypotheses:
+            return None, cost
+        w_pose, w_vel = self.blend_w[:, :1], self.blend_w[:, 1:]  # (K,1) each
+        rot = turn(fut[..., :ROT]) + w_pose * x0[:, :, None] + w_vel * v0[:, :, None]
+        trans = last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0]
         return torch.cat([rot, trans], dim=-1), cost
 
     def tokens(self, motion, music, prior=None):
@@ -280,7 +283,7 @@ class Predictor(nn.Module):
             u = 0.5 * (1 + torch.erf(noise[:, :1] / math.sqrt(2.0)))
             logits = self.mode_head(tok.mean(1))
             if self.c.blend:
-                logits = logits - self.match(motion, vel)[1]
+                logits = logits - self.match(motion, vel, hypotheses=False)[1]
             probs = torch.softmax(logits / self.c.temperature, -1)
             pick = (torch.cumsum(probs, -1) < u).sum(-1).clamp(max=self.c.modes - 1)
             if self.c.blend:
