@@ -230,24 +230,6 @@ def velocity_stats(win, rng, n=512):
     return np.maximum(v.reshape(-1, x.shape[-1]).std(0), 1e-3), np.maximum(a.reshape(-1, x.shape[-1]).std(0), 1e-4)
 
 
-def future_anchors(win, modes: int, fade: np.ndarray, rng) -> np.ndarray:
-    """-> (modes, K, 219) float32 anchors of the predictor's hypotheses (model.Predictor.take_over): the futures of
-    `modes` random paired training windows as raw velocities. Rotations: each frame's velocity minus fade (K,) times
-    the past's last velocity (mean of its last 4), in each joint's frame at the past's last frame (R_last^T @ dR);
-    root translation: its velocity. Real futures drawn at random move as the data moves (a cluster mean, or the
-    sample nearest it, moves less than the futures it stands for)."""
-    out = []
-    for i in rng.integers(0, len(win.paired), modes):
-        past, _, fut = win.pred_sample(win.paired[i], rng, False)
-        v = np.diff(np.concatenate([past[-5:], fut]), axis=0).astype(np.float64)  # (4 + K, 219)
-        carry = v[:4, :ROT].mean(0)
-        rot = (v[4:, :ROT] - fade[:, None] * carry).reshape(K, 24, 3, 3)
-        R = past[-1, :ROT].reshape(24, 3, 3).astype(np.float64)
-        local = np.swapaxes(R, -1, -2)[None] @ rot
-        out.append(np.concatenate([local.reshape(K, ROT), v[4:, ROT:]], axis=1))
-    return np.stack(out).astype(np.float32)
-
-
 def match_anchors(win, modes: int, rng) -> tuple[np.ndarray, np.ndarray]:
     """-> anchors (modes, K, 219) and starts (modes, 432) float32 for a predictor that blends into real futures
     (model.Predictor.match): the futures of `modes` random paired training windows, turned about y so that the root

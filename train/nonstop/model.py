@@ -38,17 +38,16 @@ class Config:
     proj: str = "cosine"   # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)
     proj_scale: float = 10.0  # initial learned inverse temperature of the cosine projection
     noise: int = 0         # predictor: size of the per-step random input (FiLM on the output tokens; 0: deterministic)
-    modes: int = 0         # predictor: choose the next K frames' motion among this many real futures of the training
-                           # data (anchors), each with a learned probability: training scores the one closest to the
-                           # truth; generation draws one with the step's noise. 0: regress one future (the noise, if
-                           # any, modulates it)
+    modes: int = 0         # predictor: choose the next K frames among this many real futures of the training data
+                           # (anchors, data.match_anchors), each with a learned probability: training scores the one
+                           # closest to the truth; generation draws one with the step's noise. 0: regress one future
+                           # (the noise, if any, modulates it)
     temperature: float = 1.0  # modes: generation draws from softmax(logits / temperature) (> 1: more varied choices)
-    blend: float = 0.0     # modes: > 0: the anchors are real futures as poses (data.match_anchors), which the past
-                           # blends into over about this many frames (a critically damped offset), and their logits
-                           # pay for the distance from the past's last pose and velocity to each anchor's start;
-                           # 0: the anchors are velocities carried into the past's last pose (data.future_anchors)
-    velocity_price: bool = True  # blend: the logits also pay for the distance from the past's last velocity to each
-                                 # anchor's start velocity (the blend carries the velocity over either way)
+    blend: float = 8.0     # modes: the past blends into the drawn anchor's poses over about this many frames (a
+                           # critically damped offset), and the logits pay for the distance from the past's last pose
+                           # to each anchor's start
+    velocity_price: bool = False  # modes: the logits also pay for the distance from the past's last velocity to
+                                  # each anchor's start velocity (the blend carries the velocity over either way)
 
     @staticmethod
     def from_dict(d):
@@ -57,6 +56,8 @@ class Config:
             raise ValueError(f"model config: unknown key(s) {unknown}; known: {sorted(Config.__dataclass_fields__)}")
         if d.get("modes", 0) and not d.get("noise", 0):
             raise ValueError("model config: modes needs a noise input (noise >= 1) to draw the hypothesis with")
+        if d.get("modes", 0) and d.get("blend", 8.0) <= 0:
+            raise ValueError("model config: modes needs blend > 0 (the frames over which the past blends into an anchor)")
         if d.get("proj", "cosine") not in ("cosine", "dot"):
             raise ValueError(f"model config: proj must be 'cosine' or 'dot', got {d['proj']!r}")
         return Config(**d)
@@ -120,15 +121,6 @@ def recentre(x, ref):
 # ---------------------------------------------------------------------------------------------------------------
 # 1. Predictor
 
-CARRY_FADE = 8  # modes: frames over which the past's velocity hands over to the anchor's
-
-
-def carry_fade() -> np.ndarray:
-    """-> (K,) weight of the past's velocity in each future frame when the predictor chooses among anchors: 1 at the
-    first frame, 0 from frame CARRY_FADE on (data.future_anchors measures the anchors the same way)."""
-    return np.clip(1.0 - np.arange(K) / CARRY_FADE, 0.0, 1.0).astype(np.float32)
-
-
 def blend_weights(frames: float) -> np.ndarray:
     """-> (K,2) float32: per future frame k = 1..K, the weights of the past's pose offset and velocity offset in a
     critically damped blend at rate 1/frames: x(k) = (x0 (1 + k/f) + v0 k) exp(-k/f), so x(0) = x0, x'(0) = v0."""
@@ -173,10 +165,9 @@ class Predictor(nn.Module):
         self.cross_tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.cross_layers)])
         self.ln = nn.LayerNorm(c.d)
         self.out_tokens = K // c.motion_stride
-        if c.modes:  # hypothesis m: anchor m's velocities (data.future_anchors), taken over from the past's
-            self.register_buffer("anchors", torch.zeros(c.modes, K, DIM))  # raw; rotations in each joint's own frame
+        if c.modes:  # hypothesis m: anchor m's future poses (data.match_anchors), blended into from the past's
+            self.register_buffer("anchors", torch.zeros(c.modes, K, DIM))  # raw, facing +z at their start
             self.mode_head = nn.Linear(c.d, c.modes)
-        if c.modes and c.blend:  # or anchor m's future poses (data.match_anchors), blended into from the past's
             self.register_buffer("starts", torch.zeros(c.modes, 2 * ROT))  # each anchor's last past pose, velocity
             self.register_buffer("blend_w", torch.as_tensor(blend_weights(c.blend)))
             self.cost_w = nn.Parameter(torch.zeros(2))  # softplus -> the logits' price of pose / velocity distance
@@ -207,20 +198,6 @@ class Predictor(nn.Module):
         carry = carry.reshape(carry.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
         last = motion[:, -1:].reshape(motion.shape[0], *([1] * (len(lead) - 1)), 1, DIM)
         return last + torch.cumsum(carry + v, dim=-2)
-
-    def take_over(self, motion, vel, anchors):
-        # raw past and its velocity (B,120,219), anchors (B,M,20,219) -> those hypotheses (B,M,20,219): per frame a
-        # velocity integrated from the last past frame. Rotations: the past's last velocity (mean of its last 4)
-        # fading out over CARRY_FADE frames, plus the anchor's joint velocities carried from its own joint frames into
-        # the past's last ones (R_last @ anchor, so an anchor moves every pose as it moved its own); root translation:
-        # the anchor's velocity
-        B, M = anchors.shape[:2]
-        fade = torch.as_tensor(carry_fade(), device=motion.device)[:, None]
-        carry = vel[:, -4:].mean(1)[:, :ROT]
-        R = motion[:, -1, :ROT].reshape(B, 1, 1, 24, 3, 3)
-        rot = (R @ anchors[..., :ROT].reshape(B, M, K, 24, 3, 3)).reshape(B, M, K, ROT)
-        v = torch.cat([fade * carry[:, None, None] + rot, anchors[..., ROT:]], dim=-1)
-        return motion[:, -1:][:, None] + torch.cumsum(v, dim=-2)
 
     def match(self, motion, vel, pick=None, hypotheses=True):
         # raw past and its velocity (B,120,219) (+ pick (B,) one anchor each) -> the hypotheses (B,M or 1,20,219)
@@ -265,14 +242,11 @@ class Predictor(nn.Module):
         return tok, vel
 
     def hypotheses(self, motion, music, prior=None):
-        """c.modes: -> every hypothesis (B,modes,20,219) (take_over: the past's velocity handing over to the anchor's)
-        and their logits (B,modes)."""
+        """c.modes: -> every hypothesis (B,modes,20,219) (match: the past blending into each anchor) and their logits
+        (B,modes)."""
         tok, vel = self.tokens(motion, music, prior)
-        if self.c.blend:
-            hyp, cost = self.match(motion, vel)
-            return hyp, self.mode_head(tok.mean(1)) - cost
-        anchors = self.anchors.expand(motion.shape[0], -1, -1, -1)
-        return self.take_over(motion, vel, anchors), self.mode_head(tok.mean(1))
+        hyp, cost = self.match(motion, vel)
+        return hyp, self.mode_head(tok.mean(1)) - cost
 
     def forward(self, motion, music, prior=None, noise=None):
         # noise (B,c.noise) ~ N(0,1) per step when c.noise. With c.modes its first entry draws the hypothesis (inverse
@@ -281,14 +255,10 @@ class Predictor(nn.Module):
         tok, vel = self.tokens(motion, music, prior)
         if self.c.modes:  # draw first, then integrate only the drawn anchor (the probabilities do not need the rest)
             u = 0.5 * (1 + torch.erf(noise[:, :1] / math.sqrt(2.0)))
-            logits = self.mode_head(tok.mean(1))
-            if self.c.blend:
-                logits = logits - self.match(motion, vel, hypotheses=False)[1]
+            logits = self.mode_head(tok.mean(1)) - self.match(motion, vel, hypotheses=False)[1]
             probs = torch.softmax(logits / self.c.temperature, -1)
             pick = (torch.cumsum(probs, -1) < u).sum(-1).clamp(max=self.c.modes - 1)
-            if self.c.blend:
-                return self.match(motion, vel, pick)[0][:, 0]
-            return self.take_over(motion, vel, self.anchors[pick][:, None])[:, 0]
+            return self.match(motion, vel, pick)[0][:, 0]
         if self.c.noise:
             many = noise.dim() == 3
             z = noise if many else noise[:, None]

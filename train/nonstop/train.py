@@ -21,12 +21,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from . import data as D
 from .checkpoint import VARIANTS, load_checkpoint, step_modules, uses_tb
 from .model import (Config, Predictor, RefineBank, TransitBank, code_halves, count_params, nearest_project, recentre,
-                    carry_fade, generation_step, rollout, PAST, K, ROT, MUSIC)
+                    generation_step, rollout, PAST, K, ROT, MUSIC)
 
 S1_STAGES = ("s1_ae", "s1_init", "s1_vq", "s1_tb", "s2")
 
@@ -161,17 +160,12 @@ class Run:
         for p in self.preds.values():
             p.fstats.set(self.stats["feat_mean"], self.stats["feat_std"])
             p.vstats.set(np.zeros_like(self.stats["vel_std"]), self.stats["vel_std"])
-        if c.modes:  # the hypotheses' anchors: true futures in the training data (data.match_anchors or
-            rng = np.random.default_rng(self.cfg.seed + 1)  # data.future_anchors)
-            if c.blend:
-                anchors, starts = (torch.as_tensor(a, device=self.dev) for a in D.match_anchors(self.win, c.modes, rng))
-            else:
-                anchors, starts = torch.as_tensor(D.future_anchors(self.win, c.modes, carry_fade(), rng),
-                                                  device=self.dev), None
+        if c.modes:  # the hypotheses' anchors: true futures in the training data (data.match_anchors)
+            rng = np.random.default_rng(self.cfg.seed + 1)
+            anchors, starts = (torch.as_tensor(a, device=self.dev) for a in D.match_anchors(self.win, c.modes, rng))
             for p in self.preds.values():
                 p.anchors.copy_(anchors)
-                if starts is not None:
-                    p.starts.copy_(starts)
+                p.starts.copy_(starts)
         self.banks = torch.zeros(G, c.bank, c.z, device=self.dev)
         self.keys = torch.zeros_like(self.banks)
         self.values = torch.zeros_like(self.banks)
@@ -444,19 +438,15 @@ class Run:
             truth = fut[:, r * K:(r + 1) * K]
             prev = (frames[:, -2:], prev_true)
 
-            def choose(draws):  # world futures (B,M,K,219) -> (B,) the draw whose body moves most like the truth
-                with torch.no_grad():
+            def choose(draws):  # world futures (B,M,K,219) -> (B,) the draw nearest the truth in pose and velocity
+                with torch.no_grad():  # over their stds (every hypothesis moves as the data moves, so the nearest is
+                    # not the stillest; noise draws of a regressor are scored the same way)
                     own = torch.cat([prev[0][:, None, -1:].expand(-1, draws.shape[1], -1, -1), draws], dim=2)
                     true = torch.cat([prev[1][:, -1:], truth], dim=1)[:, None]
                     a = (own.diff(dim=2)[..., :ROT] / self.rot_vstd).flatten(2)
                     t = (true.diff(dim=2)[..., :ROT] / self.rot_vstd).flatten(2)
-                    if self.c.blend:  # real poses: the nearest in pose and velocity over their stds (every draw
-                        # moves as the data moves, so the nearest is not the stillest)
-                        pose = ((draws - truth[:, None])[..., :ROT] / pred.mstats.std[:ROT]).pow(2).mean((-1, -2))
-                        return (pose + (a - t).pow(2).mean(-1)).argmin(1)
-                    # velocities: the highest cosine of the rotation velocities over their std (the root's path would
-                    # pick for every joint; a distance would pick the stillest draw whenever the future is unsure)
-                    return F.cosine_similarity(a, t, dim=-1).argmax(1)
+                    pose = ((draws - truth[:, None])[..., :ROT] / pred.mstats.std[:ROT]).pow(2).mean((-1, -2))
+                    return (pose + (a - t).pow(2).mean(-1)).argmin(1)
 
             noise = None if self.c.modes else torch.randn(B, M, self.c.noise, device=self.dev)
             new, raw, pick = generation_step(pred, frames[:, -PAST:], music[:, r * K:r * K + MUSIC], noise=noise,

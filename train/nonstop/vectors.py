@@ -141,14 +141,12 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     preds = {v: Predictor(c, uses_tb(v)) for v in VARIANTS}
     with torch.no_grad():
         for p in preds.values():
-            if c.modes and c.blend:  # poses near the rest pose, apart (drawing the wrong one shows)
+            if c.modes:  # poses near the rest pose, apart (drawing the wrong one shows)
                 eye = torch.eye(3).flatten().repeat(24)
                 p.anchors.copy_(torch.cat([eye + 0.1 * torch.randn(c.modes, K, ROT),
                                            0.01 * torch.randn(c.modes, K, 3).cumsum(1)], -1).half().float())
                 p.starts.copy_(torch.cat([eye + 0.1 * torch.randn(c.modes, ROT),
                                           0.005 * torch.randn(c.modes, ROT)], -1).half().float())
-            elif c.modes:  # anchors apart (drawing the wrong one shows), rotations still near rotations
-                p.anchors.copy_((torch.randn_like(p.anchors) * 0.01).half().float())
             else:
                 torch.nn.init.normal_(p.head.weight, std=HEAD_STD)
                 torch.nn.init.normal_(p.head.bias, std=HEAD_STD)

@@ -56,7 +56,7 @@ def test_hypotheses_are_drawn_by_their_probabilities_with_the_noise():
     c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, modes=4, noise=1)
     p = Predictor(c, False).eval()
     with torch.no_grad():
-        p.anchors.normal_(0, 0.5)  # training sets them to real futures (data.future_anchors)
+        p.anchors.normal_(0, 0.5)  # training sets them to real futures (data.match_anchors)
     x, music = torch.as_tensor(rand_motion(2)), torch.randn(2, 240, MUSIC_DIM)
     x[..., [216, 218]] -= x[:, :1, [216, 218]]  # already recentred on its first frame, as generation_step feeds it
     with torch.no_grad():
@@ -352,9 +352,9 @@ def test_without_the_velocity_price_a_blend_costs_its_pose_distance_alone():
     import dataclasses
     from nonstop.model import Predictor
     dance = rand_motion(1, 140)[0]
-    p, anchors, starts = _blend_predictor(dance, modes=1)
-    q = Predictor(dataclasses.replace(p.c, velocity_price=False), False).eval()
-    q.load_state_dict(p.state_dict())
+    q, anchors, starts = _blend_predictor(dance, modes=1)
+    p = Predictor(dataclasses.replace(q.c, velocity_price=True), False).eval()
+    p.load_state_dict(q.state_dict())
     other = torch.as_tensor(rand_motion(2, 120)[1:], dtype=torch.float32)
     vel = torch.cat([other[:, 1:2] - other[:, :1], other[:, 1:] - other[:, :-1]], 1)
     with torch.no_grad():
