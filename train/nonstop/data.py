@@ -235,13 +235,13 @@ def match_anchors(win, modes: int, rng) -> tuple[np.ndarray, np.ndarray]:
     (model.Predictor.match): the futures of `modes` random paired training windows, turned about y so that the root
     faces +z at the window's last past frame. anchors: the future's poses, and its root translation as offsets from
     that frame's; starts: that frame's rotations and their velocity (mean of the last 4 frame differences)."""
+    import torch
+    from .model import facing  # the predictor turns the anchors back with the same function
     futs, starts = [], []
     for i in rng.integers(0, len(win.paired), modes):
         past, _, fut = win.pred_sample(win.paired[i], rng, False)
         x = np.concatenate([past[-5:], fut]).astype(np.float64)  # (5 + K, 219)
-        f = x[4, :9].reshape(3, 3)[[0, 2], 2]
-        s, c = f / max(np.linalg.norm(f), 1e-6)
-        Yt = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])  # the turn that takes the facing to +z
+        Yt = facing(torch.as_tensor(x[4, :9].reshape(3, 3))).numpy().T  # the turn that takes the facing to +z
         rot = x[:, :ROT].reshape(-1, 24, 3, 3).copy()
         rot[:, 0] = Yt @ rot[:, 0]
         rot = rot.reshape(-1, ROT)

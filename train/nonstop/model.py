@@ -217,7 +217,7 @@ class Predictor(nn.Module):
             y = Y.reshape(B, 1, *([1] * (rot.dim() - 3)), 3, 3)
             return torch.cat([(y @ r0).flatten(-2), rot[..., 9:]], dim=-1)
         x0 = last[:, None, :ROT] - turn(starts[..., :ROT])
-        v0 = v[:, None, :ROT] - turn(starts[..., ROT:])
+        v0 = v[:, None, :ROT] - turn(starts[..., ROT:]) if hypotheses or self.c.velocity_price else None
         cw = F.softplus(self.cost_w)
         cost = cw[0] * (x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
         if self.c.velocity_price:

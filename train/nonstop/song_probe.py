@@ -5,8 +5,7 @@ through model.rollout (the PyTorch twin of the app's loop), scored with nonstop.
 
 Prints one JSON line: music sensitivity (mean over pairs of consecutive held-out songs, the same seed and take),
 speed and limb (root-relative) speed over the truth's, limb sustain (last quarter over first), the mean |frame
-difference| of the rotation entries and of the root translation (m) per 10 s (truth's rotation figure beside), jitter, loop score, travel over the truth's, and the freezing rate. A checkpoint from before
-the beat phase (35-wide music input) is read with a 35-wide predictor and fed the 35 features.
+difference| of the rotation entries and of the root translation (m) per 10 s (truth's rotation figure beside), jitter, loop score, travel over the truth's, and the freezing rate.
 """
 import argparse
 import json
@@ -27,7 +26,7 @@ from .spec import ROT
 
 def load(run_dirs, variant):
     """[banks run, predictor runs...] -> (ckpt of the first, rb, tb, the variant's predictor from the last run that
-    finished it or is training it, its music width, that run's checkpoint)."""
+    finished it or is training it, that run's checkpoint)."""
     cks = [load_checkpoint(f"{r}/ckpt.pt") for r in run_dirs]
     ck = cks[0]
     c = M.Config.from_dict(ck["cfg"]["model"])
@@ -35,18 +34,11 @@ def load(run_dirs, variant):
     rb.load_state_dict(ck["rb"]), tb.load_state_dict(ck["tb"])
     src = next(k for k in reversed(cks)  # the last run that finished the variant or is training it
                if f"s3_{variant}" in k["done"] or (k["cur"] or {}).get("stage") == f"s3_{variant}")
-    sd = src["preds"][variant]
-    width = sd["fstats.mean"].shape[0]
-    keep = M.MUSIC_DIM
-    M.MUSIC_DIM = width  # the predictor is built at the checkpoint's music width
-    try:
-        pred = M.Predictor(M.Config.from_dict(src["cfg"]["model"]), uses_tb(variant))
-    finally:
-        M.MUSIC_DIM = keep
-    pred.load_state_dict(sd)
+    pred = M.Predictor(M.Config.from_dict(src["cfg"]["model"]), uses_tb(variant))
+    pred.load_state_dict(src["preds"][variant])
     for m in (rb, tb, pred):
         m.eval()
-    return ck, rb, tb, pred, width, src
+    return ck, rb, tb, pred, src
 
 
 def main():
@@ -63,7 +55,7 @@ def main():
     a = ap.parse_args()
     torch.set_num_threads(1)
     t0 = time.time()
-    ck, rb, tb, pred, width, src = load(a.run, a.variant)
+    ck, rb, tb, pred, src = load(a.run, a.variant)
     if a.temperature:
         pred.c.temperature = a.temperature
     with torch.no_grad():
@@ -77,8 +69,7 @@ def main():
     frames = a.seconds * 60
     pos, truth, gen = [], [], []
     for s in songs:
-        music = s.feat[max(s.offset, 0):, :width]
-        m = generate_dance(pred, seed, music, st["feat_mean"][:width], frames, take=a.take, **mods)
+        m = generate_dance(pred, seed, s.feat[max(s.offset, 0):], st["feat_mean"], frames, take=a.take, **mods)
         gen.append(m[M.PAST:])
         pos.append(Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]))
         t = s.motion[:frames]
@@ -101,7 +92,7 @@ def main():
                             for i in range(0, min(len(m) for m in ms) - 599, 600)]
     gen_trans = [float(np.mean([np.linalg.norm(np.diff(m[i:i + 600, ROT:], axis=0), axis=-1).mean() for m in gen]))
                  for i in range(0, min(len(m) for m in gen) - 599, 600)]
-    out = {"runs": a.run, "variant": a.variant, "modules": a.modules or a.variant, "music_width": width, "seconds": a.seconds,
+    out = {"runs": a.run, "variant": a.variant, "modules": a.modules or a.variant, "seconds": a.seconds,
            "temperature": getattr(pred.c, "temperature", None), "rb_scale": float(rb.log_scale.exp()),
            "music_sensitivity": float(np.mean([x for x in sens if x is not None])),
            "speed_ratio": vm["speed"] / vt["speed"], "limb_speed_ratio": vm["limb_speed"] / vt["limb_speed"],
