@@ -34,4 +34,5 @@ def load_checkpoint(path, device="cpu") -> dict:
     need = {"cfg", "genres", "stats", "done", "rb", "tb", "preds", "banks", "keys", "values"}
     if not isinstance(ck, dict) or not need <= set(ck):
         raise ValueError(f"{path}: not a Nonstop checkpoint (missing {sorted(need - set(ck) if isinstance(ck, dict) else need)})")
+    ck["rb"].pop("D.interp", None)  # checkpoints before models 0.7.0 saved the decoder's interpolation; it is code now
     return ck

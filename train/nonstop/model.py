@@ -15,7 +15,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .spec import DIM, MUSIC_DIM, PAST, MUSIC, K, ROT, GROUND_JOINTS, GROUND_HEIGHT
+from .spec import DIM, MUSIC_DIM, PAST, MUSIC, K, ROT, GROUND_JOINTS, GROUND_HEIGHT, GROUND_BAND
 
 
 @dataclass
@@ -34,7 +34,8 @@ class Config:
     n: int = 4             # latents per l=120 window
     bank: int = 256        # N codes per bank
     prior: int = 4         # P extra tokens from TB
-    seam: int = 20         # RB: fade the gap to the last kept input frame out over this many frames (0: off)
+    seam: float = 8.0      # RB: the kept frames start from the last kept input frame's pose and velocity and blend
+                           # into the decoded ones over about this many frames (critically damped; 0: off)
     proj: str = "cosine"   # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)
     proj_scale: float = 10.0  # initial learned inverse temperature of the cosine projection
     noise: int = 0         # predictor: size of the per-step random input (FiLM on the output tokens; 0: deterministic)
@@ -48,6 +49,10 @@ class Config:
                            # to each anchor's start
     velocity_price: bool = False  # modes: the logits also pay for the distance from the past's last velocity to
                                   # each anchor's start velocity (the blend carries the velocity over either way)
+    trans_blend: float = 16.0  # modes: the root translation starts with the past's last velocity and blends into
+                               # the anchor's travel over about this many frames (critically damped)
+    trans_price: float = 1.0   # modes: the logits also pay this share of the pose price for the distance from the
+                               # past's last floor velocity (root x, z) to each anchor's first
 
     @staticmethod
     def from_dict(d):
@@ -56,8 +61,9 @@ class Config:
             raise ValueError(f"model config: unknown key(s) {unknown}; known: {sorted(Config.__dataclass_fields__)}")
         if d.get("modes", 0) and not d.get("noise", 0):
             raise ValueError("model config: modes needs a noise input (noise >= 1) to draw the hypothesis with")
-        if d.get("modes", 0) and d.get("blend", 8.0) <= 0:
-            raise ValueError("model config: modes needs blend > 0 (the frames over which the past blends into an anchor)")
+        if d.get("modes", 0) and (d.get("blend", 8.0) <= 0 or d.get("trans_blend", 16.0) <= 0):
+            raise ValueError("model config: modes needs blend > 0 and trans_blend > 0 (the frames over which the past "
+                             "blends into an anchor)")
         if d.get("proj", "cosine") not in ("cosine", "dot"):
             raise ValueError(f"model config: proj must be 'cosine' or 'dot', got {d['proj']!r}")
         return Config(**d)
@@ -170,6 +176,7 @@ class Predictor(nn.Module):
             self.mode_head = nn.Linear(c.d, c.modes)
             self.register_buffer("starts", torch.zeros(c.modes, 2 * ROT))  # each anchor's last past pose, velocity
             self.register_buffer("blend_w", torch.as_tensor(blend_weights(c.blend)))
+            self.register_buffer("trans_w", torch.as_tensor(blend_weights(c.trans_blend))[:, 1:], persistent=False)
             self.cost_w = nn.Parameter(torch.zeros(2))  # softplus -> the logits' price of pose / velocity distance
         else:
             self.head = nn.Linear(c.d, DIM * c.motion_stride)
@@ -206,7 +213,9 @@ class Predictor(nn.Module):
         # turned about y to face as the past's last root does. Rotations: the anchor's future poses plus a critically
         # damped offset from the past's last pose and velocity (the anchor's start and its velocity there), so the
         # first frame continues the past and the anchor's own poses take over within about c.blend frames. Root
-        # translation: the past's last plus the anchor's offsets from its start
+        # translation: the past's last plus the anchor's offsets from its start, plus a critically damped velocity
+        # offset (the past's last step minus the anchor's first), gone within about c.trans_blend frames; the logits
+        # also pay for that offset's floor part (c.trans_price)
         B = motion.shape[0]
         last, v = motion[:, -1], vel[:, -4:].mean(1)
         fut, starts = (self.anchors, self.starts) if pick is None else (self.anchors[pick][:, None], self.starts[pick][:, None])
@@ -218,15 +227,18 @@ class Predictor(nn.Module):
             return torch.cat([(y @ r0).flatten(-2), rot[..., 9:]], dim=-1)
         x0 = last[:, None, :ROT] - turn(starts[..., :ROT])
         v0 = v[:, None, :ROT] - turn(starts[..., ROT:]) if hypotheses or self.c.velocity_price else None
+        travel = (Y @ fut[:, :, 0, ROT:, None])[..., 0]  # (B,M,3): each anchor's first step, turned
+        tv0 = vel[:, -1:, ROT:] - travel  # the past's last step minus it
         cw = F.softplus(self.cost_w)
-        cost = cw[0] * (x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
+        cost = cw[0] * ((x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
+                        + self.c.trans_price * (tv0[..., [0, 2]] / self.vstats.std[[ROT, ROT + 2]]).pow(2).mean(-1))
         if self.c.velocity_price:
             cost = cost + cw[1] * (v0 / self.vstats.std[:ROT]).pow(2).mean(-1)
         if not hypotheses:
             return None, cost
         w_pose, w_vel = self.blend_w[:, :1], self.blend_w[:, 1:]  # (K,1) each
         rot = turn(fut[..., :ROT]) + w_pose * x0[:, :, None] + w_vel * v0[:, :, None]
-        trans = last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0]
+        trans = last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0] + self.trans_w * tv0[:, :, None]
         return torch.cat([rot, trans], dim=-1), cost
 
     def tokens(self, motion, music, prior=None):
@@ -289,13 +301,16 @@ class Encoder(nn.Module):
 
 
 def interp_matrix(n, T=PAST):
-    """-> (T,n) weights that linearly interpolate n segment-centre values at every frame (clamped at the ends)."""
+    """-> (T,n) weights that linearly interpolate n segment-centre values at every frame, and extend the first and last
+    segments' lines past the end centres (rows sum to 1; no frame holds a value still)."""
     centres = (torch.arange(n, dtype=torch.float32) + 0.5) * T / n - 0.5
-    t = torch.arange(T, dtype=torch.float32)[:, None]
-    w = torch.clamp(1 - (t - centres[None]).abs() / (T / n), min=0)
-    w[t[:, 0] <= centres[0], 0] = 1
-    w[t[:, 0] >= centres[-1], -1] = 1
-    return w / w.sum(1, keepdim=True)
+    t = torch.arange(T, dtype=torch.float32)
+    j = torch.clamp(torch.div(t - centres[0], T / n, rounding_mode="floor"), 0, n - 2).long()
+    a = (t - centres[j]) / (T / n)
+    w = torch.zeros(T, n)
+    w[torch.arange(T), j] = 1 - a
+    w[torch.arange(T), j + 1] = a
+    return w
 
 
 class Decoder(nn.Module):
@@ -312,7 +327,7 @@ class Decoder(nn.Module):
         self.inp = nn.Linear(c.z, c.d)
         self.pos = nn.Parameter(torch.randn(PAST, c.d) * 0.02)
         self.lat_pos = nn.Parameter(torch.randn(c.n, c.d) * 0.02)
-        self.register_buffer("interp", interp_matrix(c.n))
+        self.register_buffer("interp", interp_matrix(c.n), persistent=False)
         self.tf = nn.Sequential(*[Block(c.d, c.heads, c.ff) for _ in range(c.rb_dec_layers)])
         self.ln = nn.LayerNorm(c.d)
         self.out = nn.Linear(c.d, DIM)
@@ -364,7 +379,7 @@ class RefineBank(nn.Module):
         self.c = c
         self.E, self.D = Encoder(c), Decoder(c)
         self.log_scale = nn.Parameter(torch.tensor(math.log(c.proj_scale)))
-        self.register_buffer("fade", seam_fade(max(c.seam, 1)), persistent=False)
+        self.register_buffer("seam_w", torch.as_tensor(blend_weights(c.seam if c.seam > 0 else 1.0)), persistent=False)
 
     def encode(self, x):
         # motion (B,120,219) -> n latents (B,n,Z)
@@ -380,21 +395,18 @@ class RefineBank(nn.Module):
 
     def forward(self, motion, bank):
         out = self.D(self.project(self.encode(motion), bank)[0])
-        out = seam(out, motion, self.fade) if self.c.seam else out
+        out = seam(out, motion, self.seam_w) if self.c.seam > 0 else out
         return torch.cat([out[..., :ROT], motion[..., ROT:]], dim=-1)
 
 
-def seam_fade(k, T=PAST, last=PAST - K - 1):
-    """-> (T,1) weights: 1 at the last input frame a generation step keeps (99), fading to 0 over k frames, 0 before."""
-    t = torch.arange(T, dtype=torch.float32)
-    return torch.where(t >= last, torch.clamp(1 - (t - last) / k, min=0), torch.zeros(())).reshape(T, 1)
-
-
-def seam(out, motion, fade):
-    """decoded (B,120,219), RB input, fade (120,1) -> decoded + fade * (input - decoded at frame 99): a generation step
-    keeps frames 100..119, so they start where the real past ends instead of jumping to the bank's reconstruction."""
+def seam(out, motion, w):
+    """decoded (B,120,219), RB input, w (K,2) = blend_weights(c.seam) -> the decoded frames with a critically damped
+    offset from frame 99 on: a generation step keeps frames 100..119, so they start at the real past's last pose and
+    velocity instead of jumping to the bank's reconstruction, and follow the decoded motion within about c.seam frames."""
     last = PAST - K - 1
-    return out + fade * (motion[:, last:last + 1] - out[:, last:last + 1])
+    x0 = motion[:, last:last + 1] - out[:, last:last + 1]
+    v0 = (motion[:, last:last + 1] - motion[:, last - 1:last]) - (out[:, last:last + 1] - out[:, last - 1:last])
+    return torch.cat([out[:, :last], out[:, last:] + torch.cat([x0, w[:, :1] * x0 + w[:, 1:] * v0], 1)], 1)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -449,13 +461,13 @@ def orthonormalise(x, iters=8):
 
 
 def ground(x):
-    """(...,219) world frames -> the same with root y shifted so the lowest of spec's ground joints is at
-    spec's ground height (spec/motion.json "ground")."""
+    """(...,219) world frames -> the same with root y shifted so the lowest of spec's ground joints is not below the
+    ground height nor above it plus the band (spec/motion.json "ground"); a frame already in the band is unchanged."""
     from .fk import fk_torch
     pos = fk_torch(x[..., :ROT].reshape(*x.shape[:-1], 24, 3, 3), x[..., ROT:])
-    low = pos[..., list(GROUND_JOINTS), 1].min(dim=-1).values
+    low = pos[..., list(GROUND_JOINTS), 1].min(dim=-1).values - GROUND_HEIGHT
     shift = torch.zeros_like(x[..., ROT:])
-    shift[..., 1] = low - GROUND_HEIGHT
+    shift[..., 1] = torch.clamp(low, max=0) + torch.clamp(low - GROUND_BAND, min=0)
     return torch.cat([x[..., :ROT], x[..., ROT:] - shift], dim=-1)
 
 

@@ -1,7 +1,7 @@
 """The shared numbers, read from spec/*.json (the only place they are written; TypeScript reads the same files).
 
-FPS, DIM, ROT, PAST, MUSIC, K, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT:
-spec/motion.json "ground" (joint indices into spec/skeleton.json's order).
+FPS, DIM, ROT, PAST, MUSIC, K, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
+GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order).
 """
 import json
 from pathlib import Path
@@ -27,6 +27,7 @@ FREEZING_WINDOW: int = int(_motion["freezing_window"])
 FEAT: int = int(_features["dim"])
 GROUND_JOINTS: tuple[int, ...] = tuple(_skeleton["joint_names"].index(n) for n in _motion["ground"]["joints"])
 GROUND_HEIGHT: float = float(_motion["ground"]["height_m"])
+GROUND_BAND: float = float(_motion["ground"]["band_m"])
 PHASE_CYCLES: tuple[int, ...] = tuple(int(c) for c in _features["beat_phase"]["cycles"])
 MUSIC_DIM: int = int(_features["music_dim"])  # the predictor's music input: FEAT features ++ beat phase
 BEAT_COLUMN: int = next(l["start"] for l in _features["layout"] if l["name"] == "beat")

@@ -622,6 +622,8 @@ def train(cfg, out):
         run.stage_vq()
         run.stage_tb()
         run.stage_s2()
+    if cfg.banks_from and "s2" not in run.done and any(d.startswith("s3_") for d in run.done):
+        run.import_banks()  # banks redone (--redo s2) after this run's predictors trained: take them again
     for v in [v for v in VARIANTS if v in cfg.variants]:
         if cfg.banks_from and v != "baseline" and f"s3_{v}" not in run.done:  # baseline needs no bank
             need = ("s3_full",) if v == "tb" and "full" not in cfg.variants else ()  # tb reuses full's read decoder
@@ -632,13 +634,30 @@ def train(cfg, out):
     return run
 
 
+def redo(out: Path, stage: str) -> None:
+    """run dir, stage -> its checkpoint with that stage marked not done (nothing else changes), so the next train()
+    trains it again from the weights it holds."""
+    path = out / "ckpt.pt"
+    ck = load_checkpoint(path)
+    if stage not in ck["done"]:
+        raise ValueError(f"{path}: stage {stage} is not done, nothing to redo (done: {ck['done']})")
+    ck["done"] = [s for s in ck["done"] if s != stage]
+    ck["cur"] = None
+    torch.save(ck, path)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--config", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--no-export", action="store_true")
+    ap.add_argument("--redo", choices=["s2"], help="train this stage again from the checkpoint's weights (its config's "
+                                                   "steps), keeping the later stages (a run with banks_from imports "
+                                                   "the banks again)")
     a = ap.parse_args()
     cfg = TrainConfig.from_dict(json.loads(Path(a.config).read_text()))
+    if a.redo:
+        redo(Path(a.out), a.redo)
     run = train(cfg, a.out)
     if not a.no_export:
         from .export import export

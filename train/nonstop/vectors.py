@@ -84,10 +84,10 @@ TOLERANCE = 1e-4
 
 def generate_config():
     """-> the vector model's Config: train/configs/tiny.json "model" (4 hypotheses drawn with a 1-wide noise input),
-    n 4, seam 20."""
+    n 4, seam 8."""
     from .model import Config
     tiny = json.loads((Path(__file__).resolve().parents[1] / "configs" / "tiny.json").read_text())["model"]
-    return Config.from_dict({**tiny, "n": 4, "seam": 20})
+    return Config.from_dict({**tiny, "n": 4, "seam": 8.0})
 
 
 def _exact16(module) -> None:

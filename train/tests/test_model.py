@@ -159,7 +159,10 @@ def test_decoder_interpolates_latents_and_can_move():
     from nonstop.model import interp_matrix
     w = interp_matrix(4)
     assert w.shape == (120, 4) and torch.allclose(w.sum(1), torch.ones(120))
-    assert torch.allclose(w[[0, 44, 119]], torch.eye(4)[[0, 1, 3]], atol=0.02)  # frame 44.5 is latent 1's centre
+    assert torch.allclose(w[[14, 44, 104]], torch.eye(4)[[0, 1, 3]], atol=0.02)  # frame 44.5 is latent 1's centre
+    # linear in time everywhere, the ends included: a latent that moves at a constant rate keeps moving to frame 119
+    ramp = torch.arange(4, dtype=torch.float32)
+    assert torch.allclose(w @ ramp, (torch.arange(120) - 14.5) / 30, atol=1e-5)
     # one latent repeated 4 times still decodes to a moving window: every frame has its own query
     torch.manual_seed(0)
     rb = RefineBank(C).eval()
@@ -217,7 +220,7 @@ def test_strict_configs_name_the_unknown_key():
 def test_generation_step_orthonormalises_grounds_and_undoes_the_recentring():
     from nonstop.fk import fk_torch
     from nonstop.model import generation_step
-    from nonstop.spec import GROUND_JOINTS
+    from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
     torch.manual_seed(0)
     past = torch.as_tensor(rand_motion(2))
     music = torch.randn(2, 240, MUSIC_DIM)
@@ -235,7 +238,7 @@ def test_generation_step_orthonormalises_grounds_and_undoes_the_recentring():
     R = out[..., :216].reshape(-1, 3, 3)
     assert torch.allclose(R @ R.transpose(-1, -2), torch.eye(3).expand_as(R), atol=1e-5)
     low = fk_torch(R.reshape(2, 20, 24, 3, 3), out[..., 216:])[..., list(GROUND_JOINTS), 1].min(-1).values
-    assert low.abs().max() < 1e-5
+    assert low.min() > GROUND_HEIGHT - 1e-5 and low.max() < GROUND_HEIGHT + GROUND_BAND + 1e-5
     shift = out2 - out
     assert torch.allclose(shift[..., 216], torch.tensor(5.0), atol=1e-4)
     assert torch.allclose(shift[..., 218], torch.tensor(-2.0), atol=1e-4)
@@ -256,19 +259,42 @@ def test_cosine_projection_is_soft_and_keeps_the_root_outside_the_bank():
     assert torch.equal(out[..., 216:], x[..., 216:])
 
 
-def test_seam_starts_the_kept_frames_at_the_real_past():
-    # a generation step keeps refined[100:120]: with seam=k they start from input frame 99, the bank's own pose by 99+k
+def test_seam_starts_the_kept_frames_at_the_real_past_and_its_velocity():
+    # a generation step keeps refined[100:120]: with seam=f they start from input frame 99's pose and velocity, and
+    # the offset from the decoded frames is critically damped (model.blend_weights(f)); frames before 99 are untouched
     from dataclasses import replace
+    from nonstop.model import blend_weights
     torch.manual_seed(0)
     x, bank = torch.as_tensor(rand_motion(2)), torch.randn(16, 16)
-    plain, sewn = RefineBank(C).eval(), RefineBank(replace(C, seam=20)).eval()
+    plain, sewn = RefineBank(C).eval(), RefineBank(replace(C, seam=8.0)).eval()
     sewn.load_state_dict(plain.state_dict())
     with torch.no_grad():
         a, b = plain(x, bank), sewn(x, bank)
     assert torch.allclose(b[:, 99], x[:, 99], atol=1e-6) and not torch.allclose(a[:, 99], x[:, 99], atol=1e-2)
-    assert torch.equal(a[:, :99], b[:, :99]) and torch.allclose(a[:, 119], b[:, 119], atol=1e-6)
-    gap100 = (b[:, 100] - a[:, 100]).abs().max() / (x[:, 99] - a[:, 99]).abs().max()
-    assert abs(float(gap100) - 0.95) < 1e-4
+    assert torch.equal(a[:, :99], b[:, :99])
+    x0 = x[:, 99] - a[:, 99]
+    v0 = (x[:, 99] - x[:, 98]) - (a[:, 99] - a[:, 98])
+    w = torch.as_tensor(blend_weights(8.0))
+    want = a[:, 100:] + w[None, :, :1] * x0[:, None] + w[None, :, 1:] * v0[:, None]
+    assert torch.allclose(b[:, 100:, :216], want[..., :216], atol=1e-5)
+    # the first kept step moves as the input did, not as the decoded frames do
+    gap_b = ((b[:, 100] - b[:, 99]) - (x[:, 99] - x[:, 98]))[:, :216].abs().mean()
+    gap_a = ((a[:, 100] - a[:, 99]) - (x[:, 99] - x[:, 98]))[:, :216].abs().mean()
+    assert float(gap_b) < 0.2 * float(gap_a)
+
+
+def test_the_ground_band_lifts_what_is_under_the_floor_lowers_what_floats_and_leaves_the_rest():
+    from nonstop.fk import fk_torch
+    from nonstop.model import ground
+    from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
+    assert GROUND_BAND > 0
+    x = torch.as_tensor(rand_motion(1, 3)[0])
+    low = lambda f: fk_torch(f[..., :216].reshape(-1, 24, 3, 3), f[..., 216:])[..., list(GROUND_JOINTS), 1].min(-1).values
+    x[:, 217] += torch.tensor([-1.0, 0.0, 1.0]) - low(x) + GROUND_HEIGHT  # lowest joint 1 m under, at, 1 m over
+    x[1, 217] += 0.5 * GROUND_BAND  # inside the band
+    g = ground(x)
+    assert torch.allclose(low(g), torch.tensor([0.0, 0.5 * GROUND_BAND, GROUND_BAND]) + GROUND_HEIGHT, atol=1e-5)
+    assert torch.equal(g[1], x[1]) and torch.equal(g[:, :217], x[:, :217]) and torch.equal(g[:, 218], x[:, 218])
 
 
 def _yaw(theta):
@@ -361,3 +387,34 @@ def test_without_the_velocity_price_a_blend_costs_its_pose_distance_alone():
         (hp, cp), (hq, cq) = p.match(other, vel), q.match(other, vel)
     assert torch.equal(hp, hq)  # the same hypotheses: the blend carries the velocity over either way
     assert 0 < float(cq[0, 0]) < float(cp[0, 0])
+
+
+def test_the_root_starts_with_the_pasts_step_and_the_logits_pay_for_a_different_travel():
+    # two anchors with the same poses: one travels as the past does, one the other way. The root's first step is
+    # (nearly) the past's for both (critically damped velocity offset, model.blend_weights(trans_blend)); by the end
+    # of the step the offset has mostly gone, and the logits price the mismatch (trans_price x the pose price)
+    from nonstop.model import blend_weights
+    dance = rand_motion(1, 140)[0]
+    dance[:, 216:] = np.cumsum(np.tile([0.0, 0.0, 0.01], (140, 1)), 0)  # walks forward 0.6 m/s
+    p, anchors, starts = _blend_predictor(dance, modes=2)
+    with torch.no_grad():
+        p.anchors[1, :, 216:] *= -1.0  # the second anchor walks backwards
+    past = torch.as_tensor(dance[None, :120], dtype=torch.float32)
+    vel = torch.cat([past[:, 1:2] - past[:, :1], past[:, 1:] - past[:, :-1]], 1)
+    with torch.no_grad():
+        hyp, cost = p.match(past, vel)
+    root = torch.cat([past[:, -1:, 216:].expand(2, 1, 3), hyp[0, :, :, 216:]], 1)  # (2, 21, 3)
+    step = root[:, 1:] - root[:, :-1]
+    past_step = vel[0, -1, 216:]
+    assert torch.allclose(step[0], past_step.expand(20, 3), atol=1e-6)  # the same travel: no offset
+    w = blend_weights(p.c.trans_blend)[:, 1]
+    assert (step[1, 0] - past_step).abs().max() < 0.1 * 0.02  # the first step keeps the past's (0.02 apart)
+    last = past[0, -1, 216:]
+    turned_back = last - (hyp[0, 0, :, 216:] - last)  # anchor 1's travel, turned to the past's facing
+    want = turned_back + torch.as_tensor(w)[:, None] * (2 * past_step)  # offset: past step - (-past step)
+    assert torch.allclose(hyp[0, 1, :, 216:], want, atol=1e-6)
+    assert (step[1, -1] + past_step).abs().max() < 0.5 * 0.02  # by the last frame it mostly walks back
+    assert float(cost[0, 1] - cost[0, 0]) > 0 and float(cost[0, 0]) < 1e-6
+    std = p.vstats.std[[216, 218]]
+    want = torch.nn.functional.softplus(p.cost_w[0].detach()) * p.c.trans_price * ((0.02 / std[1]) ** 2) / 2
+    assert abs(float(cost[0, 1]) - float(want)) < 1e-4 * float(want)

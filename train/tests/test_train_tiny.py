@@ -69,6 +69,7 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
     from nonstop.fk import fk
     from nonstop.metrics import freezing_rate
     from nonstop.checkpoint import step_modules
+    from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
     from nonstop.run_report import generate_dance
     out = tmp_path / "run"
     T.train(TINY, out)
@@ -82,8 +83,8 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
         m = generate_dance(p, seed, song.feat[song.offset:], feat_mean, 600,
                            **step_modules(v, rb, tb, bank, keys, values))
         assert m.shape == (600, 219) and np.isfinite(m).all(), v
-        low = fk(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])[:, [7, 8, 10, 11], 1].min(1)
-        assert np.abs(low).max() < 1e-4, v
+        low = fk(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])[:, list(GROUND_JOINTS), 1].min(1)
+        assert low.min() > GROUND_HEIGHT - 1e-4 and low.max() < GROUND_HEIGHT + GROUND_BAND + 1e-4, v  # on the floor
         rate = freezing_rate([(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])], th["pose_threshold"],
                              th["trans_threshold"])
         if v in ("baseline", "tb"):

@@ -35,7 +35,7 @@ def vec():
 def test_vector_shape_and_files(vec):
     v, c = vec["json"], vec["c"]
     assert vec["seed"].shape == (PAST, 219) and vec["features"].shape == (V.GEN_MUSIC_FRAMES, 35)
-    assert c.noise == vec["man"]["noise"] == 1 and c.modes == 4 and c.d == 32 and c.n == 4 and c.seam == 20
+    assert c.noise == vec["man"]["noise"] == 1 and c.modes == 4 and c.d == 32 and c.n == 4 and c.seam == 8.0
     assert set(v["generated"]) == set(VARIANTS)
     for frames in v["generated"].values():
         assert np.asarray(frames).shape == (v["frames"] - PAST, 219) and v["frames"] - PAST >= 60
