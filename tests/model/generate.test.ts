@@ -69,10 +69,14 @@ describe('generate (real models)', () => {
     // generated frames move (not a copy of the last seed frame)
     const last = clip.data.subarray((frames - 1) * 219, frames * 219), seedLast = seed.subarray(119 * 219);
     expect(last.some((x, i) => Math.abs(x - seedLast[i]) > 1e-4)).toBe(true);
-    // grounding: every generated frame has its lowest foot joint on the floor (the seed is left as given)
-    let worst = 0;
-    for (let f = 120; f < frames; f++) worst = Math.max(worst, Math.abs(lowestFoot(clip.data, f) - motionSpec.ground.height_m));
-    expect(worst).toBeLessThan(1e-5);
+    // grounding: every generated frame has its lowest foot joint on the floor or within the band above it (the seed is
+    // left as given)
+    const { height_m: floor, band_m: band } = motionSpec.ground;
+    for (let f = 120; f < frames; f++) {
+      const low = lowestFoot(clip.data, f);
+      expect(low).toBeGreaterThan(floor - 1e-5);
+      expect(low).toBeLessThan(floor + band + 1e-5);
+    }
   });
 
   it('streams: the seed first, then one chunk per K-frame step, in order', async () => {
@@ -141,14 +145,15 @@ describe('generate (real models)', () => {
       const win = rel(w0, w0[216], w0[218]);
       const refined = (await rb.run({ motion: T(win, [1, 120, 219]), bank: T(banks.B, [manifest.N, manifest.Z]) })).refined.data as Float32Array;
       // expected frame: refined, rotations orthonormalised, x,z back in world space, then root y shifted so the lowest
-      // ground joint (fk.ts) is at the floor
+      // ground joint (fk.ts) is neither under the floor nor above the band
       const want = new Float32Array(219);
       for (let k = 0; k < 20; k++) {
         want.set(refined.subarray((100 + k) * 219, (101 + k) * 219));
         for (let j = 0; j < 24; j++) orthonormalize(want, want, j * 9, j * 9);
         want[216] += ref[216] + w0[216];
         want[218] += ref[218] + w0[218];
-        want[217] += motionSpec.ground.height_m - lowestFoot(want, 0);
+        const low = lowestFoot(want, 0) - motionSpec.ground.height_m, band = motionSpec.ground.band_m;
+        want[217] += low < 0 ? -low : low > band ? band - low : 0;
         const got = clip.subarray((t + k) * 219, (t + k + 1) * 219);
         let err = 0;
         for (let c = 0; c < 219; c++) err = Math.max(err, Math.abs(got[c] - want[c]));

@@ -134,21 +134,38 @@ def generation(ck, rb, tb, preds, win, seconds) -> dict:
     return out
 
 
+def passes(rows: list[dict]) -> list[list[dict]]:
+    """one stage's logged rows in file order -> its passes: a new one starts where the step falls back (the stage
+    trained again with train --redo, from the weights the first pass left)."""
+    out = []
+    for x in rows:
+        if not out or x["step"] < out[-1][-1]["step"]:
+            out.append([])
+        out[-1].append(x)
+    return out
+
+
+def pass_name(stage: str, k: int) -> str:
+    # stage, 0-based pass -> its name in the tables
+    return stage if k == 0 else f"{stage} again (pass {k + 1}, from pass {k}'s weights)"
+
+
 def stage_table(run_dirs) -> list[dict]:
-    """run dirs -> one row per stage: run, stage, steps, wall seconds, seconds per step (from losses.jsonl: the time
-    between consecutive logged rows of the stage inside one process; "t" restarts at 0 when a run is resumed)."""
+    """run dirs -> one row per stage and pass: run, stage, steps, wall seconds, seconds per step (from losses.jsonl:
+    the time between consecutive logged rows of the stage inside one process; "t" restarts at 0 when a run is
+    resumed)."""
     rows = []
     for r in run_dirs:
         recs = [json.loads(line) for line in (Path(r) / "losses.jsonl").read_text().splitlines()]
         recs = [x for x in recs if not x["stage"].endswith(("_held", "_probe"))]
         for stage in dict.fromkeys(x["stage"] for x in recs):
-            rs = [x for x in recs if x["stage"] == stage]
-            pairs = [(a, b) for a, b in zip(rs, rs[1:]) if b["t"] > a["t"] and b["step"] > a["step"]]
-            wall = sum(b["t"] - a["t"] for a, b in pairs)
-            counted = sum(b["step"] - a["step"] for a, b in pairs)
-            steps = rs[-1]["step"] + 1
-            rows.append({"run": Path(r).name, "stage": stage, "steps": steps,
-                         "seconds": wall * steps / max(counted, 1), "s_per_step": wall / max(counted, 1)})
+            for k, rs in enumerate(passes([x for x in recs if x["stage"] == stage])):
+                pairs = [(a, b) for a, b in zip(rs, rs[1:]) if b["t"] > a["t"] and b["step"] > a["step"]]
+                wall = sum(b["t"] - a["t"] for a, b in pairs)
+                counted = sum(b["step"] - a["step"] for a, b in pairs)
+                steps = rs[-1]["step"] + 1
+                rows.append({"run": Path(r).name, "stage": pass_name(stage, k), "steps": steps,
+                             "seconds": wall * steps / max(counted, 1), "s_per_step": wall / max(counted, 1)})
     return rows
 
 
@@ -229,14 +246,16 @@ def write_report(res: dict, path, info: dict) -> None:
               "| stage | step | deg | last-20 speed / truth | mean largest weight | entropy (nats) | codes used |",
               "|---|---|---|---|---|---|---|"]
         for stage, rows in held.items():
-            merged = {}
-            for r in rows:
-                merged.setdefault(r["step"], {}).update(r)
-            for step, r in merged.items():
-                if "recon_deg" not in r:
-                    continue
-                L.append(f"| {stage[:-5]} | {step} | {r['recon_deg']:.2f} | {r['last20_motion_ratio']:.2f} | "
-                         f"{_f(r.get('top_weight'))} | {_f(r.get('entropy'), 2)} | {_f(r.get('codes_used'))} |")
+            for k, part in enumerate(passes(rows)):
+                merged = {}
+                for r in part:
+                    merged.setdefault(r["step"], {}).update(r)
+                for step, r in merged.items():
+                    if "recon_deg" not in r:
+                        continue
+                    L.append(f"| {pass_name(stage[:-5], k)} | {step} | {r['recon_deg']:.2f} | "
+                             f"{r['last20_motion_ratio']:.2f} | {_f(r.get('top_weight'))} | {_f(r.get('entropy'), 2)} "
+                             f"| {_f(r.get('codes_used'))} |")
     L += ["", "## Predictor probes during training", "",
           "One-step music probe: one held-out past with 8 music windows; the mean change of the prediction between "
           "windows over its mean frame-to-frame change. Rollout: 10 s from 4 held-out pasts with their own music; "

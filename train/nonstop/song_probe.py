@@ -5,7 +5,12 @@ through model.rollout (the PyTorch twin of the app's loop), scored with nonstop.
 
 Prints one JSON line: music sensitivity (mean over pairs of consecutive held-out songs, the same seed and take),
 speed and limb (root-relative) speed over the truth's, limb sustain (last quarter over first), the mean |frame
-difference| of the rotation entries and of the root translation (m) per 10 s (truth's rotation figure beside), jitter, loop score, travel over the truth's, and the freezing rate.
+difference| of the rotation entries and of the root translation (m) per 10 s (truth's rotation figure beside), jitter, loop score, travel over the truth's, and the freezing rate;
+FID_k and FID_g of the dances' 20-s segments against every ground-truth 20-s segment (EVAL.md's reference; the
+truth's own segments of the same songs and length beside); and the acceleration at each position in the generation
+step (step_accel: m/s^2 of the pelvis on the floor and in height, and of the joints about the pelvis, for the frame
+centred on step frame k = 0..19, the truth's mean beside): a seam between steps or inside RefineBank's window shows
+as a spike at one k.
 """
 import argparse
 import json
@@ -21,7 +26,7 @@ from .export import freezing_stats, make_seed
 from .metrics import freezing_rate
 from .checkpoint import load_checkpoint, step_modules, uses_tb
 from .run_report import generate_dance
-from .spec import ROT
+from .spec import FPS, K, PAST, ROT
 
 
 def load(run_dirs, variant):
@@ -39,6 +44,46 @@ def load(run_dirs, variant):
     for m in (rb, tb, pred):
         m.eval()
     return ck, rb, tb, pred, src
+
+
+def segment_fids(seqs, songs, gen, frames) -> dict:
+    """all sequences, the probe's songs, their generated frames -> FID_k, FID_g of the generated 20-s segments and the
+    FID_k of the same songs' truth cut the same way, each against every train and test truth 20-s segment."""
+    from .evaluate import SEG, record, segment_starts
+    cut = lambda m, n: [record(m[a:a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
+    ref = [r for s in seqs if s.split in ("train", "test") for r in cut(s.motion, len(s.motion))]
+    got = [r for g in gen for r in cut(g, len(g))]
+    truth = [r for s in songs for r in cut(s.motion, frames - M.PAST)]
+    k = lambda rs: np.stack([r["kinetic"] for r in rs])
+    g = lambda rs: np.stack([r["geometric"] for r in rs])
+    if len(got) < 2:
+        return {"fid_k": None, "fid_g": None, "gt_fid_k": None, "segments": len(got)}
+    return {"fid_k": Q.fid(k(got), k(ref)), "fid_g": Q.fid(g(got), g(ref)), "gt_fid_k": Q.fid(k(truth), k(ref)),
+            "segments": len(got)}
+
+
+def step_accel(dances, start=PAST) -> dict:
+    """world frames (T,219) each, generated from frame `start` in K-frame steps -> per step position k (0..K-1) the
+    mean acceleration (m/s^2) centred on step frame k: pelvis on the floor (x, z), pelvis height (y), and the joints
+    relative to the pelvis (mean over joints)."""
+    acc = {"pelvis_floor": np.zeros(K), "pelvis_height": np.zeros(K), "limbs": np.zeros(K)}
+    n = np.zeros(K)
+    for m in dances:
+        p = Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:])
+        a = (p[2:] - 2 * p[1:-1] + p[:-2]) * FPS ** 2  # centred on frames 1..T-2
+        rel = np.linalg.norm(a - a[:, :1], axis=-1).mean(1)
+        k = (np.arange(1, len(p) - 1) - start) % K
+        keep = np.arange(1, len(p) - 1) >= start
+        for name, v in (("pelvis_floor", np.linalg.norm(a[:, 0, [0, 2]], axis=-1)), ("pelvis_height", np.abs(a[:, 0, 1])),
+                        ("limbs", rel)):
+            acc[name] += np.bincount(k[keep], v[keep], K)
+        n += np.bincount(k[keep], None, K)
+    return {name: [round(float(x), 2) for x in v / np.maximum(n, 1)] for name, v in acc.items()}
+
+
+def truth_accel(motions) -> dict:
+    """ground-truth world frames (T,219) each -> the same three accelerations (m/s^2), averaged over all frames."""
+    return {name: round(float(np.mean(v)), 2) for name, v in step_accel(motions, start=0).items()}
 
 
 def main():
@@ -103,7 +148,9 @@ def main():
            "jitter": vm["jitter"], "gt_jitter": vt["jitter"],
            "loop": vm["loop_score"], "gt_loop": vt["loop_score"], "travel_ratio": vm["travel"] / vt["travel"],
            "grounding": vm["grounding"], "freezing": frozen,
-           "gt_freezing": fz["ground_truth_test_rate"], "wall_s": round(time.time() - t0)}
+           "gt_freezing": fz["ground_truth_test_rate"], **segment_fids(seqs, songs, gen, frames),
+           "step_accel": step_accel([np.concatenate([seed, g]) for g in gen]),
+           "gt_accel": truth_accel([s.motion[:frames] for s in songs]), "wall_s": round(time.time() - t0)}
     print(json.dumps(out))
 
 
