@@ -20,7 +20,7 @@ from .spec import FPS, K, PAST, MUSIC, DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, ROT
 from .checkpoint import VARIANTS, load_checkpoint, uses_rb, uses_tb
 
 OPSET = 18
-VERSION = "0.6.0"
+VERSION = "0.7.0"
 
 
 def load_run(run_dirs, device="cpu"):
