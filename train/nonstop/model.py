@@ -219,6 +219,7 @@ class Predictor(nn.Module):
         B = motion.shape[0]
         last, v = motion[:, -1], vel[:, -4:].mean(1)
         fut, starts = (self.anchors, self.starts) if pick is None else (self.anchors[pick][:, None], self.starts[pick][:, None])
+        first = fut[..., 0, ROT:].expand(B, -1, -1)  # (B,M,3): each anchor's first step (sliced before the expand)
         fut, starts = fut.expand(B, -1, -1, -1), starts.expand(B, -1, -1)
         Y = facing(last[:, :9].reshape(B, 3, 3))[:, None]  # (B,1,3,3)
         def turn(rot):  # (B,M,...,216) -> the same with joint 0 turned by Y
@@ -227,7 +228,7 @@ class Predictor(nn.Module):
             return torch.cat([(y @ r0).flatten(-2), rot[..., 9:]], dim=-1)
         x0 = last[:, None, :ROT] - turn(starts[..., :ROT])
         v0 = v[:, None, :ROT] - turn(starts[..., ROT:]) if hypotheses or self.c.velocity_price else None
-        travel = (Y @ fut[:, :, 0, ROT:, None])[..., 0]  # (B,M,3): each anchor's first step, turned
+        travel = (Y @ first[..., None])[..., 0]  # (B,M,3): each anchor's first step, turned
         tv0 = vel[:, -1:, ROT:] - travel  # the past's last step minus it
         cw = F.softplus(self.cost_w)
         cost = cw[0] * ((x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
