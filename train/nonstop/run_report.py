@@ -81,10 +81,20 @@ def rb_measurements(rb, win, bank, n_windows=256) -> dict:
         g = np.random.default_rng(5)
         denoise = []
         for sigma in (0.02, 0.05, 0.1, 0.2):
+            # every frame noisy: the bank's refinement (the decoder's output) and RB with its seam, whose kept frames
+            # start from the (noisy) last past frame and its velocity
             noisy = x + g.normal(0, sigma, x.shape).astype(np.float32)
-            den = rb(torch.as_tensor(noisy), bank).numpy()
+            nt = torch.as_tensor(noisy)
+            decoded = rb.D(rb.project(rb.encode(nt), bank)[0]).numpy()
+            den = rb(nt, bank).numpy()
+            # the loop's case: a clean past, the 20 predicted frames noisy; error of those frames before and after
+            kept = x.copy()
+            kept[:, PAST - K:] += g.normal(0, sigma, kept[:, PAST - K:].shape).astype(np.float32)
+            kept_out = rb(torch.as_tensor(kept), bank).numpy()
             denoise.append({"sigma": sigma, "noisy_deg": joint_angle_error(noisy, x),
-                            "refined_deg": joint_angle_error(den, x)})
+                            "decoded_deg": joint_angle_error(decoded, x), "refined_deg": joint_angle_error(den, x),
+                            "kept_noisy_deg": joint_angle_error(kept[:, PAST - K:], x[:, PAST - K:]),
+                            "kept_refined_deg": joint_angle_error(kept_out[:, PAST - K:], x[:, PAST - K:])})
     return {"windows": n_windows, "held_out_sequences": len(win.held_out),
             "without_bank_deg": joint_angle_error(plain, x), "through_bank_deg": joint_angle_error(through, x),
             "kept_speed_ratio": motion_ratio(through, x), "kept_speed_ratio_without_bank": motion_ratio(plain, x),
@@ -233,8 +243,14 @@ def write_report(res: dict, path, info: dict) -> None:
           f"not trained on, gives {rb['without_bank_deg']:.2f} deg.)",
           f"- Speed of the 20 frames a step keeps, over the truth's: {rb['kept_speed_ratio']:.2f} through the bank.",
           f"- Projection: cosine similarity times a learned scale of {_f(rb['scale'], 2)}.", "",
-          "| input noise sigma | error before RB (deg) | after RB (deg) |", "|---|---|---|"]
-    L += [f"| {d['sigma']} | {d['noisy_deg']:.2f} | {d['refined_deg']:.2f} |" for d in rb["denoise"]]
+          "Denoising (deg against the clean window). Every frame noisy: the input, the bank's refinement (the "
+          "decoder's output through the bank), and RB with its seam (the kept frames start from the noisy frame 99 "
+          "and its velocity). The loop's case: a clean past, Gaussian noise on the 20 predicted frames only; the error "
+          "of those 20 frames before and after RB with its seam.", "",
+          "| input noise sigma | every frame: input | through the bank | RB with seam | loop's case: prediction | "
+          "after RB |", "|---|---|---|---|---|---|"]
+    L += [f"| {d['sigma']} | {d['noisy_deg']:.2f} | {d['decoded_deg']:.2f} | {d['refined_deg']:.2f} | "
+          f"{d['kept_noisy_deg']:.2f} | {d['kept_refined_deg']:.2f} |" for d in rb["denoise"]]
     L += ["", "| bank | codes used (of N) | perplexity | assignment entropy (nats) | mean largest weight |",
           "|---|---|---|---|---|"]
     L += [f"| {n} | {b['codes_used']} / {b['N']} | {b['perplexity']:.1f} | {b['entropy_nats']:.2f} | "
