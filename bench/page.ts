@@ -34,20 +34,38 @@ function generate(variant: Variant, genre: string, reuse: boolean): Promise<GenT
   const s = song;
   return new Promise((resolve, reject) => {
     const t0 = performance.now();
-    let seedAt = 0, featAt: number | null = null, firstGen = 0, genStart = 0;
-    startGeneration({ ...s, genre, variant, name: 'bench.wav', features: reuse ? features : undefined }, {
-      onProgress(phase: Phase) { if (phase === 'generate' && !genStart) genStart = performance.now(); },
-      onFeatures(data, frames) { featAt = performance.now(); features = { data, frames }; },
-      onFrames(start) {
-        if (!seedAt) seedAt = performance.now();
-        if (start > 0 && !firstGen) firstGen = performance.now();
+    let seedAt = 0,
+      featAt: number | null = null,
+      firstGen = 0,
+      genStart = 0;
+    startGeneration(
+      { ...s, genre, variant, name: 'bench.wav', features: reuse ? features : undefined },
+      {
+        onProgress(phase: Phase) {
+          if (phase === 'generate' && !genStart) genStart = performance.now();
+        },
+        onFeatures(data, frames) {
+          featAt = performance.now();
+          features = { data, frames };
+        },
+        onFrames(start) {
+          if (!seedAt) seedAt = performance.now();
+          if (start > 0 && !firstGen) firstGen = performance.now();
+        },
+        onDone(frames) {
+          const t = performance.now();
+          resolve({
+            frames,
+            seedMs: seedAt - t0,
+            featuresMs: featAt && featAt - t0,
+            firstGeneratedMs: firstGen - t0,
+            generateMs: t - genStart,
+            totalMs: t - t0,
+          });
+        },
+        onError: reject,
       },
-      onDone(frames) {
-        const t = performance.now();
-        resolve({ frames, seedMs: seedAt - t0, featuresMs: featAt && featAt - t0, firstGeneratedMs: firstGen - t0, generateMs: t - genStart, totalMs: t - t0 });
-      },
-      onError: reject,
-    });
+    );
   });
 }
 

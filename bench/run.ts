@@ -17,21 +17,53 @@ import { generateClip, preload } from '../src/model/generate.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const QUICK = process.argv.includes('--quick');
-const SONG = QUICK ? 60 : 180, LONG = QUICK ? 60 : 600, APP_SONG = 40;
-const CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-  '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'];
+const SONG = QUICK ? 60 : 180,
+  LONG = QUICK ? 60 : 600,
+  APP_SONG = 40;
+const CHROMIUM_ARGS = [
+  '--headless',
+  '--no-sandbox',
+  '--disable-gpu',
+  '--disable-quic',
+  '--no-first-run',
+  '--disable-background-networking',
+  '--disable-component-update',
+  '--disable-sync',
+  '--autoplay-policy=no-user-gesture-required',
+  '--enable-precise-memory-info',
+];
 
 // (seconds) -> 16-bit mono 44.1 kHz WAV: a 2 Hz kick, hats and a chord that changes every 2 s
 function wav(seconds: number, rate = 44100): Buffer {
-  const n = Math.round(seconds * rate), b = Buffer.alloc(44 + 2 * n);
-  b.write('RIFF', 0); b.writeUInt32LE(36 + 2 * n, 4); b.write('WAVEfmt ', 8); b.writeUInt32LE(16, 16);
-  b.writeUInt16LE(1, 20); b.writeUInt16LE(1, 22); b.writeUInt32LE(rate, 24); b.writeUInt32LE(2 * rate, 28);
-  b.writeUInt16LE(2, 32); b.writeUInt16LE(16, 34); b.write('data', 36); b.writeUInt32LE(2 * n, 40);
-  const chords = [[220, 277.18, 329.63], [196, 246.94, 293.66], [174.61, 220, 261.63], [164.81, 207.65, 246.94]];
+  const n = Math.round(seconds * rate),
+    b = Buffer.alloc(44 + 2 * n);
+  b.write('RIFF', 0);
+  b.writeUInt32LE(36 + 2 * n, 4);
+  b.write('WAVEfmt ', 8);
+  b.writeUInt32LE(16, 16);
+  b.writeUInt16LE(1, 20);
+  b.writeUInt16LE(1, 22);
+  b.writeUInt32LE(rate, 24);
+  b.writeUInt32LE(2 * rate, 28);
+  b.writeUInt16LE(2, 32);
+  b.writeUInt16LE(16, 34);
+  b.write('data', 36);
+  b.writeUInt32LE(2 * n, 40);
+  const chords = [
+    [220, 277.18, 329.63],
+    [196, 246.94, 293.66],
+    [174.61, 220, 261.63],
+    [164.81, 207.65, 246.94],
+  ];
   for (let i = 0; i < n; i++) {
-    const t = i / rate, beat = t % 0.5, half = t % 0.25, c = chords[Math.floor(t / 2) % 4];
-    const x = 0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 55 * beat) + 0.05 * Math.exp(-half * 80) * Math.sin(i * 1.7)
-      + 0.08 * (Math.sin(2 * Math.PI * c[0] * t) + Math.sin(2 * Math.PI * c[1] * t) + Math.sin(2 * Math.PI * c[2] * t));
+    const t = i / rate,
+      beat = t % 0.5,
+      half = t % 0.25,
+      c = chords[Math.floor(t / 2) % 4];
+    const x =
+      0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 55 * beat) +
+      0.05 * Math.exp(-half * 80) * Math.sin(i * 1.7) +
+      0.08 * (Math.sin(2 * Math.PI * c[0] * t) + Math.sin(2 * Math.PI * c[1] * t) + Math.sin(2 * Math.PI * c[2] * t));
     b.writeInt16LE(Math.round(0.6 * x * 32767), 44 + 2 * i);
   }
   return b;
@@ -40,7 +72,10 @@ function wav(seconds: number, rate = 44100): Buffer {
 // (nothing) -> a free TCP port
 function freePort(): Promise<number> {
   return new Promise((done) => {
-    const s = createServer().listen(0, () => { const p = (s.address() as { port: number }).port; s.close(() => done(p)); });
+    const s = createServer().listen(0, () => {
+      const p = (s.address() as { port: number }).port;
+      s.close(() => done(p));
+    });
   });
 }
 
@@ -63,7 +98,8 @@ async function benchWorker(page: Page, base: string, genre: string) {
   const warm = await page.evaluate((g) => (window as any).bench.generate('full', g, false), genre);
   // long song: peak memory of page + worker while it generates
   await page.evaluate((u) => (window as any).bench.decode(u), `${base}/song-${LONG}.wav`);
-  let peak = 0, running = true;
+  let peak = 0,
+    running = true;
   const run = page.evaluate((g) => (window as any).bench.generate('full', g, false), genre).finally(() => (running = false));
   while (running) {
     const b = await page.evaluate(() => (window as any).bench.memory()).catch(() => null);
@@ -77,7 +113,8 @@ async function benchWorker(page: Page, base: string, genre: string) {
 
 // (page, ms) -> requestAnimationFrame callbacks per second over that long (a string, so tsx adds no __name() helpers
 // to code that runs in the page)
-const rafRate = (page: Page, ms: number): Promise<number> => page.evaluate(`new Promise((done) => {
+const rafRate = (page: Page, ms: number): Promise<number> =>
+  page.evaluate(`new Promise((done) => {
   let n = 0; const t = performance.now();
   const tick = () => { n++; if (performance.now() - t < ${ms}) requestAnimationFrame(tick); else done((1000 * n) / (performance.now() - t)); };
   requestAnimationFrame(tick);
@@ -97,24 +134,55 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   const decodeMs = Date.now() - t0;
   await page.click('#dance');
   await until(page, () => (window as any).__nonstop.firstMovingFrameAt !== null || (window as any).__nonstop.error, 60000);
-  const h = await page.evaluate(() => { const n = (window as any).__nonstop; return { drop: n.droppedAt, ready: n.songReadyAt, dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error }; });
+  const h = await page.evaluate(() => {
+    const n = (window as any).__nonstop;
+    return { drop: n.droppedAt, ready: n.songReadyAt, dance: n.danceAt, frames: n.firstFramesAt, moving: n.firstMovingFrameAt, error: n.error };
+  });
   if (h.error) throw new Error(`app: ${h.error}`);
   await page.evaluate(() => (window as any).__nonstop.frameCost);
   const load1 = loadavg()[0];
   const fps = await rafRate(page, 5000);
   const busyCost = await page.evaluate(() => (window as any).__nonstop.frameCost);
   const shown = await page.evaluate(() => (window as any).__nonstop.shownFrame);
-  await until(page, () => { const n = (window as any).__nonstop; return (n.done.nonstop && n.done.baseline) || n.error; }, 120000);
-  await page.evaluate(() => { const n = (window as any).__nonstop; n.seek(1); n.play(); });
+  await until(
+    page,
+    () => {
+      const n = (window as any).__nonstop;
+      return (n.done.nonstop && n.done.baseline) || n.error;
+    },
+    120000,
+  );
+  await page.evaluate(() => {
+    const n = (window as any).__nonstop;
+    n.seek(1);
+    n.play();
+  });
   await page.evaluate(() => (window as any).__nonstop.frameCost);
   const load2 = loadavg()[0];
   const quietFps = await rafRate(page, 5000);
   const quietCost = await page.evaluate(() => (window as any).__nonstop.frameCost);
-  const perFrame = (c: { frames: number; poseMs: number; uiMs: number; stageMs: number; panelDraws: number; seconds: number }) =>
-    ({ poseMs: c.poseMs / c.frames, panelMs: c.uiMs / c.frames, stageMs: c.stageMs / c.frames, panelDrawsPerS: c.panelDraws / c.seconds });
+  const perFrame = (c: { frames: number; poseMs: number; uiMs: number; stageMs: number; panelDraws: number; seconds: number }) => ({
+    poseMs: c.poseMs / c.frames,
+    panelMs: c.uiMs / c.frames,
+    stageMs: c.stageMs / c.frames,
+    panelDrawsPerS: c.panelDraws / c.seconds,
+  });
   const quality = await page.evaluate(() => (window as any).__nonstop.quality);
-  return { warmMs, decodeMs, dropToReadyMs: h.ready - h.drop, dropToMovingMs: h.moving - h.drop, firstFramesMs: h.frames - h.dance, firstMovingMs: h.moving - h.dance,
-    renderFps: fps, renderFpsQuiet: quietFps, loadavg: [load1, load2], busyPerFrame: perFrame(busyCost), quietPerFrame: perFrame(quietCost), quality, shownFrame: shown };
+  return {
+    warmMs,
+    decodeMs,
+    dropToReadyMs: h.ready - h.drop,
+    dropToMovingMs: h.moving - h.drop,
+    firstFramesMs: h.frames - h.dance,
+    firstMovingMs: h.moving - h.dance,
+    renderFps: fps,
+    renderFpsQuiet: quietFps,
+    loadavg: [load1, load2],
+    busyPerFrame: perFrame(busyCost),
+    quietPerFrame: perFrame(quietCost),
+    quality,
+    shownFrame: shown,
+  };
 }
 
 // (models dir, manifest) -> Node onnxruntime-web ms per step for baseline and full (60 s of dance)
@@ -122,7 +190,9 @@ async function benchNode(models: string) {
   ort.env.wasm.numThreads = 1; // as the page gets on 2 cores (onnxruntime-web: half the cores)
   const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
   const store = openModels(ort as unknown as Ort, m, async (f) => new Uint8Array(readFileSync(join(models, f))));
-  const F = m.featureDim, frames = 120 + 20 * 150, features = { frames, data: new Float32Array(frames * F) };
+  const F = m.featureDim,
+    frames = 120 + 20 * 150,
+    features = { frames, data: new Float32Array(frames * F) };
   for (let i = 0; i < frames; i++) features.data.set(m.featureMean.subarray(0, F), i * F); // the features' mean (the beat phase follows)
   const out: Record<string, number> = {};
   for (const variant of ['baseline', 'full'] as const) {
@@ -151,15 +221,29 @@ async function main() {
   const dist = join(out, 'dist');
   const configFile = join(REPO, 'vite.config.ts');
   process.stderr.write(`building ${dist} ...\n`);
-  await build({ configFile, root: REPO, logLevel: 'warn',
-    build: { outDir: dist, emptyOutDir: true, rollupOptions: { input: { index: join(REPO, 'index.html'), bench: join(REPO, 'bench/index.html') } } } });
+  await build({
+    configFile,
+    root: REPO,
+    logLevel: 'warn',
+    build: { outDir: dist, emptyOutDir: true, rollupOptions: { input: { index: join(REPO, 'index.html'), bench: join(REPO, 'bench/index.html') } } },
+  });
   for (const s of new Set([SONG, LONG])) writeFileSync(join(dist, `song-${s}.wav`), wav(s));
   writeFileSync(join(out, 'app.wav'), wav(APP_SONG));
   const port = await freePort();
   const server = await preview({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist }, preview: { port, strictPort: true, host: '127.0.0.1' } });
   const base = `http://127.0.0.1:${port}`;
-  const ctx = await chromium.launchPersistentContext(mkdtempSync(join(out, 'profile-')), { executablePath: '/usr/bin/chromium', headless: true, args: CHROMIUM_ARGS });
-  const results: Record<string, unknown> = { date: new Date().toISOString(), machine: `${cpus().length} cores, ${cpus()[0]?.model}`, models: manifest.version, quick: QUICK, loadavgAtStart: loadavg() };
+  const ctx = await chromium.launchPersistentContext(mkdtempSync(join(out, 'profile-')), {
+    executablePath: '/usr/bin/chromium',
+    headless: true,
+    args: CHROMIUM_ARGS,
+  });
+  const results: Record<string, unknown> = {
+    date: new Date().toISOString(),
+    machine: `${cpus().length} cores, ${cpus()[0]?.model}`,
+    models: manifest.version,
+    quick: QUICK,
+    loadavgAtStart: loadavg(),
+  };
   try {
     const page = await ctx.newPage();
     const errors: string[] = [];
@@ -169,16 +253,35 @@ async function main() {
     process.stderr.write('app bench ...\n');
     const appPage = await ctx.newPage();
     let app: Awaited<ReturnType<typeof benchApp>> | { error: string };
-    try { app = await benchApp(appPage, base, join(out, 'app.wav')); } catch (e) { app = { error: (e as Error).message }; }
+    try {
+      app = await benchApp(appPage, base, join(out, 'app.wav'));
+    } catch (e) {
+      app = { error: (e as Error).message };
+    }
     process.stderr.write('node + native ...\n');
     const node = await benchNode(models);
     let native: { error?: string; full?: number; baseline?: number };
     try {
-      native = JSON.parse(execFileSync(join(REPO, '.venv/bin/python'), [join(REPO, 'bench/native.py'), models, '100', '1'], { encoding: 'utf8' }).trim().split('\n').pop()!);
-    } catch (e) { native = { error: (e as Error).message.split('\n')[0] }; }
+      native = JSON.parse(
+        execFileSync(join(REPO, '.venv/bin/python'), [join(REPO, 'bench/native.py'), models, '100', '1'], { encoding: 'utf8' })
+          .trim()
+          .split('\n')
+          .pop()!,
+      );
+    } catch (e) {
+      native = { error: (e as Error).message.split('\n')[0] };
+    }
     const steps = (frames: number) => Math.ceil((frames - manifest.past) / manifest.future);
     const webMs = { full: w.full.generateMs / steps(w.full.frames), baseline: w.baseline.generateMs / steps(w.baseline.frames) };
-    Object.assign(results, { worker: w, app, node_ms_per_step: node, native_ms_per_step: native, web_ms_per_step: webMs, bytes: modelBytes(models), pageErrors: errors });
+    Object.assign(results, {
+      worker: w,
+      app,
+      node_ms_per_step: node,
+      native_ms_per_step: native,
+      web_ms_per_step: webMs,
+      bytes: modelBytes(models),
+      pageErrors: errors,
+    });
     const n = native as Record<string, number>;
     const rows: [string, string, string][] = [
       [`decode ${SONG} s WAV (page)`, `${(w.dec.decodeMs / 1000).toFixed(2)} s`, ''],
@@ -214,4 +317,10 @@ async function main() {
   }
 }
 
-main().then(() => process.exit(0), (e) => { process.stderr.write(`bench failed: ${(e as Error).stack ?? e}\n`); process.exit(1); });
+main().then(
+  () => process.exit(0),
+  (e) => {
+    process.stderr.write(`bench failed: ${(e as Error).stack ?? e}\n`);
+    process.exit(1);
+  },
+);

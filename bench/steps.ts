@@ -5,14 +5,19 @@
 import * as ort from 'onnxruntime-web';
 import { readFileSync } from 'node:fs';
 
-const dir = process.argv[2] ?? 'models', calls = Number(process.argv[3] ?? 40);
+const dir = process.argv[2] ?? 'models',
+  calls = Number(process.argv[3] ?? 40);
 ort.env.wasm.numThreads = 1;
 const m = JSON.parse(readFileSync(`${dir}/manifest.json`, 'utf8')) as { N: number; Z: number; P: number; D: number };
 
 // (shape) -> float32 tensor of small random values
 function tensor(shape: number[]): ort.Tensor {
   const n = shape.reduce((a, b) => a * b, 1);
-  return new ort.Tensor('float32', new Float32Array(n).map(() => Math.random() * 0.1), shape);
+  return new ort.Tensor(
+    'float32',
+    new Float32Array(n).map(() => Math.random() * 0.1),
+    shape,
+  );
 }
 
 // (sorted ms) -> "min x median y"
@@ -22,13 +27,22 @@ const summary = (ts: number[]) => `min ${ts[0].toFixed(1)} ms, median ${ts[ts.le
 async function time(run: () => Promise<unknown>): Promise<number[]> {
   for (let i = 0; i < 5; i++) await run();
   const ts: number[] = [];
-  for (let i = 0; i < calls; i++) { const t = performance.now(); await run(); ts.push(performance.now() - t); }
+  for (let i = 0; i < calls; i++) {
+    const t = performance.now();
+    await run();
+    ts.push(performance.now() - t);
+  }
   return ts.sort((a, b) => a - b);
 }
 
 const feeds: Record<string, ort.Tensor> = {
-  motion: tensor([1, 120, 219]), past: tensor([1, 120, 219]), music: tensor([1, 240, 35]), prior: tensor([1, m.P, m.D]),
-  bank: tensor([m.N, m.Z]), keys: tensor([m.N, m.Z]), values: tensor([m.N, m.Z]),
+  motion: tensor([1, 120, 219]),
+  past: tensor([1, 120, 219]),
+  music: tensor([1, 240, 35]),
+  prior: tensor([1, m.P, m.D]),
+  bank: tensor([m.N, m.Z]),
+  keys: tensor([m.N, m.Z]),
+  values: tensor([m.N, m.Z]),
 };
 const open = (f: string) => ort.InferenceSession.create(readFileSync(`${dir}/${f}`), { executionProviders: ['wasm'] });
 const sessions: Record<string, ort.InferenceSession> = {};

@@ -19,7 +19,7 @@ import { createTimeline } from './ui/timeline.ts';
 
 const FPS = 60;
 // track -> the variant it runs: Nonstop runs the manifest's app_variant (the banks that keep the dance alive)
-const variantOf = (track: Track): Variant => (track === 'nonstop' ? manifest?.appVariant ?? 'full' : 'baseline');
+const variantOf = (track: Track): Variant => (track === 'nonstop' ? (manifest?.appVariant ?? 'full') : 'baseline');
 const AHEAD = FPS; // frames generated past the playhead before playback resumes
 
 // id -> element (throws if the page lacks it)
@@ -30,19 +30,45 @@ const $ = <T extends HTMLElement>(id: string) => {
 };
 
 const ui = {
-  stage: $<HTMLCanvasElement>('stage'), stageNote: $('stage-note'), play: $<HTMLButtonElement>('play'),
-  seek: $<HTMLInputElement>('seek'), marks: $<HTMLCanvasElement>('marks'), clock: $('clock'), message: $('message'),
-  drop: $('drop'), file: $<HTMLInputElement>('file'), dropTitle: $('drop-title'), dropSub: $('drop-sub'), limits: $('limits'),
-  genre: $<HTMLSelectElement>('genre'), dance: $<HTMLButtonElement>('dance'), bar: $('bar'), phase: $('phase'),
-  showNonstop: $<HTMLButtonElement>('show-nonstop'), showBaseline: $<HTMLButtonElement>('show-baseline'),
-  rateNonstop: $('rate-nonstop'), rateBaseline: $('rate-baseline'), meter: $<HTMLCanvasElement>('meter'),
-  jitterNonstop: $('jitter-nonstop'), jitterBaseline: $('jitter-baseline'),
-  dlBvh: $<HTMLButtonElement>('dl-bvh'), dlGlb: $<HTMLButtonElement>('dl-glb'), avatarFile: $<HTMLInputElement>('avatar-file'),
+  stage: $<HTMLCanvasElement>('stage'),
+  stageNote: $('stage-note'),
+  play: $<HTMLButtonElement>('play'),
+  seek: $<HTMLInputElement>('seek'),
+  marks: $<HTMLCanvasElement>('marks'),
+  clock: $('clock'),
+  message: $('message'),
+  drop: $('drop'),
+  file: $<HTMLInputElement>('file'),
+  dropTitle: $('drop-title'),
+  dropSub: $('drop-sub'),
+  limits: $('limits'),
+  genre: $<HTMLSelectElement>('genre'),
+  dance: $<HTMLButtonElement>('dance'),
+  bar: $('bar'),
+  phase: $('phase'),
+  showNonstop: $<HTMLButtonElement>('show-nonstop'),
+  showBaseline: $<HTMLButtonElement>('show-baseline'),
+  rateNonstop: $('rate-nonstop'),
+  rateBaseline: $('rate-baseline'),
+  meter: $<HTMLCanvasElement>('meter'),
+  jitterNonstop: $('jitter-nonstop'),
+  jitterBaseline: $('jitter-baseline'),
+  dlBvh: $<HTMLButtonElement>('dl-bvh'),
+  dlGlb: $<HTMLButtonElement>('dl-glb'),
+  avatarFile: $<HTMLInputElement>('avatar-file'),
   dlMine: $<HTMLButtonElement>('dl-mine'),
-  dlVideo: $<HTMLButtonElement>('dl-video'), videoCancel: $<HTMLButtonElement>('video-cancel'), videoStatus: $('video-status'),
+  dlVideo: $<HTMLButtonElement>('dl-video'),
+  videoCancel: $<HTMLButtonElement>('video-cancel'),
+  videoStatus: $('video-status'),
 };
 
-interface Run { data: Float32Array; generated: number; done: boolean; error: string | null; cancel: () => void }
+interface Run {
+  data: Float32Array;
+  generated: number;
+  done: boolean;
+  error: string | null;
+  cancel: () => void;
+}
 
 /** What the page is doing; mirrored in window.__nonstop for tests and `npm run bench`. */
 const state = {
@@ -142,7 +168,9 @@ async function setUpModels(): Promise<void> {
     fail(new Error(`The dance models could not be loaded: ${(e as Error).message}`));
     return;
   }
-  for (const g of Object.keys(manifest.genres).filter((g) => g !== 'all').sort()) {
+  for (const g of Object.keys(manifest.genres)
+    .filter((g) => g !== 'all')
+    .sort()) {
     const o = document.createElement('option');
     o.value = g;
     o.textContent = g;
@@ -155,11 +183,23 @@ async function setUpModels(): Promise<void> {
 // (nothing) -> Nonstop's, then Baseline's worker loading this genre's models in the background, so a Dance starts
 // at once (not while a dance is generating: the runs call it again when they end)
 function warmUp(): void {
-  if (!manifest || TRACKS.some((t) => { const r = state.runs[t]; return r && !r.done && !r.error; })) return;
+  if (
+    !manifest ||
+    TRACKS.some((t) => {
+      const r = state.runs[t];
+      return r && !r.done && !r.error;
+    })
+  )
+    return;
   const genre = ui.genre.value || 'all';
-  const ready = (t: Track) => () => { if (ui.genre.value === genre) state.warm[t] = true; };
+  const ready = (t: Track) => () => {
+    if (ui.genre.value === genre) state.warm[t] = true;
+  };
   state.warm.nonstop = state.warm.baseline = false;
-  prepare(genre, variantOf('nonstop')).then(ready('nonstop')).then(() => prepare(genre, 'baseline')).then(ready('baseline'))
+  prepare(genre, variantOf('nonstop'))
+    .then(ready('nonstop'))
+    .then(() => prepare(genre, 'baseline'))
+    .then(ready('baseline'))
     .catch(() => {}); // a failure shows on Dance
 }
 
@@ -194,7 +234,9 @@ async function takeSong(file: File): Promise<void> {
     progress('Ready: press Dance.', 0);
     ui.dance.disabled = !manifest;
     player = createPlayer(audioContext(), song.buffer);
-    player.onended = () => { ui.play.textContent = '▶'; };
+    player.onended = () => {
+      ui.play.textContent = '▶';
+    };
     ui.clock.textContent = `0:00 / ${mmss(d)}`;
     state.songReadyAt = performance.now();
   } catch (e) {
@@ -237,7 +279,12 @@ function dance(): void {
     state.runs.baseline = launch('baseline', genre, features).run;
   });
   state.runs.nonstop = nonstop.run;
-  (early ?? nonstop.featuresReady).then((f) => { features = f; }, () => {});
+  (early ?? nonstop.featuresReady).then(
+    (f) => {
+      features = f;
+    },
+    () => {},
+  );
 }
 
 // track -> a worker run filling its frame buffer (onStep after each chunk); resolves its features for the other variant
@@ -251,11 +298,22 @@ function launch(track: Track, genre: string, features: Features | Promise<Featur
     {
       onProgress(phase, done, total) {
         if (track !== 'nonstop') return;
-        if (phase === 'features') { state.phase = 'features'; progress('Listening to the music…', 0.03 + 0.27 * (total ? done / total : 0)); }
-        if (phase === 'models') { state.phase = 'models'; progress('Loading the dance models…', 0.32); }
-        if (phase === 'generate') { state.phase = 'generate'; progress(`Dancing ahead: ${Math.round((100 * done) / Math.max(1, total))}%`, 0.35 + 0.65 * (total ? done / total : 0)); }
+        if (phase === 'features') {
+          state.phase = 'features';
+          progress('Listening to the music…', 0.03 + 0.27 * (total ? done / total : 0));
+        }
+        if (phase === 'models') {
+          state.phase = 'models';
+          progress('Loading the dance models…', 0.32);
+        }
+        if (phase === 'generate') {
+          state.phase = 'generate';
+          progress(`Dancing ahead: ${Math.round((100 * done) / Math.max(1, total))}%`, 0.35 + 0.65 * (total ? done / total : 0));
+        }
       },
-      onFeatures(data, frames) { gotFeatures({ data, frames }); },
+      onFeatures(data, frames) {
+        gotFeatures({ data, frames });
+      },
       onFrames(start, data) {
         const n = Math.min(data.length / DIM, state.frames - start);
         if (n <= 0) return;
@@ -266,7 +324,10 @@ function launch(track: Track, genre: string, features: Features | Promise<Featur
         // start playing once the first generated step (past the seed) is there
         if (track === 'nonstop' && !state.autoPlayed && run.generated > (manifest?.past ?? 0)) {
           state.autoPlayed = true;
-          if (player && !player.playing) { player.play(); ui.play.textContent = '❚❚'; }
+          if (player && !player.playing) {
+            player.play();
+            ui.play.textContent = '❚❚';
+          }
         }
         ui.play.disabled = ui.seek.disabled = false;
         onStep();
@@ -279,7 +340,11 @@ function launch(track: Track, genre: string, features: Features | Promise<Featur
           state.phase = 'ready';
           progress('Done: the whole song is danced.', 1);
           ui.dlBvh.disabled = ui.dlGlb.disabled = ui.dlMine.disabled = ui.dlVideo.disabled = false;
-          if (!state.autoPlayed && player && !player.playing) { state.autoPlayed = true; player.play(); ui.play.textContent = '❚❚'; }
+          if (!state.autoPlayed && player && !player.playing) {
+            state.autoPlayed = true;
+            player.play();
+            ui.play.textContent = '❚❚';
+          }
         }
         onStep();
         warmUp();
@@ -319,10 +384,16 @@ function tick(now: number): void {
   const c0 = performance.now();
   showFrame();
   const c1 = performance.now();
-  if (now - uiAt >= UI_EVERY_MS) { uiAt = now; drawPanel(); }
+  if (now - uiAt >= UI_EVERY_MS) {
+    uiAt = now;
+    drawPanel();
+  }
   const c2 = performance.now();
   stage?.render();
-  cost.frames++; cost.poseMs += c1 - c0; cost.uiMs += c2 - c1; cost.stageMs += performance.now() - c2;
+  cost.frames++;
+  cost.poseMs += c1 - c0;
+  cost.uiMs += c2 - c1;
+  cost.stageMs += performance.now() - c2;
 }
 
 // (nothing) -> the frame under the playhead on the dancer (posed only when it changed); playback held while behind
@@ -333,7 +404,11 @@ function showFrame(): void {
   const frame = Math.min(Math.floor(t * FPS), state.frames - 1);
   hold(run, frame);
   const show = Math.min(frame, run.generated - 1);
-  if (show !== state.lastShownFrame || run !== shownRun) { dancer.pose(run.data, show); stage?.invalidate(); shownRun = run; }
+  if (show !== state.lastShownFrame || run !== shownRun) {
+    dancer.pose(run.data, show);
+    stage?.invalidate();
+    shownRun = run;
+  }
   if (show !== state.lastShownFrame && player?.playing && state.lastShownFrame >= 0 && state.firstMovingFrameAt === null) {
     state.firstMovingFrameAt = performance.now();
   }
@@ -364,7 +439,8 @@ function drawPanel(): void {
     const el = tr === 'nonstop' ? ui.rateNonstop : ui.rateBaseline;
     setText(el, meter.windows(tr).length ? `${(meter.rate(tr) * 100).toFixed(1)}%` : '–');
     // jitter over the last seconds up to the playhead; red above the ground truth's band
-    const jel = tr === 'nonstop' ? ui.jitterNonstop : ui.jitterBaseline, j = meter.jitter(tr, t);
+    const jel = tr === 'nonstop' ? ui.jitterNonstop : ui.jitterBaseline,
+      j = meter.jitter(tr, t);
     setText(jel, j === null ? '–' : j.toFixed(2));
     jel.classList.toggle('rough', j !== null && j > JITTER.truthBand[1]);
   }
@@ -390,8 +466,14 @@ const timeline = createTimeline(ui.seek, ui.marks, (s) => player?.seek(s));
 function togglePlay(): void {
   if (!player || filming) return; // while a video is filmed the stage belongs to it
   audioContext();
-  if (player.playing || state.waiting) { player.pause(); state.waiting = false; ui.play.textContent = '▶'; }
-  else { player.play(); ui.play.textContent = '❚❚'; }
+  if (player.playing || state.waiting) {
+    player.pause();
+    state.waiting = false;
+    ui.play.textContent = '▶';
+  } else {
+    player.play();
+    ui.play.textContent = '❚❚';
+  }
 }
 
 function show(track: Track): void {
@@ -416,7 +498,7 @@ function save(blob: Blob, name: string): void {
 // shown track -> its whole clip (or throws when not finished)
 function shownClip() {
   const run = state.runs[state.shown];
-  if (!run || !run.done) throw new Error('The dance is not finished yet.');
+  if (!run?.done) throw new Error('The dance is not finished yet.');
   return { frames: state.frames, fps: 60 as const, data: run.data };
 }
 
@@ -425,7 +507,9 @@ const stem = () => `${(state.song?.name ?? 'song').replace(/\.[^.]+$/, '')}-${st
 async function downloadBvh(): Promise<void> {
   try {
     save(new Blob([toBvh(shownClip(), { source: stem() })], { type: 'text/plain' }), `${stem()}.bvh`);
-  } catch (e) { say((e as Error).message); }
+  } catch (e) {
+    say((e as Error).message);
+  }
 }
 
 async function downloadGlb(): Promise<void> {
@@ -434,7 +518,9 @@ async function downloadGlb(): Promise<void> {
     const { avatarScene, toGlb } = await import('./export/glb.ts'); // the exporter loads on first use
     const scene = avatarBytes ? await avatarScene(avatarBytes.slice(0)) : undefined;
     save(new Blob([await toGlb(shownClip(), scene, stem())], { type: 'model/gltf-binary' }), `${stem()}.glb`);
-  } catch (e) { say((e as Error).message); }
+  } catch (e) {
+    say((e as Error).message);
+  }
   ui.dlGlb.disabled = false;
 }
 
@@ -447,14 +533,18 @@ async function downloadMine(): Promise<void> {
     const avatar = await loadAvatar(ownAvatar.bytes.slice(0), ownAvatar.name);
     const name = `${stem()}-${ownAvatar.name.replace(/\.[^.]+$/, '')}`;
     save(new Blob([await toAvatarGlb(shownClip(), avatar, name)], { type: 'model/gltf-binary' }), `${name}.glb`);
-  } catch (e) { say((e as Error).message); }
+  } catch (e) {
+    say((e as Error).message);
+  }
   ui.dlMine.disabled = false;
 }
 
 // shown track -> its finished dance filmed on the stage at the page's camera, with the song (playback paused)
 function filmShown(): Filming {
   const clip = shownClip();
-  const song = state.song, st = stage, d = dancer;
+  const song = state.song,
+    st = stage,
+    d = dancer;
   if (!song || !st || !d) throw new Error('There is no dance on the stage to film (WebGL is not available).');
   player?.pause();
   state.waiting = false;
@@ -494,23 +584,38 @@ async function takeAvatar(file: File): Promise<void> {
     ui.dlMine.disabled = ui.dlGlb.disabled; // ready when the dance is
     setDancer(d);
     say(`${file.name}: your avatar is dancing.`, 'info');
-  } catch (e) { say((e as Error).message); }
+  } catch (e) {
+    say((e as Error).message);
+  }
 }
 
 function wire(): void {
   ui.limits.textContent = `${MIN_SECONDS} s to ${MAX_SECONDS / 60} min`;
   ui.file.accept = [...SONG_TYPES, 'audio/*'].join(',');
-  ui.file.addEventListener('change', () => { const f = ui.file.files?.[0]; if (f) void takeSong(f); ui.file.value = ''; });
+  ui.file.addEventListener('change', () => {
+    const f = ui.file.files?.[0];
+    if (f) void takeSong(f);
+    ui.file.value = '';
+  });
   for (const ev of ['dragenter', 'dragover'] as const) {
-    window.addEventListener(ev, (e) => { e.preventDefault(); ui.drop.classList.add('over'); });
+    window.addEventListener(ev, (e) => {
+      e.preventDefault();
+      ui.drop.classList.add('over');
+    });
   }
-  window.addEventListener('dragleave', (e) => { if (e.target === ui.drop || !e.relatedTarget) ui.drop.classList.remove('over'); });
+  window.addEventListener('dragleave', (e) => {
+    if (e.target === ui.drop || !e.relatedTarget) ui.drop.classList.remove('over');
+  });
   window.addEventListener('drop', (e) => {
     e.preventDefault();
     ui.drop.classList.remove('over');
     const f = e.dataTransfer?.files?.[0];
-    if (!f) { say('Nothing to use in what was dropped: drop an audio file.'); return; }
-    if (AVATAR_FILE.test(f.name)) void takeAvatar(f); else void takeSong(f);
+    if (!f) {
+      say('Nothing to use in what was dropped: drop an audio file.');
+      return;
+    }
+    if (AVATAR_FILE.test(f.name)) void takeAvatar(f);
+    else void takeSong(f);
   });
   ui.dance.addEventListener('click', dance);
   ui.genre.addEventListener('change', warmUp);
@@ -521,51 +626,124 @@ function wire(): void {
   ui.dlGlb.addEventListener('click', () => void downloadGlb());
   ui.dlMine.addEventListener('click', () => void downloadMine());
   wireVideoButton({ button: ui.dlVideo, cancel: ui.videoCancel, status: ui.videoStatus }, filmShown, say, save);
-  ui.avatarFile.addEventListener('change', () => { const f = ui.avatarFile.files?.[0]; if (f) void takeAvatar(f); ui.avatarFile.value = ''; });
-  window.addEventListener('keydown', (e) => { if (e.code === 'Space' && e.target === document.body) { e.preventDefault(); togglePlay(); } });
+  ui.avatarFile.addEventListener('change', () => {
+    const f = ui.avatarFile.files?.[0];
+    if (f) void takeAvatar(f);
+    ui.avatarFile.value = '';
+  });
+  window.addEventListener('keydown', (e) => {
+    if (e.code === 'Space' && e.target === document.body) {
+      e.preventDefault();
+      togglePlay();
+    }
+  });
 }
 
 // --- test / bench hook ------------------------------------------------------------------------------------------
 
 const pelvis = new Vector3();
 const hook = {
-  get phase() { return state.phase; },
-  get error() { return state.error; },
-  get frames() { return state.frames; },
-  get generated() { return { nonstop: state.runs.nonstop?.generated ?? 0, baseline: state.runs.baseline?.generated ?? 0 }; },
-  get done() { return { nonstop: !!state.runs.nonstop?.done, baseline: !!state.runs.baseline?.done }; },
-  get time() { return player?.time() ?? 0; },
-  get playing() { return !!player?.playing; },
-  get waiting() { return state.waiting; },
-  get shown() { return state.shown; },
-  get shownFrame() { return state.lastShownFrame; },
-  get danceAt() { return state.danceAt; },
-  get firstFramesAt() { return state.firstFramesAt; },
-  get firstMovingFrameAt() { return state.firstMovingFrameAt; },
-  get freezing() { return meter ? { nonstop: meter.rate('nonstop'), baseline: meter.rate('baseline'), windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length } } : null; },
+  get phase() {
+    return state.phase;
+  },
+  get error() {
+    return state.error;
+  },
+  get frames() {
+    return state.frames;
+  },
+  get generated() {
+    return { nonstop: state.runs.nonstop?.generated ?? 0, baseline: state.runs.baseline?.generated ?? 0 };
+  },
+  get done() {
+    return { nonstop: !!state.runs.nonstop?.done, baseline: !!state.runs.baseline?.done };
+  },
+  get time() {
+    return player?.time() ?? 0;
+  },
+  get playing() {
+    return !!player?.playing;
+  },
+  get waiting() {
+    return state.waiting;
+  },
+  get shown() {
+    return state.shown;
+  },
+  get shownFrame() {
+    return state.lastShownFrame;
+  },
+  get danceAt() {
+    return state.danceAt;
+  },
+  get firstFramesAt() {
+    return state.firstFramesAt;
+  },
+  get firstMovingFrameAt() {
+    return state.firstMovingFrameAt;
+  },
+  get freezing() {
+    return meter
+      ? {
+          nonstop: meter.rate('nonstop'),
+          baseline: meter.rate('baseline'),
+          windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length },
+        }
+      : null;
+  },
   /** main-thread cost since the last read: frames, panel redraws, ms in posing / panel / stage.render, seconds */
   get frameCost() {
-    const now = performance.now(), r = { ...cost, seconds: (now - cost.since) / 1000 };
+    const now = performance.now(),
+      r = { ...cost, seconds: (now - cost.since) / 1000 };
     Object.assign(cost, { frames: 0, panelDraws: 0, poseMs: 0, uiMs: 0, stageMs: 0, since: now });
     return r;
   },
-  get quality() { return stage?.quality ?? null; },
-  get warm() { return { ...state.warm }; },
-  get droppedAt() { return state.droppedAt; },
-  get songReadyAt() { return state.songReadyAt; },
-  get dancer() { return dancer?.kind ?? null; },
-  get webgl() { return !!stage; },
-  get pelvis() { return dancer ? dancer.pelvis(pelvis).toArray() : null; },
-  showDancer(v: boolean) { stage?.showDancer(v); stage?.render(); },
-  play() { if (player && !player.playing) togglePlay(); },
-  pause() { if (player?.playing) togglePlay(); },
-  seek(s: number) { player?.seek(s); },
+  get quality() {
+    return stage?.quality ?? null;
+  },
+  get warm() {
+    return { ...state.warm };
+  },
+  get droppedAt() {
+    return state.droppedAt;
+  },
+  get songReadyAt() {
+    return state.songReadyAt;
+  },
+  get dancer() {
+    return dancer?.kind ?? null;
+  },
+  get webgl() {
+    return !!stage;
+  },
+  get pelvis() {
+    return dancer ? dancer.pelvis(pelvis).toArray() : null;
+  },
+  showDancer(v: boolean) {
+    stage?.showDancer(v);
+    stage?.render();
+  },
+  play() {
+    if (player && !player.playing) togglePlay();
+  },
+  pause() {
+    if (player?.playing) togglePlay();
+  },
+  seek(s: number) {
+    player?.seek(s);
+  },
   show,
 };
-declare global { interface Window { __nonstop: typeof hook } }
+declare global {
+  interface Window {
+    __nonstop: typeof hook;
+  }
+}
 window.__nonstop = hook;
 
 wire();
 requestAnimationFrame(tick);
 state.phase = 'loading';
-Promise.all([setUpStage(), setUpModels()]).then(() => { if (state.phase === 'loading') state.phase = 'idle'; });
+Promise.all([setUpStage(), setUpModels()]).then(() => {
+  if (state.phase === 'loading') state.phase = 'idle';
+});

@@ -15,13 +15,13 @@
  */
 
 export interface BeatOptions {
-  startBpm: number;     // centre of the tempo prior
-  stdOctaves: number;   // its width in octaves
+  startBpm: number; // centre of the tempo prior
+  stdOctaves: number; // its width in octaves
   maxBpm: number;
   minBpm: number;
   windowSeconds: number; // autocorrelation window
-  tightness: number;     // how strongly beat spacing sticks to the period
-  offbeatRatio: number;  // double the tempo when the half-way points are this strong relative to the beats
+  tightness: number; // how strongly beat spacing sticks to the period
+  offbeatRatio: number; // double the tempo when the half-way points are this strong relative to the beats
   maxDoubledBpm: number; // ... and the doubled tempo is at most this
 }
 
@@ -38,8 +38,8 @@ export const defaultBeatOptions: BeatOptions = {
 
 export interface Beats {
   bpm: number;
-  period: number;   // frames per beat
-  beats: number[];  // frame indices
+  period: number; // frames per beat
+  beats: number[]; // frame indices
 }
 
 /** onset envelope at `fps` -> tempo and beat frames (no beats for a flat envelope). */

@@ -81,7 +81,7 @@ async function run(job: Job): Promise<string> {
 }
 
 async function main(): Promise<number> {
-  let parsed;
+  let parsed: ReturnType<typeof parseArgs>;
   try {
     parsed = parseArgs(process.argv.slice(2));
   } catch (e) {

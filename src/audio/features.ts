@@ -20,7 +20,7 @@ import { createMelBank, onsetEnvelope, onsetPeaks } from './onset.ts';
 export interface Features {
   frames: number;
   data: Float32Array; // frames x dim, row-major
-  bpm: number;        // the beat tracker's tempo
+  bpm: number; // the beat tracker's tempo
 }
 
 export const FPS: number = spec.fps;

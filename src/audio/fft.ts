@@ -15,8 +15,8 @@ export function createAmplitudeSpectrum(size: number): (frame: ArrayLike<number>
   }
   const half = size / 2;
   const bitrev = bitReversal(half);
-  const [cosH, sinH] = twiddles(half);  // for the N/2 complex FFT
-  const [cosN, sinN] = twiddles(size);  // for the even/odd split
+  const [cosH, sinH] = twiddles(half); // for the N/2 complex FFT
+  const [cosN, sinN] = twiddles(size); // for the even/odd split
   const re = new Float64Array(half);
   const im = new Float64Array(half);
   const out = new Float64Array(half);

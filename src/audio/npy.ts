@@ -13,7 +13,7 @@ export function encodeNpy(data: Float32Array, shape: number[]): Uint8Array {
   const dims = shape.length === 1 ? `${shape[0]},` : shape.join(', ');
   let header = `{'descr': '<f4', 'fortran_order': False, 'shape': (${dims}), }`;
   const unpadded = 10 + header.length + 1;
-  header += ' '.repeat((64 - (unpadded % 64)) % 64) + '\n';
+  header += `${' '.repeat((64 - (unpadded % 64)) % 64)}\n`;
   const out = new Uint8Array(10 + header.length + data.length * 4);
   out.set([0x93, 0x4e, 0x55, 0x4d, 0x50, 0x59, 1, 0]); // \x93NUMPY v1.0
   new DataView(out.buffer).setUint16(8, header.length, true);
@@ -36,7 +36,11 @@ export function decodeNpy(bytes: Uint8Array, file = 'npy'): { data: Float32Array
   if (/'fortran_order':\s*True/.test(header)) throw new Error(`${file}: Fortran-order arrays are not supported`);
   const dims = /'shape':\s*\(([^)]*)\)/.exec(header);
   if (!dims) throw new Error(`${file}: npy header has no shape`);
-  const shape = dims[1].split(',').map((s) => s.trim()).filter(Boolean).map(Number);
+  const shape = dims[1]
+    .split(',')
+    .map((s) => s.trim())
+    .filter(Boolean)
+    .map(Number);
   const count = shape.reduce((a, b) => a * b, 1);
   const offset = start + headerLen;
   if (bytes.length - offset < count * 4) throw new Error(`${file}: truncated (${shape} needs ${count * 4} bytes)`);

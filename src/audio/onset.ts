@@ -78,15 +78,15 @@ function toDecibels(power: Float64Array): Float64Array {
   const floor = 10 * Math.log10(max) - 80;
   for (let i = 0; i < power.length; i++) {
     const v = power[i] > 1e-30 ? 10 * Math.log10(power[i]) : floor;
-    out[i] = v > floor ? v : floor;
+    out[i] = Math.max(v, floor);
   }
   return out;
 }
 
 export interface PeakOptions {
-  preMax: number;  // seconds before n that n must be the maximum of
+  preMax: number; // seconds before n that n must be the maximum of
   postMax: number; // seconds after n that n must be the maximum of (at least one frame)
-  delta: number;   // how far above the +-100 ms mean, on the envelope scaled to [0, 1]
+  delta: number; // how far above the +-100 ms mean, on the envelope scaled to [0, 1]
 }
 
 /** librosa.onset.onset_detect's windows, with delta 0.15 instead of 0.07 (0.07 fires on steady noise) */

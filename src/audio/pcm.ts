@@ -11,17 +11,20 @@ export const DECODE_RATE = 44100;
 export const SILENCE_PEAK = 1e-4;
 
 export interface DecodedAudio {
-  samples: Float32Array;  // mono, channels averaged
-  sampleRate: number;     // always DECODE_RATE
-  channels: number;       // channels in the file
-  duration: number;       // seconds
-  peak: number;           // max |sample|
-  silent: boolean;        // peak <= SILENCE_PEAK
+  samples: Float32Array; // mono, channels averaged
+  sampleRate: number; // always DECODE_RATE
+  channels: number; // channels in the file
+  duration: number; // seconds
+  peak: number; // max |sample|
+  silent: boolean; // peak <= SILENCE_PEAK
 }
 
 /** Error for a file that cannot be decoded; the message names the file and the problem. */
 export class AudioDecodeError extends Error {
-  constructor(readonly file: string, problem: string) {
+  constructor(
+    readonly file: string,
+    problem: string,
+  ) {
     super(`${file}: ${problem}`);
     this.name = 'AudioDecodeError';
   }

@@ -20,7 +20,8 @@ export function beatGrid(beat: ArrayLike<number>): BeatGrid | null {
   for (let t = 0; t < beat.length; t++) if (beat[t] > 0.5) b.push(t);
   if (b.length < 2) return null;
   const p = median(b.slice(1).map((x, i) => x - b[i]));
-  const index = new Int32Array(beat.length), phase = new Float64Array(beat.length);
+  const index = new Int32Array(beat.length),
+    phase = new Float64Array(beat.length);
   let j = -1;
   for (let t = 0; t < beat.length; t++) {
     while (j + 1 < b.length && b[j + 1] <= t) j++;
@@ -39,7 +40,8 @@ export function beatGrid(beat: ArrayLike<number>): BeatGrid | null {
 
 /** features (frames x dim, row-major), beat column, cycles -> beat phase (frames x 2 * cycles.length) */
 export function beatPhase(features: Float32Array, frames: number, dim: number, beatCol: number, cycles: readonly number[]): Float32Array {
-  const C = 2 * cycles.length, out = new Float32Array(frames * C);
+  const C = 2 * cycles.length,
+    out = new Float32Array(frames * C);
   const beat = new Float32Array(frames);
   for (let t = 0; t < frames; t++) beat[t] = features[t * dim + beatCol];
   const grid = beatGrid(beat);
@@ -56,9 +58,11 @@ export function beatPhase(features: Float32Array, frames: number, dim: number, b
 
 /** features (frames x dim) -> the predictor's music input: each row followed by its beat phase (frames x (dim + 2 * cycles)) */
 export function musicInput(features: Float32Array, frames: number, dim: number, beatCol: number, cycles: readonly number[]): Float32Array {
-  const C = 2 * cycles.length, W = dim + C;
+  const C = 2 * cycles.length,
+    W = dim + C;
   if (C === 0) return features;
-  const phase = beatPhase(features, frames, dim, beatCol, cycles), out = new Float32Array(frames * W);
+  const phase = beatPhase(features, frames, dim, beatCol, cycles),
+    out = new Float32Array(frames * W);
   for (let t = 0; t < frames; t++) {
     out.set(features.subarray(t * dim, (t + 1) * dim), t * W);
     out.set(phase.subarray(t * C, (t + 1) * C), t * W + dim);
@@ -68,6 +72,7 @@ export function musicInput(features: Float32Array, frames: number, dim: number, 
 
 // numbers -> their median (mean of the middle two for an even count), as numpy's median
 function median(x: number[]): number {
-  const s = [...x].sort((a, b) => a - b), h = s.length >> 1;
+  const s = [...x].sort((a, b) => a - b),
+    h = s.length >> 1;
   return s.length % 2 ? s[h] : (s[h - 1] + s[h]) / 2;
 }

@@ -52,7 +52,12 @@ export function decodeWav(bytes: Uint8Array, file = 'wav'): { channels: Float32A
     const size = view.getUint32(at + 4, true);
     const body = at + 8;
     if (id === 'fmt ') {
-      fmt = { code: view.getUint16(body, true), nch: view.getUint16(body + 2, true), rate: view.getUint32(body + 4, true), bits: view.getUint16(body + 14, true) };
+      fmt = {
+        code: view.getUint16(body, true),
+        nch: view.getUint16(body + 2, true),
+        rate: view.getUint32(body + 4, true),
+        bits: view.getUint16(body + 14, true),
+      };
       if (fmt.code === 0xfffe) fmt.code = view.getUint16(body + 24, true); // WAVE_FORMAT_EXTENSIBLE: sub-format
     } else if (id === 'data') {
       if (!fmt) throw new Error(`${file}: WAV data chunk before its fmt chunk`);

@@ -55,7 +55,8 @@ function unitScale(units: string, source: string): number {
 
 // joint j at nesting depth -> its HIERARCHY block (children, End Site) appended to lines
 function writeJoint(j: number, depth: number, scale: number, lines: string[]): void {
-  const pad = '\t'.repeat(depth), name = JOINT_NAMES[j];
+  const pad = '\t'.repeat(depth),
+    name = JOINT_NAMES[j];
   const off = j === 0 ? [0, 0, 0] : [OFFSETS[j * 3], OFFSETS[j * 3 + 1], OFFSETS[j * 3 + 2]];
   lines.push(`${pad}${j === 0 ? 'ROOT' : 'JOINT'} ${name}`, `${pad}{`, `${pad}\tOFFSET ${vec(off, scale)}`);
   lines.push(`${pad}\tCHANNELS ${j === 0 ? `6 Xposition Yposition Zposition ${EULER_CHANNELS}` : `3 ${EULER_CHANNELS}`}`);
@@ -71,22 +72,26 @@ function writeJoint(j: number, depth: number, scale: number, lines: string[]): v
 // nothing -> joint indices in the depth-first order of the HIERARCHY (the order of the channel values)
 function depthFirstOrder(): number[] {
   const out: number[] = [];
-  const visit = (j: number) => { out.push(j); CHILDREN[j].forEach(visit); };
+  const visit = (j: number) => {
+    out.push(j);
+    CHILDREN[j].forEach(visit);
+  };
   visit(0);
   return out;
 }
 
 // frame f -> one MOTION line; euler holds (and receives) the previous frame's angles
-function frameLine(
-  clip: MotionClip, f: number, order: number[], scale: number, euler: Float64Array, first: boolean, values: string[], source: string,
-): string {
-  const o = f * DIM, d = clip.data;
+function frameLine(clip: MotionClip, f: number, order: number[], scale: number, euler: Float64Array, first: boolean, values: string[], source: string): string {
+  const o = f * DIM,
+    d = clip.data;
   for (let a = 0; a < 3; a++) values[a] = num((d[o + ROT_DIMS + a] + OFFSETS[a]) * scale);
   let k = 3;
   for (const j of order) {
     const r = checkedRotation(d, o + j * 9, f, j, source);
     rotationToEulerZXY(r, euler, j * 3, first ? null : euler);
-    values[k++] = num(euler[j * 3] * DEG); values[k++] = num(euler[j * 3 + 1] * DEG); values[k++] = num(euler[j * 3 + 2] * DEG);
+    values[k++] = num(euler[j * 3] * DEG);
+    values[k++] = num(euler[j * 3 + 1] * DEG);
+    values[k++] = num(euler[j * 3 + 2] * DEG);
   }
   return values.join(' ');
 }
@@ -108,10 +113,11 @@ function checkedRotation(d: Float32Array, offset: number, f: number, j: number, 
 // 3x3 r -> max |R R^T - I| entry, or Infinity when det <= 0
 function orthonormalityError(r: Float64Array): number {
   let e = 0;
-  for (let i = 0; i < 3; i++) for (let k = i; k < 3; k++) {
-    const dot = r[i * 3] * r[k * 3] + r[i * 3 + 1] * r[k * 3 + 1] + r[i * 3 + 2] * r[k * 3 + 2];
-    e = Math.max(e, Math.abs(dot - (i === k ? 1 : 0)));
-  }
+  for (let i = 0; i < 3; i++)
+    for (let k = i; k < 3; k++) {
+      const dot = r[i * 3] * r[k * 3] + r[i * 3 + 1] * r[k * 3 + 1] + r[i * 3 + 2] * r[k * 3 + 2];
+      e = Math.max(e, Math.abs(dot - (i === k ? 1 : 0)));
+    }
   const det = r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) + r[2] * (r[3] * r[7] - r[4] * r[6]);
   return det > 0 ? e : Infinity;
 }
@@ -121,28 +127,36 @@ const scratchR = new Float64Array(9);
  * Gimbal-safe (at x = +-90 degrees y keeps the previous value and z takes the rest). With `prev` (z, x, y at the
  * same offset), picks the equivalent solution and the 2 pi turns nearest to it, so curves stay continuous. */
 export function rotationToEulerZXY(m: ArrayLike<number>, out: Float64Array, outOffset = 0, prev: Float64Array | null = null): Float64Array {
-  const pz = prev ? prev[outOffset] : 0, px = prev ? prev[outOffset + 1] : 0, py = prev ? prev[outOffset + 2] : 0;
+  const pz = prev ? prev[outOffset] : 0,
+    px = prev ? prev[outOffset + 1] : 0,
+    py = prev ? prev[outOffset + 2] : 0;
   const cx = Math.hypot(m[1], m[4]);
   const x = Math.atan2(m[7], cx);
   let z: number, y: number;
   if (cx > GIMBAL) {
     z = Math.atan2(-m[1], m[4]);
     y = Math.atan2(-m[6], m[8]);
-  } else { // x = +-90: R depends only on z + y (x > 0) or z - y (x < 0)
+  } else {
+    // x = +-90: R depends only on z + y (x > 0) or z - y (x < 0)
     y = py;
     const s = Math.atan2(m[3], m[0]);
     z = m[7] > 0 ? s - y : s + y;
   }
-  if (prev) { // (z, x, y) and (z + pi, pi - x, y + pi) are the same rotation: take the one nearer to prev
+  if (prev) {
+    // (z, x, y) and (z + pi, pi - x, y + pi) are the same rotation: take the one nearer to prev
     const a = [near(z, pz), near(x, px), near(y, py)];
     const b = [near(z + Math.PI, pz), near(Math.PI - x, px), near(y + Math.PI, py)];
-    const da = (a[0] - pz) ** 2 + (a[1] - px) ** 2 + (a[2] - py) ** 2, db = (b[0] - pz) ** 2 + (b[1] - px) ** 2 + (b[2] - py) ** 2;
+    const da = (a[0] - pz) ** 2 + (a[1] - px) ** 2 + (a[2] - py) ** 2,
+      db = (b[0] - pz) ** 2 + (b[1] - px) ** 2 + (b[2] - py) ** 2;
     const best = db < da ? b : a;
-    z = best[0]; out[outOffset + 1] = best[1]; y = best[2];
+    z = best[0];
+    out[outOffset + 1] = best[1];
+    y = best[2];
   } else {
     out[outOffset + 1] = x;
   }
-  out[outOffset] = z; out[outOffset + 2] = y;
+  out[outOffset] = z;
+  out[outOffset + 2] = y;
   return out;
 }
 

@@ -2,8 +2,20 @@
 // the user's own avatar (any rig the page can dance: VRM, Mixamo FBX/GLB) with the dance on its skinned bones.
 // Works in the page and in Node (three's GLTFExporter; Node gets a tiny FileReader below).
 import {
-  AnimationClip, Bone, Group, Material, MeshStandardMaterial, Object3D, Quaternion, QuaternionKeyframeTrack, Vector3,
-  VectorKeyframeTrack, type Color, type Mesh, type SkinnedMesh, type Texture,
+  AnimationClip,
+  Bone,
+  Group,
+  type Material,
+  MeshStandardMaterial,
+  type Object3D,
+  Quaternion,
+  QuaternionKeyframeTrack,
+  Vector3,
+  VectorKeyframeTrack,
+  type Color,
+  type Mesh,
+  type SkinnedMesh,
+  type Texture,
 } from 'three';
 import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
@@ -89,7 +101,10 @@ function ensureFileReader(): void {
     result: ArrayBuffer | string | null = null;
     onloadend: (() => void) | null = null;
     readAsArrayBuffer(blob: Blob) {
-      blob.arrayBuffer().then((b) => { this.result = b; this.onloadend?.(); });
+      blob.arrayBuffer().then((b) => {
+        this.result = b;
+        this.onloadend?.();
+      });
     }
     readAsDataURL(blob: Blob) {
       blob.arrayBuffer().then((b) => {
@@ -134,7 +149,9 @@ export interface PosedAvatar {
 // avatar root -> every bone its skinned meshes are bound to, once each
 function skinBones(root: Object3D): Bone[] {
   const bones = new Set<Bone>();
-  root.traverse((o) => { if ((o as SkinnedMesh).isSkinnedMesh) (o as SkinnedMesh).skeleton.bones.forEach((b) => bones.add(b)); });
+  root.traverse((o) => {
+    if ((o as SkinnedMesh).isSkinnedMesh) (o as SkinnedMesh).skeleton.bones.forEach((b) => bones.add(b));
+  });
   return [...bones];
 }
 
@@ -143,7 +160,8 @@ function skinBones(root: Object3D): Bone[] {
 function sampleBones(avatar: PosedAvatar, bones: Bone[], clip: MotionClip, name: string): AnimationClip {
   const n = clip.frames;
   const times = new Float32Array(n).map((_, f) => f / clip.fps);
-  const rot = bones.map(() => new Float32Array(n * 4)), pos = bones.map(() => new Float32Array(n * 3));
+  const rot = bones.map(() => new Float32Array(n * 4)),
+    pos = bones.map(() => new Float32Array(n * 3));
   const moved = bones.map(() => ({ rot: false, pos: false }));
   const q = new Quaternion();
   for (let f = 0; f < n; f++) {
@@ -174,8 +192,15 @@ function standardMaterials(root: Object3D): void {
     if (!(m as { isShaderMaterial?: boolean }).isShaderMaterial) return m;
     const toon = m as Material & { color?: Color; map?: Texture | null };
     return new MeshStandardMaterial({
-      name: m.name, color: toon.color, map: toon.map ?? null, transparent: m.transparent, opacity: m.opacity,
-      alphaTest: m.alphaTest, side: m.side, roughness: 1, metalness: 0,
+      name: m.name,
+      color: toon.color,
+      map: toon.map ?? null,
+      transparent: m.transparent,
+      opacity: m.opacity,
+      alphaTest: m.alphaTest,
+      side: m.side,
+      roughness: 1,
+      metalness: 0,
     });
   };
   root.traverse((o) => {
@@ -204,6 +229,8 @@ export async function toAvatarGlb(clip: MotionClip, avatar: PosedAvatar, name = 
 export function jointWorldPositions(root: Object3D): Vector3[] {
   root.updateMatrixWorld(true);
   const out: Vector3[] = new Array(NUM_JOINTS);
-  smplNodes(root, false).forEach((o, j) => { if (o) out[j] = o.getWorldPosition(new Vector3()); });
+  smplNodes(root, false).forEach((o, j) => {
+    if (o) out[j] = o.getWorldPosition(new Vector3());
+  });
   return out;
 }

@@ -7,8 +7,20 @@
 // and is cut at the last frame's end. Without WebCodecs, MediaRecorder records the same frames in real time: a canvas
 // stream plus the song played into a Web Audio stream.
 import {
-  AudioSample, AudioSampleSource, BufferTarget, getFirstEncodableAudioCodec, getFirstEncodableVideoCodec, Mp4OutputFormat,
-  Output, QUALITY_HIGH, VideoSample, VideoSampleSource, WebMOutputFormat, type AudioCodec, type OutputFormat, type VideoCodec,
+  AudioSample,
+  AudioSampleSource,
+  BufferTarget,
+  getFirstEncodableAudioCodec,
+  getFirstEncodableVideoCodec,
+  Mp4OutputFormat,
+  Output,
+  QUALITY_HIGH,
+  VideoSample,
+  VideoSampleSource,
+  WebMOutputFormat,
+  type AudioCodec,
+  type OutputFormat,
+  type VideoCodec,
 } from 'mediabunny';
 
 /** The song as planar PCM: one Float32Array per channel, all the same length. */
@@ -46,7 +58,14 @@ export async function renderVideo(render: RenderAt, audio: VideoAudio, duration:
   const { fps } = { ...DEFAULTS, ...options };
   if (!(duration > 0) || !(fps > 0)) throw new Error(`video: duration ${duration} s at ${fps} fps gives no frames`);
   if (!audio.channels.length || !(audio.sampleRate > 0)) throw new Error('video: the song has no audio samples');
-  const job: Job = { render, audio, frames: Math.max(1, Math.round(duration * fps)), fps, signal: options.signal, onProgress: options.onProgress ?? (() => {}) };
+  const job: Job = {
+    render,
+    audio,
+    frames: Math.max(1, Math.round(duration * fps)),
+    fps,
+    signal: options.signal,
+    onProgress: options.onProgress ?? (() => {}),
+  };
   job.signal?.throwIfAborted();
   const first = evenSize(render(0));
   const webCodecs = typeof VideoEncoder === 'function' && typeof AudioEncoder === 'function' && typeof VideoFrame === 'function';
@@ -68,8 +87,7 @@ interface Job {
 }
 
 // canvas -> its size cropped to even numbers (at least 2 x 2)
-const evenSize = (c: { width: number; height: number }): [number, number] =>
-  [Math.max(2, c.width - (c.width % 2)), Math.max(2, c.height - (c.height % 2))];
+const evenSize = (c: { width: number; height: number }): [number, number] => [Math.max(2, c.width - (c.width % 2)), Math.max(2, c.height - (c.height % 2))];
 
 // rendered canvas, frame index, fps -> that frame as a VideoSample of the canvas cropped to even width and height
 function frameOf(src: HTMLCanvasElement | OffscreenCanvas, i: number, fps: number): VideoSample {
@@ -85,7 +103,11 @@ function copyFrame(g: CanvasRenderingContext2D | OffscreenCanvasRenderingContext
   else g.drawImage(src, 0, 0, first[0], first[1]);
 }
 
-interface Picked { format: OutputFormat; video: VideoCodec; audio: AudioCodec }
+interface Picked {
+  format: OutputFormat;
+  video: VideoCodec;
+  audio: AudioCodec;
+}
 
 // video size, fps, song -> the first container whose video and audio codecs this browser encodes, or null
 async function pickFormat([width, height]: [number, number], fps: number, audio: VideoAudio): Promise<Picked | null> {
@@ -99,9 +121,16 @@ async function pickFormat([width, height]: [number, number], fps: number, audio:
 
 // song, first and end sample -> those samples as one planar f32 AudioSample starting at from / sampleRate
 function audioPiece(audio: VideoAudio, from: number, to: number): AudioSample {
-  const n = to - from, data = new Float32Array(n * audio.channels.length);
+  const n = to - from,
+    data = new Float32Array(n * audio.channels.length);
   audio.channels.forEach((ch, c) => data.set(ch.subarray(from, to), c * n));
-  return new AudioSample({ data, format: 'f32-planar', numberOfChannels: audio.channels.length, sampleRate: audio.sampleRate, timestamp: from / audio.sampleRate });
+  return new AudioSample({
+    data,
+    format: 'f32-planar',
+    numberOfChannels: audio.channels.length,
+    sampleRate: audio.sampleRate,
+    timestamp: from / audio.sampleRate,
+  });
 }
 
 // job, codecs -> every frame rendered and encoded, the song encoded alongside, muxed in memory
@@ -127,7 +156,11 @@ async function encodeOffline(job: Job, picked: Picked): Promise<Blob> {
         sent = Math.min(end, sent + step);
       }
       const frame = frameOf(job.render(t), i, job.fps);
-      try { await video.add(frame); } finally { frame.close(); }
+      try {
+        await video.add(frame);
+      } finally {
+        frame.close();
+      }
       job.onProgress((i + 1) / job.frames);
     }
     job.signal?.throwIfAborted();
@@ -145,10 +178,12 @@ async function recordRealTime(job: Job, first: [number, number]): Promise<Blob> 
   [canvas.width, canvas.height] = first;
   const g = canvas.getContext('2d', { alpha: false })!;
   const ctx = new AudioContext({ sampleRate: job.audio.sampleRate });
-  let recorder: MediaRecorder | null = null, track: CanvasCaptureMediaStreamTrack | null = null;
+  let recorder: MediaRecorder | null = null,
+    track: CanvasCaptureMediaStreamTrack | null = null;
   try {
     await Promise.race([ctx.resume(), new Promise((r) => setTimeout(r, 2000))]);
-    if (ctx.state !== 'running') throw new Error('The video is recorded while the song plays (no WebCodecs encoder here), and this browser\'s audio did not start.');
+    if (ctx.state !== 'running')
+      throw new Error("The video is recorded while the song plays (no WebCodecs encoder here), and this browser's audio did not start.");
     const length = job.audio.channels[0].length;
     const buffer = ctx.createBuffer(job.audio.channels.length, length, job.audio.sampleRate);
     job.audio.channels.forEach((ch, c) => buffer.getChannelData(c).set(ch));
@@ -160,8 +195,12 @@ async function recordRealTime(job: Job, first: [number, number]): Promise<Blob> 
     const mimeType = RECORDER_TYPES.find((t) => MediaRecorder.isTypeSupported(t));
     recorder = new MediaRecorder(new MediaStream([track, ...into.stream.getAudioTracks()]), mimeType ? { mimeType } : {});
     const chunks: Blob[] = [];
-    recorder.ondataavailable = (e) => { if (e.data.size) chunks.push(e.data); };
-    const stopped = new Promise((r) => { recorder!.onstop = r; });
+    recorder.ondataavailable = (e) => {
+      if (e.data.size) chunks.push(e.data);
+    };
+    const stopped = new Promise((r) => {
+      recorder!.onstop = r;
+    });
     copyFrame(g, job.render(0), first);
     recorder.start(1000);
     track.requestFrame();

@@ -56,15 +56,26 @@ class UsageError extends Error {}
 // argv -> Args, or UsageError
 function parseArgs(argv: string[]): Args {
   const a: Partial<Args> = {
-    song: null, genre: 'all', variant: null, json: false, quiet: false, glb: null, models: join(REPO, 'models'),
-    seed: null, start: 0, frames: null, features: null, take: 0,
+    song: null,
+    genre: 'all',
+    variant: null,
+    json: false,
+    quiet: false,
+    glb: null,
+    models: join(REPO, 'models'),
+    seed: null,
+    start: 0,
+    frames: null,
+    features: null,
+    take: 0,
   };
   const value = (i: number, flag: string) => {
     const v = argv[i + 1];
     if (v === undefined || v.startsWith('--')) throw new UsageError(`${flag} needs a value`);
     return v;
   };
-  let noBanks = false, variantGiven = false;
+  let noBanks = false,
+    variantGiven = false;
   for (let i = 0; i < argv.length; i++) {
     const x = argv[i];
     if (x === '--out' || x === '-o') a.out = value(i++, x);
@@ -74,21 +85,25 @@ function parseArgs(argv: string[]): Args {
     else if (x === '--seed') a.seed = value(i++, x);
     else if (x === '--features') a.features = value(i++, x);
     else if (x === '--start') {
-      const v = value(i++, x), s = Number(v);
+      const v = value(i++, x),
+        s = Number(v);
       if (!/^\s*[0-9.eE+]+\s*$/.test(v) || !Number.isFinite(s) || s < 0) throw new UsageError(`--start "${v}": give seconds, a number >= 0`);
       a.start = s;
     } else if (x === '--frames') {
-      const v = value(i++, x), n = Number(v);
+      const v = value(i++, x),
+        n = Number(v);
       if (!/^\d+$/.test(v) || n < 1) throw new UsageError(`--frames "${v}": give a whole number of frames`);
       a.frames = n;
     } else if (x === '--take') {
-      const v = value(i++, x), n = Number(v);
+      const v = value(i++, x),
+        n = Number(v);
       if (!/^\d+$/.test(v) || n > MAX_TAKE) throw new UsageError(`--take "${v}": give a take number, a whole number from 0 to ${MAX_TAKE}`);
       a.take = n;
     } else if (x === '--variant') {
       const v = value(i++, x);
       if (!isVariant(v)) throw new UsageError(`unknown variant "${v}": choose baseline, rb, tb or full`);
-      a.variant = v; variantGiven = true;
+      a.variant = v;
+      variantGiven = true;
     } else if (x === '--no-banks') noBanks = true;
     else if (x === '--json') a.json = true;
     else if (x === '--quiet') a.quiet = true;
@@ -102,7 +117,7 @@ function parseArgs(argv: string[]): Args {
   if (!a.song && !a.features) throw new UsageError('no song given');
   if (!a.song && a.frames === null) throw new UsageError('--features without a song needs --frames (the song gives the duration otherwise)');
   if (!a.out && !a.song) throw new UsageError('--out is needed when no song is given');
-  if (!a.out) a.out = join(dirname(a.song!), basename(a.song!).replace(/\.[^.]*$/, '') + '.bvh');
+  if (!a.out) a.out = join(dirname(a.song!), `${basename(a.song!).replace(/\.[^.]*$/, '')}.bvh`);
   return a as Args;
 }
 
@@ -178,7 +193,9 @@ async function main(args: Args) {
   const given = args.features ? await readFeaturesNpy(args.features, manifest) : null;
 
   // the song: decoded for its features, or (with --features) only for its duration when --frames is not given
-  let songFrames: number | null = null, songSeconds: number | null = null, all = given;
+  let songFrames: number | null = null,
+    songSeconds: number | null = null,
+    all = given;
   const tFeat = performance.now();
   if (!given || args.frames === null) {
     show('decode', 0, 1);
@@ -188,7 +205,9 @@ async function main(args: Args) {
     songSeconds = audio.samples.length / audio.sampleRate;
     songFrames = framesForSong(audio.samples.length, audio.sampleRate, fps);
     if (given && Math.abs(given.frames - songFrames) > 2) {
-      throw new Error(`${args.features}: ${given.frames} feature frames, but ${args.song} is ${songFrames} frames (${songSeconds.toFixed(2)} s) long: features of another song?`);
+      throw new Error(
+        `${args.features}: ${given.frames} feature frames, but ${args.song} is ${songFrames} frames (${songSeconds.toFixed(2)} s) long: features of another song?`,
+      );
     }
     if (!all) all = computeFeatures(audio.samples, audio.sampleRate, (d) => show('features', d, 1));
     show('features', 1, 1);
@@ -201,9 +220,11 @@ async function main(args: Args) {
   if (first >= available) throw new Error(`${source}: --start ${args.start} s is past the song's end (${(available / fps).toFixed(2)} s)`);
   const frames = args.frames ?? songFrames! - first;
   if (frames < manifest.past) {
-    throw new Error(args.frames !== null
-      ? `--frames ${frames}: the seed alone is ${manifest.past} frames; give at least ${manifest.past}`
-      : `${source}: from --start ${args.start} s the song has ${(frames / fps).toFixed(2)} s left; Nonstop needs at least ${manifest.past / fps} s`);
+    throw new Error(
+      args.frames !== null
+        ? `--frames ${frames}: the seed alone is ${manifest.past} frames; give at least ${manifest.past}`
+        : `${source}: from --start ${args.start} s the song has ${(frames / fps).toFixed(2)} s left; Nonstop needs at least ${manifest.past / fps} s`,
+    );
   }
   if (frames > MAX_SECONDS * fps) throw new Error(`--frames ${frames}: the limit is ${MAX_SECONDS * fps} (${MAX_SECONDS / 60} min)`);
   const features = fromFrame(all!, first, manifest.featureDim);
@@ -228,11 +249,23 @@ async function main(args: Args) {
   const fz = freezing(clip, manifest.freezing);
   const seconds = clip.frames / fps;
   return {
-    song: args.song, out: args.out, glb: args.glb, genre: args.genre, variant, models: manifest.version,
-    seconds, song_seconds: songSeconds, start: first / fps, seed: args.seed, features: args.features,
-    take: args.take, noise: manifest.noise,
-    frames: clip.frames, fps,
-    freeze_rate: fz.rate, frozen_windows: fz.frozen,
+    song: args.song,
+    out: args.out,
+    glb: args.glb,
+    genre: args.genre,
+    variant,
+    models: manifest.version,
+    seconds,
+    song_seconds: songSeconds,
+    start: first / fps,
+    seed: args.seed,
+    features: args.features,
+    take: args.take,
+    noise: manifest.noise,
+    frames: clip.frames,
+    fps,
+    freeze_rate: fz.rate,
+    frozen_windows: fz.frozen,
     thresholds: { pose: manifest.freezing.poseThreshold, trans: manifest.freezing.transThreshold },
     timing_s: { features: (tLoad - tFeat) / 1000, load_models: (tGen - tLoad) / 1000, generate: (tDone - tGen) / 1000, total: (performance.now() - t0) / 1000 },
     realtime_factor: seconds / ((tDone - tGen) / 1000),
@@ -250,10 +283,12 @@ try {
 }
 main(args).then(
   (s) => {
-    process.stderr.write(`${s.frames} frames (${s.seconds.toFixed(2)} s${s.start ? ` from ${s.start.toFixed(2)} s` : ''}) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
-      `${s.variant}, genre ${s.genre}${s.take ? `, take ${s.take}${s.noise ? '' : ' (these models have no noise input: every take is the same dance)'}` : ''}; ${s.realtime_factor.toFixed(1)}x real time\n` +
-      `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n`);
-    if (args.json) process.stdout.write(JSON.stringify(s) + '\n');
+    process.stderr.write(
+      `${s.frames} frames (${s.seconds.toFixed(2)} s${s.start ? ` from ${s.start.toFixed(2)} s` : ''}) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
+        `${s.variant}, genre ${s.genre}${s.take ? `, take ${s.take}${s.noise ? '' : ' (these models have no noise input: every take is the same dance)'}` : ''}; ${s.realtime_factor.toFixed(1)}x real time\n` +
+        `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n`,
+    );
+    if (args.json) process.stdout.write(`${JSON.stringify(s)}\n`);
     process.exit(0);
   },
   (e: unknown) => {

@@ -27,8 +27,19 @@ export interface GenerationCallbacks {
   onError?(err: Error): void;
 }
 
-export interface ComputeMessage { type: 'compute'; samples: Float32Array; sampleRate: number; name: string }
-export interface GenerateMessage { type: 'generate'; frames: number; genre: string; variant: Variant; take: number }
+export interface ComputeMessage {
+  type: 'compute';
+  samples: Float32Array;
+  sampleRate: number;
+  name: string;
+}
+export interface GenerateMessage {
+  type: 'generate';
+  frames: number;
+  genre: string;
+  variant: Variant;
+  take: number;
+}
 export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; features: Features } | { type: 'load'; genre: string; variant: Variant };
 
 export type WorkerMessage =
@@ -52,7 +63,10 @@ const warm = new Map<Variant, Worker>(); // one prepared worker per variant (any
  * page load and on genre change. Resolves once loaded; rejects (and drops the worker) when loading fails. */
 export function prepare(genre: string, variant: Variant): Promise<void> {
   let w = warm.get(variant);
-  if (!w) { w = spawn(); warm.set(variant, w); }
+  if (!w) {
+    w = spawn();
+    warm.set(variant, w);
+  }
   const worker = w;
   return new Promise((resolve, reject) => {
     const drop = (message: string) => {
@@ -65,7 +79,10 @@ export function prepare(genre: string, variant: Variant): Promise<void> {
       if (m.type === 'loaded' && m.genre === genre && m.variant === variant) resolve();
       else if (m.type === 'error') drop(m.message);
     };
-    worker.onerror = (e: ErrorEvent) => { e.preventDefault(); drop(`generation worker failed: ${e.message || 'script error'}`); };
+    worker.onerror = (e: ErrorEvent) => {
+      e.preventDefault();
+      drop(`generation worker failed: ${e.message || 'script error'}`);
+    };
     worker.postMessage({ type: 'load', genre, variant } satisfies ToWorker);
   });
 }
@@ -75,11 +92,14 @@ export function prepare(genre: string, variant: Variant): Promise<void> {
 export function songFeatures(samples: Float32Array, sampleRate: number, name: string): { features: Promise<Features>; cancel(): void } {
   const w = spawn();
   let settle: { resolve(f: Features): void; reject(e: Error): void } | null = null;
-  const features = new Promise<Features>((resolve, reject) => { settle = { resolve, reject }; });
+  const features = new Promise<Features>((resolve, reject) => {
+    settle = { resolve, reject };
+  });
   features.catch(() => {}); // the caller may never await a cancelled job
   const end = (f: Features | Error) => {
     w.terminate();
-    const s = settle; settle = null;
+    const s = settle;
+    settle = null;
     if (s) f instanceof Error ? s.reject(f) : s.resolve(f);
   };
   w.onmessage = (e: MessageEvent<WorkerMessage>) => {
@@ -87,7 +107,10 @@ export function songFeatures(samples: Float32Array, sampleRate: number, name: st
     if (m.type === 'features') end({ data: m.data, frames: m.frames });
     else if (m.type === 'error') end(new Error(m.message));
   };
-  w.onerror = (e: ErrorEvent) => { e.preventDefault(); end(new Error(`features worker failed: ${e.message || 'script error'}`)); };
+  w.onerror = (e: ErrorEvent) => {
+    e.preventDefault();
+    end(new Error(`features worker failed: ${e.message || 'script error'}`));
+  };
   w.postMessage({ type: 'compute', samples, sampleRate, name } satisfies ToWorker);
   return { features, cancel: () => end(new Error('features cancelled')) };
 }
@@ -98,8 +121,16 @@ export function songFeatures(samples: Float32Array, sampleRate: number, name: st
 export function startGeneration(input: GenerationInput, cb: GenerationCallbacks): { cancel(): void } {
   const workers: Worker[] = [];
   let finished = false;
-  const stop = () => { finished = true; for (const w of workers) w.terminate(); };
-  const fail = (message: string) => { if (!finished) { stop(); cb.onError?.(new Error(message)); } };
+  const stop = () => {
+    finished = true;
+    for (const w of workers) w.terminate();
+  };
+  const fail = (message: string) => {
+    if (!finished) {
+      stop();
+      cb.onError?.(new Error(message));
+    }
+  };
   // worker -> its messages routed to the callbacks
   const listen = (w: Worker) => {
     workers.push(w);
@@ -112,10 +143,15 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
         if (w !== gen) w.terminate(); // the features worker is done
         cb.onFeatures?.(m.data, m.frames);
       } else if (m.type === 'frames') cb.onFrames?.(m.start, m.data);
-      else if (m.type === 'done') { stop(); cb.onDone?.(m.frames); }
-      else if (m.type === 'error') fail(m.message);
+      else if (m.type === 'done') {
+        stop();
+        cb.onDone?.(m.frames);
+      } else if (m.type === 'error') fail(m.message);
     };
-    w.onerror = (e: ErrorEvent) => { e.preventDefault(); fail(`generation worker failed: ${e.message || 'script error'}`); };
+    w.onerror = (e: ErrorEvent) => {
+      e.preventDefault();
+      fail(`generation worker failed: ${e.message || 'script error'}`);
+    };
     w.onmessageerror = () => fail('generation worker sent an unreadable message');
     return w;
   };
@@ -133,7 +169,9 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
   gen.postMessage({ type: 'generate', frames, genre: input.genre, variant: input.variant, take } satisfies ToWorker);
   if (input.features) {
     Promise.resolve(input.features).then(
-      (features) => { if (!finished) gen.postMessage({ type: 'features', features } satisfies ToWorker); },
+      (features) => {
+        if (!finished) gen.postMessage({ type: 'features', features } satisfies ToWorker);
+      },
       (e: unknown) => fail(e instanceof Error ? e.message : String(e)),
     );
   } else {

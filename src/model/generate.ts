@@ -60,7 +60,7 @@ export function checkSong(samples: Float32Array, sampleRate: number, name: strin
   for (let i = 0; i < samples.length; i++) {
     const a = Math.abs(samples[i]);
     if (a > peak) peak = a;
-    if (a !== a) throw new Error(`${name}: decoded audio holds NaN at sample ${i}`);
+    if (Number.isNaN(a)) throw new Error(`${name}: decoded audio holds NaN at sample ${i}`);
   }
   if (peak < SILENCE_PEAK) throw new Error(`${name}: the song is silent (peak ${peak.toExponential(1)}); there is nothing to dance to`);
 }
@@ -137,7 +137,9 @@ export function stepFeeds<T>(motion: T, music: T, prior: T | null, noise: StepNo
 
 // (store, genre, variant) -> the sessions, banks and seed that variant needs (memoised in the store)
 function loadAll(store: ModelStore, genre: string, variant: Variant) {
-  const m = store.manifest, use = VARIANT_MODULES[variant], g = genreFiles(m, genre);
+  const m = store.manifest,
+    use = VARIANT_MODULES[variant],
+    g = genreFiles(m, genre);
   return Promise.all([
     store.session(m.predictors[variant], use.tb ? 'predictorPrior' : 'predictor'),
     use.rb ? store.session(m.rb, 'rb') : null,
@@ -154,11 +156,16 @@ export async function preload(store: ModelStore, genre: string, variant: Variant
 
 /** Generates `frames` frames: the genre's seed (or `req.seed`), then K-frame steps. Yields each chunk as soon as it is ready. */
 export async function* generate(store: ModelStore, req: GenerateRequest): AsyncGenerator<FrameChunk> {
-  const m = store.manifest, ort = store.ort;
-  const D = m.dim, T = m.past, K = m.future, L = m.window, F = m.musicDim;
+  const m = store.manifest,
+    ort = store.ort;
+  const D = m.dim,
+    T = m.past,
+    K = m.future,
+    L = m.window,
+    F = m.musicDim;
   const use = VARIANT_MODULES[req.variant];
   if (!use) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
-  const g = genreFiles(m, req.genre);
+  genreFiles(m, req.genre); // an unknown genre fails here, before any file is read
   if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
   checkFeatures(req.features, m);
   // the predictor's music input: the features followed by their beat phase (spec/features.json "beat_phase")
@@ -173,7 +180,9 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   // preallocated buffers and the tensors that wrap them (ort copies input data on every run)
   const clip = req.out ?? new Float32Array(req.frames * D);
   if (clip.length !== req.frames * D) throw new Error(`output buffer holds ${clip.length} floats, expected ${req.frames} x ${D}`);
-  const past = new Float32Array(T * D), music = new Float32Array(m.music * F), win = new Float32Array(L * D);
+  const past = new Float32Array(T * D),
+    music = new Float32Array(m.music * F),
+    win = new Float32Array(L * D);
   const pastT = new ort.Tensor('float32', past, [1, T, D]);
   const musicT = new ort.Tensor('float32', music, [1, m.music, F]);
   const winT = new ort.Tensor('float32', win, [1, L, D]);
@@ -192,7 +201,8 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     if (req.signal?.aborted) throw new Error('generation cancelled');
     const n = Math.min(K, req.frames - t);
     // 1. past = frames [t-T, t) recentred on frame t-T; music = music input [t-T, t+T)
-    const rx = clip[(t - T) * D + 216], rz = clip[(t - T) * D + 218];
+    const rx = clip[(t - T) * D + 216],
+      rz = clip[(t - T) * D + 218];
     recentre(clip, t - T, T, past, 0, rx, rz);
     fillMusic(song, req.features.frames, t - T, music, m);
     // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise")
@@ -204,17 +214,25 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     }
     let fresh = await run(predictor, stepFeeds<unknown>(pastT, musicT, prior, noise), 'future'); // [K, D] relative to frame t-T
     checkFinite(fresh, predFile, t, n);
-    let ox = rx, oz = rz, from = 0;
+    let ox = rx,
+      oz = rz,
+      from = 0;
     // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L)
     if (rb) {
       const keep = L - K;
       win.set(past.subarray((T - keep) * D, T * D), 0);
       win.set(fresh.subarray(0, K * D), keep * D);
-      const wx = win[216], wz = win[218];
-      for (let f = 0; f < L; f++) { win[f * D + 216] -= wx; win[f * D + 218] -= wz; }
+      const wx = win[216],
+        wz = win[218];
+      for (let f = 0; f < L; f++) {
+        win[f * D + 216] -= wx;
+        win[f * D + 218] -= wz;
+      }
       fresh = await run(rb, { motion: winT, bank: bankT! }, 'refined');
       checkFinite(fresh, m.rb, t, n);
-      ox += wx; oz += wz; from = keep;
+      ox += wx;
+      oz += wz;
+      from = keep;
     }
     // 4. orthonormalise, undo the recentring, ground (lowest foot joint at the floor), append the first n of the K new
     // frames; the next step reads its past back from the clip, so it sees the grounded frames

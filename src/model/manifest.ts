@@ -56,14 +56,16 @@ type Obj = Record<string, unknown>;
 
 // value -> positive integer, or ManifestError naming the field
 function int(source: string, field: string, v: unknown): number {
-  if (typeof v !== 'number' || !Number.isInteger(v) || v <= 0) throw new ManifestError(source, `"${field}" must be a positive integer, got ${JSON.stringify(v)}`);
+  if (typeof v !== 'number' || !Number.isInteger(v) || v <= 0)
+    throw new ManifestError(source, `"${field}" must be a positive integer, got ${JSON.stringify(v)}`);
   return v;
 }
 
 // value (absent = 0) -> non-negative integer, or ManifestError naming the field
 function count(source: string, field: string, v: unknown): number {
   if (v === undefined || v === null) return 0;
-  if (typeof v !== 'number' || !Number.isInteger(v) || v < 0) throw new ManifestError(source, `"${field}" must be a non-negative integer (0 or absent: none), got ${JSON.stringify(v)}`);
+  if (typeof v !== 'number' || !Number.isInteger(v) || v < 0)
+    throw new ManifestError(source, `"${field}" must be a non-negative integer (0 or absent: none), got ${JSON.stringify(v)}`);
   return v;
 }
 
@@ -107,15 +109,22 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   const music = int(source, 'dims.music_frames', dims.music_frames);
   const future = int(source, 'K', m.K);
   const window = int(source, 'l', m.l);
-  const N = int(source, 'N', m.N), Z = int(source, 'Z', m.Z), P = int(source, 'P', m.P), D = int(source, 'D', m.D);
+  const N = int(source, 'N', m.N),
+    Z = int(source, 'Z', m.Z),
+    P = int(source, 'P', m.P),
+    D = int(source, 'D', m.D);
   const noise = count(source, 'noise', m.noise);
   const beatPhase = cycles(source, m.beat_phase);
   const musicDim = dims.music_input === undefined ? featureDim : int(source, 'dims.music_input', dims.music_input);
   if (musicDim !== featureDim + 2 * beatPhase.length) {
-    throw new ManifestError(source, `"dims.music_input" must be "dims.music" + 2 x the ${beatPhase.length} beat-phase cycles = ${featureDim + 2 * beatPhase.length}, got ${musicDim}`);
+    throw new ManifestError(
+      source,
+      `"dims.music_input" must be "dims.music" + 2 x the ${beatPhase.length} beat-phase cycles = ${featureDim + 2 * beatPhase.length}, got ${musicDim}`,
+    );
   }
   if (dim !== 219) throw new ManifestError(source, `"dims.motion" must be 219 (spec/motion.json), got ${dim}`);
-  if (window !== past || future >= window) throw new ManifestError(source, `window sizes do not fit the generation step: past ${past}, l ${window}, K ${future}`);
+  if (window !== past || future >= window)
+    throw new ManifestError(source, `window sizes do not fit the generation step: past ${past}, l ${window}, K ${future}`);
   if (music !== 2 * past) throw new ManifestError(source, `"dims.music_frames" must be twice "dims.past" (frames [t-${past}, t+${past})), got ${music}`);
 
   const rb = file(source, 'rb', m.rb);
@@ -154,8 +163,30 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   const version = String(m.version ?? 'unknown');
   const appVariant = (m.app_variant ?? 'full') as Variant;
   if (!VARIANTS.includes(appVariant)) throw new ManifestError(source, `"app_variant" must be one of ${VARIANTS.join(', ')}, got ${String(m.app_variant)}`);
-  return { version, appVariant, fps, dim, past, music, future, window, featureDim, beatPhase, musicDim, N, Z, P, D, noise, genres, rb, tb, predictors, featureMean,
-    freezing: { poseThreshold, transThreshold, groundTruthRate } };
+  return {
+    version,
+    appVariant,
+    fps,
+    dim,
+    past,
+    music,
+    future,
+    window,
+    featureDim,
+    beatPhase,
+    musicDim,
+    N,
+    Z,
+    P,
+    D,
+    noise,
+    genres,
+    rb,
+    tb,
+    predictors,
+    featureMean,
+    freezing: { poseThreshold, transThreshold, groundTruthRate },
+  };
 }
 
 /** Every file a variant + genre needs, relative to models/. */

@@ -44,8 +44,10 @@ export class TakeNoise {
       this.hasSpare = false;
       return this.spare;
     }
-    const u1 = 1 - this.u.next(), u2 = this.u.next();
-    const r = Math.sqrt(-2 * Math.log(u1)), a = 2 * Math.PI * u2;
+    const u1 = 1 - this.u.next(),
+      u2 = this.u.next();
+    const r = Math.sqrt(-2 * Math.log(u1)),
+      a = 2 * Math.PI * u2;
     this.spare = r * Math.sin(a);
     this.hasSpare = true;
     return r * Math.cos(a);

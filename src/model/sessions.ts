@@ -46,7 +46,9 @@ export function checkGraph(s: Pick<Session, 'inputNames' | 'outputNames'>, file:
       ...extra.map((x) => `unexpected input "${x}"${x === 'noise' ? ' (manifest "noise" is 0 or absent)' : ''}`),
       ...(s.outputNames.includes(want.output) ? [] : [`missing output "${want.output}"`]),
     ];
-    throw new Error(`models/${file}: graph inputs [${s.inputNames.join(', ')}] -> [${s.outputNames.join(', ')}], expected [${want.inputs.join(', ')}] -> [${want.output}]: ${why.join(', ')}`);
+    throw new Error(
+      `models/${file}: graph inputs [${s.inputNames.join(', ')}] -> [${s.outputNames.join(', ')}], expected [${want.inputs.join(', ')}] -> [${want.output}]: ${why.join(', ')}`,
+    );
   }
 }
 

@@ -49,14 +49,20 @@ async function generateJob(msg: GenerateMessage): Promise<void> {
   const job = load(msg.genre, msg.variant);
   const store = await job.store;
   let loaded = false;
-  const loading = job.loading.then(() => { loaded = true; });
+  const loading = job.loading.then(() => {
+    loaded = true;
+  });
   // the seed is the first 2 s of the dance and needs no music: show it while features are computed
   post({ type: 'frames', start: 0, data: (await store.seed(genreFiles(manifest, msg.genre).seed)).slice() });
   const features = await featuresArrive;
   if (!loaded) post({ type: 'progress', phase: 'models', done: 0, total: 1 });
   await loading;
   const chunks = generate(store, {
-    features, frames: msg.frames, genre: msg.genre, variant: msg.variant, take: msg.take ?? 0,
+    features,
+    frames: msg.frames,
+    genre: msg.genre,
+    variant: msg.variant,
+    take: msg.take ?? 0,
     onProgress: (done, total) => post({ type: 'progress', phase: 'generate', done, total }),
   });
   for await (const c of chunks) {

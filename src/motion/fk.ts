@@ -10,8 +10,13 @@ type Out = Float32Array | Float64Array | number[];
  * rot: 24 row-major 3x3 local rotations at rotOffset (216 floats); trans: root translation at transOffset.
  * globals (optional, [216]) receives the world rotations G_j. */
 export function forwardKinematics<T extends Out = Float64Array>(
-  rot: Vec, trans: Vec, joints: T = new Float64Array(NUM_JOINTS * 3) as T,
-  rotOffset = 0, transOffset = 0, jointsOffset = 0, globals: Float64Array = scratchGlobals,
+  rot: Vec,
+  trans: Vec,
+  joints: T = new Float64Array(NUM_JOINTS * 3) as T,
+  rotOffset = 0,
+  transOffset = 0,
+  jointsOffset = 0,
+  globals: Float64Array = scratchGlobals,
 ): T {
   const G = globals;
   for (let i = 0; i < 9; i++) G[i] = rot[rotOffset + i];
@@ -19,15 +24,22 @@ export function forwardKinematics<T extends Out = Float64Array>(
   joints[jointsOffset + 1] = trans[transOffset + 1] + OFFSETS[1];
   joints[jointsOffset + 2] = trans[transOffset + 2] + OFFSETS[2];
   for (let j = 1; j < NUM_JOINTS; j++) {
-    const p = PARENTS[j], gp = p * 9, gj = j * 9, r = rotOffset + j * 9;
-    const ox = OFFSETS[j * 3], oy = OFFSETS[j * 3 + 1], oz = OFFSETS[j * 3 + 2];
-    const jp = jointsOffset + p * 3, jj = jointsOffset + j * 3;
+    const p = PARENTS[j],
+      gp = p * 9,
+      gj = j * 9,
+      r = rotOffset + j * 9;
+    const ox = OFFSETS[j * 3],
+      oy = OFFSETS[j * 3 + 1],
+      oz = OFFSETS[j * 3 + 2];
+    const jp = jointsOffset + p * 3,
+      jj = jointsOffset + j * 3;
     joints[jj] = joints[jp] + G[gp] * ox + G[gp + 1] * oy + G[gp + 2] * oz;
     joints[jj + 1] = joints[jp + 1] + G[gp + 3] * ox + G[gp + 4] * oy + G[gp + 5] * oz;
     joints[jj + 2] = joints[jp + 2] + G[gp + 6] * ox + G[gp + 7] * oy + G[gp + 8] * oz;
-    for (let a = 0; a < 3; a++) for (let b = 0; b < 3; b++) {
-      G[gj + a * 3 + b] = G[gp + a * 3] * rot[r + b] + G[gp + a * 3 + 1] * rot[r + 3 + b] + G[gp + a * 3 + 2] * rot[r + 6 + b];
-    }
+    for (let a = 0; a < 3; a++)
+      for (let b = 0; b < 3; b++) {
+        G[gj + a * 3 + b] = G[gp + a * 3] * rot[r + b] + G[gp + a * 3 + 1] * rot[r + 3 + b] + G[gp + a * 3 + 2] * rot[r + 6 + b];
+      }
   }
   return joints;
 }

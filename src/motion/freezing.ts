@@ -9,7 +9,10 @@ import { DIM, ROT_DIMS, type MotionClip } from './motion.ts';
 export const WINDOW: number = spec.freezing_window;
 
 /** The manifest's thresholds (same shape as the parsed manifest's `freezing`). */
-export interface FreezingThresholds { poseThreshold: number; transThreshold: number }
+export interface FreezingThresholds {
+  poseThreshold: number;
+  transThreshold: number;
+}
 
 export interface FreezingWindow {
   /** mean per-joint geodesic angle between consecutive frames, radians */
@@ -19,7 +22,11 @@ export interface FreezingWindow {
   frozen: boolean;
 }
 
-export interface FreezingResult { windows: FreezingWindow[]; frozen: number; rate: number }
+export interface FreezingResult {
+  windows: FreezingWindow[];
+  frozen: number;
+  rate: number;
+}
 
 /** Two frames (219 floats each, at their offsets) -> mean over the 24 joints of the geodesic angle between them. */
 export function framePoseDelta(a: ArrayLike<number>, b: ArrayLike<number>, aOffset = 0, bOffset = 0): number {
@@ -30,7 +37,8 @@ export function framePoseDelta(a: ArrayLike<number>, b: ArrayLike<number>, aOffs
 
 /** Two frames -> distance between their root translations, metres. */
 export function frameTransDelta(a: ArrayLike<number>, b: ArrayLike<number>, aOffset = 0, bOffset = 0): number {
-  const i = aOffset + ROT_DIMS, k = bOffset + ROT_DIMS;
+  const i = aOffset + ROT_DIMS,
+    k = bOffset + ROT_DIMS;
   return Math.hypot(b[k] - a[i], b[k + 1] - a[i + 1], b[k + 2] - a[i + 2]);
 }
 
@@ -59,7 +67,8 @@ export class FreezingMeter {
   push(frame: ArrayLike<number>, offset = 0): FreezingWindow | null {
     checkFrame(frame, offset, this.framesSeen);
     this.framesSeen++;
-    if (this.inWindow > 0) { // a pair inside the current window
+    if (this.inWindow > 0) {
+      // a pair inside the current window
       this.sumPose += framePoseDelta(this.prev, frame, 0, offset);
       this.sumTrans += frameTransDelta(this.prev, frame, 0, offset);
     }
@@ -88,7 +97,8 @@ export class FreezingMeter {
 
   // current window sums -> a finished window, appended to this.windows
   private closeWindow(): FreezingWindow {
-    const deltaPose = this.sumPose / (WINDOW - 1), deltaTrans = this.sumTrans / (WINDOW - 1);
+    const deltaPose = this.sumPose / (WINDOW - 1),
+      deltaTrans = this.sumTrans / (WINDOW - 1);
     const frozen = deltaPose <= this.thresholds.poseThreshold && deltaTrans <= this.thresholds.transThreshold;
     const w = { deltaPose, deltaTrans, frozen };
     this.windows.push(w);

@@ -46,8 +46,11 @@ export class JitterMeter {
     const { step = JITTER.step, minChord = JITTER.minChord, window = JITTER.window } = options;
     if (!(Number.isInteger(step) && step >= 1)) throw new Error(`jitter: step must be an integer >= 1, got ${step}`);
     if (!(minChord >= 0)) throw new Error(`jitter: minChord must be >= 0, got ${minChord}`);
-    if (!(window === Infinity || (Number.isInteger(window) && window > step))) throw new Error(`jitter: window must be an integer > step (${step}) or Infinity, got ${window}`);
-    this.step = step; this.minChord = minChord; this.window = window;
+    if (!(window === Infinity || (Number.isInteger(window) && window > step)))
+      throw new Error(`jitter: window must be an integer > step (${step}) or Infinity, got ${window}`);
+    this.step = step;
+    this.minChord = minChord;
+    this.window = window;
     this.past = new Float64Array((step + 1) * P);
     const slots = window === Infinity ? 0 : window - step; // chord starts t whose [t, t + step] lies in the window
     this.sums = new Float64Array(slots);
@@ -55,13 +58,19 @@ export class JitterMeter {
   }
 
   /** Frames fed so far. */
-  get frames(): number { return this.fed; }
+  get frames(): number {
+    return this.fed;
+  }
 
   /** Mean ratio over the window's kept pairs; null while none is kept (under step + 1 frames, or nothing moves). */
   get value(): number | null {
     if (this.window === Infinity) return this.totalCount ? this.total / this.totalCount : null;
-    let s = 0, n = 0;
-    for (let i = 0; i < this.sums.length; i++) { s += this.sums[i]; n += this.counts[i]; }
+    let s = 0,
+      n = 0;
+    for (let i = 0; i < this.sums.length; i++) {
+      s += this.sums[i];
+      n += this.counts[i];
+    }
     return n ? s / n : null;
   }
 
@@ -99,9 +108,14 @@ export class JitterMeter {
   private close(): void {
     const n = this.fed++;
     if (n < this.step) return;
-    const t = n - this.step, k = this.step + 1, past = this.past;
-    const a = (t % k) * P, b = ((t + 1) % k) * P, c = (n % k) * P;
-    let s = 0, m = 0;
+    const t = n - this.step,
+      k = this.step + 1,
+      past = this.past;
+    const a = (t % k) * P,
+      b = ((t + 1) % k) * P,
+      c = (n % k) * P;
+    let s = 0,
+      m = 0;
     for (let j = 0; j < P; j += 3) {
       const chord = Math.hypot(past[c + j] - past[a + j], past[c + j + 1] - past[a + j + 1], past[c + j + 2] - past[a + j + 2]);
       if (!(chord >= this.minChord)) continue;
@@ -109,7 +123,11 @@ export class JitterMeter {
       s += one / (chord / this.step);
       m++;
     }
-    if (this.window === Infinity) { this.total += s; this.totalCount += m; return; }
+    if (this.window === Infinity) {
+      this.total += s;
+      this.totalCount += m;
+      return;
+    }
     const slot = t % this.sums.length;
     this.sums[slot] = s;
     this.counts[slot] = m;

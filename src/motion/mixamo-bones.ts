@@ -5,9 +5,30 @@ import { NUM_JOINTS } from './skeleton.ts';
 
 /** Mixamo bone name per SMPL joint, in SMPL order (SMPL's hand joint is the middle finger's first knuckle). */
 export const MIXAMO_NAMES: readonly string[] = Object.freeze([
-  'Hips', 'LeftUpLeg', 'RightUpLeg', 'Spine', 'LeftLeg', 'RightLeg', 'Spine1', 'LeftFoot', 'RightFoot', 'Spine2',
-  'LeftToeBase', 'RightToeBase', 'Neck', 'LeftShoulder', 'RightShoulder', 'Head', 'LeftArm', 'RightArm',
-  'LeftForeArm', 'RightForeArm', 'LeftHand', 'RightHand', 'LeftHandMiddle1', 'RightHandMiddle1',
+  'Hips',
+  'LeftUpLeg',
+  'RightUpLeg',
+  'Spine',
+  'LeftLeg',
+  'RightLeg',
+  'Spine1',
+  'LeftFoot',
+  'RightFoot',
+  'Spine2',
+  'LeftToeBase',
+  'RightToeBase',
+  'Neck',
+  'LeftShoulder',
+  'RightShoulder',
+  'Head',
+  'LeftArm',
+  'RightArm',
+  'LeftForeArm',
+  'RightForeArm',
+  'LeftHand',
+  'RightHand',
+  'LeftHandMiddle1',
+  'RightHandMiddle1',
 ]);
 
 /** Node name -> SMPL joint index, or -1 when the name is no Mixamo joint. */

@@ -18,10 +18,13 @@ export interface MotionClip {
 export function createClip(frames: number): MotionClip {
   if (!Number.isInteger(frames) || frames < 0) throw new Error(`motion: frame count must be a non-negative integer, got ${frames}`);
   const data = new Float32Array(frames * DIM);
-  for (let f = 0; f < frames; f++) for (let j = 0; j < 24; j++) {
-    const o = f * DIM + j * 9;
-    data[o] = 1; data[o + 4] = 1; data[o + 8] = 1;
-  }
+  for (let f = 0; f < frames; f++)
+    for (let j = 0; j < 24; j++) {
+      const o = f * DIM + j * 9;
+      data[o] = 1;
+      data[o + 4] = 1;
+      data[o + 8] = 1;
+    }
   return { frames, fps: FPS, data };
 }
 
@@ -43,7 +46,8 @@ export function validateClip(clip: MotionClip, source = 'motion'): void {
   const d = clip.data;
   for (let i = 0; i < d.length; i++) {
     if (!Number.isFinite(d[i])) {
-      const f = Math.floor(i / DIM), k = i % DIM;
+      const f = Math.floor(i / DIM),
+        k = i % DIM;
       const what = k < ROT_DIMS ? `joint ${Math.floor(k / 9)} rotation entry ${k % 9}` : `translation ${'xyz'[k - ROT_DIMS]}`;
       throw new Error(`${source}: non-finite value ${d[i]} at frame ${f}, ${what}`);
     }
@@ -57,7 +61,10 @@ export function frameOffset(frame: number): number {
 
 /** Copies joint j's local rotation (row-major 3x3) at frame f into out. */
 export function rotationAt<T extends Float32Array | Float64Array | number[] = Float64Array>(
-  clip: MotionClip, frame: number, joint: number, out: T = new Float64Array(9) as T,
+  clip: MotionClip,
+  frame: number,
+  joint: number,
+  out: T = new Float64Array(9) as T,
 ): T {
   checkIndex(clip, frame);
   if (!(Number.isInteger(joint) && joint >= 0 && joint < 24)) throw new Error(`motion: joint ${joint} out of range [0, 24)`);
@@ -68,11 +75,15 @@ export function rotationAt<T extends Float32Array | Float64Array | number[] = Fl
 
 /** Copies the root translation (metres) at frame f into out. */
 export function translationAt<T extends Float32Array | Float64Array | number[] = Float64Array>(
-  clip: MotionClip, frame: number, out: T = new Float64Array(3) as T,
+  clip: MotionClip,
+  frame: number,
+  out: T = new Float64Array(3) as T,
 ): T {
   checkIndex(clip, frame);
   const o = frame * DIM + ROT_DIMS;
-  out[0] = clip.data[o]; out[1] = clip.data[o + 1]; out[2] = clip.data[o + 2];
+  out[0] = clip.data[o];
+  out[1] = clip.data[o + 1];
+  out[2] = clip.data[o + 2];
   return out;
 }
 

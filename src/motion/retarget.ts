@@ -33,15 +33,35 @@ export interface RigOptions {
 
 /** The joints a rig must have to dance: pelvis, spine, head and every limb joint down to the wrists and ankles. */
 export const REQUIRED_JOINTS: readonly string[] = Object.freeze([
-  'pelvis', 'spine1', 'head', 'left_hip', 'right_hip', 'left_knee', 'right_knee', 'left_ankle', 'right_ankle',
-  'left_shoulder', 'right_shoulder', 'left_elbow', 'right_elbow', 'left_wrist', 'right_wrist',
+  'pelvis',
+  'spine1',
+  'head',
+  'left_hip',
+  'right_hip',
+  'left_knee',
+  'right_knee',
+  'left_ankle',
+  'right_ankle',
+  'left_shoulder',
+  'right_shoulder',
+  'left_elbow',
+  'right_elbow',
+  'left_wrist',
+  'right_wrist',
 ]);
 
 // limb joint -> the joint its bone points at, whose rest direction it takes from SMPL
 const LIMB_CHILD: Record<string, string> = {
-  left_hip: 'left_knee', right_hip: 'right_knee', left_knee: 'left_ankle', right_knee: 'right_ankle',
-  left_shoulder: 'left_elbow', right_shoulder: 'right_elbow', left_elbow: 'left_wrist', right_elbow: 'right_wrist',
-  left_wrist: 'left_hand', right_wrist: 'right_hand',
+  left_hip: 'left_knee',
+  right_hip: 'right_knee',
+  left_knee: 'left_ankle',
+  right_knee: 'right_ankle',
+  left_shoulder: 'left_elbow',
+  right_shoulder: 'right_elbow',
+  left_elbow: 'left_wrist',
+  right_elbow: 'right_wrist',
+  left_wrist: 'left_hand',
+  right_wrist: 'right_hand',
 };
 
 /** (scene, name for errors, how to find its bones) -> the scene bound to SMPL, its rest pose stood on the floor (the
@@ -51,7 +71,9 @@ export function retarget(root: Object3D, source = 'avatar', options: RigOptions 
   const bind = bindSkeleton(root, source, options);
   const pose: FramePose = createPose();
   const pelvisOffset = new Vector3(OFFSETS[0], OFFSETS[1] - SMPL_SOLE_Y, OFFSETS[2]);
-  const tq = new Quaternion(), pq = new Quaternion(), tp = new Vector3();
+  const tq = new Quaternion(),
+    pq = new Quaternion(),
+    tp = new Vector3();
   return {
     bones: bind.bones,
     pose(data, frame) {
@@ -89,13 +111,19 @@ interface Binding {
 // naming what is missing
 function bindSkeleton(root: Object3D, source: string, options: RigOptions): Binding {
   let skinned = false;
-  root.traverse((o) => { skinned ||= !!(o as SkinnedMesh).isSkinnedMesh; });
+  root.traverse((o) => {
+    skinned ||= !!(o as SkinnedMesh).isSkinnedMesh;
+  });
   if (!skinned) throw new Error(`${source}: no skinned mesh in the file (a body skinned to a humanoid skeleton is needed)`);
-  const { bones, names, naming } = options.bones ? { bones: options.bones, names: options.names ?? JOINT_NAMES, naming: options.naming ?? 'given' } : namedBones(root);
+  const { bones, names, naming } = options.bones
+    ? { bones: options.bones, names: options.names ?? JOINT_NAMES, naming: options.naming ?? 'given' }
+    : namedBones(root);
   const missing = JOINT_NAMES.flatMap((n, j) => (!bones[j] && REQUIRED_JOINTS.includes(n) ? [names[j]] : []));
   if (missing.length) {
-    throw new Error(`${source}: the skeleton has no ${missing.join(', ')} bone${missing.length > 1 ? 's' : ''} (read as ${naming} names; `
-      + 'a skeleton with SMPL joint names, Mixamo names or a VRM humanoid can dance)');
+    throw new Error(
+      `${source}: the skeleton has no ${missing.join(', ')} bone${missing.length > 1 ? 's' : ''} (read as ${naming} names; ` +
+        'a skeleton with SMPL joint names, Mixamo names or a VRM humanoid can dance)',
+    );
   }
   faceForward(root, bones);
   inMetres(root, bones[0]!, source);
@@ -114,7 +142,8 @@ function bindSkeleton(root: Object3D, source: string, options: RigOptions): Bind
 
 // scene -> its bones per SMPL joint by SMPL or Mixamo names (whichever names more joints), their names and the naming
 function namedBones(root: Object3D): { bones: (Object3D | null)[]; names: readonly string[]; naming: string } {
-  const smpl = smplNodes(root), mixamo = mixamoNodes(root);
+  const smpl = smplNodes(root),
+    mixamo = mixamoNodes(root);
   const count = (b: (Object3D | null)[]) => b.filter(Boolean).length;
   return count(mixamo) > count(smpl) ? { bones: mixamo, names: MIXAMO_NAMES, naming: 'Mixamo' } : { bones: smpl, names: JOINT_NAMES, naming: 'SMPL joint' };
 }
@@ -143,7 +172,8 @@ function inMetres(root: Object3D, pelvis: Object3D, source: string): void {
 // (from the bone to its limb child); joints off the limbs, or without the child bone, take their parent's turn
 function restTurns(bones: (Object3D | null)[]): Quaternion[] {
   const turns: Quaternion[] = [];
-  const a = new Vector3(), b = new Vector3();
+  const a = new Vector3(),
+    b = new Vector3();
   for (let j = 0; j < NUM_JOINTS; j++) {
     turns[j] = PARENTS[j] < 0 ? new Quaternion() : turns[PARENTS[j]].clone();
     const child = LIMB_CHILD[JOINT_NAMES[j]];
@@ -163,7 +193,11 @@ function soleOf(root: Object3D, source: string): number {
     const m = o as Mesh;
     if (!m.isMesh) return;
     m.geometry.computeBoundingBox();
-    box.union(m.geometry.boundingBox!.clone().applyMatrix4((m as SkinnedMesh).isSkinnedMesh ? (m as SkinnedMesh).bindMatrix.clone().premultiply(m.parent!.matrixWorld) : m.matrixWorld));
+    box.union(
+      m.geometry
+        .boundingBox!.clone()
+        .applyMatrix4((m as SkinnedMesh).isSkinnedMesh ? (m as SkinnedMesh).bindMatrix.clone().premultiply(m.parent!.matrixWorld) : m.matrixWorld),
+    );
   });
   if (box.isEmpty()) throw new Error(`${source}: the file has no mesh`);
   return box.min.y;

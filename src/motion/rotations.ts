@@ -10,77 +10,139 @@ const SMALL = 1e-6; // below this angle (radians) the Taylor series are exact to
 
 /** Axis-angle (rotation vector, radians) -> row-major 3x3 (Rodrigues). */
 export function axisAngleToMatrix<T extends OutVec = Float64Array>(aa: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
-  const x = aa[srcOffset], y = aa[srcOffset + 1], z = aa[srcOffset + 2];
-  const t2 = x * x + y * y + z * z, t = Math.sqrt(t2);
+  const x = aa[srcOffset],
+    y = aa[srcOffset + 1],
+    z = aa[srcOffset + 2];
+  const t2 = x * x + y * y + z * z,
+    t = Math.sqrt(t2);
   const a = t < SMALL ? 1 - t2 / 6 : Math.sin(t) / t; // sin t / t
   const b = t < SMALL ? 0.5 - t2 / 24 : (1 - Math.cos(t)) / t2; // (1 - cos t) / t^2
   // R = I + a K + b K^2 with K = [v]x, K^2 = v v^T - t^2 I
   const o = outOffset;
-  out[o] = 1 + b * (x * x - t2); out[o + 1] = b * x * y - a * z; out[o + 2] = b * x * z + a * y;
-  out[o + 3] = b * x * y + a * z; out[o + 4] = 1 + b * (y * y - t2); out[o + 5] = b * y * z - a * x;
-  out[o + 6] = b * x * z - a * y; out[o + 7] = b * y * z + a * x; out[o + 8] = 1 + b * (z * z - t2);
+  out[o] = 1 + b * (x * x - t2);
+  out[o + 1] = b * x * y - a * z;
+  out[o + 2] = b * x * z + a * y;
+  out[o + 3] = b * x * y + a * z;
+  out[o + 4] = 1 + b * (y * y - t2);
+  out[o + 5] = b * y * z - a * x;
+  out[o + 6] = b * x * z - a * y;
+  out[o + 7] = b * y * z + a * x;
+  out[o + 8] = 1 + b * (z * z - t2);
   return out;
 }
 
 /** Axis-angle -> unit quaternion (w, x, y, z), w >= 0 for angles <= pi. */
 export function axisAngleToQuat<T extends OutVec = Float64Array>(aa: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
-  const x = aa[srcOffset], y = aa[srcOffset + 1], z = aa[srcOffset + 2];
-  const t2 = x * x + y * y + z * z, t = Math.sqrt(t2);
+  const x = aa[srcOffset],
+    y = aa[srcOffset + 1],
+    z = aa[srcOffset + 2];
+  const t2 = x * x + y * y + z * z,
+    t = Math.sqrt(t2);
   const s = t < SMALL ? 0.5 - t2 / 48 : Math.sin(t / 2) / t; // sin(t/2) / t
-  out[outOffset] = Math.cos(t / 2); out[outOffset + 1] = s * x; out[outOffset + 2] = s * y; out[outOffset + 3] = s * z;
+  out[outOffset] = Math.cos(t / 2);
+  out[outOffset + 1] = s * x;
+  out[outOffset + 2] = s * y;
+  out[outOffset + 3] = s * z;
   return out;
 }
 
 /** Quaternion (w, x, y, z), normalised first -> axis-angle with angle in [0, pi]. */
 export function quatToAxisAngle<T extends OutVec = Float64Array>(q: Vec, out: T = new Float64Array(3) as T, srcOffset = 0, outOffset = 0): T {
-  let w = q[srcOffset], x = q[srcOffset + 1], y = q[srcOffset + 2], z = q[srcOffset + 3];
+  let w = q[srcOffset],
+    x = q[srcOffset + 1],
+    y = q[srcOffset + 2],
+    z = q[srcOffset + 3];
   const n = Math.hypot(w, x, y, z);
   if (!(n > 0) || !Number.isFinite(n)) throw new Error(`rotations: cannot convert quaternion (${w}, ${x}, ${y}, ${z})`);
-  if (w < 0) { w = -w; x = -x; y = -y; z = -z; } // same rotation, shortest angle
-  w /= n; x /= n; y /= n; z /= n;
+  if (w < 0) {
+    w = -w;
+    x = -x;
+    y = -y;
+    z = -z;
+  } // same rotation, shortest angle
+  w /= n;
+  x /= n;
+  y /= n;
+  z /= n;
   const s = Math.hypot(x, y, z);
   const t = 2 * Math.atan2(s, w);
   const k = s < SMALL ? 2 / w : t / s; // t / sin(t/2)
-  out[outOffset] = k * x; out[outOffset + 1] = k * y; out[outOffset + 2] = k * z;
+  out[outOffset] = k * x;
+  out[outOffset + 1] = k * y;
+  out[outOffset + 2] = k * z;
   return out;
 }
 
 /** Quaternion (w, x, y, z), normalised first -> row-major 3x3. */
 export function quatToMatrix<T extends OutVec = Float64Array>(q: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
-  let w = q[srcOffset], x = q[srcOffset + 1], y = q[srcOffset + 2], z = q[srcOffset + 3];
+  let w = q[srcOffset],
+    x = q[srcOffset + 1],
+    y = q[srcOffset + 2],
+    z = q[srcOffset + 3];
   const n = Math.hypot(w, x, y, z);
   if (!(n > 0) || !Number.isFinite(n)) throw new Error(`rotations: cannot convert quaternion (${w}, ${x}, ${y}, ${z})`);
-  w /= n; x /= n; y /= n; z /= n;
+  w /= n;
+  x /= n;
+  y /= n;
+  z /= n;
   const o = outOffset;
-  out[o] = 1 - 2 * (y * y + z * z); out[o + 1] = 2 * (x * y - w * z); out[o + 2] = 2 * (x * z + w * y);
-  out[o + 3] = 2 * (x * y + w * z); out[o + 4] = 1 - 2 * (x * x + z * z); out[o + 5] = 2 * (y * z - w * x);
-  out[o + 6] = 2 * (x * z - w * y); out[o + 7] = 2 * (y * z + w * x); out[o + 8] = 1 - 2 * (x * x + y * y);
+  out[o] = 1 - 2 * (y * y + z * z);
+  out[o + 1] = 2 * (x * y - w * z);
+  out[o + 2] = 2 * (x * z + w * y);
+  out[o + 3] = 2 * (x * y + w * z);
+  out[o + 4] = 1 - 2 * (x * x + z * z);
+  out[o + 5] = 2 * (y * z - w * x);
+  out[o + 6] = 2 * (x * z - w * y);
+  out[o + 7] = 2 * (y * z + w * x);
+  out[o + 8] = 1 - 2 * (x * x + y * y);
   return out;
 }
 
 /** Rotation matrix -> unit quaternion with w >= 0 (Shepperd's method: stable for every angle, pi included). */
 export function matrixToQuat<T extends OutVec = Float64Array>(m: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
   const o = srcOffset;
-  const m00 = m[o], m01 = m[o + 1], m02 = m[o + 2], m10 = m[o + 3], m11 = m[o + 4], m12 = m[o + 5];
-  const m20 = m[o + 6], m21 = m[o + 7], m22 = m[o + 8];
+  const m00 = m[o],
+    m01 = m[o + 1],
+    m02 = m[o + 2],
+    m10 = m[o + 3],
+    m11 = m[o + 4],
+    m12 = m[o + 5];
+  const m20 = m[o + 6],
+    m21 = m[o + 7],
+    m22 = m[o + 8];
   const tr = m00 + m11 + m22;
   let w: number, x: number, y: number, z: number;
   if (tr >= m00 && tr >= m11 && tr >= m22) {
     const s = 2 * Math.sqrt(Math.max(1 + tr, 0));
-    w = s / 4; x = (m21 - m12) / s; y = (m02 - m20) / s; z = (m10 - m01) / s;
+    w = s / 4;
+    x = (m21 - m12) / s;
+    y = (m02 - m20) / s;
+    z = (m10 - m01) / s;
   } else if (m00 >= m11 && m00 >= m22) {
     const s = 2 * Math.sqrt(Math.max(1 + m00 - m11 - m22, 0));
-    w = (m21 - m12) / s; x = s / 4; y = (m01 + m10) / s; z = (m02 + m20) / s;
+    w = (m21 - m12) / s;
+    x = s / 4;
+    y = (m01 + m10) / s;
+    z = (m02 + m20) / s;
   } else if (m11 >= m22) {
     const s = 2 * Math.sqrt(Math.max(1 + m11 - m00 - m22, 0));
-    w = (m02 - m20) / s; x = (m01 + m10) / s; y = s / 4; z = (m12 + m21) / s;
+    w = (m02 - m20) / s;
+    x = (m01 + m10) / s;
+    y = s / 4;
+    z = (m12 + m21) / s;
   } else {
     const s = 2 * Math.sqrt(Math.max(1 + m22 - m00 - m11, 0));
-    w = (m10 - m01) / s; x = (m02 + m20) / s; y = (m12 + m21) / s; z = s / 4;
+    w = (m10 - m01) / s;
+    x = (m02 + m20) / s;
+    y = (m12 + m21) / s;
+    z = s / 4;
   }
   const n = Math.hypot(w, x, y, z) * (w < 0 ? -1 : 1);
   if (!(Math.abs(n) > 0) || !Number.isFinite(n)) throw new Error('rotations: matrixToQuat got a non-finite or zero matrix');
-  out[outOffset] = w / n; out[outOffset + 1] = x / n; out[outOffset + 2] = y / n; out[outOffset + 3] = z / n;
+  out[outOffset] = w / n;
+  out[outOffset + 1] = x / n;
+  out[outOffset + 2] = y / n;
+  out[outOffset + 3] = z / n;
   return out;
 }
 
@@ -94,42 +156,81 @@ const scratchQ = new Float64Array(4);
 /** Matrix -> 6D: the first two columns [R00,R10,R20, R01,R11,R21]. */
 export function matrixToSixD<T extends OutVec = Float64Array>(m: Vec, out: T = new Float64Array(6) as T, srcOffset = 0, outOffset = 0): T {
   const o = srcOffset;
-  out[outOffset] = m[o]; out[outOffset + 1] = m[o + 3]; out[outOffset + 2] = m[o + 6];
-  out[outOffset + 3] = m[o + 1]; out[outOffset + 4] = m[o + 4]; out[outOffset + 5] = m[o + 7];
+  out[outOffset] = m[o];
+  out[outOffset + 1] = m[o + 3];
+  out[outOffset + 2] = m[o + 6];
+  out[outOffset + 3] = m[o + 1];
+  out[outOffset + 4] = m[o + 4];
+  out[outOffset + 5] = m[o + 7];
   return out;
 }
 
 /** 6D -> matrix by Gram-Schmidt: c0 = a/|a|, c1 = normalise(b - (c0.b) c0), c2 = c0 x c1. Throws on degenerate input. */
 export function sixDToMatrix<T extends OutVec = Float64Array>(d: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
   const i = srcOffset;
-  let ax = d[i], ay = d[i + 1], az = d[i + 2];
-  let bx = d[i + 3], by = d[i + 4], bz = d[i + 5];
+  let ax = d[i],
+    ay = d[i + 1],
+    az = d[i + 2];
+  let bx = d[i + 3],
+    by = d[i + 4],
+    bz = d[i + 5];
   const na = Math.hypot(ax, ay, az);
   if (!(na > 1e-12) || !Number.isFinite(na)) throw new Error(`rotations: 6D first column has length ${na}`);
-  ax /= na; ay /= na; az /= na;
+  ax /= na;
+  ay /= na;
+  az /= na;
   const dot = ax * bx + ay * by + az * bz;
-  bx -= dot * ax; by -= dot * ay; bz -= dot * az;
+  bx -= dot * ax;
+  by -= dot * ay;
+  bz -= dot * az;
   const nb = Math.hypot(bx, by, bz);
   if (!(nb > 1e-12) || !Number.isFinite(nb)) throw new Error('rotations: 6D columns are parallel or not finite');
-  bx /= nb; by /= nb; bz /= nb;
-  const cx = ay * bz - az * by, cy = az * bx - ax * bz, cz = ax * by - ay * bx;
+  bx /= nb;
+  by /= nb;
+  bz /= nb;
+  const cx = ay * bz - az * by,
+    cy = az * bx - ax * bz,
+    cz = ax * by - ay * bx;
   const o = outOffset;
-  out[o] = ax; out[o + 1] = bx; out[o + 2] = cx;
-  out[o + 3] = ay; out[o + 4] = by; out[o + 5] = cy;
-  out[o + 6] = az; out[o + 7] = bz; out[o + 8] = cz;
+  out[o] = ax;
+  out[o + 1] = bx;
+  out[o + 2] = cx;
+  out[o + 3] = ay;
+  out[o + 4] = by;
+  out[o + 5] = cy;
+  out[o + 6] = az;
+  out[o + 7] = bz;
+  out[o + 8] = cz;
   return out;
 }
 
 /** Geodesic angle (radians, [0, pi]) between rotations A and B: the angle of A^T B, via atan2 (accurate near 0 and pi). */
 export function geodesicAngle(a: Vec, b: Vec, aOffset = 0, bOffset = 0): number {
-  const p = aOffset, q = bOffset;
-  const a0 = a[p], a1 = a[p + 1], a2 = a[p + 2], a3 = a[p + 3], a4 = a[p + 4], a5 = a[p + 5], a6 = a[p + 6], a7 = a[p + 7], a8 = a[p + 8];
-  const b0 = b[q], b1 = b[q + 1], b2 = b[q + 2], b3 = b[q + 3], b4 = b[q + 4], b5 = b[q + 5], b6 = b[q + 6], b7 = b[q + 7], b8 = b[q + 8];
+  const p = aOffset,
+    q = bOffset;
+  const a0 = a[p],
+    a1 = a[p + 1],
+    a2 = a[p + 2],
+    a3 = a[p + 3],
+    a4 = a[p + 4],
+    a5 = a[p + 5],
+    a6 = a[p + 6],
+    a7 = a[p + 7],
+    a8 = a[p + 8];
+  const b0 = b[q],
+    b1 = b[q + 1],
+    b2 = b[q + 2],
+    b3 = b[q + 3],
+    b4 = b[q + 4],
+    b5 = b[q + 5],
+    b6 = b[q + 6],
+    b7 = b[q + 7],
+    b8 = b[q + 8];
   // M = A^T B, M_rc = A_0r B_0c + A_1r B_1c + A_2r B_2c; trace(M) = sum A_ij B_ij
   const tr = a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5 + a6 * b6 + a7 * b7 + a8 * b8;
-  const sx = (a2 * b1 + a5 * b4 + a8 * b7) - (a1 * b2 + a4 * b5 + a7 * b8); // M21 - M12
-  const sy = (a0 * b2 + a3 * b5 + a6 * b8) - (a2 * b0 + a5 * b3 + a8 * b6); // M02 - M20
-  const sz = (a1 * b0 + a4 * b3 + a7 * b6) - (a0 * b1 + a3 * b4 + a6 * b7); // M10 - M01
+  const sx = a2 * b1 + a5 * b4 + a8 * b7 - (a1 * b2 + a4 * b5 + a7 * b8); // M21 - M12
+  const sy = a0 * b2 + a3 * b5 + a6 * b8 - (a2 * b0 + a5 * b3 + a8 * b6); // M02 - M20
+  const sz = a1 * b0 + a4 * b3 + a7 * b6 - (a0 * b1 + a3 * b4 + a6 * b7); // M10 - M01
   return Math.atan2(0.5 * Math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (tr - 1));
 }
 
@@ -148,7 +249,9 @@ export function orthonormalize<T extends OutVec = Float64Array>(m: Vec, out: T =
   for (let i = 0; i < 9; i++) out[outOffset + i] = r[i];
   return out;
 }
-const polarA = new Float64Array(9), polarX = new Float64Array(9), polarInvT = new Float64Array(9);
+const polarA = new Float64Array(9),
+  polarX = new Float64Array(9),
+  polarInvT = new Float64Array(9);
 
 // (a with det > 0) -> x = orthogonal polar factor of a; false when it fails to converge in 50 steps
 function polarNewton(a: Float64Array, x: Float64Array): boolean {
@@ -171,48 +274,71 @@ function polarNewton(a: Float64Array, x: Float64Array): boolean {
 
 // any finite a -> r = U diag(1,1,det(UV^T)) V^T from a^T a = V S^2 V^T, written as u1 v1^T + u2 v2^T + (u1 x u2)(v1 x v2)^T
 function nearestRotationSvd(a: Float64Array, r: Float64Array): Float64Array {
-  const s = svdS, v = svdV;
+  const s = svdS,
+    v = svdV;
   for (let i = 0; i < 3; i++) for (let j = 0; j < 3; j++) s[i * 3 + j] = a[i] * a[j] + a[3 + i] * a[3 + j] + a[6 + i] * a[6 + j];
   jacobiEigen(s, v); // columns of v: eigenvectors, eigenvalues descending
-  const v1 = [v[0], v[3], v[6]], v2 = [v[1], v[4], v[7]];
-  const u1 = mulVec(a, v1), u2 = mulVec(a, v2);
+  const v1 = [v[0], v[3], v[6]],
+    v2 = [v[1], v[4], v[7]];
+  const u1 = mulVec(a, v1),
+    u2 = mulVec(a, v2);
   const n1 = normalize(u1);
   if (!(n1 > 0)) return writeIdentity(r, 0) as Float64Array;
   const d = dot(u1, u2);
   for (let i = 0; i < 3; i++) u2[i] -= d * u1[i];
-  if (!(normalize(u2) > 1e-12 * n1)) { // rank 1: any direction perpendicular to u1 is as near as another
+  if (!(normalize(u2) > 1e-12 * n1)) {
+    // rank 1: any direction perpendicular to u1 is as near as another
     const t = Math.abs(u1[0]) < 0.9 ? [1, 0, 0] : [0, 1, 0];
-    const c = cross(u1, t); normalize(c); u2[0] = c[0]; u2[1] = c[1]; u2[2] = c[2];
+    const c = cross(u1, t);
+    normalize(c);
+    u2[0] = c[0];
+    u2[1] = c[1];
+    u2[2] = c[2];
   }
-  const u3 = cross(u1, u2), v3 = cross(v1, v2);
+  const u3 = cross(u1, u2),
+    v3 = cross(v1, v2);
   for (let i = 0; i < 3; i++) for (let j = 0; j < 3; j++) r[i * 3 + j] = u1[i] * v1[j] + u2[i] * v2[j] + u3[i] * v3[j];
   return r;
 }
-const svdS = new Float64Array(9), svdV = new Float64Array(9);
+const svdS = new Float64Array(9),
+  svdV = new Float64Array(9);
 
 // symmetric s (destroyed) -> v whose columns are unit eigenvectors, sorted by eigenvalue, largest first (cyclic Jacobi)
 function jacobiEigen(s: Float64Array, v: Float64Array): void {
-  v.fill(0); v[0] = v[4] = v[8] = 1;
+  v.fill(0);
+  v[0] = v[4] = v[8] = 1;
   for (let sweep = 0; sweep < 50; sweep++) {
     const off = s[1] * s[1] + s[2] * s[2] + s[5] * s[5];
     if (off < 1e-30 * (s[0] * s[0] + s[4] * s[4] + s[8] * s[8]) || off === 0) break;
-    for (const [p, q] of [[0, 1], [0, 2], [1, 2]]) {
+    for (const [p, q] of [
+      [0, 1],
+      [0, 2],
+      [1, 2],
+    ]) {
       const apq = s[p * 3 + q];
       if (apq === 0) continue;
       const theta = (s[q * 3 + q] - s[p * 3 + p]) / (2 * apq);
       const t = Math.sign(theta || 1) / (Math.abs(theta) + Math.sqrt(theta * theta + 1));
-      const c = 1 / Math.sqrt(t * t + 1), sn = t * c;
-      for (let k = 0; k < 3; k++) { // s = J^T s J, v = v J
-        const skp = s[k * 3 + p], skq = s[k * 3 + q];
-        s[k * 3 + p] = c * skp - sn * skq; s[k * 3 + q] = sn * skp + c * skq;
+      const c = 1 / Math.sqrt(t * t + 1),
+        sn = t * c;
+      for (let k = 0; k < 3; k++) {
+        // s = J^T s J, v = v J
+        const skp = s[k * 3 + p],
+          skq = s[k * 3 + q];
+        s[k * 3 + p] = c * skp - sn * skq;
+        s[k * 3 + q] = sn * skp + c * skq;
       }
       for (let k = 0; k < 3; k++) {
-        const spk = s[p * 3 + k], sqk = s[q * 3 + k];
-        s[p * 3 + k] = c * spk - sn * sqk; s[q * 3 + k] = sn * spk + c * sqk;
+        const spk = s[p * 3 + k],
+          sqk = s[q * 3 + k];
+        s[p * 3 + k] = c * spk - sn * sqk;
+        s[q * 3 + k] = sn * spk + c * sqk;
       }
       for (let k = 0; k < 3; k++) {
-        const vkp = v[k * 3 + p], vkq = v[k * 3 + q];
-        v[k * 3 + p] = c * vkp - sn * vkq; v[k * 3 + q] = sn * vkp + c * vkq;
+        const vkp = v[k * 3 + p],
+          vkq = v[k * 3 + q];
+        v[k * 3 + p] = c * vkp - sn * vkq;
+        v[k * 3 + q] = sn * vkp + c * vkq;
       }
     }
   }
@@ -226,9 +352,15 @@ function det3(m: ArrayLike<number>): number {
   return m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
 }
 function cofactor(m: ArrayLike<number>, out: Float64Array): void {
-  out[0] = m[4] * m[8] - m[5] * m[7]; out[1] = m[5] * m[6] - m[3] * m[8]; out[2] = m[3] * m[7] - m[4] * m[6];
-  out[3] = m[2] * m[7] - m[1] * m[8]; out[4] = m[0] * m[8] - m[2] * m[6]; out[5] = m[1] * m[6] - m[0] * m[7];
-  out[6] = m[1] * m[5] - m[2] * m[4]; out[7] = m[2] * m[3] - m[0] * m[5]; out[8] = m[0] * m[4] - m[1] * m[3];
+  out[0] = m[4] * m[8] - m[5] * m[7];
+  out[1] = m[5] * m[6] - m[3] * m[8];
+  out[2] = m[3] * m[7] - m[4] * m[6];
+  out[3] = m[2] * m[7] - m[1] * m[8];
+  out[4] = m[0] * m[8] - m[2] * m[6];
+  out[5] = m[1] * m[6] - m[0] * m[7];
+  out[6] = m[1] * m[5] - m[2] * m[4];
+  out[7] = m[2] * m[3] - m[0] * m[5];
+  out[8] = m[0] * m[4] - m[1] * m[3];
 }
 function frob(m: ArrayLike<number>): number {
   let s = 0;
@@ -238,14 +370,20 @@ function frob(m: ArrayLike<number>): number {
 function mulVec(m: ArrayLike<number>, v: number[]): number[] {
   return [0, 1, 2].map((i) => m[i * 3] * v[0] + m[i * 3 + 1] * v[1] + m[i * 3 + 2] * v[2]);
 }
-function dot(a: number[], b: number[]): number { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+function dot(a: number[], b: number[]): number {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 function cross(a: number[], b: number[]): number[] {
   return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
 }
 // a -> a / |a| in place; returns |a| (0 and a untouched when |a| is 0)
 function normalize(a: number[]): number {
   const n = Math.hypot(a[0], a[1], a[2]);
-  if (n > 0) { a[0] /= n; a[1] /= n; a[2] /= n; }
+  if (n > 0) {
+    a[0] /= n;
+    a[1] /= n;
+    a[2] /= n;
+  }
   return n;
 }
 function writeIdentity<T extends OutVec = Float64Array>(out: T, o: number): T {

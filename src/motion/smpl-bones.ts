@@ -5,7 +5,11 @@ import { JOINT_NAMES, NUM_JOINTS } from './skeleton.ts';
 
 /** Node name -> SMPL joint index, or -1 when the name is no SMPL joint. */
 export function smplJointOf(name: string): number {
-  let n = name.replace(/^.*[:|]/, '').replace(/^[mf]_avg_/i, '').toLowerCase().replace(/[\s.-]/g, '_');
+  let n = name
+    .replace(/^.*[:|]/, '')
+    .replace(/^[mf]_avg_/i, '')
+    .toLowerCase()
+    .replace(/[\s.-]/g, '_');
   n = n.replace(/^l_/, 'left_').replace(/^r_/, 'right_');
   return JOINT_NAMES.indexOf(n);
 }

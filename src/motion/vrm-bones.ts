@@ -4,9 +4,30 @@ import type { Object3D } from 'three';
 
 /** VRM humanoid bone name per SMPL joint, in SMPL order (upperChest is optional in VRM: spine3 is then unmapped). */
 export const VRM_NAMES: readonly string[] = Object.freeze([
-  'hips', 'leftUpperLeg', 'rightUpperLeg', 'spine', 'leftLowerLeg', 'rightLowerLeg', 'chest', 'leftFoot', 'rightFoot',
-  'upperChest', 'leftToes', 'rightToes', 'neck', 'leftShoulder', 'rightShoulder', 'head', 'leftUpperArm',
-  'rightUpperArm', 'leftLowerArm', 'rightLowerArm', 'leftHand', 'rightHand', 'leftMiddleProximal', 'rightMiddleProximal',
+  'hips',
+  'leftUpperLeg',
+  'rightUpperLeg',
+  'spine',
+  'leftLowerLeg',
+  'rightLowerLeg',
+  'chest',
+  'leftFoot',
+  'rightFoot',
+  'upperChest',
+  'leftToes',
+  'rightToes',
+  'neck',
+  'leftShoulder',
+  'rightShoulder',
+  'head',
+  'leftUpperArm',
+  'rightUpperArm',
+  'leftLowerArm',
+  'rightLowerArm',
+  'leftHand',
+  'rightHand',
+  'leftMiddleProximal',
+  'rightMiddleProximal',
 ]);
 
 /** (humanoid bone name -> node or null) -> per SMPL joint its node, null where the VRM has none. */

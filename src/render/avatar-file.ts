@@ -66,7 +66,7 @@ async function readFbx(bytes: ArrayBuffer, source: string): Promise<AvatarFile> 
 // VRM bytes -> its scene facing +z and its normalised humanoid rig; three-vrm's complaints become clear errors
 async function readVrm(bytes: ArrayBuffer, source: string, version: '0.x' | '1.0'): Promise<AvatarFile> {
   const { vrmRig, withVrm } = await import('./vrm.ts');
-  let gltf;
+  let gltf: Awaited<ReturnType<GLTFLoader['parseAsync']>>;
   try {
     gltf = await withVrm(new GLTFLoader()).parseAsync(bytes, '');
   } catch (e) {

@@ -1,7 +1,7 @@
 // A skinned avatar (GLB with SMPL or Mixamo bone names, VRM 0.x / 1.0, Mixamo FBX) on the stage, driven by 219-vector
 // frames (reading the file is src/render/avatar-file.ts; the retargeting is src/motion/retarget.ts, shared with the
 // GLB export).
-import { Group, Mesh, Object3D, Vector3 } from 'three';
+import { Group, type Mesh, type Object3D, type Vector3 } from 'three';
 import { retarget, type RigOptions } from '../motion/retarget.ts';
 import { readAvatarFile } from './avatar-file.ts';
 
@@ -21,7 +21,10 @@ export function avatarFromScene(scene: Object3D, source = 'avatar', rig: RigOpti
   object.name = 'dancer';
   object.add(scene);
   scene.traverse((o) => {
-    if ((o as Mesh).isMesh) { o.castShadow = true; o.frustumCulled = false; }
+    if ((o as Mesh).isMesh) {
+      o.castShadow = true;
+      o.frustumCulled = false;
+    }
   });
   const bound = retarget(scene, source, rig);
   return {

@@ -3,8 +3,22 @@
 // llvmpipe: every pixel and the skinning run on the CPU), a cheaper set: no antialiasing, a blob shadow instead of a
 // shadow pass, 0.75 pixel ratio (measured in headless SwiftShader: 327 -> 59 ms per frame at 842x490, see bench/).
 import {
-  Color, DataTexture, DirectionalLight, Fog, GridHelper, HemisphereLight, Mesh, MeshBasicMaterial, MeshLambertMaterial,
-  PCFShadowMap, PerspectiveCamera, PlaneGeometry, Scene, SRGBColorSpace, Vector3, WebGLRenderer,
+  Color,
+  DataTexture,
+  DirectionalLight,
+  Fog,
+  GridHelper,
+  HemisphereLight,
+  Mesh,
+  MeshBasicMaterial,
+  MeshLambertMaterial,
+  PCFShadowMap,
+  PerspectiveCamera,
+  PlaneGeometry,
+  Scene,
+  SRGBColorSpace,
+  Vector3,
+  WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import type { Dancer } from './avatar.ts';
@@ -65,11 +79,12 @@ export function hasWebGL(): boolean {
 // size -> a soft round shadow texture (alpha falls off from the centre), no DOM needed
 function blobTexture(size = 64): DataTexture {
   const px = new Uint8Array(size * size * 4);
-  for (let y = 0; y < size; y++) for (let x = 0; x < size; x++) {
-    const r = Math.hypot(x + 0.5 - size / 2, y + 0.5 - size / 2) / (size / 2);
-    const o = (y * size + x) * 4;
-    px.set([40, 48, 60, Math.round(255 * Math.max(0, 1 - r * r) ** 1.5)], o);
-  }
+  for (let y = 0; y < size; y++)
+    for (let x = 0; x < size; x++) {
+      const r = Math.hypot(x + 0.5 - size / 2, y + 0.5 - size / 2) / (size / 2);
+      const o = (y * size + x) * 4;
+      px.set([40, 48, 60, Math.round(255 * Math.max(0, 1 - r * r) ** 1.5)], o);
+    }
   const t = new DataTexture(px, size, size);
   t.needsUpdate = true;
   return t;
@@ -109,7 +124,8 @@ function buildSet(scene: Scene, shadow: Quality['shadow']): DirectionalLight {
 /** Creates the stage in `canvas`; throws a clear error when WebGL is not available. `quality` overrides the choice. */
 export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage {
   const name = probeWebGL();
-  if (name === null) throw new Error('WebGL is not available in this browser, so the dancer cannot be drawn. Try another browser or enable hardware acceleration.');
+  if (name === null)
+    throw new Error('WebGL is not available in this browser, so the dancer cannot be drawn. Try another browser or enable hardware acceleration.');
   const q = quality ?? qualityFor(name, window.devicePixelRatio);
   const renderer = new WebGLRenderer({ canvas, antialias: q.antialias, preserveDrawingBuffer: true });
   renderer.setPixelRatio(q.pixelRatio);
@@ -134,7 +150,8 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
 
   // canvas size -> renderer and camera aspect
   const resize = (): boolean => {
-    const w = canvas.clientWidth || 640, h = canvas.clientHeight || 480;
+    const w = canvas.clientWidth || 640,
+      h = canvas.clientHeight || 480;
     if (canvas.width === Math.round(w * renderer.getPixelRatio()) && canvas.height === Math.round(h * renderer.getPixelRatio())) return false;
     renderer.setSize(w, h, false);
     camera.aspect = w / h;
@@ -147,11 +164,15 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
     if (!dancer) return false;
     dancer.pelvis(p);
     if (!Number.isFinite(p.x + p.z)) return false;
-    const dx = (p.x - focus.x) * 0.08, dz = (p.z - focus.z) * 0.08;
+    const dx = (p.x - focus.x) * 0.08,
+      dz = (p.z - focus.z) * 0.08;
     if (Math.abs(dx) + Math.abs(dz) < 5e-4) return false; // settled within ~6 mm: stop redrawing
-    focus.x += dx; focus.z += dz;
-    controls.target.x += dx; controls.target.z += dz;
-    camera.position.x += dx; camera.position.z += dz;
+    focus.x += dx;
+    focus.z += dz;
+    controls.target.x += dx;
+    controls.target.z += dz;
+    camera.position.x += dx;
+    camera.position.z += dz;
     sun.position.set(focus.x + 2.5, 5, focus.z + 3.5);
     sun.target.position.set(focus.x, 0, focus.z);
     return true;
@@ -176,10 +197,15 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
       stale = true;
     },
     render() {
-      const sized = resize(), followed = follow(), moved = controls.update();
+      const sized = resize(),
+        followed = follow(),
+        moved = controls.update();
       if (!(stale || sized || followed || moved)) return;
       stale = false;
-      if (blob && dancer) { dancer.pelvis(p); if (Number.isFinite(p.x + p.z)) blob.position.set(p.x, 0.003, p.z); }
+      if (blob && dancer) {
+        dancer.pelvis(p);
+        if (Number.isFinite(p.x + p.z)) blob.position.set(p.x, 0.003, p.z);
+      }
       renderer.render(scene, camera);
     },
     dispose() {

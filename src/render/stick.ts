@@ -26,7 +26,8 @@ export function createStickFigure(color = 0x4f6bed): Dancer {
         const bone = bones[j];
         if (!bone) continue;
         // cylinder from parent joint to this joint
-        const a = pose.position[PARENTS[j]], b = pose.position[j];
+        const a = pose.position[PARENTS[j]],
+          b = pose.position[j];
         dir.subVectors(b, a);
         const len = Math.max(dir.length(), 1e-4);
         bone.position.addVectors(a, b).multiplyScalar(0.5);

@@ -36,7 +36,12 @@ export function createMeter(canvas: HTMLCanvasElement, thresholds: FreezingThres
   return {
     reset(d) {
       duration = Math.max(d, 1);
-      for (const t of TRACKS) { meters[t].reset(); jitters[t].reset(); smooth[t].length = 0; fed[t] = 0; }
+      for (const t of TRACKS) {
+        meters[t].reset();
+        jitters[t].reset();
+        smooth[t].length = 0;
+        fed[t] = 0;
+      }
     },
     add(track, data, from, to) {
       // frames arrive in order; only frames not yet fed count
@@ -51,7 +56,8 @@ export function createMeter(canvas: HTMLCanvasElement, thresholds: FreezingThres
     rate: (t) => meters[t].rate,
     jitter(track, time) {
       // sample k covers the frames up to the end of window k: the last one that ends at or before `time`
-      const s = smooth[track], k = Math.floor((time * FPS) / WINDOW + 1e-9) - 1;
+      const s = smooth[track],
+        k = Math.floor((time * FPS) / WINDOW + 1e-9) - 1;
       return k < 0 || !s.length ? null : s[Math.min(k, s.length - 1)];
     },
     draw(time, shown, both) {
@@ -63,7 +69,8 @@ export function createMeter(canvas: HTMLCanvasElement, thresholds: FreezingThres
 // canvas -> 2D context sized to its CSS box at device pixel ratio, plus that box's width and height
 function fitCanvas(canvas: HTMLCanvasElement): { g: CanvasRenderingContext2D; w: number; h: number } {
   const dpr = Math.min(window.devicePixelRatio || 1, 2);
-  const w = canvas.clientWidth || 600, h = canvas.clientHeight || 160;
+  const w = canvas.clientWidth || 600,
+    h = canvas.clientHeight || 160;
   if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
     canvas.width = Math.round(w * dpr);
     canvas.height = Math.round(h * dpr);
@@ -75,11 +82,23 @@ function fitCanvas(canvas: HTMLCanvasElement): { g: CanvasRenderingContext2D; w:
 
 // meters + view -> three stacked panels (delta_pose, delta_trans, jitter), threshold lines, frozen windows, the truth's
 // jitter band, cursor
-function drawPlot(canvas: HTMLCanvasElement, meters: Record<Track, FreezingMeter>, smooth: Record<Track, (number | null)[]>,
-  th: FreezingThresholds, duration: number, time: number, shown: Track, both: boolean): void {
+function drawPlot(
+  canvas: HTMLCanvasElement,
+  meters: Record<Track, FreezingMeter>,
+  smooth: Record<Track, (number | null)[]>,
+  th: FreezingThresholds,
+  duration: number,
+  time: number,
+  shown: Track,
+  both: boolean,
+): void {
   const { g, w, h } = fitCanvas(canvas);
   g.clearRect(0, 0, w, h);
-  const left = 58, right = 8, gap = 14, top = 6, bottom = 16;
+  const left = 58,
+    right = 8,
+    gap = 14,
+    top = 6,
+    bottom = 16;
   const ph = (h - top - bottom - 2 * gap) / 3;
   const xOf = (s: number) => left + (s / duration) * (w - left - right);
   const order: Track[] = both ? [shown === 'nonstop' ? 'baseline' : 'nonstop', shown] : [shown];
@@ -104,8 +123,10 @@ function drawPlot(canvas: HTMLCanvasElement, meters: Record<Track, FreezingMeter
       trackPen(g, t, shown);
       g.beginPath();
       meters[t].windows.forEach((win, i) => {
-        const x = xOf(((i + 0.5) * WINDOW) / 60), y = yOf(win[p.key]);
-        if (i === 0) g.moveTo(x, y); else g.lineTo(x, y);
+        const x = xOf(((i + 0.5) * WINDOW) / 60),
+          y = yOf(win[p.key]);
+        if (i === 0) g.moveTo(x, y);
+        else g.lineTo(x, y);
       });
       g.stroke();
       g.globalAlpha = 1;
@@ -121,7 +142,10 @@ function drawPlot(canvas: HTMLCanvasElement, meters: Record<Track, FreezingMeter
   // playback cursor and time axis
   g.strokeStyle = '#212529';
   g.lineWidth = 1;
-  g.beginPath(); g.moveTo(xOf(time), top); g.lineTo(xOf(time), h - bottom); g.stroke();
+  g.beginPath();
+  g.moveTo(xOf(time), top);
+  g.lineTo(xOf(time), h - bottom);
+  g.stroke();
   g.fillStyle = '#868e96';
   g.textBaseline = 'alphabetic';
   g.fillText('0 s', left, h - 3);
@@ -130,8 +154,14 @@ function drawPlot(canvas: HTMLCanvasElement, meters: Record<Track, FreezingMeter
 }
 
 // jitter samples + panel box -> the truth's band shaded, its value dashed, one line per track (gaps where null)
-function drawJitter(g: CanvasRenderingContext2D, smooth: Record<Track, (number | null)[]>,
-  box: { x0: number; x1: number; y0: number; h: number }, xOf: (s: number) => number, order: Track[], shown: Track): void {
+function drawJitter(
+  g: CanvasRenderingContext2D,
+  smooth: Record<Track, (number | null)[]>,
+  box: { x0: number; x1: number; y0: number; h: number },
+  xOf: (s: number) => number,
+  order: Track[],
+  shown: Track,
+): void {
   const [lo, hi] = JITTER.truthBand;
   const min = Math.min(lo, 0.9);
   let max = Math.max(hi * 1.25, 1.6);
@@ -147,9 +177,14 @@ function drawJitter(g: CanvasRenderingContext2D, smooth: Record<Track, (number |
     g.beginPath();
     let pen = false;
     smooth[t].forEach((v, k) => {
-      if (v === null) { pen = false; return; }
-      const x = xOf(((k + 1) * WINDOW) / FPS), y = yOf(v);
-      if (pen) g.lineTo(x, y); else g.moveTo(x, y);
+      if (v === null) {
+        pen = false;
+        return;
+      }
+      const x = xOf(((k + 1) * WINDOW) / FPS),
+        y = yOf(v);
+      if (pen) g.lineTo(x, y);
+      else g.moveTo(x, y);
       pen = true;
     });
     g.stroke();
@@ -172,7 +207,10 @@ function guide(g: CanvasRenderingContext2D, color: string, x0: number, x1: numbe
   g.strokeStyle = color;
   g.setLineDash([4, 3]);
   g.lineWidth = 1;
-  g.beginPath(); g.moveTo(x0, y); g.lineTo(x1, y); g.stroke();
+  g.beginPath();
+  g.moveTo(x0, y);
+  g.lineTo(x1, y);
+  g.stroke();
   g.setLineDash([]);
 }
 

@@ -32,15 +32,23 @@ export function createPlayer(ctx: AudioContext, buffer: AudioBuffer): Player {
   const stopSource = () => {
     if (!source) return;
     source.onended = null;
-    try { source.stop(); } catch { /* never started */ }
+    try {
+      source.stop();
+    } catch {
+      /* never started */
+    }
     source.disconnect();
     source = null;
   };
 
   const player: Player = {
     duration: buffer.duration,
-    get playing() { return playing; },
-    get silentClock() { return silent; },
+    get playing() {
+      return playing;
+    },
+    get silentClock() {
+      return silent;
+    },
     onended: null,
     play() {
       if (playing) return;
@@ -50,7 +58,9 @@ export function createPlayer(ctx: AudioContext, buffer: AudioBuffer): Player {
         source = ctx.createBufferSource();
         source.buffer = buffer;
         source.connect(gain);
-        source.onended = () => { if (playing && player.time() >= buffer.duration - 0.05) finish(); };
+        source.onended = () => {
+          if (playing && player.time() >= buffer.duration - 0.05) finish();
+        };
         source.start(0, offset);
       }
       startedAt = clock();
@@ -71,7 +81,10 @@ export function createPlayer(ctx: AudioContext, buffer: AudioBuffer): Player {
     time() {
       if (!playing) return offset;
       const t = offset + (clock() - startedAt);
-      if (silent && t >= buffer.duration) { finish(); return offset; }
+      if (silent && t >= buffer.duration) {
+        finish();
+        return offset;
+      }
       return Math.min(t, buffer.duration);
     },
     dispose() {

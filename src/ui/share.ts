@@ -31,13 +31,21 @@ export function wireVideoButton(
   let abort: AbortController | null = null;
 
   // text -> the status line under the button
-  const status = (text: string) => { els.status.hidden = false; els.status.textContent = text; };
+  const status = (text: string) => {
+    els.status.hidden = false;
+    els.status.textContent = text;
+  };
 
   // click -> one video made and saved, or a message saying why not
   async function film(): Promise<void> {
     if (busy) return;
     let job: Filming;
-    try { job = take(); } catch (e) { say((e as Error).message); return; }
+    try {
+      job = take();
+    } catch (e) {
+      say((e as Error).message);
+      return;
+    }
     busy = true;
     abort = new AbortController();
     const { signal } = abort;
@@ -80,5 +88,9 @@ export function wireVideoButton(
 
   els.button.addEventListener('click', () => void film());
   els.cancel.addEventListener('click', () => abort?.abort());
-  return { get busy() { return busy; } };
+  return {
+    get busy() {
+      return busy;
+    },
+  };
 }

@@ -15,8 +15,13 @@ export function createTimeline(input: HTMLInputElement, strip: HTMLCanvasElement
   input.step = '0.01';
   input.addEventListener('pointerdown', () => (dragging = true));
   input.addEventListener('pointerup', () => (dragging = false));
-  input.addEventListener('change', () => { dragging = false; onSeek(Number(input.value)); });
-  input.addEventListener('input', () => { if (!dragging) onSeek(Number(input.value)); });
+  input.addEventListener('change', () => {
+    dragging = false;
+    onSeek(Number(input.value));
+  });
+  input.addEventListener('input', () => {
+    if (!dragging) onSeek(Number(input.value));
+  });
   return {
     setTime(seconds, d) {
       input.max = String(d);
@@ -24,8 +29,12 @@ export function createTimeline(input: HTMLInputElement, strip: HTMLCanvasElement
     },
     draw(generated, windows, frames) {
       const dpr = Math.min(window.devicePixelRatio || 1, 2);
-      const w = strip.clientWidth || 600, h = strip.clientHeight || 8;
-      if (strip.width !== Math.round(w * dpr)) { strip.width = Math.round(w * dpr); strip.height = Math.round(h * dpr); }
+      const w = strip.clientWidth || 600,
+        h = strip.clientHeight || 8;
+      if (strip.width !== Math.round(w * dpr)) {
+        strip.width = Math.round(w * dpr);
+        strip.height = Math.round(h * dpr);
+      }
       const g = strip.getContext('2d')!;
       g.setTransform(dpr, 0, 0, dpr, 0, 0);
       g.clearRect(0, 0, w, h);
@@ -35,7 +44,9 @@ export function createTimeline(input: HTMLInputElement, strip: HTMLCanvasElement
       g.fillRect(0, 0, w * Math.min(1, generated), h);
       g.fillStyle = '#e03131';
       const per = frames > 0 ? w / frames : 0;
-      windows.forEach((win, i) => { if (win.frozen) g.fillRect(i * WINDOW * per, 0, Math.max(2, WINDOW * per), h); });
+      windows.forEach((win, i) => {
+        if (win.frozen) g.fillRect(i * WINDOW * per, 0, Math.max(2, WINDOW * per), h);
+      });
     },
   };
 }

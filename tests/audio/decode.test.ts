@@ -18,7 +18,9 @@ function bestCorrelation(a: Float32Array, b: Float32Array): number {
   let best = -1;
   const n = Math.min(a.length, b.length) - 6000;
   for (let lag = -2500; lag <= 2500; lag += 1) {
-    let ab = 0, aa = 0, bb = 0;
+    let ab = 0,
+      aa = 0,
+      bb = 0;
     for (let i = 3000; i < n; i += 17) {
       ab += a[i] * b[i + lag];
       aa += a[i] * a[i];
@@ -68,7 +70,10 @@ describe.skipIf(!hasFfmpeg)('decodeAudioFile: formats', () => {
 describe('decodeAudioFile: bad input and silence', () => {
   const dir = tempDir();
   const expectError = async (path: string, problem: RegExp) => {
-    const err = await decodeAudioFile(path).then(() => null, (e: unknown) => e);
+    const err = await decodeAudioFile(path).then(
+      () => null,
+      (e: unknown) => e,
+    );
     expect(err).toBeInstanceOf(AudioDecodeError);
     expect((err as Error).message).toContain(path);
     expect((err as Error).message).toMatch(problem);
@@ -79,7 +84,10 @@ describe('decodeAudioFile: bad input and silence', () => {
     writeFileSync(join(dir, 'empty.mp3'), new Uint8Array(0));
     await expectError(join(dir, 'empty.mp3'), /empty/);
     const rand = seededRandom(3);
-    writeFileSync(join(dir, 'noise.mp3'), Uint8Array.from({ length: 5000 }, () => Math.floor(rand() * 256)));
+    writeFileSync(
+      join(dir, 'noise.mp3'),
+      Uint8Array.from({ length: 5000 }, () => Math.floor(rand() * 256)),
+    );
     await expectError(join(dir, 'noise.mp3'), /cannot decode|no samples|0 samples/);
     writeFileSync(join(dir, 'notes.wav'), 'this is not audio\n'.repeat(50));
     await expectError(join(dir, 'notes.wav'), /cannot decode|no samples|0 samples/);

@@ -65,7 +65,7 @@ describe('feature layout and shape', () => {
   });
 });
 
-describe('MFCC and chroma are Meyda\'s', () => {
+describe("MFCC and chroma are Meyda's", () => {
   it('equal Meyda.extract on the same frames (relative 1e-4)', () => {
     const rand = seededRandom(11);
     const sr = 44100;
@@ -93,13 +93,20 @@ describe('MFCC and chroma are Meyda\'s', () => {
     const mean = new Array(12).fill(0);
     for (let i = 10; i < f.frames - 10; i++) row(f, i, 'chroma').forEach((v, k) => (mean[k] += v));
     const names = ['C', 'C#', 'D', 'D#', 'E', 'F', 'F#', 'G', 'G#', 'A', 'A#', 'B'];
-    const top = mean.map((v, k) => [v, k]).sort((a, b) => b[0] - a[0]).slice(0, 3).map(([, k]) => names[k]);
+    const top = mean
+      .map((v, k) => [v, k])
+      .sort((a, b) => b[0] - a[0])
+      .slice(0, 3)
+      .map(([, k]) => names[k]);
     expect(top.sort()).toEqual(['A', 'C#', 'E']);
   });
 
   it('MFCC 0 tracks loudness and silence gives zero MFCC and chroma', () => {
     const loud = computeFeatures(chord([300], 1), 44100);
-    const quiet = computeFeatures(chord([300], 1).map((v) => v * 0.01), 44100);
+    const quiet = computeFeatures(
+      chord([300], 1).map((v) => v * 0.01),
+      44100,
+    );
     expect(row(loud, 30, 'mfcc')[0]).toBeGreaterThan(row(quiet, 30, 'mfcc')[0] + 10);
     const silent = computeFeatures(new Float32Array(44100), 44100);
     expect(row(silent, 30, 'mfcc').every((v) => v === 0)).toBe(true);

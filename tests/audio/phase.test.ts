@@ -6,10 +6,15 @@ import { describe, expect, it } from 'vitest';
 import { beatPhase, musicInput } from '../../src/audio/phase.ts';
 import featureSpec from '../../spec/features.json';
 
-interface Case { name: string; frames: number; beats: number[]; phase: number[] }
-const VEC: { cycles: number[]; cases: Case[] } =
-  JSON.parse(readFileSync(fileURLToPath(new URL('../../spec/vectors/phase.json', import.meta.url)), 'utf8'));
-const DIM = 35, BEAT = featureSpec.layout.find((l) => l.name === 'beat')!.start;
+interface Case {
+  name: string;
+  frames: number;
+  beats: number[];
+  phase: number[];
+}
+const VEC: { cycles: number[]; cases: Case[] } = JSON.parse(readFileSync(fileURLToPath(new URL('../../spec/vectors/phase.json', import.meta.url)), 'utf8'));
+const DIM = 35,
+  BEAT = featureSpec.layout.find((l) => l.name === 'beat')!.start;
 
 // frames, beat frames -> feature rows (frames x 35) with only the beat column set
 function features(frames: number, beats: number[]): Float32Array {
@@ -33,9 +38,11 @@ describe('beat phase (spec/vectors/phase.json)', () => {
     });
   }
   it('music input = each feature row followed by its phase', () => {
-    const c = VEC.cases.find((x) => x.name === 'uneven')!, f = features(c.frames, c.beats);
+    const c = VEC.cases.find((x) => x.name === 'uneven')!,
+      f = features(c.frames, c.beats);
     f[5 * DIM + 3] = 0.25;
-    const m = musicInput(f, c.frames, DIM, BEAT, VEC.cycles), W = DIM + 2 * VEC.cycles.length;
+    const m = musicInput(f, c.frames, DIM, BEAT, VEC.cycles),
+      W = DIM + 2 * VEC.cycles.length;
     expect(m.length).toBe(c.frames * W);
     expect(m[5 * W + 3]).toBe(0.25);
     expect(m[7 * W + DIM + 1]).toBeCloseTo(c.phase[7 * 8 + 1], 6);

@@ -22,11 +22,20 @@ if (!HAS_MODELS) console.warn('app.browser.test: dance tests skipped, models/man
 
 // seconds, seed -> a music-like WAV (kick on the beat at 120 bpm, hats, a chord changing every 2 s), 44.1 kHz mono
 function musicWav(seconds: number, silent = false): Uint8Array {
-  const sr = 44100, n = Math.round(seconds * sr), x = new Float32Array(n);
-  const chords = [[220, 277.18, 329.63], [196, 246.94, 293.66], [174.61, 220, 261.63], [164.81, 207.65, 246.94]];
+  const sr = 44100,
+    n = Math.round(seconds * sr),
+    x = new Float32Array(n);
+  const chords = [
+    [220, 277.18, 329.63],
+    [196, 246.94, 293.66],
+    [174.61, 220, 261.63],
+    [164.81, 207.65, 246.94],
+  ];
   let noise = 12345;
   for (let i = 0; i < n && !silent; i++) {
-    const t = i / sr, b = t % 0.5, h = t % 0.25;
+    const t = i / sr,
+      b = t % 0.5,
+      h = t % 0.25;
     const kick = b < 0.12 ? Math.sin(2 * Math.PI * (50 + 80 * Math.exp(-b * 30)) * b) * Math.exp(-b * 25) : 0;
     noise = (noise * 1103515245 + 12345) & 0x7fffffff;
     const hat = h < 0.03 ? ((noise / 0x7fffffff) * 2 - 1) * Math.exp(-h * 150) : 0;
@@ -37,14 +46,16 @@ function musicWav(seconds: number, silent = false): Uint8Array {
 }
 
 // page -> the stage canvas downsampled to 160 x 100 RGB (the renderer keeps its drawing buffer)
-const stagePixels = (page: Page) => page.evaluate(() => {
-  const src = document.getElementById('stage') as HTMLCanvasElement;
-  const c = document.createElement('canvas');
-  c.width = 160; c.height = 100;
-  const g = c.getContext('2d')!;
-  g.drawImage(src, 0, 0, 160, 100);
-  return Array.from(g.getImageData(0, 0, 160, 100).data);
-});
+const stagePixels = (page: Page) =>
+  page.evaluate(() => {
+    const src = document.getElementById('stage') as HTMLCanvasElement;
+    const c = document.createElement('canvas');
+    c.width = 160;
+    c.height = 100;
+    const g = c.getContext('2d')!;
+    g.drawImage(src, 0, 0, 160, 100);
+    return Array.from(g.getImageData(0, 0, 160, 100).data);
+  });
 
 // two RGBA arrays -> share of pixels whose RGB differs by more than `tol` in sum
 function differing(a: number[], b: number[], tol = 40): number {
@@ -56,12 +67,15 @@ function differing(a: number[], b: number[], tol = 40): number {
 // page, file path -> the song dropped on the drop zone as a real DataTransfer drop
 async function dropFile(page: Page, path: string, name: string): Promise<void> {
   const b64 = readFileSync(path).toString('base64');
-  const dt = await page.evaluateHandle(([data, fileName]) => {
-    const bytes = Uint8Array.from(atob(data), (c) => c.charCodeAt(0));
-    const t = new DataTransfer();
-    t.items.add(new File([bytes], fileName, { type: 'audio/wav' }));
-    return t;
-  }, [b64, name] as const);
+  const dt = await page.evaluateHandle(
+    ([data, fileName]) => {
+      const bytes = Uint8Array.from(atob(data), (c) => c.charCodeAt(0));
+      const t = new DataTransfer();
+      t.items.add(new File([bytes], fileName, { type: 'audio/wav' }));
+      return t;
+    },
+    [b64, name] as const,
+  );
   await page.dispatchEvent('#drop', 'dragenter', { dataTransfer: dt });
   await page.dispatchEvent('#drop', 'drop', { dataTransfer: dt });
 }
@@ -93,94 +107,113 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     return page;
   }
 
-  it.skipIf(!HAS_MODELS)('dances a dropped 40 s song: moving avatar, live meter, A/B, BVH of 60 x duration frames, GLB', async () => {
-    const wav = join(tmp, 'song.wav');
-    writeFileSync(wav, musicWav(40));
-    const page = await openPage();
-    expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
-    // headless chromium draws WebGL in software (SwiftShader): the page picks the cheap drawing set
-    expect(await page.evaluate(() => window.__nonstop.quality)).toEqual({ software: true, antialias: false, pixelRatio: 0.75, shadow: 'blob' });
-    const [cssWidth, bufferWidth] = await page.evaluate(() => { const c = document.getElementById('stage') as HTMLCanvasElement; return [c.clientWidth, c.width]; });
-    expect(Math.abs(bufferWidth - 0.75 * cssWidth)).toBeLessThanOrEqual(1);
-    // the models load while the page waits for a song
-    await page.waitForFunction(() => window.__nonstop.warm.nonstop, null, { polling: 100, timeout: 60_000 });
-    await dropFile(page, wav, 'song.wav');
-    await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, { polling: 100, timeout: 30_000 });
-    expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
-    await page.click('#dance');
-    await page.waitForFunction(() => window.__nonstop.firstMovingFrameAt !== null || window.__nonstop.error, null, { polling: 100, timeout: 90_000 });
-    expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
-    // warm models: the seed is on the stage well within a second of Dance (about 0.1 s measured under load)
-    const seedMs = await page.evaluate(() => window.__nonstop.firstFramesAt! - window.__nonstop.danceAt!);
-    expect(seedMs).toBeLessThan(1500);
-    // while playing, the clock, seek bar and meter redraw at most ~10 times a second, and they do redraw
-    await page.evaluate(() => window.__nonstop.frameCost);
-    await page.waitForTimeout(2000);
-    const cost = await page.evaluate(() => window.__nonstop.frameCost);
-    expect(cost.panelDraws).toBeGreaterThan(0);
-    expect(cost.panelDraws / cost.seconds).toBeLessThanOrEqual(11);
+  it.skipIf(!HAS_MODELS)(
+    'dances a dropped 40 s song: moving avatar, live meter, A/B, BVH of 60 x duration frames, GLB',
+    async () => {
+      const wav = join(tmp, 'song.wav');
+      writeFileSync(wav, musicWav(40));
+      const page = await openPage();
+      expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
+      // headless chromium draws WebGL in software (SwiftShader): the page picks the cheap drawing set
+      expect(await page.evaluate(() => window.__nonstop.quality)).toEqual({ software: true, antialias: false, pixelRatio: 0.75, shadow: 'blob' });
+      const [cssWidth, bufferWidth] = await page.evaluate(() => {
+        const c = document.getElementById('stage') as HTMLCanvasElement;
+        return [c.clientWidth, c.width];
+      });
+      expect(Math.abs(bufferWidth - 0.75 * cssWidth)).toBeLessThanOrEqual(1);
+      // the models load while the page waits for a song
+      await page.waitForFunction(() => window.__nonstop.warm.nonstop, null, { polling: 100, timeout: 60_000 });
+      await dropFile(page, wav, 'song.wav');
+      await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, {
+        polling: 100,
+        timeout: 30_000,
+      });
+      expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+      await page.click('#dance');
+      await page.waitForFunction(() => window.__nonstop.firstMovingFrameAt !== null || window.__nonstop.error, null, { polling: 100, timeout: 90_000 });
+      expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+      // warm models: the seed is on the stage well within a second of Dance (about 0.1 s measured under load)
+      const seedMs = await page.evaluate(() => window.__nonstop.firstFramesAt! - window.__nonstop.danceAt!);
+      expect(seedMs).toBeLessThan(1500);
+      // while playing, the clock, seek bar and meter redraw at most ~10 times a second, and they do redraw
+      await page.evaluate(() => window.__nonstop.frameCost);
+      await page.waitForTimeout(2000);
+      const cost = await page.evaluate(() => window.__nonstop.frameCost);
+      expect(cost.panelDraws).toBeGreaterThan(0);
+      expect(cost.panelDraws / cost.seconds).toBeLessThanOrEqual(11);
 
-    // body share: the stage with the dancer against the same stage with the dancer hidden
-    await page.evaluate(() => window.__nonstop.pause());
-    const withBody = await stagePixels(page);
-    await page.evaluate(() => window.__nonstop.showDancer(false));
-    const floorOnly = await stagePixels(page);
-    await page.evaluate(() => window.__nonstop.showDancer(true));
-    const share = differing(withBody, floorOnly);
-    expect(share).toBeGreaterThan(0.02);
-    expect(share).toBeLessThan(0.5);
+      // body share: the stage with the dancer against the same stage with the dancer hidden
+      await page.evaluate(() => window.__nonstop.pause());
+      const withBody = await stagePixels(page);
+      await page.evaluate(() => window.__nonstop.showDancer(false));
+      const floorOnly = await stagePixels(page);
+      await page.evaluate(() => window.__nonstop.showDancer(true));
+      const share = differing(withBody, floorOnly);
+      expect(share).toBeGreaterThan(0.02);
+      expect(share).toBeLessThan(0.5);
 
-    // movement: two moments of the dance look different
-    await page.evaluate(() => window.__nonstop.play());
-    await page.waitForFunction(() => window.__nonstop.generated.nonstop >= 600 || window.__nonstop.done.nonstop, null, { polling: 100, timeout: 90_000 });
-    await page.evaluate(() => { window.__nonstop.seek(1); window.__nonstop.pause(); });
-    await page.waitForTimeout(300);
-    const a = await stagePixels(page);
-    await page.evaluate(() => window.__nonstop.seek(7));
-    await page.waitForTimeout(300);
-    const b = await stagePixels(page);
-    expect(differing(a, b, 24)).toBeGreaterThan(0.002);
+      // movement: two moments of the dance look different
+      await page.evaluate(() => window.__nonstop.play());
+      await page.waitForFunction(() => window.__nonstop.generated.nonstop >= 600 || window.__nonstop.done.nonstop, null, { polling: 100, timeout: 90_000 });
+      await page.evaluate(() => {
+        window.__nonstop.seek(1);
+        window.__nonstop.pause();
+      });
+      await page.waitForTimeout(300);
+      const a = await stagePixels(page);
+      await page.evaluate(() => window.__nonstop.seek(7));
+      await page.waitForTimeout(300);
+      const b = await stagePixels(page);
+      expect(differing(a, b, 24)).toBeGreaterThan(0.002);
 
-    // live meter and A/B
-    await page.evaluate(() => window.__nonstop.play());
-    await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-nonstop')!.textContent ?? ''), null, { polling: 100, timeout: 60_000 });
-    // jitter beside the rate: a figure at the playhead, red exactly when above the ground truth's band
-    await page.waitForFunction(() => /^\d+\.\d\d$/.test(document.getElementById('jitter-nonstop')!.textContent ?? ''), null, { polling: 100, timeout: 30_000 });
-    const shown = await page.evaluate(() => { const el = document.getElementById('jitter-nonstop')!; return { value: Number(el.textContent), rough: el.classList.contains('rough') }; });
-    expect(shown.value).toBeGreaterThan(0.5);
-    expect(shown.value).toBeLessThan(5);
-    expect(shown.rough).toBe(shown.value > motionSpec.jitter.truth_band[1]);
-    await page.click('#show-baseline');
-    expect(await page.evaluate(() => window.__nonstop.shown)).toBe('baseline');
-    await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-baseline')!.textContent ?? ''), null, { polling: 100, timeout: 90_000 });
-    await page.click('#show-nonstop');
+      // live meter and A/B
+      await page.evaluate(() => window.__nonstop.play());
+      await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-nonstop')!.textContent ?? ''), null, { polling: 100, timeout: 60_000 });
+      // jitter beside the rate: a figure at the playhead, red exactly when above the ground truth's band
+      await page.waitForFunction(() => /^\d+\.\d\d$/.test(document.getElementById('jitter-nonstop')!.textContent ?? ''), null, {
+        polling: 100,
+        timeout: 30_000,
+      });
+      const shown = await page.evaluate(() => {
+        const el = document.getElementById('jitter-nonstop')!;
+        return { value: Number(el.textContent), rough: el.classList.contains('rough') };
+      });
+      expect(shown.value).toBeGreaterThan(0.5);
+      expect(shown.value).toBeLessThan(5);
+      expect(shown.rough).toBe(shown.value > motionSpec.jitter.truth_band[1]);
+      await page.click('#show-baseline');
+      expect(await page.evaluate(() => window.__nonstop.shown)).toBe('baseline');
+      await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-baseline')!.textContent ?? ''), null, { polling: 100, timeout: 90_000 });
+      await page.click('#show-nonstop');
 
-    // BVH: 60 x 40 s frames (+-1), finite numbers, 3 + 24 x 3 channels per frame
-    await page.waitForFunction(() => window.__nonstop.phase === 'ready' || window.__nonstop.error, null, { polling: 100, timeout: 240_000 });
-    expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
-    const [bvhDl] = await Promise.all([page.waitForEvent('download'), page.click('#dl-bvh')]);
-    expect(bvhDl.suggestedFilename()).toBe('song-nonstop.bvh');
-    const bvh = readFileSync((await bvhDl.path())!, 'utf8');
-    const frames = Number(/Frames:\s*(\d+)/.exec(bvh)?.[1]);
-    expect(Math.abs(frames - 60 * 40)).toBeLessThanOrEqual(1);
-    expect(Number(/Frame Time:\s*([\d.]+)/.exec(bvh)?.[1])).toBeCloseTo(1 / 60, 5);
-    const motion = bvh.slice(bvh.indexOf('Frame Time:')).trim().split('\n').slice(1);
-    expect(motion).toHaveLength(frames);
-    for (const line of [motion[0], motion[frames >> 1], motion[frames - 1]]) {
-      const v = line.trim().split(/\s+/).map(Number);
-      expect(v).toHaveLength(75);
-      expect(v.every(Number.isFinite)).toBe(true);
-    }
+      // BVH: 60 x 40 s frames (+-1), finite numbers, 3 + 24 x 3 channels per frame
+      await page.waitForFunction(() => window.__nonstop.phase === 'ready' || window.__nonstop.error, null, { polling: 100, timeout: 240_000 });
+      expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+      const [bvhDl] = await Promise.all([page.waitForEvent('download'), page.click('#dl-bvh')]);
+      expect(bvhDl.suggestedFilename()).toBe('song-nonstop.bvh');
+      const bvh = readFileSync((await bvhDl.path())!, 'utf8');
+      const frames = Number(/Frames:\s*(\d+)/.exec(bvh)?.[1]);
+      expect(Math.abs(frames - 60 * 40)).toBeLessThanOrEqual(1);
+      expect(Number(/Frame Time:\s*([\d.]+)/.exec(bvh)?.[1])).toBeCloseTo(1 / 60, 5);
+      const motion = bvh.slice(bvh.indexOf('Frame Time:')).trim().split('\n').slice(1);
+      expect(motion).toHaveLength(frames);
+      for (const line of [motion[0], motion[frames >> 1], motion[frames - 1]]) {
+        const v = line.trim().split(/\s+/).map(Number);
+        expect(v).toHaveLength(75);
+        expect(v.every(Number.isFinite)).toBe(true);
+      }
 
-    // GLB: binary glTF with one animation
-    const [glbDl] = await Promise.all([page.waitForEvent('download', { timeout: 60_000 }), page.click('#dl-glb')]);
-    const glb = readFileSync((await glbDl.path())!);
-    expect(glb.readUInt32LE(0)).toBe(0x46546c67);
-    const json = JSON.parse(glb.subarray(20, 20 + glb.readUInt32LE(12)).toString('utf8'));
-    expect(json.animations).toHaveLength(1);
-    expect(json.skins).toHaveLength(1);
-    await page.close();
-  }, 420_000);
+      // GLB: binary glTF with one animation
+      const [glbDl] = await Promise.all([page.waitForEvent('download', { timeout: 60_000 }), page.click('#dl-glb')]);
+      const glb = readFileSync((await glbDl.path())!);
+      expect(glb.readUInt32LE(0)).toBe(0x46546c67);
+      const json = JSON.parse(glb.subarray(20, 20 + glb.readUInt32LE(12)).toString('utf8'));
+      expect(json.animations).toHaveLength(1);
+      expect(json.skins).toHaveLength(1);
+      await page.close();
+    },
+    420_000,
+  );
 
   it('says clearly what is wrong with an empty, corrupt, non-audio, too short or silent file', async () => {
     const page = await openPage();
@@ -225,18 +258,27 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     return message;
   }
 
-  it.skipIf(!HAS_MODELS)('names the model file when a model is corrupt', async () => {
-    const corrupt = (r: Route) => r.fulfill({ status: 200, contentType: 'application/octet-stream', body: Buffer.from('not an onnx model') });
-    expect(await danceWithModels(corrupt, 'five')).toMatch(/\.onnx/);
-  }, 90_000);
+  it.skipIf(!HAS_MODELS)(
+    'names the model file when a model is corrupt',
+    async () => {
+      const corrupt = (r: Route) => r.fulfill({ status: 200, contentType: 'application/octet-stream', body: Buffer.from('not an onnx model') });
+      expect(await danceWithModels(corrupt, 'five')).toMatch(/\.onnx/);
+    },
+    90_000,
+  );
 
-  it.skipIf(!HAS_MODELS)('names the model file when a model file is missing', async () => {
-    expect(await danceWithModels((r: Route) => r.fulfill({ status: 404, body: 'not found' }), 'five-missing')).toMatch(/\.onnx/);
-  }, 90_000);
+  it.skipIf(!HAS_MODELS)(
+    'names the model file when a model file is missing',
+    async () => {
+      expect(await danceWithModels((r: Route) => r.fulfill({ status: 404, body: 'not found' }), 'five-missing')).toMatch(/\.onnx/);
+    },
+    90_000,
+  );
 
-  it('takes the user\'s own SMPL-named GLB avatar and rejects a GLB without a body', async () => {
+  it("takes the user's own SMPL-named GLB avatar and rejects a GLB without a body", async () => {
     const bytes = readFileSync(join(ROOT, 'public/avatar.glb'));
-    const mine = join(tmp, 'my-avatar.glb'), bare = join(tmp, 'skeleton-only.glb');
+    const mine = join(tmp, 'my-avatar.glb'),
+      bare = join(tmp, 'skeleton-only.glb');
     writeFileSync(mine, Buffer.from(await toGlb(createClip(2), await avatarScene(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength)))));
     writeFileSync(bare, Buffer.from(await toGlb(createClip(2))));
     const page = await openPage();
@@ -244,7 +286,10 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     await page.waitForFunction(() => /skeleton-only\.glb/.test(document.getElementById('message')!.textContent ?? ''), null, { polling: 100, timeout: 15_000 });
     expect(await messageOf(page)).toMatch(/skeleton-only\.glb: no skinned mesh/);
     await page.setInputFiles('#avatar-file', mine);
-    await page.waitForFunction(() => /my-avatar\.glb: your avatar is dancing/.test(document.getElementById('message')!.textContent ?? ''), null, { polling: 100, timeout: 15_000 });
+    await page.waitForFunction(() => /my-avatar\.glb: your avatar is dancing/.test(document.getElementById('message')!.textContent ?? ''), null, {
+      polling: 100,
+      timeout: 15_000,
+    });
     expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
     await page.close();
   }, 60_000);

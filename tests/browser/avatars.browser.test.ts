@@ -27,10 +27,13 @@ function file(name: string, bytes: ArrayBuffer): string {
 
 // seconds -> a WAV of a 120 BPM kick with a chord
 function song(seconds: number): Uint8Array {
-  const sr = 22050, x = new Float32Array(seconds * sr);
+  const sr = 22050,
+    x = new Float32Array(seconds * sr);
   for (let i = 0; i < x.length; i++) {
-    const t = i / sr, b = t % 0.5;
-    x[i] = (b < 0.1 ? 0.6 * Math.sin(2 * Math.PI * 60 * b) * Math.exp(-b * 30) : 0) + 0.15 * (Math.sin(2 * Math.PI * 220 * t) + Math.sin(2 * Math.PI * 277.18 * t));
+    const t = i / sr,
+      b = t % 0.5;
+    x[i] =
+      (b < 0.1 ? 0.6 * Math.sin(2 * Math.PI * 60 * b) * Math.exp(-b * 30) : 0) + 0.15 * (Math.sin(2 * Math.PI * 220 * t) + Math.sin(2 * Math.PI * 277.18 * t));
   }
   return encodeWav([x], sr, 'pcm16');
 }
@@ -56,10 +59,17 @@ describe.skipIf(!HAS_BUILD)('own avatars on the page', () => {
     expect(await page.locator('#dl-mine').isVisible()).toBe(false);
 
     const broken = new Uint8Array(vrm1(humanoid())).slice(0, 900);
-    expect(await takeAvatar(page, file('one-arm.glb', glb(humanoid({ name: (k) => `mixamorig:${MIXAMO[k]}`, omit: ['leftLowerArm', 'leftHand', 'leftMiddleProximal'] }))), 'one-arm.glb'))
-      .toMatch(/^one-arm\.glb: the skeleton has no LeftForeArm, LeftHand bones/);
+    expect(
+      await takeAvatar(
+        page,
+        file('one-arm.glb', glb(humanoid({ name: (k) => `mixamorig:${MIXAMO[k]}`, omit: ['leftLowerArm', 'leftHand', 'leftMiddleProximal'] }))),
+        'one-arm.glb',
+      ),
+    ).toMatch(/^one-arm\.glb: the skeleton has no LeftForeArm, LeftHand bones/);
     expect(await takeAvatar(page, file('broken.vrm', broken.buffer), 'broken.vrm')).toMatch(/^broken\.vrm: not a readable VRM/);
-    expect(await takeAvatar(page, file('statue.fbx', fbx(humanoid({ name: (k) => `mixamorig:${MIXAMO[k]}` }), false)), 'statue.fbx')).toMatch(/^statue\.fbx: no skinned mesh/);
+    expect(await takeAvatar(page, file('statue.fbx', fbx(humanoid({ name: (k) => `mixamorig:${MIXAMO[k]}` }), false)), 'statue.fbx')).toMatch(
+      /^statue\.fbx: no skinned mesh/,
+    );
     expect(await page.locator('#dl-mine').isVisible()).toBe(false);
     expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar'); // the shipped avatar stays
 
@@ -78,7 +88,10 @@ describe.skipIf(!HAS_BUILD)('own avatars on the page', () => {
     if (HAS_MODELS) {
       // a 4 s dance, downloaded on the VRM: its own (raw, skinned) bones carry the animation
       await page.setInputFiles('#file', file('beat.wav', song(4).buffer as ArrayBuffer));
-      await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, { polling: 100, timeout: 30_000 });
+      await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, null, {
+        polling: 100,
+        timeout: 30_000,
+      });
       await page.click('#dance');
       await page.waitForFunction(() => window.__nonstop.done.nonstop || window.__nonstop.error, null, { polling: 200, timeout: 120_000 });
       expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();

@@ -32,7 +32,13 @@ function featuresInPage(page: Page, url: string): Promise<PageResult> {
       const bytes = await (await fetch(u)).arrayBuffer();
       const audio = await dec.decodeAudioBytes(bytes, u);
       const f = feat.computeFeatures(audio.samples, audio.sampleRate);
-      return { frames: f.frames, data: Array.from(f.data as Float32Array), sampleRate: audio.sampleRate, channels: audio.channels, length: audio.samples.length };
+      return {
+        frames: f.frames,
+        data: Array.from(f.data as Float32Array),
+        sampleRate: audio.sampleRate,
+        channels: audio.channels,
+        length: audio.samples.length,
+      };
     } catch (e) {
       return { frames: 0, data: [], sampleRate: 0, channels: 0, length: 0, error: String(e) };
     }

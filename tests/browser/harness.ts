@@ -22,8 +22,16 @@ import { afterAll, beforeAll } from 'vitest';
 
 export const ROOT = resolve(import.meta.dirname, '../..');
 export const CHROMIUM = process.env.CHROMIUM_PATH ?? '/usr/bin/chromium';
-export const CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-  '--disable-background-networking', '--disable-component-update', '--disable-sync'];
+export const CHROMIUM_FLAGS = [
+  '--headless',
+  '--no-sandbox',
+  '--disable-gpu',
+  '--disable-quic',
+  '--no-first-run',
+  '--disable-background-networking',
+  '--disable-component-update',
+  '--disable-sync',
+];
 
 /** true when chromium is installed (tests skip with a message otherwise) */
 export const hasChromium = existsSync(CHROMIUM);
@@ -43,11 +51,13 @@ export function launchChromium(extraFlags: string[] = []): Promise<BrowserContex
 export async function blankPage(context: BrowserContext, server: Server): Promise<Page> {
   const page = await context.newPage();
   const url = `${server.url}/__harness_blank.html`;
-  await page.route(url, (route) => route.fulfill({
-    contentType: 'text/html',
-    headers: { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp' },
-    body: '<!doctype html><meta charset="utf-8"><title>nonstop test</title>',
-  }));
+  await page.route(url, (route) =>
+    route.fulfill({
+      contentType: 'text/html',
+      headers: { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp' },
+      body: '<!doctype html><meta charset="utf-8"><title>nonstop test</title>',
+    }),
+  );
   await page.goto(url);
   return page;
 }
@@ -57,7 +67,9 @@ export async function blankPage(context: BrowserContext, server: Server): Promis
  * inside a page.evaluate callback would be rewritten by vitest's transform, so the imports go in as a string.)
  */
 export async function importModules(page: Page, modules: Record<string, string>): Promise<void> {
-  const body = Object.entries(modules).map(([name, url]) => `m[${JSON.stringify(name)}] = await import(${JSON.stringify(url)});`).join(' ');
+  const body = Object.entries(modules)
+    .map(([name, url]) => `m[${JSON.stringify(name)}] = await import(${JSON.stringify(url)});`)
+    .join(' ');
   await page.evaluate(`(async () => { const m = (globalThis.modules ??= {}); ${body} })()`);
 }
 
@@ -71,8 +83,11 @@ export async function startVite(mode: 'dev' | 'preview'): Promise<Server> {
   if (mode === 'preview' && !existsSync(join(ROOT, 'dist/index.html'))) throw new Error('startVite: no dist/ build (run vite build first)');
   const port = await freePort();
   const args = mode === 'dev' ? [] : ['preview'];
-  const proc = spawn(join(ROOT, 'node_modules/.bin/vite'), [...args, '--port', String(port), '--strictPort', '--host', '127.0.0.1'],
-    { cwd: ROOT, stdio: 'ignore', detached: true });
+  const proc = spawn(join(ROOT, 'node_modules/.bin/vite'), [...args, '--port', String(port), '--strictPort', '--host', '127.0.0.1'], {
+    cwd: ROOT,
+    stdio: 'ignore',
+    detached: true,
+  });
   const url = `http://127.0.0.1:${port}`;
   const server = { url, stop: () => stopProcess(proc) };
   for (let i = 0; i < 300; i++) {

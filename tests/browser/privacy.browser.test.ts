@@ -10,13 +10,16 @@ import { hasChromium, launchChromium, ROOT, startVite, type Server } from './har
 const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
 const tmp = mkdtempSync(join(tmpdir(), 'nonstop-privacy-'));
-if (!HAS_BUILD || !HAS_MODELS) console.warn('privacy.browser.test: skipped, needs /usr/bin/chromium, dist/ (npm run test:browser builds it) and models/manifest.json');
+if (!HAS_BUILD || !HAS_MODELS)
+  console.warn('privacy.browser.test: skipped, needs /usr/bin/chromium, dist/ (npm run test:browser builds it) and models/manifest.json');
 
 // seconds -> a beat + chord WAV, 44.1 kHz mono
 function songWav(seconds: number): Uint8Array {
-  const sr = 44100, x = new Float32Array(Math.round(seconds * sr));
+  const sr = 44100,
+    x = new Float32Array(Math.round(seconds * sr));
   for (let i = 0; i < x.length; i++) {
-    const t = i / sr, b = t % 0.5;
+    const t = i / sr,
+      b = t % 0.5;
     x[i] = 0.5 * Math.sin(2 * Math.PI * 60 * b) * Math.exp(-b * 20) + 0.2 * Math.sin(2 * Math.PI * (Math.floor(t) % 2 ? 262 : 220) * t);
   }
   return encodeWav([x], sr, 'pcm16');
@@ -25,8 +28,12 @@ function songWav(seconds: number): Uint8Array {
 describe.skipIf(!HAS_BUILD || !HAS_MODELS)('privacy (production build, headless chromium)', () => {
   let server: Server;
 
-  beforeAll(async () => { server = await startVite('preview'); }, 60_000);
-  afterAll(async () => { await server?.stop(); });
+  beforeAll(async () => {
+    server = await startVite('preview');
+  }, 60_000);
+  afterAll(async () => {
+    await server?.stop();
+  });
 
   it('a full session talks to its own origin only and never sends the song anywhere', async () => {
     const origin = server.url;
@@ -36,7 +43,9 @@ describe.skipIf(!HAS_BUILD || !HAS_MODELS)('privacy (production build, headless 
     const violations: string[] = [];
     try {
       const page = ctx.pages()[0] ?? (await ctx.newPage());
-      page.on('console', (m) => { if (/Content.Security.Policy/i.test(m.text())) violations.push(m.text()); });
+      page.on('console', (m) => {
+        if (/Content.Security.Policy/i.test(m.text())) violations.push(m.text());
+      });
       await page.goto(`${origin}/`);
       await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
       const csp = await page.locator('meta[http-equiv="Content-Security-Policy"]').getAttribute('content');
@@ -46,7 +55,10 @@ describe.skipIf(!HAS_BUILD || !HAS_MODELS)('privacy (production build, headless 
       await page.setInputFiles('#file', wav);
       await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled, null, { polling: 100, timeout: 20_000 });
       await page.click('#dance');
-      await page.waitForFunction(() => (window.__nonstop.done.nonstop && window.__nonstop.done.baseline) || window.__nonstop.error, null, { polling: 100, timeout: 180_000 });
+      await page.waitForFunction(() => (window.__nonstop.done.nonstop && window.__nonstop.done.baseline) || window.__nonstop.error, null, {
+        polling: 100,
+        timeout: 180_000,
+      });
       expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
       await Promise.all([page.waitForEvent('download'), page.click('#dl-bvh')]);
       await Promise.all([page.waitForEvent('download', { timeout: 60_000 }), page.click('#dl-glb')]);

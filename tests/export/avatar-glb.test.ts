@@ -11,7 +11,10 @@ import { fbx, frameWith, humanoid, MIXAMO, vrm0, vrm1, type Key } from '../rende
 const FRAMES = [frameWith(), frameWith([16, [0.2, 0.4, 0.9], 70], [4, [1, 0, 0], 60]), frameWith([19, [0, 1, 0], 90], [1, [1, 0, 0], -50])];
 const clip = { frames: FRAMES.length, fps: 60 as const, data: Float32Array.from(FRAMES.flatMap((f) => [...f])) };
 const LIMBS: [number, number, Key, Key][] = [
-  [16, 18, 'leftUpperArm', 'leftLowerArm'], [19, 21, 'rightLowerArm', 'rightHand'], [1, 4, 'leftUpperLeg', 'leftLowerLeg'], [4, 7, 'leftLowerLeg', 'leftFoot'],
+  [16, 18, 'leftUpperArm', 'leftLowerArm'],
+  [19, 21, 'rightLowerArm', 'rightHand'],
+  [1, 4, 'leftUpperLeg', 'leftLowerLeg'],
+  [4, 7, 'leftLowerLeg', 'leftFoot'],
 ];
 
 const CASES: { file: string; name: (k: Key) => string; bytes: (name: (k: Key) => string) => ArrayBuffer }[] = [

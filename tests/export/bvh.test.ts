@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { AnimationMixer, Bone, LoopOnce, Vector3 } from 'three';
+import { AnimationMixer, type Bone, LoopOnce, Vector3 } from 'three';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 import { rotationToEulerZXY, toBvh } from '../../src/export/bvh.ts';
 import { fkClip } from '../../src/motion/fk.ts';
@@ -9,10 +9,12 @@ import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
 import { maxAbsDiff, randomRotation, rng } from '../motion/helpers.ts';
 import { bvhTestMotion } from './write-bvh-fixture.ts';
 
-const mul = (a: ArrayLike<number>, b: ArrayLike<number>) => Float64Array.from({ length: 9 }, (_, k) => {
-  const i = Math.floor(k / 3), j = k % 3;
-  return a[i * 3] * b[j] + a[i * 3 + 1] * b[3 + j] + a[i * 3 + 2] * b[6 + j];
-});
+const mul = (a: ArrayLike<number>, b: ArrayLike<number>) =>
+  Float64Array.from({ length: 9 }, (_, k) => {
+    const i = Math.floor(k / 3),
+      j = k % 3;
+    return a[i * 3] * b[j] + a[i * 3 + 1] * b[3 + j] + a[i * 3 + 2] * b[6 + j];
+  });
 const fromZXY = (e: ArrayLike<number>) => mul(mul(axisAngleToMatrix([0, 0, e[0]]), axisAngleToMatrix([e[1], 0, 0])), axisAngleToMatrix([0, e[2], 0]));
 
 describe('rotationToEulerZXY', () => {
@@ -31,7 +33,8 @@ describe('rotationToEulerZXY', () => {
     }
   });
   it('keeps curves continuous through 90 degrees of x and full turns of y', () => {
-    let prev: Float64Array | null = null, first: Float64Array | null = null;
+    let prev: Float64Array | null = null,
+      first: Float64Array | null = null;
     let maxJump = 0;
     for (let i = 0; i <= 720; i++) {
       const t = i / 720;
@@ -52,7 +55,12 @@ describe('toBvh', () => {
     const clip = bvhTestMotion(30);
     const text = toBvh(clip);
     const [head, motion] = text.split('MOTION\n');
-    expect(head.match(/^\s*(ROOT|JOINT) (\w+)$/gm)!.map((l) => l.trim().split(' ')[1]).sort()).toEqual([...JOINT_NAMES].sort());
+    expect(
+      head
+        .match(/^\s*(ROOT|JOINT) (\w+)$/gm)!
+        .map((l) => l.trim().split(' ')[1])
+        .sort(),
+    ).toEqual([...JOINT_NAMES].sort());
     expect(head.match(/End Site/g)!.length).toBe(5);
     expect(head).toContain('CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation');
     expect(head.match(/CHANNELS 3 Zrotation Xrotation Yrotation/g)!.length).toBe(23);
@@ -69,9 +77,20 @@ describe('toBvh', () => {
   it('root position is the absolute pelvis position in centimetres (or metres on request)', () => {
     const clip = createClip(1);
     clip.data.set([1, 0.5, -2], ROT_DIMS);
-    const first = (t: string) => t.split('\n').find((l) => /^-?\d/.test(l))!.split(' ').slice(0, 3).map(Number);
+    const first = (t: string) =>
+      t
+        .split('\n')
+        .find((l) => /^-?\d/.test(l))!
+        .split(' ')
+        .slice(0, 3)
+        .map(Number);
     const pelvis = fkClip(clip).subarray(0, 3);
-    expect(maxAbsDiff(first(toBvh(clip)), Array.from(pelvis, (x) => x * 100))).toBeLessThan(1e-4);
+    expect(
+      maxAbsDiff(
+        first(toBvh(clip)),
+        Array.from(pelvis, (x) => x * 100),
+      ),
+    ).toBeLessThan(1e-4);
     expect(maxAbsDiff(first(toBvh(clip, { units: 'm' })), pelvis)).toBeLessThan(1e-6);
   });
   it('rejects NaN, non-rotation matrices and empty clips with clear errors', () => {

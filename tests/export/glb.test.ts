@@ -62,7 +62,9 @@ describe('toGlb', () => {
     expect(glb.byteLength).toBeGreaterThan(500_000);
     const gltf = await parse(glb);
     let skinned = 0;
-    gltf.scene.traverse((o) => { if ((o as { isSkinnedMesh?: boolean }).isSkinnedMesh) skinned++; });
+    gltf.scene.traverse((o) => {
+      if ((o as { isSkinnedMesh?: boolean }).isSkinnedMesh) skinned++;
+    });
     expect(skinned).toBe(1);
     expect(gltf.animations).toHaveLength(1);
     expect(gltf.animations[0].duration).toBeCloseTo(149 / 60, 3);

@@ -20,9 +20,12 @@ describe('renderVideo (no WebCodecs, no MediaRecorder)', () => {
     await expect(renderVideo(render, { channels: [], sampleRate: 44100 }, 1)).rejects.toThrow(/no audio samples/);
   });
 
-  it('stops with the signal\'s AbortError before drawing anything when already aborted', async () => {
+  it("stops with the signal's AbortError before drawing anything when already aborted", async () => {
     let drawn = 0;
-    const render: RenderAt = () => { drawn++; return canvas; };
+    const render: RenderAt = () => {
+      drawn++;
+      return canvas;
+    };
     const abort = new AbortController();
     abort.abort();
     await expect(renderVideo(render, song, 1, { signal: abort.signal })).rejects.toMatchObject({ name: 'AbortError' });

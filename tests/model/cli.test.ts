@@ -20,13 +20,25 @@ const APP_PREDICTOR: string = manifestJson.variants[APP_VARIANT].predictor;
 
 // (seconds, amplitude) -> 16-bit mono 44.1 kHz WAV bytes: a 2 Hz kick plus an A-major chord
 function wav(seconds: number, amp = 0.4, rate = 44100): Buffer {
-  const n = Math.round(seconds * rate), b = Buffer.alloc(44 + 2 * n);
-  b.write('RIFF', 0); b.writeUInt32LE(36 + 2 * n, 4); b.write('WAVEfmt ', 8); b.writeUInt32LE(16, 16);
-  b.writeUInt16LE(1, 20); b.writeUInt16LE(1, 22); b.writeUInt32LE(rate, 24); b.writeUInt32LE(2 * rate, 28);
-  b.writeUInt16LE(2, 32); b.writeUInt16LE(16, 34); b.write('data', 36); b.writeUInt32LE(2 * n, 40);
+  const n = Math.round(seconds * rate),
+    b = Buffer.alloc(44 + 2 * n);
+  b.write('RIFF', 0);
+  b.writeUInt32LE(36 + 2 * n, 4);
+  b.write('WAVEfmt ', 8);
+  b.writeUInt32LE(16, 16);
+  b.writeUInt16LE(1, 20);
+  b.writeUInt16LE(1, 22);
+  b.writeUInt32LE(rate, 24);
+  b.writeUInt32LE(2 * rate, 28);
+  b.writeUInt16LE(2, 32);
+  b.writeUInt16LE(16, 34);
+  b.write('data', 36);
+  b.writeUInt32LE(2 * n, 40);
   for (let i = 0; i < n; i++) {
-    const t = i / rate, beat = t % 0.5;
-    const x = 0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 60 * beat) + 0.15 * [220, 277.18, 329.63].reduce((s, f) => s + Math.sin(2 * Math.PI * f * t), 0);
+    const t = i / rate,
+      beat = t % 0.5;
+    const x =
+      0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 60 * beat) + 0.15 * [220, 277.18, 329.63].reduce((s, f) => s + Math.sin(2 * Math.PI * f * t), 0);
     b.writeInt16LE(Math.max(-32767, Math.min(32767, Math.round(amp * x * 32767))), 44 + 2 * i);
   }
   return b;
@@ -35,8 +47,9 @@ function wav(seconds: number, amp = 0.4, rate = 44100): Buffer {
 // args -> { code, stdout, stderr } of the real CLI
 function cli(args: string[]): Promise<{ code: number; stdout: string; stderr: string }> {
   return new Promise((done) => {
-    execFile(join(REPO, 'node_modules/.bin/tsx'), [join(REPO, 'src/model/cli.ts'), ...args], { cwd: REPO, maxBuffer: 64 << 20 },
-      (err, stdout, stderr) => done({ code: err ? (typeof err.code === 'number' ? err.code : 1) : 0, stdout, stderr }));
+    execFile(join(REPO, 'node_modules/.bin/tsx'), [join(REPO, 'src/model/cli.ts'), ...args], { cwd: REPO, maxBuffer: 64 << 20 }, (err, stdout, stderr) =>
+      done({ code: err ? (typeof err.code === 'number' ? err.code : 1) : 0, stdout, stderr }),
+    );
   });
 }
 
@@ -67,11 +80,13 @@ beforeAll(async () => {
   writeFileSync(join(dir, 'short.wav'), wav(1.5));
   writeFileSync(join(dir, 'silent.wav'), wav(4, 0));
   writeFileSync(join(dir, 'empty.mp3'), Buffer.alloc(0));
-  const junk = Buffer.alloc(20000); for (let i = 0; i < junk.length; i++) junk[i] = (i * 7919) % 251;
+  const junk = Buffer.alloc(20000);
+  for (let i = 0; i < junk.length; i++) junk[i] = (i * 7919) % 251;
   writeFileSync(join(dir, 'corrupt.mp3'), junk);
   writeFileSync(join(dir, 'still.npy'), encodeNpy(stillSeed(), [120, 219]));
   writeFileSync(join(dir, 'seed-short.npy'), encodeNpy(stillSeed(100), [100, 219]));
-  const nan = stillSeed(); nan[7 * 219 + 3] = NaN;
+  const nan = stillSeed();
+  nan[7 * 219 + 3] = NaN;
   const nanNpy = encodeNpy(new Float32Array(nan.length), [120, 219]); // encodeNpy refuses NaN: patch the bytes
   new DataView(nanNpy.buffer).setFloat32(nanNpy.length - nan.length * 4 + (7 * 219 + 3) * 4, NaN, true);
   writeFileSync(join(dir, 'seed-nan.npy'), nanNpy);
@@ -88,7 +103,8 @@ beforeAll(async () => {
 
 describe('npm run generate', () => {
   it('song.wav -> BVH with 60 x duration frames, GLB, JSON summary', async () => {
-    const out = join(dir, 'dance.bvh'), glb = join(dir, 'dance.glb');
+    const out = join(dir, 'dance.bvh'),
+      glb = join(dir, 'dance.glb');
     const r = await cli([join(dir, 'song.wav'), '--out', out, '--glb', glb, '--json', '--models', MODELS]);
     expect(r.code, r.stderr).toBe(0);
     const s = JSON.parse(r.stdout);
@@ -121,7 +137,21 @@ describe('npm run generate', () => {
 
   it('--take N is in the JSON summary (default 0); with a noise input in the models another take is another dance', async () => {
     const run = (out: string, extra: string[]) =>
-      cli(['--features', join(dir, 'f0.npy'), '--frames', '200', '--variant', 'baseline', '--out', join(dir, out), '--json', '--quiet', '--models', MODELS, ...extra]);
+      cli([
+        '--features',
+        join(dir, 'f0.npy'),
+        '--frames',
+        '200',
+        '--variant',
+        'baseline',
+        '--out',
+        join(dir, out),
+        '--json',
+        '--quiet',
+        '--models',
+        MODELS,
+        ...extra,
+      ]);
     const [a, b, c] = await Promise.all([run('take0.bvh', []), run('take3.bvh', ['--take', '3']), run('take3b.bvh', ['--take', '3'])]);
     for (const r of [a, b, c]) expect(r.code, r.stderr).toBe(0);
     const [sa, sb] = [JSON.parse(a.stdout), JSON.parse(b.stdout)];
@@ -171,19 +201,38 @@ describe('npm run generate', () => {
 
 describe('npm run generate: evaluation options (--seed, --start, --frames, --features)', () => {
   it('--seed starts the dance with those frames; --start cuts the song; --features gives the same dance', async () => {
-    const a = join(dir, 'seeded.bvh'), b = join(dir, 'seeded-features.bvh');
+    const a = join(dir, 'seeded.bvh'),
+      b = join(dir, 'seeded-features.bvh');
     const expected = framesForSong(Math.round(6.45 * 44100), 44100, 60) - 90;
     // the song decoded here, and the same song's features from a file with no song: run side by side
     const [ra, rb] = await Promise.all([
       cli([join(dir, 'song.wav'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--out', a, '--json', '--quiet', '--models', MODELS]),
-      cli(['--features', join(dir, 'song.npy'), '--seed', join(dir, 'still.npy'), '--start', '1.5', '--frames', String(expected), '--out', b, '--json', '--quiet', '--models', MODELS]),
+      cli([
+        '--features',
+        join(dir, 'song.npy'),
+        '--seed',
+        join(dir, 'still.npy'),
+        '--start',
+        '1.5',
+        '--frames',
+        String(expected),
+        '--out',
+        b,
+        '--json',
+        '--quiet',
+        '--models',
+        MODELS,
+      ]),
     ]);
     expect(ra.code, ra.stderr).toBe(0);
     const s = JSON.parse(ra.stdout);
     expect(s.frames).toBe(expected); // to the song's end from 1.5 s
     expect(s.start).toBe(1.5);
     // the still seed is frames 0-119: two windows with no change at all, and the BVH repeats one line 120 times
-    expect(s.windows.slice(0, 2).map((w: { delta_pose: number; delta_trans: number }) => [w.delta_pose, w.delta_trans])).toEqual([[0, 0], [0, 0]]);
+    expect(s.windows.slice(0, 2).map((w: { delta_pose: number; delta_trans: number }) => [w.delta_pose, w.delta_trans])).toEqual([
+      [0, 0],
+      [0, 0],
+    ]);
     const lines = motionLines(a);
     expect(lines.length).toBe(expected);
     expect(new Set(lines.slice(0, 120)).size).toBe(1);
@@ -216,8 +265,11 @@ describe('npm run generate: evaluation options (--seed, --start, --frames, --fea
       [['--start', '5'], /song.wav: from --start 5 s the song has 1.45 s left; Nonstop needs at least 2 s/],
       [['--frames', '50'], /--frames 50: the seed alone is 120 frames/],
     ];
-    const runs = await Promise.all(cases.map(([extra]) => cli([join(dir, 'song.wav'), '--out', join(dir, 'x.bvh'), '--quiet', '--models', MODELS,
-      ...extra.map((x) => (x.endsWith('.npy') ? join(dir, x) : x))])));
+    const runs = await Promise.all(
+      cases.map(([extra]) =>
+        cli([join(dir, 'song.wav'), '--out', join(dir, 'x.bvh'), '--quiet', '--models', MODELS, ...extra.map((x) => (x.endsWith('.npy') ? join(dir, x) : x))]),
+      ),
+    );
     runs.forEach((r, i) => {
       expect(r.code, cases[i][0].join(' ')).toBe(1);
       expect(r.stderr).toMatch(cases[i][1]);

@@ -12,8 +12,15 @@ import { generateClip } from '../../src/model/generate.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
 
 interface Vector {
-  models: string; genre: string; take: number; frames: number; tolerance: number;
-  noise: number[][]; seed: number[][]; features: number[][]; generated: Record<string, number[][]>;
+  models: string;
+  genre: string;
+  take: number;
+  frames: number;
+  tolerance: number;
+  noise: number[][];
+  seed: number[][];
+  features: number[][];
+  generated: Record<string, number[][]>;
 }
 
 const VECTORS = resolve(__dirname, '../../spec/vectors');
@@ -27,25 +34,31 @@ const features = { frames: vec.features.length, data: flat(vec.features) };
 const seed = flat(vec.seed);
 
 describe('generation-loop vector (PyTorch loop == app loop)', () => {
-  it('the vector: a hypotheses model, the take\'s noise as Python drew it, the seed file = the JSON seed', async () => {
+  it("the vector: a hypotheses model, the take's noise as Python drew it, the seed file = the JSON seed", async () => {
     expect(manifest.noise).toBe(1); // one normal per step draws the hypothesis (train/nonstop/model.py modes)
     const steps = (vec.frames - manifest.past) / manifest.future;
     expect(vec.noise.length).toBe(steps);
-    const n = new TakeNoise(vec.take), buf = new Float32Array(manifest.noise);
+    const n = new TakeNoise(vec.take),
+      buf = new Float32Array(manifest.noise);
     for (const row of vec.noise) expect(Array.from(n.fill(buf))).toEqual(Array.from(Float32Array.from(row)));
     expect(Array.from(await store.seed(manifest.genres[vec.genre].seed))).toEqual(Array.from(seed));
   });
 
   it.each(VARIANTS)('%s: the stored frames to the tolerance, seed first', async (variant) => {
     const clip = await generateClip(store, { features, frames: vec.frames, genre: vec.genre, variant, take: vec.take });
-    const d = clip.data, T = manifest.past * 219;
+    const d = clip.data,
+      T = manifest.past * 219;
     expect(Array.from(d.subarray(0, T))).toEqual(Array.from(seed));
     const want = flat(vec.generated[variant]);
     expect(d.length - T).toBe(want.length);
-    let err = 0, at = 0;
+    let err = 0,
+      at = 0;
     for (let i = 0; i < want.length; i++) {
       const e = Math.abs(d[T + i] - want[i]);
-      if (e > err) { err = e; at = i; }
+      if (e > err) {
+        err = e;
+        at = i;
+      }
     }
     console.log(`${variant}: generate() vs PyTorch max |diff| ${err.toExponential(2)} (frame ${manifest.past + Math.floor(at / 219)}, column ${at % 219})`);
     expect(err).toBeLessThanOrEqual(vec.tolerance);
@@ -57,7 +70,8 @@ describe('generation-loop vector (PyTorch loop == app loop)', () => {
   it('another take gives another dance', async () => {
     const frames = manifest.past + 2 * manifest.future;
     const clip = await generateClip(store, { features, frames, genre: vec.genre, variant: 'baseline', take: vec.take + 1 });
-    const want = flat(vec.generated.baseline), T = manifest.past * 219;
+    const want = flat(vec.generated.baseline),
+      T = manifest.past * 219;
     let diff = 0;
     for (let i = 0; i < (frames - manifest.past) * 219; i++) diff = Math.max(diff, Math.abs(clip.data[T + i] - want[i]));
     expect(diff).toBeGreaterThan(1e-3);

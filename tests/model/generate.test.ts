@@ -32,15 +32,18 @@ function features(frames: number): Features {
 
 // clip data -> largest |R R^T - I| entry and smallest det over all joints of all frames
 function rotationError(d: Float32Array): { ortho: number; minDet: number } {
-  let ortho = 0, minDet = Infinity;
-  for (let o = 0; o < d.length; o += 219) for (let j = 0; j < 24; j++) {
-    const r = d.subarray(o + j * 9, o + j * 9 + 9);
-    for (let a = 0; a < 3; a++) for (let b = 0; b < 3; b++) {
-      const dot = r[a * 3] * r[b * 3] + r[a * 3 + 1] * r[b * 3 + 1] + r[a * 3 + 2] * r[b * 3 + 2];
-      ortho = Math.max(ortho, Math.abs(dot - (a === b ? 1 : 0)));
+  let ortho = 0,
+    minDet = Infinity;
+  for (let o = 0; o < d.length; o += 219)
+    for (let j = 0; j < 24; j++) {
+      const r = d.subarray(o + j * 9, o + j * 9 + 9);
+      for (let a = 0; a < 3; a++)
+        for (let b = 0; b < 3; b++) {
+          const dot = r[a * 3] * r[b * 3] + r[a * 3 + 1] * r[b * 3 + 1] + r[a * 3 + 2] * r[b * 3 + 2];
+          ortho = Math.max(ortho, Math.abs(dot - (a === b ? 1 : 0)));
+        }
+      minDet = Math.min(minDet, r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) + r[2] * (r[3] * r[7] - r[4] * r[6]));
     }
-    minDet = Math.min(minDet, r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) + r[2] * (r[3] * r[7] - r[4] * r[6]));
-  }
   return { ortho, minDet };
 }
 
@@ -67,7 +70,8 @@ describe('generate (real models)', () => {
     const seed = new Float32Array((await fromDisk(manifest.genres[genre].seed)).buffer.slice(0));
     expect(Array.from(clip.data.subarray(0, 120 * 219))).toEqual(Array.from(seed));
     // generated frames move (not a copy of the last seed frame)
-    const last = clip.data.subarray((frames - 1) * 219, frames * 219), seedLast = seed.subarray(119 * 219);
+    const last = clip.data.subarray((frames - 1) * 219, frames * 219),
+      seedLast = seed.subarray(119 * 219);
     expect(last.some((x, i) => Math.abs(x - seedLast[i]) > 1e-4)).toBe(true);
     // grounding: every generated frame has its lowest foot joint on the floor or within the band above it (the seed is
     // left as given)
@@ -80,11 +84,19 @@ describe('generate (real models)', () => {
   });
 
   it('streams: the seed first, then one chunk per K-frame step, in order', async () => {
-    const frames = 120 + 20 * 3 + 7, seen: number[][] = [], progress: number[] = [];
+    const frames = 120 + 20 * 3 + 7,
+      seen: number[][] = [],
+      progress: number[] = [];
     for await (const c of generate(store, { features: features(frames), frames, genre: 'all', variant: 'full', onProgress: (d) => progress.push(d) })) {
       seen.push([c.start, c.data.length / 219]);
     }
-    expect(seen).toEqual([[0, 120], [120, 20], [140, 20], [160, 20], [180, 7]]);
+    expect(seen).toEqual([
+      [0, 120],
+      [120, 20],
+      [140, 20],
+      [160, 20],
+      [180, 7],
+    ]);
     expect(progress).toEqual([120, 140, 160, 180, 187]);
   });
 
@@ -93,28 +105,43 @@ describe('generate (real models)', () => {
       const b = await fromDisk(f);
       if (f !== manifest.genres.all.seed) return b;
       const s = new Float32Array(b.buffer.slice(0));
-      for (let i = 0; i < 120; i++) { s[i * 219 + 216] += 5; s[i * 219 + 218] -= 5; }
+      for (let i = 0; i < 120; i++) {
+        s[i * 219 + 216] += 5;
+        s[i * 219 + 218] -= 5;
+      }
       return new Uint8Array(s.buffer);
     };
-    const frames = 300, req = { features: features(frames), frames, genre: 'all', variant: 'full' as const };
+    const frames = 300,
+      req = { features: features(frames), frames, genre: 'all', variant: 'full' as const };
     const a = await generateClip(store, req);
     const b = await generateClip(openModels(ort as any, manifest, shifted), req);
     let err = 0;
     for (let i = 0; i < a.data.length; i++) {
-      const k = i % 219, off = k === 216 ? 5 : k === 218 ? -5 : 0;
+      const k = i % 219,
+        off = k === 216 ? 5 : k === 218 ? -5 : 0;
       err = Math.max(err, Math.abs(b.data[i] - off - a.data[i]));
     }
     expect(err).toBeLessThan(2e-3);
   });
 
   it('each step is the spec step: tb -> predictor -> rb on [t-100, t) ++ future, recentred, undone, orthonormalised, grounded', async () => {
-    const frames = 160, f = features(frames), take = 5, STEP_TOL = 5e-5;
+    const frames = 160,
+      f = features(frames),
+      take = 5,
+      STEP_TOL = 5e-5;
     const clip = (await generateClip(store, { features: f, frames, genre: 'all', variant: 'full', take })).data;
     const s = (file: string, kind: any) => store.session(file, kind);
     const [tb, pred, rb] = [await s(manifest.tb, 'tb'), await s(manifest.predictors.full, 'predictorPrior'), await s(manifest.rb, 'rb')];
     const banks = await store.banks(manifest.genres.all.bank);
     const T = (d: Float32Array, dims: number[]) => new ort.Tensor('float32', d, dims);
-    const rel = (d: Float32Array, x: number, z: number) => { const o = d.slice(); for (let i = 0; i < o.length; i += 219) { o[i + 216] -= x; o[i + 218] -= z; } return o; };
+    const rel = (d: Float32Array, x: number, z: number) => {
+      const o = d.slice();
+      for (let i = 0; i < o.length; i += 219) {
+        o[i + 216] -= x;
+        o[i + 218] -= z;
+      }
+      return o;
+    };
     // models with a noise input (manifest "noise" = D_n > 0): each step, in order from the first, takes the take's
     // next D_n normals
     const takeNoise = new TakeNoise(take);
@@ -123,10 +150,12 @@ describe('generate (real models)', () => {
       const ref = clip.subarray((t - 120) * 219, t * 219);
       const past = rel(ref, ref[216], ref[218]);
       // music = the music input (the features, then their beat phase: spec/features.json), the mean past the end
-      const M = manifest.musicDim, song = musicInput(f.data, frames, manifest.featureDim, BEAT, manifest.beatPhase);
+      const M = manifest.musicDim,
+        song = musicInput(f.data, frames, manifest.featureDim, BEAT, manifest.beatPhase);
       const music = new Float32Array(240 * M);
       for (let i = 0; i < 240; i++) music.set(t - 120 + i < frames ? song.subarray((t - 120 + i) * M, (t - 119 + i) * M) : manifest.featureMean, i * M);
-      const prior = (await tb.run({ past: T(past, [1, 120, 219]), keys: T(banks.K, [manifest.N, manifest.Z]), values: T(banks.V, [manifest.N, manifest.Z]) })).prior;
+      const prior = (await tb.run({ past: T(past, [1, 120, 219]), keys: T(banks.K, [manifest.N, manifest.Z]), values: T(banks.V, [manifest.N, manifest.Z]) }))
+        .prior;
       const feeds: Record<string, ort.Tensor> = { motion: T(past, [1, 120, 219]), music: T(music, [1, 240, M]), prior };
       if (manifest.noise > 0) feeds.noise = T(takeNoise.fill(new Float32Array(manifest.noise)), [1, manifest.noise]);
       const future = (await pred.run(feeds)).future.data as Float32Array;
@@ -141,7 +170,9 @@ describe('generate (real models)', () => {
         }
         expect(d).toBeGreaterThan(2 * STEP_TOL);
       }
-      const w0 = new Float32Array(120 * 219); w0.set(past.subarray(20 * 219)); w0.set(future, 100 * 219);
+      const w0 = new Float32Array(120 * 219);
+      w0.set(past.subarray(20 * 219));
+      w0.set(future, 100 * 219);
       const win = rel(w0, w0[216], w0[218]);
       const refined = (await rb.run({ motion: T(win, [1, 120, 219]), bank: T(banks.B, [manifest.N, manifest.Z]) })).refined.data as Float32Array;
       // expected frame: refined, rotations orthonormalised, x,z back in world space, then root y shifted so the lowest
@@ -152,7 +183,8 @@ describe('generate (real models)', () => {
         for (let j = 0; j < 24; j++) orthonormalize(want, want, j * 9, j * 9);
         want[216] += ref[216] + w0[216];
         want[218] += ref[218] + w0[218];
-        const low = lowestFoot(want, 0) - motionSpec.ground.height_m, band = motionSpec.ground.band_m;
+        const low = lowestFoot(want, 0) - motionSpec.ground.height_m,
+          band = motionSpec.ground.band_m;
         want[217] += low < 0 ? -low : low > band ? band - low : 0;
         const got = clip.subarray((t + k) * 219, (t + k + 1) * 219);
         let err = 0;
@@ -166,10 +198,15 @@ describe('generate (real models)', () => {
   });
 
   it('a seed override (ground-truth frames) replaces the genre seed, and the dance goes on from it', async () => {
-    const frames = 180, f = features(frames);
+    const frames = 180,
+      f = features(frames);
     const seed = new Float32Array(120 * 219);
     for (let i = 0; i < 120; i++) {
-      for (let j = 0; j < 24; j++) { const c = Math.cos(0.3 * Math.sin(i / 9 + j)), s = Math.sin(0.3 * Math.sin(i / 9 + j)); seed.set([c, -s, 0, s, c, 0, 0, 0, 1], i * 219 + j * 9); }
+      for (let j = 0; j < 24; j++) {
+        const c = Math.cos(0.3 * Math.sin(i / 9 + j)),
+          s = Math.sin(0.3 * Math.sin(i / 9 + j));
+        seed.set([c, -s, 0, s, c, 0, 0, 0, 1], i * 219 + j * 9);
+      }
       seed.set([0.01 * i, 0.9, 0], i * 219 + 216);
     }
     const own = await generateClip(store, { features: f, frames, genre: 'all', variant: 'full' });
@@ -178,27 +215,38 @@ describe('generate (real models)', () => {
     expect(given.data.every(Number.isFinite)).toBe(true);
     // the seed drives what follows: generated frames differ from the genre-seeded dance
     expect(given.data.subarray(120 * 219).some((x, i) => Math.abs(x - own.data[120 * 219 + i]) > 1e-3)).toBe(true);
-    await expect(generateClip(store, { features: f, frames, genre: 'all', variant: 'full', seed: seed.subarray(219) })).rejects.toThrow('seed: 26061 floats, expected 120 frames x 219');
-    const bad = seed.slice(); bad[5 * 219 + 216] = NaN;
-    await expect(generateClip(store, { features: f, frames, genre: 'all', variant: 'full', seed: bad })).rejects.toThrow('seed: non-finite value at frame 5, column 216');
+    await expect(generateClip(store, { features: f, frames, genre: 'all', variant: 'full', seed: seed.subarray(219) })).rejects.toThrow(
+      'seed: 26061 floats, expected 120 frames x 219',
+    );
+    const bad = seed.slice();
+    bad[5 * 219 + 216] = NaN;
+    await expect(generateClip(store, { features: f, frames, genre: 'all', variant: 'full', seed: bad })).rejects.toThrow(
+      'seed: non-finite value at frame 5, column 216',
+    );
   });
 
   it('fails clearly: unknown genre, missing or corrupt model, NaN from a model, bad song', async () => {
     const req = { features: features(200), frames: 200, genre: 'all', variant: 'full' as const };
     await expect(generateClip(store, { ...req, genre: 'polka-xyz' })).rejects.toThrow(/unknown genre "polka-xyz": choose one of .*all/);
-    const missing = openModels(ort as any, manifest, async (f) => { if (f === manifest.rb) throw new Error('ENOENT'); return fromDisk(f); });
+    const missing = openModels(ort as any, manifest, async (f) => {
+      if (f === manifest.rb) throw new Error('ENOENT');
+      return fromDisk(f);
+    });
     await expect(generateClip(missing, req)).rejects.toThrow(`models/${manifest.rb}: cannot be read (ENOENT)`);
     const corrupt = openModels(ort as any, manifest, async (f) => (f === manifest.predictors.full ? new Uint8Array(5000).fill(7) : fromDisk(f)));
     await expect(generateClip(corrupt, req)).rejects.toThrow(`models/${manifest.predictors.full}: not a loadable ONNX model`);
     const wrongGraph = openModels(ort as any, manifest, async (f) => fromDisk(f === manifest.predictors.full ? manifest.rb : f));
     const want = ['motion', 'music', 'prior', ...(manifest.noise > 0 ? ['noise'] : [])].join(', '); // spec: + noise when D_n > 0
-    await expect(generateClip(wrongGraph, req)).rejects.toThrow(`models/${manifest.predictors.full}: graph inputs [motion, bank] -> [refined], expected [${want}] -> [future]`);
+    await expect(generateClip(wrongGraph, req)).rejects.toThrow(
+      `models/${manifest.predictors.full}: graph inputs [motion, bank] -> [refined], expected [${want}] -> [future]`,
+    );
     const huge = openModels(ort as any, manifest, async (f) => {
       if (f !== manifest.genres.all.bank) return fromDisk(f);
       return new Uint8Array(new Float32Array(3 * manifest.N * manifest.Z).fill(3e38).buffer);
     });
     await expect(generateClip(huge, req)).rejects.toThrow(/gave a non-finite value at the step for frames \[120, 140\)/);
-    const sr = 8000, tone = (s: number, a = 0.5) => Float32Array.from({ length: s * sr }, (_, i) => a * Math.sin(i / 3));
+    const sr = 8000,
+      tone = (s: number, a = 0.5) => Float32Array.from({ length: s * sr }, (_, i) => a * Math.sin(i / 3));
     expect(() => checkSong(tone(1.5), sr, 'a.wav')).toThrow('a.wav: the song is 1.50 s long; Nonstop needs at least 2 s');
     expect(() => checkSong(tone(3, 0), sr, 'b.wav')).toThrow(/b.wav: the song is silent/);
     expect(() => checkSong(new Float32Array(16 * 60 * 100), 100, 'c.wav')).toThrow('c.wav: the song is 16.0 min long; the limit is 15 min');

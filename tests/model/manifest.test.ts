@@ -30,33 +30,76 @@ describe('shipped manifest', () => {
 });
 
 describe('bad manifests', () => {
-  const bad = (edit: (j: any) => void) => { const j = raw(); edit(j); return () => parseManifest(j, 'x/manifest.json'); };
+  const bad = (edit: (j: any) => void) => {
+    const j = raw();
+    edit(j);
+    return () => parseManifest(j, 'x/manifest.json');
+  };
   it('names the source and the field', () => {
     expect(() => parseManifest(null, 'x/manifest.json')).toThrow(/x\/manifest.json: "\(root\)" must be an object/);
-    expect(bad((j) => { j.genres = { waltz: j.genres.waltz ?? Object.values(j.genres)[0] }; })).toThrow(/must include "all"/);
-    expect(bad((j) => { j.feature_norm.mean = j.feature_norm.mean.slice(1); })).toThrow(/feature_norm.mean/);
-    expect(bad((j) => { j.freezing = {}; })).toThrow(/freezing.pose_threshold/);
-    expect(bad((j) => { j.genres.all.banks = '../../etc/passwd'; })).toThrow(/genres.all.banks.*relative file name/);
-    expect(bad((j) => { delete j.variants.full; })).toThrow(/variants.full/);
-    expect(bad((j) => { j.variants.rb.tb = true; })).toThrow(/variants.rb.tb/);
-    expect(bad((j) => { j.app_variant = 'fast'; })).toThrow(/"app_variant" must be one of baseline, rb, tb, full/);
-    expect(bad((j) => { j.dims.music_frames = 200; })).toThrow(/dims.music_frames/);
+    expect(
+      bad((j) => {
+        j.genres = { waltz: j.genres.waltz ?? Object.values(j.genres)[0] };
+      }),
+    ).toThrow(/must include "all"/);
+    expect(
+      bad((j) => {
+        j.feature_norm.mean = j.feature_norm.mean.slice(1);
+      }),
+    ).toThrow(/feature_norm.mean/);
+    expect(
+      bad((j) => {
+        j.freezing = {};
+      }),
+    ).toThrow(/freezing.pose_threshold/);
+    expect(
+      bad((j) => {
+        j.genres.all.banks = '../../etc/passwd';
+      }),
+    ).toThrow(/genres.all.banks.*relative file name/);
+    expect(
+      bad((j) => {
+        delete j.variants.full;
+      }),
+    ).toThrow(/variants.full/);
+    expect(
+      bad((j) => {
+        j.variants.rb.tb = true;
+      }),
+    ).toThrow(/variants.rb.tb/);
+    expect(
+      bad((j) => {
+        j.app_variant = 'fast';
+      }),
+    ).toThrow(/"app_variant" must be one of baseline, rb, tb, full/);
+    expect(
+      bad((j) => {
+        j.dims.music_frames = 200;
+      }),
+    ).toThrow(/dims.music_frames/);
     expect(() => parseManifest(raw(), 'x')).not.toThrow(ManifestError);
   });
   it('"noise" (the size of the predictors random input): absent or 0 = none, a non-negative integer, else a clear error', () => {
-    const withNoise = (v: unknown) => { const j = raw(); if (v === undefined) delete j.noise; else j.noise = v; return j; };
+    const withNoise = (v: unknown) => {
+      const j = raw();
+      if (v === undefined) delete j.noise;
+      else j.noise = v;
+      return j;
+    };
     expect(parseManifest(withNoise(undefined)).noise).toBe(0);
     expect(parseManifest(withNoise(0)).noise).toBe(0);
     expect(parseManifest(withNoise(16)).noise).toBe(16);
     for (const v of [-1, 1.5, '8', true, [8]]) {
-      expect(() => parseManifest(withNoise(v), 'x/manifest.json'))
-        .toThrow(`x/manifest.json: "noise" must be a non-negative integer (0 or absent: none), got ${JSON.stringify(v)}`);
+      expect(() => parseManifest(withNoise(v), 'x/manifest.json')).toThrow(
+        `x/manifest.json: "noise" must be a non-negative integer (0 or absent: none), got ${JSON.stringify(v)}`,
+      );
     }
   });
   it('rejects bank and seed files of the wrong size or with NaN', () => {
     const m = parseManifest(raw());
     expect(() => readBanks(new Uint8Array(12), m, 'banks/all.bin')).toThrow(/models\/banks\/all.bin: a bank file .* has 12 bytes/);
-    const seed = new Float32Array(m.past * m.dim); seed[5] = NaN;
+    const seed = new Float32Array(m.past * m.dim);
+    seed[5] = NaN;
     expect(() => readSeed(new Uint8Array(seed.buffer), m, 'seeds/all.bin')).toThrow(/seeds\/all.bin.*non-finite value at index 5/);
   });
 });

@@ -15,7 +15,9 @@ const KNOWN: Record<number, number[]> = {
 
 // A second method for more outputs: the same recurrence in BigInt, modulo 2^32 spelled out (no int32 coercions).
 function bigMulberry(seed: number, n: number): number[] {
-  const M = 0xffffffffn, mul = (a: bigint, b: bigint) => (a * b) & M, out: number[] = [];
+  const M = 0xffffffffn,
+    mul = (a: bigint, b: bigint) => (a * b) & M,
+    out: number[] = [];
   let s = BigInt(seed);
   for (let i = 0; i < n; i++) {
     s = (s + 0x6d2b79f5n) & M;
@@ -35,7 +37,8 @@ describe('mulberry32', () => {
 
   it('matches the BigInt recurrence over 2000 outputs for several seeds, always in [0, 1)', () => {
     for (const seed of [0, 1, 2, 12345, 0x7fffffff, 0x80000000, MAX_TAKE]) {
-      const g = new Mulberry32(seed), want = bigMulberry(seed, 2000);
+      const g = new Mulberry32(seed),
+        want = bigMulberry(seed, 2000);
       const got = want.map(() => g.next());
       expect(got.map((u) => u * 4294967296)).toEqual(want);
       expect(got.every((u) => u >= 0 && u < 1)).toBe(true);
@@ -51,7 +54,8 @@ describe('TakeNoise (Box-Muller normals)', () => {
     const got = want.map(() => n.next());
     got.forEach((x, i) => expect(x).toBeCloseTo(want[i], 12));
     // and from the formula on the pinned uniforms
-    const u = KNOWN[0].map((x) => x / 4294967296), r = Math.sqrt(-2 * Math.log(1 - u[0]));
+    const u = KNOWN[0].map((x) => x / 4294967296),
+      r = Math.sqrt(-2 * Math.log(1 - u[0]));
     expect(got[0]).toBeCloseTo(r * Math.cos(2 * Math.PI * u[1]), 14);
     expect(got[1]).toBeCloseTo(r * Math.sin(2 * Math.PI * u[1]), 14);
     // fill() rounds the same values to float32
@@ -60,9 +64,16 @@ describe('TakeNoise (Box-Muller normals)', () => {
 
   it('100k draws: mean 0, variance 1, about 68.3% within one standard deviation, all finite', () => {
     const x = new TakeNoise(3).fill(new Float32Array(100_000));
-    let s = 0, s2 = 0, in1 = 0;
-    for (const v of x) { s += v; s2 += v * v; if (Math.abs(v) < 1) in1++; }
-    const mean = s / x.length, variance = s2 / x.length - mean * mean;
+    let s = 0,
+      s2 = 0,
+      in1 = 0;
+    for (const v of x) {
+      s += v;
+      s2 += v * v;
+      if (Math.abs(v) < 1) in1++;
+    }
+    const mean = s / x.length,
+      variance = s2 / x.length - mean * mean;
     expect(x.every(Number.isFinite)).toBe(true);
     expect(Math.abs(mean)).toBeLessThan(0.015); // std error 0.0032
     expect(Math.abs(variance - 1)).toBeLessThan(0.025); // std error 0.0045
@@ -70,15 +81,19 @@ describe('TakeNoise (Box-Muller normals)', () => {
   });
 
   it('fill() is deterministic per take, differs between takes, and continues one stream across fills (odd sizes too)', () => {
-    const a = new TakeNoise(5), b = new TakeNoise(5), c = new TakeNoise(6);
-    const fa = Array.from(a.fill(new Float32Array(7))), fb = Array.from(b.fill(new Float32Array(7)));
+    const a = new TakeNoise(5),
+      b = new TakeNoise(5),
+      c = new TakeNoise(6);
+    const fa = Array.from(a.fill(new Float32Array(7))),
+      fb = Array.from(b.fill(new Float32Array(7)));
     expect(fa).toEqual(fb);
     expect(Array.from(c.fill(new Float32Array(7)))).not.toEqual(fa);
     // 7 + 7 = the first 14 of one stream: the pair's second normal carries over into the next fill
     const whole = Array.from(new TakeNoise(5).fill(new Float32Array(14)));
     expect([...fa, ...Array.from(a.fill(new Float32Array(7)))]).toEqual(whole);
     // the same buffer is refilled in place (no allocation), and gets new values
-    const buf = new Float32Array(4), first = Array.from(new TakeNoise(9).fill(buf));
+    const buf = new Float32Array(4),
+      first = Array.from(new TakeNoise(9).fill(buf));
     const n = new TakeNoise(9);
     expect(n.fill(buf)).toBe(buf);
     expect(Array.from(buf)).toEqual(first);

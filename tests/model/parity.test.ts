@@ -9,9 +9,18 @@ import * as ort from 'onnxruntime-web';
 const MODELS = path.resolve(__dirname, '../../models');
 const TOL = 1e-4;
 
-interface ParityIndex { bank: string; arrays: Record<string, { file: string; shape: number[] }> }
+interface ParityIndex {
+  bank: string;
+  arrays: Record<string, { file: string; shape: number[] }>;
+}
 interface Manifest {
-  N: number; Z: number; P: number; D: number; rb: string; tb: string; noise?: number;
+  N: number;
+  Z: number;
+  P: number;
+  D: number;
+  rb: string;
+  tb: string;
+  noise?: number;
   variants: Record<string, { predictor: string; rb: boolean; tb: boolean }>;
   genres: Record<string, { banks: string; seed: string }>;
 }
@@ -46,7 +55,8 @@ async function run(file: string, feeds: Record<string, ort.Tensor>): Promise<ort
 
 function maxAbsDiff(a: ort.Tensor, b: ort.Tensor): number {
   expect(a.dims).toEqual(b.dims);
-  const x = a.data as Float32Array, y = b.data as Float32Array;
+  const x = a.data as Float32Array,
+    y = b.data as Float32Array;
   let m = 0;
   for (let i = 0; i < x.length; i++) {
     if (!Number.isFinite(x[i])) return Infinity;
@@ -57,7 +67,8 @@ function maxAbsDiff(a: ort.Tensor, b: ort.Tensor): number {
 
 describe('exported graphs in onnxruntime-web match PyTorch', () => {
   const b = banks(index.bank);
-  const motion = arr('motion'), music = arr('music');
+  const motion = arr('motion'),
+    music = arr('music');
 
   it('tb.onnx', async () => {
     const prior = await run(manifest.tb, { past: motion, keys: b.keys, values: b.values });
@@ -93,7 +104,11 @@ describe('exported graphs in onnxruntime-web match PyTorch', () => {
       if (Dn > 0) {
         // the noise input is live: another noise vector (sign flipped) moves the output well past the tolerance (the
         // shipped 0.4.0 graphs: 1.4e-3 (tb) to 1.6e-2 (full))
-        const flipped = new ort.Tensor('float32', (arr('noise').data as Float32Array).map((x) => -x), [1, Dn]);
+        const flipped = new ort.Tensor(
+          'float32',
+          (arr('noise').data as Float32Array).map((x) => -x),
+          [1, Dn],
+        );
         const other = await run(info.predictor, { ...feeds, noise: flipped });
         expect(maxAbsDiff(other, future)).toBeGreaterThan(5 * TOL);
       }

@@ -14,7 +14,12 @@ import { TakeNoise } from '../../src/model/noise.ts';
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
 const raw = () => JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
-const manifestWith = (noise: number | undefined): Manifest => { const j = raw(); if (noise === undefined) delete j.noise; else j.noise = noise; return parseManifest(j); };
+const manifestWith = (noise: number | undefined): Manifest => {
+  const j = raw();
+  if (noise === undefined) delete j.noise;
+  else j.noise = noise;
+  return parseManifest(j);
+};
 const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODELS, f)));
 
 // frames -> smooth synthetic features
@@ -33,7 +38,8 @@ function fakeStore(m: Manifest) {
     async run(feeds: Record<string, ort.Tensor>) {
       const nz = feeds.noise?.data as Float32Array | undefined;
       calls.push({ names: Object.keys(feeds).sort(), dims: feeds.noise?.dims, noise: nz && Array.from(nz) });
-      const past = feeds.motion.data as Float32Array, last = past.subarray((m.past - 1) * 219, m.past * 219);
+      const past = feeds.motion.data as Float32Array,
+        last = past.subarray((m.past - 1) * 219, m.past * 219);
       const out = new Float32Array(m.future * 219);
       for (let k = 0; k < m.future; k++) {
         out.set(last, k * 219);
@@ -46,10 +52,14 @@ function fakeStore(m: Manifest) {
   const tb = { run: async () => ({ prior: T(new Float32Array(m.P * m.D), [1, m.P, m.D]) }) };
   const rb = { run: async (f: Record<string, ort.Tensor>) => ({ refined: T((f.motion.data as Float32Array).slice(), [1, m.window, 219]) }) };
   const seed = new Float32Array(m.past * 219);
-  for (let f = 0; f < m.past; f++) { for (const c of [0, 4, 8]) for (let j = 0; j < 24; j++) seed[f * 219 + j * 9 + c] = 1; seed[f * 219 + 217] = 0.9; }
+  for (let f = 0; f < m.past; f++) {
+    for (const c of [0, 4, 8]) for (let j = 0; j < 24; j++) seed[f * 219 + j * 9 + c] = 1;
+    seed[f * 219 + 217] = 0.9;
+  }
   const nz = new Float32Array(m.N * m.Z);
   const store: ModelStore = {
-    manifest: m, ort: ort as any,
+    manifest: m,
+    ort: ort as any,
     session: async (file) => (file === m.rb ? rb : file === m.tb ? tb : predictor) as unknown as Session,
     banks: async () => ({ B: nz, K: nz, V: nz }),
     seed: async () => seed,
@@ -61,7 +71,8 @@ describe('stepFeeds', () => {
   it('motion + music (+ prior), and with noise the next D_n normals of the take, written into its buffer', () => {
     expect(stepFeeds('m', 'a', null, null)).toEqual({ motion: 'm', music: 'a' });
     expect(stepFeeds('m', 'a', 'p', null)).toEqual({ motion: 'm', music: 'a', prior: 'p' });
-    const data = new Float32Array(5), noise = { tensor: 'n', data, source: new TakeNoise(4) };
+    const data = new Float32Array(5),
+      noise = { tensor: 'n', data, source: new TakeNoise(4) };
     const want = Array.from(new TakeNoise(4).fill(new Float32Array(10)));
     expect(stepFeeds('m', 'a', 'p', noise)).toEqual({ motion: 'm', music: 'a', prior: 'p', noise: 'n' });
     expect(Array.from(data)).toEqual(want.slice(0, 5));
@@ -85,13 +96,16 @@ describe('generate with a noise input (fake sessions)', () => {
   });
 
   it('same song + same take = the same dance; another take = another dance; no take = take 0', async () => {
-    const dance = async (take?: number) => (await generateClip(fakeStore(m).store, { features: features(frames), frames, genre: 'all', variant: 'full', take })).data;
+    const dance = async (take?: number) =>
+      (await generateClip(fakeStore(m).store, { features: features(frames), frames, genre: 'all', variant: 'full', take })).data;
     const [a, b, c, d] = await Promise.all([dance(3), dance(3), dance(4), dance(undefined)]);
     expect(a.every(Number.isFinite)).toBe(true);
     expect(Array.from(b)).toEqual(Array.from(a));
     expect(Array.from(c.subarray(120 * 219))).not.toEqual(Array.from(a.subarray(120 * 219)));
     expect(Array.from(c.subarray(0, 120 * 219))).toEqual(Array.from(a.subarray(0, 120 * 219))); // the seed is the seed
-    expect(Array.from(d)).toEqual(Array.from((await generateClip(fakeStore(m).store, { features: features(frames), frames, genre: 'all', variant: 'full', take: 0 })).data));
+    expect(Array.from(d)).toEqual(
+      Array.from((await generateClip(fakeStore(m).store, { features: features(frames), frames, genre: 'all', variant: 'full', take: 0 })).data),
+    );
   });
 
   it('a bad take fails before any frame', async () => {
@@ -105,7 +119,8 @@ describe('generate with a noise input (fake sessions)', () => {
     for (const noise of [undefined, 0]) {
       const mm = manifestWith(noise);
       expect(mm.noise).toBe(0);
-      const a = fakeStore(mm), b = fakeStore(mm);
+      const a = fakeStore(mm),
+        b = fakeStore(mm);
       const [x, y] = await Promise.all([
         generateClip(a.store, { features: features(frames), frames, genre: 'all', variant: 'tb', take: 0 }),
         generateClip(b.store, { features: features(frames), frames, genre: 'all', variant: 'tb', take: 99 }),
@@ -125,10 +140,12 @@ describe('graph contract with "noise"', () => {
     expect(graphContract('tb', { noise: 8 }).inputs).toEqual(['past', 'keys', 'values']);
     const g = (inputNames: string[]) => ({ inputNames, outputNames: ['future'] });
     expect(() => checkGraph(g(['music', 'noise', 'motion']), 'p.onnx', 'predictor', { noise: 4 })).not.toThrow();
-    expect(() => checkGraph(g(['motion', 'music', 'noise']), 'p.onnx', 'predictor', { noise: 0 }))
-      .toThrow('models/p.onnx: graph inputs [motion, music, noise] -> [future], expected [motion, music] -> [future]: unexpected input "noise" (manifest "noise" is 0 or absent)');
-    expect(() => checkGraph(g(['motion', 'music']), 'p.onnx', 'predictor', { noise: 4 }))
-      .toThrow('expected [motion, music, noise] -> [future]: missing input "noise" (manifest "noise" is 4)');
+    expect(() => checkGraph(g(['motion', 'music', 'noise']), 'p.onnx', 'predictor', { noise: 0 })).toThrow(
+      'models/p.onnx: graph inputs [motion, music, noise] -> [future], expected [motion, music] -> [future]: unexpected input "noise" (manifest "noise" is 0 or absent)',
+    );
+    expect(() => checkGraph(g(['motion', 'music']), 'p.onnx', 'predictor', { noise: 4 })).toThrow(
+      'expected [motion, music, noise] -> [future]: missing input "noise" (manifest "noise" is 4)',
+    );
   });
 
   const shipped = parseManifest(raw());
@@ -138,18 +155,26 @@ describe('graph contract with "noise"', () => {
     if (shipped.noise > 0) {
       // the shipped predictors take "noise"; a manifest saying "noise": 0 (or none) does not expect it
       for (const m of [manifestWith(0), manifestWith(undefined)]) {
-        await expect(run(m)).rejects.toThrow(`models/${m.predictors.full}: graph inputs [motion, music, prior, noise] -> [future], expected [motion, music, prior] -> [future]: unexpected input "noise" (manifest "noise" is 0 or absent)`);
+        await expect(run(m)).rejects.toThrow(
+          `models/${m.predictors.full}: graph inputs [motion, music, prior, noise] -> [future], expected [motion, music, prior] -> [future]: unexpected input "noise" (manifest "noise" is 0 or absent)`,
+        );
       }
     } else {
       const m = manifestWith(8);
-      await expect(run(m)).rejects.toThrow(`models/${m.predictors.full}: graph inputs [motion, music, prior] -> [future], expected [motion, music, prior, noise] -> [future]: missing input "noise" (manifest "noise" is 8)`);
+      await expect(run(m)).rejects.toThrow(
+        `models/${m.predictors.full}: graph inputs [motion, music, prior] -> [future], expected [motion, music, prior, noise] -> [future]: missing input "noise" (manifest "noise" is 8)`,
+      );
     }
   });
 
   it(`shipped models, full, 3 s: same take = the same dance, ${shipped.noise > 0 ? 'another take = another dance, no take = take 0' : 'and without a noise input every take is that dance'}`, async () => {
-    const store = openModels(ort as any, shipped, fromDisk), D = shipped.dim, T = shipped.past;
-    const frames = T + 3 * shipped.fps, req = { features: features(frames), frames, genre: 'all', variant: 'full' as const };
-    const a = (await generateClip(store, { ...req, take: 7 })).data, b = (await generateClip(store, { ...req, take: 7 })).data;
+    const store = openModels(ort as any, shipped, fromDisk),
+      D = shipped.dim,
+      T = shipped.past;
+    const frames = T + 3 * shipped.fps,
+      req = { features: features(frames), frames, genre: 'all', variant: 'full' as const };
+    const a = (await generateClip(store, { ...req, take: 7 })).data,
+      b = (await generateClip(store, { ...req, take: 7 })).data;
     expect(a.every(Number.isFinite)).toBe(true);
     expect(Array.from(b)).toEqual(Array.from(a)); // same take: bit for bit
     const c = (await generateClip(store, { ...req, take: 8 })).data;
@@ -164,7 +189,8 @@ describe('graph contract with "noise"', () => {
       for (let i = (T + s * shipped.fps) * D; i < (T + (s + 1) * shipped.fps) * D; i++) d = Math.max(d, Math.abs(c[i] - a[i]));
       expect(d, `second ${s + 1} of the dance: take 8 vs take 7`).toBeGreaterThan(1e-3);
     }
-    const none = (await generateClip(store, { ...req })).data, zero = (await generateClip(store, { ...req, take: 0 })).data;
+    const none = (await generateClip(store, { ...req })).data,
+      zero = (await generateClip(store, { ...req, take: 0 })).data;
     expect(Array.from(none)).toEqual(Array.from(zero));
     expect(Array.from(zero)).not.toEqual(Array.from(a));
   });

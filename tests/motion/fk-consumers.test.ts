@@ -15,13 +15,20 @@ import { loadAvatar } from '../../src/render/avatar.ts';
 import { createStickFigure } from '../../src/render/stick.ts';
 
 const TOL = 1e-5;
-const poses: { rotmat: number[][]; trans: number[]; joints: number[][] }[] =
-  JSON.parse(readFileSync(fileURLToPath(new URL('../../spec/vectors/fk.json', import.meta.url)), 'utf8')).poses;
-const avatarBytes = () => { const b = readFileSync(fileURLToPath(new URL('../../public/avatar.glb', import.meta.url))); return b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength); };
+const poses: { rotmat: number[][]; trans: number[]; joints: number[][] }[] = JSON.parse(
+  readFileSync(fileURLToPath(new URL('../../spec/vectors/fk.json', import.meta.url)), 'utf8'),
+).poses;
+const avatarBytes = () => {
+  const b = readFileSync(fileURLToPath(new URL('../../public/avatar.glb', import.meta.url)));
+  return b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength);
+};
 
 // the fk.json poses as one clip, a frame each (float32, as the app holds motion)
 const clip: MotionClip = { frames: poses.length, fps: 60, data: new Float32Array(poses.length * DIM) };
-poses.forEach((p, f) => { clip.data.set(p.rotmat.flat(), f * DIM); clip.data.set(p.trans, f * DIM + ROT_DIMS); });
+poses.forEach((p, f) => {
+  clip.data.set(p.rotmat.flat(), f * DIM);
+  clip.data.set(p.trans, f * DIM + ROT_DIMS);
+});
 
 // (frame, joint -> world position) -> largest distance to fk.json's joints over the frame's 24 joints
 function worst(f: number, at: (j: number) => Vector3): number {
@@ -37,7 +44,10 @@ function player(scene: Object3D, animation: import('three').AnimationClip) {
   action.clampWhenFinished = true;
   action.play();
   const times = animation.tracks[0].times;
-  return (f: number) => { mixer.setTime(times[f]); return jointWorldPositions(scene); };
+  return (f: number) => {
+    mixer.setTime(times[f]);
+    return jointWorldPositions(scene);
+  };
 }
 
 describe('one FK (spec/vectors/fk.json)', () => {
@@ -45,7 +55,10 @@ describe('one FK (spec/vectors/fk.json)', () => {
     const joints = new Float64Array(NUM_JOINTS * 3);
     for (let f = 0; f < clip.frames; f++) {
       forwardKinematics(clip.data, clip.data, joints, f * DIM, f * DIM + ROT_DIMS);
-      expect(worst(f, (j) => new Vector3().fromArray(joints, j * 3)), `frame ${f}`).toBeLessThan(TOL);
+      expect(
+        worst(f, (j) => new Vector3().fromArray(joints, j * 3)),
+        `frame ${f}`,
+      ).toBeLessThan(TOL);
     }
   });
 
@@ -56,9 +69,15 @@ describe('one FK (spec/vectors/fk.json)', () => {
     let maxAvatar = 0;
     for (let f = 0; f < clip.frames; f++) {
       const pose = readPose(clip.data, f);
-      expect(worst(f, (j) => pose.position[j]), `readPose frame ${f}`).toBeLessThan(TOL);
+      expect(
+        worst(f, (j) => pose.position[j]),
+        `readPose frame ${f}`,
+      ).toBeLessThan(TOL);
       stick.pose(clip.data, f);
-      expect(worst(f, (j) => stick.object.children[j].position), `stick frame ${f}`).toBeLessThan(TOL);
+      expect(
+        worst(f, (j) => stick.object.children[j].position),
+        `stick frame ${f}`,
+      ).toBeLessThan(TOL);
       avatar.pose(clip.data, f);
       const d = worst(f, (j) => bones[j].getWorldPosition(new Vector3()));
       maxAvatar = Math.max(maxAvatar, d);

@@ -46,8 +46,11 @@ describe('forward kinematics', () => {
     const clip = randomMotion(40, 5, 2.5);
     const all = fkClip(clip);
     const bones = JOINT_NAMES.map(() => new Bone());
-    bones.forEach((b, j) => { if (PARENTS[j] >= 0) bones[PARENTS[j]].add(b); });
-    const m = new Matrix4(), v = new Vector3();
+    bones.forEach((b, j) => {
+      if (PARENTS[j] >= 0) bones[PARENTS[j]].add(b);
+    });
+    const m = new Matrix4(),
+      v = new Vector3();
     for (let f = 0; f < clip.frames; f++) {
       const o = f * DIM;
       bones.forEach((b, j) => {
@@ -56,7 +59,9 @@ describe('forward kinematics', () => {
         b.quaternion.setFromRotationMatrix(m);
         b.position.set(OFFSETS[j * 3], OFFSETS[j * 3 + 1], OFFSETS[j * 3 + 2]);
       });
-      bones[0].position.x += clip.data[o + ROT_DIMS]; bones[0].position.y += clip.data[o + ROT_DIMS + 1]; bones[0].position.z += clip.data[o + ROT_DIMS + 2];
+      bones[0].position.x += clip.data[o + ROT_DIMS];
+      bones[0].position.y += clip.data[o + ROT_DIMS + 1];
+      bones[0].position.z += clip.data[o + ROT_DIMS + 2];
       bones[0].updateMatrixWorld(true);
       const one = fkFrame(clip, f);
       bones.forEach((b, j) => {

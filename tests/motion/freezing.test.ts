@@ -29,7 +29,8 @@ describe('freezing on built cases', () => {
     const rot = axisAngleToMatrix([0.3, -1.2, 2.0]);
     for (let f = 0; f < 120; f++) {
       for (let j = 0; j < 24; j++) clip.data.set(rot, f * DIM + j * 9);
-      clip.data[f * DIM + ROT_DIMS] = 0.01 * f; clip.data[f * DIM + ROT_DIMS + 2] = -0.02 * f;
+      clip.data[f * DIM + ROT_DIMS] = 0.01 * f;
+      clip.data[f * DIM + ROT_DIMS + 2] = -0.02 * f;
     }
     const r = freezing(clip, thresholds);
     expect(r.windows.map((w) => w.deltaPose)).toEqual([0, 0]);
@@ -44,7 +45,7 @@ describe('freezing on built cases', () => {
     expect(r.windows.every((w) => w.frozen && w.deltaPose === 0)).toBe(true);
     const jump = createClip(60);
     for (let j = 0; j < 24; j++) axisAngleToMatrix([0, 0.59, 0], jump.data, 0, 59 * DIM + j * 9);
-    expect(freezing(jump, thresholds).windows[0].deltaPose).toBeCloseTo(0.59 / 59, 8) // float32 storage;
+    expect(freezing(jump, thresholds).windows[0].deltaPose).toBeCloseTo(0.59 / 59, 8); // float32 storage;
   });
   it('incremental feeding (any chunking) equals the whole-clip result', () => {
     const clip = randomMotion(250, 4, 0.4);
@@ -70,7 +71,15 @@ describe('freezing on built cases', () => {
   });
 });
 
-interface VectorMotion { name: string; frames: number; rotmat: number[][]; trans: number[][]; delta_pose: number[]; delta_trans: number[]; frozen: boolean[] }
+interface VectorMotion {
+  name: string;
+  frames: number;
+  rotmat: number[][];
+  trans: number[][];
+  delta_pose: number[];
+  delta_trans: number[];
+  frozen: boolean[];
+}
 const vectorsPath = fileURLToPath(new URL('../../spec/vectors/freezing.json', import.meta.url));
 
 describe('spec/vectors/freezing.json (written by train/nonstop/metrics.py)', () => {
@@ -81,7 +90,10 @@ describe('spec/vectors/freezing.json (written by train/nonstop/metrics.py)', () 
     expect(v.motions.length).toBeGreaterThan(0);
     for (const m of v.motions as VectorMotion[]) {
       const clip = createClip(m.frames);
-      m.rotmat.forEach((r, f) => { clip.data.set(r, f * DIM); clip.data.set(m.trans[f], f * DIM + ROT_DIMS); });
+      m.rotmat.forEach((r, f) => {
+        clip.data.set(r, f * DIM);
+        clip.data.set(m.trans[f], f * DIM + ROT_DIMS);
+      });
       const r = freezing(clip, t);
       expect(r.windows.length, m.name).toBe(Math.floor(m.frames / WINDOW));
       expect(r.windows.length, m.name).toBe(m.delta_pose.length);

@@ -31,7 +31,8 @@ describe('grounding', () => {
   });
 
   it('known answer: rest pose with the root at y = 1.5 comes down to the top of the band, at y = -1 up to the floor (spec/skeleton.json offsets)', () => {
-    const clip = createClip(1), d = clip.data;
+    const clip = createClip(1),
+      d = clip.data;
     d.set([0.3, 1.5, -0.7], ROT_DIMS);
     // rest pose: a joint's y is trans y plus the summed y offsets from the pelvis down to it
     const restY = (name: string) => {
@@ -71,13 +72,17 @@ describe('grounding', () => {
     // some frames crouched: knees bent 100 degrees, hips 70 forward, pelvis pitched; some lying on the side
     for (let f = 0; f < 400; f += 7) {
       const o = f * DIM;
-      axisAngleToMatrix([-1.2, 0, 0], clip.data, 0, o + 1 * 9); axisAngleToMatrix([-1.2, 0, 0], clip.data, 0, o + 2 * 9);
-      axisAngleToMatrix([1.7, 0, 0], clip.data, 0, o + 4 * 9); axisAngleToMatrix([1.7, 0.2, 0], clip.data, 0, o + 5 * 9);
+      axisAngleToMatrix([-1.2, 0, 0], clip.data, 0, o + 1 * 9);
+      axisAngleToMatrix([-1.2, 0, 0], clip.data, 0, o + 2 * 9);
+      axisAngleToMatrix([1.7, 0, 0], clip.data, 0, o + 4 * 9);
+      axisAngleToMatrix([1.7, 0.2, 0], clip.data, 0, o + 5 * 9);
       axisAngleToMatrix(f % 2 ? [0.5, 0.3, 0] : [0, 0.4, 1.5], clip.data, 0, o);
     }
-    const before = clip.data.slice(), lowestJoint = new Set<number>();
+    const before = clip.data.slice(),
+      lowestJoint = new Set<number>();
     for (let f = 0; f < clip.frames; f++) {
-      const o = f * DIM, y0 = clip.data[o + ROT_DIMS + 1];
+      const o = f * DIM,
+        y0 = clip.data[o + ROT_DIMS + 1];
       // grounding reads its joints from fk.ts
       expect(lowestGroundY(clip.data, o)).toBe(fkLowest(clip.data, o));
       const low0 = lowestGroundY(clip.data, o);
@@ -97,7 +102,8 @@ describe('grounding', () => {
 
   it('works on float64 frames, at any offset, with another rule (a hand on a 0.25 m table)', () => {
     const clip = randomMotion(3, 2);
-    const d = Float64Array.from(clip.data), table = makeGround({ joints: ['left_hand'], height_m: 0.25, band_m: 0 });
+    const d = Float64Array.from(clip.data),
+      table = makeGround({ joints: ['left_hand'], height_m: 0.25, band_m: 0 });
     expect(table.joints).toEqual([jointIndex('left_hand')]);
     groundFrame(d, 2 * DIM, table);
     expect(fkLowest(d, 2 * DIM, [jointIndex('left_hand')])).toBeCloseTo(0.25, 12);

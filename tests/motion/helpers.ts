@@ -8,7 +8,9 @@ export { rng };
 
 /** Random unit axis times an angle. */
 export function randomAxisAngle(rand: () => number, angle: number): number[] {
-  const z = 2 * rand() - 1, phi = 2 * Math.PI * rand(), r = Math.sqrt(1 - z * z);
+  const z = 2 * rand() - 1,
+    phi = 2 * Math.PI * rand(),
+    r = Math.sqrt(1 - z * z);
   return [r * Math.cos(phi) * angle, r * Math.sin(phi) * angle, z * angle];
 }
 
@@ -24,9 +26,13 @@ export function randomMotion(frames: number, seed: number, amp = 1.2): MotionCli
   const clip = createClip(frames);
   const phase = Array.from({ length: 24 * 3 }, () => [rand() * 6.28, 0.5 + 2 * rand(), amp * rand()]);
   for (let f = 0; f < frames; f++) {
-    const t = f / 60, o = f * DIM;
+    const t = f / 60,
+      o = f * DIM;
     for (let j = 0; j < 24; j++) {
-      const aa = [0, 1, 2].map((k) => { const [p, w, a] = phase[j * 3 + k]; return a * Math.sin(w * t + p); });
+      const aa = [0, 1, 2].map((k) => {
+        const [p, w, a] = phase[j * 3 + k];
+        return a * Math.sin(w * t + p);
+      });
       if (j === 0) aa[1] += 2.5 * t; // root yaw keeps turning through +-90 and 180 degrees
       axisAngleToMatrix(aa, clip.data, 0, o + j * 9);
     }

@@ -14,8 +14,13 @@ const path = fileURLToPath(new URL('../../spec/vectors/jitter.json', import.meta
 const TOL = 1e-6;
 
 interface Vector {
-  step: number; min_chord_m: number; window_frames: number; axis_angle: number[][][]; trans: number[][];
-  clip: { jitter: number | null; pairs: number }; windows: { frames: number; jitter: number | null; pairs: number }[];
+  step: number;
+  min_chord_m: number;
+  window_frames: number;
+  axis_angle: number[][][];
+  trans: number[][];
+  clip: { jitter: number | null; pairs: number };
+  windows: { frames: number; jitter: number | null; pairs: number }[];
 }
 
 // (frames, frame -> [axis-angle per joint, trans]) -> flat float64 219-float frames
@@ -40,13 +45,18 @@ describe('spec/vectors/jitter.json', () => {
     expect(v.clip.jitter).not.toBeNull();
     expect(Math.abs(whole! - v.clip.jitter!)).toBeLessThan(TOL);
     const meter = new JitterMeter({ window: v.window_frames });
-    let worst = 0, nulls = 0;
+    let worst = 0,
+      nulls = 0;
     for (let f = 0; f < T; f++) {
       meter.push(data, f * DIM);
       const want = v.windows[f];
       expect(want.frames).toBe(f + 1);
       expect(meter.pairs, `pairs after ${f + 1} frames`).toBe(want.pairs);
-      if (want.jitter === null) { expect(meter.value, `after ${f + 1} frames`).toBeNull(); nulls++; continue; }
+      if (want.jitter === null) {
+        expect(meter.value, `after ${f + 1} frames`).toBeNull();
+        nulls++;
+        continue;
+      }
       const d = Math.abs(meter.value! - want.jitter);
       worst = Math.max(worst, d);
       expect(d, `after ${f + 1} frames`).toBeLessThan(TOL);
@@ -69,7 +79,7 @@ describe('jitter', () => {
     const rest = Array.from({ length: 24 }, () => [0, 0, 0]);
     expect(jitter({ frames: 60, data: frames(60, (f) => [rest, [0.01 * f, 1, 0.004 * f]]) })).toBeCloseTo(1, 12);
     // a 2 cm walk per second with a 1 cm sideways tremble every other frame: the one-frame path dwarfs the chord
-    const shaky = jitter({ frames: 60, data: frames(60, (f) => [rest, [0.01 * (f % 2), 1, 0.02 * f / 60]]) });
+    const shaky = jitter({ frames: 60, data: frames(60, (f) => [rest, [0.01 * (f % 2), 1, (0.02 * f) / 60]]) });
     expect(shaky).toBeGreaterThan(5);
     expect(jitter(createClip(60))).toBeNull(); // standing still: every chord is skipped
     expect(jitter(randomMotion(10, 3))).toBeNull(); // under step + 1 frames: no pair
@@ -78,7 +88,8 @@ describe('jitter', () => {
   it('the meter forgets frames older than its window, takes joints as well as frames, and resets', () => {
     const clip = randomMotion(120, 9, 0.5);
     const last = { frames: 40, data: clip.data.subarray(80 * DIM) };
-    const meter = new JitterMeter({ window: 40 }), byJoints = new JitterMeter({ window: 40 });
+    const meter = new JitterMeter({ window: 40 }),
+      byJoints = new JitterMeter({ window: 40 });
     const joints = new Float64Array(72);
     for (let f = 0; f < 120; f++) {
       meter.push(clip.data, f * DIM);

@@ -1,12 +1,24 @@
 import { describe, expect, it } from 'vitest';
 import {
-  axisAngleToMatrix, axisAngleToQuat, geodesicAngle, matrixToAxisAngle, matrixToQuat, matrixToSixD,
-  orthonormalize, quatToAxisAngle, quatToMatrix, sixDToMatrix,
+  axisAngleToMatrix,
+  axisAngleToQuat,
+  geodesicAngle,
+  matrixToAxisAngle,
+  matrixToQuat,
+  matrixToSixD,
+  orthonormalize,
+  quatToAxisAngle,
+  quatToMatrix,
+  sixDToMatrix,
 } from '../../src/motion/rotations.ts';
 import { maxAbsDiff, randomAxisAngle, randomRotation, rng } from './helpers.ts';
 
 const mul = (a: ArrayLike<number>, b: ArrayLike<number>) =>
-  Float64Array.from({ length: 9 }, (_, k) => { const i = Math.floor(k / 3), j = k % 3; return a[i * 3] * b[j] + a[i * 3 + 1] * b[3 + j] + a[i * 3 + 2] * b[6 + j]; });
+  Float64Array.from({ length: 9 }, (_, k) => {
+    const i = Math.floor(k / 3),
+      j = k % 3;
+    return a[i * 3] * b[j] + a[i * 3 + 1] * b[3 + j] + a[i * 3 + 2] * b[6 + j];
+  });
 const transpose = (a: ArrayLike<number>) => Float64Array.from({ length: 9 }, (_, k) => a[(k % 3) * 3 + Math.floor(k / 3)]);
 const det = (m: ArrayLike<number>) => m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
 const I3 = [1, 0, 0, 0, 1, 0, 0, 0, 1];
@@ -42,8 +54,14 @@ describe('rotations: round trips over random rotations (angles near 0 and pi inc
       expect(q[0]).toBeGreaterThanOrEqual(0);
       expect(maxAbsDiff(quatToMatrix(q), m)).toBeLessThan(1e-14);
       // quaternion from axis-angle equals the one from the matrix, up to sign at pi
-      const q2 = axisAngleToQuat(aa), s = Math.sign(q2[0] * q[0] + q2[1] * q[1] + q2[2] * q[2] + q2[3] * q[3]);
-      expect(maxAbsDiff(q2.map((x) => x * s), q)).toBeLessThan(1e-12);
+      const q2 = axisAngleToQuat(aa),
+        s = Math.sign(q2[0] * q[0] + q2[1] * q[1] + q2[2] * q[2] + q2[3] * q[3]);
+      expect(
+        maxAbsDiff(
+          q2.map((x) => x * s),
+          q,
+        ),
+      ).toBeLessThan(1e-12);
       const back = axisAngleToMatrix(matrixToAxisAngle(m));
       expect(maxAbsDiff(back, m)).toBeLessThan(1e-12);
       expect(maxAbsDiff(axisAngleToMatrix(quatToAxisAngle(q)), m)).toBeLessThan(1e-12);
@@ -81,7 +99,8 @@ describe('geodesicAngle', () => {
 
 describe('orthonormalize: nearest rotation', () => {
   const rand = rng(3);
-  const sym = (s: number[]) => { // random symmetric positive definite Q diag(s) Q^T
+  const sym = (s: number[]) => {
+    // random symmetric positive definite Q diag(s) Q^T
     const q = randomRotation(rand);
     const d = [s[0], 0, 0, 0, s[1], 0, 0, 0, s[2]];
     return mul(mul(q, d), transpose(q));
@@ -116,7 +135,11 @@ describe('orthonormalize: nearest rotation', () => {
     }
   });
   it('degenerate input: zero and rank-1 matrices still give a rotation; NaN throws', () => {
-    for (const a of [[0, 0, 0, 0, 0, 0, 0, 0, 0], [1, 2, 3, 2, 4, 6, 0, 0, 0], [1, 0, 0, 0, 1, 0, 0, 0, 0]]) {
+    for (const a of [
+      [0, 0, 0, 0, 0, 0, 0, 0, 0],
+      [1, 2, 3, 2, 4, 6, 0, 0, 0],
+      [1, 0, 0, 0, 1, 0, 0, 0, 0],
+    ]) {
       const out = orthonormalize(a);
       expect(maxAbsDiff(mul(transpose(out), out), I3)).toBeLessThan(1e-12);
       expect(det(out)).toBeCloseTo(1, 12);

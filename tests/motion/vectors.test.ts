@@ -4,19 +4,36 @@ import { describe, expect, it } from 'vitest';
 import { existsSync, readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import {
-  axisAngleToMatrix, axisAngleToQuat, matrixToAxisAngle, matrixToQuat, matrixToSixD, quatToMatrix, quatToAxisAngle, sixDToMatrix,
+  axisAngleToMatrix,
+  axisAngleToQuat,
+  matrixToAxisAngle,
+  matrixToQuat,
+  matrixToSixD,
+  quatToMatrix,
+  quatToAxisAngle,
+  sixDToMatrix,
 } from '../../src/motion/rotations.ts';
 import { forwardKinematics } from '../../src/motion/fk.ts';
 import { maxAbsDiff } from './helpers.ts';
 
-interface Pose { axis_angle: number[][]; quat: number[][]; rotmat: number[][]; sixd: number[][]; trans: number[]; joints: number[][] }
+interface Pose {
+  axis_angle: number[][];
+  quat: number[][];
+  rotmat: number[][];
+  sixd: number[][];
+  trans: number[];
+  joints: number[][];
+}
 const path = fileURLToPath(new URL('../../spec/vectors/fk.json', import.meta.url));
 const TOL = 1e-5;
 
 // quaternions q and -q are the same rotation: compare with the sign that matches
 const quatDiff = (a: ArrayLike<number>, b: number[]) => {
   const s = Math.sign(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]) || 1;
-  return maxAbsDiff(Array.from(a, (x) => x * s), b);
+  return maxAbsDiff(
+    Array.from(a, (x) => x * s),
+    b,
+  );
 };
 
 describe('spec/vectors/fk.json', () => {
@@ -33,12 +50,20 @@ describe('spec/vectors/fk.json', () => {
   it('every conversion and FK agree to 1e-5', () => {
     if (!existsSync(path)) throw new Error(`${path} is missing`);
     const poses: Pose[] = JSON.parse(readFileSync(path, 'utf8')).poses;
-    let worst = 0, checked = 0;
-    const note = (d: number) => { worst = Math.max(worst, d); checked++; return d; };
+    let worst = 0,
+      checked = 0;
+    const note = (d: number) => {
+      worst = Math.max(worst, d);
+      checked++;
+      return d;
+    };
     poses.forEach((p, i) => {
       for (let j = 0; j < 24; j++) {
         const where = `pose ${i} joint ${j}`;
-        const R = p.rotmat[j], aa = p.axis_angle[j], q = p.quat[j], d6 = p.sixd[j];
+        const R = p.rotmat[j],
+          aa = p.axis_angle[j],
+          q = p.quat[j],
+          d6 = p.sixd[j];
         expect(note(maxAbsDiff(axisAngleToMatrix(aa), R)), `${where} axisAngleToMatrix`).toBeLessThan(TOL);
         expect(note(quatDiff(axisAngleToQuat(aa), q)), `${where} axisAngleToQuat`).toBeLessThan(TOL);
         expect(note(maxAbsDiff(quatToMatrix(q), R)), `${where} quatToMatrix`).toBeLessThan(TOL);
@@ -46,7 +71,8 @@ describe('spec/vectors/fk.json', () => {
         expect(note(maxAbsDiff(matrixToSixD(R), d6)), `${where} matrixToSixD`).toBeLessThan(TOL);
         expect(note(maxAbsDiff(sixDToMatrix(d6), R)), `${where} sixDToMatrix`).toBeLessThan(TOL);
         // axis-angle is unique for angles below pi; at pi both signs are right, so compare the matrices there
-        const back = matrixToAxisAngle(R), fromQ = quatToAxisAngle(q);
+        const back = matrixToAxisAngle(R),
+          fromQ = quatToAxisAngle(q);
         if (Math.hypot(aa[0], aa[1], aa[2]) < Math.PI - 1e-3) {
           expect(note(maxAbsDiff(back, aa)), `${where} matrixToAxisAngle`).toBeLessThan(TOL);
           expect(note(maxAbsDiff(fromQ, aa)), `${where} quatToAxisAngle`).toBeLessThan(TOL);

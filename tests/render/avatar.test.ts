@@ -43,7 +43,9 @@ describe('public/avatar.glb', () => {
     expect(bytes.readUInt32LE(0)).toBe(0x46546c67);
     const dancer = await loadAvatar(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength), 'avatar.glb');
     const meshes: SkinnedMesh[] = [];
-    dancer.object.traverse((o) => { if ((o as SkinnedMesh).isSkinnedMesh) meshes.push(o as SkinnedMesh); });
+    dancer.object.traverse((o) => {
+      if ((o as SkinnedMesh).isSkinnedMesh) meshes.push(o as SkinnedMesh);
+    });
     expect(meshes).toHaveLength(1);
     expect(meshes[0].skeleton.bones.map((b) => b.name)).toEqual([...JOINT_NAMES]);
     const w = meshes[0].geometry.getAttribute('skinWeight');
@@ -71,7 +73,8 @@ describe('public/avatar.glb', () => {
     rest.set([0, -SMPL_SOLE_Y, 0], 216);
     const skinned = () => {
       mesh.updateMatrixWorld(true);
-      const v = new Vector3(), out: Vector3[] = [];
+      const v = new Vector3(),
+        out: Vector3[] = [];
       for (let i = 0; i < mesh.geometry.getAttribute('position').count; i += 7) out.push(mesh.getVertexPosition(i, v).applyMatrix4(mesh.matrixWorld).clone());
       return out;
     };
@@ -97,7 +100,12 @@ describe('retargeting a user GLB skeleton (SMPL add-on names, non-identity rests
     const rest = Array.from({ length: 24 }, (_, j) => new Quaternion().setFromAxisAngle(new Vector3(1, j % 3, 2).normalize(), 0.3 + 0.1 * j));
     const worldRest: Quaternion[] = [];
     const bones: Bone[] = [];
-    const toAddon = (n: string) => n.replace(/^left_/, 'L_').replace(/^right_/, 'R_').replace(/^./, (c) => c.toUpperCase()).replace(/_(.)/g, (m) => m.toUpperCase());
+    const toAddon = (n: string) =>
+      n
+        .replace(/^left_/, 'L_')
+        .replace(/^right_/, 'R_')
+        .replace(/^./, (c) => c.toUpperCase())
+        .replace(/_(.)/g, (m) => m.toUpperCase());
     for (let j = 0; j < 24; j++) {
       const b = new Bone();
       b.name = style === 'addon' ? `m_avg_${toAddon(JOINT_NAMES[j])}` : JOINT_NAMES[j];
@@ -142,7 +150,9 @@ describe('retargeting a user GLB skeleton (SMPL add-on names, non-identity rests
     it(`drives a ${style}-named rig so its joints follow scaled SMPL FK and bones rotate on top of their rest`, () => {
       const rig = userRig(style);
       const boneByJoint: Bone[] = [];
-      rig.traverse((o) => { if ((o as Bone).isBone) boneByJoint[smplJointOf(o.name)] = o as Bone; });
+      rig.traverse((o) => {
+        if ((o as Bone).isBone) boneByJoint[smplJointOf(o.name)] = o as Bone;
+      });
       expect(boneByJoint.filter(Boolean)).toHaveLength(24);
       const dancer = avatarFromScene(rig, 'user.glb');
       const frame = randomFrame(5);
@@ -151,8 +161,12 @@ describe('retargeting a user GLB skeleton (SMPL add-on names, non-identity rests
       const pelvisRest = new Vector3(OFFSETS[0], OFFSETS[1] - SMPL_SOLE_Y, OFFSETS[2]);
       for (let j = 0; j < NUM_JOINTS; j++) {
         // user rig is SMPL scaled by 1.1 about the floor, so joints = 1.1 * (FK relative to the rest pelvis) + 1.1 * rest pelvis
-        const expected = fk.position[j].clone().sub(fk.position[0]).multiplyScalar(1.1)
-          .add(fk.position[0].clone().sub(pelvisRest).multiplyScalar(1.1)).add(pelvisRest.clone().multiplyScalar(1.1));
+        const expected = fk.position[j]
+          .clone()
+          .sub(fk.position[0])
+          .multiplyScalar(1.1)
+          .add(fk.position[0].clone().sub(pelvisRest).multiplyScalar(1.1))
+          .add(pelvisRest.clone().multiplyScalar(1.1));
         expect(boneByJoint[j].getWorldPosition(new Vector3()).distanceTo(expected)).toBeLessThan(1e-3);
       }
       // and each bone's world rotation is the SMPL world rotation on top of its rest world rotation
@@ -166,7 +180,9 @@ describe('retargeting a user GLB skeleton (SMPL add-on names, non-identity rests
 
   it('rejects a GLB without a mappable skeleton or without a skinned body, naming the file', () => {
     const g = new Group();
-    const b = new Bone(); b.name = 'Hips'; g.add(b);
+    const b = new Bone();
+    b.name = 'Hips';
+    g.add(b);
     expect(() => avatarFromScene(g, 'bones.glb')).toThrow(/bones\.glb: no skinned mesh/);
     const geo = new BufferGeometry();
     geo.setAttribute('position', new BufferAttribute(new Float32Array(9), 3));

@@ -6,37 +6,114 @@ import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
 
 /** The fixture's bones, named by their VRM humanoid names, parents first. */
 export const KEYS = [
-  'hips', 'spine', 'chest', 'upperChest', 'neck', 'head',
-  'leftShoulder', 'leftUpperArm', 'leftLowerArm', 'leftHand', 'leftMiddleProximal',
-  'rightShoulder', 'rightUpperArm', 'rightLowerArm', 'rightHand', 'rightMiddleProximal',
-  'leftUpperLeg', 'leftLowerLeg', 'leftFoot', 'leftToes', 'rightUpperLeg', 'rightLowerLeg', 'rightFoot', 'rightToes',
+  'hips',
+  'spine',
+  'chest',
+  'upperChest',
+  'neck',
+  'head',
+  'leftShoulder',
+  'leftUpperArm',
+  'leftLowerArm',
+  'leftHand',
+  'leftMiddleProximal',
+  'rightShoulder',
+  'rightUpperArm',
+  'rightLowerArm',
+  'rightHand',
+  'rightMiddleProximal',
+  'leftUpperLeg',
+  'leftLowerLeg',
+  'leftFoot',
+  'leftToes',
+  'rightUpperLeg',
+  'rightLowerLeg',
+  'rightFoot',
+  'rightToes',
 ] as const;
 export type Key = (typeof KEYS)[number];
 
 const PARENT: Record<Key, Key | null> = {
-  hips: null, spine: 'hips', chest: 'spine', upperChest: 'chest', neck: 'upperChest', head: 'neck',
-  leftShoulder: 'upperChest', leftUpperArm: 'leftShoulder', leftLowerArm: 'leftUpperArm', leftHand: 'leftLowerArm', leftMiddleProximal: 'leftHand',
-  rightShoulder: 'upperChest', rightUpperArm: 'rightShoulder', rightLowerArm: 'rightUpperArm', rightHand: 'rightLowerArm', rightMiddleProximal: 'rightHand',
-  leftUpperLeg: 'hips', leftLowerLeg: 'leftUpperLeg', leftFoot: 'leftLowerLeg', leftToes: 'leftFoot',
-  rightUpperLeg: 'hips', rightLowerLeg: 'rightUpperLeg', rightFoot: 'rightLowerLeg', rightToes: 'rightFoot',
+  hips: null,
+  spine: 'hips',
+  chest: 'spine',
+  upperChest: 'chest',
+  neck: 'upperChest',
+  head: 'neck',
+  leftShoulder: 'upperChest',
+  leftUpperArm: 'leftShoulder',
+  leftLowerArm: 'leftUpperArm',
+  leftHand: 'leftLowerArm',
+  leftMiddleProximal: 'leftHand',
+  rightShoulder: 'upperChest',
+  rightUpperArm: 'rightShoulder',
+  rightLowerArm: 'rightUpperArm',
+  rightHand: 'rightLowerArm',
+  rightMiddleProximal: 'rightHand',
+  leftUpperLeg: 'hips',
+  leftLowerLeg: 'leftUpperLeg',
+  leftFoot: 'leftLowerLeg',
+  leftToes: 'leftFoot',
+  rightUpperLeg: 'hips',
+  rightLowerLeg: 'rightUpperLeg',
+  rightFoot: 'rightLowerLeg',
+  rightToes: 'rightFoot',
 };
 
 // T-pose world positions in metres, facing +z, left = +x (longer arms, shorter legs than SMPL)
 const T_POSE: Record<Key, [number, number, number]> = {
-  hips: [0, 0.9, 0], spine: [0, 1.0, -0.01], chest: [0, 1.12, 0], upperChest: [0, 1.25, 0], neck: [0, 1.4, 0], head: [0, 1.5, 0.01],
-  leftShoulder: [0.04, 1.35, 0], leftUpperArm: [0.17, 1.36, 0], leftLowerArm: [0.47, 1.36, 0], leftHand: [0.75, 1.36, 0], leftMiddleProximal: [0.84, 1.36, 0],
-  rightShoulder: [-0.04, 1.35, 0], rightUpperArm: [-0.17, 1.36, 0], rightLowerArm: [-0.47, 1.36, 0], rightHand: [-0.75, 1.36, 0], rightMiddleProximal: [-0.84, 1.36, 0],
-  leftUpperLeg: [0.1, 0.85, 0], leftLowerLeg: [0.1, 0.47, 0], leftFoot: [0.1, 0.08, 0], leftToes: [0.1, 0.02, 0.13],
-  rightUpperLeg: [-0.1, 0.85, 0], rightLowerLeg: [-0.1, 0.47, 0], rightFoot: [-0.1, 0.08, 0], rightToes: [-0.1, 0.02, 0.13],
+  hips: [0, 0.9, 0],
+  spine: [0, 1.0, -0.01],
+  chest: [0, 1.12, 0],
+  upperChest: [0, 1.25, 0],
+  neck: [0, 1.4, 0],
+  head: [0, 1.5, 0.01],
+  leftShoulder: [0.04, 1.35, 0],
+  leftUpperArm: [0.17, 1.36, 0],
+  leftLowerArm: [0.47, 1.36, 0],
+  leftHand: [0.75, 1.36, 0],
+  leftMiddleProximal: [0.84, 1.36, 0],
+  rightShoulder: [-0.04, 1.35, 0],
+  rightUpperArm: [-0.17, 1.36, 0],
+  rightLowerArm: [-0.47, 1.36, 0],
+  rightHand: [-0.75, 1.36, 0],
+  rightMiddleProximal: [-0.84, 1.36, 0],
+  leftUpperLeg: [0.1, 0.85, 0],
+  leftLowerLeg: [0.1, 0.47, 0],
+  leftFoot: [0.1, 0.08, 0],
+  leftToes: [0.1, 0.02, 0.13],
+  rightUpperLeg: [-0.1, 0.85, 0],
+  rightLowerLeg: [-0.1, 0.47, 0],
+  rightFoot: [-0.1, 0.08, 0],
+  rightToes: [-0.1, 0.02, 0.13],
 };
 
 /** Mixamo's bone names (without the `mixamorig:` prefix) for the fixture's bones. */
 export const MIXAMO: Record<Key, string> = {
-  hips: 'Hips', spine: 'Spine', chest: 'Spine1', upperChest: 'Spine2', neck: 'Neck', head: 'Head',
-  leftShoulder: 'LeftShoulder', leftUpperArm: 'LeftArm', leftLowerArm: 'LeftForeArm', leftHand: 'LeftHand', leftMiddleProximal: 'LeftHandMiddle1',
-  rightShoulder: 'RightShoulder', rightUpperArm: 'RightArm', rightLowerArm: 'RightForeArm', rightHand: 'RightHand', rightMiddleProximal: 'RightHandMiddle1',
-  leftUpperLeg: 'LeftUpLeg', leftLowerLeg: 'LeftLeg', leftFoot: 'LeftFoot', leftToes: 'LeftToeBase',
-  rightUpperLeg: 'RightUpLeg', rightLowerLeg: 'RightLeg', rightFoot: 'RightFoot', rightToes: 'RightToeBase',
+  hips: 'Hips',
+  spine: 'Spine',
+  chest: 'Spine1',
+  upperChest: 'Spine2',
+  neck: 'Neck',
+  head: 'Head',
+  leftShoulder: 'LeftShoulder',
+  leftUpperArm: 'LeftArm',
+  leftLowerArm: 'LeftForeArm',
+  leftHand: 'LeftHand',
+  leftMiddleProximal: 'LeftHandMiddle1',
+  rightShoulder: 'RightShoulder',
+  rightUpperArm: 'RightArm',
+  rightLowerArm: 'RightForeArm',
+  rightHand: 'RightHand',
+  rightMiddleProximal: 'RightHandMiddle1',
+  leftUpperLeg: 'LeftUpLeg',
+  leftLowerLeg: 'LeftLeg',
+  leftFoot: 'LeftFoot',
+  leftToes: 'LeftToeBase',
+  rightUpperLeg: 'RightUpLeg',
+  rightLowerLeg: 'RightLeg',
+  rightFoot: 'RightFoot',
+  rightToes: 'RightToeBase',
 };
 
 export interface FixtureOptions {
@@ -53,11 +130,19 @@ export interface FixtureOptions {
   twisted?: boolean;
 }
 
-export interface FixtureBone { key: Key; name: string; parent: number; world: Vector3; rotation: Quaternion }
+export interface FixtureBone {
+  key: Key;
+  name: string;
+  parent: number;
+  world: Vector3;
+  rotation: Quaternion;
+}
 
 /** (options) -> the fixture's bones with world rest positions and world rest rotations, parents first. */
 export function humanoid(o: FixtureOptions = {}): FixtureBone[] {
-  const pose = o.pose ?? 'T', facing = o.facing ?? 1, units = o.units ?? 1;
+  const pose = o.pose ?? 'T',
+    facing = o.facing ?? 1,
+    units = o.units ?? 1;
   const world = new Map<Key, Vector3>(KEYS.map((k) => [k, new Vector3(...T_POSE[k])]));
   if (pose === 'A') {
     // arms 40 deg down from the upper arm joint, legs 6 deg apart from the hip joint
@@ -71,7 +156,11 @@ export function humanoid(o: FixtureOptions = {}): FixtureBone[] {
   kept.forEach((key, i) => {
     let p = PARENT[key];
     while (p && !kept.includes(p)) p = PARENT[p];
-    const w = world.get(key)!.clone().multiply(new Vector3(facing, 1, facing)).multiplyScalar(units);
+    const w = world
+      .get(key)!
+      .clone()
+      .multiply(new Vector3(facing, 1, facing))
+      .multiplyScalar(units);
     const rotation = o.twisted ? new Quaternion().setFromAxisAngle(new Vector3(1, (i % 3) - 1, 2).normalize(), 0.4 + 0.13 * i) : new Quaternion();
     if (facing < 0) rotation.premultiply(new Quaternion().setFromAxisAngle(new Vector3(0, 1, 0), Math.PI));
     bones.push({ key, name: (o.name ?? ((k) => k))(key), parent: p ? kept.indexOf(p) : -1, world: w, rotation });
@@ -83,7 +172,10 @@ export function humanoid(o: FixtureOptions = {}): FixtureBone[] {
 function swing(world: Map<Key, Vector3>, key: Key, axis: Vector3, deg: number): void {
   const origin = world.get(key)!.clone();
   const q = new Quaternion().setFromAxisAngle(axis, (deg * Math.PI) / 180);
-  const below = (k: Key): boolean => { const p = PARENT[k]; return p === key || (!!p && below(p)); };
+  const below = (k: Key): boolean => {
+    const p = PARENT[k];
+    return p === key || (!!p && below(p));
+  };
   for (const k of KEYS) if (below(k)) world.get(k)!.sub(origin).applyQuaternion(q).add(origin);
 }
 
@@ -99,12 +191,27 @@ function locals(bones: FixtureBone[]): { t: Vector3; q: Quaternion }[] {
 
 // bones -> body triangles: three vertices around each bone, skinned to it; plus a sole triangle at y = 0 on each foot
 function body(bones: FixtureBone[], units: number): { pos: number[]; bone: number[] } {
-  const pos: number[] = [], bone: number[] = [];
+  const pos: number[] = [],
+    bone: number[] = [];
   const s = 0.02 * units;
   bones.forEach((b, i) => {
-    for (const d of [[s, 0, 0], [0, s, 0], [0, 0, s]]) { pos.push(b.world.x + d[0], b.world.y + d[1], b.world.z + d[2]); bone.push(i); }
+    for (const d of [
+      [s, 0, 0],
+      [0, s, 0],
+      [0, 0, s],
+    ]) {
+      pos.push(b.world.x + d[0], b.world.y + d[1], b.world.z + d[2]);
+      bone.push(i);
+    }
     if (b.key === 'leftFoot' || b.key === 'rightFoot') {
-      for (const d of [[s, 0], [-s, 0], [0, s]]) { pos.push(b.world.x + d[0], 0, b.world.z + d[1]); bone.push(i); }
+      for (const d of [
+        [s, 0],
+        [-s, 0],
+        [0, s],
+      ]) {
+        pos.push(b.world.x + d[0], 0, b.world.z + d[1]);
+        bone.push(i);
+      }
     }
   });
   return { pos, bone };
@@ -119,14 +226,21 @@ export function glb(bones: FixtureBone[], extensions: Record<string, unknown> = 
   const loc = locals(bones);
   const { pos, bone } = body(bones, units);
   const n = pos.length / 3;
-  const joints = new Uint16Array(n * 4), weights = new Float32Array(n * 4);
-  bone.forEach((b, v) => { joints[v * 4] = b; weights[v * 4] = 1; });
+  const joints = new Uint16Array(n * 4),
+    weights = new Float32Array(n * 4);
+  bone.forEach((b, v) => {
+    joints[v * 4] = b;
+    weights[v * 4] = 1;
+  });
   const ibm = new Float32Array(bones.length * 16);
   bones.forEach((b, i) => ibm.set(new Matrix4().compose(b.world, b.rotation, new Vector3(1, 1, 1)).invert().elements, i * 16));
   const parts = [new Float32Array(pos), joints, weights, ibm];
   const views: { buffer: number; byteOffset: number; byteLength: number }[] = [];
   let offset = 0;
-  for (const p of parts) { views.push({ buffer: 0, byteOffset: offset, byteLength: p.byteLength }); offset += Math.ceil(p.byteLength / 4) * 4; }
+  for (const p of parts) {
+    views.push({ buffer: 0, byteOffset: offset, byteLength: p.byteLength });
+    offset += Math.ceil(p.byteLength / 4) * 4;
+  }
   const bin = new Uint8Array(offset);
   parts.forEach((p, i) => bin.set(new Uint8Array(p.buffer, p.byteOffset, p.byteLength), views[i].byteOffset));
   const min = [0, 1, 2].map((c) => Math.min(...pos.filter((_, i) => i % 3 === c)));
@@ -168,10 +282,16 @@ export function packGlb(json: unknown, bin: Uint8Array): ArrayBuffer {
   const total = 12 + 8 + jsonBytes.length + 8 + bin.byteLength;
   const out = new Uint8Array(total);
   const view = new DataView(out.buffer);
-  view.setUint32(0, 0x46546c67, true); view.setUint32(4, 2, true); view.setUint32(8, total, true);
-  view.setUint32(12, jsonBytes.length, true); view.setUint32(16, 0x4e4f534a, true); out.set(jsonBytes, 20);
+  view.setUint32(0, 0x46546c67, true);
+  view.setUint32(4, 2, true);
+  view.setUint32(8, total, true);
+  view.setUint32(12, jsonBytes.length, true);
+  view.setUint32(16, 0x4e4f534a, true);
+  out.set(jsonBytes, 20);
   const b = 20 + jsonBytes.length;
-  view.setUint32(b, bin.byteLength, true); view.setUint32(b + 4, 0x004e4942, true); out.set(bin, b + 8);
+  view.setUint32(b, bin.byteLength, true);
+  view.setUint32(b + 4, 0x004e4942, true);
+  out.set(bin, b + 8);
   return out.buffer;
 }
 
@@ -191,7 +311,8 @@ export function vrm1(bones: FixtureBone[], leaveOut: Key[] = []): ArrayBuffer {
 export function vrm0(bones: FixtureBone[]): ArrayBuffer {
   return glb(bones, {
     VRM: {
-      exporterVersion: 'nonstop tests', specVersion: '0.0',
+      exporterVersion: 'nonstop tests',
+      specVersion: '0.0',
       meta: { title: 'fixture', version: '1', author: 'nonstop tests', allowedUserName: 'OnlyAuthor', licenseName: 'Other' },
       humanoid: { humanBones: bones.map((b, i) => ({ bone: b.key, node: i, useDefaultValues: true })) },
     },
@@ -210,8 +331,9 @@ export function fbx(bones: FixtureBone[], skinned = true, units = 1): ArrayBuffe
   let connections = '\tC: "OO",200,0\n\tC: "OO",100,200\n';
   bones.forEach((b, i) => {
     const t = loc[i].t;
-    objects += `\tModel: ${1000 + i}, "Model::${b.name}", "LimbNode" {\n\t\tVersion: 232\n\t\tProperties70:  {\n`
-      + `\t\t\tP: "Lcl Translation", "Lcl Translation", "", "A",${t.x},${t.y},${t.z}\n\t\t}\n\t}\n`;
+    objects +=
+      `\tModel: ${1000 + i}, "Model::${b.name}", "LimbNode" {\n\t\tVersion: 232\n\t\tProperties70:  {\n` +
+      `\t\t\tP: "Lcl Translation", "Lcl Translation", "", "A",${t.x},${t.y},${t.z}\n\t\t}\n\t}\n`;
     connections += `\tC: "OO",${1000 + i},${b.parent < 0 ? 0 : 1000 + b.parent}\n`;
   });
   if (skinned) {
@@ -220,16 +342,20 @@ export function fbx(bones: FixtureBone[], skinned = true, units = 1): ArrayBuffe
     bones.forEach((b, i) => {
       const idx = bone.flatMap((k, v) => (k === i ? [v] : []));
       const link = new Matrix4().makeTranslation(b.world.x, b.world.y, b.world.z).elements;
-      objects += `\tDeformer: ${2000 + i}, "SubDeformer::", "Cluster" {\n\t\tVersion: 100\n${arr('Indexes', idx)}${arr('Weights', idx.map(() => 1))}`
-        + `${arr('Transform', new Matrix4().copy(new Matrix4().fromArray(link)).invert().toArray())}${arr('TransformLink', [...link])}\t}\n`;
+      objects +=
+        `\tDeformer: ${2000 + i}, "SubDeformer::", "Cluster" {\n\t\tVersion: 100\n${arr('Indexes', idx)}${arr(
+          'Weights',
+          idx.map(() => 1),
+        )}` + `${arr('Transform', new Matrix4().copy(new Matrix4().fromArray(link)).invert().toArray())}${arr('TransformLink', [...link])}\t}\n`;
       connections += `\tC: "OO",${2000 + i},300\n\tC: "OO",${1000 + i},${2000 + i}\n`;
     });
   }
-  const text = '; FBX 7.4.0 project file\n; rig fixture of the nonstop tests\n\nFBXHeaderExtension:  {\n\tFBXHeaderVersion: 1003\n\tFBXVersion: 7400\n}\n'
-    + 'GlobalSettings:  {\n\tVersion: 1000\n\tProperties70:  {\n\t\tP: "UpAxis", "int", "Integer", "",1\n\t\tP: "UpAxisSign", "int", "Integer", "",1\n'
-    + '\t\tP: "FrontAxis", "int", "Integer", "",2\n\t\tP: "FrontAxisSign", "int", "Integer", "",1\n\t\tP: "CoordAxis", "int", "Integer", "",0\n'
-    + '\t\tP: "CoordAxisSign", "int", "Integer", "",1\n\t\tP: "UnitScaleFactor", "double", "Number", "",1\n\t}\n}\n'
-    + `Objects:  {\n${objects}}\nConnections:  {\n${connections}}\n`;
+  const text =
+    '; FBX 7.4.0 project file\n; rig fixture of the nonstop tests\n\nFBXHeaderExtension:  {\n\tFBXHeaderVersion: 1003\n\tFBXVersion: 7400\n}\n' +
+    'GlobalSettings:  {\n\tVersion: 1000\n\tProperties70:  {\n\t\tP: "UpAxis", "int", "Integer", "",1\n\t\tP: "UpAxisSign", "int", "Integer", "",1\n' +
+    '\t\tP: "FrontAxis", "int", "Integer", "",2\n\t\tP: "FrontAxisSign", "int", "Integer", "",1\n\t\tP: "CoordAxis", "int", "Integer", "",0\n' +
+    '\t\tP: "CoordAxisSign", "int", "Integer", "",1\n\t\tP: "UnitScaleFactor", "double", "Number", "",1\n\t}\n}\n' +
+    `Objects:  {\n${objects}}\nConnections:  {\n${connections}}\n`;
   return new TextEncoder().encode(text).buffer as ArrayBuffer;
 }
 

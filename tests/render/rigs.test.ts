@@ -2,7 +2,7 @@
 // in metres or centimetres (fixtures built in tests/render/rig-fixtures.ts). A known SMPL pose must turn each limb
 // bone of every rig to the same world direction as the SMPL skeleton's; a rig that cannot be mapped, a broken VRM and an
 // FBX without a skeleton must each give a message naming the file and what is missing.
-import { Matrix4, PropertyBinding, Vector3, type Object3D, type SkinnedMesh } from 'three';
+import { PropertyBinding, Vector3, type Object3D, type SkinnedMesh } from 'three';
 import { describe, expect, it } from 'vitest';
 import { mixamoJointOf } from '../../src/motion/mixamo-bones.ts';
 import { readPose } from '../../src/motion/pose.ts';
@@ -11,9 +11,16 @@ import { fbx, frameWith, glb, humanoid, MIXAMO, vertexOfBone, vrm0, vrm1, type F
 
 // SMPL limb (joint -> the joint its bone points at) and the fixture bones standing for both ends
 const LIMBS: [number, number, Key, Key][] = [
-  [16, 18, 'leftUpperArm', 'leftLowerArm'], [18, 20, 'leftLowerArm', 'leftHand'], [20, 22, 'leftHand', 'leftMiddleProximal'],
-  [17, 19, 'rightUpperArm', 'rightLowerArm'], [19, 21, 'rightLowerArm', 'rightHand'], [21, 23, 'rightHand', 'rightMiddleProximal'],
-  [1, 4, 'leftUpperLeg', 'leftLowerLeg'], [4, 7, 'leftLowerLeg', 'leftFoot'], [2, 5, 'rightUpperLeg', 'rightLowerLeg'], [5, 8, 'rightLowerLeg', 'rightFoot'],
+  [16, 18, 'leftUpperArm', 'leftLowerArm'],
+  [18, 20, 'leftLowerArm', 'leftHand'],
+  [20, 22, 'leftHand', 'leftMiddleProximal'],
+  [17, 19, 'rightUpperArm', 'rightLowerArm'],
+  [19, 21, 'rightLowerArm', 'rightHand'],
+  [21, 23, 'rightHand', 'rightMiddleProximal'],
+  [1, 4, 'leftUpperLeg', 'leftLowerLeg'],
+  [4, 7, 'leftLowerLeg', 'leftFoot'],
+  [2, 5, 'rightUpperLeg', 'rightLowerLeg'],
+  [5, 8, 'rightLowerLeg', 'rightFoot'],
 ];
 
 // seeded random -> a frame with every joint rotated up to 0.7 rad
@@ -39,22 +46,90 @@ function node(d: Dancer, name: string): Object3D {
   return o;
 }
 
-interface Case { file: string; bytes: () => ArrayBuffer; name: (k: Key) => string; opts: FixtureOptions }
+interface Case {
+  file: string;
+  bytes: () => ArrayBuffer;
+  name: (k: Key) => string;
+  opts: FixtureOptions;
+}
 
 const mixamo = (prefix: string) => (k: Key) => `${prefix}${MIXAMO[k]}`;
 const CASES: Case[] = [
-  { file: 'mixamo-t.glb', name: mixamo('mixamorig:'), opts: { pose: 'T', twisted: true }, bytes() { return glb(humanoid({ ...this.opts, name: this.name })); } },
-  { file: 'mixamo-a-cm-back.glb', name: mixamo('mixamorig1:'), opts: { pose: 'A', facing: -1, units: 100, twisted: true }, bytes() { return glb(humanoid({ ...this.opts, name: this.name }), {}, 100); } },
-  { file: 'bare-names-a.glb', name: mixamo(''), opts: { pose: 'A', twisted: true }, bytes() { return glb(humanoid({ ...this.opts, name: this.name })); } },
-  { file: 'mixamo-t-cm.fbx', name: mixamo('mixamorig:'), opts: { pose: 'T', units: 100 }, bytes() { return fbx(humanoid({ ...this.opts, name: this.name }), true, 100); } },
-  { file: 'mixamo-a.fbx', name: mixamo('mixamorig:'), opts: { pose: 'A' }, bytes() { return fbx(humanoid({ ...this.opts, name: this.name })); } },
-  { file: 'vrm1-t.vrm', name: (k) => `J_${k}`, opts: { pose: 'T', twisted: true, omit: ['upperChest'] }, bytes() { return vrm1(humanoid({ ...this.opts, name: this.name })); } },
-  { file: 'vrm1-a.vrm', name: (k) => `J_${k}`, opts: { pose: 'A', twisted: true }, bytes() { return vrm1(humanoid({ ...this.opts, name: this.name })); } },
-  { file: 'vrm0-t.vrm', name: (k) => `J_Bip_${k}`, opts: { pose: 'T', facing: -1 }, bytes() { return vrm0(humanoid({ ...this.opts, name: this.name })); } },
-  { file: 'vrm0-a.vrm', name: (k) => `J_Bip_${k}`, opts: { pose: 'A', facing: -1, twisted: true }, bytes() { return vrm0(humanoid({ ...this.opts, name: this.name })); } },
+  {
+    file: 'mixamo-t.glb',
+    name: mixamo('mixamorig:'),
+    opts: { pose: 'T', twisted: true },
+    bytes() {
+      return glb(humanoid({ ...this.opts, name: this.name }));
+    },
+  },
+  {
+    file: 'mixamo-a-cm-back.glb',
+    name: mixamo('mixamorig1:'),
+    opts: { pose: 'A', facing: -1, units: 100, twisted: true },
+    bytes() {
+      return glb(humanoid({ ...this.opts, name: this.name }), {}, 100);
+    },
+  },
+  {
+    file: 'bare-names-a.glb',
+    name: mixamo(''),
+    opts: { pose: 'A', twisted: true },
+    bytes() {
+      return glb(humanoid({ ...this.opts, name: this.name }));
+    },
+  },
+  {
+    file: 'mixamo-t-cm.fbx',
+    name: mixamo('mixamorig:'),
+    opts: { pose: 'T', units: 100 },
+    bytes() {
+      return fbx(humanoid({ ...this.opts, name: this.name }), true, 100);
+    },
+  },
+  {
+    file: 'mixamo-a.fbx',
+    name: mixamo('mixamorig:'),
+    opts: { pose: 'A' },
+    bytes() {
+      return fbx(humanoid({ ...this.opts, name: this.name }));
+    },
+  },
+  {
+    file: 'vrm1-t.vrm',
+    name: (k) => `J_${k}`,
+    opts: { pose: 'T', twisted: true, omit: ['upperChest'] },
+    bytes() {
+      return vrm1(humanoid({ ...this.opts, name: this.name }));
+    },
+  },
+  {
+    file: 'vrm1-a.vrm',
+    name: (k) => `J_${k}`,
+    opts: { pose: 'A', twisted: true },
+    bytes() {
+      return vrm1(humanoid({ ...this.opts, name: this.name }));
+    },
+  },
+  {
+    file: 'vrm0-t.vrm',
+    name: (k) => `J_Bip_${k}`,
+    opts: { pose: 'T', facing: -1 },
+    bytes() {
+      return vrm0(humanoid({ ...this.opts, name: this.name }));
+    },
+  },
+  {
+    file: 'vrm0-a.vrm',
+    name: (k) => `J_Bip_${k}`,
+    opts: { pose: 'A', facing: -1, twisted: true },
+    bytes() {
+      return vrm0(humanoid({ ...this.opts, name: this.name }));
+    },
+  },
 ];
 
-describe('own avatars: every limb bone turns to the SMPL skeleton\'s world direction', () => {
+describe("own avatars: every limb bone turns to the SMPL skeleton's world direction", () => {
   for (const c of CASES) {
     it(`${c.file}`, async () => {
       const dancer = await loadAvatar(c.bytes(), c.file);
@@ -63,7 +138,10 @@ describe('own avatars: every limb bone turns to the SMPL skeleton\'s world direc
         const fk = readPose(frame, 0);
         for (const [j, k, from, to] of LIMBS) {
           const want = fk.position[k].clone().sub(fk.position[j]).normalize();
-          const got = node(dancer, c.name(to)).getWorldPosition(new Vector3()).sub(node(dancer, c.name(from)).getWorldPosition(new Vector3())).normalize();
+          const got = node(dancer, c.name(to))
+            .getWorldPosition(new Vector3())
+            .sub(node(dancer, c.name(from)).getWorldPosition(new Vector3()))
+            .normalize();
           expect(got.angleTo(want), `${c.file}, ${label}: bone ${from} -> ${to}`).toBeLessThan(1e-3);
         }
       }
@@ -120,7 +198,9 @@ describe('own avatars that cannot dance get a clear message', () => {
 
   it('names the missing joints of a rig with unknown bone names', async () => {
     const bytes = glb(humanoid({ name: (k) => `Bone_${k}` }));
-    await expect(loadAvatar(bytes, 'custom.glb')).rejects.toThrow(/^custom\.glb: the skeleton has no pelvis, left_hip, right_hip, spine1, .*, right_wrist bones \(read as SMPL joint names; .*Mixamo names or a VRM humanoid/);
+    await expect(loadAvatar(bytes, 'custom.glb')).rejects.toThrow(
+      /^custom\.glb: the skeleton has no pelvis, left_hip, right_hip, spine1, .*, right_wrist bones \(read as SMPL joint names; .*Mixamo names or a VRM humanoid/,
+    );
   });
 
   it('names the missing bones of a VRM humanoid', async () => {

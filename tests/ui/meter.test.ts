@@ -15,7 +15,8 @@ const canvas = {} as HTMLCanvasElement; // only draw() touches it
 
 // frames -> every joint rocking +-0.05 rad about x from frame to frame, the body walking 0.2 m/s: vibration, not a freeze
 function trembling(frames: number): Float32Array {
-  const clip = createClip(frames), data = new Float32Array(frames * DIM);
+  const clip = createClip(frames),
+    data = new Float32Array(frames * DIM);
   for (let f = 0; f < frames; f++) {
     for (let j = 0; j < 24; j++) axisAngleToMatrix([f % 2 ? 0.05 : -0.05, 0.1 * j, 0], clip.data, 0, f * DIM + j * 9);
     clip.data.set([0, 0.95, (0.2 * f) / 60], f * DIM + ROT_DIMS);
@@ -25,7 +26,7 @@ function trembling(frames: number): Float32Array {
 }
 
 describe('live meter', () => {
-  it('is not fooled by vibration: a trembling dance is never frozen, yet its jitter is far above the truth\'s band', () => {
+  it("is not fooled by vibration: a trembling dance is never frozen, yet its jitter is far above the truth's band", () => {
     const meter = createMeter(canvas, thresholds);
     meter.reset(10);
     const shaky = trembling(600);
@@ -48,7 +49,8 @@ describe('live meter', () => {
   it('shows the sample of the last window ending by the playhead, the latest past the generated end, and resets', () => {
     const meter = createMeter(canvas, thresholds);
     meter.reset(20);
-    const clip = randomMotion(600, 7, 0.8), data = new Float32Array(clip.data);
+    const clip = randomMotion(600, 7, 0.8),
+      data = new Float32Array(clip.data);
     meter.add('nonstop', data, 0, 300); // 5 s generated
     expect(meter.jitter('nonstop', 0.99)).toBeNull(); // no window has ended yet
     expect(meter.jitter('baseline', 3)).toBeNull(); // nothing generated

@@ -5,6 +5,7 @@ Run from train/: ../.venv/bin/python -m nonstop.build_data [--shared DIR] [--out
 Defaults: --shared $NONSTOP_SHARED_DATA or <repo>/../shared/data, --out <repo>/data/motion. --aistpp points at an
 official AIST++ release (a motions/ folder of .pkl, optional splits/) to use instead of the shared copy.
 """
+
 import argparse
 import json
 import os
@@ -21,8 +22,15 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _entry(m: Motion) -> dict:
     # Motion -> its index.json row
-    return {"name": m.name, "genre": m.genre, "source": m.source, "split": m.split, "frames": m.frames,
-            "audio": m.audio, "audio_offset": m.audio_offset}
+    return {
+        "name": m.name,
+        "genre": m.genre,
+        "source": m.source,
+        "split": m.split,
+        "frames": m.frames,
+        "audio": m.audio,
+        "audio_offset": m.audio_offset,
+    }
 
 
 def _cached_tang(path: Path, split: str, out: Path):
@@ -72,8 +80,10 @@ def build_bvh(shared: Path, out: Path, limit: int, only: set) -> list:
     if "cmu" in only:
         jobs += [(p, bvh.CMU_MAP, f"cmu_{p.stem}", "cmu", 2, False) for p in sorted((shared / "cmu_bvh").glob("*.bvh"))]
     if "bandai" in only:
-        jobs += [(p, bvh.BANDAI_MAP, f"bandai_{p.stem}", "bandai", 1, True)
-                 for p in sorted((shared / "bandai_dance").glob("*.bvh"))]
+        jobs += [
+            (p, bvh.BANDAI_MAP, f"bandai_{p.stem}", "bandai", 1, True)
+            for p in sorted((shared / "bandai_dance").glob("*.bvh"))
+        ]
     entries = []
     for path, mp, name, src, step, rep in jobs[: limit or None]:
         m = bvh.convert_bvh(path, mp, name, src, step, rep)
@@ -85,7 +95,9 @@ def build_bvh(shared: Path, out: Path, limit: int, only: set) -> list:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--shared", type=Path, default=Path(os.environ.get("NONSTOP_SHARED_DATA", REPO / ".." / "shared" / "data")))
+    ap.add_argument(
+        "--shared", type=Path, default=Path(os.environ.get("NONSTOP_SHARED_DATA", REPO / ".." / "shared" / "data"))
+    )
     ap.add_argument("--out", type=Path, default=REPO / "data" / "motion")
     ap.add_argument("--aistpp", type=Path, default=None, help="official AIST++ folder (default: <shared>/aistpp)")
     ap.add_argument("--aistpp-music", type=Path, default=None, help="folder of AIST music files named <music id>.wav")
@@ -114,8 +126,10 @@ def main(argv=None) -> None:
     if rows:
         with open(a.out / "tang2018_ik.json", "w") as f:
             json.dump(rows, f, indent=1)
-        spreads = [ik_report.point_spread(tang2018.read_tang(p).points)
-                   for p, _, _ in tang2018.list_files(a.shared / "tang2018")[: a.limit or None]]
+        spreads = [
+            ik_report.point_spread(tang2018.read_tang(p).points)
+            for p, _, _ in tang2018.list_files(a.shared / "tang2018")[: a.limit or None]
+        ]
         ik_report.print_report(rows, time.time() - t0, spreads)
     print(f"wrote {len(entries)} motions and {a.out / 'index.json'} in {time.time() - t0:.0f} s")
 

@@ -4,6 +4,7 @@ Front view: x to the right (the dancer's left, seen from the front), y up. Each 
 pelvis so the figures stand side by side, but y stays absolute and the floor line y = 0 is drawn: sinking into the
 floor or floating above it shows.
 """
+
 from pathlib import Path
 
 import numpy as np
@@ -37,20 +38,24 @@ def bone_segments(xy: np.ndarray, dx: float = 0.0) -> list:
     return [((xy[j, 0] + dx, xy[j, 1]), (xy[p, 0] + dx, xy[p, 1])) for j, p in enumerate(PARENTS) if p >= 0]
 
 
-def plot_contact_sheet(motions: dict, path, title: str, every_s: float = 2.0, seconds: float = 36.0,
-                       start_s: float = 0.0, fps: int = FPS) -> list[int]:
+def plot_contact_sheet(
+    motions: dict, path, title: str, every_s: float = 2.0, seconds: float = 36.0, start_s: float = 0.0, fps: int = FPS
+) -> list[int]:
     """{row name: (T,219) frames} -> PNG at path with one row per motion, a figure every every_s for the first
     `seconds`; start_s labels the columns with song time. Returns the frames drawn (of the longest row)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
+
     n = max((len(m) for m in motions.values()), default=0)
     frames = sheet_frames(n, every_s, seconds, fps)
-    fig, axes = plt.subplots(len(motions), 1, figsize=(0.8 * max(len(frames), 4) + 1.0, 1.45 * len(motions) + 0.6),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(motions), 1, figsize=(0.8 * max(len(frames), 4) + 1.0, 1.45 * len(motions) + 0.6), squeeze=False
+    )
     for ax, (name, m) in zip(axes[:, 0], motions.items()):
-        pos = motion_joints(m[:frames[-1] + 1]) if len(m) else np.zeros((0, 24, 3))
+        pos = motion_joints(m[: frames[-1] + 1]) if len(m) else np.zeros((0, 24, 3))
         segs = [s for k, f in enumerate(frames) if f < len(pos) for s in bone_segments(front_view(pos[f]), k * SPACING)]
         ax.add_collection(LineCollection(segs, colors="black" if name == "gt" else "tab:blue", linewidths=1.1))
         ax.axhline(0.0, color="tab:brown", lw=1.0)

@@ -3,15 +3,16 @@
 Model-space motion (spec/README.md): (T,219) = 216 rotation-matrix entries + 3 translation; in every window the
 translation x,z is relative to the window's first frame. Motion frame i <-> feature frame round(audio_offset*60) + i.
 """
+
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .spec import FPS, FEAT, MUSIC_DIM, PAST, MUSIC, K, ROT
 from .phase import music_input
+from .spec import FEAT, FPS, MUSIC, PAST, ROT, K
+
 SKELETON = Path(__file__).resolve().parents[2] / "spec" / "skeleton.json"
 ONE_HOT = (33, 34)  # onset_peak, beat (spec/features.json)
 
@@ -22,21 +23,25 @@ class Seq:
     genre: str
     split: str
     source: str
-    motion: np.ndarray            # (T,219) float32, world translation
-    feat: np.ndarray | None       # (Tf,MUSIC_DIM) float32 music input (35 features ++ beat phase), or None (motion only)
-    offset: int                   # feature frame of motion frame 0
+    motion: np.ndarray  # (T,219) float32, world translation
+    feat: np.ndarray | None  # (Tf,MUSIC_DIM) float32 music input (35 features ++ beat phase), or None (motion only)
+    offset: int  # feature frame of motion frame 0
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # loading
+
 
 def load_motion(path):
     """canonical .npz -> (T,219) float32 model-space (world translation) and its metadata; clear errors."""
     try:
         z = np.load(path, allow_pickle=False)
         rot, trans = z["rotmat"], z["trans"]
-        meta = {k: z[k].item() if z[k].shape == () else z[k] for k in ("genre", "split", "source", "audio", "audio_offset")
-                if k in z.files}
+        meta = {
+            k: z[k].item() if z[k].shape == () else z[k]
+            for k in ("genre", "split", "source", "audio", "audio_offset")
+            if k in z.files
+        }
     except Exception as e:
         raise ValueError(f"{path}: cannot read canonical motion ({e})") from e
     if rot.ndim != 4 or rot.shape[1:] != (24, 3, 3) or trans.shape != (len(rot), 3):
@@ -51,6 +56,7 @@ def load_feature_file(path):
     """data/features/<stem>.npy -> (T,35) float32; uses nonstop.features.load_features when it exists."""
     try:
         from .features import load_features  # owned by the audio engineer
+
         f = np.asarray(load_features(path), dtype=np.float32)
     except ImportError:
         f = np.load(path).astype(np.float32)
@@ -85,8 +91,11 @@ def load_dataset(data_dir, min_frames=160):
             if fpath.exists():
                 feat = music_input(load_feature_file(fpath))
                 offset = int(round(float(e.get("audio_offset", 0.0)) * FPS))
-        seqs.append(Seq(e["name"], e.get("genre", "unknown"), e.get("split", "train"), e.get("source", ""),
-                        motion, feat, offset))
+        seqs.append(
+            Seq(
+                e["name"], e.get("genre", "unknown"), e.get("split", "train"), e.get("source", ""), motion, feat, offset
+            )
+        )
     if not seqs:
         raise ValueError(f"{index}: no motion of at least {min_frames} frames")
     return seqs
@@ -95,6 +104,7 @@ def load_dataset(data_dir, min_frames=160):
 def data_hash(data_dir):
     """sha256 of the sorted training data list (name, frames, split) in index.json."""
     import hashlib
+
     entries = json.loads((Path(data_dir) / "motion" / "index.json").read_text())
     rows = sorted(f"{e['name']}|{e.get('frames')}|{e.get('split')}" for e in entries)
     return hashlib.sha256("\n".join(rows).encode()).hexdigest()
@@ -102,6 +112,7 @@ def data_hash(data_dir):
 
 # ---------------------------------------------------------------------------------------------------------------
 # windows and augmentation
+
 
 def recentre(x):
     """(T,219) window -> same with trans x,z relative to frame 0."""
@@ -190,8 +201,10 @@ class Windows:
         """-> motion (B,120,219), bank index (B,)"""
         pool = pool if pool is not None else self.motion
         ss = [pool[i] for i in rng.integers(0, len(pool), B)]
-        return (np.stack([self.rb_window(s, rng, aug) for s in ss]),
-                np.array([self.genre_id(s, rng, p_all) for s in ss]))
+        return (
+            np.stack([self.rb_window(s, rng, aug) for s in ss]),
+            np.array([self.genre_id(s, rng, p_all) for s in ss]),
+        )
 
     def pred_sample(self, s, rng, aug, steps=1):
         # paired sequence -> past (120,219), music (240+(steps-1)K,MUSIC_DIM), future (steps*K,219), relative to past frame 0
@@ -236,7 +249,9 @@ def match_anchors(win, modes: int, rng) -> tuple[np.ndarray, np.ndarray]:
     faces +z at the window's last past frame. anchors: the future's poses, and its root translation as offsets from
     that frame's; starts: that frame's rotations and their velocity (mean of the last 4 frame differences)."""
     import torch
+
     from .model import facing  # the predictor turns the anchors back with the same function
+
     futs, starts = [], []
     for i in rng.integers(0, len(win.paired), modes):
         past, _, fut = win.pred_sample(win.paired[i], rng, False)
@@ -262,6 +277,7 @@ def feature_stats(seqs):
 
 # ---------------------------------------------------------------------------------------------------------------
 # fixtures (synthetic data in the canonical layout, for tests and the tiny config)
+
 
 def _axis_angle_to_matrix(v):
     """(...,3) rotation vectors -> (...,3,3) matrices (Rodrigues)."""
@@ -303,13 +319,36 @@ def make_fixture(out_dir, genres=("waltz", "tango"), per_genre=3, frames=900, se
             o = int(offset * FPS)
             amp = rng.uniform(0.1, 0.5, (24, 3))
             ph = rng.uniform(0, 2 * np.pi, (24, 3))
-            tm = t[o:o + T]
-            aa = amp * np.sin(2 * np.pi * (bpm / 60 / (1 + (np.arange(24) % 3)))[None, :, None] * tm[:, None, None] + ph)
+            tm = t[o : o + T]
+            aa = amp * np.sin(
+                2 * np.pi * (bpm / 60 / (1 + (np.arange(24) % 3)))[None, :, None] * tm[:, None, None] + ph
+            )
             rot = _axis_angle_to_matrix(aa).astype(np.float32)
-            trans = np.stack([0.3 * np.sin(0.2 * tm + g), 0.9 + 0.02 * np.sin(phase[o:o + T]), 0.3 * np.cos(0.2 * tm)], -1)
-            np.savez(out / "motion" / f"{name}.npz", rotmat=rot, trans=trans.astype(np.float32), fps=FPS, name=name,
-                     genre=genre, source="fixture", split=split, audio=f"/fixture/{name}.wav", audio_offset=offset)
-            index.append({"name": name, "genre": genre, "source": "fixture", "split": split, "frames": T,
-                          "audio": f"/fixture/{name}.wav", "audio_offset": offset})
+            trans = np.stack(
+                [0.3 * np.sin(0.2 * tm + g), 0.9 + 0.02 * np.sin(phase[o : o + T]), 0.3 * np.cos(0.2 * tm)], -1
+            )
+            np.savez(
+                out / "motion" / f"{name}.npz",
+                rotmat=rot,
+                trans=trans.astype(np.float32),
+                fps=FPS,
+                name=name,
+                genre=genre,
+                source="fixture",
+                split=split,
+                audio=f"/fixture/{name}.wav",
+                audio_offset=offset,
+            )
+            index.append(
+                {
+                    "name": name,
+                    "genre": genre,
+                    "source": "fixture",
+                    "split": split,
+                    "frames": T,
+                    "audio": f"/fixture/{name}.wav",
+                    "audio_offset": offset,
+                }
+            )
     (out / "motion" / "index.json").write_text(json.dumps(index, indent=1))
     return out

@@ -2,11 +2,12 @@
 
 Graphs, banks and seeds follow spec/README.md "ONNX graphs". Dynamo exporter, opset 18, dynamic batch (example B=2).
 """
+
 import argparse
 import json
 import logging
-import warnings
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +16,9 @@ from torch.export import Dim
 
 from . import data as D
 from . import metrics
-from .model import Config, Predictor, RefineBank, TransitBank
-from .spec import FPS, K, PAST, MUSIC, DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, ROT
 from .checkpoint import VARIANTS, load_checkpoint, uses_rb, uses_tb
+from .model import Config, Predictor, RefineBank, TransitBank
+from .spec import DIM, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, PHASE_CYCLES, ROT, K
 
 OPSET = 18
 VERSION = "0.7.0"
@@ -50,18 +51,31 @@ def example_inputs(c, seed=0):
     """fixed example inputs (batch 2) for every graph input name -> tensor."""
     g = torch.Generator().manual_seed(seed)
     motion = torch.randn(2, PAST, DIM, generator=g) * 0.3
-    return {"motion": motion, "past": motion.clone(), "music": torch.randn(2, MUSIC, MUSIC_DIM, generator=g),
-            "prior": torch.randn(2, c.prior, c.d, generator=g), "bank": torch.randn(c.bank, c.z, generator=g),
-            "keys": torch.randn(c.bank, c.z, generator=g), "values": torch.randn(c.bank, c.z, generator=g),
-            "noise": torch.randn(2, max(c.noise, 1), generator=g)}
+    return {
+        "motion": motion,
+        "past": motion.clone(),
+        "music": torch.randn(2, MUSIC, MUSIC_DIM, generator=g),
+        "prior": torch.randn(2, c.prior, c.d, generator=g),
+        "bank": torch.randn(c.bank, c.z, generator=g),
+        "keys": torch.randn(c.bank, c.z, generator=g),
+        "values": torch.randn(c.bank, c.z, generator=g),
+        "noise": torch.randn(2, max(c.noise, 1), generator=g),
+    }
 
 
 def graphs(c) -> dict:
     """Config -> {file: (input names, output name)} of every exported graph (spec/README.md "ONNX graphs")."""
-    return {"rb.onnx": (["motion", "bank"], "refined"),
-            "tb.onnx": (["past", "keys", "values"], "prior"),
-            **{f"predictor_{v}.onnx": (["motion", "music"] + (["prior"] if uses_tb(v) else [])
-                                       + (["noise"] if c.noise else []), "future") for v in VARIANTS}}
+    return {
+        "rb.onnx": (["motion", "bank"], "refined"),
+        "tb.onnx": (["past", "keys", "values"], "prior"),
+        **{
+            f"predictor_{v}.onnx": (
+                ["motion", "music"] + (["prior"] if uses_tb(v) else []) + (["noise"] if c.noise else []),
+                "future",
+            )
+            for v in VARIANTS
+        },
+    }
 
 
 class WithNoise(torch.nn.Module):
@@ -87,7 +101,7 @@ class WithPriorNoise(WithNoise):
 def graph_module(name, rb, tb, preds):
     if name in ("rb.onnx", "tb.onnx"):
         return rb if name == "rb.onnx" else tb
-    p = preds[name[len("predictor_"):-len(".onnx")]]
+    p = preds[name[len("predictor_") : -len(".onnx")]]
     return ((WithPriorNoise if p.use_prior else WithNoise)(p)) if p.c.noise else p
 
 
@@ -97,8 +111,16 @@ def export_graph(module, inputs, output, ex, path):
     warnings.filterwarnings("ignore", module="torch.onnx")
     B = Dim("B", min=1, max=1024)
     dyn = {k: ({0: B} if k in ("motion", "past", "music", "prior", "noise") else None) for k in inputs}
-    onnx_prog = torch.onnx.export(module, tuple(ex[k] for k in inputs), input_names=inputs, output_names=[output],
-                                  dynamic_shapes=dyn, dynamo=True, opset_version=OPSET, verbose=False)
+    onnx_prog = torch.onnx.export(
+        module,
+        tuple(ex[k] for k in inputs),
+        input_names=inputs,
+        output_names=[output],
+        dynamic_shapes=dyn,
+        dynamo=True,
+        opset_version=OPSET,
+        verbose=False,
+    )
     onnx_prog.save(str(path))
 
 
@@ -121,6 +143,7 @@ def make_seed(rb, bank):
     m[:, ROT] -= m[0, ROT]  # trans x, z from 0
     m[:, ROT + 2] -= m[0, ROT + 2]
     from .model import ground  # the seed stands on the floor like every generated frame (spec/motion.json "ground")
+
     m = ground(torch.as_tensor(m, dtype=torch.float64)).numpy()
     return m.astype(np.float32), float(energy[pick])
 
@@ -131,9 +154,14 @@ def freezing_stats(data_dir):
     as_rt = lambda ss: [(s.motion[:, :ROT].reshape(-1, 24, 3, 3), s.motion[:, ROT:]) for s in ss]
     train, test = as_rt([s for s in seqs if s.split == "train"]), as_rt([s for s in seqs if s.split == "test"])
     th = metrics.thresholds(train)
-    return {**th, "window": metrics.WINDOW,
-            "ground_truth_rate": metrics.freezing_rate(train, th["pose_threshold"], th["trans_threshold"]),
-            "ground_truth_test_rate": metrics.freezing_rate(test, th["pose_threshold"], th["trans_threshold"]) if test else None}
+    return {
+        **th,
+        "window": metrics.WINDOW,
+        "ground_truth_rate": metrics.freezing_rate(train, th["pose_threshold"], th["trans_threshold"]),
+        "ground_truth_test_rate": metrics.freezing_rate(test, th["pose_threshold"], th["trans_threshold"])
+        if test
+        else None,
+    }
 
 
 def write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, st):
@@ -143,16 +171,18 @@ def write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, st):
     pdir.mkdir(exist_ok=True)
     g = np.random.default_rng(1)
     motion = torch.as_tensor(seed[None])
-    music = torch.as_tensor((st["feat_mean"] + g.normal(0, 1, (1, MUSIC, MUSIC_DIM)) * st["feat_std"]).astype(np.float32))
+    music = torch.as_tensor(
+        (st["feat_mean"] + g.normal(0, 1, (1, MUSIC, MUSIC_DIM)) * st["feat_std"]).astype(np.float32)
+    )
     noise = torch.as_tensor(g.normal(0, 1, (1, max(rb.c.noise, 1))).astype(np.float32))
     with torch.no_grad():
-        arrays = {"motion": motion, "music": music, "prior": tb(motion, keys, values),
-                  "refined": rb(motion, bank)}
+        arrays = {"motion": motion, "music": music, "prior": tb(motion, keys, values), "refined": rb(motion, bank)}
         if rb.c.noise:
             arrays["noise"] = noise
         for v, p in preds.items():
-            arrays[f"future_{v}"] = p(motion, music, arrays["prior"] if p.use_prior else None,
-                                      noise if p.c.noise else None)
+            arrays[f"future_{v}"] = p(
+                motion, music, arrays["prior"] if p.use_prior else None, noise if p.c.noise else None
+            )
     index = {}
     for k, t in arrays.items():
         a = t.numpy().astype("<f4")
@@ -190,25 +220,44 @@ def export(run_dir, out_dir, log=print):
         seed.astype("<f4").tofile(out_dir / "seeds" / f"{name}.bin")
         genres[name] = {"banks": f"banks/{name}.bin", "seed": f"seeds/{name}.bin", "seed_energy": energy}
         if name == "all":
-            write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, {k: np.asarray(v) for k, v in ck["stats"].items()})
+            write_parity(
+                out_dir, rb, tb, preds, seed, bank, keys, values, {k: np.asarray(v) for k, v in ck["stats"].items()}
+            )
     data_dir = Path(ck["data_dir"])
     fixture = ck["cfg"]["data"] == "fixture"
     st = {k: np.asarray(v, dtype=np.float64) for k, v in ck["stats"].items()}
     manifest = {
-        "version": VERSION + ("-fixture-placeholder" if fixture else "") + (
-            "" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
+        "version": VERSION
+        + ("-fixture-placeholder" if fixture else "")
+        + ("" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
         "app_variant": ck["cfg"].get("app_variant", "full"),  # what the page's Nonstop mode and the CLI run
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
-        "dims": {"motion": DIM, "music": FEAT, "music_input": MUSIC_DIM, "past": PAST, "music_frames": MUSIC, "future": K,
-                 "prior_d": c.d},
-        "beat_phase": list(PHASE_CYCLES),  # the cycles of the beat-phase channels after the features (spec/features.json)
-        "fps": FPS, "K": K, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
+        "dims": {
+            "motion": DIM,
+            "music": FEAT,
+            "music_input": MUSIC_DIM,
+            "past": PAST,
+            "music_frames": MUSIC,
+            "future": K,
+            "prior_d": c.d,
+        },
+        "beat_phase": list(
+            PHASE_CYCLES
+        ),  # the cycles of the beat-phase channels after the features (spec/features.json)
+        "fps": FPS,
+        "K": K,
+        "l": PAST,
+        "n": c.n,
+        "N": c.bank,
+        "Z": c.z,
+        "P": c.prior,
+        "D": c.d,
         "opset": OPSET,
         "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
-        "rb": "rb.onnx", "tb": "tb.onnx",
+        "rb": "rb.onnx",
+        "tb": "tb.onnx",
         "genres": genres,
-        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)}
-                     for v in VARIANTS},
+        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)} for v in VARIANTS},
         "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
         "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
         "freezing": freezing_stats(data_dir),
@@ -220,8 +269,10 @@ def export(run_dir, out_dir, log=print):
         check_finite(f"manifest {k}", np.array(manifest[k]["mean"] + manifest[k]["std"]))
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=1))
     total = sum(p.stat().st_size for p in out_dir.rglob("*") if p.is_file())
-    log(f"export {run_dir} -> {out_dir}: {len(graphs(c))} graphs, {len(names)} banks/seeds, {total / 1e6:.2f} MB, "
-        f"{time.time() - t0:.0f} s")
+    log(
+        f"export {run_dir} -> {out_dir}: {len(graphs(c))} graphs, {len(names)} banks/seeds, {total / 1e6:.2f} MB, "
+        f"{time.time() - t0:.0f} s"
+    )
     return manifest
 
 
@@ -239,8 +290,12 @@ def load_manifest(path):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--run", required=True, action="append",
-                    help="run dir; give it again for a run that trained some predictors beside the first")
+    ap.add_argument(
+        "--run",
+        required=True,
+        action="append",
+        help="run dir; give it again for a run that trained some predictors beside the first",
+    )
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
     torch.set_num_threads(1)

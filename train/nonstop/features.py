@@ -6,6 +6,7 @@
 
 The layout (names, offsets, sizes, fps) comes from spec/features.json.
 """
+
 from __future__ import annotations
 
 import json

@@ -2,14 +2,16 @@
 
 G_0 = R_0, p_0 = trans + offset_0; for j > 0: G_j = G_parent R_j, p_j = p_parent + G_parent offset_j.
 """
+
 import numpy as np
 import torch
 
 from .skeleton import OFFSETS, PARENTS
 
 
-def fk(rotmat: np.ndarray, trans: np.ndarray, offsets: np.ndarray = OFFSETS, parents=PARENTS,
-       return_global: bool = False):
+def fk(
+    rotmat: np.ndarray, trans: np.ndarray, offsets: np.ndarray = OFFSETS, parents=PARENTS, return_global: bool = False
+):
     """(..., J, 3, 3) local rotations, (..., 3) trans -> (..., J, 3) world joints [, (..., J, 3, 3) global rots]."""
     rotmat = np.asarray(rotmat, dtype=np.float64)
     trans = np.asarray(trans, dtype=np.float64)
@@ -32,7 +34,7 @@ def fk(rotmat: np.ndarray, trans: np.ndarray, offsets: np.ndarray = OFFSETS, par
 def _levels(parents) -> list:
     # parents -> joint indices grouped by tree depth (each group depends only on earlier groups)
     depth = []
-    for j, p in enumerate(parents):
+    for p in parents:
         depth.append(0 if p < 0 else depth[p] + 1)
     return [[j for j in range(len(parents)) if depth[j] == d] for d in range(max(depth) + 1)]
 

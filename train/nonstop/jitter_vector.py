@@ -8,6 +8,7 @@ window shows). step and min_chord are spec/motion.json "jitter"'s, which must al
 Run from train/:
     ../.venv/bin/python -m nonstop.jitter_vector
 """
+
 import inspect
 import json
 
@@ -31,8 +32,10 @@ def spec_jitter() -> dict:
     rule = json.loads((SPEC_DIR / "motion.json").read_text())["jitter"]
     defaults = inspect.signature(quality.jitter_ratios).parameters
     if (defaults["step"].default, defaults["min_chord"].default) != (rule["step"], rule["min_chord_m"]):
-        raise ValueError("spec/motion.json jitter: step / min_chord_m differ from quality.jitter_ratios's defaults "
-                         f"({defaults['step'].default}, {defaults['min_chord'].default})")
+        raise ValueError(
+            "spec/motion.json jitter: step / min_chord_m differ from quality.jitter_ratios's defaults "
+            f"({defaults['step'].default}, {defaults['min_chord'].default})"
+        )
     return rule
 
 
@@ -40,16 +43,22 @@ def make_clip(seed: int = SEED) -> tuple[np.ndarray, np.ndarray]:
     """-> (axis-angle (T, 24, 3), trans (T, 3)), float64, rounded to DECIMALS."""
     rng = np.random.default_rng(seed)
     t = np.arange(FRAMES)[:, None, None] / 60.0
-    amp, freq, phase = rng.uniform(0.05, 0.6, (1, NUM_JOINTS, 3)), rng.uniform(0.2, 1.2, (1, NUM_JOINTS, 3)), rng.uniform(0, 6.3, (1, NUM_JOINTS, 3))
+    amp, freq, phase = (
+        rng.uniform(0.05, 0.6, (1, NUM_JOINTS, 3)),
+        rng.uniform(0.2, 1.2, (1, NUM_JOINTS, 3)),
+        rng.uniform(0, 6.3, (1, NUM_JOINTS, 3)),
+    )
     aa = rng.normal(0, 0.2, (1, NUM_JOINTS, 3)) + amp * np.sin(2 * np.pi * freq * t + phase)
     trembling = rng.uniform(size=NUM_JOINTS) < 1 / 3
     sign = np.where(np.arange(FRAMES) % 2 == 0, 1.0, -1.0)[:, None, None]
     tremble = 0.03 * sign * rng.normal(size=(1, NUM_JOINTS, 3)) * trembling[None, :, None]
-    aa[VIBRATE[0]:VIBRATE[1]] += tremble[VIBRATE[0]:VIBRATE[1]]
+    aa[VIBRATE[0] : VIBRATE[1]] += tremble[VIBRATE[0] : VIBRATE[1]]
     tt = t[:, 0]
-    trans = np.concatenate([0.4 * np.sin(2 * np.pi * 0.3 * tt), 0.95 + 0.03 * np.sin(2 * np.pi * 2 * tt), 0.3 * tt], axis=1)
-    aa[STILL[0]:STILL[1]] = aa[STILL[0]]
-    trans[STILL[0]:STILL[1]] = trans[STILL[0]]
+    trans = np.concatenate(
+        [0.4 * np.sin(2 * np.pi * 0.3 * tt), 0.95 + 0.03 * np.sin(2 * np.pi * 2 * tt), 0.3 * tt], axis=1
+    )
+    aa[STILL[0] : STILL[1]] = aa[STILL[0]]
+    trans[STILL[0] : STILL[1]] = trans[STILL[0]]
     return np.round(aa, DECIMALS), np.round(trans, DECIMALS)
 
 
@@ -61,16 +70,22 @@ def make_vector(seed: int = SEED) -> dict:
     pos = fk(axis_angle_to_matrix(aa), trans)
     n = lambda p: int(quality.jitter_ratios(p, step, min_chord).size) if len(p) >= 3 else 0
     j = lambda p: quality.jitter(p, step, min_chord) if len(p) >= 3 else None
-    windows = [{"frames": f, "jitter": j(pos[max(0, f - WINDOW):f]), "pairs": n(pos[max(0, f - WINDOW):f])}
-               for f in range(1, FRAMES + 1)]
+    windows = [
+        {"frames": f, "jitter": j(pos[max(0, f - WINDOW) : f]), "pairs": n(pos[max(0, f - WINDOW) : f])}
+        for f in range(1, FRAMES + 1)
+    ]
     return {
         "description": "Jitter test vector (train/nonstop/jitter_vector.py, seed %d): a %d-frame clip (axis_angle (T,24,3) "
-                       "and trans (T,3), float64; rotations by Rodrigues, joints by FK as spec/README.md), quality.jitter "
-                       "over the whole clip and, after each frame f (1-based count), over the last window_frames frames "
-                       "[max(0, f - window_frames), f); null where no pair is kept. Frames %d-%d tremble, %d-%d stand still."
-                       % (seed, FRAMES, VIBRATE[0], VIBRATE[1], STILL[0], STILL[1]),
-        "seed": seed, "step": step, "min_chord_m": min_chord, "window_frames": WINDOW,
-        "axis_angle": aa.tolist(), "trans": trans.tolist(),
+        "and trans (T,3), float64; rotations by Rodrigues, joints by FK as spec/README.md), quality.jitter "
+        "over the whole clip and, after each frame f (1-based count), over the last window_frames frames "
+        "[max(0, f - window_frames), f); null where no pair is kept. Frames %d-%d tremble, %d-%d stand still."
+        % (seed, FRAMES, VIBRATE[0], VIBRATE[1], STILL[0], STILL[1]),
+        "seed": seed,
+        "step": step,
+        "min_chord_m": min_chord,
+        "window_frames": WINDOW,
+        "axis_angle": aa.tolist(),
+        "trans": trans.tolist(),
         "clip": {"jitter": j(pos), "pairs": n(pos)},
         "windows": windows,
     }
@@ -82,8 +97,10 @@ def main() -> None:
     with open(out, "w") as f:
         json.dump(v, f, separators=(",", ":"))
     w = [x["jitter"] for x in v["windows"] if x["jitter"] is not None]
-    print(f"wrote {out} ({out.stat().st_size} bytes): clip jitter {v['clip']['jitter']:.4f} over {v['clip']['pairs']} "
-          f"pairs, windows {min(w):.3f}..{max(w):.3f}")
+    print(
+        f"wrote {out} ({out.stat().st_size} bytes): clip jitter {v['clip']['jitter']:.4f} over {v['clip']['pairs']} "
+        f"pairs, windows {min(w):.3f}..{max(w):.3f}"
+    )
 
 
 if __name__ == "__main__":

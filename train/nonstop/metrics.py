@@ -1,4 +1,5 @@
 """Freezing metric (spec/README.md "Freezing"): per-window pose and translation speed, thresholds, frozen rate."""
+
 import numpy as np
 
 from .spec import FREEZING_WINDOW as WINDOW
@@ -9,7 +10,9 @@ def frame_angles(rotmat):
     rel = np.einsum("tjik,tjil->tjkl", rotmat[:-1].astype(np.float64), rotmat[1:].astype(np.float64))
     # atan2(sin, cos) equals arccos((tr-1)/2) on exact rotations and stays accurate near 0 on float32 input
     cos = (np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0
-    axis = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0], rel[..., 1, 0] - rel[..., 0, 1]], -1)
+    axis = np.stack(
+        [rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0], rel[..., 1, 0] - rel[..., 0, 1]], -1
+    )
     return np.arctan2(np.linalg.norm(axis, axis=-1) / 2.0, cos)
 
 
@@ -83,25 +86,36 @@ def vector_motions():
 def write_vectors(path, pose_threshold=0.005, trans_threshold=0.002):
     """spec/vectors/freezing.json: motions + expected per-window delta_pose, delta_trans, frozen for given thresholds."""
     import json
-    out = {"description": "Freezing test vectors (spec/README.md Freezing), written by train/nonstop/metrics.py "
-                          "write_vectors. angle per joint = atan2(|v|/2, (trace-1)/2), v = (r21-r12, r02-r20, r10-r01) of "
-                          "R_{t-1}^T R_t. rotmat is (T,24,3,3) row-major flattened per frame (216), trans (T,3).",
-           "pose_threshold": pose_threshold, "trans_threshold": trans_threshold, "motions": []}
+
+    out = {
+        "description": "Freezing test vectors (spec/README.md Freezing), written by train/nonstop/metrics.py "
+        "write_vectors. angle per joint = atan2(|v|/2, (trace-1)/2), v = (r21-r12, r02-r20, r10-r01) of "
+        "R_{t-1}^T R_t. rotmat is (T,24,3,3) row-major flattened per frame (216), trans (T,3).",
+        "pose_threshold": pose_threshold,
+        "trans_threshold": trans_threshold,
+        "motions": [],
+    }
     for name, (rot, trans) in vector_motions().items():
         rot, trans = np.round(rot, 6), np.round(trans, 6)  # the expectations are computed from the stored numbers
         dp, dt = window_deltas(rot, trans)
-        out["motions"].append({
-            "name": name, "frames": len(rot),
-            "rotmat": [[float(v) for v in f] for f in rot.reshape(len(rot), -1)],
-            "trans": [[float(v) for v in f] for f in trans],
-            "delta_pose": dp.tolist(), "delta_trans": dt.tolist(),
-            "frozen": frozen_flags(dp, dt, pose_threshold, trans_threshold).tolist()})
+        out["motions"].append(
+            {
+                "name": name,
+                "frames": len(rot),
+                "rotmat": [[float(v) for v in f] for f in rot.reshape(len(rot), -1)],
+                "trans": [[float(v) for v in f] for f in trans],
+                "delta_pose": dp.tolist(),
+                "delta_trans": dt.tolist(),
+                "frozen": frozen_flags(dp, dt, pose_threshold, trans_threshold).tolist(),
+            }
+        )
     with open(path, "w") as f:
         json.dump(out, f, separators=(",", ":"))
 
 
 def main():
     import argparse
+
     ap = argparse.ArgumentParser(description="writes spec/vectors/freezing.json (run evaluation: nonstop.run_report)")
     ap.add_argument("--vectors", required=True)
     write_vectors(ap.parse_args().vectors)

@@ -7,52 +7,53 @@
 
 Every module takes and returns raw model-space motion (spec/README.md): normalisation is inside, as buffers.
 """
+
 import math
-from dataclasses import dataclass, asdict
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .spec import DIM, MUSIC_DIM, PAST, MUSIC, K, ROT, GROUND_JOINTS, GROUND_HEIGHT, GROUND_BAND
+from .spec import DIM, GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS, MUSIC, MUSIC_DIM, PAST, ROT, K
 
 
 @dataclass
 class Config:
-    d: int = 96            # transformer width (predictor, RB, TB)
+    d: int = 96  # transformer width (predictor, RB, TB)
     heads: int = 4
-    ff: int = 192          # MLP hidden width
+    ff: int = 192  # MLP hidden width
     motion_layers: int = 1
     audio_layers: int = 1
     cross_layers: int = 2
     motion_stride: int = 2  # past motion frames per token
-    music_stride: int = 4   # music frames per token
-    rb_layers: int = 1      # layers in E
+    music_stride: int = 4  # music frames per token
+    rb_layers: int = 1  # layers in E
     rb_dec_layers: int = 2  # layers in D (a transformer over the 120 frame tokens)
-    z: int = 64            # latent size Z (RB bank, TB keys/values)
-    n: int = 4             # latents per l=120 window
-    bank: int = 256        # N codes per bank
-    prior: int = 4         # P extra tokens from TB
-    seam: float = 8.0      # RB: the kept frames start from the last kept input frame's pose and velocity and blend
-                           # into the decoded ones over about this many frames (critically damped; 0: off)
-    proj: str = "cosine"   # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)
+    z: int = 64  # latent size Z (RB bank, TB keys/values)
+    n: int = 4  # latents per l=120 window
+    bank: int = 256  # N codes per bank
+    prior: int = 4  # P extra tokens from TB
+    seam: float = 8.0  # RB: the kept frames start from the last kept input frame's pose and velocity and blend
+    # into the decoded ones over about this many frames (critically damped; 0: off)
+    proj: str = "cosine"  # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)
     proj_scale: float = 10.0  # initial learned inverse temperature of the cosine projection
-    noise: int = 0         # predictor: size of the per-step random input (FiLM on the output tokens; 0: deterministic)
-    modes: int = 0         # predictor: choose the next K frames among this many real futures of the training data
-                           # (anchors, data.match_anchors), each with a learned probability: training scores the one
-                           # closest to the truth; generation draws one with the step's noise. 0: regress one future
-                           # (the noise, if any, modulates it)
+    noise: int = 0  # predictor: size of the per-step random input (FiLM on the output tokens; 0: deterministic)
+    modes: int = 0  # predictor: choose the next K frames among this many real futures of the training data
+    # (anchors, data.match_anchors), each with a learned probability: training scores the one
+    # closest to the truth; generation draws one with the step's noise. 0: regress one future
+    # (the noise, if any, modulates it)
     temperature: float = 1.0  # modes: generation draws from softmax(logits / temperature) (> 1: more varied choices)
-    blend: float = 8.0     # modes: the past blends into the drawn anchor's poses over about this many frames (a
-                           # critically damped offset), and the logits pay for the distance from the past's last pose
-                           # to each anchor's start
+    blend: float = 8.0  # modes: the past blends into the drawn anchor's poses over about this many frames (a
+    # critically damped offset), and the logits pay for the distance from the past's last pose
+    # to each anchor's start
     velocity_price: bool = False  # modes: the logits also pay for the distance from the past's last velocity to
-                                  # each anchor's start velocity (the blend carries the velocity over either way)
+    # each anchor's start velocity (the blend carries the velocity over either way)
     trans_blend: float = 16.0  # modes: the root translation starts with the past's last velocity and blends into
-                               # the anchor's travel over about this many frames (critically damped)
-    trans_price: float = 1.0   # modes: the logits also pay this share of the pose price for the distance from the
-                               # past's last floor velocity (root x, z) to each anchor's first
+    # the anchor's travel over about this many frames (critically damped)
+    trans_price: float = 1.0  # modes: the logits also pay this share of the pose price for the distance from the
+    # past's last floor velocity (root x, z) to each anchor's first
 
     @staticmethod
     def from_dict(d):
@@ -62,8 +63,10 @@ class Config:
         if d.get("modes", 0) and not d.get("noise", 0):
             raise ValueError("model config: modes needs a noise input (noise >= 1) to draw the hypothesis with")
         if d.get("modes", 0) and (d.get("blend", 8.0) <= 0 or d.get("trans_blend", 16.0) <= 0):
-            raise ValueError("model config: modes needs blend > 0 and trans_blend > 0 (the frames over which the past "
-                             "blends into an anchor)")
+            raise ValueError(
+                "model config: modes needs blend > 0 and trans_blend > 0 (the frames over which the past "
+                "blends into an anchor)"
+            )
         if d.get("proj", "cosine") not in ("cosine", "dot"):
             raise ValueError(f"model config: proj must be 'cosine' or 'dot', got {d['proj']!r}")
         return Config(**d)
@@ -74,6 +77,7 @@ class Config:
 
 # ---------------------------------------------------------------------------------------------------------------
 # shared pieces
+
 
 class Block(nn.Module):
     """Pre-LN transformer block: (B,T,d) -> (B,T,d)."""
@@ -126,6 +130,7 @@ def recentre(x, ref):
 
 # ---------------------------------------------------------------------------------------------------------------
 # 1. Predictor
+
 
 def blend_weights(frames: float) -> np.ndarray:
     """-> (K,2) float32: per future frame k = 1..K, the weights of the past's pose offset and velocity offset in a
@@ -218,28 +223,36 @@ class Predictor(nn.Module):
         # also pay for that offset's floor part (c.trans_price)
         B = motion.shape[0]
         last, v = motion[:, -1], vel[:, -4:].mean(1)
-        fut, starts = (self.anchors, self.starts) if pick is None else (self.anchors[pick][:, None], self.starts[pick][:, None])
+        fut, starts = (
+            (self.anchors, self.starts) if pick is None else (self.anchors[pick][:, None], self.starts[pick][:, None])
+        )
         first = fut[..., 0, ROT:].expand(B, -1, -1)  # (B,M,3): each anchor's first step (sliced before the expand)
         fut, starts = fut.expand(B, -1, -1, -1), starts.expand(B, -1, -1)
         Y = facing(last[:, :9].reshape(B, 3, 3))[:, None]  # (B,1,3,3)
+
         def turn(rot):  # (B,M,...,216) -> the same with joint 0 turned by Y
             r0 = rot[..., :9].reshape(*rot.shape[:-1], 3, 3)
             y = Y.reshape(B, 1, *([1] * (rot.dim() - 3)), 3, 3)
             return torch.cat([(y @ r0).flatten(-2), rot[..., 9:]], dim=-1)
+
         x0 = last[:, None, :ROT] - turn(starts[..., :ROT])
         v0 = v[:, None, :ROT] - turn(starts[..., ROT:]) if hypotheses or self.c.velocity_price else None
         travel = (Y @ first[..., None])[..., 0]  # (B,M,3): each anchor's first step, turned
         tv0 = vel[:, -1:, ROT:] - travel  # the past's last step minus it
         cw = F.softplus(self.cost_w)
-        cost = cw[0] * ((x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
-                        + self.c.trans_price * (tv0[..., [0, 2]] / self.vstats.std[[ROT, ROT + 2]]).pow(2).mean(-1))
+        cost = cw[0] * (
+            (x0 / self.mstats.std[:ROT]).pow(2).mean(-1)
+            + self.c.trans_price * (tv0[..., [0, 2]] / self.vstats.std[[ROT, ROT + 2]]).pow(2).mean(-1)
+        )
         if self.c.velocity_price:
             cost = cost + cw[1] * (v0 / self.vstats.std[:ROT]).pow(2).mean(-1)
         if not hypotheses:
             return None, cost
         w_pose, w_vel = self.blend_w[:, :1], self.blend_w[:, 1:]  # (K,1) each
         rot = turn(fut[..., :ROT]) + w_pose * x0[:, :, None] + w_vel * v0[:, :, None]
-        trans = last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0] + self.trans_w * tv0[:, :, None]
+        trans = (
+            last[:, None, None, ROT:] + (Y[:, :, None] @ fut[..., ROT:, None])[..., 0] + self.trans_w * tv0[:, :, None]
+        )
         return torch.cat([rot, trans], dim=-1), cost
 
     def tokens(self, motion, music, prior=None):
@@ -251,7 +264,7 @@ class Predictor(nn.Module):
             parts.insert(0, self.p_in(prior) + self.p_pos)
         h = self.cross_tf(torch.cat(parts, dim=1))
         m_end = h.shape[1] - self.a_tokens
-        tok = self.ln(h[:, m_end - self.out_tokens:m_end])
+        tok = self.ln(h[:, m_end - self.out_tokens : m_end])
         return tok, vel
 
     def hypotheses(self, motion, music, prior=None):
@@ -284,6 +297,7 @@ class Predictor(nn.Module):
 
 # ---------------------------------------------------------------------------------------------------------------
 # 2. RefineBank
+
 
 class Encoder(nn.Module):
     """E: motion (B,T<=120,219), recentred -> per-frame latents (B,T,Z)."""
@@ -339,7 +353,7 @@ class Decoder(nn.Module):
         return torch.cat([e + self.lat_pos, self.interp @ e + self.pos], dim=1)
 
     def forward(self, z):
-        h = self.tf(self.tokens(z))[:, self.n:]
+        h = self.tf(self.tokens(z))[:, self.n :]
         return self.stats.denorm(self.out(self.ln(h)))
 
 
@@ -405,13 +419,14 @@ def seam(out, motion, w):
     offset from frame 99 on: a generation step keeps frames 100..119, so they start at the real past's last pose and
     velocity instead of jumping to the bank's reconstruction, and follow the decoded motion within about c.seam frames."""
     last = PAST - K - 1
-    x0 = motion[:, last:last + 1] - out[:, last:last + 1]
-    v0 = (motion[:, last:last + 1] - motion[:, last - 1:last]) - (out[:, last:last + 1] - out[:, last - 1:last])
+    x0 = motion[:, last : last + 1] - out[:, last : last + 1]
+    v0 = (motion[:, last : last + 1] - motion[:, last - 1 : last]) - (out[:, last : last + 1] - out[:, last - 1 : last])
     return torch.cat([out[:, :last], out[:, last:] + torch.cat([x0, w[:, :1] * x0 + w[:, 1:] * v0], 1)], 1)
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # 3. TransitBank
+
 
 class TransitBank(nn.Module):
     """past [B,120,219], keys [N,Z], values [N,Z] -> prior [B,P,d].
@@ -427,7 +442,7 @@ class TransitBank(nn.Module):
 
     def query(self, past):
         # past (B,120,219) -> q (B,Z): recent half, recentred on its first frame, encoded and averaged
-        half = past[:, PAST // 2:]
+        half = past[:, PAST // 2 :]
         return self.E(recentre(half, half[:, :1])).mean(dim=1)
 
     def forward(self, past, keys, values):
@@ -440,7 +455,7 @@ class TransitBank(nn.Module):
 def code_halves(rb: RefineBank, enc: Encoder, bank):
     """bank (N,Z) -> (keys, values) (N,Z): decode each code to l frames, encode each half (recentred), average."""
     motion = rb.D(bank[:, None, :].expand(-1, rb.c.n, -1))
-    first, second = motion[:, :PAST // 2], motion[:, PAST // 2:]
+    first, second = motion[:, : PAST // 2], motion[:, PAST // 2 :]
     keys = enc(recentre(first, first[:, :1])).mean(dim=1)
     values = enc(recentre(second, second[:, :1])).mean(dim=1)
     return keys, values
@@ -449,6 +464,7 @@ def code_halves(rb: RefineBank, enc: Encoder, bank):
 # ---------------------------------------------------------------------------------------------------------------
 # 4. The generation step (spec/README.md; the same step as src/model/generate.ts), for training rollouts and any
 #    Python-side generation
+
 
 def orthonormalise(x, iters=8):
     """(...,219) frames -> the same with each 3x3 rotation replaced by its nearest rotation (polar factor by
@@ -465,6 +481,7 @@ def ground(x):
     """(...,219) world frames -> the same with root y shifted so the lowest of spec's ground joints is not below the
     ground height nor above it plus the band (spec/motion.json "ground"); a frame already in the band is unchanged."""
     from .fk import fk_torch
+
     pos = fk_torch(x[..., :ROT].reshape(*x.shape[:-1], 24, 3, 3), x[..., ROT:])
     low = pos[..., list(GROUND_JOINTS), 1].min(dim=-1).values - GROUND_HEIGHT
     shift = torch.zeros_like(x[..., ROT:])
@@ -518,7 +535,7 @@ def rollout(pred, past, music, steps, noise=None, **modules):
     frames, outs = past, []
     for r in range(steps):
         nz = None if noise is None else noise[:, r]
-        new = generation_step(pred, frames[:, -PAST:], music[:, r * K:r * K + MUSIC], noise=nz, **modules)
+        new = generation_step(pred, frames[:, -PAST:], music[:, r * K : r * K + MUSIC], noise=nz, **modules)
         outs.append(new)
         frames = torch.cat([frames, new], dim=1)
     return torch.cat(outs, dim=1)

@@ -3,6 +3,7 @@
 Keys: rotmat float32 (T,24,3,3) local rotations, trans float32 (T,3) metres (SMPL transl, feet on y=0), fps=60,
 name, genre, source, split, audio, audio_offset.
 """
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -10,8 +11,8 @@ import numpy as np
 
 from .rotations import is_rotation
 from .skeleton import NUM_JOINTS
-
 from .spec import FPS  # spec/motion.json
+
 SOURCES = ("tang2018", "aistpp", "cmu", "bandai")
 SPLITS = ("train", "test", "motion_only")
 
@@ -40,6 +41,7 @@ class Motion:
 
 def validate(m: Motion, where: str = "<memory>") -> None:
     """Raise MotionError naming `where` for NaN/inf, wrong shapes, zero frames, non-rotations, bad metadata."""
+
     def fail(msg):
         raise MotionError(f"{where}: {msg}")
 
@@ -60,8 +62,10 @@ def validate(m: Motion, where: str = "<memory>") -> None:
     ok = is_rotation(R, tol=1e-3)
     if not ok.all():
         f, j = (int(v) for v in np.argwhere(~ok)[0])
-        fail(f"rotmat[{f}, {j}] is not a rotation matrix ({int((~ok).sum())} bad of {ok.size}; "
-             f"need R^T R = I within 1e-3 and det +1)")
+        fail(
+            f"rotmat[{f}, {j}] is not a rotation matrix ({int((~ok).sum())} bad of {ok.size}; "
+            f"need R^T R = I within 1e-3 and det +1)"
+        )
     if int(m.fps) != FPS:
         fail(f"fps is {m.fps}, expected {FPS}")
     if not m.name:
@@ -79,9 +83,17 @@ def save_motion(path, m: Motion) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "wb") as f:
         np.savez_compressed(
-            f, rotmat=np.asarray(m.rotmat, np.float32), trans=np.asarray(m.trans, np.float32),
-            fps=np.int64(m.fps), name=np.str_(m.name), genre=np.str_(m.genre), source=np.str_(m.source),
-            split=np.str_(m.split), audio=np.str_(m.audio), audio_offset=np.float64(m.audio_offset))
+            f,
+            rotmat=np.asarray(m.rotmat, np.float32),
+            trans=np.asarray(m.trans, np.float32),
+            fps=np.int64(m.fps),
+            name=np.str_(m.name),
+            genre=np.str_(m.genre),
+            source=np.str_(m.source),
+            split=np.str_(m.split),
+            audio=np.str_(m.audio),
+            audio_offset=np.float64(m.audio_offset),
+        )
     return path
 
 
@@ -101,9 +113,17 @@ def load_motion(path, check: bool = True) -> Motion:
         missing = [k for k in REQUIRED if k not in z.files]
         if missing:
             raise MotionError(f"{path}: missing keys {missing}")
-        m = Motion(rotmat=z["rotmat"], trans=z["trans"], fps=int(z["fps"]), name=str(z["name"]),
-                   genre=str(z["genre"]), source=str(z["source"]), split=str(z["split"]), audio=str(z["audio"]),
-                   audio_offset=float(z["audio_offset"]))
+        m = Motion(
+            rotmat=z["rotmat"],
+            trans=z["trans"],
+            fps=int(z["fps"]),
+            name=str(z["name"]),
+            genre=str(z["genre"]),
+            source=str(z["source"]),
+            split=str(z["split"]),
+            audio=str(z["audio"]),
+            audio_offset=float(z["audio_offset"]),
+        )
     if check:
         validate(m, str(path))
     return m
@@ -112,6 +132,7 @@ def load_motion(path, check: bool = True) -> Motion:
 def put_on_floor(rotmat: np.ndarray, trans: np.ndarray, foot_joints=(7, 8, 10, 11)) -> np.ndarray:
     """Shift trans y so the lowest foot joint (ankles and feet) over the whole sequence sits at y = 0."""
     from .fk import fk
+
     pos = fk(rotmat, trans)
     low = pos[:, list(foot_joints), 1].min()
     out = np.array(trans, dtype=np.float64)

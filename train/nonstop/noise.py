@@ -4,6 +4,7 @@ standard normals in float64 consumed as one stream n0, n1, n0', n1', ..., rounde
 
 take_noise(take, steps, dim) -> (steps, dim) float32: row r is what the loop's step r (the first after the seed) feeds.
 """
+
 import math
 
 import numpy as np

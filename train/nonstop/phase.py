@@ -5,11 +5,12 @@
     ph = beat_phase(features)      # (T, 2 * len(cycles)): sin, cos of the phase within 1, 2, 3, 4 beats
     m = music_input(features)      # (T, MUSIC_DIM) = features ++ ph
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from .spec import FEAT, MUSIC_DIM, PHASE_CYCLES, BEAT_COLUMN
+from .spec import BEAT_COLUMN, FEAT, MUSIC_DIM, PHASE_CYCLES
 
 
 def beat_grid(beat: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:

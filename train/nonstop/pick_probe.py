@@ -9,6 +9,7 @@ at the last past frame beside it) and its rotation acceleration (the truth's bes
 highest cosine of rotation velocities), "distance" (the nearest in pose and velocity: training's rule), "pose" (the
 nearest in pose alone), "cost" (the lowest blend cost: what an untrained predictor draws most often).
 """
+
 import argparse
 import json
 
@@ -49,24 +50,42 @@ def main():
             va = (own.diff(dim=2)[..., :ROT] / vstd).flatten(2)
             vt = (true[:, None].diff(dim=2)[..., :ROT] / vstd).flatten(2)
             pose = ((hyp - tl[:, None])[..., :ROT] / mstd).pow(2).mean((-1, -2))
-            picks = {"cosine": F.cosine_similarity(va, vt, dim=-1).argmax(1),
-                     "distance": (pose + (va - vt).pow(2).mean(-1)).argmin(1), "pose": pose.argmin(1),
-                     "cost": cost.argmin(1)}
+            picks = {
+                "cosine": F.cosine_similarity(va, vt, dim=-1).argmax(1),
+                "distance": (pose + (va - vt).pow(2).mean(-1)).argmin(1),
+                "pose": pose.argmin(1),
+                "cost": cost.argmin(1),
+            }
             truth_speed.append(true.diff(dim=1)[..., :ROT].norm(dim=-1).mean(1))
             truth_acc.append(true.diff(dim=1)[..., :ROT].diff(dim=1).norm(dim=-1).mean(1))
             still.append(((local[:, -1:] - tl)[..., :ROT] / mstd).pow(2).mean((-1, -2)))
             for k, pk in picks.items():
                 ch = own[torch.arange(len(pk)), pk]
-                rows.setdefault(k, []).append(torch.stack([ch.diff(dim=1)[..., :ROT].norm(dim=-1).mean(1),
-                                                           pose[torch.arange(len(pk)), pk],
-                                                           ch.diff(dim=1)[..., :ROT].diff(dim=1).norm(dim=-1).mean(1)], 1))
+                rows.setdefault(k, []).append(
+                    torch.stack(
+                        [
+                            ch.diff(dim=1)[..., :ROT].norm(dim=-1).mean(1),
+                            pose[torch.arange(len(pk)), pk],
+                            ch.diff(dim=1)[..., :ROT].diff(dim=1).norm(dim=-1).mean(1),
+                        ],
+                        1,
+                    )
+                )
     ts = torch.cat(truth_speed).mean()
-    out = {"modes": a.modes, "blend": a.blend, "windows": a.windows, "still_pose_error": float(torch.cat(still).mean()),
-           "truth_acceleration": float(torch.cat(truth_acc).mean())}
+    out = {
+        "modes": a.modes,
+        "blend": a.blend,
+        "windows": a.windows,
+        "still_pose_error": float(torch.cat(still).mean()),
+        "truth_acceleration": float(torch.cat(truth_acc).mean()),
+    }
     for k, v in rows.items():
         v = torch.cat(v)
-        out[k] = {"speed_ratio": round(float(v[:, 0].mean() / ts), 3), "pose_error": round(float(v[:, 1].mean()), 3),
-                  "acceleration": round(float(v[:, 2].mean()), 4)}
+        out[k] = {
+            "speed_ratio": round(float(v[:, 0].mean() / ts), 3),
+            "pose_error": round(float(v[:, 1].mean()), 3),
+            "acceleration": round(float(v[:, 2].mean()), 4),
+        }
     print(json.dumps(out))
 
 

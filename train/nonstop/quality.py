@@ -18,6 +18,7 @@ Reimplemented from the published definitions (no code copied):
 
 Input everywhere: world joint positions (T, 24, 3) in metres (nonstop.fk) or the canonical (rotmat, trans).
 """
+
 import numpy as np
 from scipy.signal import argrelextrema
 from scipy.spatial.distance import pdist
@@ -25,11 +26,11 @@ from scipy.spatial.distance import pdist
 from .fk import fk
 from .metrics import frame_angles
 from .skeleton import JOINT_INDEX, rest_joints
-
-from .spec import BEAT_COLUMN as BEAT_CHANNEL, FPS  # spec/features.json "beat", spec/motion.json "fps"
-
+from .spec import BEAT_COLUMN as BEAT_CHANNEL  # spec/features.json "beat", spec/motion.json "fps"
+from .spec import FPS
 
 # ---------------------------------------------------------------- input checks
+
 
 def check_positions(pos, name: str = "motion") -> np.ndarray:
     """Any array -> float64 (T, J, 3) with T >= 3, finite; else ValueError naming `name`."""
@@ -49,6 +50,7 @@ def positions(rotmat, trans) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- kinetic features
+
 
 def _window_mean(x: np.ndarray, w: int) -> np.ndarray:
     # (N, ...) -> (N, ...): mean of x[k-w .. k+w] clipped to [0, N-1] (fairmotion's truncated sliding window)
@@ -80,20 +82,41 @@ def kinetic_features(pos, fps: int = FPS, sliding_window: int = 2, name: str = "
 
 # ---------------------------------------------------------------- geometric features
 
+
 def body_scale(offsets=None) -> dict:
     """Rest skeleton -> {'hl': humerus length, 'sw': shoulder width, 'hw': hip width} in metres."""
     r = rest_joints() if offsets is None else rest_joints(offsets)
     J = JOINT_INDEX
     d = lambda a, b: float(np.linalg.norm(r[J[a]] - r[J[b]]))
-    return {"hl": d("left_shoulder", "left_elbow"), "sw": d("left_shoulder", "right_shoulder"),
-            "hw": d("left_hip", "right_hip")}
+    return {
+        "hl": d("left_shoulder", "left_elbow"),
+        "sw": d("left_shoulder", "right_shoulder"),
+        "hw": d("left_hip", "right_hip"),
+    }
 
 
-_ALIAS = {"root": "pelvis", "lhip": "left_hip", "rhip": "right_hip", "belly": "spine1", "lknee": "left_knee",
-          "rknee": "right_knee", "spine": "spine2", "lankle": "left_ankle", "rankle": "right_ankle", "chest": "spine3",
-          "ltoes": "left_foot", "rtoes": "right_foot", "neck": "neck", "head": "head",
-          "lshoulder": "left_shoulder", "rshoulder": "right_shoulder", "lelbow": "left_elbow",
-          "relbow": "right_elbow", "lwrist": "left_wrist", "rwrist": "right_wrist"}
+_ALIAS = {
+    "root": "pelvis",
+    "lhip": "left_hip",
+    "rhip": "right_hip",
+    "belly": "spine1",
+    "lknee": "left_knee",
+    "rknee": "right_knee",
+    "spine": "spine2",
+    "lankle": "left_ankle",
+    "rankle": "right_ankle",
+    "chest": "spine3",
+    "ltoes": "left_foot",
+    "rtoes": "right_foot",
+    "neck": "neck",
+    "head": "head",
+    "lshoulder": "left_shoulder",
+    "rshoulder": "right_shoulder",
+    "lelbow": "left_elbow",
+    "relbow": "right_elbow",
+    "lwrist": "left_wrist",
+    "rwrist": "right_wrist",
+}
 
 
 def _point(pos: np.ndarray, key: str) -> np.ndarray:
@@ -201,6 +224,7 @@ def geometric_features(pos, fps: int = FPS, scale: dict | None = None, name: str
 
 # ---------------------------------------------------------------- set metrics
 
+
 def normalise(gen: np.ndarray, ref: np.ndarray):
     """(N,D), (M,D) -> both scaled by the reference set's mean and std (a constant reference feature: std 1)."""
     ref = np.asarray(ref, dtype=np.float64)
@@ -241,6 +265,7 @@ def diversity(gen_feats, ref_feats) -> float:
 
 # ---------------------------------------------------------------- beat alignment
 
+
 def motion_beats(pos, order: int = 10, name: str = "motion") -> np.ndarray:
     """World joints (T,J,3) -> frame indices of local minima of the summed joint speed (frame 0 has speed 0)."""
     pos = check_positions(pos, name)
@@ -266,7 +291,7 @@ def beat_align(motion_beat_idx, music_beat_idx, sigma: float = 3.0) -> float | N
     if len(mb) == 0:
         return 0.0
     d = np.abs(mb[:, None] - ab[None, :]).min(1)
-    return float(np.exp(-d**2 / (2 * sigma**2)).mean())
+    return float(np.exp(-(d**2) / (2 * sigma**2)).mean())
 
 
 def shift_beats(music_beat_idx, n_frames: int, rng: np.random.Generator, lo: int = 2, hi: int = 10) -> np.ndarray:
@@ -277,6 +302,7 @@ def shift_beats(music_beat_idx, n_frames: int, rng: np.random.Generator, lo: int
 
 
 # ---------------------------------------------------------------- frame-to-frame change
+
 
 def frame_deltas(rotmat, trans, name: str = "motion"):
     """(T,24,3,3), (T,3) -> per frame pair (T-1,): mean geodesic angle over joints (rad, metrics.frame_angles),
@@ -302,11 +328,15 @@ def delta_pose_trans(rotmat, trans, name: str = "motion"):
 
 # ---------------------------------------------------------------- one motion, all per-motion numbers
 
+
 def motion_features(pos, name: str = "motion") -> dict:
     """World joints (T,24,3) -> {'kinetic': (72,), 'geometric': (32,), 'beats': motion beat frames}."""
     pos = check_positions(pos, name)
-    return {"kinetic": kinetic_features(pos, name=name), "geometric": geometric_features(pos, name=name),
-            "beats": motion_beats(pos, name=name)}
+    return {
+        "kinetic": kinetic_features(pos, name=name),
+        "geometric": geometric_features(pos, name=name),
+        "beats": motion_beats(pos, name=name),
+    }
 
 
 # ---------------------------------------------------------------- what a viewer sees
@@ -352,7 +382,7 @@ def jitter_ratios(pos, step: int = 10, min_chord: float = 1e-3, name: str = "mot
     pos = check_positions(pos, name)
     if len(pos) <= step:
         return np.zeros(0)
-    one = np.linalg.norm(pos[1:len(pos) - step + 1] - pos[:len(pos) - step], axis=-1)
+    one = np.linalg.norm(pos[1 : len(pos) - step + 1] - pos[: len(pos) - step], axis=-1)
     chord = np.linalg.norm(pos[step:] - pos[:-step], axis=-1)
     keep = chord >= min_chord
     return one[keep] / (chord[keep] / step)
@@ -364,26 +394,29 @@ def jitter(pos, step: int = 10, min_chord: float = 1e-3, name: str = "motion") -
     return float(r.mean()) if r.size else None
 
 
-def window_speeds(pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None,
-                  name: str = "motion") -> np.ndarray:
+def window_speeds(
+    pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None, name: str = "motion"
+) -> np.ndarray:
     """World joints (T,J,3) -> (T // window,) mean joint speed per window over joints and its steps, body heights/s."""
     pos = check_positions(pos, name)
     h = body_height() if height is None else height
     W = len(pos) // window
-    w = pos[:W * window].reshape(W, window, *pos.shape[1:])
+    w = pos[: W * window].reshape(W, window, *pos.shape[1:])
     v = np.linalg.norm(np.diff(w, axis=1), axis=-1) * fps  # (W, window-1, J) m/s
     return v.mean(axis=(1, 2)) / h
 
 
-def speed(pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None,
-          name: str = "motion") -> float | None:
+def speed(
+    pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None, name: str = "motion"
+) -> float | None:
     """World joints (T,J,3) -> median over 1-s windows of the mean joint speed (body heights/s); None under 1 s."""
     s = window_speeds(pos, fps, window, height, name)
     return float(np.median(s)) if len(s) else None
 
 
-def limb_speed(pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None,
-               name: str = "motion") -> float | None:
+def limb_speed(
+    pos, fps: int = FPS, window: int = VIEW_WINDOW, height: float | None = None, name: str = "motion"
+) -> float | None:
     """World joints (T,J,3) -> speed() of the root-relative joints: how fast the body moves around its pelvis (a
     statue sliding across the floor scores 0 here, not its sliding speed); None under 1 s."""
     pos = check_positions(pos, name)
@@ -411,7 +444,7 @@ def cosine_autocorrelation(x, max_lag: int) -> np.ndarray:
     u = np.where(n > 1e-12, x / np.maximum(n, 1e-12), 0.0)
     size = 1 << int(np.ceil(np.log2(2 * T)))
     F = np.fft.rfft(u, size, axis=0)
-    s = np.fft.irfft((F.real ** 2 + F.imag ** 2).sum(1), size)[:max_lag + 1]  # sum_t u_t . u_t+lag
+    s = np.fft.irfft((F.real**2 + F.imag**2).sum(1), size)[: max_lag + 1]  # sum_t u_t . u_t+lag
     return s / (T - np.arange(max_lag + 1))
 
 
@@ -421,8 +454,9 @@ def centred_pose(pos) -> np.ndarray:
     return x - x.mean(0)
 
 
-def loop_score(pos, fps: int = FPS, lo_s: float = 2.0, hi_s: float = 20.0, min_overlap_s: float = 2.0,
-               name: str = "motion"):
+def loop_score(
+    pos, fps: int = FPS, lo_s: float = 2.0, hi_s: float = 20.0, min_overlap_s: float = 2.0, name: str = "motion"
+):
     """World joints (T,J,3) -> (highest centred-pose cosine autocorrelation over lags lo_s..hi_s, its lag in s);
     lags leave >= min_overlap_s of overlap; (None, None) when the motion is too short for any lag."""
     pos = check_positions(pos, name)
@@ -465,8 +499,9 @@ def random_moment_distance(pos, n_pairs: int = 2000, seed: int = 0) -> float:
     return float(pose_distance(pos[i], pos[j]).mean())
 
 
-def music_sensitivity(pos_a, pos_b, fps: int = FPS, start_s: float = 10.0, end_s: float = 60.0,
-                      n_pairs: int = 2000, seed: int = 0) -> float | None:
+def music_sensitivity(
+    pos_a, pos_b, fps: int = FPS, start_s: float = 10.0, end_s: float = 60.0, n_pairs: int = 2000, seed: int = 0
+) -> float | None:
     """Two dances (Ta,J,3), (Tb,J,3) from the same seed -> mean same-time pose distance over [start_s, end_s) (or the
     shorter end) / mean random-moment distance inside that span (both dances averaged); None under 1 s of span."""
     a, b = check_positions(pos_a, "dance a"), check_positions(pos_b, "dance b")
@@ -484,12 +519,13 @@ def window_floor(pos, window: int = VIEW_WINDOW, name: str = "motion") -> np.nda
     """World joints (T,24,3) -> (T // window,) lowest ankle/foot joint y per window (m)."""
     pos = check_positions(pos, name)
     W = len(pos) // window
-    feet = pos[:W * window, [JOINT_INDEX[j] for j in FEET], 1]
+    feet = pos[: W * window, [JOINT_INDEX[j] for j in FEET], 1]
     return feet.reshape(W, -1).min(1)
 
 
-def grounding(pos, lo: float = FLOOR_BAND[0], hi: float = FLOOR_BAND[1], window: int = VIEW_WINDOW,
-              name: str = "motion") -> float | None:
+def grounding(
+    pos, lo: float = FLOOR_BAND[0], hi: float = FLOOR_BAND[1], window: int = VIEW_WINDOW, name: str = "motion"
+) -> float | None:
     """World joints (T,24,3) -> share of 1-s windows whose lowest foot y is in [lo, hi] m; None under one window."""
     f = window_floor(pos, window, name)
     return float(((f >= lo) & (f <= hi)).mean()) if len(f) else None
@@ -513,11 +549,19 @@ def viewer_parts(pos, fps: int = FPS, name: str = "motion") -> dict:
     r = jitter_ratios(pos, name=name)
     loop, lag = loop_score(pos, fps, name=name)
     period, strength = motion_period(pos, fps, name=name)
-    return {"frames": len(pos), "jitter_sum": float(r.sum()), "jitter_n": int(r.size),
-            "window_speed": window_speeds(pos, fps, name=name), "window_floor": window_floor(pos, name=name),
-            "window_limb_speed": window_speeds(pos - pos[:, :1], fps, name=name),
-            "path": path_length(pos, name), "loop": loop, "loop_lag": lag, "period": period,
-            "period_strength": strength}
+    return {
+        "frames": len(pos),
+        "jitter_sum": float(r.sum()),
+        "jitter_n": int(r.size),
+        "window_speed": window_speeds(pos, fps, name=name),
+        "window_floor": window_floor(pos, name=name),
+        "window_limb_speed": window_speeds(pos - pos[:, :1], fps, name=name),
+        "path": path_length(pos, name),
+        "loop": loop,
+        "loop_lag": lag,
+        "period": period,
+        "period_strength": strength,
+    }
 
 
 def viewer_measures(parts: list[dict], fps: int = FPS) -> dict:
@@ -533,11 +577,15 @@ def viewer_measures(parts: list[dict], fps: int = FPS) -> dict:
     su = [x for p in parts if (x := sustain(p["window_limb_speed"])) is not None]
     steps = sum(p["frames"] - 1 for p in parts)
     loops = [p["loop"] for p in parts if p["loop"] is not None]
-    return {"jitter": sum(p["jitter_sum"] for p in parts) / n if n else None,
-            "speed": float(np.median(sp)) if len(sp) else None,
-            "limb_speed": float(np.median(ls)) if len(ls) else None,
-            "limb_sustain": float(np.median(su)) if su else None,
-            "loop_score": float(np.mean(loops)) if loops else None, "loop_lag_s": med("loop_lag"),
-            "period_s": med("period"), "period_strength": med("period_strength"),
-            "grounding": float(((fl >= FLOOR_BAND[0]) & (fl <= FLOOR_BAND[1])).mean()) if len(fl) else None,
-            "travel": sum(p["path"] for p in parts) / (steps / fps / 60.0) if steps > 0 else None}
+    return {
+        "jitter": sum(p["jitter_sum"] for p in parts) / n if n else None,
+        "speed": float(np.median(sp)) if len(sp) else None,
+        "limb_speed": float(np.median(ls)) if len(ls) else None,
+        "limb_sustain": float(np.median(su)) if su else None,
+        "loop_score": float(np.mean(loops)) if loops else None,
+        "loop_lag_s": med("loop_lag"),
+        "period_s": med("period"),
+        "period_strength": med("period_strength"),
+        "grounding": float(((fl >= FLOOR_BAND[0]) & (fl <= FLOOR_BAND[1])).mean()) if len(fl) else None,
+        "travel": sum(p["path"] for p in parts) / (steps / fps / 60.0) if steps > 0 else None,
+    }

@@ -3,6 +3,7 @@
 Conventions (spec/README.md): matrices act on column vectors; quaternions are (w, x, y, z); axis-angle is a rotation
 vector; 6D = first two columns [R00,R10,R20, R01,R11,R21], back by Gram-Schmidt.
 """
+
 import numpy as np
 import torch
 
@@ -33,11 +34,14 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=np.float64)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
@@ -201,6 +205,7 @@ def _swap(R):
 
 
 # --- torch versions used by IK ---
+
 
 def axis_angle_to_matrix_torch(aa: torch.Tensor) -> torch.Tensor:
     """(..., 3) -> (..., 3, 3) Rodrigues in torch, differentiable at 0."""

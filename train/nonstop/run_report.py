@@ -10,6 +10,7 @@ lives in models/NOTES.md).
 4. 30-s dances from every variant on the held-out songs through model.rollout (the PyTorch twin of the app's loop):
    freezing rate and speed against the truth.
 """
+
 import argparse
 import json
 import os
@@ -20,14 +21,14 @@ import numpy as np
 import torch
 
 from . import data as D
+from .checkpoint import VARIANTS, step_modules
 from .export import freezing_stats, load_run, make_seed, orthonormalise
 from .metrics import freezing_rate
+from .model import MUSIC, PAST, ROT, K, rollout
 from .noise import take_noise
-from .model import rollout, PAST, K, ROT, MUSIC
-from .checkpoint import VARIANTS, step_modules
-
 
 # ---------------------------------------------------------------- errors
+
 
 def joint_angle_error(a, b) -> float:
     """model-space (...,T,219) a, b -> mean geodesic angle (degrees) between a's orthonormalised rotations and b's."""
@@ -51,6 +52,7 @@ def motion_ratio(a, b, frames=slice(PAST - K, PAST)) -> float:
 
 # ---------------------------------------------------------------- generation
 
+
 def generate_dance(pred, seed, feat, feat_mean, frames, take: int = 0, **modules) -> np.ndarray:
     """seed (120,219) world frames, song music input (Tf,MUSIC_DIM: features ++ beat phase, nonstop.phase) ->
     (frames,219): model.rollout one step at a time, the music
@@ -68,6 +70,7 @@ def generate_dance(pred, seed, feat, feat_mean, frames, take: int = 0, **modules
 
 
 # ---------------------------------------------------------------- measurements
+
 
 def rb_measurements(rb, win, bank, n_windows=256) -> dict:
     """RB, windows, the all-genre bank -> reconstruction without/through the bank, kept-frame speed, denoising."""
@@ -89,16 +92,28 @@ def rb_measurements(rb, win, bank, n_windows=256) -> dict:
             den = rb(nt, bank).numpy()
             # the loop's case: a clean past, the 20 predicted frames noisy; error of those frames before and after
             kept = x.copy()
-            kept[:, PAST - K:] += g.normal(0, sigma, kept[:, PAST - K:].shape).astype(np.float32)
+            kept[:, PAST - K :] += g.normal(0, sigma, kept[:, PAST - K :].shape).astype(np.float32)
             kept_out = rb(torch.as_tensor(kept), bank).numpy()
-            denoise.append({"sigma": sigma, "noisy_deg": joint_angle_error(noisy, x),
-                            "decoded_deg": joint_angle_error(decoded, x), "refined_deg": joint_angle_error(den, x),
-                            "kept_noisy_deg": joint_angle_error(kept[:, PAST - K:], x[:, PAST - K:]),
-                            "kept_refined_deg": joint_angle_error(kept_out[:, PAST - K:], x[:, PAST - K:])})
-    return {"windows": n_windows, "held_out_sequences": len(win.held_out),
-            "without_bank_deg": joint_angle_error(plain, x), "through_bank_deg": joint_angle_error(through, x),
-            "kept_speed_ratio": motion_ratio(through, x), "kept_speed_ratio_without_bank": motion_ratio(plain, x),
-            "scale": float(rb.log_scale.detach().exp()) if rb.c.proj == "cosine" else None, "denoise": denoise}
+            denoise.append(
+                {
+                    "sigma": sigma,
+                    "noisy_deg": joint_angle_error(noisy, x),
+                    "decoded_deg": joint_angle_error(decoded, x),
+                    "refined_deg": joint_angle_error(den, x),
+                    "kept_noisy_deg": joint_angle_error(kept[:, PAST - K :], x[:, PAST - K :]),
+                    "kept_refined_deg": joint_angle_error(kept_out[:, PAST - K :], x[:, PAST - K :]),
+                }
+            )
+    return {
+        "windows": n_windows,
+        "held_out_sequences": len(win.held_out),
+        "without_bank_deg": joint_angle_error(plain, x),
+        "through_bank_deg": joint_angle_error(through, x),
+        "kept_speed_ratio": motion_ratio(through, x),
+        "kept_speed_ratio_without_bank": motion_ratio(plain, x),
+        "scale": float(rb.log_scale.detach().exp()) if rb.c.proj == "cosine" else None,
+        "denoise": denoise,
+    }
 
 
 def bank_usage(rb, win, banks, names, n_windows=256) -> dict:
@@ -112,10 +127,13 @@ def bank_usage(rb, win, banks, names, n_windows=256) -> dict:
         for gi, name in enumerate(names):
             w = rb.project(z, banks[gi])[1].reshape(-1, banks.shape[1]).numpy()
             p = w.mean(0)
-            out[name] = {"codes_used": int((np.bincount(w.argmax(1), minlength=len(p)) > 0).sum()), "N": len(p),
-                         "perplexity": float(np.exp(-(p * np.log(p + 1e-12)).sum())),
-                         "entropy_nats": float(-(w * np.log(w + 1e-12)).sum(1).mean()),
-                         "mean_max_weight": float(w.max(1).mean())}
+            out[name] = {
+                "codes_used": int((np.bincount(w.argmax(1), minlength=len(p)) > 0).sum()),
+                "N": len(p),
+                "perplexity": float(np.exp(-(p * np.log(p + 1e-12)).sum())),
+                "entropy_nats": float(-(w * np.log(w + 1e-12)).sum(1).mean()),
+                "mean_max_weight": float(w.max(1).mean()),
+            }
     return out
 
 
@@ -132,15 +150,22 @@ def generation(ck, rb, tb, preds, win, seconds) -> dict:
     for v, p in preds.items():
         gen = []
         for s in songs:
-            m = generate_dance(p, seed, s.feat[max(s.offset, 0):], st["feat_mean"], seconds * 60,
-                               **step_modules(v, rb, tb, bank, keys, values))
+            m = generate_dance(
+                p,
+                seed,
+                s.feat[max(s.offset, 0) :],
+                st["feat_mean"],
+                seconds * 60,
+                **step_modules(v, rb, tb, bank, keys, values),
+            )
             if not np.isfinite(m).all():
                 raise ValueError(f"variant {v}: NaN in the generated dance of {s.name}")
             gen.append(m)
         rt = [(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]) for m in gen]
-        out[v] = {"freezing_rate": freezing_rate(rt, fz["pose_threshold"], fz["trans_threshold"]),
-                  "speed_ratio": float(np.mean([np.abs(np.diff(m[PAST:, :ROT], axis=0)).mean() for m in gen])
-                                       / truth_speed)}
+        out[v] = {
+            "freezing_rate": freezing_rate(rt, fz["pose_threshold"], fz["trans_threshold"]),
+            "speed_ratio": float(np.mean([np.abs(np.diff(m[PAST:, :ROT], axis=0)).mean() for m in gen]) / truth_speed),
+        }
     return out
 
 
@@ -174,8 +199,15 @@ def stage_table(run_dirs) -> list[dict]:
                 wall = sum(b["t"] - a["t"] for a, b in pairs)
                 counted = sum(b["step"] - a["step"] for a, b in pairs)
                 steps = rs[-1]["step"] + 1
-                rows.append({"run": Path(r).name, "stage": pass_name(stage, k), "steps": steps,
-                             "seconds": wall * steps / max(counted, 1), "s_per_step": wall / max(counted, 1)})
+                rows.append(
+                    {
+                        "run": Path(r).name,
+                        "stage": pass_name(stage, k),
+                        "steps": steps,
+                        "seconds": wall * steps / max(counted, 1),
+                        "s_per_step": wall / max(counted, 1),
+                    }
+                )
     return rows
 
 
@@ -198,17 +230,31 @@ def evaluate_runs(run_dirs, seconds=30) -> dict:
     st = {k: np.asarray(v) for k, v in ck["stats"].items()}
     win = D.Windows(seqs, ck["genres"], st["feat_mean"])
     names = list(ck["genres"]) + ["all"]
-    return {"runs": [str(r) for r in run_dirs], "done": ck["done"], "config": ck["cfg"],
-            "data": {"sequences": len(seqs), "paired_train": len(win.paired), "bank_train": len(win.motion),
-                     "held_out": len(win.held_out),
-                     "minutes": {g: sum(len(s.motion) for s in seqs if s.genre == g) / D.FPS / 60
-                                 for g in sorted({s.genre for s in seqs})}},
-            "stages": stage_table(run_dirs), "rb": rb_measurements(rb, win, ck["banks"][-1]),
-            "banks": bank_usage(rb, win, ck["banks"], names), "probes": logged(run_dirs, "_probe"),
-            "held": logged(run_dirs, "_held"), "generation": generation(ck, rb, tb, preds, win, seconds)}
+    return {
+        "runs": [str(r) for r in run_dirs],
+        "done": ck["done"],
+        "config": ck["cfg"],
+        "data": {
+            "sequences": len(seqs),
+            "paired_train": len(win.paired),
+            "bank_train": len(win.motion),
+            "held_out": len(win.held_out),
+            "minutes": {
+                g: sum(len(s.motion) for s in seqs if s.genre == g) / D.FPS / 60
+                for g in sorted({s.genre for s in seqs})
+            },
+        },
+        "stages": stage_table(run_dirs),
+        "rb": rb_measurements(rb, win, ck["banks"][-1]),
+        "banks": bank_usage(rb, win, ck["banks"], names),
+        "probes": logged(run_dirs, "_probe"),
+        "held": logged(run_dirs, "_held"),
+        "generation": generation(ck, rb, tb, preds, win, seconds),
+    }
 
 
 # ---------------------------------------------------------------- the report
+
 
 def _f(x, nd=3):
     return "-" if x is None else f"{x:.{nd}f}" if isinstance(x, float) else str(x)
@@ -216,51 +262,92 @@ def _f(x, nd=3):
 
 def write_report(res: dict, path, info: dict) -> None:
     """measurements + {command, machine, date, seconds} -> REPORT.md, whole."""
-    L = ["# models/: how the shipped models were trained, and what the run measures", "",
-         f"Written by `{info['command']}` on {info['machine']}, {info['date']} ({info['seconds']:.0f} s). "
-         "Every number below comes from that command or from the training logs it reads "
-         f"({', '.join('`' + r + '/losses.jsonl`' for r in res['runs'])}). Analysis: [NOTES.md](NOTES.md).", "",
-         "## Data", "",
-         f"{res['data']['sequences']} sequences: {res['data']['paired_train']} paired (music + dance) train sequences "
-         f"for the predictors, {res['data']['bank_train']} for the banks (with motion-only data), "
-         f"{res['data']['held_out']} held out. Minutes per genre: "
-         + ", ".join(f"{g} {m:.1f}" for g, m in sorted(res["data"]["minutes"].items(), key=lambda kv: -kv[1])) + ".",
-         "", "## Config", "", "```json", json.dumps(res["config"], indent=1), "```", "",
-         "## Stages", "", "| run | stage | steps | wall s | s/step |", "|---|---|---|---|---|"]
-    L += [f"| {r['run']} | {r['stage']} | {r['steps']} | {r['seconds']:.0f} | {r['s_per_step']:.2f} |" for r in res["stages"]]
+    L = [
+        "# models/: how the shipped models were trained, and what the run measures",
+        "",
+        f"Written by `{info['command']}` on {info['machine']}, {info['date']} ({info['seconds']:.0f} s). "
+        "Every number below comes from that command or from the training logs it reads "
+        f"({', '.join('`' + r + '/losses.jsonl`' for r in res['runs'])}). Analysis: [NOTES.md](NOTES.md).",
+        "",
+        "## Data",
+        "",
+        f"{res['data']['sequences']} sequences: {res['data']['paired_train']} paired (music + dance) train sequences "
+        f"for the predictors, {res['data']['bank_train']} for the banks (with motion-only data), "
+        f"{res['data']['held_out']} held out. Minutes per genre: "
+        + ", ".join(f"{g} {m:.1f}" for g, m in sorted(res["data"]["minutes"].items(), key=lambda kv: -kv[1]))
+        + ".",
+        "",
+        "## Config",
+        "",
+        "```json",
+        json.dumps(res["config"], indent=1),
+        "```",
+        "",
+        "## Stages",
+        "",
+        "| run | stage | steps | wall s | s/step |",
+        "|---|---|---|---|---|",
+    ]
+    L += [
+        f"| {r['run']} | {r['stage']} | {r['steps']} | {r['seconds']:.0f} | {r['s_per_step']:.2f} |"
+        for r in res["stages"]
+    ]
     total = sum(r["seconds"] for r in res["stages"])
-    L += ["", f"Total {total / 60:.0f} min of training over all stages and runs (the runs ran side by side, one "
-              "torch thread each).", "",
-          "## RefineBank (held-out windows, all-genre bank)", ""]
+    L += [
+        "",
+        f"Total {total / 60:.0f} min of training over all stages and runs (the runs ran side by side, one "
+        "torch thread each).",
+        "",
+        "## RefineBank (held-out windows, all-genre bank)",
+        "",
+    ]
     rb = res["rb"]
     ae = [r for r in res["held"].get("s1_ae_held", []) if "recon_deg" in r]
     ae_deg = ae[-1]["recon_deg"] if ae else None
-    L += [f"- Reconstruction through the bank: {rb['through_bank_deg']:.2f} deg ({rb['windows']} windows of "
-          f"{rb['held_out_sequences']} held-out sequences); the plain autoencoder at the end of stage 1 (continuous "
-          f"latents, 64 held-out windows, training log): {_f(ae_deg, 2)} deg"
-          + (f" ({rb['through_bank_deg'] / ae_deg:.2f}x)." if ae_deg else ".")
-          + " The root translation passes RB unchanged. (The stage-2 decoder fed continuous latents, which it was "
-          f"not trained on, gives {rb['without_bank_deg']:.2f} deg.)",
-          f"- Speed of the 20 frames a step keeps, over the truth's: {rb['kept_speed_ratio']:.2f} through the bank.",
-          f"- Projection: cosine similarity times a learned scale of {_f(rb['scale'], 2)}.", "",
-          "Denoising (deg against the clean window). Every frame noisy: the input, the bank's refinement (the "
-          "decoder's output through the bank), and RB with its seam (the kept frames start from the noisy frame 99 "
-          "and its velocity). The loop's case: a clean past, Gaussian noise on the 20 predicted frames only; the error "
-          "of those 20 frames before and after RB with its seam.", "",
-          "| input noise sigma | every frame: input | through the bank | RB with seam | loop's case: prediction | "
-          "after RB |", "|---|---|---|---|---|---|"]
-    L += [f"| {d['sigma']} | {d['noisy_deg']:.2f} | {d['decoded_deg']:.2f} | {d['refined_deg']:.2f} | "
-          f"{d['kept_noisy_deg']:.2f} | {d['kept_refined_deg']:.2f} |" for d in rb["denoise"]]
-    L += ["", "| bank | codes used (of N) | perplexity | assignment entropy (nats) | mean largest weight |",
-          "|---|---|---|---|---|"]
-    L += [f"| {n} | {b['codes_used']} / {b['N']} | {b['perplexity']:.1f} | {b['entropy_nats']:.2f} | "
-          f"{b['mean_max_weight']:.3f} |" for n, b in res["banks"].items()]
+    L += [
+        f"- Reconstruction through the bank: {rb['through_bank_deg']:.2f} deg ({rb['windows']} windows of "
+        f"{rb['held_out_sequences']} held-out sequences); the plain autoencoder at the end of stage 1 (continuous "
+        f"latents, 64 held-out windows, training log): {_f(ae_deg, 2)} deg"
+        + (f" ({rb['through_bank_deg'] / ae_deg:.2f}x)." if ae_deg else ".")
+        + " The root translation passes RB unchanged. (The stage-2 decoder fed continuous latents, which it was "
+        f"not trained on, gives {rb['without_bank_deg']:.2f} deg.)",
+        f"- Speed of the 20 frames a step keeps, over the truth's: {rb['kept_speed_ratio']:.2f} through the bank.",
+        f"- Projection: cosine similarity times a learned scale of {_f(rb['scale'], 2)}.",
+        "",
+        "Denoising (deg against the clean window). Every frame noisy: the input, the bank's refinement (the "
+        "decoder's output through the bank), and RB with its seam (the kept frames start from the noisy frame 99 "
+        "and its velocity). The loop's case: a clean past, Gaussian noise on the 20 predicted frames only; the error "
+        "of those 20 frames before and after RB with its seam.",
+        "",
+        "| input noise sigma | every frame: input | through the bank | RB with seam | loop's case: prediction | "
+        "after RB |",
+        "|---|---|---|---|---|---|",
+    ]
+    L += [
+        f"| {d['sigma']} | {d['noisy_deg']:.2f} | {d['decoded_deg']:.2f} | {d['refined_deg']:.2f} | "
+        f"{d['kept_noisy_deg']:.2f} | {d['kept_refined_deg']:.2f} |"
+        for d in rb["denoise"]
+    ]
+    L += [
+        "",
+        "| bank | codes used (of N) | perplexity | assignment entropy (nats) | mean largest weight |",
+        "|---|---|---|---|---|",
+    ]
+    L += [
+        f"| {n} | {b['codes_used']} / {b['N']} | {b['perplexity']:.1f} | {b['entropy_nats']:.2f} | "
+        f"{b['mean_max_weight']:.3f} |"
+        for n, b in res["banks"].items()
+    ]
     held = res["held"]
     if held:
-        L += ["", "Held-out reconstruction logged during training (64 windows, the decoder's own output, rotations; "
-                  "after the bank exists, through the all-genre bank):", "",
-              "| stage | step | deg | last-20 speed / truth | mean largest weight | entropy (nats) | codes used |",
-              "|---|---|---|---|---|---|---|"]
+        L += [
+            "",
+            "Held-out reconstruction logged during training (64 windows, the decoder's own output, rotations; "
+            "after the bank exists, through the all-genre bank):",
+            "",
+            "| stage | step | deg | last-20 speed / truth | mean largest weight | entropy (nats) | codes used |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for stage, rows in held.items():
             for k, part in enumerate(passes(rows)):
                 merged = {}
@@ -269,36 +356,57 @@ def write_report(res: dict, path, info: dict) -> None:
                 for step, r in merged.items():
                     if "recon_deg" not in r:
                         continue
-                    L.append(f"| {pass_name(stage[:-5], k)} | {step} | {r['recon_deg']:.2f} | "
-                             f"{r['last20_motion_ratio']:.2f} | {_f(r.get('top_weight'))} | {_f(r.get('entropy'), 2)} "
-                             f"| {_f(r.get('codes_used'))} |")
-    L += ["", "## Predictor probes during training", "",
-          "One-step music probe: one held-out past with 8 music windows; the mean change of the prediction between "
-          "windows over its mean frame-to-frame change. Rollout: 10 s from 4 held-out pasts with their own music; "
-          "speed of the rotations over the truth's, jitter of the rotation entries (1-frame path over 1/10 of the "
-          "10-frame distance; truth in the last column), and music sensitivity (the same pasts with the songs "
-          "swapped: distance between the two dances in the second 5 s over the distance between random moments).", "",
-          "| stage | step | music probe | rollout speed / truth | jitter | music sensitivity | truth jitter |",
-          "|---|---|---|---|---|---|---|"]
+                    L.append(
+                        f"| {pass_name(stage[:-5], k)} | {step} | {r['recon_deg']:.2f} | "
+                        f"{r['last20_motion_ratio']:.2f} | {_f(r.get('top_weight'))} | {_f(r.get('entropy'), 2)} "
+                        f"| {_f(r.get('codes_used'))} |"
+                    )
+    L += [
+        "",
+        "## Predictor probes during training",
+        "",
+        "One-step music probe: one held-out past with 8 music windows; the mean change of the prediction between "
+        "windows over its mean frame-to-frame change. Rollout: 10 s from 4 held-out pasts with their own music; "
+        "speed of the rotations over the truth's, jitter of the rotation entries (1-frame path over 1/10 of the "
+        "10-frame distance; truth in the last column), and music sensitivity (the same pasts with the songs "
+        "swapped: distance between the two dances in the second 5 s over the distance between random moments).",
+        "",
+        "| stage | step | music probe | rollout speed / truth | jitter | music sensitivity | truth jitter |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for stage, rows in res["probes"].items():
         for r in rows:
-            L.append(f"| {stage[:-6]} | {r['step']} | {r['music_probe']:.3f} | {r['roll_speed_ratio']:.2f} | "
-                     f"{r['roll_jitter']:.2f} | {r['music_sensitivity']:.2f} | {r['gt_jitter']:.2f} |")
+            L.append(
+                f"| {stage[:-6]} | {r['step']} | {r['music_probe']:.3f} | {r['roll_speed_ratio']:.2f} | "
+                f"{r['roll_jitter']:.2f} | {r['music_sensitivity']:.2f} | {r['gt_jitter']:.2f} |"
+            )
     g = res["generation"]
-    L += ["", f"## {g['seconds']}-s dances (PyTorch loop, all-genre seed and bank, {len(g['songs'])} held-out songs)", "",
-          f"Songs: {', '.join(g['songs'])}. Ground truth of these songs freezes {_f(g['gt_freezing_rate'])}.", "",
-          "| variant | freezing rate | rotation speed / truth |", "|---|---|---|"]
+    L += [
+        "",
+        f"## {g['seconds']}-s dances (PyTorch loop, all-genre seed and bank, {len(g['songs'])} held-out songs)",
+        "",
+        f"Songs: {', '.join(g['songs'])}. Ground truth of these songs freezes {_f(g['gt_freezing_rate'])}.",
+        "",
+        "| variant | freezing rate | rotation speed / truth |",
+        "|---|---|---|",
+    ]
     L += [f"| {v} | {g[v]['freezing_rate']:.3f} | {g[v]['speed_ratio']:.2f} |" for v in VARIANTS if v in g]
-    L += ["", "The app's measurements (whole songs through the shipped ONNX graphs and `npm run generate`) are in "
-              "[EVAL.md](EVAL.md).", ""]
+    L += [
+        "",
+        "The app's measurements (whole songs through the shipped ONNX graphs and `npm run generate`) are in "
+        "[EVAL.md](EVAL.md).",
+        "",
+    ]
     Path(path).write_text("\n".join(L))
 
 
 def plot_losses(run_dirs, png) -> None:
     """losses.jsonl of each run -> one PNG with a panel per stage (log-scale loss vs step)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     rows = [json.loads(line) for r in run_dirs for line in (Path(r) / "losses.jsonl").read_text().splitlines()]
     stages = [s for s in dict.fromkeys(r["stage"] for r in rows) if not s.endswith(("_held", "_probe"))]
     fig, axes = plt.subplots(1, len(stages), figsize=(3 * len(stages), 2.6))
@@ -325,10 +433,14 @@ def main():
     out = Path(a.out)
     (out / "run_eval.json").write_text(json.dumps(res, indent=1, default=float))
     plot_losses(runs, out / "loss_curves.png")
-    info = {"command": "cd train && ../.venv/bin/python -m nonstop.run_report "
-                       + " ".join(f"--run {r}" for r in a.run) + f" --out {a.out}",
-            "machine": os.environ.get("NONSTOP_MACHINE", "2-core CPU, Debian 12, torch 1 thread"),
-            "date": time.strftime("%Y-%m-%d %H:%M"), "seconds": time.time() - t0}
+    info = {
+        "command": "cd train && ../.venv/bin/python -m nonstop.run_report "
+        + " ".join(f"--run {r}" for r in a.run)
+        + f" --out {a.out}",
+        "machine": os.environ.get("NONSTOP_MACHINE", "2-core CPU, Debian 12, torch 1 thread"),
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "seconds": time.time() - t0,
+    }
     write_report(res, out / "REPORT.md", info)
     print(f"wrote {out / 'REPORT.md'}, {out / 'run_eval.json'}, {out / 'loss_curves.png'}")
 

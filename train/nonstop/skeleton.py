@@ -1,4 +1,5 @@
 """The SMPL 24-joint skeleton, read from spec/skeleton.json (the numbers live there, not here)."""
+
 import json
 from functools import lru_cache
 from pathlib import Path

@@ -12,6 +12,7 @@ step (step_accel: m/s^2 of the pelvis on the floor and in height, and of the joi
 centred on step frame k = 0..19, the truth's mean beside): a seam between steps or inside RefineBank's window shows
 as a spike at one k.
 """
+
 import argparse
 import json
 import time
@@ -22,11 +23,11 @@ import torch
 from . import data as D
 from . import model as M
 from . import quality as Q
+from .checkpoint import load_checkpoint, step_modules, uses_tb
 from .export import freezing_stats, make_seed
 from .metrics import freezing_rate
-from .checkpoint import load_checkpoint, step_modules, uses_tb
 from .run_report import generate_dance
-from .spec import FPS, K, PAST, ROT
+from .spec import FPS, PAST, ROT, K
 
 
 def load(run_dirs, variant):
@@ -37,8 +38,11 @@ def load(run_dirs, variant):
     c = M.Config.from_dict(ck["cfg"]["model"])
     rb, tb = M.RefineBank(c), M.TransitBank(c)
     rb.load_state_dict(ck["rb"]), tb.load_state_dict(ck["tb"])
-    src = next(k for k in reversed(cks)  # the last run that finished the variant or is training it
-               if f"s3_{variant}" in k["done"] or (k["cur"] or {}).get("stage") == f"s3_{variant}")
+    src = next(
+        k
+        for k in reversed(cks)  # the last run that finished the variant or is training it
+        if f"s3_{variant}" in k["done"] or (k["cur"] or {}).get("stage") == f"s3_{variant}"
+    )
     pred = M.Predictor(M.Config.from_dict(src["cfg"]["model"]), uses_tb(variant))
     pred.load_state_dict(src["preds"][variant])
     for m in (rb, tb, pred):
@@ -50,7 +54,8 @@ def segment_fids(seqs, songs, gen, frames) -> dict:
     """all sequences, the probe's songs, their generated frames -> FID_k, FID_g of the generated 20-s segments and the
     FID_k of the same songs' truth cut the same way, each against every train and test truth 20-s segment."""
     from .evaluate import SEG, record, segment_starts
-    cut = lambda m, n: [record(m[a:a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
+
+    cut = lambda m, n: [record(m[a : a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
     ref = [r for s in seqs if s.split in ("train", "test") for r in cut(s.motion, len(s.motion))]
     got = [r for g in gen for r in cut(g, len(g))]
     truth = [r for s in songs for r in cut(s.motion, frames - M.PAST)]
@@ -58,8 +63,12 @@ def segment_fids(seqs, songs, gen, frames) -> dict:
     g = lambda rs: np.stack([r["geometric"] for r in rs])
     if len(got) < 2:
         return {"fid_k": None, "fid_g": None, "gt_fid_k": None, "segments": len(got)}
-    return {"fid_k": Q.fid(k(got), k(ref)), "fid_g": Q.fid(g(got), g(ref)), "gt_fid_k": Q.fid(k(truth), k(ref)),
-            "segments": len(got)}
+    return {
+        "fid_k": Q.fid(k(got), k(ref)),
+        "fid_g": Q.fid(g(got), g(ref)),
+        "gt_fid_k": Q.fid(k(truth), k(ref)),
+        "segments": len(got),
+    }
 
 
 def step_accel(dances, start=PAST) -> dict:
@@ -70,12 +79,15 @@ def step_accel(dances, start=PAST) -> dict:
     n = np.zeros(K)
     for m in dances:
         p = Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:])
-        a = (p[2:] - 2 * p[1:-1] + p[:-2]) * FPS ** 2  # centred on frames 1..T-2
+        a = (p[2:] - 2 * p[1:-1] + p[:-2]) * FPS**2  # centred on frames 1..T-2
         rel = np.linalg.norm(a - a[:, :1], axis=-1).mean(1)
         k = (np.arange(1, len(p) - 1) - start) % K
         keep = np.arange(1, len(p) - 1) >= start
-        for name, v in (("pelvis_floor", np.linalg.norm(a[:, 0, [0, 2]], axis=-1)), ("pelvis_height", np.abs(a[:, 0, 1])),
-                        ("limbs", rel)):
+        for name, v in (
+            ("pelvis_floor", np.linalg.norm(a[:, 0, [0, 2]], axis=-1)),
+            ("pelvis_height", np.abs(a[:, 0, 1])),
+            ("limbs", rel),
+        ):
             acc[name] += np.bincount(k[keep], v[keep], K)
         n += np.bincount(k[keep], None, K)
     return {name: [round(float(x), 2) for x in v / np.maximum(n, 1)] for name, v in acc.items()}
@@ -93,8 +105,11 @@ def main():
     ap.add_argument("--seconds", type=int, default=60)
     ap.add_argument("--take", type=int, default=0)
     ap.add_argument("--temperature", type=float, help="draw the hypotheses at this temperature (default: the model's)")
-    ap.add_argument("--modules", help="run the variant's predictor in this variant's loop (default: its own), e.g. "
-                                      "baseline's predictor with RefineBank: --variant baseline --modules rb")
+    ap.add_argument(
+        "--modules",
+        help="run the variant's predictor in this variant's loop (default: its own), e.g. "
+        "baseline's predictor with RefineBank: --variant baseline --modules rb",
+    )
     ap.add_argument("--sheet", help="also write a contact sheet PNG here: the first 3 songs' dances and truths")
     ap.add_argument("--rb-sharpen", type=float, default=1.0, help="multiply RefineBank's projection scale by this")
     a = ap.parse_args()
@@ -114,43 +129,67 @@ def main():
     frames = a.seconds * 60
     pos, truth, gen = [], [], []
     for s in songs:
-        m = generate_dance(pred, seed, s.feat[max(s.offset, 0):], st["feat_mean"], frames, take=a.take, **mods)
-        gen.append(m[M.PAST:])
+        m = generate_dance(pred, seed, s.feat[max(s.offset, 0) :], st["feat_mean"], frames, take=a.take, **mods)
+        gen.append(m[M.PAST :])
         pos.append(Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]))
         t = s.motion[:frames]
         truth.append(Q.positions(t[:, :ROT].reshape(-1, 24, 3, 3), t[:, ROT:]))
     if a.sheet:
         from .contact_sheet import plot_contact_sheet
+
         rows = {}
         for i in range(min(3, len(songs))):
             rows[songs[i].name[:12]] = gen[i]
             rows[f"truth {i + 1}"] = songs[i].motion[:frames]
-        plot_contact_sheet(rows, a.sheet, f"{a.variant} in the {a.modules or a.variant} loop, from the app's seed",
-                           seconds=min(a.seconds, 36))
+        plot_contact_sheet(
+            rows,
+            a.sheet,
+            f"{a.variant} in the {a.modules or a.variant} loop, from the app's seed",
+            seconds=min(a.seconds, 36),
+        )
     sens = [Q.music_sensitivity(pos[i], pos[(i + 1) % len(pos)]) for i in range(len(pos))]
-    vm = Q.viewer_measures([Q.viewer_parts(p[M.PAST:]) for p in pos])
+    vm = Q.viewer_measures([Q.viewer_parts(p[M.PAST :]) for p in pos])
     vt = Q.viewer_measures([Q.viewer_parts(p) for p in truth])
     fz = freezing_stats(ck["data_dir"])
-    frozen = freezing_rate([(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]) for m in gen], fz["pose_threshold"],
-                           fz["trans_threshold"])
-    rot_speed = lambda ms: [float(np.mean([np.abs(np.diff(m[i:i + 600, :ROT], axis=0)).mean() for m in ms]))
-                            for i in range(0, min(len(m) for m in ms) - 599, 600)]
-    gen_trans = [float(np.mean([np.linalg.norm(np.diff(m[i:i + 600, ROT:], axis=0), axis=-1).mean() for m in gen]))
-                 for i in range(0, min(len(m) for m in gen) - 599, 600)]
-    out = {"runs": a.run, "variant": a.variant, "modules": a.modules or a.variant, "seconds": a.seconds,
-           "temperature": getattr(pred.c, "temperature", None), "rb_scale": float(rb.log_scale.exp()),
-           "music_sensitivity": float(np.mean([x for x in sens if x is not None])),
-           "speed_ratio": vm["speed"] / vt["speed"], "limb_speed_ratio": vm["limb_speed"] / vt["limb_speed"],
-           "limb_sustain": vm["limb_sustain"], "gt_limb_sustain": vt["limb_sustain"],
-           "rot_speed_per_10s": [round(x, 5) for x in rot_speed(gen)],
-           "gt_rot_speed": round(float(np.mean(rot_speed([s.motion[:frames] for s in songs]))), 5),
-           "trans_speed_per_10s": [round(x, 5) for x in gen_trans],
-           "jitter": vm["jitter"], "gt_jitter": vt["jitter"],
-           "loop": vm["loop_score"], "gt_loop": vt["loop_score"], "travel_ratio": vm["travel"] / vt["travel"],
-           "grounding": vm["grounding"], "freezing": frozen,
-           "gt_freezing": fz["ground_truth_test_rate"], **segment_fids(seqs, songs, gen, frames),
-           "step_accel": step_accel([np.concatenate([seed, g]) for g in gen]),
-           "gt_accel": truth_accel([s.motion[:frames] for s in songs]), "wall_s": round(time.time() - t0)}
+    frozen = freezing_rate(
+        [(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]) for m in gen], fz["pose_threshold"], fz["trans_threshold"]
+    )
+    rot_speed = lambda ms: [
+        float(np.mean([np.abs(np.diff(m[i : i + 600, :ROT], axis=0)).mean() for m in ms]))
+        for i in range(0, min(len(m) for m in ms) - 599, 600)
+    ]
+    gen_trans = [
+        float(np.mean([np.linalg.norm(np.diff(m[i : i + 600, ROT:], axis=0), axis=-1).mean() for m in gen]))
+        for i in range(0, min(len(m) for m in gen) - 599, 600)
+    ]
+    out = {
+        "runs": a.run,
+        "variant": a.variant,
+        "modules": a.modules or a.variant,
+        "seconds": a.seconds,
+        "temperature": getattr(pred.c, "temperature", None),
+        "rb_scale": float(rb.log_scale.exp()),
+        "music_sensitivity": float(np.mean([x for x in sens if x is not None])),
+        "speed_ratio": vm["speed"] / vt["speed"],
+        "limb_speed_ratio": vm["limb_speed"] / vt["limb_speed"],
+        "limb_sustain": vm["limb_sustain"],
+        "gt_limb_sustain": vt["limb_sustain"],
+        "rot_speed_per_10s": [round(x, 5) for x in rot_speed(gen)],
+        "gt_rot_speed": round(float(np.mean(rot_speed([s.motion[:frames] for s in songs]))), 5),
+        "trans_speed_per_10s": [round(x, 5) for x in gen_trans],
+        "jitter": vm["jitter"],
+        "gt_jitter": vt["jitter"],
+        "loop": vm["loop_score"],
+        "gt_loop": vt["loop_score"],
+        "travel_ratio": vm["travel"] / vt["travel"],
+        "grounding": vm["grounding"],
+        "freezing": frozen,
+        "gt_freezing": fz["ground_truth_test_rate"],
+        **segment_fids(seqs, songs, gen, frames),
+        "step_accel": step_accel([np.concatenate([seed, g]) for g in gen]),
+        "gt_accel": truth_accel([s.motion[:frames] for s in songs]),
+        "wall_s": round(time.time() - t0),
+    }
     print(json.dumps(out))
 
 

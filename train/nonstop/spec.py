@@ -3,6 +3,7 @@
 FPS, DIM, ROT, PAST, MUSIC, K, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
 GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order).
 """
+
 import json
 from pathlib import Path
 

@@ -13,10 +13,11 @@ Every stage checkpoints to <out>/ckpt.pt (atomic) and resumes from it. Logs: <ou
 A second process can train some predictors beside the first (config "variants", "banks_from": it waits for the
 banks of that run); nonstop.export takes both runs.
 """
+
 import argparse
 import json
 import time
-from dataclasses import dataclass, field, fields, asdict
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -24,8 +25,22 @@ import torch
 
 from . import data as D
 from .checkpoint import VARIANTS, load_checkpoint, step_modules, uses_tb
-from .model import (Config, Predictor, RefineBank, TransitBank, code_halves, count_params, nearest_project, recentre,
-                    generation_step, rollout, PAST, K, ROT, MUSIC)
+from .model import (
+    MUSIC,
+    PAST,
+    ROT,
+    Config,
+    K,
+    Predictor,
+    RefineBank,
+    TransitBank,
+    code_halves,
+    count_params,
+    generation_step,
+    nearest_project,
+    recentre,
+    rollout,
+)
 
 S1_STAGES = ("s1_ae", "s1_init", "s1_vq", "s1_tb", "s2")
 
@@ -33,39 +48,42 @@ S1_STAGES = ("s1_ae", "s1_init", "s1_vq", "s1_tb", "s2")
 @dataclass
 class TrainConfig:
     """The training config, defaults in one place (configs/*.json override them; an unknown key is an error)."""
-    data: str = "../data"                 # data dir (motion/, features/) or "fixture"
+
+    data: str = "../data"  # data dir (motion/, features/) or "fixture"
     fixture: dict = field(default_factory=dict)  # make_fixture arguments when data is "fixture"
     seed: int = 0
-    threads: int = 1                      # torch CPU threads
-    model: dict = field(default_factory=dict)    # model.Config fields
+    threads: int = 1  # torch CPU threads
+    model: dict = field(default_factory=dict)  # model.Config fields
     batch: dict = field(default_factory=lambda: {"rb": 32, "pred": 32})
-    steps: dict = field(default_factory=lambda: {"ae": 1200, "vq": 600, "s2": 1500, "s3": 1500})  # s3: int or per variant
+    steps: dict = field(
+        default_factory=lambda: {"ae": 1200, "vq": 600, "s2": 1500, "s3": 1500}
+    )  # s3: int or per variant
     lr: float = 1e-3
     lr_s2: float = 1e-3
-    ap_samples: int = 1000                # windows per bank for affinity propagation
-    noise_sigma: float = 0.1              # RB input noise (raw units), uniform in [0, sigma] per window, every RB stage
-    p_all: float = 0.5                    # RB stages: probability of the all-genre bank
-    p_all_pred: float = 0.3               # s3: the same
-    mirror: bool = True                   # left-right mirroring
-    tempo: float = 0.1                    # +-10% tempo stretch of music and motion together
+    ap_samples: int = 1000  # windows per bank for affinity propagation
+    noise_sigma: float = 0.1  # RB input noise (raw units), uniform in [0, sigma] per window, every RB stage
+    p_all: float = 0.5  # RB stages: probability of the all-genre bank
+    p_all_pred: float = 0.3  # s3: the same
+    mirror: bool = True  # left-right mirroring
+    tempo: float = 0.1  # +-10% tempo stretch of music and motion together
     log_every: int = 50
-    reset_every: int = 100                # s1_vq dead-code reset period (steps)
+    reset_every: int = 100  # s1_vq dead-code reset period (steps)
     ckpt_seconds: float = 90
-    held_every: int = 500                 # RB held-out reconstruction log period (steps)
-    vel_weight: float = 1.0               # velocity term (over the velocity std)
-    acc_weight: float = 1.0               # acceleration term (over the acceleration std)
-    trans_weight: float = 8.0             # predictor: root translation weight (y in the pose term; x,y,z in vel/acc)
-    last_weight: float = 3.0              # RB: extra weight on the last K frames of a window (the ones a step keeps)
-    raw_weight: float = 0.5               # rb/full: weight of the predictor's own output before RB
-    past_drop: float = 0.0                # s3: probability that a sample's past, but its last K frames, is the mean pose
+    held_every: int = 500  # RB held-out reconstruction log period (steps)
+    vel_weight: float = 1.0  # velocity term (over the velocity std)
+    acc_weight: float = 1.0  # acceleration term (over the acceleration std)
+    trans_weight: float = 8.0  # predictor: root translation weight (y in the pose term; x,y,z in vel/acc)
+    last_weight: float = 3.0  # RB: extra weight on the last K frames of a window (the ones a step keeps)
+    raw_weight: float = 0.5  # rb/full: weight of the predictor's own output before RB
+    past_drop: float = 0.0  # s3: probability that a sample's past, but its last K frames, is the mean pose
     rollout: list = field(default_factory=lambda: [[0, 1]])  # s3: [[from_step, steps_fed_its_own_output], ...]
-    probe_every: int = 200                # s3: music probe + rollout probe period (steps; 0: off)
-    best_of: int = 1                      # s3 with a noise input: draws per sample, the closest one is scored
-    pick_weight: float = 0.1              # s3 with hypotheses (model.modes): weight of learning which one wins
+    probe_every: int = 200  # s3: music probe + rollout probe period (steps; 0: off)
+    best_of: int = 1  # s3 with a noise input: draws per sample, the closest one is scored
+    pick_weight: float = 0.1  # s3 with hypotheses (model.modes): weight of learning which one wins
     variants: list = field(default_factory=lambda: list(VARIANTS))  # s3 variants this run trains
-    banks_from: str = ""                  # run dir whose RB/TB/banks this run uses instead of training its own
-    full_trains_read: bool = True         # s3_full also trains TB's read decoder (tb reuses it frozen)
-    app_variant: str = "full"             # what the page's Nonstop mode and the CLI default run
+    banks_from: str = ""  # run dir whose RB/TB/banks this run uses instead of training its own
+    full_trains_read: bool = True  # s3_full also trains TB's read decoder (tb reuses it frozen)
+    app_variant: str = "full"  # what the page's Nonstop mode and the CLI default run
 
     @staticmethod
     def from_dict(d: dict) -> "TrainConfig":
@@ -120,7 +138,9 @@ class Run:
         for k, v in losses.items():
             if not np.isfinite(v):
                 raise FloatingPointError(f"{self.out}: loss {k} is {v} at {stage} step {step}: stopping")
-        self.loss_f.write(json.dumps({"stage": stage, "step": step, "t": round(time.time() - self.t0, 1), **losses}) + "\n")
+        self.loss_f.write(
+            json.dumps({"stage": stage, "step": step, "t": round(time.time() - self.t0, 1), **losses}) + "\n"
+        )
         self.loss_f.flush()
 
     # ---- data
@@ -140,12 +160,22 @@ class Run:
         self.genres = genres
         mmean, mstd = D.motion_stats(self.win, np.random.default_rng(cfg.seed))
         vstd, astd = D.velocity_stats(self.win, np.random.default_rng(cfg.seed))
-        self.stats = {"motion_mean": mmean, "motion_std": mstd, "vel_std": vstd, "acc_std": astd, "feat_mean": fmean,
-                      "feat_std": fstd}
-        mins = {g: sum(len(s.motion) for s in seqs if s.genre == g) / D.FPS / 60 for g in sorted({s.genre for s in seqs})}
-        self.log(f"data {data_dir}: {len(seqs)} sequences ({len(self.win.paired)} paired train, "
-                 f"{len(self.win.motion)} bank train, {len(self.win.held_out)} held out); minutes per genre "
-                 + ", ".join(f"{g} {m:.1f}" for g, m in mins.items()))
+        self.stats = {
+            "motion_mean": mmean,
+            "motion_std": mstd,
+            "vel_std": vstd,
+            "acc_std": astd,
+            "feat_mean": fmean,
+            "feat_std": fstd,
+        }
+        mins = {
+            g: sum(len(s.motion) for s in seqs if s.genre == g) / D.FPS / 60 for g in sorted({s.genre for s in seqs})
+        }
+        self.log(
+            f"data {data_dir}: {len(seqs)} sequences ({len(self.win.paired)} paired train, "
+            f"{len(self.win.motion)} bank train, {len(self.win.held_out)} held out); minutes per genre "
+            + ", ".join(f"{g} {m:.1f}" for g, m in mins.items())
+        )
 
     # ---- models
     def build(self):
@@ -170,19 +200,39 @@ class Run:
         self.keys = torch.zeros_like(self.banks)
         self.values = torch.zeros_like(self.banks)
         self.done, self.cur = [], None  # finished stages; (stage, step, optimizer state) of the one in progress
-        self.log(f"params: predictor {count_params(self.preds['baseline'])} (with prior "
-                 f"{count_params(self.preds['full'])}), RB {count_params(self.rb)}, TB {count_params(self.tb)}; "
-                 f"device {self.dev}, threads {torch.get_num_threads()}")
+        self.log(
+            f"params: predictor {count_params(self.preds['baseline'])} (with prior "
+            f"{count_params(self.preds['full'])}), RB {count_params(self.rb)}, TB {count_params(self.tb)}; "
+            f"device {self.dev}, threads {torch.get_num_threads()}"
+        )
 
     def state(self):
-        return {"cfg": asdict(self.cfg), "genres": self.genres, "stats": self.stats, "done": self.done, "cur": self.cur,
-                "rb": self.rb.state_dict(), "tb": self.tb.state_dict(),
-                "preds": {v: p.state_dict() for v, p in self.preds.items()},
-                "banks": self.banks, "keys": self.keys, "values": self.values, "data_dir": str(self.data_dir)}
+        return {
+            "cfg": asdict(self.cfg),
+            "genres": self.genres,
+            "stats": self.stats,
+            "done": self.done,
+            "cur": self.cur,
+            "rb": self.rb.state_dict(),
+            "tb": self.tb.state_dict(),
+            "preds": {v: p.state_dict() for v, p in self.preds.items()},
+            "banks": self.banks,
+            "keys": self.keys,
+            "values": self.values,
+            "data_dir": str(self.data_dir),
+        }
 
     def save(self, stage=None, step=0, opt=None, rng=None):
-        self.cur = None if stage is None else {"stage": stage, "step": step, "opt": opt.state_dict() if opt else None,
-                                               "rng": rng.bit_generator.state if rng else None}
+        self.cur = (
+            None
+            if stage is None
+            else {
+                "stage": stage,
+                "step": step,
+                "opt": opt.state_dict() if opt else None,
+                "rng": rng.bit_generator.state if rng else None,
+            }
+        )
         tmp = self.out / "ckpt.pt.tmp"
         torch.save(self.state(), tmp)
         tmp.replace(self.out / "ckpt.pt")
@@ -199,7 +249,9 @@ class Run:
             if f"s3_{v}" in self.done or (self.cur and self.cur["stage"] == f"s3_{v}"):
                 p.load_state_dict(ck["preds"][v])
         self.banks, self.keys, self.values = ck["banks"], ck["keys"], ck["values"]
-        self.log(f"resumed from {path}: done {self.done}, in progress {self.cur and (self.cur['stage'], self.cur['step'])}")
+        self.log(
+            f"resumed from {path}: done {self.done}, in progress {self.cur and (self.cur['stage'], self.cur['step'])}"
+        )
         return True
 
     # ---- a generic training loop with checkpoints
@@ -230,8 +282,11 @@ class Run:
             if i % every == 0 or i == steps - 1:
                 vals = {k: float(v.detach()) for k, v in losses.items()}
                 self.record(stage, i, **vals)
-                self.log(f"{stage} {i}/{steps} " + " ".join(f"{k} {v:.4f}" for k, v in vals.items())
-                         + f" ({(time.time() - t_stage) / (i - start + 1):.2f} s/step)")
+                self.log(
+                    f"{stage} {i}/{steps} "
+                    + " ".join(f"{k} {v:.4f}" for k, v in vals.items())
+                    + f" ({(time.time() - t_stage) / (i - start + 1):.2f} s/step)"
+                )
             if every_held and ((i + 1) % every_held == 0 or i == steps - 1):
                 self.held_recon(stage, i + 1)
             if probe and ((i + 1) % self.cfg.probe_every == 0 or i == steps - 1 or i == start):
@@ -253,26 +308,44 @@ class Run:
         if not hasattr(self, "weights"):
             t = lambda k: torch.as_tensor(self.stats[k], dtype=torch.float32, device=self.dev)
             self.vstd, self.astd = t("vel_std"), t("acc_std")
-            self.weights = {"rb": dim_weights(0.0, 0.0, self.dev), "pred": dim_weights(self.cfg.trans_weight, 0.0, self.dev)}
-            self.weights_motion = {"rb": dim_weights(0.0, 0.0, self.dev),
-                                   "pred": dim_weights(self.cfg.trans_weight, self.cfg.trans_weight, self.dev)}
+            self.weights = {
+                "rb": dim_weights(0.0, 0.0, self.dev),
+                "pred": dim_weights(self.cfg.trans_weight, 0.0, self.dev),
+            }
+            self.weights_motion = {
+                "rb": dim_weights(0.0, 0.0, self.dev),
+                "pred": dim_weights(self.cfg.trans_weight, self.cfg.trans_weight, self.dev),
+            }
             fw = torch.ones(PAST, device=self.dev)
-            fw[PAST - K:] += self.cfg.last_weight
+            fw[PAST - K :] += self.cfg.last_weight
             self.frame_w = fw / fw.mean()
         fw = self.frame_w if who == "rb" else None
-        return recon_loss(a, b, self.rb.E.stats.std, self.vstd, self.astd, self.weights[who], self.weights_motion[who],
-                          self.cfg.vel_weight, self.cfg.acc_weight, before, fw, per_sample)
+        return recon_loss(
+            a,
+            b,
+            self.rb.E.stats.std,
+            self.vstd,
+            self.astd,
+            self.weights[who],
+            self.weights_motion[who],
+            self.cfg.vel_weight,
+            self.cfg.acc_weight,
+            before,
+            fw,
+            per_sample,
+        )
 
     def held_recon(self, stage, step):
         """logs RB reconstruction (deg, cm) of 64 fixed held-out windows through the all-genre bank (soft projection;
         before the banks exist, through the continuous latents)."""
         from .run_report import joint_angle_error, trans_error_cm
+
         if not hasattr(self, "held_x"):
             pool = self.win.held_out or self.win.motion
             rng = np.random.default_rng(77)
             self.held_x = np.stack([self.win.rb_window(pool[i], rng, False) for i in rng.integers(0, len(pool), 64)])
         with torch.no_grad():
-            x, = self.tensor(self.held_x)
+            (x,) = self.tensor(self.held_x)
             z = self.rb.encode(x)
             out = self.rb.D(self.rb.project(z, self.banks[-1])[0] if "s1_init" in self.done else z).cpu().numpy()
         deg, cm = joint_angle_error(out, self.held_x), trans_error_cm(out, self.held_x)
@@ -280,12 +353,23 @@ class Run:
             w = soft_project_weights(self.rb, x, self.banks[-1])
             ent = float(-(w * (w + 1e-12).log()).sum(-1).mean())
             used = int(torch.unique(w.argmax(-1)).numel())
-            self.record(f"{stage}_held", step, top_weight=float(w.max(-1).values.mean()), entropy=ent, codes_used=used,
-                        scale=float(self.rb.log_scale.exp()))
-        mv = float(np.abs(np.diff(out[:, PAST - K:], axis=1)).mean() / max(np.abs(np.diff(self.held_x[:, PAST - K:], axis=1)).mean(), 1e-9))
+            self.record(
+                f"{stage}_held",
+                step,
+                top_weight=float(w.max(-1).values.mean()),
+                entropy=ent,
+                codes_used=used,
+                scale=float(self.rb.log_scale.exp()),
+            )
+        mv = float(
+            np.abs(np.diff(out[:, PAST - K :], axis=1)).mean()
+            / max(np.abs(np.diff(self.held_x[:, PAST - K :], axis=1)).mean(), 1e-9)
+        )
         self.record(f"{stage}_held", step, recon_deg=deg, recon_cm=cm, last20_motion_ratio=mv)
-        self.log(f"{stage} held-out RB recon at step {step}: {deg:.2f} deg, {cm:.1f} cm, last-20-frame motion "
-                 f"{mv:.2f} x truth")
+        self.log(
+            f"{stage} held-out RB recon at step {step}: {deg:.2f} deg, {cm:.1f} cm, last-20-frame motion "
+            f"{mv:.2f} x truth"
+        )
 
     # ---- stage 1
     def noisy(self, x):
@@ -297,30 +381,40 @@ class Run:
         B = self.cfg.batch["rb"]
 
         def step(rng, i):
-            x, = self.tensor(self.win.rb_batch(rng, B)[0])
+            (x,) = self.tensor(self.win.rb_batch(rng, B)[0])
             loss, pose, vel, acc = self.recon(self.rb.D(self.rb.encode(self.noisy(x))), x)
             return {"loss": loss, "pose": pose, "vel": vel, "acc": acc}
-        self.loop("s1_ae", [p for n, p in self.rb.named_parameters() if n != "log_scale"], self.cfg.steps["ae"], step,
-                  self.cfg.lr, self.cfg.held_every)
+
+        self.loop(
+            "s1_ae",
+            [p for n, p in self.rb.named_parameters() if n != "log_scale"],
+            self.cfg.steps["ae"],
+            step,
+            self.cfg.lr,
+            self.cfg.held_every,
+        )
 
     def stage_init(self):
         if "s1_init" in self.done:
             return
-        from sklearn.cluster import AffinityPropagation
+
         rng = np.random.default_rng(self.cfg.seed)
         N, M = self.c.bank, self.cfg.ap_samples
         pools = [[s for s in self.win.motion if s.genre == g] for g in self.genres] + [self.win.motion]
         for g, pool in enumerate(pools):
             x = np.stack([self.win.rb_window(pool[j], rng, False) for j in rng.integers(0, len(pool), M)])
             centres = affinity_centres((x[:, ::10] / self.stats["motion_std"]).reshape(M, -1), N, rng)
-            pick = list(centres) + list(rng.choice(np.setdiff1d(np.arange(M), centres), max(0, N - len(centres)),
-                                                   replace=False))
+            pick = list(centres) + list(
+                rng.choice(np.setdiff1d(np.arange(M), centres), max(0, N - len(centres)), replace=False)
+            )
             with torch.no_grad():
                 codes = self.rb.E(self.tensor(x[pick[:N]])[0]).mean(dim=1)
             self.banks[g] = codes
             name = self.genres[g] if g < len(self.genres) else "all"
-            self.log(f"s1_init bank {name}: {len(pool)} sequences, AP on {M} windows -> {len(centres)} centres, "
-                     f"{max(0, N - len(centres))} filled with random windows")
+            self.log(
+                f"s1_init bank {name}: {len(pool)} sequences, AP on {M} windows -> {len(centres)} centres, "
+                f"{max(0, N - len(centres))} filled with random windows"
+            )
         self.done.append("s1_init")
         self.save()
 
@@ -331,20 +425,29 @@ class Run:
 
         def step(rng, i):
             xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
-            x, = self.tensor(xn)
+            (x,) = self.tensor(xn)
             gid = torch.as_tensor(gid, device=self.dev)
             z = self.rb.encode(self.noisy(x))
             zq, idx = nearest_project(z, self.banks[gid])
             rec, pose, vel, acc = self.recon(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
             code = (z.detach() - zq).pow(2).mean()
             commit = (z - zq.detach()).pow(2).mean()
-            usage.index_put_((gid[:, None].expand_as(idx), idx), torch.ones_like(idx, dtype=torch.float), accumulate=True)
+            usage.index_put_(
+                (gid[:, None].expand_as(idx), idx), torch.ones_like(idx, dtype=torch.float), accumulate=True
+            )
             if (i + 1) % self.cfg.reset_every == 0:
                 self.reset_dead(usage, z.detach().reshape(-1, z.shape[-1]), rng)
                 usage.zero_()
             return {"loss": rec + code + 0.2 * commit, "pose": pose, "vel": vel, "acc": acc, "code": code}
-        self.loop("s1_vq", [p for n, p in self.rb.named_parameters() if n != "log_scale"] + [self.banks],
-                  self.cfg.steps["vq"], step, self.cfg.lr, self.cfg.held_every)
+
+        self.loop(
+            "s1_vq",
+            [p for n, p in self.rb.named_parameters() if n != "log_scale"] + [self.banks],
+            self.cfg.steps["vq"],
+            step,
+            self.cfg.lr,
+            self.cfg.held_every,
+        )
         self.banks = self.banks.detach()
 
     def reset_dead(self, usage, zs, rng):
@@ -372,11 +475,12 @@ class Run:
 
         def step(rng, i):
             xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
-            x, = self.tensor(xn)
+            (x,) = self.tensor(xn)
             bank = self.banks[torch.as_tensor(gid, device=self.dev)]
             # the decoder's output itself (RB's seam is fixed arithmetic on the kept frames, applied in the loop)
             loss, pose, vel, acc = self.recon(self.rb.D(self.rb.project(self.rb.encode(self.noisy(x)), bank)[0]), x)
             return {"loss": loss, "pose": pose, "vel": vel, "acc": acc, "scale": self.rb.log_scale.exp().detach()}
+
         self.loop("s2", list(self.rb.parameters()), self.cfg.steps["s2"], step, self.cfg.lr_s2, self.cfg.held_every)
 
     # ---- stage 3
@@ -392,6 +496,7 @@ class Run:
         for p in self.tb.read.parameters():
             p.requires_grad_(read)
         params = list(pred.parameters()) + (list(self.tb.read.parameters()) if read else [])
+
         def step(rng, i):
             R = cfg.rollout_steps(i)
             past, music, fut, gid = self.win.pred_batch(rng, B, p_all=cfg.p_all_pred, steps=R)
@@ -400,8 +505,8 @@ class Run:
             before = past[:, -2:]  # the true frames the future continues from
             if cfg.past_drop > 0:  # motion-input dropout: the far past becomes the mean pose, the last K frames stay
                 drop = torch.as_tensor(rng.random(B) < cfg.past_drop, device=self.dev)[:, None, None]
-                mean = recentre(pred.mstats.mean.expand_as(past[:, :PAST - K]).clone(), -past[:, :1])
-                past = torch.cat([torch.where(drop, mean, past[:, :PAST - K]), past[:, PAST - K:]], dim=1)
+                mean = recentre(pred.mstats.mean.expand_as(past[:, : PAST - K]).clone(), -past[:, :1])
+                past = torch.cat([torch.where(drop, mean, past[:, : PAST - K]), past[:, PAST - K :]], dim=1)
             mods = self.modules(v, gid)
             raw, losses = None, {}
             if self.c.modes or (self.c.noise and cfg.best_of > 1):
@@ -416,13 +521,22 @@ class Run:
             if mods["rb"] is not None and cfg.raw_weight > 0:  # the predictor's own output, before RB
                 if raw is None:
                     nz = torch.randn(B, self.c.noise, device=self.dev) if self.c.noise else None
-                    first = generation_step(pred, past, music[:, :MUSIC], noise=nz, **{**mods, "rb": None, "bank": None})
+                    first = generation_step(
+                        pred, past, music[:, :MUSIC], noise=nz, **{**mods, "rb": None, "bank": None}
+                    )
                     raw = self.recon(first, fut[:, :K], before, "pred")[0]
                 losses["raw"] = raw
                 loss = loss + cfg.raw_weight * raw
             return {"loss": loss, **losses}
-        self.loop(f"s3_{v}", params, cfg.s3_steps(v), step, cfg.lr,
-                  probe=(lambda n: self.probe(v, n)) if cfg.probe_every else None)
+
+        self.loop(
+            f"s3_{v}",
+            params,
+            cfg.s3_steps(v),
+            step,
+            cfg.lr,
+            probe=(lambda n: self.probe(v, n)) if cfg.probe_every else None,
+        )
 
     def best_of_rollout(self, pred, past, music, fut, before, R, gid, v):
         """R steps; at each, the predictor's hypotheses (c.modes) or best_of noise draws per sample from one predictor
@@ -435,10 +549,12 @@ class Run:
         self.rot_vstd = torch.as_tensor(self.stats["vel_std"][:ROT], dtype=torch.float32, device=self.dev)
         frames, prev_true, terms, raws, picks = past, before, [], [], []
         for r in range(R):
-            truth = fut[:, r * K:(r + 1) * K]
+            truth = fut[:, r * K : (r + 1) * K]
             prev = (frames[:, -2:], prev_true)
 
-            def choose(draws):  # world futures (B,M,K,219) -> (B,) the draw nearest the truth in pose and velocity
+            def choose(
+                draws, prev=prev, truth=truth
+            ):  # world futures (B,M,K,219) -> (B,) the draw nearest the truth in pose and velocity
                 with torch.no_grad():  # over their stds (every hypothesis moves as the data moves, so the nearest is
                     # not the stillest; noise draws of a regressor are scored the same way)
                     own = torch.cat([prev[0][:, None, -1:].expand(-1, draws.shape[1], -1, -1), draws], dim=2)
@@ -449,15 +565,18 @@ class Run:
                     return (pose + (a - t).pow(2).mean(-1)).argmin(1)
 
             noise = None if self.c.modes else torch.randn(B, M, self.c.noise, device=self.dev)
-            new, raw, pick = generation_step(pred, frames[:, -PAST:], music[:, r * K:r * K + MUSIC], noise=noise,
-                                       choose=choose, **mods)
+            new, raw, pick = generation_step(
+                pred, frames[:, -PAST:], music[:, r * K : r * K + MUSIC], noise=noise, choose=choose, **mods
+            )
             terms.append(self.recon(new, truth, prev, "pred"))
             raws.append(self.recon(raw, truth, prev, "pred")[0])
             picks.append(pick)
             frames = torch.cat([frames, new], dim=1)
-            prev_true = fut[:, (r + 1) * K - 2:(r + 1) * K]
-        return [torch.stack([t[i] for t in terms]).mean() for i in range(4)] + [torch.stack(raws).mean(),
-                                                                                 torch.stack(picks).mean()]
+            prev_true = fut[:, (r + 1) * K - 2 : (r + 1) * K]
+        return [torch.stack([t[i] for t in terms]).mean() for i in range(4)] + [
+            torch.stack(raws).mean(),
+            torch.stack(picks).mean(),
+        ]
 
     def probe_data(self):
         """-> fixed held-out probe inputs: pasts (S,120,219), their songs' music (S,240+L,35), the truth that follows
@@ -472,7 +591,7 @@ class Run:
         for j in range(4):
             s = pool[j % len(pool)]
             t0 = int(rng.integers(0, len(s.motion) - PAST - L))
-            x = D.recentre(s.motion[t0:t0 + PAST + L])
+            x = D.recentre(s.motion[t0 : t0 + PAST + L])
             pasts.append(x[:PAST]), truths.append(x[PAST:])
             musics.append(D.music_window(s.feat, s.offset + t0, 1.0, MUSIC + L - K, self.win.feat_mean))
         other = []
@@ -493,12 +612,13 @@ class Run:
         pred.eval()
         with torch.no_grad():
             gid = torch.full((len(other),), len(self.genres), device=self.dev)
-            p, = self.tensor(np.repeat(pasts[:1], len(other), 0))
-            o, = self.tensor(other)
+            (p,) = self.tensor(np.repeat(pasts[:1], len(other), 0))
+            (o,) = self.tensor(other)
             g = torch.Generator().manual_seed(0)
             nz = lambda n, *shape: torch.randn(n, *shape, self.c.noise, generator=g) if self.c.noise else None
-            y = generation_step(pred, p, o, noise=nz(1).expand(len(o), -1) if self.c.noise else None,
-                                **self.modules(v, gid))[..., :ROT]
+            y = generation_step(
+                pred, p, o, noise=nz(1).expand(len(o), -1) if self.c.noise else None, **self.modules(v, gid)
+            )[..., :ROT]
             change = (y[:, None] - y[None]).abs().mean((2, 3)).sum() / (len(y) * (len(y) - 1))
             music_probe = float(change / (y[:, 1:] - y[:, :-1]).abs().mean())
             P, Mu, T = self.tensor(pasts, musics, truths)
@@ -510,15 +630,21 @@ class Run:
         pred.train(was)
         g, t, sw = gen[..., :ROT].numpy(), T[..., :ROT].numpy(), swapped[..., :ROT].numpy()
         speed = float(np.abs(np.diff(g, axis=1)).mean() / np.abs(np.diff(t, axis=1)).mean())
-        jit = lambda x: float((np.abs(np.diff(x, axis=1)).sum(-1)[:, :-9].mean()) /
-                              (np.abs(x[:, 10:] - x[:, :-10]).sum(-1).mean() / 10))
+        jit = lambda x: float(
+            (np.abs(np.diff(x, axis=1)).sum(-1)[:, :-9].mean()) / (np.abs(x[:, 10:] - x[:, :-10]).sum(-1).mean() / 10)
+        )
         half = g.shape[1] // 2
         apart = np.abs(g[:, half:] - sw[:, half:]).mean()
         rng = np.random.default_rng(0)
         i, j = rng.integers(0, g.shape[1], 256), rng.integers(0, g.shape[1], 256)
         within = np.abs(g[:, i] - g[:, j]).mean()
-        vals = {"music_probe": music_probe, "roll_speed_ratio": speed, "roll_jitter": jit(g), "gt_jitter": jit(t),
-                "music_sensitivity": float(apart / max(within, 1e-9))}
+        vals = {
+            "music_probe": music_probe,
+            "roll_speed_ratio": speed,
+            "roll_jitter": jit(g),
+            "gt_jitter": jit(t),
+            "music_sensitivity": float(apart / max(within, 1e-9)),
+        }
         self.record(f"s3_{v}_probe", step, **vals)
         self.log(f"s3_{v} probe at step {step}: " + " ".join(f"{k} {x:.3f}" for k, x in vals.items()))
 
@@ -551,8 +677,9 @@ def dim_weights(y_weight, xz_weight, device="cpu"):
     return w
 
 
-def recon_loss(a, b, std, vstd, astd, w_pose, w_motion, vel_weight=1.0, acc_weight=1.0, before=None, frame_w=None,
-               per_sample=False):
+def recon_loss(
+    a, b, std, vstd, astd, w_pose, w_motion, vel_weight=1.0, acc_weight=1.0, before=None, frame_w=None, per_sample=False
+):
     """raw (B,T,219) output a, target b (+ the 2 frames before each: before (B,2,219) for both, or a pair
     (a's, b's)) -> (loss, pose, vel, acc), each a mean, or with per_sample each (B,).
 
@@ -568,7 +695,7 @@ def recon_loss(a, b, std, vstd, astd, w_pose, w_motion, vel_weight=1.0, acc_weig
         fw = torch.cat([fw[:1].expand(ba.shape[1]), fw])
     dv = (a[:, 1:] - a[:, :-1]) - (b[:, 1:] - b[:, :-1])
     vel = ((((dv / vstd) ** 2) * w_motion) * fw[1:, None]).mean(dims) / w_motion.mean()
-    da = (dv[:, 1:] - dv[:, :-1])
+    da = dv[:, 1:] - dv[:, :-1]
     acc = ((((da / astd) ** 2) * w_motion) * fw[2:, None]).mean(dims) / w_motion.mean()
     return pose + vel_weight * vel + acc_weight * acc, pose, vel, acc
 
@@ -582,15 +709,22 @@ def affinity_centres(x, n_target, rng, tries=8):
     """windows (M,F) -> indices of about n_target affinity-propagation exemplars (bisection on the preference,
     as a percentile of the off-diagonal similarities)."""
     from sklearn.cluster import AffinityPropagation
+
     x = x.astype(np.float64)
-    sq = (x ** 2).sum(1)
+    sq = (x**2).sum(1)
     S = np.minimum(-(sq[:, None] + sq[None, :] - 2 * x @ x.T), 0.0)
     off = S[~np.eye(len(x), dtype=bool)]
     lo, hi, best = 0.0, 100.0, None
     for _ in range(tries):
         q = 0.5 * (lo + hi)
-        ap = AffinityPropagation(affinity="precomputed", preference=float(np.percentile(off, q)), random_state=0,
-                                 max_iter=200, convergence_iter=15, damping=0.7).fit(S)
+        ap = AffinityPropagation(
+            affinity="precomputed",
+            preference=float(np.percentile(off, q)),
+            random_state=0,
+            max_iter=200,
+            convergence_iter=15,
+            damping=0.7,
+        ).fit(S)
         c = ap.cluster_centers_indices_
         c = np.zeros(0, int) if c is None else np.asarray(c)
         if best is None or abs(len(c) - n_target) < abs(len(best) - n_target):
@@ -651,9 +785,13 @@ def main():
     ap.add_argument("--config", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--no-export", action="store_true")
-    ap.add_argument("--redo", choices=["s2"], help="train this stage again from the checkpoint's weights (its config's "
-                                                   "steps), keeping the later stages (a run with banks_from imports "
-                                                   "the banks again)")
+    ap.add_argument(
+        "--redo",
+        choices=["s2"],
+        help="train this stage again from the checkpoint's weights (its config's "
+        "steps), keeping the later stages (a run with banks_from imports "
+        "the banks again)",
+    )
     a = ap.parse_args()
     cfg = TrainConfig.from_dict(json.loads(Path(a.config).read_text()))
     if a.redo:
@@ -661,6 +799,7 @@ def main():
     run = train(cfg, a.out)
     if not a.no_export:
         from .export import export
+
         export([Path(a.out)], Path(a.out) / "export", log=run.log)
 
 

@@ -12,6 +12,7 @@ Run from train/:
     ../.venv/bin/python -m nonstop.vectors --generate ../spec/vectors  # generate.json + generate/
     ../.venv/bin/python -m nonstop.vectors --phase                     # phase.json
 """
+
 import argparse
 import json
 from pathlib import Path
@@ -21,10 +22,10 @@ import torch
 
 from .checkpoint import VARIANTS, step_modules, uses_rb, uses_tb
 from .fk import fk
+from .phase import beat_phase, music_input
 from .rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
 from .skeleton import NUM_JOINTS, SPEC_DIR
-from .phase import beat_phase, music_input
-from .spec import BEAT_COLUMN, FEAT, K, PHASE_CYCLES, ROT
+from .spec import BEAT_COLUMN, FEAT, PHASE_CYCLES, ROT, K
 
 SEED, COUNT = 20221, 50
 DIGITS = 12  # significant digits: far below the 1e-5 the TS test checks, a third smaller than full repr
@@ -41,14 +42,23 @@ def make_vectors(count: int = COUNT, seed: int = SEED) -> dict:
     trans = _round(rng.uniform(-2, 2, size=(count, 3)))
     R = axis_angle_to_matrix(aa)
     joints = fk(R, trans)
-    poses = [{
-        "axis_angle": _list(aa[i]), "quat": _list(axis_angle_to_quat(aa[i])),
-        "rotmat": _list(R[i].reshape(NUM_JOINTS, 9)), "sixd": _list(matrix_to_6d(R[i])),
-        "trans": _list(trans[i]), "joints": _list(joints[i]),
-    } for i in range(count)]
-    return {"description": "FK test vectors (train/nonstop/vectors.py, seed %d). float64, 12 significant digits. quat (w,x,y,z); "
-            "rotmat row-major; sixd = first two columns; joints = FK world positions (spec/README.md)." % seed,
-            "seed": seed, "poses": poses}
+    poses = [
+        {
+            "axis_angle": _list(aa[i]),
+            "quat": _list(axis_angle_to_quat(aa[i])),
+            "rotmat": _list(R[i].reshape(NUM_JOINTS, 9)),
+            "sixd": _list(matrix_to_6d(R[i])),
+            "trans": _list(trans[i]),
+            "joints": _list(joints[i]),
+        }
+        for i in range(count)
+    ]
+    return {
+        "description": "FK test vectors (train/nonstop/vectors.py, seed %d). float64, 12 significant digits. quat (w,x,y,z); "
+        "rotmat row-major; sixd = first two columns; joints = FK world positions (spec/README.md)." % seed,
+        "seed": seed,
+        "poses": poses,
+    }
 
 
 def _round(a: np.ndarray) -> np.ndarray:
@@ -72,13 +82,13 @@ def write_fk() -> None:
 # ---------------------------------------------------------------------------------------------------------------
 # the generation-loop vector
 
-GEN_SEED = 20250       # torch.manual_seed of the fixed model, numpy seed of its stats, codes, seed motion and music
-GEN_TAKE = 3           # the take whose noise the predictors are fed
-GEN_STEPS = 4          # generation steps after the seed: frames 120 + 4 * 20
+GEN_SEED = 20250  # torch.manual_seed of the fixed model, numpy seed of its stats, codes, seed motion and music
+GEN_TAKE = 3  # the take whose noise the predictors are fed
+GEN_STEPS = 4  # generation steps after the seed: frames 120 + 4 * 20
 GEN_MUSIC_FRAMES = 300  # feature frames: exactly what the 4 steps read ([t-120, t+120) for t = 120..180)
-HEAD_STD = 0.1         # predictor heads: small random weights (a zero head only continues the past's velocity)
-IN_DECIMALS = 5        # seed and music are written with this many decimals; both languages read them as float32
-OUT_DECIMALS = 6       # generated frames: rounding error 5e-7, far below the 1e-4 the tests allow
+HEAD_STD = 0.1  # predictor heads: small random weights (a zero head only continues the past's velocity)
+IN_DECIMALS = 5  # seed and music are written with this many decimals; both languages read them as float32
+OUT_DECIMALS = 6  # generated frames: rounding error 5e-7, far below the 1e-4 the tests allow
 TOLERANCE = 1e-4
 
 
@@ -86,6 +96,7 @@ def generate_config():
     """-> the vector model's Config: train/configs/tiny.json "model" (4 hypotheses drawn with a 1-wide noise input),
     n 4, seam 8."""
     from .model import Config
+
     tiny = json.loads((Path(__file__).resolve().parents[1] / "configs" / "tiny.json").read_text())["model"]
     return Config.from_dict({**tiny, "n": 4, "seam": 8.0})
 
@@ -106,9 +117,14 @@ def generate_inputs(seed: int = GEN_SEED):
     """-> (seed motion (120,219) float32: a smooth grounded dance, trans x,z from 0; features (300,35) float32), both
     exactly what their IN_DECIMALS-decimal JSON text reads back as."""
     from .model import PAST, ground
+
     rng = np.random.default_rng(seed)
     t = np.arange(PAST)[:, None] / 60.0
-    amp, freq, phase = rng.uniform(0.05, 0.4, (1, 24, 3)), rng.uniform(0.3, 1.5, (1, 24, 3)), rng.uniform(0, 6.3, (1, 24, 3))
+    amp, freq, phase = (
+        rng.uniform(0.05, 0.4, (1, 24, 3)),
+        rng.uniform(0.3, 1.5, (1, 24, 3)),
+        rng.uniform(0, 6.3, (1, 24, 3)),
+    )
     aa = rng.normal(0, 0.15, (1, 24, 3)) + amp * np.sin(2 * np.pi * freq * t[..., None] + phase)
     trans = np.concatenate([0.3 * np.sin(2 * np.pi * 0.4 * t), 1.1 + 0 * t, 0.25 * t], axis=1)
     x = np.concatenate([axis_angle_to_matrix(aa).reshape(PAST, -1), trans], axis=1)
@@ -117,8 +133,10 @@ def generate_inputs(seed: int = GEN_SEED):
     x = ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64)
     motion = _f32(x, IN_DECIMALS)
     i = np.arange(GEN_MUSIC_FRAMES)[:, None]
-    f = rng.normal(0, 1, (1, 35)) + rng.uniform(0.3, 1.5, (1, 35)) * np.sin(i / rng.uniform(5, 60, (1, 35)) + rng.uniform(0, 6.3, (1, 35)))
-    f[:, 34] = (i[:, 0] % 30 == 0)  # a 2 Hz beat
+    f = rng.normal(0, 1, (1, 35)) + rng.uniform(0.3, 1.5, (1, 35)) * np.sin(
+        i / rng.uniform(5, 60, (1, 35)) + rng.uniform(0, 6.3, (1, 35))
+    )
+    f[:, 34] = i[:, 0] % 30 == 0  # a 2 Hz beat
     return motion, _f32(f, IN_DECIMALS)
 
 
@@ -133,6 +151,7 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     (torch.manual_seed); stats buffers from the vector's seed motion and music; predictor heads small and random;
     random all-genre codes; every parameter, stats buffer and code exactly float16-representable."""
     from .model import Predictor, RefineBank, TransitBank
+
     c = c or generate_config()
     if motion is None:
         motion, features = generate_inputs(seed)
@@ -143,10 +162,18 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
         for p in preds.values():
             if c.modes:  # poses near the rest pose, apart (drawing the wrong one shows)
                 eye = torch.eye(3).flatten().repeat(24)
-                p.anchors.copy_(torch.cat([eye + 0.1 * torch.randn(c.modes, K, ROT),
-                                           0.01 * torch.randn(c.modes, K, 3).cumsum(1)], -1).half().float())
-                p.starts.copy_(torch.cat([eye + 0.1 * torch.randn(c.modes, ROT),
-                                          0.005 * torch.randn(c.modes, ROT)], -1).half().float())
+                p.anchors.copy_(
+                    torch.cat(
+                        [eye + 0.1 * torch.randn(c.modes, K, ROT), 0.01 * torch.randn(c.modes, K, 3).cumsum(1)], -1
+                    )
+                    .half()
+                    .float()
+                )
+                p.starts.copy_(
+                    torch.cat([eye + 0.1 * torch.randn(c.modes, ROT), 0.005 * torch.randn(c.modes, ROT)], -1)
+                    .half()
+                    .float()
+                )
             else:
                 torch.nn.init.normal_(p.head.weight, std=HEAD_STD)
                 torch.nn.init.normal_(p.head.bias, std=HEAD_STD)
@@ -156,9 +183,13 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     music = music_input(features).astype(np.float64)
     fmean = music.mean(0)
     fmean[FEAT:] = 0.0  # the beat-phase channels' padding is 0 (spec/features.json)
-    stats = {"motion_mean": _r16(local.mean(0)), "motion_std": _r16(np.maximum(local.std(0), 0.05)),
-             "vel_std": _r16(np.maximum(vel.std(0), 2e-3)),
-             "feat_mean": _r16(fmean), "feat_std": _r16(np.maximum(music.std(0), 0.1))}
+    stats = {
+        "motion_mean": _r16(local.mean(0)),
+        "motion_std": _r16(np.maximum(local.std(0), 0.05)),
+        "vel_std": _r16(np.maximum(vel.std(0), 2e-3)),
+        "feat_mean": _r16(fmean),
+        "feat_std": _r16(np.maximum(music.std(0), 0.1)),
+    }
     for m in (rb.E, rb.D, tb.E):
         m.stats.set(stats["motion_mean"], stats["motion_std"])
     for p in preds.values():
@@ -190,6 +221,7 @@ def load_generate_model(folder):
     """spec/vectors/generate/ -> (manifest, Config, rb, tb, {variant: predictor}, bank, keys, values): the modules
     rebuilt from weights.npz (strict state dicts), the codes from banks/all.bin."""
     from .model import Config, Predictor, RefineBank, TransitBank
+
     folder = Path(folder)
     man = json.loads((folder / "manifest.json").read_text())
     c = Config.from_dict(man["config"]["model"])
@@ -197,7 +229,7 @@ def load_generate_model(folder):
     preds = {v: Predictor(c, uses_tb(v)) for v in VARIANTS}
     w = np.load(folder / "weights.npz")
     for name, m in _modules(rb, tb, preds).items():
-        sd = {k[len(name) + 1:]: torch.as_tensor(w[k].astype(np.float32)) for k in w.files if k.split("/")[0] == name}
+        sd = {k[len(name) + 1 :]: torch.as_tensor(w[k].astype(np.float32)) for k in w.files if k.split("/")[0] == name}
         m.load_state_dict(sd, strict=True)
         m.eval()
     blob = np.fromfile(folder / man["genres"]["all"]["banks"], "<f4").reshape(3, c.bank, c.z)
@@ -205,19 +237,32 @@ def load_generate_model(folder):
     return man, c, rb, tb, preds, bank, keys, values
 
 
-def generate_variants(rb, tb, preds, bank, keys, values, motion, features, feat_mean, take=GEN_TAKE,
-                      steps=GEN_STEPS) -> dict:
+def generate_variants(
+    rb, tb, preds, bank, keys, values, motion, features, feat_mean, take=GEN_TAKE, steps=GEN_STEPS
+) -> dict:
     """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (run_report.generate_dance) on the vector's inputs
     (features (T,35): their music input, features ++ beat phase, is what the predictors read)."""
     from .model import PAST, K
     from .run_report import generate_dance
-    return {v: generate_dance(p, motion, music_input(features), feat_mean, PAST + steps * K, take=take,
-                              **step_modules(v, rb, tb, bank, keys, values)) for v, p in preds.items()}
+
+    return {
+        v: generate_dance(
+            p,
+            motion,
+            music_input(features),
+            feat_mean,
+            PAST + steps * K,
+            take=take,
+            **step_modules(v, rb, tb, bank, keys, values),
+        )
+        for v, p in preds.items()
+    }
 
 
 def _strip_metadata(path) -> None:
     # ONNX file -> the same graph without the exporter's per-node metadata (FX node text, stack info: ~30% of a tiny file)
     import onnx
+
     m = onnx.load(str(path))
     for node in m.graph.node:
         del node.metadata_props[:]
@@ -227,8 +272,9 @@ def _strip_metadata(path) -> None:
 def write_generate(vectors_dir, log=print) -> dict:
     """-> writes <vectors_dir>/generate/ (a models/-like folder) and <vectors_dir>/generate.json; returns the JSON."""
     from .export import OPSET, VERSION, example_inputs, export_graph, graph_module, graphs
-    from .spec import DIM, FEAT, MUSIC_DIM, PHASE_CYCLES, PAST, MUSIC, K
     from .noise import take_noise
+    from .spec import DIM, FEAT, MUSIC, MUSIC_DIM, PAST, PHASE_CYCLES, K
+
     vectors_dir = Path(vectors_dir)
     out = vectors_dir / "generate"
     (out / "banks").mkdir(parents=True, exist_ok=True)
@@ -246,15 +292,31 @@ def write_generate(vectors_dir, log=print) -> dict:
         "version": VERSION + "-vector",
         "app_variant": "full",
         "description": "the fixed model of spec/vectors/generate.json (train/nonstop/vectors.py): tiny sizes, "
-                       "untrained (deterministic random weights), for the cross-language generation-loop test",
-        "dims": {"motion": DIM, "music": FEAT, "music_input": MUSIC_DIM, "past": PAST, "music_frames": MUSIC,
-                 "future": K, "prior_d": c.d},
+        "untrained (deterministic random weights), for the cross-language generation-loop test",
+        "dims": {
+            "motion": DIM,
+            "music": FEAT,
+            "music_input": MUSIC_DIM,
+            "past": PAST,
+            "music_frames": MUSIC,
+            "future": K,
+            "prior_d": c.d,
+        },
         "beat_phase": list(PHASE_CYCLES),
-        "fps": 60, "K": K, "l": PAST, "n": c.n, "N": c.bank, "Z": c.z, "P": c.prior, "D": c.d,
-        "opset": OPSET, "noise": c.noise, "rb": "rb.onnx", "tb": "tb.onnx",
+        "fps": 60,
+        "K": K,
+        "l": PAST,
+        "n": c.n,
+        "N": c.bank,
+        "Z": c.z,
+        "P": c.prior,
+        "D": c.d,
+        "opset": OPSET,
+        "noise": c.noise,
+        "rb": "rb.onnx",
+        "tb": "tb.onnx",
         "genres": {"all": {"banks": "banks/all.bin", "seed": "seeds/all.bin"}},
-        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)}
-                     for v in VARIANTS},
+        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)} for v in VARIANTS},
         "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
         "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
         "freezing": {"pose_threshold": 0.005, "trans_threshold": 0.001, "window": 60, "ground_truth_rate": None},
@@ -269,49 +331,69 @@ def write_generate(vectors_dir, log=print) -> dict:
         if not np.array_equal(f[:PAST], motion):
             raise ValueError(f"vector: variant {v} does not start with the seed")
     noise = take_noise(GEN_TAKE, GEN_STEPS, c.noise)
-    vec = {"description": "The generation loop pinned across languages (train/nonstop/vectors.py --generate): the model in "
-                          "generate/ (ONNX graphs for the app, weights.npz for PyTorch), genre 'all', the seed (world "
-                          "frames, = generate/seeds/all.bin), music features, the take, and per variant the frames "
-                          f"[{PAST}, {PAST + GEN_STEPS * K}) generated by the PyTorch loop (run_report.generate_dance -> "
-                          f"model.rollout). Inputs are float32 of the numbers written; frames rounded to {OUT_DECIMALS} "
-                          f"decimals; both languages must match them to {TOLERANCE}.",
-           "models": "generate", "genre": "all", "take": GEN_TAKE, "frames": PAST + GEN_STEPS * K,
-           "tolerance": TOLERANCE,
-           "noise": [[float(x) for x in row] for row in noise],  # the take's noise per step (float32 values, exact)
-           "seed": np.round(motion.astype(np.float64), IN_DECIMALS).tolist(),
-           "features": np.round(features.astype(np.float64), IN_DECIMALS).tolist(),
-           "generated": {v: np.round(f[PAST:].astype(np.float64), OUT_DECIMALS).tolist() for v, f in frames.items()}}
+    vec = {
+        "description": "The generation loop pinned across languages (train/nonstop/vectors.py --generate): the model in "
+        "generate/ (ONNX graphs for the app, weights.npz for PyTorch), genre 'all', the seed (world "
+        "frames, = generate/seeds/all.bin), music features, the take, and per variant the frames "
+        f"[{PAST}, {PAST + GEN_STEPS * K}) generated by the PyTorch loop (run_report.generate_dance -> "
+        f"model.rollout). Inputs are float32 of the numbers written; frames rounded to {OUT_DECIMALS} "
+        f"decimals; both languages must match them to {TOLERANCE}.",
+        "models": "generate",
+        "genre": "all",
+        "take": GEN_TAKE,
+        "frames": PAST + GEN_STEPS * K,
+        "tolerance": TOLERANCE,
+        "noise": [[float(x) for x in row] for row in noise],  # the take's noise per step (float32 values, exact)
+        "seed": np.round(motion.astype(np.float64), IN_DECIMALS).tolist(),
+        "features": np.round(features.astype(np.float64), IN_DECIMALS).tolist(),
+        "generated": {v: np.round(f[PAST:].astype(np.float64), OUT_DECIMALS).tolist() for v, f in frames.items()},
+    }
     path = vectors_dir / "generate.json"
     path.write_text(json.dumps(vec, separators=(",", ":")))
-    sizes = {p.relative_to(vectors_dir).as_posix(): p.stat().st_size
-             for p in [path, *sorted(out.rglob("*"))] if p.is_file()}
-    log(f"wrote {path} and {out}/: " + ", ".join(f"{k} {v / 1e3:.0f} kB" for k, v in sizes.items())
-        + f"; {sum(sizes.values()) / 1e6:.2f} MB in all")
+    sizes = {
+        p.relative_to(vectors_dir).as_posix(): p.stat().st_size for p in [path, *sorted(out.rglob("*"))] if p.is_file()
+    }
+    log(
+        f"wrote {path} and {out}/: "
+        + ", ".join(f"{k} {v / 1e3:.0f} kB" for k, v in sizes.items())
+        + f"; {sum(sizes.values()) / 1e6:.2f} MB in all"
+    )
     return vec
 
 
 def make_phase_vectors() -> dict:
     """-> beat columns with every case of the beat grid (regular, uneven, a beat on frame 0, one beat, none) and their
     beat phase (phase.beat_phase), for spec/vectors/phase.json."""
-    cases = {"regular": (200, list(range(13, 200, 30))), "uneven": (180, [20, 41, 75, 100, 131, 170]),
-             "first_frame": (90, [0, 25, 50, 75]), "one_beat": (60, [30]), "none": (40, [])}
+    cases = {
+        "regular": (200, list(range(13, 200, 30))),
+        "uneven": (180, [20, 41, 75, 100, 131, 170]),
+        "first_frame": (90, [0, 25, 50, 75]),
+        "one_beat": (60, [30]),
+        "none": (40, []),
+    }
     out = []
     for name, (T, beats) in cases.items():
         f = np.zeros((T, FEAT), np.float32)
         f[beats, BEAT_COLUMN] = 1.0
-        out.append({"name": name, "frames": T, "beats": beats,
-                    "phase": [float(f"{x:.7g}") for x in beat_phase(f).reshape(-1)]})
-    return {"description": "Beat phase vectors (train/nonstop/vectors.py --phase; spec/features.json beat_phase): per "
-                           "case the frames, the beat frames (beat column 1) and the beat phase channels, row-major "
-                           "(frames x 2 * len(cycles)), float32 to 7 significant digits.",
-            "cycles": list(PHASE_CYCLES), "cases": out}
+        out.append(
+            {"name": name, "frames": T, "beats": beats, "phase": [float(f"{x:.7g}") for x in beat_phase(f).reshape(-1)]}
+        )
+    return {
+        "description": "Beat phase vectors (train/nonstop/vectors.py --phase; spec/features.json beat_phase): per "
+        "case the frames, the beat frames (beat column 1) and the beat phase channels, row-major "
+        "(frames x 2 * len(cycles)), float32 to 7 significant digits.",
+        "cycles": list(PHASE_CYCLES),
+        "cases": out,
+    }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description="write shared test vectors")
-    ap.add_argument("--generate", metavar="VECTORS_DIR",
-                    help="write the generation-loop vector (VECTORS_DIR/generate.json + VECTORS_DIR/generate/) instead "
-                         "of fk.json")
+    ap.add_argument(
+        "--generate",
+        metavar="VECTORS_DIR",
+        help="write the generation-loop vector (VECTORS_DIR/generate.json + VECTORS_DIR/generate/) instead of fk.json",
+    )
     ap.add_argument("--phase", action="store_true", help="write spec/vectors/phase.json instead of fk.json")
     a = ap.parse_args()
     torch.set_num_threads(1)

@@ -12,8 +12,9 @@ from nonstop.skeleton import JOINT_INDEX as J
 
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", Path(__file__).resolve().parents[2] / ".." / "shared" / "data"))
 AIST = SHARED / "aistpp"
-need = pytest.mark.skipif(not (AIST / "motions").is_dir(), reason=f"AIST++ data not found at {AIST} "
-                          "(set NONSTOP_SHARED_DATA)")
+need = pytest.mark.skipif(
+    not (AIST / "motions").is_dir(), reason=f"AIST++ data not found at {AIST} (set NONSTOP_SHARED_DATA)"
+)
 
 
 def test_names():
@@ -32,9 +33,15 @@ def test_official_layout_with_music_and_splits(tmp_path):
     rng = np.random.default_rng(0)
     for n in names:
         with open(tmp_path / "motions" / f"{n}.pkl", "wb") as f:
-            pickle.dump({"smpl_poses": rng.normal(scale=0.2, size=(30, 72)).astype(np.float32),
-                         "smpl_trans": (rng.normal(size=(30, 3)) * 10 + [0, 90, 0]).astype(np.float32),
-                         "smpl_scaling": np.array([93.0], np.float32), "smpl_loss": 1.0}, f)
+            pickle.dump(
+                {
+                    "smpl_poses": rng.normal(scale=0.2, size=(30, 72)).astype(np.float32),
+                    "smpl_trans": (rng.normal(size=(30, 3)) * 10 + [0, 90, 0]).astype(np.float32),
+                    "smpl_scaling": np.array([93.0], np.float32),
+                    "smpl_loss": 1.0,
+                },
+                f,
+            )
     (tmp_path / "splits" / "crossmodal_test.txt").write_text(names[0] + "\n")
     (tmp_path / "splits" / "crossmodal_train.txt").write_text(names[1] + "\n" + names[2] + "\n")
     (tmp_path / "splits" / "ignore_list.txt").write_text(names[2] + "\n")

@@ -7,6 +7,7 @@ librosa: sr=22050, default hop 512, only the first 120 s of each song (to keep t
 the same 120 s. Both beat lists drop beats before 5 s (mir_eval.beat.trim_beats), scored by mir_eval.beat.f_measure
 (+-70 ms). Pass: mean F >= 0.8 (librosa against itself at another sample rate averages ~0.93 here).
 """
+
 import os
 import subprocess
 import wave
@@ -32,8 +33,11 @@ def run_cli(args):
 
 def our_beats(songs, tmp_path):
     """song paths -> {stem: beat times (s)} from the cache, computing missing or stale entries with the Node CLI."""
-    missing = [s for s in songs if not ((CACHE / f"{s.stem}.npy").is_file()
-                                        and (CACHE / f"{s.stem}.npy").stat().st_mtime > s.stat().st_mtime)]
+    missing = [
+        s
+        for s in songs
+        if not ((CACHE / f"{s.stem}.npy").is_file() and (CACHE / f"{s.stem}.npy").stat().st_mtime > s.stat().st_mtime)
+    ]
     out = {}
     if missing:
         r = run_cli([*map(str, missing), "--out", str(tmp_path)])
@@ -61,14 +65,17 @@ def test_beats_agree_with_librosa(tmp_path):
         tempo, ref = librosa.beat.beat_track(y=y, sr=sr, units="time")
         est = ours[s.stem][ours[s.stem] < len(y) / sr]
         scores[s.stem] = mir_eval.beat.f_measure(mir_eval.beat.trim_beats(ref), mir_eval.beat.trim_beats(est), 0.07)
-        print(f"{s.stem:12s} F={scores[s.stem]:.3f}  librosa {float(np.atleast_1d(tempo)[0]):6.1f} BPM, "
-              f"{len(ref)} beats; ours {len(est)} beats")
+        print(
+            f"{s.stem:12s} F={scores[s.stem]:.3f}  librosa {float(np.atleast_1d(tempo)[0]):6.1f} BPM, "
+            f"{len(ref)} beats; ours {len(est)} beats"
+        )
     mean = float(np.mean(list(scores.values())))
     print(f"mean F over {len(scores)} songs (first {SECONDS:.0f} s): {mean:.3f}")
     assert mean >= 0.8
 
 
 # ---- the cache reader (nonstop.features) on real CLI output and on bad files ----
+
 
 def test_layout_from_spec():
     s = feature_slices()
@@ -82,7 +89,7 @@ def test_reads_cli_output(tmp_path):
     clicks = np.arange(0.25, 3, 0.5)
     for t in clicks:
         i = int(t * sr)
-        x[i:i + 400] = np.exp(-np.arange(400) / 80) * np.sin(np.arange(400) * 0.7)
+        x[i : i + 400] = np.exp(-np.arange(400) / 80) * np.sin(np.arange(400) * 0.7)
     wav = tmp_path / "clicks.wav"
     with wave.open(str(wav), "wb") as w:
         w.setnchannels(1)

@@ -94,6 +94,7 @@ def _check_retarget(path, mp, step, rep, frames):
     pts = pos[:, [b.names.index(n) for n in mp.values()]]
     R60, trans, R, tr, off, mk = bvh.retarget_positions(pts, ids, round(1 / (b.frame_time * step), 2))
     from nonstop.datasets.ik import marker_positions
+
     err = np.linalg.norm(marker_positions(R, tr, mk, off) - pts, axis=-1).mean()
     leg = np.linalg.norm(off[J["left_knee"]]) + np.linalg.norm(off[J["left_ankle"]])
     assert err / leg < 0.06  # under ~4.5 cm on an SMPL-sized leg
@@ -113,6 +114,7 @@ def test_cmu_retarget():
 
 @pytest.mark.skipif(not (SHARED / "bandai_dance").is_dir(), reason=f"Bandai BVH not found at {SHARED}")
 def test_bandai_retarget():
-    R60 = _check_retarget(SHARED / "bandai_dance" / "dataset-1_dance-short_normal_001.bvh", bvh.BANDAI_MAP, 1,
-                          True, 100)
+    R60 = _check_retarget(
+        SHARED / "bandai_dance" / "dataset-1_dance-short_normal_001.bvh", bvh.BANDAI_MAP, 1, True, 100
+    )
     assert len(R60) == 199  # 30 -> 60 fps

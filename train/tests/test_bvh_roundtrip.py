@@ -2,6 +2,7 @@
 TypeScript FK joint positions to within 1 mm on every frame (gimbal-lock frames included).
 The fixture (a random plausible motion, its BVH in cm, and its FK) is written by
 `npx tsx tests/export/write-bvh-fixture.ts DIR FRAMES`."""
+
 import importlib
 import json
 import shutil
@@ -22,7 +23,9 @@ def fixture_dir(tmp_path_factory):
     if shutil.which("npx") is None or not (REPO / "node_modules" / ".bin" / "tsx").exists():
         pytest.skip("npx / tsx not installed: cannot run the TypeScript BVH writer")
     out = tmp_path_factory.mktemp("bvh")
-    subprocess.run(["npx", "tsx", "tests/export/write-bvh-fixture.ts", str(out), str(FRAMES)], cwd=REPO, check=True, timeout=120)
+    subprocess.run(
+        ["npx", "tsx", "tests/export/write-bvh-fixture.ts", str(out), str(FRAMES)], cwd=REPO, check=True, timeout=120
+    )
     return out
 
 
@@ -33,6 +36,7 @@ def ts_joints(fixture_dir):
 
 def test_evaluate_reader_then_python_fk_matches_typescript_fk(fixture_dir):
     from nonstop.evaluate import read_bvh  # BVH -> (T, 219) canonical frames
+
     frames = read_bvh(fixture_dir / "fixture.bvh")
     assert frames.shape == (FRAMES, 219) and np.isfinite(frames).all()
     got = fkm.fk(frames[:, :216].reshape(FRAMES, 24, 3, 3), frames[:, 216:])

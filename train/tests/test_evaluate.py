@@ -1,4 +1,5 @@
 """The evaluation driver's pieces on small fixtures, plus one tiny real CLI call when the models and CLI exist."""
+
 import json
 import os
 import wave
@@ -20,13 +21,16 @@ def clip(T, rng, still_from=None):
     t = np.arange(T)[:, None, None] / 60.0
     if still_from is not None:
         t = np.minimum(t, still_from / 60.0)
-    rot = axis_angle_to_matrix(0.3 * np.sin(2 * np.pi * rng.uniform(0.5, 2, (1, 24, 3)) * t + rng.uniform(0, 6, (1, 24, 3))))
+    rot = axis_angle_to_matrix(
+        0.3 * np.sin(2 * np.pi * rng.uniform(0.5, 2, (1, 24, 3)) * t + rng.uniform(0, 6, (1, 24, 3)))
+    )
     tt = t[:, 0, 0]
     trans = np.stack([0.2 * np.sin(tt), 0.9 + 0.01 * np.sin(9 * tt), 0.2 * np.cos(0.7 * tt)], -1)
     return np.concatenate([rot.reshape(T, 216), trans], 1)
 
 
 # ---------------------------------------------------------------- segmenting
+
 
 def test_segments_are_non_overlapping_20s_after_a_2s_seed():
     assert E.segment_starts(120 + 2 * 1200 + 50) == [120, 1320]
@@ -45,6 +49,7 @@ def test_seed_frames_are_the_120_before_the_segment_with_xz_from_zero():
 
 # ---------------------------------------------------------------- reading the CLI's BVH
 
+
 def euler_zxy_bvh(path, rot_deg, pos_cm):
     """A BVH in src/export/bvh.ts's layout: SMPL joints depth-first, ZXY degrees, cm, pelvis position in the root."""
     parents = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21]
@@ -55,10 +60,15 @@ def euler_zxy_bvh(path, rot_deg, pos_cm):
         pad = "\t" * d
         order.append(j)
         off = [0, 0, 0] if j == 0 else OFFSETS[j] * 100
-        lines.extend([f"{pad}{'ROOT' if j == 0 else 'JOINT'} {JOINT_NAMES[j]}", pad + "{",
-                      f"{pad}\tOFFSET {off[0]:.6f} {off[1]:.6f} {off[2]:.6f}",
-                      f"{pad}\tCHANNELS {'6 Xposition Yposition Zposition ' if j == 0 else '3 '}"
-                      "Zrotation Xrotation Yrotation"])
+        lines.extend(
+            [
+                f"{pad}{'ROOT' if j == 0 else 'JOINT'} {JOINT_NAMES[j]}",
+                pad + "{",
+                f"{pad}\tOFFSET {off[0]:.6f} {off[1]:.6f} {off[2]:.6f}",
+                f"{pad}\tCHANNELS {'6 Xposition Yposition Zposition ' if j == 0 else '3 '}"
+                "Zrotation Xrotation Yrotation",
+            ]
+        )
         for c in kids[j]:
             visit(c, d + 1)
         if not kids[j]:
@@ -105,6 +115,7 @@ def test_read_bvh_names_the_file_on_bad_input(tmp_path):
 
 # ---------------------------------------------------------------- table assembly and the JSON schema
 
+
 def test_rows_tables_and_json_follow_the_schema(tmp_path):
     rng = np.random.default_rng(2)
     beats = np.arange(20, 1200, 30)
@@ -117,8 +128,10 @@ def test_rows_tables_and_json_follow_the_schema(tmp_path):
     lone = E.score_row("full", recs[:1], ref_k, ref_g, None)  # one motion: no FID, no Dist, but BeatAlign
     assert lone["fid_k"] is None and lone["dist_g"] is None and lone["beat_align"] is not None
     base = dict(gt, name="baseline", beat_align=0.0)
-    entries = [E.protocol_entry("paper", 6, [gt, base, lone]),
-               E.protocol_entry("song", 1, [gt], freeze_per_minute={"full": [0.0, 0.5]})]
+    entries = [
+        E.protocol_entry("paper", 6, [gt, base, lone]),
+        E.protocol_entry("song", 1, [gt], freeze_per_minute={"full": [0.0, 0.5]}),
+    ]
     E.write_json(entries, tmp_path / "eval.json")
     back = json.loads((tmp_path / "eval.json").read_text())
     assert [e["protocol"] for e in back] == ["paper", "song"] and back[0]["count"] == 6
@@ -157,6 +170,7 @@ def test_plot_writes_a_png(tmp_path):
 
 
 # ---------------------------------------------------------------- one real CLI call
+
 
 def synth_wav(path, seconds=6.0, sr=22050):
     """Clicks on a 120-bpm grid over a hum: something with beats to dance to."""

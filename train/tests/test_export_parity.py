@@ -1,4 +1,5 @@
 """Exported graphs: PyTorch vs onnxruntime (Python) <= 1e-4 on fixed inputs, any batch size; parity files; manifest."""
+
 import json
 
 import numpy as np
@@ -6,11 +7,11 @@ import onnx
 import onnxruntime as ort
 import pytest
 import torch
+from test_train_tiny import tiny_cfg
 
 from nonstop import export as E
 from nonstop import train as T
 from nonstop.spec import MUSIC_DIM
-from test_train_tiny import tiny_cfg
 
 
 @pytest.fixture(scope="module")
@@ -31,9 +32,15 @@ def test_onnx_matches_pytorch(exported):
         sess = ort.InferenceSession(str(exported / "models" / name), providers=["CPUExecutionProvider"])
         module = E.graph_module(name, rb, tb, preds)
         for B in (1, 3):  # dynamic batch, incl. 1 (the page) though exported with 2
-            ex = {"motion": torch.randn(B, 120, 219, generator=g) * 0.3, "music": torch.randn(B, 240, MUSIC_DIM, generator=g),
-                  "prior": torch.randn(B, c.prior, c.d, generator=g), "bank": ck["banks"][-1],
-                  "keys": ck["keys"][-1], "values": ck["values"][-1], "noise": torch.randn(B, max(c.noise, 1), generator=g)}
+            ex = {
+                "motion": torch.randn(B, 120, 219, generator=g) * 0.3,
+                "music": torch.randn(B, 240, MUSIC_DIM, generator=g),
+                "prior": torch.randn(B, c.prior, c.d, generator=g),
+                "bank": ck["banks"][-1],
+                "keys": ck["keys"][-1],
+                "values": ck["values"][-1],
+                "noise": torch.randn(B, max(c.noise, 1), generator=g),
+            }
             ex["past"] = ex["motion"]
             with torch.no_grad():
                 want = module(*[ex[k] for k in inputs]).numpy()
@@ -49,14 +56,22 @@ def test_parity_files_replay_in_onnxruntime(exported):
     man = E.load_manifest(m / "manifest.json")
     N, Z = man["N"], man["Z"]
     bank, keys, values = np.fromfile(m / "banks" / "all.bin", "<f4").reshape(3, N, Z)
-    feeds = {"motion": arr["motion"], "past": arr["motion"], "music": arr["music"], "prior": arr["prior"],
-             "bank": bank, "keys": keys, "values": values, "noise": arr.get("noise")}
+    feeds = {
+        "motion": arr["motion"],
+        "past": arr["motion"],
+        "music": arr["music"],
+        "prior": arr["prior"],
+        "bank": bank,
+        "keys": keys,
+        "values": values,
+        "noise": arr.get("noise"),
+    }
     c = E.Config.from_dict(man["config"]["model"])
     assert man["noise"] == c.noise and ("noise" in arr) == bool(c.noise)
     for name, (inputs, output) in E.graphs(c).items():
         sess = ort.InferenceSession(str(m / name), providers=["CPUExecutionProvider"])
         got = sess.run(None, {k: feeds[k] for k in inputs})[0]
-        key = output if output != "future" else f"future_{name[len('predictor_'):-5]}"
+        key = output if output != "future" else f"future_{name[len('predictor_') : -5]}"
         assert np.abs(got - arr[key]).max() <= 1e-4, name
 
 

@@ -44,7 +44,7 @@ def test_elbow_90_degrees_moves_only_forearm():
     pos, G = fkm.fk(R, np.zeros(3), return_global=True)
     rest = sk.rest_joints()
     w = sk.JOINT_INDEX["left_wrist"]
-    assert np.allclose(pos[:w], rest[:w]) and np.allclose(pos[w + 1:22], rest[w + 1:22])
+    assert np.allclose(pos[:w], rest[:w]) and np.allclose(pos[w + 1 : 22], rest[w + 1 : 22])
     assert not np.allclose(pos[22], rest[22])
     off = sk.OFFSETS[w]
     assert np.allclose(pos[w] - pos[e], [-off[1], off[0], off[2]])

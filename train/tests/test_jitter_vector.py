@@ -1,6 +1,7 @@
 """Jitter (spec/motion.json "jitter") and the shared vector spec/vectors/jitter.json: the vector is what
 nonstop.jitter_vector writes and what quality.jitter gives on its inputs; the spec's rule is quality.py's, and its
 ground-truth figure is the one models/eval.json measured."""
+
 import json
 from pathlib import Path
 
@@ -22,7 +23,9 @@ def test_vector_file_is_what_jitter_vector_writes():
     have, want = json.loads(VECTOR.read_text()), JV.make_vector()
     # inputs exactly (they are written rounded), figures to float noise
     for k in ("seed", "step", "min_chord_m", "window_frames", "axis_angle", "trans", "description"):
-        assert have[k] == want[k], f"spec/vectors/jitter.json {k} differs: run cd train && ../.venv/bin/python -m nonstop.jitter_vector"
+        assert have[k] == want[k], (
+            f"spec/vectors/jitter.json {k} differs: run cd train && ../.venv/bin/python -m nonstop.jitter_vector"
+        )
     assert have["clip"]["pairs"] == want["clip"]["pairs"]
     assert have["clip"]["jitter"] == pytest.approx(want["clip"]["jitter"], abs=1e-12)
     assert len(have["windows"]) == len(want["windows"]) == JV.FRAMES
@@ -40,8 +43,8 @@ def test_vector_figures_are_quality_jitter_of_its_inputs():
     W = v["window_frames"]
     for f in (W, W + 25, JV.STILL[1], JV.FRAMES):  # a few windows, recomputed from the stored inputs
         w = v["windows"][f - 1]
-        assert w["jitter"] == pytest.approx(Q.jitter(pos[f - W:f]), abs=1e-12)
-        assert w["pairs"] == Q.jitter_ratios(pos[f - W:f]).size
+        assert w["jitter"] == pytest.approx(Q.jitter(pos[f - W : f]), abs=1e-12)
+        assert w["pairs"] == Q.jitter_ratios(pos[f - W : f]).size
     # the vector exercises every branch: no pair yet, partial windows, full ones, and skipped still chords
     assert [w["jitter"] is None for w in v["windows"]] == [f < v["step"] + 1 for f in range(1, JV.FRAMES + 1)]
     full = (W - v["step"]) * 24
@@ -59,5 +62,7 @@ def test_spec_truth_is_the_measured_ground_truth_jitter():
     evals = json.loads(EVAL.read_text())
     gt = {e["protocol"]: next(r["jitter"] for r in e["viewer"] if r["name"] == "gt") for e in evals}
     assert set(gt) == {"paper", "song"}
-    assert RULE["truth"] == round(float(np.mean(list(gt.values()))), 3), f"spec/motion.json jitter.truth vs models/eval.json gt {gt}"
+    assert RULE["truth"] == round(float(np.mean(list(gt.values()))), 3), (
+        f"spec/motion.json jitter.truth vs models/eval.json gt {gt}"
+    )
     assert RULE["truth_band"] == [1.0, round(1.3 * RULE["truth"], 3)]

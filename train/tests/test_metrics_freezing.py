@@ -1,4 +1,5 @@
 """Freezing metric (spec/README.md) and the shared vectors in spec/vectors/freezing.json."""
+
 import json
 from pathlib import Path
 
@@ -41,7 +42,6 @@ def test_known_angles_and_speeds():
 
 
 def test_thresholds_are_25th_percentiles_and_rate():
-    rng = np.random.default_rng(0)
     motions = []
     for speed in (0.0, 0.01, 0.02, 0.03):
         t = np.arange(60)

@@ -1,4 +1,5 @@
 """Model and data pieces: shapes, projections, residual head, augmentations, bad-input errors."""
+
 import json
 
 import numpy as np
@@ -6,9 +7,17 @@ import pytest
 import torch
 
 from nonstop import data as D
+from nonstop.model import (
+    Config,
+    Predictor,
+    RefineBank,
+    TransitBank,
+    code_halves,
+    nearest_project,
+    recentre,
+    soft_project,
+)
 from nonstop.spec import MUSIC_DIM
-from nonstop.model import (Config, Predictor, RefineBank, TransitBank, code_halves, nearest_project, soft_project,
-                           recentre)
 
 C = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0)
 
@@ -64,7 +73,12 @@ def test_hypotheses_are_drawn_by_their_probabilities_with_the_noise():
         assert futs.shape == (2, 4, 20, 219) and logits.shape == (2, 4)
         assert (futs[:, 0] - futs[:, 1]).abs().max() > 1e-4  # the hypotheses are apart: their anchors are
         cdf = torch.cumsum(torch.softmax(logits, -1), -1)
-        for u in (0.001, 0.3, 0.6, 0.999):  # noise z draws the first hypothesis whose cumulative probability passes Phi(z)
+        for u in (
+            0.001,
+            0.3,
+            0.6,
+            0.999,
+        ):  # noise z draws the first hypothesis whose cumulative probability passes Phi(z)
             z = torch.full((2, 1), float(torch.special.ndtri(torch.tensor(u))))
             want = (cdf < u).sum(-1)
             got = p(x, music, noise=z)
@@ -72,6 +86,7 @@ def test_hypotheses_are_drawn_by_their_probabilities_with_the_noise():
                 assert torch.allclose(got[b], futs[b, want[b]], atol=1e-6)
     # training: the hypothesis closest to the truth wins and is fed on; its probability is learned (cross-entropy)
     from nonstop.model import generation_step
+
     truth = futs[:, 2].detach()
     pick = lambda w: ((w[..., :216] - truth[:, None, :, :216]) ** 2).mean((2, 3)).argmin(1)
     out, raw, ce = generation_step(p, x, music, choose=pick)
@@ -146,6 +161,7 @@ def test_bad_data_gets_a_clear_error(tmp_path):
 
 def test_affinity_centres_find_the_clusters_and_survive_duplicates():
     from nonstop.train import affinity_centres
+
     rng = np.random.default_rng(0)
     centres = rng.normal(0, 10, (6, 20))
     x = np.concatenate([c + rng.normal(0, 0.1, (30, 20)) for c in centres])
@@ -157,6 +173,7 @@ def test_affinity_centres_find_the_clusters_and_survive_duplicates():
 
 def test_decoder_interpolates_latents_and_can_move():
     from nonstop.model import interp_matrix
+
     w = interp_matrix(4)
     assert w.shape == (120, 4) and torch.allclose(w.sum(1), torch.ones(120))
     assert torch.allclose(w[[14, 44, 104]], torch.eye(4)[[0, 1, 3]], atol=0.02)  # frame 44.5 is latent 1's centre
@@ -173,6 +190,7 @@ def test_decoder_interpolates_latents_and_can_move():
 
 def test_recon_loss_has_one_right_answer_per_frame():
     from nonstop.train import dim_weights, recon_loss
+
     x = torch.as_tensor(rand_motion(2))
     std = torch.full((219,), 0.3)
     v = x[:, 1:] - x[:, :-1]
@@ -205,6 +223,7 @@ def test_recon_loss_has_one_right_answer_per_frame():
 
 def test_strict_configs_name_the_unknown_key():
     from nonstop.train import TrainConfig
+
     with pytest.raises(ValueError, match="speed_weight"):
         TrainConfig.from_dict({"speed_weight": 1.0})
     with pytest.raises(ValueError, match="widht"):
@@ -221,6 +240,7 @@ def test_generation_step_orthonormalises_grounds_and_undoes_the_recentring():
     from nonstop.fk import fk_torch
     from nonstop.model import generation_step
     from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
+
     torch.manual_seed(0)
     past = torch.as_tensor(rand_motion(2))
     music = torch.randn(2, 240, MUSIC_DIM)
@@ -263,7 +283,9 @@ def test_seam_starts_the_kept_frames_at_the_real_past_and_its_velocity():
     # a generation step keeps refined[100:120]: with seam=f they start from input frame 99's pose and velocity, and
     # the offset from the decoded frames is critically damped (model.blend_weights(f)); frames before 99 are untouched
     from dataclasses import replace
+
     from nonstop.model import blend_weights
+
     torch.manual_seed(0)
     x, bank = torch.as_tensor(rand_motion(2)), torch.randn(16, 16)
     plain, sewn = RefineBank(C).eval(), RefineBank(replace(C, seam=8.0)).eval()
@@ -287,9 +309,12 @@ def test_the_ground_band_lifts_what_is_under_the_floor_lowers_what_floats_and_le
     from nonstop.fk import fk_torch
     from nonstop.model import ground
     from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
+
     assert GROUND_BAND > 0
     x = torch.as_tensor(rand_motion(1, 3)[0])
-    low = lambda f: fk_torch(f[..., :216].reshape(-1, 24, 3, 3), f[..., 216:])[..., list(GROUND_JOINTS), 1].min(-1).values
+    low = lambda f: (
+        fk_torch(f[..., :216].reshape(-1, 24, 3, 3), f[..., 216:])[..., list(GROUND_JOINTS), 1].min(-1).values
+    )
     x[:, 217] += torch.tensor([-1.0, 0.0, 1.0]) - low(x) + GROUND_HEIGHT  # lowest joint 1 m under, at, 1 m over
     x[1, 217] += 0.5 * GROUND_BAND  # inside the band
     g = ground(x)
@@ -324,6 +349,7 @@ class _OneDance:
 
 def _blend_predictor(dance, modes=3):
     from nonstop.model import Predictor
+
     c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, modes=modes, noise=1, blend=4.0)
     p = Predictor(c, False).eval()
     anchors, starts = D.match_anchors(_OneDance(dance), modes, np.random.default_rng(0))
@@ -359,6 +385,7 @@ def test_blended_hypotheses_start_from_the_past_and_end_near_the_anchors_poses()
     # a past from another dance: frame k is the anchor's pose plus the critically damped offset (weights
     # model.blend_weights); the offset's pose weight falls from 1 to near 0 within the step, its cost is positive
     from nonstop.model import blend_weights
+
     dance = rand_motion(1, 140)[0]
     p, anchors, starts = _blend_predictor(dance, modes=1)
     other = torch.as_tensor(rand_motion(2, 120)[1:], dtype=torch.float32)  # yaw-free enough: check the body joints
@@ -367,7 +394,7 @@ def test_blended_hypotheses_start_from_the_past_and_end_near_the_anchors_poses()
         hyp, cost = p.match(other, vel)
     w = blend_weights(4.0)
     x0 = other[0, -1, 9:216].numpy() - starts[0, 9:216]
-    v0 = vel[0, -4:].mean(0)[9:216].numpy() - starts[0, 216 + 9:]
+    v0 = vel[0, -4:].mean(0)[9:216].numpy() - starts[0, 216 + 9 :]
     want = anchors[0, :, 9:216] + w[:, :1] * x0 + w[:, 1:] * v0
     assert np.abs(hyp[0, 0, :, 9:216].numpy() - want).max() < 1e-5
     assert w[0, 0] > 0.9 and w[-1, 0] < 0.05 and w[0, 1] > 0.7  # x(1) ~ x0 + v0, x(20) ~ 0
@@ -376,7 +403,9 @@ def test_blended_hypotheses_start_from_the_past_and_end_near_the_anchors_poses()
 
 def test_without_the_velocity_price_a_blend_costs_its_pose_distance_alone():
     import dataclasses
+
     from nonstop.model import Predictor
+
     dance = rand_motion(1, 140)[0]
     q, anchors, starts = _blend_predictor(dance, modes=1)
     p = Predictor(dataclasses.replace(q.c, velocity_price=True), False).eval()
@@ -394,6 +423,7 @@ def test_the_root_starts_with_the_pasts_step_and_the_logits_pay_for_a_different_
     # (nearly) the past's for both (critically damped velocity offset, model.blend_weights(trans_blend)); by the end
     # of the step the offset has mostly gone, and the logits price the mismatch (trans_price x the pose price)
     from nonstop.model import blend_weights
+
     dance = rand_motion(1, 140)[0]
     dance[:, 216:] = np.cumsum(np.tile([0.0, 0.0, 0.01], (140, 1)), 0)  # walks forward 0.6 m/s
     p, anchors, starts = _blend_predictor(dance, modes=2)

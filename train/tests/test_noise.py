@@ -1,4 +1,5 @@
 """nonstop.noise against the known answers pinned in spec/README.md "Takes (noise input)" and tests/model/noise.test.ts."""
+
 import math
 
 import numpy as np
@@ -22,7 +23,7 @@ def test_mulberry32_known_outputs(seed):
     g = Mulberry32(seed)
     assert [g.next_u32() for _ in KNOWN[seed]] == KNOWN[seed]
     g = Mulberry32(seed)
-    assert [g.next() for _ in KNOWN[seed]] == [x / 2 ** 32 for x in KNOWN[seed]]
+    assert [g.next() for _ in KNOWN[seed]] == [x / 2**32 for x in KNOWN[seed]]
 
 
 def test_uniforms_in_range():
@@ -36,7 +37,7 @@ def test_box_muller_take0():
     n = TakeNoise(0)
     got = [n.next() for _ in TAKE0]
     assert np.allclose(got, TAKE0, rtol=0, atol=1e-13)
-    u = [x / 2 ** 32 for x in KNOWN[0]]
+    u = [x / 2**32 for x in KNOWN[0]]
     r = math.sqrt(-2 * math.log(1 - u[0]))
     assert got[0] == pytest.approx(r * math.cos(2 * math.pi * u[1]), abs=1e-15)
     assert got[1] == pytest.approx(r * math.sin(2 * math.pi * u[1]), abs=1e-15)
@@ -64,6 +65,6 @@ def test_statistics():
 def test_take_checked():
     for t in (0, 1, MAX_TAKE, np.uint32(7)):
         assert check_take(t) == int(t)
-    for t in (-1, 1.5, 2 ** 32, float("nan"), True):
+    for t in (-1, 1.5, 2**32, float("nan"), True):
         with pytest.raises(ValueError, match="a take is a whole number from 0 to 4294967295"):
             TakeNoise(t)

@@ -1,5 +1,6 @@
 """spec/vectors/phase.json: the beat phase that the predictors read, pinned for both languages (the TypeScript side
 is tests/audio/phase.test.ts); plus the known answers the vector is built from."""
+
 import json
 
 import numpy as np
@@ -40,7 +41,9 @@ def test_cycle_channels_and_music_input():
     ph = beat_phase(f)
     one, four = ph[:, 0:2], ph[:, 6:8]
     assert np.allclose(one[[0, 20, 40]], [0, 1], atol=1e-6)  # every beat starts the 1-beat cycle again
-    assert np.allclose(four[80], [0, 1], atol=1e-6) and np.allclose(four[40], [0, -1], atol=1e-6)  # beat 2 of 4: half way
+    assert np.allclose(four[80], [0, 1], atol=1e-6) and np.allclose(
+        four[40], [0, -1], atol=1e-6
+    )  # beat 2 of 4: half way
     m = music_input(f)
     assert m.shape == (121, MUSIC_DIM) and np.array_equal(m[:, :FEAT], f) and np.array_equal(m[:, FEAT:], ph)
     assert not beat_phase(features(50, [7])).any()

@@ -1,4 +1,5 @@
 """Dance-quality metrics on motions built to have known answers (no dataset needed)."""
+
 import numpy as np
 import pytest
 
@@ -19,19 +20,27 @@ def dance(T, rng, amp=0.4, trans_speed=0.3, freq=(0.5, 2.0)):
     rot = axis_angle_to_matrix(a * np.sin(2 * np.pi * f * t + ph))
     tt = t[:, 0, 0]
     fr, pr = rng.uniform(0.1, 0.4, 2), rng.uniform(0, 2 * np.pi, 2)
-    trans = np.stack([trans_speed / (2 * np.pi * fr[0]) * np.sin(2 * np.pi * fr[0] * tt + pr[0]),
-                      0.9 + 0.02 * np.sin(2 * np.pi * 2 * tt),
-                      trans_speed / (2 * np.pi * fr[1]) * np.sin(2 * np.pi * fr[1] * tt + pr[1])], -1)
+    trans = np.stack(
+        [
+            trans_speed / (2 * np.pi * fr[0]) * np.sin(2 * np.pi * fr[0] * tt + pr[0]),
+            0.9 + 0.02 * np.sin(2 * np.pi * 2 * tt),
+            trans_speed / (2 * np.pi * fr[1]) * np.sin(2 * np.pi * fr[1] * tt + pr[1]),
+        ],
+        -1,
+    )
     return rot, trans
 
 
 def features(motions):
     pos = [fk(r, t) for r, t in motions]
-    return (np.stack([quality.kinetic_features(p) for p in pos]),
-            np.stack([quality.geometric_features(p) for p in pos]))
+    return (
+        np.stack([quality.kinetic_features(p) for p in pos]),
+        np.stack([quality.geometric_features(p) for p in pos]),
+    )
 
 
 # ---------------------------------------------------------------- freezing and deltas
+
 
 def test_motion_that_stops_after_2s_of_10_is_80_percent_frozen():
     rng = np.random.default_rng(0)
@@ -65,6 +74,7 @@ def test_delta_pose_of_a_steady_spin_is_its_angular_step():
 
 
 # ---------------------------------------------------------------- kinetic and geometric features
+
 
 def test_kinetic_features_are_in_si_units():
     T = 300
@@ -100,6 +110,7 @@ def test_geometric_features_see_fast_root_bent_knees_and_raised_hands():
 
 # ---------------------------------------------------------------- FID and Dist
 
+
 def test_fid_of_ground_truth_against_itself_is_zero_and_a_different_set_is_far():
     rng = np.random.default_rng(4)
     gt = [dance(600, rng) for _ in range(40)]
@@ -130,6 +141,7 @@ def test_diversity_is_the_mean_pairwise_distance():
 
 
 # ---------------------------------------------------------------- BeatAlign
+
 
 def bouncing_root(T, period, phase):
     """World joints whose summed speed dips to a minimum at frames phase + k*period (speed minima on those beats)."""
@@ -162,6 +174,7 @@ def test_music_beats_read_the_beat_channel():
 
 
 # ---------------------------------------------------------------- bad input
+
 
 def test_bad_input_names_the_motion_and_the_problem():
     pos = np.zeros((10, 24, 3))

@@ -10,7 +10,8 @@ from nonstop.datasets.ik_report import metrics, source_joint_speed
 from nonstop.fk import fk
 from nonstop.motion_io import validate
 from nonstop.rotations import axis_angle_to_matrix, geodesic_angle
-from nonstop.skeleton import JOINT_INDEX as J, OFFSETS
+from nonstop.skeleton import JOINT_INDEX as J
+from nonstop.skeleton import OFFSETS
 
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", Path(__file__).resolve().parents[2] / ".." / "shared" / "data"))
 TANG = SHARED / "tang2018"
@@ -70,8 +71,8 @@ def straighten_and_twist(T=75):
     a minimal swing from the rest direction flips); the wrist twists 60 deg. 25 fps."""
     s = np.linspace(0, 1, T)
     aa = np.zeros((T, 24, 3))
-    aa[:, J["right_elbow"], 1] = np.radians(np.interp(s, [0, .25, .4, .6, 1], [100, 5, 5, 170, 170]))
-    aa[:, J["right_shoulder"], 0] = -np.radians(np.interp(s, [0, .25, .4, .7, .78, 1], [0, 0, 90, 90, 240, 240]))
+    aa[:, J["right_elbow"], 1] = np.radians(np.interp(s, [0, 0.25, 0.4, 0.6, 1], [100, 5, 5, 170, 170]))
+    aa[:, J["right_shoulder"], 0] = -np.radians(np.interp(s, [0, 0.25, 0.4, 0.7, 0.78, 1], [0, 0, 90, 90, 240, 240]))
     aa[:, J["right_shoulder"], 2] = np.radians(-30) * np.sin(2 * np.pi * s)
     aa[:, J["right_wrist"], 0] = np.radians(60) * s
     aa[:, J["left_elbow"], 1] = -np.radians(40)
@@ -139,8 +140,9 @@ def test_floor_from_feet_keeps_feet_above_zero():
 
 def test_bad_file_is_named(tmp_path):
     p = tmp_path / "DANCE_X_1.npz"
-    np.savez(p, positions=np.zeros((10, 21, 3), np.float32), center=np.zeros((10, 3)), start_position=0, fps=25,
-             genre="W")
+    np.savez(
+        p, positions=np.zeros((10, 21, 3), np.float32), center=np.zeros((10, 3)), start_position=0, fps=25, genre="W"
+    )
     with pytest.raises(ValueError, match="DANCE_X_1.npz.*positions"):
         tg.read_tang(p)
 

@@ -1,5 +1,6 @@
 """The whole chain on fixtures: python -m nonstop.train --config configs/tiny.json --out <tmp> (all stages + export),
 resume from a mid-stage checkpoint, and clear errors for bad data and corrupt checkpoints."""
+
 import json
 import subprocess
 import sys
@@ -17,8 +18,13 @@ TINY = json.loads((TRAIN / "configs" / "tiny.json").read_text())
 
 def test_tiny_chain_cli(tmp_path):
     out = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-m", "nonstop.train", "--config", "configs/tiny.json", "--out", str(out)],
-                       cwd=TRAIN, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "nonstop.train", "--config", "configs/tiny.json", "--out", str(out)],
+        cwd=TRAIN,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     log = (out / "log.txt").read_text()
     for stage in ("s1_ae", "s1_vq", "s2", "s3_baseline", "s3_rb", "s3_full", "s3_tb"):
@@ -32,8 +38,17 @@ def test_tiny_chain_cli(tmp_path):
     assert ae[-1] < ae[0]
     ex = out / "export"
     m = json.loads((ex / "manifest.json").read_text())
-    assert m["training"]["done"] == ["s1_ae", "s1_init", "s1_vq", "s1_tb", "s2", "s3_full", "s3_baseline", "s3_rb",
-                                     "s3_tb"]
+    assert m["training"]["done"] == [
+        "s1_ae",
+        "s1_init",
+        "s1_vq",
+        "s1_tb",
+        "s2",
+        "s3_full",
+        "s3_baseline",
+        "s3_rb",
+        "s3_tb",
+    ]
     assert m["version"].endswith("fixture-placeholder")
     assert m["app_variant"] == "full"
     for f in ["rb.onnx", "tb.onnx"] + [v["predictor"] for v in m["variants"].values()]:
@@ -52,8 +67,13 @@ def test_tiny_chain_cli(tmp_path):
     assert len(m["feature_norm"]["mean"]) == m["dims"]["music_input"] == 43 and len(m["motion_norm"]["std"]) == 219
     assert m["beat_phase"] == [1, 2, 3, 4] and m["dims"]["music"] == 35
     # a second run finds everything done and trains nothing
-    r2 = subprocess.run([sys.executable, "-m", "nonstop.train", "--config", "configs/tiny.json", "--out", str(out),
-                         "--no-export"], cwd=TRAIN, capture_output=True, text=True, timeout=120)
+    r2 = subprocess.run(
+        [sys.executable, "-m", "nonstop.train", "--config", "configs/tiny.json", "--out", str(out), "--no-export"],
+        cwd=TRAIN,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r2.returncode == 0, r2.stderr[-3000:]
     assert "resumed from" in r2.stdout and "steps 0.." not in r2.stdout.split("resumed from")[1]
 
@@ -65,12 +85,13 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
     slows every window it refines, so rb and full are not held to the freezing bound here; models/EVAL.md measures
     the shipped ones.)"""
     from nonstop import data as D
+    from nonstop.checkpoint import step_modules
     from nonstop.export import freezing_stats, load_run
     from nonstop.fk import fk
     from nonstop.metrics import freezing_rate
-    from nonstop.checkpoint import step_modules
-    from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
     from nonstop.run_report import generate_dance
+    from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
+
     out = tmp_path / "run"
     T.train(TINY, out)
     ck, c, rb, tb, preds = load_run(out)
@@ -80,13 +101,15 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
     seed = D.recentre(song.motion[:120])
     feat_mean = np.asarray(ck["stats"]["feat_mean"])
     for v, p in preds.items():
-        m = generate_dance(p, seed, song.feat[song.offset:], feat_mean, 600,
-                           **step_modules(v, rb, tb, bank, keys, values))
+        m = generate_dance(
+            p, seed, song.feat[song.offset :], feat_mean, 600, **step_modules(v, rb, tb, bank, keys, values)
+        )
         assert m.shape == (600, 219) and np.isfinite(m).all(), v
         low = fk(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])[:, list(GROUND_JOINTS), 1].min(1)
         assert low.min() > GROUND_HEIGHT - 1e-4 and low.max() < GROUND_HEIGHT + GROUND_BAND + 1e-4, v  # on the floor
-        rate = freezing_rate([(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])], th["pose_threshold"],
-                             th["trans_threshold"])
+        rate = freezing_rate(
+            [(m[120:, :216].reshape(-1, 24, 3, 3), m[120:, 216:])], th["pose_threshold"], th["trans_threshold"]
+        )
         if v in ("baseline", "tb"):
             assert rate <= 0.5, f"{v}: the tiny model's 8-s rollout is frozen in {rate:.0%} of its windows"
 
@@ -103,7 +126,7 @@ def test_resumes_mid_stage(tmp_path, capsys):
     T.train(cfg, tmp_path)
     ck = torch.load(tmp_path / "ckpt.pt", weights_only=False)
     # pretend the run was killed at step 2 of s2
-    ck["done"] = ck["done"][:ck["done"].index("s2")]
+    ck["done"] = ck["done"][: ck["done"].index("s2")]
     ck["cur"] = {"stage": "s2", "step": 2, "opt": None, "rng": None}
     torch.save(ck, tmp_path / "ckpt.pt")
     capsys.readouterr()
@@ -117,6 +140,7 @@ def test_corrupt_checkpoint_and_nan_data_stop_with_the_file_named(tmp_path):
     with pytest.raises(ValueError, match="ckpt.pt: corrupt or unreadable checkpoint"):
         T.train(tiny_cfg(), tmp_path)
     from nonstop import data as D
+
     d = D.make_fixture(tmp_path / "d", genres=("waltz",), per_genre=2, frames=200)
     f = np.load(d / "features" / "fixture_waltz_0.npy")
     f[3, 3] = np.nan

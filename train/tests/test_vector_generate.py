@@ -2,6 +2,7 @@
 variant's stored frames through model.rollout (and run_report.generate_dance), fed the take's noise from
 nonstop.noise; its ONNX graphs are the same model. tests/model/generate-vector.test.ts holds the app's generate() to
 the same frames. Rewrite: cd train && ../.venv/bin/python -m nonstop.vectors --generate ../spec/vectors"""
+
 import json
 
 import numpy as np
@@ -9,13 +10,13 @@ import pytest
 import torch
 
 from nonstop import vectors as V
-from nonstop.model import K, MUSIC, PAST, rollout
+from nonstop.checkpoint import VARIANTS, step_modules
+from nonstop.model import MUSIC, PAST, K, rollout
 from nonstop.noise import take_noise
 from nonstop.phase import music_input
-from nonstop.spec import MUSIC_DIM
-from nonstop.checkpoint import VARIANTS, step_modules
 from nonstop.run_report import generate_dance
 from nonstop.skeleton import SPEC_DIR
+from nonstop.spec import MUSIC_DIM
 
 VEC = SPEC_DIR / "vectors" / "generate.json"
 DIR = SPEC_DIR / "vectors" / "generate"
@@ -26,10 +27,20 @@ def vec():
     torch.set_num_threads(1)
     v = json.loads(VEC.read_text())
     man, c, rb, tb, preds, bank, keys, values = V.load_generate_model(DIR)
-    return {"json": v, "man": man, "c": c, "rb": rb, "tb": tb, "preds": preds, "bank": bank, "keys": keys,
-            "values": values, "seed": np.asarray(v["seed"], dtype=np.float32),
-            "features": np.asarray(v["features"], dtype=np.float32),
-            "music": music_input(np.asarray(v["features"], dtype=np.float32))}
+    return {
+        "json": v,
+        "man": man,
+        "c": c,
+        "rb": rb,
+        "tb": tb,
+        "preds": preds,
+        "bank": bank,
+        "keys": keys,
+        "values": values,
+        "seed": np.asarray(v["seed"], dtype=np.float32),
+        "features": np.asarray(v["features"], dtype=np.float32),
+        "music": music_input(np.asarray(v["features"], dtype=np.float32)),
+    }
 
 
 def test_vector_shape_and_files(vec):
@@ -50,7 +61,7 @@ def test_rollout_reproduces_the_stored_frames(vec, variant):
     v, c = vec["json"], vec["c"]
     steps = (v["frames"] - PAST) // K
     mods = step_modules(variant, vec["rb"], vec["tb"], vec["bank"], vec["keys"], vec["values"])
-    music = torch.as_tensor(vec["music"][None, :(steps - 1) * K + MUSIC])
+    music = torch.as_tensor(vec["music"][None, : (steps - 1) * K + MUSIC])
     noise = torch.as_tensor(take_noise(v["take"], steps, c.noise)[None])
     with torch.no_grad():
         got = rollout(vec["preds"][variant], torch.as_tensor(vec["seed"][None]), music, steps, noise=noise, **mods)[0]
@@ -61,8 +72,15 @@ def test_rollout_reproduces_the_stored_frames(vec, variant):
     # the frames move: not the seed's last frame held, nor one variant's frames for another's
     assert np.abs(want - vec["seed"][-1]).max() > 0.05
     # generate_dance (the wrapper the reports use) is the same loop, seed first
-    dance = generate_dance(vec["preds"][variant], vec["seed"], vec["music"], np.asarray(vec["man"]["feature_norm"]["mean"]),
-                           v["frames"], take=v["take"], **mods)
+    dance = generate_dance(
+        vec["preds"][variant],
+        vec["seed"],
+        vec["music"],
+        np.asarray(vec["man"]["feature_norm"]["mean"]),
+        v["frames"],
+        take=v["take"],
+        **mods,
+    )
     assert np.array_equal(dance[:PAST], vec["seed"])
     assert np.abs(dance[PAST:] - want).max() <= v["tolerance"]
 
@@ -74,21 +92,32 @@ def test_variants_and_takes_differ(vec):
             if a < b:
                 assert np.abs(g[a] - g[b]).max() > 1e-2, (a, b)
     p = vec["preds"]["baseline"]
-    other = generate_dance(p, vec["seed"], vec["music"], np.zeros(MUSIC_DIM), PAST + 2 * K, take=vec["json"]["take"] + 1)
-    assert np.abs(other[PAST:] - g["baseline"][:2 * K]).max() > 1e-3  # another take, another dance
+    other = generate_dance(
+        p, vec["seed"], vec["music"], np.zeros(MUSIC_DIM), PAST + 2 * K, take=vec["json"]["take"] + 1
+    )
+    assert np.abs(other[PAST:] - g["baseline"][: 2 * K]).max() > 1e-3  # another take, another dance
 
 
 def test_onnx_graphs_are_the_stored_modules(vec):
     """the ONNX files the TS test runs hold the same weights as weights.npz (onnxruntime vs PyTorch, batch 1)."""
     import onnxruntime as ort
+
     from nonstop.export import graph_module, graphs
+
     c = vec["c"]
     g = torch.Generator().manual_seed(3)
     past = torch.as_tensor(vec["seed"][None])
-    ex = {"motion": past, "past": past, "music": torch.as_tensor(vec["music"][None, :MUSIC]),
-          "prior": torch.randn(1, c.prior, c.d, generator=g), "bank": vec["bank"], "keys": vec["keys"],
-          "values": vec["values"], "noise": torch.randn(1, c.noise, generator=g)}
-    for name, (inputs, output) in graphs(c).items():
+    ex = {
+        "motion": past,
+        "past": past,
+        "music": torch.as_tensor(vec["music"][None, :MUSIC]),
+        "prior": torch.randn(1, c.prior, c.d, generator=g),
+        "bank": vec["bank"],
+        "keys": vec["keys"],
+        "values": vec["values"],
+        "noise": torch.randn(1, c.noise, generator=g),
+    }
+    for name, (inputs, _output) in graphs(c).items():
         sess = ort.InferenceSession(str(DIR / name), providers=["CPUExecutionProvider"])
         assert [i.name for i in sess.get_inputs()] == inputs
         with torch.no_grad():

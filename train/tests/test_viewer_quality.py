@@ -1,4 +1,5 @@
 """Known answers for the "what a viewer sees" measures (quality.py) and their place in the evaluation report."""
+
 import json
 from types import SimpleNamespace
 
@@ -45,6 +46,7 @@ def ou_pose(T: int, rng, tau_s: float = 0.15, sd: float = 0.1) -> np.ndarray:
 
 # ---------------------------------------------------------------- jitter
 
+
 def test_straight_line_at_constant_speed_has_jitter_exactly_one():
     T = 300
     v = np.random.default_rng(0).normal(size=(24, 3))  # every joint its own direction, 1-3 cm per frame
@@ -88,6 +90,7 @@ def test_jitter_skips_still_joints_and_says_none_for_a_statue():
 
 # ---------------------------------------------------------------- speed
 
+
 def test_speed_is_joint_speed_in_body_heights_per_second():
     h = Q.body_height()
     r = rest_joints()
@@ -120,6 +123,7 @@ def test_limb_speed_ignores_sliding_and_sustain_sees_a_dance_dying_down():
 
 # ---------------------------------------------------------------- loop score and period
 
+
 def test_a_dance_that_repeats_every_3_s_has_loop_score_one():
     rng = np.random.default_rng(2)
     loop = ou_pose(180, rng)
@@ -147,7 +151,7 @@ def test_cosine_autocorrelation_matches_the_direct_sum():
     x[10] = 0.0  # a zero vector counts as cosine 0
     ac = Q.cosine_autocorrelation(x, 20)
     u = x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
-    direct = [np.mean((u[:50 - L] * u[L:]).sum(1)) for L in range(21)]
+    direct = [np.mean((u[: 50 - L] * u[L:]).sum(1)) for L in range(21)]
     assert np.allclose(ac, direct) and ac[0] == pytest.approx(49 / 50)
 
 
@@ -158,11 +162,14 @@ def test_motion_period_finds_a_one_second_swing():
     pos[:, 20, 1] += 0.3 * np.sin(2 * np.pi * t)  # the left wrist swings up and down once a second
     period, strength = Q.motion_period(pos)
     assert period == pytest.approx(1.0, abs=1 / FPS) and strength > 0.9
-    assert Q.motion_period(ou_pose(600, np.random.default_rng(6)))[1] is None or \
-        Q.motion_period(ou_pose(600, np.random.default_rng(6)))[1] < 0.3
+    assert (
+        Q.motion_period(ou_pose(600, np.random.default_rng(6)))[1] is None
+        or Q.motion_period(ou_pose(600, np.random.default_rng(6)))[1] < 0.3
+    )
 
 
 # ---------------------------------------------------------------- music sensitivity
+
 
 def test_music_sensitivity_is_zero_for_the_same_dance_and_one_for_unrelated_dances():
     rng = np.random.default_rng(7)
@@ -187,6 +194,7 @@ def test_music_sensitivity_compares_10_to_60_s_only():
 
 
 # ---------------------------------------------------------------- grounding and travel
+
 
 def test_feet_on_the_floor_are_grounded_floating_and_sinking_are_not():
     pos = rest_positions(600)
@@ -226,20 +234,35 @@ def test_viewer_measures_pool_over_motions():
     assert m["speed"] == pytest.approx(0.5 / Q.body_height())  # 30 windows: 20 of b at 0.5 m/s, 10 still ones
     assert m["grounding"] == pytest.approx(20 / 30)
     assert m["travel"] == pytest.approx(1200 * 0.5 / FPS / ((599 + 1200) / FPS / 60))  # 10 m over 1799 steps
-    assert m["limb_speed"] == pytest.approx(0, abs=1e-9) and m["limb_sustain"] is None  # nothing moves around its pelvis
-    assert set(m) == {"jitter", "speed", "limb_speed", "limb_sustain", "loop_score", "loop_lag_s", "period_s",
-                      "period_strength", "grounding", "travel"}
+    assert (
+        m["limb_speed"] == pytest.approx(0, abs=1e-9) and m["limb_sustain"] is None
+    )  # nothing moves around its pelvis
+    assert set(m) == {
+        "jitter",
+        "speed",
+        "limb_speed",
+        "limb_sustain",
+        "loop_score",
+        "loop_lag_s",
+        "period_s",
+        "period_strength",
+        "grounding",
+        "travel",
+    }
 
 
 # ---------------------------------------------------------------- in the evaluation
+
 
 def canonical(pos_fn, T, rng):
     """(T,219) canonical frames that FK to a swaying rest pose walking along x at 0.5 m/s, feet on the floor."""
     m = standing(T)
     t = np.arange(T) / FPS
     from nonstop.rotations import axis_angle_to_matrix
-    rot = axis_angle_to_matrix(0.3 * np.sin(2 * np.pi * rng.uniform(0.3, 1.5, (1, 24, 1)) * t[:, None, None]) *
-                               np.array([0.0, 0.0, 1.0]))
+
+    rot = axis_angle_to_matrix(
+        0.3 * np.sin(2 * np.pi * rng.uniform(0.3, 1.5, (1, 24, 1)) * t[:, None, None]) * np.array([0.0, 0.0, 1.0])
+    )
     rot[:, 0] = np.eye(3)
     m[:, :216] = rot.reshape(T, 216)
     m[:, 216] = pos_fn(t)
@@ -260,8 +283,11 @@ def test_view_rows_targets_and_markdown(tmp_path):
     assert fv["music_sensitivity"] == 0.0  # the same dance twice
     assert gv["grounding"] == 1.0 and gv["travel"] == pytest.approx(30.0, rel=1e-6)
     row = {k: 1.0 for k in E.ROW_KEYS}
-    rows = [dict(row, name="gt", freeze=0.10, fid_k=20.0), dict(row, name="baseline", fid_k=100.0),
-            dict(row, name="full", freeze=0.14, fid_k=50.0)]
+    rows = [
+        dict(row, name="gt", freeze=0.10, fid_k=20.0),
+        dict(row, name="baseline", fid_k=100.0),
+        dict(row, name="full", freeze=0.14, fid_k=50.0),
+    ]
     entry = E.protocol_entry("song", 3, rows, viewer=[gv, fv], freeze_per_minute={"full": [0.1, 0.2]})
     t = {x["target"]: x for x in E.bar_targets(entry)}
     assert t["jitter <= 1.3 x gt"]["pass"] and t["grounding >= 95%"]["pass"] and t["FID_k <= 3 x gt"]["pass"]
@@ -269,16 +295,31 @@ def test_view_rows_targets_and_markdown(tmp_path):
     assert t["freeze in the last minute <= the first"]["pass"] is False and t["FID_k below baseline"]["pass"]
     assert t["speed 0.7-1.3 x gt"]["bound"] == [0.7, 1.3]
     entry["targets"] = E.bar_targets(entry)
-    entry["repeat"] = {"song": "s", "variant": "full", "frames": 1500, "fresh_call": True, "music_sensitivity": 0.0,
-                       "max_abs_diff": 0.0}
+    entry["repeat"] = {
+        "song": "s",
+        "variant": "full",
+        "frames": 1500,
+        "fresh_call": True,
+        "music_sensitivity": 0.0,
+        "max_abs_diff": 0.0,
+    }
     E.write_json([entry], tmp_path / "eval.json")
     back = json.loads((tmp_path / "eval.json").read_text())[0]
     assert back["viewer"][1]["name"] == "full" and back["targets"][0]["target"] == "jitter <= 1.3 x gt"
-    info = {"command": "x", "machine": "m", "date": "d", "seconds": 1.0, "models": "models", "version": "0",
-            "thresholds": {"pose_threshold": 0.01, "trans_threshold": 0.01}, "gt_freeze_train": 0.1,
-            "gt_freeze_test": 0.1, "discussion": E.discussion([back], 3, SimpleNamespace(fallback=False, calls=0,
-                                                                                       seconds=0.0)),
-            "dance_figure": "fig_dance.png", "dance_caption": "c"}
+    info = {
+        "command": "x",
+        "machine": "m",
+        "date": "d",
+        "seconds": 1.0,
+        "models": "models",
+        "version": "0",
+        "thresholds": {"pose_threshold": 0.01, "trans_threshold": 0.01},
+        "gt_freeze_train": 0.1,
+        "gt_freeze_test": 0.1,
+        "discussion": E.discussion([back], 3, SimpleNamespace(fallback=False, calls=0, seconds=0.0)),
+        "dance_figure": "fig_dance.png",
+        "dance_caption": "c",
+    }
     E.write_markdown([back], tmp_path / "EVAL.md", info)
     md = (tmp_path / "EVAL.md").read_text()
     assert "| name | jitter | jitter_ratio |" in md and "| full |" in md

@@ -5,6 +5,7 @@ sequence is at y = 0 (AIST++'s own floor is kept flat; only its height is moved)
 gBR_sBM_cAll_d04_mBR2_ch08: genre from the g.. part, music id from the m.. part; the song is <music dir>/<id>.wav
 (or .mp3). Split: splits/crossmodal_test.txt -> test, crossmodal_train.txt -> train, ignore_list.txt -> skipped.
 """
+
 import pickle
 import re
 from pathlib import Path
@@ -14,8 +15,18 @@ import numpy as np
 from ..motion_io import FPS, Motion, put_on_floor
 from ..rotations import axis_angle_to_matrix
 
-GENRES = {"gBR": "break", "gPO": "pop", "gLO": "lock", "gMH": "middle-hip-hop", "gLH": "la-hip-hop",
-          "gHO": "house", "gWA": "waack", "gKR": "krump", "gJS": "jazz", "gJB": "ballet-jazz"}
+GENRES = {
+    "gBR": "break",
+    "gPO": "pop",
+    "gLO": "lock",
+    "gMH": "middle-hip-hop",
+    "gLH": "la-hip-hop",
+    "gHO": "house",
+    "gWA": "waack",
+    "gKR": "krump",
+    "gJS": "jazz",
+    "gJB": "ballet-jazz",
+}
 NAME = re.compile(r"^(g[A-Z]{2})_s[A-Z]{2}_c[^_]+_d\d+_(m[A-Z]{2}\d)_ch\d+$")
 
 
@@ -50,9 +61,11 @@ def read_pkl(path) -> tuple[np.ndarray, np.ndarray]:
 
 def read_splits(splits_dir) -> tuple[set, set, set]:
     """splits/ -> (train, test, ignore) name sets (empty where a file is missing)."""
+
     def names(f):
         p = Path(splits_dir) / f
         return set(p.read_text().split()) if p.exists() else set()
+
     return names("crossmodal_train.txt"), names("crossmodal_test.txt"), names("ignore_list.txt")
 
 
@@ -74,8 +87,17 @@ def convert(path, split: str, music_dir=None) -> Motion:
     R, t = read_pkl(path)
     t = put_on_floor(R, t)
     audio = find_music(music_dir, music)
-    return Motion(rotmat=R.astype(np.float32), trans=t.astype(np.float32), name=path.stem, genre=genre,
-                  source="aistpp", split=split, audio=audio, audio_offset=0.0, fps=FPS)
+    return Motion(
+        rotmat=R.astype(np.float32),
+        trans=t.astype(np.float32),
+        name=path.stem,
+        genre=genre,
+        source="aistpp",
+        split=split,
+        audio=audio,
+        audio_offset=0.0,
+        fps=FPS,
+    )
 
 
 def list_files(root) -> list[tuple[Path, str]]:

@@ -9,6 +9,7 @@ bone lengths (bone directions set the rest-pose offsets implicitly, so the sourc
 60 fps -> horizontal path scaled by SMPL/source leg length (this also removes the unit: inches, cm) -> root height from
 the feet.
 """
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,7 +17,8 @@ import numpy as np
 
 from ..motion_io import FPS, Motion
 from ..rotations import axis_angle_to_matrix, resample_linear, resample_rotations
-from ..skeleton import JOINT_INDEX as J, NUM_JOINTS, OFFSETS, PARENTS, rest_joints
+from ..skeleton import JOINT_INDEX as J
+from ..skeleton import NUM_JOINTS, OFFSETS, PARENTS, rest_joints
 from . import ik
 from .tang2018 import WEIGHTS, floor_height
 
@@ -65,13 +67,13 @@ def read_bvh(path) -> Bvh:
             end_site = False
             i += 1
         elif t == "OFFSET":
-            vals = [float(v) for v in tokens[i + 1:i + 4]]
+            vals = [float(v) for v in tokens[i + 1 : i + 4]]
             if not end_site:
                 offsets[pending] = vals
             i += 4
         elif t == "CHANNELS":
             n = int(tokens[i + 1])
-            channels[pending] = tokens[i + 2:i + 2 + n]
+            channels[pending] = tokens[i + 2 : i + 2 + n]
             i += 2 + n
         else:
             fail(f"unexpected token {t!r} in HIERARCHY")
@@ -82,7 +84,7 @@ def read_bvh(path) -> Bvh:
     try:
         n_frames = int(tokens[i + 2])
         frame_time = float(tokens[i + 5])
-        data = np.array(tokens[i + 6:], dtype=np.float64)
+        data = np.array(tokens[i + 6 :], dtype=np.float64)
     except (ValueError, IndexError):
         fail("malformed MOTION header (Frames: / Frame Time:)")
     n_ch = sum(len(c) for c in channels)
@@ -90,8 +92,14 @@ def read_bvh(path) -> Bvh:
         fail(f"MOTION has {data.size} numbers, expected {n_frames} frames x {n_ch} channels")
     if not np.isfinite(data).all():
         fail("non-finite numbers in MOTION")
-    return Bvh(names, np.array(parents), np.array(offsets, dtype=np.float64), channels,
-               data.reshape(n_frames, n_ch), frame_time)
+    return Bvh(
+        names,
+        np.array(parents),
+        np.array(offsets, dtype=np.float64),
+        channels,
+        data.reshape(n_frames, n_ch),
+        frame_time,
+    )
 
 
 _AXES = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
@@ -138,19 +146,48 @@ def bvh_fk(bvh: Bvh, replace_offsets: bool = False) -> np.ndarray:
 
 # SMPL joint -> source joint name
 CMU_MAP = {
-    "pelvis": "Hips", "left_hip": "LeftUpLeg", "right_hip": "RightUpLeg", "left_knee": "LeftLeg",
-    "right_knee": "RightLeg", "left_ankle": "LeftFoot", "right_ankle": "RightFoot", "left_foot": "LeftToeBase",
-    "right_foot": "RightToeBase", "spine3": "Spine1", "neck": "Neck", "head": "Head",
-    "left_shoulder": "LeftArm", "right_shoulder": "RightArm", "left_elbow": "LeftForeArm",
-    "right_elbow": "RightForeArm", "left_wrist": "LeftHand", "right_wrist": "RightHand",
-    "left_hand": "LeftFingerBase", "right_hand": "RightFingerBase",
+    "pelvis": "Hips",
+    "left_hip": "LeftUpLeg",
+    "right_hip": "RightUpLeg",
+    "left_knee": "LeftLeg",
+    "right_knee": "RightLeg",
+    "left_ankle": "LeftFoot",
+    "right_ankle": "RightFoot",
+    "left_foot": "LeftToeBase",
+    "right_foot": "RightToeBase",
+    "spine3": "Spine1",
+    "neck": "Neck",
+    "head": "Head",
+    "left_shoulder": "LeftArm",
+    "right_shoulder": "RightArm",
+    "left_elbow": "LeftForeArm",
+    "right_elbow": "RightForeArm",
+    "left_wrist": "LeftHand",
+    "right_wrist": "RightHand",
+    "left_hand": "LeftFingerBase",
+    "right_hand": "RightFingerBase",
 }
 BANDAI_MAP = {
-    "pelvis": "Hips", "left_hip": "UpperLeg_L", "right_hip": "UpperLeg_R", "left_knee": "LowerLeg_L",
-    "right_knee": "LowerLeg_R", "left_ankle": "Foot_L", "right_ankle": "Foot_R", "left_foot": "Toes_L",
-    "right_foot": "Toes_R", "spine3": "Chest", "neck": "Neck", "head": "Head", "left_collar": "Shoulder_L",
-    "right_collar": "Shoulder_R", "left_shoulder": "UpperArm_L", "right_shoulder": "UpperArm_R",
-    "left_elbow": "LowerArm_L", "right_elbow": "LowerArm_R", "left_wrist": "Hand_L", "right_wrist": "Hand_R",
+    "pelvis": "Hips",
+    "left_hip": "UpperLeg_L",
+    "right_hip": "UpperLeg_R",
+    "left_knee": "LowerLeg_L",
+    "right_knee": "LowerLeg_R",
+    "left_ankle": "Foot_L",
+    "right_ankle": "Foot_R",
+    "left_foot": "Toes_L",
+    "right_foot": "Toes_R",
+    "spine3": "Chest",
+    "neck": "Neck",
+    "head": "Head",
+    "left_collar": "Shoulder_L",
+    "right_collar": "Shoulder_R",
+    "left_shoulder": "UpperArm_L",
+    "right_shoulder": "UpperArm_R",
+    "left_elbow": "LowerArm_L",
+    "right_elbow": "LowerArm_R",
+    "left_wrist": "Hand_L",
+    "right_wrist": "Hand_R",
 }
 
 
@@ -197,8 +234,9 @@ def retarget_positions(pts: np.ndarray, smpl_ids: list, fps: float, iters: int =
     markers = ik.Markers(np.array(smpl_ids), np.zeros((len(smpl_ids), 3)), np.ones(len(smpl_ids)))
     rest = rest_joints(off)
     up_j = J["neck"] if J["neck"] in mapped else J["spine3"]
-    F_src = ik.frame_from_axes(pts[:, col[J["left_hip"]]] - pts[:, col[J["right_hip"]]],
-                               pts[:, col[up_j]] - pts[:, col[0]])
+    F_src = ik.frame_from_axes(
+        pts[:, col[J["left_hip"]]] - pts[:, col[J["right_hip"]]], pts[:, col[up_j]] - pts[:, col[0]]
+    )
     F_rest = ik.frame_from_axes(rest[J["left_hip"]] - rest[J["right_hip"]], rest[up_j] - rest[0])
     aims = {}
     for j in smpl_ids:
@@ -207,8 +245,11 @@ def retarget_positions(pts: np.ndarray, smpl_ids: list, fps: float, iters: int =
             aims[p] = (j, pts[:, col[j]] - pts[:, col[p]])
     R0 = ik.aim_init(F_src @ F_rest.T, off, aims)
     has_marker_below = {j for m in smpl_ids for j in _chain_to_root(m)}
-    fixed = [j for j in range(NUM_JOINTS) if j not in has_marker_below or
-             not any(int(PARENTS[m]) == j or _is_ancestor(j, m) for m in smpl_ids)]
+    fixed = [
+        j
+        for j in range(NUM_JOINTS)
+        if j not in has_marker_below or not any(int(PARENTS[m]) == j or _is_ancestor(j, m) for m in smpl_ids)
+    ]
     w = ik.IKWeights(**{**WEIGHTS.__dict__, "iters": iters})
     R, tr = ik.solve(pts, markers, off, R0, pts[:, col[0]] - off[0], w, fixed)
     n60 = int(np.floor((len(R) - 1) * FPS / fps + 1e-6)) + 1
@@ -246,5 +287,13 @@ def convert_bvh(path, joint_map: dict, name: str, source: str, src_step: int = 1
     ids = [J[s] for s in joint_map]
     pts = pos[::src_step][:, [b.names.index(n) for n in joint_map.values()]]
     R60, trans, *_ = retarget_positions(pts, ids, round(1.0 / (b.frame_time * src_step), 2))
-    return Motion(rotmat=R60.astype(np.float32), trans=trans.astype(np.float32), name=name, genre="unknown",
-                  source=source, split="motion_only", audio="", audio_offset=0.0)
+    return Motion(
+        rotmat=R60.astype(np.float32),
+        trans=trans.astype(np.float32),
+        name=name,
+        genre="unknown",
+        source=source,
+        split="motion_only",
+        audio="",
+        audio_offset=0.0,
+    )

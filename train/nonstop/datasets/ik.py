@@ -5,13 +5,13 @@ local rotations R (T,24,3,3) and root translation (T,3) so that FK markers meet 
 on consecutive rotations and a weak pull to identity for degrees of freedom the markers do not see. `unwrap_twist`
 then moves the twist the markers cannot see (about a bone, between a joint and its child) so that it stays continuous.
 """
+
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from ..fk import fk_torch
-from ..fk import fk
+from ..fk import fk, fk_torch
 from ..rotations import axis_angle_to_matrix, matrix_to_6d, sixd_to_matrix
 from ..skeleton import NUM_JOINTS, PARENTS
 
@@ -77,8 +77,16 @@ def aim_init(root_rot: np.ndarray, offsets: np.ndarray, aims: dict) -> np.ndarra
     return R
 
 
-def solve(targets: np.ndarray, markers: Markers, offsets: np.ndarray, R0: np.ndarray, trans0: np.ndarray,
-          w: IKWeights, fixed=(), frame_weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def solve(
+    targets: np.ndarray,
+    markers: Markers,
+    offsets: np.ndarray,
+    R0: np.ndarray,
+    trans0: np.ndarray,
+    w: IKWeights,
+    fixed=(),
+    frame_weight: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Targets (T,M,3) metres, start (R0, trans0) -> fitted (R (T,24,3,3), trans (T,3)); `fixed` joints keep R0.
 
     frame_weight (T,) scales each frame's data term (0 = no data: smoothness alone carries that frame)."""
@@ -121,8 +129,15 @@ def solve(targets: np.ndarray, markers: Markers, offsets: np.ndarray, R0: np.nda
             loss = loss + w.equal * ((Rg - Rg.mean(1, keepdim=True)) ** 2).sum((-1, -2)).mean()
         return loss
 
-    opt = torch.optim.LBFGS([x6, tr], lr=1, max_iter=w.iters, history_size=20, line_search_fn="strong_wolfe",
-                            tolerance_grad=1e-10, tolerance_change=1e-14)
+    opt = torch.optim.LBFGS(
+        [x6, tr],
+        lr=1,
+        max_iter=w.iters,
+        history_size=20,
+        line_search_fn="strong_wolfe",
+        tolerance_grad=1e-10,
+        tolerance_change=1e-14,
+    )
 
     def closure():
         opt.zero_grad()
@@ -147,7 +162,7 @@ def _trace_with_twist(M: np.ndarray, u: np.ndarray, delta: np.ndarray) -> np.nda
     ux = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
     tr_mux = np.einsum("tij,ji->t", M, ux)
     tr = M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2]
-    return (np.cos(delta)[None] * (tr - uMu)[:, None] + np.sin(delta)[None] * tr_mux[:, None] + uMu[:, None])
+    return np.cos(delta)[None] * (tr - uMu)[:, None] + np.sin(delta)[None] * tr_mux[:, None] + uMu[:, None]
 
 
 def _angle_sq(tr: np.ndarray) -> np.ndarray:
@@ -155,8 +170,9 @@ def _angle_sq(tr: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((tr - 1) / 2, -1, 1)) ** 2
 
 
-def unwrap_twist(R: np.ndarray, offsets: np.ndarray, joint: int, child: int, stay: float = 0.02,
-                 bins: int = 120) -> np.ndarray:
+def unwrap_twist(
+    R: np.ndarray, offsets: np.ndarray, joint: int, child: int, stay: float = 0.02, bins: int = 120
+) -> np.ndarray:
     """Moves twist between a joint and its only child along the joint's bone axis, where the markers cannot see it,
     so the pair turns as little as possible from frame to frame. (T,24,3,3) -> (T,24,3,3), same FK positions.
 
@@ -168,8 +184,9 @@ def unwrap_twist(R: np.ndarray, offsets: np.ndarray, joint: int, child: int, sta
     grid = np.arange(bins) * (2 * np.pi / bins)
     Rj, Rc = R[:, joint], R[:, child]
     # pair cost depends only on delta = a_t - a_{t-1}: tr(Rj_{t-1}^T Rj_t Rot(delta)) and tr(Rc_t Rc_{t-1}^T Rot(-delta))
-    pair = (_angle_sq(_trace_with_twist(np.swapaxes(Rj[:-1], -1, -2) @ Rj[1:], u, grid))
-            + _angle_sq(_trace_with_twist(Rc[1:] @ np.swapaxes(Rc[:-1], -1, -2), u, -grid)))  # (T-1, bins)
+    pair = _angle_sq(_trace_with_twist(np.swapaxes(Rj[:-1], -1, -2) @ Rj[1:], u, grid)) + _angle_sq(
+        _trace_with_twist(Rc[1:] @ np.swapaxes(Rc[:-1], -1, -2), u, -grid)
+    )  # (T-1, bins)
     unary = stay * (1 - np.cos(grid))
     diff = (np.arange(bins)[None, :] - np.arange(bins)[:, None]) % bins  # [prev, cur] -> delta index
     cost = unary.copy()

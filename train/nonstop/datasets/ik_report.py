@@ -3,6 +3,7 @@
 Run from train/: ../.venv/bin/python -m nonstop.datasets.ik_report [--shared DIR] [--limit N] [--files DANCE_R_4,...]
     [--frames A:B] [--iters N]
 """
+
 import argparse
 import os
 import time
@@ -13,7 +14,8 @@ import torch
 
 from ..fk import fk
 from ..rotations import geodesic_angle
-from ..skeleton import JOINT_INDEX as J, JOINT_NAMES, NUM_JOINTS, PARENTS, children
+from ..skeleton import JOINT_INDEX as J
+from ..skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, children
 from . import tang2018 as tg
 from .ik import marker_positions
 
@@ -26,11 +28,16 @@ def _segments() -> list[tuple[object, object, set]]:
     # pair of indices (their midpoint)
     segs = [(a, b, {int(PARENTS[J[child]])}) for child, (a, b) in tg.BONES.items()]
     sh, head = (3, 12), (0, 1)
-    segs += [(2, sh, {J[n] for n in ("pelvis", "spine1", "spine2", "spine3")}),
-             (3, 12, {J[n] for n in ("spine1", "spine2", "spine3", "left_collar", "right_collar")}),
-             (sh, head, {J["spine3"], J["neck"]}), (0, 1, {J["head"]}),
-             (18, 19, {J["left_ankle"]}), (9, 10, {J["right_ankle"]}),
-             (14, 21, {J["left_wrist"]}), (5, 22, {J["right_wrist"]})]
+    segs += [
+        (2, sh, {J[n] for n in ("pelvis", "spine1", "spine2", "spine3")}),
+        (3, 12, {J[n] for n in ("spine1", "spine2", "spine3", "left_collar", "right_collar")}),
+        (sh, head, {J["spine3"], J["neck"]}),
+        (0, 1, {J["head"]}),
+        (18, 19, {J["left_ankle"]}),
+        (9, 10, {J["right_ankle"]}),
+        (14, 21, {J["left_wrist"]}),
+        (5, 22, {J["right_wrist"]}),
+    ]
     return segs
 
 
@@ -84,13 +91,22 @@ def metrics(motion, fit: tg.Fit, tf: tg.TangFile) -> dict:
     unexcused = fast & (src <= MAX_DEG)
     meas = ~fit.interpolated
     feet = fk(R, motion.trans)[:, list(tg.FOOT_JOINTS), 1]
-    spread = {f"{a}-{b}": float(np.std(np.linalg.norm(tf.points[:, a] - tf.points[:, b], axis=-1)))
-              for a, b in tg.BONES.values()}
-    lr = [abs(np.median(np.linalg.norm(tf.points[:, a] - tf.points[:, b], axis=-1))
-              - np.median(np.linalg.norm(tf.points[:, c] - tf.points[:, d], axis=-1)))
-          for (a, b), (c, d) in zip(list(tg.BONES.values())[0::2], list(tg.BONES.values())[1::2])]
+    spread = {
+        f"{a}-{b}": float(np.std(np.linalg.norm(tf.points[:, a] - tf.points[:, b], axis=-1)))
+        for a, b in tg.BONES.values()
+    }
+    lr = [
+        abs(
+            np.median(np.linalg.norm(tf.points[:, a] - tf.points[:, b], axis=-1))
+            - np.median(np.linalg.norm(tf.points[:, c] - tf.points[:, d], axis=-1))
+        )
+        for (a, b), (c, d) in zip(list(tg.BONES.values())[0::2], list(tg.BONES.values())[1::2])
+    ]
     return {
-        "version": VERSION, "name": tf.name, "genre": tg.GENRES.get(tf.genre, "unknown"), "frames25": len(fit.R),
+        "version": VERSION,
+        "name": tf.name,
+        "genre": tg.GENRES.get(tf.genre, "unknown"),
+        "frames25": len(fit.R),
         "mean_err_cm": float(err[:, :n_joint].mean() * 100),
         "measured_err_cm": float(err[meas, :n_joint].mean() * 100),
         "interpolated_frames": int(fit.interpolated.sum()),
@@ -98,12 +114,16 @@ def metrics(motion, fit: tg.Fit, tf: tg.TangFile) -> dict:
         "per_point_err_cm": {int(s): float(e * 100) for s, e in zip(fit.names, err.mean(0))},
         "bone_std_cm": float(np.mean(list(spread.values())) * 100),
         "lr_diff_cm": float(np.mean(lr) * 100),
-        "max_deg_per_frame60": float(ang.max()), "max_joint": JOINT_NAMES[int(np.unravel_index(ang.argmax(),
-                                                                                               ang.shape)[1])],
-        "over_30": int(fast.sum()), "over_30_unexcused": int(unexcused.sum()),
-        "unexcused_cases": [[int(k), JOINT_NAMES[j], round(float(ang[k, j]), 1), round(float(src[k, j]), 1)]
-                            for k, j in np.argwhere(unexcused)],
-        "feet_min_cm": float(feet.min() * 100), "src_max_deg_per_frame60": float(src.max()),
+        "max_deg_per_frame60": float(ang.max()),
+        "max_joint": JOINT_NAMES[int(np.unravel_index(ang.argmax(), ang.shape)[1])],
+        "over_30": int(fast.sum()),
+        "over_30_unexcused": int(unexcused.sum()),
+        "unexcused_cases": [
+            [int(k), JOINT_NAMES[j], round(float(ang[k, j]), 1), round(float(src[k, j]), 1)]
+            for k, j in np.argwhere(unexcused)
+        ],
+        "feet_min_cm": float(feet.min() * 100),
+        "src_max_deg_per_frame60": float(src.max()),
     }
 
 
@@ -112,8 +132,11 @@ def point_spread(P: np.ndarray) -> dict:
     point}: how much the source itself stretches where a rigid skeleton has to meet it."""
     out = {}
     for s in range(P.shape[1]):
-        stds = [np.std(np.linalg.norm(P[:, a] - P[:, b], axis=-1)) for a, b, _ in SEGMENTS
-                if isinstance(a, int) and isinstance(b, int) and s in (a, b)]
+        stds = [
+            np.std(np.linalg.norm(P[:, a] - P[:, b], axis=-1))
+            for a, b, _ in SEGMENTS
+            if isinstance(a, int) and isinstance(b, int) and s in (a, b)
+        ]
         out[s] = float(np.mean(stds) * 100) if stds else float("nan")
     return out
 
@@ -126,13 +149,17 @@ def _per_point(r: dict) -> dict:
 def print_report(rows: list, seconds: float, spreads: list | None = None) -> None:
     """Per-file, per-genre and per-point tables (plain text, also pasted into DATA_REPORT.md); spreads: point_spread
     of each file, printed next to the per-point errors."""
-    print(f"{'file':<12} {'genre':<8} {'frames':>6} {'interp':>6} {'err cm':>6} {'measured':>8} {'all pts':>7} "
-          f"{'bone std':>8} {'L/R diff':>8} {'max deg':>7} {'>30':>4} {'>30 src slow':>12} {'feet min cm':>11}")
+    print(
+        f"{'file':<12} {'genre':<8} {'frames':>6} {'interp':>6} {'err cm':>6} {'measured':>8} {'all pts':>7} "
+        f"{'bone std':>8} {'L/R diff':>8} {'max deg':>7} {'>30':>4} {'>30 src slow':>12} {'feet min cm':>11}"
+    )
     for r in rows:
-        print(f"{r['name']:<12} {r['genre']:<8} {r['frames25']:>6} {r['interpolated_frames']:>6} {r['mean_err_cm']:>6.2f}"
-              f" {r['measured_err_cm']:>8.2f} {r['all_points_err_cm']:>7.2f} {r['bone_std_cm']:>8.2f}"
-              f" {r['lr_diff_cm']:>8.2f} {r['max_deg_per_frame60']:>7.1f} {r['over_30']:>4} {r['over_30_unexcused']:>12}"
-              f" {r['feet_min_cm']:>11.2f}")
+        print(
+            f"{r['name']:<12} {r['genre']:<8} {r['frames25']:>6} {r['interpolated_frames']:>6} {r['mean_err_cm']:>6.2f}"
+            f" {r['measured_err_cm']:>8.2f} {r['all_points_err_cm']:>7.2f} {r['bone_std_cm']:>8.2f}"
+            f" {r['lr_diff_cm']:>8.2f} {r['max_deg_per_frame60']:>7.1f} {r['over_30']:>4} {r['over_30_unexcused']:>12}"
+            f" {r['feet_min_cm']:>11.2f}"
+        )
     for r in rows:
         for k, joint, deg, src in r["unexcused_cases"]:
             print(f"  unexcused: {r['name']} 60 fps frame {k} {joint} {deg} deg (source {src} deg)")
@@ -140,22 +167,33 @@ def print_report(rows: list, seconds: float, spreads: list | None = None) -> Non
     for g in sorted({r["genre"] for r in rows}):
         rs = [r for r in rows if r["genre"] == g]
         w = np.array([r["frames25"] for r in rs], float)
-        print(f"  {g:<8} files {len(rs):>2}  err {np.average([r['mean_err_cm'] for r in rs], weights=w):.2f} cm"
-              f"  worst {max(r['mean_err_cm'] for r in rs):.2f}  bone std {np.mean([r['bone_std_cm'] for r in rs]):.2f}"
-              f"  L/R {np.mean([r['lr_diff_cm'] for r in rs]):.2f}  max deg {max(r['max_deg_per_frame60'] for r in rs):.1f}")
+        print(
+            f"  {g:<8} files {len(rs):>2}  err {np.average([r['mean_err_cm'] for r in rs], weights=w):.2f} cm"
+            f"  worst {max(r['mean_err_cm'] for r in rs):.2f}  bone std {np.mean([r['bone_std_cm'] for r in rs]):.2f}"
+            f"  L/R {np.mean([r['lr_diff_cm'] for r in rs]):.2f}  max deg {max(r['max_deg_per_frame60'] for r in rs):.1f}"
+        )
     print("\nper source point (mean over files, cm): fit error | std of the source's own bone lengths at that point")
     pts = sorted(int(k) for k in rows[0]["per_point_err_cm"])
-    names = {**{s: n for s, n in tg.JOINT_POINTS.items()}, 0: "head A", 1: "head B", 19: "L heel", 10: "R heel",
-             21: "L hand extra", 22: "R hand extra"}
+    names = {
+        **{s: n for s, n in tg.JOINT_POINTS.items()},
+        0: "head A",
+        1: "head B",
+        19: "L heel",
+        10: "R heel",
+        21: "L hand extra",
+        22: "R hand extra",
+    }
     for s in pts:
         sp = f"  | {np.mean([x[s] for x in spreads]):5.2f}" if spreads else ""
         print(f"  {s:>2} {names[s]:<16} {np.mean([_per_point(r)[s] for r in rows]):5.2f}{sp}")
     allw = np.array([r["frames25"] for r in rows], float)
-    print(f"\nALL {len(rows)} files: mapped-joint error {np.average([r['mean_err_cm'] for r in rows], weights=allw):.2f}"
-          f" cm (worst file {max(r['mean_err_cm'] for r in rows):.2f}); max rotation per 60 fps frame "
-          f"{max(r['max_deg_per_frame60'] for r in rows):.1f} deg; >30 deg with slow source: "
-          f"{sum(r['over_30_unexcused'] for r in rows)}; lowest foot {min(r['feet_min_cm'] for r in rows):.3f} cm; "
-          f"{seconds:.0f} s")
+    print(
+        f"\nALL {len(rows)} files: mapped-joint error {np.average([r['mean_err_cm'] for r in rows], weights=allw):.2f}"
+        f" cm (worst file {max(r['mean_err_cm'] for r in rows):.2f}); max rotation per 60 fps frame "
+        f"{max(r['max_deg_per_frame60'] for r in rows):.1f} deg; >30 deg with slow source: "
+        f"{sum(r['over_30_unexcused'] for r in rows)}; lowest foot {min(r['feet_min_cm'] for r in rows):.3f} cm; "
+        f"{seconds:.0f} s"
+    )
 
 
 def main() -> None:

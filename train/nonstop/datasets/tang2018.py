@@ -8,6 +8,7 @@ points with offsets measured from pass 1) -> interpolated frames slerped between
 to the standard SMPL skeleton -> root height re-derived from the feet (lower envelope of the lowest foot, so feet touch
 y = 0 and never go under). Motion frame 0 plays at start_position / 25 s of the song.
 """
+
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +19,8 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d
 from ..fk import fk
 from ..motion_io import FPS, Motion
 from ..rotations import matrix_to_quat, quat_to_matrix, resample_linear, resample_rotations, slerp_quat
-from ..skeleton import JOINT_INDEX as J, OFFSETS, PARENTS, rest_joints
+from ..skeleton import JOINT_INDEX as J
+from ..skeleton import OFFSETS, PARENTS, rest_joints
 from . import ik
 
 SRC_FPS = 25
@@ -28,27 +30,62 @@ FOOT_JOINTS = (J["left_ankle"], J["right_ankle"], J["left_foot"], J["right_foot"
 
 # source point index -> SMPL joint it marks (the inferred table in tang2018/README.md)
 JOINT_POINTS = {
-    2: "pelvis", 16: "left_hip", 7: "right_hip", 17: "left_knee", 8: "right_knee", 18: "left_ankle",
-    9: "right_ankle", 20: "left_foot", 11: "right_foot", 12: "left_shoulder", 3: "right_shoulder",
-    13: "left_elbow", 4: "right_elbow", 14: "left_wrist", 5: "right_wrist", 15: "left_hand", 6: "right_hand",
+    2: "pelvis",
+    16: "left_hip",
+    7: "right_hip",
+    17: "left_knee",
+    8: "right_knee",
+    18: "left_ankle",
+    9: "right_ankle",
+    20: "left_foot",
+    11: "right_foot",
+    12: "left_shoulder",
+    3: "right_shoulder",
+    13: "left_elbow",
+    4: "right_elbow",
+    14: "left_wrist",
+    5: "right_wrist",
+    15: "left_hand",
+    6: "right_hand",
 }
 HEAD_POINTS = {0: -1.0, 1: +1.0}  # head point A is on the right (-x), B on the left (+x)
 EXTRA_POINTS = {19: "left_ankle", 10: "right_ankle", 21: "left_wrist", 22: "right_wrist"}  # heels, hand points
 # SMPL child joint -> source pair whose median distance is that bone's length
 BONES = {
-    "left_hip": (2, 16), "right_hip": (2, 7), "left_knee": (16, 17), "right_knee": (7, 8),
-    "left_ankle": (17, 18), "right_ankle": (8, 9), "left_foot": (18, 20), "right_foot": (9, 11),
-    "left_elbow": (12, 13), "right_elbow": (3, 4), "left_wrist": (13, 14), "right_wrist": (4, 5),
-    "left_hand": (14, 15), "right_hand": (5, 6),
+    "left_hip": (2, 16),
+    "right_hip": (2, 7),
+    "left_knee": (16, 17),
+    "right_knee": (7, 8),
+    "left_ankle": (17, 18),
+    "right_ankle": (8, 9),
+    "left_foot": (18, 20),
+    "right_foot": (9, 11),
+    "left_elbow": (12, 13),
+    "right_elbow": (3, 4),
+    "left_wrist": (13, 14),
+    "right_wrist": (4, 5),
+    "left_hand": (14, 15),
+    "right_hand": (5, 6),
 }
 TORSO = ("spine1", "spine2", "spine3", "neck", "left_collar", "right_collar", "left_shoulder", "right_shoulder")
 # (joint, child) pairs whose twist about the joint's bone no marker sees: unwrapped for continuity after each pass
-TWIST_PAIRS = tuple((J[a], J[b]) for side in ("left", "right") for a, b in (
-    (f"{side}_elbow", f"{side}_wrist"), (f"{side}_shoulder", f"{side}_elbow"),
-    (f"{side}_knee", f"{side}_ankle"), (f"{side}_hip", f"{side}_knee")))
+TWIST_PAIRS = tuple(
+    (J[a], J[b])
+    for side in ("left", "right")
+    for a, b in (
+        (f"{side}_elbow", f"{side}_wrist"),
+        (f"{side}_shoulder", f"{side}_elbow"),
+        (f"{side}_knee", f"{side}_ankle"),
+        (f"{side}_hip", f"{side}_knee"),
+    )
+)
 FIXED = ("left_foot", "right_foot", "left_hand", "right_hand")  # no marker sees these rotations
-WEIGHTS = ik.IKWeights(strong_prior=(J["left_collar"], J["right_collar"]), strong=2e-3,
-                       equal_groups=((J["spine1"], J["spine2"], J["spine3"]),), equal=1e-2)
+WEIGHTS = ik.IKWeights(
+    strong_prior=(J["left_collar"], J["right_collar"]),
+    strong=2e-3,
+    equal_groups=((J["spine1"], J["spine2"], J["spine3"]),),
+    equal=1e-2,
+)
 
 
 @dataclass
@@ -120,7 +157,7 @@ def dancer_skeleton(P: np.ndarray) -> np.ndarray:
     target = np.median(np.linalg.norm(0.5 * (P[:, 0] + P[:, 1]) - 0.5 * (P[:, 3] + P[:, 12]), axis=-1))
     a = r[J["neck"]] - msh
     bq = a @ u
-    h = -bq + np.sqrt(max(bq * bq - (a @ a - target ** 2), 0.0))
+    h = -bq + np.sqrt(max(bq * bq - (a @ a - target**2), 0.0))
     off[J["head"]] = u * h
     return off
 
@@ -150,8 +187,8 @@ def fill_gaps(R: np.ndarray, trans: np.ndarray, gap: np.ndarray) -> tuple[np.nda
         t = (np.arange(a, b + 1) - lo) / max(hi - lo, 1)
         q0, q1 = matrix_to_quat(R[lo]), matrix_to_quat(R[hi])
         w = np.broadcast_to(t[:, None], (len(t), R.shape[1]))
-        R[a:b + 1] = quat_to_matrix(slerp_quat(q0[None], q1[None], w))
-        trans[a:b + 1] = (1 - t[:, None]) * trans[lo] + t[:, None] * trans[hi]
+        R[a : b + 1] = quat_to_matrix(slerp_quat(q0[None], q1[None], w))
+        trans[a : b + 1] = (1 - t[:, None]) * trans[lo] + t[:, None] * trans[hi]
     return R, trans
 
 
@@ -246,9 +283,16 @@ def to_motion(tf: TangFile, fit: Fit, split: str, audio: str) -> Motion:
     trans = np.zeros((n60, 3))
     trans[:, [0, 2]] = xz - OFFSETS[0, [0, 2]]
     trans[:, 1] = floor_height(R60, trans[:, [0, 2]])
-    return Motion(rotmat=R60.astype(np.float32), trans=trans.astype(np.float32), name=tf.name,
-                  genre=GENRES.get(tf.genre, "unknown"), source="tang2018", split=split, audio=audio,
-                  audio_offset=tf.start_position / SRC_FPS)
+    return Motion(
+        rotmat=R60.astype(np.float32),
+        trans=trans.astype(np.float32),
+        name=tf.name,
+        genre=GENRES.get(tf.genre, "unknown"),
+        source="tang2018",
+        split=split,
+        audio=audio,
+        audio_offset=tf.start_position / SRC_FPS,
+    )
 
 
 def split_of(root: Path, name: str, motion_only: bool) -> str:
