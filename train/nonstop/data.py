@@ -32,7 +32,7 @@ class Seq:
 # loading
 
 
-def load_motion(path):
+def load_motion(path: str | Path) -> tuple[np.ndarray, dict]:
     """canonical .npz -> (T,219) float32 model-space (world translation) and its metadata; clear errors."""
     try:
         z = np.load(path, allow_pickle=False)
@@ -52,7 +52,7 @@ def load_motion(path):
     return m, meta
 
 
-def load_feature_file(path):
+def load_feature_file(path: str | Path) -> np.ndarray:
     """data/features/<stem>.npy -> (T,35) float32; uses nonstop.features.load_features when it exists."""
     try:
         from .features import load_features  # owned by the audio engineer
@@ -67,7 +67,7 @@ def load_feature_file(path):
     return f
 
 
-def load_dataset(data_dir, min_frames=160):
+def load_dataset(data_dir: str | Path, min_frames: int = 160) -> list[Seq]:
     """data dir with motion/index.json (+ features/) -> list of Seq (>= min_frames: room for a 140-frame window
     stretched by 10%); stops at once on an empty list or a bad file."""
     data_dir = Path(data_dir)
@@ -101,7 +101,7 @@ def load_dataset(data_dir, min_frames=160):
     return seqs
 
 
-def data_hash(data_dir):
+def data_hash(data_dir: str | Path) -> str:
     """sha256 of the sorted training data list (name, frames, split) in index.json."""
     import hashlib
 
@@ -114,7 +114,7 @@ def data_hash(data_dir):
 # windows and augmentation
 
 
-def recentre(x):
+def recentre(x: np.ndarray) -> np.ndarray:
     """(T,219) window -> same with trans x,z relative to frame 0."""
     x = x.copy()
     x[:, 216] -= x[0, 216]
@@ -122,7 +122,7 @@ def recentre(x):
     return x
 
 
-def mirror_tables():
+def mirror_tables() -> tuple[np.ndarray, np.ndarray]:
     """-> (joint permutation (24,), sign per rotation entry (216,)) for left-right mirroring across x=0."""
     names = json.loads(SKELETON.read_text())["joint_names"]
     swap = {n: n.replace("left_", "right_") if n.startswith("left_") else n.replace("right_", "left_") for n in names}
@@ -135,14 +135,14 @@ def mirror_tables():
 _PERM, _SIGN = mirror_tables()
 
 
-def mirror(x):
+def mirror(x: np.ndarray) -> np.ndarray:
     """model-space motion (T,219) -> its left-right mirror image (swap joints, reflect rotations and trans x)."""
     rot = (x[:, :216] * _SIGN).reshape(len(x), 24, 9)[:, _PERM].reshape(len(x), 216)
     trans = x[:, 216:] * np.array([-1.0, 1.0, 1.0], np.float32)
     return np.concatenate([rot, trans], 1)
 
 
-def resample(x, start, step, n):
+def resample(x: np.ndarray, start: float, step: float, n: int) -> np.ndarray:
     """(T,D) -> (n,D) linearly interpolated at start + step*i (clamped to the ends)."""
     pos = np.clip(start + step * np.arange(n), 0, len(x) - 1)
     i0 = np.floor(pos).astype(int)
@@ -151,7 +151,7 @@ def resample(x, start, step, n):
     return x[i0] * (1 - a) + x[i1] * a
 
 
-def music_window(feat, start, step, n, pad):
+def music_window(feat: np.ndarray, start: float, step: float, n: int, pad: np.ndarray) -> np.ndarray:
     """song music input (Tf,MUSIC_DIM), first frame, time step -> (n,MUSIC_DIM), padded with pad outside the song,
     one-hots kept."""
     pos = start + step * np.arange(n)
@@ -171,23 +171,25 @@ def music_window(feat, start, step, n, pad):
 class Windows:
     """Random training windows: rb_batch for the banks, pred_batch for the predictor."""
 
-    def __init__(self, seqs, genres, feat_mean, mirror_aug=True, tempo=0.1):
+    def __init__(
+        self, seqs: list[Seq], genres: list[str], feat_mean: np.ndarray, mirror_aug: bool = True, tempo: float = 0.1
+    ) -> None:
         self.seqs, self.genres, self.feat_mean = seqs, list(genres), feat_mean
         self.mirror_aug, self.tempo = mirror_aug, tempo
         self.paired = [s for s in seqs if s.feat is not None and s.split == "train"]
         self.motion = [s for s in seqs if s.split in ("train", "motion_only")]
         self.held_out = [s for s in seqs if s.split == "test"]
 
-    def genre_id(self, s, rng, p_all):
+    def genre_id(self, s: Seq, rng: np.random.Generator, p_all: float) -> int:
         # sequence -> bank index: its genre, or 'all' (index len(genres)) with probability p_all or when unknown
         if s.genre in self.genres and rng.random() >= p_all:
             return self.genres.index(s.genre)
         return len(self.genres)
 
-    def stretch(self, rng, aug):
+    def stretch(self, rng: np.random.Generator, aug: bool) -> float:
         return float(rng.uniform(1 - self.tempo, 1 + self.tempo)) if aug and self.tempo > 0 else 1.0
 
-    def rb_window(self, s, rng, aug, n=PAST):
+    def rb_window(self, s: Seq, rng: np.random.Generator, aug: bool, n: int = PAST) -> np.ndarray:
         # sequence -> (n,219) recentred window at a random start
         step = self.stretch(rng, aug)
         span = step * (n - 1)
@@ -197,7 +199,9 @@ class Windows:
             x = mirror(x)
         return recentre(x)
 
-    def rb_batch(self, rng, B, pool=None, aug=True, p_all=0.5):
+    def rb_batch(
+        self, rng: np.random.Generator, B: int, pool: list[Seq] | None = None, aug: bool = True, p_all: float = 0.5
+    ) -> tuple[np.ndarray, np.ndarray]:
         """-> motion (B,120,219), bank index (B,)"""
         pool = pool if pool is not None else self.motion
         ss = [pool[i] for i in rng.integers(0, len(pool), B)]
@@ -206,7 +210,9 @@ class Windows:
             np.array([self.genre_id(s, rng, p_all) for s in ss]),
         )
 
-    def pred_sample(self, s, rng, aug, steps=1):
+    def pred_sample(
+        self, s: Seq, rng: np.random.Generator, aug: bool, steps: int = 1
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # paired sequence -> past (120,219), music (240+(steps-1)K,MUSIC_DIM), future (steps*K,219), relative to past frame 0
         step = self.stretch(rng, aug)
         n = PAST + steps * K
@@ -218,7 +224,15 @@ class Windows:
         x = recentre(x)
         return x[:PAST], music, x[PAST:]
 
-    def pred_batch(self, rng, B, pool=None, aug=True, p_all=0.3, steps=1):
+    def pred_batch(
+        self,
+        rng: np.random.Generator,
+        B: int,
+        pool: list[Seq] | None = None,
+        aug: bool = True,
+        p_all: float = 0.3,
+        steps: int = 1,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """-> past (B,120,219), music (B,240+(steps-1)K,MUSIC_DIM), future (B,steps*K,219), bank index (B,)"""
         pool = pool if pool is not None else self.paired
         if not pool:
@@ -228,13 +242,13 @@ class Windows:
         return np.stack(past), np.stack(music), np.stack(fut), np.array([self.genre_id(s, rng, p_all) for s in ss])
 
 
-def motion_stats(win, rng, n=512):
+def motion_stats(win: Windows, rng: np.random.Generator, n: int = 512) -> tuple[np.ndarray, np.ndarray]:
     """-> (mean, std) (219,) over random recentred windows (std floored at 0.02)."""
     x = np.concatenate([win.rb_window(win.motion[i], rng, False) for i in rng.integers(0, len(win.motion), n)])
     return x.mean(0), np.maximum(x.std(0), 0.02)
 
 
-def velocity_stats(win, rng, n=512):
+def velocity_stats(win: Windows, rng: np.random.Generator, n: int = 512) -> tuple[np.ndarray, np.ndarray]:
     """-> std (219,) of frame-to-frame differences and std (219,) of second differences over random windows
     (floored at 1e-3 and 1e-4)."""
     x = np.stack([win.rb_window(win.motion[i], rng, False) for i in rng.integers(0, len(win.motion), n)])
@@ -243,7 +257,7 @@ def velocity_stats(win, rng, n=512):
     return np.maximum(v.reshape(-1, x.shape[-1]).std(0), 1e-3), np.maximum(a.reshape(-1, x.shape[-1]).std(0), 1e-4)
 
 
-def match_anchors(win, modes: int, rng) -> tuple[np.ndarray, np.ndarray]:
+def match_anchors(win: Windows, modes: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """-> anchors (modes, K, 219) and starts (modes, 432) float32 for a predictor that blends into real futures
     (model.Predictor.match): the futures of `modes` random paired training windows, turned about y so that the root
     faces +z at the window's last past frame. anchors: the future's poses, and its root translation as offsets from
@@ -266,7 +280,7 @@ def match_anchors(win, modes: int, rng) -> tuple[np.ndarray, np.ndarray]:
     return np.stack(futs).astype(np.float32), np.stack(starts).astype(np.float32)
 
 
-def feature_stats(seqs):
+def feature_stats(seqs: list[Seq]) -> tuple[np.ndarray, np.ndarray]:
     """-> (mean, std) (MUSIC_DIM,) over every training song frame (std floored at 1e-3). The beat-phase channels'
     mean is 0 (spec/features.json: the padding past a song's end is the mean, and 0 in those channels)."""
     f = np.concatenate([s.feat for s in seqs if s.feat is not None and s.split == "train"])
@@ -279,7 +293,7 @@ def feature_stats(seqs):
 # fixtures (synthetic data in the canonical layout, for tests and the tiny config)
 
 
-def _axis_angle_to_matrix(v):
+def _axis_angle_to_matrix(v: np.ndarray) -> np.ndarray:
     """(...,3) rotation vectors -> (...,3,3) matrices (Rodrigues)."""
     a = np.linalg.norm(v, axis=-1, keepdims=True)
     k = v / np.maximum(a, 1e-9)
@@ -290,7 +304,13 @@ def _axis_angle_to_matrix(v):
     return np.eye(3) + np.sin(a) * Kx + (1 - np.cos(a)) * Kx @ Kx
 
 
-def make_fixture(out_dir, genres=("waltz", "tango"), per_genre=3, frames=900, seed=0):
+def make_fixture(
+    out_dir: str | Path,
+    genres: tuple[str, ...] = ("waltz", "tango"),
+    per_genre: int = 3,
+    frames: int = 900,
+    seed: int = 0,
+) -> Path:
     """writes <out_dir>/motion/*.npz + index.json and <out_dir>/features/*.npy: smooth random dances to synthetic
     songs with a beat, where the motion's speed follows the music's onset envelope."""
     rng = np.random.default_rng(seed)

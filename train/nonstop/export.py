@@ -8,6 +8,7 @@ import json
 import logging
 import time
 import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,9 @@ OPSET = 18
 VERSION = "0.7.0"
 
 
-def load_run(run_dirs, device="cpu"):
+def load_run(
+    run_dirs: str | Path | Sequence[str | Path], device: str = "cpu"
+) -> tuple[dict, Config, RefineBank, TransitBank, dict[str, Predictor]]:
     """run dir, or [the run with the banks, runs that trained some predictors beside it] -> (checkpoint dict,
     Config, rb, tb, {variant: predictor}) in eval mode. Each predictor comes from the last run that finished it."""
     run_dirs = [Path(r) for r in (run_dirs if isinstance(run_dirs, (list, tuple)) else [run_dirs])]
@@ -47,7 +50,7 @@ def load_run(run_dirs, device="cpu"):
     return ck, c, rb, tb, preds
 
 
-def example_inputs(c, seed=0):
+def example_inputs(c: Config, seed: int = 0) -> dict[str, torch.Tensor]:
     """fixed example inputs (batch 2) for every graph input name -> tensor."""
     g = torch.Generator().manual_seed(seed)
     motion = torch.randn(2, PAST, DIM, generator=g) * 0.3
@@ -63,7 +66,7 @@ def example_inputs(c, seed=0):
     }
 
 
-def graphs(c) -> dict:
+def graphs(c: Config) -> dict[str, tuple[list[str], str]]:
     """Config -> {file: (input names, output name)} of every exported graph (spec/README.md "ONNX graphs")."""
     return {
         "rb.onnx": (["motion", "bank"], "refined"),
@@ -82,30 +85,34 @@ class WithNoise(torch.nn.Module):
     """predictor without a prior -> a module taking (motion, music, noise), for export. The arguments are named like
     the graph inputs: torch.export matches export_graph's dynamic_shapes dict to them (a *rest signature fails)."""
 
-    def __init__(self, pred):
+    def __init__(self, pred: Predictor):
         super().__init__()
         self.pred = pred
         self.train(pred.training)
 
-    def forward(self, motion, music, noise):
+    def forward(self, motion: torch.Tensor, music: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         return self.pred(motion, music, None, noise)
 
 
 class WithPriorNoise(WithNoise):
     """predictor with a prior -> a module taking (motion, music, prior, noise), for export."""
 
-    def forward(self, motion, music, prior, noise):
+    def forward(
+        self, motion: torch.Tensor, music: torch.Tensor, prior: torch.Tensor, noise: torch.Tensor
+    ) -> torch.Tensor:
         return self.pred(motion, music, prior, noise)
 
 
-def graph_module(name, rb, tb, preds):
+def graph_module(name: str, rb: RefineBank, tb: TransitBank, preds: dict[str, Predictor]) -> torch.nn.Module:
     if name in ("rb.onnx", "tb.onnx"):
         return rb if name == "rb.onnx" else tb
     p = preds[name[len("predictor_") : -len(".onnx")]]
     return ((WithPriorNoise if p.use_prior else WithNoise)(p)) if p.c.noise else p
 
 
-def export_graph(module, inputs, output, ex, path):
+def export_graph(
+    module: torch.nn.Module, inputs: list[str], output: str, ex: dict[str, torch.Tensor], path: Path
+) -> None:
     """module + input names -> ONNX file at path (dynamic batch on the batched inputs)."""
     logging.getLogger("torch.onnx").setLevel(logging.ERROR)
     warnings.filterwarnings("ignore", module="torch.onnx")
@@ -124,7 +131,7 @@ def export_graph(module, inputs, output, ex, path):
     onnx_prog.save(str(path))
 
 
-def orthonormalise(rot):
+def orthonormalise(rot: np.ndarray) -> np.ndarray:
     """(...,3,3) -> nearest rotations (SVD, det +1)."""
     u, _, vt = np.linalg.svd(rot)
     d = np.sign(np.linalg.det(u @ vt))
@@ -132,7 +139,7 @@ def orthonormalise(rot):
     return u @ vt
 
 
-def make_seed(rb, bank):
+def make_seed(rb: RefineBank, bank: torch.Tensor) -> tuple[np.ndarray, float]:
     """bank (N,Z) -> world-space seed (120,219) float32: the decoded code at the 90th percentile of motion energy."""
     with torch.no_grad():
         motion = rb.D(bank[:, None, :].expand(-1, rb.c.n, -1)).numpy()
@@ -148,7 +155,7 @@ def make_seed(rb, bank):
     return m.astype(np.float32), float(energy[pick])
 
 
-def freezing_stats(data_dir):
+def freezing_stats(data_dir: str | Path) -> dict[str, float]:
     """data dir -> {pose_threshold, trans_threshold, ground_truth_rate (train), test_rate} per spec."""
     seqs = D.load_dataset(data_dir, min_frames=metrics.WINDOW)
     as_rt = lambda ss: [(s.motion[:, :ROT].reshape(-1, 24, 3, 3), s.motion[:, ROT:]) for s in ss]
@@ -164,7 +171,17 @@ def freezing_stats(data_dir):
     }
 
 
-def write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, st):
+def write_parity(
+    out_dir: Path,
+    rb: RefineBank,
+    tb: TransitBank,
+    preds: dict[str, Predictor],
+    seed: np.ndarray,
+    bank: torch.Tensor,
+    keys: torch.Tensor,
+    values: torch.Tensor,
+    st: dict,
+) -> None:
     """out_dir/parity/: fixed inputs (the 'all' seed, synthetic music) and PyTorch's outputs of every graph, float32 .bin
     + index.json {name: {file, shape}}; the TS parity test runs onnxruntime-web on the shipped graphs against them."""
     pdir = out_dir / "parity"
@@ -192,12 +209,12 @@ def write_parity(out_dir, rb, tb, preds, seed, bank, keys, values, st):
     (pdir / "index.json").write_text(json.dumps({"bank": "banks/all.bin", "arrays": index}, indent=1))
 
 
-def check_finite(name, arr):
+def check_finite(name: str, arr: np.ndarray) -> None:
     if not np.isfinite(arr).all():
         raise ValueError(f"{name}: NaN or Inf in the exported values")
 
 
-def export(run_dir, out_dir, log=print):
+def export(run_dir: str | Path | Sequence[str | Path], out_dir: str | Path, log: Callable[[str], None] = print) -> dict:
     """run dir -> out_dir/{*.onnx, banks/, seeds/, manifest.json}."""
     t0 = time.time()
     out_dir = Path(out_dir)
@@ -276,7 +293,7 @@ def export(run_dir, out_dir, log=print):
     return manifest
 
 
-def load_manifest(path):
+def load_manifest(path: str | Path) -> dict:
     """manifest.json -> dict; a clear error when missing, corrupt or incomplete."""
     try:
         m = json.loads(Path(path).read_text())
@@ -288,7 +305,7 @@ def load_manifest(path):
     return m
 
 
-def main():
+def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument(
         "--run",

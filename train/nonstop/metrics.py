@@ -1,11 +1,13 @@
 """Freezing metric (spec/README.md "Freezing"): per-window pose and translation speed, thresholds, frozen rate."""
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .spec import FREEZING_WINDOW as WINDOW
 
 
-def frame_angles(rotmat):
+def frame_angles(rotmat: np.ndarray) -> np.ndarray:
     """local rotations (T,24,3,3) -> geodesic angle of R_{t-1}^T R_t per pair and joint (T-1,24), radians."""
     rel = np.einsum("tjik,tjil->tjkl", rotmat[:-1].astype(np.float64), rotmat[1:].astype(np.float64))
     # atan2(sin, cos) equals arccos((tr-1)/2) on exact rotations and stays accurate near 0 on float32 input
@@ -16,7 +18,7 @@ def frame_angles(rotmat):
     return np.arctan2(np.linalg.norm(axis, axis=-1) / 2.0, cos)
 
 
-def window_deltas(rotmat, trans):
+def window_deltas(rotmat: np.ndarray, trans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """motion (T,24,3,3), (T,3) -> (delta_pose (W,), delta_trans (W,)) over non-overlapping 60-frame windows."""
     rotmat, trans = np.asarray(rotmat), np.asarray(trans, dtype=np.float64)
     W = len(rotmat) // WINDOW
@@ -28,12 +30,14 @@ def window_deltas(rotmat, trans):
     return dp, dt
 
 
-def frozen_flags(delta_pose, delta_trans, pose_threshold, trans_threshold):
+def frozen_flags(
+    delta_pose: np.ndarray, delta_trans: np.ndarray, pose_threshold: float, trans_threshold: float
+) -> np.ndarray:
     """per-window deltas -> bool (W,): frozen when both are at or below their thresholds."""
     return (np.asarray(delta_pose) <= pose_threshold) & (np.asarray(delta_trans) <= trans_threshold)
 
 
-def thresholds(motions):
+def thresholds(motions: Sequence[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
     """[(rotmat, trans), ...] training motions -> {pose_threshold, trans_threshold}: 25th percentiles over windows."""
     dps, dts = zip(*[window_deltas(r, t) for r, t in motions])
     dp, dt = np.concatenate(dps), np.concatenate(dts)
@@ -42,29 +46,31 @@ def thresholds(motions):
     return {"pose_threshold": float(np.percentile(dp, 25)), "trans_threshold": float(np.percentile(dt, 25))}
 
 
-def freezing_rate(motions, pose_threshold, trans_threshold):
+def freezing_rate(
+    motions: Sequence[tuple[np.ndarray, np.ndarray]], pose_threshold: float, trans_threshold: float
+) -> float:
     """[(rotmat, trans), ...] -> fraction of all windows that are frozen."""
     flags = [frozen_flags(*window_deltas(r, t), pose_threshold, trans_threshold) for r, t in motions]
     flags = np.concatenate(flags) if flags else np.zeros(0, bool)
     return float(flags.mean()) if len(flags) else 0.0
 
 
-def _rot_y(a):
+def _rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
-def _rot_x(a):
+def _rot_x(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
 
 
-def vector_motions():
+def vector_motions() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """the motions of spec/vectors/freezing.json: name -> (rotmat (T,24,3,3), trans (T,3)), all deterministic."""
     rng = np.random.default_rng(7)
     base = np.stack([_rot_y(a) @ _rot_x(b) for a, b in rng.uniform(-0.5, 0.5, (24, 2))])
 
-    def make(T, speed, trans_speed, still_from=None):
+    def make(T: int, speed: float, trans_speed: float, still_from: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         t = np.arange(T, dtype=np.float64)
         if still_from is not None:
             t = np.minimum(t, still_from)
@@ -83,7 +89,7 @@ def vector_motions():
     }
 
 
-def write_vectors(path, pose_threshold=0.005, trans_threshold=0.002):
+def write_vectors(path: str, pose_threshold: float = 0.005, trans_threshold: float = 0.002) -> None:
     """spec/vectors/freezing.json: motions + expected per-window delta_pose, delta_trans, frozen for given thresholds."""
     import json
 
@@ -113,7 +119,7 @@ def write_vectors(path, pose_threshold=0.005, trans_threshold=0.002):
         json.dump(out, f, separators=(",", ":"))
 
 
-def main():
+def main() -> None:
     import argparse
 
     ap = argparse.ArgumentParser(description="writes spec/vectors/freezing.json (run evaluation: nonstop.run_report)")

@@ -17,6 +17,7 @@ banks of that run); nonstop.export takes both runs.
 import argparse
 import json
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -119,7 +120,7 @@ class TrainConfig:
 class Run:
     """Everything a run trains and its bookkeeping; saved whole in ckpt.pt."""
 
-    def __init__(self, cfg: TrainConfig, out):
+    def __init__(self, cfg: TrainConfig, out: str | Path) -> None:
         self.cfg, self.out = cfg, Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.dev = torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -128,13 +129,13 @@ class Run:
         self.loss_f = open(self.out / "losses.jsonl", "a")
 
     # ---- logging
-    def log(self, msg):
+    def log(self, msg: str) -> None:
         line = f"[{time.strftime('%H:%M:%S')}] {msg}"
         print(line, flush=True)
         self.log_f.write(line + "\n")
         self.log_f.flush()
 
-    def record(self, stage, step, **losses):
+    def record(self, stage: str, step: int, **losses: float) -> None:
         for k, v in losses.items():
             if not np.isfinite(v):
                 raise FloatingPointError(f"{self.out}: loss {k} is {v} at {stage} step {step}: stopping")
@@ -144,7 +145,7 @@ class Run:
         self.loss_f.flush()
 
     # ---- data
-    def load_data(self):
+    def load_data(self) -> None:
         cfg = self.cfg
         if cfg.data == "fixture":
             data_dir = D.make_fixture(self.out / "fixture_data", **cfg.fixture)
@@ -178,7 +179,7 @@ class Run:
         )
 
     # ---- models
-    def build(self):
+    def build(self) -> None:
         c = self.c = Config.from_dict(self.cfg.model)
         G = len(self.genres) + 1  # + the all-genre bank (last)
         self.rb = RefineBank(c).to(self.dev)
@@ -206,7 +207,7 @@ class Run:
             f"device {self.dev}, threads {torch.get_num_threads()}"
         )
 
-    def state(self):
+    def state(self) -> dict:
         return {
             "cfg": asdict(self.cfg),
             "genres": self.genres,
@@ -222,7 +223,13 @@ class Run:
             "data_dir": str(self.data_dir),
         }
 
-    def save(self, stage=None, step=0, opt=None, rng=None):
+    def save(
+        self,
+        stage: str | None = None,
+        step: int = 0,
+        opt: torch.optim.Optimizer | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
         self.cur = (
             None
             if stage is None
@@ -237,7 +244,7 @@ class Run:
         torch.save(self.state(), tmp)
         tmp.replace(self.out / "ckpt.pt")
 
-    def resume(self):
+    def resume(self) -> bool:
         path = self.out / "ckpt.pt"
         if not path.exists():
             return False
@@ -255,7 +262,16 @@ class Run:
         return True
 
     # ---- a generic training loop with checkpoints
-    def loop(self, stage, params, steps, step_fn, lr, every_held=0, probe=None):
+    def loop(
+        self,
+        stage: str,
+        params: list[torch.nn.Parameter],
+        steps: int,
+        step_fn: Callable[[np.random.Generator, int], dict],
+        lr: float,
+        every_held: int = 0,
+        probe: Callable[[int], None] | None = None,
+    ) -> None:
         """runs step_fn(rng, step) -> {loss: tensor, ...} for `steps` steps, resuming mid-stage."""
         if stage in self.done:
             return
@@ -298,10 +314,17 @@ class Run:
         self.save()
         self.log(f"{stage}: done in {time.time() - t_stage:.0f} s")
 
-    def tensor(self, *xs):
+    def tensor(self, *xs: np.ndarray) -> list[torch.Tensor]:
         return [torch.as_tensor(x, dtype=torch.float32, device=self.dev) for x in xs]
 
-    def recon(self, a, b, before=None, who="rb", per_sample=False):
+    def recon(
+        self,
+        a: torch.Tensor,
+        b: torch.Tensor,
+        before: torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None = None,
+        who: str = "rb",
+        per_sample: bool = False,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         # raw output a, target b (B,T,219) (+ the 2 frames before both) -> (loss, pose, vel, acc); see recon_loss.
         # who "rb": rotations only (translation passes RB unchanged), the last K frames weighted up;
         # who "pred": rotations + root y in the pose term, translation in velocity and acceleration
@@ -335,7 +358,7 @@ class Run:
             per_sample,
         )
 
-    def held_recon(self, stage, step):
+    def held_recon(self, stage: str, step: int) -> None:
         """logs RB reconstruction (deg, cm) of 64 fixed held-out windows through the all-genre bank (soft projection;
         before the banks exist, through the continuous latents)."""
         from .run_report import joint_angle_error, trans_error_cm
@@ -372,15 +395,15 @@ class Run:
         )
 
     # ---- stage 1
-    def noisy(self, x):
+    def noisy(self, x: torch.Tensor) -> torch.Tensor:
         # clean windows (B,T,219) -> the same plus Gaussian noise of a std uniform in [0, noise_sigma] per window
         sig = self.cfg.noise_sigma
         return x + torch.randn_like(x) * torch.rand(x.shape[0], 1, 1, device=self.dev) * sig if sig > 0 else x
 
-    def stage_ae(self):
+    def stage_ae(self) -> None:
         B = self.cfg.batch["rb"]
 
-        def step(rng, i):
+        def step(rng: np.random.Generator, i: int) -> dict:
             (x,) = self.tensor(self.win.rb_batch(rng, B)[0])
             loss, pose, vel, acc = self.recon(self.rb.D(self.rb.encode(self.noisy(x))), x)
             return {"loss": loss, "pose": pose, "vel": vel, "acc": acc}
@@ -394,7 +417,7 @@ class Run:
             self.cfg.held_every,
         )
 
-    def stage_init(self):
+    def stage_init(self) -> None:
         if "s1_init" in self.done:
             return
 
@@ -418,12 +441,12 @@ class Run:
         self.done.append("s1_init")
         self.save()
 
-    def stage_vq(self):
+    def stage_vq(self) -> None:
         B, G, N = self.cfg.batch["rb"], self.banks.shape[0], self.c.bank
         self.banks.requires_grad_(True)
         usage = torch.zeros(G, N, device=self.dev)
 
-        def step(rng, i):
+        def step(rng: np.random.Generator, i: int) -> dict:
             xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
             (x,) = self.tensor(xn)
             gid = torch.as_tensor(gid, device=self.dev)
@@ -450,7 +473,7 @@ class Run:
         )
         self.banks = self.banks.detach()
 
-    def reset_dead(self, usage, zs, rng):
+    def reset_dead(self, usage: torch.Tensor, zs: torch.Tensor, rng: np.random.Generator) -> None:
         # codes unused since the last reset -> random current latents (+ noise); keeps every bank alive
         with torch.no_grad():
             dead = (usage == 0).nonzero()
@@ -458,7 +481,7 @@ class Run:
                 pick = torch.as_tensor(rng.integers(0, len(zs), len(dead)), device=self.dev)
                 self.banks[dead[:, 0], dead[:, 1]] = zs[pick] + 0.01 * torch.randn_like(zs[pick])
 
-    def stage_tb(self):
+    def stage_tb(self) -> None:
         if "s1_tb" in self.done:
             return
         self.tb.E.load_state_dict(self.rb.E.state_dict())
@@ -470,10 +493,10 @@ class Run:
         self.log("s1_tb: keys/values derived; banks frozen")
 
     # ---- stage 2
-    def stage_s2(self):
+    def stage_s2(self) -> None:
         B = self.cfg.batch["rb"]
 
-        def step(rng, i):
+        def step(rng: np.random.Generator, i: int) -> dict:
             xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
             (x,) = self.tensor(xn)
             bank = self.banks[torch.as_tensor(gid, device=self.dev)]
@@ -484,11 +507,11 @@ class Run:
         self.loop("s2", list(self.rb.parameters()), self.cfg.steps["s2"], step, self.cfg.lr_s2, self.cfg.held_every)
 
     # ---- stage 3
-    def modules(self, v, gid):
+    def modules(self, v: str, gid: torch.Tensor) -> dict:
         # variant, bank index (B,) -> the generation_step keyword arguments that variant runs with
         return step_modules(v, self.rb, self.tb, self.banks[gid], self.keys[gid], self.values[gid])
 
-    def stage_s3(self, v):
+    def stage_s3(self, v: str) -> None:
         B, pred, cfg = self.cfg.batch["pred"], self.preds[v], self.cfg
         for p in list(self.rb.parameters()) + list(self.tb.E.parameters()):
             p.requires_grad_(False)
@@ -497,7 +520,7 @@ class Run:
             p.requires_grad_(read)
         params = list(pred.parameters()) + (list(self.tb.read.parameters()) if read else [])
 
-        def step(rng, i):
+        def step(rng: np.random.Generator, i: int) -> dict:
             R = cfg.rollout_steps(i)
             past, music, fut, gid = self.win.pred_batch(rng, B, p_all=cfg.p_all_pred, steps=R)
             past, music, fut = self.tensor(past, music, fut)
@@ -538,7 +561,17 @@ class Run:
             probe=(lambda n: self.probe(v, n)) if cfg.probe_every else None,
         )
 
-    def best_of_rollout(self, pred, past, music, fut, before, R, gid, v):
+    def best_of_rollout(
+        self,
+        pred: Predictor,
+        past: torch.Tensor,
+        music: torch.Tensor,
+        fut: torch.Tensor,
+        before: torch.Tensor,
+        R: int,
+        gid: torch.Tensor,
+        v: str,
+    ) -> list[torch.Tensor]:
         """R steps; at each, the predictor's hypotheses (c.modes) or best_of noise draws per sample from one predictor
         pass; the one closest to the truth is scored and fed on (winner takes all: every true future gets a
         hypothesis near it, so none has to be the mean of all) -> (loss, pose, vel, acc, raw, pick) means over
@@ -578,7 +611,7 @@ class Run:
             torch.stack(picks).mean(),
         ]
 
-    def probe_data(self):
+    def probe_data(self) -> list[np.ndarray]:
         """-> fixed held-out probe inputs: pasts (S,120,219), their songs' music (S,240+L,35), the truth that follows
         (S,L,219), and 8 music windows (8,240,35) from other songs (the one-step music probe)."""
         if hasattr(self, "_probe"):
@@ -602,7 +635,7 @@ class Run:
         self._probe = [np.stack(pasts), np.stack(musics), np.stack(truths), np.stack(other)]
         return self._probe
 
-    def probe(self, v, step):
+    def probe(self, v: str, step: int) -> None:
         """logs, for predictor variant v: the one-step music probe (mean change of a prediction across 8 music windows
         over its mean frame-to-frame change) and a 10-s rollout from 4 held-out pasts: speed and jitter of its
         rotations against the truth's, and music sensitivity (the 4 pasts with their songs swapped)."""
@@ -648,7 +681,7 @@ class Run:
         self.record(f"s3_{v}_probe", step, **vals)
         self.log(f"s3_{v} probe at step {step}: " + " ".join(f"{k} {x:.3f}" for k, x in vals.items()))
 
-    def import_banks(self, need=()):
+    def import_banks(self, need: tuple[str, ...] = ()) -> None:
         """waits until the run in banks_from has finished stage 2 (and `need`), then takes its RB, TB and banks."""
         path = Path(self.cfg.banks_from) / "ckpt.pt"
         while True:
@@ -669,7 +702,7 @@ class Run:
         self.log(f"took RB, TB and banks from {path} (its stages {ck['done']})")
 
 
-def dim_weights(y_weight, xz_weight, device="cpu"):
+def dim_weights(y_weight: float, xz_weight: float, device: str | torch.device = "cpu") -> torch.Tensor:
     """-> (219,) loss weight per model-space dim: rotations 1, root y y_weight, root x,z xz_weight."""
     w = torch.ones(ROT + 3, device=device)
     w[ROT] = w[ROT + 2] = xz_weight
@@ -678,8 +711,19 @@ def dim_weights(y_weight, xz_weight, device="cpu"):
 
 
 def recon_loss(
-    a, b, std, vstd, astd, w_pose, w_motion, vel_weight=1.0, acc_weight=1.0, before=None, frame_w=None, per_sample=False
-):
+    a: torch.Tensor,
+    b: torch.Tensor,
+    std: torch.Tensor,
+    vstd: torch.Tensor,
+    astd: torch.Tensor,
+    w_pose: torch.Tensor,
+    w_motion: torch.Tensor,
+    vel_weight: float = 1.0,
+    acc_weight: float = 1.0,
+    before: torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None = None,
+    frame_w: torch.Tensor | None = None,
+    per_sample: bool = False,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """raw (B,T,219) output a, target b (+ the 2 frames before each: before (B,2,219) for both, or a pair
     (a's, b's)) -> (loss, pose, vel, acc), each a mean, or with per_sample each (B,).
 
@@ -700,12 +744,12 @@ def recon_loss(
     return pose + vel_weight * vel + acc_weight * acc, pose, vel, acc
 
 
-def soft_project_weights(rb, x, bank):
+def soft_project_weights(rb: RefineBank, x: torch.Tensor, bank: torch.Tensor) -> torch.Tensor:
     """RB, windows (B,120,219), bank (N,Z) -> projection weights (B,n,N)."""
     return rb.project(rb.encode(x), bank)[1]
 
 
-def affinity_centres(x, n_target, rng, tries=8):
+def affinity_centres(x: np.ndarray, n_target: int, rng: np.random.Generator, tries: int = 8) -> np.ndarray:
     """windows (M,F) -> indices of about n_target affinity-propagation exemplars (bisection on the preference,
     as a percentile of the off-diagonal similarities)."""
     from sklearn.cluster import AffinityPropagation
@@ -740,7 +784,7 @@ def affinity_centres(x, n_target, rng, tries=8):
     return best
 
 
-def train(cfg, out):
+def train(cfg: dict | TrainConfig, out: str | Path) -> "Run":
     """config dict or TrainConfig, run dir -> the finished Run (trains every missing stage, resuming)."""
     cfg = cfg if isinstance(cfg, TrainConfig) else TrainConfig.from_dict(cfg)
     torch.set_num_threads(cfg.threads)
@@ -780,7 +824,7 @@ def redo(out: Path, stage: str) -> None:
     torch.save(ck, path)
 
 
-def main():
+def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--config", required=True)
     ap.add_argument("--out", required=True)
