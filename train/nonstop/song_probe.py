@@ -53,7 +53,7 @@ def load(run_dirs, variant):
 def segment_fids(seqs, songs, gen, frames) -> dict:
     """all sequences, the probe's songs, their generated frames -> FID_k, FID_g of the generated 20-s segments and the
     FID_k of the same songs' truth cut the same way, each against every train and test truth 20-s segment."""
-    from .evaluate import SEG, record, segment_starts
+    from .eval_score import SEG, record, segment_starts
 
     cut = lambda m, n: [record(m[a : a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
     ref = [r for s in seqs if s.split in ("train", "test") for r in cut(s.motion, len(s.motion))]

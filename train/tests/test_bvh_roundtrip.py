@@ -35,13 +35,13 @@ def ts_joints(fixture_dir):
 
 
 def test_evaluate_reader_then_python_fk_matches_typescript_fk(fixture_dir):
-    from nonstop.evaluate import read_bvh  # BVH -> (T, 219) canonical frames
+    from nonstop.eval_cli import read_bvh  # BVH -> (T, 219) canonical frames
 
     frames = read_bvh(fixture_dir / "fixture.bvh")
     assert frames.shape == (FRAMES, 219) and np.isfinite(frames).all()
     got = fkm.fk(frames[:, :216].reshape(FRAMES, 24, 3, 3), frames[:, 216:])
     err = np.abs(got - ts_joints(fixture_dir)).max()
-    print(f"nonstop.evaluate.read_bvh + nonstop.fk.fk: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
+    print(f"nonstop.eval_cli.read_bvh + nonstop.fk.fk: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
     assert err < 1e-3
 
 

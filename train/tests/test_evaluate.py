@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop import evaluate as E
+from nonstop import eval_cli as C
+from nonstop import eval_report as R
+from nonstop import eval_score as S
 from nonstop import metrics, quality
 from nonstop.rotations import axis_angle_to_matrix
 from nonstop.skeleton import JOINT_NAMES, OFFSETS
@@ -33,14 +35,14 @@ def clip(T, rng, still_from=None):
 
 
 def test_segments_are_non_overlapping_20s_after_a_2s_seed():
-    assert E.segment_starts(120 + 2 * 1200 + 50) == [120, 1320]
-    assert E.segment_starts(1320) == [120]
-    assert E.segment_starts(1319) == []
+    assert S.segment_starts(120 + 2 * 1200 + 50) == [120, 1320]
+    assert S.segment_starts(1320) == [120]
+    assert S.segment_starts(1319) == []
 
 
 def test_seed_frames_are_the_120_before_the_segment_with_xz_from_zero():
     m = clip(1500, np.random.default_rng(0)).astype(np.float32)
-    s = E.seed_frames(m, 400)
+    s = S.seed_frames(m, 400)
     assert s.shape == (120, 219) and s.dtype == np.float32
     assert np.array_equal(s[:, :216], m[280:400, :216])
     assert s[0, 216] == 0 and s[0, 218] == 0 and s[5, 217] == m[285, 217]
@@ -89,7 +91,7 @@ def test_read_bvh_recovers_rotations_and_translation(tmp_path):
     ang = rng.uniform(-80, 80, (T, 24, 3))  # (z, x, y) degrees per joint
     pelvis = rng.uniform(-100, 100, (T, 3))
     euler_zxy_bvh(tmp_path / "a.bvh", ang, pelvis)
-    x = E.read_bvh(tmp_path / "a.bvh")
+    x = C.read_bvh(tmp_path / "a.bvh")
     assert x.shape == (T, 219)
     z, xr, y = (np.radians(ang[..., i]) for i in range(3))
     axis = {"X": [1.0, 0, 0], "Y": [0, 1.0, 0], "Z": [0, 0, 1.0]}
@@ -107,10 +109,10 @@ def test_read_bvh_names_the_file_on_bad_input(tmp_path):
     text[-1] = text[-1].replace("0.000000", "nan", 1)
     (tmp_path / "b.bvh").write_text("\n".join(text))
     with pytest.raises(ValueError, match="b.bvh: non-finite numbers in MOTION"):
-        E.read_bvh(tmp_path / "b.bvh")
+        C.read_bvh(tmp_path / "b.bvh")
     (tmp_path / "c.bvh").write_text("HIERARCHY\nROOT hips\n{\n}\n")
     with pytest.raises(ValueError, match="c.bvh: no MOTION"):
-        E.read_bvh(tmp_path / "c.bvh")
+        C.read_bvh(tmp_path / "c.bvh")
 
 
 # ---------------------------------------------------------------- table assembly and the JSON schema
@@ -119,33 +121,33 @@ def test_read_bvh_names_the_file_on_bad_input(tmp_path):
 def test_rows_tables_and_json_follow_the_schema(tmp_path):
     rng = np.random.default_rng(2)
     beats = np.arange(20, 1200, 30)
-    recs = [E.record(clip(1200, rng), beats, f"m{i}") for i in range(6)]
+    recs = [S.record(clip(1200, rng), beats, f"m{i}") for i in range(6)]
     ref_k, ref_g = np.stack([r["kinetic"] for r in recs]), np.stack([r["geometric"] for r in recs])
     th = {"pose_threshold": 0.001, "trans_threshold": 0.0005}
-    gt = E.score_row("gt", recs, ref_k, ref_g, E.freeze_rate([clip(600, rng)], th))
+    gt = S.score_row("gt", recs, ref_k, ref_g, S.freeze_rate([clip(600, rng)], th))
     assert gt["fid_k"] == pytest.approx(0, abs=1e-6) and gt["freeze"] == 0.0
     assert gt["beat_align"] is not None and 0 <= gt["beat_align_shifted"] <= 1
-    lone = E.score_row("full", recs[:1], ref_k, ref_g, None)  # one motion: no FID, no Dist, but BeatAlign
+    lone = S.score_row("full", recs[:1], ref_k, ref_g, None)  # one motion: no FID, no Dist, but BeatAlign
     assert lone["fid_k"] is None and lone["dist_g"] is None and lone["beat_align"] is not None
     base = dict(gt, name="baseline", beat_align=0.0)
     entries = [
-        E.protocol_entry("paper", 6, [gt, base, lone]),
-        E.protocol_entry("song", 1, [gt], freeze_per_minute={"full": [0.0, 0.5]}),
+        S.protocol_entry("paper", 6, [gt, base, lone]),
+        S.protocol_entry("song", 1, [gt], freeze_per_minute={"full": [0.0, 0.5]}),
     ]
-    E.write_json(entries, tmp_path / "eval.json")
+    R.write_json(entries, tmp_path / "eval.json")
     back = json.loads((tmp_path / "eval.json").read_text())
     assert [e["protocol"] for e in back] == ["paper", "song"] and back[0]["count"] == 6
     for e in back:
         for r in e["rows"]:
-            assert set(r) == {"name", *E.ROW_KEYS}
+            assert set(r) == {"name", *S.ROW_KEYS}
             assert all(v is None or isinstance(v, (int, float)) for k, v in r.items() if k != "name")
     with pytest.raises(ValueError, match="lacks"):
-        E.protocol_entry("paper", 1, [{"name": "x", "fid_k": 1.0}])
+        S.protocol_entry("paper", 1, [{"name": "x", "fid_k": 1.0}])
     with pytest.raises(ValueError):
-        E.write_json([{"rows": [{"fid_k": float("nan")}]}], tmp_path / "bad.json")
-    md = E.table(back[0]["rows"])
+        R.write_json([{"rows": [{"fid_k": float("nan")}]}], tmp_path / "bad.json")
+    md = R.table(back[0]["rows"])
     assert md.splitlines()[0].startswith("| name | fid_k |") and "| full |" in md and "n/a" in md
-    lines = E.aims(entries)
+    lines = R.aims(entries)
     assert any("BeatAlign" in ln and "**met**" in ln for ln in lines)  # full's BeatAlign >= baseline's 0
     assert any("FID_k" in ln and "n/a" in ln for ln in lines)  # full has no FID with one motion
     assert any("last minute" in ln and "**not met**" in ln for ln in lines)  # 0.5 in the last minute vs 0.0
@@ -154,18 +156,18 @@ def test_rows_tables_and_json_follow_the_schema(tmp_path):
 def test_freezing_per_minute_follows_the_song(tmp_path):
     rng = np.random.default_rng(3)
     m = clip(60 * 150, rng, still_from=60 * 60)  # 2.5 min, still from minute 1 on
-    dp, dt = metrics.window_deltas(*E.split_motion(clip(600, rng)))
+    dp, dt = metrics.window_deltas(*S.split_motion(clip(600, rng)))
     th = {"pose_threshold": 0.2 * dp.min(), "trans_threshold": 0.2 * dt.min()}
-    pm = E.freeze_per_minute([m, clip(60 * 60, rng)], th)
+    pm = S.freeze_per_minute([m, clip(60 * 60, rng)], th)
     assert len(pm) == 3
     assert pm[0] == 0.0 and pm[1] == 1.0 and pm[2] == 1.0
-    assert E.freeze_rate([m], th) == pytest.approx(90 / 150)  # windows 60..149 of 150
+    assert S.freeze_rate([m], th) == pytest.approx(90 / 150)  # windows 60..149 of 150
 
 
 def test_plot_writes_a_png(tmp_path):
     rng = np.random.default_rng(4)
     th = {"pose_threshold": 0.002, "trans_threshold": 0.001}
-    E.plot_freezing({"baseline": clip(900, rng, still_from=300), "full": clip(900, rng)}, th, tmp_path / "f.png", "t")
+    R.plot_freezing({"baseline": clip(900, rng, still_from=300), "full": clip(900, rng)}, th, tmp_path / "f.png", "t")
     assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -188,10 +190,10 @@ def test_real_cli_call_reads_back_what_the_app_generated(tmp_path):
     if not (REPO / "src" / "model" / "cli.ts").exists():
         pytest.skip("no src/model/cli.ts yet")
     synth_wav(tmp_path / "beat.wav")
-    x, summary = E.generate(tmp_path / "beat.wav", "full", tmp_path, models=models, return_summary=True)
+    x, summary = C.generate(tmp_path / "beat.wav", "full", tmp_path, models=models, return_summary=True)
     assert x.shape == (360, 219) and np.isfinite(x).all()
-    dp, dt = metrics.window_deltas(*E.split_motion(x))
+    dp, dt = metrics.window_deltas(*S.split_motion(x))
     assert np.allclose(dp, [w["delta_pose"] for w in summary["windows"]], rtol=1e-4, atol=1e-7)
     assert np.allclose(dt, [w["delta_trans"] for w in summary["windows"]], rtol=1e-4, atol=1e-7)
-    rec = E.record(x, quality.music_beats(np.zeros((360, 35))), "beat.wav")
+    rec = S.record(x, quality.music_beats(np.zeros((360, 35))), "beat.wav")
     assert rec["kinetic"].shape == (72,) and np.isfinite(rec["kinetic"]).all()

@@ -6,7 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from nonstop import evaluate as E
+from nonstop import eval_report as R
+from nonstop import eval_score as S
 from nonstop import quality as Q
 from nonstop.contact_sheet import bone_segments, front_view, plot_contact_sheet, sheet_frames
 from nonstop.fk import fk
@@ -273,28 +274,28 @@ def test_view_rows_targets_and_markdown(tmp_path):
     rng = np.random.default_rng(9)
     gt = [canonical(lambda t: 0.5 * t, 1500, rng) for _ in range(3)]
     full = [canonical(lambda t: 0.5 * t, 1500, rng) for _ in range(3)]
-    pairs = E.same_key_pairs(["waltz", "tango", "waltz"])
-    assert pairs == [(0, 2)] and E.same_key_pairs(["a", "a", "a"]) == [(0, 1), (0, 2), (1, 2)]
-    assert E.music_partners(["A", "A", "B", "C", "C"]) == [2, 2, 3, 0, 0] and E.music_partners(["A", "A"]) == [None] * 2
-    gv = E.view_row("gt", [E.view_parts(m) for m in gt], *E.sensitivity_over_pairs([(gt[0], gt[2])]))
-    fv = E.view_row("full", [E.view_parts(m) for m in full], *E.sensitivity_over_pairs([(full[0], full[0])]), gt=gv)
-    assert set(gv) == {"name", *E.VIEW_KEYS} and set(fv) == set(gv)
+    pairs = S.same_key_pairs(["waltz", "tango", "waltz"])
+    assert pairs == [(0, 2)] and S.same_key_pairs(["a", "a", "a"]) == [(0, 1), (0, 2), (1, 2)]
+    assert S.music_partners(["A", "A", "B", "C", "C"]) == [2, 2, 3, 0, 0] and S.music_partners(["A", "A"]) == [None] * 2
+    gv = S.view_row("gt", [S.view_parts(m) for m in gt], *S.sensitivity_over_pairs([(gt[0], gt[2])]))
+    fv = S.view_row("full", [S.view_parts(m) for m in full], *S.sensitivity_over_pairs([(full[0], full[0])]), gt=gv)
+    assert set(gv) == {"name", *S.VIEW_KEYS} and set(fv) == set(gv)
     assert gv["speed_ratio"] == 1.0 and gv["music_pairs"] == 1 and gv["music_sensitivity"] > 0.3
     assert fv["music_sensitivity"] == 0.0  # the same dance twice
     assert gv["grounding"] == 1.0 and gv["travel"] == pytest.approx(30.0, rel=1e-6)
-    row = {k: 1.0 for k in E.ROW_KEYS}
+    row = {k: 1.0 for k in S.ROW_KEYS}
     rows = [
         dict(row, name="gt", freeze=0.10, fid_k=20.0),
         dict(row, name="baseline", fid_k=100.0),
         dict(row, name="full", freeze=0.14, fid_k=50.0),
     ]
-    entry = E.protocol_entry("song", 3, rows, viewer=[gv, fv], freeze_per_minute={"full": [0.1, 0.2]})
-    t = {x["target"]: x for x in E.bar_targets(entry)}
+    entry = S.protocol_entry("song", 3, rows, viewer=[gv, fv], freeze_per_minute={"full": [0.1, 0.2]})
+    t = {x["target"]: x for x in S.bar_targets(entry)}
     assert t["jitter <= 1.3 x gt"]["pass"] and t["grounding >= 95%"]["pass"] and t["FID_k <= 3 x gt"]["pass"]
     assert t["music sensitivity >= 0.6"]["pass"] is False and t["freeze <= gt + 3 points"]["pass"] is False
     assert t["freeze in the last minute <= the first"]["pass"] is False and t["FID_k below baseline"]["pass"]
     assert t["speed 0.7-1.3 x gt"]["bound"] == [0.7, 1.3]
-    entry["targets"] = E.bar_targets(entry)
+    entry["targets"] = S.bar_targets(entry)
     entry["repeat"] = {
         "song": "s",
         "variant": "full",
@@ -303,7 +304,7 @@ def test_view_rows_targets_and_markdown(tmp_path):
         "music_sensitivity": 0.0,
         "max_abs_diff": 0.0,
     }
-    E.write_json([entry], tmp_path / "eval.json")
+    R.write_json([entry], tmp_path / "eval.json")
     back = json.loads((tmp_path / "eval.json").read_text())[0]
     assert back["viewer"][1]["name"] == "full" and back["targets"][0]["target"] == "jitter <= 1.3 x gt"
     info = {
@@ -316,11 +317,11 @@ def test_view_rows_targets_and_markdown(tmp_path):
         "thresholds": {"pose_threshold": 0.01, "trans_threshold": 0.01},
         "gt_freeze_train": 0.1,
         "gt_freeze_test": 0.1,
-        "discussion": E.discussion([back], 3, SimpleNamespace(fallback=False, calls=0, seconds=0.0)),
+        "discussion": R.discussion([back], 3, SimpleNamespace(fallback=False, calls=0, seconds=0.0)),
         "dance_figure": "fig_dance.png",
         "dance_caption": "c",
     }
-    E.write_markdown([back], tmp_path / "EVAL.md", info)
+    R.write_markdown([back], tmp_path / "EVAL.md", info)
     md = (tmp_path / "EVAL.md").read_text()
     assert "| name | jitter | jitter_ratio |" in md and "| full |" in md
     assert "- [x] PASS jitter <= 1.3 x gt" in md and "- [ ] FAIL music sensitivity >= 0.6: 0.000" in md

@@ -1,0 +1,183 @@
+"""Generation through the app's own CLI for the evaluation: the Node CLI (`npm run generate`, src/model/cli.ts) on
+the shipped ONNX graphs, its BVH read back into (T,219) frames, with a cache per manifest version."""
+
+import json
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .spec import FPS
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def read_bvh(path) -> np.ndarray:
+    """A BVH on the SMPL joints (src/export/bvh.ts: any Euler channel order, cm or m) -> (N,219) canonical frames.
+
+    Parsed by nonstop.datasets.bvh; the root position is the pelvis, so trans = position - offset_0.
+    """
+    from .datasets import bvh as bvh_io
+    from .skeleton import JOINT_INDEX, OFFSETS
+
+    b = bvh_io.read_bvh(path)
+    unknown = [j for j in b.names if j not in JOINT_INDEX]
+    if unknown or len(b.names) != 24:
+        raise ValueError(f"{path}: expected the 24 SMPL joints, got {len(b.names)} (unknown: {unknown[:5]})")
+    ref = b.names.index("left_hip")
+    scale = np.linalg.norm(b.offsets[ref]) / np.linalg.norm(OFFSETS[JOINT_INDEX["left_hip"]])  # file units per metre
+    rots, poss = bvh_io.local_transforms(b)
+    n = len(b.motion)
+    rot = np.empty((n, 24, 3, 3))
+    for name, R in zip(b.names, rots):
+        rot[:, JOINT_INDEX[name]] = R
+    trans = poss[b.names.index("pelvis")] / scale - OFFSETS[0]
+    return np.concatenate([rot.reshape(n, 216), trans], 1)
+
+
+def cli_flags(cli=REPO / "src" / "model" / "cli.ts") -> set[str]:
+    """Which of the paper protocol's options (--seed, --start, --frames) the CLI parses."""
+    text = Path(cli).read_text() if Path(cli).exists() else ""
+    return {f for f in ("--seed", "--start", "--frames", "--features") if f"'{f}'" in text or f'"{f}"' in text}
+
+
+def cli_command(
+    song,
+    variant: str,
+    out_bvh,
+    models=None,
+    seed=None,
+    start: float | None = None,
+    frames: int | None = None,
+    genre: str | None = None,
+    features=None,
+) -> list[str]:
+    """Arguments -> the `npm run generate` command line (src/model/cli.ts); song may be None with features+frames."""
+    absolute = lambda p: str(Path(p).resolve())  # the CLI runs from the repository root
+    cmd = (
+        ["npm", "run", "-s", "generate", "--"]
+        + ([absolute(song)] if song is not None else [])
+        + ["--variant", variant, "--out", absolute(out_bvh), "--json", "--quiet"]
+    )
+    if features is not None:
+        cmd += ["--features", absolute(features)]
+    if models is not None:
+        cmd += ["--models", str(Path(models).resolve())]
+    if genre:
+        cmd += ["--genre", genre]
+    if seed is not None:
+        cmd += ["--seed", absolute(seed)]
+    if start is not None:
+        cmd += ["--start", f"{start:.6f}"]
+    if frames is not None:
+        cmd += ["--frames", str(int(frames))]
+    return cmd
+
+
+def excerpt(song, start: float, seconds: float, out_wav) -> Path:
+    """ffmpeg: song [start, start + seconds) -> mono 44.1 kHz WAV of exactly that many samples."""
+    n = int(round(seconds * 44100))
+    cmd = [
+        "ffmpeg",
+        "-v",
+        "error",
+        "-y",
+        "-ss",
+        f"{start:.6f}",
+        "-i",
+        str(song),
+        "-ac",
+        "1",
+        "-ar",
+        "44100",
+        "-af",
+        f"apad=whole_len={n}",
+        "-frames:a",
+        str(n),
+        str(out_wav),
+    ]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"{song}: ffmpeg could not cut [{start:.2f}, {start + seconds:.2f}) s: {r.stderr[-500:]}")
+    return Path(out_wav)
+
+
+def generate(song, variant: str, workdir, models=None, return_summary: bool = False, **kw):
+    """One CLI call -> (N,219) frames read back from the BVH it writes [, the CLI's --json summary].
+    Raises with the CLI's own message on failure."""
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    bvh = workdir / f"{Path(song if song is not None else kw.get('features')).stem}_{variant}.bvh"
+    cmd = cli_command(song, variant, bvh, models=models, **kw)
+    r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr.strip()[-2000:]}")
+    x = read_bvh(bvh)
+    try:
+        summary = json.loads(r.stdout.strip().splitlines()[-1])
+    except (json.JSONDecodeError, IndexError):
+        summary = None
+    if summary and int(summary.get("frames", len(x))) != len(x):
+        raise ValueError(f"{bvh}: {len(x)} frames, but the CLI reported {summary['frames']}")
+    return (x, summary) if return_summary else x
+
+
+class Generator:
+    """Runs the CLI once per (song, variant, segment), caching what it reads back under `cache` (.npy).
+
+    The paper protocol needs the CLI's --seed/--start/--frames. Where the CLI lacks them, it falls back to cutting the
+    song to the segment's [start, start + frames) with ffmpeg and generating from the app's own seed (self.fallback).
+    """
+
+    def __init__(self, models, cache, log=print):
+        self.models, self.cache, self.log = Path(models), Path(cache), log
+        self.calls, self.seconds, self.fallback = 0, 0.0, False
+        self.flags = cli_flags()
+
+    def __call__(self, song, variant, genre=None, seed=None, start=None, frames=None, tag="", features=None):
+        seeded = seed is not None and {"--seed", "--start", "--frames"} <= self.flags
+        feats = features if features is not None and "--features" in self.flags and Path(features).exists() else None
+        mode = "song" if seed is None else ("seeded" if seeded else "cut")
+        hit = self.cache / f"{Path(song).stem}__{variant}__{tag}__{mode}.npy"
+        if seed is not None and not seeded:
+            self.fallback = True
+        if hit.exists():
+            return np.load(hit).astype(np.float64)
+        t0 = time.time()
+        with tempfile.TemporaryDirectory() as tmp:
+            if seeded:
+                np.save(Path(tmp) / "seed.npy", np.asarray(seed, np.float32))
+                x = generate(
+                    None if feats else song,
+                    variant,
+                    tmp,
+                    models=self.models,
+                    genre=genre,
+                    seed=Path(tmp) / "seed.npy",
+                    start=start,
+                    frames=frames,
+                    features=feats,
+                )
+            elif seed is not None:
+                wav = excerpt(song, start, frames / FPS, Path(tmp) / f"{Path(song).stem}_{tag}.wav")
+                x = generate(wav, variant, tmp, models=self.models, genre=genre)
+            elif feats is not None:  # the whole song from its precomputed features (npm run features)
+                x = generate(
+                    None,
+                    variant,
+                    tmp,
+                    models=self.models,
+                    genre=genre,
+                    features=feats,
+                    frames=int(np.load(feats, mmap_mode="r").shape[0]),
+                )
+            else:
+                x = generate(song, variant, tmp, models=self.models, genre=genre)
+        self.calls += 1
+        self.seconds += time.time() - t0
+        self.cache.mkdir(parents=True, exist_ok=True)
+        x = x.astype(np.float32)  # score exactly what the cache holds, so a rerun from cache gives the same numbers
+        np.save(hit, x)
+        return x.astype(np.float64)

@@ -1,0 +1,279 @@
+"""Scoring for the evaluation: the paper's 20-s segments, the per-set metric rows (FID, Dist, BeatAlign, delta pose
+and translation, freezing), what a viewer sees (quality.py), and the bar targets for full."""
+
+import math
+
+import numpy as np
+
+from . import metrics, quality
+from .fk import fk
+from .spec import FPS, PAST
+
+VARIANTS = ("baseline", "rb", "tb", "full")
+
+
+ROW_KEYS = (
+    "fid_k",
+    "fid_g",
+    "dist_k",
+    "dist_g",
+    "beat_align",
+    "beat_align_shifted",
+    "delta_pose",
+    "delta_trans",
+    "freeze",
+)
+
+
+VIEW_KEYS = (
+    "jitter",
+    "jitter_ratio",
+    "speed",
+    "speed_ratio",
+    "limb_speed",
+    "limb_speed_ratio",
+    "limb_sustain",
+    "loop_score",
+    "loop_lag_s",
+    "period_s",
+    "period_strength",
+    "music_sensitivity",
+    "music_pairs",
+    "grounding",
+    "travel",
+    "travel_ratio",
+)
+
+
+TARGET_VARIANT = "full"
+
+
+SEED, SEG = PAST, 20 * FPS  # the seed's frames; the paper's 20-s segments
+
+
+def segment_starts(n_frames: int, seg: int = SEG, seed: int = SEED) -> list[int]:
+    """Motion length -> first frames s of the non-overlapping segments [s, s+seg), s = seed + k*seg, that fit."""
+    return [s for s in range(seed, n_frames - seg + 1, seg)]
+
+
+def split_motion(m: np.ndarray):
+    """(T,219) model-space frames -> rotmat (T,24,3,3) float64, trans (T,3) float64."""
+    m = np.asarray(m, np.float64)
+    return m[:, :216].reshape(-1, 24, 3, 3), m[:, 216:219]
+
+
+def seed_frames(m: np.ndarray, s: int, seed: int = SEED) -> np.ndarray:
+    """Ground truth (T,219), segment start s -> float32 (seed,219) frames [s-seed, s), trans x,z from 0 (world)."""
+    x = np.array(m[s - seed : s], np.float32)
+    x[:, 216] -= x[0, 216]
+    x[:, 218] -= x[0, 218]
+    return x
+
+
+def record(m: np.ndarray, beats, name: str) -> dict:
+    """(T,219) frames + the music beat frames inside them -> everything the rows need for this motion."""
+    rot, trans = split_motion(m)
+    pos = fk(rot, trans)
+    f = quality.motion_features(pos, name=name)
+    dp, dt = quality.delta_pose_trans(rot, trans, name=name)
+    return {
+        "name": name,
+        "kinetic": f["kinetic"],
+        "geometric": f["geometric"],
+        "motion_beats": f["beats"],
+        "music_beats": np.asarray(beats, np.int64),
+        "frames": len(m),
+        "delta_pose": dp,
+        "delta_trans": dt,
+    }
+
+
+def music_beats_in(feat, first: int, n: int) -> np.ndarray:
+    """Song features (Tf,35), first feature frame, length -> beat frames relative to `first` within [0, n)."""
+    if feat is None:
+        return np.zeros(0, np.int64)
+    b = quality.music_beats(feat)
+    b = b[(b >= first) & (b < first + n)] - first
+    return b.astype(np.int64)
+
+
+def _mean(xs):
+    xs = [x for x in xs if x is not None]
+    return float(np.mean(xs)) if xs else None
+
+
+def _safe(fn, *a):
+    # a set metric, or None where it is undefined (fewer than 2 motions)
+    try:
+        v = fn(*a)
+    except ValueError:
+        return None
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+def score_row(
+    name: str, recs: list[dict], ref_k: np.ndarray, ref_g: np.ndarray, freeze: float | None, shift_seed: int = 0
+) -> dict:
+    """One set of motion records -> a table row (every key of ROW_KEYS; None where undefined, never NaN)."""
+    k = np.stack([r["kinetic"] for r in recs])
+    g = np.stack([r["geometric"] for r in recs])
+    rng = np.random.default_rng(shift_seed)  # the same shifts, in the same order, for every row
+    ba, bas = [], []
+    for r in recs:
+        ba.append(quality.beat_align(r["motion_beats"], r["music_beats"]))
+        bas.append(quality.beat_align(r["motion_beats"], quality.shift_beats(r["music_beats"], r["frames"], rng)))
+    return {
+        "name": name,
+        "fid_k": _safe(quality.fid, k, ref_k),
+        "fid_g": _safe(quality.fid, g, ref_g),
+        "dist_k": _safe(quality.diversity, k, ref_k),
+        "dist_g": _safe(quality.diversity, g, ref_g),
+        "beat_align": _mean(ba),
+        "beat_align_shifted": _mean(bas),
+        "delta_pose": _mean([r["delta_pose"] for r in recs]),
+        "delta_trans": _mean([r["delta_trans"] for r in recs]),
+        "freeze": freeze,
+    }
+
+
+def freeze_flags(m: np.ndarray, th: dict) -> np.ndarray:
+    """(T,219) -> per 60-frame window frozen flags under the manifest thresholds."""
+    rot, trans = split_motion(m)
+    dp, dt = metrics.window_deltas(rot, trans)
+    return metrics.frozen_flags(dp, dt, th["pose_threshold"], th["trans_threshold"])
+
+
+def freeze_rate(motions: list[np.ndarray], th: dict) -> float | None:
+    """[(T,219)] -> fraction of all their windows that are frozen (None with no window)."""
+    flags = [freeze_flags(m, th) for m in motions]
+    flags = np.concatenate(flags) if flags else np.zeros(0, bool)
+    return float(flags.mean()) if len(flags) else None
+
+
+def freeze_per_minute(motions: list[np.ndarray], th: dict) -> list[float]:
+    """[(T,219)] -> frozen fraction per song minute (windows 60m .. 60m+59 of every song that reaches them)."""
+    flags = [freeze_flags(m, th) for m in motions]
+    n = max((len(f) for f in flags), default=0)
+    out = []
+    for m in range(math.ceil(n / 60)):
+        sel = np.concatenate([f[60 * m : 60 * (m + 1)] for f in flags])
+        out.append(float(sel.mean()))
+    return out
+
+
+def view_parts(m: np.ndarray, name: str = "motion") -> dict:
+    """(T,219) frames -> quality.viewer_parts of their FK joints (what viewer_measures pools)."""
+    return quality.viewer_parts(fk(*split_motion(m)), name=name)
+
+
+def sensitivity_over_pairs(pairs: list, start_s: float = 10.0, end_s: float = 60.0) -> tuple:
+    """[((T,219), (T,219))] dances from one seed on two songs -> (mean music sensitivity over the pairs that define
+    one, that number of pairs); (None, 0) with none."""
+    vals = []
+    for a, b in pairs:
+        v = quality.music_sensitivity(fk(*split_motion(a)), fk(*split_motion(b)), start_s=start_s, end_s=end_s)
+        if v is not None:
+            vals.append(v)
+    return (float(np.mean(vals)) if vals else None), len(vals)
+
+
+def same_key_pairs(keys: list) -> list[tuple[int, int]]:
+    """Per-song keys (the seed each was generated from) -> every index pair i < j with the same key."""
+    return [(i, j) for i in range(len(keys)) for j in range(i + 1, len(keys)) if keys[i] == keys[j]]
+
+
+def music_partners(songs: list[str]) -> list[int | None]:
+    """Song name of each paper segment -> the index of the next segment (cyclically) of another song, or None."""
+    n = len(songs)
+    return [next(((i + k) % n for k in range(1, n) if songs[(i + k) % n] != songs[i]), None) for i in range(n)]
+
+
+def _ratio(a, b):
+    # a / b, or None where either is missing or b is 0
+    return None if a is None or b is None or b == 0 else float(a / b)
+
+
+def view_row(name: str, parts: list[dict], sensitivity, pairs: int, gt: dict | None = None) -> dict:
+    """One set's viewer_parts + its music sensitivity -> a viewer row (every VIEW_KEYS key; ratios against the gt
+    viewer row, or against itself when gt is None)."""
+    v = quality.viewer_measures(parts)
+    ref = v if gt is None else gt
+    return {
+        "name": name,
+        **{
+            k: v[k]
+            for k in (
+                "jitter",
+                "speed",
+                "limb_speed",
+                "limb_sustain",
+                "loop_score",
+                "loop_lag_s",
+                "period_s",
+                "period_strength",
+                "grounding",
+                "travel",
+            )
+        },
+        "jitter_ratio": _ratio(v["jitter"], ref["jitter"]),
+        "speed_ratio": _ratio(v["speed"], ref["speed"]),
+        "limb_speed_ratio": _ratio(v["limb_speed"], ref["limb_speed"]),
+        "travel_ratio": _ratio(v["travel"], ref["travel"]),
+        "music_sensitivity": sensitivity,
+        "music_pairs": int(pairs),
+    }
+
+
+def bar_targets(entry: dict, variant: str = TARGET_VARIANT) -> list[dict]:
+    """One protocol entry (rows, viewer rows, freeze_per_minute) -> [{target, value, bound, pass}] for `variant`
+    against gt and baseline; pass is None where a number is missing."""
+    rows = {r["name"]: r for r in entry.get("rows", [])}
+    view = {r["name"]: r for r in entry.get("viewer", [])}
+    f, g, b = rows.get(variant, {}), rows.get("gt", {}), rows.get("baseline", {})
+    fv, gv = view.get(variant, {}), view.get("gt", {})
+    out = []
+
+    def add(target, value, bound, ok):
+        known = value is not None and bound is not None and None not in np.atleast_1d(bound).tolist()
+        out.append({"target": target, "value": value, "bound": bound, "pass": bool(ok()) if known else None})
+
+    scale = lambda x, k: None if x is None else k * x
+    sp = fv.get("speed_ratio")
+    add(
+        "jitter <= 1.3 x gt", fv.get("jitter"), scale(gv.get("jitter"), 1.3), lambda: fv["jitter"] <= 1.3 * gv["jitter"]
+    )
+    add("speed 0.7-1.3 x gt", sp, [0.7, 1.3], lambda: 0.7 <= sp <= 1.3)
+    lp = fv.get("limb_speed_ratio")  # a body sliding across the floor passes the world speed, not this one
+    add("limb speed 0.7-1.3 x gt", lp, [0.7, 1.3], lambda: 0.7 <= lp <= 1.3)
+    plus = lambda x, k: None if x is None else x + k
+    add(
+        "loop score <= gt + 0.2",
+        fv.get("loop_score"),
+        plus(gv.get("loop_score"), 0.2),
+        lambda: fv["loop_score"] <= gv["loop_score"] + 0.2,
+    )
+    add("music sensitivity >= 0.6", fv.get("music_sensitivity"), 0.6, lambda: fv["music_sensitivity"] >= 0.6)
+    add("grounding >= 95%", fv.get("grounding"), 0.95, lambda: fv["grounding"] >= 0.95)
+    add(
+        "freeze <= gt + 3 points",
+        f.get("freeze"),
+        plus(g.get("freeze"), 0.03),
+        lambda: f["freeze"] <= g["freeze"] + 0.03,
+    )
+    pm = (entry.get("freeze_per_minute") or {}).get(variant) or []
+    if len(pm) >= 2:
+        add("freeze in the last minute <= the first", pm[-1], pm[0], lambda: pm[-1] <= pm[0])
+    add("FID_k <= 3 x gt", f.get("fid_k"), scale(g.get("fid_k"), 3.0), lambda: f["fid_k"] <= 3 * g["fid_k"])
+    add("FID_k below baseline", f.get("fid_k"), b.get("fid_k"), lambda: f["fid_k"] < b["fid_k"])
+    return out
+
+
+def protocol_entry(protocol: str, count: int, rows: list[dict], **extra) -> dict:
+    """-> one eval.json object {"protocol", "count", "rows", ...extra}, checked against the schema."""
+    if protocol not in ("paper", "song"):
+        raise ValueError(f"protocol must be 'paper' or 'song', got {protocol!r}")
+    for r in rows:
+        missing = [k for k in ("name",) + ROW_KEYS if k not in r]
+        if missing:
+            raise ValueError(f"row {r.get('name')!r} lacks {missing}")
+    return {"protocol": protocol, "count": int(count), "rows": rows, **extra}
