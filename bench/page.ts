@@ -2,7 +2,7 @@
 // window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings; window.bench.memory() -> bytes.
 
 import { decodeAudioBytes } from '../src/audio/decode-browser.ts';
-import { prepare, startGeneration, type Phase } from '../src/model/client.ts';
+import { type Phase, prepare, startGeneration } from '../src/model/client.ts';
 import type { Variant } from '../src/model/manifest.ts';
 
 let song: { samples: Float32Array; sampleRate: number } | null = null;

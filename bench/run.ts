@@ -2,18 +2,18 @@
 // Prints a table and writes bench/results.json. A script, not a test: run it on a quiet machine.
 //   npm run bench [-- --quick]   (--quick: 60 s songs instead of 3 and 10 minutes)
 
-import { build, preview } from 'vite';
-import { chromium, type Page } from 'playwright-core';
-import * as ort from 'onnxruntime-web';
 import { execFileSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { createServer } from 'node:net';
 import { cpus, loadavg, tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { parseManifest } from '../src/model/manifest.ts';
-import { openModels, type Ort } from '../src/model/sessions.ts';
+import * as ort from 'onnxruntime-web';
+import { chromium, type Page } from 'playwright-core';
+import { build, preview } from 'vite';
 import { generateClip, preload } from '../src/model/generate.ts';
+import { parseManifest } from '../src/model/manifest.ts';
+import { type Ort, openModels } from '../src/model/sessions.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const QUICK = process.argv.includes('--quick');

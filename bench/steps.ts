@@ -2,8 +2,8 @@
 // A step = tb + predictor_full + rb (the full variant, spec/README.md "One generation step"); its budget is 33 ms.
 //   npx tsx bench/steps.ts [models-dir] [calls]      prints one line per graph and for the whole step
 
-import * as ort from 'onnxruntime-web';
 import { readFileSync } from 'node:fs';
+import * as ort from 'onnxruntime-web';
 
 const dir = process.argv[2] ?? 'models',
   calls = Number(process.argv[3] ?? 40);

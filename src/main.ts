@@ -2,18 +2,18 @@
 // dances in sync with the audio, the freezing meter runs live -> download BVH / GLB. Test hook: window.__nonstop.
 import { Vector3 } from 'three';
 import { toBvh } from './export/bvh.ts';
-import { loadManifest, prepare, songFeatures, startGeneration, type Phase } from './model/client.ts';
-import { framesForSong, MAX_SECONDS, MIN_SECONDS, type Features } from './model/generate.ts';
+import { loadManifest, type Phase, prepare, songFeatures, startGeneration } from './model/client.ts';
+import { type Features, framesForSong, MAX_SECONDS, MIN_SECONDS } from './model/generate.ts';
 import type { Manifest, Variant } from './model/manifest.ts';
 import { JITTER } from './motion/jitter.ts';
 import { DIM } from './motion/motion.ts';
 import { restFrame } from './motion/rest.ts';
-import { loadAvatar, type Dancer } from './render/avatar.ts';
+import { type Dancer, loadAvatar } from './render/avatar.ts';
 import { createStage, type Stage } from './render/stage.ts';
 import { createStickFigure } from './render/stick.ts';
-import { createMeter, TRACKS, type Meter, type Track } from './ui/meter.ts';
+import { createMeter, type Meter, TRACKS, type Track } from './ui/meter.ts';
 import { createPlayer, type Player } from './ui/player.ts';
-import { wireVideoButton, type Filming } from './ui/share.ts';
+import { type Filming, wireVideoButton } from './ui/share.ts';
 import { audioContext, decodeSong, SONG_TYPES, type Song } from './ui/song.ts';
 import { createTimeline } from './ui/timeline.ts';
 

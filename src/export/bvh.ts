@@ -4,9 +4,10 @@
 // Euler order: "Zrotation Xrotation Yrotation" on every joint (R = Rz Rx Ry, as in the Bandai-Namco mocap BVHs),
 // degrees. The root OFFSET is 0 and its position channels carry the absolute pelvis position (trans + offset_0),
 // so readers that add the root OFFSET and readers that ignore it agree.
-import { CHILDREN, JOINT_NAMES, NUM_JOINTS, OFFSETS } from '../motion/skeleton.ts';
+
+import { DIM, type MotionClip, ROT_DIMS, validateClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
-import { DIM, ROT_DIMS, validateClip, type MotionClip } from '../motion/motion.ts';
+import { CHILDREN, JOINT_NAMES, NUM_JOINTS, OFFSETS } from '../motion/skeleton.ts';
 
 export interface BvhOptions {
   /** 'cm' (default) or 'm' */

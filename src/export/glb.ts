@@ -4,23 +4,23 @@
 import {
   AnimationClip,
   Bone,
+  type Color,
   Group,
   type Material,
+  type Mesh,
   MeshStandardMaterial,
   type Object3D,
   Quaternion,
   QuaternionKeyframeTrack,
-  Vector3,
-  VectorKeyframeTrack,
-  type Color,
-  type Mesh,
   type SkinnedMesh,
   type Texture,
+  Vector3,
+  VectorKeyframeTrack,
 } from 'three';
 import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { clone as cloneSkinned } from 'three/addons/utils/SkeletonUtils.js';
-import { ROT_DIMS, validateClip, type MotionClip } from '../motion/motion.ts';
+import { type MotionClip, ROT_DIMS, validateClip } from '../motion/motion.ts';
 import { createPose, readPose } from '../motion/pose.ts';
 import { restFrame } from '../motion/rest.ts';
 import { retarget } from '../motion/retarget.ts';

@@ -7,6 +7,7 @@
 // and is cut at the last frame's end. Without WebCodecs, MediaRecorder records the same frames in real time: a canvas
 // stream plus the song played into a Web Audio stream.
 import {
+  type AudioCodec,
   AudioSample,
   AudioSampleSource,
   BufferTarget,
@@ -14,13 +15,12 @@ import {
   getFirstEncodableVideoCodec,
   Mp4OutputFormat,
   Output,
+  type OutputFormat,
   QUALITY_HIGH,
+  type VideoCodec,
   VideoSample,
   VideoSampleSource,
   WebMOutputFormat,
-  type AudioCodec,
-  type OutputFormat,
-  type VideoCodec,
 } from 'mediabunny';
 
 /** The song as planar PCM: one Float32Array per channel, all the same length. */

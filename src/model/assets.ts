@@ -1,7 +1,7 @@
 // The shipped models as vite assets, so the production build is self-contained (page and worker alike).
 // modelUrls() -> { 'rb.onnx': url, 'banks/all.bin': url, ... }; bundledManifest() -> Manifest (or a clear error).
 
-import { parseManifest, type Manifest } from './manifest.ts';
+import { type Manifest, parseManifest } from './manifest.ts';
 
 // '?url&no-inline': always a same-origin file, never a data: URL (the page's CSP allows connect-src 'self' only)
 const urls = import.meta.glob('../../models/**/*.{onnx,bin}', { query: '?url&no-inline', import: 'default', eager: true }) as Record<string, string>;

@@ -6,20 +6,20 @@
 // --take N picks one of many dances for the same song (the predictors' noise input, spec/README.md "Takes"; default 0).
 // Progress on stderr; freezing rate at the end; --json prints a machine-readable summary on stdout. Exit 1 on any error.
 
-import * as ort from 'onnxruntime-web';
-import { readFile, writeFile } from 'node:fs/promises';
 import { existsSync } from 'node:fs';
+import { readFile, writeFile } from 'node:fs/promises';
 import { basename, dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
+import * as ort from 'onnxruntime-web';
 import { decodeAudioFile } from '../audio/decode-node.ts';
 import { computeFeatures } from '../audio/features.ts';
 import { decodeNpy } from '../audio/npy.ts';
 import { toBvh } from '../export/bvh.ts';
 import { freezing } from '../motion/freezing.ts';
-import { ManifestError, isVariant, parseManifest, type Manifest, type Variant } from './manifest.ts';
-import { openModels, type Ort } from './sessions.ts';
+import { checkSong, type Features, framesForSong, generateClip, MAX_SECONDS, preload } from './generate.ts';
+import { isVariant, type Manifest, ManifestError, parseManifest, type Variant } from './manifest.ts';
 import { MAX_TAKE } from './noise.ts';
-import { MAX_SECONDS, checkSong, framesForSong, generateClip, preload, type Features } from './generate.ts';
+import { type Ort, openModels } from './sessions.ts';
 
 // one wasm thread: on the 2-core machine 2 threads measured slower (41 vs 27 ms per full step)
 ort.env.wasm.numThreads = 1;

@@ -3,8 +3,8 @@
 // songFeatures(samples, rate, name) -> { features, cancel() }; loadManifest() -> Promise<Manifest>.
 
 import { bundledManifest } from './assets.ts';
+import { checkSong, type Features, framesForSong } from './generate.ts';
 import type { Manifest, Variant } from './manifest.ts';
-import { checkSong, framesForSong, type Features } from './generate.ts';
 import { checkTake } from './noise.ts';
 
 export type Phase = 'features' | 'models' | 'generate';

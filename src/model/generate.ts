@@ -4,14 +4,14 @@
 // has "noise" > 0 each step also feeds the predictor the next D_n normals of the request's take (noise.ts).
 // generate(store, request) -> AsyncGenerator<{ start, data }>; generateClip(store, request) -> MotionClip.
 
-import { VARIANT_MODULES, genreFiles, type Manifest, type Variant } from './manifest.ts';
-import type { ModelStore, Session } from './sessions.ts';
+import featureSpec from '../../spec/features.json';
+import { musicInput } from '../audio/phase.ts';
+import { groundFrame } from '../motion/ground.ts';
 import type { MotionClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
-import { groundFrame } from '../motion/ground.ts';
-import { TakeNoise, checkTake } from './noise.ts';
-import { musicInput } from '../audio/phase.ts';
-import featureSpec from '../../spec/features.json';
+import { genreFiles, type Manifest, VARIANT_MODULES, type Variant } from './manifest.ts';
+import { checkTake, TakeNoise } from './noise.ts';
+import type { ModelStore, Session } from './sessions.ts';
 
 /** the beat column of a feature row (spec/features.json) */
 const BEAT_COLUMN = featureSpec.layout.find((l) => l.name === 'beat')!.start;

@@ -3,7 +3,7 @@
 
 import type * as OrtModule from 'onnxruntime-web';
 import type { Manifest } from './manifest.ts';
-import { readBanks, readSeed, type Banks } from './seed.ts';
+import { type Banks, readBanks, readSeed } from './seed.ts';
 
 export type Ort = typeof OrtModule;
 export type Session = OrtModule.InferenceSession;

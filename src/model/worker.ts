@@ -6,10 +6,10 @@ import mjsUrl from 'onnxruntime-web/ort-wasm-simd-threaded.mjs?url';
 import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
 import { computeFeatures } from '../audio/features.ts';
 import { bundledManifest, modelUrls } from './assets.ts';
-import { checkSong, generate, preload, type Features } from './generate.ts';
-import { genreFiles, type Variant } from './manifest.ts';
-import { openModels, urlLoader, type ModelStore, type Ort } from './sessions.ts';
 import type { ComputeMessage, GenerateMessage, ToWorker, WorkerMessage } from './client.ts';
+import { checkSong, type Features, generate, preload } from './generate.ts';
+import { genreFiles, type Variant } from './manifest.ts';
+import { type ModelStore, type Ort, openModels, urlLoader } from './sessions.ts';
 
 const post = (m: WorkerMessage, transfer: Transferable[] = []) => (self as unknown as Worker).postMessage(m, transfer);
 let giveFeatures: (f: Features) => void = () => {};

@@ -1,7 +1,8 @@
 // Forward kinematics exactly as spec/README.md: G_0 = R_0, p_0 = trans + offset_0;
 // G_j = G_parent R_j, p_j = p_parent + G_parent offset_j. Writes into caller-owned arrays (render loop, worker).
-import { OFFSETS, PARENTS, NUM_JOINTS } from './skeleton.ts';
-import { DIM, ROT_DIMS, type MotionClip } from './motion.ts';
+
+import { DIM, type MotionClip, ROT_DIMS } from './motion.ts';
+import { NUM_JOINTS, OFFSETS, PARENTS } from './skeleton.ts';
 
 type Vec = ArrayLike<number>;
 type Out = Float32Array | Float64Array | number[];

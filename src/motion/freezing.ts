@@ -1,9 +1,10 @@
 // Freezing metric (spec/README.md "Freezing"): non-overlapping 60-frame windows from frame 0 (a short tail is dropped);
 // delta_pose = mean over the 59 pairs of the mean over 24 joints of angle(R_{t-1}^T R_t); delta_trans = mean |trans_t - trans_{t-1}|;
 // a window is frozen when both are <= their thresholds (from models/manifest.json "freezing").
-import { geodesicAngle } from './rotations.ts';
+
 import spec from '../../spec/motion.json';
-import { DIM, ROT_DIMS, type MotionClip } from './motion.ts';
+import { DIM, type MotionClip, ROT_DIMS } from './motion.ts';
+import { geodesicAngle } from './rotations.ts';
 
 /** spec/motion.json "freezing_window": frames per window. */
 export const WINDOW: number = spec.freezing_window;

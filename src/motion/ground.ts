@@ -4,7 +4,7 @@
 import spec from '../../spec/motion.json';
 import { forwardKinematics } from './fk.ts';
 import { ROT_DIMS } from './motion.ts';
-import { NUM_JOINTS, jointIndex } from './skeleton.ts';
+import { jointIndex, NUM_JOINTS } from './skeleton.ts';
 
 const TY = ROT_DIMS + 1; // root translation y within a frame (217)
 

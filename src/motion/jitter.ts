@@ -5,7 +5,7 @@
 // JitterMeter is fed frame by frame and gives the figure over its last `window` frames; jitter() is a whole clip.
 import spec from '../../spec/motion.json';
 import { forwardKinematics } from './fk.ts';
-import { DIM, FPS, ROT_DIMS, type MotionClip } from './motion.ts';
+import { DIM, FPS, type MotionClip, ROT_DIMS } from './motion.ts';
 import { NUM_JOINTS } from './skeleton.ts';
 
 /** The rule and the figures of spec/motion.json "jitter". */

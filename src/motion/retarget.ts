@@ -5,9 +5,9 @@
 // (each bone's children follow its turn); torso, neck, head and collars keep the rig's own upright rest, so its anatomy
 // is not bent to SMPL's joint placement. A rig facing away from +z is turned to face +z first. The pelvis takes the
 // SMPL pelvis position, scaled by the ratio of rest pelvis heights above the sole. Used by the renderer and the GLB export.
-import { Box3, Quaternion, Vector3, type Mesh, type Object3D, type SkinnedMesh } from 'three';
+import { Box3, type Mesh, type Object3D, Quaternion, type SkinnedMesh, Vector3 } from 'three';
 import { MIXAMO_NAMES, mixamoNodes } from './mixamo-bones.ts';
-import { createPose, readPose, type FramePose } from './pose.ts';
+import { createPose, type FramePose, readPose } from './pose.ts';
 import { SMPL_SOLE_Y } from './rest.ts';
 import { JOINT_NAMES, NUM_JOINTS, OFFSETS, PARENTS } from './skeleton.ts';
 import { smplNodes } from './smpl-bones.ts';

@@ -2,7 +2,7 @@
 // frames (reading the file is src/render/avatar-file.ts; the retargeting is src/motion/retarget.ts, shared with the
 // GLB export).
 import { Group, type Mesh, type Object3D, type Vector3 } from 'three';
-import { retarget, type RigOptions } from '../motion/retarget.ts';
+import { type RigOptions, retarget } from '../motion/retarget.ts';
 import { readAvatarFile } from './avatar-file.ts';
 
 /** Anything the stage can show dancing: the skinned avatar or the stick figure. */

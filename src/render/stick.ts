@@ -1,7 +1,7 @@
 // Fallback dancer: a stick figure of the SMPL skeleton (spheres at joints, cylinders along bones).
 import { CylinderGeometry, Group, Mesh, MeshStandardMaterial, Quaternion, SphereGeometry, Vector3 } from 'three';
-import { NUM_JOINTS, PARENTS } from '../motion/skeleton.ts';
 import { createPose, readPose } from '../motion/pose.ts';
+import { NUM_JOINTS, PARENTS } from '../motion/skeleton.ts';
 import type { Dancer } from './avatar.ts';
 
 const UP = new Vector3(0, 1, 0);

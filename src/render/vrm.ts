@@ -2,9 +2,10 @@
 // normalised humanoid bones stand for the SMPL joints (identity rotations in a T-pose, so the rest-pose differences of
 // the model's own bones drop out), and after each pose three-vrm copies them to the skinned bones. VRM 0.x faces -z:
 // it is turned to +z like VRM 1.0 and SMPL.
+
+import { type VRM, VRMLoaderPlugin, VRMUtils } from '@pixiv/three-vrm';
 import type { Object3D } from 'three';
 import type { GLTF, GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
-import { VRMLoaderPlugin, VRMUtils, type VRM } from '@pixiv/three-vrm';
 import type { RigOptions } from '../motion/retarget.ts';
 import { VRM_NAMES, vrmNodes } from '../motion/vrm-bones.ts';
 

@@ -2,9 +2,10 @@
 // thresholds, and the jitter over the last seconds (src/motion/jitter.ts, sampled once a window) against the ground
 // truth's band (spec/motion.json "jitter"), plotted over song time for Nonstop and Baseline, with the running frozen rate.
 // Vibration keeps delta_pose above its threshold, so the freezing rate alone can be fooled; the jitter figure cannot.
-import { DIM, FPS } from '../motion/motion.ts';
-import { FreezingMeter, WINDOW, type FreezingThresholds, type FreezingWindow } from '../motion/freezing.ts';
+
+import { FreezingMeter, type FreezingThresholds, type FreezingWindow, WINDOW } from '../motion/freezing.ts';
 import { JITTER, JitterMeter } from '../motion/jitter.ts';
+import { DIM, FPS } from '../motion/motion.ts';
 
 export type Track = 'nonstop' | 'baseline';
 export const TRACKS: readonly Track[] = ['nonstop', 'baseline'];

@@ -1,5 +1,5 @@
 // A dropped song file -> a playable AudioBuffer plus mono 44.1 kHz samples for the model (decoded in the page).
-import { DECODE_RATE, toDecodedAudio, type DecodedAudio } from '../audio/pcm.ts';
+import { DECODE_RATE, type DecodedAudio, toDecodedAudio } from '../audio/pcm.ts';
 
 /** File extensions the picker offers (anything the browser decodes also works). */
 export const SONG_TYPES = ['.mp3', '.wav', '.ogg', '.flac', '.m4a', '.aac', '.opus', '.webm'];

@@ -1,5 +1,5 @@
 // Seek bar: a range input over a canvas strip showing how far each variant is generated and its frozen windows.
-import { WINDOW, type FreezingWindow } from '../motion/freezing.ts';
+import { type FreezingWindow, WINDOW } from '../motion/freezing.ts';
 
 export interface Timeline {
   /** redraw: generated share of the song [0,1] and the frozen windows of the shown variant */

@@ -3,8 +3,8 @@
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
-import { beatPhase, musicInput } from '../../src/audio/phase.ts';
 import featureSpec from '../../spec/features.json';
+import { beatPhase, musicInput } from '../../src/audio/phase.ts';
 
 interface Case {
   name: string;

@@ -7,11 +7,11 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import type { BrowserContext, Page, Route } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import motionSpec from '../../spec/motion.json';
 import { encodeWav } from '../../src/audio/wav.ts';
 import { avatarScene, toGlb } from '../../src/export/glb.ts';
 import { createClip } from '../../src/motion/motion.ts';
-import motionSpec from '../../spec/motion.json';
-import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
+import { hasChromium, launchChromium, ROOT, type Server, startVite } from './harness.ts';
 
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
 const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;

@@ -5,7 +5,7 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { encodeWav } from '../../src/audio/wav.ts';
-import { hasChromium, launchChromium, ROOT, startVite, type Server } from './harness.ts';
+import { hasChromium, launchChromium, ROOT, type Server, startVite } from './harness.ts';
 
 const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));

@@ -1,12 +1,12 @@
 // "GLB of my avatar": the user's own avatar (VRM, Mixamo FBX) written with the dance on its skinned bones. Read back
 // with a plain GLTFLoader and played with an AnimationMixer, every limb points where SMPL forward kinematics says.
-import { AnimationMixer, PropertyBinding, Vector3, type Object3D } from 'three';
+import { AnimationMixer, type Object3D, PropertyBinding, Vector3 } from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { describe, expect, it } from 'vitest';
 import { toAvatarGlb } from '../../src/export/glb.ts';
 import { readPose } from '../../src/motion/pose.ts';
 import { loadAvatar } from '../../src/render/avatar.ts';
-import { fbx, frameWith, humanoid, MIXAMO, vrm0, vrm1, type Key } from '../render/rig-fixtures.ts';
+import { fbx, frameWith, humanoid, type Key, MIXAMO, vrm0, vrm1 } from '../render/rig-fixtures.ts';
 
 const FRAMES = [frameWith(), frameWith([16, [0.2, 0.4, 0.9], 70], [4, [1, 0, 0], 60]), frameWith([19, [0, 1, 0], 90], [1, [1, 0, 0], -50])];
 const clip = { frames: FRAMES.length, fps: 60 as const, data: Float32Array.from(FRAMES.flatMap((f) => [...f])) };

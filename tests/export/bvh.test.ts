@@ -1,11 +1,11 @@
-import { describe, expect, it } from 'vitest';
 import { AnimationMixer, type Bone, LoopOnce, Vector3 } from 'three';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
+import { describe, expect, it } from 'vitest';
 import { rotationToEulerZXY, toBvh } from '../../src/export/bvh.ts';
 import { fkClip } from '../../src/motion/fk.ts';
-import { JOINT_NAMES } from '../../src/motion/skeleton.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
+import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
+import { JOINT_NAMES } from '../../src/motion/skeleton.ts';
 import { maxAbsDiff, randomRotation, rng } from '../motion/helpers.ts';
 import { bvhTestMotion } from './write-bvh-fixture.ts';
 

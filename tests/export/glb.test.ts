@@ -6,9 +6,9 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { describe, expect, it } from 'vitest';
 import { avatarScene, jointWorldPositions, toGlb } from '../../src/export/glb.ts';
 import type { MotionClip } from '../../src/motion/motion.ts';
-import { JOINT_NAMES, NUM_JOINTS } from '../../src/motion/skeleton.ts';
 import { readPose } from '../../src/motion/pose.ts';
 import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
+import { JOINT_NAMES, NUM_JOINTS } from '../../src/motion/skeleton.ts';
 
 // frames -> a clip swinging every joint about its own axis and walking forward (feet-on-floor height)
 function swingClip(frames: number): MotionClip {

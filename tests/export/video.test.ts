@@ -2,7 +2,7 @@
 // any encoding give clear errors, and an aborted signal stops it before the first frame. The encoding itself is
 // covered in headless chromium by tests/browser/video.browser.test.ts.
 import { describe, expect, it } from 'vitest';
-import { renderVideo, type RenderAt } from '../../src/export/video.ts';
+import { type RenderAt, renderVideo } from '../../src/export/video.ts';
 
 const song = { channels: [new Float32Array(44100), new Float32Array(44100)], sampleRate: 44100 };
 const canvas = { width: 641, height: 360 } as unknown as OffscreenCanvas; // only the size is read before encoding

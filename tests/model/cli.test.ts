@@ -1,11 +1,12 @@
 // The real CLI (`npm run generate` = tsx src/model/cli.ts) on a synthetic song made here, with the real exported models:
 // a BVH of 60 x duration frames (+-1) that three's BVHLoader reads, no NaN, a JSON summary; bad input exits non-zero.
-import { describe, expect, it, beforeAll } from 'vitest';
+
 import { execFile } from 'node:child_process';
 import { cpSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
+import { beforeAll, describe, expect, it } from 'vitest';
 import { decodeAudioFile } from '../../src/audio/decode-node.ts';
 import { computeFeatures } from '../../src/audio/features.ts';
 import { encodeNpy } from '../../src/audio/npy.ts';

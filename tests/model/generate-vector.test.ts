@@ -1,15 +1,16 @@
 // spec/vectors/generate.json: the app's generate() (onnxruntime-web, wasm, Node) on the fixed model in
 // spec/vectors/generate/ reproduces, for every variant, the frames the PyTorch loop generated for the same seed, music
 // and take (train/nonstop/vectors.py --generate; train/tests/test_vector_generate.py replays them in PyTorch).
-import { describe, expect, it } from 'vitest';
-import * as ort from 'onnxruntime-web';
-import { readFile } from 'node:fs/promises';
+
 import { readFileSync } from 'node:fs';
+import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
-import { VARIANTS, parseManifest } from '../../src/model/manifest.ts';
-import { openModels, type LoadFile } from '../../src/model/sessions.ts';
+import * as ort from 'onnxruntime-web';
+import { describe, expect, it } from 'vitest';
 import { generateClip } from '../../src/model/generate.ts';
+import { parseManifest, VARIANTS } from '../../src/model/manifest.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
+import { type LoadFile, openModels } from '../../src/model/sessions.ts';
 
 interface Vector {
   models: string;

@@ -1,20 +1,21 @@
 // The generation loop on the real exported models (onnxruntime-web's wasm backend in Node): exact length, no NaN,
 // proper rotations, grounded frames, streaming, recentring undone (a shifted seed shifts the whole dance), and clear errors.
-import { describe, expect, it } from 'vitest';
-import * as ort from 'onnxruntime-web';
-import { readFile } from 'node:fs/promises';
+
 import { readFileSync } from 'node:fs';
+import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
-import { VARIANTS, parseManifest } from '../../src/model/manifest.ts';
-import { openModels, type LoadFile } from '../../src/model/sessions.ts';
-import { checkSong, framesForSong, generate, generateClip, type Features } from '../../src/model/generate.ts';
-import { TakeNoise } from '../../src/model/noise.ts';
-import { musicInput } from '../../src/audio/phase.ts';
+import * as ort from 'onnxruntime-web';
+import { describe, expect, it } from 'vitest';
 import featureSpec from '../../spec/features.json';
+import motionSpec from '../../spec/motion.json';
+import { musicInput } from '../../src/audio/phase.ts';
+import { checkSong, type Features, framesForSong, generate, generateClip } from '../../src/model/generate.ts';
+import { parseManifest, VARIANTS } from '../../src/model/manifest.ts';
+import { TakeNoise } from '../../src/model/noise.ts';
+import { type LoadFile, openModels } from '../../src/model/sessions.ts';
 import { forwardKinematics } from '../../src/motion/fk.ts';
 import { orthonormalize } from '../../src/motion/rotations.ts';
 import { jointIndex } from '../../src/motion/skeleton.ts';
-import motionSpec from '../../spec/motion.json';
 
 const BEAT = featureSpec.layout.find((l) => l.name === 'beat')!.start;
 

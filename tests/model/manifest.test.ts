@@ -1,8 +1,9 @@
 // models/manifest.json (the shipped one) parses, names files that exist with the right sizes; bad manifests fail clearly.
-import { describe, expect, it } from 'vitest';
+
 import { existsSync, readFileSync, statSync } from 'node:fs';
 import { join, resolve } from 'node:path';
-import { ManifestError, VARIANTS, filesFor, parseManifest } from '../../src/model/manifest.ts';
+import { describe, expect, it } from 'vitest';
+import { filesFor, ManifestError, parseManifest, VARIANTS } from '../../src/model/manifest.ts';
 import { readBanks, readSeed } from '../../src/model/seed.ts';
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');

@@ -1,7 +1,7 @@
 // noise.ts (spec/README.md "Takes (noise input)"): mulberry32 known answers, Box-Muller normals in order n0, n1, ...,
 // their statistics, and fill() being deterministic per take.
 import { describe, expect, it } from 'vitest';
-import { MAX_TAKE, Mulberry32, TakeNoise, checkTake } from '../../src/model/noise.ts';
+import { checkTake, MAX_TAKE, Mulberry32, TakeNoise } from '../../src/model/noise.ts';
 
 // Known answers: the first four outputs as 32-bit integers (uniform = value / 2^32). Computed once and checked by a
 // second method: Python's arbitrary-precision integers, (a * b) & 0xFFFFFFFF for Math.imul and & 0xFFFFFFFF after the

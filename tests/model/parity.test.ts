@@ -1,10 +1,11 @@
 // onnxruntime-web (wasm, Node) on the shipped graphs in models/ vs the PyTorch outputs export.py wrote to
 // models/parity/ for the same inputs: max abs difference <= 1e-4. With a manifest "noise" = D_n > 0 the predictors also
 // take the stored noise vector (parity "noise", [1, D_n]), and a different noise vector must change their output.
-import { describe, expect, it } from 'vitest';
+
 import fs from 'node:fs';
 import path from 'node:path';
 import * as ort from 'onnxruntime-web';
+import { describe, expect, it } from 'vitest';
 
 const MODELS = path.resolve(__dirname, '../../models');
 const TOL = 1e-4;

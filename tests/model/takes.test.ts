@@ -2,15 +2,16 @@
 // normals at every step when the manifest says "noise" > 0, and nothing new otherwise. The exact feeds are checked on a
 // fake store (recording sessions around real ort tensors) for any D_n, with and without noise; the contract check
 // (a manifest that disagrees with the graphs) and takes end to end run on the shipped models, as their manifest says.
-import { describe, expect, it } from 'vitest';
-import * as ort from 'onnxruntime-web';
-import { readFile } from 'node:fs/promises';
+
 import { readFileSync } from 'node:fs';
+import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
-import { VARIANTS, VARIANT_MODULES, parseManifest, type Manifest, type Variant } from '../../src/model/manifest.ts';
-import { checkGraph, graphContract, openModels, type LoadFile, type ModelStore, type Session } from '../../src/model/sessions.ts';
-import { generate, generateClip, stepFeeds, type Features } from '../../src/model/generate.ts';
+import * as ort from 'onnxruntime-web';
+import { describe, expect, it } from 'vitest';
+import { type Features, generate, generateClip, stepFeeds } from '../../src/model/generate.ts';
+import { type Manifest, parseManifest, VARIANT_MODULES, VARIANTS, type Variant } from '../../src/model/manifest.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
+import { checkGraph, graphContract, type LoadFile, type ModelStore, openModels, type Session } from '../../src/model/sessions.ts';
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
 const raw = () => JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));

@@ -3,12 +3,12 @@
 // Python FK, on every pose of spec/vectors/fk.json, to 1e-5 m.
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
-import { AnimationMixer, LoopOnce, Vector3, type Object3D } from 'three';
+import { AnimationMixer, LoopOnce, type Object3D, Vector3 } from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { describe, expect, it } from 'vitest';
 import { avatarScene, jointWorldPositions, toGlb } from '../../src/export/glb.ts';
 import { forwardKinematics } from '../../src/motion/fk.ts';
-import { DIM, ROT_DIMS, type MotionClip } from '../../src/motion/motion.ts';
+import { DIM, type MotionClip, ROT_DIMS } from '../../src/motion/motion.ts';
 import { readPose } from '../../src/motion/pose.ts';
 import { JOINT_NAMES, NUM_JOINTS } from '../../src/motion/skeleton.ts';
 import { loadAvatar } from '../../src/render/avatar.ts';

@@ -1,10 +1,10 @@
-import { describe, expect, it } from 'vitest';
 import { Bone, Matrix4, Vector3 } from 'three';
-import { fkClip, fkFrame, forwardKinematics } from '../../src/motion/fk.ts';
-import { JOINT_NAMES, OFFSETS, PARENTS, CHILDREN, jointIndex } from '../../src/motion/skeleton.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
-import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
+import { describe, expect, it } from 'vitest';
 import skeletonJson from '../../spec/skeleton.json';
+import { fkClip, fkFrame, forwardKinematics } from '../../src/motion/fk.ts';
+import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
+import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
+import { CHILDREN, JOINT_NAMES, jointIndex, OFFSETS, PARENTS } from '../../src/motion/skeleton.ts';
 import { maxAbsDiff, randomMotion } from './helpers.ts';
 
 describe('skeleton', () => {

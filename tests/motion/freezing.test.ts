@@ -1,9 +1,9 @@
-import { describe, expect, it } from 'vitest';
 import { existsSync, readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
+import { describe, expect, it } from 'vitest';
 import { FreezingMeter, freezing, WINDOW } from '../../src/motion/freezing.ts';
+import { createClip, DIM, type MotionClip, ROT_DIMS } from '../../src/motion/motion.ts';
 import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
-import { createClip, DIM, ROT_DIMS, type MotionClip } from '../../src/motion/motion.ts';
 import { randomMotion } from './helpers.ts';
 
 const thresholds = { poseThreshold: 0.005, transThreshold: 0.002 };

@@ -1,13 +1,13 @@
 // Grounding (spec/motion.json "ground"): the root y is shifted so the lowest ground joint, by src/motion/fk.ts, is neither
 // below height_m nor above height_m + band_m; a frame in between is left as it is.
 import { describe, expect, it } from 'vitest';
-import { GROUND, groundFrame, lowestGroundY, makeGround } from '../../src/motion/ground.ts';
-import { fkFrame, forwardKinematics } from '../../src/motion/fk.ts';
-import { jointIndex } from '../../src/motion/skeleton.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
-import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
 import motionSpec from '../../spec/motion.json';
 import skeletonJson from '../../spec/skeleton.json';
+import { fkFrame, forwardKinematics } from '../../src/motion/fk.ts';
+import { GROUND, groundFrame, lowestGroundY, makeGround } from '../../src/motion/ground.ts';
+import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
+import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
+import { jointIndex } from '../../src/motion/skeleton.ts';
 import { randomMotion } from './helpers.ts';
 
 const rule = motionSpec.ground;

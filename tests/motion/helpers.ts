@@ -1,9 +1,11 @@
 // Test helpers: a seeded random generator and random rotations / plausible motions built with our own code.
+
+import { createClip, DIM, type MotionClip, ROT_DIMS } from '../../src/motion/motion.ts';
 import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
-import { createClip, DIM, ROT_DIMS, type MotionClip } from '../../src/motion/motion.ts';
 
 /** Deterministic uniform [0, 1) generator: the one the audio fixtures use. */
 import { seededRandom as rng } from '../audio/synth.ts';
+
 export { rng };
 
 /** Random unit axis times an angle. */

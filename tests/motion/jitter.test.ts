@@ -3,11 +3,11 @@
 import { existsSync, readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
+import motionSpec from '../../spec/motion.json';
 import { forwardKinematics } from '../../src/motion/fk.ts';
-import { jitter, JitterMeter, JITTER } from '../../src/motion/jitter.ts';
+import { JITTER, JitterMeter, jitter } from '../../src/motion/jitter.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
 import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
-import motionSpec from '../../spec/motion.json';
 import { randomMotion } from './helpers.ts';
 
 const path = fileURLToPath(new URL('../../spec/vectors/jitter.json', import.meta.url));

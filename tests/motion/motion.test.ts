@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
-import { clipFromData, createClip, DIM, frameOffset, rotationAt, translationAt, validateClip } from '../../src/motion/motion.ts';
 import motionSpec from '../../spec/motion.json';
+import { clipFromData, createClip, DIM, frameOffset, rotationAt, translationAt, validateClip } from '../../src/motion/motion.ts';
 
 describe('motion clip', () => {
   it('uses the 219-float layout of spec/motion.json and reads rotations and translation back', () => {

@@ -1,19 +1,20 @@
 // Checks our conversions and FK against the Python-written shared vectors spec/vectors/fk.json (to 1e-5).
 // The file is a contract between the languages: a missing file is a failure, not a skip.
-import { describe, expect, it } from 'vitest';
+
 import { existsSync, readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
+import { describe, expect, it } from 'vitest';
+import { forwardKinematics } from '../../src/motion/fk.ts';
 import {
   axisAngleToMatrix,
   axisAngleToQuat,
   matrixToAxisAngle,
   matrixToQuat,
   matrixToSixD,
-  quatToMatrix,
   quatToAxisAngle,
+  quatToMatrix,
   sixDToMatrix,
 } from '../../src/motion/rotations.ts';
-import { forwardKinematics } from '../../src/motion/fk.ts';
 import { maxAbsDiff } from './helpers.ts';
 
 interface Pose {

@@ -3,12 +3,12 @@ import { readFileSync } from 'node:fs';
 import { resolve } from 'node:path';
 import { Bone, BufferAttribute, BufferGeometry, Group, Matrix4, MeshBasicMaterial, Quaternion, Skeleton, SkinnedMesh, Vector3 } from 'three';
 import { describe, expect, it } from 'vitest';
-import { avatarFromScene, loadAvatar } from '../../src/render/avatar.ts';
-import { createStickFigure } from '../../src/render/stick.ts';
 import { readPose } from '../../src/motion/pose.ts';
 import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
 import { JOINT_NAMES, NUM_JOINTS, OFFSETS, PARENTS } from '../../src/motion/skeleton.ts';
 import { smplJointOf } from '../../src/motion/smpl-bones.ts';
+import { avatarFromScene, loadAvatar } from '../../src/render/avatar.ts';
+import { createStickFigure } from '../../src/render/stick.ts';
 
 const GLB = resolve(__dirname, '../../public/avatar.glb');
 

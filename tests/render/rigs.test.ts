@@ -2,12 +2,12 @@
 // in metres or centimetres (fixtures built in tests/render/rig-fixtures.ts). A known SMPL pose must turn each limb
 // bone of every rig to the same world direction as the SMPL skeleton's; a rig that cannot be mapped, a broken VRM and an
 // FBX without a skeleton must each give a message naming the file and what is missing.
-import { PropertyBinding, Vector3, type Object3D, type SkinnedMesh } from 'three';
+import { type Object3D, PropertyBinding, type SkinnedMesh, Vector3 } from 'three';
 import { describe, expect, it } from 'vitest';
 import { mixamoJointOf } from '../../src/motion/mixamo-bones.ts';
 import { readPose } from '../../src/motion/pose.ts';
-import { loadAvatar, type Dancer } from '../../src/render/avatar.ts';
-import { fbx, frameWith, glb, humanoid, MIXAMO, vertexOfBone, vrm0, vrm1, type FixtureOptions, type Key } from './rig-fixtures.ts';
+import { type Dancer, loadAvatar } from '../../src/render/avatar.ts';
+import { type FixtureOptions, fbx, frameWith, glb, humanoid, type Key, MIXAMO, vertexOfBone, vrm0, vrm1 } from './rig-fixtures.ts';
 
 // SMPL limb (joint -> the joint its bone points at) and the fixture bones standing for both ends
 const LIMBS: [number, number, Key, Key][] = [
