@@ -249,32 +249,8 @@ def export(run_dir: str | Path | Sequence[str | Path], out_dir: str | Path, log:
         + ("" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
         "app_variant": ck["cfg"].get("app_variant", "full"),  # what the page's Nonstop mode and the CLI run
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
-        "dims": {
-            "motion": DIM,
-            "music": FEAT,
-            "music_input": MUSIC_DIM,
-            "past": PAST,
-            "music_frames": MUSIC,
-            "future": K,
-            "prior_d": c.d,
-        },
-        "beat_phase": list(
-            PHASE_CYCLES
-        ),  # the cycles of the beat-phase channels after the features (spec/features.json)
-        "fps": FPS,
-        "K": K,
-        "l": PAST,
-        "n": c.n,
-        "N": c.bank,
-        "Z": c.z,
-        "P": c.prior,
-        "D": c.d,
-        "opset": OPSET,
-        "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
-        "rb": "rb.onnx",
-        "tb": "tb.onnx",
+        **model_entries(c),
         "genres": genres,
-        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)} for v in VARIANTS},
         "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
         "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
         "freezing": freezing_stats(data_dir),
@@ -291,6 +267,37 @@ def export(run_dir: str | Path | Sequence[str | Path], out_dir: str | Path, log:
         f"{time.time() - t0:.0f} s"
     )
     return manifest
+
+
+def model_entries(c: Config) -> dict:
+    """model config -> the manifest entries that describe the graphs (the shipped models' and the test vector's):
+    dims, the beat-phase cycles, fps, sizes, opset, the noise input, the graph files and the variants."""
+    return {
+        "dims": {
+            "motion": DIM,
+            "music": FEAT,
+            "music_input": MUSIC_DIM,
+            "past": PAST,
+            "music_frames": MUSIC,
+            "future": K,
+            "prior_d": c.d,
+        },
+        # the cycles of the beat-phase channels after the features (spec/features.json)
+        "beat_phase": list(PHASE_CYCLES),
+        "fps": FPS,
+        "K": K,
+        "l": PAST,
+        "n": c.n,
+        "N": c.bank,
+        "Z": c.z,
+        "P": c.prior,
+        "D": c.d,
+        "opset": OPSET,
+        "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
+        "rb": "rb.onnx",
+        "tb": "tb.onnx",
+        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)} for v in VARIANTS},
+    }
 
 
 def load_manifest(path: str | Path) -> dict:

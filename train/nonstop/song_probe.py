@@ -58,7 +58,7 @@ def segment_fids(seqs, songs, gen, frames) -> dict:
     cut = lambda m, n: [record(m[a : a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
     ref = [r for s in seqs if s.split in ("train", "test") for r in cut(s.motion, len(s.motion))]
     got = [r for g in gen for r in cut(g, len(g))]
-    truth = [r for s in songs for r in cut(s.motion, frames - M.PAST)]
+    truth = [r for s in songs for r in cut(s.motion, frames - PAST)]
     k = lambda rs: np.stack([r["kinetic"] for r in rs])
     g = lambda rs: np.stack([r["geometric"] for r in rs])
     if len(got) < 2:
@@ -71,31 +71,36 @@ def segment_fids(seqs, songs, gen, frames) -> dict:
     }
 
 
+def accelerations(m) -> dict:
+    """world frames (T,219) -> per frame 1..T-2 the acceleration (m/s^2) centred on it: pelvis on the floor (x, z),
+    pelvis height (y), and the joints relative to the pelvis (mean over joints)."""
+    p = Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:])
+    a = (p[2:] - 2 * p[1:-1] + p[:-2]) * FPS**2
+    return {
+        "pelvis_floor": np.linalg.norm(a[:, 0, [0, 2]], axis=-1),
+        "pelvis_height": np.abs(a[:, 0, 1]),
+        "limbs": np.linalg.norm(a - a[:, :1], axis=-1).mean(1),
+    }
+
+
 def step_accel(dances, start=PAST) -> dict:
     """world frames (T,219) each, generated from frame `start` in K-frame steps -> per step position k (0..K-1) the
-    mean acceleration (m/s^2) centred on step frame k: pelvis on the floor (x, z), pelvis height (y), and the joints
-    relative to the pelvis (mean over joints)."""
-    acc = {"pelvis_floor": np.zeros(K), "pelvis_height": np.zeros(K), "limbs": np.zeros(K)}
-    n = np.zeros(K)
+    mean of each of accelerations() over the frames at step frame k."""
+    sums, n = {}, np.zeros(K)
     for m in dances:
-        p = Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:])
-        a = (p[2:] - 2 * p[1:-1] + p[:-2]) * FPS**2  # centred on frames 1..T-2
-        rel = np.linalg.norm(a - a[:, :1], axis=-1).mean(1)
-        k = (np.arange(1, len(p) - 1) - start) % K
-        keep = np.arange(1, len(p) - 1) >= start
-        for name, v in (
-            ("pelvis_floor", np.linalg.norm(a[:, 0, [0, 2]], axis=-1)),
-            ("pelvis_height", np.abs(a[:, 0, 1])),
-            ("limbs", rel),
-        ):
-            acc[name] += np.bincount(k[keep], v[keep], K)
-        n += np.bincount(k[keep], None, K)
-    return {name: [round(float(x), 2) for x in v / np.maximum(n, 1)] for name, v in acc.items()}
+        t = np.arange(1, len(m) - 1)
+        keep = t >= start
+        k = (t[keep] - start) % K
+        for name, v in accelerations(m).items():
+            sums[name] = sums.get(name, 0) + np.bincount(k, v[keep], K)
+        n += np.bincount(k, None, K)
+    return {name: [round(float(x), 2) for x in v / np.maximum(n, 1)] for name, v in sums.items()}
 
 
 def truth_accel(motions) -> dict:
-    """ground-truth world frames (T,219) each -> the same three accelerations (m/s^2), averaged over all frames."""
-    return {name: round(float(np.mean(v)), 2) for name, v in step_accel(motions, start=0).items()}
+    """ground-truth world frames (T,219) each -> each of accelerations(), averaged over all their frames."""
+    per = [accelerations(m) for m in motions]
+    return {name: round(float(np.mean(np.concatenate([a[name] for a in per]))), 2) for name in per[0]}
 
 
 def main():

@@ -20,12 +20,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .checkpoint import VARIANTS, step_modules, uses_rb, uses_tb
+from .checkpoint import VARIANTS, step_modules, uses_tb
 from .fk import fk
 from .phase import beat_phase, music_input
 from .rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
 from .skeleton import NUM_JOINTS, SPEC_DIR
-from .spec import BEAT_COLUMN, FEAT, PHASE_CYCLES, ROT, K
+from .spec import BEAT_COLUMN, FEAT, FREEZING_WINDOW, PHASE_CYCLES, ROT, K
 
 SEED, COUNT = 20221, 50
 DIGITS = 12  # significant digits: far below the 1e-5 the TS test checks, a third smaller than full repr
@@ -271,9 +271,9 @@ def _strip_metadata(path) -> None:
 
 def write_generate(vectors_dir, log=print) -> dict:
     """-> writes <vectors_dir>/generate/ (a models/-like folder) and <vectors_dir>/generate.json; returns the JSON."""
-    from .export import OPSET, VERSION, example_inputs, export_graph, graph_module, graphs
+    from .export import VERSION, example_inputs, export_graph, graph_module, graphs, model_entries
     from .noise import take_noise
-    from .spec import DIM, FEAT, MUSIC, MUSIC_DIM, PAST, PHASE_CYCLES, K
+    from .spec import PAST, K
 
     vectors_dir = Path(vectors_dir)
     out = vectors_dir / "generate"
@@ -293,33 +293,16 @@ def write_generate(vectors_dir, log=print) -> dict:
         "app_variant": "full",
         "description": "the fixed model of spec/vectors/generate.json (train/nonstop/vectors.py): tiny sizes, "
         "untrained (deterministic random weights), for the cross-language generation-loop test",
-        "dims": {
-            "motion": DIM,
-            "music": FEAT,
-            "music_input": MUSIC_DIM,
-            "past": PAST,
-            "music_frames": MUSIC,
-            "future": K,
-            "prior_d": c.d,
-        },
-        "beat_phase": list(PHASE_CYCLES),
-        "fps": 60,
-        "K": K,
-        "l": PAST,
-        "n": c.n,
-        "N": c.bank,
-        "Z": c.z,
-        "P": c.prior,
-        "D": c.d,
-        "opset": OPSET,
-        "noise": c.noise,
-        "rb": "rb.onnx",
-        "tb": "tb.onnx",
+        **model_entries(c),
         "genres": {"all": {"banks": "banks/all.bin", "seed": "seeds/all.bin"}},
-        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)} for v in VARIANTS},
         "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
         "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
-        "freezing": {"pose_threshold": 0.005, "trans_threshold": 0.001, "window": 60, "ground_truth_rate": None},
+        "freezing": {
+            "pose_threshold": 0.005,
+            "trans_threshold": 0.001,
+            "window": FREEZING_WINDOW,
+            "ground_truth_rate": None,
+        },
         "weights": "weights.npz",
         "config": {"model": c.to_dict(), "seed": GEN_SEED, "head_std": HEAD_STD},
     }
