@@ -10,6 +10,8 @@ Stages (Sun et al. 2022):
            (model.generation_step) on the model's own output, scored per frame against the truth on pose,
            velocity and acceleration (every term has one right answer per frame)
 Every stage checkpoints to <out>/ckpt.pt (atomic) and resumes from it. Logs: <out>/log.txt, <out>/losses.jsonl.
+Several processes: torchrun --nproc_per_node N -m nonstop.train ... (nonstop.dist: each rank draws its own batch of
+the config's size, DDP averages the gradients, rank 0 logs and checkpoints; a run resumes with any N).
 A second process can train some predictors beside the first (config "variants", "banks_from": it waits for the
 banks of that run); nonstop.export takes both runs.
 """
@@ -25,6 +27,7 @@ import numpy as np
 import torch
 
 from . import data as D
+from . import dist
 from .checkpoint import VARIANTS, load_checkpoint, step_modules, uses_tb
 from .model import (
     MUSIC,
@@ -120,16 +123,22 @@ class TrainConfig:
 class Run:
     """Everything a run trains and its bookkeeping; saved whole in ckpt.pt."""
 
-    def __init__(self, cfg: TrainConfig, out: str | Path) -> None:
+    def __init__(self, cfg: TrainConfig, out: str | Path, draw_ranks: tuple[int, ...] | None = None) -> None:
+        # draw_ranks: the ranks whose batches this process draws and trains on together (default: its own rank;
+        # one process given (0, 1) takes the step that 2 ranks take together)
         self.cfg, self.out = cfg, Path(out)
+        self.rank, self.world, self.dev = dist.setup()
+        self.draw_ranks = draw_ranks or (self.rank,)
+        self.lead = self.rank == 0  # rank 0 logs and checkpoints
         self.out.mkdir(parents=True, exist_ok=True)
-        self.dev = torch.device("cuda" if torch.cuda.is_available() else "cpu")
         self.t0 = time.time()
-        self.log_f = open(self.out / "log.txt", "a")
-        self.loss_f = open(self.out / "losses.jsonl", "a")
+        self.log_f = open(self.out / "log.txt", "a") if self.lead else None
+        self.loss_f = open(self.out / "losses.jsonl", "a") if self.lead else None
 
     # ---- logging
     def log(self, msg: str) -> None:
+        if not self.lead:
+            return
         line = f"[{time.strftime('%H:%M:%S')}] {msg}"
         print(line, flush=True)
         self.log_f.write(line + "\n")
@@ -139,6 +148,8 @@ class Run:
         for k, v in losses.items():
             if not np.isfinite(v):
                 raise FloatingPointError(f"{self.out}: loss {k} is {v} at {stage} step {step}: stopping")
+        if not self.lead:
+            return
         self.loss_f.write(
             json.dumps({"stage": stage, "step": step, "t": round(time.time() - self.t0, 1), **losses}) + "\n"
         )
@@ -204,7 +215,7 @@ class Run:
         self.log(
             f"params: predictor {count_params(self.preds['baseline'])} (with prior "
             f"{count_params(self.preds['full'])}), RB {count_params(self.rb)}, TB {count_params(self.tb)}; "
-            f"device {self.dev}, threads {torch.get_num_threads()}"
+            f"device {self.dev}, threads {torch.get_num_threads()}, ranks {self.world}"
         )
 
     def state(self) -> dict:
@@ -217,7 +228,7 @@ class Run:
             "rb": self.rb.state_dict(),
             "tb": self.tb.state_dict(),
             "preds": {v: p.state_dict() for v, p in self.preds.items()},
-            "banks": self.banks,
+            "banks": self.banks.detach(),
             "keys": self.keys,
             "values": self.values,
             "data_dir": str(self.data_dir),
@@ -230,6 +241,8 @@ class Run:
         opt: torch.optim.Optimizer | None = None,
         rng: np.random.Generator | None = None,
     ) -> None:
+        if not self.lead:
+            return
         self.cur = (
             None
             if stage is None
@@ -262,53 +275,67 @@ class Run:
         return True
 
     # ---- a generic training loop with checkpoints
+    def stage_rng(self, rank: int, start: int = 0, state: dict | None = None) -> np.random.Generator:
+        """-> the generator rank `rank` draws this stage's batches from, from step `start` (rank 0: the checkpoint's
+        state when there is one; the others are seeded by their rank and the step, so any number of ranks resumes)."""
+        if rank == 0:
+            rng = np.random.default_rng(self.cfg.seed + len(self.done))
+            if state:
+                rng.bit_generator.state = state
+            return rng
+        return np.random.default_rng([self.cfg.seed + len(self.done), rank, start])
+
     def loop(
         self,
         stage: str,
         params: list[torch.nn.Parameter],
         steps: int,
-        step_fn: Callable[[np.random.Generator, int], dict],
+        sample: Callable[[np.random.Generator, int], dict],
+        step_fn: Callable[[dict, int], dict],
         lr: float,
         every_held: int = 0,
         probe: Callable[[int], None] | None = None,
     ) -> None:
-        """runs step_fn(rng, step) -> {loss: tensor, ...} for `steps` steps, resuming mid-stage."""
+        """runs step_fn(sample(rng, step), step) -> {loss: tensor, ...} for `steps` steps, resuming mid-stage.
+        sample draws one rank's batch {name: array (B,...)}; a process drawing for several ranks trains on their
+        batches together."""
         if stage in self.done:
             return
         opt = torch.optim.AdamW(params, lr=lr, weight_decay=0.01)
-        rng = np.random.default_rng(self.cfg.seed + len(self.done))
-        start = 0
+        start, state = 0, None
         if self.cur and self.cur["stage"] == stage:
-            start = self.cur["step"]
+            start, state = self.cur["step"], self.cur["rng"]
             if self.cur["opt"]:
                 opt.load_state_dict(self.cur["opt"])
-            if self.cur["rng"]:
-                rng.bit_generator.state = self.cur["rng"]
+        rngs = [self.stage_rng(r, start, state if r == 0 else None) for r in self.draw_ranks]
+        step_fn = dist.wrap(params, step_fn, self.dev)
         sched = lambda i: lr * min(1.0, (i + 1) / 50) * (0.1 + 0.9 * 0.5 * (1 + np.cos(np.pi * i / max(steps, 1))))
         every, last_save, t_stage = self.cfg.log_every, time.time(), time.time()
-        self.log(f"{stage}: steps {start}..{steps}")
+        self.log(f"{stage}: steps {start}..{steps}" + (f" on {self.world} ranks" if self.world > 1 else ""))
         for i in range(start, steps):
             for g in opt.param_groups:
                 g["lr"] = sched(i)
-            losses = step_fn(rng, i)
+            losses = step_fn(concat([sample(rng, i) for rng in rngs]), i)
             opt.zero_grad(set_to_none=True)
             losses["loss"].backward()
             torch.nn.utils.clip_grad_norm_(params, 1.0)
             opt.step()
             if i % every == 0 or i == steps - 1:
-                vals = {k: float(v.detach()) for k, v in losses.items()}
+                vals = dist.mean({k: float(v.detach()) for k, v in losses.items()}, self.dev)
+                if self.world > 1:
+                    vals["ranks_apart"] = dist.spread(params)  # 0.0: every rank holds the same weights
                 self.record(stage, i, **vals)
                 self.log(
                     f"{stage} {i}/{steps} "
                     + " ".join(f"{k} {v:.4f}" for k, v in vals.items())
                     + f" ({(time.time() - t_stage) / (i - start + 1):.2f} s/step)"
                 )
-            if every_held and ((i + 1) % every_held == 0 or i == steps - 1):
+            if self.lead and every_held and ((i + 1) % every_held == 0 or i == steps - 1):
                 self.held_recon(stage, i + 1)
-            if probe and ((i + 1) % self.cfg.probe_every == 0 or i == steps - 1 or i == start):
+            if self.lead and probe and ((i + 1) % self.cfg.probe_every == 0 or i == steps - 1 or i == start):
                 probe(i + 1)
             if time.time() - last_save > self.cfg.ckpt_seconds:
-                self.save(stage, i + 1, opt, rng)
+                self.save(stage, i + 1, opt, rngs[0])
                 last_save = time.time()
         self.done.append(stage)
         self.save()
@@ -395,23 +422,30 @@ class Run:
         )
 
     # ---- stage 1
-    def noisy(self, x: torch.Tensor) -> torch.Tensor:
-        # clean windows (B,T,219) -> the same plus Gaussian noise of a std uniform in [0, noise_sigma] per window
-        sig = self.cfg.noise_sigma
-        return x + torch.randn_like(x) * torch.rand(x.shape[0], 1, 1, device=self.dev) * sig if sig > 0 else x
+    def rb_sample(self, rng: np.random.Generator, p_all: float = 0.5) -> dict:
+        """-> one rank's RB batch: clean windows x (B,120,219), their bank gid (B,) and the noise the input gets
+        (Gaussian, of a std uniform in [0, noise_sigma] per window)."""
+        B, sig = self.cfg.batch["rb"], self.cfg.noise_sigma
+        x, gid = self.win.rb_batch(rng, B, p_all=p_all)
+        noise = rng.standard_normal(x.shape, dtype=np.float32) * (rng.random((B, 1, 1)) * sig).astype(np.float32)
+        return {"x": x, "gid": gid, "noise": noise if sig > 0 else np.zeros_like(x)}
+
+    def rb_tensors(self, b: dict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        # an RB batch -> (clean x, noisy x, bank index) on the device
+        x, noise = self.tensor(b["x"], b["noise"])
+        return x, x + noise, torch.as_tensor(b["gid"], device=self.dev)
 
     def stage_ae(self) -> None:
-        B = self.cfg.batch["rb"]
-
-        def step(rng: np.random.Generator, i: int) -> dict:
-            (x,) = self.tensor(self.win.rb_batch(rng, B)[0])
-            loss, pose, vel, acc = self.recon(self.rb.D(self.rb.encode(self.noisy(x))), x)
+        def step(b: dict, i: int) -> dict:
+            x, xn, _ = self.rb_tensors(b)
+            loss, pose, vel, acc = self.recon(self.rb.D(self.rb.encode(xn)), x)
             return {"loss": loss, "pose": pose, "vel": vel, "acc": acc}
 
         self.loop(
             "s1_ae",
             [p for n, p in self.rb.named_parameters() if n != "log_scale"],
             self.cfg.steps["ae"],
+            lambda rng, i: self.rb_sample(rng),
             step,
             self.cfg.lr,
             self.cfg.held_every,
@@ -433,6 +467,7 @@ class Run:
             with torch.no_grad():
                 codes = self.rb.E(self.tensor(x[pick[:N]])[0]).mean(dim=1)
             self.banks[g] = codes
+            dist.from_rank0(self.banks)
             name = self.genres[g] if g < len(self.genres) else "all"
             self.log(
                 f"s1_init bank {name}: {len(pool)} sequences, AP on {M} windows -> {len(centres)} centres, "
@@ -442,15 +477,14 @@ class Run:
         self.save()
 
     def stage_vq(self) -> None:
-        B, G, N = self.cfg.batch["rb"], self.banks.shape[0], self.c.bank
-        self.banks.requires_grad_(True)
+        G, N = self.banks.shape[0], self.c.bank
+        self.banks = torch.nn.Parameter(self.banks.detach().clone())
         usage = torch.zeros(G, N, device=self.dev)
+        reset_rng = np.random.default_rng(self.cfg.seed + 1000 + self.rank)
 
-        def step(rng: np.random.Generator, i: int) -> dict:
-            xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
-            (x,) = self.tensor(xn)
-            gid = torch.as_tensor(gid, device=self.dev)
-            z = self.rb.encode(self.noisy(x))
+        def step(b: dict, i: int) -> dict:
+            x, xn, gid = self.rb_tensors(b)
+            z = self.rb.encode(xn)
             zq, idx = nearest_project(z, self.banks[gid])
             rec, pose, vel, acc = self.recon(self.rb.D(z + (zq - z).detach()), x)  # straight-through to E
             code = (z.detach() - zq).pow(2).mean()
@@ -459,7 +493,7 @@ class Run:
                 (gid[:, None].expand_as(idx), idx), torch.ones_like(idx, dtype=torch.float), accumulate=True
             )
             if (i + 1) % self.cfg.reset_every == 0:
-                self.reset_dead(usage, z.detach().reshape(-1, z.shape[-1]), rng)
+                self.reset_dead(dist.total(usage), z.detach().reshape(-1, z.shape[-1]), reset_rng)
                 usage.zero_()
             return {"loss": rec + code + 0.2 * commit, "pose": pose, "vel": vel, "acc": acc, "code": code}
 
@@ -467,6 +501,7 @@ class Run:
             "s1_vq",
             [p for n, p in self.rb.named_parameters() if n != "log_scale"] + [self.banks],
             self.cfg.steps["vq"],
+            lambda rng, i: self.rb_sample(rng, self.cfg.p_all),
             step,
             self.cfg.lr,
             self.cfg.held_every,
@@ -474,12 +509,15 @@ class Run:
         self.banks = self.banks.detach()
 
     def reset_dead(self, usage: torch.Tensor, zs: torch.Tensor, rng: np.random.Generator) -> None:
-        # codes unused since the last reset -> random current latents (+ noise); keeps every bank alive
+        # codes no rank used since the last reset -> random current latents of rank 0 (+ noise); keeps every bank
+        # alive
         with torch.no_grad():
             dead = (usage == 0).nonzero()
-            if len(dead):
+            if len(dead) and self.lead:
                 pick = torch.as_tensor(rng.integers(0, len(zs), len(dead)), device=self.dev)
-                self.banks[dead[:, 0], dead[:, 1]] = zs[pick] + 0.01 * torch.randn_like(zs[pick])
+                jitter = torch.as_tensor(rng.standard_normal(zs[pick].shape, dtype=np.float32), device=self.dev)
+                self.banks[dead[:, 0], dead[:, 1]] = zs[pick] + 0.01 * jitter
+            dist.from_rank0(self.banks)
 
     def stage_tb(self) -> None:
         if "s1_tb" in self.done:
@@ -488,23 +526,23 @@ class Run:
         with torch.no_grad():
             for g in range(self.banks.shape[0]):
                 self.keys[g], self.values[g] = code_halves(self.rb, self.tb.E, self.banks[g])
+        dist.from_rank0(self.keys, self.values)
         self.done.append("s1_tb")
         self.save()
         self.log("s1_tb: keys/values derived; banks frozen")
 
     # ---- stage 2
     def stage_s2(self) -> None:
-        B = self.cfg.batch["rb"]
-
-        def step(rng: np.random.Generator, i: int) -> dict:
-            xn, gid = self.win.rb_batch(rng, B, p_all=self.cfg.p_all)
-            (x,) = self.tensor(xn)
-            bank = self.banks[torch.as_tensor(gid, device=self.dev)]
+        def step(b: dict, i: int) -> dict:
+            x, xn, gid = self.rb_tensors(b)
             # the decoder's output itself (RB's seam is fixed arithmetic on the kept frames, applied in the loop)
-            loss, pose, vel, acc = self.recon(self.rb.D(self.rb.project(self.rb.encode(self.noisy(x)), bank)[0]), x)
+            loss, pose, vel, acc = self.recon(self.rb.D(self.rb.project(self.rb.encode(xn), self.banks[gid])[0]), x)
             return {"loss": loss, "pose": pose, "vel": vel, "acc": acc, "scale": self.rb.log_scale.exp().detach()}
 
-        self.loop("s2", list(self.rb.parameters()), self.cfg.steps["s2"], step, self.cfg.lr_s2, self.cfg.held_every)
+        sample = lambda rng, i: self.rb_sample(rng, self.cfg.p_all)
+        self.loop(
+            "s2", list(self.rb.parameters()), self.cfg.steps["s2"], sample, step, self.cfg.lr_s2, self.cfg.held_every
+        )
 
     # ---- stage 3
     def modules(self, v: str, gid: torch.Tensor) -> dict:
@@ -520,30 +558,39 @@ class Run:
             p.requires_grad_(read)
         params = list(pred.parameters()) + (list(self.tb.read.parameters()) if read else [])
 
-        def step(rng: np.random.Generator, i: int) -> dict:
+        M = 1 if self.c.modes else max(cfg.best_of, 1)  # noise draws per sample and step
+
+        def sample(rng: np.random.Generator, i: int) -> dict:
+            # -> one rank's batch: past (B,120,219), music, future (B,R*K,219), bank gid (B,), which pasts drop
+            # their far past (B,), the noise input (B,R,M,noise) of R rollout steps
             R = cfg.rollout_steps(i)
             past, music, fut, gid = self.win.pred_batch(rng, B, p_all=cfg.p_all_pred, steps=R)
-            past, music, fut = self.tensor(past, music, fut)
-            gid = torch.as_tensor(gid, device=self.dev)
+            drop = rng.random(B) < cfg.past_drop if cfg.past_drop > 0 else np.zeros(B, bool)
+            noise = rng.standard_normal((B, R, M, self.c.noise), dtype=np.float32)
+            return {"past": past, "music": music, "fut": fut, "gid": gid, "drop": drop, "noise": noise}
+
+        def step(b: dict, i: int) -> dict:
+            past, music, fut, noise = self.tensor(b["past"], b["music"], b["fut"], b["noise"])
+            gid, R = torch.as_tensor(b["gid"], device=self.dev), noise.shape[1]
+            noise = noise if self.c.noise else None
             before = past[:, -2:]  # the true frames the future continues from
             if cfg.past_drop > 0:  # motion-input dropout: the far past becomes the mean pose, the last K frames stay
-                drop = torch.as_tensor(rng.random(B) < cfg.past_drop, device=self.dev)[:, None, None]
+                drop = torch.as_tensor(b["drop"], device=self.dev)[:, None, None]
                 mean = recentre(pred.mstats.mean.expand_as(past[:, : PAST - K]).clone(), -past[:, :1])
                 past = torch.cat([torch.where(drop, mean, past[:, : PAST - K]), past[:, PAST - K :]], dim=1)
             mods = self.modules(v, gid)
             raw, losses = None, {}
             if self.c.modes or (self.c.noise and cfg.best_of > 1):
-                loss, pose, vel, acc, raw, pick = self.best_of_rollout(pred, past, music, fut, before, R, gid, v)
+                loss, pose, vel, acc, raw, pick = self.best_of_rollout(pred, past, music, fut, before, noise, gid, v)
                 losses["pick"] = pick
                 loss = loss + cfg.pick_weight * pick
             else:
-                noise = torch.randn(B, R, self.c.noise, device=self.dev) if self.c.noise else None
-                out = rollout(pred, past, music, R, noise=noise, **mods)
+                out = rollout(pred, past, music, R, noise=None if noise is None else noise[:, :, 0], **mods)
                 loss, pose, vel, acc = self.recon(out, fut, before, "pred")
             losses.update({"pose": pose, "vel": vel, "acc": acc, "rollout": torch.tensor(float(R))})
             if mods["rb"] is not None and cfg.raw_weight > 0:  # the predictor's own output, before RB
                 if raw is None:
-                    nz = torch.randn(B, self.c.noise, device=self.dev) if self.c.noise else None
+                    nz = None if noise is None else noise[:, 0, 0]
                     first = generation_step(
                         pred, past, music[:, :MUSIC], noise=nz, **{**mods, "rb": None, "bank": None}
                     )
@@ -556,6 +603,7 @@ class Run:
             f"s3_{v}",
             params,
             cfg.s3_steps(v),
+            sample,
             step,
             cfg.lr,
             probe=(lambda n: self.probe(v, n)) if cfg.probe_every else None,
@@ -568,16 +616,16 @@ class Run:
         music: torch.Tensor,
         fut: torch.Tensor,
         before: torch.Tensor,
-        R: int,
+        noise: torch.Tensor | None,
         gid: torch.Tensor,
         v: str,
     ) -> list[torch.Tensor]:
-        """R steps; at each, the predictor's hypotheses (c.modes) or best_of noise draws per sample from one predictor
+        """R steps (noise (B,R,M,noise)); at each, the predictor's hypotheses (c.modes) or best_of noise draws per sample from one predictor
         pass; the one closest to the truth is scored and fed on (winner takes all: every true future gets a
         hypothesis near it, so none has to be the mean of all) -> (loss, pose, vel, acc, raw, pick) means over
         samples and steps; raw: the loss of the chosen future before RB; pick: the cross-entropy of the hypotheses'
         probabilities against the winner (0 without c.modes)."""
-        M, B = (self.c.modes or self.cfg.best_of), past.shape[0]
+        R = fut.shape[1] // K
         mods = self.modules(v, gid)
         self.rot_vstd = torch.as_tensor(self.stats["vel_std"][:ROT], dtype=torch.float32, device=self.dev)
         frames, prev_true, terms, raws, picks = past, before, [], [], []
@@ -597,9 +645,9 @@ class Run:
                     pose = ((draws - truth[:, None])[..., :ROT] / pred.mstats.std[:ROT]).pow(2).mean((-1, -2))
                     return (pose + (a - t).pow(2).mean(-1)).argmin(1)
 
-            noise = None if self.c.modes else torch.randn(B, M, self.c.noise, device=self.dev)
+            nz = None if self.c.modes else noise[:, r]
             new, raw, pick = generation_step(
-                pred, frames[:, -PAST:], music[:, r * K : r * K + MUSIC], noise=noise, choose=choose, **mods
+                pred, frames[:, -PAST:], music[:, r * K : r * K + MUSIC], noise=nz, choose=choose, **mods
             )
             terms.append(self.recon(new, truth, prev, "pred"))
             raws.append(self.recon(raw, truth, prev, "pred")[0])
@@ -702,6 +750,11 @@ class Run:
         self.log(f"took RB, TB and banks from {path} (its stages {ck['done']})")
 
 
+def concat(batches: list[dict]) -> dict:
+    """the batches {name: array (B,...)} of several ranks -> one batch of them all, in rank order."""
+    return batches[0] if len(batches) == 1 else {k: np.concatenate([b[k] for b in batches]) for k in batches[0]}
+
+
 def dim_weights(y_weight: float, xz_weight: float, device: str | torch.device = "cpu") -> torch.Tensor:
     """-> (219,) loss weight per model-space dim: rotations 1, root y y_weight, root x,z xz_weight."""
     w = torch.ones(ROT + 3, device=device)
@@ -784,12 +837,13 @@ def affinity_centres(x: np.ndarray, n_target: int, rng: np.random.Generator, tri
     return best
 
 
-def train(cfg: dict | TrainConfig, out: str | Path) -> "Run":
-    """config dict or TrainConfig, run dir -> the finished Run (trains every missing stage, resuming)."""
+def train(cfg: dict | TrainConfig, out: str | Path, draw_ranks: tuple[int, ...] | None = None) -> "Run":
+    """config dict or TrainConfig, run dir -> the finished Run (trains every missing stage, resuming; under
+    torchrun, this rank's part of it)."""
     cfg = cfg if isinstance(cfg, TrainConfig) else TrainConfig.from_dict(cfg)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
-    run = Run(cfg, out)
+    run = Run(cfg, out, draw_ranks)
     run.log(f"config {json.dumps(asdict(cfg))}")
     run.load_data()
     run.build()
@@ -838,13 +892,17 @@ def main() -> None:
     )
     a = ap.parse_args()
     cfg = TrainConfig.from_dict(json.loads(Path(a.config).read_text()))
-    if a.redo:
+    rank = dist.setup()[0]
+    if a.redo and rank == 0:
         redo(Path(a.out), a.redo)
+    if dist.world() > 1:
+        torch.distributed.barrier()  # the redo is written before any rank reads the checkpoint
     run = train(cfg, a.out)
-    if not a.no_export:
+    if not a.no_export and run.lead:
         from .export import export
 
         export([Path(a.out)], Path(a.out) / "export", log=run.log)
+    dist.close()
 
 
 if __name__ == "__main__":
