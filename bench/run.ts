@@ -14,60 +14,15 @@ import { build, preview } from 'vite';
 import { generateClip, preload } from '../src/model/generate.ts';
 import { parseManifest } from '../src/model/manifest.ts';
 import { type Ort, openModels } from '../src/model/sessions.ts';
+import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
+import { musicWav } from '../tests/fixtures/music.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const QUICK = process.argv.includes('--quick');
 const SONG = QUICK ? 60 : 180,
   LONG = QUICK ? 60 : 600,
   APP_SONG = 40;
-const CHROMIUM_ARGS = [
-  '--headless',
-  '--no-sandbox',
-  '--disable-gpu',
-  '--disable-quic',
-  '--no-first-run',
-  '--disable-background-networking',
-  '--disable-component-update',
-  '--disable-sync',
-  '--autoplay-policy=no-user-gesture-required',
-  '--enable-precise-memory-info',
-];
-
-// (seconds) -> 16-bit mono 44.1 kHz WAV: a 2 Hz kick, hats and a chord that changes every 2 s
-function wav(seconds: number, rate = 44100): Buffer {
-  const n = Math.round(seconds * rate),
-    b = Buffer.alloc(44 + 2 * n);
-  b.write('RIFF', 0);
-  b.writeUInt32LE(36 + 2 * n, 4);
-  b.write('WAVEfmt ', 8);
-  b.writeUInt32LE(16, 16);
-  b.writeUInt16LE(1, 20);
-  b.writeUInt16LE(1, 22);
-  b.writeUInt32LE(rate, 24);
-  b.writeUInt32LE(2 * rate, 28);
-  b.writeUInt16LE(2, 32);
-  b.writeUInt16LE(16, 34);
-  b.write('data', 36);
-  b.writeUInt32LE(2 * n, 40);
-  const chords = [
-    [220, 277.18, 329.63],
-    [196, 246.94, 293.66],
-    [174.61, 220, 261.63],
-    [164.81, 207.65, 246.94],
-  ];
-  for (let i = 0; i < n; i++) {
-    const t = i / rate,
-      beat = t % 0.5,
-      half = t % 0.25,
-      c = chords[Math.floor(t / 2) % 4];
-    const x =
-      0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 55 * beat) +
-      0.05 * Math.exp(-half * 80) * Math.sin(i * 1.7) +
-      0.08 * (Math.sin(2 * Math.PI * c[0] * t) + Math.sin(2 * Math.PI * c[1] * t) + Math.sin(2 * Math.PI * c[2] * t));
-    b.writeInt16LE(Math.round(0.6 * x * 32767), 44 + 2 * i);
-  }
-  return b;
-}
+const CHROMIUM_ARGS = [...CHROMIUM_FLAGS, '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'];
 
 // (nothing) -> a free TCP port
 function freePort(): Promise<number> {
@@ -227,8 +182,8 @@ async function main() {
     logLevel: 'warn',
     build: { outDir: dist, emptyOutDir: true, rollupOptions: { input: { index: join(REPO, 'index.html'), bench: join(REPO, 'bench/index.html') } } },
   });
-  for (const s of new Set([SONG, LONG])) writeFileSync(join(dist, `song-${s}.wav`), wav(s));
-  writeFileSync(join(out, 'app.wav'), wav(APP_SONG));
+  for (const s of new Set([SONG, LONG])) writeFileSync(join(dist, `song-${s}.wav`), musicWav(s));
+  writeFileSync(join(out, 'app.wav'), musicWav(APP_SONG));
   const port = await freePort();
   const server = await preview({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist }, preview: { port, strictPort: true, host: '127.0.0.1' } });
   const base = `http://127.0.0.1:${port}`;

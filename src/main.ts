@@ -641,99 +641,77 @@ function wire(): void {
 
 // --- test / bench hook ------------------------------------------------------------------------------------------
 
+/** object, names of state's fields -> the object with those fields as read-only properties that read state live. */
+function liveState<T extends object, K extends keyof typeof state>(o: T, keys: readonly K[]): T & { readonly [P in K]: (typeof state)[P] } {
+  for (const k of keys) Object.defineProperty(o, k, { get: () => state[k], enumerable: true });
+  return o as T & { readonly [P in K]: (typeof state)[P] };
+}
 const pelvis = new Vector3();
-const hook = {
-  get phase() {
-    return state.phase;
+const hook = liveState(
+  {
+    get generated() {
+      return { nonstop: state.runs.nonstop?.generated ?? 0, baseline: state.runs.baseline?.generated ?? 0 };
+    },
+    get done() {
+      return { nonstop: !!state.runs.nonstop?.done, baseline: !!state.runs.baseline?.done };
+    },
+    get time() {
+      return player?.time() ?? 0;
+    },
+    get playing() {
+      return !!player?.playing;
+    },
+    get shownFrame() {
+      return state.lastShownFrame;
+    },
+    get freezing() {
+      return meter
+        ? {
+            nonstop: meter.rate('nonstop'),
+            baseline: meter.rate('baseline'),
+            windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length },
+          }
+        : null;
+    },
+    /** main-thread cost since the last read: frames, panel redraws, ms in posing / panel / stage.render, seconds */
+    get frameCost() {
+      const now = performance.now(),
+        r = { ...cost, seconds: (now - cost.since) / 1000 };
+      Object.assign(cost, { frames: 0, panelDraws: 0, poseMs: 0, uiMs: 0, stageMs: 0, since: now });
+      return r;
+    },
+    get quality() {
+      return stage?.quality ?? null;
+    },
+    get warm() {
+      return { ...state.warm };
+    },
+    get dancer() {
+      return dancer?.kind ?? null;
+    },
+    get webgl() {
+      return !!stage;
+    },
+    get pelvis() {
+      return dancer ? dancer.pelvis(pelvis).toArray() : null;
+    },
+    showDancer(v: boolean) {
+      stage?.showDancer(v);
+      stage?.render();
+    },
+    play() {
+      if (player && !player.playing) togglePlay();
+    },
+    pause() {
+      if (player?.playing) togglePlay();
+    },
+    seek(s: number) {
+      player?.seek(s);
+    },
+    show,
   },
-  get error() {
-    return state.error;
-  },
-  get frames() {
-    return state.frames;
-  },
-  get generated() {
-    return { nonstop: state.runs.nonstop?.generated ?? 0, baseline: state.runs.baseline?.generated ?? 0 };
-  },
-  get done() {
-    return { nonstop: !!state.runs.nonstop?.done, baseline: !!state.runs.baseline?.done };
-  },
-  get time() {
-    return player?.time() ?? 0;
-  },
-  get playing() {
-    return !!player?.playing;
-  },
-  get waiting() {
-    return state.waiting;
-  },
-  get shown() {
-    return state.shown;
-  },
-  get shownFrame() {
-    return state.lastShownFrame;
-  },
-  get danceAt() {
-    return state.danceAt;
-  },
-  get firstFramesAt() {
-    return state.firstFramesAt;
-  },
-  get firstMovingFrameAt() {
-    return state.firstMovingFrameAt;
-  },
-  get freezing() {
-    return meter
-      ? {
-          nonstop: meter.rate('nonstop'),
-          baseline: meter.rate('baseline'),
-          windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length },
-        }
-      : null;
-  },
-  /** main-thread cost since the last read: frames, panel redraws, ms in posing / panel / stage.render, seconds */
-  get frameCost() {
-    const now = performance.now(),
-      r = { ...cost, seconds: (now - cost.since) / 1000 };
-    Object.assign(cost, { frames: 0, panelDraws: 0, poseMs: 0, uiMs: 0, stageMs: 0, since: now });
-    return r;
-  },
-  get quality() {
-    return stage?.quality ?? null;
-  },
-  get warm() {
-    return { ...state.warm };
-  },
-  get droppedAt() {
-    return state.droppedAt;
-  },
-  get songReadyAt() {
-    return state.songReadyAt;
-  },
-  get dancer() {
-    return dancer?.kind ?? null;
-  },
-  get webgl() {
-    return !!stage;
-  },
-  get pelvis() {
-    return dancer ? dancer.pelvis(pelvis).toArray() : null;
-  },
-  showDancer(v: boolean) {
-    stage?.showDancer(v);
-    stage?.render();
-  },
-  play() {
-    if (player && !player.playing) togglePlay();
-  },
-  pause() {
-    if (player?.playing) togglePlay();
-  },
-  seek(s: number) {
-    player?.seek(s);
-  },
-  show,
-};
+  ['phase', 'error', 'frames', 'waiting', 'shown', 'danceAt', 'firstFramesAt', 'firstMovingFrameAt', 'droppedAt', 'songReadyAt'] as const,
+);
 declare global {
   interface Window {
     __nonstop: typeof hook;

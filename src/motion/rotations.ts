@@ -33,37 +33,39 @@ export function axisAngleToMatrix<T extends OutVec = Float64Array>(aa: Vec, out:
 
 /** Axis-angle -> unit quaternion (w, x, y, z), w >= 0 for angles <= pi. */
 export function axisAngleToQuat<T extends OutVec = Float64Array>(aa: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
-  const x = aa[srcOffset],
-    y = aa[srcOffset + 1],
-    z = aa[srcOffset + 2];
-  const t2 = x * x + y * y + z * z,
-    t = Math.sqrt(t2);
-  const s = t < SMALL ? 0.5 - t2 / 48 : Math.sin(t / 2) / t; // sin(t/2) / t
+  const t = Math.hypot(aa[srcOffset], aa[srcOffset + 1], aa[srcOffset + 2]);
+  const s = t < SMALL ? 0.5 - (t * t) / 48 : Math.sin(t / 2) / t; // sin(t/2) / t
   out[outOffset] = Math.cos(t / 2);
-  out[outOffset + 1] = s * x;
-  out[outOffset + 2] = s * y;
-  out[outOffset + 3] = s * z;
+  for (let i = 0; i < 3; i++) out[outOffset + 1 + i] = s * aa[srcOffset + i];
   return out;
 }
 
-/** Quaternion (w, x, y, z), normalised first -> axis-angle with angle in [0, pi]. */
-export function quatToAxisAngle<T extends OutVec = Float64Array>(q: Vec, out: T = new Float64Array(3) as T, srcOffset = 0, outOffset = 0): T {
-  let w = q[srcOffset],
+const UNIT = new Float64Array(4);
+
+/** Quaternion at `srcOffset` -> the same divided by its norm (negated too when `shortest` and w < 0), in a scratch
+ * array the next call overwrites. Throws on a zero or non-finite quaternion. */
+function unitQuat(q: Vec, srcOffset: number, shortest: boolean): Float64Array {
+  const w = q[srcOffset],
     x = q[srcOffset + 1],
     y = q[srcOffset + 2],
     z = q[srcOffset + 3];
   const n = Math.hypot(w, x, y, z);
   if (!(n > 0) || !Number.isFinite(n)) throw new Error(`rotations: cannot convert quaternion (${w}, ${x}, ${y}, ${z})`);
-  if (w < 0) {
-    w = -w;
-    x = -x;
-    y = -y;
-    z = -z;
-  } // same rotation, shortest angle
-  w /= n;
-  x /= n;
-  y /= n;
-  z /= n;
+  const k = shortest && w < 0 ? -1 / n : 1 / n;
+  UNIT[0] = w * k;
+  UNIT[1] = x * k;
+  UNIT[2] = y * k;
+  UNIT[3] = z * k;
+  return UNIT;
+}
+
+/** Quaternion (w, x, y, z), normalised first -> axis-angle with angle in [0, pi]. */
+export function quatToAxisAngle<T extends OutVec = Float64Array>(q: Vec, out: T = new Float64Array(3) as T, srcOffset = 0, outOffset = 0): T {
+  const u = unitQuat(q, srcOffset, true); // w >= 0: the same rotation by its shortest angle
+  const w = u[0],
+    x = u[1],
+    y = u[2],
+    z = u[3];
   const s = Math.hypot(x, y, z);
   const t = 2 * Math.atan2(s, w);
   const k = s < SMALL ? 2 / w : t / s; // t / sin(t/2)
@@ -75,16 +77,11 @@ export function quatToAxisAngle<T extends OutVec = Float64Array>(q: Vec, out: T 
 
 /** Quaternion (w, x, y, z), normalised first -> row-major 3x3. */
 export function quatToMatrix<T extends OutVec = Float64Array>(q: Vec, out: T = new Float64Array(9) as T, srcOffset = 0, outOffset = 0): T {
-  let w = q[srcOffset],
-    x = q[srcOffset + 1],
-    y = q[srcOffset + 2],
-    z = q[srcOffset + 3];
-  const n = Math.hypot(w, x, y, z);
-  if (!(n > 0) || !Number.isFinite(n)) throw new Error(`rotations: cannot convert quaternion (${w}, ${x}, ${y}, ${z})`);
-  w /= n;
-  x /= n;
-  y /= n;
-  z /= n;
+  const u = unitQuat(q, srcOffset, false);
+  const w = u[0],
+    x = u[1],
+    y = u[2],
+    z = u[3];
   const o = outOffset;
   out[o] = 1 - 2 * (y * y + z * z);
   out[o + 1] = 2 * (x * y - w * z);
@@ -206,32 +203,12 @@ export function sixDToMatrix<T extends OutVec = Float64Array>(d: Vec, out: T = n
 
 /** Geodesic angle (radians, [0, pi]) between rotations A and B: the angle of A^T B, via atan2 (accurate near 0 and pi). */
 export function geodesicAngle(a: Vec, b: Vec, aOffset = 0, bOffset = 0): number {
-  const p = aOffset,
-    q = bOffset;
-  const a0 = a[p],
-    a1 = a[p + 1],
-    a2 = a[p + 2],
-    a3 = a[p + 3],
-    a4 = a[p + 4],
-    a5 = a[p + 5],
-    a6 = a[p + 6],
-    a7 = a[p + 7],
-    a8 = a[p + 8];
-  const b0 = b[q],
-    b1 = b[q + 1],
-    b2 = b[q + 2],
-    b3 = b[q + 3],
-    b4 = b[q + 4],
-    b5 = b[q + 5],
-    b6 = b[q + 6],
-    b7 = b[q + 7],
-    b8 = b[q + 8];
-  // M = A^T B, M_rc = A_0r B_0c + A_1r B_1c + A_2r B_2c; trace(M) = sum A_ij B_ij
-  const tr = a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5 + a6 * b6 + a7 * b7 + a8 * b8;
-  const sx = a2 * b1 + a5 * b4 + a8 * b7 - (a1 * b2 + a4 * b5 + a7 * b8); // M21 - M12
-  const sy = a0 * b2 + a3 * b5 + a6 * b8 - (a2 * b0 + a5 * b3 + a8 * b6); // M02 - M20
-  const sz = a1 * b0 + a4 * b3 + a7 * b6 - (a0 * b1 + a3 * b4 + a6 * b7); // M10 - M01
-  return Math.atan2(0.5 * Math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (tr - 1));
+  // M = A^T B: M_rc = A_0r B_0c + A_1r B_1c + A_2r B_2c
+  const m = (r: number, c: number) => a[aOffset + r] * b[bOffset + c] + a[aOffset + 3 + r] * b[bOffset + 3 + c] + a[aOffset + 6 + r] * b[bOffset + 6 + c];
+  const sx = m(2, 1) - m(1, 2),
+    sy = m(0, 2) - m(2, 0),
+    sz = m(1, 0) - m(0, 1);
+  return Math.atan2(0.5 * Math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (m(0, 0) + m(1, 1) + m(2, 2) - 1));
 }
 
 /** Nearest rotation (Frobenius norm, det +1) to a 3x3 matrix: Higham's scaled Newton polar iteration,

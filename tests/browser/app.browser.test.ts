@@ -8,9 +8,9 @@ import { join } from 'node:path';
 import type { BrowserContext, Page, Route } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import motionSpec from '../../spec/motion.json';
-import { encodeWav } from '../../src/audio/wav.ts';
 import { avatarScene, toGlb } from '../../src/export/glb.ts';
 import { createClip } from '../../src/motion/motion.ts';
+import { musicWav } from '../fixtures/music.ts';
 import { hasChromium, launchChromium, ROOT, type Server, startVite } from './harness.ts';
 
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
@@ -19,31 +19,6 @@ const tmp = mkdtempSync(join(tmpdir(), 'nonstop-app-'));
 
 if (!HAS_BUILD) console.warn('app.browser.test: skipped, needs /usr/bin/chromium and a dist/ build (`npm run test:browser` builds first)');
 if (!HAS_MODELS) console.warn('app.browser.test: dance tests skipped, models/manifest.json is missing (export the models first)');
-
-// seconds, seed -> a music-like WAV (kick on the beat at 120 bpm, hats, a chord changing every 2 s), 44.1 kHz mono
-function musicWav(seconds: number, silent = false): Uint8Array {
-  const sr = 44100,
-    n = Math.round(seconds * sr),
-    x = new Float32Array(n);
-  const chords = [
-    [220, 277.18, 329.63],
-    [196, 246.94, 293.66],
-    [174.61, 220, 261.63],
-    [164.81, 207.65, 246.94],
-  ];
-  let noise = 12345;
-  for (let i = 0; i < n && !silent; i++) {
-    const t = i / sr,
-      b = t % 0.5,
-      h = t % 0.25;
-    const kick = b < 0.12 ? Math.sin(2 * Math.PI * (50 + 80 * Math.exp(-b * 30)) * b) * Math.exp(-b * 25) : 0;
-    noise = (noise * 1103515245 + 12345) & 0x7fffffff;
-    const hat = h < 0.03 ? ((noise / 0x7fffffff) * 2 - 1) * Math.exp(-h * 150) : 0;
-    const chord = chords[Math.floor(t / 2) % 4].reduce((a, f) => a + Math.sin(2 * Math.PI * f * t), 0) / 3;
-    x[i] = 0.55 * kick + 0.15 * hat + 0.22 * chord;
-  }
-  return encodeWav([x], sr, 'pcm16');
-}
 
 // page -> the stage canvas downsampled to 160 x 100 RGB (the renderer keeps its drawing buffer)
 const stagePixels = (page: Page) =>

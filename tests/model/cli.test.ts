@@ -10,6 +10,7 @@ import { beforeAll, describe, expect, it } from 'vitest';
 import { decodeAudioFile } from '../../src/audio/decode-node.ts';
 import { computeFeatures } from '../../src/audio/features.ts';
 import { encodeNpy } from '../../src/audio/npy.ts';
+import { encodeWav } from '../../src/audio/wav.ts';
 import { framesForSong } from '../../src/model/generate.ts';
 
 const REPO = resolve(__dirname, '../..');
@@ -22,27 +23,15 @@ const APP_PREDICTOR: string = manifestJson.variants[APP_VARIANT].predictor;
 // (seconds, amplitude) -> 16-bit mono 44.1 kHz WAV bytes: a 2 Hz kick plus an A-major chord
 function wav(seconds: number, amp = 0.4, rate = 44100): Buffer {
   const n = Math.round(seconds * rate),
-    b = Buffer.alloc(44 + 2 * n);
-  b.write('RIFF', 0);
-  b.writeUInt32LE(36 + 2 * n, 4);
-  b.write('WAVEfmt ', 8);
-  b.writeUInt32LE(16, 16);
-  b.writeUInt16LE(1, 20);
-  b.writeUInt16LE(1, 22);
-  b.writeUInt32LE(rate, 24);
-  b.writeUInt32LE(2 * rate, 28);
-  b.writeUInt16LE(2, 32);
-  b.writeUInt16LE(16, 34);
-  b.write('data', 36);
-  b.writeUInt32LE(2 * n, 40);
+    x = new Float32Array(n);
   for (let i = 0; i < n; i++) {
     const t = i / rate,
       beat = t % 0.5;
-    const x =
-      0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 60 * beat) + 0.15 * [220, 277.18, 329.63].reduce((s, f) => s + Math.sin(2 * Math.PI * f * t), 0);
-    b.writeInt16LE(Math.max(-32767, Math.min(32767, Math.round(amp * x * 32767))), 44 + 2 * i);
+    x[i] =
+      amp *
+      (0.5 * Math.exp(-beat * 30) * Math.sin(2 * Math.PI * 60 * beat) + 0.15 * [220, 277.18, 329.63].reduce((s, f) => s + Math.sin(2 * Math.PI * f * t), 0));
   }
-  return b;
+  return Buffer.from(encodeWav([x], rate));
 }
 
 // args -> { code, stdout, stderr } of the real CLI

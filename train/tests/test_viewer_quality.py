@@ -238,18 +238,8 @@ def test_viewer_measures_pool_over_motions():
     assert (
         m["limb_speed"] == pytest.approx(0, abs=1e-9) and m["limb_sustain"] is None
     )  # nothing moves around its pelvis
-    assert set(m) == {
-        "jitter",
-        "speed",
-        "limb_speed",
-        "limb_sustain",
-        "loop_score",
-        "loop_lag_s",
-        "period_s",
-        "period_strength",
-        "grounding",
-        "travel",
-    }
+    names = "jitter speed limb_speed limb_sustain loop_score loop_lag_s period_s period_strength grounding travel"
+    assert set(m) == set(names.split())
 
 
 # ---------------------------------------------------------------- in the evaluation
