@@ -75,7 +75,7 @@ describe.skipIf(!HAS_BUILD)('own avatars on the page', () => {
 
     const good: [string, ArrayBuffer][] = [
       ['mine-0.vrm', vrm0(humanoid({ pose: 'A', facing: -1, name: (k) => `J_Bip_${k}` }))],
-      ['mixamo.fbx', fbx(humanoid({ pose: 'A', units: 100, name: (k) => `mixamorig:${MIXAMO[k]}` }), true, 100)],
+      ['mixamo.fbx', fbx(humanoid({ pose: 'A', units: 100, name: (k) => `mixamorig:${MIXAMO[k]}` }), true, 100, 'binary')],
       ['mine.vrm', vrm1(humanoid({ pose: 'A', twisted: true, name: (k) => `J_${k}` }))],
     ];
     for (const [name, bytes] of good) {

@@ -1,8 +1,9 @@
 // Humanoid avatar files built in code for the rig tests: one small skeleton (not SMPL's proportions) in a T-pose or an
 // A-pose, facing +z or -z, in metres or centimetres, written as a GLB (optionally with the VRM 1.0 VRMC_vrm or the
-// VRM 0.x VRM extension) or as an ASCII FBX. Every bone carries one small triangle of the body, skinned to it alone.
+// VRM 0.x VRM extension) or as an FBX, ASCII or binary. Every bone carries one small triangle of the body, skinned to it alone.
 import { Matrix4, Quaternion, Vector3 } from 'three';
 import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
+import { type FbxNode, type FbxValue, fbxBytes } from './fbx-writer.ts';
 
 /** The fixture's bones, named by their VRM humanoid names, parents first. */
 export const KEYS = [
@@ -319,44 +320,72 @@ export function vrm0(bones: FixtureBone[]): ArrayBuffer {
   });
 }
 
-/** (bones, units) -> an ASCII FBX 7.4 file: LimbNode models, one mesh skinned by a Skin deformer with a cluster per
- * bone; `skinned: false` leaves the deformers (and so the skeleton binding) out. */
-export function fbx(bones: FixtureBone[], skinned = true, units = 1): ArrayBuffer {
+/** (bones, units, encoding) -> an FBX 7.4 file, ASCII or binary (as Mixamo's downloads are): LimbNode models, one
+ * mesh skinned by a Skin deformer with a cluster per bone; `skinned: false` leaves the deformers (and so the skeleton
+ * binding) out. */
+export function fbx(bones: FixtureBone[], skinned = true, units = 1, encoding: 'ascii' | 'binary' = 'ascii'): ArrayBuffer {
   const loc = locals(bones);
   const { pos, bone } = body(bones, units);
-  const arr = (name: string, a: number[]) => `\t\t${name}: *${a.length} {\n\t\t\ta: ${a.join(',')}\n\t\t}\n`;
+  const int = (name: string, v: number): FbxNode => ({ name, props: [{ int: v }] });
+  const P = (...props: FbxValue[]): FbxNode => ({ name: 'P', props });
+  const C = (child: number, parent: number): FbxNode => ({ name: 'C', props: ['OO', { long: child }, { long: parent }] });
   const tris = Array.from({ length: pos.length / 9 }, (_, t) => [3 * t, 3 * t + 1, -(3 * t + 2) - 1]).flat();
-  let objects = `\tGeometry: 100, "Geometry::body", "Mesh" {\n${arr('Vertices', pos)}${arr('PolygonVertexIndex', tris)}\t\tGeometryVersion: 124\n\t}\n`;
-  objects += '\tModel: 200, "Model::body", "Mesh" {\n\t\tVersion: 232\n\t\tProperties70:  {\n\t\t}\n\t}\n';
-  let connections = '\tC: "OO",200,0\n\tC: "OO",100,200\n';
+  const objects: FbxNode[] = [
+    {
+      name: 'Geometry',
+      props: [{ long: 100 }, { name: 'body', cls: 'Geometry' }, 'Mesh'],
+      children: [{ name: 'Vertices', props: [{ doubles: pos }] }, { name: 'PolygonVertexIndex', props: [{ ints: tris }] }, int('GeometryVersion', 124)],
+    },
+    { name: 'Model', props: [{ long: 200 }, { name: 'body', cls: 'Model' }, 'Mesh'], children: [int('Version', 232), { name: 'Properties70', children: [] }] },
+  ];
+  const connections = [C(200, 0), C(100, 200)];
   bones.forEach((b, i) => {
     const t = loc[i].t;
-    objects +=
-      `\tModel: ${1000 + i}, "Model::${b.name}", "LimbNode" {\n\t\tVersion: 232\n\t\tProperties70:  {\n` +
-      `\t\t\tP: "Lcl Translation", "Lcl Translation", "", "A",${t.x},${t.y},${t.z}\n\t\t}\n\t}\n`;
-    connections += `\tC: "OO",${1000 + i},${b.parent < 0 ? 0 : 1000 + b.parent}\n`;
+    objects.push({
+      name: 'Model',
+      props: [{ long: 1000 + i }, { name: b.name, cls: 'Model' }, 'LimbNode'],
+      children: [int('Version', 232), { name: 'Properties70', children: [P('Lcl Translation', 'Lcl Translation', '', 'A', t.x, t.y, t.z)] }],
+    });
+    connections.push(C(1000 + i, b.parent < 0 ? 0 : 1000 + b.parent));
   });
   if (skinned) {
-    objects += '\tDeformer: 300, "Deformer::", "Skin" {\n\t\tVersion: 101\n\t}\n';
-    connections += '\tC: "OO",300,100\n';
+    objects.push({ name: 'Deformer', props: [{ long: 300 }, { name: '', cls: 'Deformer' }, 'Skin'], children: [int('Version', 101)] });
+    connections.push(C(300, 100));
     bones.forEach((b, i) => {
       const idx = bone.flatMap((k, v) => (k === i ? [v] : []));
-      const link = new Matrix4().makeTranslation(b.world.x, b.world.y, b.world.z).elements;
-      objects +=
-        `\tDeformer: ${2000 + i}, "SubDeformer::", "Cluster" {\n\t\tVersion: 100\n${arr('Indexes', idx)}${arr(
-          'Weights',
-          idx.map(() => 1),
-        )}` + `${arr('Transform', new Matrix4().copy(new Matrix4().fromArray(link)).invert().toArray())}${arr('TransformLink', [...link])}\t}\n`;
-      connections += `\tC: "OO",${2000 + i},300\n\tC: "OO",${1000 + i},${2000 + i}\n`;
+      const link = new Matrix4().makeTranslation(b.world.x, b.world.y, b.world.z);
+      objects.push({
+        name: 'Deformer',
+        props: [{ long: 2000 + i }, { name: '', cls: 'SubDeformer' }, 'Cluster'],
+        children: [
+          int('Version', 100),
+          { name: 'Indexes', props: [{ ints: idx }] },
+          { name: 'Weights', props: [{ doubles: idx.map(() => 1) }] },
+          { name: 'Transform', props: [{ doubles: link.clone().invert().toArray() }] },
+          { name: 'TransformLink', props: [{ doubles: link.toArray() }] },
+        ],
+      });
+      connections.push(C(2000 + i, 300), C(1000 + i, 2000 + i));
     });
   }
-  const text =
-    '; FBX 7.4.0 project file\n; rig fixture of the nonstop tests\n\nFBXHeaderExtension:  {\n\tFBXHeaderVersion: 1003\n\tFBXVersion: 7400\n}\n' +
-    'GlobalSettings:  {\n\tVersion: 1000\n\tProperties70:  {\n\t\tP: "UpAxis", "int", "Integer", "",1\n\t\tP: "UpAxisSign", "int", "Integer", "",1\n' +
-    '\t\tP: "FrontAxis", "int", "Integer", "",2\n\t\tP: "FrontAxisSign", "int", "Integer", "",1\n\t\tP: "CoordAxis", "int", "Integer", "",0\n' +
-    '\t\tP: "CoordAxisSign", "int", "Integer", "",1\n\t\tP: "UnitScaleFactor", "double", "Number", "",1\n\t}\n}\n' +
-    `Objects:  {\n${objects}}\nConnections:  {\n${connections}}\n`;
-  return new TextEncoder().encode(text).buffer as ArrayBuffer;
+  const axes: [string, number][] = [
+    ['UpAxis', 1],
+    ['UpAxisSign', 1],
+    ['FrontAxis', 2],
+    ['FrontAxisSign', 1],
+    ['CoordAxis', 0],
+    ['CoordAxisSign', 1],
+  ];
+  const global = [...axes.map(([k, v]) => P(k, 'int', 'Integer', '', { int: v })), P('UnitScaleFactor', 'double', 'Number', '', 1)];
+  return fbxBytes(
+    [
+      { name: 'FBXHeaderExtension', children: [int('FBXHeaderVersion', 1003), int('FBXVersion', 7400)] },
+      { name: 'GlobalSettings', children: [int('Version', 1000), { name: 'Properties70', children: global }] },
+      { name: 'Objects', children: objects },
+      { name: 'Connections', children: connections },
+    ],
+    encoding,
+  );
 }
 
 /** (joint, axis, degrees) pairs -> one 219-float frame: those joints rotated locally, every other joint at rest. */

@@ -80,15 +80,15 @@ const CASES: Case[] = [
     },
   },
   {
-    file: 'mixamo-t-cm.fbx',
+    file: 'mixamo-t-cm-binary.fbx', // as Mixamo's downloads are: binary, in centimetres
     name: mixamo('mixamorig:'),
     opts: { pose: 'T', units: 100 },
     bytes() {
-      return fbx(humanoid({ ...this.opts, name: this.name }), true, 100);
+      return fbx(humanoid({ ...this.opts, name: this.name }), true, 100, 'binary');
     },
   },
   {
-    file: 'mixamo-a.fbx',
+    file: 'mixamo-a-ascii.fbx',
     name: mixamo('mixamorig:'),
     opts: { pose: 'A' },
     bytes() {
@@ -219,7 +219,20 @@ describe('own avatars that cannot dance get a clear message', () => {
     await expect(loadAvatar(junk.buffer, 'junk.fbx')).rejects.toThrow(/^junk\.fbx: not a readable FBX file \(/);
   });
 
+  it('takes the binary FBX fixture as binary, with compressed arrays, and the ASCII one as text', () => {
+    const bin = new Uint8Array(fbx(humanoid({ name: mixamo('mixamorig:') }), true, 100, 'binary'));
+    expect(new TextDecoder().decode(bin.subarray(0, 21))).toBe('Kaydara FBX Binary  \0');
+    // a double array ('d', length, encoding 1 = zlib, byte count) whose bytes start with a zlib header (0x78)
+    const view = new DataView(bin.buffer);
+    const zlibArray = (i: number) => bin[i] === 100 && view.getUint32(i + 5, true) === 1 && bin[i + 13] === 0x78;
+    expect(bin.some((_, i) => i + 14 < bin.length && zlibArray(i))).toBe(true);
+    const text = new TextDecoder().decode(fbx(humanoid({ name: mixamo('mixamorig:') })));
+    expect(text.startsWith('; FBX 7.4.0 project file')).toBe(true);
+  });
+
   it('says an FBX without a skeleton has no skinned body', async () => {
     await expect(loadAvatar(fbx(humanoid({ name: mixamo('mixamorig:') }), false), 'statue.fbx')).rejects.toThrow(/^statue\.fbx: no skinned mesh in the file/);
+    const binary = fbx(humanoid({ name: mixamo('mixamorig:') }), false, 1, 'binary');
+    await expect(loadAvatar(binary, 'statue-binary.fbx')).rejects.toThrow(/^statue-binary\.fbx: no skinned mesh in the file/);
   });
 });
