@@ -4,6 +4,7 @@
 import { Group, type Mesh, type Object3D, type Vector3 } from 'three';
 import { type RigOptions, retarget } from '../motion/retarget.ts';
 import { readAvatarFile } from './avatar-file.ts';
+import { type CpuSkin, skinOnCpu } from './cpu-skin.ts';
 
 /** Anything the stage can show dancing: the skinned avatar or the stick figure. */
 export interface Dancer {
@@ -13,6 +14,8 @@ export interface Dancer {
   pose(data: ArrayLike<number>, frame: number): void;
   /** World position of the pelvis after the last pose (for the camera). */
   pelvis(out: Vector3): Vector3;
+  /** From now on skins its body on the CPU (src/render/cpu-skin.ts: cheaper where WebGL runs in software). */
+  skinOnCpu?(): void;
 }
 
 /** Wraps a loaded scene as a Dancer; `source` names the file in errors, `rig` says how its bones are found. */
@@ -27,15 +30,22 @@ export function avatarFromScene(scene: Object3D, source = 'avatar', rig: RigOpti
     }
   });
   const bound = retarget(scene, source, rig);
+  let cpu: CpuSkin | null = null;
   return {
     kind: 'avatar',
     object,
     pose(data, frame) {
       bound.pose(data, frame);
       object.updateMatrixWorld(true);
+      cpu?.update();
     },
     pelvis(out) {
       return bound.bones[0]!.getWorldPosition(out);
+    },
+    skinOnCpu() {
+      object.updateMatrixWorld(true);
+      cpu ??= skinOnCpu(object);
+      cpu.update();
     },
   };
 }

@@ -1,7 +1,8 @@
 // The three.js stage: floor, lights, shadow and an orbit camera that follows the dancer.
 // On a GPU: antialiasing, a 1024 PCF shadow map, pixel ratio up to 1.5. When WebGL runs in software (SwiftShader,
 // llvmpipe: every pixel and the skinning run on the CPU), a cheaper set: no antialiasing, a blob shadow instead of a
-// shadow pass, 0.75 pixel ratio (measured in headless SwiftShader: 327 -> 59 ms per frame at 842x490, see bench/).
+// shadow pass, 0.75 pixel ratio (measured in headless SwiftShader: 327 -> 59 ms per frame at 842x490, see bench/), and
+// the avatar skinned in JavaScript (src/render/cpu-skin.ts).
 import {
   Color,
   DataTexture,
@@ -185,6 +186,7 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
     setDancer(d) {
       if (dancer) scene.remove(dancer.object);
       dancer = d;
+      if (d && q.software) d.skinOnCpu?.();
       if (d) scene.add(d.object);
       stale = true;
     },
