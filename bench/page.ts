@@ -1,9 +1,12 @@
 // Bench page: the app's own decode + worker (src/audio/decode-browser.ts, src/model/client.ts), timed, driven by bench/run.ts.
-// window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings; window.bench.memory() -> bytes.
+// window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings; window.bench.memory() -> bytes;
+// window.bench.draw(url, frames) -> ms per drawn frame of the avatar skinned on the GPU and on the CPU.
 
 import { decodeAudioBytes } from '../src/audio/decode-browser.ts';
 import { type Phase, prepare, startGeneration } from '../src/model/client.ts';
 import type { Variant } from '../src/model/manifest.ts';
+import { loadAvatar } from '../src/render/avatar.ts';
+import { createStage } from '../src/render/stage.ts';
 
 let song: { samples: Float32Array; sampleRate: number } | null = null;
 let features: { data: Float32Array; frames: number } | undefined;
@@ -76,4 +79,49 @@ async function memory(): Promise<number | null> {
   return (await p.measureUserAgentSpecificMemory()).bytes;
 }
 
-(window as unknown as { bench: unknown }).bench = { decode, generate, memory, prepare, ready: true };
+// avatar URL, frames -> ms per frame drawn on an 842 x 490 stage (the page's drawing settings), the avatar posed anew
+// each frame and every frame waited for (a 1-pixel read), with the avatar skinned on the GPU and on the CPU, in turns
+async function draw(url: string, frames: number) {
+  const canvas = document.createElement('canvas');
+  Object.assign(canvas.style, { width: '842px', height: '490px' });
+  document.body.append(canvas);
+  const stage = createStage(canvas);
+  const gl = stage.renderer.getContext(),
+    px = new Uint8Array(4);
+  const data = new Float32Array(2 * 219); // two poses: every joint at rest, and every joint turned 0.3 rad about z
+  for (let f = 0; f < 2; f++) {
+    for (let j = 0; j < 24; j++) data.set([Math.cos(0.3 * f), -Math.sin(0.3 * f), 0, Math.sin(0.3 * f), Math.cos(0.3 * f), 0, 0, 0, 1], f * 219 + j * 9);
+    data.set([0, 0.9, 0], f * 219 + 216);
+  }
+  const gpu = await loadAvatar(url),
+    cpu = await loadAvatar(url);
+  cpu.skinOnCpu!();
+  const time = (d: typeof gpu, n: number) => {
+    stage.setDancer(null);
+    stage.setDancer(d); // on a software stage setDancer would skin gpu on the CPU too: it is added as it is
+    const t0 = performance.now();
+    for (let i = 0; i < n; i++) {
+      d.pose(data, i % 2);
+      stage.invalidate();
+      stage.render();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    }
+    return (performance.now() - t0) / n;
+  };
+  const soft = stage.quality.software;
+  const sums = { gpuMs: 0, cpuMs: 0 },
+    rounds = 6;
+  for (let r = 0; r < rounds; r++) {
+    stage.quality.software = false; // the stage leaves the GPU-skinned avatar as it is
+    time(gpu, 3);
+    sums.gpuMs += time(gpu, frames) / rounds;
+    stage.quality.software = soft;
+    time(cpu, 3);
+    sums.cpuMs += time(cpu, frames) / rounds;
+  }
+  stage.dispose();
+  canvas.remove();
+  return { ...sums, size: [canvas.width, canvas.height], software: soft };
+}
+
+(window as unknown as { bench: unknown }).bench = { decode, generate, memory, prepare, draw, ready: true };

@@ -205,6 +205,8 @@ async function main() {
     page.on('pageerror', (e) => errors.push(e.message));
     process.stderr.write(`worker bench (${SONG} s and ${LONG} s songs) ...\n`);
     const w = await benchWorker(page, base, genre);
+    process.stderr.write('draw bench ...\n');
+    const drawn: { gpuMs: number; cpuMs: number; size: number[]; software: boolean } = await page.evaluate(() => (window as any).bench.draw('/avatar.glb', 15));
     process.stderr.write('app bench ...\n');
     const appPage = await ctx.newPage();
     let app: Awaited<ReturnType<typeof benchApp>> | { error: string };
@@ -234,27 +236,33 @@ async function main() {
       node_ms_per_step: node,
       native_ms_per_step: native,
       web_ms_per_step: webMs,
+      draw: drawn,
       bytes: modelBytes(models),
       pageErrors: errors,
     });
     const n = native as Record<string, number>;
     const rows: [string, string, string][] = [
       [`decode ${SONG} s WAV (page)`, `${(w.dec.decodeMs / 1000).toFixed(2)} s`, ''],
-      [`features ${SONG} s (worker)`, `${(w.first.featuresMs! / 1000).toFixed(2)} s`, 'target <= 3 s'],
+      [`features ${SONG} s (worker)`, `${(w.first.featuresMs! / 1000).toFixed(2)} s`, SONG === 180 ? 'target <= 2 s' : '(target: 180 s in <= 2 s)'],
       ['start -> seed frames (worker)', `${(w.first.seedMs / 1000).toFixed(2)} s`, ''],
       ['start -> first predicted frames (worker, cold)', `${(w.first.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
       ['  same after prepare() 5 s before', `${(w.warm.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
-      ['speed full (s of dance / s of compute)', `${(w.full.frames / 60 / (w.full.generateMs / 1000)).toFixed(1)}x`, 'target >= 10x'],
+      ['speed full (s of dance / s of compute)', `${(w.full.frames / 60 / (w.full.generateMs / 1000)).toFixed(1)}x`, 'target >= 20x'],
       ['speed baseline', `${(w.baseline.frames / 60 / (w.baseline.generateMs / 1000)).toFixed(1)}x`, ''],
       ['ms per step full / baseline (page)', `${webMs.full.toFixed(1)} / ${webMs.baseline.toFixed(1)}`, ''],
       ['ms per step full / baseline (Node ort-web)', `${node.full.toFixed(1)} / ${node.baseline.toFixed(1)}`, ''],
       ['ms per step full / baseline (native ort, 1 thr)', native.error ?? `${n.full.toFixed(1)} / ${n.baseline.toFixed(1)}`, ''],
-      ['page ms / native ms (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(2)}`, ''],
+      ['page ms / native ms (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(2)}`, 'target <= 2.5'],
       ['app: Dance -> first frames (models warm)', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
       ['app: Dance -> first moving frame', 'error' in app ? '-' : `${(app.firstMovingMs / 1000).toFixed(2)} s`, 'target <= 2 s'],
       ['app: drop -> song decoded, Dance enabled', 'error' in app ? '-' : `${(app.dropToReadyMs / 1000).toFixed(2)} s`, ''],
       ['app: fps while both variants generate', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
-      ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, ''],
+      ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, 'target >= 24 fps'],
+      [
+        `ms per drawn frame, avatar skinned on GPU / CPU (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
+        `${drawn.gpuMs.toFixed(1)} / ${drawn.cpuMs.toFixed(1)}`,
+        drawn.software ? 'the page skins on the CPU' : 'the page skins on the GPU',
+      ],
       ['app: load average (1 min) then', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],
       [`peak memory, ${LONG} s song (page+worker)`, w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', ''],
       [`  ${LONG} s song: generation total`, `${(w.long.totalMs / 1000).toFixed(1)} s`, ''],

@@ -33,7 +33,7 @@ export function axisAngleToMatrix<T extends OutVec = Float64Array>(aa: Vec, out:
 
 /** Axis-angle -> unit quaternion (w, x, y, z), w >= 0 for angles <= pi. */
 export function axisAngleToQuat<T extends OutVec = Float64Array>(aa: Vec, out: T = new Float64Array(4) as T, srcOffset = 0, outOffset = 0): T {
-  const t = Math.hypot(aa[srcOffset], aa[srcOffset + 1], aa[srcOffset + 2]);
+  const t = Math.sqrt(aa[srcOffset] ** 2 + aa[srcOffset + 1] ** 2 + aa[srcOffset + 2] ** 2);
   const s = t < SMALL ? 0.5 - (t * t) / 48 : Math.sin(t / 2) / t; // sin(t/2) / t
   out[outOffset] = Math.cos(t / 2);
   for (let i = 0; i < 3; i++) out[outOffset + 1 + i] = s * aa[srcOffset + i];
@@ -203,12 +203,16 @@ export function sixDToMatrix<T extends OutVec = Float64Array>(d: Vec, out: T = n
 
 /** Geodesic angle (radians, [0, pi]) between rotations A and B: the angle of A^T B, via atan2 (accurate near 0 and pi). */
 export function geodesicAngle(a: Vec, b: Vec, aOffset = 0, bOffset = 0): number {
-  // M = A^T B: M_rc = A_0r B_0c + A_1r B_1c + A_2r B_2c
-  const m = (r: number, c: number) => a[aOffset + r] * b[bOffset + c] + a[aOffset + 3 + r] * b[bOffset + 3 + c] + a[aOffset + 6 + r] * b[bOffset + 6 + c];
-  const sx = m(2, 1) - m(1, 2),
-    sy = m(0, 2) - m(2, 0),
-    sz = m(1, 0) - m(0, 1);
-  return Math.atan2(0.5 * Math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (m(0, 0) + m(1, 1) + m(2, 2) - 1));
+  const p = aOffset,
+    q = bOffset;
+  // M = A^T B, M_rc = A_0r B_0c + A_1r B_1c + A_2r B_2c; trace(M) = sum A_ij B_ij (written out: this runs per joint
+  // per frame in the freezing meter, and a helper closure made it 6x slower)
+  let tr = 0;
+  for (let i = 0; i < 9; i++) tr += a[p + i] * b[q + i];
+  const sx = a[p + 2] * b[q + 1] + a[p + 5] * b[q + 4] + a[p + 8] * b[q + 7] - (a[p + 1] * b[q + 2] + a[p + 4] * b[q + 5] + a[p + 7] * b[q + 8]); // M21 - M12
+  const sy = a[p] * b[q + 2] + a[p + 3] * b[q + 5] + a[p + 6] * b[q + 8] - (a[p + 2] * b[q] + a[p + 5] * b[q + 3] + a[p + 8] * b[q + 6]); // M02 - M20
+  const sz = a[p + 1] * b[q] + a[p + 4] * b[q + 3] + a[p + 7] * b[q + 6] - (a[p] * b[q + 1] + a[p + 3] * b[q + 4] + a[p + 6] * b[q + 7]); // M10 - M01
+  return Math.atan2(0.5 * Math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (tr - 1));
 }
 
 /** Nearest rotation (Frobenius norm, det +1) to a 3x3 matrix: Higham's scaled Newton polar iteration,
