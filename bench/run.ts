@@ -76,7 +76,7 @@ const rafRate = (page: Page, ms: number): Promise<number> =>
 })`);
 
 // the app page, models warm (as after a few seconds on the page) -> drop / Dance click to first frames and first
-// moving frame, render fps while both variants generate and after they are done, main-thread cost per frame
+// moving frame, render fps while Nonstop generates and after both variants are done, main-thread cost per frame
 async function benchApp(page: Page, base: string, wavPath: string) {
   await page.goto(`${base}/`);
   await until(page, () => (window as any).__nonstop && (window as any).__nonstop.phase !== 'loading', 30000);
@@ -256,7 +256,7 @@ async function main() {
       ['app: Dance -> first frames (models warm)', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
       ['app: Dance -> first moving frame', 'error' in app ? '-' : `${(app.firstMovingMs / 1000).toFixed(2)} s`, 'target <= 2 s'],
       ['app: drop -> song decoded, Dance enabled', 'error' in app ? '-' : `${(app.dropToReadyMs / 1000).toFixed(2)} s`, ''],
-      ['app: fps while both variants generate', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
+      ['app: fps while Nonstop generates', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
       ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, 'target >= 24 fps'],
       [
         `ms per drawn frame, avatar skinned on GPU / CPU (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,

@@ -247,7 +247,10 @@ async function takeSong(file: File): Promise<void> {
 
 // --- generation -------------------------------------------------------------------------------------------------
 
-// (nothing) -> both variants generating; playback starts once Nonstop's first steps are there
+// starts the current dance's Baseline run unless it has started (set by dance(); choosing Baseline calls it)
+let startBaseline: () => void = () => {};
+
+// (nothing) -> Nonstop generating, then Baseline; playback starts once Nonstop's first steps are there
 function dance(): void {
   const song = state.song;
   if (!song || !manifest) return;
@@ -267,21 +270,25 @@ function dance(): void {
   const genre = ui.genre.value || 'all';
   state.phase = 'features';
   progress('Listening to the music…', 0.03);
-  // Baseline starts once Nonstop has its models loaded and a first step done, so it does not delay Nonstop's start
+  // Baseline starts when Nonstop has danced the whole song, so that Nonstop has the CPU to itself beside the stage
+  // (on two cores both at once drew the stage at a third of the frame rate), or at once when Baseline is chosen
   let features: Features | null = null;
   let baselineStarted = false;
-  const firstStep = manifest.past + manifest.future;
   const early = state.early?.features;
-  const nonstop = launch('nonstop', genre, early, () => {
+  const begin = () => {
     if (baselineStarted || !features || state.runs.nonstop !== nonstop.run) return;
-    if (nonstop.run.generated <= firstStep && !nonstop.run.done) return;
     baselineStarted = true;
     state.runs.baseline = launch('baseline', genre, features).run;
+  };
+  const nonstop = launch('nonstop', genre, early, () => {
+    if (nonstop.run.done) begin();
   });
   state.runs.nonstop = nonstop.run;
+  startBaseline = begin;
   (early ?? nonstop.featuresReady).then(
     (f) => {
       features = f;
+      if (state.shown === 'baseline' || nonstop.run.done) begin();
     },
     () => {},
   );
@@ -478,6 +485,7 @@ function togglePlay(): void {
 
 function show(track: Track): void {
   state.shown = track;
+  if (track === 'baseline') startBaseline();
   ui.showNonstop.classList.toggle('on', track === 'nonstop');
   ui.showBaseline.classList.toggle('on', track === 'baseline');
   ui.showNonstop.setAttribute('aria-checked', String(track === 'nonstop'));
