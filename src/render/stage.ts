@@ -100,19 +100,33 @@ function buildBlob(): Mesh {
   return blob;
 }
 
+const FLOOR = 0xd5dbe4;
+const SKY_LIGHT = 1.6,
+  SUN_LIGHT = 2.2,
+  SUN_AT = new Vector3(2.5, 5, 3.5); // from the point the sun looks at
+
+// (nothing) -> the colour the white sky light and sun give the floor's upward face (three's Lambert: albedo times
+// irradiance over pi), for a floor drawn unlit where WebGL runs in software: a flat face lit from above has that one
+// colour everywhere (the same to the pixel in headless SwiftShader), and lighting every pixel costs about 2 ms a frame
+function litFloor(): Color {
+  return new Color(FLOOR).multiplyScalar((SKY_LIGHT + SUN_LIGHT * SUN_AT.clone().normalize().y) / Math.PI);
+}
+
 // scene, shadow kind -> the floor, grid and lights added; returns the sun
 function buildSet(scene: Scene, shadow: Quality['shadow']): DirectionalLight {
   scene.background = new Color(BACKGROUND);
   scene.fog = new Fog(BACKGROUND, 9, 22);
-  scene.add(new HemisphereLight(0xffffff, 0xb9c2cf, 1.6));
-  const sun = new DirectionalLight(0xffffff, 2.2);
-  sun.position.set(2.5, 5, 3.5);
+  scene.add(new HemisphereLight(0xffffff, 0xb9c2cf, SKY_LIGHT));
+  const sun = new DirectionalLight(0xffffff, SUN_LIGHT);
+  sun.position.copy(SUN_AT);
   sun.castShadow = shadow === 'map';
   sun.shadow.mapSize.set(1024, 1024);
   Object.assign(sun.shadow.camera, { left: -2.5, right: 2.5, top: 2.5, bottom: -2.5, near: 0.5, far: 15 });
   sun.shadow.bias = -0.0005;
   scene.add(sun, sun.target);
-  const floor = new Mesh(new PlaneGeometry(60, 60), new MeshLambertMaterial({ color: 0xd5dbe4 }));
+  // a floor that receives the shadow map is lit; under a blob shadow (software WebGL) its flat face is drawn unlit
+  const material = shadow === 'map' ? new MeshLambertMaterial({ color: FLOOR }) : new MeshBasicMaterial({ color: litFloor() });
+  const floor = new Mesh(new PlaneGeometry(60, 60), material);
   floor.rotation.x = -Math.PI / 2;
   floor.receiveShadow = shadow === 'map';
   scene.add(floor);
@@ -174,7 +188,7 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
     controls.target.z += dz;
     camera.position.x += dx;
     camera.position.z += dz;
-    sun.position.set(focus.x + 2.5, 5, focus.z + 3.5);
+    sun.position.set(focus.x + SUN_AT.x, SUN_AT.y, focus.z + SUN_AT.z);
     sun.target.position.set(focus.x, 0, focus.z);
     return true;
   };
