@@ -14,8 +14,9 @@ export interface Dancer {
   pose(data: ArrayLike<number>, frame: number): void;
   /** World position of the pelvis after the last pose (for the camera). */
   pelvis(out: Vector3): Vector3;
-  /** From now on skins its body on the CPU (src/render/cpu-skin.ts: cheaper where WebGL runs in software). */
-  skinOnCpu?(): void;
+  /** From now on skins its body on the CPU, drawing that share of its triangles (src/render/cpu-skin.ts: cheaper
+   * where WebGL runs in software). */
+  skinOnCpu?(triangles?: number): void;
 }
 
 /** Wraps a loaded scene as a Dancer; `source` names the file in errors, `rig` says how its bones are found. */
@@ -42,9 +43,9 @@ export function avatarFromScene(scene: Object3D, source = 'avatar', rig: RigOpti
     pelvis(out) {
       return bound.bones[0]!.getWorldPosition(out);
     },
-    skinOnCpu() {
+    skinOnCpu(triangles = 1) {
       object.updateMatrixWorld(true);
-      cpu ??= skinOnCpu(object);
+      cpu ??= skinOnCpu(object, triangles);
       cpu.update();
     },
   };

@@ -5,7 +5,8 @@
 //
 //   const skin = skinOnCpu(sceneRoot);   // after the bones are posed and the world matrices updated:
 //   skin.update();
-import { BufferAttribute, type InterleavedBufferAttribute, Matrix4, Mesh, type Object3D, type SkinnedMesh } from 'three';
+import { BufferAttribute, type BufferGeometry, type InterleavedBufferAttribute, Matrix4, Mesh, type Object3D, type SkinnedMesh } from 'three';
+import { fewerTriangles } from './fewer-triangles.ts';
 
 /** The twins of a scene's skinned meshes; update() re-skins them from the bones' current world matrices. */
 export interface CpuSkin {
@@ -16,6 +17,7 @@ export interface CpuSkin {
 
 interface Twin {
   source: SkinnedMesh;
+  geometry: BufferGeometry;
   position: BufferAttribute;
   normal: BufferAttribute | null;
   /** the rest positions and normals, 4 bone indices and weights per vertex, plain floats */
@@ -24,14 +26,16 @@ interface Twin {
   joints: Float32Array;
 }
 
-/** scene -> its skinned meshes (those without morph targets) hidden, each with a plain twin beside it. */
-export function skinOnCpu(root: Object3D): CpuSkin {
+/** scene, share of triangles the twins draw -> its skinned meshes (those without morph targets) hidden, each with a
+ * plain twin beside it (thinned to that share once the simplifier has loaded: src/render/fewer-triangles.ts). */
+export function skinOnCpu(root: Object3D, triangles = 1): CpuSkin {
   const sources: SkinnedMesh[] = [];
   root.traverse((o) => {
     const m = o as SkinnedMesh;
     if (m.isSkinnedMesh && !Object.keys(m.geometry.morphAttributes).length) sources.push(m);
   });
   const twins = sources.map(twinOf);
+  if (triangles < 1) for (const t of twins) void fewerTriangles(t.geometry, triangles).catch(() => {}); // else all drawn
   return {
     meshes: twins.length,
     update() {
@@ -74,7 +78,7 @@ function twinOf(source: SkinnedMesh): Twin {
   twin.renderOrder = source.renderOrder;
   source.parent!.add(twin);
   source.visible = false;
-  return { source, position, normal, rest, joints: new Float32Array(16 * source.skeleton.bones.length) };
+  return { source, geometry: g, position, normal, rest, joints: new Float32Array(16 * source.skeleton.bones.length) };
 }
 
 const bone = new Matrix4();

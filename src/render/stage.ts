@@ -2,7 +2,7 @@
 // On a GPU: antialiasing, a 1024 PCF shadow map, pixel ratio up to 1.5. When WebGL runs in software (SwiftShader,
 // llvmpipe: every pixel and the skinning run on the CPU), a cheaper set: no antialiasing, a blob shadow instead of a
 // shadow pass, 0.75 pixel ratio (measured in headless SwiftShader: 327 -> 59 ms per frame at 842x490, see bench/), and
-// the avatar skinned in JavaScript (src/render/cpu-skin.ts).
+// the avatar skinned in JavaScript (src/render/cpu-skin.ts) with 30% of its triangles (src/render/fewer-triangles.ts).
 import {
   Color,
   DataTexture,
@@ -47,6 +47,7 @@ export interface Quality {
   antialias: boolean;
   pixelRatio: number;
   shadow: 'map' | 'blob'; // a real shadow pass, or a soft disc under the pelvis
+  triangles: number; // share of the avatar's triangles drawn (in software: skinned on the CPU, thinned)
 }
 
 /** Renderer name, device pixel ratio -> the drawing settings (software renderers get the cheap set). */
@@ -54,8 +55,8 @@ export function qualityFor(rendererName: string, devicePixelRatio: number): Qual
   const software = /swiftshader|llvmpipe|softpipe|software|basic render/i.test(rendererName);
   const dpr = devicePixelRatio > 0 ? devicePixelRatio : 1;
   return software
-    ? { software, antialias: false, pixelRatio: Math.min(dpr, 1) * 0.75, shadow: 'blob' }
-    : { software, antialias: true, pixelRatio: Math.min(dpr, 1.5), shadow: 'map' };
+    ? { software, antialias: false, pixelRatio: Math.min(dpr, 1) * 0.75, shadow: 'blob', triangles: 0.3 }
+    : { software, antialias: true, pixelRatio: Math.min(dpr, 1.5), shadow: 'map', triangles: 1 };
 }
 
 /** The WebGL2 renderer's name ('' when it is hidden), or null when no WebGL2 context can be created. */
@@ -200,7 +201,7 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
     setDancer(d) {
       if (dancer) scene.remove(dancer.object);
       dancer = d;
-      if (d && q.software) d.skinOnCpu?.();
+      if (d && q.software) d.skinOnCpu?.(q.triangles);
       if (d) scene.add(d.object);
       stale = true;
     },

@@ -1,0 +1,46 @@
+// A mesh drawn with fewer triangles, for WebGL that runs in software, where each triangle's setup costs the CPU: the
+// avatar's 26,756 triangles at 30% drew a frame in 17 ms instead of 29 ms (headless SwiftShader, 631 x 367). The
+// simplifier (meshoptimizer) only picks a new index list over the same vertices, so skin weights, normals and UVs
+// stay as they are, and each material group is thinned on its own.
+//
+//   await fewerTriangles(mesh.geometry, 0.3);   // -> the triangles kept
+import { BufferAttribute, type BufferGeometry } from 'three';
+
+const MAX_ERROR = 0.002; // at most this share of the mesh's size away from the full surface (3.6 mm on a 1.8-m body)
+
+/** geometry, share of triangles to keep -> the index replaced by the simplified one; resolves to the triangles drawn
+ * (the geometry is left alone when it has no index or share >= 1). */
+export async function fewerTriangles(g: BufferGeometry, share: number): Promise<number> {
+  const index = g.index;
+  if (!index || share >= 1) return (index?.count ?? g.getAttribute('position').count) / 3;
+  const { MeshoptSimplifier } = await import('meshoptimizer/simplifier');
+  await MeshoptSimplifier.ready;
+  const p = g.getAttribute('position');
+  const positions = new Float32Array(p.count * 3);
+  for (let i = 0; i < p.count; i++) positions.set([p.getX(i), p.getY(i), p.getZ(i)], i * 3);
+  const all = Uint32Array.from(index.array);
+  const groups = g.groups.length ? g.groups : [{ start: 0, count: all.length, materialIndex: 0 }];
+  const parts: Uint32Array[] = [];
+  const kept: typeof g.groups = [];
+  let at = 0;
+  for (const group of groups) {
+    const own = all.subarray(group.start, group.start + group.count);
+    const target = Math.max(3, Math.floor((own.length * share) / 3) * 3);
+    const [thin] = MeshoptSimplifier.simplify(own, positions, 3, target, MAX_ERROR, ['LockBorder']);
+    parts.push(thin);
+    kept.push({ start: at, count: thin.length, materialIndex: group.materialIndex });
+    at += thin.length;
+  }
+  const out = p.count > 65535 ? new Uint32Array(at) : new Uint16Array(at);
+  at = 0;
+  for (const part of parts) {
+    out.set(part, at);
+    at += part.length;
+  }
+  g.setIndex(new BufferAttribute(out, 1));
+  if (g.groups.length) {
+    g.clearGroups();
+    for (const k of kept) g.addGroup(k.start, k.count, k.materialIndex);
+  }
+  return out.length / 3;
+}
