@@ -1,6 +1,7 @@
 // Bench page: the app's own decode + worker (src/audio/decode-browser.ts, src/model/client.ts), timed, driven by bench/run.ts.
 // window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings; window.bench.memory() -> bytes;
-// window.bench.draw(url, frames) -> ms per drawn frame of the avatar skinned on the GPU and on the CPU.
+// window.bench.draw(url, frames) -> ms per drawn frame of the avatar skinned on the GPU, and on the CPU with the share of
+// its triangles the stage draws.
 
 import { decodeAudioBytes } from '../src/audio/decode-browser.ts';
 import { type Phase, prepare, startGeneration } from '../src/model/client.ts';
@@ -95,7 +96,7 @@ async function draw(url: string, frames: number) {
   }
   const gpu = await loadAvatar(url),
     cpu = await loadAvatar(url);
-  cpu.skinOnCpu!();
+  await cpu.skinOnCpu!(stage.quality.triangles);
   const time = (d: typeof gpu, n: number) => {
     stage.setDancer(null);
     stage.setDancer(d); // on a software stage setDancer would skin gpu on the CPU too: it is added as it is
@@ -121,7 +122,7 @@ async function draw(url: string, frames: number) {
   }
   stage.dispose();
   canvas.remove();
-  return { ...sums, size: [canvas.width, canvas.height], software: soft };
+  return { ...sums, size: [canvas.width, canvas.height], software: soft, triangles: stage.quality.triangles };
 }
 
 (window as unknown as { bench: unknown }).bench = { decode, generate, memory, prepare, draw, ready: true };

@@ -206,7 +206,9 @@ async function main() {
     process.stderr.write(`worker bench (${SONG} s and ${LONG} s songs) ...\n`);
     const w = await benchWorker(page, base, genre);
     process.stderr.write('draw bench ...\n');
-    const drawn: { gpuMs: number; cpuMs: number; size: number[]; software: boolean } = await page.evaluate(() => (window as any).bench.draw('/avatar.glb', 15));
+    const drawn: { gpuMs: number; cpuMs: number; size: number[]; software: boolean; triangles: number } = await page.evaluate(() =>
+      (window as any).bench.draw('/avatar.glb', 15),
+    );
     process.stderr.write('app bench ...\n');
     const appPage = await ctx.newPage();
     let app: Awaited<ReturnType<typeof benchApp>> | { error: string };
@@ -259,7 +261,7 @@ async function main() {
       ['app: fps while Nonstop generates', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
       ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, 'target >= 24 fps'],
       [
-        `ms per drawn frame, avatar skinned on GPU / CPU (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
+        `ms per drawn frame, avatar skinned on GPU / on CPU at ${Math.round(drawn.triangles * 100)}% of its triangles (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
         `${drawn.gpuMs.toFixed(1)} / ${drawn.cpuMs.toFixed(1)}`,
         drawn.software ? 'the page skins on the CPU' : 'the page skins on the GPU',
       ],

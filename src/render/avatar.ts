@@ -16,7 +16,7 @@ export interface Dancer {
   pelvis(out: Vector3): Vector3;
   /** From now on skins its body on the CPU, drawing that share of its triangles (src/render/cpu-skin.ts: cheaper
    * where WebGL runs in software). */
-  skinOnCpu?(triangles?: number): void;
+  skinOnCpu?(triangles?: number): Promise<void>;
 }
 
 /** Wraps a loaded scene as a Dancer; `source` names the file in errors, `rig` says how its bones are found. */
@@ -47,6 +47,7 @@ export function avatarFromScene(scene: Object3D, source = 'avatar', rig: RigOpti
       object.updateMatrixWorld(true);
       cpu ??= skinOnCpu(object, triangles);
       cpu.update();
+      return cpu.thinned;
     },
   };
 }

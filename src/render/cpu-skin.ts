@@ -12,6 +12,8 @@ import { fewerTriangles } from './fewer-triangles.ts';
 export interface CpuSkin {
   /** how many skinned meshes are drawn by a twin (meshes with morph targets stay skinned on the GPU) */
   readonly meshes: number;
+  /** resolves when the twins draw their final share of triangles */
+  readonly thinned: Promise<void>;
   update(): void;
 }
 
@@ -35,9 +37,11 @@ export function skinOnCpu(root: Object3D, triangles = 1): CpuSkin {
     if (m.isSkinnedMesh && !Object.keys(m.geometry.morphAttributes).length) sources.push(m);
   });
   const twins = sources.map(twinOf);
-  if (triangles < 1) for (const t of twins) void fewerTriangles(t.geometry, triangles).catch(() => {}); // else all drawn
+  // thinned once the simplifier has loaded; where it cannot, every triangle stays
+  const thinned = Promise.all(twins.map((t) => (triangles < 1 ? fewerTriangles(t.geometry, triangles).catch(() => 0) : 0))).then(() => {});
   return {
     meshes: twins.length,
+    thinned,
     update() {
       for (const t of twins) skin(t);
     },

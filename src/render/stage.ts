@@ -201,7 +201,7 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
     setDancer(d) {
       if (dancer) scene.remove(dancer.object);
       dancer = d;
-      if (d && q.software) d.skinOnCpu?.(q.triangles);
+      if (d && q.software) void d.skinOnCpu?.(q.triangles)?.then(() => (stale = true));
       if (d) scene.add(d.object);
       stale = true;
     },
