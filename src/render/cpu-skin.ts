@@ -1,9 +1,9 @@
 // Skinning on the CPU, for WebGL that runs in software (SwiftShader, llvmpipe): there every vertex's four bone-matrix
-// reads run on the CPU inside the renderer, and a skinned body costs about 12 ms more per frame than the same mesh
-// drawn plain (631 x 367, 13,380 vertices; bench/ and models/NOTES.md). Here the skinned mesh is hidden and a plain
-// twin with the same material draws positions and normals skinned in JavaScript, about 1 ms a frame for that body.
+// reads run on the CPU inside the renderer, so the skinned mesh is hidden and a plain twin with the same material
+// draws positions and normals skinned in JavaScript (about 2 ms a frame for the shipped 13,380-vertex body), with a
+// share of its triangles (src/render/fewer-triangles.ts). `npm run bench` prints a drawn frame both ways.
 //
-//   const skin = skinOnCpu(sceneRoot);   // after the bones are posed and the world matrices updated:
+//   const skin = skinOnCpu(sceneRoot, 0.3);   // after the bones are posed and the world matrices updated:
 //   skin.update();
 import { BufferAttribute, type BufferGeometry, type InterleavedBufferAttribute, Matrix4, Mesh, type Object3D, type SkinnedMesh } from 'three';
 import { fewerTriangles } from './fewer-triangles.ts';

@@ -1,7 +1,6 @@
-// A mesh drawn with fewer triangles, for WebGL that runs in software, where each triangle's setup costs the CPU: the
-// avatar's 26,756 triangles at 30% drew a frame in 17 ms instead of 29 ms (headless SwiftShader, 631 x 367). The
-// simplifier (meshoptimizer) only picks a new index list over the same vertices, so skin weights, normals and UVs
-// stay as they are, and each material group is thinned on its own.
+// A mesh drawn with fewer triangles, for WebGL that runs in software, where each triangle's setup costs the CPU (the
+// shipped avatar has 26,756). The simplifier (meshoptimizer) only picks a new index list over the same vertices, so
+// skin weights, normals and UVs stay as they are, and each material group is thinned on its own.
 //
 //   await fewerTriangles(mesh.geometry, 0.3);   // -> the triangles kept
 import { BufferAttribute, type BufferGeometry } from 'three';
