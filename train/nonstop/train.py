@@ -158,8 +158,11 @@ class Run:
     # ---- data
     def load_data(self) -> None:
         cfg = self.cfg
-        if cfg.data == "fixture":
-            data_dir = D.make_fixture(self.out / "fixture_data", **cfg.fixture)
+        if cfg.data == "fixture":  # written by rank 0 alone: the others wait, then read the same files
+            data_dir = self.out / "fixture_data"
+            if self.lead:
+                D.make_fixture(data_dir, **cfg.fixture)
+            dist.barrier()
         else:
             data_dir = Path(cfg.data)
         self.data_dir = data_dir
@@ -895,8 +898,7 @@ def main() -> None:
     rank = dist.setup()[0]
     if a.redo and rank == 0:
         redo(Path(a.out), a.redo)
-    if dist.world() > 1:
-        torch.distributed.barrier()  # the redo is written before any rank reads the checkpoint
+    dist.barrier()  # the redo is written before any rank reads the checkpoint
     run = train(cfg, a.out)
     if not a.no_export and run.lead:
         from .export import export
