@@ -90,7 +90,13 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
       const page = await openPage();
       expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
       // headless chromium draws WebGL in software (SwiftShader): the page picks the cheap drawing set
-      expect(await page.evaluate(() => window.__nonstop.quality)).toEqual({ software: true, antialias: false, pixelRatio: 0.75, shadow: 'blob', triangles: 0.3 });
+      expect(await page.evaluate(() => window.__nonstop.quality)).toEqual({
+        software: true,
+        antialias: false,
+        pixelRatio: 0.75,
+        shadow: 'blob',
+        triangles: 0.3,
+      });
       const [cssWidth, bufferWidth] = await page.evaluate(() => {
         const c = document.getElementById('stage') as HTMLCanvasElement;
         return [c.clientWidth, c.width];
