@@ -73,7 +73,9 @@ export interface Server {
 export async function startVite(mode: 'dev' | 'preview'): Promise<Server> {
   if (mode === 'preview' && !existsSync(join(ROOT, 'dist/index.html'))) throw new Error('startVite: no dist/ build (run vite build first)');
   const port = await freePort();
-  const args = mode === 'dev' ? [] : ['preview'];
+  // --bypass-lock: each test's server is its own process on its own port, and one left behind by a crashed run must
+  // not stop the next (vite otherwise refuses a second dev server for the same project)
+  const args = [...(mode === 'dev' ? [] : ['preview']), '--bypass-lock'];
   const proc = spawn(join(ROOT, 'node_modules/.bin/vite'), [...args, '--port', String(port), '--strictPort', '--host', '127.0.0.1'], {
     cwd: ROOT,
     stdio: 'ignore',
