@@ -7,7 +7,7 @@ import { decodeAudioBytes } from '../src/audio/decode-browser.ts';
 import { type Phase, prepare, startGeneration } from '../src/model/client.ts';
 import type { Variant } from '../src/model/manifest.ts';
 import { loadAvatar } from '../src/render/avatar.ts';
-import { createStage } from '../src/render/stage.ts';
+import { createStage, type Quality } from '../src/render/stage.ts';
 
 let song: { samples: Float32Array; sampleRate: number } | null = null;
 let features: { data: Float32Array; frames: number } | undefined;
@@ -80,49 +80,55 @@ async function memory(): Promise<number | null> {
   return (await p.measureUserAgentSpecificMemory()).bytes;
 }
 
-// avatar URL, frames -> ms per frame drawn on an 842 x 490 stage (the page's drawing settings), the avatar posed anew
-// each frame and every frame waited for (a 1-pixel read), with the avatar skinned on the GPU and on the CPU, in turns
+// avatar URL, frames -> ms per frame drawn on an 842 x 490 stage with the page's drawing settings and on one that
+// skins the avatar on the GPU with every triangle, in turns; the avatar is posed anew each frame and every frame is
+// waited for (a 1-pixel read)
 async function draw(url: string, frames: number) {
-  const canvas = document.createElement('canvas');
-  Object.assign(canvas.style, { width: '842px', height: '490px' });
-  document.body.append(canvas);
-  const stage = createStage(canvas);
-  const gl = stage.renderer.getContext(),
-    px = new Uint8Array(4);
   const data = new Float32Array(2 * 219); // two poses: every joint at rest, and every joint turned 0.3 rad about z
   for (let f = 0; f < 2; f++) {
     for (let j = 0; j < 24; j++) data.set([Math.cos(0.3 * f), -Math.sin(0.3 * f), 0, Math.sin(0.3 * f), Math.cos(0.3 * f), 0, 0, 0, 1], f * 219 + j * 9);
     data.set([0, 0.9, 0], f * 219 + 216);
   }
-  const gpu = await loadAvatar(url),
-    cpu = await loadAvatar(url);
-  await cpu.skinOnCpu!(stage.quality.triangles);
-  const time = (d: typeof gpu, n: number) => {
-    stage.setDancer(null);
-    stage.setDancer(d); // on a software stage setDancer would skin gpu on the CPU too: it is added as it is
-    const t0 = performance.now();
-    for (let i = 0; i < n; i++) {
-      d.pose(data, i % 2);
-      stage.invalidate();
-      stage.render();
-      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
-    }
-    return (performance.now() - t0) / n;
+  // quality override (none: the page's) -> a stage with the avatar on it, and a timer of n drawn frames
+  const open = async (quality?: Quality) => {
+    const canvas = document.createElement('canvas');
+    Object.assign(canvas.style, { width: '842px', height: '490px' });
+    document.body.append(canvas);
+    const stage = createStage(canvas, quality);
+    const dancer = await loadAvatar(url);
+    stage.setDancer(dancer);
+    if (stage.quality.cpuSkin) await dancer.skinOnCpu?.(stage.quality.triangles); // setDancer's twins, thinned
+    const gl = stage.renderer.getContext(),
+      px = new Uint8Array(4);
+    const time = (n: number) => {
+      const t0 = performance.now();
+      for (let i = 0; i < n; i++) {
+        dancer.pose(data, i % 2);
+        stage.invalidate();
+        stage.render();
+        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      }
+      return (performance.now() - t0) / n;
+    };
+    return { stage, canvas, time };
   };
-  const soft = stage.quality.software;
+  const page = await open();
+  const gpu = await open({ ...page.stage.quality, cpuSkin: false, triangles: 1 });
   const sums = { gpuMs: 0, cpuMs: 0 },
     rounds = 6;
   for (let r = 0; r < rounds; r++) {
-    stage.quality.software = false; // the stage leaves the GPU-skinned avatar as it is
-    time(gpu, 3);
-    sums.gpuMs += time(gpu, frames) / rounds;
-    stage.quality.software = soft;
-    time(cpu, 3);
-    sums.cpuMs += time(cpu, frames) / rounds;
+    gpu.time(3);
+    sums.gpuMs += gpu.time(frames) / rounds;
+    page.time(3);
+    sums.cpuMs += page.time(frames) / rounds;
   }
-  stage.dispose();
-  canvas.remove();
-  return { ...sums, size: [canvas.width, canvas.height], software: soft, triangles: stage.quality.triangles };
+  const q = page.stage.quality,
+    size = [page.canvas.width, page.canvas.height];
+  for (const s of [page, gpu]) {
+    s.stage.dispose();
+    s.canvas.remove();
+  }
+  return { ...sums, size, software: q.software, cpuSkin: q.cpuSkin, triangles: q.triangles };
 }
 
 (window as unknown as { bench: unknown }).bench = { decode, generate, memory, prepare, draw, ready: true };

@@ -206,7 +206,7 @@ async function main() {
     process.stderr.write(`worker bench (${SONG} s and ${LONG} s songs) ...\n`);
     const w = await benchWorker(page, base, genre);
     process.stderr.write('draw bench ...\n');
-    const drawn: { gpuMs: number; cpuMs: number; size: number[]; software: boolean; triangles: number } = await page.evaluate(() =>
+    const drawn: { gpuMs: number; cpuMs: number; size: number[]; software: boolean; cpuSkin: boolean; triangles: number } = await page.evaluate(() =>
       (window as any).bench.draw('/avatar.glb', 15),
     );
     process.stderr.write('app bench ...\n');
@@ -261,9 +261,9 @@ async function main() {
       ['app: fps while Nonstop generates', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
       ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, 'target >= 24 fps'],
       [
-        `ms per drawn frame, avatar skinned on GPU / on CPU at ${Math.round(drawn.triangles * 100)}% of its triangles (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
+        `ms per drawn frame, avatar skinned on the GPU / as the page draws it (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
         `${drawn.gpuMs.toFixed(1)} / ${drawn.cpuMs.toFixed(1)}`,
-        drawn.software ? 'the page skins on the CPU' : 'the page skins on the GPU',
+        drawn.cpuSkin ? `the page: skinned on the CPU, ${Math.round(drawn.triangles * 100)}% of the triangles` : 'the page: skinned on the GPU',
       ],
       ['app: load average (1 min) then', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],
       [`peak memory, ${LONG} s song (page+worker)`, w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', ''],

@@ -38,7 +38,7 @@ export function skinOnCpu(root: Object3D, triangles = 1): CpuSkin {
   });
   const twins = sources.map(twinOf);
   // thinned once the simplifier has loaded; where it cannot, every triangle stays
-  const thinned = Promise.all(twins.map((t) => (triangles < 1 ? fewerTriangles(t.geometry, triangles).catch(() => 0) : 0))).then(() => {});
+  const thinned = Promise.all(twins.map((t) => (triangles < 1 ? fewerTriangles(t.geometry, t.rest.position, triangles).catch(() => 0) : 0))).then(() => {});
   return {
     meshes: twins.length,
     thinned,

@@ -47,7 +47,8 @@ export interface Quality {
   antialias: boolean;
   pixelRatio: number;
   shadow: 'map' | 'blob'; // a real shadow pass, or a soft disc under the pelvis
-  triangles: number; // share of the avatar's triangles drawn (in software: skinned on the CPU, thinned)
+  cpuSkin: boolean; // the avatar skinned in JavaScript (src/render/cpu-skin.ts) instead of in the vertex shader
+  triangles: number; // with cpuSkin, the share of the avatar's triangles drawn (src/render/fewer-triangles.ts)
 }
 
 /** Renderer name, device pixel ratio -> the drawing settings (software renderers get the cheap set). */
@@ -55,8 +56,8 @@ export function qualityFor(rendererName: string, devicePixelRatio: number): Qual
   const software = /swiftshader|llvmpipe|softpipe|software|basic render/i.test(rendererName);
   const dpr = devicePixelRatio > 0 ? devicePixelRatio : 1;
   return software
-    ? { software, antialias: false, pixelRatio: Math.min(dpr, 1) * 0.75, shadow: 'blob', triangles: 0.3 }
-    : { software, antialias: true, pixelRatio: Math.min(dpr, 1.5), shadow: 'map', triangles: 1 };
+    ? { software, antialias: false, pixelRatio: Math.min(dpr, 1) * 0.75, shadow: 'blob', cpuSkin: true, triangles: 0.3 }
+    : { software, antialias: true, pixelRatio: Math.min(dpr, 1.5), shadow: 'map', cpuSkin: false, triangles: 1 };
 }
 
 /** The WebGL2 renderer's name ('' when it is hidden), or null when no WebGL2 context can be created. */
@@ -201,7 +202,7 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
     setDancer(d) {
       if (dancer) scene.remove(dancer.object);
       dancer = d;
-      if (d && q.software) void d.skinOnCpu?.(q.triangles)?.then(() => (stale = true));
+      if (d && q.cpuSkin) void d.skinOnCpu?.(q.triangles)?.then(() => (stale = true));
       if (d) scene.add(d.object);
       stale = true;
     },

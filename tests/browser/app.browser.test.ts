@@ -95,6 +95,7 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
         antialias: false,
         pixelRatio: 0.75,
         shadow: 'blob',
+        cpuSkin: true,
         triangles: 0.3,
       });
       const [cssWidth, bufferWidth] = await page.evaluate(() => {

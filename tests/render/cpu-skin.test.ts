@@ -34,7 +34,7 @@ function skinnedNormal(s: SkinnedMesh, v: number): Vector3 {
     const m = s.bindMatrixInverse.clone().multiply(bone).multiply(s.bindMatrix);
     for (let e = 0; e < 16; e++) sum.elements[e] += w * m.elements[e];
   }
-  return n.transformDirection(sum).multiplyScalar(1); // direction only: the test compares normalised vectors
+  return n.transformDirection(sum); // normalised: the test compares directions
 }
 
 describe('skinning on the CPU', () => {

@@ -30,15 +30,18 @@ describe('fewerTriangles', () => {
     const before = g.index!.count / 3,
       vertices = g.getAttribute('position').count,
       full = drawnBox(g);
-    const kept = await fewerTriangles(g, 0.3);
+    const p = g.getAttribute('position'),
+      rest = new Float32Array(3 * p.count);
+    for (let i = 0; i < p.count; i++) rest.set([p.getX(i), p.getY(i), p.getZ(i)], 3 * i);
+    const kept = await fewerTriangles(g, rest, 0.3);
     expect(kept).toBe(g.index!.count / 3);
     expect(kept).toBeGreaterThan(0.25 * before);
     expect(kept).toBeLessThanOrEqual(0.3 * before + 1);
     expect(g.getAttribute('position').count).toBe(vertices);
     for (let i = 0; i < g.index!.count; i++) expect(g.index!.getX(i)).toBeLessThan(vertices);
     const thin = drawnBox(g);
-    expect(thin.min.distanceTo(full.min)).toBeLessThan(0.01 / 1); // the avatar is in metres
+    expect(thin.min.distanceTo(full.min)).toBeLessThan(0.01); // the avatar is in metres
     expect(thin.max.distanceTo(full.max)).toBeLessThan(0.01);
-    expect(await fewerTriangles(g, 1)).toBe(kept); // share 1 leaves it alone
+    expect(await fewerTriangles(g, rest, 1)).toBe(kept); // share 1 leaves it alone
   });
 });

@@ -11,7 +11,7 @@ describe('qualityFor', () => {
     'ANGLE (Microsoft, Microsoft Basic Render Driver Direct3D11 vs_5_0 ps_5_0)',
   ])('software renderer %s: no antialiasing, blob shadow, pixel ratio 0.75 at most, 30% of the avatar triangles', (name) => {
     for (const dpr of [1, 2, 3]) {
-      expect(qualityFor(name, dpr)).toEqual({ software: true, antialias: false, pixelRatio: 0.75, shadow: 'blob', triangles: 0.3 });
+      expect(qualityFor(name, dpr)).toEqual({ software: true, antialias: false, pixelRatio: 0.75, shadow: 'blob', cpuSkin: true, triangles: 0.3 });
     }
     expect(qualityFor(name, 0.5).pixelRatio).toBeCloseTo(0.375, 6);
   });
@@ -22,7 +22,7 @@ describe('qualityFor', () => {
     'Mesa Intel(R) UHD Graphics 620 (KBL GT2)',
     '', // hidden renderer name: assume a GPU
   ])('GPU %j: antialiasing, shadow map, pixel ratio capped at 1.5, every triangle', (name) => {
-    expect(qualityFor(name, 1)).toEqual({ software: false, antialias: true, pixelRatio: 1, shadow: 'map', triangles: 1 });
+    expect(qualityFor(name, 1)).toEqual({ software: false, antialias: true, pixelRatio: 1, shadow: 'map', cpuSkin: false, triangles: 1 });
     expect(qualityFor(name, 3).pixelRatio).toBe(1.5);
     expect(qualityFor(name, 0).pixelRatio).toBe(1); // a missing devicePixelRatio counts as 1
   });

@@ -430,8 +430,10 @@ class Run:
         (Gaussian, of a std uniform in [0, noise_sigma] per window)."""
         B, sig = self.cfg.batch["rb"], self.cfg.noise_sigma
         x, gid = self.win.rb_batch(rng, B, p_all=p_all)
+        if sig <= 0:
+            return {"x": x, "gid": gid, "noise": np.zeros_like(x)}
         noise = rng.standard_normal(x.shape, dtype=np.float32) * (rng.random((B, 1, 1)) * sig).astype(np.float32)
-        return {"x": x, "gid": gid, "noise": noise if sig > 0 else np.zeros_like(x)}
+        return {"x": x, "gid": gid, "noise": noise}
 
     def rb_tensors(self, b: dict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         # an RB batch -> (clean x, noisy x, bank index) on the device
