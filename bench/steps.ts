@@ -8,7 +8,14 @@ import * as ort from 'onnxruntime-web';
 const dir = process.argv[2] ?? 'models',
   calls = Number(process.argv[3] ?? 40);
 ort.env.wasm.numThreads = 1;
-const m = JSON.parse(readFileSync(`${dir}/manifest.json`, 'utf8')) as { N: number; Z: number; P: number; D: number };
+const m = JSON.parse(readFileSync(`${dir}/manifest.json`, 'utf8')) as {
+  N: number;
+  Z: number;
+  P: number;
+  D: number;
+  noise?: number;
+  feature_norm: { mean: number[] };
+};
 
 // (shape) -> float32 tensor of small random values
 function tensor(shape: number[]): ort.Tensor {
@@ -38,7 +45,8 @@ async function time(run: () => Promise<unknown>): Promise<number[]> {
 const feeds: Record<string, ort.Tensor> = {
   motion: tensor([1, 120, 219]),
   past: tensor([1, 120, 219]),
-  music: tensor([1, 240, 35]),
+  music: tensor([1, 240, m.feature_norm.mean.length]),
+  noise: tensor([1, m.noise || 1]),
   prior: tensor([1, m.P, m.D]),
   bank: tensor([m.N, m.Z]),
   keys: tensor([m.N, m.Z]),
@@ -55,7 +63,8 @@ for (const f of ['tb.onnx', 'predictor_baseline.onnx', 'predictor_full.onnx', 'r
 const window = new Float32Array(120 * 219);
 const step = async () => {
   const { prior } = await sessions['tb.onnx'].run({ past: feeds.past, keys: feeds.keys, values: feeds.values });
-  const { future } = await sessions['predictor_full.onnx'].run({ motion: feeds.past, music: feeds.music, prior });
+  const noise = m.noise ? { noise: feeds.noise } : {};
+  const { future } = await sessions['predictor_full.onnx'].run({ motion: feeds.past, music: feeds.music, prior, ...noise });
   window.set(future.data as Float32Array, 100 * 219);
   return sessions['rb.onnx'].run({ motion: new ort.Tensor('float32', window, [1, 120, 219]), bank: feeds.bank });
 };
