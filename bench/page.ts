@@ -113,22 +113,25 @@ async function draw(url: string, frames: number) {
     return { stage, canvas, time };
   };
   const page = await open();
-  const gpu = await open({ ...page.stage.quality, cpuSkin: false, triangles: 1 });
-  const sums = { gpuMs: 0, cpuMs: 0 },
+  const gpu = await open({ ...page.stage.quality, cpuSkin: false, triangles: 1, floor: 'mesh' });
+  const plane = await open({ ...page.stage.quality, floor: 'mesh' });
+  const sums = { gpuMs: 0, planeMs: 0, cpuMs: 0 },
     rounds = 6;
   for (let r = 0; r < rounds; r++) {
     gpu.time(3);
     sums.gpuMs += gpu.time(frames) / rounds;
+    plane.time(3);
+    sums.planeMs += plane.time(frames) / rounds;
     page.time(3);
     sums.cpuMs += page.time(frames) / rounds;
   }
   const q = page.stage.quality,
     size = [page.canvas.width, page.canvas.height];
-  for (const s of [page, gpu]) {
+  for (const s of [page, gpu, plane]) {
     s.stage.dispose();
     s.canvas.remove();
   }
-  return { ...sums, size, software: q.software, cpuSkin: q.cpuSkin, triangles: q.triangles };
+  return { ...sums, size, software: q.software, cpuSkin: q.cpuSkin, triangles: q.triangles, floor: q.floor };
 }
 
 (window as unknown as { bench: unknown }).bench = { decode, generate, memory, prepare, draw, ready: true };

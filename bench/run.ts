@@ -206,9 +206,8 @@ async function main() {
     process.stderr.write(`worker bench (${SONG} s and ${LONG} s songs) ...\n`);
     const w = await benchWorker(page, base, genre);
     process.stderr.write('draw bench ...\n');
-    const drawn: { gpuMs: number; cpuMs: number; size: number[]; software: boolean; cpuSkin: boolean; triangles: number } = await page.evaluate(() =>
-      (window as any).bench.draw('/avatar.glb', 15),
-    );
+    const drawn: { gpuMs: number; planeMs: number; cpuMs: number; size: number[]; software: boolean; cpuSkin: boolean; triangles: number; floor: string } =
+      await page.evaluate(() => (window as any).bench.draw('/avatar.glb', 15));
     process.stderr.write('app bench ...\n');
     const appPage = await ctx.newPage();
     let app: Awaited<ReturnType<typeof benchApp>> | { error: string };
@@ -261,9 +260,9 @@ async function main() {
       ['app: fps while Nonstop generates', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
       ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, 'target >= 24 fps'],
       [
-        `ms per drawn frame, avatar skinned on the GPU / as the page draws it (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
-        `${drawn.gpuMs.toFixed(1)} / ${drawn.cpuMs.toFixed(1)}`,
-        drawn.cpuSkin ? `the page: skinned on the CPU, ${Math.round(drawn.triangles * 100)}% of the triangles` : 'the page: skinned on the GPU',
+        `ms per drawn frame: GPU-skinned, floor plane / CPU-skinned, plane / the page (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
+        `${drawn.gpuMs.toFixed(1)} / ${drawn.planeMs.toFixed(1)} / ${drawn.cpuMs.toFixed(1)}`,
+        `the page: ${drawn.cpuSkin ? `skinned on the CPU, ${Math.round(drawn.triangles * 100)}% of the triangles` : 'skinned on the GPU'}, floor as ${drawn.floor === 'rows' ? 'row clears' : 'a plane'}`,
       ],
       ['app: load average (1 min) then', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],
       [`peak memory, ${LONG} s song (page+worker)`, w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', ''],

@@ -63,8 +63,9 @@ for (const f of ['tb.onnx', 'predictor_baseline.onnx', 'predictor_full.onnx', 'r
 const window = new Float32Array(120 * 219);
 const step = async () => {
   const { prior } = await sessions['tb.onnx'].run({ past: feeds.past, keys: feeds.keys, values: feeds.values });
-  const noise = m.noise ? { noise: feeds.noise } : {};
-  const { future } = await sessions['predictor_full.onnx'].run({ motion: feeds.past, music: feeds.music, prior, ...noise });
+  const fd: Record<string, ort.Tensor> = { motion: feeds.past, music: feeds.music, prior };
+  if (m.noise) fd.noise = feeds.noise;
+  const { future } = await sessions['predictor_full.onnx'].run(fd);
   window.set(future.data as Float32Array, 100 * 219);
   return sessions['rb.onnx'].run({ motion: new ort.Tensor('float32', window, [1, 120, 219]), bank: feeds.bank });
 };

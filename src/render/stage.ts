@@ -1,8 +1,9 @@
 // The three.js stage: floor, lights, shadow and an orbit camera that follows the dancer.
 // On a GPU: antialiasing, a 1024 PCF shadow map, pixel ratio up to 1.5. When WebGL runs in software (SwiftShader,
 // llvmpipe: every pixel and the skinning run on the CPU), a cheaper set: no antialiasing, a blob shadow instead of a
-// shadow pass, 0.75 pixel ratio (measured in headless SwiftShader: 327 -> 59 ms per frame at 842x490, see bench/), and
-// the avatar skinned in JavaScript (src/render/cpu-skin.ts) with 30% of its triangles (src/render/fewer-triangles.ts).
+// shadow pass, 0.75 pixel ratio (measured in headless SwiftShader: 327 -> 59 ms per frame at 842x490, see bench/), the
+// avatar skinned in JavaScript (src/render/cpu-skin.ts) with 30% of its triangles (src/render/fewer-triangles.ts), and
+// the floor drawn as clears, row by row (src/render/floor-rows.ts) instead of as a plane.
 import {
   Color,
   DataTexture,
@@ -23,6 +24,7 @@ import {
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import type { Dancer } from './avatar.ts';
+import { drawFloorRows, type FloorLook } from './floor-rows.ts';
 
 /** Background (sky) colour; the browser test compares screenshots against the floor-only stage. */
 export const BACKGROUND = 0xe8ecf2;
@@ -49,6 +51,7 @@ export interface Quality {
   shadow: 'map' | 'blob'; // a real shadow pass, or a soft disc under the pelvis
   cpuSkin: boolean; // the avatar skinned in JavaScript (src/render/cpu-skin.ts) instead of in the vertex shader
   triangles: number; // with cpuSkin, the share of the avatar's triangles drawn (src/render/fewer-triangles.ts)
+  floor: 'mesh' | 'rows'; // a plane, or unlit clears row by row (src/render/floor-rows.ts; with the blob shadow only)
 }
 
 /** Renderer name, device pixel ratio -> the drawing settings (software renderers get the cheap set). */
@@ -56,8 +59,8 @@ export function qualityFor(rendererName: string, devicePixelRatio: number): Qual
   const software = /swiftshader|llvmpipe|softpipe|software|basic render/i.test(rendererName);
   const dpr = devicePixelRatio > 0 ? devicePixelRatio : 1;
   return software
-    ? { software, antialias: false, pixelRatio: Math.min(dpr, 1) * 0.75, shadow: 'blob', cpuSkin: true, triangles: 0.3 }
-    : { software, antialias: true, pixelRatio: Math.min(dpr, 1.5), shadow: 'map', cpuSkin: false, triangles: 1 };
+    ? { software, antialias: false, pixelRatio: Math.min(dpr, 1) * 0.75, shadow: 'blob', cpuSkin: true, triangles: 0.3, floor: 'rows' }
+    : { software, antialias: true, pixelRatio: Math.min(dpr, 1.5), shadow: 'map', cpuSkin: false, triangles: 1, floor: 'mesh' };
 }
 
 /** The WebGL2 renderer's name ('' when it is hidden), or null when no WebGL2 context can be created. */
@@ -114,10 +117,13 @@ function litFloor(): Color {
   return new Color(FLOOR).multiplyScalar((SKY_LIGHT + SUN_LIGHT * SUN_AT.clone().normalize().y) / Math.PI);
 }
 
-// scene, shadow kind -> the floor, grid and lights added; returns the sun
-function buildSet(scene: Scene, shadow: Quality['shadow']): DirectionalLight {
+// scene, drawing settings -> the grid, lights and the floor plane (unless the floor is drawn as rows) added; returns
+// the sun and the floor's look for drawFloorRows (null with a floor plane)
+function buildSet(scene: Scene, q: Pick<Quality, 'shadow' | 'floor'>): { sun: DirectionalLight; rows: FloorLook | null } {
+  const shadow = q.shadow;
   scene.background = new Color(BACKGROUND);
-  scene.fog = new Fog(BACKGROUND, 9, 22);
+  const fog = new Fog(BACKGROUND, 9, 22);
+  scene.fog = fog;
   scene.add(new HemisphereLight(0xffffff, 0xb9c2cf, SKY_LIGHT));
   const sun = new DirectionalLight(0xffffff, SUN_LIGHT);
   sun.position.copy(SUN_AT);
@@ -128,14 +134,18 @@ function buildSet(scene: Scene, shadow: Quality['shadow']): DirectionalLight {
   scene.add(sun, sun.target);
   // a floor that receives the shadow map is lit; under a blob shadow (software WebGL) its flat face is drawn unlit
   const material = shadow === 'map' ? new MeshLambertMaterial({ color: FLOOR }) : new MeshBasicMaterial({ color: litFloor() });
-  const floor = new Mesh(new PlaneGeometry(60, 60), material);
-  floor.rotation.x = -Math.PI / 2;
-  floor.receiveShadow = shadow === 'map';
-  scene.add(floor);
+  const rows = q.floor === 'rows' && shadow === 'blob' ? { floor: (material as MeshBasicMaterial).color, sky: new Color(BACKGROUND), fog } : null;
+  if (rows) scene.background = null; // drawFloorRows clears to the sky (a colour background makes three clear again)
+  if (!rows) {
+    const floor = new Mesh(new PlaneGeometry(60, 60), material);
+    floor.rotation.x = -Math.PI / 2;
+    floor.receiveShadow = shadow === 'map';
+    scene.add(floor);
+  }
   const grid = new GridHelper(60, 120, 0xb4bfcd, 0xc6cfda);
   grid.position.y = 0.001;
   scene.add(grid);
-  return sun;
+  return { sun, rows };
 }
 
 /** Creates the stage in `canvas`; throws a clear error when WebGL is not available. `quality` overrides the choice. */
@@ -150,7 +160,8 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
   renderer.shadowMap.enabled = q.shadow === 'map';
   renderer.shadowMap.type = PCFShadowMap;
   const scene = new Scene();
-  const sun = buildSet(scene, q.shadow);
+  const { sun, rows } = buildSet(scene, q);
+  renderer.autoClear = !rows; // drawFloorRows clears
   const blob = q.shadow === 'blob' ? buildBlob() : null;
   if (blob) scene.add(blob);
   const camera = new PerspectiveCamera(40, 1, 0.05, 60);
@@ -224,6 +235,7 @@ export function createStage(canvas: HTMLCanvasElement, quality?: Quality): Stage
         dancer.pelvis(p);
         if (Number.isFinite(p.x + p.z)) blob.position.set(p.x, 0.003, p.z);
       }
+      if (rows) drawFloorRows(renderer, camera, rows);
       renderer.render(scene, camera);
     },
     dispose() {

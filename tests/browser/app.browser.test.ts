@@ -97,6 +97,7 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
         shadow: 'blob',
         cpuSkin: true,
         triangles: 0.3,
+        floor: 'rows',
       });
       const [cssWidth, bufferWidth] = await page.evaluate(() => {
         const c = document.getElementById('stage') as HTMLCanvasElement;
