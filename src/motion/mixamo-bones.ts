@@ -46,3 +46,22 @@ export function mixamoNodes(root: Object3D): (Object3D | null)[] {
   });
   return nodes;
 }
+
+/** Mixamo's first finger bones that give each palm's lie: left index, left little, right index, right little (the ring
+ * finger where a rig has no little finger). */
+export const MIXAMO_FINGERS: readonly (readonly string[])[] = Object.freeze([
+  ['LeftHandIndex1'],
+  ['LeftHandPinky1', 'LeftHandRing1'],
+  ['RightHandIndex1'],
+  ['RightHandPinky1', 'RightHandRing1'],
+]);
+
+/** Scene -> its finger bones in MIXAMO_FINGERS' order, by Mixamo name (null where none). */
+export function mixamoFingers(root: Object3D): (Object3D | null)[] {
+  const byName = new Map<string, Object3D>();
+  root.traverse((o) => {
+    const name = o.name.replace(/^mixamorig\d*[:_]?/i, '');
+    if ((o as { isBone?: boolean }).isBone && !byName.has(name)) byName.set(name, o);
+  });
+  return MIXAMO_FINGERS.map((names) => names.map((n) => byName.get(n)).find(Boolean) ?? null);
+}

@@ -2,11 +2,13 @@
 // in, e.g. a VRM's normalised humanoid bones), driven by 219-vector frames. Each bone takes the SMPL world rotation
 // (src/motion/pose.ts, i.e. fk.ts) on top of its own rest world rotation; the limb bones (hip to knee to ankle, shoulder
 // to elbow to wrist) first turn from the rig's rest direction to SMPL's, so an A-pose rig dances like a T-pose one
-// (each bone's children follow its turn); torso, neck, head and collars keep the rig's own upright rest, so its anatomy
-// is not bent to SMPL's joint placement. A rig facing away from +z is turned to face +z first. The pelvis takes the
+// (each bone's children follow its turn), and where the rig has finger bones each forearm also turns about its length
+// until the palm lies as SMPL's does (palm down, thumb side forward), so a rig whose rest holds the palms forward still
+// turns its hands as SMPL does; torso, neck, head and collars keep the rig's own upright rest, so its anatomy is not
+// bent to SMPL's joint placement. A rig facing away from +z is turned to face +z first. The pelvis takes the
 // SMPL pelvis position, scaled by the ratio of rest pelvis heights above the sole. Used by the renderer and the GLB export.
 import { Box3, type Mesh, type Object3D, Quaternion, type SkinnedMesh, Vector3 } from 'three';
-import { MIXAMO_NAMES, mixamoNodes } from './mixamo-bones.ts';
+import { MIXAMO_NAMES, mixamoFingers, mixamoNodes } from './mixamo-bones.ts';
 import { createPose, type FramePose, readPose } from './pose.ts';
 import { SMPL_SOLE_Y } from './rest.ts';
 import { JOINT_NAMES, NUM_JOINTS, OFFSETS, PARENTS } from './skeleton.ts';
@@ -27,6 +29,9 @@ export interface RigOptions {
   /** the rig's own bone name per SMPL joint and what they are ('VRM humanoid'), for the missing-bones message */
   names?: readonly string[];
   naming?: string;
+  /** the first bones of the left index, left little, right index and right little fingers (null where none), which
+   * give each palm's lie; by default looked up by Mixamo name */
+  fingers?: (Object3D | null)[];
   /** runs after each pose, before the world matrices update (a VRM copies its normalised bones to its skinned ones) */
   afterPose?: () => void;
 }
@@ -63,6 +68,10 @@ const LIMB_CHILD: Record<string, string> = {
   left_wrist: 'left_hand',
   right_wrist: 'right_hand',
 };
+// forearm joint -> the fingers (indices into RigOptions.fingers: index, little) whose line across the palm it turns to
+// SMPL's: across a rest SMPL palm (down, thumb side forward) from the little finger to the index points +z on both hands
+const FOREARM_FINGERS: Record<string, [number, number]> = { left_elbow: [0, 1], right_elbow: [2, 3] };
+const PALM_ACROSS = new Vector3(0, 0, 1);
 
 /** (scene, name for errors, how to find its bones) -> the scene bound to SMPL, its rest pose stood on the floor (the
  * scene's y moves, and it turns to face +z); throws naming `source` when there is no skinned mesh, a required bone is
@@ -129,7 +138,7 @@ function bindSkeleton(root: Object3D, source: string, options: RigOptions): Bind
   inMetres(root, bones[0]!, source);
   root.updateMatrixWorld(true);
   const restWorld = bones.map((b) => (b ? b.getWorldQuaternion(new Quaternion()) : new Quaternion()));
-  const restTurn = restTurns(bones);
+  const restTurn = restTurns(bones, options.fingers ?? (options.bones ? [] : mixamoFingers(root)));
   const pelvisRest = bones[0]!.getWorldPosition(new Vector3());
   const sole = soleOf(root, source);
   // scale SMPL translations by the ratio of pelvis heights above the sole
@@ -168,22 +177,40 @@ function inMetres(root: Object3D, pelvis: Object3D, source: string): void {
   if (height > 20 * (OFFSETS[1] - SMPL_SOLE_Y)) root.scale.multiplyScalar(0.01);
 }
 
-// bones in their (world-updated) rest -> per joint the turn taking the rig's limb direction to SMPL's rest direction
-// (from the bone to its limb child); joints off the limbs, or without the child bone, take their parent's turn
-function restTurns(bones: (Object3D | null)[]): Quaternion[] {
+// bones and finger bones in their (world-updated) rest -> per joint the turn taking the rig's rest to SMPL's, in world
+// space: down each limb, the parent's turn followed by the least turn from the bone's direction (towards its limb
+// child) so turned to SMPL's rest direction, and on a forearm then the turn about its length that lays the palm as
+// SMPL's; joints off the limbs, or without the child bone, take their parent's turn
+function restTurns(bones: (Object3D | null)[], fingers: (Object3D | null)[]): Quaternion[] {
   const turns: Quaternion[] = [];
   const a = new Vector3(),
-    b = new Vector3();
+    b = new Vector3(),
+    swing = new Quaternion();
   for (let j = 0; j < NUM_JOINTS; j++) {
     turns[j] = PARENTS[j] < 0 ? new Quaternion() : turns[PARENTS[j]].clone();
     const child = LIMB_CHILD[JOINT_NAMES[j]];
     const c = child ? JOINT_NAMES.indexOf(child) : -1;
     if (c < 0 || !bones[j] || !bones[c]) continue;
-    bones[c]!.getWorldPosition(a).sub(bones[j]!.getWorldPosition(b));
+    bones[c]!.getWorldPosition(a).sub(bones[j]!.getWorldPosition(b)).applyQuaternion(turns[j]);
     if (a.lengthSq() < 1e-12) continue;
-    turns[j].setFromUnitVectors(a.normalize(), b.set(OFFSETS[c * 3], OFFSETS[c * 3 + 1], OFFSETS[c * 3 + 2]).normalize());
+    b.set(OFFSETS[c * 3], OFFSETS[c * 3 + 1], OFFSETS[c * 3 + 2]).normalize();
+    turns[j].premultiply(swing.setFromUnitVectors(a.normalize(), b));
+    const palm = FOREARM_FINGERS[JOINT_NAMES[j]];
+    if (palm) turns[j].premultiply(palmTwist(fingers[palm[0]], fingers[palm[1]], turns[j], b));
   }
   return turns;
+}
+
+// index and little finger bones, the forearm's turn so far, its SMPL direction -> the turn about that direction that
+// takes the turned line from little finger to index, across the palm, to SMPL's (identity without both fingers)
+function palmTwist(index: Object3D | null | undefined, little: Object3D | null | undefined, turn: Quaternion, axis: Vector3): Quaternion {
+  const twist = new Quaternion();
+  if (!index || !little) return twist;
+  const across = index.getWorldPosition(new Vector3()).sub(little.getWorldPosition(new Vector3())).applyQuaternion(turn);
+  across.addScaledVector(axis, -across.dot(axis));
+  const want = PALM_ACROSS.clone().addScaledVector(axis, -PALM_ACROSS.dot(axis));
+  if (across.lengthSq() < 1e-12 || want.lengthSq() < 1e-12) return twist;
+  return twist.setFromUnitVectors(across.normalize(), want.normalize());
 }
 
 // object -> lowest world y of its meshes in the bind pose

@@ -34,3 +34,17 @@ export const VRM_NAMES: readonly string[] = Object.freeze([
 export function vrmNodes(nodeOf: (vrmName: string) => Object3D | null | undefined): (Object3D | null)[] {
   return VRM_NAMES.map((n) => nodeOf(n) ?? null);
 }
+
+/** VRM humanoid finger bones that give each palm's lie: left index, left little, right index, right little (the ring
+ * finger where a VRM has no little finger). */
+export const VRM_FINGERS: readonly (readonly string[])[] = Object.freeze([
+  ['leftIndexProximal'],
+  ['leftLittleProximal', 'leftRingProximal'],
+  ['rightIndexProximal'],
+  ['rightLittleProximal', 'rightRingProximal'],
+]);
+
+/** (humanoid bone name -> node or null) -> its finger bones in VRM_FINGERS' order, null where none. */
+export function vrmFingers(nodeOf: (vrmName: string) => Object3D | null | undefined): (Object3D | null)[] {
+  return VRM_FINGERS.map((names) => names.map((n) => nodeOf(n)).find(Boolean) ?? null);
+}

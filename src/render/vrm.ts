@@ -7,7 +7,7 @@ import { type VRM, VRMLoaderPlugin, VRMUtils } from '@pixiv/three-vrm';
 import type { Object3D } from 'three';
 import type { GLTF, GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import type { RigOptions } from '../motion/retarget.ts';
-import { VRM_NAMES, vrmNodes } from '../motion/vrm-bones.ts';
+import { VRM_NAMES, vrmFingers, vrmNodes } from '../motion/vrm-bones.ts';
 
 /** A VRM's scene and how its bones map to SMPL. */
 export interface VrmRig {
@@ -28,11 +28,13 @@ export function vrmRig(gltf: GLTF, source: string): VrmRig {
   const version = vrm.meta?.metaVersion === '0' ? '0.x' : '1.0';
   VRMUtils.rotateVRM0(vrm);
   const humanoid = vrm.humanoid;
+  const nodeOf = (n: string) => humanoid.getNormalizedBoneNode(n as Parameters<typeof humanoid.getNormalizedBoneNode>[0]);
   return {
     scene: vrm.scene,
     version,
     rig: {
-      bones: vrmNodes((n) => humanoid.getNormalizedBoneNode(n as Parameters<typeof humanoid.getNormalizedBoneNode>[0])),
+      bones: vrmNodes(nodeOf),
+      fingers: vrmFingers(nodeOf),
       names: VRM_NAMES,
       naming: 'VRM humanoid',
       afterPose: () => humanoid.update(),

@@ -1,5 +1,5 @@
 // Humanoid avatar files built in code for the rig tests: one small skeleton (not SMPL's proportions) in a T-pose or an
-// A-pose, facing +z or -z, in metres or centimetres, written as a GLB (optionally with the VRM 1.0 VRMC_vrm or the
+// A-pose, palms down or forward, facing +z or -z, in metres or centimetres, written as a GLB (optionally with the VRM 1.0 VRMC_vrm or the
 // VRM 0.x VRM extension) or as an FBX, ASCII or binary. Every bone carries one small triangle of the body, skinned to it alone.
 import { Matrix4, Quaternion, Vector3 } from 'three';
 import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
@@ -18,11 +18,15 @@ export const KEYS = [
   'leftLowerArm',
   'leftHand',
   'leftMiddleProximal',
+  'leftIndexProximal',
+  'leftLittleProximal',
   'rightShoulder',
   'rightUpperArm',
   'rightLowerArm',
   'rightHand',
   'rightMiddleProximal',
+  'rightIndexProximal',
+  'rightLittleProximal',
   'leftUpperLeg',
   'leftLowerLeg',
   'leftFoot',
@@ -46,11 +50,15 @@ const PARENT: Record<Key, Key | null> = {
   leftLowerArm: 'leftUpperArm',
   leftHand: 'leftLowerArm',
   leftMiddleProximal: 'leftHand',
+  leftIndexProximal: 'leftHand',
+  leftLittleProximal: 'leftHand',
   rightShoulder: 'upperChest',
   rightUpperArm: 'rightShoulder',
   rightLowerArm: 'rightUpperArm',
   rightHand: 'rightLowerArm',
   rightMiddleProximal: 'rightHand',
+  rightIndexProximal: 'rightHand',
+  rightLittleProximal: 'rightHand',
   leftUpperLeg: 'hips',
   leftLowerLeg: 'leftUpperLeg',
   leftFoot: 'leftLowerLeg',
@@ -61,7 +69,8 @@ const PARENT: Record<Key, Key | null> = {
   rightToes: 'rightFoot',
 };
 
-// T-pose world positions in metres, facing +z, left = +x (longer arms, shorter legs than SMPL)
+// T-pose world positions in metres, facing +z, left = +x (longer arms, shorter legs than SMPL), palms down: the index
+// finger straight forward (+z) of the little finger
 const T_POSE: Record<Key, [number, number, number]> = {
   hips: [0, 0.9, 0],
   spine: [0, 1.0, -0.01],
@@ -74,11 +83,15 @@ const T_POSE: Record<Key, [number, number, number]> = {
   leftLowerArm: [0.47, 1.36, 0],
   leftHand: [0.75, 1.36, 0],
   leftMiddleProximal: [0.84, 1.36, 0],
+  leftIndexProximal: [0.82, 1.36, 0.035],
+  leftLittleProximal: [0.82, 1.36, -0.035],
   rightShoulder: [-0.04, 1.35, 0],
   rightUpperArm: [-0.17, 1.36, 0],
   rightLowerArm: [-0.47, 1.36, 0],
   rightHand: [-0.75, 1.36, 0],
   rightMiddleProximal: [-0.84, 1.36, 0],
+  rightIndexProximal: [-0.82, 1.36, 0.035],
+  rightLittleProximal: [-0.82, 1.36, -0.035],
   leftUpperLeg: [0.1, 0.85, 0],
   leftLowerLeg: [0.1, 0.47, 0],
   leftFoot: [0.1, 0.08, 0],
@@ -102,11 +115,15 @@ export const MIXAMO: Record<Key, string> = {
   leftLowerArm: 'LeftForeArm',
   leftHand: 'LeftHand',
   leftMiddleProximal: 'LeftHandMiddle1',
+  leftIndexProximal: 'LeftHandIndex1',
+  leftLittleProximal: 'LeftHandPinky1',
   rightShoulder: 'RightShoulder',
   rightUpperArm: 'RightArm',
   rightLowerArm: 'RightForeArm',
   rightHand: 'RightHand',
   rightMiddleProximal: 'RightHandMiddle1',
+  rightIndexProximal: 'RightHandIndex1',
+  rightLittleProximal: 'RightHandPinky1',
   leftUpperLeg: 'LeftUpLeg',
   leftLowerLeg: 'LeftLeg',
   leftFoot: 'LeftFoot',
@@ -119,6 +136,8 @@ export const MIXAMO: Record<Key, string> = {
 
 export interface FixtureOptions {
   pose?: 'T' | 'A';
+  /** 'forward': each hand turned a quarter turn about the forearm from palm down to palm forward (thumb side up) */
+  palms?: 'down' | 'forward';
   /** +1: faces +z (left hand at +x); -1: faces -z as VRM 0.x does */
   facing?: 1 | -1;
   /** units per metre (100 for a centimetre rig) */
@@ -145,6 +164,10 @@ export function humanoid(o: FixtureOptions = {}): FixtureBone[] {
     facing = o.facing ?? 1,
     units = o.units ?? 1;
   const world = new Map<Key, Vector3>(KEYS.map((k) => [k, new Vector3(...T_POSE[k])]));
+  if (o.palms === 'forward') {
+    swing(world, 'leftHand', new Vector3(1, 0, 0), -90);
+    swing(world, 'rightHand', new Vector3(1, 0, 0), -90);
+  }
   if (pose === 'A') {
     // arms 40 deg down from the upper arm joint, legs 6 deg apart from the hip joint
     swing(world, 'leftUpperArm', new Vector3(0, 0, 1), -40);

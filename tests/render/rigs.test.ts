@@ -1,6 +1,7 @@
 // Own avatars as people have them: Mixamo GLB and FBX, VRM 1.0 and 0.x, in a T-pose or an A-pose, facing +z or -z,
-// in metres or centimetres (fixtures built in tests/render/rig-fixtures.ts). A known SMPL pose must turn each limb
-// bone of every rig to the same world direction as the SMPL skeleton's; a rig that cannot be mapped, a broken VRM and an
+// in metres or centimetres, palms down or forward (fixtures built in tests/render/rig-fixtures.ts). A known SMPL pose
+// must turn each limb bone of every rig to the same world direction as the SMPL skeleton's, and each palm to lie as
+// SMPL's hand does; a rig that cannot be mapped, a broken VRM and an
 // FBX without a skeleton must each give a message naming the file and what is missing.
 import { type Object3D, PropertyBinding, type SkinnedMesh, Vector3 } from 'three';
 import { describe, expect, it } from 'vitest';
@@ -22,6 +23,25 @@ const LIMBS: [number, number, Key, Key][] = [
   [2, 5, 'rightUpperLeg', 'rightLowerLeg'],
   [5, 8, 'rightLowerLeg', 'rightFoot'],
 ];
+
+// SMPL wrist joint and the fixture's index and little finger bones of that hand
+const PALMS: [number, Key, Key][] = [
+  [20, 'leftIndexProximal', 'leftLittleProximal'],
+  [21, 'rightIndexProximal', 'rightLittleProximal'],
+];
+
+// vector, SMPL pose, wrist joint -> the vector's part across SMPL's hand there (square to the wrist -> hand bone), unit
+function acrossHand(v: Vector3, fk: ReturnType<typeof readPose>, wrist: number): Vector3 {
+  const along = fk.position[wrist + 2].clone().sub(fk.position[wrist]).normalize();
+  return v.addScaledVector(along, -v.dot(along)).normalize();
+}
+
+// dancer, its index and little finger bone names, SMPL pose, wrist -> the line across the rig's palm, little finger to index
+const palmAcross = (d: Dancer, index: string, little: string, fk: ReturnType<typeof readPose>, wrist: number) =>
+  acrossHand(node(d, index).getWorldPosition(new Vector3()).sub(node(d, little).getWorldPosition(new Vector3())), fk, wrist);
+
+// SMPL pose, wrist joint -> the same line on SMPL's hand: +z at rest (palm down, thumb side forward), turned with the wrist
+const smplPalmAcross = (fk: ReturnType<typeof readPose>, wrist: number) => acrossHand(new Vector3(0, 0, 1).applyQuaternion(fk.world[wrist]), fk, wrist);
 
 // seeded random -> a frame with every joint rotated up to 0.7 rad
 function randomFrame(seed: number): Float32Array {
@@ -64,9 +84,9 @@ const CASES: Case[] = [
     },
   },
   {
-    file: 'mixamo-a-cm-back.glb',
+    file: 'mixamo-a-cm-back-palms-forward.glb',
     name: mixamo('mixamorig1:'),
-    opts: { pose: 'A', facing: -1, units: 100, twisted: true },
+    opts: { pose: 'A', facing: -1, units: 100, twisted: true, palms: 'forward' },
     bytes() {
       return glb(humanoid({ ...this.opts, name: this.name }), {}, 100);
     },
@@ -88,9 +108,9 @@ const CASES: Case[] = [
     },
   },
   {
-    file: 'mixamo-a-ascii.fbx',
+    file: 'mixamo-a-palms-forward-ascii.fbx',
     name: mixamo('mixamorig:'),
-    opts: { pose: 'A' },
+    opts: { pose: 'A', palms: 'forward' },
     bytes() {
       return fbx(humanoid({ ...this.opts, name: this.name }));
     },
@@ -104,9 +124,9 @@ const CASES: Case[] = [
     },
   },
   {
-    file: 'vrm1-a.vrm',
+    file: 'vrm1-a-palms-forward.vrm',
     name: (k) => `J_${k}`,
-    opts: { pose: 'A', twisted: true },
+    opts: { pose: 'A', twisted: true, palms: 'forward' },
     bytes() {
       return vrm1(humanoid({ ...this.opts, name: this.name }));
     },
@@ -144,9 +164,26 @@ describe("own avatars: every limb bone turns to the SMPL skeleton's world direct
             .normalize();
           expect(got.angleTo(want), `${c.file}, ${label}: bone ${from} -> ${to}`).toBeLessThan(1e-3);
         }
+        for (const [wrist, index, little] of PALMS) {
+          // the forearm takes the turn about its length: the hand's own bend (SMPL's wrist joint is not on the forearm's line) leaves 0.7 deg
+          expect(palmAcross(dancer, c.name(index), c.name(little), fk, wrist).angleTo(smplPalmAcross(fk, wrist)), `${c.file}, ${label}: ${index}`).toBeLessThan(
+            0.02,
+          );
+        }
       }
     });
   }
+
+  it("keeps the rig's own palm lie when it has no finger bones it knows: a quarter turn off SMPL's on a palms-forward rig", async () => {
+    const name = (k: Key) => (/Index|Little/.test(k) ? `Extra_${k}` : `mixamorig:${MIXAMO[k]}`);
+    const dancer = await loadAvatar(glb(humanoid({ pose: 'A', palms: 'forward', name })), 'unknown-fingers.glb');
+    const frame = frameWith([19, [0, 1, 0], 90]);
+    dancer.pose(frame, 0);
+    const fk = readPose(frame, 0);
+    for (const [wrist, index, little] of PALMS) {
+      expect(palmAcross(dancer, name(index), name(little), fk, wrist).angleTo(smplPalmAcross(fk, wrist)), index).toBeGreaterThan(Math.PI / 2 - 0.05);
+    }
+  });
 
   it('stands every rig on the floor at a human size, in metres, with the skin following the bones', async () => {
     for (const c of CASES) {
