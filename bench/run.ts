@@ -123,6 +123,19 @@ async function benchApp(page: Page, base: string, wavPath: string) {
     panelDrawsPerS: c.panelDraws / c.seconds,
   });
   const quality = await page.evaluate(() => (window as any).__nonstop.quality);
+  // Download video: the whole dance filmed at the page's view, with both variants done and playback paused
+  await page.evaluate(() => (window as any).__nonstop.pause());
+  const load3 = loadavg()[0];
+  await page.click('#dl-video');
+  const ended = () => /^(Saved|No video)/.test(document.getElementById('video-status')?.textContent ?? '');
+  await until(page, ended, 10 * APP_SONG * 1000);
+  const status = await page.evaluate(() => document.getElementById('video-status')?.textContent ?? '');
+  const made = /: ([\d.]+) s of video made in ([\d.]+) s/.exec(status);
+  const size = await page.evaluate(() => {
+    const c = document.getElementById('stage') as HTMLCanvasElement;
+    return [c.width - (c.width % 2), c.height - (c.height % 2)];
+  });
+  const video = made ? { seconds: Number(made[1]), madeInS: Number(made[2]), size, file: status.split(':')[0].replace('Saved ', '') } : { error: status };
   return {
     warmMs,
     decodeMs,
@@ -132,7 +145,8 @@ async function benchApp(page: Page, base: string, wavPath: string) {
     firstMovingMs: h.moving - h.dance,
     renderFps: fps,
     renderFpsQuiet: quietFps,
-    loadavg: [load1, load2],
+    loadavg: [load1, load2, load3],
+    video,
     busyPerFrame: perFrame(busyCost),
     quietPerFrame: perFrame(quietCost),
     quality,
@@ -229,6 +243,7 @@ async function main() {
     } catch (e) {
       native = { error: (e as Error).message.split('\n')[0] };
     }
+    const filmed = 'error' in app || 'error' in app.video ? null : app.video;
     const steps = (frames: number) => Math.ceil((frames - manifest.past) / manifest.future);
     const webMs = { full: w.full.generateMs / steps(w.full.frames), baseline: w.baseline.generateMs / steps(w.baseline.frames) };
     Object.assign(results, {
@@ -264,7 +279,12 @@ async function main() {
         `${drawn.gpuMs.toFixed(1)} / ${drawn.planeMs.toFixed(1)} / ${drawn.cpuMs.toFixed(1)}`,
         `the page: ${drawn.cpuSkin ? `skinned on the CPU, ${Math.round(drawn.triangles * 100)}% of the triangles` : 'skinned on the GPU'}, floor as ${drawn.floor === 'rows' ? 'row clears' : 'a plane'}`,
       ],
-      ['app: load average (1 min) then', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],
+      [
+        `app: Download video, the ${APP_SONG} s dance${filmed ? ` (${filmed.size.join(' x ')}, ${filmed.file.split('.').pop()})` : ''}`,
+        filmed ? `${(filmed.seconds / filmed.madeInS).toFixed(2)}x real time` : 'error' in app ? '-' : String(app.video.error),
+        'target > 1x',
+      ],
+      ['app: load average (1 min) then: generating / after / video', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],
       [`peak memory, ${LONG} s song (page+worker)`, w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', ''],
       [`  ${LONG} s song: generation total`, `${(w.long.totalMs / 1000).toFixed(1)} s`, ''],
       ['model files (all genres) / ort wasm', `${(modelBytes(models).models / 1e6).toFixed(2)} MB / ${(modelBytes(models).ortWasm / 1e6).toFixed(1)} MB`, ''],
