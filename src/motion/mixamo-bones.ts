@@ -31,9 +31,12 @@ export const MIXAMO_NAMES: readonly string[] = Object.freeze([
   'RightHandMiddle1',
 ]);
 
+// node name -> the Mixamo bone name without its `mixamorig:` / `mixamorig1:` / sanitised `mixamorig` prefix
+const bare = (name: string) => name.replace(/^mixamorig\d*[:_]?/i, '');
+
 /** Node name -> SMPL joint index, or -1 when the name is no Mixamo joint. */
 export function mixamoJointOf(name: string): number {
-  return MIXAMO_NAMES.indexOf(name.replace(/^mixamorig\d*[:_]?/i, ''));
+  return MIXAMO_NAMES.indexOf(bare(name));
 }
 
 /** Scene -> per SMPL joint the first bone (in traversal order) with that Mixamo name, null where none. */
@@ -60,7 +63,7 @@ export const MIXAMO_FINGERS: readonly (readonly string[])[] = Object.freeze([
 export function mixamoFingers(root: Object3D): (Object3D | null)[] {
   const byName = new Map<string, Object3D>();
   root.traverse((o) => {
-    const name = o.name.replace(/^mixamorig\d*[:_]?/i, '');
+    const name = bare(o.name);
     if ((o as { isBone?: boolean }).isBone && !byName.has(name)) byName.set(name, o);
   });
   return MIXAMO_FINGERS.map((names) => names.map((n) => byName.get(n)).find(Boolean) ?? null);

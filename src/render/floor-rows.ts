@@ -3,7 +3,7 @@
 // screen row, so the floor is a stack of scissored clears, one per run of rows of one colour, under the sky's clear.
 // The picture matches the floor as a MeshBasicMaterial plane with three's linear fog, at most 1 level off per channel;
 // the floor has no extent (it reaches the horizon) and writes no depth (what lies below it is not hidden).
-//   drawFloorRows(renderer, camera, floor) -> the canvas cleared to sky and floor; then render with autoClear off
+//   drawFloorRows(renderer, camera, look) -> the canvas cleared to sky and floor; then render with autoClear off
 import { Color, type Fog, type PerspectiveCamera, Vector3, type WebGLRenderer } from 'three';
 
 /** The floor's look: its colour (linear, as a MeshBasicMaterial's), the sky behind and the fog between. */

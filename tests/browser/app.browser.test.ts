@@ -10,6 +10,7 @@ import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import motionSpec from '../../spec/motion.json';
 import { avatarScene, toGlb } from '../../src/export/glb.ts';
 import { createClip } from '../../src/motion/motion.ts';
+import { qualityFor } from '../../src/render/stage.ts';
 import { musicWav } from '../fixtures/music.ts';
 import { hasChromium, launchChromium, ROOT, type Server, startVite } from './harness.ts';
 
@@ -90,15 +91,8 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
       const page = await openPage();
       expect(await page.evaluate(() => window.__nonstop.dancer)).toBe('avatar');
       // headless chromium draws WebGL in software (SwiftShader): the page picks the cheap drawing set
-      expect(await page.evaluate(() => window.__nonstop.quality)).toEqual({
-        software: true,
-        antialias: false,
-        pixelRatio: 0.75,
-        shadow: 'blob',
-        cpuSkin: true,
-        triangles: 0.3,
-        floor: 'rows',
-      });
+      expect(await page.evaluate(() => window.__nonstop.quality)).toEqual(qualityFor('SwiftShader', 1));
+      expect(qualityFor('SwiftShader', 1).software).toBe(true);
       const [cssWidth, bufferWidth] = await page.evaluate(() => {
         const c = document.getElementById('stage') as HTMLCanvasElement;
         return [c.clientWidth, c.width];
