@@ -1,7 +1,7 @@
 // Bench page: the app's own decode + worker (src/audio/decode-browser.ts, src/model/client.ts), timed, driven by bench/run.ts.
 // window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings; window.bench.memory() -> bytes;
-// window.bench.draw(url, frames) -> ms per drawn frame of the avatar skinned on the GPU, and on the CPU with the share of
-// its triangles the stage draws.
+// window.bench.draw(url, frames) -> ms per drawn frame three ways: the avatar skinned on the GPU on a floor plane, the
+// page's software avatar (skinned on the CPU, its share of triangles) on a floor plane, and the page's own settings.
 
 import { decodeAudioBytes } from '../src/audio/decode-browser.ts';
 import { type Phase, prepare, startGeneration } from '../src/model/client.ts';
@@ -80,9 +80,9 @@ async function memory(): Promise<number | null> {
   return (await p.measureUserAgentSpecificMemory()).bytes;
 }
 
-// avatar URL, frames -> ms per frame drawn on an 842 x 490 stage with the page's drawing settings and on one that
-// skins the avatar on the GPU with every triangle, in turns; the avatar is posed anew each frame and every frame is
-// waited for (a 1-pixel read)
+// avatar URL, frames -> ms per frame drawn on three 842 x 490 stages in turns: the avatar skinned on the GPU with every
+// triangle on a floor plane, the page's settings with a floor plane, and the page's settings; the avatar is posed anew
+// each frame and every frame is waited for (a 1-pixel read)
 async function draw(url: string, frames: number) {
   const data = new Float32Array(2 * 219); // two poses: every joint at rest, and every joint turned 0.3 rad about z
   for (let f = 0; f < 2; f++) {

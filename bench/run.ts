@@ -133,7 +133,7 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   const made = /: ([\d.]+) s of video made in ([\d.]+) s/.exec(status);
   const size = await page.evaluate(() => {
     const c = document.getElementById('stage') as HTMLCanvasElement;
-    return [c.width - (c.width % 2), c.height - (c.height % 2)];
+    return [c.width, c.height]; // the view filmed (cropped to even sizes in the file)
   });
   const video = made ? { seconds: Number(made[1]), madeInS: Number(made[2]), size, file: status.split(':')[0].replace('Saved ', '') } : { error: status };
   return {
@@ -280,7 +280,7 @@ async function main() {
         `the page: ${drawn.cpuSkin ? `skinned on the CPU, ${Math.round(drawn.triangles * 100)}% of the triangles` : 'skinned on the GPU'}, floor as ${drawn.floor === 'rows' ? 'row clears' : 'a plane'}`,
       ],
       [
-        `app: Download video, the ${APP_SONG} s dance${filmed ? ` (${filmed.size.join(' x ')}, ${filmed.file.split('.').pop()})` : ''}`,
+        `app: Download video, the ${APP_SONG} s dance${filmed ? ` (the ${filmed.size.join(' x ')} view, ${filmed.file.split('.').pop()})` : ''}`,
         filmed ? `${(filmed.seconds / filmed.madeInS).toFixed(2)}x real time` : 'error' in app ? '-' : String(app.video.error),
         'target > 1x',
       ],

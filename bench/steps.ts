@@ -4,18 +4,12 @@
 
 import { readFileSync } from 'node:fs';
 import * as ort from 'onnxruntime-web';
+import { parseManifest } from '../src/model/manifest.ts';
 
 const dir = process.argv[2] ?? 'models',
   calls = Number(process.argv[3] ?? 40);
 ort.env.wasm.numThreads = 1;
-const m = JSON.parse(readFileSync(`${dir}/manifest.json`, 'utf8')) as {
-  N: number;
-  Z: number;
-  P: number;
-  D: number;
-  noise?: number;
-  feature_norm: { mean: number[] };
-};
+const m = parseManifest(JSON.parse(readFileSync(`${dir}/manifest.json`, 'utf8')));
 
 // (shape) -> float32 tensor of small random values
 function tensor(shape: number[]): ort.Tensor {
@@ -45,7 +39,7 @@ async function time(run: () => Promise<unknown>): Promise<number[]> {
 const feeds: Record<string, ort.Tensor> = {
   motion: tensor([1, 120, 219]),
   past: tensor([1, 120, 219]),
-  music: tensor([1, 240, m.feature_norm.mean.length]),
+  music: tensor([1, 240, m.musicDim]),
   noise: tensor([1, m.noise || 1]),
   prior: tensor([1, m.P, m.D]),
   bank: tensor([m.N, m.Z]),

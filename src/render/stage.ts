@@ -121,8 +121,10 @@ function litFloor(): Color {
 // the sun and the floor's look for drawFloorRows (null with a floor plane)
 function buildSet(scene: Scene, q: Pick<Quality, 'shadow' | 'floor'>): { sun: DirectionalLight; rows: FloorLook | null } {
   const shadow = q.shadow;
-  scene.background = new Color(BACKGROUND);
   const fog = new Fog(BACKGROUND, 9, 22);
+  // under a blob shadow (software WebGL) the floor's flat face is unlit, as rows or as a plane
+  const rows = q.floor === 'rows' && shadow === 'blob' ? { floor: litFloor(), sky: new Color(BACKGROUND), fog } : null;
+  scene.background = rows ? null : new Color(BACKGROUND); // drawFloorRows clears to the sky itself
   scene.fog = fog;
   scene.add(new HemisphereLight(0xffffff, 0xb9c2cf, SKY_LIGHT));
   const sun = new DirectionalLight(0xffffff, SUN_LIGHT);
@@ -132,11 +134,9 @@ function buildSet(scene: Scene, q: Pick<Quality, 'shadow' | 'floor'>): { sun: Di
   Object.assign(sun.shadow.camera, { left: -2.5, right: 2.5, top: 2.5, bottom: -2.5, near: 0.5, far: 15 });
   sun.shadow.bias = -0.0005;
   scene.add(sun, sun.target);
-  // a floor that receives the shadow map is lit; under a blob shadow (software WebGL) its flat face is drawn unlit
-  const material = shadow === 'map' ? new MeshLambertMaterial({ color: FLOOR }) : new MeshBasicMaterial({ color: litFloor() });
-  const rows = q.floor === 'rows' && shadow === 'blob' ? { floor: (material as MeshBasicMaterial).color, sky: new Color(BACKGROUND), fog } : null;
-  if (rows) scene.background = null; // drawFloorRows clears to the sky (a colour background makes three clear again)
   if (!rows) {
+    // a floor that receives the shadow map is lit
+    const material = shadow === 'map' ? new MeshLambertMaterial({ color: FLOOR }) : new MeshBasicMaterial({ color: litFloor() });
     const floor = new Mesh(new PlaneGeometry(60, 60), material);
     floor.rotation.x = -Math.PI / 2;
     floor.receiveShadow = shadow === 'map';
