@@ -36,8 +36,7 @@ export function avatarFromScene(scene: Object3D, source = 'avatar', rig: RigOpti
     kind: 'avatar',
     object,
     pose(data, frame) {
-      bound.pose(data, frame);
-      object.updateMatrixWorld(true);
+      bound.pose(data, frame); // updates the scene's world matrices (the wrapping group never moves)
       cpu?.update();
     },
     pelvis(out) {
