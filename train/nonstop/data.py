@@ -6,6 +6,7 @@ translation x,z is relative to the window's first frame. Motion frame i <-> feat
 
 import json
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from .phase import music_input
 from .spec import FEAT, FPS, MUSIC, PAST, ROT, K
 
 SKELETON = Path(__file__).resolve().parents[2] / "spec" / "skeleton.json"
+SPLIT = Path(__file__).resolve().parents[1] / "split.json"  # written by python -m nonstop.audit
 ONE_HOT = (33, 34)  # onset_peak, beat (spec/features.json)
 
 
@@ -67,9 +69,55 @@ def load_feature_file(path: str | Path) -> np.ndarray:
     return f
 
 
-def load_dataset(data_dir: str | Path, min_frames: int = 160) -> list[Seq]:
+@lru_cache(maxsize=8)
+def _read_split(path: str, mtime: float) -> dict:
+    return json.loads(Path(path).read_text())
+
+
+def load_split(path: str | Path | None = None) -> dict | None:
+    """train/split.json (or `path`) -> the split dict (spec: nonstop.audit), or None where the file is absent."""
+    p = Path(path) if path is not None else SPLIT
+    if not p.exists():
+        return None
+    return _read_split(str(p.resolve()), p.stat().st_mtime)
+
+
+def split_of(name: str, split: dict | None = None) -> str | None:
+    """sequence name -> "test", "train" or "motion_only" as train/split.json says, or None where it does not list
+    the name (then the index's split stands)."""
+    sp = load_split() if split is None else split
+    if sp is None:
+        return None
+    if name in sp.get("test", []):
+        return "test"
+    for key in ("train", "motion_only"):
+        if any(r["name"] == name for r in sp.get(key, [])) or name in sp.get("excluded", {}).get(key, []):
+            return key
+    return None
+
+
+def train_ranges(name: str, split: dict | None = None) -> list[tuple[int, int]] | None:
+    """sequence name -> its training frame ranges [(start, end)] (60-fps motion frames, end exclusive) from
+    train/split.json; [] where the whole file is cut out; None where the file is whole (a test song, or a name the
+    split does not list)."""
+    sp = load_split() if split is None else split
+    if sp is None or name in sp.get("test", []):
+        return None
+    rows = sp.get("train", []) + sp.get("motion_only", [])
+    out = [(int(r["start"]), int(r["end"])) for r in rows if r["name"] == name]
+    if out or any(name in v for v in sp.get("excluded", {}).values()):
+        return sorted(out)
+    return None
+
+
+def load_dataset(data_dir: str | Path, min_frames: int = 160, split: str | Path | bool | None = None) -> list[Seq]:
     """data dir with motion/index.json (+ features/) -> list of Seq (>= min_frames: room for a 140-frame window
-    stretched by 10%); stops at once on an empty list or a bad file."""
+    stretched by 10%); stops at once on an empty list or a bad file.
+
+    split: train/split.json by default (a path: another one; False: none, the index's splits). Where it lists a
+    sequence, its split comes from there: a test song stays whole; a training (or motion-only) file gives one Seq per
+    training frame range, named "<name>@<start>-<end>", its motion and feature offset cut to the range (ranges shorter
+    than min_frames are dropped). Sequences it does not list stay whole with the index's split."""
     data_dir = Path(data_dir)
     index = data_dir / "motion" / "index.json"
     if not index.exists():
@@ -77,37 +125,60 @@ def load_dataset(data_dir: str | Path, min_frames: int = 160) -> list[Seq]:
     entries = json.loads(index.read_text())
     if not entries:
         raise ValueError(f"{index}: the motion list is empty")
+    sp = None if split is False else load_split(None if split in (None, True) else split)
     seqs = []
     for e in entries:
         path = data_dir / "motion" / f"{e['name']}.npz"
         if int(e.get("frames", min_frames)) < min_frames:
             continue
+        name, kind = e["name"], e.get("split", "train")
+        ranges = None
+        if sp is not None:
+            kind = split_of(name, sp) or kind
+            ranges = train_ranges(name, sp)
+        if ranges == []:
+            continue
         motion, _ = load_motion(path)
         if len(motion) < min_frames:
             continue
+        want = (sp or {}).get("frames", {}).get(name)
+        if want is not None and int(want) != len(motion):
+            raise ValueError(
+                f"{path}: {len(motion)} frames, but the split ({SPLIT.name}) was made on {want}: "
+                "rerun python -m nonstop.audit"
+            )
         feat, offset = None, 0
         if e.get("audio"):
             fpath = data_dir / "features" / f"{Path(e['audio']).stem}.npy"
             if fpath.exists():
                 feat = music_input(load_feature_file(fpath))
                 offset = int(round(float(e.get("audio_offset", 0.0)) * FPS))
-        seqs.append(
-            Seq(
-                e["name"], e.get("genre", "unknown"), e.get("split", "train"), e.get("source", ""), motion, feat, offset
-            )
-        )
+        genre, source = e.get("genre", "unknown"), e.get("source", "")
+        if ranges is None:
+            seqs.append(Seq(name, genre, kind, source, motion, feat, offset))
+            continue
+        for a, b in ranges:
+            b = min(b, len(motion))
+            if b - a >= min_frames:
+                seqs.append(Seq(f"{name}@{a}-{b}", genre, kind, source, motion[a:b], feat, offset + a))
     if not seqs:
         raise ValueError(f"{index}: no motion of at least {min_frames} frames")
     return seqs
 
 
 def data_hash(data_dir: str | Path) -> str:
-    """sha256 of the sorted training data list (name, frames, split) in index.json."""
+    """sha256 of the sorted training data list (name, frames, split, and the split's training ranges) in index.json
+    and train/split.json."""
     import hashlib
 
     entries = json.loads((Path(data_dir) / "motion" / "index.json").read_text())
-    rows = sorted(f"{e['name']}|{e.get('frames')}|{e.get('split')}" for e in entries)
-    return hashlib.sha256("\n".join(rows).encode()).hexdigest()
+    sp = load_split()
+    rows = []
+    for e in entries:
+        kind = (split_of(e["name"], sp) if sp else None) or e.get("split")
+        ranges = train_ranges(e["name"], sp) if sp else None
+        rows.append(f"{e['name']}|{e.get('frames')}|{kind}" + ("" if ranges is None else f"|{ranges}"))
+    return hashlib.sha256("\n".join(sorted(rows)).encode()).hexdigest()
 
 
 # ---------------------------------------------------------------------------------------------------------------
