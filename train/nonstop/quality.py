@@ -589,3 +589,177 @@ def viewer_measures(parts: list[dict], fps: int = FPS) -> dict:
         "grounding": float(((fl >= FLOOR_BAND[0]) & (fl <= FLOOR_BAND[1])).mean()) if len(fl) else None,
         "travel": sum(p["path"] for p in parts) / (steps / fps / 60.0) if steps > 0 else None,
     }
+
+
+# ---------------------------------------------------------------- in time with the music
+#
+# Measures a near-random chooser cannot pass (../shared/notes/music-timing.md "Measures"), on world joints (T, 24, 3)
+# from nonstop.fk at 60 fps:
+# - speed signal: per frame step, the mean over joints of the world joint speed (m/s; the pelvis's travel counts, as
+#   a viewer sees it), minus its centred 3-s moving average (the trend; the window is clipped at the ends).
+# - speed period / periodicity strength: the lag (0.3-4 s, at most half the signal) of the highest local maximum of
+#   the speed signal's autocorrelation (sum x_t x_t+lag / (T - lag) over the variance), refined by a parabola
+#   through its neighbours, and the autocorrelation there; a peak at a whole multiple of a shorter peak at least 0.9x
+#   as high counts as that shorter one (a steady pulse peaks alike at 1x and 2x its period). (motion_period above is
+#   the other periodicity: of the centred pose, in the viewer measures.)
+# - tempo following: the speed period of a dance to the song played slower over the one played faster, against the
+#   tempo ratio fast / slow (1.15 / 0.85 = 1.353 for atempo 0.85 and 1.15).
+# - timing agreement: the Pearson correlation of two dances' speed signals from 10 s on (two takes of one song:
+#   a dancer on the song's beats repeats its timing; two different songs: about 0).
+# - beat locking: kinematic beats (local minima of the speed signal, order 10 frames) placed in the song's beat grid
+#   (phase 0 at a beat, linear to the next); the resultant length |mean exp(2 pi i phase)| of their phases (1: every
+#   kinematic beat at one phase of the beat, ~0.9 / sqrt(n) for n beats at random). The control places the same
+#   kinematic beats in the song's beats at 1.15x their spacing (from the first beat, over the same span): a dance in
+#   time locks to the song's grid and not to the stretched one; a random dance locks to neither (ratio ~1).
+# - music share: the mean total-variation distance between the chooser's probabilities over its options at one
+#   fixed past under the song's music and under another song's (0: the music does not move the choice, 1: it decides it).
+
+TREND_S = 3.0  # s: the moving average removed from the speed signal
+PERIOD_RANGE_S = (0.3, 4.0)  # s: the lags searched for the speed period
+TEMPO_SLOW, TEMPO_FAST = 0.85, 1.15  # atempo factors of the tempo-following protocol
+AGREEMENT_START_S = 10.0  # s: timing agreement compares speed signals from here on
+CONTROL_SPACING = 1.15  # the beat-locking control's beat spacing, times the song's
+
+
+def speed_signal(pos, fps: int = FPS, trend_s: float = TREND_S, name: str = "motion") -> np.ndarray:
+    """World joints (T,J,3) -> (T-1,) mean joint speed per frame step (m/s) minus its centred trend_s moving
+    average (window clipped at the ends)."""
+    pos = check_positions(pos, name)
+    v = np.linalg.norm(np.diff(pos, axis=0), axis=-1).mean(-1) * fps
+    return v - _window_mean(v, int(round(trend_s * fps)) // 2)
+
+
+def autocorrelation(x, max_lag: int) -> np.ndarray:
+    """(T,) signal -> (max_lag+1,) sum_t x_t x_t+lag / (T - lag) over the mean square, x centred first (1 at lag 0;
+    zeros for a constant signal)."""
+    x = np.asarray(x, np.float64)
+    x = x - x.mean()
+    T = len(x)
+    max_lag = min(int(max_lag), T - 1)
+    var = float((x * x).mean())
+    if var < 1e-18:
+        return np.zeros(max_lag + 1)
+    size = 1 << int(np.ceil(np.log2(2 * T)))
+    F = np.fft.rfft(x, size)
+    s = np.fft.irfft(F.real**2 + F.imag**2, size)[: max_lag + 1]
+    return s / (T - np.arange(max_lag + 1)) / var
+
+
+def speed_period(
+    sig, fps: int = FPS, lo_s: float = PERIOD_RANGE_S[0], hi_s: float = PERIOD_RANGE_S[1], octave: float = 0.9
+):
+    """(T,) speed signal -> (lag in s of the highest local maximum of its autocorrelation within lo_s..hi_s and at
+    most half the signal, parabola-refined; its autocorrelation, the periodicity strength); (None, None) without a
+    positive local maximum there. The highest peak defers to a peak at an integer fraction of its lag (1/2, 1/3, ...)
+    that reaches `octave` x its height."""
+    sig = np.asarray(sig, np.float64)
+    lo, hi = max(int(round(lo_s * fps)), 1), min(int(round(hi_s * fps)), len(sig) // 2)
+    if hi < lo:
+        return None, None
+    ac = autocorrelation(sig, hi + 1)
+    lags = np.arange(lo, hi + 1)
+    peak = lags[(ac[lags] > ac[lags - 1]) & (ac[lags] >= ac[lags + 1])]
+    if not len(peak) or ac[peak].max() <= 0:
+        return None, None
+    k = int(peak[np.argmax(ac[peak])])
+    # a peak at a multiple of a shorter one is that one repeating: defer to the shorter peak when it is nearly as high
+    # (a steady 1.8-s pulse peaks alike at 1.8 and 3.6 s)
+    while True:
+        sub = [q for q in peak if q < k and ac[q] >= octave * ac[k] and abs(k / q - round(k / q)) < 0.1]
+        if not sub:
+            break
+        k = int(min(sub))
+    a, b, c = ac[k - 1], ac[k], ac[k + 1]
+    den = a - 2 * b + c
+    off = 0.5 * (a - c) / den if den < 0 else 0.0
+    return (k + float(np.clip(off, -0.5, 0.5))) / fps, float(b)
+
+
+def dance_period(pos, fps: int = FPS, name: str = "motion"):
+    """World joints (T,J,3) -> speed_period(speed_signal(pos)): (dominant period s, periodicity strength)."""
+    return speed_period(speed_signal(pos, fps, name=name), fps)
+
+
+def tempo_following(period_slow, period_fast, slow: float = TEMPO_SLOW, fast: float = TEMPO_FAST) -> dict:
+    """Speed periods of one song's dance at tempo `slow` and `fast` (x the original) -> {ratio: slow / fast period,
+    expected: fast / slow tempo, error_pct: 100 (ratio / expected - 1)}; ratio and error None without both periods."""
+    expected = fast / slow
+    if period_slow is None or period_fast is None or period_fast <= 0:
+        return {"ratio": None, "expected": expected, "error_pct": None}
+    r = float(period_slow / period_fast)
+    return {"ratio": r, "expected": expected, "error_pct": 100.0 * (r / expected - 1.0)}
+
+
+def timing_agreement(sig_a, sig_b, fps: int = FPS, start_s: float = AGREEMENT_START_S) -> float | None:
+    """Two speed signals of dances to one clock -> Pearson correlation over [start_s, the shorter end); None with
+    under 2 s there or a constant signal."""
+    a, b = np.asarray(sig_a, np.float64), np.asarray(sig_b, np.float64)
+    lo, hi = int(round(start_s * fps)), min(len(a), len(b))
+    if hi - lo < 2 * fps:
+        return None
+    a, b = a[lo:hi] - a[lo:hi].mean(), b[lo:hi] - b[lo:hi].mean()
+    den = float(np.sqrt((a * a).sum() * (b * b).sum()))
+    return float((a * b).sum() / den) if den > 1e-12 else None
+
+
+def kinematic_beats(sig, order: int = 10) -> np.ndarray:
+    """(T,) speed signal (entry i = step i -> i+1) -> frames i+1 where it has a local minimum over +-order steps."""
+    return argrelextrema(np.asarray(sig, np.float64), np.less, order=order)[0] + 1
+
+
+def beat_phases(frames, beat_frames) -> np.ndarray:
+    """Frames, music beat frames (sorted) -> phase in [0, 1) of each frame between the beat before it and the next
+    one; frames outside [first beat, last beat) are dropped."""
+    f, b = np.asarray(frames, np.float64), np.asarray(beat_frames, np.float64)
+    if len(b) < 2:
+        return np.zeros(0)
+    f = f[(f >= b[0]) & (f < b[-1])]
+    j = np.searchsorted(b, f, side="right") - 1
+    return (f - b[j]) / (b[j + 1] - b[j])
+
+
+def spaced_beats(beat_frames, factor: float = CONTROL_SPACING) -> np.ndarray:
+    """Music beat frames -> the same beats at `factor` x their spacing from the first beat, inside the original span
+    (the beat-locking control)."""
+    b = np.asarray(beat_frames, np.float64)
+    if len(b) < 2:
+        return b
+    s = b[0] + (b - b[0]) * factor
+    return s[s <= b[-1]]
+
+
+def phase_locking(phases) -> float | None:
+    """Phases in [0, 1) -> resultant length |mean exp(2 pi i phase)| (1: one phase; ~0.9 / sqrt(n) at random);
+    None with under 2 phases."""
+    p = np.asarray(phases, np.float64)
+    return float(np.abs(np.exp(2j * np.pi * p).mean())) if len(p) >= 2 else None
+
+
+def beat_locking(sig, beat_frames, factor: float = CONTROL_SPACING, order: int = 10) -> dict:
+    """Speed signal, the song's beat frames (same clock) -> {plv: phase locking of the kinematic beats to the song's
+    beats, plv_control: to the beats at `factor` x spacing, beats: how many kinematic beats were placed}."""
+    kb = kinematic_beats(sig, order)
+    ph = beat_phases(kb, beat_frames)
+    return {
+        "plv": phase_locking(ph),
+        "plv_control": phase_locking(beat_phases(kb, spaced_beats(beat_frames, factor))),
+        "beats": int(len(ph)),
+    }
+
+
+def total_variation(p, q) -> np.ndarray:
+    """Probability rows (..., M), (..., M) -> (...) total-variation distance 0.5 sum |p - q| (0 same, 1 disjoint)."""
+    return 0.5 * np.abs(np.asarray(p, np.float64) - np.asarray(q, np.float64)).sum(-1)
+
+
+def music_share(p_same, p_other, tol: float = 1e-3) -> float:
+    """The chooser's probabilities over its M options at N fixed pasts under the song's music (N,M) and under
+    another song's (N,M) -> mean total-variation distance (0: the music does not move the choice, 1: it decides
+    it). Rows must be non-negative and sum to 1 within tol; else ValueError."""
+    p, q = np.atleast_2d(np.asarray(p_same, np.float64)), np.atleast_2d(np.asarray(p_other, np.float64))
+    if p.shape != q.shape or p.ndim != 2 or p.shape[0] < 1 or p.shape[1] < 2:
+        raise ValueError(f"music_share: two (N, M) probability arrays with M >= 2 needed, got {p.shape} and {q.shape}")
+    for name, x in (("p_same", p), ("p_other", q)):
+        if not np.isfinite(x).all() or (x < -tol).any() or np.abs(x.sum(-1) - 1).max() > tol:
+            raise ValueError(f"music_share: {name} rows must be probabilities (finite, >= 0, summing to 1)")
+    return float(total_variation(p, q).mean())
