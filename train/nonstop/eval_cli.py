@@ -53,6 +53,7 @@ def cli_command(
     frames: int | None = None,
     genre: str | None = None,
     features=None,
+    take: int = 0,
 ) -> list[str]:
     """Arguments -> the `npm run generate` command line (src/model/cli.ts); song may be None with features+frames."""
     absolute = lambda p: str(Path(p).resolve())  # the CLI runs from the repository root
@@ -73,6 +74,8 @@ def cli_command(
         cmd += ["--start", f"{start:.6f}"]
     if frames is not None:
         cmd += ["--frames", str(int(frames))]
+    if take:
+        cmd += ["--take", str(int(take))]
     return cmd
 
 
@@ -136,10 +139,13 @@ class Generator:
         self.calls, self.seconds, self.fallback = 0, 0.0, False
         self.flags = cli_flags()
 
-    def __call__(self, song, variant, genre=None, seed=None, start=None, frames=None, tag="", features=None):
+    def __call__(self, song, variant, genre=None, seed=None, start=None, frames=None, tag="", features=None, take=0):
+        """-> (N,219) frames. Without a seed: the whole song, or its first `frames` (from its features); take N
+        (CLI --take) dances it another way (take 0: the key of earlier runs' cache)."""
         seeded = seed is not None and {"--seed", "--start", "--frames"} <= self.flags
         feats = features if features is not None and "--features" in self.flags and Path(features).exists() else None
         mode = "song" if seed is None else ("seeded" if seeded else "cut")
+        tag = f"{tag}_take{int(take)}" if take else tag
         hit = self.cache / f"{Path(song).stem}__{variant}__{tag}__{mode}.npy"
         if seed is not None and not seeded:
             self.fallback = True
@@ -159,11 +165,13 @@ class Generator:
                     start=start,
                     frames=frames,
                     features=feats,
+                    take=take,
                 )
             elif seed is not None:
                 wav = excerpt(song, start, frames / FPS, Path(tmp) / f"{Path(song).stem}_{tag}.wav")
-                x = generate(wav, variant, tmp, models=self.models, genre=genre)
-            elif feats is not None:  # the whole song from its precomputed features (npm run features)
+                x = generate(wav, variant, tmp, models=self.models, genre=genre, take=take)
+            elif feats is not None:  # the song (or its first `frames`) from its precomputed features
+                n = int(np.load(feats, mmap_mode="r").shape[0])
                 x = generate(
                     None,
                     variant,
@@ -171,13 +179,119 @@ class Generator:
                     models=self.models,
                     genre=genre,
                     features=feats,
-                    frames=int(np.load(feats, mmap_mode="r").shape[0]),
+                    frames=min(int(frames), n) if frames else n,
+                    take=take,
                 )
             else:
-                x = generate(song, variant, tmp, models=self.models, genre=genre)
+                x = generate(song, variant, tmp, models=self.models, genre=genre, take=take)
         self.calls += 1
         self.seconds += time.time() - t0
         self.cache.mkdir(parents=True, exist_ok=True)
         x = x.astype(np.float32)  # score exactly what the cache holds, so a rerun from cache gives the same numbers
         np.save(hit, x)
         return x.astype(np.float64)
+
+
+def stretched(song, tempo: float, seconds: float, folder) -> tuple[Path, Path]:
+    """ffmpeg atempo (pitch kept): the first `seconds` of the song played at `tempo` x -> (folder/<stem>_x<tempo>.wav,
+    its features folder/<stem>_x<tempo>.npy by `npm run features`); both reused when already there."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{Path(song).stem}_x{tempo:.2f}_{seconds:.0f}s"
+    wav, npy = folder / f"{stem}.wav", folder / f"{stem}.npy"
+    if not wav.exists():
+        tmp = folder / f"{stem}.part.wav"
+        cmd = ["ffmpeg", "-v", "error", "-y", "-t", f"{seconds * tempo:.3f}", "-i", str(song)]
+        cmd += ["-filter:a", f"atempo={tempo}", "-ac", "1", "-ar", "44100", str(tmp)]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"{song}: ffmpeg could not play it at {tempo}x: {r.stderr[-500:]}")
+        tmp.rename(wav)
+    if not npy.exists():
+        cmd = ["npm", "run", "-s", "features", "--", str(wav.resolve()), "--out", str(npy.resolve())]
+        r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
+        if r.returncode != 0 or not npy.exists():
+            raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr.strip()[-2000:]}")
+    return wav, npy
+
+
+# ---------------------------------------------------------------- the chooser's probabilities (music share)
+#
+# A chooser's probabilities over its options at one step are read from the shipped predictor graph through
+# onnxruntime. Hook: a graph with an output named "probs" (or "logits", softmaxed here) is read as it is; models
+# 0.7.0 have neither, so the hook exposes their choice softmax (the Softmax whose output feeds the CumSum that draws
+# an anchor with the step's noise) as an extra output of a copy held in memory. Nothing is written to models/.
+
+CHOICE_OUTPUTS = ("probs", "logits")
+
+
+def choice_tensor(graph) -> tuple[str, str] | None:
+    """onnx GraphProto -> (tensor name, "probs" | "logits") of the chooser's distribution over its options: an
+    output named probs/logits, else a Softmax output that feeds a CumSum (the draw); None without one."""
+    outs = {o.name for o in graph.output}
+    for k in CHOICE_OUTPUTS:
+        if k in outs:
+            return k, k
+    cumsum_inputs = {i for n in graph.node if n.op_type == "CumSum" for i in n.input}
+    soft = [n.output[0] for n in graph.node if n.op_type == "Softmax" and n.output[0] in cumsum_inputs]
+    return (soft[0], "probs") if len(soft) == 1 else None
+
+
+class ChoiceProbe:
+    """models dir + variant -> callable (past (N,120,219) recentred world frames, music (N,240,music_input), genre)
+    -> (N, M) the predictor's choice probabilities (tb/full: the prior from tb.onnx on the genre's bank, as the app
+    feeds it); raises ValueError naming the graph when it has no choice tensor."""
+
+    def __init__(self, models, manifest: dict, variant: str):
+        import onnx
+        import onnxruntime as ort
+
+        self.models, self.manifest, self.variant = Path(models), manifest, variant
+        v = manifest["variants"][variant]
+        path = self.models / v["predictor"]
+        g = onnx.load(str(path))
+        found = choice_tensor(g.graph)
+        if found is None:
+            raise ValueError(f"{path}: no probs/logits output and no Softmax feeding a CumSum (no choice to read)")
+        self.tensor, self.kind = found
+        if self.tensor not in {o.name for o in g.graph.output}:
+            g.graph.output.append(onnx.helper.make_tensor_value_info(self.tensor, onnx.TensorProto.FLOAT, None))
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = 1
+        self.pred = ort.InferenceSession(g.SerializeToString(), opts, providers=["CPUExecutionProvider"])
+        self.inputs = {i.name: i for i in self.pred.get_inputs()}
+        self.tb = (
+            ort.InferenceSession(str(self.models / manifest["tb"]), opts, providers=["CPUExecutionProvider"])
+            if v.get("tb")
+            else None
+        )
+        self.source = f"{path.name}:{self.tensor}"
+
+    def bank(self, genre: str):
+        # genre -> (keys, values) (N,Z) float32 of banks/<genre>.bin (bank ++ keys ++ values, export.py)
+        N, Z = int(self.manifest["N"]), int(self.manifest["Z"])
+        blob = np.fromfile(self.models / self.manifest["genres"][genre]["banks"], "<f4").reshape(3, N, Z)
+        return blob[1], blob[2]
+
+    def __call__(self, past, music, genre: str) -> np.ndarray:
+        past, music = np.asarray(past, np.float32), np.asarray(music, np.float32)
+        feeds = {"motion": past, "music": music}
+        if self.tb is not None:
+            keys, values = self.bank(genre)
+            feeds["prior"] = self.tb.run(["prior"], {"past": past, "keys": keys, "values": values})[0]
+        if "noise" in self.inputs:  # the draw comes after the probabilities: any noise gives the same ones
+            feeds["noise"] = np.zeros((len(past), int(self.manifest.get("noise", 1))), np.float32)
+        out = np.asarray(self.pred.run([self.tensor], feeds)[0], np.float64)
+        out = out.reshape(len(past), -1)
+        if self.kind == "logits":
+            out = np.exp(out - out.max(-1, keepdims=True))
+            out /= out.sum(-1, keepdims=True)
+        return out
+
+
+def choice_hook(models, manifest: dict, variant: str):
+    """The default model-specific hook: -> (ChoiceProbe, None), or (None, why) when the graph has no choice."""
+    try:
+        return ChoiceProbe(models, manifest, variant), None
+    except (ValueError, KeyError) as e:
+        return None, str(e)

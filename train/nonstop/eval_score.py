@@ -263,7 +263,11 @@ def bar_targets(entry: dict, variant: str = TARGET_VARIANT) -> list[dict]:
     pm = (entry.get("freeze_per_minute") or {}).get(variant) or []
     if len(pm) >= 2:
         add("freeze in the last minute <= the first", pm[-1], pm[0], lambda: pm[-1] <= pm[0])
-    add("FID_k <= 3 x gt", f.get("fid_k"), scale(g.get("fid_k"), 3.0), lambda: f["fid_k"] <= 3 * g["fid_k"])
+    # the gt row is the FID reference itself (held-out truth, FID 0): the floor is real dance that is not the
+    # reference, the training truth (gt_train), where the entry has it
+    gr = rows.get("gt_train", g)
+    ref = "gt_train" if "gt_train" in rows else "gt"
+    add(f"FID_k <= 3 x {ref}", f.get("fid_k"), scale(gr.get("fid_k"), 3.0), lambda: f["fid_k"] <= 3 * gr["fid_k"])
     add("FID_k below baseline", f.get("fid_k"), b.get("fid_k"), lambda: f["fid_k"] < b["fid_k"])
     return out
 
@@ -277,3 +281,157 @@ def protocol_entry(protocol: str, count: int, rows: list[dict], **extra) -> dict
         if missing:
             raise ValueError(f"row {r.get('name')!r} lacks {missing}")
     return {"protocol": protocol, "count": int(count), "rows": rows, **extra}
+
+
+# ---------------------------------------------------------------- in time with the music (quality.py's timing measures)
+
+TIMING_KEYS = (
+    "period_s",
+    "period_strength",
+    "period_error_pct",
+    "strength_ratio",
+    "tempo_ratio",
+    "tempo_error_pct",
+    "take_agreement",
+    "other_song_agreement",
+    "beat_plv",
+    "beat_plv_control",
+    "beat_plv_chance",
+    "beat_lock_ratio",
+    "music_share",
+)
+
+
+def timing_song(
+    name: str,
+    x1,
+    beats,
+    gt=None,
+    slow=None,
+    fast=None,
+    take=None,
+    other=None,
+    span: int | None = None,
+) -> dict:
+    """One song's dances (T,219) at 1.0x take 0 (x1; its song's beat frames on its clock) [, the truth's timing_song
+    on the same song, the dance at 0.85x and 1.15x, take 7, another song's dance from the same start] -> per-song
+    figures (None where a piece is missing). take/other are compared with x1 over [10 s, span frames)."""
+    sig = quality.speed_signal(fk(*split_motion(x1)))
+    period, strength = quality.speed_period(sig)
+    lock = quality.beat_locking(sig, beats)
+    out = {
+        "song": name,
+        "period_s": period,
+        "period_strength": strength,
+        "beat_plv": lock["plv"],
+        "beat_plv_control": lock["plv_control"],
+        "beat_plv_chance": lock["plv_chance"],
+        "kinematic_beats": lock["beats"],
+    }
+    if gt is not None:
+        gp, gs = gt.get("period_s"), gt.get("period_strength")
+        out["gt_period_s"], out["gt_period_strength"] = gp, gs
+        out["period_error_pct"] = None if period is None or not gp else 100.0 * (period / gp - 1.0)
+        out["strength_ratio"] = None if strength is None or not gs or gs <= 0 else strength / gs
+    if slow is not None and fast is not None:
+        ps = quality.dance_period(fk(*split_motion(slow)))[0]
+        pf = quality.dance_period(fk(*split_motion(fast)))[0]
+        t = quality.tempo_following(ps, pf)
+        out |= {"period_slow_s": ps, "period_fast_s": pf, "tempo_ratio": t["ratio"], "tempo_error_pct": t["error_pct"]}
+    cut = lambda s: s[:span] if span else s
+    for key, y in (("take_agreement", take), ("other_song_agreement", other)):
+        if y is not None:
+            out[key] = quality.timing_agreement(cut(sig), cut(quality.speed_signal(fk(*split_motion(y)))))
+    return out
+
+
+def _med(xs):
+    xs = [x for x in xs if x is not None]
+    return float(np.median(xs)) if xs else None
+
+
+def _worst(xs):
+    # the value of largest magnitude (signed), None without any
+    xs = [x for x in xs if x is not None]
+    return float(max(xs, key=abs)) if xs else None
+
+
+def timing_row(name: str, songs: list[dict], share: float | None = None) -> dict:
+    """Per-song timing_song dicts of one variant (or gt) + its music share -> a timing row (every TIMING_KEYS key):
+    period_s / period_strength / strength_ratio: medians over songs; period_error_pct / tempo_error_pct: the worst
+    song's (signed); tempo_ratio, agreements, phase locking: means; beat_lock_ratio = quality.lock_ratio of the
+    means (plv over the larger of its control and chance level)."""
+    col = lambda k: [s.get(k) for s in songs]
+    plv, ctl, chance = _mean(col("beat_plv")), _mean(col("beat_plv_control")), _mean(col("beat_plv_chance"))
+    return {
+        "name": name,
+        "period_s": _med(col("period_s")),
+        "period_strength": _med(col("period_strength")),
+        "period_error_pct": _worst(col("period_error_pct")),
+        "strength_ratio": _med(col("strength_ratio")),
+        "tempo_ratio": _mean(col("tempo_ratio")),
+        "tempo_error_pct": _worst(col("tempo_error_pct")),
+        "take_agreement": _mean(col("take_agreement")),
+        "other_song_agreement": _mean(col("other_song_agreement")),
+        "beat_plv": plv,
+        "beat_plv_control": ctl,
+        "beat_plv_chance": chance,
+        "beat_lock_ratio": quality.lock_ratio(plv, ctl, chance),
+        "music_share": share,
+    }
+
+
+def timing_targets(rows: list[dict], songs: dict, variant: str = TARGET_VARIANT) -> list[dict]:
+    """Timing rows + {name: [timing_song]} -> the music-timing bars for `variant` ({target, value, bound, pass};
+    pass None where a number is missing). Per-song bars count every song with a figure; a song without one fails."""
+    r = next((x for x in rows if x["name"] == variant), {})
+    per = songs.get(variant, [])
+    out = []
+
+    def every(target, key, ok, bound, worst):
+        vals = [s.get(key) for s in per]
+        known = [v for v in vals if v is not None]
+        value = worst(known) if known else None
+        passed = None if not known else bool(len(known) == len(vals) and all(ok(v) for v in known))
+        out.append({"target": target, "value": value, "bound": bound, "pass": passed})
+
+    every(
+        f"tempo ratio within +-8% of {quality.TEMPO_FAST / quality.TEMPO_SLOW:.3f} on every test song (worst %)",
+        "tempo_error_pct",
+        lambda v: abs(v) <= 8.0,
+        [-8.0, 8.0],
+        lambda v: max(v, key=abs),
+    )
+    every(
+        "period at 1.0x within +-5% of the truth's on every test song (worst %)",
+        "period_error_pct",
+        lambda v: abs(v) <= 5.0,
+        [-5.0, 5.0],
+        lambda v: max(v, key=abs),
+    )
+    every(
+        "periodicity strength >= 0.7 x the truth's on every test song (lowest)",
+        "strength_ratio",
+        lambda v: v >= 0.7,
+        0.7,
+        min,
+    )
+    ta = r.get("take_agreement")
+    out.append(
+        {
+            "target": "timing agreement of takes 0 and 7 >= 0.3 (mean)",
+            "value": ta,
+            "bound": 0.3,
+            "pass": None if ta is None else ta >= 0.3,
+        }
+    )
+    lr = r.get("beat_lock_ratio")
+    out.append(
+        {
+            "target": f"beat phase-locking >= 2 x its {quality.CONTROL_SPACING}x-spaced control and its chance level",
+            "value": lr,
+            "bound": 2.0,
+            "pass": None if lr is None else lr >= 2.0,
+        }
+    )
+    return out

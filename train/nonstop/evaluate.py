@@ -36,7 +36,7 @@ import numpy as np
 
 from . import data as D
 from . import quality
-from .eval_cli import Generator
+from .eval_cli import Generator, choice_hook, stretched
 from .eval_report import discussion, plot_dance, plot_freezing, write_json, write_markdown
 from .eval_score import (
     SEED,
@@ -55,6 +55,9 @@ from .eval_score import (
     segment_starts,
     sensitivity_over_pairs,
     split_motion,
+    timing_row,
+    timing_song,
+    timing_targets,
     view_parts,
     view_row,
 )
@@ -130,6 +133,129 @@ def repeat_check(gen, index: dict, data, manifest: dict, songs: list, variants: 
     }
 
 
+TIMING_S = 70.0  # s: the length of each extra generation of the timing section (tempo versions, the second take)
+TAKE = 7  # the second take (CLI --take) timing agreement compares with take 0
+SHARE_EVERY_S, SHARE_PER_SONG = 10.0, 6  # music share: a fixed past every 10 s of the captured dance, at most 6 a song
+
+
+def choice_inputs(songs: list, manifest: dict, every_s: float = SHARE_EVERY_S, per_song: int = SHARE_PER_SONG):
+    """Test motions -> (genres [N], past (N,120,219) ground-truth frames recentred as the app does, music (N,240,D)
+    the song's own music input there, music (N,240,D) the next song's (another song) at the same song time)."""
+    pad = np.asarray(manifest["feature_norm"]["mean"], np.float32)
+    L = SEED + SEED  # the predictor's music window: [t - past, t + past)
+
+    def window(feat, first):
+        w = np.tile(pad, (L, 1)).astype(np.float32)
+        lo, hi = max(first, 0), min(first + L, len(feat))
+        if hi > lo:
+            w[lo - first : hi - first] = feat[lo:hi]
+        return w
+
+    genres, pasts, same, other = [], [], [], []
+    for i, s in enumerate(songs):
+        o = next(
+            (songs[(i + k) % len(songs)] for k in range(1, len(songs)) if songs[(i + k) % len(songs)].name != s.name),
+            None,
+        )
+        if o is None:
+            continue
+        step = int(round(every_s * FPS))
+        for t in list(range(SEED, len(s.motion) - SEED, step))[:per_song]:
+            past = np.array(s.motion[t - SEED : t], np.float32)
+            past[:, 216] -= past[0, 216]
+            past[:, 218] -= past[0, 218]
+            genres.append(genre_for(s, manifest))
+            pasts.append(past)
+            same.append(window(s.feat, s.offset + t - SEED))
+            at = min(s.offset + t, len(o.feat) - SEED) - SEED  # the other song's music at the same song time
+            other.append(window(o.feat, max(at, 0)))
+    return genres, np.stack(pasts), np.stack(same), np.stack(other)
+
+
+def music_shares(models, manifest: dict, songs: list, variants, hook) -> tuple[dict, dict]:
+    """-> ({variant: music share or None}, {variant: where the probabilities came from, or why there are none})."""
+    genres, past, same, other = choice_inputs(songs, manifest)
+    shares, source = {}, {}
+    for v in variants:
+        probe, why = hook(models, manifest, v)
+        if probe is None:
+            shares[v], source[v] = None, why
+            continue
+        ps, po = [], []
+        for g in sorted(set(genres)):  # one batch per genre bank
+            k = [i for i, x in enumerate(genres) if x == g]
+            ps.append(probe(past[k], same[k], g))
+            po.append(probe(past[k], other[k], g))
+        shares[v] = quality.music_share(np.concatenate(ps), np.concatenate(po))
+        source[v] = getattr(probe, "source", "hook")
+    return shares, {"pasts": len(past), **source}
+
+
+def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: dict, cache, hook, log) -> dict:
+    """The song protocol's music-timing measures (quality.py "in time with the music") -> {rows, songs, targets,
+    tempo, take, seconds, shares}: the gt row on the captured dances (no tempo versions, no second take); every
+    variant on its 1.0x take-0 songs (already generated), the first TIMING_S s of each song at 0.85x and 1.15x
+    (ffmpeg atempo, features by npm run features, cached under `cache`) and again as take TAKE."""
+    n = int(TIMING_S * FPS)
+    other = lambda i: next(
+        ((i + k) % len(songs) for k in range(1, len(songs)) if songs[(i + k) % len(songs)].name != songs[i].name), None
+    )
+    per = {"gt": []}
+    for i, s in enumerate(songs):
+        j = other(i)
+        per["gt"].append(
+            timing_song(
+                s.name,
+                s.motion,
+                music_beats_in(s.feat, s.offset, len(s.motion)),
+                other=None if j is None else songs[j].motion,
+                span=n,
+            )
+        )
+    versions = {}
+    for s in songs:
+        audio = index[s.name]["audio"]
+        versions[s.name] = [
+            stretched(audio, t, TIMING_S, Path(cache) / "tempo") for t in (quality.TEMPO_SLOW, quality.TEMPO_FAST)
+        ]
+    for v, whole in wholes.items():
+        per[v] = []
+        for i, s in enumerate(songs):
+            g = genre_for(s, manifest)
+            feats = feature_file(data, index[s.name])
+            slow, fast = (gen(wav, v, genre=g, features=npy, tag="tempo") for wav, npy in versions[s.name])
+            take = gen(index[s.name]["audio"], v, genre=g, features=feats, frames=n, tag=f"{n}f", take=TAKE)
+            j = other(i)
+            per[v].append(
+                timing_song(
+                    s.name,
+                    whole[i],
+                    music_beats_in(s.feat, 0, len(whole[i])),
+                    gt=per["gt"][i],
+                    slow=slow,
+                    fast=fast,
+                    take=take,
+                    other=None if j is None else whole[j],
+                    span=n,
+                )
+            )
+        log(f"timing {v}: {len(songs)} songs, {gen.calls} CLI calls")
+    for g in per["gt"]:  # the truth against itself, so its row reads 0% and 1.0
+        g["period_error_pct"] = 0.0 if g["period_s"] else None
+        g["strength_ratio"] = 1.0 if g["period_strength"] else None
+    shares, source = music_shares(gen.models, manifest, songs, list(wholes), hook)
+    rows = [timing_row("gt", per["gt"])] + [timing_row(v, per[v], shares.get(v)) for v in wholes]
+    return {
+        "rows": rows,
+        "songs": per,
+        "targets": timing_targets(rows, per),
+        "tempo": [quality.TEMPO_SLOW, quality.TEMPO_FAST],
+        "take": TAKE,
+        "seconds": TIMING_S,
+        "share_source": source,
+    }
+
+
 def evaluate(
     models,
     data,
@@ -142,6 +268,8 @@ def evaluate(
     songs=None,
     song_variants=None,
     music_swap: bool = True,
+    timing: bool = True,
+    hook=None,
     log=print,
 ) -> list[dict]:
     """Run the protocols; write eval.json, EVAL.md, fig_freezing.png and fig_dance.png into `out`; return the
@@ -161,18 +289,22 @@ def evaluate(
         raise ValueError(f"{data}: no test song with features (run npm run data)")
     test = test[:max_songs] if max_songs else test
     stamp = f"{version}_{manifest.get('created', '')}".replace(":", "").replace("/", "_")
-    gen = Generator(models, cache or (data / "eval_cache" / stamp), log)
+    cache_root = Path(cache or (data / "eval_cache" / stamp))
+    gen = Generator(models, cache_root, log)
 
-    # FID reference: all ground-truth dance (train and test) cut into the same 20-s segments
-    ref = []
-    for s in seqs:
-        if s.split in ("train", "test"):
-            for a in segment_starts(len(s.motion)):
-                ref.append(record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}"))
+    # FID reference: the held-out truth only (every test song's dance cut into the same 20-s segments); the training
+    # truth cut the same way is the gt_train row, real dance that is not the reference
+    seg_rec = lambda s, a: record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
+    ref = [seg_rec(s, a) for s in seqs if s.split == "test" for a in segment_starts(len(s.motion))]
     if len(ref) < 2:
-        raise ValueError(f"{data}: only {len(ref)} ground-truth 20-s segments; FID needs at least 2")
+        raise ValueError(f"{data}: only {len(ref)} held-out ground-truth 20-s segments; FID needs at least 2")
     ref_k, ref_g = np.stack([r["kinetic"] for r in ref]), np.stack([r["geometric"] for r in ref])
-    log(f"reference: {len(ref)} ground-truth segments of {SEG} frames")
+    train_gt = [s.motion for s in seqs if s.split == "train"]
+    train_recs = [seg_rec(s, a) for s in seqs if s.split == "train" for a in segment_starts(len(s.motion))]
+    gt_train_row = (
+        score_row("gt_train", train_recs, ref_k, ref_g, freeze_rate(train_gt, th)) if len(train_recs) >= 2 else None
+    )
+    log(f"reference: {len(ref)} held-out ground-truth segments of {SEG} frames ({len(train_recs)} training ones)")
 
     entries, curves = [], {}
     if "paper" in protocols:
@@ -186,6 +318,7 @@ def evaluate(
         }
         gt_motion = [s.motion[a : a + SEG] for s, a in segs]
         rows = [score_row("gt", sets["gt"], ref_k, ref_g, freeze_rate(gt_motion, th))]
+        rows += [gt_train_row] if gt_train_row else []
         partner = music_partners([s.name for s, _ in segs]) if music_swap else [None] * len(segs)
         gt_view = view_row(
             "gt",
@@ -224,7 +357,8 @@ def evaluate(
                     else "each seeded with its own 120 ground-truth frames; "
                 )
                 + f"{SEG} generated frames scored against the music of the segment. FID reference: {len(ref)} "
-                "ground-truth segments (train and test). Music sensitivity: "
+                "held-out ground-truth segments (the test songs only; the gt row is the reference itself, so its "
+                f"FID is 0; gt_train: the {len(train_recs)} training segments against it). Music sensitivity: "
                 + (
                     "each segment generated again from the same seed on the music of the next segment of another "
                     "test song, the two compared 10-20 s into the segment (gt: the two ground-truth segments)."
@@ -246,6 +380,7 @@ def evaluate(
             for a in segment_starts(len(s.motion))
         ]
         rows = [score_row("gt", gt_recs, ref_k, ref_g, freeze_rate(gt_whole, th))]
+        rows += [gt_train_row] if gt_train_row else []
         per_minute = {"gt": freeze_per_minute(gt_whole, th)}
         pairs = same_key_pairs([genre_for(s, manifest) for s in song_test])  # songs of one genre share its seed
         gt_view = view_row(
@@ -254,6 +389,7 @@ def evaluate(
             *sensitivity_over_pairs([(gt_whole[i], gt_whole[j]) for i, j in pairs]),
         )
         view = [gt_view]
+        wholes = {}
         for v in song_variants or variants:
             whole, recs = [], []
             for s in song_test:
@@ -266,6 +402,7 @@ def evaluate(
                     for a in segment_starts(len(x))
                 ]
                 curves.setdefault(s.name, {})[v] = x.astype(np.float32)  # what the cache holds, half the memory
+            wholes[v] = whole
             rows.append(score_row(v, recs, ref_k, ref_g, freeze_rate(whole, th)))
             per_minute[v] = freeze_per_minute(whole, th)
             view.append(
@@ -289,13 +426,19 @@ def evaluate(
                 description=f"{len(song_test)} whole test songs ({', '.join(s.name for s in song_test)}) from start "
                 "to end with the app's own seed (its genre's, or all); freeze over whole songs, the other "
                 "columns over their 20-s segments. The gt row covers only the span the dancers were "
-                "captured (part of each song). Music sensitivity: every pair of test songs sharing a seed "
+                f"captured (part of each song). FID reference: the {len(ref)} held-out ground-truth segments, as in "
+                "the paper protocol. Music sensitivity: every pair of test songs sharing a seed "
                 f"(the same genre; {len(pairs)} pairs), compared 10-60 s into the song; gt: the captured "
                 "dances of the same pairs.",
             )
         )
         entries[-1]["targets"] = bar_targets(entries[-1])
         sheet_song = max(song_test, key=lambda s: len(s.motion))
+        if timing:
+            entries[-1]["timing"] = timing_section(
+                gen, index, data, manifest, song_test, wholes, cache_root, hook or choice_hook, log
+            )
+            log(f"timing: {gen.calls} CLI calls, {time.time() - t0:.0f} s")
 
     out.mkdir(parents=True, exist_ok=True)
     write_json(entries, out / "eval.json")
@@ -308,7 +451,6 @@ def evaluate(
             plot_freezing(pick, th, out / fig, f"{song}: per-window change, baseline vs full")
         dance_fig = "fig_dance.png"
         plot_dance(sheet_song, curves[sheet_song.name], out / dance_fig)
-    train_gt = [s.motion for s in seqs if s.split == "train"]
     info = {
         "command": "cd train && ../.venv/bin/python -m nonstop.evaluate " + " ".join(sys.argv[1:]),
         "machine": os.environ.get("NONSTOP_MACHINE", "2-core CPU, Debian 12"),
@@ -373,6 +515,11 @@ def main(argv=None):
         help="paper protocol: skip the second generation per segment on another song's music "
         "(music sensitivity is then not measured there)",
     )
+    ap.add_argument(
+        "--no-timing",
+        action="store_true",
+        help="song protocol: skip the music-timing section (tempo versions, second take, music share)",
+    )
     a = ap.parse_args(argv)
     evaluate(
         a.models,
@@ -386,6 +533,7 @@ def main(argv=None):
         songs=set(a.songs.split(",")) if a.songs else None,
         song_variants=tuple(a.song_variants.split(",")) if a.song_variants else None,
         music_swap=not a.no_music_swap,
+        timing=not a.no_timing,
         log=lambda s: print(s, flush=True),
     )
 

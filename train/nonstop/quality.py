@@ -610,7 +610,9 @@ def viewer_measures(parts: list[dict], fps: int = FPS) -> dict:
 #   (phase 0 at a beat, linear to the next); the resultant length |mean exp(2 pi i phase)| of their phases (1: every
 #   kinematic beat at one phase of the beat, ~0.9 / sqrt(n) for n beats at random). The control places the same
 #   kinematic beats in the song's beats at 1.15x their spacing (from the first beat, over the same span): a dance in
-#   time locks to the song's grid and not to the stretched one; a random dance locks to neither (ratio ~1).
+#   time locks to the song's grid and not to the stretched one; a random dance locks to neither. Chance level: the
+#   resultant length n random phases exceed with probability 1% (Rayleigh: sqrt(ln(100) / n)); a ratio of two
+#   small lengths means nothing, so the lock ratio is plv over the larger of the control and the chance level.
 # - music share: the mean total-variation distance between the chooser's probabilities over its options at one
 #   fixed past under the song's music and under another song's (0: the music does not move the choice, 1: it decides it).
 
@@ -735,16 +737,33 @@ def phase_locking(phases) -> float | None:
     return float(np.abs(np.exp(2j * np.pi * p).mean())) if len(p) >= 2 else None
 
 
+def chance_locking(n: int, p: float = 0.01) -> float | None:
+    """n phases -> the resultant length that n uniformly random phases exceed with probability p (Rayleigh's
+    approximation P(n R^2 > z) = exp(-z)); None under 2 phases."""
+    return float(np.sqrt(-np.log(p) / n)) if n >= 2 else None
+
+
 def beat_locking(sig, beat_frames, factor: float = CONTROL_SPACING, order: int = 10) -> dict:
     """Speed signal, the song's beat frames (same clock) -> {plv: phase locking of the kinematic beats to the song's
-    beats, plv_control: to the beats at `factor` x spacing, beats: how many kinematic beats were placed}."""
+    beats, plv_control: to the beats at `factor` x spacing, plv_chance: chance_locking of that many beats, beats:
+    how many kinematic beats were placed}."""
     kb = kinematic_beats(sig, order)
     ph = beat_phases(kb, beat_frames)
     return {
         "plv": phase_locking(ph),
         "plv_control": phase_locking(beat_phases(kb, spaced_beats(beat_frames, factor))),
+        "plv_chance": chance_locking(len(ph)),
         "beats": int(len(ph)),
     }
+
+
+def lock_ratio(plv, plv_control, plv_chance) -> float | None:
+    """-> plv over the larger of its control and its chance level (>> 1: locked to the song's beats; a random dance
+    stays under 1 but for 1% of songs); None where a figure is missing."""
+    if plv is None or plv_control is None or plv_chance is None:
+        return None
+    floor = max(plv_control, plv_chance)
+    return float(plv / floor) if floor > 0 else None
 
 
 def total_variation(p, q) -> np.ndarray:

@@ -197,3 +197,141 @@ def test_real_cli_call_reads_back_what_the_app_generated(tmp_path):
     assert np.allclose(dt, [w["delta_trans"] for w in summary["windows"]], rtol=1e-4, atol=1e-7)
     rec = S.record(x, quality.music_beats(np.zeros((360, 35))), "beat.wav")
     assert rec["kinetic"].shape == (72,) and np.isfinite(rec["kinetic"]).all()
+
+
+# ---------------------------------------------------------------- the music-timing section
+
+
+def beat_clip(beats, T, axes_seed=0, still=False):
+    """(T,219): every joint turns about its own axis and back, with the turning speed 0 at every beat frame and a
+    stronger first beat of every bar of three; root fixed at 0.9 m. still: the rest pose throughout."""
+    b = np.asarray(beats, np.float64)
+    t = np.arange(T, dtype=np.float64)
+    j = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(b) - 2)
+    ph = np.clip((t - b[j]) / (b[j + 1] - b[j]), 0, 1)
+    speed = np.where(j % 3 == 0, 1.6, 1.0) * (1 - np.cos(2 * np.pi * ph)) * np.where((j // 3) % 2 == 0, 1, -1)
+    angle = 0.0 * t if still else np.cumsum(speed) / 60.0 * 0.5
+    ax = np.random.default_rng(axes_seed).normal(0, 1, (24, 3))
+    ax /= np.linalg.norm(ax, axis=1, keepdims=True)
+    rot = axis_angle_to_matrix(angle[:, None, None] * ax[None])
+    trans = np.tile([0.0, 0.9, 0.0], (T, 1))
+    return np.concatenate([rot.reshape(T, 216), trans], 1)
+
+
+def test_timing_rows_and_bars_pass_a_dance_in_beat_time_and_fail_a_random_one(tmp_path):
+    T = 60 * 40
+    beat = lambda p: np.arange(30, T + 300, p * 60)  # beat frames every p seconds
+    songs = {"a": beat(0.7), "b": beat(0.62)}
+    gt = [S.timing_song(n, beat_clip(b, T, 1), b, span=T) for n, b in songs.items()]
+    good, bad = [], []
+    rng = np.random.default_rng(5)
+    for i, (n, b) in enumerate(songs.items()):
+        slow, fast = (beat_clip(b * 1.0 / f, T, 2) for f in (0.85, 1.15))  # the song slower / faster: wider beats
+        x = beat_clip(b, T, 3)
+        good.append(S.timing_song(n, x, b, gt=gt[i], slow=slow, fast=fast, take=beat_clip(b, T, 4), span=T))
+        r = clip(T, rng)  # sines at their own rates: no beat, no tempo
+        bad.append(S.timing_song(n, r, b, gt=gt[i], slow=clip(T, rng), fast=clip(T, rng), take=clip(T, rng), span=T))
+    assert good[0]["period_s"] == pytest.approx(2.1, abs=0.05) and abs(good[0]["period_error_pct"]) < 3
+    assert abs(good[0]["tempo_error_pct"]) < 3 and good[0]["take_agreement"] > 0.5
+    rows = [S.timing_row("gt", gt), S.timing_row("full", good, 0.4), S.timing_row("rb", bad, None)]
+    assert [set(r) for r in rows] == [{"name", *S.TIMING_KEYS}] * 3
+    assert rows[1]["music_share"] == 0.4 and rows[0]["tempo_ratio"] is None  # gt: no tempo versions
+    ok = S.timing_targets(rows, {"full": good})
+    assert len(ok) == 5 and all(t["pass"] is True for t in ok), ok
+    miss = S.timing_targets([dict(rows[2], name="full")], {"full": bad})
+    assert sum(t["pass"] is False for t in miss) >= 3, miss  # a random dance fails tempo, takes and beat locking
+    assert S.timing_targets([], {})[0]["pass"] is None
+    entry = {"rows": rows, "songs": {"gt": gt, "full": good}, "targets": ok, "tempo": [0.85, 1.15], "take": 7}
+    entry |= {"seconds": 40.0, "share_source": {"pasts": 3, "full": "predictor_full.onnx:softmax_4", "rb": "no hook"}}
+    md = "\n".join(R.timing_lines(entry))
+    assert "## In time with the music" in md and "| full |" in md and "- [x] PASS tempo ratio" in md
+    assert "rb: n/a (no hook)" in md and "| a |" in md
+    R.write_json([S.protocol_entry("song", 2, [], timing=entry)], tmp_path / "eval.json")
+    back = json.loads((tmp_path / "eval.json").read_text())[0]["timing"]
+    assert back["rows"][1]["name"] == "full" and back["targets"][0]["pass"] is True
+
+
+def test_fid_bar_uses_the_training_truth_when_the_reference_is_the_held_out_truth():
+    row = lambda n, f: {"name": n, **{k: None for k in S.ROW_KEYS}, "fid_k": f}
+    entry = {"rows": [row("gt", 0.0), row("gt_train", 20.0), row("baseline", 200.0), row("full", 50.0)]}
+    fid = next(t for t in S.bar_targets(entry) if t["target"].startswith("FID_k <= 3"))
+    assert fid["target"] == "FID_k <= 3 x gt_train" and fid["bound"] == 60.0 and fid["pass"] is True
+    entry["rows"] = [r for r in entry["rows"] if r["name"] != "gt_train"]
+    fid = next(t for t in S.bar_targets(entry) if t["target"].startswith("FID_k <= 3"))
+    assert fid["target"] == "FID_k <= 3 x gt" and fid["pass"] is False  # against itself the truth's FID is 0
+
+
+def test_generator_passes_the_take_and_keys_the_cache_by_it(tmp_path):
+    cmd = C.cli_command(None, "full", tmp_path / "o.bvh", features=tmp_path / "f.npy", frames=600, take=7)
+    assert cmd[cmd.index("--take") + 1] == "7" and cmd[cmd.index("--frames") + 1] == "600"
+    assert "--take" not in C.cli_command(tmp_path / "s.wav", "full", tmp_path / "o.bvh")
+    gen = C.Generator(tmp_path, tmp_path / "cache", log=lambda s: None)
+    (tmp_path / "cache").mkdir()
+    np.save(tmp_path / "cache" / "s__full__tempo_take7__song.npy", np.ones((3, 219), np.float32))
+    assert gen("s.mp3", "full", tag="tempo", take=7).shape == (3, 219) and gen.calls == 0  # read from the cache
+
+
+def tiny_chooser(path, output_probs=False):
+    """An ONNX graph motion (B,4) -> future: softmax(motion @ W) drawn by CumSum < noise; optionally with a probs
+    output."""
+    import onnx
+    from onnx import TensorProto, helper
+
+    W = helper.make_tensor("W", TensorProto.FLOAT, [4, 3], np.arange(12, dtype=np.float32).tolist())
+    nodes = [
+        helper.make_node("MatMul", ["motion", "W"], ["z"]),
+        helper.make_node("Softmax", ["z"], ["p_mid"], axis=-1),
+        helper.make_node("Softmax", ["motion"], ["other"], axis=-1),  # a softmax that draws nothing
+        helper.make_node("CumSum", ["p_mid", "ax"], ["c"]),
+        helper.make_node("Less", ["c", "noise"], ["future"]),
+    ]
+    if output_probs:
+        nodes.append(helper.make_node("Identity", ["p_mid"], ["probs"]))
+    outs = [helper.make_tensor_value_info("future", TensorProto.BOOL, None)]
+    outs += [helper.make_tensor_value_info("probs", TensorProto.FLOAT, None)] if output_probs else []
+    g = helper.make_graph(
+        nodes,
+        "tiny",
+        [
+            helper.make_tensor_value_info(n, TensorProto.FLOAT, s)
+            for n, s in (("motion", ["B", 4]), ("noise", ["B", 1]))
+        ],
+        outs,
+        [W, helper.make_tensor("ax", TensorProto.INT64, [], [1])],
+    )
+    onnx.save(helper.make_model(g), path)
+    return onnx.load(path).graph
+
+
+def test_choice_tensor_finds_the_drawn_softmax_or_a_probs_output(tmp_path):
+    assert C.choice_tensor(tiny_chooser(tmp_path / "a.onnx")) == ("p_mid", "probs")
+    assert C.choice_tensor(tiny_chooser(tmp_path / "b.onnx", output_probs=True)) == ("probs", "probs")
+    g = tiny_chooser(tmp_path / "c.onnx")
+    del g.node[3:]  # no draw: nothing to read
+    assert C.choice_tensor(g) is None
+
+
+def test_the_shipped_graphs_choice_is_the_distribution_the_step_draws_from():
+    import onnxruntime as ort
+    from scipy.stats import norm
+
+    models = Path(os.environ.get("NONSTOP_MODELS_DIR", REPO / "models"))
+    if not (models / "manifest.json").exists():
+        pytest.skip(f"no models at {models}")
+    manifest = json.loads((models / "manifest.json").read_text())
+    if not manifest.get("noise"):
+        pytest.skip("these models have no noise input to draw with")
+    probe = C.ChoiceProbe(models, manifest, "baseline")
+    seed = np.fromfile(models / manifest["genres"]["all"]["seed"], "<f4").reshape(1, 120, 219)
+    music = np.random.default_rng(0).normal(0, 1, (1, 240, manifest["dims"]["music_input"])).astype(np.float32)
+    p = probe(seed, music, "all")[0]
+    assert p.shape == (manifest["N"],) and p.sum() == pytest.approx(1, abs=1e-5) and (p >= 0).all()
+    # noise values inside one anchor's slice of the CDF give one future; the next anchor's slice gives another
+    c = np.concatenate([[0], np.cumsum(p)])
+    a = int(np.argmax(p[:-1]))
+    z = lambda u: np.array([[norm.ppf(u)]], np.float32)
+    sess = ort.InferenceSession(str(models / manifest["variants"]["baseline"]["predictor"]))
+    fut = lambda u: sess.run(["future"], {"motion": seed, "music": music, "noise": z(u)})[0]
+    inside = [c[a] + f * p[a] for f in (0.2, 0.8)]
+    assert np.array_equal(fut(inside[0]), fut(inside[1]))
+    assert not np.allclose(fut(inside[0]), fut(c[a + 1] + 0.5 * p[a + 1]))

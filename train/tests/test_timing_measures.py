@@ -155,7 +155,10 @@ def test_a_dance_on_the_beats_locks_to_them_and_not_to_the_stretched_control():
     beats = grid(0.7, T)
     lock = Q.beat_locking(Q.speed_signal(beat_dance(beats, T, rng, noise=0.001)), beats)
     assert lock["plv"] > 0.8 and lock["plv_control"] < 0.25 and lock["beats"] > 60
-    assert lock["plv"] / lock["plv_control"] > 3
+    assert lock["plv"] / lock["plv_control"] > 3 and lock["plv_chance"] == pytest.approx(
+        np.sqrt(np.log(100) / lock["beats"])
+    )
+    assert Q.lock_ratio(lock["plv"], lock["plv_control"], lock["plv_chance"]) > 3
 
 
 @pytest.mark.parametrize("seed", [8, 9, 10])
@@ -168,7 +171,7 @@ def test_random_dances_lock_to_neither(seed):
     swing = Q.beat_locking(Q.speed_signal(sine), beats)
     for r in (units, swing):
         assert r["plv"] < 0.3
-        assert r["plv"] < 2 * r["plv_control"] or r["plv"] < 0.15  # does not pass the 2x-control bar
+        assert Q.lock_ratio(r["plv"], r["plv_control"], r["plv_chance"]) < 1.5  # far from the bar of 2
 
 
 def test_beat_phases_and_spaced_beats():
@@ -178,6 +181,11 @@ def test_beat_phases_and_spaced_beats():
     assert Q.phase_locking([0.25, 0.25, 0.25]) == pytest.approx(1.0)
     assert Q.phase_locking([0.0, 0.5]) == pytest.approx(0.0, abs=1e-12)
     assert Q.phase_locking([0.1]) is None
+    assert Q.lock_ratio(0.05, 0.005, 0.2) == pytest.approx(0.25)  # tiny control: the chance level is the floor
+    assert Q.lock_ratio(0.6, 0.3, 0.1) == pytest.approx(2.0) and Q.lock_ratio(0.6, None, 0.1) is None
+    rng = np.random.default_rng(0)  # the chance level is exceeded by 1% of random phase sets
+    hits = [Q.phase_locking(rng.random(200)) > Q.chance_locking(200) for _ in range(3000)]
+    assert 0.003 < np.mean(hits) < 0.02
 
 
 # ---------------------------------------------------------------- music share
