@@ -274,6 +274,12 @@ class Predictor(nn.Module):
         hyp, cost = self.match(motion, vel)
         return hyp, self.mode_head(tok.mean(1)) - cost
 
+    def choice_logits(self, motion, music, prior=None):
+        """c.modes: -> the hypotheses' logits (B,modes) without building them: the music's and the past's say minus the
+        price of blending into each (the beat-time chooser's output, one logit per unit)."""
+        tok, vel = self.tokens(motion, music, prior)
+        return self.mode_head(tok.mean(1)) - self.match(motion, vel, hypotheses=False)[1]
+
     def forward(self, motion, music, prior=None, noise=None):
         # noise (B,c.noise) ~ N(0,1) per step when c.noise. With c.modes its first entry draws the hypothesis (inverse
         # CDF of the hypotheses' probabilities at Phi(noise)). Without, it modulates the output tokens, or (B,M,c.noise)
@@ -293,6 +299,33 @@ class Predictor(nn.Module):
             if not many:
                 tok = tok[:, 0]
         return self.decode(self.head(tok).reshape(*tok.shape[:-2], K, DIM), motion, vel)
+
+
+class Chooser(nn.Module):
+    """Beat time: motion [B,120,219] + music in beat time [B,240,MUSIC_DIM] (the beats b-4 .. b+12 around the
+    boundary beat b, 15 frames each; beat_dance.beat_music) + prior [B,P,d] -> logits [B,U], one per unit.
+
+    logits = the predictor's say (past, music, prior; Predictor.choice_logits, which also prices the blend into each
+    unit's entry) + rhythm * the match of each unit's accents with the music's: the mean onset envelope of each of
+    the 12 beats after b (standardised over them) against the unit's own mean joint speed per beat (`profiles`,
+    zero-mean and unit-norm over the unit's beats, 0 past its end or its 12th beat)."""
+
+    def __init__(self, pred: "Predictor", profiles, rhythm: float):
+        super().__init__()
+        self.pred = pred
+        self.register_buffer("profiles", torch.as_tensor(np.asarray(profiles, np.float32)))  # (U, 12)
+        self.register_buffer("rhythm", torch.tensor(float(rhythm)))
+
+    def music_profile(self, music):
+        # raw beat-time music (B,240,MUSIC_DIM) -> the mean onset envelope of each beat b .. b+11, standardised (B,12)
+        per = MUSIC // 16
+        env = music[:, 4 * per :, 0].reshape(music.shape[0], -1, per).mean(-1)
+        env = env - env.mean(-1, keepdim=True)
+        return env / env.std(-1, keepdim=True).clamp(min=1e-6)
+
+    def forward(self, motion, music, prior):
+        match = self.music_profile(music) @ self.profiles.T / math.sqrt(self.profiles.shape[1])
+        return self.pred.choice_logits(motion, music, prior) + self.rhythm * match
 
 
 # ---------------------------------------------------------------------------------------------------------------

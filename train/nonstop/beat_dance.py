@@ -1,0 +1,181 @@
+"""The beat-time dance: a chooser picks the next unit on the song's beat grid, the unit is warped onto the beats,
+attached to the plan, and RefineBank refines every K frames (the same step as src/model/beat-time.ts).
+
+    grid = Grid(beats, meter, downbeat)                      # beat frames at 60 fps (the song's beat tracker)
+    music = beat_music(feat35, grid, b)                      # (240, MUSIC_DIM): the music around beat b, in beat time
+    clip = dance(graphs, library, feat35, grid, frames, genre, take)
+
+1. Level: the beat level (every beat, every other beat, or half beats) nearest the genre's own tempo.
+2. Plan: from the seed, at each unit boundary (a beat b) the chooser scores every unit from the plan's last 120
+   frames, the music around b in beat time, and TransitBank's prior; units of other genres, and units whose first
+   beat is not the bar position of b, are masked; the take's next normal draws one (inverse CDF, as the anchors'
+   draw); the unit is warped onto beats b .. b + L and attached (units.attach). b += L.
+3. Refine: every K frames, RB over [clip's last 100 ++ plan's next K] (recentred), the last K kept, orthonormalised,
+   grounded, appended (the 0.7.0 loop's steps 3-4 with the plan in the predictor's place).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .spec import FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
+from .units import METER, Unit, attach, warp
+
+BEFORE = 4  # beats of music before the boundary in the chooser's music input
+PER_BEAT = MUSIC // 16  # 15 music frames per beat: the input covers beats [b - 4, b + 12)
+PHRASE_BARS = 4
+
+
+@dataclass
+class Grid:
+    beats: np.ndarray  # (n,) float frames at 60 fps, ascending
+    meter: int
+    downbeat: int  # index of the first downbeat
+
+    def frame(self, beta: np.ndarray) -> np.ndarray:
+        """beat coordinates (any real) -> frames: piecewise linear, extended by the first/last interval."""
+        b = self.beats
+        n = len(b)
+        i = np.clip(np.floor(beta).astype(int), 0, n - 2)
+        return b[i] + (beta - i) * (b[i + 1] - b[i])
+
+    def bar_position(self, b: int) -> int:
+        return int((b - self.downbeat) % self.meter)
+
+
+def level_grid(grid: Grid, bpm_target: float) -> Grid:
+    """grid + the genre's tempo -> the grid at the beat level nearest it: every other beat (the song twice as fast),
+    half beats (twice as slow), or as it is."""
+    bpm = 60.0 * FPS / float(np.median(np.diff(grid.beats)))
+    r = bpm / bpm_target
+    if r > np.sqrt(2) and len(grid.beats) >= 4:
+        start = grid.downbeat % 2
+        meter = grid.meter // 2 if grid.meter % 2 == 0 else grid.meter
+        return Grid(grid.beats[start::2].copy(), meter, (grid.downbeat - start) // 2)
+    if r < 1 / np.sqrt(2):
+        b = grid.beats
+        mid = (b[:-1] + b[1:]) / 2
+        out = np.empty(2 * len(b) - 1)
+        out[0::2], out[1::2] = b, mid
+        return Grid(out, grid.meter * 2, grid.downbeat * 2)
+    return grid
+
+
+def beat_music(feat: np.ndarray, grid: Grid, b: int) -> np.ndarray:
+    """song features (T,35) + grid + boundary beat b -> (240, MUSIC_DIM) float32: the features at beats
+    [b - 4, b + 12) in steps of 1/15 beat (linear interpolation, clamped to the song), followed by sin/cos of the beat
+    phase, the bar phase and the 4-bar phrase phase, and the meter (1 for 3, 0 for 4... as two flags)."""
+    beta = b - BEFORE + np.arange(MUSIC) / PER_BEAT
+    pos = np.clip(grid.frame(beta), 0, len(feat) - 1)
+    i0 = np.floor(pos).astype(int)
+    i1 = np.minimum(i0 + 1, len(feat) - 1)
+    a = (pos - i0)[:, None]
+    out = np.zeros((MUSIC, MUSIC_DIM), np.float64)
+    out[:, :FEAT] = feat[i0] * (1 - a) + feat[i1] * a
+    rel = beta - grid.downbeat
+    for j, cycle in enumerate((1, grid.meter, PHRASE_BARS * grid.meter)):
+        c = 2 * np.pi * np.mod(rel, cycle) / cycle
+        out[:, FEAT + 2 * j], out[:, FEAT + 2 * j + 1] = np.sin(c), np.cos(c)
+    out[:, FEAT + 6] = 1.0 if grid.meter == 3 else 0.0
+    out[:, FEAT + 7] = 1.0 if grid.meter != 3 else 0.0
+    return out.astype(np.float32)
+
+
+def recentred(x: np.ndarray) -> np.ndarray:
+    """(T,219) -> the same with trans x,z relative to frame 0."""
+    y = x.copy()
+    y[:, ROT] -= x[0, ROT]
+    y[:, ROT + 2] -= x[0, ROT + 2]
+    return y
+
+
+def draw(logits: np.ndarray, allowed: np.ndarray, noise: float, temperature: float) -> tuple[int, np.ndarray]:
+    """logits (U,), allowed (U,) bool, the step's normal -> (pick, probabilities (U,)): softmax(logits / T) over the
+    allowed units, the pick the inverse CDF at Phi(noise)."""
+    z = np.where(allowed, logits.astype(np.float64) / temperature, -np.inf)
+    z = z - z.max()
+    p = np.exp(z)
+    p /= p.sum()
+    u = 0.5 * (1 + _erf(noise / np.sqrt(2.0)))
+    pick = int(min((np.cumsum(p) < u).sum(), len(p) - 1))
+    while not allowed[pick]:  # u at the very top of the CDF lands past the last allowed unit
+        pick -= 1
+    return pick, p
+
+
+def _erf(x: float) -> float:
+    import math
+
+    return math.erf(x)
+
+
+def allowed_units(library: list[Unit], genre: str, bar: int | None) -> np.ndarray:
+    """units, genre ('all': any), bar position (None: any) -> (U,) bool: the genre's units whose first beat has
+    that position in the bar, counted in whole bars of 3 and half bars of 2 in 4/4 (the data's units start on beats
+    0 and 2 of a 4/4 bar alike), or all the genre's units if none does."""
+    g = np.array([genre == "all" or u.genre == genre for u in library])
+    if not g.any():
+        g[:] = True
+    if bar is None:
+        return g
+    m = g & np.array([u.bar % cycle_of(u) == bar % cycle_of(u) for u in library])
+    return m if m.any() else g
+
+
+def cycle_of(u: Unit) -> int:
+    """-> the count a unit's first beat keeps: 3 for a waltz's bar, 2 (half bars) in 4/4."""
+    return 3 if METER.get(u.genre, 4) == 3 else 2
+
+
+def genre_bpm(library: list[Unit], genre: str) -> float:
+    """-> the median tempo (BPM) of the genre's units (all units for 'all')."""
+    per = [u.period for u in library if genre == "all" or u.genre == genre] or [u.period for u in library]
+    return 60.0 * FPS / float(np.median(per))
+
+
+def plan_dance(
+    choose,
+    library: list[Unit],
+    feat: np.ndarray,
+    grid: Grid,
+    seed: np.ndarray,
+    frames: int,
+    genre: str,
+    noise: np.ndarray,
+    temperature: float = 1.0,
+):
+    """choose(past (120,219) recentred, music (240,MUSIC_DIM)) -> logits (U,); seed (120,219) world frames ->
+    (plan (>= frames + K, 219) world frames, the units drawn with their first beats, each choice's probabilities)."""
+    grid = level_grid(grid, genre_bpm(library, genre))
+    plan = seed.astype(np.float32)
+    b = int(np.searchsorted(grid.beats, len(plan), side="right") - 1)
+    if b < 0:  # the grid starts after the seed: extend it back by its first interval
+        step = grid.beats[1] - grid.beats[0]
+        k = int(np.ceil((grid.beats[0] - len(plan)) / step))
+        grid = Grid(
+            np.concatenate([grid.beats[0] - step * np.arange(k, 0, -1), grid.beats]), grid.meter, grid.downbeat + k
+        )
+        b = int(np.searchsorted(grid.beats, len(plan), side="right") - 1)
+    need_beats = int(np.ceil((frames + K + 1 - grid.beats[-1]) / (grid.beats[-1] - grid.beats[-2]))) + 20
+    if need_beats > 0:  # extend the grid past the song's end by its last interval
+        step = grid.beats[-1] - grid.beats[-2]
+        grid = Grid(
+            np.concatenate([grid.beats, grid.beats[-1] + step * np.arange(1, need_beats + 1)]),
+            grid.meter,
+            grid.downbeat,
+        )
+    drawn, probs, step_i = [], [], 0
+    while len(plan) < frames + K:
+        logits = choose(recentred(plan[-PAST:]), beat_music(feat, grid, b))
+        bar = grid.bar_position(b) if grid.meter == METER.get(genre, grid.meter) else None
+        u, p = draw(logits, allowed_units(library, genre, bar), float(noise[step_i]), temperature)
+        step_i += 1
+        unit = library[u]
+        g = grid.frame(np.arange(b, b + unit.beats + 1, dtype=np.float64))
+        w, first = warp(unit, g)
+        r = len(plan) - first
+        plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
+        drawn.append((u, b))
+        probs.append(p)
+        b += unit.beats
+    return plan, drawn, probs

@@ -1,0 +1,350 @@
+"""The beat-time chooser: units from the training dances, and a chooser trained to pick the unit that came next.
+
+    cd train && ../.venv/bin/python -m nonstop.beat_train --data ../data --shared ../../shared/data \\
+        --models ../models --out runs/beat [--steps 3000]
+
+1. Library: every CAU of the training ranges (units.cut_units), one unit per tag (its first occurrence).
+2. Examples: every CAU boundary with 120 frames of past before it: (past, the music around that beat in beat time,
+   its bar position, the genre) -> the tag that came next. One right answer per boundary.
+3. Chooser: a Predictor with one mode per unit (model.Predictor.choice_logits): the past and the music through its
+   streams, TransitBank's prior (the shipped tb.onnx, frozen, with the genre's bank) as extra tokens, and the price
+   of blending from the past's last pose into each unit's entry.
+4. Training: cross-entropy over the allowed units (the genre's, starting at that bar position); the past stretched
+   by up to 10% in time (the music is in beat time already); the checkpoint with the lowest validation loss (a
+   share of the training songs' boundaries) is kept.
+5. Scores (written to <out>/scores.json): top-1 and perplexity on validation, and the music's share of the choice:
+   at fixed pasts of the held-out songs, the total-variation distance between the choice under the song's music and
+   under another held-out song's music at a boundary of the same bar position.
+"""
+
+import argparse
+import json
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from . import data as D
+from .beat_dance import Grid, allowed_units, beat_music, recentred
+from .fk import fk
+from .model import Chooser, Config, Predictor
+from .spec import FEAT, FPS, PAST, ROT, K
+from .units import Unit, cau_frames, cut_units, load_annotations
+
+CHOOSER = {
+    "d": 96,
+    "heads": 4,
+    "ff": 192,
+    "motion_layers": 1,
+    "audio_layers": 1,
+    "cross_layers": 1,
+    "motion_stride": 4,
+    "music_stride": 8,
+    "prior": 4,
+    "noise": 1,
+    "blend": 8.0,
+    "trans_blend": 16.0,
+}
+
+
+def base_name(seq_name: str) -> tuple[str, int]:
+    """'DANCE_W_3@120-1840' or 'DANCE_W_3' -> (file name, first frame of the range)."""
+    m = re.match(r"^(.*)@(\d+)-(\d+)$", seq_name)
+    return (m.group(1), int(m.group(2))) if m else (seq_name, 0)
+
+
+def dance_grid(ann: dict, offset: int) -> Grid:
+    """annotation + the feature frame of motion frame 0 -> the dance's annotated grid in feature frames (the first
+    beat a downbeat)."""
+    return Grid(
+        offset + cau_frames(ann)[:1] + np.arange(sum(ann["beats"]) + 1) * ann["period_s"] * FPS, ann["meter"], 0
+    )
+
+
+def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict]:
+    """-> (library: one unit per tag of the training ranges, boundary examples of every annotated paired Seq,
+    {file name: (full motion, 35 features, feature offset)})."""
+    ann = load_annotations(shared)
+    seqs = D.load_dataset(data_dir)
+    files, ranges = {}, {}
+    for s in seqs:
+        name, start = base_name(s.name)
+        if name not in ann or s.feat is None:
+            continue
+        if name not in files:
+            full, _ = D.load_motion(Path(data_dir) / "motion" / f"{name}.npz")
+            files[name] = (full, s.feat[:, :FEAT], s.offset - start, s.split, s.genre)
+        ranges.setdefault(name, []).append((start, start + len(s.motion)))
+    library, seen = [], set()
+    for name in sorted(files):
+        full, _, _, split, _ = files[name]
+        if split != "train":
+            continue
+        for u in cut_units(full, ann[name], name, ranges[name]):
+            if u.tag not in seen:
+                seen.add(u.tag)
+                library.append(u)
+    tag_index = {u.tag: i for i, u in enumerate(library)}
+    examples = []
+    for name in sorted(files):
+        full, feat, off, split, genre = files[name]
+        a = ann[name]
+        cut, B = cau_frames(a), np.concatenate([[0], np.cumsum(a["beats"])])
+        grid = dance_grid(a, off)
+        for i, tag in enumerate(a["tags"]):
+            f = int(round(cut[i]))
+            inside = any(s + PAST <= f and f + K < e for s, e in ranges[name])
+            if not inside:
+                continue
+            examples.append(
+                {
+                    "name": name,
+                    "split": split,
+                    "genre": a["genre"],
+                    "frame": f,
+                    "beat": int(B[i]),
+                    "bar": int(B[i] % a["meter"]),
+                    "target": tag_index.get(tag, -1),
+                    "grid": grid,
+                }
+            )
+    return library, examples, files
+
+
+def speed_profile(u: Unit, beats: int = 12) -> np.ndarray:
+    """unit -> (beats,) its mean joint speed in each of its first `beats` beats (FK world joints), zero-mean and
+    unit-norm over the beats it has, 0 past them (model.Chooser's profiles)."""
+    x = u.frames[1:-1]
+    pos = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
+    sp = np.linalg.norm(np.diff(pos, axis=0), axis=-1).mean(-1)
+    beat = np.floor(np.arange(len(sp)) / u.period).astype(int)
+    n = min(u.beats, beats)
+    prof = np.array([sp[beat == k].mean() if (beat == k).any() else 0.0 for k in range(n)])
+    prof = prof - prof.mean()
+    prof = prof / max(np.linalg.norm(prof), 1e-9)
+    return np.concatenate([prof, np.zeros(beats - n)]).astype(np.float32)
+
+
+def make_chooser(library: list[Unit], stats: dict, rhythm: float) -> Chooser:
+    """units -> an untrained chooser: Predictor(modes = len(units), with the prior) whose anchors are the units'
+    first K frames and starts their entry pose and velocity, normalisation from `stats`, and the units' speed
+    profiles for the rhythm match (weight `rhythm`)."""
+    c = Config(**{**CHOOSER, "modes": len(library)})
+    p = Predictor(c, use_prior=True)
+    anchors = np.stack([u.frames[1 : 1 + K] for u in library])
+    starts = np.stack([np.concatenate([u.frames[0, :ROT], u.frames[1, :ROT] - u.frames[0, :ROT]]) for u in library])
+    p.anchors.copy_(torch.as_tensor(anchors))
+    p.starts.copy_(torch.as_tensor(starts))
+    p.mstats.set(*stats["motion"])
+    p.vstats.set(np.zeros_like(stats["vel"]), stats["vel"])
+    p.fstats.set(*stats["music"])
+    return Chooser(p, np.stack([speed_profile(u) for u in library]), rhythm)
+
+
+class TB:
+    """The shipped TransitBank (tb.onnx) with each genre's keys and values: past (B,120,219) -> prior (B,P,D)."""
+
+    def __init__(self, models: Path):
+        import onnxruntime as ort
+
+        self.models = Path(models)
+        man = json.loads((self.models / "manifest.json").read_text())
+        self.N, self.Z = man["N"], man["Z"]
+        self.genres = man["genres"]
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = 1
+        self.sess = ort.InferenceSession(str(self.models / "tb.onnx"), opts)
+        self.banks = {}
+
+    def bank(self, genre: str):
+        g = genre if genre in self.genres else "all"
+        if g not in self.banks:
+            b = np.fromfile(self.models / self.genres[g]["banks"], dtype="<f4").reshape(3, self.N, self.Z)
+            self.banks[g] = (b[1].copy(), b[2].copy())
+        return self.banks[g]
+
+    def __call__(self, past: np.ndarray, genre: str) -> np.ndarray:
+        k, v = self.bank(genre)
+        return self.sess.run(["prior"], {"past": past.astype(np.float32), "keys": k, "values": v})[0]
+
+
+def sample(ex: dict, files: dict, rng: np.random.Generator | None, feat_override=None, grid_override=None):
+    """example -> (past (120,219) recentred, beat-time music (240,MUSIC_DIM)); with rng the past is stretched in time
+    by up to 10% (ending at the boundary)."""
+    full, feat, _, _, _ = files[ex["name"]]
+    f = ex["frame"]
+    step = float(rng.uniform(0.9, 1.1)) if rng is not None else 1.0
+    start = f - step * PAST
+    past = D.resample(full, start, step, PAST) if start >= 0 else full[f - PAST : f]
+    music = beat_music(
+        feat if feat_override is None else feat_override,
+        ex["grid"] if grid_override is None else grid_override,
+        ex["beat"],
+    )
+    return recentred(past.astype(np.float32)), music
+
+
+def masks(library, exs) -> np.ndarray:
+    """-> (B,U) bool: the units allowed at each example's boundary, its own target always among them."""
+    m = np.stack([allowed_units(library, e["genre"], e["bar"]) for e in exs])
+    for i, e in enumerate(exs):
+        if e.get("target", -1) >= 0:
+            m[i, e["target"]] = True
+    return m
+
+
+def batch(exs, files, library, tb: TB, rng):
+    past, music = zip(*[sample(e, files, rng) for e in exs])
+    past = np.stack(past)
+    prior = np.concatenate([tb(past[i : i + 1], e["genre"]) for i, e in enumerate(exs)])
+    return (
+        torch.as_tensor(past),
+        torch.as_tensor(np.stack(music)),
+        torch.as_tensor(prior),
+        torch.as_tensor(masks(library, exs)),
+        torch.as_tensor([e["target"] for e in exs]),
+    )
+
+
+def masked_logits(chooser, past, music, prior, mask):
+    return chooser(past, music, prior).masked_fill(~mask, -1e9)
+
+
+def music_share(pred, library, examples, files, tb, max_pairs: int = 200, rng=None) -> dict:
+    """The music's share of the choice: at fixed pasts of held-out boundaries, the total-variation distance between
+    the choice under the song's own music and under another held-out song's music at a boundary of the same bar
+    position (the same genre's units allowed). -> {share, pairs, own_entropy}."""
+    rng = rng or np.random.default_rng(0)
+    held = [e for e in examples if e["split"] == "test"]
+    tvs, ents = [], []
+    if len(held) < 2:
+        return {"share": None, "pairs": 0}
+    for e in [held[i] for i in rng.permutation(len(held))[:max_pairs]]:
+        others = [o for o in held if o["name"] != e["name"] and o["bar"] == e["bar"]]
+        if not others:
+            continue
+        o = others[int(rng.integers(len(others)))]
+        past, own = sample(e, files, None)
+        _, other = sample(o, files, None)
+        prior = torch.as_tensor(tb(past[None], e["genre"]))
+        mask = torch.as_tensor(masks(library, [e]))
+        with torch.no_grad():
+            lg = masked_logits(
+                pred,
+                torch.as_tensor(past[None]).repeat(2, 1, 1),
+                torch.as_tensor(np.stack([own, other])),
+                prior.repeat(2, 1, 1),
+                mask.repeat(2, 1),
+            )
+        p = torch.softmax(lg.double(), -1).numpy()
+        tvs.append(0.5 * np.abs(p[0] - p[1]).sum())
+        ents.append(float(-(p[0] * np.log(np.maximum(p[0], 1e-12))).sum()))
+    return {"share": float(np.mean(tvs)), "pairs": len(tvs), "own_perplexity": float(np.exp(np.mean(ents)))}
+
+
+def train(args) -> dict:
+    torch.manual_seed(0)
+    torch.set_num_threads(args.threads)
+    rng = np.random.default_rng(0)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = open(out / "log.txt", "a")
+
+    def say(msg):
+        print(msg, flush=True)
+        log.write(msg + "\n")
+        log.flush()
+
+    library, examples, files = build(args.data, args.shared)
+    train_ex = [e for e in examples if e["split"] == "train" and e["target"] >= 0]
+    songs = sorted({e["name"] for e in train_ex})
+    val_songs = set(songs[:: max(2, len(songs) // 5)][:5]) if args.val else set()
+    val = [e for e in train_ex if e["name"] in val_songs]
+    fit = [e for e in train_ex if e["name"] not in val_songs]
+    say(
+        f"library {len(library)} units ({', '.join(f'{g} {sum(u.genre == g for u in library)}' for g in sorted({u.genre for u in library}))}); "
+        f"boundaries: fit {len(fit)}, validation {len(val)} ({len(val_songs)} songs), held-out {sum(e['split'] == 'test' for e in examples)}"
+    )
+    man = json.loads((Path(args.models) / "manifest.json").read_text())
+    stats = {
+        "motion": (np.array(man["motion_norm"]["mean"], np.float32), np.array(man["motion_norm"]["std"], np.float32)),
+        "vel": np.maximum(np.concatenate([np.diff(f[0], axis=0) for f in files.values()]).std(0), 1e-3),
+        "music": (
+            np.array(man["feature_norm"]["mean"], np.float32)[:43],
+            np.array(man["feature_norm"]["std"], np.float32)[:43],
+        ),
+    }
+    pred = make_chooser(library, stats, args.rhythm)
+    tb = TB(Path(args.models))
+    opt = torch.optim.AdamW(pred.parameters(), lr=args.lr, weight_decay=0.05)
+    vb = batch(val, files, library, tb, None) if val else None
+    best, t0 = (float("inf"), -1), time.time()
+    for step in range(1, args.steps + 1):
+        pred.train()
+        exs = [fit[i] for i in rng.integers(0, len(fit), args.batch)]
+        past, music, prior, mask, target = batch(exs, files, library, tb, rng)
+        loss = F.cross_entropy(masked_logits(pred, past, music, prior, mask), target)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        if step % args.log_every == 0 or step == args.steps:
+            pred.eval()
+            row = {"step": step, "loss": float(loss.detach()), "s": round(time.time() - t0, 1)}
+            if vb is not None:
+                with torch.no_grad():
+                    lg = masked_logits(pred, *vb[:4])
+                    row["val_loss"] = float(F.cross_entropy(lg, vb[4]))
+                    row["val_top1"] = float((lg.argmax(-1) == vb[4]).float().mean())
+                if row["val_loss"] < best[0]:
+                    best = (row["val_loss"], step)
+                    torch.save(pred.state_dict(), out / "chooser.pt")
+            else:
+                torch.save(pred.state_dict(), out / "chooser.pt")
+            say(json.dumps(row))
+    pred.load_state_dict(torch.load(out / "chooser.pt"))
+    pred.eval()
+    share = {}
+    for r in sorted({0.0, args.rhythm, 2.0, 4.0, 8.0}):
+        pred.rhythm.fill_(r)
+        share[str(r)] = music_share(pred, library, examples, files, tb)
+        if vb is not None:
+            with torch.no_grad():
+                lg = masked_logits(pred, *vb[:4])
+            share[str(r)]["val_top1"] = float((lg.argmax(-1) == vb[4]).float().mean())
+        say(f"rhythm {r}: {json.dumps(share[str(r)])}")
+    pred.rhythm.fill_(args.rhythm)
+    scores = {
+        "best_step": best[1],
+        "val_loss": best[0],
+        "music_share": share,
+        "library": len(library),
+        "fit": len(fit),
+        "val": len(val),
+    }
+    (out / "scores.json").write_text(json.dumps(scores, indent=1))
+    torch.save({"library": library, "config": pred.pred.c.to_dict(), "rhythm": args.rhythm}, out / "library.pt")
+    say(json.dumps(scores))
+    return scores
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", default="../data")
+    ap.add_argument("--shared", default="../../shared/data")
+    ap.add_argument("--models", default="../models")
+    ap.add_argument("--out", default="runs/beat")
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--lr", type=float, default=5e-4)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--log-every", type=int, default=100)
+    ap.add_argument("--no-val", dest="val", action="store_false")
+    ap.add_argument("--rhythm", type=float, default=0.0, help="weight of the rhythm match in the logits")
+    train(ap.parse_args(argv))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,209 @@
+"""Dance in beat time: motion cut into units that start and end on beats, laid on a song's beat grid.
+
+    units = cut_units(seqs, annotations)          # one unit per choreographic action unit (CAU) of the training dances
+    w, f0 = warp(unit, grid_frames[b : b + unit.beats + 1])   # the unit at the song's beats, from frame f0
+    new = attach(plan, w[r:], w[r - 2 : r])                    # r = len(plan) - f0: continues the plan
+
+A Tang 2018 dance is CAUs laid end to end along its song's beats (../shared/data/choreonet_annotations): dance d
+tiles its annotated span with CAUs of `durations[i]` beats, so with the span's mean beat period p (seconds) CAU i
+starts at motion frame round(60 p B_i), B_i = sum(durations[:i]). Each unit keeps one frame of context before its
+first beat (its entry pose and velocity) and one after its last. A unit is stored facing +z with its root's floor
+position at 0 on its context frame.
+
+Warping is piecewise linear in beat time: an output frame at song-beat coordinate b + beta (beta in [0, L)) plays the
+unit's frame 1 + beta * period (the unit's own frames per beat), interpolated between its two neighbours (rotations
+re-orthonormalised by the loop). A unit on a song at 128 BPM is danced at 128 BPM whatever its training tempo.
+"""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .spec import DIM, FPS, ROT
+
+MUSIC_FPS = 25  # the annotations' start_pos / end_pos are 25-fps music frames
+GENRES = {"C": "cha-cha", "R": "rumba", "T": "tango", "W": "waltz"}
+METER = {"cha-cha": 4, "rumba": 4, "tango": 4, "waltz": 3}
+
+
+@dataclass
+class Unit:
+    tag: str  # CAU tag, e.g. "W-3-1" (the mocap clip it was cut from)
+    genre: str
+    source: str  # sequence name it was cut from
+    beats: int  # length in beats
+    bar: int  # bar position of its first beat (0 = downbeat)
+    period: float  # its own frames per beat
+    frames: np.ndarray  # (n + 2, 219): context frame, the unit's n frames, one frame after; facing +z, floor xz 0
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 1. the annotated beat grid of a dance
+
+
+def load_annotations(shared: str | Path) -> dict:
+    """../shared/data -> {dance name: {tags, beats (per CAU), start_s, period_s, genre, meter}}."""
+    out = {}
+    for g in "CRTW":
+        path = Path(shared) / "choreonet_annotations" / "choreography" / f"{g}.json"
+        for d in json.loads(path.read_text()):
+            total = float(sum(d["durations"]))
+            span = (d["end_pos"] - d["start_pos"]) / MUSIC_FPS
+            genre = GENRES[d["dance_type"]]
+            out[d["name"]] = {
+                "tags": list(d["movements"]),
+                "beats": [int(b) for b in d["durations"]],
+                "start_s": d["start_pos"] / MUSIC_FPS,
+                "period_s": span / total,
+                "genre": genre,
+                "meter": METER[genre],
+            }
+    return out
+
+
+def cau_frames(ann: dict) -> np.ndarray:
+    """annotation -> (n_cau + 1,) motion frames (float, 60 fps from motion frame 0) of the CAU boundaries."""
+    b = np.concatenate([[0], np.cumsum(ann["beats"])])
+    return b * ann["period_s"] * FPS
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 2. cutting units
+
+
+def yaw_turn(R0: np.ndarray) -> np.ndarray:
+    """root rotation (3,3) -> the turn about y (3,3) that takes +z to the root's facing (model.facing in numpy)."""
+    f = R0[[0, 2], 2]
+    s, c = f / max(np.linalg.norm(f), 1e-6)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], dtype=np.float64)
+
+
+def normalise_facing(x: np.ndarray, ref: int = 0) -> np.ndarray:
+    """(n,219) world frames -> the same turned about y so frame `ref` faces +z, its root floor position at 0."""
+    Y = yaw_turn(x[ref, :9].reshape(3, 3)).T
+    out = x.astype(np.float64).copy()
+    R = out[:, :9].reshape(-1, 3, 3)
+    out[:, :9] = (Y @ R).reshape(-1, 9)
+    t = out[:, ROT:].copy()
+    t[:, [0, 2]] -= t[ref, [0, 2]]
+    out[:, ROT:] = t @ Y.T
+    return out.astype(np.float32)
+
+
+def cut_units(motion: np.ndarray, ann: dict, name: str, ranges=None, min_beats: int = 2) -> list[Unit]:
+    """(T,219) world motion of an annotated dance -> its units; with `ranges` [(start, end)] only units that lie
+    wholly inside one range (a training range of train/split.json). START/HOLD and units under min_beats are dropped."""
+    cut = cau_frames(ann)
+    B = np.concatenate([[0], np.cumsum(ann["beats"])])
+    units = []
+    for i, tag in enumerate(ann["tags"]):
+        a, b = int(np.floor(cut[i])), int(np.ceil(cut[i + 1]))
+        if tag in ("START", "HOLD") or ann["beats"][i] < min_beats or a < 1 or b + 1 >= len(motion):
+            continue
+        if ranges is not None and not any(s <= a - 1 and b + 1 < e for s, e in ranges):
+            continue
+        lo = int(round(cut[i]))
+        hi = int(round(cut[i + 1]))
+        x = normalise_facing(motion[lo - 1 : hi + 2], ref=0)
+        units.append(
+            Unit(
+                tag,
+                ann["genre"],
+                name,
+                int(ann["beats"][i]),
+                int(B[i] % ann["meter"]),
+                float((hi - lo) / ann["beats"][i]),
+                x,
+            )
+        )
+    return units
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 3. warping a unit onto the song's beats
+
+
+def warp(unit: Unit, grid: np.ndarray) -> tuple[np.ndarray, int]:
+    """unit + the song's frames of its beats (L + 1 floats, g_0 < ... < g_L) -> (the unit at every integer song
+    frame f in [ceil(g_0) - 2, ceil(g_L)), that first frame f0). Frame f at beat coordinate beta (piecewise linear
+    in the grid; before g_0 extended by the first interval) plays the unit's frame 1 + beta * period, interpolated
+    linearly between its neighbours and clamped to the stored frames (the loop orthonormalises the rotations); the
+    two frames before g_0 are the unit's entry."""
+    f0, f1 = int(np.ceil(grid[0] - 1e-9)) - 2, int(np.ceil(grid[-1] - 1e-9))
+    f = np.arange(f0, f1, dtype=np.float64)
+    beta = np.interp(f, grid, np.arange(len(grid), dtype=np.float64))
+    early = f < grid[0]
+    beta[early] = (f[early] - grid[0]) / (grid[1] - grid[0])
+    s = np.clip(1.0 + beta * unit.period, 0.0, len(unit.frames) - 1.000001)
+    i = np.floor(s).astype(int)
+    a = (s - i)[:, None]
+    x = unit.frames.astype(np.float64)
+    return ((1 - a) * x[i] + a * x[i + 1]).astype(np.float32), f0
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 4. attaching a warped unit to the plan
+
+
+def blend_curve(n: int, frames: float) -> np.ndarray:
+    """-> (n,2): weights of a pose offset and a velocity offset over n frames k = 1..n in a critically damped blend
+    at rate 1/frames (model.blend_weights over any length)."""
+    k = np.arange(1, n + 1, dtype=np.float64)
+    e = np.exp(-k / frames)
+    return np.stack([(1 + k / frames) * e, k * e], axis=1)
+
+
+def attach(plan: np.ndarray, warped: np.ndarray, entry: np.ndarray, blend: float = 8.0, trans_blend: float = 16.0):
+    """plan (T,219) world frames (at least 2) + a warped unit's frames (m,219) and the two frames before them
+    (entry (2,219), the unit's own) -> (m,219) world frames that continue the plan: the unit turned about y so its
+    entry faces as the plan's last frame, its floor travel from the entry added to the plan's last root position,
+    and a critically damped offset from the plan's last pose and velocity to the entry's, gone within about `blend`
+    frames (the root's floor step within about `trans_blend`)."""
+    last, prev = plan[-1].astype(np.float64), plan[-2].astype(np.float64)
+    Y = yaw_turn(last[:9].reshape(3, 3)) @ yaw_turn(entry[1, :9].reshape(3, 3)).T
+
+    def turned(x):  # (n,219) -> root rotation turned by Y, floor position relative to the entry's, turned by Y
+        y = x.astype(np.float64).copy()
+        y[:, :9] = (Y @ y[:, :9].reshape(-1, 3, 3)).reshape(-1, 9)
+        t = y[:, ROT:].copy()
+        t[:, [0, 2]] -= entry[1, [ROT, ROT + 2]]
+        y[:, ROT:] = t @ Y.T
+        y[:, ROT + 1] = x[:, ROT + 1]
+        return y
+
+    w, e = turned(warped), turned(entry)
+    x0 = last[:ROT] - e[1, :ROT]
+    v0 = (last[:ROT] - prev[:ROT]) - (e[1, :ROT] - e[0, :ROT])
+    c = blend_curve(len(w), blend)
+    w[:, :ROT] += c[:, :1] * x0 + c[:, 1:] * v0
+    tv0 = (last[[ROT, ROT + 2]] - prev[[ROT, ROT + 2]]) - w[0, [ROT, ROT + 2]]
+    ct = blend_curve(len(w), trans_blend)[:, 1:]
+    w[:, [ROT, ROT + 2]] += last[[ROT, ROT + 2]] + ct * tv0
+    return w.astype(np.float32)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 5. the unit library file (models/units.bin + its manifest entry)
+
+
+def pack(units: list[Unit]) -> tuple[np.ndarray, list[dict]]:
+    """units -> (all frames (sum n_i + 2, 219) float32, one entry each: tag, genre, beats, bar, period, offset, frames)."""
+    rows, table, off = [], [], 0
+    for u in units:
+        rows.append(u.frames)
+        table.append(
+            {
+                "tag": u.tag,
+                "genre": u.genre,
+                "source": u.source,
+                "beats": u.beats,
+                "bar": u.bar,
+                "period": round(u.period, 6),
+                "offset": off,
+                "frames": len(u.frames),
+            }
+        )
+        off += len(u.frames)
+    return np.concatenate(rows).astype(np.float32).reshape(-1, DIM), table
