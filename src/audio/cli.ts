@@ -1,5 +1,6 @@
 /**
- * Feature cache: audio files -> data/features/<stem>.npy, float32 (T, 35) (spec/features.json).
+ * Feature cache: audio files -> data/features/<stem>.npy, float32 (T, 35) (spec/features.json), and beside it
+ * <stem>.grid.json: the song's grid (grid.ts) as {bpm, meter, beats (s, 4 decimals), downbeat, steady, strength}.
  *
  *   npm run features -- --shared ../shared/data --out data/features   # every <shared>/tang2018/*.mp3
  *   npm run features -- --music DIR --out data/features               # every audio file in DIR
@@ -12,6 +13,7 @@ import { existsSync, mkdirSync, readdirSync, renameSync, statSync, writeFileSync
 import { basename, extname, join } from 'node:path';
 import { decodeAudioFile } from './decode-node.ts';
 import { computeFeatures, FEATURE_DIM } from './features.ts';
+import type { SongGrid } from './grid.ts';
 import { encodeNpy } from './npy.ts';
 
 const AUDIO_EXTENSIONS = new Set(['.wav', '.mp3', '.ogg', '.oga', '.flac', '.m4a', '.aac', '.opus', '.webm', '.aiff', '.aif']);
@@ -59,9 +61,10 @@ function stem(path: string): string {
   return basename(path, extname(path));
 }
 
-// job -> true when its cache exists and is newer than the audio
+// job -> true when its cache and grid exist and are newer than the audio
 function upToDate(job: Job): boolean {
-  return existsSync(job.npy) && existsSync(job.audio) && statSync(job.npy).mtimeMs > statSync(job.audio).mtimeMs;
+  const fresh = (p: string) => existsSync(p) && statSync(p).mtimeMs > statSync(job.audio).mtimeMs;
+  return existsSync(job.audio) && fresh(job.npy) && fresh(gridPath(job.npy));
 }
 
 // job -> writes the .npy (via a temp file, so a crash leaves no half file); returns a one-line summary
@@ -76,8 +79,26 @@ async function run(job: Job): Promise<string> {
   const tmp = `${job.npy}.tmp`;
   writeFileSync(tmp, encodeNpy(f.data, [f.frames, FEATURE_DIM]));
   renameSync(tmp, job.npy);
+  writeFileSync(gridPath(job.npy), gridJson(f.grid));
   const s = (ms: number) => (ms / 1000).toFixed(2);
-  return `${job.npy}: ${f.frames} frames (${audio.duration.toFixed(1)} s), ${f.bpm.toFixed(1)} BPM, decode ${s(t1 - t0)} s, features ${s(t2 - t1)} s`;
+  return `${job.npy}: ${f.frames} frames (${audio.duration.toFixed(1)} s), ${describeGrid(f.grid)}, decode ${s(t1 - t0)} s, features ${s(t2 - t1)} s`;
+}
+
+// x.npy -> x.grid.json
+function gridPath(npy: string): string {
+  return `${npy.replace(/\.npy$/, '')}.grid.json`;
+}
+
+// grid -> its JSON file text (beats in s, 4 decimals)
+function gridJson(g: SongGrid): string {
+  const beats = Array.from(g.beats, (t) => Math.round(t * 1e4) / 1e4);
+  return `${JSON.stringify({ bpm: Math.round(g.bpm * 100) / 100, meter: g.meter, beats, downbeat: g.downbeat, steady: g.steady, strength: Math.round(g.strength * 1e4) / 1e4 })}\n`;
+}
+
+// grid -> "87.3 BPM, 3/4" or the no-clear-beat message
+function describeGrid(g: SongGrid): string {
+  if (!g.steady) return `no clear beat: steady ${g.bpm} BPM grid (strength ${g.strength.toFixed(3)})`;
+  return `${g.bpm.toFixed(1)} BPM, ${g.meter}/4, first downbeat ${g.beats[g.downbeat].toFixed(2)} s`;
 }
 
 async function main(): Promise<number> {

@@ -8,19 +8,21 @@
  * Hann windowed as Meyda does. MFCC (20) and chroma (12) are Meyda's: its own filter banks and formulas
  * (log(mel power + 1), DCT-II scaled 2; chroma normalised to its max), evaluated on a fast FFT instead of calling
  * Meyda.extract per frame (that takes ~9 s for 3 minutes); tests/audio/features.test.ts checks they equal
- * Meyda.extract. Onset envelope: log-mel spectral flux (onset.ts). Onset peaks and beats: one-hot (onset.ts, beat.ts).
+ * Meyda.extract. Onset envelope: log-mel spectral flux (onset.ts). Onset peaks: one-hot (onset.ts). Beats: one-hot at
+ * the frames of the song's grid (grid.ts: tempo, meter, downbeat, beats that follow the tempo), returned as `grid`.
  * Deterministic: the same samples give the same bits.
  */
 import Meyda from 'meyda';
 import spec from '../../spec/features.json';
-import { trackBeats } from './beat.ts';
 import { createAmplitudeSpectrum } from './fft.ts';
+import { gridFromFeatures, type SongGrid } from './grid.ts';
 import { createMelBank, onsetEnvelope, onsetPeaks } from './onset.ts';
 
 export interface Features {
   frames: number;
   data: Float32Array; // frames x dim, row-major
-  bpm: number; // the beat tracker's tempo
+  bpm: number; // the grid's tempo
+  grid: SongGrid; // tempo, meter, downbeat and beat times (s); the beat column is its beats
 }
 
 export const FPS: number = spec.fps;
@@ -56,10 +58,14 @@ export function computeFeatures(samples: Float32Array, sampleRate: number, onPro
   const env = onsetEnvelope(melPower, frames, mel.bands);
   writeColumn(data, slot('onset_envelope').start, env);
   writeOneHot(data, slot('onset_peak').start, onsetPeaks(env, FPS));
-  const { beats, bpm } = trackBeats(env, FPS);
-  writeOneHot(data, slot('beat').start, beats);
+  const grid = gridFromFeatures(data, frames); // from the stored float32 columns, as any reader of the features
+  writeOneHot(
+    data,
+    slot('beat').start,
+    Array.from(grid.beats, (t) => Math.round(t * FPS)),
+  );
   onProgress?.(1);
-  return { frames, data, bpm };
+  return { frames, data, bpm: grid.bpm, grid };
 }
 
 /** number of frames whose centre falls inside the song: centres round(i * rate / fps) < n */

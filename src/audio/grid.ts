@@ -41,6 +41,7 @@ export interface GridOptions {
   beatStdOctaves: number;
   barCentreSeconds: number; // centre of the bar-length prior
   barStdOctaves: number;
+  priorWeight: number; // weight of the two priors against the tempogram values
   songWindowSeconds: number; // tempogram window and hop for the song's tempo and meter
   songHopSeconds: number;
   windowSeconds: number; // tempogram window and hop for the local tempo
@@ -56,12 +57,13 @@ const spec = featureSpec.grid;
 export const defaultGridOptions: GridOptions = {
   minBpm: 50,
   maxBpm: 220,
-  beatCentreBpm: 100,
+  beatCentreBpm: 110,
   beatStdOctaves: 1,
   barCentreSeconds: 2.2,
   barStdOctaves: 1.2,
+  priorWeight: 0.2,
   songWindowSeconds: 16,
-  songHopSeconds: 4,
+  songHopSeconds: 8,
   windowSeconds: 8,
   hopSeconds: 1,
   localRange: 0.35,
@@ -81,22 +83,26 @@ export function trackGrid(
   const opt = { ...defaultGridOptions, ...options };
   const x = novelty(env, fps);
   const maxLag = (60 * fps) / opt.minBpm;
-  const song = tempogram(x, Math.round(opt.songWindowSeconds * fps), Math.round(opt.songHopSeconds * fps), Math.ceil(8 * maxLag) + 2);
-  const pick = pickBeatAndBar(song.mean, fps, opt);
-  if (!pick || !(pick.strength >= spec.steady_threshold)) return defaultGrid(seconds, pick?.strength ?? 0);
+  const [songWindow, songHop, songLags] = [Math.round(opt.songWindowSeconds * fps), Math.round(opt.songHopSeconds * fps), Math.ceil(8 * maxLag) + 2];
+  const song = tempogram(x, songWindow, songHop, songLags);
+  const harmony = chroma ? tempogram(novelty(chromaChange(chroma, env.length, fps), fps), songWindow, songHop, songLags).mean : null;
+  const pick = pickBeatAndBar(song.mean, harmony, fps, opt);
+  if (!pick) return defaultGrid(seconds, 0);
   const localLags = Math.ceil(2 * (1 + opt.localRange) * pick.lag) + 2;
   const gram = tempogram(x, Math.round(opt.windowSeconds * fps), Math.round(opt.hopSeconds * fps), localLags);
   let period = localPeriods(gram, pick.lag, env.length, opt);
+  const strength = onsetLevel(env) >= spec.min_onset_db ? clarity(gram, period) : 0;
+  if (!(strength >= spec.steady_threshold)) return defaultGrid(seconds, strength);
   let beats = beatFrames(env, period, opt.tightness);
   const doubledBpm = (2 * 60 * fps) / pick.lag;
   if (doubledBpm <= opt.maxBpm && offbeatStrength(env, beats) >= opt.offbeatRatio) {
     period = period.map((p) => p / 2);
     beats = beatFrames(env, period, opt.tightness);
   }
-  if (beats.length < 4) return defaultGrid(seconds, pick.strength);
+  if (beats.length < 4) return defaultGrid(seconds, strength);
   const bpm = (60 * fps) / typicalInterval(beats);
   const bar = meterAndDownbeat(beats, env, chroma, pick.meterPreference);
-  return { bpm, meter: bar.meter, beats: Float64Array.from(beats, (b) => b / fps), downbeat: bar.downbeat, steady: true, strength: pick.strength };
+  return { bpm, meter: bar.meter, beats: Float64Array.from(beats, (b) => b / fps), downbeat: bar.downbeat, steady: true, strength };
 }
 
 /** features (frames x dim, the layout of spec/features.json) -> the grid of that song */
@@ -137,6 +143,29 @@ interface Tempogram {
   local: Float64Array[]; // per window: autocorrelation / its lag-0 value, lags 0 .. lags-1
   centres: number[]; // frame at each window's centre
   mean: Float64Array; // mean over windows
+}
+
+// chroma (frames x 12), frames, fps -> 1 - cosine between the summed chroma of the 0.1 s before and after each frame
+function chromaChange(chroma: ArrayLike<number>, frames: number, fps: number): Float64Array {
+  const bands = 12;
+  const prefix = new Float64Array((frames + 1) * bands);
+  for (let t = 0; t < frames; t++) for (let k = 0; k < bands; k++) prefix[(t + 1) * bands + k] = prefix[t * bands + k] + (chroma[t * bands + k] ?? 0);
+  const half = Math.max(1, Math.round(0.1 * fps));
+  const out = new Float64Array(frames);
+  for (let t = half; t + half <= frames; t++) {
+    let dot = 0;
+    let na = 0;
+    let nb = 0;
+    for (let k = 0; k < bands; k++) {
+      const a = prefix[t * bands + k] - prefix[(t - half) * bands + k];
+      const b = prefix[(t + half) * bands + k] - prefix[t * bands + k];
+      dot += a * b;
+      na += a * a;
+      nb += b * b;
+    }
+    out[t] = na > 0 && nb > 0 ? 1 - dot / Math.sqrt(na * nb) : 0;
+  }
+  return out;
 }
 
 // novelty, window and hop (frames), lags -> autocorrelation (unbiased, window mean removed, normalised at lag 0) of
@@ -187,18 +216,19 @@ interface Pick {
   meterPreference: number; // score(3) - score(4) at this beat lag: > 0 leans to 3/4
 }
 
-// global tempogram, fps -> the best beat lag (joint with its bar) and the tempogram's lean between 3 and 4
-function pickBeatAndBar(curve: Float64Array, fps: number, opt: GridOptions): Pick | null {
+// song tempogram of the onsets and of the chroma change (or null), fps -> the best beat lag (joint with its bar)
+// and the tempograms' lean between 3 and 4
+function pickBeatAndBar(curve: Float64Array, harmony: Float64Array | null, fps: number, opt: GridOptions): Pick | null {
   const minLag = (60 * fps) / opt.maxBpm;
   const maxLag = (60 * fps) / opt.minBpm;
   const score = (lag: number, meter: number) => {
-    let pulse = 0;
-    for (let k = 1; k <= meter; k++) pulse += at(curve, k * lag);
-    pulse /= meter;
-    const bar = at(curve, meter * lag) + 0.5 * at(curve, 2 * meter * lag);
+    const pulse = at(curve, lag);
+    let bar = at(curve, meter * lag) + 0.5 * at(curve, 2 * meter * lag);
+    // harmony repeating at the bar and two bars, and not already at one beat or half a bar (a bar read too long)
+    if (harmony) bar += at(harmony, meter * lag) + 0.5 * at(harmony, 2 * meter * lag) - Math.max(at(harmony, lag), at(harmony, (meter * lag) / 2));
     const beatOct = Math.log2((60 * fps) / lag / opt.beatCentreBpm) / opt.beatStdOctaves;
     const barOct = Math.log2((meter * lag) / fps / opt.barCentreSeconds) / opt.barStdOctaves;
-    return { fit: pulse + bar, prior: -0.1 * (beatOct * beatOct + barOct * barOct), pulse };
+    return { fit: pulse + bar, prior: -opt.priorWeight * (beatOct * beatOct + barOct * barOct), pulse };
   };
   let best: Pick | null = null;
   let bestTotal = -Infinity;
@@ -273,6 +303,19 @@ function localPeriods(gram: Tempogram, lag: number, frames: number, opt: GridOpt
     }
   }
   return out;
+}
+
+// envelope -> its 99th percentile (dB of rise per frame): below spec min_onset_db nothing starts (a held chord)
+function onsetLevel(env: Float64Array): number {
+  const sorted = Float64Array.from(env).sort();
+  return sorted[Math.min(sorted.length - 1, Math.floor(0.99 * sorted.length))] ?? 0;
+}
+
+// local tempogram, period per frame -> beat clarity: mean over windows of the autocorrelation at the local period
+function clarity(gram: Tempogram, period: Float64Array): number {
+  let acc = 0;
+  for (let w = 0; w < gram.local.length; w++) acc += at(gram.local[w], period[Math.min(period.length - 1, Math.round(gram.centres[w]))]);
+  return acc / Math.max(1, gram.local.length);
 }
 
 // envelope, period per frame, tightness -> beat frames (Ellis DP with a local period)
@@ -355,7 +398,8 @@ function trimWeakBeats(beats: number[], local: Float64Array): number[] {
   return beats.slice(lo, hi);
 }
 
-// envelope, beats -> mean envelope half-way between beats / mean at the beats (max within +-1 frame)
+// envelope, beats -> the smaller over the larger of the mean envelope at the beats and half-way between them (max
+// within +-1 frame): near 1 when the beats skip every other equally strong pulse
 function offbeatStrength(env: Float64Array, beats: number[]): number {
   if (beats.length < 4) return 0;
   const near = (i: number) => Math.max(env[i - 1] ?? 0, env[i] ?? 0, env[i + 1] ?? 0);
@@ -365,7 +409,7 @@ function offbeatStrength(env: Float64Array, beats: number[]): number {
     on += near(beats[k]);
     off += near(Math.round((beats[k] + beats[k + 1]) / 2));
   }
-  return on > 0 ? off / on : 0;
+  return Math.max(on, off) > 0 ? Math.min(on, off) / Math.max(on, off) : 0;
 }
 
 // beat frames, envelope, chroma, tempogram lean -> meter and the index of the first downbeat
@@ -394,11 +438,10 @@ function meterAndDownbeat(beats: number[], env: Float64Array, chroma: ArrayLike<
   return { meter, downbeat };
 }
 
-// beats, envelope, chroma -> per beat: standardised chroma change into the beat + standardised onset at the beat
+// beats, envelope, chroma -> per beat: standardised chroma change into the beat (harmony changes on the bar line);
+// without chroma, the standardised onset at the beat
 function beatAccents(beats: number[], env: Float64Array, chroma: ArrayLike<number> | null): Float64Array {
-  const onset = Float64Array.from(beats, (b) => Math.max(env[b - 1] ?? 0, env[b] ?? 0, env[b + 1] ?? 0, env[b + 2] ?? 0));
-  const out = standardise(onset);
-  if (!chroma) return out;
+  if (!chroma) return standardise(Float64Array.from(beats, (b) => Math.max(env[b - 1] ?? 0, env[b] ?? 0, env[b + 1] ?? 0, env[b + 2] ?? 0)));
   const bands = 12;
   const frames = Math.floor(chroma.length / bands);
   const meanChroma = (lo: number, hi: number) => {
@@ -420,9 +463,7 @@ function beatAccents(beats: number[], env: Float64Array, chroma: ArrayLike<numbe
     }
     change[i] = na > 0 && nb > 0 ? 1 - dot / Math.sqrt(na * nb) : 0;
   }
-  const c = standardise(change);
-  for (let i = 0; i < out.length; i++) out[i] += c[i];
-  return out;
+  return standardise(change);
 }
 
 // values -> (v - mean) / std (zeros when constant)

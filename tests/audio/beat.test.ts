@@ -1,7 +1,7 @@
-// Beats and onset peaks of the full feature pipeline on synthetic click tracks with noise.
+// Beats (the grid's, grid.ts) and onset peaks of the full feature pipeline on synthetic click tracks with noise.
 import { describe, expect, it } from 'vitest';
-import { trackBeats } from '../../src/audio/beat.ts';
 import { computeFeatures, FEATURE_DIM, FEATURE_LAYOUT, FPS } from '../../src/audio/features.ts';
+import { trackGrid } from '../../src/audio/grid.ts';
 import { clickTrack, fMeasure } from './synth.ts';
 
 // features -> times (s) of frames whose column `name` is 1
@@ -39,11 +39,14 @@ describe('beat channel on click tracks', () => {
     expect(Math.min(...on)).toBeGreaterThan(3 * Math.max(...off));
   });
 
-  it('a flat envelope has no beats; noise alone gives few beats of no fixed tempo', () => {
-    expect(trackBeats(new Float64Array(600), FPS).beats).toEqual([]);
+  it('a flat envelope and silence have no clear beat: the beat column is the steady 120 BPM default grid', () => {
+    const flat = trackGrid(new Float64Array(600), FPS, 10);
+    expect(flat.steady).toBe(false);
+    expect(Array.from(flat.beats.slice(0, 3))).toEqual([0, 0.5, 1]);
     const quiet = new Float32Array(44100 * 5);
     const f = computeFeatures(quiet, 44100);
-    expect(eventTimes(f, 'beat')).toEqual([]);
+    expect(f.grid.steady).toBe(false);
+    expect(eventTimes(f, 'beat')).toEqual([0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5]);
     expect(eventTimes(f, 'onset_peak')).toEqual([]);
   });
 
@@ -55,10 +58,21 @@ describe('beat channel on click tracks', () => {
     samples.set(b.samples, a.samples.length);
     const clicks = [...a.clickTimes, ...b.clickTimes.map((t) => t + 20)];
     const f = computeFeatures(samples, 44100);
-    // one global tempo (as librosa's default): one half is tracked at the wrong spacing, so only check it does not
-    // collapse: most beats still sit on clicks
+    // the grid follows the local tempo, so both halves are tracked at their own spacing
     const beats = eventTimes(f, 'beat');
-    const onClick = beats.filter((t) => clicks.some((c) => Math.abs(c - t) <= TOLERANCE)).length;
-    expect(onClick / beats.length).toBeGreaterThan(0.6);
+    expect(
+      fMeasure(
+        clicks.filter((t) => t < 20),
+        beats.filter((t) => t < 20),
+        0.07,
+      ),
+    ).toBeGreaterThanOrEqual(0.9);
+    expect(
+      fMeasure(
+        clicks.filter((t) => t >= 20),
+        beats.filter((t) => t >= 20),
+        0.07,
+      ),
+    ).toBeGreaterThanOrEqual(0.9);
   });
 });

@@ -80,3 +80,93 @@ export function fMeasure(reference: number[], estimated: number[], tolerance: nu
   const recall = hits / reference.length;
   return precision + recall === 0 ? 0 : (2 * precision * recall) / (precision + recall);
 }
+
+export interface Song {
+  samples: Float32Array;
+  sampleRate: number;
+  beatTimes: number[]; // seconds
+  meter: 3 | 4;
+}
+
+/** first beat (s), start and end BPM (linear in beat count), length -> beat times that speed up or slow down */
+export function beatTimes(o: { from: number; startBpm: number; endBpm?: number; seconds: number }): number[] {
+  const end = o.endBpm ?? o.startBpm;
+  const times: number[] = [];
+  for (let t = o.from; t < o.seconds - 0.05; ) {
+    times.push(t);
+    const bpm = o.startBpm + ((end - o.startBpm) * t) / o.seconds;
+    t += 60 / bpm;
+  }
+  return times;
+}
+
+// out, start sample, length, sample -> adds sample(k) for k < length
+function add(out: Float32Array, start: number, length: number, sample: (k: number) => number): void {
+  for (let k = 0; k < length && start + k < out.length; k++) if (start + k >= 0) out[start + k] += sample(k);
+}
+
+/**
+ * beat times, meter, length -> a synthetic band: kick, bass note and a new chord on every downbeat (beat 0 of each
+ * bar), a snare on the other beats, a hi-hat on every beat; beat times follow the given list (tempo changes too)
+ */
+export function drumSong(o: { beats: number[]; meter: 3 | 4; seconds: number; seed?: number; sampleRate?: number }): Song {
+  const sr = o.sampleRate ?? 44100;
+  const out = new Float32Array(Math.round(o.seconds * sr));
+  const rand = seededRandom(o.seed ?? 1);
+  for (let i = 0; i < out.length; i++) out[i] = 0.005 * (2 * rand() - 1);
+  const roots = [110, 146.83, 164.81, 123.47]; // A, D, E, B: one per bar, in turn
+  o.beats.forEach((t, i) => {
+    const s = Math.round(t * sr);
+    const barStart = i % o.meter === 0;
+    add(out, s, Math.round(0.02 * sr), (k) => 0.12 * Math.exp(-k / (0.003 * sr)) * (2 * rand() - 1)); // hat
+    if (barStart) {
+      const bar = Math.floor(i / o.meter);
+      const end = o.beats[i + o.meter] ?? o.seconds;
+      const len = Math.round((end - t) * sr);
+      const root = roots[bar % roots.length];
+      add(out, s, Math.round(0.15 * sr), (k) => 0.7 * Math.exp(-k / (0.04 * sr)) * Math.sin(2 * Math.PI * (50 + 70 * Math.exp(-k / (0.02 * sr))) * (k / sr))); // kick
+      add(out, s, len, (k) => 0.25 * Math.exp(-k / (0.6 * sr)) * Math.sin((2 * Math.PI * (root / 2) * k) / sr)); // bass
+      add(out, s, len, (k) => {
+        const a = Math.min(1, k / (0.01 * sr)) * 0.08;
+        return a * (Math.sin((2 * Math.PI * root * 2 * k) / sr) + Math.sin((2 * Math.PI * root * 2.52 * k) / sr) + Math.sin((2 * Math.PI * root * 3 * k) / sr));
+      }); // chord (root, major third, fifth, an octave up)
+    } else {
+      add(out, s, Math.round(0.08 * sr), (k) => 0.25 * Math.exp(-k / (0.015 * sr)) * (2 * rand() - 1 + 0.5 * Math.sin((2 * Math.PI * 200 * k) / sr))); // snare
+    }
+  });
+  return { samples: out, sampleRate: sr, beatTimes: o.beats, meter: o.meter };
+}
+
+/** length, seed -> pink noise (Voss-McCartney, 12 rows), peak about 0.5 */
+export function pinkNoise(seconds: number, seed = 1, sampleRate = 44100): Float32Array {
+  const rand = seededRandom(seed);
+  const rows = new Float64Array(12).map(() => 2 * rand() - 1);
+  const out = new Float32Array(Math.round(seconds * sampleRate));
+  for (let i = 0; i < out.length; i++) {
+    const r = Math.min(11, 31 - Math.clz32((i + 1) & -(i + 1))); // trailing zeros of i + 1
+    rows[r] = 2 * rand() - 1;
+    let acc = 0;
+    for (const v of rows) acc += v;
+    out[i] = (0.5 * acc) / 12;
+  }
+  return out;
+}
+
+/** length, seed -> speech-like noise: bursts of voiced buzz and hiss, 80-300 ms "syllables" at irregular gaps */
+export function speechLike(seconds: number, seed = 1, sampleRate = 44100): Float32Array {
+  const rand = seededRandom(seed);
+  const out = new Float32Array(Math.round(seconds * sampleRate));
+  for (let t = 0.1; t < seconds - 0.4; t += 0.1 + 0.35 * rand()) {
+    const len = Math.round((0.08 + 0.22 * rand()) * sampleRate);
+    const pitch = 100 + 120 * rand();
+    const hiss = rand() < 0.3;
+    const amp = 0.2 + 0.3 * rand();
+    const s = Math.round(t * sampleRate);
+    add(out, s, len, (k) => {
+      const env = amp * Math.sin((Math.PI * k) / len);
+      const buzz = hiss ? 2 * rand() - 1 : Math.sign(Math.sin((2 * Math.PI * pitch * k) / sampleRate)) * 0.6 + 0.2 * (2 * rand() - 1);
+      return env * buzz;
+    });
+  }
+  return out;
+}
