@@ -1,15 +1,19 @@
 // The generation loop of spec/README.md, environment-agnostic: seed, then steps of K frames (TB -> predictor -> RB),
 // orthonormalise, undo the recentring, ground (spec/motion.json "ground"), append, until ceil(duration * fps) frames.
+// In beat time (the manifest's "beat_time", for the app variant) the plan of beat-time.ts takes the predictor's
+// place: units chosen on the song's beat grid (audio/grid.ts) and warped onto its beats, then RB as above.
 // Frames are yielded as they appear. The seed is used as given; only generated frames are grounded. When the manifest
 // has "noise" > 0 each step also feeds the predictor the next D_n normals of the request's take (noise.ts).
 // generate(store, request) -> AsyncGenerator<{ start, data }>; generateClip(store, request) -> MotionClip.
 
 import featureSpec from '../../spec/features.json';
+import { gridFromFeatures } from '../audio/grid.ts';
 import { musicInput } from '../audio/phase.ts';
 import { groundFrame } from '../motion/ground.ts';
 import type { MotionClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
-import { genreFiles, type Manifest, VARIANT_MODULES, type Variant } from './manifest.ts';
+import { type Grid, Planner, type UnitLibrary } from './beat-time.ts';
+import { genreFiles, type Manifest, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
 import { checkTake, TakeNoise } from './noise.ts';
 import type { ModelStore, Session } from './sessions.ts';
 
@@ -135,18 +139,27 @@ export function stepFeeds<T>(motion: T, music: T, prior: T | null, noise: StepNo
   return feeds;
 }
 
-// (store, genre, variant) -> the sessions, banks and seed that variant needs (memoised in the store)
+// (store, genre, variant) -> the sessions, banks and seed that variant needs (memoised in the store); in beat time
+// the chooser takes the predictor's place and the units come too
 function loadAll(store: ModelStore, genre: string, variant: Variant) {
   const m = store.manifest,
-    use = VARIANT_MODULES[variant],
+    beat = usesBeatTime(m, variant),
+    use = beat ? { rb: true, tb: true } : VARIANT_MODULES[variant],
     g = genreFiles(m, genre);
   return Promise.all([
-    store.session(m.predictors[variant], use.tb ? 'predictorPrior' : 'predictor'),
+    beat ? store.session(m.beatTime!.chooser, 'chooser') : store.session(m.predictors[variant], use.tb ? 'predictorPrior' : 'predictor'),
     use.rb ? store.session(m.rb, 'rb') : null,
     use.tb ? store.session(m.tb, 'tb') : null,
     use.rb || use.tb ? store.banks(g.bank) : null,
     store.seed(g.seed),
+    beat ? store.units(m.beatTime!.units) : null,
   ]);
+}
+
+/** The song's beat grid in frames (audio/grid.ts on the features) and whether it has a clear beat. */
+export function songGrid(f: Features, fps: number): { grid: Grid; steady: boolean; bpm: number; meter: number } {
+  const g = gridFromFeatures(f.data, f.frames);
+  return { grid: { beats: Float64Array.from(g.beats, (s) => s * fps), meter: g.meter, downbeat: g.downbeat }, steady: g.steady, bpm: g.bpm, meter: g.meter };
 }
 
 /** Loads (once) what generate() will need for this genre and variant. */
@@ -163,8 +176,8 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     K = m.future,
     L = m.window,
     F = m.musicDim;
-  const use = VARIANT_MODULES[req.variant];
-  if (!use) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
+  if (!VARIANT_MODULES[req.variant]) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
+  const beat = usesBeatTime(m, req.variant);
   genreFiles(m, req.genre); // an unknown genre fails here, before any file is read
   if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
   checkFeatures(req.features, m);
@@ -174,15 +187,16 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const take = checkTake(req.take ?? 0);
 
   // load everything first, so a missing or corrupt file fails before any frame is shown
-  const predFile = m.predictors[req.variant];
-  const [predictor, rb, tb, banks, seed] = await loadAll(store, req.genre, req.variant);
+  const predFile = beat ? m.beatTime!.chooser : m.predictors[req.variant];
+  const [predictor, rb, tb, banks, seed, units] = await loadAll(store, req.genre, req.variant);
 
   // preallocated buffers and the tensors that wrap them (ort copies input data on every run)
   const clip = req.out ?? new Float32Array(req.frames * D);
   if (clip.length !== req.frames * D) throw new Error(`output buffer holds ${clip.length} floats, expected ${req.frames} x ${D}`);
   const past = new Float32Array(T * D),
     music = new Float32Array(m.music * F),
-    win = new Float32Array(L * D);
+    win = new Float32Array(L * D),
+    future = new Float32Array(K * D);
   const pastT = new ort.Tensor('float32', past, [1, T, D]);
   const musicT = new ort.Tensor('float32', music, [1, m.music, F]);
   const winT = new ort.Tensor('float32', win, [1, L, D]);
@@ -197,6 +211,43 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   req.onProgress?.(T, req.frames);
   yield { start: 0, data: clip.subarray(0, T * D) };
 
+  // beat time: the plan of units on the song's grid; each unit is chosen from the plan's past (with TB's prior) and
+  // the music around its first beat
+  let plan: Planner | null = null;
+  if (beat) {
+    const bt = m.beatTime!;
+    const lib: UnitLibrary = { units: bt.table, data: units!, genreBpm: bt.genreBpm, meter: bt.meter, temperature: bt.temperature };
+    const choicePast = new Float32Array(T * D),
+      choiceMusic = new Float32Array(m.music * F);
+    const choicePastT = new ort.Tensor('float32', choicePast, [1, T, D]);
+    const choiceMusicT = new ort.Tensor('float32', choiceMusic, [1, m.music, F]);
+    const normal = new Float32Array(1),
+      takeNoise = new TakeNoise(take);
+    const choose = async (p: Float32Array, music: Float32Array) => {
+      choicePast.set(p);
+      choiceMusic.set(music);
+      const prior = (await tb!.run({ past: choicePastT, keys: keysT!, values: valuesT! })).prior;
+      const logits = await run(predictor, { motion: choicePastT, music: choiceMusicT, prior }, 'logits');
+      checkFinite(logits, predFile, plan!.frames, 0);
+      return logits;
+    };
+    plan = new Planner(
+      lib,
+      req.features.data,
+      req.features.frames,
+      m.featureDim,
+      songGrid(req.features, m.fps).grid,
+      req.seed ?? seed,
+      req.frames,
+      req.genre,
+      () => {
+        takeNoise.fill(normal);
+        return normal[0];
+      },
+      choose,
+    );
+  }
+
   for (let t = T; t < req.frames; t += K) {
     if (req.signal?.aborted) throw new Error('generation cancelled');
     const n = Math.min(K, req.frames - t);
@@ -204,16 +255,24 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     const rx = clip[(t - T) * D + 216],
       rz = clip[(t - T) * D + 218];
     recentre(clip, t - T, T, past, 0, rx, rz);
-    fillMusic(song, req.features.frames, t - T, music, m);
-    // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise")
-    let prior: unknown = null;
-    if (tb) {
-      const out = await tb.run({ past: pastT, keys: keysT!, values: valuesT! });
-      checkFinite(out.prior.data as Float32Array, m.tb, t, n);
-      prior = out.prior;
+    if (!beat) fillMusic(song, req.features.frames, t - T, music, m);
+    // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise"); in beat time, the
+    // plan's next K frames in the same reference
+    let fresh: Float32Array;
+    if (plan) {
+      await plan.extend(t + K);
+      fresh = future;
+      recentre(plan.data, t, K, fresh, 0, rx, rz);
+    } else {
+      let prior: unknown = null;
+      if (tb) {
+        const out = await tb.run({ past: pastT, keys: keysT!, values: valuesT! });
+        checkFinite(out.prior.data as Float32Array, m.tb, t, n);
+        prior = out.prior;
+      }
+      fresh = await run(predictor, stepFeeds<unknown>(pastT, musicT, prior, noise), 'future'); // [K, D] relative to frame t-T
+      checkFinite(fresh, predFile, t, n);
     }
-    let fresh = await run(predictor, stepFeeds<unknown>(pastT, musicT, prior, noise), 'future'); // [K, D] relative to frame t-T
-    checkFinite(fresh, predFile, t, n);
     let ox = rx,
       oz = rz,
       from = 0;

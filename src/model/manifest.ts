@@ -43,6 +43,52 @@ export interface Manifest {
   predictors: Record<Variant, string>;
   featureMean: Float32Array; // musicDim values: padding past the song's end
   freezing: { poseThreshold: number; transThreshold: number; groundTruthRate: number | null };
+  /** the beat-time dance of the app variant (src/model/beat-time.ts), or null: the variant's predictor steps */
+  beatTime: BeatTime | null;
+}
+
+export interface BeatTime {
+  chooser: string; // chooser.onnx: motion, music (beat time), prior -> logits over the units
+  units: string; // units.bin: every unit's frames, float32, in table order
+  table: { tag: string; genre: string; beats: number; bar: number; period: number; offset: number; frames: number }[];
+  temperature: number;
+  genreBpm: Record<string, number>;
+  meter: Record<string, number>;
+}
+
+// value (absent = none) -> the beat-time entry, or ManifestError naming the bad field
+function beatTime(source: string, v: unknown): BeatTime | null {
+  if (v === undefined || v === null) return null;
+  const b = obj(source, 'beat_time', v);
+  const rows = b.table;
+  if (!Array.isArray(rows) || rows.length === 0) throw new ManifestError(source, '"beat_time.table" must be a non-empty list of units');
+  const table = rows.map((r, i) => {
+    if (!Array.isArray(r) || r.length !== 7)
+      throw new ManifestError(source, `"beat_time.table[${i}]" must be [tag, genre, beats, bar, period, offset, frames]`);
+    const [tag, genre, beats, bar, period, offset, frames] = r;
+    if (typeof tag !== 'string' || typeof genre !== 'string') throw new ManifestError(source, `"beat_time.table[${i}]": tag and genre must be strings`);
+    return {
+      tag,
+      genre,
+      beats: int(source, `beat_time.table[${i}].beats`, beats),
+      bar: count(source, `beat_time.table[${i}].bar`, bar),
+      period: num(source, `beat_time.table[${i}].period`, period),
+      offset: count(source, `beat_time.table[${i}].offset`, offset),
+      frames: int(source, `beat_time.table[${i}].frames`, frames),
+    };
+  });
+  const numbers = (field: string): Record<string, number> => {
+    const o = obj(source, `beat_time.${field}`, b[field]);
+    return Object.fromEntries(Object.entries(o).map(([k, x]) => [k, num(source, `beat_time.${field}.${k}`, x)]));
+  };
+  return {
+    chooser: file(source, 'beat_time.chooser', b.chooser),
+    units: file(source, 'beat_time.units', b.units),
+    table,
+    temperature: num(source, 'beat_time.temperature', b.temperature),
+    genreBpm: numbers('genre_bpm'),
+    meter: numbers('meter'),
+  };
 }
 
 export class ManifestError extends Error {
@@ -186,6 +232,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
     predictors,
     featureMean,
     freezing: { poseThreshold, transThreshold, groundTruthRate },
+    beatTime: beatTime(source, m.beat_time),
   };
 }
 
@@ -193,6 +240,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
 export function filesFor(m: Manifest, genre: string, variant: Variant): string[] {
   const g = genreFiles(m, genre);
   const use = VARIANT_MODULES[variant];
+  if (usesBeatTime(m, variant)) return [m.beatTime!.chooser, m.beatTime!.units, g.seed, g.bank, m.rb, m.tb];
   return [m.predictors[variant], g.seed, ...(use.rb || use.tb ? [g.bank] : []), ...(use.rb ? [m.rb] : []), ...(use.tb ? [m.tb] : [])];
 }
 
@@ -201,6 +249,11 @@ export function genreFiles(m: Manifest, genre: string): GenreFiles {
   const g = m.genres[genre];
   if (!g) throw new Error(`unknown genre "${genre}": choose one of ${Object.keys(m.genres).join(', ')}`);
   return g;
+}
+
+/** Whether a variant dances in beat time: the app variant, where the manifest has "beat_time". */
+export function usesBeatTime(m: Pick<Manifest, 'beatTime' | 'appVariant'>, variant: Variant): boolean {
+  return m.beatTime !== null && variant === m.appVariant;
 }
 
 export function isVariant(v: string): v is Variant {

@@ -1,5 +1,6 @@
 // Bank and seed files (spec/README.md): raw float32 little-endian, checked for size and finiteness.
-// readBanks(bytes, manifest, file) -> { B, K, V } each [N,Z]; readSeed(bytes, manifest, file) -> [past*219] world space.
+// readBanks(bytes, manifest, file) -> { B, K, V } each [N,Z]; readSeed(bytes, manifest, file) -> [past*219] world space;
+// readUnits(bytes, manifest, file) -> every beat-time unit's frames [sum of the table's frames * 219].
 
 import type { Manifest } from './manifest.ts';
 
@@ -32,4 +33,12 @@ export function readBanks(bytes: Uint8Array, m: Manifest, file: string): Banks {
 /** A [past, 219] world-space seed motion (trans x,z start at 0). */
 export function readSeed(bytes: Uint8Array, m: Manifest, file: string): Float32Array {
   return floats(bytes, m.past * m.dim, file, `a seed motion ([${m.past}, ${m.dim}])`);
+}
+
+/** The beat-time units (manifest "beat_time"): every unit's frames in table order. */
+export function readUnits(bytes: Uint8Array, m: Manifest, file: string): Float32Array {
+  const table = m.beatTime?.table ?? [];
+  const last = table[table.length - 1];
+  const frames = last ? last.offset + last.frames : 0;
+  return floats(bytes, frames * m.dim, file, `the units (${table.length} units, ${frames} frames x ${m.dim})`);
 }

@@ -3,7 +3,7 @@
 
 import type * as OrtModule from 'onnxruntime-web';
 import type { Manifest } from './manifest.ts';
-import { type Banks, readBanks, readSeed } from './seed.ts';
+import { type Banks, readBanks, readSeed, readUnits } from './seed.ts';
 
 export type Ort = typeof OrtModule;
 export type Session = OrtModule.InferenceSession;
@@ -16,6 +16,7 @@ const GRAPH_INPUTS: Record<string, { inputs: string[]; output: string }> = {
   tb: { inputs: ['past', 'keys', 'values'], output: 'prior' },
   predictor: { inputs: ['motion', 'music'], output: 'future' },
   predictorPrior: { inputs: ['motion', 'music', 'prior'], output: 'future' },
+  chooser: { inputs: ['motion', 'music', 'prior'], output: 'logits' },
 };
 export type GraphKind = keyof typeof GRAPH_INPUTS;
 
@@ -25,6 +26,7 @@ export interface ModelStore {
   session(file: string, kind: GraphKind): Promise<Session>;
   banks(file: string): Promise<Banks>;
   seed(file: string): Promise<Float32Array>;
+  units(file: string): Promise<Float32Array>;
 }
 
 /** (graph kind, manifest) -> the input names and output name that graph must have. */
@@ -88,6 +90,7 @@ export function openModels(ort: Ort, manifest: Manifest, load: LoadFile): ModelS
       }),
     banks: (file) => once(`b:${file}`, async () => readBanks(await fetchBytes(load, file), manifest, file)),
     seed: (file) => once(`z:${file}`, async () => readSeed(await fetchBytes(load, file), manifest, file)),
+    units: (file) => once(`u:${file}`, async () => readUnits(await fetchBytes(load, file), manifest, file)),
   };
 }
 

@@ -64,6 +64,7 @@ function fakeStore(m: Manifest) {
     session: async (file) => (file === m.rb ? rb : file === m.tb ? tb : predictor) as unknown as Session,
     banks: async () => ({ B: nz, K: nz, V: nz }),
     seed: async () => seed,
+    units: async () => new Float32Array(0),
   };
   return { store, calls };
 }

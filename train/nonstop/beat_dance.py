@@ -104,9 +104,24 @@ def draw(logits: np.ndarray, allowed: np.ndarray, noise: float, temperature: flo
 
 
 def _erf(x: float) -> float:
-    import math
+    """erf by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7), written out so src/model/beat-time.ts draws alike."""
+    sign = -1.0 if x < 0 else 1.0
+    x = abs(x)
+    t = 1.0 / (1.0 + 0.3275911 * x)
+    y = 1.0 - (
+        ((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) * t + 0.254829592
+    ) * t * np.exp(-x * x)
+    return sign * float(y)
 
-    return math.erf(x)
+
+def pick_genre(grid: Grid, bpm: dict) -> str:
+    """grid + each genre's tempo -> the genre for "all": waltz in 3/4, else the 4/4 genre whose tempo is nearest the
+    song's at any beat level (x 1/2, 1, 2)."""
+    if grid.meter == 3 and "waltz" in bpm:
+        return "waltz"
+    song = 60.0 * FPS / float(np.median(np.diff(grid.beats)))
+    four = [g for g in sorted(bpm) if g != "all" and METER.get(g, 4) == 4] or [g for g in sorted(bpm) if g != "all"]
+    return min(four, key=lambda g: min(abs(np.log2(song * 2.0**k / bpm[g])) for k in (-1, 0, 1)))
 
 
 def allowed_units(library: list[Unit], genre: str, bar: int | None) -> np.ndarray:
@@ -146,6 +161,8 @@ def plan_dance(
 ):
     """choose(past (120,219) recentred, music (240,MUSIC_DIM)) -> logits (U,); seed (120,219) world frames ->
     (plan (>= frames + K, 219) world frames, the units drawn with their first beats, each choice's probabilities)."""
+    if genre == "all":
+        genre = pick_genre(grid, {g: genre_bpm(library, g) for g in {u.genre for u in library}})
     grid = level_grid(grid, genre_bpm(library, genre))
     plan = seed.astype(np.float32)
     b = int(np.searchsorted(grid.beats, len(plan), side="right") - 1)
@@ -179,3 +196,31 @@ def plan_dance(
         probs.append(p)
         b += unit.beats
     return plan, drawn, probs
+
+
+def refine(plan: np.ndarray, frames: int, rb=None) -> np.ndarray:
+    """plan (>= frames + K, 219) world frames, its first 120 the seed -> the clip (frames, 219): every K frames
+    [clip's last 100 ++ plan's next K], recentred on its first frame, through rb(window) -> refined (or as it is
+    without rb), the last K kept, orthonormalised, the recentring undone, grounded (the 0.7.0 loop's steps 3-4 with
+    the plan in the predictor's place)."""
+    import torch
+
+    from .export import orthonormalise
+    from .model import ground
+
+    clip = np.zeros((frames, plan.shape[1]), np.float32)
+    clip[:PAST] = plan[:PAST]
+    for t in range(PAST, frames, K):
+        n = min(K, frames - t)
+        win = np.concatenate([clip[t - (PAST - K) : t], plan[t : t + K]]).astype(np.float32)
+        wx, wz = float(win[0, ROT]), float(win[0, ROT + 2])
+        win[:, ROT] -= wx
+        win[:, ROT + 2] -= wz
+        fresh = rb(win) if rb is not None else win
+        fresh = fresh[PAST - K : PAST - K + n].astype(np.float64)
+        R = orthonormalise(fresh[:, :ROT].reshape(n, 24, 3, 3))
+        fresh[:, :ROT] = R.reshape(n, ROT)
+        fresh[:, ROT] += wx
+        fresh[:, ROT + 2] += wz
+        clip[t : t + n] = ground(torch.as_tensor(fresh.astype(np.float32))).numpy()
+    return clip

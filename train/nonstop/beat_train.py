@@ -32,7 +32,7 @@ from .beat_dance import Grid, allowed_units, beat_music, recentred
 from .fk import fk
 from .model import Chooser, Config, Predictor
 from .spec import FEAT, FPS, PAST, ROT, K
-from .units import Unit, cau_frames, cut_units, load_annotations
+from .units import METER, Unit, boundary_offsets, cau_frames, cut_units, load_annotations
 
 CHOOSER = {
     "d": 96,
@@ -64,9 +64,10 @@ def dance_grid(ann: dict, offset: int) -> Grid:
     )
 
 
-def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict]:
+def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict, dict]:
     """-> (library: one unit per tag of the training ranges, boundary examples of every annotated paired Seq,
-    {file name: (full motion, 35 features, feature offset)})."""
+    {file name: (full motion, 35 features, feature offset, split, genre)}, the boundary check's report). Boundaries
+    are the annotated ones moved onto the motion (units.boundary_offsets, fitted on the training files)."""
     ann = load_annotations(shared)
     seqs = D.load_dataset(data_dir)
     files, ranges = {}, {}
@@ -78,12 +79,14 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict]:
             full, _ = D.load_motion(Path(data_dir) / "motion" / f"{name}.npz")
             files[name] = (full, s.feat[:, :FEAT], s.offset - start, s.split, s.genre)
         ranges.setdefault(name, []).append((start, start + len(s.motion)))
+    train_files = {n: f[0] for n, f in files.items() if f[3] == "train"}
+    offsets, report = boundary_offsets(train_files, ann)
     library, seen = [], set()
     for name in sorted(files):
         full, _, _, split, _ = files[name]
         if split != "train":
             continue
-        for u in cut_units(full, ann[name], name, ranges[name]):
+        for u in cut_units(full, ann[name], name, ranges[name], offset=offsets[name]):
             if u.tag not in seen:
                 seen.add(u.tag)
                 library.append(u)
@@ -93,6 +96,8 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict]:
         full, feat, off, split, genre = files[name]
         a = ann[name]
         cut, B = cau_frames(a), np.concatenate([[0], np.cumsum(a["beats"])])
+        if name in offsets:
+            cut = cut + offsets[name](cut)
         grid = dance_grid(a, off)
         for i, tag in enumerate(a["tags"]):
             f = int(round(cut[i]))
@@ -111,7 +116,7 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict]:
                     "grid": grid,
                 }
             )
-    return library, examples, files
+    return library, examples, files, report
 
 
 def speed_profile(u: Unit, beats: int = 12) -> np.ndarray:
@@ -258,7 +263,8 @@ def train(args) -> dict:
         log.write(msg + "\n")
         log.flush()
 
-    library, examples, files = build(args.data, args.shared)
+    library, examples, files, boundary = build(args.data, args.shared)
+    say(f"boundaries checked against the motion: {json.dumps(boundary)}")
     train_ex = [e for e in examples if e["split"] == "train" and e["target"] >= 0]
     songs = sorted({e["name"] for e in train_ex})
     val_songs = set(songs[:: max(2, len(songs) // 5)][:5]) if args.val else set()
@@ -343,8 +349,70 @@ def main(argv=None):
     ap.add_argument("--log-every", type=int, default=100)
     ap.add_argument("--no-val", dest="val", action="store_false")
     ap.add_argument("--rhythm", type=float, default=0.0, help="weight of the rhythm match in the logits")
-    train(ap.parse_args(argv))
+    ap.add_argument("--export", action="store_true", help="export the run in --out into --models (no training)")
+    args = ap.parse_args(argv)
+    if args.export:
+        print(json.dumps(export_beat(Path(args.out), Path(args.models))))
+    else:
+        train(args)
 
 
 if __name__ == "__main__":
     main()
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# export: models/chooser.onnx, models/units.bin, models/units.json, the manifest's "beat_time"
+
+
+def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str | None = None) -> dict:
+    """a beat_train run -> the shipped beat-time files in `models` and the manifest's "beat_time" entry:
+    chooser.onnx (motion [B,120,219], music [B,240,MUSIC_DIM], prior [B,P,D] -> logits [B,U]), units.bin (every
+    unit's frames, float32 little-endian, in the order of the table) and the table in the manifest (one row per unit:
+    tag, genre, beats, bar, period, offset and frames into units.bin)."""
+    from .export import export_graph
+    from .units import pack
+
+    lib = torch.load(run / "library.pt", weights_only=False)
+    library, rhythm = lib["library"], lib["rhythm"]
+    man_path = models / "manifest.json"
+    man = json.loads(man_path.read_text())
+    stats = {
+        "motion": (np.zeros(219, np.float32), np.ones(219, np.float32)),
+        "vel": np.ones(219, np.float32),
+        "music": (np.zeros(43, np.float32), np.ones(43, np.float32)),
+    }
+    ch = make_chooser(library, stats, rhythm)
+    ch.load_state_dict(torch.load(run / "chooser.pt"))
+    ch.eval()
+    P, Dp = man["P"], man["D"]
+    ex = {
+        "motion": torch.zeros(2, PAST, 219),
+        "music": torch.zeros(2, 240, 43),
+        "prior": torch.zeros(2, P, Dp),
+    }
+    export_graph(ch, ["motion", "music", "prior"], "logits", ex, models / "chooser.onnx")
+    frames, table = pack(library)
+    frames.astype("<f4").tofile(models / "units.bin")
+    bpm = {g: round(genre_tempo(library, g), 3) for g in [*sorted({u.genre for u in library}), "all"]}
+    man["beat_time"] = {
+        "chooser": "chooser.onnx",
+        "units": "units.bin",
+        "table": [[u["tag"], u["genre"], u["beats"], u["bar"], u["period"], u["offset"], u["frames"]] for u in table],
+        "table_columns": ["tag", "genre", "beats", "bar", "period", "offset", "frames"],
+        "count": len(library),
+        "temperature": temperature,
+        "rhythm": rhythm,
+        "genre_bpm": bpm,
+        "meter": {g: METER[g] for g in bpm if g in METER},
+    }
+    if version:
+        man["version"] = version
+    man_path.write_text(json.dumps(man, indent=1) + "\n")
+    return man["beat_time"]
+
+
+def genre_tempo(library, genre):
+    from .beat_dance import genre_bpm
+
+    return genre_bpm(library, genre)

@@ -92,10 +92,13 @@ def normalise_facing(x: np.ndarray, ref: int = 0) -> np.ndarray:
     return out.astype(np.float32)
 
 
-def cut_units(motion: np.ndarray, ann: dict, name: str, ranges=None, min_beats: int = 2) -> list[Unit]:
+def cut_units(motion: np.ndarray, ann: dict, name: str, ranges=None, min_beats: int = 2, offset=None) -> list[Unit]:
     """(T,219) world motion of an annotated dance -> its units; with `ranges` [(start, end)] only units that lie
-    wholly inside one range (a training range of train/split.json). START/HOLD and units under min_beats are dropped."""
+    wholly inside one range (a training range of train/split.json); `offset` (frame -> frames, boundary_offsets)
+    moves each boundary onto the motion. START/HOLD and units under min_beats are dropped."""
     cut = cau_frames(ann)
+    if offset is not None:
+        cut = cut + offset(cut)
     B = np.concatenate([[0], np.cumsum(ann["beats"])])
     units = []
     for i, tag in enumerate(ann["tags"]):
@@ -207,3 +210,94 @@ def pack(units: list[Unit]) -> tuple[np.ndarray, list[dict]]:
         )
         off += len(u.frames)
     return np.concatenate(rows).astype(np.float32).reshape(-1, DIM), table
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 6. the annotated boundaries, checked against the motion
+
+
+def body_frames(motion: np.ndarray) -> np.ndarray:
+    """(T,219) -> (T,24,3) FK joints relative to the pelvis, each frame turned about y to face +z (the pose alone)."""
+    from .fk import fk
+
+    p = fk(motion[:, :ROT].reshape(-1, 24, 3, 3), motion[:, ROT:])
+    p = p - p[:, :1]
+    R0 = motion[:, :9].reshape(-1, 3, 3)
+    a = np.arctan2(R0[:, 0, 2], R0[:, 2, 2])
+    c, s = np.cos(a)[:, None], np.sin(a)[:, None]
+    x, z = p[..., 0] * c - p[..., 2] * s, p[..., 0] * s + p[..., 2] * c
+    return np.stack([x, p[..., 1], z], -1)
+
+
+def boundary_offsets(
+    motions: dict, anns: dict, knot: int = 600, reach: int = 45, length: int = 60, match_cm: float = 3.0
+) -> tuple[dict, dict]:
+    """{name: (T,219) motion}, annotations -> ({name: function frame -> offset in frames}, report).
+
+    The annotated grid is uniform per dance, but the dancers' timing drifts against it. Every CAU tag is one mocap
+    clip, so its occurrences are the same motion: each occurrence's first `length` frames are matched against the
+    tag's first occurrence over shifts of up to `reach` frames (kept where the best match is within `match_cm`).
+    Each dance's offset is piecewise linear in time (knots every `knot` frames); least squares fits every matched
+    shift (offset of the occurrence minus offset of the reference = the shift), with a light smoothness term and the
+    mean offset held at 0. Cutting at frame + offset(frame) puts every occurrence of a clip at the same motion."""
+    names = sorted(n for n in motions if n in anns)
+    body = {n: body_frames(motions[n]) for n in names}
+    occ = {}
+    for n in names:
+        cut = cau_frames(anns[n])
+        for i, tag in enumerate(anns[n]["tags"]):
+            if tag not in ("START", "HOLD"):
+                occ.setdefault(tag, []).append((n, float(cut[i])))
+    pairs = []
+    for lst in occ.values():
+        n0, a0 = lst[0]
+        ref = body[n0][int(round(a0)) : int(round(a0)) + length]
+        if len(ref) < length:
+            continue
+        for n, a in lst[1:]:
+            best = (np.inf, 0)
+            for s in range(-reach, reach + 1):
+                st = int(round(a)) + s
+                if st < 0 or st + length > len(body[n]):
+                    continue
+                d = float(np.linalg.norm(body[n][st : st + length] - ref, axis=-1).mean() * 100)
+                if d < best[0]:
+                    best = (d, s)
+            if best[0] < match_cm:
+                pairs.append((n, a, n0, a0, best[1], best[0]))
+    knots = {n: np.arange(0, len(motions[n]) + knot, knot, dtype=np.float64) for n in names}
+    col, c = {}, 0
+    for n in names:
+        col[n] = c
+        c += len(knots[n])
+
+    def row(n, t):
+        r = np.zeros(c)
+        k = knots[n]
+        j = min(int(t // knot), len(k) - 2)
+        w = (t - k[j]) / knot
+        r[col[n] + j], r[col[n] + j + 1] = 1 - w, w
+        return r
+
+    A, y = [], []
+    for n, a, n0, a0, s, _ in pairs:
+        A.append(row(n, a) - row(n0, a0))
+        y.append(s)
+    for n in names:  # smoothness
+        for j in range(len(knots[n]) - 1):
+            r = np.zeros(c)
+            r[col[n] + j], r[col[n] + j + 1] = 0.3, -0.3
+            A.append(r)
+            y.append(0.0)
+    A.append(np.ones(c) / c * 10)
+    y.append(0.0)
+    sol = np.linalg.lstsq(np.array(A), np.array(y), rcond=None)[0] if pairs else np.zeros(c)
+    resid = [abs(float((row(n, a) - row(n0, a0)) @ sol) - s) for n, a, n0, a0, s, _ in pairs]
+    offsets = {n: (lambda t, n=n: np.interp(t, knots[n], sol[col[n] : col[n] + len(knots[n])])) for n in names}
+    report = {
+        "pairs": len(pairs),
+        "median_shift_frames": float(np.median([abs(p[4]) for p in pairs])) if pairs else 0,
+        "median_residual_frames": float(np.median(resid)) if resid else 0,
+        "median_match_cm": float(np.median([p[5] for p in pairs])) if pairs else 0,
+    }
+    return offsets, report
