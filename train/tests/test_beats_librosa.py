@@ -1,11 +1,13 @@
-"""Our beat channel (src/audio/beat.ts via the feature cache) against librosa.beat.beat_track on the Tang 2018 songs,
-plus the cache reader nonstop.features.load_features.
+"""Our beats (the grid of src/audio/grid.ts, via the feature cache) and librosa.beat.beat_track, both scored against
+the ChoreoNet derived truth grid of the Tang 2018 songs (nonstop.beat_score), plus the cache reader
+nonstop.features.load_features.
 
-Songs: every <NONSTOP_SHARED_DATA>/tang2018/*.mp3 (skipped with a message when the data is absent). Our beats come
-from data/features/<stem>.npy when that is newer than the song, else the Node CLI computes them into a temp dir.
-librosa: sr=22050, default hop 512, only the first 120 s of each song (to keep the runtime modest); ours are cut to
-the same 120 s. Both beat lists drop beats before 5 s (mir_eval.beat.trim_beats), scored by mir_eval.beat.f_measure
-(+-70 ms). Pass: mean F >= 0.8 (librosa against itself at another sample rate averages ~0.93 here).
+librosa doubles most waltzes (172 for 86 BPM), so agreement with librosa no longer measures our beats; both are
+scored against the truth instead. Songs: every <NONSTOP_SHARED_DATA>/tang2018/*.mp3 with an annotation (skipped with
+a message when the data is absent); our grids come from data/features/<stem>.grid.json when fresh, else the Node CLI
+computes them into a temp dir. Pass: our tempo Acc1 at least librosa's, and our mean beat F (+-70 ms, over the
+annotated span) within 0.05 of librosa's (the derived grid drifts by a fraction of a beat over a song, which caps
+both F-measures; BEAT_REPORT.md).
 """
 
 import os
@@ -21,8 +23,6 @@ from nonstop.features import feature_slices, feature_spec, load_features
 REPO = Path(__file__).resolve().parents[2]
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", REPO.parent / "shared" / "data"))
 TANG = SHARED / "tang2018"
-CACHE = REPO / "data" / "features"
-SECONDS = 120.0
 
 
 def run_cli(args):
@@ -31,47 +31,23 @@ def run_cli(args):
     return r
 
 
-def our_beats(songs, tmp_path):
-    """song paths -> {stem: beat times (s)} from the cache, computing missing or stale entries with the Node CLI."""
-    missing = [
-        s
-        for s in songs
-        if not ((CACHE / f"{s.stem}.npy").is_file() and (CACHE / f"{s.stem}.npy").stat().st_mtime > s.stat().st_mtime)
-    ]
-    out = {}
-    if missing:
-        r = run_cli([*map(str, missing), "--out", str(tmp_path)])
-        assert r.returncode == 0, r.stderr
-    fps = feature_spec()["fps"]
-    beat = feature_slices()["beat"]
-    for s in songs:
-        p = tmp_path / f"{s.stem}.npy" if s in missing else CACHE / f"{s.stem}.npy"
-        f = load_features(p)
-        out[s.stem] = np.flatnonzero(f[:, beat][:, 0]) / fps
-    return out
-
-
 @pytest.mark.skipif(not TANG.is_dir(), reason=f"shared data not found at {TANG} (set NONSTOP_SHARED_DATA)")
-def test_beats_agree_with_librosa(tmp_path):
-    import librosa
-    import mir_eval
+def test_beats_against_truth_with_librosa_reference(tmp_path):
+    from test_beat_score import grids_dir
 
-    songs = sorted(TANG.glob("*.mp3"))
-    assert songs, f"no mp3 in {TANG}"
-    ours = our_beats(songs, tmp_path)
-    scores = {}
-    for s in songs:
-        y, sr = librosa.load(s, sr=22050, duration=SECONDS)
-        tempo, ref = librosa.beat.beat_track(y=y, sr=sr, units="time")
-        est = ours[s.stem][ours[s.stem] < len(y) / sr]
-        scores[s.stem] = mir_eval.beat.f_measure(mir_eval.beat.trim_beats(ref), mir_eval.beat.trim_beats(est), 0.07)
+    from nonstop import beat_score
+
+    rows = beat_score.score(SHARED, grids_dir(tmp_path), with_librosa=True)
+    s = beat_score.summary(rows)
+    for r in rows:
         print(
-            f"{s.stem:12s} F={scores[s.stem]:.3f}  librosa {float(np.atleast_1d(tempo)[0]):6.1f} BPM, "
-            f"{len(ref)} beats; ours {len(est)} beats"
+            f"{r['song']:12s} truth {r['truth_bpm']:6.1f}  ours {r['bpm']:6.1f} F={r['f']:.3f}  librosa {r['librosa_bpm']:6.1f} F={r['librosa_f']:.3f}"
         )
-    mean = float(np.mean(list(scores.values())))
-    print(f"mean F over {len(scores)} songs (first {SECONDS:.0f} s): {mean:.3f}")
-    assert mean >= 0.8
+    print(
+        f"Acc1 ours {s['acc1']:.3f} librosa {s['librosa_acc1']:.3f}; mean F ours {s['f']:.3f} librosa {s['librosa_f']:.3f}"
+    )
+    assert s["acc1"] >= s["librosa_acc1"]
+    assert s["f"] >= s["librosa_f"] - 0.05
 
 
 # ---- the cache reader (nonstop.features) on real CLI output and on bad files ----
