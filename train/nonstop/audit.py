@@ -16,7 +16,8 @@ The Tang 2018 dances are CAU clips laid end to end, so windows of one dance reap
 Distance of two windows (`mean_dist`): the mean over 12 frames (every 5th of the 60) and 16 joints (hips, knees, ankles,
 feet, neck, head, shoulders, elbows, wrists) of the joint-to-joint distance, in cm. Candidates are found by brute
 force (BLAS) on the flattened windows: RMS distance < CAND (the mean is at most the RMS, and pairs with a mean under
-2 cm have an RMS well under CAND: the report prints the largest RMS/mean ratio seen), then the mean is computed.
+2 cm have an RMS well under CAND: the report prints the largest seen), then the mean is computed. The brute force
+runs on the first PCS principal components (a projection never lengthens a distance, so it finds a superset).
 """
 
 import argparse
@@ -58,8 +59,10 @@ JOINTS = [
 NF = len(range(0, WIN, FSUB))
 NP = NF * len(JOINTS)  # joint-frame points per window
 RADIUS = 2.0  # cm: closer than this is the same motion
-CAND = 5.0  # cm RMS: candidate bound for the mean distance
-BLOCK = 96  # query windows per matrix product
+CAND = 6.0  # cm RMS: candidate bound for the mean distance
+BLOCK = 256  # query windows per matrix product
+PCS = 48  # principal components the search runs on
+CHUNK = 20000  # candidate pairs per exact distance batch
 GENRE_ORDER = ("cha-cha", "rumba", "tango", "waltz")
 
 
@@ -103,7 +106,10 @@ def mean_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class Db:
-    """Every window of a list of sequences (features at every start), searchable by radius."""
+    """Every window of a list of sequences (features at every start), searchable by radius.
+
+    The search runs on the windows' first PCS principal components: a projection never lengthens a difference, so
+    every window within `cand` RMS is among those within `cand` there; their exact RMS and mean distance follow."""
 
     def __init__(self, feats: list[np.ndarray], limits: list[np.ndarray] | None = None) -> None:
         # feats[i]: (W_i, D) windows of sequence i at starts 0..W_i-1; limits[i]: optional bool mask of usable starts
@@ -113,45 +119,62 @@ class Db:
         self.start = np.concatenate([np.nonzero(k)[0] for k in keep]).astype(np.int32)
         self.X = np.concatenate([f[k] for f, k in zip(feats, keep)]) if len(self.seq) else np.zeros((0, NP * 3))
         self.X = self.X.astype(np.float32)
-        self.sq = (self.X.astype(np.float64) ** 2).sum(1)
         self.bounds = np.searchsorted(self.seq, np.arange(self.n + 1))  # windows of seq i: bounds[i]:bounds[i+1]
+        sample = self.X[:: max(len(self.X) // 20000, 1)].astype(np.float64)
+        self.mu = sample.mean(0) if len(sample) else np.zeros(self.X.shape[1])
+        if len(sample) > 1:
+            c = sample - self.mu
+            w, v = np.linalg.eigh(c.T @ c)
+            self.V = v[:, ::-1][:, :PCS].astype(np.float32)  # orthonormal: the projection is a contraction
+        else:
+            self.V = np.eye(self.X.shape[1], PCS, dtype=np.float32)
+        self.Z = self.project(self.X)
+        self.zsq = (self.Z**2).sum(1)
+
+    def project(self, X: np.ndarray) -> np.ndarray:
+        return ((X - self.mu) @ self.V).astype(np.float32)
 
     def search(self, Q: np.ndarray, skip=None, cand: float = CAND) -> dict:
         """query windows (q,D), skip (q,) sequence to ignore per query (or None) -> dict of
         near (q,n): the smallest mean distance to a window of each sequence (inf: no window with RMS < cand),
-        where (q,n): that window's start, rms (q,n): the smallest RMS distance per sequence (inf: no window),
-        db_min (N,): each db window's smallest mean distance to a query (inf: none with RMS < cand),
-        ratio: the largest RMS/mean among candidate pairs with a mean under 3 cm."""
+        where (q,n): that window's start, db_min (N,): each db window's smallest mean distance to a query (inf: none
+        with RMS < cand), ratio: the largest RMS of the pairs with a mean under RADIUS, pairs: how many
+        pairs were within cand in the projection and how many in full."""
         q = len(Q)
         out = {
             "near": np.full((q, self.n), np.inf),
             "where": np.full((q, self.n), -1, np.int64),
-            "rms": np.full((q, self.n), np.inf),
             "db_min": np.full(len(self.X), np.inf),
             "ratio": 0.0,
+            "pairs": [0, 0],
         }
-        nonempty = [i for i in range(self.n) if self.bounds[i + 1] > self.bounds[i]]
-        cuts = self.bounds[nonempty]
+        lim = np.float32(cand * cand * NP)
         for b0 in range(0, q, BLOCK):
             B = Q[b0 : b0 + BLOCK].astype(np.float32)
-            d2 = (B.astype(np.float64) ** 2).sum(1)[:, None] + self.sq[None] - 2.0 * (B @ self.X.T)
-            d2 = np.maximum(d2, 0.0) / NP
+            Zb = self.project(B)
+            d2 = (Zb**2).sum(1)[:, None] + self.zsq[None] - 2.0 * (Zb @ self.Z.T)
             if skip is not None:
                 for r, s in enumerate(skip[b0 : b0 + BLOCK]):
                     if s >= 0:
                         d2[r, self.bounds[s] : self.bounds[s + 1]] = np.inf
-            if nonempty:
-                out["rms"][b0 : b0 + len(B), nonempty] = np.sqrt(np.minimum.reduceat(d2, cuts, axis=1))
-            r, c = np.nonzero(d2 < cand * cand)
+            r, c = np.nonzero(d2 < lim * 1.0001 + 1.0)  # float32 slack: a superset
+            out["pairs"][0] += len(r)
+            if not len(r):
+                continue
+            full = np.concatenate(
+                [((B[r[k : k + CHUNK]] - self.X[c[k : k + CHUNK]]) ** 2).sum(1) for k in range(0, len(r), CHUNK)]
+            )
+            ok = full < cand * cand * NP
+            r, c, full = r[ok], c[ok], full[ok]
+            out["pairs"][1] += len(r)
             if not len(r):
                 continue
             md = np.concatenate(
-                [mean_dist(B[r[k : k + 20000]], self.X[c[k : k + 20000]]) for k in range(0, len(r), 20000)]
+                [mean_dist(B[r[k : k + CHUNK]], self.X[c[k : k + CHUNK]]) for k in range(0, len(r), CHUNK)]
             )
-            close = md < 3.0
+            close = md < RADIUS
             if close.any():
-                rr = np.sqrt(d2[r[close], c[close]]) / np.maximum(md[close], 1e-6)
-                out["ratio"] = max(out["ratio"], float(rr.max()))
+                out["ratio"] = max(out["ratio"], float(np.sqrt(full[close].max() / NP)))
             np.minimum.at(out["db_min"], c, md)
             sq = self.seq[c]
             order = np.lexsort((md, sq, r))  # by query, then sequence, then distance
@@ -227,32 +250,22 @@ def all_pairs(seqs: list[dict], db: Db, log=print) -> dict:
     t0 = time.time()
     r = db.search(Q, skip=qseq)
     log(f"all pairs: {len(Q)} query windows x {len(db.X)} windows in {time.time() - t0:.0f} s")
-    return {
-        "qseq": qseq,
-        "qstart": qstart,
-        "near": r["near"],
-        "where": r["where"],
-        "rms": r["rms"],
-        "ratio": r["ratio"],
-    }
+    log(f"  candidate pairs: {r['pairs'][0]} in the projection, {r['pairs'][1]} within {CAND} cm RMS")
+    return {"qseq": qseq, "qstart": qstart, "near": r["near"], "where": r["where"], "ratio": r["ratio"]}
 
 
 def sharing(seqs: list[dict], ap: dict) -> dict:
     """-> unique minutes, the pair table, groups."""
     n = len(seqs)
-    qseq, near, where = ap["qseq"], ap["near"], ap["where"]
+    qseq, near = ap["qseq"], ap["near"]
     match = near < RADIUS
-    # clusters of matching windows (one node per query window; a match joins the nearest query window there)
-    base = np.searchsorted(qseq, np.arange(n + 1))
-    u = Union(len(qseq))
-    for q, j in zip(*np.nonzero(match)):
-        k = int(round(where[q, j] / QSTRIDE))
-        k = min(k, base[j + 1] - base[j] - 1)
-        u.join(int(q), int(base[j] + k))
-    roots = np.array([u.find(q) for q in range(len(qseq))])
+    # each cluster of matching windows counted once: a window is new unless it matches a sequence earlier in the
+    # index (the first occurrence counts)
+    novel = ~(match & (np.arange(n)[None, :] < qseq[:, None])).any(1)
     sec = QSTRIDE / 60.0
     tang = np.array([s["source"] == "tang2018" for s in seqs])
     in_tang = tang[qseq]
+    genre_q = np.array([s["genre"] for s in seqs])[qseq]
     per_seq = []
     for i, s in enumerate(seqs):
         m = match[qseq == i]
@@ -263,7 +276,7 @@ def sharing(seqs: list[dict], ap: dict) -> dict:
                 "split_old": s.get("split_old", s.get("split")),
                 "minutes": s["frames"] / 3600,
                 "shared_any": float(m.any(1).mean()) if len(m) else 0.0,
-                "median_nearest_cm": float(np.median(np.minimum(near, ap["rms"])[qseq == i].min(1))) if len(m) else 0.0,
+                "median_nearest_cm": float(np.median(np.minimum(near[qseq == i].min(1), CAND))) if len(m) else CAND,
             }
         )
     pairs = []
@@ -291,14 +304,22 @@ def sharing(seqs: list[dict], ap: dict) -> dict:
     return {
         "windows": int(len(qseq)),
         "minutes_tang": float(in_tang.sum() * sec / 60),
-        "unique_minutes_tang": float(len(set(roots[in_tang])) * sec / 60),
+        "unique_minutes_tang": float(novel[in_tang].sum() * sec / 60),
         "unshared_minutes_tang": float((~match[in_tang].any(1)).sum() * sec / 60),
         "minutes_all": float(len(qseq) * sec / 60),
-        "unique_minutes_all": float(len(set(roots)) * sec / 60),
+        "unique_minutes_all": float(novel.sum() * sec / 60),
+        "unique_per_genre": {
+            g: {
+                "minutes": float((in_tang & (genre_q == g)).sum() * sec / 60),
+                "unique": float((novel & in_tang & (genre_q == g)).sum() * sec / 60),
+            }
+            for g in GENRE_ORDER
+            if (in_tang & (genre_q == g)).any()
+        },
         "per_seq": per_seq,
         "pairs": pairs,
         "groups": {"any": groups(0.0), "5%": groups(0.05), "20%": groups(0.2)},
-        "rms_over_mean_max": ap["ratio"],
+        "rms_of_close_max": ap["ratio"],
     }
 
 
@@ -498,13 +519,11 @@ def check_split(seqs: list[dict], test: list[int], ranges: dict, stride: int = Q
     Q = np.concatenate([seqs[i]["feats"][::stride] for i in test])
     r = db.search(Q)
     nearest = r["near"].min(1) if r["near"].size else np.full(len(Q), np.inf)
-    rms = r["rms"].min(1) if r["rms"].size else np.full(len(Q), np.inf)
     return {
         "windows": int(len(Q)),
         "within_radius": int((nearest < RADIUS).sum()),
         "min_cm": float(nearest.min()) if len(Q) else float("inf"),
-        "min_rms_cm": float(rms.min()) if len(Q) else float("inf"),
-        "median_nearest_cm": float(np.median(np.minimum(nearest, rms))) if len(Q) else float("inf"),
+        "median_nearest_cm": float(np.median(np.minimum(nearest, CAND))) if len(Q) else CAND,
     }
 
 
@@ -541,21 +560,61 @@ def approx_cut(seqs: list[dict], masks: dict, test: set, paired: list[int], min_
     return total / 3600
 
 
-def choose_test(seqs: list[dict], ap: dict, want: dict, min_len: int, log=print) -> list[int]:
-    """greedy: per slot (genre), the candidate song that leaves the most training minutes with the songs chosen."""
+def choose_test(seqs: list[dict], masks: dict, want: dict, min_len: int, log=print) -> tuple[list[int], float]:
+    """greedy, then swaps: per slot (genre) the candidate song that leaves the most training minutes with the songs
+    chosen; then any test song is swapped for another of its genre while that leaves more. -> (test, estimate)"""
     paired = [i for i, s in enumerate(seqs) if s["source"] == "tang2018" and s["split_old"] != "motion_only"]
     test = set()
-    masks = cut_masks(seqs, ap)
+    score = lambda t: approx_cut(seqs, masks, t, paired, min_len)
+    cur = score(test)
     for g, n in want.items():
         for _ in range(n):
             cands = [i for i in paired if seqs[i]["genre"] == g and i not in test]
             if not cands:
                 break
-            score = {i: approx_cut(seqs, masks, test | {i}, paired, min_len) for i in cands}
-            best = max(cands, key=lambda i: (score[i], -i))
+            sc = {i: score(test | {i}) for i in cands}
+            best = max(cands, key=lambda i: (sc[i], -i))
             test.add(best)
-            log(f"  test {seqs[best]['name']}: about {score[best]:.1f} training minutes left")
-    return sorted(test)
+            cur = sc[best]
+            log(f"test {seqs[best]['name']}: about {cur:.1f} training minutes left")
+    better = True
+    while better:
+        better = False
+        for t in sorted(test):
+            for c in paired:
+                if c in test or seqs[c]["genre"] != seqs[t]["genre"]:
+                    continue
+                sc = score((test - {t}) | {c})
+                if sc > cur + 1e-6:
+                    test, cur, better = (test - {t}) | {c}, sc, True
+                    log(f"swap {seqs[t]['name']} for {seqs[c]['name']}: about {cur:.1f} training minutes left")
+                    break
+            if better:
+                break
+    return sorted(test), cur
+
+
+def tradeoff(seqs: list[dict], masks: dict, want: dict, min_len: int, most: int = 8) -> list[dict]:
+    """training minutes left (estimate) for 1..most test waltzes, with the other genres as in want."""
+    out = []
+    for nw in range(1, most + 1):
+        t, sc = choose_test(seqs, masks, {**want, "waltz": nw}, min_len, log=lambda m: None)
+        out.append({"waltzes": nw, "test": [seqs[i]["name"] for i in t], "train_minutes": sc})
+    return out
+
+
+def leave_group_out(seqs: list[dict], groups: list[list[str]]) -> list[dict]:
+    """per group of two or more (sequences linked by any shared window): hold it out whole -> paired minutes held
+    out and left, genres."""
+    paired = {s["name"]: s for s in seqs if s["source"] == "tang2018" and s["split_old"] != "motion_only"}
+    total = sum(s["frames"] for s in paired.values()) / 3600
+    out = []
+    for g in groups:
+        held = sum(paired[n]["frames"] for n in g if n in paired) / 3600
+        if len(g) > 1 and held > 0:
+            genres = sorted({paired[n]["genre"] for n in g if n in paired})
+            out.append({"size": len(g), "genres": genres, "held_out": held, "train_minutes": total - held})
+    return out
 
 
 def make_split(seqs: list[dict], test: list[int], min_len: int, stride: int) -> tuple[dict, dict]:
@@ -576,6 +635,11 @@ def _f(x, d=2):
     return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else f"{x:.{d}f}"
 
 
+def _fc(x, d=2):
+    # a nearest distance, capped at the candidate bound
+    return f">= {CAND:.0f}" if x is not None and x >= CAND else _f(x, d)
+
+
 def write_report(path: Path, R: dict) -> None:
     S, C, P = R["sharing"], R["cau"], R["split"]
     L = []
@@ -593,10 +657,10 @@ def write_report(path: Path, R: dict) -> None:
     w(f"  {len(JOINTS)} joints (hips, knees, ankles, feet, neck, head, shoulders, elbows, wrists).")
     w(f"- Query windows every {QSTRIDE} frames; they are searched against every window (every start) of every other")
     w(f"  sequence by brute force. A candidate is any window with an RMS distance under {CAND} cm; the mean is")
-    w(
-        "  computed for those. The mean is at most the RMS. Among pairs with a mean under 3 cm, the largest RMS/mean ratio"
-    )
-    w(f"  was {S['rms_over_mean_max']:.2f}, so every pair under {RADIUS} cm is a candidate.")
+    w("  computed for those (the mean is at most the RMS). The search runs on the windows' first")
+    w(f"  {PCS} principal components, which never lengthen a distance, so it misses no window within the bound.")
+    w(f"  Among all pairs with a mean under {RADIUS} cm the largest RMS was {S['rms_of_close_max']:.2f} cm, inside")
+    w(f"  the {CAND} cm bound.")
     w(f"- Same motion: a mean distance under {RADIUS} cm.")
     w("")
     w("## Unique minutes")
@@ -606,6 +670,13 @@ def write_report(path: Path, R: dict) -> None:
     w(f"  sequence: {S['unshared_minutes_tang']:.1f} min. Counting each cluster of matching windows once:")
     w(f"  **{S['unique_minutes_tang']:.1f} unique minutes**.")
     w(f"- All sources: {S['minutes_all']:.1f} min of windows, {S['unique_minutes_all']:.1f} unique.")
+    w("- A window counts once: it is unique unless it matches a sequence earlier in `index.json` (so a clip in ten")
+    w("  dances counts in the first of them). Repeats within one sequence are not looked for.")
+    w("")
+    w("| genre (Tang) | minutes | unique minutes |")
+    w("|---|---|---|")
+    for g, r in S["unique_per_genre"].items():
+        w(f"| {g} | {r['minutes']:.1f} | {r['unique']:.1f} |")
     w("")
     w("Per sequence: the share of its 1-s windows that lie within 2 cm of a window of some other sequence, and the")
     w("median distance of its windows to the nearest window elsewhere (old split from `tang2018/split.json`).")
@@ -615,7 +686,7 @@ def write_report(path: Path, R: dict) -> None:
     for r in S["per_seq"]:
         w(
             f"| {r['name']} | {r['genre']} | {r['split_old']} | {r['minutes']:.2f} | {100 * r['shared_any']:.0f}% | "
-            f"{_f(r['median_nearest_cm'])} |"
+            f"{_fc(r['median_nearest_cm'])} |"
         )
     w("")
     w("## Sequences that share clips")
@@ -687,7 +758,7 @@ def write_report(path: Path, R: dict) -> None:
     w(f"- Old split (`tang2018/split.json`): {P['old']['train_minutes']:.1f} training minutes, test")
     w(f"  {', '.join(P['old']['test'])} ({P['old']['test_minutes']:.1f} min). Of its test windows,")
     w(f"  {100 * P['old']['check']['within_radius'] / max(P['old']['check']['windows'], 1):.0f}% lie within 2 cm")
-    w(f"  of a training window (median nearest {P['old']['check']['median_nearest_cm']:.2f} cm). Made honest the")
+    w(f"  of a training window (median nearest {_fc(P['old']['check']['median_nearest_cm'])} cm). Made honest the")
     w(f"  same way (its test songs held out, their matches cut), it would keep {P['old']['honest_train_minutes']:.1f}")
     w("  training minutes.")
     w(f"- So the new split costs {P['old']['train_minutes'] - P['train_minutes']:.1f} training minutes against the old")
@@ -700,12 +771,31 @@ def write_report(path: Path, R: dict) -> None:
     w("| test windows every | windows | within 2 cm | nearest cm | median nearest cm |")
     w("|---|---|---|---|---|")
     for k, c in P["checked"].items():
-        w(f"| {k} frames | {c['windows']} | {c['within_radius']} | {_f(c['min_cm'])} | {_f(c['median_nearest_cm'])} |")
+        w(
+            f"| {k} frames | {c['windows']} | {c['within_radius']} | {_fc(c['min_cm'])} | {_fc(c['median_nearest_cm'])} |"
+        )
     w("")
-    w("Choosing (greedy, per slot the song that leaves the most training minutes; estimate from the all-pairs table):")
+    w("Choosing: greedy (per slot, the song that leaves the most training minutes with those chosen), then swaps")
+    w("within a genre while one leaves more. The minutes here are the estimate from the all-pairs table (query windows")
+    w("every 10 frames); the figures above are the exact cut's.")
     w("")
     for line in P["choice_log"]:
         w(f"- {line.strip()}")
+    w("")
+    w("What more test waltzes cost (the same choice for 1 to 8 waltzes, with the cha-cha and rumba counts above):")
+    w("")
+    w("| test waltzes | training minutes left (estimate) | test songs |")
+    w("|---|---|---|")
+    for r in P["tradeoff"]:
+        w(f"| {r['waltzes']} | {r['train_minutes']:.1f} | {', '.join(r['test'])} |")
+    w("")
+    w("Leave-one-group-out instead (each group of sequences linked by any shared window, held out whole; nothing")
+    w("else needs cutting):")
+    w("")
+    w("| group size | genres | held out min | training minutes left |")
+    w("|---|---|---|---|")
+    for r in P["leave_group_out"]:
+        w(f"| {r['size']} | {', '.join(r['genres'])} | {r['held_out']:.1f} | {r['train_minutes']:.1f} |")
     w("")
     w("Per test song: minutes, and the share of its windows that match another test song.")
     w("")
@@ -725,22 +815,38 @@ def write_report(path: Path, R: dict) -> None:
 
 
 def cau_reading(C: dict) -> str:
-    """one paragraph of what the CAU figures say, from the figures."""
-    s, c = C["same"], C["control"]
-    t = C["by_time"]
-    first, last = (t[0], t[-1]) if t else ({}, {})
-    return (
-        f"Reading: the same tag in two dances is the same motion when aligned (best median {s['best_median_cm']:.2f} cm, "
-        f"{100 * s['best_within_2cm']:.0f}% under 2 cm, against {c['best_median_cm']:.2f} cm and "
-        f"{100 * c['best_within_2cm']:.0f}% for different tags), but not at the grid's spot once time-scaled "
-        f"(scaled median {s['scaled_median_cm']:.2f} cm): the clips are copied at their own speed, not warped to the "
-        f"song's beats. Along the dance the uniform grid drifts: at the grid's spot the same tag lies "
-        f"{_f(first.get('at_grid_median_cm'))} cm apart in the first {first.get('to_s')} s and "
-        f"{_f(last.get('at_grid_median_cm'))} cm from {last.get('from_s')} s on; the shift to the copy grows from "
-        f"{_f(first.get('median_abs_shift_s'))} s to {_f(last.get('median_abs_shift_s'))} s (median). So CAU "
-        f"boundaries from a uniform beat period are good to a fraction of a beat early in a dance and off by about "
-        f"a beat or more late in long ones."
-    )
+    """a few sentences of what the CAU figures say, each chosen by the figures."""
+    s, c, t, g = C["same"], C["control"], C["by_time"], C["same_per_genre"]
+    out = [
+        f"Reading: aligned (the best within 1.5 s), two occurrences of one tag lie {s['best_median_cm']:.2f} cm apart "
+        f"(median; {100 * s['best_within_2cm']:.0f}% under 2 cm), two different tags {c['best_median_cm']:.2f} cm "
+        f"({100 * c['best_within_2cm']:.0f}%)."
+    ]
+    if g:
+        hi = max(g, key=lambda k: g[k]["best_within_2cm"])
+        lo = min(g, key=lambda k: g[k]["best_within_2cm"])
+        out.append(
+            f"Most {hi} occurrences of a tag are copies of one clip ({100 * g[hi]['best_within_2cm']:.0f}% under 2 cm); "
+            f"{lo} ones least ({100 * g[lo]['best_within_2cm']:.0f}%)."
+        )
+    if s["scaled_median_cm"] > 2 * s["best_median_cm"]:
+        out.append(
+            f"Cut at the uniform grid and time-scaled to one length they lie {s['scaled_median_cm']:.2f} cm apart, "
+            "much further than aligned: the grid's CAU boundaries do not fall where the clip starts and ends."
+        )
+    else:
+        out.append(f"Cut at the uniform grid and time-scaled they lie {s['scaled_median_cm']:.2f} cm apart.")
+    if len(t) >= 2:
+        a, b = t[0], t[-1]
+        more = b["at_grid_median_cm"] > a["at_grid_median_cm"] and b["found"] < a["found"]
+        out.append(
+            f"Along the dance, at the grid's own spot, the pairs whose later occurrence starts in the first "
+            f"{a['to_s']} s lie {a['at_grid_median_cm']:.2f} cm apart ({100 * a['found']:.0f}% found within 1.5 s, "
+            f"shift {_f(a['median_abs_shift_s'])} s); from {b['from_s']} s on {b['at_grid_median_cm']:.2f} cm "
+            f"({100 * b['found']:.0f}% found, shift {_f(b['median_abs_shift_s'])} s)"
+            + (": the uniform beat grid drifts from the motion over long dances." if more else ".")
+        )
+    return " ".join(out)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -777,7 +883,10 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
     paired = [i for i, s in enumerate(seqs) if s["source"] == "tang2018" and s["split_old"] != "motion_only"]
     mo = [i for i, s in enumerate(seqs) if s["split_old"] == "motion_only"]
     choice = []
-    test = choose_test(seqs, ap, want, min_frames, log=lambda m: (choice.append(m), log(m)))
+    masks = cut_masks(seqs, ap)
+    test, _ = choose_test(seqs, masks, want, min_frames, log=lambda m: (choice.append(m), log("  " + m)))
+    trade = tradeoff(seqs, masks, {"cha-cha": want.get("cha-cha", 0), "rumba": want.get("rumba", 0)}, min_frames)
+    logo = leave_group_out(seqs, S["groups"]["any"])
     keep, ranges = make_split(seqs, test, min_frames, stride)
     checked = {str(k): check_split(seqs, test, ranges, k) for k in sorted({QSTRIDE, stride})}
     log(f"check: {checked}")
@@ -858,6 +967,8 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
         - sum(b - a for i in paired if i not in test for a, b in ranges.get(i, [])) / 3600,
         "checked": checked,
         "choice_log": choice,
+        "tradeoff": trade,
+        "leave_group_out": logo,
         "test_rows": test_rows,
         "train_rows": train_rows,
         "old": {
@@ -896,9 +1007,9 @@ def main(argv=None) -> None:
     ap.add_argument("--json", type=Path, default=REPO / "data" / "audit" / "audit.json")
     ap.add_argument("--cha-cha", type=int, default=1)
     ap.add_argument("--rumba", type=int, default=1)
-    ap.add_argument("--waltzes", type=int, default=5)
+    ap.add_argument("--waltzes", type=int, default=4)
     ap.add_argument("--min-frames", type=int, default=160, help="training ranges shorter than this are not counted")
-    ap.add_argument("--stride", type=int, default=2, help="test windows every N frames for the cut")
+    ap.add_argument("--stride", type=int, default=5, help="test windows every N frames for the cut")
     a = ap.parse_args(argv)
     want = {"cha-cha": a.cha_cha, "rumba": a.rumba, "waltz": a.waltzes}
     run(a.data, a.shared, a.split, a.report, a.json, want, a.min_frames, a.stride)

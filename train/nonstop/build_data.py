@@ -14,6 +14,7 @@ from pathlib import Path
 
 import torch
 
+from . import data as D
 from .datasets import aistpp, bvh, ik_report, tang2018
 from .motion_io import Motion, load_motion, save_motion
 
@@ -35,7 +36,8 @@ def _entry(m: Motion) -> dict:
 
 def _cached_tang(path: Path, split: str, out: Path):
     """source npz -> (Motion, IK row) from an earlier build newer than the source and made by this converter version
-    (ik_report.VERSION), else (None, None): the build resumes."""
+    (ik_report.VERSION), else (None, None): the build resumes. A cached motion with another split is relabelled and
+    saved again (the split does not change the conversion)."""
     npz, row = out / f"{path.stem}.npz", out / f"{path.stem}.ik.json"
     if not (npz.exists() and row.exists()) or min(npz.stat().st_mtime, row.stat().st_mtime) < path.stat().st_mtime:
         return None, None
@@ -43,14 +45,19 @@ def _cached_tang(path: Path, split: str, out: Path):
     if r.get("version") != ik_report.VERSION:
         return None, None
     m = load_motion(npz)
-    return (m, r) if m.split == split else (None, None)
+    if m.split != split:
+        m.split = split
+        save_motion(npz, m)
+    return m, r
 
 
 def build_tang(root: Path, out: Path, limit: int) -> tuple[list, list]:
-    """tang2018/ -> saved motions and IK report rows."""
+    """tang2018/ -> saved motions and IK report rows. A song's split is train/split.json's (nonstop.audit: test songs
+    whole, training files as frame ranges that load_dataset cuts) where it lists the song, else tang2018/split.json's."""
     files = tang2018.list_files(root)[: limit or None]
     entries, rows = [], []
     for path, split, audio in files:
+        split = D.split_of(path.stem) or split  # train/split.json (nonstop.audit) decides test or train
         m, row = _cached_tang(path, split, out)
         if m is None:
             m, fit, tf = tang2018.convert_file(path, split, audio)
