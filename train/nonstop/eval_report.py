@@ -390,8 +390,8 @@ def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
                     f"last ({len(pm)} minutes; later minutes hold fewer songs)."
                 )
     out += [
-        f"- Scale: the FID reference holds {n_ref} ground-truth 20-s segments for 72 kinetic and 32 geometric "
-        "dimensions, so the covariances are rank-deficient and FID differences of a few units are within noise; "
+        f"- Scale: the FID reference holds {n_ref} held-out ground-truth 20-s segments (test songs only) for 72 "
+        "kinetic and 32 geometric dimensions, so the covariances are rank-deficient and FID differences of a few units are within noise; "
         "compare rows with each other, not with the paper's AIST++ numbers.",
         f"- Generation: {gen.calls} CLI calls ({gen.seconds:.0f} s) this run; cached outputs were reused for the rest.",
     ]

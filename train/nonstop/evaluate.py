@@ -6,7 +6,8 @@ Every generated motion comes from the shipped ONNX graphs through the app's own 
 (`npm run generate`, src/model/cli.ts), and is read back from its output file; nothing is generated in PyTorch.
 - paper: every test song (data/motion/index.json, split test) is cut into non-overlapping 20-s segments; segment k is
   motion frames [120 + 1200 k, 120 + 1200 (k+1)), seeded with the 120 ground-truth frames right before it. The FID
-  reference is all ground-truth dance (train and test) cut the same way.
+  reference is the held-out ground truth only (every test song's dance cut the same way), so the gt row's FID is 0;
+  the gt_train row is the training truth cut the same way and scored against it (the FID bar's floor).
 - song: every test song from start to end with the app's own seed; freezing per minute per variant. The
   FID/Dist/BeatAlign columns score the generated songs cut into the same 20-s segments.
 Both protocols also get the viewer measures (quality.py "what a viewer sees": jitter, speed, loop score, motion
@@ -18,6 +19,13 @@ stick figures on one test song).
 - music sensitivity, song: every pair of test songs that share the app's seed (the same genre bank) is compared
   10-60 s into the song; the gt row compares the captured dances of those pairs. One song is generated a second time
   by a separate CLI call (another cache key) to check that the same song gives 0.
+- in time with the music (song protocol; quality.py "in time with the music"): the speed period and periodicity
+  strength of every 1.0x take-0 song against the truth's on the same song; the first TIMING_S s of every test song
+  played at 0.85x and 1.15x (ffmpeg atempo into <cache>/tempo, features by `npm run features`) and generated through
+  the CLI: the slow/fast period ratio against 1.353; the same first TIMING_S s as take TAKE (CLI --take): timing
+  agreement with take 0, two different songs as the control; beat locking of the kinematic beats against the song's
+  beats and a 1.15x-spaced control; the music share of the chooser's probabilities at fixed ground-truth pasts (the
+  hook nonstop.eval_cli.choice_hook: a graph's probs/logits output, or models 0.7.0's choice softmax exposed).
 
 This module drives the run; its jobs live beside it: nonstop.eval_cli (generation through the app's CLI),
 nonstop.eval_score (segments, metric rows, viewer measures, bar targets), nonstop.eval_report (eval.json, EVAL.md and
@@ -133,7 +141,7 @@ def repeat_check(gen, index: dict, data, manifest: dict, songs: list, variants: 
     }
 
 
-TIMING_S = 70.0  # s: the length of each extra generation of the timing section (tempo versions, the second take)
+TIMING_S = 45.0  # s: the length of each extra generation of the timing section (tempo versions, the second take)
 TAKE = 7  # the second take (CLI --take) timing agreement compares with take 0
 SHARE_EVERY_S, SHARE_PER_SONG = 10.0, 6  # music share: a fixed past every 10 s of the captured dance, at most 6 a song
 

@@ -335,3 +335,31 @@ def test_the_shipped_graphs_choice_is_the_distribution_the_step_draws_from():
     inside = [c[a] + f * p[a] for f in (0.2, 0.8)]
     assert np.array_equal(fut(inside[0]), fut(inside[1]))
     assert not np.allclose(fut(inside[0]), fut(c[a + 1] + 0.5 * p[a + 1]))
+
+
+def test_music_shares_call_the_model_hook_at_fixed_ground_truth_pasts():
+    from types import SimpleNamespace
+
+    from nonstop import evaluate as E
+
+    rng = np.random.default_rng(6)
+    manifest = {"feature_norm": {"mean": [0.5] * 43}, "genres": {"waltz": {}}}
+    song = lambda n, T, o: SimpleNamespace(
+        name=n, genre="waltz", motion=clip(T, rng), feat=rng.normal(0, 1, (T + o + 50, 43)).astype(np.float32), offset=o
+    )
+    songs = [song("a", 1500, 30), song("b", 900, 0)]
+    genres, past, same, other = E.choice_inputs(songs, manifest)
+    assert len(genres) == 3 + 2 and past.shape == (5, 120, 219) and same.shape == (5, 240, 43)  # every 10 s
+    assert np.allclose(past[:, 0, [216, 218]], 0)  # recentred on the past's first frame
+    assert np.array_equal(same[0], songs[0].feat[30 : 30 + 240])  # the song's own music from the past's start
+    assert np.array_equal(other[0], songs[1].feat[30 : 30 + 240])  # the next song's music at the same song time
+
+    def listens(past, music, genre):  # a chooser of 2 options whose choice follows the music's first feature
+        p1 = 1 / (1 + np.exp(-4 * music[:, :, 0].mean(1)))
+        return np.stack([p1, 1 - p1], -1)
+
+    hook = lambda models, manifest, v: (listens, None) if v == "full" else (None, f"{v}: no choice output")
+    shares, source = E.music_shares(None, manifest, songs, ["full", "rb"], hook)
+    assert shares["full"] > 0 and shares["rb"] is None and source["rb"] == "rb: no choice output"
+    deaf = lambda models, manifest, v: (lambda p, m, g: np.full((len(p), 4), 0.25), None)
+    assert E.music_shares(None, manifest, songs, ["full"], deaf)[0]["full"] == 0.0
