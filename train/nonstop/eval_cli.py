@@ -290,7 +290,14 @@ class ChoiceProbe:
 
 
 def choice_hook(models, manifest: dict, variant: str):
-    """The default model-specific hook: -> (ChoiceProbe, None), or (None, why) when the graph has no choice."""
+    """The default model-specific hook: models dir, manifest, variant -> (probe, None), or (None, why) where there is
+    no choice to read. A probe is called probe(past (N,120,219), music (N,240,D), genre) -> (N, M) probabilities;
+    the music is the song's frame-time music input [t - 2 s, t + 2 s) (evaluate.choice_inputs). A chooser with
+    another music input (the beat-time chooser of manifest "beat_time", music in beat time) needs its own hook
+    (evaluate(..., hook=...)); until one is written its variant reads n/a here rather than a wrong number."""
+    bt = manifest.get("beat_time")
+    if bt and variant == manifest.get("app_variant"):
+        return None, f"{bt.get('chooser', 'chooser.onnx')}: a beat-time chooser (music in beat time) needs its own hook"
     try:
         return ChoiceProbe(models, manifest, variant), None
     except (ValueError, KeyError) as e:

@@ -363,3 +363,12 @@ def test_music_shares_call_the_model_hook_at_fixed_ground_truth_pasts():
     assert shares["full"] > 0 and shares["rb"] is None and source["rb"] == "rb: no choice output"
     deaf = lambda models, manifest, v: (lambda p, m, g: np.full((len(p), 4), 0.25), None)
     assert E.music_shares(None, manifest, songs, ["full"], deaf)[0]["full"] == 0.0
+
+
+def test_the_default_hook_reads_no_beat_time_chooser_with_frame_time_music():
+    probe, why = C.choice_hook(
+        REPO / "models", {"beat_time": {"chooser": "chooser.onnx"}, "app_variant": "full"}, "full"
+    )
+    assert probe is None and "chooser.onnx" in why and "own hook" in why
+    probe, why = C.choice_hook(REPO / "models", {"variants": {}}, "full")  # no such variant: n/a with a reason
+    assert probe is None and why
