@@ -365,8 +365,13 @@ def evaluate(
                     else "each seeded with its own 120 ground-truth frames; "
                 )
                 + f"{SEG} generated frames scored against the music of the segment. FID reference: {len(ref)} "
-                "held-out ground-truth segments (the test songs only; the gt row is the reference itself, so its "
-                f"FID is 0; gt_train: the {len(train_recs)} training segments against it). Music sensitivity: "
+                "held-out ground-truth segments (the test songs only; "
+                + (
+                    "the gt row is the reference itself, so its FID is 0"
+                    if len(segs) == len(ref)
+                    else f"the gt row's {len(segs)} segments are among them"
+                )
+                + f"; gt_train: the {len(train_recs)} training segments against it). Music sensitivity: "
                 + (
                     "each segment generated again from the same seed on the music of the next segment of another "
                     "test song, the two compared 10-20 s into the segment (gt: the two ground-truth segments)."
