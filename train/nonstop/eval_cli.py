@@ -1,6 +1,7 @@
 """Generation through the app's own CLI for the evaluation: the Node CLI (`npm run generate`, src/model/cli.ts) on
 the shipped ONNX graphs, its BVH read back into (T,219) frames, with a cache per manifest version."""
 
+import hashlib
 import json
 import subprocess
 import tempfile
@@ -146,6 +147,8 @@ class Generator:
         feats = features if features is not None and "--features" in self.flags and Path(features).exists() else None
         mode = "song" if seed is None else ("seeded" if seeded else "cut")
         tag = f"{tag}_take{int(take)}" if take else tag
+        if feats is not None:  # features recomputed (another beat tracker, say) are another dance: another key
+            tag = f"{tag}_f{hashlib.sha1(Path(feats).read_bytes()).hexdigest()[:10]}"
         hit = self.cache / f"{Path(song).stem}__{variant}__{tag}__{mode}.npy"
         if seed is not None and not seeded:
             self.fallback = True

@@ -1,5 +1,6 @@
 """The evaluation driver's pieces on small fixtures, plus one tiny real CLI call when the models and CLI exist."""
 
+import hashlib
 import json
 import os
 import wave
@@ -269,6 +270,11 @@ def test_generator_passes_the_take_and_keys_the_cache_by_it(tmp_path):
     (tmp_path / "cache").mkdir()
     np.save(tmp_path / "cache" / "s__full__tempo_take7__song.npy", np.ones((3, 219), np.float32))
     assert gen("s.mp3", "full", tag="tempo", take=7).shape == (3, 219) and gen.calls == 0  # read from the cache
+    np.save(tmp_path / "f.npy", np.zeros((5, 35), np.float32))
+    key = f"s__full__tempo_f{hashlib.sha1((tmp_path / 'f.npy').read_bytes()).hexdigest()[:10]}__song"
+    np.save(tmp_path / "cache" / f"{key}.npy", np.full((2, 219), 2, np.float32))
+    if "--features" in gen.flags:  # features in the key: recomputed features are not read from an older cache
+        assert gen("s.mp3", "full", tag="tempo", features=tmp_path / "f.npy")[0, 0] == 2 and gen.calls == 0
 
 
 def tiny_chooser(path, output_probs=False):
