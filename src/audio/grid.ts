@@ -267,7 +267,7 @@ function localPeriods(gram: Tempogram, lag: number, frames: number, opt: GridOpt
   const windows = gram.local.length;
   const cost = new Float64Array(windows * candidates.length);
   const from = new Int32Array(windows * candidates.length);
-  const fit = (w: number, l: number) => at(gram.local[w], l) + 0.5 * at(gram.local[w], 2 * l);
+  const windowFit = (w: number, l: number) => at(gram.local[w], l) + 0.5 * at(gram.local[w], 2 * l);
   for (let w = 0; w < windows; w++) {
     for (let c = 0; c < candidates.length; c++) {
       let prev = w === 0 ? 0 : -Infinity;
@@ -282,7 +282,7 @@ function localPeriods(gram: Tempogram, lag: number, frames: number, opt: GridOpt
           }
         }
       }
-      cost[w * candidates.length + c] = prev + fit(w, candidates[c]);
+      cost[w * candidates.length + c] = prev + windowFit(w, candidates[c]);
       from[w * candidates.length + c] = link;
     }
   }
