@@ -370,6 +370,168 @@ def make_phase_vectors() -> dict:
     }
 
 
+# ---------------------------------------------------------------------------------------------------------------
+# the beat-time plan (spec/vectors/beat.json + beat/chooser.onnx): beat_dance.plan_dance against src/model/beat-time.ts
+
+BEAT_FRAMES = 200  # plan frames after the seed in the vector
+
+
+def beat_inputs(seed: int = GEN_SEED + 7):
+    """-> (a synthetic annotated dance (900,219) and its annotation, 4 bars of 3 at 1.5 s, features (600,35), grid
+    beats (frames) with a tempo change, seed motion (120,219)), each exactly what its JSON text reads back as."""
+    from .model import ground
+    from .spec import PAST
+
+    rng = np.random.default_rng(seed)
+    n = 900
+    t = np.arange(n)[:, None] / 60.0
+    amp, freq, phase = (
+        rng.uniform(0.05, 0.4, (1, 24, 3)),
+        rng.uniform(0.3, 1.5, (1, 24, 3)),
+        rng.uniform(0, 6.3, (1, 24, 3)),
+    )
+    aa = rng.normal(0, 0.15, (1, 24, 3)) + amp * np.sin(2 * np.pi * freq * t[..., None] + phase)
+    trans = np.concatenate([0.3 * np.sin(2 * np.pi * 0.3 * t), 1.1 + 0 * t, 0.2 * t], axis=1)
+    x = np.concatenate([axis_angle_to_matrix(aa).reshape(n, -1), trans], axis=1)
+    x = _f32(ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64), IN_DECIMALS)
+    ann = {
+        "tags": ["A", "B", "C", "D", "E", "F"],
+        "beats": [3, 3, 3, 6, 3, 3],
+        "start_s": 0.0,
+        "period_s": 0.5,
+        "genre": "waltz",
+        "meter": 3,
+    }
+    i = np.arange(600)[:, None]
+    f = rng.normal(0, 1, (1, 35)) + rng.uniform(0.3, 1.5, (1, 35)) * np.sin(
+        i / rng.uniform(5, 60, (1, 35)) + rng.uniform(0, 6.3, (1, 35))
+    )
+    f[:, 0] = np.abs(f[:, 0])
+    feat = _f32(f, IN_DECIMALS)
+    beats = [100.0]
+    while beats[-1] < 560:  # 24 frames a beat, speeding up to 18
+        beats.append(beats[-1] + max(18.0, 24.0 - 0.03 * (beats[-1] - 100)))
+    seed_motion = _f32(
+        ground(torch.as_tensor(x[300 : 300 + PAST], dtype=torch.float32)).numpy().astype(np.float64), IN_DECIMALS
+    )
+    return x, ann, feat, np.round(np.array(beats), 4), seed_motion
+
+
+def _dec(a) -> list:
+    # float32 array written with IN_DECIMALS decimals (exactly what it holds: its values were rounded so)
+    return np.round(np.asarray(a, dtype=np.float64), IN_DECIMALS).tolist()
+
+
+def _sig(a, digits: int = 7) -> list:
+    # array -> nested lists rounded to `digits` significant digits (an expected output, checked to 1e-4)
+    return np.vectorize(lambda x: float(f"{x:.{digits}g}"))(np.asarray(a, dtype=np.float64)).tolist()
+
+
+BEAT_DIGITS = 6
+
+
+def write_beat(vectors_dir, log=print) -> dict:
+    """-> writes <vectors_dir>/beat/chooser.onnx <vectors_dir>/beat/units.bin (the units' frames, float32) and <vectors_dir>/beat.json (the unit table, grid,
+    features, seed, take,
+    and the plan beat_dance.plan_dance makes with that chooser and a zero prior); returns the JSON."""
+    import onnxruntime as ort
+
+    from .beat_dance import Grid, plan_dance
+    from .beat_train import make_chooser
+    from .export import export_graph
+    from .units import Unit, cut_units, pack
+
+    vectors_dir = Path(vectors_dir)
+    out = vectors_dir / "beat"
+    out.mkdir(parents=True, exist_ok=True)
+    motion, ann, feat, beats, seed_motion = beat_inputs()
+    units = cut_units(motion, ann, "vector")
+    # a second genre, so the genre mask is pinned too
+    units += [Unit(u.tag + "t", "tango", u.source, u.beats, u.bar, u.period, u.frames) for u in units[:2]]
+    frames_all, table = pack(units)
+    frames_all = np.round(frames_all.astype(np.float64), IN_DECIMALS).astype(np.float32)
+    frames_all.astype("<f4").tofile(out / "units.bin")
+    units = [
+        Unit(
+            u.tag,
+            u.genre,
+            u.source,
+            u.beats,
+            u.bar,
+            float(r["period"]),
+            frames_all[r["offset"] : r["offset"] + r["frames"]],
+        )
+        for u, r in zip(units, table, strict=True)
+    ]
+    torch.manual_seed(GEN_SEED)
+    stats = {
+        "motion": (np.zeros(219, np.float32), np.full(219, 0.5, np.float32)),
+        "vel": np.full(219, 0.05, np.float32),
+        "music": (np.zeros(43, np.float32), np.ones(43, np.float32)),
+    }
+    from . import beat_train
+
+    small = {**beat_train.CHOOSER, "d": 16, "ff": 32, "heads": 2}
+    saved, beat_train.CHOOSER = beat_train.CHOOSER, small
+    try:
+        ch = make_chooser(units, stats, rhythm=1.5)
+    finally:
+        beat_train.CHOOSER = saved
+    for p_ in ch.parameters():
+        p_.data.normal_(0, 0.3)
+    ch.eval()
+    P, Dp = ch.pred.c.prior, ch.pred.c.d
+    ex = {"motion": torch.zeros(2, 120, 219), "music": torch.zeros(2, 240, 43), "prior": torch.zeros(2, P, Dp)}
+    export_graph(ch, ["motion", "music", "prior"], "logits", ex, out / "chooser.onnx")
+    _strip_metadata(out / "chooser.onnx")
+    sess = ort.InferenceSession(str(out / "chooser.onnx"))
+    prior = np.zeros((1, P, Dp), np.float32)
+
+    def choose(past, music):
+        return sess.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
+
+    from .noise import take_noise
+
+    take, frames = 3, 120 + BEAT_FRAMES
+    noise = take_noise(take, 64, 1)[:, 0]
+    grid = Grid(beats, 3, 1)
+    plan, drawn, probs = plan_dance(choose, units, feat, grid, seed_motion, frames, "waltz", noise, temperature=0.7)
+    from .beat_dance import beat_music
+
+    vec = {
+        "description": "the beat-time plan pinned across languages: beat_dance.plan_dance (Python, onnxruntime) and "
+        "src/model/beat-time.ts Planner (onnxruntime-web) on the same chooser (beat/chooser.onnx, untrained, a "
+        "zero prior), units, grid (a tempo change from 24 to 18 frames a beat), features and seed, take 3",
+        "units": [
+            [r["tag"], u.genre, r["beats"], r["bar"], r["period"], r["offset"], r["frames"]]
+            for u, r in zip(units, table, strict=True)
+        ],
+        "genre_bpm": {
+            "waltz": 3600.0 / float(np.median([u.period for u in units if u.genre == "waltz"])),
+            "tango": 3600.0 / float(np.median([u.period for u in units if u.genre == "tango"])),
+            "all": 3600.0 / float(np.median([u.period for u in units])),
+        },
+        "meter": {"waltz": 3, "tango": 4},
+        "temperature": 0.7,
+        "prior_shape": [1, P, Dp],
+        "features": _dec(feat),
+        "beats": beats.tolist(),
+        "meter_song": 3,
+        "downbeat": 1,
+        "seed": _dec(seed_motion),
+        "take": take,
+        "frames": frames,
+        "genre": "waltz",
+        "music_first": _sig(beat_music(feat, grid, 2)),
+        "drawn": [[int(u), int(b)] for u, b in drawn],
+        "probs_first": [float(x) for x in probs[0]],
+        "plan": _sig(plan[120:frames], BEAT_DIGITS),
+    }
+    (vectors_dir / "beat.json").write_text(json.dumps(vec, separators=(",", ":")))
+    log(f"wrote {vectors_dir / 'beat.json'}: {len(drawn)} units drawn, {len(units)} in the library")
+    return vec
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description="write shared test vectors")
     ap.add_argument(
@@ -378,6 +540,7 @@ def main() -> None:
         help="write the generation-loop vector (VECTORS_DIR/generate.json + VECTORS_DIR/generate/) instead of fk.json",
     )
     ap.add_argument("--phase", action="store_true", help="write spec/vectors/phase.json instead of fk.json")
+    ap.add_argument("--beat", metavar="VECTORS_DIR", help="write the beat-time plan vector (VECTORS_DIR/beat.json)")
     a = ap.parse_args()
     torch.set_num_threads(1)
     if a.phase:
@@ -386,6 +549,8 @@ def main() -> None:
         print(f"wrote {path}")
     elif a.generate:
         write_generate(a.generate)
+    elif a.beat:
+        write_beat(a.beat)
     else:
         write_fk()
 

@@ -1,0 +1,118 @@
+"""Beat time (nonstop.units, nonstop.beat_dance): the shared vector replayed in Python, and known answers."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nonstop.beat_dance import Grid, allowed_units, draw, level_grid, pick_genre, plan_dance
+from nonstop.noise import take_noise
+from nonstop.units import Unit, attach, boundary_offsets, warp
+
+VECTORS = Path(__file__).resolve().parents[2] / "spec" / "vectors"
+
+
+def test_vector_plan_replays():
+    ort = pytest.importorskip("onnxruntime")
+    v = json.loads((VECTORS / "beat.json").read_text())
+    data = np.fromfile(VECTORS / "beat" / "units.bin", dtype="<f4").reshape(-1, 219)
+    units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in v["units"]]
+    sess = ort.InferenceSession(str(VECTORS / "beat" / "chooser.onnx"))
+    prior = np.zeros(v["prior_shape"], np.float32)
+
+    def choose(past, music):
+        return sess.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
+
+    grid = Grid(np.array(v["beats"]), v["meter_song"], v["downbeat"])
+    feat = np.array(v["features"], np.float32)
+    noise = take_noise(v["take"], 64, 1)[:, 0]
+    plan, drawn, probs = plan_dance(
+        choose, units, feat, grid, np.array(v["seed"], np.float32), v["frames"], v["genre"], noise, v["temperature"]
+    )
+    assert [[u, b] for u, b in drawn] == v["drawn"]
+    assert np.abs(plan[120 : v["frames"]] - np.array(v["plan"])).max() < 1e-4
+    assert np.abs(probs[0] - np.array(v["probs_first"])).max() < 1e-6
+
+
+def _unit(beats=2, period=30.0, genre="waltz", bar=0, tag="a"):
+    n = 2 + int(beats * period) + 1
+    x = np.zeros((n, 219), np.float32)
+    x[:, :216] = np.tile(np.eye(3, dtype=np.float32).reshape(9), 24)
+    x[:, 216] = np.arange(n) * 0.01  # walks along x, 1 cm a frame
+    x[:, 217] = 0.9
+    return Unit(tag, genre, "", beats, bar, period, x)
+
+
+def test_warp_lands_the_units_beats_on_the_songs():
+    u = _unit()
+    w, f0 = warp(u, np.array([100.0, 120.0, 140.0]))
+    assert f0 == 98
+    x = w[:, 216] / 0.01
+    assert x[100 - f0] == pytest.approx(1.0)  # beat 0 -> the unit's first frame
+    assert x[120 - f0] == pytest.approx(31.0)  # beat 1 -> 30 frames on
+    assert x[110 - f0] == pytest.approx(16.0)
+    wrong, _ = warp(_unit(period=20.0), np.array([100.0, 120.0, 140.0]))
+    assert wrong[120 - f0, 216] / 0.01 == pytest.approx(21.0)  # the unit's own period sets where its beats are
+
+
+def test_attach_continues_position_facing_and_pose():
+    u = _unit(beats=4)
+    w, f0 = warp(u, np.array([100.0, 120.0, 140.0, 160.0, 180.0]))
+    plan = np.zeros((100, 219), np.float32)
+    plan[:, :216] = np.tile(np.eye(3, dtype=np.float32).reshape(9), 24)
+    turn = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], np.float32)  # facing +x
+    plan[:, :9] = turn.reshape(9)
+    plan[:, 216], plan[:, 218] = 5.0, np.arange(100) * 0.01  # stepping along +z
+    r = 100 - f0
+    new = attach(plan, w[r:], w[r - 2 : r])
+    assert np.allclose(new[0, :9].reshape(3, 3)[:, 2], turn[:, 2], atol=1e-4)  # keeps the plan's facing
+    step = new[1:, [216, 218]] - new[:-1, [216, 218]]
+    assert np.abs(new[0, [216, 218]] - plan[-1, [216, 218]]).max() < 0.02  # starts where the plan stopped
+    assert np.abs(step[-1] - [0.0, -0.015]).max() < 2e-3  # then the unit's way at the song's tempo (30 -> 20 frames
+    # a beat: 1.5 cm a frame), turned: +x in the unit is -z
+
+
+def test_level_grid_and_genre():
+    g = Grid(10 + 30 * np.arange(20.0), 4, 1)  # 120 BPM
+    fast = level_grid(g, 60.0)
+    assert np.diff(fast.beats)[0] == 60 and fast.meter == 2 and fast.beats[0] == g.beats[1]
+    assert np.diff(level_grid(g, 240.0).beats)[0] == 15
+    assert level_grid(g, 110.0) is g
+    bpm = {"waltz": 86.0, "cha-cha": 124.0, "rumba": 100.0}
+    assert pick_genre(Grid(g.beats, 3, 0), bpm) == "waltz"
+    assert pick_genre(g, bpm) == "cha-cha"
+    assert pick_genre(Grid(10 + 36 * np.arange(20.0), 4, 0), bpm) == "rumba"
+
+
+def test_draw_and_mask():
+    units = [_unit(bar=0), _unit(bar=1), _unit(genre="tango", bar=2), _unit(genre="tango", bar=0)]
+    assert allowed_units(units, "waltz", 1).tolist() == [False, True, False, False]
+    assert allowed_units(units, "tango", 0).tolist() == [False, False, True, True]  # 4/4: half bars
+    assert allowed_units(units, "waltz", 2).tolist() == [True, True, False, False]  # none at 2: the genre's
+    pick, p = draw(np.array([0.0, 5.0, 0.0, 0.0]), np.array([True, False, True, True]), 3.0, 1.0)
+    assert p[1] == 0 and pick == 3
+    assert draw(np.zeros(4), np.ones(4, bool), -3.0, 1.0)[0] == 0
+
+
+def test_boundary_offsets_find_a_shifted_copy():
+    rng = np.random.default_rng(0)
+    from nonstop.data import _axis_angle_to_matrix
+
+    n = 900
+    t = np.arange(n)[:, None, None] / 60.0
+    aa = 0.3 * np.sin(2 * np.pi * rng.uniform(0.5, 2.0, (1, 24, 3)) * t + rng.uniform(0, 6, (1, 24, 3)))
+    m = np.concatenate([_axis_angle_to_matrix(aa).reshape(n, 216), np.zeros((n, 3))], 1).astype(np.float32)
+    m[:, 217] = 0.9
+    shifted = np.concatenate([m[:12], m[:-12]])  # the same dance 12 frames late
+    ann = {
+        "tags": ["A", "B", "C", "D"],
+        "beats": [4, 4, 4, 4],
+        "start_s": 0.0,
+        "period_s": 0.5,
+        "genre": "waltz",
+        "meter": 3,
+    }
+    off, rep = boundary_offsets({"x": m, "y": shifted}, {"x": ann, "y": ann})
+    assert rep["pairs"] >= 3
+    assert off["y"](300.0) - off["x"](300.0) == pytest.approx(12.0, abs=1.0)
