@@ -88,6 +88,7 @@ const state = {
   autoPlayed: false,
   firstMovingFrameAt: null as number | null,
   lastShownFrame: -1,
+  grid: null as { bpm: number; meter: number; steady: boolean } | null, // what Nonstop's dance follows (beat time)
 };
 
 let manifest: Manifest | null = null;
@@ -320,6 +321,11 @@ function launch(track: Track, genre: string, features: Features | Promise<Featur
       },
       onFeatures(data, frames) {
         gotFeatures({ data, frames });
+      },
+      onGrid(g) {
+        if (track !== 'nonstop') return;
+        state.grid = g;
+        if (!g.steady) say('No clear beat in this song: Nonstop dances to a steady 120 BPM instead.', 'info');
       },
       onFrames(start, data) {
         const n = Math.min(data.length / DIM, state.frames - start);
@@ -718,7 +724,7 @@ const hook = liveState(
     },
     show,
   },
-  ['phase', 'error', 'frames', 'waiting', 'shown', 'danceAt', 'firstFramesAt', 'firstMovingFrameAt', 'droppedAt', 'songReadyAt'] as const,
+  ['phase', 'error', 'frames', 'waiting', 'shown', 'danceAt', 'firstFramesAt', 'firstMovingFrameAt', 'droppedAt', 'songReadyAt', 'grid'] as const,
 );
 declare global {
   interface Window {

@@ -231,8 +231,7 @@ function yaw(x: ArrayLike<number>, o: number): [number, number] {
 export function attach(plan: Float32Array, end: number, w: Float32Array, r: number, rows: number, out: Float32Array, blend = 8, transBlend = 16): void {
   const L = (end - 1) * D,
     Pv = (end - 2) * D,
-    E1 = (r - 1) * D,
-    E0 = (r - 2) * D;
+    E1 = (r - 1) * D;
   // Y = yaw(last) yaw(entry)^T: a turn about y by the difference of the two facings
   const [s1, c1] = yaw(plan, L),
     [s2, c2] = yaw(w, E1);

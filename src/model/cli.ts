@@ -16,7 +16,7 @@ import { computeFeatures } from '../audio/features.ts';
 import { decodeNpy } from '../audio/npy.ts';
 import { toBvh } from '../export/bvh.ts';
 import { freezing } from '../motion/freezing.ts';
-import { checkSong, type Features, framesForSong, generateClip, MAX_SECONDS, preload } from './generate.ts';
+import { checkSong, type Features, framesForSong, type GridInfo, generateClip, MAX_SECONDS, preload } from './generate.ts';
 import { isVariant, type Manifest, ManifestError, parseManifest, type Variant } from './manifest.ts';
 import { MAX_TAKE } from './noise.ts';
 import { type Ort, openModels } from './sessions.ts';
@@ -236,7 +236,17 @@ async function main(args: Args) {
   await preload(store, args.genre, variant);
   show('models', 1, 1);
   const tGen = performance.now();
-  const clip = await generateClip(store, { features, frames, seed, take: args.take, genre: args.genre, variant, onProgress: (d, t) => show('dance', d, t) });
+  let grid: GridInfo | null = null;
+  const clip = await generateClip(store, {
+    features,
+    frames,
+    seed,
+    take: args.take,
+    genre: args.genre,
+    variant,
+    onProgress: (d, t) => show('dance', d, t),
+    onGrid: (g) => (grid = g),
+  });
   const tDone = performance.now();
 
   await writeFile(args.out, toBvh(clip, { source: args.out }));
@@ -262,6 +272,7 @@ async function main(args: Args) {
     features: args.features,
     take: args.take,
     noise: manifest.noise,
+    grid: grid as GridInfo | null,
     frames: clip.frames,
     fps,
     freeze_rate: fz.rate,
@@ -286,7 +297,8 @@ main(args).then(
     process.stderr.write(
       `${s.frames} frames (${s.seconds.toFixed(2)} s${s.start ? ` from ${s.start.toFixed(2)} s` : ''}) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
         `${s.variant}, genre ${s.genre}${s.take ? `, take ${s.take}${s.noise ? '' : ' (these models have no noise input: every take is the same dance)'}` : ''}; ${s.realtime_factor.toFixed(1)}x real time\n` +
-        `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n`,
+        `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n` +
+        (s.grid ? (s.grid.steady ? `beat time: ${s.grid.bpm.toFixed(1)} BPM, ${s.grid.meter}/4\n` : 'no clear beat: danced to a steady 120 BPM grid\n') : ''),
     );
     if (args.json) process.stdout.write(`${JSON.stringify(s)}\n`);
     process.exit(0);

@@ -24,6 +24,8 @@ export interface GenerationCallbacks {
   onFeatures?(data: Float32Array, frames: number): void;
   onFrames?(start: number, data: Float32Array /* n * 219 world-space frames */): void;
   onDone?(frames: number): void;
+  /** beat time: the song's tempo and meter, and whether it has a clear beat */
+  onGrid?(grid: { bpm: number; meter: number; steady: boolean }): void;
   onError?(err: Error): void;
 }
 
@@ -48,6 +50,7 @@ export type WorkerMessage =
   | { type: 'features'; data: Float32Array; frames: number }
   | { type: 'frames'; start: number; data: Float32Array }
   | { type: 'done'; frames: number }
+  | { type: 'grid'; bpm: number; meter: number; steady: boolean }
   | { type: 'error'; message: string };
 
 /** The manifest shipped in this build (genres, fps, freezing thresholds, ...). */
@@ -143,6 +146,7 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
         if (w !== gen) w.terminate(); // the features worker is done
         cb.onFeatures?.(m.data, m.frames);
       } else if (m.type === 'frames') cb.onFrames?.(m.start, m.data);
+      else if (m.type === 'grid') cb.onGrid?.(m);
       else if (m.type === 'done') {
         stop();
         cb.onDone?.(m.frames);

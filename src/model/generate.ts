@@ -40,8 +40,17 @@ export interface GenerateRequest {
   seed?: Float32Array; // optional [past*219] world-space frames used instead of the genre's seed (e.g. ground truth)
   take?: number; // which take (0..2^32-1, default 0): seeds the predictor's noise input; ignored by models without one
   onProgress?: (done: number, total: number) => void;
+  /** beat time: called once with the song's grid (a song without a clear beat is danced on a steady default grid) */
+  onGrid?: (grid: GridInfo) => void;
   signal?: AbortSignal;
   out?: Float32Array; // optional frames * 219 buffer to write the clip into
+}
+
+/** What the dance follows: the song's tempo and meter, and whether it has a clear beat. */
+export interface GridInfo {
+  bpm: number;
+  meter: number;
+  steady: boolean;
 }
 
 export interface FrameChunk {
@@ -231,12 +240,14 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       checkFinite(logits, predFile, plan!.frames, 0);
       return logits;
     };
+    const sg = songGrid(req.features, m.fps);
+    req.onGrid?.({ bpm: sg.bpm, meter: sg.meter, steady: sg.steady });
     plan = new Planner(
       lib,
       req.features.data,
       req.features.frames,
       m.featureDim,
-      songGrid(req.features, m.fps).grid,
+      sg.grid,
       req.seed ?? seed,
       req.frames,
       req.genre,

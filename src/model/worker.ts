@@ -64,6 +64,7 @@ async function generateJob(msg: GenerateMessage): Promise<void> {
     variant: msg.variant,
     take: msg.take ?? 0,
     onProgress: (done, total) => post({ type: 'progress', phase: 'generate', done, total }),
+    onGrid: (g) => post({ type: 'grid', ...g }),
   });
   for await (const c of chunks) {
     if (c.start === 0) continue; // the seed, posted above
