@@ -544,10 +544,10 @@ def cut_masks(seqs: list[dict], ap: dict) -> dict:
     return out
 
 
-def approx_cut(seqs: list[dict], masks: dict, test: set, paired: list[int], min_len: int) -> float:
+def approx_cut(seqs: list[dict], masks: dict, test: set, paired: list[int], min_len: int, by_genre: bool = False):
     """fast estimate from the all-pairs table: training minutes of `paired` left (runs >= min_len) when `test` is
-    held out."""
-    total = 0
+    held out (by_genre: {genre: minutes})."""
+    out = {}
     for i in paired:
         if i in test:
             continue
@@ -556,8 +556,9 @@ def approx_cut(seqs: list[dict], masks: dict, test: set, paired: list[int], min_
             m = masks.get((i, t))
             if m is not None:
                 keep &= ~m
-        total += sum(b - a for a, b in ranges_of(keep, min_len))
-    return total / 3600
+        g = seqs[i]["genre"]
+        out[g] = out.get(g, 0.0) + sum(b - a for a, b in ranges_of(keep, min_len)) / 3600
+    return out if by_genre else sum(out.values())
 
 
 def choose_test(seqs: list[dict], masks: dict, want: dict, min_len: int, log=print) -> tuple[list[int], float]:
@@ -599,7 +600,9 @@ def tradeoff(seqs: list[dict], masks: dict, want: dict, min_len: int, most: int 
     out = []
     for nw in range(1, most + 1):
         t, sc = choose_test(seqs, masks, {**want, "waltz": nw}, min_len, log=lambda m: None)
-        out.append({"waltzes": nw, "test": [seqs[i]["name"] for i in t], "train_minutes": sc})
+        paired = [i for i, s in enumerate(seqs) if s["source"] == "tang2018" and s["split_old"] != "motion_only"]
+        g = approx_cut(seqs, masks, set(t), paired, min_len, by_genre=True)
+        out.append({"waltzes": nw, "test": [seqs[i]["name"] for i in t], "train_minutes": sc, "per_genre": g})
     return out
 
 
@@ -753,17 +756,31 @@ def write_report(path: Path, R: dict) -> None:
     w("")
     w(f"- Test songs ({len(P['test'])}, {P['test_minutes']:.1f} min): {', '.join(P['test'])}.")
     w(f"- Training (paired, ranges of at least {P['min_frames']} frames, what `load_dataset` keeps):")
-    w(f"  **{P['train_minutes']:.1f} min** in {P['train_ranges']} ranges of {P['train_files']} files; motion-only")
-    w(f"  {P['motion_only_minutes']:.1f} min. Cut out near the test songs: {P['cut_minutes']:.1f} min.")
+    w(f"  **{P['train_minutes']:.1f} min** in {P['train_ranges']} ranges of {P['train_files']} files: ")
+    w("  " + ", ".join(f"{g} {m:.1f}" for g, m in P["train_per_genre"].items()) + ". Cut out near the test songs:")
+    w(f"  {P['cut_minutes']:.1f} min. Motion-only (the 5 Tang files without audio, CMU, Bandai):")
+    w(f"  {P['motion_only_minutes']:.1f} min left of {P['motion_only_before']:.1f}. The AIST++ sequences match no")
+    w("  test window and stay whole.")
+    w(
+        f"- The old split's training had {P['old']['train_minutes']:.1f} min: "
+        + ", ".join(f"{g} {m:.1f}" for g, m in P["old"]["train_per_genre"].items())
+        + "."
+    )
     w(f"- Old split (`tang2018/split.json`): {P['old']['train_minutes']:.1f} training minutes, test")
     w(f"  {', '.join(P['old']['test'])} ({P['old']['test_minutes']:.1f} min). Of its test windows,")
     w(f"  {100 * P['old']['check']['within_radius'] / max(P['old']['check']['windows'], 1):.0f}% lie within 2 cm")
     w(f"  of a training window (median nearest {_fc(P['old']['check']['median_nearest_cm'])} cm). Made honest the")
     w(f"  same way (its test songs held out, their matches cut), it would keep {P['old']['honest_train_minutes']:.1f}")
     w("  training minutes.")
-    w(f"- So the new split costs {P['old']['train_minutes'] - P['train_minutes']:.1f} training minutes against the old")
-    w(f"  (dishonest) one, and {P['old']['honest_train_minutes'] - P['train_minutes']:+.1f} against the old test songs")
-    w("  made honest.")
+    d_old, d_honest = (
+        P["old"]["train_minutes"] - P["train_minutes"],
+        P["train_minutes"] - P["old"]["honest_train_minutes"],
+    )
+    w(f"- So the new split has {d_old:.1f} training minutes fewer than the old (in-sample) one, and {d_honest:.1f}")
+    w("  more than the old test songs made honest would leave.")
+    w(f"- Leave-one-group-out (below) would hold out all {P['leave_group_out'][0]['size']} sequences of the largest")
+    w(f"  group at once ({', '.join(P['leave_group_out'][0]['genres'])}) and keep")
+    w(f"  {P['leave_group_out'][0]['train_minutes']:.1f} training minutes, none of that genre.")
     w("")
     w("Check (recomputed from the ranges written): test windows against every window inside the training ranges")
     w("(paired and motion-only, every start):")
@@ -784,10 +801,12 @@ def write_report(path: Path, R: dict) -> None:
     w("")
     w("What more test waltzes cost (the same choice for 1 to 8 waltzes, with the cha-cha and rumba counts above):")
     w("")
-    w("| test waltzes | training minutes left (estimate) | test songs |")
-    w("|---|---|---|")
+    gs = [g for g in GENRE_ORDER if any(g in r["per_genre"] for r in P["tradeoff"])]
+    w(f"| test waltzes | training minutes left (estimate) | {' | '.join(gs)} | test songs |")
+    w("|---|---|" + "---|" * len(gs) + "---|")
     for r in P["tradeoff"]:
-        w(f"| {r['waltzes']} | {r['train_minutes']:.1f} | {', '.join(r['test'])} |")
+        per = " | ".join(f"{r['per_genre'].get(g, 0.0):.1f}" for g in gs)
+        w(f"| {r['waltzes']} | {r['train_minutes']:.1f} | {per} | {', '.join(r['test'])} |")
     w("")
     w("Leave-one-group-out instead (each group of sequences linked by any shared window, held out whole; nothing")
     w("else needs cutting):")
@@ -963,6 +982,12 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
             1 for i in paired if i not in test and any(b - a >= min_frames for a, b in ranges.get(i, []))
         ),
         "motion_only_minutes": minutes(seqs, ranges, mo, min_frames),
+        "motion_only_before": tm(mo),
+        "train_per_genre": {
+            g: minutes(seqs, ranges, [i for i in paired if i not in test and seqs[i]["genre"] == g], min_frames)
+            for g in GENRE_ORDER
+            if any(seqs[i]["genre"] == g for i in paired)
+        },
         "cut_minutes": tm([i for i in paired if i not in test])
         - sum(b - a for i in paired if i not in test for a, b in ranges.get(i, [])) / 3600,
         "checked": checked,
@@ -975,6 +1000,11 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
             "test": [names[i] for i in old_test],
             "test_minutes": tm(old_test),
             "train_minutes": tm(old_train),
+            "train_per_genre": {
+                g: tm([i for i in old_train if seqs[i]["genre"] == g])
+                for g in GENRE_ORDER
+                if any(seqs[i]["genre"] == g for i in old_train)
+            },
             "check": old_check,
             "honest_train_minutes": minutes(seqs, old_ranges, old_train, min_frames),
         },
@@ -1007,7 +1037,7 @@ def main(argv=None) -> None:
     ap.add_argument("--json", type=Path, default=REPO / "data" / "audit" / "audit.json")
     ap.add_argument("--cha-cha", type=int, default=1)
     ap.add_argument("--rumba", type=int, default=1)
-    ap.add_argument("--waltzes", type=int, default=4)
+    ap.add_argument("--waltzes", type=int, default=3)
     ap.add_argument("--min-frames", type=int, default=160, help="training ranges shorter than this are not counted")
     ap.add_argument("--stride", type=int, default=5, help="test windows every N frames for the cut")
     a = ap.parse_args(argv)
