@@ -486,10 +486,20 @@ def evaluate(
             if dance_fig
             else ""
         ),
-        "label": (
-            "**These are placeholder/fixture models, not trained ones: the numbers test the pipeline, not the method.**"
-            if is_placeholder(version)
-            else ""
+        "label": " ".join(
+            x
+            for x in (
+                "**These are placeholder/fixture models, not trained ones: the numbers test the pipeline, not the "
+                "method.**"
+                if is_placeholder(version)
+                else "",
+                "**The models were trained on another training list than this data's split (manifest data_hash "
+                f"{str(manifest.get('data_hash'))[:12]} vs {D.data_hash(data)[:12]}), so some test songs here may "
+                "have been in their training data.**"
+                if manifest.get("data_hash") and manifest.get("data_hash") != D.data_hash(data)
+                else "",
+            )
+            if x
         ),
         "discussion": discussion(entries, len(ref), gen),
     }
