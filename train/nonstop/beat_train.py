@@ -79,10 +79,11 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict, dict]:
             full, _ = D.load_motion(Path(data_dir) / "motion" / f"{name}.npz")
             files[name] = (full, s.feat[:, :FEAT], s.offset - start, s.split, s.genre)
         ranges.setdefault(name, []).append((start, start + len(s.motion)))
+    disagree = {n: r for n in files if (r := tempo_disagrees(Path(data_dir), n, ann[n]))}
     train_files = {n: f[0] for n, f in files.items() if f[3] == "train"}
     offsets, report = boundary_offsets(train_files, ann)
     library, seen = [], set()
-    for name in sorted(files):
+    for name in sorted(files, key=lambda n: (n in disagree, n)):  # a tag's unit from a dance whose grid fits its song
         full, _, _, split, _ = files[name]
         if split != "train":
             continue
@@ -90,9 +91,10 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict, dict]:
             if u.tag not in seen:
                 seen.add(u.tag)
                 library.append(u)
+    library.sort(key=lambda u: (u.genre, u.tag))
     tag_index = {u.tag: i for i, u in enumerate(library)}
     examples = []
-    for name in sorted(files):
+    for name in sorted(n for n in files if n not in disagree):  # the music in beat time needs a grid that fits it
         full, feat, off, split, genre = files[name]
         a = ann[name]
         cut, B = cau_frames(a), np.concatenate([[0], np.cumsum(a["beats"])])
@@ -116,7 +118,25 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict, dict]:
                     "grid": grid,
                 }
             )
+    report["annotation_tempo_disagrees"] = disagree
     return library, examples, files, report
+
+
+def tempo_disagrees(data_dir: Path, name: str, ann: dict, tol: float = 0.06) -> dict | None:
+    """-> {annotated, tracked} BPM where the song has a clear beat (its .grid.json from npm run features) and the
+    annotation's beat period matches it at no level (x 1/2, 2/3, 1, 3/2, 2) within `tol`: the annotated grid does
+    not fit the music, so its boundaries teach no choice (the music in beat time would be misplaced) and its units
+    are used only for tags no other dance has; None otherwise."""
+    path = data_dir / "features" / f"{name}.grid.json"
+    if not path.exists():
+        return None
+    g = json.loads(path.read_text())
+    if not g.get("steady", False):
+        return None
+    annotated = 60.0 / ann["period_s"]
+    if any(abs(annotated * k / g["bpm"] - 1) <= tol for k in (0.5, 2 / 3, 1.0, 1.5, 2.0)):
+        return None
+    return {"annotated": round(annotated, 2), "tracked": round(float(g["bpm"]), 2)}
 
 
 def speed_profile(u: Unit, beats: int = 12) -> np.ndarray:
@@ -133,7 +153,9 @@ def speed_profile(u: Unit, beats: int = 12) -> np.ndarray:
     return np.concatenate([prof, np.zeros(beats - n)]).astype(np.float32)
 
 
-def make_chooser(library: list[Unit], stats: dict, rhythm: float) -> Chooser:
+def make_chooser(
+    library: list[Unit], stats: dict, rhythm: float = 0.0, energy: float = 0.0, temperature: float = 1.0
+) -> Chooser:
     """units -> an untrained chooser: Predictor(modes = len(units), with the prior) whose anchors are the units'
     first K frames and starts their entry pose and velocity, normalisation from `stats`, and the units' speed
     profiles for the rhythm match (weight `rhythm`)."""
@@ -146,7 +168,16 @@ def make_chooser(library: list[Unit], stats: dict, rhythm: float) -> Chooser:
     p.mstats.set(*stats["motion"])
     p.vstats.set(np.zeros_like(stats["vel"]), stats["vel"])
     p.fstats.set(*stats["music"])
-    return Chooser(p, np.stack([speed_profile(u) for u in library]), rhythm)
+    lively = np.array([unit_speed(u) for u in library])
+    lively = (lively - lively.mean()) / max(lively.std(), 1e-9)
+    return Chooser(p, np.stack([speed_profile(u) for u in library]), lively, rhythm, energy, temperature)
+
+
+def unit_speed(u: Unit) -> float:
+    """unit -> its mean joint speed (m per beat, FK world joints): how lively it is at any tempo."""
+    x = u.frames[1:-1]
+    pos = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
+    return float(np.linalg.norm(np.diff(pos, axis=0), axis=-1).mean() * u.period)
 
 
 class TB:
@@ -218,12 +249,21 @@ def masked_logits(chooser, past, music, prior, mask):
     return chooser(past, music, prior).masked_fill(~mask, -1e9)
 
 
-def music_share(pred, library, examples, files, tb, max_pairs: int = 200, rng=None) -> dict:
+def smoothed_ce(logits, target, mask, eps: float):
+    """cross-entropy with label smoothing over the allowed units only: (1 - eps) on the unit that came next, eps
+    spread evenly over the allowed ones (the masked ones stay at 0)."""
+    logp = torch.log_softmax(logits, -1)
+    nll = -logp.gather(1, target[:, None])[:, 0]
+    spread = -(logp * mask).sum(-1) / mask.sum(-1)
+    return ((1 - eps) * nll + eps * spread).mean()
+
+
+def music_share(pred, library, examples, files, tb, max_pairs: int = 200, rng=None, pool=None) -> dict:
     """The music's share of the choice: at fixed pasts of held-out boundaries, the total-variation distance between
     the choice under the song's own music and under another held-out song's music at a boundary of the same bar
     position (the same genre's units allowed). -> {share, pairs, own_entropy}."""
     rng = rng or np.random.default_rng(0)
-    held = [e for e in examples if e["split"] == "test"]
+    held = pool if pool is not None else [e for e in examples if e["split"] == "test"]
     tvs, ents = [], []
     if len(held) < 2:
         return {"share": None, "pairs": 0}
@@ -283,7 +323,7 @@ def train(args) -> dict:
             np.array(man["feature_norm"]["std"], np.float32)[:43],
         ),
     }
-    pred = make_chooser(library, stats, args.rhythm)
+    pred = make_chooser(library, stats)
     tb = TB(Path(args.models))
     opt = torch.optim.AdamW(pred.parameters(), lr=args.lr, weight_decay=0.05)
     vb = batch(val, files, library, tb, None) if val else None
@@ -292,7 +332,7 @@ def train(args) -> dict:
         pred.train()
         exs = [fit[i] for i in rng.integers(0, len(fit), args.batch)]
         past, music, prior, mask, target = batch(exs, files, library, tb, rng)
-        loss = F.cross_entropy(masked_logits(pred, past, music, prior, mask), target)
+        loss = smoothed_ce(masked_logits(pred, past, music, prior, mask), target, mask, args.smooth)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -312,26 +352,53 @@ def train(args) -> dict:
             say(json.dumps(row))
     pred.load_state_dict(torch.load(out / "chooser.pt"))
     pred.eval()
-    share = {}
-    for r in sorted({0.0, args.rhythm, 2.0, 4.0, 8.0}):
-        pred.rhythm.fill_(r)
-        share[str(r)] = music_share(pred, library, examples, files, tb)
-        if vb is not None:
-            with torch.no_grad():
-                lg = masked_logits(pred, *vb[:4])
-            share[str(r)]["val_top1"] = float((lg.argmax(-1) == vb[4]).float().mean())
-        say(f"rhythm {r}: {json.dumps(share[str(r)])}")
-    pred.rhythm.fill_(args.rhythm)
+    # the music's weight in the choice: every (temperature, rhythm, energy) is scored on the validation songs (the
+    # music's share of the choice there, and the log-likelihood of the unit that came next); the shipped one is the
+    # most likely of those whose share reaches args.share; the held-out songs' share is reported for it
+    table = []
+    for T in (1.0, 2.0, 4.0):
+        for r in (0.0, 2.0, 4.0, 8.0):
+            for e in (0.0, 1.0, 2.0, 4.0):
+                pred.temperature.fill_(T)
+                pred.rhythm.fill_(r)
+                pred.energy.fill_(e)
+                row = {"temperature": T, "rhythm": r, "energy": e}
+                row["val_share"] = music_share(pred, library, examples, files, tb, pool=val)["share"]
+                with torch.no_grad():
+                    lg = masked_logits(pred, *vb[:4])
+                row["val_nll"] = float(F.cross_entropy(lg, vb[4]))
+                row["val_top5"] = float((lg.topk(5, -1).indices == vb[4][:, None]).any(-1).float().mean())
+                table.append(row)
+                say(json.dumps(row))
+    ok = [r for r in table if r["val_share"] is not None and r["val_share"] >= args.share] or table
+    pick = min(ok, key=lambda r: r["val_nll"])
+    pred.temperature.fill_(pick["temperature"])
+    pred.rhythm.fill_(pick["rhythm"])
+    pred.energy.fill_(pick["energy"])
+    held = music_share(pred, library, examples, files, tb)
+    learned_only = {"temperature": pick["temperature"], "rhythm": 0.0, "energy": 0.0}
+    pred.rhythm.fill_(0.0)
+    pred.energy.fill_(0.0)
+    held_learned = music_share(pred, library, examples, files, tb)
+    pred.rhythm.fill_(pick["rhythm"])
+    pred.energy.fill_(pick["energy"])
+    torch.save(pred.state_dict(), out / "chooser.pt")
+    say(
+        f"chosen {json.dumps(pick)}; held-out music share {json.dumps(held)}; without the rules {json.dumps(held_learned)}"
+    )
     scores = {
         "best_step": best[1],
         "val_loss": best[0],
-        "music_share": share,
+        "weights": pick,
+        "held_out_music_share": held,
+        "held_out_music_share_learned_only": {**learned_only, **held_learned},
+        "table": table,
         "library": len(library),
         "fit": len(fit),
         "val": len(val),
     }
     (out / "scores.json").write_text(json.dumps(scores, indent=1))
-    torch.save({"library": library, "config": pred.pred.c.to_dict(), "rhythm": args.rhythm}, out / "library.pt")
+    torch.save({"library": library, "config": pred.pred.c.to_dict(), "weights": pick}, out / "library.pt")
     say(json.dumps(scores))
     return scores
 
@@ -348,7 +415,8 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--log-every", type=int, default=100)
     ap.add_argument("--no-val", dest="val", action="store_false")
-    ap.add_argument("--rhythm", type=float, default=0.0, help="weight of the rhythm match in the logits")
+    ap.add_argument("--smooth", type=float, default=0.2, help="label smoothing of the choice's cross-entropy")
+    ap.add_argument("--share", type=float, default=0.55, help="the music's share of the choice to reach (validation)")
     ap.add_argument("--export", action="store_true", help="export the run in --out into --models (no training)")
     args = ap.parse_args(argv)
     if args.export:
@@ -374,7 +442,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     from .units import pack
 
     lib = torch.load(run / "library.pt", weights_only=False)
-    library, rhythm = lib["library"], lib["rhythm"]
+    library, weights = lib["library"], lib["weights"]
     man_path = models / "manifest.json"
     man = json.loads(man_path.read_text())
     stats = {
@@ -382,7 +450,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
         "vel": np.ones(219, np.float32),
         "music": (np.zeros(43, np.float32), np.ones(43, np.float32)),
     }
-    ch = make_chooser(library, stats, rhythm)
+    ch = make_chooser(library, stats)
     ch.load_state_dict(torch.load(run / "chooser.pt"))
     ch.eval()
     P, Dp = man["P"], man["D"]
@@ -402,7 +470,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
         "table_columns": ["tag", "genre", "beats", "bar", "period", "offset", "frames"],
         "count": len(library),
         "temperature": temperature,
-        "rhythm": rhythm,
+        "weights": weights,
         "genre_bpm": bpm,
         "meter": {g: METER[g] for g in bpm if g in METER},
     }

@@ -306,15 +306,23 @@ class Chooser(nn.Module):
     boundary beat b, 15 frames each; beat_dance.beat_music) + prior [B,P,d] -> logits [B,U], one per unit.
 
     logits = the predictor's say (past, music, prior; Predictor.choice_logits, which also prices the blend into each
-    unit's entry) + rhythm * the match of each unit's accents with the music's: the mean onset envelope of each of
-    the 12 beats after b (standardised over them) against the unit's own mean joint speed per beat (`profiles`,
-    zero-mean and unit-norm over the unit's beats, 0 past its end or its 12th beat)."""
+    unit's entry), all over `temperature`,
+      + rhythm * the match of each unit's accents with the music's: the mean onset envelope of each of the 12 beats
+        after b (standardised over them) against the unit's own mean joint speed per beat (`profiles`, zero-mean and
+        unit-norm over the unit's beats, 0 past its end or its 12th beat),
+      + energy * the music's loudness over those 12 beats (mfcc 0, in the training songs' standard deviations) times
+        each unit's liveliness (`lively`: its mean joint speed, standardised over the units): loud music, big moves."""
 
-    def __init__(self, pred: "Predictor", profiles, rhythm: float):
+    def __init__(
+        self, pred: "Predictor", profiles, lively, rhythm: float = 0.0, energy: float = 0.0, temperature: float = 1.0
+    ):
         super().__init__()
         self.pred = pred
         self.register_buffer("profiles", torch.as_tensor(np.asarray(profiles, np.float32)))  # (U, 12)
+        self.register_buffer("lively", torch.as_tensor(np.asarray(lively, np.float32)))  # (U,)
         self.register_buffer("rhythm", torch.tensor(float(rhythm)))
+        self.register_buffer("energy", torch.tensor(float(energy)))
+        self.register_buffer("temperature", torch.tensor(float(temperature)))
 
     def music_profile(self, music):
         # raw beat-time music (B,240,MUSIC_DIM) -> the mean onset envelope of each beat b .. b+11, standardised (B,12)
@@ -323,9 +331,15 @@ class Chooser(nn.Module):
         env = env - env.mean(-1, keepdim=True)
         return env / env.std(-1, keepdim=True).clamp(min=1e-6)
 
+    def loudness(self, music):
+        # raw beat-time music (B,240,MUSIC_DIM) -> (B,1) mean mfcc 0 over the 12 beats after b, in training std
+        s = self.pred.fstats
+        return ((music[:, 4 * (MUSIC // 16) :, 1] - s.mean[1]) / s.std[1]).mean(-1, keepdim=True)
+
     def forward(self, motion, music, prior):
         match = self.music_profile(music) @ self.profiles.T / math.sqrt(self.profiles.shape[1])
-        return self.pred.choice_logits(motion, music, prior) + self.rhythm * match
+        learned = self.pred.choice_logits(motion, music, prior) / self.temperature
+        return learned + self.rhythm * match + self.energy * self.loudness(music) * self.lively
 
 
 # ---------------------------------------------------------------------------------------------------------------
