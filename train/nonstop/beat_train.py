@@ -32,7 +32,7 @@ from .beat_dance import Grid, allowed_units, beat_music, recentred
 from .fk import fk
 from .model import Chooser, Config, Predictor
 from .spec import FEAT, FPS, PAST, ROT, K
-from .units import METER, Unit, boundary_offsets, cau_frames, cut_units, load_annotations
+from .units import METER, Unit, align_phases, boundary_offsets, cau_frames, cut_units, load_annotations
 
 CHOOSER = {
     "d": 96,
@@ -92,6 +92,7 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict, dict]:
                 seen.add(u.tag)
                 library.append(u)
     library.sort(key=lambda u: (u.genre, u.tag))
+    library, report["phase"] = align_phases(library, {n: f[0] for n, f in files.items()})
     tag_index = {u.tag: i for i, u in enumerate(library)}
     examples = []
     for name in sorted(n for n in files if n not in disagree):  # the music in beat time needs a grid that fits it

@@ -37,6 +37,7 @@ class Unit:
     bar: int  # bar position of its first beat (0 = downbeat)
     period: float  # its own frames per beat
     frames: np.ndarray  # (n + 2, 219): context frame, the unit's n frames, one frame after; facing +z, floor xz 0
+    start: int = 0  # the source frame of its first beat
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -119,6 +120,7 @@ def cut_units(motion: np.ndarray, ann: dict, name: str, ranges=None, min_beats: 
                 int(B[i] % ann["meter"]),
                 float((hi - lo) / ann["beats"][i]),
                 x,
+                lo,
             )
         )
     return units
@@ -301,3 +303,63 @@ def boundary_offsets(
         "median_match_cm": float(np.median([p[5] for p in pairs])) if pairs else 0,
     }
     return offsets, report
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 7. every unit's beats at one phase of its motion
+
+
+def beat_phase(u: Unit) -> complex:
+    """unit -> the beat-rate component of its mean joint speed (complex: minus its angle over 2 pi is where in the
+    beat the speed peaks; its magnitude how strongly the speed pulses at the beat, over its mean change)."""
+    from .fk import fk
+
+    x = u.frames[1:-1]
+    p = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
+    sp = np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)
+    sp = sp - sp.mean()
+    t = (np.arange(len(sp)) + 0.5) / u.period
+    return complex((sp * np.exp(-2j * np.pi * t)).mean() / (np.abs(sp).mean() + 1e-9))
+
+
+def align_phases(units: list[Unit], motions: dict) -> tuple[list[Unit], dict]:
+    """units + {source name: (T,219) motion} -> (the units re-cut so that each one's beat-rate speed pulse has its
+    genre's mean phase: the cut moves by under half a beat, the length in beats stays; report of each genre's phase
+    consistency (mean resultant length of the unit phases) before and after)."""
+    out, report = [], {}
+    for g in sorted({u.genre for u in units}):
+        us = [u for u in units if u.genre == g]
+        z = np.array([beat_phase(u) for u in us])
+        ref = np.angle((z).sum())
+        before = float(np.abs(np.mean(z / np.maximum(np.abs(z), 1e-9))))
+        new = []
+        for u, zu in zip(us, z, strict=True):
+            # the pulse peaks at -angle / 2 pi of a beat: a peak late by d (radians) against the genre's moves the cut
+            # d / 2 pi beats later
+            d = (ref - np.angle(zu) + np.pi) % (2 * np.pi) - np.pi
+            m = motions[u.source]
+            n = int(round(u.period * u.beats))
+            lo = int(round(u.start + d / (2 * np.pi) * u.period))
+            if lo < 1 or lo + n + 2 > len(m):
+                new.append(u)
+                continue
+            new.append(
+                Unit(
+                    u.tag,
+                    u.genre,
+                    u.source,
+                    u.beats,
+                    u.bar,
+                    n / u.beats,
+                    normalise_facing(m[lo - 1 : lo + n + 2], ref=0),
+                    lo,
+                )
+            )
+        z2 = np.array([beat_phase(u) for u in new])
+        report[g] = {
+            "units": len(us),
+            "consistency_before": round(before, 3),
+            "consistency_after": round(float(np.abs(np.mean(z2 / np.maximum(np.abs(z2), 1e-9)))), 3),
+        }
+        out += new
+    return out, report
