@@ -756,11 +756,11 @@ def write_report(path: Path, R: dict) -> None:
     w("")
     w(f"- Test songs ({len(P['test'])}, {P['test_minutes']:.1f} min): {', '.join(P['test'])}.")
     w(f"- Training (paired, ranges of at least {P['min_frames']} frames, what `load_dataset` keeps):")
-    w(f"  **{P['train_minutes']:.1f} min** in {P['train_ranges']} ranges of {P['train_files']} files: ")
+    w(f"  **{P['train_minutes']:.1f} min** in {P['train_ranges']} ranges of {P['train_files']} files:")
     w("  " + ", ".join(f"{g} {m:.1f}" for g, m in P["train_per_genre"].items()) + ". Cut out near the test songs:")
     w(f"  {P['cut_minutes']:.1f} min. Motion-only (the 5 Tang files without audio, CMU, Bandai):")
-    w(f"  {P['motion_only_minutes']:.1f} min left of {P['motion_only_before']:.1f}. The AIST++ sequences match no")
-    w("  test window and stay whole.")
+    w(f"  {P['motion_only_minutes']:.1f} min left of {P['motion_only_before']:.1f}. Sources other than Tang 2018 that")
+    w(f"  lost frames to the cut: {', '.join(P['other_cut']) or 'none'}.")
     w(
         f"- The old split's training had {P['old']['train_minutes']:.1f} min: "
         + ", ".join(f"{g} {m:.1f}" for g, m in P["old"]["train_per_genre"].items())
@@ -983,6 +983,11 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
         ),
         "motion_only_minutes": minutes(seqs, ranges, mo, min_frames),
         "motion_only_before": tm(mo),
+        "other_cut": [
+            names[i]
+            for i in range(len(seqs))
+            if seqs[i]["source"] != "tang2018" and ranges.get(i) != [(0, seqs[i]["frames"])]
+        ],
         "train_per_genre": {
             g: minutes(seqs, ranges, [i for i in paired if i not in test and seqs[i]["genre"] == g], min_frames)
             for g in GENRE_ORDER
