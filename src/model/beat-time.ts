@@ -287,11 +287,42 @@ export function attach(plan: Float32Array, end: number, w: Float32Array, r: numb
 /** The chooser: past (120 x 219, recentred on its first frame) and beat-time music (240 x 43) -> logits over the units. */
 export type Choose = (past: Float32Array, music: Float32Array) => Promise<ArrayLike<number>>;
 
+/** Whether a K-frame step at t reaches into `span` frames after a seam (a unit's first frame): RefineBank refines
+ * those steps; the others play the plan (a unit's own motion) with a damped offset from the clip (beat_dance.refine). */
+export function nearSeam(plan: Planner, t: number, K: number, span = K): boolean {
+  for (let i = plan.drawn.length - 1; i >= 0; i--) {
+    const s = plan.drawn[i].frame;
+    if (s < t + K && s + span > t) return true;
+    if (s + span <= t) return false; // seams only grow along the plan
+  }
+  return false;
+}
+
+/** clip frames [t-2, t) and plan frames [t-2, t + n) -> fresh (n frames, in fresh's own reference) plus a critically
+ * damped offset on the rotations from the clip's last pose and velocity to the plan's, gone within about `blend`
+ * frames */
+export function dampInto(clip: Float32Array, plan: Float32Array, t: number, n: number, fresh: Float32Array, blend = 8): void {
+  const a = (t - 1) * D,
+    b = (t - 2) * D;
+  for (let k = 0; k < n; k++) {
+    const kk = k + 1;
+    const e = Math.exp(-kk / blend),
+      wp = (1 + kk / blend) * e,
+      wv = kk * e;
+    const o = k * D;
+    for (let d = 0; d < ROT; d++) {
+      const x0 = clip[a + d] - plan[a + d],
+        v0 = clip[a + d] - clip[b + d] - (plan[a + d] - plan[b + d]);
+      fresh[o + d] = fresh[o + d] + wp * x0 + wv * v0;
+    }
+  }
+}
+
 /** The plan: seed + units drawn and attached on the grid, extended on demand. */
 export class Planner {
   readonly data: Float32Array;
   frames: number;
-  readonly drawn: { unit: number; beat: number }[] = [];
+  readonly drawn: { unit: number; beat: number; frame: number }[] = []; // frame: where it joins the plan
   private grid: Grid;
   private b: number;
   private readonly genre: string;
@@ -371,7 +402,7 @@ export class Planner {
       const rows = w.data.length / D - r;
       attach(this.data, T, w.data, r, rows, this.data);
       this.frames = T + rows;
-      this.drawn.push({ unit: pick, beat: this.b });
+      this.drawn.push({ unit: pick, beat: this.b, frame: T });
       this.b += u.beats;
     }
   }

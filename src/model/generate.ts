@@ -12,7 +12,7 @@ import { musicInput } from '../audio/phase.ts';
 import { groundFrame } from '../motion/ground.ts';
 import type { MotionClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
-import { type Grid, Planner, type UnitLibrary } from './beat-time.ts';
+import { dampInto, type Grid, nearSeam, Planner, type UnitLibrary } from './beat-time.ts';
 import { genreFiles, type Manifest, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
 import { checkTake, TakeNoise } from './noise.ts';
 import type { ModelStore, Session } from './sessions.ts';
@@ -38,6 +38,7 @@ export interface GenerateRequest {
   genre: string; // a manifest genre, or 'all'
   variant: Variant;
   seed?: Float32Array; // optional [past*219] world-space frames used instead of the genre's seed (e.g. ground truth)
+  grid?: Grid; // beat time: the beat grid (frames) used instead of the one tracked from the features
   take?: number; // which take (0..2^32-1, default 0): seeds the predictor's noise input; ignored by models without one
   onProgress?: (done: number, total: number) => void;
   /** beat time: called once with the song's grid (a song without a clear beat is danced on a steady default grid) */
@@ -240,7 +241,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       checkFinite(logits, predFile, plan!.frames, 0);
       return logits;
     };
-    const sg = songGrid(req.features, m.fps);
+    const sg = req.grid ? { grid: req.grid, bpm: 0, meter: req.grid.meter, steady: true } : songGrid(req.features, m.fps);
     req.onGrid?.({ bpm: sg.bpm, meter: sg.meter, steady: sg.steady });
     plan = new Planner(
       lib,
@@ -287,8 +288,10 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     let ox = rx,
       oz = rz,
       from = 0;
-    // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L)
-    if (rb) {
+    // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L). In beat
+    // time only the steps at a seam: the others play the unit as it is, from the clip's last pose and velocity
+    if (plan && !nearSeam(plan, t, K)) dampInto(clip, plan.data, t, n, fresh);
+    else if (rb) {
       const keep = L - K;
       win.set(past.subarray((T - keep) * D, T * D), 0);
       win.set(fresh.subarray(0, K * D), keep * D);

@@ -1,44 +1,35 @@
-// spec/vectors/beat.json: the app's beat-time plan (src/model/beat-time.ts, onnxruntime-web in Node) on the vector's
-// chooser, units, grid (a tempo change), features and seed reproduces the plan beat_dance.plan_dance made in Python
-// (train/nonstop/vectors.py --beat), and the plan's parts do what they say on small known cases.
+// spec/vectors/beat.json: the app's loop in beat time (generate() with src/model/beat-time.ts, onnxruntime-web in
+// Node) on the vector's chooser, units, grid (a tempo change) and features reproduces the clip beat_dance.plan_dance +
+// refine made in Python (train/nonstop/vectors.py --beat), and the plan's parts do what they say on known cases.
 
-import { readFileSync } from 'node:fs';
+import { existsSync, readFileSync } from 'node:fs';
+import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
-import { allowedUnits, beatMusic, draw, type Grid, gridFrame, levelGrid, Planner, type UnitLibrary, warp } from '../../src/model/beat-time.ts';
-import { TakeNoise } from '../../src/model/noise.ts';
+import { beatMusic, draw, type Grid, gridFrame, levelGrid, type UnitLibrary, warp } from '../../src/model/beat-time.ts';
+import { generateClip } from '../../src/model/generate.ts';
+import { parseManifest } from '../../src/model/manifest.ts';
+import { type LoadFile, openModels } from '../../src/model/sessions.ts';
 
 interface Vector {
-  units: [string, string, number, number, number, number, number][];
-  genre_bpm: Record<string, number>;
-  meter: Record<string, number>;
-  temperature: number;
-  prior_shape: number[];
   features: number[][];
   beats: number[];
   meter_song: number;
   downbeat: number;
-  seed: number[][];
   take: number;
   frames: number;
   genre: string;
   music_first: number[][];
-  drawn: [number, number][];
-  probs_first: number[];
-  plan: number[][];
+  clip: number[][];
 }
 
-const DIR = resolve(__dirname, '../../spec/vectors');
-const vec = JSON.parse(readFileSync(join(DIR, 'beat.json'), 'utf8')) as Vector;
-const bytes = readFileSync(join(DIR, 'beat', 'units.bin'));
-const lib: UnitLibrary = {
-  units: vec.units.map(([tag, genre, beats, bar, period, offset, frames]) => ({ tag, genre, beats, bar, period, offset, frames })),
-  data: new Float32Array(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength)),
-  genreBpm: vec.genre_bpm,
-  meter: vec.meter,
-  temperature: vec.temperature,
-};
+const VECTORS = resolve(__dirname, '../../spec/vectors');
+const vec = JSON.parse(readFileSync(join(VECTORS, 'beat.json'), 'utf8')) as Vector;
+const DIR = join(VECTORS, 'beat');
+// the beat vector's own files (chooser, units, manifest); RefineBank, TransitBank, banks and seed are the generate vector's
+const load: LoadFile = async (f) => new Uint8Array(await readFile(existsSync(join(DIR, f)) ? join(DIR, f) : join(VECTORS, 'generate', f)));
+const manifest = parseManifest(JSON.parse(readFileSync(join(DIR, 'manifest.json'), 'utf8')), 'spec/vectors/beat/manifest.json');
 const flat = (rows: number[][]) => Float32Array.from(rows.flat());
 const feat = flat(vec.features);
 const grid: Grid = { beats: Float64Array.from(vec.beats), meter: vec.meter_song, downbeat: vec.downbeat };
@@ -49,48 +40,32 @@ function maxDiff(a: ArrayLike<number>, b: ArrayLike<number>): number {
   return e;
 }
 
-describe('beat-time plan vector (Python plan == app plan)', () => {
-  it('the same units drawn on the same beats, the same plan to 1e-4', async () => {
-    const session = await ort.InferenceSession.create(readFileSync(join(DIR, 'beat', 'chooser.onnx')), { executionProviders: ['wasm'] });
-    const prior = new ort.Tensor('float32', new Float32Array(vec.prior_shape.reduce((a, b) => a * b)), vec.prior_shape);
-    const probs: Float64Array[] = [];
-    const noise = new TakeNoise(vec.take),
-      one = new Float32Array(1);
-    const choose = async (past: Float32Array, music: Float32Array) => {
-      const out = await session.run({
-        motion: new ort.Tensor('float32', past.slice(), [1, 120, 219]),
-        music: new ort.Tensor('float32', music.slice(), [1, 240, 43]),
-        prior,
-      });
-      const logits = out.logits.data as Float32Array;
-      return logits;
-    };
-    const plan = new Planner(
-      lib,
-      feat,
-      vec.features.length,
-      35,
+describe('beat-time vector (Python loop == app loop)', () => {
+  it('generate() in beat time: the clip beat_dance.plan_dance + refine made, to 1e-4', async () => {
+    expect(manifest.beatTime?.table.length).toBe(7);
+    const store = openModels(ort as any, manifest, load);
+    const clip = await generateClip(store, {
+      features: { frames: vec.features.length, data: feat },
+      frames: vec.frames,
+      genre: vec.genre,
+      variant: 'full',
+      take: vec.take,
       grid,
-      flat(vec.seed),
-      vec.frames,
-      vec.genre,
-      () => {
-        noise.fill(one);
-        return one[0];
-      },
-      async (p, m) => {
-        const l = await choose(p, m);
-        probs.push(draw(l, allowedUnits(lib, vec.genre, 0), 0, vec.temperature).probs);
-        return l;
-      },
-    );
-    await plan.extend(vec.frames + 20);
-    expect(plan.drawn.map((d) => [d.unit, d.beat])).toEqual(vec.drawn);
-    expect(maxDiff(probs[0], vec.probs_first)).toBeLessThan(1e-5);
-    const want = flat(vec.plan);
-    const got = plan.data.subarray(120 * 219, vec.frames * 219);
+    });
+    const want = flat(vec.clip);
+    const got = clip.data.subarray(120 * 219, vec.frames * 219);
     expect(got.length).toBe(want.length);
     expect(maxDiff(got, want)).toBeLessThan(1e-4);
+    // another take draws other units: the comparison can fail
+    const other = await generateClip(store, {
+      features: { frames: vec.features.length, data: feat },
+      frames: vec.frames,
+      genre: vec.genre,
+      variant: 'full',
+      take: vec.take + 1,
+      grid,
+    });
+    expect(maxDiff(other.data.subarray(120 * 219, vec.frames * 219), want)).toBeGreaterThan(1e-2);
   });
 
   it("beatMusic: the chooser's music input at beat 2 to 1e-5", () => {

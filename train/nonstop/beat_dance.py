@@ -160,7 +160,8 @@ def plan_dance(
     temperature: float = 1.0,
 ):
     """choose(past (120,219) recentred, music (240,MUSIC_DIM)) -> logits (U,); seed (120,219) world frames ->
-    (plan (>= frames + K, 219) world frames, the units drawn with their first beats, each choice's probabilities)."""
+    (plan (>= frames + K, 219) world frames, the units drawn as (unit, first beat, first frame in the plan), each
+    choice's probabilities)."""
     if genre == "all":
         genre = pick_genre(grid, {g: genre_bpm(library, g) for g in {u.genre for u in library}})
     grid = level_grid(grid, genre_bpm(library, genre))
@@ -192,35 +193,47 @@ def plan_dance(
         w, first = warp(unit, g)
         r = len(plan) - first
         plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
-        drawn.append((u, b))
+        drawn.append((u, b, len(plan) - (len(w) - r)))
         probs.append(p)
         b += unit.beats
     return plan, drawn, probs
 
 
-def refine(plan: np.ndarray, frames: int, rb=None) -> np.ndarray:
-    """plan (>= frames + K, 219) world frames, its first 120 the seed -> the clip (frames, 219): every K frames
-    [clip's last 100 ++ plan's next K], recentred on its first frame, through rb(window) -> refined (or as it is
-    without rb), the last K kept, orthonormalised, the recentring undone, grounded (the 0.7.0 loop's steps 3-4 with
-    the plan in the predictor's place)."""
+def refine(plan: np.ndarray, frames: int, rb=None, seams=None, span: int = K, blend: float = 8.0) -> np.ndarray:
+    """plan (>= frames + K, 219) world frames, its first 120 the seed -> the clip (frames, 219), K frames a step.
+    A step whose frames reach into `span` frames after a seam (the first frame of a unit; every step when seams is
+    None) goes through RefineBank: [clip's last 100 ++ plan's next K], recentred on its first frame, refined, the
+    last K kept (rb's own seam blend starts them at the clip's last pose and velocity). Any other step plays the plan
+    (a unit's own motion, already on the manifold) plus a critically damped offset from the clip's last pose and
+    velocity to the plan's, gone within about `blend` frames. Then orthonormalised, the recentring undone, grounded
+    (the 0.7.0 loop's steps 3-4 with the plan in the predictor's place)."""
     import torch
 
     from .export import orthonormalise
     from .model import ground
+    from .units import blend_curve
 
     clip = np.zeros((frames, plan.shape[1]), np.float32)
     clip[:PAST] = plan[:PAST]
+    seams = None if seams is None else np.asarray(sorted(seams))
     for t in range(PAST, frames, K):
         n = min(K, frames - t)
-        win = np.concatenate([clip[t - (PAST - K) : t], plan[t : t + K]]).astype(np.float32)
-        wx, wz = float(win[0, ROT]), float(win[0, ROT + 2])
-        win[:, ROT] -= wx
-        win[:, ROT + 2] -= wz
-        fresh = rb(win) if rb is not None else win
-        fresh = fresh[PAST - K : PAST - K + n].astype(np.float64)
+        near = seams is None or bool(((seams < t + K) & (seams + span > t)).any())
+        if near and rb is not None:
+            win = np.concatenate([clip[t - (PAST - K) : t], plan[t : t + K]]).astype(np.float32)
+            wx, wz = float(win[0, ROT]), float(win[0, ROT + 2])
+            win[:, ROT] -= wx
+            win[:, ROT + 2] -= wz
+            fresh = rb(win)[PAST - K : PAST - K + n].astype(np.float64)
+            fresh[:, ROT] += wx
+            fresh[:, ROT + 2] += wz
+        else:
+            fresh = plan[t : t + n].astype(np.float64)
+            x0 = clip[t - 1, :ROT].astype(np.float64) - plan[t - 1, :ROT]
+            v0 = (clip[t - 1, :ROT].astype(np.float64) - clip[t - 2, :ROT]) - (plan[t - 1, :ROT] - plan[t - 2, :ROT])
+            c = blend_curve(n, blend)
+            fresh[:, :ROT] += c[:, :1] * x0 + c[:, 1:] * v0
         R = orthonormalise(fresh[:, :ROT].reshape(n, 24, 3, 3))
         fresh[:, :ROT] = R.reshape(n, ROT)
-        fresh[:, ROT] += wx
-        fresh[:, ROT + 2] += wz
         clip[t : t + n] = ground(torch.as_tensor(fresh.astype(np.float32))).numpy()
     return clip

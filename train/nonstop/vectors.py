@@ -431,9 +431,10 @@ BEAT_DIGITS = 6
 
 
 def write_beat(vectors_dir, log=print) -> dict:
-    """-> writes <vectors_dir>/beat/chooser.onnx <vectors_dir>/beat/units.bin (the units' frames, float32) and <vectors_dir>/beat.json (the unit table, grid,
-    features, seed, take,
-    and the plan beat_dance.plan_dance makes with that chooser and a zero prior); returns the JSON."""
+    """-> writes <vectors_dir>/beat/ (chooser.onnx, units.bin and a manifest with "beat_time"; RefineBank,
+    TransitBank, banks and seed are the generate vector's, <vectors_dir>/generate/) and <vectors_dir>/beat.json
+    (the grid, features, take, the plan beat_dance.plan_dance makes with that chooser and TransitBank's prior, and
+    the clip beat_dance.refine makes of it with that RefineBank); returns the JSON."""
     import onnxruntime as ort
 
     from .beat_dance import Grid, plan_dance
@@ -471,10 +472,11 @@ def write_beat(vectors_dir, log=print) -> dict:
     }
     from . import beat_train
 
-    small = {**beat_train.CHOOSER, "d": 16, "ff": 32, "heads": 2}
+    gen = json.loads((vectors_dir / "generate" / "manifest.json").read_text())
+    small = {**beat_train.CHOOSER, "d": gen["D"], "ff": 2 * gen["D"], "heads": 2, "prior": gen["P"]}
     saved, beat_train.CHOOSER = beat_train.CHOOSER, small
     try:
-        ch = make_chooser(units, stats, rhythm=1.5)
+        ch = make_chooser(units, stats, rhythm=1.5, energy=0.5)
     finally:
         beat_train.CHOOSER = saved
     for p_ in ch.parameters():
@@ -485,9 +487,14 @@ def write_beat(vectors_dir, log=print) -> dict:
     export_graph(ch, ["motion", "music", "prior"], "logits", ex, out / "chooser.onnx")
     _strip_metadata(out / "chooser.onnx")
     sess = ort.InferenceSession(str(out / "chooser.onnx"))
-    prior = np.zeros((1, P, Dp), np.float32)
+    g_dir = vectors_dir / "generate"
+    tb = ort.InferenceSession(str(g_dir / gen["tb"]))
+    rb = ort.InferenceSession(str(g_dir / gen["rb"]))
+    B, Kb, Vb = np.fromfile(g_dir / gen["genres"]["all"]["banks"], "<f4").reshape(3, gen["N"], gen["Z"])
+    seed_motion = np.fromfile(g_dir / gen["genres"]["all"]["seed"], "<f4").reshape(120, 219)
 
     def choose(past, music):
+        prior = tb.run(["prior"], {"past": past[None], "keys": Kb, "values": Vb})[0]
         return sess.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 
     from .noise import take_noise
@@ -495,22 +502,52 @@ def write_beat(vectors_dir, log=print) -> dict:
     take, frames = 3, 120 + BEAT_FRAMES
     noise = take_noise(take, 64, 1)[:, 0]
     grid = Grid(beats, 3, 1)
-    plan, drawn, probs = plan_dance(choose, units, feat, grid, seed_motion, frames, "waltz", noise, temperature=0.7)
-    from .beat_dance import beat_music
+    plan, drawn, probs = plan_dance(choose, units, feat, grid, seed_motion, frames, "all", noise, temperature=0.7)
+    from .beat_dance import beat_music, refine
+
+    clip = refine(
+        plan,
+        frames,
+        lambda w: rb.run(["refined"], {"motion": w[None], "bank": B})[0][0],
+        seams=[f for _, _, f in drawn],
+    )
+    genre_bpm = {
+        "waltz": 3600.0 / float(np.median([u.period for u in units if u.genre == "waltz"])),
+        "tango": 3600.0 / float(np.median([u.period for u in units if u.genre == "tango"])),
+        "all": 3600.0 / float(np.median([u.period for u in units])),
+    }
+    manifest = {
+        **gen,
+        "version": gen["version"] + "-beat",
+        "description": "the beat-time vector (train/nonstop/vectors.py --beat): the generate vector's models with an "
+        "untrained chooser over 7 units; rb, tb, banks and seed are read from ../generate/",
+        "beat_time": {
+            "chooser": "chooser.onnx",
+            "units": "units.bin",
+            "table": [
+                [r["tag"], u.genre, r["beats"], r["bar"], r["period"], r["offset"], r["frames"]]
+                for u, r in zip(units, table, strict=True)
+            ],
+            "table_columns": ["tag", "genre", "beats", "bar", "period", "offset", "frames"],
+            "count": len(units),
+            "temperature": 0.7,
+            "genre_bpm": genre_bpm,
+            "meter": {"waltz": 3, "tango": 4},
+        },
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
 
     vec = {
         "description": "the beat-time plan pinned across languages: beat_dance.plan_dance (Python, onnxruntime) and "
         "src/model/beat-time.ts Planner (onnxruntime-web) on the same chooser (beat/chooser.onnx, untrained, a "
-        "zero prior), units, grid (a tempo change from 24 to 18 frames a beat), features and seed, take 3",
+        "prior from the generate vector's tb), units, grid (a tempo change from 24 to 18 frames a beat), features, "
+        "the generate vector's seed, take 3; and the clip the loop makes of the plan (RB at the seams, the "
+        "generate vector's rb) against generate() with the grid given",
         "units": [
             [r["tag"], u.genre, r["beats"], r["bar"], r["period"], r["offset"], r["frames"]]
             for u, r in zip(units, table, strict=True)
         ],
-        "genre_bpm": {
-            "waltz": 3600.0 / float(np.median([u.period for u in units if u.genre == "waltz"])),
-            "tango": 3600.0 / float(np.median([u.period for u in units if u.genre == "tango"])),
-            "all": 3600.0 / float(np.median([u.period for u in units])),
-        },
+        "genre_bpm": genre_bpm,
         "meter": {"waltz": 3, "tango": 4},
         "temperature": 0.7,
         "prior_shape": [1, P, Dp],
@@ -521,11 +558,11 @@ def write_beat(vectors_dir, log=print) -> dict:
         "seed": _dec(seed_motion),
         "take": take,
         "frames": frames,
-        "genre": "waltz",
+        "genre": "all",
         "music_first": _sig(beat_music(feat, grid, 2)),
-        "drawn": [[int(u), int(b)] for u, b in drawn],
+        "drawn": [[int(u), int(b)] for u, b, _ in drawn],
         "probs_first": [float(x) for x in probs[0]],
-        "plan": _sig(plan[120:frames], BEAT_DIGITS),
+        "clip": _sig(clip[120:frames], BEAT_DIGITS),
     }
     (vectors_dir / "beat.json").write_text(json.dumps(vec, separators=(",", ":")))
     log(f"wrote {vectors_dir / 'beat.json'}: {len(drawn)} units drawn, {len(units)} in the library")

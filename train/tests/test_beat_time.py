@@ -13,26 +13,39 @@ from nonstop.units import Unit, attach, boundary_offsets, warp
 VECTORS = Path(__file__).resolve().parents[2] / "spec" / "vectors"
 
 
-def test_vector_plan_replays():
+def test_vector_replays():
     ort = pytest.importorskip("onnxruntime")
+    from nonstop.beat_dance import refine
+
     v = json.loads((VECTORS / "beat.json").read_text())
+    man = json.loads((VECTORS / "beat" / "manifest.json").read_text())
+    bt = man["beat_time"]
     data = np.fromfile(VECTORS / "beat" / "units.bin", dtype="<f4").reshape(-1, 219)
-    units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in v["units"]]
+    units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in bt["table"]]
+    gdir = VECTORS / "generate"
     sess = ort.InferenceSession(str(VECTORS / "beat" / "chooser.onnx"))
-    prior = np.zeros(v["prior_shape"], np.float32)
+    tb, rb = ort.InferenceSession(str(gdir / man["tb"])), ort.InferenceSession(str(gdir / man["rb"]))
+    B, Kb, Vb = np.fromfile(gdir / man["genres"]["all"]["banks"], "<f4").reshape(3, man["N"], man["Z"])
+    seed = np.fromfile(gdir / man["genres"]["all"]["seed"], "<f4").reshape(120, 219)
 
     def choose(past, music):
+        prior = tb.run(["prior"], {"past": past[None], "keys": Kb, "values": Vb})[0]
         return sess.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 
     grid = Grid(np.array(v["beats"]), v["meter_song"], v["downbeat"])
     feat = np.array(v["features"], np.float32)
-    noise = take_noise(v["take"], 64, 1)[:, 0]
-    plan, drawn, probs = plan_dance(
-        choose, units, feat, grid, np.array(v["seed"], np.float32), v["frames"], v["genre"], noise, v["temperature"]
-    )
-    assert [[u, b] for u, b in drawn] == v["drawn"]
-    assert np.abs(plan[120 : v["frames"]] - np.array(v["plan"])).max() < 1e-4
-    assert np.abs(probs[0] - np.array(v["probs_first"])).max() < 1e-6
+
+    def dance(take):
+        noise = take_noise(take, 64, 1)[:, 0]
+        plan, drawn, _ = plan_dance(choose, units, feat, grid, seed, v["frames"], v["genre"], noise, bt["temperature"])
+        rbf = lambda w: rb.run(["refined"], {"motion": w[None], "bank": B})[0][0]  # noqa: E731
+        return drawn, refine(plan, v["frames"], rbf, seams=[f for _, _, f in drawn])
+
+    drawn, clip = dance(v["take"])
+    assert [[u, b] for u, b, _ in drawn] == v["drawn"]
+    assert np.abs(clip[120:] - np.array(v["clip"])).max() < 1e-4
+    _, other = dance(v["take"] + 1)  # another take: other units, the comparison can fail
+    assert np.abs(other[120:] - np.array(v["clip"])).max() > 1e-2
 
 
 def _unit(beats=2, period=30.0, genre="waltz", bar=0, tag="a"):
