@@ -1042,7 +1042,12 @@ def main(argv=None) -> None:
     ap.add_argument("--json", type=Path, default=REPO / "data" / "audit" / "audit.json")
     ap.add_argument("--cha-cha", type=int, default=1)
     ap.add_argument("--rumba", type=int, default=1)
-    ap.add_argument("--waltzes", type=int, default=3)
+    ap.add_argument(
+        "--waltzes",
+        type=int,
+        default=1,
+        help="test waltzes: each costs many training minutes (they share a few clips; SPLIT_REPORT.md)",
+    )
     ap.add_argument("--min-frames", type=int, default=160, help="training ranges shorter than this are not counted")
     ap.add_argument("--stride", type=int, default=5, help="test windows every N frames for the cut")
     a = ap.parse_args(argv)

@@ -136,7 +136,7 @@ def test_no_test_window_within_2cm_of_training():
     assert all(D.split_of(s["name"], sp) is not None for s in tang)
     genres = {seqs[i]["genre"] for i in test}
     assert {"cha-cha", "rumba", "waltz"} <= genres, genres
-    assert sum(seqs[i]["genre"] == "waltz" for i in test) >= 2
+    assert sum(seqs[i]["genre"] == "waltz" for i in test) >= 1
 
 
 @need_real
