@@ -5,7 +5,7 @@
 //
 // 1. levelGrid: the beat level (every other beat, every beat, half beats) nearest the genre's own tempo.
 // 2. At each unit boundary (beat b): choose(past, music) -> logits over the units; the genre's units that start at
-//    b's place in the bar (whole bars of 3, half bars of 2 in 4/4) are allowed; the take's next normal draws one.
+//    b's place in the bar are allowed; the take's next normal draws one.
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
 //    facing, its floor travel added, a critically damped offset from the plan's last pose and velocity. b += L.
 
@@ -126,9 +126,9 @@ export function beatMusic(feat: Float32Array, frames: number, dim: number, g: Gr
   }
 }
 
-/** the count a unit's first beat keeps: 3 for a waltz's bar, 2 (half bars) in 4/4 */
+/** the count a unit's first beat keeps: its genre's bar (3 or 4 beats) */
 function cycleOf(u: Unit, lib: UnitLibrary): number {
-  return (lib.meter[u.genre] ?? 4) === 3 ? 3 : 2;
+  return lib.meter[u.genre] ?? 4;
 }
 
 /** library, genre ('all': any), bar position (null: any) -> allowed units: the genre's starting at that place in the

@@ -126,8 +126,8 @@ def pick_genre(grid: Grid, bpm: dict) -> str:
 
 def allowed_units(library: list[Unit], genre: str, bar: int | None) -> np.ndarray:
     """units, genre ('all': any), bar position (None: any) -> (U,) bool: the genre's units whose first beat has
-    that position in the bar, counted in whole bars of 3 and half bars of 2 in 4/4 (the data's units start on beats
-    0 and 2 of a 4/4 bar alike), or all the genre's units if none does."""
+    that position in the bar (units.bar_labels set it from the motion in 4/4), or all the genre's units if none
+    does."""
     g = np.array([genre == "all" or u.genre == genre for u in library])
     if not g.any():
         g[:] = True
@@ -138,8 +138,8 @@ def allowed_units(library: list[Unit], genre: str, bar: int | None) -> np.ndarra
 
 
 def cycle_of(u: Unit) -> int:
-    """-> the count a unit's first beat keeps: 3 for a waltz's bar, 2 (half bars) in 4/4."""
-    return 3 if METER.get(u.genre, 4) == 3 else 2
+    """-> the count a unit's first beat keeps: its genre's bar (3 or 4 beats)."""
+    return METER.get(u.genre, 4)
 
 
 def genre_bpm(library: list[Unit], genre: str) -> float:

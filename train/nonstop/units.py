@@ -322,6 +322,47 @@ def beat_phase(u: Unit) -> complex:
     return complex((sp * np.exp(-2j * np.pi * t)).mean() / (np.abs(sp).mean() + 1e-9))
 
 
+def bar_pulse(u: Unit, cycle: int) -> complex:
+    """unit -> the component of its mean joint speed at the bar rate (one cycle per `cycle` beats), in the song's
+    bar as the unit would sit there (its first beat at bar position u.bar)."""
+    from .fk import fk
+
+    x = u.frames[1:-1]
+    p = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
+    sp = np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)
+    sp = sp - sp.mean()
+    t = (np.arange(len(sp)) + 0.5) / u.period + u.bar
+    return complex((sp * np.exp(-2j * np.pi * t / cycle)).mean() / (np.abs(sp).mean() + 1e-9))
+
+
+def bar_labels(units: list[Unit], meter: int) -> tuple[list[Unit], dict]:
+    """one genre's units -> (the same with each 4/4 unit's bar position set to 0 or 2, whichever puts its bar-rate
+    speed pulse nearer the genre's (the annotation's counting of half bars is ambiguous; lengths are whole half bars,
+    so a unit keeps starting where it can), report of the bar pulse's consistency before and after). Waltz units keep
+    the annotation's."""
+    if meter != 4:
+        return units, {}
+    z0 = np.array(
+        [bar_pulse(Unit(u.tag, u.genre, u.source, u.beats, 0, u.period, u.frames, u.start), 4) for u in units]
+    )
+    unit = z0 / np.maximum(np.abs(z0), 1e-9)
+    flip = np.zeros(len(units), bool)
+    for _ in range(5):  # shifting a unit by 2 beats turns its 4-beat pulse by pi
+        ref = np.where(flip, -unit, unit).sum()
+        flip = np.real(unit * np.conj(ref)) < 0
+    out = [
+        Unit(u.tag, u.genre, u.source, u.beats, 2 if f else 0, u.period, u.frames, u.start)
+        for u, f in zip(units, flip, strict=True)
+    ]
+    before = float(np.abs(np.mean([z / max(abs(z), 1e-9) for z in [bar_pulse(u, 4) for u in units]])))
+    after = float(np.abs(np.mean(np.where(flip, -unit, unit))))
+    return out, {
+        "bar_consistency_before": round(before, 3),
+        "bar_consistency_after": round(after, 3),
+        "bar_2": int(flip.sum()),
+    }
+
+
 def align_phases(units: list[Unit], motions: dict) -> tuple[list[Unit], dict]:
     """units + {source name: (T,219) motion} -> (the units re-cut so that each one's beat-rate speed pulse has its
     genre's mean phase: the cut moves by under half a beat, the length in beats stays; report of each genre's phase
@@ -355,8 +396,10 @@ def align_phases(units: list[Unit], motions: dict) -> tuple[list[Unit], dict]:
                     lo,
                 )
             )
+        new, bars = bar_labels(new, METER.get(g, 4))
         z2 = np.array([beat_phase(u) for u in new])
         report[g] = {
+            **bars,
             "units": len(us),
             "consistency_before": round(before, 3),
             "consistency_after": round(float(np.abs(np.mean(z2 / np.maximum(np.abs(z2), 1e-9)))), 3),

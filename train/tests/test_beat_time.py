@@ -101,7 +101,8 @@ def test_level_grid_and_genre():
 def test_draw_and_mask():
     units = [_unit(bar=0), _unit(bar=1), _unit(genre="tango", bar=2), _unit(genre="tango", bar=0)]
     assert allowed_units(units, "waltz", 1).tolist() == [False, True, False, False]
-    assert allowed_units(units, "tango", 0).tolist() == [False, False, True, True]  # 4/4: half bars
+    assert allowed_units(units, "tango", 0).tolist() == [False, False, False, True]  # 4/4: the whole bar
+    assert allowed_units(units, "tango", 2).tolist() == [False, False, True, False]
     assert allowed_units(units, "waltz", 2).tolist() == [True, True, False, False]  # none at 2: the genre's
     pick, p = draw(np.array([0.0, 5.0, 0.0, 0.0]), np.array([True, False, True, True]), 3.0, 1.0)
     assert p[1] == 0 and pick == 3

@@ -1,0 +1,91 @@
+"""The music's share of a beat-time chooser's choice, through the shipped graphs (chooser.onnx with tb.onnx's prior).
+
+    share, pairs = beat_music_share(models, manifest, data, songs)
+
+At fixed pasts (the ground-truth 120 frames before a beat of a held-out song, every `every_s` seconds), the
+choice distribution (softmax of the chooser's logits over the units the loop allows there: the genre's, starting at
+that place in the bar, beat_dance.allowed_units) under the song's own music in beat time (its features and the grid
+`npm run features` tracked) is compared with the one under another held-out song's music at a beat of the same bar
+position: the total-variation distance, averaged (quality.music_share).
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import quality
+from .beat_dance import Grid, allowed_units, beat_music, level_grid, recentred
+from .spec import FEAT, FPS, PAST
+from .units import Unit
+
+
+def load_grid(path: Path) -> Grid:
+    """<stem>.grid.json (npm run features) -> Grid in 60-fps frames."""
+    g = json.loads(Path(path).read_text())
+    return Grid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
+
+
+class BeatChooser:
+    """models dir + manifest -> callable (past (120,219) recentred, music (240,MUSIC_DIM), genre) -> logits (U,)."""
+
+    def __init__(self, models, manifest: dict):
+        import onnxruntime as ort
+
+        self.models, self.m = Path(models), manifest
+        bt = manifest["beat_time"]
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = 1
+        self.chooser = ort.InferenceSession(str(self.models / bt["chooser"]), opts)
+        self.tb = ort.InferenceSession(str(self.models / manifest["tb"]), opts)
+        data = np.fromfile(self.models / bt["units"], "<f4").reshape(-1, 219)
+        self.units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in bt["table"]]
+        self.genre_bpm = bt["genre_bpm"]
+        self.source = bt["chooser"]
+
+    def __call__(self, past, music, genre: str) -> np.ndarray:
+        g = genre if genre in self.m["genres"] else "all"
+        N, Z = int(self.m["N"]), int(self.m["Z"])
+        _, keys, values = np.fromfile(self.models / self.m["genres"][g]["banks"], "<f4").reshape(3, N, Z)
+        prior = self.tb.run(["prior"], {"past": past[None], "keys": keys, "values": values})[0]
+        return self.chooser.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
+
+    def probs(self, logits, genre: str, bar: int) -> np.ndarray:
+        allowed = allowed_units(self.units, genre, bar)
+        z = np.where(allowed, logits.astype(np.float64), -np.inf)
+        p = np.exp(z - z.max())
+        return p / p.sum()
+
+
+def beat_music_share(models, manifest: dict, data, songs: list, every_s: float = 4.0, per_song: int = 20):
+    """held-out Seqs (whole songs with features) -> (music share, pasts used)."""
+    ch = BeatChooser(models, manifest)
+    grids, feats = {}, {}
+    for s in songs:
+        stem = Path(s.audio).stem if getattr(s, "audio", "") else s.name
+        grids[s.name] = load_grid(Path(data) / "features" / f"{stem}.grid.json")
+        feats[s.name] = s.feat[:, :FEAT]
+    same, other = [], []
+    for i, s in enumerate(songs):
+        genre = s.genre
+        g = level_grid(grids[s.name], ch.genre_bpm.get(genre, ch.genre_bpm["all"]))
+        others = [o for o in songs if o.name != s.name]
+        if not others:
+            continue
+        o = others[i % len(others)]
+        go = level_grid(grids[o.name], ch.genre_bpm.get(genre, ch.genre_bpm["all"]))
+        beats = [b for b in range(len(g.beats)) if PAST <= g.beats[b] - s.offset < len(s.motion) - 1]
+        step = max(1, int(round(every_s * FPS / max(np.median(np.diff(g.beats)), 1))))
+        for b in beats[::step][:per_song]:
+            f = int(round(g.beats[b] - s.offset))
+            past = recentred(np.asarray(s.motion[f - PAST : f], np.float32))
+            bar = g.bar_position(b)
+            bo = [k for k in range(len(go.beats)) if go.bar_position(k) == bar % go.meter]
+            if not bo:
+                continue
+            k = bo[len(bo) // 2 + (b % max(1, len(bo) // 2))] if len(bo) > 1 else bo[0]
+            same.append(ch.probs(ch(past, beat_music(feats[s.name], g, b), genre), genre, bar))
+            other.append(ch.probs(ch(past, beat_music(feats[o.name], go, k), genre), genre, bar))
+    if not same:
+        return None, 0
+    return quality.music_share(np.stack(same), np.stack(other)), len(same)
