@@ -156,11 +156,12 @@ function loadAll(store: ModelStore, genre: string, variant: Variant) {
     beat = usesBeatTime(m, variant),
     use = beat ? { rb: true, tb: true } : VARIANT_MODULES[variant],
     g = genreFiles(m, genre);
+  const bt = beat ? m.beatTime! : null;
   return Promise.all([
-    beat ? store.session(m.beatTime!.chooser, 'chooser') : store.session(m.predictors[variant], use.tb ? 'predictorPrior' : 'predictor'),
-    use.rb ? store.session(m.rb, 'rb') : null,
-    use.tb ? store.session(m.tb, 'tb') : null,
-    use.rb || use.tb ? store.banks(g.bank) : null,
+    bt ? store.session(bt.chooser, 'chooser') : store.session(m.predictors[variant], use.tb ? 'predictorPrior' : 'predictor'),
+    use.rb ? store.session(bt ? bt.rb : m.rb, 'rb') : null,
+    use.tb ? store.session(bt ? bt.tb : m.tb, 'tb') : null,
+    use.rb || use.tb ? store.banks(bt ? (bt.banks[genre] ?? g.bank) : g.bank) : null,
     store.seed(g.seed),
     beat ? store.units(m.beatTime!.units) : null,
   ]);

@@ -54,10 +54,13 @@ export interface BeatTime {
   temperature: number;
   genreBpm: Record<string, number>;
   meter: Record<string, number>;
+  rb: string; // RefineBank and TransitBank of the beat-time dance (trained on its training list)
+  tb: string;
+  banks: Record<string, string>; // genre -> its bank file for them
 }
 
 // value (absent = none) -> the beat-time entry, or ManifestError naming the bad field
-function beatTime(source: string, v: unknown): BeatTime | null {
+function beatTime(source: string, v: unknown, top: { rb: string; tb: string; banks: Record<string, string> }): BeatTime | null {
   if (v === undefined || v === null) return null;
   const b = obj(source, 'beat_time', v);
   const rows = b.table;
@@ -88,6 +91,12 @@ function beatTime(source: string, v: unknown): BeatTime | null {
     temperature: num(source, 'beat_time.temperature', b.temperature),
     genreBpm: numbers('genre_bpm'),
     meter: numbers('meter'),
+    rb: b.rb === undefined ? top.rb : file(source, 'beat_time.rb', b.rb),
+    tb: b.tb === undefined ? top.tb : file(source, 'beat_time.tb', b.tb),
+    banks:
+      b.banks === undefined
+        ? top.banks
+        : Object.fromEntries(Object.entries(obj(source, 'beat_time.banks', b.banks)).map(([g, f]) => [g, file(source, `beat_time.banks.${g}`, f)])),
   };
 }
 
@@ -232,7 +241,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
     predictors,
     featureMean,
     freezing: { poseThreshold, transThreshold, groundTruthRate },
-    beatTime: beatTime(source, m.beat_time),
+    beatTime: beatTime(source, m.beat_time, { rb, tb, banks: Object.fromEntries(Object.entries(genres).map(([g, f]) => [g, f.bank])) }),
   };
 }
 
@@ -240,7 +249,10 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
 export function filesFor(m: Manifest, genre: string, variant: Variant): string[] {
   const g = genreFiles(m, genre);
   const use = VARIANT_MODULES[variant];
-  if (usesBeatTime(m, variant)) return [m.beatTime!.chooser, m.beatTime!.units, g.seed, g.bank, m.rb, m.tb];
+  if (usesBeatTime(m, variant)) {
+    const bt = m.beatTime!;
+    return [bt.chooser, bt.units, g.seed, bt.banks[genre] ?? g.bank, bt.rb, bt.tb];
+  }
   return [m.predictors[variant], g.seed, ...(use.rb || use.tb ? [g.bank] : []), ...(use.rb ? [m.rb] : []), ...(use.tb ? [m.tb] : [])];
 }
 

@@ -181,8 +181,16 @@ def unit_speed(u: Unit) -> float:
     return float(np.linalg.norm(np.diff(pos, axis=0), axis=-1).mean() * u.period)
 
 
+def beat_files(man: dict) -> tuple[str, str, dict]:
+    """manifest -> (rb, tb, {genre: bank file}) of the beat-time dance: its own where "beat_time" names them."""
+    bt = man.get("beat_time") or {}
+    banks = {g: e["banks"] for g, e in man["genres"].items()}
+    return bt.get("rb", man["rb"]), bt.get("tb", man["tb"]), {**banks, **bt.get("banks", {})}
+
+
 class TB:
-    """The shipped TransitBank (tb.onnx) with each genre's keys and values: past (B,120,219) -> prior (B,P,D)."""
+    """The shipped TransitBank of the beat-time dance (beat_files) with each genre's keys and values:
+    past (B,120,219) -> prior (B,P,D)."""
 
     def __init__(self, models: Path):
         import onnxruntime as ort
@@ -190,16 +198,16 @@ class TB:
         self.models = Path(models)
         man = json.loads((self.models / "manifest.json").read_text())
         self.N, self.Z = man["N"], man["Z"]
-        self.genres = man["genres"]
+        _, tb, self.files = beat_files(man)
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = 1
-        self.sess = ort.InferenceSession(str(self.models / "tb.onnx"), opts)
+        self.sess = ort.InferenceSession(str(self.models / tb), opts)
         self.banks = {}
 
     def bank(self, genre: str):
-        g = genre if genre in self.genres else "all"
+        g = genre if genre in self.files else "all"
         if g not in self.banks:
-            b = np.fromfile(self.models / self.genres[g]["banks"], dtype="<f4").reshape(3, self.N, self.Z)
+            b = np.fromfile(self.models / self.files[g], dtype="<f4").reshape(3, self.N, self.Z)
             self.banks[g] = (b[1].copy(), b[2].copy())
         return self.banks[g]
 
@@ -345,6 +353,14 @@ def train(args) -> dict:
                     lg = masked_logits(pred, *vb[:4])
                     row["val_loss"] = float(F.cross_entropy(lg, vb[4]))
                     row["val_top1"] = float((lg.argmax(-1) == vb[4]).float().mean())
+                # the music's share of the choice at this checkpoint (held-out songs): the learned part alone, and
+                # with the default rules (rhythm 4, energy 2)
+                row["share_learned"] = music_share(pred, library, examples, files, tb, max_pairs=60)["share"]
+                pred.rhythm.fill_(4.0)
+                pred.energy.fill_(2.0)
+                row["share_rules"] = music_share(pred, library, examples, files, tb, max_pairs=60)["share"]
+                pred.rhythm.fill_(0.0)
+                pred.energy.fill_(0.0)
                 if row["val_loss"] < best[0]:
                     best = (row["val_loss"], step)
                     torch.save(pred.state_dict(), out / "chooser.pt")
@@ -419,8 +435,11 @@ def main(argv=None):
     ap.add_argument("--smooth", type=float, default=0.2, help="label smoothing of the choice's cross-entropy")
     ap.add_argument("--share", type=float, default=0.55, help="the music's share of the choice to reach (validation)")
     ap.add_argument("--export", action="store_true", help="export the run in --out into --models (no training)")
+    ap.add_argument("--banks", help="export a training run's banks, RB and TB (its stages 1-2) into --models/beat")
     args = ap.parse_args(argv)
-    if args.export:
+    if args.banks:
+        print(json.dumps(export_banks(Path(args.banks), Path(args.models))))
+    elif args.export:
         print(json.dumps(export_beat(Path(args.out), Path(args.models))))
     else:
         train(args)
@@ -465,6 +484,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     frames.astype("<f4").tofile(models / "units.bin")
     bpm = {g: round(genre_tempo(library, g), 3) for g in [*sorted({u.genre for u in library}), "all"]}
     man["beat_time"] = {
+        **{k: v for k, v in man.get("beat_time", {}).items() if k in ("rb", "tb", "banks", "banks_data_hash")},
         "chooser": "chooser.onnx",
         "units": "units.bin",
         "table": [[u["tag"], u["genre"], u["beats"], u["bar"], u["period"], u["offset"], u["frames"]] for u in table],
@@ -485,3 +505,42 @@ def genre_tempo(library, genre):
     from .beat_dance import genre_bpm
 
     return genre_bpm(library, genre)
+
+
+def export_banks(run: Path, models: Path, sub: str = "beat") -> dict:
+    """a training run's stage 1-2 (runs/<x>/ckpt.pt: the banks, RefineBank, TransitBank) -> models/<sub>/rb.onnx,
+    tb.onnx and banks/<genre>.bin, named in the manifest's "beat_time" (the beat-time dance's own banks, trained on
+    the split's training list; the other variants keep theirs)."""
+    from .checkpoint import load_checkpoint
+    from .export import check_finite, example_inputs, export_graph
+    from .model import RefineBank, TransitBank
+
+    ck = load_checkpoint(Path(run) / "ckpt.pt")
+    for need in ("s1_vq", "s1_tb", "s2"):
+        if need not in ck["done"]:
+            raise ValueError(f"{run}: stage {need} is not done ({ck['done']})")
+    c = Config.from_dict(ck["cfg"].get("model", {}))
+    rb, tb = RefineBank(c), TransitBank(c)
+    rb.load_state_dict(ck["rb"])
+    tb.load_state_dict(ck["tb"])
+    rb.eval()
+    tb.eval()
+    out = Path(models) / sub
+    (out / "banks").mkdir(parents=True, exist_ok=True)
+    ex = example_inputs(c)
+    export_graph(rb, ["motion", "bank"], "refined", ex, out / "rb.onnx")
+    export_graph(tb, ["past", "keys", "values"], "prior", ex, out / "tb.onnx")
+    banks = {}
+    for g, name in enumerate(list(ck["genres"]) + ["all"]):
+        blob = np.concatenate([ck[k][g].detach().cpu().float().numpy() for k in ("banks", "keys", "values")])
+        check_finite(f"{sub}/banks/{name}.bin", blob)
+        blob.astype("<f4").tofile(out / "banks" / f"{name}.bin")
+        banks[name] = f"{sub}/banks/{name}.bin"
+    man_path = Path(models) / "manifest.json"
+    man = json.loads(man_path.read_text())
+    bt = man.setdefault("beat_time", {})
+    bt.update(
+        {"rb": f"{sub}/rb.onnx", "tb": f"{sub}/tb.onnx", "banks": banks, "banks_data_hash": D.data_hash(ck["data_dir"])}
+    )
+    man_path.write_text(json.dumps(man, indent=1) + "\n")
+    return {"rb": bt["rb"], "tb": bt["tb"], "banks": sorted(banks)}

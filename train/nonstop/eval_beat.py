@@ -37,16 +37,19 @@ class BeatChooser:
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = 1
         self.chooser = ort.InferenceSession(str(self.models / bt["chooser"]), opts)
-        self.tb = ort.InferenceSession(str(self.models / manifest["tb"]), opts)
+        from .beat_train import beat_files
+
+        _, tb, self.banks = beat_files(manifest)
+        self.tb = ort.InferenceSession(str(self.models / tb), opts)
         data = np.fromfile(self.models / bt["units"], "<f4").reshape(-1, 219)
         self.units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in bt["table"]]
         self.genre_bpm = bt["genre_bpm"]
         self.source = bt["chooser"]
 
     def __call__(self, past, music, genre: str) -> np.ndarray:
-        g = genre if genre in self.m["genres"] else "all"
+        g = genre if genre in self.banks else "all"
         N, Z = int(self.m["N"]), int(self.m["Z"])
-        _, keys, values = np.fromfile(self.models / self.m["genres"][g]["banks"], "<f4").reshape(3, N, Z)
+        _, keys, values = np.fromfile(self.models / self.banks[g], "<f4").reshape(3, N, Z)
         prior = self.tb.run(["prior"], {"past": past[None], "keys": keys, "values": values})[0]
         return self.chooser.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 
