@@ -404,6 +404,7 @@ def train(args) -> dict:
         f"chosen {json.dumps(pick)}; held-out music share {json.dumps(held)}; without the rules {json.dumps(held_learned)}"
     )
     scores = {
+        "boundaries": boundary,
         "best_step": best[1],
         "val_loss": best[0],
         "weights": pick,
@@ -435,18 +436,17 @@ def main(argv=None):
     ap.add_argument("--smooth", type=float, default=0.2, help="label smoothing of the choice's cross-entropy")
     ap.add_argument("--share", type=float, default=0.55, help="the music's share of the choice to reach (validation)")
     ap.add_argument("--export", action="store_true", help="export the run in --out into --models (no training)")
+    ap.add_argument("--version", default=None, help="with --export: the manifest's version")
+    ap.add_argument("--machine", default="the project's shared 2-core CPU box, Debian 12, no GPU")
     ap.add_argument("--banks", help="export a training run's banks, RB and TB (its stages 1-2) into --models/beat")
     args = ap.parse_args(argv)
     if args.banks:
         print(json.dumps(export_banks(Path(args.banks), Path(args.models))))
     elif args.export:
-        print(json.dumps(export_beat(Path(args.out), Path(args.models))))
+        print(json.dumps(export_beat(Path(args.out), Path(args.models), version=args.version)))
+        print(write_report(Path(args.out), Path(args.models), args.machine))
     else:
         train(args)
-
-
-if __name__ == "__main__":
-    main()
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -544,3 +544,97 @@ def export_banks(run: Path, models: Path, sub: str = "beat") -> dict:
     )
     man_path.write_text(json.dumps(man, indent=1) + "\n")
     return {"rb": bt["rb"], "tb": bt["tb"], "banks": sorted(banks)}
+
+
+def write_report(run: Path, models: Path, machine: str) -> Path:
+    """a beat_train run (scores.json, log.txt) + the exported manifest -> models/BEAT_TIME.md, written whole."""
+    sc = json.loads((Path(run) / "scores.json").read_text())
+    man = json.loads((Path(models) / "manifest.json").read_text())
+    bt = man["beat_time"]
+    rows = [json.loads(x) for x in (Path(run) / "log.txt").read_text().splitlines() if x.startswith('{"step"')]
+    genres = {}
+    for t in bt["table"]:
+        genres.setdefault(t[1], []).append(t)
+    b = sc["boundaries"]
+    w = sc["weights"]
+    L = [
+        "# Beat time: the units, the chooser and the music's share of the choice",
+        "",
+        f"Written whole by `python -m nonstop.beat_train --export --out {run}` from the run's `scores.json` and "
+        f"`log.txt` (trained on {machine}). Nothing here is typed by hand.",
+        "",
+        "## Units",
+        f"- {len(bt['table'])} units, one per choreographic action unit (CAU) of the training ranges "
+        f"(train/split.json): " + ", ".join(f"{g} {len(v)}" for g, v in sorted(genres.items())) + ".",
+        "- Tempo of each genre's units (median, BPM): "
+        + ", ".join(f"{g} {v:.1f}" for g, v in sorted(bt["genre_bpm"].items()))
+        + ".",
+        f"- Boundaries checked against the motion (units.boundary_offsets): {b['pairs']} occurrences of a tag matched "
+        f"to its first occurrence (median {b['median_match_cm']:.2f} cm at the best shift, median shift "
+        f"{b['median_shift_frames']:.0f} frames, residual of the fitted drift {b['median_residual_frames']:.2f} frames).",
+        "- Dances whose annotated beat period fits the song's tracked tempo at no level (their boundaries teach no "
+        "choice; their units only for tags no other dance has): "
+        + ", ".join(
+            f"{n} (annotated {v['annotated']}, tracked {v['tracked']} BPM)"
+            for n, v in sorted(b.get("annotation_tempo_disagrees", {}).items())
+        )
+        + ".",
+        "",
+        "| genre | beat pulse consistency before | after | bar pulse consistency before | after | units at bar 2 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for g, p in sorted(b.get("phase", {}).items()):
+        L.append(
+            f"| {g} | {p['consistency_before']} | {p['consistency_after']} | {p.get('bar_consistency_before', '-')} "
+            f"| {p.get('bar_consistency_after', '-')} | {p.get('bar_2', '-')} |"
+        )
+    L += [
+        "",
+        "Consistency: the mean resultant length of the units' speed-pulse phases (1: every unit pulses at the same "
+        "place in the beat or bar; 0: anywhere). Each unit is re-cut by under half a beat to its genre's beat phase, "
+        "and a 4/4 unit takes bar position 0 or 2 from its own bar pulse (units.align_phases, bar_labels).",
+        "",
+        "## The chooser",
+        f"- Training boundaries: {sc['fit']} (fit), {sc['val']} (validation songs); best validation loss "
+        f"{sc['val_loss']:.3f} at step {sc['best_step']}.",
+        "- The music's share of the choice at each checkpoint (held-out songs; the learned part alone, and with "
+        "rhythm 4, energy 2):",
+        "",
+        "| step | loss | validation loss | validation top-1 | share, learned | share, with rules |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        L.append(
+            f"| {r['step']} | {r['loss']:.3f} | {r.get('val_loss', float('nan')):.3f} | "
+            f"{r.get('val_top1', float('nan')):.3f} | {r.get('share_learned', float('nan')):.3f} | "
+            f"{r.get('share_rules', float('nan')):.3f} |"
+        )
+    L += [
+        "",
+        "The music's weights, scored on the validation songs (share: the music's share of the choice there; nll: of "
+        "the unit that came next):",
+        "",
+        "| temperature | rhythm | energy | validation share | validation nll | validation top-5 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in sc["table"]:
+        L.append(
+            f"| {r['temperature']} | {r['rhythm']} | {r['energy']} | {r['val_share']:.3f} | {r['val_nll']:.3f} | "
+            f"{r['val_top5']:.3f} |"
+        )
+    h, hl = sc["held_out_music_share"], sc["held_out_music_share_learned_only"]
+    L += [
+        "",
+        f"Shipped: temperature {w['temperature']}, rhythm {w['rhythm']}, energy {w['energy']} (the likeliest with a "
+        f"validation share of at least the target). On the held-out songs the music's share of the choice is "
+        f"**{h['share']:.3f}** over {h['pairs']} fixed pasts (perplexity {h['own_perplexity']:.1f}); the learned part "
+        f"alone: {hl['share']:.3f}.",
+        "",
+    ]
+    path = Path(models) / "BEAT_TIME.md"
+    path.write_text("\n".join(L))
+    return path
+
+
+if __name__ == "__main__":
+    main()

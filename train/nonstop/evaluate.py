@@ -180,11 +180,19 @@ def choice_inputs(songs: list, manifest: dict, every_s: float = SHARE_EVERY_S, p
     return genres, np.stack(pasts), np.stack(same), np.stack(other)
 
 
-def music_shares(models, manifest: dict, songs: list, variants, hook) -> tuple[dict, dict]:
-    """-> ({variant: music share or None}, {variant: where the probabilities came from, or why there are none})."""
+def music_shares(models, manifest: dict, songs: list, variants, hook, data=None) -> tuple[dict, dict]:
+    """-> ({variant: music share or None}, {variant: where the probabilities came from, or why there are none}).
+    The beat-time chooser (manifest "beat_time", the app variant) is read at beats of the songs' tracked grids in
+    `data`/features (eval_beat.beat_music_share)."""
     genres, past, same, other = choice_inputs(songs, manifest)
     shares, source = {}, {}
     for v in variants:
+        if manifest.get("beat_time") and v == manifest.get("app_variant"):  # music in beat time: its own pasts
+            from .eval_beat import beat_music_share
+
+            shares[v], n = beat_music_share(models, manifest, data, songs)
+            source[v] = f"{manifest['beat_time']['chooser']} (beat time, {n} pasts at beats)"
+            continue
         probe, why = hook(models, manifest, v)
         if probe is None:
             shares[v], source[v] = None, why
@@ -251,7 +259,7 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
     for g in per["gt"]:  # the truth against itself, so its row reads 0% and 1.0
         g["period_error_pct"] = 0.0 if g["period_s"] else None
         g["strength_ratio"] = 1.0 if g["period_strength"] else None
-    shares, source = music_shares(gen.models, manifest, songs, list(wholes), hook)
+    shares, source = music_shares(gen.models, manifest, songs, list(wholes), hook, data)
     rows = [timing_row("gt", per["gt"])] + [timing_row(v, per[v], shares.get(v)) for v in wholes]
     return {
         "rows": rows,
