@@ -305,7 +305,7 @@ def train(args) -> dict:
     rng = np.random.default_rng(0)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    log = open(out / "log.txt", "a")
+    log = open(out / "log.txt", "w")
 
     def say(msg):
         print(msg, flush=True)
