@@ -1,0 +1,97 @@
+// The shipped models in beat time on synthetic songs (features computed as the app does, the real graphs):
+// a song that speeds up from 90 to 120 BPM is danced faster at its end, each unit joins the dance on a beat of the
+// song, and a song without a clear beat still gets a dance, on the steady default grid, and says so.
+
+import { readFileSync } from 'node:fs';
+import { readFile } from 'node:fs/promises';
+import { join, resolve } from 'node:path';
+import * as ort from 'onnxruntime-web';
+import { describe, expect, it } from 'vitest';
+import { computeFeatures } from '../../src/audio/features.ts';
+import { type GridInfo, generateClip, songGrid } from '../../src/model/generate.ts';
+import { parseManifest } from '../../src/model/manifest.ts';
+import { type LoadFile, openModels } from '../../src/model/sessions.ts';
+import { forwardKinematics } from '../../src/motion/fk.ts';
+import { beatTimes, chord, drumSong } from '../audio/synth.ts';
+
+const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
+const manifest = parseManifest(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8')));
+const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODELS, f)));
+const store = openModels(ort as any, manifest, fromDisk);
+
+// clip -> mean joint speed per frame (FK world joints), its 1-s moving average removed
+function speed(data: Float32Array, frames: number): Float64Array {
+  const pos = new Float64Array(frames * 72);
+  for (let f = 0; f < frames; f++)
+    forwardKinematics(data.subarray(f * 219, f * 219 + 216), data.subarray(f * 219 + 216, f * 219 + 219), pos.subarray(f * 72, f * 72 + 72));
+  const v = new Float64Array(frames);
+  for (let f = 1; f < frames; f++) {
+    let s = 0;
+    for (let j = 0; j < 24; j++) {
+      const a = (f * 24 + j) * 3,
+        b = ((f - 1) * 24 + j) * 3;
+      s += Math.hypot(pos[a] - pos[b], pos[a + 1] - pos[b + 1], pos[a + 2] - pos[b + 2]);
+    }
+    v[f] = s / 24;
+  }
+  const out = new Float64Array(frames);
+  for (let f = 0; f < frames; f++) {
+    let s = 0,
+      n = 0;
+    for (let k = Math.max(0, f - 30); k < Math.min(frames, f + 30); k++, n++) s += v[k];
+    out[f] = v[f] - s / n;
+  }
+  return out;
+}
+
+// speed signal, frames [a, b), lags -> the lag (frames) of the highest autocorrelation in [lo, hi]
+function period(x: Float64Array, a: number, b: number, lo: number, hi: number): number {
+  let best = lo,
+    bestR = -Infinity;
+  for (let lag = lo; lag <= hi; lag++) {
+    let s = 0,
+      n = 0;
+    for (let t = a; t + lag < b; t++, n++) s += x[t] * x[t + lag];
+    if (s / n > bestR) [best, bestR] = [lag, s / n];
+  }
+  return best;
+}
+
+describe.skipIf(!manifest.beatTime)('beat time on the shipped models', () => {
+  it('a song speeding up from 90 to 120 BPM: the grid follows its beats, and the end is danced faster', async () => {
+    const seconds = 60;
+    const beats = beatTimes({ from: 0.5, startBpm: 90, endBpm: 120, seconds });
+    const song = drumSong({ beats, meter: 3, seconds });
+    const f = computeFeatures(song.samples, song.sampleRate);
+    const sg = songGrid(f, 60);
+    let info: GridInfo | null = null;
+    const clip = await generateClip(store, { features: f, frames: seconds * 60, genre: 'waltz', variant: manifest.appVariant, onGrid: (g) => (info = g) });
+    expect(info).not.toBeNull();
+    expect(info!.steady).toBe(true);
+    // the grid follows the ramp: its beats within 70 ms of the song's own
+    const near = beats.filter((t) => t > 3 && t < seconds - 3).map((t) => Math.min(...Array.from(sg.grid.beats, (b) => Math.abs(b / 60 - t))));
+    expect(near.filter((d) => d < 0.07).length / near.length).toBeGreaterThan(0.9);
+    // the dance's dominant period (a bar of 3 beats, or a beat) shrinks with the tempo: the tempo rises by 4/3 over
+    // the song, so the last 20 s are danced at about 1.2x the first 20 s' rate
+    const x = speed(clip.data, clip.frames);
+    const early = period(x, 120, 1320, 20, 180),
+      late = period(x, 2400, 3600, 20, 180);
+    const ratio = early / late;
+    expect(ratio).toBeGreaterThan(1.1);
+    expect(ratio).toBeLessThan(1.5);
+  });
+
+  it('a held chord (no clear beat): a whole dance on the steady default grid, and the grid says so', async () => {
+    const seconds = 12;
+    const f = computeFeatures(chord([220, 277.2, 329.6], seconds), 44100);
+    let info: GridInfo | null = null;
+    const clip = await generateClip(store, { features: f, frames: seconds * 60, genre: 'all', variant: manifest.appVariant, onGrid: (g) => (info = g) });
+    expect(info!.steady).toBe(false);
+    expect(info!.bpm).toBe(120);
+    expect(clip.frames).toBe(seconds * 60);
+    const x = speed(clip.data, clip.frames);
+    let moving = 0;
+    for (let t = 120; t < clip.frames; t++) moving = Math.max(moving, Math.abs(x[t]));
+    expect(moving).toBeGreaterThan(1e-3); // it dances, it does not stand still
+  });
+});
