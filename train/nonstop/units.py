@@ -16,7 +16,7 @@ re-orthonormalised by the loop). A unit on a song at 128 BPM is danced at 128 BP
 """
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -342,18 +342,13 @@ def bar_labels(units: list[Unit], meter: int) -> tuple[list[Unit], dict]:
     the annotation's."""
     if meter != 4:
         return units, {}
-    z0 = np.array(
-        [bar_pulse(Unit(u.tag, u.genre, u.source, u.beats, 0, u.period, u.frames, u.start), 4) for u in units]
-    )
+    z0 = np.array([bar_pulse(replace(u, bar=0), 4) for u in units])
     unit = z0 / np.maximum(np.abs(z0), 1e-9)
     flip = np.zeros(len(units), bool)
     for _ in range(5):  # shifting a unit by 2 beats turns its 4-beat pulse by pi
         ref = np.where(flip, -unit, unit).sum()
         flip = np.real(unit * np.conj(ref)) < 0
-    out = [
-        Unit(u.tag, u.genre, u.source, u.beats, 2 if f else 0, u.period, u.frames, u.start)
-        for u, f in zip(units, flip, strict=True)
-    ]
+    out = [replace(u, bar=2 if f else 0) for u, f in zip(units, flip, strict=True)]
     before = float(np.abs(np.mean([z / max(abs(z), 1e-9) for z in [bar_pulse(u, 4) for u in units]])))
     after = float(np.abs(np.mean(np.where(flip, -unit, unit))))
     return out, {
@@ -384,18 +379,7 @@ def align_phases(units: list[Unit], motions: dict) -> tuple[list[Unit], dict]:
             if lo < 1 or lo + n + 2 > len(m):
                 new.append(u)
                 continue
-            new.append(
-                Unit(
-                    u.tag,
-                    u.genre,
-                    u.source,
-                    u.beats,
-                    u.bar,
-                    n / u.beats,
-                    normalise_facing(m[lo - 1 : lo + n + 2], ref=0),
-                    lo,
-                )
-            )
+            new.append(replace(u, period=n / u.beats, frames=normalise_facing(m[lo - 1 : lo + n + 2], ref=0), start=lo))
         new, bars = bar_labels(new, METER.get(g, 4))
         z2 = np.array([beat_phase(u) for u in new])
         report[g] = {

@@ -113,21 +113,27 @@ def _r16(a) -> np.ndarray:
     return np.asarray(a, dtype=np.float64).astype(np.float16).astype(np.float64)
 
 
-def generate_inputs(seed: int = GEN_SEED):
-    """-> (seed motion (120,219) float32: a smooth grounded dance, trans x,z from 0; features (300,35) float32), both
-    exactly what their IN_DECIMALS-decimal JSON text reads back as."""
-    from .model import PAST, ground
-
-    rng = np.random.default_rng(seed)
-    t = np.arange(PAST)[:, None] / 60.0
+def smooth_dance(rng, n: int, sway_hz: float, walk: float) -> np.ndarray:
+    """rng, frames, the root's sideways sway (Hz) and walk (m/s) -> (n,219) smooth random joint rotations (a sine per
+    axis about a random pose) and root translation (sway in x, 1.1 m up, a steady walk in z)."""
+    t = np.arange(n)[:, None] / 60.0
     amp, freq, phase = (
         rng.uniform(0.05, 0.4, (1, 24, 3)),
         rng.uniform(0.3, 1.5, (1, 24, 3)),
         rng.uniform(0, 6.3, (1, 24, 3)),
     )
     aa = rng.normal(0, 0.15, (1, 24, 3)) + amp * np.sin(2 * np.pi * freq * t[..., None] + phase)
-    trans = np.concatenate([0.3 * np.sin(2 * np.pi * 0.4 * t), 1.1 + 0 * t, 0.25 * t], axis=1)
-    x = np.concatenate([axis_angle_to_matrix(aa).reshape(PAST, -1), trans], axis=1)
+    trans = np.concatenate([0.3 * np.sin(2 * np.pi * sway_hz * t), 1.1 + 0 * t, walk * t], axis=1)
+    return np.concatenate([axis_angle_to_matrix(aa).reshape(n, -1), trans], axis=1)
+
+
+def generate_inputs(seed: int = GEN_SEED):
+    """-> (seed motion (120,219) float32: a smooth grounded dance, trans x,z from 0; features (300,35) float32), both
+    exactly what their IN_DECIMALS-decimal JSON text reads back as."""
+    from .model import PAST, ground
+
+    rng = np.random.default_rng(seed)
+    x = smooth_dance(rng, PAST, 0.4, 0.25)
     x[:, 216] -= x[0, 216]
     x[:, 218] -= x[0, 218]
     x = ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64)
@@ -383,16 +389,7 @@ def beat_inputs(seed: int = GEN_SEED + 7):
     from .spec import PAST
 
     rng = np.random.default_rng(seed)
-    n = 900
-    t = np.arange(n)[:, None] / 60.0
-    amp, freq, phase = (
-        rng.uniform(0.05, 0.4, (1, 24, 3)),
-        rng.uniform(0.3, 1.5, (1, 24, 3)),
-        rng.uniform(0, 6.3, (1, 24, 3)),
-    )
-    aa = rng.normal(0, 0.15, (1, 24, 3)) + amp * np.sin(2 * np.pi * freq * t[..., None] + phase)
-    trans = np.concatenate([0.3 * np.sin(2 * np.pi * 0.3 * t), 1.1 + 0 * t, 0.2 * t], axis=1)
-    x = np.concatenate([axis_angle_to_matrix(aa).reshape(n, -1), trans], axis=1)
+    x = smooth_dance(rng, 900, 0.3, 0.2)
     x = _f32(ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64), IN_DECIMALS)
     ann = {
         "tags": ["A", "B", "C", "D", "E", "F"],
@@ -435,12 +432,14 @@ def write_beat(vectors_dir, log=print) -> dict:
     TransitBank, banks and seed are the generate vector's, <vectors_dir>/generate/) and <vectors_dir>/beat.json
     (the grid, features, take, the plan beat_dance.plan_dance makes with that chooser and TransitBank's prior, and
     the clip beat_dance.refine makes of it with that RefineBank); returns the JSON."""
+    from dataclasses import replace
+
     import onnxruntime as ort
 
     from .beat_dance import Grid, plan_dance
     from .beat_train import make_chooser
     from .export import export_graph
-    from .units import Unit, cut_units, pack
+    from .units import cut_units, pack
 
     vectors_dir = Path(vectors_dir)
     out = vectors_dir / "beat"
@@ -448,20 +447,12 @@ def write_beat(vectors_dir, log=print) -> dict:
     motion, ann, feat, beats, seed_motion = beat_inputs()
     units = cut_units(motion, ann, "vector")
     # a second genre, so the genre mask is pinned too
-    units += [Unit(u.tag + "t", "tango", u.source, u.beats, u.bar, u.period, u.frames) for u in units[:2]]
+    units += [replace(u, tag=u.tag + "t", genre="tango") for u in units[:2]]
     frames_all, table = pack(units)
     frames_all = np.round(frames_all.astype(np.float64), IN_DECIMALS).astype(np.float32)
     frames_all.astype("<f4").tofile(out / "units.bin")
     units = [
-        Unit(
-            u.tag,
-            u.genre,
-            u.source,
-            u.beats,
-            u.bar,
-            float(r["period"]),
-            frames_all[r["offset"] : r["offset"] + r["frames"]],
-        )
+        replace(u, period=float(r["period"]), frames=frames_all[r["offset"] : r["offset"] + r["frames"]])
         for u, r in zip(units, table, strict=True)
     ]
     torch.manual_seed(GEN_SEED)
