@@ -497,6 +497,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     }
     if version:
         man["version"] = version
+    man["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
     man_path.write_text(json.dumps(man, indent=1) + "\n")
     return man["beat_time"]
 

@@ -93,10 +93,16 @@ def normalise_facing(x: np.ndarray, ref: int = 0) -> np.ndarray:
     return out.astype(np.float32)
 
 
+def dancing(tag: str) -> bool:
+    """CAU tag -> False for START, HOLD and the opening and closing poses of a dance (tags <G>-0-<n>: standing)."""
+    return tag not in ("START", "HOLD") and "-0-" not in tag
+
+
 def cut_units(motion: np.ndarray, ann: dict, name: str, ranges=None, min_beats: int = 2, offset=None) -> list[Unit]:
     """(T,219) world motion of an annotated dance -> its units; with `ranges` [(start, end)] only units that lie
     wholly inside one range (a training range of train/split.json); `offset` (frame -> frames, boundary_offsets)
-    moves each boundary onto the motion. START/HOLD and units under min_beats are dropped."""
+    moves each boundary onto the motion. Tags that are not dancing (START, HOLD, the opening and closing poses) and
+    units under min_beats are dropped."""
     cut = cau_frames(ann)
     if offset is not None:
         cut = cut + offset(cut)
@@ -104,7 +110,7 @@ def cut_units(motion: np.ndarray, ann: dict, name: str, ranges=None, min_beats: 
     units = []
     for i, tag in enumerate(ann["tags"]):
         a, b = int(np.floor(cut[i])), int(np.ceil(cut[i + 1]))
-        if tag in ("START", "HOLD") or ann["beats"][i] < min_beats or a < 1 or b + 1 >= len(motion):
+        if not dancing(tag) or ann["beats"][i] < min_beats or a < 1 or b + 1 >= len(motion):
             continue
         if ranges is not None and not any(s <= a - 1 and b + 1 < e for s, e in ranges):
             continue
