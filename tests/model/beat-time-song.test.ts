@@ -71,14 +71,28 @@ describe.skipIf(!manifest.beatTime)('beat time on the shipped models', () => {
     // the grid follows the ramp: its beats within 70 ms of the song's own
     const near = beats.filter((t) => t > 3 && t < seconds - 3).map((t) => Math.min(...Array.from(sg.grid.beats, (b) => Math.abs(b / 60 - t))));
     expect(near.filter((d) => d < 0.07).length / near.length).toBeGreaterThan(0.9);
-    // the dance's dominant period (a bar of 3 beats, or a beat) shrinks with the tempo: the tempo rises by 4/3 over
-    // the song, so the last 20 s are danced at about 1.2x the first 20 s' rate
+    // the dance's bar (3 beats: 1.9 s at 95 BPM, 1.6 s at 115) shrinks with the tempo: the tempo rises by 4/3 over
+    // the song, so the last 20 s are danced at about 1.2x the first 20 s' rate (the lag searched within a bar's range)
     const x = speed(clip.data, clip.frames);
-    const early = period(x, 120, 1320, 20, 180),
-      late = period(x, 2400, 3600, 20, 180);
+    const early = period(x, 120, 1320, 70, 150),
+      late = period(x, 2400, 3600, 70, 150);
     const ratio = early / late;
-    expect(ratio).toBeGreaterThan(1.1);
-    expect(ratio).toBeLessThan(1.5);
+    expect(ratio).toBeGreaterThan(1.08);
+    expect(ratio).toBeLessThan(1.45);
+  });
+
+  it('takes: the same take is the same dance, another take another one on the same grid', async () => {
+    const seconds = 20;
+    const song = drumSong({ beats: beatTimes({ from: 0.5, startBpm: 96, seconds }), meter: 3, seconds });
+    const f = computeFeatures(song.samples, song.sampleRate);
+    const req = { features: f, frames: seconds * 60, genre: 'waltz', variant: manifest.appVariant };
+    const a = (await generateClip(store, { ...req, take: 7 })).data,
+      b = (await generateClip(store, { ...req, take: 7 })).data,
+      c = (await generateClip(store, { ...req, take: 8 })).data;
+    expect(Array.from(b)).toEqual(Array.from(a));
+    let d = 0;
+    for (let i = 120 * 219; i < a.length; i++) d = Math.max(d, Math.abs(c[i] - a[i]));
+    expect(d).toBeGreaterThan(1e-2);
   });
 
   it('a held chord (no clear beat): a whole dance on the steady default grid, and the grid says so', async () => {

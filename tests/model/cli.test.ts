@@ -18,7 +18,8 @@ const MODELS = process.env.NONSTOP_MODELS_DIR ?? join(REPO, 'models');
 const dir = mkdtempSync(join(tmpdir(), 'nonstop-cli-'));
 const manifestJson = JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
 const APP_VARIANT: string = manifestJson.app_variant ?? 'full'; // what the CLI runs without --variant
-const APP_PREDICTOR: string = manifestJson.variants[APP_VARIANT].predictor;
+// the graph the app variant chooses with: the beat-time chooser where the manifest has one, else its predictor
+const APP_PREDICTOR: string = manifestJson.beat_time?.chooser ?? manifestJson.variants[APP_VARIANT].predictor;
 
 // (seconds, amplitude) -> 16-bit mono 44.1 kHz WAV bytes: a 2 Hz kick plus an A-major chord
 function wav(seconds: number, amp = 0.4, rate = 44100): Buffer {

@@ -20,7 +20,9 @@ import { jointIndex } from '../../src/motion/skeleton.ts';
 const BEAT = featureSpec.layout.find((l) => l.name === 'beat')!.start;
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
-const manifest = parseManifest(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8')));
+// the predictor loop of spec/README.md (every variant steps its predictor): the shipped manifest without "beat_time"
+// (the app variant's beat-time loop: tests/model/beat-time.test.ts, beat-time-song.test.ts)
+const manifest = { ...parseManifest(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'))), beatTime: null };
 const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODELS, f)));
 const store = openModels(ort as any, manifest, fromDisk);
 

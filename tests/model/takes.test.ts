@@ -19,6 +19,7 @@ const manifestWith = (noise: number | undefined): Manifest => {
   const j = raw();
   if (noise === undefined) delete j.noise;
   else j.noise = noise;
+  delete j.beat_time; // the predictors' noise input (the beat-time loop's takes: tests/model/beat-time-song.test.ts)
   return parseManifest(j);
 };
 const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODELS, f)));
@@ -150,7 +151,7 @@ describe('graph contract with "noise"', () => {
     );
   });
 
-  const shipped = parseManifest(raw());
+  const shipped = manifestWith(raw().noise);
 
   it(`shipped graphs with a manifest that disagrees about "noise" (shipped: ${shipped.noise}) -> an error naming the file and the input`, async () => {
     const run = (m: Manifest) => generateClip(openModels(ort as any, m, fromDisk), { features: features(200), frames: 200, genre: 'all', variant: 'full' });
