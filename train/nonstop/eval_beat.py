@@ -3,8 +3,8 @@
     share, pairs = beat_music_share(models, manifest, data, songs)
 
 At fixed pasts (the ground-truth 120 frames before a beat of a held-out song, every `every_s` seconds), the
-choice distribution (softmax of the chooser's logits over the units the loop allows there: the genre's, starting at
-that place in the bar, beat_dance.allowed_units) under the song's own music in beat time (its features and the grid
+choice distribution (softmax of the chooser's logits over the manifest's temperature, over the units the loop allows
+there: the genre's, starting at that place in the bar, beat_dance.allowed_units: what the loop draws from) under the song's own music in beat time (its features and the grid
 `npm run features` tracked) is compared with the one under another held-out song's music at a beat of the same bar
 position: the total-variation distance, averaged (quality.music_share).
 """
@@ -55,7 +55,7 @@ class BeatChooser:
 
     def probs(self, logits, genre: str, bar: int) -> np.ndarray:
         allowed = allowed_units(self.units, genre, bar)
-        z = np.where(allowed, logits.astype(np.float64), -np.inf)
+        z = np.where(allowed, logits.astype(np.float64) / float(self.m["beat_time"].get("temperature", 1.0)), -np.inf)
         p = np.exp(z - z.max())
         return p / p.sum()
 
