@@ -130,3 +130,31 @@ def test_boundary_offsets_find_a_shifted_copy():
     off, rep = boundary_offsets({"x": m, "y": shifted}, {"x": ann, "y": ann})
     assert rep["pairs"] >= 3
     assert off["y"](300.0) - off["x"](300.0) == pytest.approx(12.0, abs=1.0)
+
+
+def test_shipped_chooser_listens_to_the_music():
+    # the shipped beat-time chooser (models/, with its TransitBank) through eval_beat: a distribution over the
+    # waltz's units only, moved by the music (two songs' music at one past: the music's share of this choice > 0.05)
+    pytest.importorskip("onnxruntime")
+    from nonstop.beat_dance import beat_music
+    from nonstop.eval_beat import BeatChooser
+
+    models = VECTORS.parents[1] / "models"
+    man = json.loads((models / "manifest.json").read_text())
+    if not man.get("beat_time"):
+        pytest.skip("models/manifest.json has no beat_time")
+    ch = BeatChooser(models, man)
+    seed = np.fromfile(models / man["genres"]["waltz"]["seed"], "<f4").reshape(120, 219).copy()
+    seed[:, 216] -= seed[0, 216]
+    seed[:, 218] -= seed[0, 218]
+    rng = np.random.default_rng(0)
+    grid = Grid(30.0 * np.arange(40), 3, 0)
+    ps = []
+    for k in range(2):
+        feat = rng.normal(0, 1, (1300, 35)).astype(np.float32)
+        feat[:, 0] = np.abs(feat[:, 0]) * (1 + (np.arange(1300) % (30 * (k + 2)) < 5))  # accents every 2 or 3 beats
+        ps.append(ch.probs(ch(seed, beat_music(feat, grid, 8), "waltz"), "waltz", 2))
+    waltz = np.array([u.genre == "waltz" for u in ch.units])
+    for p in ps:
+        assert abs(p.sum() - 1) < 1e-9 and p[~waltz].max() == 0
+    assert 0.5 * np.abs(ps[0] - ps[1]).sum() > 0.05
