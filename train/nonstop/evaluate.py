@@ -501,11 +501,7 @@ def evaluate(
                 "method.**"
                 if is_placeholder(version)
                 else "",
-                "**The models were trained on another training list than this data's split (manifest data_hash "
-                f"{str(manifest.get('data_hash'))[:12]} vs {D.data_hash(data)[:12]}), so some test songs here may "
-                "have been in their training data.**"
-                if manifest.get("data_hash") and manifest.get("data_hash") != D.data_hash(data)
-                else "",
+                split_note(manifest, D.data_hash(data)),
             )
             if x
         ),
@@ -518,6 +514,28 @@ def evaluate(
         f"in {time.time() - t0:.0f} s ({gen.calls} CLI calls, {gen.seconds:.0f} s in the CLI)"
     )
     return entries
+
+
+def split_note(manifest: dict, data_hash: str) -> str:
+    """manifest + this data's training-list hash -> EVAL.md's warning when some variants were trained on another
+    list (the beat-time dance of "beat_time" names its own, banks_data_hash), or ""."""
+    bt = manifest.get("beat_time") or {}
+    app = manifest.get("app_variant", "full")
+    beat_ok = bool(bt) and bt.get("banks_data_hash") == data_hash
+    if not manifest.get("data_hash") or manifest.get("data_hash") == data_hash:
+        return ""
+    if beat_ok:
+        others = ", ".join(v for v in VARIANTS if v != app)
+        return (
+            f"**{app} (beat time) was trained on this data's training list (data hash {data_hash[:12]}); {others} "
+            f"were trained on another (manifest data_hash {str(manifest['data_hash'])[:12]}), so some test songs here "
+            "may have been in their training data.**"
+        )
+    return (
+        "**The models were trained on another training list than this data's split (manifest data_hash "
+        f"{str(manifest.get('data_hash'))[:12]} vs {data_hash[:12]}), so some test songs here may have been in their "
+        "training data.**"
+    )
 
 
 def is_placeholder(version: str) -> bool:

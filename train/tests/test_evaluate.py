@@ -378,3 +378,15 @@ def test_the_default_hook_reads_no_beat_time_chooser_with_frame_time_music():
     assert probe is None and "chooser.onnx" in why and "own hook" in why
     probe, why = C.choice_hook(REPO / "models", {"variants": {}}, "full")  # no such variant: n/a with a reason
     assert probe is None and why
+
+
+def test_split_note_names_what_was_trained_on_which_list():
+    from nonstop.evaluate import split_note
+
+    assert split_note({"data_hash": "a" * 64}, "a" * 64) == ""
+    other = split_note({"data_hash": "b" * 64}, "a" * 64)
+    assert "another training list" in other and "bbbbbbbbbbbb" in other
+    beat = split_note(
+        {"data_hash": "b" * 64, "app_variant": "full", "beat_time": {"banks_data_hash": "a" * 64}}, "a" * 64
+    )
+    assert beat.startswith("**full (beat time) was trained on this data's training list") and "baseline, rb, tb" in beat
