@@ -70,9 +70,9 @@ export function musicInput(features: Float32Array, frames: number, dim: number, 
   return out;
 }
 
-// numbers -> their median (mean of the middle two for an even count), as numpy's median
-function median(x: number[]): number {
-  const s = [...x].sort((a, b) => a - b),
+/** numbers -> their median (mean of the middle two for an even count), as numpy's median */
+export function median(x: ArrayLike<number>): number {
+  const s = Array.from(x).sort((a, b) => a - b),
     h = s.length >> 1;
   return s.length % 2 ? s[h] : (s[h - 1] + s[h]) / 2;
 }

@@ -9,6 +9,8 @@
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
 //    facing, its floor travel added, a critically damped offset from the plan's last pose and velocity. b += L.
 
+import { median } from '../audio/phase.ts';
+
 export const PER_BEAT = 15; // music frames per beat in the chooser's input: beats [b - 4, b + 12)
 export const BEFORE = 4;
 const PHRASE_BARS = 4;
@@ -49,12 +51,6 @@ export function gridFrame(g: Grid, beta: number): number {
 // (x, m) -> x mod m in [0, m)
 function mod(x: number, m: number): number {
   return ((x % m) + m) % m;
-}
-
-function median(x: ArrayLike<number>): number {
-  const s = Array.from(x).sort((a, b) => a - b);
-  const n = s.length;
-  return n % 2 ? s[(n - 1) / 2] : (s[n / 2 - 1] + s[n / 2]) / 2;
 }
 
 /** grid -> its tempo in BPM (median interval) */
@@ -153,6 +149,13 @@ export function allowedUnits(lib: UnitLibrary, genre: string, bar: number | null
     if (m[u]) some = true;
   }
   return some ? m : g;
+}
+
+/** frame k = 1, 2, ... of a critically damped blend at rate 1/frames -> the weights of the pose offset and of the
+ * velocity offset, (1 + k/f) e^(-k/f) and k e^(-k/f) (units.blend_curve) */
+function damped(k: number, frames: number): [number, number] {
+  const e = Math.exp(-k / frames);
+  return [(1 + k / frames) * e, k * e];
 }
 
 /** erf by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7), as beat_dance._erf */
@@ -270,11 +273,8 @@ export function attach(plan: Float32Array, end: number, w: Float32Array, r: numb
   const tvx = plan[L + ROT] - plan[Pv + ROT] - t[2 * D + ROT],
     tvz = plan[L + ROT + 2] - plan[Pv + ROT + 2] - t[2 * D + ROT + 2];
   for (let k = 0; k < rows; k++) {
-    const kk = k + 1;
-    const e = Math.exp(-kk / blend),
-      wp = (1 + kk / blend) * e,
-      wv = kk * e;
-    const wt = kk * Math.exp(-kk / transBlend);
+    const [wp, wv] = damped(k + 1, blend);
+    const wt = damped(k + 1, transBlend)[1];
     const i = (k + 2) * D,
       o = (end + k) * D;
     for (let d = 0; d < ROT; d++) out[o + d] = t[i + d] + wp * x0[d] + wv * v0[d];
@@ -305,10 +305,7 @@ export function dampInto(clip: Float32Array, plan: Float32Array, t: number, n: n
   const a = (t - 1) * D,
     b = (t - 2) * D;
   for (let k = 0; k < n; k++) {
-    const kk = k + 1;
-    const e = Math.exp(-kk / blend),
-      wp = (1 + kk / blend) * e,
-      wv = kk * e;
+    const [wp, wv] = damped(k + 1, blend);
     const o = k * D;
     for (let d = 0; d < ROT; d++) {
       const x0 = clip[a + d] - plan[a + d],

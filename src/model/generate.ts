@@ -192,8 +192,9 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   genreFiles(m, req.genre); // an unknown genre fails here, before any file is read
   if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
   checkFeatures(req.features, m);
-  // the predictor's music input: the features followed by their beat phase (spec/features.json "beat_phase")
-  const song = musicInput(req.features.data, req.features.frames, m.featureDim, BEAT_COLUMN, m.beatPhase);
+  // the predictor's music input: the features followed by their beat phase (spec/features.json "beat_phase"); in beat
+  // time the plan reads the features in beat time instead
+  const song = beat ? null : musicInput(req.features.data, req.features.frames, m.featureDim, BEAT_COLUMN, m.beatPhase);
   if (req.seed) checkSeed(req.seed, m);
   const take = checkTake(req.take ?? 0);
 
@@ -215,7 +216,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const keysT = banks && new ort.Tensor('float32', banks.K, [m.N, m.Z]);
   const valuesT = banks && new ort.Tensor('float32', banks.V, [m.N, m.Z]);
   // one PRNG per call, seeded with the take; each step (in order, from the first after the seed) takes the next D_n
-  const noiseData = m.noise > 0 ? new Float32Array(m.noise) : null;
+  const noiseData = m.noise > 0 && !beat ? new Float32Array(m.noise) : null; // beat time: the plan draws the take
   const noise = noiseData && { tensor: new ort.Tensor('float32', noiseData, [1, m.noise]), data: noiseData, source: new TakeNoise(take) };
 
   clip.set(req.seed ?? seed, 0);
@@ -268,7 +269,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     const rx = clip[(t - T) * D + 216],
       rz = clip[(t - T) * D + 218];
     recentre(clip, t - T, T, past, 0, rx, rz);
-    if (!beat) fillMusic(song, req.features.frames, t - T, music, m);
+    if (song) fillMusic(song, req.features.frames, t - T, music, m);
     // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise"); in beat time, the
     // plan's next K frames in the same reference
     let fresh: Float32Array;

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .data import recentre
 from .spec import FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
 from .units import METER, Unit, attach, warp
 
@@ -79,14 +80,6 @@ def beat_music(feat: np.ndarray, grid: Grid, b: int) -> np.ndarray:
     out[:, FEAT + 6] = 1.0 if grid.meter == 3 else 0.0
     out[:, FEAT + 7] = 1.0 if grid.meter != 3 else 0.0
     return out.astype(np.float32)
-
-
-def recentred(x: np.ndarray) -> np.ndarray:
-    """(T,219) -> the same with trans x,z relative to frame 0."""
-    y = x.copy()
-    y[:, ROT] -= x[0, ROT]
-    y[:, ROT + 2] -= x[0, ROT + 2]
-    return y
 
 
 def draw(logits: np.ndarray, allowed: np.ndarray, noise: float, temperature: float) -> tuple[int, np.ndarray]:
@@ -184,7 +177,7 @@ def plan_dance(
         )
     drawn, probs, step_i = [], [], 0
     while len(plan) < frames + K:
-        logits = choose(recentred(plan[-PAST:]), beat_music(feat, grid, b))
+        logits = choose(recentre(plan[-PAST:]), beat_music(feat, grid, b))
         bar = grid.bar_position(b) if grid.meter == METER.get(genre, grid.meter) else None
         u, p = draw(logits, allowed_units(library, genre, bar), float(noise[step_i]), temperature)
         step_i += 1

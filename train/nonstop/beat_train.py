@@ -19,7 +19,6 @@
 
 import argparse
 import json
-import re
 import time
 from pathlib import Path
 
@@ -28,11 +27,10 @@ import torch
 import torch.nn.functional as F
 
 from . import data as D
-from .beat_dance import Grid, allowed_units, beat_music, recentred
-from .fk import fk
+from .beat_dance import Grid, allowed_units, beat_music, genre_bpm
 from .model import Chooser, Config, Predictor
 from .spec import FEAT, FPS, PAST, ROT, K
-from .units import METER, Unit, align_phases, boundary_offsets, cau_frames, cut_units, load_annotations
+from .units import METER, Unit, align_phases, boundary_offsets, cau_frames, cut_units, load_annotations, unit_speed
 
 CHOOSER = {
     "d": 96,
@@ -48,12 +46,6 @@ CHOOSER = {
     "blend": 8.0,
     "trans_blend": 16.0,
 }
-
-
-def base_name(seq_name: str) -> tuple[str, int]:
-    """'DANCE_W_3@120-1840' or 'DANCE_W_3' -> (file name, first frame of the range)."""
-    m = re.match(r"^(.*)@(\d+)-(\d+)$", seq_name)
-    return (m.group(1), int(m.group(2))) if m else (seq_name, 0)
 
 
 def dance_grid(ann: dict, offset: int) -> Grid:
@@ -72,7 +64,7 @@ def build(data_dir, shared) -> tuple[list[Unit], list[dict], dict, dict]:
     seqs = D.load_dataset(data_dir)
     files, ranges = {}, {}
     for s in seqs:
-        name, start = base_name(s.name)
+        name, start = D.range_of(s.name)
         if name not in ann or s.feat is None:
             continue
         if name not in files:
@@ -143,9 +135,7 @@ def tempo_disagrees(data_dir: Path, name: str, ann: dict, tol: float = 0.06) -> 
 def speed_profile(u: Unit, beats: int = 12) -> np.ndarray:
     """unit -> (beats,) its mean joint speed in each of its first `beats` beats (FK world joints), zero-mean and
     unit-norm over the beats it has, 0 past them (model.Chooser's profiles)."""
-    x = u.frames[1:-1]
-    pos = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
-    sp = np.linalg.norm(np.diff(pos, axis=0), axis=-1).mean(-1)
+    sp = unit_speed(u)
     beat = np.floor(np.arange(len(sp)) / u.period).astype(int)
     n = min(u.beats, beats)
     prof = np.array([sp[beat == k].mean() if (beat == k).any() else 0.0 for k in range(n)])
@@ -169,16 +159,9 @@ def make_chooser(
     p.mstats.set(*stats["motion"])
     p.vstats.set(np.zeros_like(stats["vel"]), stats["vel"])
     p.fstats.set(*stats["music"])
-    lively = np.array([unit_speed(u) for u in library])
+    lively = np.array([unit_speed(u).mean() * u.period for u in library])  # m per beat: lively at any tempo
     lively = (lively - lively.mean()) / max(lively.std(), 1e-9)
     return Chooser(p, np.stack([speed_profile(u) for u in library]), lively, rhythm, energy, temperature)
-
-
-def unit_speed(u: Unit) -> float:
-    """unit -> its mean joint speed (m per beat, FK world joints): how lively it is at any tempo."""
-    x = u.frames[1:-1]
-    pos = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
-    return float(np.linalg.norm(np.diff(pos, axis=0), axis=-1).mean() * u.period)
 
 
 def beat_files(man: dict) -> tuple[str, str, dict]:
@@ -229,7 +212,7 @@ def sample(ex: dict, files: dict, rng: np.random.Generator | None, feat_override
         ex["grid"] if grid_override is None else grid_override,
         ex["beat"],
     )
-    return recentred(past.astype(np.float32)), music
+    return D.recentre(past.astype(np.float32)), music
 
 
 def masks(library, exs) -> np.ndarray:
@@ -482,7 +465,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     export_graph(ch, ["motion", "music", "prior"], "logits", ex, models / "chooser.onnx")
     frames, table = pack(library)
     frames.astype("<f4").tofile(models / "units.bin")
-    bpm = {g: round(genre_tempo(library, g), 3) for g in [*sorted({u.genre for u in library}), "all"]}
+    bpm = {g: round(genre_bpm(library, g), 3) for g in [*sorted({u.genre for u in library}), "all"]}
     man["beat_time"] = {
         **{k: v for k, v in man.get("beat_time", {}).items() if k in ("rb", "tb", "banks", "banks_data_hash")},
         "chooser": "chooser.onnx",
@@ -500,12 +483,6 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     man["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
     man_path.write_text(json.dumps(man, indent=1) + "\n")
     return man["beat_time"]
-
-
-def genre_tempo(library, genre):
-    from .beat_dance import genre_bpm
-
-    return genre_bpm(library, genre)
 
 
 def export_banks(run: Path, models: Path, sub: str = "beat") -> dict:

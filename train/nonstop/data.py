@@ -96,6 +96,12 @@ def split_of(name: str, split: dict | None = None) -> str | None:
     return None
 
 
+def range_of(seq_name: str) -> tuple[str, int]:
+    """a Seq's name ("<name>@<start>-<end>" for a training range, load_dataset) -> (file name, its first frame)."""
+    name, at, span = seq_name.rpartition("@")
+    return (name, int(span.split("-")[0])) if at else (seq_name, 0)
+
+
 def train_ranges(name: str, split: dict | None = None) -> list[tuple[int, int]] | None:
     """sequence name -> its training frame ranges [(start, end)] (60-fps motion frames, end exclusive) from
     train/split.json; [] where the whole file is cut out; None where the file is whole (a test song, or a name the

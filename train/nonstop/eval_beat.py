@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from . import quality
-from .beat_dance import Grid, allowed_units, beat_music, level_grid, recentred
+from .beat_dance import Grid, allowed_units, beat_music, level_grid
+from .data import recentre
 from .spec import FEAT, FPS, PAST
 from .units import Unit
 
@@ -65,8 +66,7 @@ def beat_music_share(models, manifest: dict, data, songs: list, every_s: float =
     ch = BeatChooser(models, manifest)
     grids, feats = {}, {}
     for s in songs:
-        stem = Path(s.audio).stem if getattr(s, "audio", "") else s.name
-        grids[s.name] = load_grid(Path(data) / "features" / f"{stem}.grid.json")
+        grids[s.name] = load_grid(Path(data) / "features" / f"{s.name}.grid.json")  # Tang: the song is named so
         feats[s.name] = s.feat[:, :FEAT]
     same, other = [], []
     for i, s in enumerate(songs):
@@ -81,7 +81,7 @@ def beat_music_share(models, manifest: dict, data, songs: list, every_s: float =
         step = max(1, int(round(every_s * FPS / max(np.median(np.diff(g.beats)), 1))))
         for b in beats[::step][:per_song]:
             f = int(round(g.beats[b] - s.offset))
-            past = recentred(np.asarray(s.motion[f - PAST : f], np.float32))
+            past = recentre(np.asarray(s.motion[f - PAST : f], np.float32))
             bar = g.bar_position(b)
             bo = [k for k in range(len(go.beats)) if go.bar_position(k) == bar % go.meter]
             if not bo:

@@ -135,9 +135,9 @@ def recentre(x, ref):
 def blend_weights(frames: float) -> np.ndarray:
     """-> (K,2) float32: per future frame k = 1..K, the weights of the past's pose offset and velocity offset in a
     critically damped blend at rate 1/frames: x(k) = (x0 (1 + k/f) + v0 k) exp(-k/f), so x(0) = x0, x'(0) = v0."""
-    k = np.arange(1, K + 1, dtype=np.float64)
-    e = np.exp(-k / frames)
-    return np.stack([(1 + k / frames) * e, k * e], axis=1).astype(np.float32)
+    from .units import blend_curve
+
+    return blend_curve(K, frames).astype(np.float32)
 
 
 def facing(R0):

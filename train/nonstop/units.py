@@ -160,7 +160,8 @@ def warp(unit: Unit, grid: np.ndarray) -> tuple[np.ndarray, int]:
 
 def blend_curve(n: int, frames: float) -> np.ndarray:
     """-> (n,2): weights of a pose offset and a velocity offset over n frames k = 1..n in a critically damped blend
-    at rate 1/frames (model.blend_weights over any length)."""
+    at rate 1/frames: x(k) = (x0 (1 + k/f) + v0 k) exp(-k/f), so x(0) = x0, x'(0) = v0 (model.blend_weights is its
+    first K rows)."""
     k = np.arange(1, n + 1, dtype=np.float64)
     e = np.exp(-k / frames)
     return np.stack([(1 + k / frames) * e, k * e], axis=1)
@@ -315,27 +316,20 @@ def boundary_offsets(
 # 7. every unit's beats at one phase of its motion
 
 
-def beat_phase(u: Unit) -> complex:
-    """unit -> the beat-rate component of its mean joint speed (complex: minus its angle over 2 pi is where in the
-    beat the speed peaks; its magnitude how strongly the speed pulses at the beat, over its mean change)."""
+def unit_speed(u: Unit) -> np.ndarray:
+    """unit -> (n - 1,) its mean joint speed per frame step (FK world joints) over its own frames."""
     from .fk import fk
 
     x = u.frames[1:-1]
     p = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
-    sp = np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)
-    sp = sp - sp.mean()
-    t = (np.arange(len(sp)) + 0.5) / u.period
-    return complex((sp * np.exp(-2j * np.pi * t)).mean() / (np.abs(sp).mean() + 1e-9))
+    return np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)
 
 
-def bar_pulse(u: Unit, cycle: int) -> complex:
-    """unit -> the component of its mean joint speed at the bar rate (one cycle per `cycle` beats), in the song's
-    bar as the unit would sit there (its first beat at bar position u.bar)."""
-    from .fk import fk
-
-    x = u.frames[1:-1]
-    p = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
-    sp = np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)
+def speed_pulse(u: Unit, cycle: int = 1) -> complex:
+    """unit -> the component of its mean joint speed at one cycle per `cycle` beats (1: the beat, the meter: the
+    bar), in the song's count as the unit would sit there (its first beat at bar position u.bar). Minus its angle
+    over 2 pi is where in the cycle the speed peaks; its magnitude how strongly it pulses, over its mean change."""
+    sp = unit_speed(u)
     sp = sp - sp.mean()
     t = (np.arange(len(sp)) + 0.5) / u.period + u.bar
     return complex((sp * np.exp(-2j * np.pi * t / cycle)).mean() / (np.abs(sp).mean() + 1e-9))
@@ -348,14 +342,14 @@ def bar_labels(units: list[Unit], meter: int) -> tuple[list[Unit], dict]:
     the annotation's."""
     if meter != 4:
         return units, {}
-    z0 = np.array([bar_pulse(replace(u, bar=0), 4) for u in units])
+    z0 = np.array([speed_pulse(replace(u, bar=0), 4) for u in units])
     unit = z0 / np.maximum(np.abs(z0), 1e-9)
     flip = np.zeros(len(units), bool)
     for _ in range(5):  # shifting a unit by 2 beats turns its 4-beat pulse by pi
         ref = np.where(flip, -unit, unit).sum()
         flip = np.real(unit * np.conj(ref)) < 0
     out = [replace(u, bar=2 if f else 0) for u, f in zip(units, flip, strict=True)]
-    before = float(np.abs(np.mean([z / max(abs(z), 1e-9) for z in [bar_pulse(u, 4) for u in units]])))
+    before = float(np.abs(np.mean([z / max(abs(z), 1e-9) for z in [speed_pulse(u, 4) for u in units]])))
     after = float(np.abs(np.mean(np.where(flip, -unit, unit))))
     return out, {
         "bar_consistency_before": round(before, 3),
@@ -371,7 +365,7 @@ def align_phases(units: list[Unit], motions: dict) -> tuple[list[Unit], dict]:
     out, report = [], {}
     for g in sorted({u.genre for u in units}):
         us = [u for u in units if u.genre == g]
-        z = np.array([beat_phase(u) for u in us])
+        z = np.array([speed_pulse(u) for u in us])
         ref = np.angle((z).sum())
         before = float(np.abs(np.mean(z / np.maximum(np.abs(z), 1e-9))))
         new = []
@@ -387,7 +381,7 @@ def align_phases(units: list[Unit], motions: dict) -> tuple[list[Unit], dict]:
                 continue
             new.append(replace(u, period=n / u.beats, frames=normalise_facing(m[lo - 1 : lo + n + 2], ref=0), start=lo))
         new, bars = bar_labels(new, METER.get(g, 4))
-        z2 = np.array([beat_phase(u) for u in new])
+        z2 = np.array([speed_pulse(u) for u in new])
         report[g] = {
             **bars,
             "units": len(us),
