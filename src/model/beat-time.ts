@@ -4,6 +4,7 @@
 //   plan.data holds world frames [0, plan.frames); generate.ts feeds them through RefineBank K frames at a time.
 //
 // 1. levelGrid: the beat level (every other beat, every beat, half beats) nearest the genre's own tempo.
+//    The grid is counted in the genre's meter, and the first boundary is the seed's last beat where a unit can start.
 // 2. At each unit boundary (beat b): choose(past, music) -> logits over the units; the genre's units that start at
 //    b's place in the bar are allowed; the take's next normal draws one.
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
@@ -95,6 +96,23 @@ export function pickGenre(g: Grid, lib: UnitLibrary): string {
     if (d < bestD) [best, bestD] = [x, d];
   }
   return best;
+}
+
+/** levelled grid + the genre's meter (undefined: the grid's) -> the grid counted in the genre's bars from its
+ * downbeat: a cha-cha is counted in 4 where the tracker heard 3, a halved 4/4 grid (2 beats a bar) in 4 */
+export function countIn(g: Grid, meter: number | undefined): Grid {
+  return meter === undefined || meter === g.meter ? g : { beats: g.beats, meter, downbeat: g.downbeat };
+}
+
+/** the seed's last beat b -> [the latest beat b' <= b, at most a bar back, where one of the genre's units starts at
+ * its place in the bar; b - b'] (beat_dance.join_count): the seed's place in the bar is chance, and a 4/4 dance whose
+ * seed ends on beat 2 or 4 would otherwise find no unit there, draw from every place in the bar and stay off the count */
+export function joinCount(lib: UnitLibrary, genre: string, g: Grid, b: number): [number, number] {
+  const starts = new Set<number>();
+  for (const u of lib.units) if (genre === 'all' || u.genre === genre) starts.add(u.bar % cycleOf(u, lib));
+  const meter = lib.meter[genre] ?? g.meter;
+  for (let back = 0; back < Math.min(g.meter, b + 1); back++) if (starts.has(mod(b - back - g.downbeat, g.meter) % meter)) return [b - back, back];
+  return [b, 0];
 }
 
 /** song features (frames x dim, raw), grid, beat b -> out (240 x (35 + 8)): the 35 features at beats [b - 4, b + 12)
@@ -322,6 +340,7 @@ export class Planner {
   readonly drawn: { unit: number; beat: number; frame: number }[] = []; // frame: where it joins the plan
   private grid: Grid;
   private b: number;
+  private back: number;
   private readonly genre: string;
   private readonly past = new Float32Array(120 * D);
   private readonly music: Float32Array;
@@ -339,7 +358,7 @@ export class Planner {
     private readonly choose: Choose,
   ) {
     this.genre = genre === 'all' ? pickGenre(grid, lib) : genre;
-    grid = levelGrid(grid, lib.genreBpm[this.genre] ?? lib.genreBpm.all);
+    grid = countIn(levelGrid(grid, lib.genreBpm[this.genre] ?? lib.genreBpm.all), lib.meter[this.genre]);
     const T = seed.length / D;
     let maxLen = 0;
     for (const u of lib.units) maxLen = Math.max(maxLen, u.frames);
@@ -349,9 +368,9 @@ export class Planner {
     this.frames = T;
     // the grid reaches back before the seed's end and on past the song's end
     let b = upperBound(grid.beats, T) - 1;
-    if (b < 0) {
+    if (b < grid.meter) {
       const step = grid.beats[1] - grid.beats[0];
-      const k = Math.ceil((grid.beats[0] - T) / step);
+      const k = Math.max(Math.ceil((grid.beats[0] - T) / step), 0) + grid.meter; // a bar of beats before the seed's end
       const beats = new Float64Array(k + grid.beats.length);
       for (let i = 0; i < k; i++) beats[i] = grid.beats[0] - step * (k - i);
       beats.set(grid.beats, k);
@@ -368,7 +387,7 @@ export class Planner {
       grid = { beats, meter: grid.meter, downbeat: grid.downbeat };
     }
     this.grid = grid;
-    this.b = b;
+    [this.b, this.back] = joinCount(lib, this.genre, grid, b);
     this.music = new Float32Array(240 * (featDim + 8));
   }
 
@@ -388,9 +407,11 @@ export class Planner {
       }
       beatMusic(this.feat, this.featFrames, this.featDim, g, this.b, this.music);
       const logits = await this.choose(this.past, this.music);
-      const meter = lib.meter[this.genre];
-      const bar = meter === undefined || meter === g.meter ? mod(this.b - g.downbeat, g.meter) : null;
-      const { pick } = draw(logits, allowedUnits(lib, this.genre, bar), this.noise(), lib.temperature);
+      const allowed = allowedUnits(lib, this.genre, mod(this.b - g.downbeat, g.meter));
+      // the first unit starts `back` beats inside the seed: it must reach past the seed's end
+      for (let u = 0; u < allowed.length && this.back > 0; u++) if (lib.units[u].beats <= this.back) allowed[u] = 0;
+      this.back = 0;
+      const { pick } = draw(logits, allowed, this.noise(), lib.temperature);
       const u = lib.units[pick];
       const beats = new Float64Array(u.beats + 1);
       for (let i = 0; i <= u.beats; i++) beats[i] = gridFrame(g, this.b + i);

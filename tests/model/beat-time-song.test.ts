@@ -44,15 +44,36 @@ function speed(data: Float32Array, frames: number): Float64Array {
   return out;
 }
 
-// speed signal, frames [a, b), lags -> the lag (frames) of the highest autocorrelation in [lo, hi]
-function period(x: Float64Array, a: number, b: number, lo: number, hi: number): number {
-  let best = lo,
+// speed signal, frames [a, b), max lag -> autocorrelation at lags 0..max over its value at 0
+function autocorrelation(x: Float64Array, a: number, b: number, max: number): Float64Array {
+  const ac = new Float64Array(max + 1);
+  for (let lag = 0; lag <= max; lag++) {
+    let s = 0;
+    for (let t = a; t + lag < b; t++) s += x[t] * x[t + lag];
+    ac[lag] = s / (b - a - lag);
+  }
+  return ac.map((v) => v / ac[0]);
+}
+
+// early and late autocorrelations, lags [lo, hi] -> the time stretch s (0.7..1.8) that makes early(lag) most like
+// late(lag / s): how many times faster the late motion repeats, whichever of its peaks (beat, bar, two bars) is highest
+function stretch(early: Float64Array, late: Float64Array, lo: number, hi: number): number {
+  let best = 1,
     bestR = -Infinity;
-  for (let lag = lo; lag <= hi; lag++) {
-    let s = 0,
-      n = 0;
-    for (let t = a; t + lag < b; t++, n++) s += x[t] * x[t + lag];
-    if (s / n > bestR) [best, bestR] = [lag, s / n];
+  for (let s = 0.7; s <= 1.8; s += 0.01) {
+    let xy = 0,
+      xx = 0,
+      yy = 0;
+    for (let lag = lo; lag <= hi; lag++) {
+      const q = lag / s,
+        i = Math.floor(q),
+        y = late[i] + (q - i) * (late[i + 1] - late[i]);
+      xy += early[lag] * y;
+      xx += early[lag] ** 2;
+      yy += y * y;
+    }
+    const r = xy / Math.sqrt(xx * yy);
+    if (r > bestR) [best, bestR] = [s, r];
   }
   return best;
 }
@@ -72,11 +93,18 @@ describe.skipIf(!manifest.beatTime)('beat time on the shipped models', () => {
     const near = beats.filter((t) => t > 3 && t < seconds - 3).map((t) => Math.min(...Array.from(sg.grid.beats, (b) => Math.abs(b / 60 - t))));
     expect(near.filter((d) => d < 0.07).length / near.length).toBeGreaterThan(0.9);
     // the dance's bar (3 beats: 1.9 s at 95 BPM, 1.6 s at 115) shrinks with the tempo: the tempo rises by 4/3 over
-    // the song, so the last 20 s are danced at about 1.2x the first 20 s' rate (the lag searched within a bar's range)
-    const x = speed(clip.data, clip.frames);
-    const early = period(x, 120, 1320, 70, 150),
-      late = period(x, 2400, 3600, 70, 150);
-    const ratio = early / late;
+    // the song, so the last 20 s are danced at about 1.2x the first 20 s' rate: the stretch that maps the early
+    // motion's autocorrelation onto the late one's, pooled over three takes (one take's 20 s hold few bars, and which
+    // of them repeats is the take's draw; a single take read 0.99-1.39)
+    const early = new Float64Array(241),
+      late = new Float64Array(241);
+    for (let take = 0; take < 3; take++) {
+      const c = take === 0 ? clip : await generateClip(store, { features: f, frames: seconds * 60, genre: 'waltz', variant: manifest.appVariant, take });
+      const x = speed(c.data, c.frames);
+      autocorrelation(x, 120, 1320, 240).forEach((v, i) => (early[i] += v));
+      autocorrelation(x, 2400, 3600, 240).forEach((v, i) => (late[i] += v));
+    }
+    const ratio = stretch(early, late, 30, 200);
     expect(ratio).toBeGreaterThan(1.08);
     expect(ratio).toBeLessThan(1.45);
   });

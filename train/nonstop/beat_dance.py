@@ -5,7 +5,8 @@ attached to the plan, and RefineBank refines every K frames (the same step as sr
     music = beat_music(feat35, grid, b)                      # (240, MUSIC_DIM): the music around beat b, in beat time
     clip = dance(graphs, library, feat35, grid, frames, genre, take)
 
-1. Level: the beat level (every beat, every other beat, or half beats) nearest the genre's own tempo.
+1. Level: the beat level (every beat, every other beat, or half beats) nearest the genre's own tempo, counted in
+   the genre's meter (count_in); the first boundary is the seed's last beat where a unit can start (join_count).
 2. Plan: from the seed, at each unit boundary (a beat b) the chooser scores every unit from the plan's last 120
    frames, the music around b in beat time, and TransitBank's prior; units of other genres, and units whose first
    beat is not the bar position of b, are masked; the take's next normal draws one (inverse CDF, as the anchors'
@@ -60,6 +61,23 @@ def level_grid(grid: Grid, bpm_target: float) -> Grid:
         out[0::2], out[1::2] = b, mid
         return Grid(out, grid.meter * 2, grid.downbeat * 2)
     return grid
+
+
+def count_in(grid: Grid, meter: int | None) -> Grid:
+    """levelled grid + the genre's meter (None: the grid's) -> the grid counted in the genre's bars from its
+    downbeat: a cha-cha is counted in 4 where the tracker heard 3, a halved 4/4 grid (2 beats a bar) in 4."""
+    return grid if meter is None or meter == grid.meter else Grid(grid.beats, int(meter), grid.downbeat)
+
+
+def join_count(library: list[Unit], genre: str, grid: Grid, b: int) -> tuple[int, int]:
+    """the seed's last beat b -> (the latest beat b' <= b, at most a bar back, where one of the genre's units starts
+    at its place in the bar; b - b'). The seed's place in the bar is chance; without this step a 4/4 dance whose seed
+    ends on beat 2 or 4 would find no unit there, draw from every place in the bar, and stay off the count."""
+    starts = {u.bar % cycle_of(u) for u in library if genre == "all" or u.genre == genre}
+    for back in range(min(grid.meter, b + 1)):
+        if grid.bar_position(b - back) % METER.get(genre, grid.meter) in starts:
+            return b - back, back
+    return b, 0
 
 
 def beat_music(feat: np.ndarray, grid: Grid, b: int) -> np.ndarray:
@@ -157,12 +175,13 @@ def plan_dance(
     choice's probabilities)."""
     if genre == "all":
         genre = pick_genre(grid, {g: genre_bpm(library, g) for g in {u.genre for u in library}})
-    grid = level_grid(grid, genre_bpm(library, genre))
+    grid = count_in(level_grid(grid, genre_bpm(library, genre)), METER.get(genre))
     plan = seed.astype(np.float32)
     b = int(np.searchsorted(grid.beats, len(plan), side="right") - 1)
-    if b < 0:  # the grid starts after the seed: extend it back by its first interval
+    if b < grid.meter:  # the grid starts after the seed or just before its end: extend it back by its first interval
         step = grid.beats[1] - grid.beats[0]
-        k = int(np.ceil((grid.beats[0] - len(plan)) / step))
+        # and a bar of beats before the seed's end, for join_count
+        k = max(int(np.ceil((grid.beats[0] - len(plan)) / step)), 0) + grid.meter
         grid = Grid(
             np.concatenate([grid.beats[0] - step * np.arange(k, 0, -1), grid.beats]), grid.meter, grid.downbeat + k
         )
@@ -175,11 +194,15 @@ def plan_dance(
             grid.meter,
             grid.downbeat,
         )
+    b, back = join_count(library, genre, grid, b)
     drawn, probs, step_i = [], [], 0
     while len(plan) < frames + K:
         logits = choose(recentre(plan[-PAST:]), beat_music(feat, grid, b))
-        bar = grid.bar_position(b) if grid.meter == METER.get(genre, grid.meter) else None
-        u, p = draw(logits, allowed_units(library, genre, bar), float(noise[step_i]), temperature)
+        allowed = allowed_units(library, genre, grid.bar_position(b))
+        if back:  # the first unit starts `back` beats inside the seed: it must reach past the seed's end
+            allowed &= np.array([u.beats > back for u in library])
+            back = 0
+        u, p = draw(logits, allowed, float(noise[step_i]), temperature)
         step_i += 1
         unit = library[u]
         g = grid.frame(np.arange(b, b + unit.beats + 1, dtype=np.float64))

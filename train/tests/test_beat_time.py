@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.beat_dance import Grid, allowed_units, draw, level_grid, pick_genre, plan_dance
+from nonstop.beat_dance import Grid, allowed_units, count_in, draw, join_count, level_grid, pick_genre, plan_dance
 from nonstop.noise import take_noise
 from nonstop.units import Unit, attach, boundary_offsets, warp
 
@@ -107,6 +107,37 @@ def test_draw_and_mask():
     pick, p = draw(np.array([0.0, 5.0, 0.0, 0.0]), np.array([True, False, True, True]), 3.0, 1.0)
     assert p[1] == 0 and pick == 3
     assert draw(np.zeros(4), np.ones(4, bool), -3.0, 1.0)[0] == 0
+
+
+def test_count_in_and_join_count():
+    # the genre's meter counts the grid: a cha-cha where the tracker heard 3/4 is counted in 4 from the same downbeat
+    g3 = Grid(10 + 30 * np.arange(20.0), 3, 2)
+    g4 = count_in(g3, 4)
+    assert g4.meter == 4 and g4.downbeat == 2 and g4.beats is g3.beats
+    assert count_in(g3, 3) is g3 and count_in(g3, None) is g3
+    # 4/4 units start on beat 1 or 3 of the bar (positions 0, 2): a seed ending on position 3 steps back one beat
+    units = [_unit(beats=4, genre="rumba", bar=0), _unit(beats=2, genre="rumba", bar=2)]
+    assert g4.bar_position(5) == 3
+    assert join_count(units, "rumba", g4, 5) == (4, 1)
+    assert join_count(units, "rumba", g4, 6) == (6, 0)
+    assert join_count(units, "rumba", g4, 0) == (0, 0)  # no beat before: stays
+    # a waltz whose units all start on the downbeat steps back to it, at most a bar
+    waltz = [_unit(beats=3, bar=0)]
+    assert join_count(waltz, "waltz", Grid(g3.beats, 3, 0), 8) == (6, 2)
+
+
+def test_plan_starts_on_the_count():
+    # a seed that ends on beat 4 of a 4/4 bar: the first unit joins on beat 3, so that every unit starts where its bar
+    # label says (without join_count every draw falls back to any place in the bar)
+    units = [_unit(beats=4, genre="rumba", bar=0, tag="a"), _unit(beats=2, genre="rumba", bar=2, tag="b")]
+    seed = units[0].frames[:120].copy()
+    seed = np.concatenate([seed] * 2)[:120]
+    grid = Grid(24 + 30 * np.arange(40.0), 4, 0)  # beat 3 (position 3) at frame 114, the last one before 120
+    choose = lambda past, music: np.zeros(len(units))  # noqa: E731
+    _, drawn, _ = plan_dance(choose, units, np.zeros((1300, 35), np.float32), grid, seed, 600, "rumba", np.zeros(64))
+    full = Grid(np.concatenate([grid.beats[0] - 30 * np.arange(4, 0, -1), grid.beats]), 4, 4)
+    assert [full.bar_position(b) % 2 for _, b, _ in drawn] == [0] * len(drawn)
+    assert [units[u].bar for u, b, _ in drawn] == [full.bar_position(b) for _, b, _ in drawn]
 
 
 def test_boundary_offsets_find_a_shifted_copy():
