@@ -305,15 +305,17 @@ export function attach(plan: Float32Array, end: number, w: Float32Array, r: numb
 /** The chooser: past (120 x 219, recentred on its first frame) and beat-time music (240 x 43) -> logits over the units. */
 export type Choose = (past: Float32Array, music: Float32Array) => Promise<ArrayLike<number>>;
 
-/** Whether a K-frame step at t reaches into `span` frames after a seam (a unit's first frame): RefineBank refines
- * those steps; the others play the plan (a unit's own motion) with a damped offset from the clip (beat_dance.refine). */
-export function nearSeam(plan: Planner, t: number, K: number, span = K): boolean {
+/** plan, frame f, reach -> RefineBank's share of frame f: 1 on a seam (a unit's first frame), falling as a raised
+ * cosine to 0 at `reach` frames from the nearest seam, 0 beyond (beat_dance.seam_weight); the plan must hold the
+ * seams up to f + reach */
+export function seamWeight(plan: Planner, f: number, reach: number): number {
+  let d = Infinity;
   for (let i = plan.drawn.length - 1; i >= 0; i--) {
     const s = plan.drawn[i].frame;
-    if (s < t + K && s + span > t) return true;
-    if (s + span <= t) return false; // seams only grow along the plan
+    if (f - s >= reach) break; // seams only grow along the plan
+    d = Math.min(d, Math.abs(f - s));
   }
-  return false;
+  return d < reach ? 0.5 * (1 + Math.cos((Math.PI * d) / reach)) : 0;
 }
 
 /** clip frames [t-2, t) and plan frames [t-2, t + n) -> fresh (n frames, in fresh's own reference) plus a critically

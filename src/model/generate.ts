@@ -12,7 +12,7 @@ import { musicInput } from '../audio/phase.ts';
 import { groundFrame } from '../motion/ground.ts';
 import type { MotionClip } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
-import { dampInto, type Grid, nearSeam, Planner, type UnitLibrary } from './beat-time.ts';
+import { dampInto, type Grid, Planner, seamWeight, type UnitLibrary } from './beat-time.ts';
 import { genreFiles, type Manifest, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
 import { checkTake, TakeNoise } from './noise.ts';
 import type { ModelStore, Session } from './sessions.ts';
@@ -208,7 +208,8 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const past = new Float32Array(T * D),
     music = new Float32Array(m.music * F),
     win = new Float32Array(L * D),
-    future = new Float32Array(K * D);
+    future = new Float32Array(K * D),
+    seamShare = new Float64Array(K); // beat time: RefineBank's share of each of the step's frames
   const pastT = new ort.Tensor('float32', past, [1, T, D]);
   const musicT = new ort.Tensor('float32', music, [1, m.music, F]);
   const winT = new ort.Tensor('float32', win, [1, L, D]);
@@ -274,7 +275,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     // plan's next K frames in the same reference
     let fresh: Float32Array;
     if (plan) {
-      await plan.extend(t + K);
+      await plan.extend(t + 2 * K); // the seams within K frames of this step's are drawn
       fresh = future;
       recentre(plan.data, t, K, fresh, 0, rx, rz);
     } else {
@@ -291,9 +292,11 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       oz = rz,
       from = 0;
     // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L). In beat
-    // time only the steps at a seam: the others play the unit as it is, from the clip's last pose and velocity
-    if (plan && !nearSeam(plan, t, K)) dampInto(clip, plan.data, t, n, fresh);
-    else if (rb) {
+    // time the plan plays from the clip's last pose and velocity, and only frames within K of a seam take RefineBank's
+    // frames, by seamWeight's share (beat_dance.refine)
+    let share = 0;
+    if (plan) for (let k = 0; k < n; k++) share = Math.max(share, (seamShare[k] = seamWeight(plan, t + k, K)));
+    if (rb && (!plan || share > 0)) {
       const keep = L - K;
       win.set(past.subarray((T - keep) * D, T * D), 0);
       win.set(fresh.subarray(0, K * D), keep * D);
@@ -303,12 +306,23 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
         win[f * D + 216] -= wx;
         win[f * D + 218] -= wz;
       }
-      fresh = await run(rb, { motion: winT, bank: bankT! }, 'refined');
-      checkFinite(fresh, m.rb, t, n);
-      ox += wx;
-      oz += wz;
-      from = keep;
-    }
+      const refined = await run(rb, { motion: winT, bank: bankT! }, 'refined');
+      checkFinite(refined, m.rb, t, n);
+      if (plan) {
+        dampInto(clip, plan.data, t, n, fresh);
+        for (let k = 0; k < n; k++) {
+          const w = seamShare[k],
+            o = k * D,
+            r = (keep + k) * D;
+          for (let d = 0; d < D; d++) fresh[o + d] = w * (refined[r + d] + (d === 216 ? wx : d === 218 ? wz : 0)) + (1 - w) * fresh[o + d];
+        }
+      } else {
+        fresh = refined;
+        ox += wx;
+        oz += wz;
+        from = keep;
+      }
+    } else if (plan) dampInto(clip, plan.data, t, n, fresh);
     // 4. orthonormalise, undo the recentring, ground (lowest foot joint at the floor), append the first n of the K new
     // frames; the next step reads its past back from the clip, so it sees the grounded frames
     const dst = t * D;

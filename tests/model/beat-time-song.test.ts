@@ -1,5 +1,5 @@
 // The shipped models in beat time on synthetic songs (features computed as the app does, the real graphs):
-// a song that speeds up from 90 to 120 BPM is danced faster at its end, each unit joins the dance on a beat of the
+// a song that speeds up from 90 to 120 BPM is danced in its bars to the end, each unit joins the dance on a beat of the
 // song, and a song without a clear beat still gets a dance, on the steady default grid, and says so.
 
 import { readFileSync } from 'node:fs';
@@ -44,42 +44,39 @@ function speed(data: Float32Array, frames: number): Float64Array {
   return out;
 }
 
-// speed signal, frames [a, b), max lag -> autocorrelation at lags 0..max over its value at 0
-function autocorrelation(x: Float64Array, a: number, b: number, max: number): Float64Array {
-  const ac = new Float64Array(max + 1);
-  for (let lag = 0; lag <= max; lag++) {
-    let s = 0;
-    for (let t = a; t + lag < b; t++) s += x[t] * x[t + lag];
-    ac[lag] = s / (b - a - lag);
+// speed signal, frames [a, b), beat frames (ascending), beats a bar, first downbeat's index -> the share of the
+// signal's variance there that its mean at each of 24 places in the bar explains (1: every bar alike; about 0 when
+// the motion keeps another time)
+function barLocked(x: Float64Array, a: number, b: number, beats: ArrayLike<number>, meter: number, downbeat: number): number {
+  const sum = new Float64Array(24),
+    n = new Float64Array(24),
+    bin = new Int32Array(b - a).fill(-1);
+  let j = 0;
+  for (let f = a; f < b; f++) {
+    while (j < beats.length - 2 && beats[j + 1] <= f) j++;
+    if (f < beats[0] || f >= beats[beats.length - 1]) continue;
+    const beat = j + (f - beats[j]) / (beats[j + 1] - beats[j]);
+    const phase = ((((beat - downbeat) % meter) + meter) % meter) / meter;
+    bin[f - a] = Math.min(23, Math.floor(phase * 24));
+    sum[bin[f - a]] += x[f];
+    n[bin[f - a]]++;
   }
-  return ac.map((v) => v / ac[0]);
-}
-
-// early and late autocorrelations, lags [lo, hi] -> the time stretch s (0.7..1.8) that makes early(lag) most like
-// late(lag / s): how many times faster the late motion repeats, whichever of its peaks (beat, bar, two bars) is highest
-function stretch(early: Float64Array, late: Float64Array, lo: number, hi: number): number {
-  let best = 1,
-    bestR = -Infinity;
-  for (let s = 0.7; s <= 1.8; s += 0.01) {
-    let xy = 0,
-      xx = 0,
-      yy = 0;
-    for (let lag = lo; lag <= hi; lag++) {
-      const q = lag / s,
-        i = Math.floor(q),
-        y = late[i] + (q - i) * (late[i + 1] - late[i]);
-      xy += early[lag] * y;
-      xx += early[lag] ** 2;
-      yy += y * y;
-    }
-    const r = xy / Math.sqrt(xx * yy);
-    if (r > bestR) [best, bestR] = [s, r];
+  let m = 0,
+    c = 0;
+  for (let f = a; f < b; f++) if (bin[f - a] >= 0) [m, c] = [m + x[f], c + 1];
+  m /= c;
+  let total = 0,
+    explained = 0;
+  for (let f = a; f < b; f++) {
+    if (bin[f - a] < 0) continue;
+    total += (x[f] - m) ** 2;
+    explained += (sum[bin[f - a]] / n[bin[f - a]] - m) ** 2;
   }
-  return best;
+  return explained / total;
 }
 
 describe.skipIf(!manifest.beatTime)('beat time on the shipped models', () => {
-  it('a song speeding up from 90 to 120 BPM: the grid follows its beats, and the end is danced faster', async () => {
+  it('a song speeding up from 90 to 120 BPM: the grid follows its beats, and the dance keeps its bars to the end', async () => {
     const seconds = 60;
     const beats = beatTimes({ from: 0.5, startBpm: 90, endBpm: 120, seconds });
     const song = drumSong({ beats, meter: 3, seconds });
@@ -92,21 +89,17 @@ describe.skipIf(!manifest.beatTime)('beat time on the shipped models', () => {
     // the grid follows the ramp: its beats within 70 ms of the song's own
     const near = beats.filter((t) => t > 3 && t < seconds - 3).map((t) => Math.min(...Array.from(sg.grid.beats, (b) => Math.abs(b / 60 - t))));
     expect(near.filter((d) => d < 0.07).length / near.length).toBeGreaterThan(0.9);
-    // the dance's bar (3 beats: 1.9 s at 95 BPM, 1.6 s at 115) shrinks with the tempo: the tempo rises by 4/3 over
-    // the song, so the last 20 s are danced at about 1.2x the first 20 s' rate: the stretch that maps the early
-    // motion's autocorrelation onto the late one's, pooled over three takes (one take's 20 s hold few bars, and which
-    // of them repeats is the take's draw; a single take read 0.99-1.39)
-    const early = new Float64Array(241),
-      late = new Float64Array(241);
-    for (let take = 0; take < 3; take++) {
-      const c = take === 0 ? clip : await generateClip(store, { features: f, frames: seconds * 60, genre: 'waltz', variant: manifest.appVariant, take });
-      const x = speed(c.data, c.frames);
-      autocorrelation(x, 120, 1320, 240).forEach((v, i) => (early[i] += v));
-      autocorrelation(x, 2400, 3600, 240).forEach((v, i) => (late[i] += v));
-    }
-    const ratio = stretch(early, late, 30, 200);
-    expect(ratio).toBeGreaterThan(1.08);
-    expect(ratio).toBeLessThan(1.45);
+    const x = speed(clip.data, clip.frames);
+    const g = sg.grid;
+    // the first 30 beats' tempo carried on from the first downbeat
+    const steady = Float64Array.from({ length: 200 }, (_, i) => g.beats[g.downbeat] + i * ((g.beats[g.downbeat + 30] - g.beats[g.downbeat]) / 30));
+    // the last 20 s (about 110-120 BPM) keep the song's bars: their speed is far more alike at one place in the song's
+    // bar than at one place in a bar of the first 30 beats' tempo carried on (a dance that kept its first tempo would
+    // lock to that one instead; takes 0-5 read 0.17-0.32 against 0.02-0.10)
+    const locked = barLocked(x, 2400, 3600, g.beats, 3, g.downbeat),
+      kept = barLocked(x, 2400, 3600, steady, 3, 0);
+    expect(locked).toBeGreaterThan(0.12);
+    expect(locked).toBeGreaterThan(2 * kept);
   });
 
   it('takes: the same take is the same dance, another take another one on the same grid', async () => {

@@ -11,8 +11,9 @@ attached to the plan, and RefineBank refines every K frames (the same step as sr
    frames, the music around b in beat time, and TransitBank's prior; units of other genres, and units whose first
    beat is not the bar position of b, are masked; the take's next normal draws one (inverse CDF, as the anchors'
    draw); the unit is warped onto beats b .. b + L and attached (units.attach). b += L.
-3. Refine: every K frames, RB over [clip's last 100 ++ plan's next K] (recentred), the last K kept, orthonormalised,
-   grounded, appended (the 0.7.0 loop's steps 3-4 with the plan in the predictor's place).
+3. Refine: every K frames, the plan's next K from the clip's last pose; within K frames of a seam blended with RB
+   over [clip's last 100 ++ plan's next K] (recentred); orthonormalised, grounded, appended (the 0.7.0 loop's steps
+   3-4 with the plan in the predictor's place).
 """
 
 from dataclasses import dataclass
@@ -215,14 +216,26 @@ def plan_dance(
     return plan, drawn, probs
 
 
-def refine(plan: np.ndarray, frames: int, rb=None, seams=None, span: int = K, blend: float = 8.0) -> np.ndarray:
-    """plan (>= frames + K, 219) world frames, its first 120 the seed -> the clip (frames, 219), K frames a step.
-    A step whose frames reach into `span` frames after a seam (the first frame of a unit; every step when seams is
-    None) goes through RefineBank: [clip's last 100 ++ plan's next K], recentred on its first frame, refined, the
-    last K kept (rb's own seam blend starts them at the clip's last pose and velocity). Any other step plays the plan
-    (a unit's own motion, already on the manifold) plus a critically damped offset from the clip's last pose and
-    velocity to the plan's, gone within about `blend` frames. Then orthonormalised, the recentring undone, grounded
-    (the 0.7.0 loop's steps 3-4 with the plan in the predictor's place)."""
+def seam_weight(f: np.ndarray, seams: np.ndarray, reach: float = K) -> np.ndarray:
+    """frames, seam frames, reach -> (len(f),) RefineBank's share of each frame: 1 on a seam (a unit's first frame),
+    falling as a raised cosine to 0 at `reach` frames from the nearest seam; 0 beyond (the unit's own motion)."""
+    f = np.asarray(f, np.float64)
+    seams = np.asarray(seams, np.float64)
+    if not len(seams):
+        return np.zeros(len(f))
+    d = np.min(np.abs(f[:, None] - seams[None, :]), axis=1)
+    return np.where(d < reach, 0.5 * (1 + np.cos(np.pi * np.minimum(d / reach, 1.0))), 0.0)
+
+
+def refine(plan: np.ndarray, frames: int, rb=None, seams=(), blend: float = 8.0, reach: float = K) -> np.ndarray:
+    """plan (>= frames + K, 219) world frames, its first 120 the seed, seam frames (each unit's first) -> the clip
+    (frames, 219), K frames a step. Each step plays the plan (a unit's own motion, already on the manifold) plus a
+    critically damped offset from the clip's last pose and velocity to the plan's, gone within about `blend` frames.
+    Where a step's frames lie within `reach` frames of a seam, RefineBank refines [clip's last 100 ++ plan's next K]
+    (recentred on its first frame; rb's own seam blend starts its last K at the clip's last pose and velocity), and
+    each frame is seam_weight parts RefineBank's and the rest the plan's: RefineBank shapes the third of a second
+    around each seam and leaves the units' bodies (and their timing) as they are. Then orthonormalised, the recentring
+    undone, grounded (the 0.7.0 loop's steps 3-4 with the plan in the predictor's place)."""
     import torch
 
     from .export import orthonormalise
@@ -231,24 +244,23 @@ def refine(plan: np.ndarray, frames: int, rb=None, seams=None, span: int = K, bl
 
     clip = np.zeros((frames, plan.shape[1]), np.float32)
     clip[:PAST] = plan[:PAST]
-    seams = None if seams is None else np.asarray(sorted(seams))
     for t in range(PAST, frames, K):
         n = min(K, frames - t)
-        near = seams is None or bool(((seams < t + K) & (seams + span > t)).any())
-        if near and rb is not None:
+        fresh = plan[t : t + n].astype(np.float64)
+        x0 = clip[t - 1, :ROT].astype(np.float64) - plan[t - 1, :ROT]
+        v0 = (clip[t - 1, :ROT].astype(np.float64) - clip[t - 2, :ROT]) - (plan[t - 1, :ROT] - plan[t - 2, :ROT])
+        c = blend_curve(n, blend)
+        fresh[:, :ROT] += c[:, :1] * x0 + c[:, 1:] * v0
+        w = seam_weight(t + np.arange(n), seams, reach)
+        if rb is not None and w.max() > 0:
             win = np.concatenate([clip[t - (PAST - K) : t], plan[t : t + K]]).astype(np.float32)
             wx, wz = float(win[0, ROT]), float(win[0, ROT + 2])
             win[:, ROT] -= wx
             win[:, ROT + 2] -= wz
-            fresh = rb(win)[PAST - K : PAST - K + n].astype(np.float64)
-            fresh[:, ROT] += wx
-            fresh[:, ROT + 2] += wz
-        else:
-            fresh = plan[t : t + n].astype(np.float64)
-            x0 = clip[t - 1, :ROT].astype(np.float64) - plan[t - 1, :ROT]
-            v0 = (clip[t - 1, :ROT].astype(np.float64) - clip[t - 2, :ROT]) - (plan[t - 1, :ROT] - plan[t - 2, :ROT])
-            c = blend_curve(n, blend)
-            fresh[:, :ROT] += c[:, :1] * x0 + c[:, 1:] * v0
+            ref = rb(win)[PAST - K : PAST - K + n].astype(np.float64)
+            ref[:, ROT] += wx
+            ref[:, ROT + 2] += wz
+            fresh = w[:, None] * ref + (1 - w[:, None]) * fresh
         R = orthonormalise(fresh[:, :ROT].reshape(n, 24, 3, 3))
         fresh[:, :ROT] = R.reshape(n, ROT)
         clip[t : t + n] = ground(torch.as_tensor(fresh.astype(np.float32))).numpy()
