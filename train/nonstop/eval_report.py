@@ -32,6 +32,7 @@ def view_table(rows: list[dict]) -> str:
 SONG_KEYS = (
     "period_s",
     "gt_period_s",
+    "song_bar_s",
     "period_error_pct",
     "period_strength",
     "gt_period_strength",
@@ -113,7 +114,8 @@ def timing_lines(t: dict) -> list[str]:
         f"- The truth's own beat locking ({_fmt(gt.get('beat_plv'))} against its control "
         f"{_fmt(gt.get('beat_plv_control'))}) is not a reliable label: the Tang 2018 dances are stitched from a small "
         "set of mocap clips, and the same clip sits under different music, so the truth's beat phase against its own "
-        "song is partly chance (its tempo is reliable: its period is one bar of its music).",
+        "song is partly chance (its tempo is reliable where its period is one bar of its music or two).",
+        *off_tempo_lines(t.get("songs", {}).get("gt", [])),
         "- Music share probabilities: " + ("; ".join(shares) if shares else "none measured") + ".",
         "",
     ]
@@ -125,6 +127,24 @@ def timing_lines(t: dict) -> list[str]:
             "",
         ]
     return L
+
+
+def off_tempo_lines(gt_songs: list[dict], tol: float = 0.08) -> list[str]:
+    """The truth's per-song timing figures -> a note naming the songs whose captured dance does not keep its song's
+    bar: its period neither one bar nor two of the song's tracked grid (within tol)."""
+    off = []
+    for r in gt_songs:
+        p, bar = r.get("period_s"), r.get("song_bar_s")
+        if p and bar and min(abs(p / (k * bar) - 1) for k in (1, 2)) > tol:
+            off.append(f"{r['song']} ({_fmt(p)} s against a bar of {_fmt(bar)} s)")
+    if not off:
+        return []
+    return [
+        "- The captured dance does not keep its song's bar on "
+        + ", ".join(off)
+        + ": there the truth's period is not its music's, and period_error_pct measures against a dance off its "
+        "song's tempo (train/BEAT_REPORT.md: the annotated beat count does not fit that audio)."
+    ]
 
 
 def write_json(entries: list[dict], path) -> None:

@@ -312,10 +312,11 @@ def timing_song(
     take=None,
     other=None,
     span: int | None = None,
+    bar_s: float | None = None,
 ) -> dict:
     """One song's dances (T,219) at 1.0x take 0 (x1; its song's beat frames on its clock) [, the truth's timing_song
-    on the same song, the dance at 0.85x and 1.15x, take 7, another song's dance from the same start] -> per-song
-    figures (None where a piece is missing). take/other are compared with x1 over [10 s, span frames)."""
+    on the same song, the dance at 0.85x and 1.15x, take 7, another song's dance from the same start, the song's bar
+    in s (its tracked grid)] -> per-song figures (None where a piece is missing). take/other are compared with x1 over [10 s, span frames)."""
     sig = quality.speed_signal(fk(*split_motion(x1)))
     period, strength = quality.speed_period(sig)
     lock = quality.beat_locking(sig, beats)
@@ -327,6 +328,7 @@ def timing_song(
         "beat_plv_control": lock["plv_control"],
         "beat_plv_chance": lock["plv_chance"],
         "kinematic_beats": lock["beats"],
+        "song_bar_s": bar_s,
     }
     if gt is not None:
         gp, gs = gt.get("period_s"), gt.get("period_strength")

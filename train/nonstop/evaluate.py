@@ -88,6 +88,17 @@ def feature_file(data, entry: dict) -> Path:
     return Path(data) / "features" / f"{Path(entry['audio']).stem}.npy"
 
 
+def song_bar_s(npy: Path) -> float | None:
+    """data/features/<stem>.npy -> the bar (s) of the grid beside it (<stem>.grid.json: meter x the median beat
+    interval); None without one."""
+    path = npy.with_suffix(".grid.json")
+    if not path.exists():
+        return None
+    g = json.loads(path.read_text())
+    beats = np.asarray(g["beats"], np.float64)
+    return float(g["meter"] * np.median(np.diff(beats))) if len(beats) > 1 else None
+
+
 def genre_for(seq, manifest: dict) -> str:
     """A motion's genre if the models have a bank for it, else 'all'."""
     return seq.genre if seq.genre in (manifest.get("genres") or {}) else "all"
@@ -217,6 +228,7 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
         ((i + k) % len(songs) for k in range(1, len(songs)) if songs[(i + k) % len(songs)].name != songs[i].name), None
     )
     per = {"gt": []}
+    bars = [song_bar_s(feature_file(data, index[s.name])) for s in songs]
     for i, s in enumerate(songs):
         j = other(i)
         per["gt"].append(
@@ -226,6 +238,7 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
                 music_beats_in(s.feat, s.offset, len(s.motion)),
                 other=None if j is None else songs[j].motion,
                 span=n,
+                bar_s=bars[i],
             )
         )
     versions = {}
@@ -253,6 +266,7 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
                     take=take,
                     other=None if j is None else whole[j],
                     span=n,
+                    bar_s=bars[i],
                 )
             )
         log(f"timing {v}: {len(songs)} songs, {gen.calls} CLI calls")

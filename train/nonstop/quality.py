@@ -653,7 +653,8 @@ def speed_period(
     """(T,) speed signal -> (lag in s of the highest local maximum of its autocorrelation within lo_s..hi_s and at
     most half the signal, parabola-refined; its autocorrelation, the periodicity strength); (None, None) without a
     positive local maximum there. The highest peak defers to a peak at an integer fraction of its lag (1/2, 1/3, ...)
-    that reaches `octave` x its height."""
+    that reaches `octave` x its height (a lower peak beside it, at a ratio near 1, is a ripple of the same peak and
+    does not count)."""
     sig = np.asarray(sig, np.float64)
     lo, hi = max(int(round(lo_s * fps)), 1), min(int(round(hi_s * fps)), len(sig) // 2)
     if hi < lo:
@@ -667,7 +668,11 @@ def speed_period(
     # a peak at a multiple of a shorter one is that one repeating: defer to the shorter peak when it is nearly as high
     # (a steady 1.8-s pulse peaks alike at 1.8 and 3.6 s)
     while True:
-        sub = [q for q in peak if q < k and ac[q] >= octave * ac[k] and abs(k / q - round(k / q)) < 0.1]
+        sub = [
+            q
+            for q in peak
+            if q < k and ac[q] >= octave * ac[k] and round(k / q) >= 2 and abs(k / q - round(k / q)) < 0.1
+        ]
         if not sub:
             break
         k = int(min(sub))

@@ -92,6 +92,23 @@ def test_speed_period_finds_the_bar_not_the_beat():
     assert lo == pytest.approx(0.7, abs=0.02)  # the beat is the peak within 1 s
 
 
+def test_a_peak_beside_the_highest_is_not_its_fraction():
+    # two pulse trains, 2.23 s and 2.08 s apart: autocorrelation peaks at 2.23 (0.49) and 2.08 (0.47, 0.96x), as
+    # a dance whose bars vary reads; the highest is the period, since 2.23 / 2.08 is no integer ratio (a rule that
+    # deferred to any peak within 10% of a multiple, 1 included, read 2.08)
+    t = np.arange(60 * 90) / FPS
+
+    def train(period, width=0.02):
+        d = np.minimum(t % period, period - t % period)
+        return np.exp(-0.5 * (d / width) ** 2)
+
+    sig = train(2.23) + 0.95 * train(2.08)
+    ac = Q.autocorrelation(sig, 200)
+    assert ac[125] > 0.9 * ac[134] and ac[125] < ac[134]
+    period, _ = Q.speed_period(sig)
+    assert period == pytest.approx(2.23, abs=0.01)
+
+
 def test_a_pure_pulse_has_strength_one_and_noise_has_little():
     t = np.arange(60 * 60) / FPS
     period, strength = Q.speed_period(np.sin(2 * np.pi * t / 1.37))
