@@ -336,8 +336,9 @@ def timing_song(
         out["period_error_pct"] = None if period is None or not gp else 100.0 * (period / gp - 1.0)
         out["strength_ratio"] = None if strength is None or not gs or gs <= 0 else strength / gs
     if slow is not None and fast is not None:
-        ps = quality.dance_period(fk(*split_motion(slow)))[0]
-        pf = quality.dance_period(fk(*split_motion(fast)))[0]
+        ps, pf = quality.tempo_periods(
+            quality.speed_signal(fk(*split_motion(slow))), quality.speed_signal(fk(*split_motion(fast)))
+        )
         t = quality.tempo_following(ps, pf)
         out |= {"period_slow_s": ps, "period_fast_s": pf, "tempo_ratio": t["ratio"], "tempo_error_pct": t["error_pct"]}
     cut = lambda s: s[:span] if span else s

@@ -687,6 +687,17 @@ def dance_period(pos, fps: int = FPS, name: str = "motion"):
     return speed_period(speed_signal(pos, fps, name=name), fps)
 
 
+def tempo_periods(sig_slow, sig_fast, fps: int = FPS, slow: float = TEMPO_SLOW, fast: float = TEMPO_FAST):
+    """Speed signals of one song's dance at tempo `slow` and `fast` (x the original) -> (period_slow, period_fast),
+    each speed_period over the same span of the music: PERIOD_RANGE_S at `slow`, the same lags times slow / fast at
+    `fast`. (With one range in seconds for both, a dance whose two-bar peak is about its one-bar peak's height reads
+    one bar where two bars lie past the range, at the slower tempo, and two bars at the faster one: a period ratio of
+    about half the tempo ratio for a dance that follows the tempo exactly.)"""
+    lo, hi = PERIOD_RANGE_S
+    k = slow / fast
+    return speed_period(sig_slow, fps, lo, hi)[0], speed_period(sig_fast, fps, lo * k, hi * k)[0]
+
+
 def tempo_following(period_slow, period_fast, slow: float = TEMPO_SLOW, fast: float = TEMPO_FAST) -> dict:
     """Speed periods of one song's dance at tempo `slow` and `fast` (x the original) -> {ratio: slow / fast period,
     expected: fast / slow tempo, error_pct: 100 (ratio / expected - 1)}; ratio and error None without both periods."""

@@ -145,6 +145,27 @@ def test_a_dance_in_beat_time_follows_the_tempo_and_a_fixed_tempo_dance_does_not
     assert Q.tempo_following(None, 2.0)["error_pct"] is None
 
 
+def test_tempo_periods_search_the_same_span_of_the_music():
+    # one dance stretched exactly to 0.85x and 1.15x, whose two-bar peak outweighs its bar (alternate bars differ):
+    # two bars lie within 4 s only at 1.15x, so one range in seconds for both reads a bar at 0.85x and two bars at
+    # 1.15x (ratio 0.68); the same span of the music reads two bars in both
+    rng = np.random.default_rng(7)
+    t = np.arange(60 * 60) / FPS
+    bar = 1.87
+
+    def dance(tempo):
+        u = t * tempo / bar  # bars of the original song played at `tempo`
+        return np.cos(2 * np.pi * u) + 0.6 * np.cos(np.pi * u) + 0.05 * rng.standard_normal(len(t))
+
+    slow, fast = dance(Q.TEMPO_SLOW), dance(Q.TEMPO_FAST)
+    fixed = Q.tempo_following(Q.speed_period(slow)[0], Q.speed_period(fast)[0])
+    assert fixed["ratio"] == pytest.approx(0.68, abs=0.03)  # the flaw the span fixes
+    ok = Q.tempo_following(*Q.tempo_periods(slow, fast))
+    assert abs(ok["error_pct"]) < 2
+    still = Q.tempo_following(*Q.tempo_periods(dance(1.0), dance(1.0)))  # a dance that ignores the tempo fails
+    assert abs(still["error_pct"]) > 8
+
+
 # ---------------------------------------------------------------- timing agreement
 
 

@@ -1,0 +1,229 @@
+// Film a song in the page and score the film against the song's beats: does the dancer on screen step on the beat?
+//
+//   npm run film -- song.mp3 [--seconds 30] [--start 0] [--out film/]
+//
+// 1. cut:   [start, start + seconds) of the song -> <out>/song.wav (ffmpeg)
+// 2. film:  the production build (vite build + preview), headless Debian chromium: drop the song, Dance, pause,
+//           Download video -> <out>/song-nonstop.webm, exactly what a user downloads
+// 3. beats: the song's grid as the page reads it (decode-node, computeFeatures, gridFromFeatures)
+// 4. score: the film's motion energy (mean absolute change of 96 x 54 grey pixels from one video frame to the next),
+//           its local minima over +-0.1 s from 3 s on (the dancer's still moments: the film's kinematic beats), their
+//           phase in the song's beats, phase locking |mean e^(2 pi i phase)|, against the same minima in beats at
+//           1.15x spacing (the control) and the level random phases exceed 1% of the time (sqrt(ln 100 / n))
+// 5. look:  <out>/beats.png: the frames at 12 consecutive beats from 10 s on, in one strip
+// Writes <out>/film.json and prints it. Needs /usr/bin/chromium and ffmpeg (tools/setup.sh installs both).
+
+import { execFileSync } from 'node:child_process';
+import { mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { tmpdir } from 'node:os';
+import { basename, dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+import { build, preview } from 'vite';
+import { decodeAudioFile } from '../src/audio/decode-node.ts';
+import { computeFeatures } from '../src/audio/features.ts';
+import { gridFromFeatures } from '../src/audio/grid.ts';
+import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
+
+const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
+const FILM_FPS = 30; // the page's video frame rate
+const W = 96,
+  H = 54; // the grey frames the motion energy is read from
+const CONTROL = 1.15; // the control's beat spacing, times the song's (as quality.py's beat locking)
+
+interface Args {
+  song: string;
+  seconds: number;
+  start: number;
+  out: string;
+}
+
+// argv -> options; throws a usage error
+function parseArgs(argv: string[]): Args {
+  const a: Args = { song: '', seconds: 30, start: 0, out: 'film' };
+  for (let i = 0; i < argv.length; i++) {
+    const x = argv[i];
+    if (x === '--seconds') a.seconds = Number(argv[++i]);
+    else if (x === '--start') a.start = Number(argv[++i]);
+    else if (x === '--out') a.out = argv[++i] ?? '';
+    else if (x.startsWith('--')) throw new Error(`unknown option ${x}`);
+    else a.song = x;
+  }
+  if (!a.song || !a.out || !(a.seconds >= 8) || !(a.start >= 0)) throw new Error('usage: npm run film -- SONG [--seconds S >= 8] [--start S] [--out DIR]');
+  return a;
+}
+
+// (nothing) -> a free TCP port on 127.0.0.1
+function freePort(): Promise<number> {
+  return new Promise((done) => {
+    const s = createServer().listen(0, '127.0.0.1', () => {
+      const p = (s.address() as { port: number }).port;
+      s.close(() => done(p));
+    });
+  });
+}
+
+/** 1. song, start, seconds, out -> <out>/song.wav, that stretch of the song (44.1 kHz stereo PCM) */
+function cut(song: string, start: number, seconds: number, out: string): string {
+  const wav = join(out, 'song.wav');
+  execFileSync('ffmpeg', ['-v', 'error', '-y', '-ss', String(start), '-t', String(seconds), '-i', song, '-ar', '44100', '-ac', '2', wav]);
+  return wav;
+}
+
+/** 2. wav, out -> the page's Download video of its dance, saved in out; and the page's status line */
+async function film(wav: string, out: string): Promise<{ video: string; status: string }> {
+  const work = mkdtempSync(join(tmpdir(), 'nonstop-film-'));
+  const dist = join(work, 'dist'),
+    configFile = join(REPO, 'vite.config.ts');
+  await build({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist, emptyOutDir: true } });
+  const port = await freePort();
+  const server = await preview({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist }, preview: { port, strictPort: true, host: '127.0.0.1' } });
+  const ctx = await chromium.launchPersistentContext(mkdtempSync(join(work, 'profile-')), {
+    executablePath: '/usr/bin/chromium',
+    headless: true,
+    args: CHROMIUM_FLAGS,
+  });
+  try {
+    const page = await ctx.newPage();
+    page.on('pageerror', (e) => console.error('pageerror:', e.message));
+    await page.goto(`http://127.0.0.1:${port}/`);
+    const until = (fn: () => unknown, ms: number) => page.waitForFunction(fn, undefined, { polling: 100, timeout: ms });
+    await until(() => window.__nonstop && window.__nonstop.phase !== 'loading', 60_000);
+    await page.setInputFiles('#file', wav);
+    await until(() => !(document.getElementById('dance') as HTMLButtonElement).disabled || window.__nonstop.error, 60_000);
+    await page.click('#dance');
+    await until(() => window.__nonstop.phase === 'ready' || window.__nonstop.error, 600_000);
+    const error = await page.evaluate(() => window.__nonstop.error);
+    if (error) throw new Error(`the page failed: ${error}`);
+    await page.evaluate(() => window.__nonstop.pause());
+    const [download] = await Promise.all([page.waitForEvent('download', { timeout: 1_200_000 }), page.click('#dl-video')]);
+    const video = join(out, download.suggestedFilename());
+    await download.saveAs(video);
+    const status = (await page.locator('#phase, #video-status').allTextContents()).join(' | ');
+    return { video, status };
+  } finally {
+    await ctx.close();
+    await new Promise<void>((done) => server.httpServer.close(() => done()));
+  }
+}
+
+/** 3. wav -> the song's beat times (s) and the grid's tempo and meter, as the page reads them */
+async function songBeats(wav: string): Promise<{ beats: Float64Array; bpm: number; meter: number; steady: boolean }> {
+  const a = await decodeAudioFile(wav);
+  const f = computeFeatures(a.samples, a.sampleRate);
+  const g = gridFromFeatures(f.data, f.frames);
+  return { beats: g.beats, bpm: g.bpm, meter: g.meter, steady: g.steady };
+}
+
+/** 4a. video -> motion energy per video frame (index i: the change from frame i-1 to i; entry 0 is 0) */
+function motionEnergy(video: string): Float64Array {
+  const raw = execFileSync('ffmpeg', ['-v', 'error', '-i', video, '-an', '-vf', `fps=${FILM_FPS},scale=${W}:${H}`, '-pix_fmt', 'gray', '-f', 'rawvideo', '-'], {
+    maxBuffer: 1 << 30,
+  });
+  const n = Math.floor(raw.length / (W * H));
+  const e = new Float64Array(n);
+  for (let i = 1; i < n; i++) {
+    let s = 0;
+    for (let p = 0; p < W * H; p++) s += Math.abs(raw[i * W * H + p] - raw[(i - 1) * W * H + p]);
+    e[i] = s / (W * H);
+  }
+  return e;
+}
+
+/** 4b. motion energy, from (s) -> times (s) of its local minima over +-0.1 s (the film's kinematic beats) */
+function stillMoments(e: Float64Array, from: number): number[] {
+  const r = Math.round(0.1 * FILM_FPS),
+    out: number[] = [];
+  for (let i = Math.max(r, Math.round(from * FILM_FPS)); i < e.length - r; i++) {
+    let min = true;
+    for (let k = -r; k <= r && min; k++) if (k !== 0 && e[i + k] <= e[i]) min = false;
+    if (min) out.push(i / FILM_FPS);
+  }
+  return out;
+}
+
+/** 4c. times, beat times -> phase locking of the times' phases in the beats (those inside the beats' span) and n */
+function locking(times: number[], beats: ArrayLike<number>): { plv: number; n: number } {
+  let c = 0,
+    s = 0,
+    n = 0,
+    j = 0;
+  for (const t of times) {
+    if (t < beats[0] || t >= beats[beats.length - 1]) continue;
+    while (beats[j + 1] <= t) j++;
+    const ph = (t - beats[j]) / (beats[j + 1] - beats[j]);
+    c += Math.cos(2 * Math.PI * ph);
+    s += Math.sin(2 * Math.PI * ph);
+    n++;
+  }
+  return { plv: n ? Math.hypot(c, s) / n : 0, n };
+}
+
+/** 5. video, beat times, out -> <out>/beats.png: the frames at 12 consecutive beats from 10 s on */
+function beatStrip(video: string, beats: ArrayLike<number>, out: string): string {
+  const at = Array.from(beats)
+    .filter((b) => b >= 10)
+    .slice(0, 12);
+  const png = join(out, 'beats.png');
+  const dir = mkdtempSync(join(tmpdir(), 'nonstop-strip-'));
+  at.forEach((t, i) =>
+    execFileSync('ffmpeg', [
+      '-v',
+      'error',
+      '-y',
+      '-ss',
+      t.toFixed(3),
+      '-i',
+      video,
+      '-frames:v',
+      '1',
+      '-vf',
+      'scale=240:-2',
+      join(dir, `b${String(i).padStart(2, '0')}.png`),
+    ]),
+  );
+  execFileSync('ffmpeg', ['-v', 'error', '-y', '-i', join(dir, 'b%02d.png'), '-vf', `tile=${at.length}x1`, '-frames:v', '1', png]);
+  return png;
+}
+
+async function main() {
+  const args = parseArgs(process.argv.slice(2));
+  mkdirSync(args.out, { recursive: true });
+  const wav = cut(args.song, args.start, args.seconds, args.out);
+  const t0 = Date.now();
+  const { video, status } = await film(wav, args.out);
+  const filmS = (Date.now() - t0) / 1000;
+  const grid = await songBeats(wav);
+  const stills = stillMoments(motionEnergy(video), 3);
+  const b = grid.beats;
+  const control = Array.from(b, (x) => b[0] + (x - b[0]) * CONTROL).filter((x) => x <= b[b.length - 1]);
+  const onBeat = locking(stills, b),
+    offBeat = locking(stills, control);
+  const chance = Math.sqrt(Math.log(100) / Math.max(onBeat.n, 1));
+  const result = {
+    song: basename(args.song),
+    start_s: args.start,
+    seconds: args.seconds,
+    video: basename(video),
+    page_status: status,
+    grid: { bpm: Math.round(grid.bpm * 10) / 10, meter: grid.meter, steady: grid.steady, beats: b.length },
+    still_moments: onBeat.n,
+    plv: round(onBeat.plv),
+    plv_control: round(offBeat.plv),
+    plv_chance: round(chance),
+    lock_ratio: round(onBeat.plv / Math.max(offBeat.plv, chance)),
+    strip: basename(beatStrip(video, b, args.out)),
+    film_s: Math.round(filmS),
+    date: new Date().toISOString(),
+  };
+  writeFileSync(join(args.out, 'film.json'), `${JSON.stringify(result, null, 1)}\n`);
+  console.log(JSON.stringify(result, null, 1));
+}
+
+const round = (x: number) => Math.round(x * 1000) / 1000;
+
+main().catch((e) => {
+  console.error(`film: ${e instanceof Error ? e.message : e}`);
+  process.exit(1);
+});
