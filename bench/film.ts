@@ -1,16 +1,19 @@
 // Film a song in the page and score the film against the song's beats: does the dancer on screen step on the beat?
 //
 //   npm run film -- song.mp3 [--seconds 30] [--start 0] [--out film/]
+//   npm run film -- song.mp3 --video film/song-nonstop.webm [...]   # score a film already made (steps 1, 3-5)
 //
 // 1. cut:   [start, start + seconds) of the song -> <out>/song.wav (ffmpeg)
 // 2. film:  the production build (vite build + preview), headless Debian chromium: drop the song, Dance, pause,
 //           Download video -> <out>/song-nonstop.webm, exactly what a user downloads
 // 3. beats: the song's grid as the page reads it (decode-node, computeFeatures, gridFromFeatures)
-// 4. score: the film's motion energy (mean absolute change of 96 x 54 grey pixels from one video frame to the next),
-//           its local minima over +-0.1 s from 3 s on (the dancer's still moments: the film's kinematic beats), their
+// 4. score: the film's motion energy (mean absolute change of 320 x 180 grey pixels from one video frame to the next),
+//           its local minima over +-1/6 s from 3 s on (the dancer's still moments: the film's kinematic beats, as
+//           quality.py's), their
 //           phase in the song's beats, phase locking |mean e^(2 pi i phase)|, against the same minima in beats at
 //           1.15x spacing (the control) and the level random phases exceed 1% of the time (sqrt(ln 100 / n))
-// 5. look:  <out>/beats.png: the frames at 12 consecutive beats from 10 s on, in one strip
+// 5. look:  <out>/beats.png: the frames at 12 consecutive beats from 10 s on (the middle third, where the camera
+//           keeps the dancer), in one strip
 // Writes <out>/film.json and prints it. Needs /usr/bin/chromium and ffmpeg (tools/setup.sh installs both).
 
 import { execFileSync } from 'node:child_process';
@@ -28,12 +31,13 @@ import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const FILM_FPS = 30; // the page's video frame rate
-const W = 96,
-  H = 54; // the grey frames the motion energy is read from
+const W = 320,
+  H = 180; // the grey frames the motion energy is read from
 const CONTROL = 1.15; // the control's beat spacing, times the song's (as quality.py's beat locking)
 
 interface Args {
   song: string;
+  video: string; // a film to score instead of filming one
   seconds: number;
   start: number;
   out: string;
@@ -41,16 +45,18 @@ interface Args {
 
 // argv -> options; throws a usage error
 function parseArgs(argv: string[]): Args {
-  const a: Args = { song: '', seconds: 30, start: 0, out: 'film' };
+  const a: Args = { song: '', video: '', seconds: 30, start: 0, out: 'film' };
   for (let i = 0; i < argv.length; i++) {
     const x = argv[i];
     if (x === '--seconds') a.seconds = Number(argv[++i]);
     else if (x === '--start') a.start = Number(argv[++i]);
     else if (x === '--out') a.out = argv[++i] ?? '';
+    else if (x === '--video') a.video = argv[++i] ?? '';
     else if (x.startsWith('--')) throw new Error(`unknown option ${x}`);
     else a.song = x;
   }
-  if (!a.song || !a.out || !(a.seconds >= 8) || !(a.start >= 0)) throw new Error('usage: npm run film -- SONG [--seconds S >= 8] [--start S] [--out DIR]');
+  if (!a.song || !a.out || !(a.seconds >= 8) || !(a.start >= 0))
+    throw new Error('usage: npm run film -- SONG [--seconds S >= 8] [--start S] [--out DIR] [--video FILM]');
   return a;
 }
 
@@ -131,9 +137,9 @@ function motionEnergy(video: string): Float64Array {
   return e;
 }
 
-/** 4b. motion energy, from (s) -> times (s) of its local minima over +-0.1 s (the film's kinematic beats) */
+/** 4b. motion energy, from (s) -> times (s) of its local minima over +-1/6 s (the film's kinematic beats) */
 function stillMoments(e: Float64Array, from: number): number[] {
-  const r = Math.round(0.1 * FILM_FPS),
+  const r = Math.round(FILM_FPS / 6),
     out: number[] = [];
   for (let i = Math.max(r, Math.round(from * FILM_FPS)); i < e.length - r; i++) {
     let min = true;
@@ -160,7 +166,7 @@ function locking(times: number[], beats: ArrayLike<number>): { plv: number; n: n
   return { plv: n ? Math.hypot(c, s) / n : 0, n };
 }
 
-/** 5. video, beat times, out -> <out>/beats.png: the frames at 12 consecutive beats from 10 s on */
+/** 5. video, beat times, out -> <out>/beats.png: the middle third of the frames at 12 consecutive beats from 10 s on */
 function beatStrip(video: string, beats: ArrayLike<number>, out: string): string {
   const at = Array.from(beats)
     .filter((b) => b >= 10)
@@ -179,7 +185,7 @@ function beatStrip(video: string, beats: ArrayLike<number>, out: string): string
       '-frames:v',
       '1',
       '-vf',
-      'scale=240:-2',
+      'crop=iw/3:ih*0.8:iw/3:ih*0.1,scale=200:-2',
       join(dir, `b${String(i).padStart(2, '0')}.png`),
     ]),
   );
@@ -192,7 +198,7 @@ async function main() {
   mkdirSync(args.out, { recursive: true });
   const wav = cut(args.song, args.start, args.seconds, args.out);
   const t0 = Date.now();
-  const { video, status } = await film(wav, args.out);
+  const { video, status } = args.video ? { video: args.video, status: 'scored an existing film' } : await film(wav, args.out);
   const filmS = (Date.now() - t0) / 1000;
   const grid = await songBeats(wav);
   const stills = stillMoments(motionEnergy(video), 3);
