@@ -10,13 +10,16 @@
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
 //    facing, its floor travel added, a critically damped offset from the plan's last pose and velocity. b += L.
 
+import spec from '../../spec/motion.json';
 import { median } from '../audio/phase.ts';
+import { DIM as D, FPS, ROT_DIMS as ROT } from '../motion/motion.ts';
 
-export const PER_BEAT = 15; // music frames per beat in the chooser's input: beats [b - 4, b + 12)
+const PAST = spec.past_frames; // the chooser's past frames (120)
+const MUSIC = spec.music_frames; // its music frames (240)
+const K = spec.future_frames; // frames per generation step (20)
+export const PER_BEAT = MUSIC / 16; // music frames per beat in the chooser's input (15): beats [b - 4, b + 12)
 export const BEFORE = 4;
 const PHRASE_BARS = 4;
-const D = 219;
-const ROT = 216;
 
 export interface Unit {
   tag: string;
@@ -55,7 +58,7 @@ function mod(x: number, m: number): number {
 }
 
 /** grid -> its tempo in BPM (median interval) */
-export function gridBpm(g: Grid, fps = 60): number {
+export function gridBpm(g: Grid, fps = FPS): number {
   const d = new Float64Array(g.beats.length - 1);
   for (let i = 0; i < d.length; i++) d[i] = g.beats[i + 1] - g.beats[i];
   return (60 * fps) / median(d);
@@ -121,7 +124,7 @@ export function joinCount(lib: UnitLibrary, genre: string, g: Grid, b: number): 
 export function beatMusic(feat: Float32Array, frames: number, dim: number, g: Grid, b: number, out: Float32Array): void {
   const F = dim + 8;
   const cycles = [1, g.meter, PHRASE_BARS * g.meter];
-  for (let i = 0; i < 240; i++) {
+  for (let i = 0; i < MUSIC; i++) {
     const beta = b - BEFORE + i / PER_BEAT;
     const pos = Math.min(Math.max(gridFrame(g, beta), 0), frames - 1);
     const i0 = Math.floor(pos),
@@ -344,7 +347,7 @@ export class Planner {
   private b: number;
   private back: number;
   private readonly genre: string;
-  private readonly past = new Float32Array(120 * D);
+  private readonly past = new Float32Array(PAST * D);
   private readonly music: Float32Array;
 
   constructor(
@@ -381,7 +384,7 @@ export class Planner {
     }
     const n = grid.beats.length;
     const step = grid.beats[n - 1] - grid.beats[n - 2];
-    const need = Math.ceil((capacity + 20 + 1 - grid.beats[n - 1]) / step) + 20;
+    const need = Math.ceil((capacity + K + 1 - grid.beats[n - 1]) / step) + 20;
     if (need > 0) {
       const beats = new Float64Array(n + need);
       beats.set(grid.beats, 0);
@@ -390,7 +393,7 @@ export class Planner {
     }
     this.grid = grid;
     [this.b, this.back] = joinCount(lib, this.genre, grid, b);
-    this.music = new Float32Array(240 * (featDim + 8));
+    this.music = new Float32Array(MUSIC * (featDim + 8));
   }
 
   /** draws and attaches units until the plan holds at least `frames` frames */
@@ -399,11 +402,11 @@ export class Planner {
       g = this.grid;
     while (this.frames < frames) {
       const T = this.frames;
-      const p0 = (T - 120) * D;
+      const p0 = (T - PAST) * D;
       this.past.set(this.data.subarray(p0, T * D));
       const rx = this.past[ROT],
         rz = this.past[ROT + 2];
-      for (let f = 0; f < 120; f++) {
+      for (let f = 0; f < PAST; f++) {
         this.past[f * D + ROT] -= rx;
         this.past[f * D + ROT + 2] -= rz;
       }

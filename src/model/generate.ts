@@ -10,8 +10,9 @@ import featureSpec from '../../spec/features.json';
 import { gridFromFeatures } from '../audio/grid.ts';
 import { musicInput } from '../audio/phase.ts';
 import { groundFrame } from '../motion/ground.ts';
-import type { MotionClip } from '../motion/motion.ts';
+import { DIM, FPS, type MotionClip, ROT_DIMS } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
+import { NUM_JOINTS } from '../motion/skeleton.ts';
 import { dampInto, type Grid, Planner, seamWeight, type UnitLibrary } from './beat-time.ts';
 import { genreFiles, type Manifest, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
 import { checkTake, TakeNoise } from './noise.ts';
@@ -19,6 +20,9 @@ import type { ModelStore, Session } from './sessions.ts';
 
 /** the beat column of a feature row (spec/features.json) */
 const BEAT_COLUMN = featureSpec.layout.find((l) => l.name === 'beat')!.start;
+/** root translation x and z within a frame (spec/motion.json: the rotations, then trans x, y, z) */
+const TX = ROT_DIMS,
+  TZ = ROT_DIMS + 2;
 
 /** Shortest song: the seed alone covers the first 2 s. */
 export const MIN_SECONDS = 2;
@@ -104,12 +108,11 @@ function checkFinite(x: Float32Array, file: string, t: number, frames: number): 
 
 // (clip, frames [a, a+n), ref x/z) -> out: those frames with trans x,z minus the reference
 function recentre(src: Float32Array, srcFrame: number, n: number, out: Float32Array, outFrame: number, rx: number, rz: number): void {
-  const D = 219;
-  out.set(src.subarray(srcFrame * D, (srcFrame + n) * D), outFrame * D);
+  out.set(src.subarray(srcFrame * DIM, (srcFrame + n) * DIM), outFrame * DIM);
   for (let f = 0; f < n; f++) {
-    const o = (outFrame + f) * D + 216;
-    out[o] -= rx;
-    out[o + 2] -= rz;
+    const o = (outFrame + f) * DIM;
+    out[o + TX] -= rx;
+    out[o + TZ] -= rz;
   }
 }
 
@@ -267,8 +270,8 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     if (req.signal?.aborted) throw new Error('generation cancelled');
     const n = Math.min(K, req.frames - t);
     // 1. past = frames [t-T, t) recentred on frame t-T; music = music input [t-T, t+T)
-    const rx = clip[(t - T) * D + 216],
-      rz = clip[(t - T) * D + 218];
+    const rx = clip[(t - T) * D + TX],
+      rz = clip[(t - T) * D + TZ];
     recentre(clip, t - T, T, past, 0, rx, rz);
     if (song) fillMusic(song, req.features.frames, t - T, music, m);
     // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise"); in beat time, the
@@ -300,11 +303,11 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       const keep = L - K;
       win.set(past.subarray((T - keep) * D, T * D), 0);
       win.set(fresh.subarray(0, K * D), keep * D);
-      const wx = win[216],
-        wz = win[218];
+      const wx = win[TX],
+        wz = win[TZ];
       for (let f = 0; f < L; f++) {
-        win[f * D + 216] -= wx;
-        win[f * D + 218] -= wz;
+        win[f * D + TX] -= wx;
+        win[f * D + TZ] -= wz;
       }
       const refined = await run(rb, { motion: winT, bank: bankT! }, 'refined');
       checkFinite(refined, m.rb, t, n);
@@ -314,7 +317,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
           const w = seamShare[k],
             o = k * D,
             r = (keep + k) * D;
-          for (let d = 0; d < D; d++) fresh[o + d] = w * (refined[r + d] + (d === 216 ? wx : d === 218 ? wz : 0)) + (1 - w) * fresh[o + d];
+          for (let d = 0; d < D; d++) fresh[o + d] = w * (refined[r + d] + (d === TX ? wx : d === TZ ? wz : 0)) + (1 - w) * fresh[o + d];
         }
       } else {
         fresh = refined;
@@ -329,9 +332,9 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     clip.set(fresh.subarray(from * D, (from + n) * D), dst);
     for (let f = 0; f < n; f++) {
       const o = dst + f * D;
-      for (let j = 0; j < 24; j++) orthonormalize(clip, clip, o + j * 9, o + j * 9);
-      clip[o + 216] += ox;
-      clip[o + 218] += oz;
+      for (let j = 0; j < NUM_JOINTS; j++) orthonormalize(clip, clip, o + j * 9, o + j * 9);
+      clip[o + TX] += ox;
+      clip[o + TZ] += oz;
       groundFrame(clip, o);
     }
     req.onProgress?.(t + n, req.frames);
@@ -343,5 +346,5 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
 export async function generateClip(store: ModelStore, req: GenerateRequest): Promise<MotionClip> {
   const data = new Float32Array(req.frames * store.manifest.dim);
   for await (const _ of generate(store, { ...req, out: data }));
-  return { frames: req.frames, fps: 60, data };
+  return { frames: req.frames, fps: FPS, data };
 }

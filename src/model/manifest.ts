@@ -1,6 +1,8 @@
 // Load and validate models/manifest.json: the one place the runtime learns N, Z, P, D, file names and thresholds.
 // parseManifest(json, source) -> Manifest, or a ManifestError naming the source and the bad field.
 
+import { DIM } from '../motion/motion.ts';
+
 export type Variant = 'baseline' | 'rb' | 'tb' | 'full';
 export const VARIANTS: readonly Variant[] = ['baseline', 'rb', 'tb', 'full'];
 
@@ -177,7 +179,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
       `"dims.music_input" must be "dims.music" + 2 x the ${beatPhase.length} beat-phase cycles = ${featureDim + 2 * beatPhase.length}, got ${musicDim}`,
     );
   }
-  if (dim !== 219) throw new ManifestError(source, `"dims.motion" must be 219 (spec/motion.json), got ${dim}`);
+  if (dim !== DIM) throw new ManifestError(source, `"dims.motion" must be ${DIM} (spec/motion.json), got ${dim}`);
   if (window !== past || future >= window)
     throw new ManifestError(source, `window sizes do not fit the generation step: past ${past}, l ${window}, K ${future}`);
   if (music !== 2 * past) throw new ManifestError(source, `"dims.music_frames" must be twice "dims.past" (frames [t-${past}, t+${past})), got ${music}`);

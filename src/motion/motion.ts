@@ -1,7 +1,9 @@
 // A motion clip in the canonical layout of spec/motion.json: per frame 24 row-major 3x3 local rotations, then trans.
 import spec from '../../spec/motion.json';
+import { NUM_JOINTS } from './skeleton.ts';
 
-export const FPS = 60 as const;
+/** Frames per second of every clip (60). */
+export const FPS: number = spec.fps;
 /** Floats per frame (219). */
 export const DIM: number = spec.dim;
 /** Rotation floats per frame (216 = 24 * 9); translation follows at this index. */
@@ -9,7 +11,7 @@ export const ROT_DIMS: number = spec.rotation_dims;
 
 export interface MotionClip {
   frames: number;
-  fps: 60;
+  fps: number; // always FPS
   /** frames * 219 floats */
   data: Float32Array;
 }
@@ -19,7 +21,7 @@ export function createClip(frames: number): MotionClip {
   if (!Number.isInteger(frames) || frames < 0) throw new Error(`motion: frame count must be a non-negative integer, got ${frames}`);
   const data = new Float32Array(frames * DIM);
   for (let f = 0; f < frames; f++)
-    for (let j = 0; j < 24; j++) {
+    for (let j = 0; j < NUM_JOINTS; j++) {
       const o = f * DIM + j * 9;
       data[o] = 1;
       data[o + 4] = 1;

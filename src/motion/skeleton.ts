@@ -1,7 +1,7 @@
 // SMPL 24-joint skeleton, read from spec/skeleton.json (the numbers live there, never here).
 import spec from '../../spec/skeleton.json';
 
-export const NUM_JOINTS = 24;
+export const NUM_JOINTS: number = spec.joint_names.length;
 
 /** SMPL joint names in SMPL order. */
 export const JOINT_NAMES: readonly string[] = Object.freeze([...spec.joint_names]);

@@ -116,7 +116,7 @@ function drawPlot(
     // frozen windows of the shown track
     g.fillStyle = 'rgba(224, 49, 49, 0.18)';
     meters[shown].windows.forEach((win, i) => {
-      if (win.frozen) g.fillRect(xOf((i * WINDOW) / 60), p.y0, xOf(WINDOW / 60) - xOf(0), ph);
+      if (win.frozen) g.fillRect(xOf((i * WINDOW) / FPS), p.y0, xOf(WINDOW / FPS) - xOf(0), ph);
     });
     // threshold
     guide(g, '#e03131', left, w - right, yOf(p.thr));
@@ -124,7 +124,7 @@ function drawPlot(
       trackPen(g, t, shown);
       g.beginPath();
       meters[t].windows.forEach((win, i) => {
-        const x = xOf(((i + 0.5) * WINDOW) / 60),
+        const x = xOf(((i + 0.5) * WINDOW) / FPS),
           y = yOf(win[p.key]);
         if (i === 0) g.moveTo(x, y);
         else g.lineTo(x, y);

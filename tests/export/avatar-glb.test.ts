@@ -4,12 +4,13 @@ import { AnimationMixer, type Object3D, PropertyBinding, Vector3 } from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { describe, expect, it } from 'vitest';
 import { toAvatarGlb } from '../../src/export/glb.ts';
+import { FPS } from '../../src/motion/motion.ts';
 import { readPose } from '../../src/motion/pose.ts';
 import { loadAvatar } from '../../src/render/avatar.ts';
 import { fbx, frameWith, humanoid, type Key, MIXAMO, vrm0, vrm1 } from '../render/rig-fixtures.ts';
 
 const FRAMES = [frameWith(), frameWith([16, [0.2, 0.4, 0.9], 70], [4, [1, 0, 0], 60]), frameWith([19, [0, 1, 0], 90], [1, [1, 0, 0], -50])];
-const clip = { frames: FRAMES.length, fps: 60 as const, data: Float32Array.from(FRAMES.flatMap((f) => [...f])) };
+const clip = { frames: FRAMES.length, fps: FPS, data: Float32Array.from(FRAMES.flatMap((f) => [...f])) };
 const LIMBS: [number, number, Key, Key][] = [
   [16, 18, 'leftUpperArm', 'leftLowerArm'],
   [19, 21, 'rightLowerArm', 'rightHand'],

@@ -5,7 +5,7 @@ import { AnimationMixer, Matrix4, Vector3 } from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { describe, expect, it } from 'vitest';
 import { avatarScene, jointWorldPositions, toGlb } from '../../src/export/glb.ts';
-import type { MotionClip } from '../../src/motion/motion.ts';
+import { FPS, type MotionClip } from '../../src/motion/motion.ts';
 import { readPose } from '../../src/motion/pose.ts';
 import { SMPL_SOLE_Y } from '../../src/motion/rest.ts';
 import { JOINT_NAMES, NUM_JOINTS } from '../../src/motion/skeleton.ts';
@@ -23,7 +23,7 @@ function swingClip(frames: number): MotionClip {
     }
     data.set([0.2 * Math.sin(f / 40), -SMPL_SOLE_Y + 0.03 * Math.sin(f / 9), f * 0.004], f * 219 + 216);
   }
-  return { frames, fps: 60, data };
+  return { frames, fps: FPS, data };
 }
 
 // GLB bytes -> parsed gltf (three's loader, in Node)

@@ -8,7 +8,7 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { describe, expect, it } from 'vitest';
 import { avatarScene, jointWorldPositions, toGlb } from '../../src/export/glb.ts';
 import { forwardKinematics } from '../../src/motion/fk.ts';
-import { DIM, type MotionClip, ROT_DIMS } from '../../src/motion/motion.ts';
+import { DIM, FPS, type MotionClip, ROT_DIMS } from '../../src/motion/motion.ts';
 import { readPose } from '../../src/motion/pose.ts';
 import { JOINT_NAMES, NUM_JOINTS } from '../../src/motion/skeleton.ts';
 import { loadAvatar } from '../../src/render/avatar.ts';
@@ -24,7 +24,7 @@ const avatarBytes = () => {
 };
 
 // the fk.json poses as one clip, a frame each (float32, as the app holds motion)
-const clip: MotionClip = { frames: poses.length, fps: 60, data: new Float32Array(poses.length * DIM) };
+const clip: MotionClip = { frames: poses.length, fps: FPS, data: new Float32Array(poses.length * DIM) };
 poses.forEach((p, f) => {
   clip.data.set(p.rotmat.flat(), f * DIM);
   clip.data.set(p.trans, f * DIM + ROT_DIMS);

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import motionSpec from '../../spec/motion.json';
-import { clipFromData, createClip, DIM, frameOffset, rotationAt, translationAt, validateClip } from '../../src/motion/motion.ts';
+import { clipFromData, createClip, DIM, FPS, frameOffset, rotationAt, translationAt, validateClip } from '../../src/motion/motion.ts';
 
 describe('motion clip', () => {
   it('uses the 219-float layout of spec/motion.json and reads rotations and translation back', () => {
@@ -20,7 +20,7 @@ describe('motion clip', () => {
     const d = createClip(2).data;
     d[219 + 217] = Infinity;
     expect(() => clipFromData(d, 'b.bin')).toThrow(/b.bin: non-finite value Infinity at frame 1, translation y/);
-    expect(() => validateClip({ frames: 2, fps: 60, data: new Float32Array(219) })).toThrow(/expected 2 frames/);
+    expect(() => validateClip({ frames: 2, fps: FPS, data: new Float32Array(DIM) })).toThrow(/expected 2 frames/);
     expect(clipFromData(createClip(4).data).frames).toBe(4);
   });
 });

@@ -28,11 +28,12 @@ from pathlib import Path
 import numpy as np
 
 from .fk import fk
-from .skeleton import JOINT_INDEX
+from .skeleton import JOINT_INDEX, NUM_JOINTS
+from .spec import FPS, ROT
 
 TRAIN = Path(__file__).resolve().parents[1]
 REPO = TRAIN.parent
-WIN = 60  # 1 s at 60 fps
+WIN = FPS  # 1 s
 QSTRIDE = 10  # query windows every 10 frames (the database holds every start)
 FSUB = 5  # every 5th frame of a window
 JOINTS = [
@@ -198,7 +199,7 @@ def load_all(data_dir: Path, log=print) -> list[dict]:
     out = []
     for e in entries:
         m, _ = load_motion(data_dir / "motion" / f"{e['name']}.npz")
-        out.append(prepare(e, m[:, :216].reshape(-1, 24, 3, 3), m[:, 216:]))
+        out.append(prepare(e, m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]))
     log(f"{len(out)} sequences, {sum(s['frames'] for s in out)} frames")
     return out
 
@@ -262,7 +263,7 @@ def sharing(seqs: list[dict], ap: dict) -> dict:
     # each cluster of matching windows counted once: a window is new unless it matches a sequence earlier in the
     # index (the first occurrence counts)
     novel = ~(match & (np.arange(n)[None, :] < qseq[:, None])).any(1)
-    sec = QSTRIDE / 60.0
+    sec = QSTRIDE / FPS
     tang = np.array([s["source"] == "tang2018" for s in seqs])
     in_tang = tang[qseq]
     genre_q = np.array([s["genre"] for s in seqs])[qseq]
@@ -274,7 +275,7 @@ def sharing(seqs: list[dict], ap: dict) -> dict:
                 "name": s["name"],
                 "genre": s["genre"],
                 "split_old": s.get("split_old", s.get("split")),
-                "minutes": s["frames"] / 3600,
+                "minutes": s["frames"] / (FPS * 60),
                 "shared_any": float(m.any(1).mean()) if len(m) else 0.0,
                 "median_nearest_cm": float(np.median(np.minimum(near[qseq == i].min(1), CAND))) if len(m) else CAND,
             }
@@ -342,7 +343,7 @@ def cau_table(seqs: list[dict], shared: Path) -> list[dict]:
             dur = np.asarray(d["durations"], float)
             B = np.concatenate([[0], np.cumsum(dur)])
             per = (d["end_pos"] - d["start_pos"]) / 25.0 / B[-1]
-            f = np.round(60 * per * B).astype(int)
+            f = np.round(FPS * per * B).astype(int)
             for i, tag in enumerate(d["movements"]):
                 rows.append(
                     {
@@ -352,7 +353,7 @@ def cau_table(seqs: list[dict], shared: Path) -> list[dict]:
                         "beat_s": per,
                         "f0": int(f[i]),
                         "f1": int(f[i + 1]),
-                        "t0": f[i] / 60.0,
+                        "t0": f[i] / FPS,
                         "rel": f[i] / max(s["frames"], 1),
                         "frames": s["frames"],
                     }
@@ -360,7 +361,7 @@ def cau_table(seqs: list[dict], shared: Path) -> list[dict]:
     return rows
 
 
-def _seg(s: dict, f0: int, f1: int, n: int = 60) -> np.ndarray:
+def _seg(s: dict, f0: int, f1: int, n: int = WIN) -> np.ndarray:
     # occurrence -> (n, NP*3 / NF ...) time-scaled to n frames: subsampled joints turned by its first frame
     pos = f0 + (f1 - 1 - f0) * np.arange(n) / (n - 1)
     i0 = np.floor(pos).astype(int)
@@ -454,7 +455,7 @@ def cau_summary(cc: dict) -> dict:
                 "scaled_median_cm": med([p["scaled_cm"] for p in L]),
                 "best_median_cm": med([p["best_cm"] for p in L]),
                 "best_within_2cm": q([p["best_cm"] for p in L], RADIUS),
-                "median_abs_shift_s": med([abs(p["shift_frames"]) / 60 for p in L]),
+                "median_abs_shift_s": med([abs(p["shift_frames"]) / FPS for p in L]),
             }
     res["same_per_genre"] = per_genre
     # the uniform grid along the dance: copies found (best < 2 cm), by the later of the two occurrences' start
@@ -472,8 +473,8 @@ def cau_summary(cc: dict) -> dict:
                 "at_grid_median_cm": med([p["at_grid_cm"] for p in L]),
                 "best_median_cm": med([p["best_cm"] for p in L]),
                 "found": q([p["best_cm"] for p in L], RADIUS),
-                "median_abs_shift_s": med([abs(p["shift_frames"]) / 60 for p in Lm]),
-                "p90_abs_shift_s": float(np.percentile([abs(p["shift_frames"]) / 60 for p in Lm], 90)) if Lm else None,
+                "median_abs_shift_s": med([abs(p["shift_frames"]) / FPS for p in Lm]),
+                "p90_abs_shift_s": float(np.percentile([abs(p["shift_frames"]) / FPS for p in Lm], 90)) if Lm else None,
             }
         )
     return res
@@ -557,7 +558,7 @@ def approx_cut(seqs: list[dict], masks: dict, test: set, paired: list[int], min_
             if m is not None:
                 keep &= ~m
         g = seqs[i]["genre"]
-        out[g] = out.get(g, 0.0) + sum(b - a for a, b in ranges_of(keep, min_len)) / 3600
+        out[g] = out.get(g, 0.0) + sum(b - a for a, b in ranges_of(keep, min_len)) / (FPS * 60)
     return out if by_genre else sum(out.values())
 
 
@@ -610,10 +611,10 @@ def leave_group_out(seqs: list[dict], groups: list[list[str]]) -> list[dict]:
     """per group of two or more (sequences linked by any shared window): hold it out whole -> paired minutes held
     out and left, genres."""
     paired = {s["name"]: s for s in seqs if s["source"] == "tang2018" and s["split_old"] != "motion_only"}
-    total = sum(s["frames"] for s in paired.values()) / 3600
+    total = sum(s["frames"] for s in paired.values()) / (FPS * 60)
     out = []
     for g in groups:
-        held = sum(paired[n]["frames"] for n in g if n in paired) / 3600
+        held = sum(paired[n]["frames"] for n in g if n in paired) / (FPS * 60)
         if len(g) > 1 and held > 0:
             genres = sorted({paired[n]["genre"] for n in g if n in paired})
             out.append({"size": len(g), "genres": genres, "held_out": held, "train_minutes": total - held})
@@ -627,7 +628,7 @@ def make_split(seqs: list[dict], test: list[int], min_len: int, stride: int) -> 
 
 
 def minutes(seqs, ranges, idx, min_len) -> float:
-    return sum(b - a for i in idx for a, b in ranges.get(i, []) if b - a >= min_len) / 3600
+    return sum(b - a for i in idx for a, b in ranges.get(i, []) if b - a >= min_len) / (FPS * 60)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -654,7 +655,9 @@ def write_report(path: Path, R: dict) -> None:
     w("")
     w("## Method")
     w(f"- Every motion in `data/motion/index.json` ({len(S['per_seq'])} sequences) is cut into 1-s windows")
-    w(f"  ({WIN} frames at 60 fps): joint positions from FK on the SMPL skeleton, minus the pelvis, turned about the")
+    w(
+        f"  ({WIN} frames at {FPS} fps): joint positions from FK on the SMPL skeleton, minus the pelvis, turned about the"
+    )
     w("  vertical so that the pelvis faces +z at the window's first frame.")
     w(f"- Distance of two windows: the mean joint-to-joint distance (cm) over {NF} frames (every {FSUB}th) and")
     w(f"  {len(JOINTS)} joints (hips, knees, ankles, feet, neck, head, shoulders, elbows, wrists).")
@@ -712,11 +715,13 @@ def write_report(path: Path, R: dict) -> None:
     w("")
     w("## The CAU annotations against the motion")
     w("ChoreoNet's `choreography/{C,R,T,W}.json`: CAU i of a dance spans beats [B_i, B_i+1); with a uniform beat")
-    w("period p = (end_pos - start_pos) / 25 / (total beats) s, motion frames [round(60 p B_i), round(60 p B_i+1)).")
+    w(
+        f"period p = (end_pos - start_pos) / 25 / (total beats) s, motion frames [round({FPS} p B_i), round({FPS} p B_i+1))."
+    )
     w(f"{C['occurrences']} occurrences of {C['tags']} tags (START and HOLD left out). For every pair of occurrences of")
     w(f"one tag in two dances ({C['same_pairs']} pairs), and for {C['control_pairs']} random pairs of two different")
     w("tags of the same length in beats (the control):")
-    w("- *scaled*: both occurrences resampled to 60 frames (time-scaled to one length), mean joint distance;")
+    w(f"- *scaled*: both occurrences resampled to {WIN} frames (time-scaled to one length), mean joint distance;")
     w("- *best*: the window a quarter into the first occurrence against the second dance's windows within 1.5 s of the")
     w("  same spot of its occurrence (no scaling): the nearest, and its shift from the grid's spot.")
     w("")
@@ -823,7 +828,7 @@ def write_report(path: Path, R: dict) -> None:
     for r in P["test_rows"]:
         w(f"| {r['name']} | {r['genre']} | {r['minutes']:.2f} | {100 * r['shared_test']:.0f}% |")
     w("")
-    w("Training ranges per file (60-fps motion frames [start, end); ranges under 60 frames are not listed):")
+    w(f"Training ranges per file ({FPS}-fps motion frames [start, end); ranges under {WIN} frames are not listed):")
     w("")
     w("| file | frames | kept | ranges |")
     w("|---|---|---|---|")
@@ -915,7 +920,7 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
     old_check = check_split(seqs, old_test, full, QSTRIDE)
     _, old_ranges = make_split(seqs, old_test, min_frames, stride)
     old_train = [i for i in paired if i not in old_test]
-    tm = lambda idx: sum(seqs[i]["frames"] for i in idx) / 3600
+    tm = lambda idx: sum(seqs[i]["frames"] for i in idx) / (FPS * 60)
     match_t = ap["near"] < RADIUS
     # listed: every Tang file, and any other sequence the cut touched (the rest stays whole, unlisted)
     touched = lambda i: seqs[i]["source"] == "tang2018" or ranges.get(i) != [(0, seqs[i]["frames"])]
@@ -927,7 +932,7 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
             f"test songs chosen per genre ({', '.join(f'{g} {n}' for g, n in want.items() if n)}) greedily to leave the "
             f"most training motion; every window (1 s, every start) of any other sequence within {RADIUS} cm (mean joint "
             f"distance of root-relative, facing-normalised joints; nonstop.audit) of a test window (every {stride} "
-            f"frames) is cut out; training is what is left, as frame ranges [start, end) of 60-fps motion frames"
+            f"frames) is cut out; training is what is left, as frame ranges [start, end) of {FPS}-fps motion frames"
         ),
         "test": [names[i] for i in test],
         "train": [{"name": names[i], "start": a, "end": b} for i in train_like for a, b in ranges.get(i, [])],
@@ -957,7 +962,7 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
             {
                 "name": names[i],
                 "genre": seqs[i]["genre"],
-                "minutes": seqs[i]["frames"] / 3600,
+                "minutes": seqs[i]["frames"] / (FPS * 60),
                 "shared_test": float(m.any(1).mean()) if m.size else 0.0,
             }
         )
@@ -994,7 +999,7 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
             if any(seqs[i]["genre"] == g for i in paired)
         },
         "cut_minutes": tm([i for i in paired if i not in test])
-        - sum(b - a for i in paired if i not in test for a, b in ranges.get(i, [])) / 3600,
+        - sum(b - a for i in paired if i not in test for a, b in ranges.get(i, [])) / (FPS * 60),
         "checked": checked,
         "choice_log": choice,
         "tradeoff": trade,

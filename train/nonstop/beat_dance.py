@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .data import recentre
+from .skeleton import NUM_JOINTS
 from .spec import FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
 from .units import METER, Unit, attach, warp
 
@@ -238,8 +239,8 @@ def refine(plan: np.ndarray, frames: int, rb=None, seams=(), blend: float = 8.0,
     undone, grounded (the 0.7.0 loop's steps 3-4 with the plan in the predictor's place)."""
     import torch
 
-    from .export import orthonormalise
     from .model import ground
+    from .rotations import orthonormalize
     from .units import blend_curve
 
     clip = np.zeros((frames, plan.shape[1]), np.float32)
@@ -261,7 +262,7 @@ def refine(plan: np.ndarray, frames: int, rb=None, seams=(), blend: float = 8.0,
             ref[:, ROT] += wx
             ref[:, ROT + 2] += wz
             fresh = w[:, None] * ref + (1 - w[:, None]) * fresh
-        R = orthonormalise(fresh[:, :ROT].reshape(n, 24, 3, 3))
+        R = orthonormalize(fresh[:, :ROT].reshape(n, NUM_JOINTS, 3, 3))
         fresh[:, :ROT] = R.reshape(n, ROT)
         clip[t : t + n] = ground(torch.as_tensor(fresh.astype(np.float32))).numpy()
     return clip

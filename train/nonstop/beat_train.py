@@ -29,7 +29,7 @@ import torch.nn.functional as F
 from . import data as D
 from .beat_dance import Grid, allowed_units, beat_music, genre_bpm
 from .model import Chooser, Config, Predictor
-from .spec import FEAT, FPS, PAST, ROT, K
+from .spec import DIM, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
 from .units import METER, Unit, align_phases, boundary_offsets, cau_frames, cut_units, load_annotations, unit_speed
 
 CHOOSER = {
@@ -311,8 +311,8 @@ def train(args) -> dict:
         "motion": (np.array(man["motion_norm"]["mean"], np.float32), np.array(man["motion_norm"]["std"], np.float32)),
         "vel": np.maximum(np.concatenate([np.diff(f[0], axis=0) for f in files.values()]).std(0), 1e-3),
         "music": (
-            np.array(man["feature_norm"]["mean"], np.float32)[:43],
-            np.array(man["feature_norm"]["std"], np.float32)[:43],
+            np.array(man["feature_norm"]["mean"], np.float32)[:MUSIC_DIM],
+            np.array(man["feature_norm"]["std"], np.float32)[:MUSIC_DIM],
         ),
     }
     pred = make_chooser(library, stats)
@@ -449,17 +449,17 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     man_path = models / "manifest.json"
     man = json.loads(man_path.read_text())
     stats = {
-        "motion": (np.zeros(219, np.float32), np.ones(219, np.float32)),
-        "vel": np.ones(219, np.float32),
-        "music": (np.zeros(43, np.float32), np.ones(43, np.float32)),
+        "motion": (np.zeros(DIM, np.float32), np.ones(DIM, np.float32)),
+        "vel": np.ones(DIM, np.float32),
+        "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
     }
     ch = make_chooser(library, stats)
     ch.load_state_dict(torch.load(run / "chooser.pt"))
     ch.eval()
     P, Dp = man["P"], man["D"]
     ex = {
-        "motion": torch.zeros(2, PAST, 219),
-        "music": torch.zeros(2, 240, 43),
+        "motion": torch.zeros(2, PAST, DIM),
+        "music": torch.zeros(2, MUSIC, MUSIC_DIM),
         "prior": torch.zeros(2, P, Dp),
     }
     export_graph(ch, ["motion", "music", "prior"], "logits", ex, models / "chooser.onnx")

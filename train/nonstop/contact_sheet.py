@@ -10,16 +10,16 @@ from pathlib import Path
 import numpy as np
 
 from .fk import fk
-from .skeleton import PARENTS
+from .skeleton import NUM_JOINTS, PARENTS
+from .spec import DIM, FPS, ROT
 
-FPS = 60
 SPACING = 1.4  # m between neighbouring figures on a row (a T-pose spans 1.5 m: arms may touch)
 
 
 def motion_joints(m: np.ndarray) -> np.ndarray:
     """(T,219) canonical frames -> (T,24,3) world joints by the shared FK."""
     m = np.asarray(m, np.float64)
-    return fk(m[:, :216].reshape(-1, 24, 3, 3), m[:, 216:219])
+    return fk(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:DIM])
 
 
 def sheet_frames(n_frames: int, every_s: float = 2.0, seconds: float = 36.0, fps: int = FPS) -> list[int]:
@@ -55,7 +55,7 @@ def plot_contact_sheet(
         len(motions), 1, figsize=(0.8 * max(len(frames), 4) + 1.0, 1.45 * len(motions) + 0.6), squeeze=False
     )
     for ax, (name, m) in zip(axes[:, 0], motions.items()):
-        pos = motion_joints(m[: frames[-1] + 1]) if len(m) else np.zeros((0, 24, 3))
+        pos = motion_joints(m[: frames[-1] + 1]) if len(m) else np.zeros((0, NUM_JOINTS, 3))
         segs = [s for k, f in enumerate(frames) if f < len(pos) for s in bone_segments(front_view(pos[f]), k * SPACING)]
         ax.add_collection(LineCollection(segs, colors="black" if name == "gt" else "tab:blue", linewidths=1.1))
         ax.axhline(0.0, color="tab:brown", lw=1.0)

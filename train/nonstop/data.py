@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .phase import music_input
+from .skeleton import NUM_JOINTS
 from .spec import FEAT, FPS, MUSIC, PAST, ROT, K
 
 SKELETON = Path(__file__).resolve().parents[2] / "spec" / "skeleton.json"
@@ -46,9 +47,9 @@ def load_motion(path: str | Path) -> tuple[np.ndarray, dict]:
         }
     except Exception as e:
         raise ValueError(f"{path}: cannot read canonical motion ({e})") from e
-    if rot.ndim != 4 or rot.shape[1:] != (24, 3, 3) or trans.shape != (len(rot), 3):
+    if rot.ndim != 4 or rot.shape[1:] != (NUM_JOINTS, 3, 3) or trans.shape != (len(rot), 3):
         raise ValueError(f"{path}: expected rotmat (T,24,3,3) and trans (T,3), got {rot.shape} and {trans.shape}")
-    m = np.concatenate([rot.reshape(len(rot), 216), trans], 1).astype(np.float32)
+    m = np.concatenate([rot.reshape(len(rot), ROT), trans], 1).astype(np.float32)
     if not np.isfinite(m).all():
         raise ValueError(f"{path}: motion has NaN or Inf")
     return m, meta
@@ -194,8 +195,8 @@ def data_hash(data_dir: str | Path) -> str:
 def recentre(x: np.ndarray) -> np.ndarray:
     """(T,219) window -> same with trans x,z relative to frame 0."""
     x = x.copy()
-    x[:, 216] -= x[0, 216]
-    x[:, 218] -= x[0, 218]
+    x[:, ROT] -= x[0, ROT]
+    x[:, ROT + 2] -= x[0, ROT + 2]
     return x
 
 
@@ -205,7 +206,7 @@ def mirror_tables() -> tuple[np.ndarray, np.ndarray]:
     swap = {n: n.replace("left_", "right_") if n.startswith("left_") else n.replace("right_", "left_") for n in names}
     perm = np.array([names.index(swap[n]) for n in names])
     m = np.array([-1.0, 1.0, 1.0])
-    sign = np.tile(np.outer(m, m).reshape(9), 24).astype(np.float32)  # R' = M R M
+    sign = np.tile(np.outer(m, m).reshape(9), NUM_JOINTS).astype(np.float32)  # R' = M R M
     return perm, sign
 
 
@@ -214,8 +215,8 @@ _PERM, _SIGN = mirror_tables()
 
 def mirror(x: np.ndarray) -> np.ndarray:
     """model-space motion (T,219) -> its left-right mirror image (swap joints, reflect rotations and trans x)."""
-    rot = (x[:, :216] * _SIGN).reshape(len(x), 24, 9)[:, _PERM].reshape(len(x), 216)
-    trans = x[:, 216:] * np.array([-1.0, 1.0, 1.0], np.float32)
+    rot = (x[:, :ROT] * _SIGN).reshape(len(x), NUM_JOINTS, 9)[:, _PERM].reshape(len(x), ROT)
+    trans = x[:, ROT:] * np.array([-1.0, 1.0, 1.0], np.float32)
     return np.concatenate([rot, trans], 1)
 
 
@@ -348,7 +349,7 @@ def match_anchors(win: Windows, modes: int, rng: np.random.Generator) -> tuple[n
         past, _, fut = win.pred_sample(win.paired[i], rng, False)
         x = np.concatenate([past[-5:], fut]).astype(np.float64)  # (5 + K, 219)
         Yt = facing(torch.as_tensor(x[4, :9].reshape(3, 3))).numpy().T  # the turn that takes the facing to +z
-        rot = x[:, :ROT].reshape(-1, 24, 3, 3).copy()
+        rot = x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3).copy()
         rot[:, 0] = Yt @ rot[:, 0]
         rot = rot.reshape(-1, ROT)
         trans = (x[:, ROT:] - x[4, ROT:]) @ Yt.T
@@ -399,7 +400,7 @@ def make_fixture(
         for i in range(per_genre):
             name = f"fixture_{genre}_{i}"
             split = "test" if i == per_genre - 1 else "train"
-            T, Tf = frames, frames + 240
+            T, Tf = frames, frames + MUSIC
             bpm = 90 + 30 * g + 5 * i
             t = np.arange(Tf) / FPS
             phase = 2 * np.pi * t * bpm / 60
@@ -414,11 +415,11 @@ def make_fixture(
             np.save(out / "features" / f"{name}.npy", feat)
             offset = 2.0
             o = int(offset * FPS)
-            amp = rng.uniform(0.1, 0.5, (24, 3))
-            ph = rng.uniform(0, 2 * np.pi, (24, 3))
+            amp = rng.uniform(0.1, 0.5, (NUM_JOINTS, 3))
+            ph = rng.uniform(0, 2 * np.pi, (NUM_JOINTS, 3))
             tm = t[o : o + T]
             aa = amp * np.sin(
-                2 * np.pi * (bpm / 60 / (1 + (np.arange(24) % 3)))[None, :, None] * tm[:, None, None] + ph
+                2 * np.pi * (bpm / 60 / (1 + (np.arange(NUM_JOINTS) % 3)))[None, :, None] * tm[:, None, None] + ph
             )
             rot = _axis_angle_to_matrix(aa).astype(np.float32)
             trans = np.stack(

@@ -17,12 +17,12 @@ import numpy as np
 from . import quality
 from .beat_dance import Grid, allowed_units, beat_music, level_grid
 from .data import recentre
-from .spec import FEAT, FPS, PAST
+from .spec import DIM, FEAT, FPS, PAST
 from .units import Unit
 
 
 def load_grid(path: Path) -> Grid:
-    """<stem>.grid.json (npm run features) -> Grid in 60-fps frames."""
+    """<stem>.grid.json (npm run features) -> Grid in FPS frames."""
     g = json.loads(Path(path).read_text())
     return Grid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
 
@@ -42,7 +42,7 @@ class BeatChooser:
 
         _, tb, self.banks = beat_files(manifest)
         self.tb = ort.InferenceSession(str(self.models / tb), opts)
-        data = np.fromfile(self.models / bt["units"], "<f4").reshape(-1, 219)
+        data = np.fromfile(self.models / bt["units"], "<f4").reshape(-1, DIM)
         self.units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in bt["table"]]
         self.genre_bpm = bt["genre_bpm"]
         self.source = bt["chooser"]

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .spec import FPS
+from .skeleton import NUM_JOINTS
+from .spec import FPS, ROT
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -25,17 +26,17 @@ def read_bvh(path) -> np.ndarray:
 
     b = bvh_io.read_bvh(path)
     unknown = [j for j in b.names if j not in JOINT_INDEX]
-    if unknown or len(b.names) != 24:
-        raise ValueError(f"{path}: expected the 24 SMPL joints, got {len(b.names)} (unknown: {unknown[:5]})")
+    if unknown or len(b.names) != NUM_JOINTS:
+        raise ValueError(f"{path}: expected the {NUM_JOINTS} SMPL joints, got {len(b.names)} (unknown: {unknown[:5]})")
     ref = b.names.index("left_hip")
     scale = np.linalg.norm(b.offsets[ref]) / np.linalg.norm(OFFSETS[JOINT_INDEX["left_hip"]])  # file units per metre
     rots, poss = bvh_io.local_transforms(b)
     n = len(b.motion)
-    rot = np.empty((n, 24, 3, 3))
+    rot = np.empty((n, NUM_JOINTS, 3, 3))
     for name, R in zip(b.names, rots):
         rot[:, JOINT_INDEX[name]] = R
     trans = poss[b.names.index("pelvis")] / scale - OFFSETS[0]
-    return np.concatenate([rot.reshape(n, 216), trans], 1)
+    return np.concatenate([rot.reshape(n, ROT), trans], 1)
 
 
 def cli_flags(cli=REPO / "src" / "model" / "cli.ts") -> set[str]:

@@ -6,8 +6,10 @@ import math
 import numpy as np
 
 from . import metrics, quality
+from .data import recentre
 from .fk import fk
-from .spec import FPS, PAST
+from .skeleton import NUM_JOINTS
+from .spec import DIM, FPS, FREEZING_WINDOW, PAST, ROT
 
 VARIANTS = ("baseline", "rb", "tb", "full")
 
@@ -59,15 +61,12 @@ def segment_starts(n_frames: int, seg: int = SEG, seed: int = SEED) -> list[int]
 def split_motion(m: np.ndarray):
     """(T,219) model-space frames -> rotmat (T,24,3,3) float64, trans (T,3) float64."""
     m = np.asarray(m, np.float64)
-    return m[:, :216].reshape(-1, 24, 3, 3), m[:, 216:219]
+    return m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:DIM]
 
 
 def seed_frames(m: np.ndarray, s: int, seed: int = SEED) -> np.ndarray:
     """Ground truth (T,219), segment start s -> float32 (seed,219) frames [s-seed, s), trans x,z from 0 (world)."""
-    x = np.array(m[s - seed : s], np.float32)
-    x[:, 216] -= x[0, 216]
-    x[:, 218] -= x[0, 218]
-    return x
+    return recentre(np.asarray(m[s - seed : s], np.float32))
 
 
 def record(m: np.ndarray, beats, name: str) -> dict:
@@ -151,12 +150,13 @@ def freeze_rate(motions: list[np.ndarray], th: dict) -> float | None:
 
 
 def freeze_per_minute(motions: list[np.ndarray], th: dict) -> list[float]:
-    """[(T,219)] -> frozen fraction per song minute (windows 60m .. 60m+59 of every song that reaches them)."""
+    """[(T,219)] -> frozen fraction per song minute (the minute's freezing windows, of every song that reaches it)."""
     flags = [freeze_flags(m, th) for m in motions]
     n = max((len(f) for f in flags), default=0)
+    per = 60 * FPS // FREEZING_WINDOW  # freezing windows per minute
     out = []
-    for m in range(math.ceil(n / 60)):
-        sel = np.concatenate([f[60 * m : 60 * (m + 1)] for f in flags])
+    for m in range(math.ceil(n / per)):
+        sel = np.concatenate([f[per * m : per * (m + 1)] for f in flags])
         out.append(float(sel.mean()))
     return out
 

@@ -180,9 +180,7 @@ def choice_inputs(songs: list, manifest: dict, every_s: float = SHARE_EVERY_S, p
             continue
         step = int(round(every_s * FPS))
         for t in list(range(SEED, len(s.motion) - SEED, step))[:per_song]:
-            past = np.array(s.motion[t - SEED : t], np.float32)
-            past[:, 216] -= past[0, 216]
-            past[:, 218] -= past[0, 218]
+            past = D.recentre(np.asarray(s.motion[t - SEED : t], np.float32))
             genres.append(genre_for(s, manifest))
             pasts.append(past)
             same.append(window(s.feat, s.offset + t - SEED))

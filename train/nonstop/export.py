@@ -19,6 +19,8 @@ from . import data as D
 from . import metrics
 from .checkpoint import VARIANTS, load_checkpoint, uses_rb, uses_tb
 from .model import Config, Predictor, RefineBank, TransitBank
+from .rotations import orthonormalize
+from .skeleton import NUM_JOINTS
 from .spec import DIM, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, PHASE_CYCLES, ROT, K
 
 OPSET = 18
@@ -131,14 +133,6 @@ def export_graph(
     onnx_prog.save(str(path))
 
 
-def orthonormalise(rot: np.ndarray) -> np.ndarray:
-    """(...,3,3) -> nearest rotations (SVD, det +1)."""
-    u, _, vt = np.linalg.svd(rot)
-    d = np.sign(np.linalg.det(u @ vt))
-    u[..., :, -1] *= d[..., None]
-    return u @ vt
-
-
 def make_seed(rb: RefineBank, bank: torch.Tensor) -> tuple[np.ndarray, float]:
     """bank (N,Z) -> world-space seed (120,219) float32: the decoded code at the 90th percentile of motion energy."""
     with torch.no_grad():
@@ -146,9 +140,8 @@ def make_seed(rb: RefineBank, bank: torch.Tensor) -> tuple[np.ndarray, float]:
     energy = np.abs(np.diff(motion, axis=1) / rb.D.stats.std.numpy()).mean(axis=(1, 2))
     pick = np.argsort(energy)[int(0.9 * (len(energy) - 1))]
     m = motion[pick].copy()
-    m[:, :ROT] = orthonormalise(m[:, :ROT].reshape(PAST, -1, 3, 3)).reshape(PAST, ROT)
-    m[:, ROT] -= m[0, ROT]  # trans x, z from 0
-    m[:, ROT + 2] -= m[0, ROT + 2]
+    m[:, :ROT] = orthonormalize(m[:, :ROT].reshape(PAST, -1, 3, 3)).reshape(PAST, ROT)
+    m = D.recentre(m)  # trans x, z from 0
     from .model import ground  # the seed stands on the floor like every generated frame (spec/motion.json "ground")
 
     m = ground(torch.as_tensor(m, dtype=torch.float64)).numpy()
@@ -158,7 +151,7 @@ def make_seed(rb: RefineBank, bank: torch.Tensor) -> tuple[np.ndarray, float]:
 def freezing_stats(data_dir: str | Path) -> dict[str, float]:
     """data dir -> {pose_threshold, trans_threshold, ground_truth_rate (train), test_rate} per spec."""
     seqs = D.load_dataset(data_dir, min_frames=metrics.WINDOW)
-    as_rt = lambda ss: [(s.motion[:, :ROT].reshape(-1, 24, 3, 3), s.motion[:, ROT:]) for s in ss]
+    as_rt = lambda ss: [(s.motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), s.motion[:, ROT:]) for s in ss]
     train, test = as_rt([s for s in seqs if s.split == "train"]), as_rt([s for s in seqs if s.split == "test"])
     th = metrics.thresholds(train)
     return {

@@ -3,13 +3,12 @@
 A short synthetic clip (axis-angle rotations + root translation per frame: smooth swings, a stretch where some
 joints vibrate, a stretch standing still so every chord is skipped), its FK joints, and what quality.jitter gives:
 over the whole clip, and over the last `window_frames` frames after every frame (what the live meter's sliding
-window shows). step and min_chord are spec/motion.json "jitter"'s, which must also be quality.py's defaults.
+window shows). step and min_chord are spec/motion.json "jitter"'s, which quality.py's defaults read (nonstop.spec).
 
 Run from train/:
     ../.venv/bin/python -m nonstop.jitter_vector
 """
 
-import inspect
 import json
 
 import numpy as np
@@ -18,6 +17,7 @@ from . import quality
 from .fk import fk
 from .rotations import axis_angle_to_matrix
 from .skeleton import NUM_JOINTS, SPEC_DIR
+from .spec import FPS, read
 
 SEED = 20240
 FRAMES = 200
@@ -28,21 +28,14 @@ DECIMALS = 7  # inputs are written rounded, and the rounded values are the ones 
 
 
 def spec_jitter() -> dict:
-    """-> spec/motion.json "jitter", after checking quality.py's defaults are the same step and min_chord."""
-    rule = json.loads((SPEC_DIR / "motion.json").read_text())["jitter"]
-    defaults = inspect.signature(quality.jitter_ratios).parameters
-    if (defaults["step"].default, defaults["min_chord"].default) != (rule["step"], rule["min_chord_m"]):
-        raise ValueError(
-            "spec/motion.json jitter: step / min_chord_m differ from quality.jitter_ratios's defaults "
-            f"({defaults['step'].default}, {defaults['min_chord'].default})"
-        )
-    return rule
+    """-> spec/motion.json "jitter"."""
+    return read("motion.json")["jitter"]
 
 
 def make_clip(seed: int = SEED) -> tuple[np.ndarray, np.ndarray]:
     """-> (axis-angle (T, 24, 3), trans (T, 3)), float64, rounded to DECIMALS."""
     rng = np.random.default_rng(seed)
-    t = np.arange(FRAMES)[:, None, None] / 60.0
+    t = np.arange(FRAMES)[:, None, None] / FPS
     amp, freq, phase = (
         rng.uniform(0.05, 0.6, (1, NUM_JOINTS, 3)),
         rng.uniform(0.2, 1.2, (1, NUM_JOINTS, 3)),

@@ -4,6 +4,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .skeleton import NUM_JOINTS
 from .spec import FREEZING_WINDOW as WINDOW
 
 
@@ -68,24 +69,26 @@ def _rot_x(a: float) -> np.ndarray:
 def vector_motions() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """the motions of spec/vectors/freezing.json: name -> (rotmat (T,24,3,3), trans (T,3)), all deterministic."""
     rng = np.random.default_rng(7)
-    base = np.stack([_rot_y(a) @ _rot_x(b) for a, b in rng.uniform(-0.5, 0.5, (24, 2))])
+    base = np.stack([_rot_y(a) @ _rot_x(b) for a, b in rng.uniform(-0.5, 0.5, (NUM_JOINTS, 2))])
 
     def make(T: int, speed: float, trans_speed: float, still_from: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         t = np.arange(T, dtype=np.float64)
         if still_from is not None:
             t = np.minimum(t, still_from)
-        ph = rng.uniform(0, 2 * np.pi, 24)
-        rot = np.stack([np.stack([base[j] @ _rot_x(speed * np.sin(0.1 * ti + ph[j])) for j in range(24)]) for ti in t])
+        ph = rng.uniform(0, 2 * np.pi, NUM_JOINTS)
+        rot = np.stack(
+            [np.stack([base[j] @ _rot_x(speed * np.sin(0.1 * ti + ph[j])) for j in range(NUM_JOINTS)]) for ti in t]
+        )
         trans = np.stack([trans_speed * t, 0.9 + 0.0 * t, 0.5 * trans_speed * t], -1)
         return rot, trans
 
     return {
-        "still": make(60, 0.0, 0.0),
-        "moving": make(120, 0.4, 0.01),
-        "moving_then_still": make(130, 0.4, 0.01, still_from=60),  # trailing 10 frames dropped
-        "sway_in_place": make(61, 0.4, 0.0),  # moves the joints, not the root
-        "slide": make(60, 0.0, 0.01),  # still joints, moving root: not frozen
-        "slow_drift": make(60, 0.02, 0.001),  # both below the thresholds: frozen
+        "still": make(WINDOW, 0.0, 0.0),
+        "moving": make(2 * WINDOW, 0.4, 0.01),
+        "moving_then_still": make(2 * WINDOW + 10, 0.4, 0.01, still_from=WINDOW),  # trailing 10 frames dropped
+        "sway_in_place": make(WINDOW + 1, 0.4, 0.0),  # moves the joints, not the root
+        "slide": make(WINDOW, 0.0, 0.01),  # still joints, moving root: not frozen
+        "slow_drift": make(WINDOW, 0.02, 0.001),  # both below the thresholds: frozen
     }
 
 

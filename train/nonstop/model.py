@@ -16,6 +16,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .skeleton import NUM_JOINTS
 from .spec import DIM, GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS, MUSIC, MUSIC_DIM, PAST, ROT, K
 
 
@@ -516,7 +517,7 @@ def code_halves(rb: RefineBank, enc: Encoder, bank):
 def orthonormalise(x, iters=8):
     """(...,219) frames -> the same with each 3x3 rotation replaced by its nearest rotation (polar factor by
     Frobenius-scaled Newton iterations X <- (g X + (g X)^-T) / 2, differentiable; the app uses the exact polar factor)."""
-    R = x[..., :ROT].reshape(*x.shape[:-1], 24, 3, 3)
+    R = x[..., :ROT].reshape(*x.shape[:-1], NUM_JOINTS, 3, 3)
     for _ in range(iters):
         inv_t = torch.linalg.inv(R).transpose(-1, -2)
         g = (inv_t.pow(2).sum((-1, -2), keepdim=True) / R.pow(2).sum((-1, -2), keepdim=True)).sqrt().sqrt()
@@ -529,7 +530,7 @@ def ground(x):
     ground height nor above it plus the band (spec/motion.json "ground"); a frame already in the band is unchanged."""
     from .fk import fk_torch
 
-    pos = fk_torch(x[..., :ROT].reshape(*x.shape[:-1], 24, 3, 3), x[..., ROT:])
+    pos = fk_torch(x[..., :ROT].reshape(*x.shape[:-1], NUM_JOINTS, 3, 3), x[..., ROT:])
     low = pos[..., list(GROUND_JOINTS), 1].min(dim=-1).values - GROUND_HEIGHT
     shift = torch.zeros_like(x[..., ROT:])
     shift[..., 1] = torch.clamp(low, max=0) + torch.clamp(low - GROUND_BAND, min=0)

@@ -1,6 +1,6 @@
 """The canonical motion file (.npz, spec/README.md): save, load, validate.
 
-Keys: rotmat float32 (T,24,3,3) local rotations, trans float32 (T,3) metres (SMPL transl, feet on y=0), fps=60,
+Keys: rotmat float32 (T,24,3,3) local rotations, trans float32 (T,3) metres (SMPL transl, feet on y=0), fps (spec's),
 name, genre, source, split, audio, audio_offset.
 """
 

@@ -25,9 +25,9 @@ from scipy.spatial.distance import pdist
 
 from .fk import fk
 from .metrics import frame_angles
-from .skeleton import JOINT_INDEX, rest_joints
+from .skeleton import JOINT_INDEX, NUM_JOINTS, rest_joints
 from .spec import BEAT_COLUMN as BEAT_CHANNEL  # spec/features.json "beat", spec/motion.json "fps"
-from .spec import FPS
+from .spec import FPS, JITTER_MIN_CHORD, JITTER_STEP  # spec/motion.json "jitter"
 
 # ---------------------------------------------------------------- input checks
 
@@ -309,7 +309,7 @@ def frame_deltas(rotmat, trans, name: str = "motion"):
     |trans step| (m)."""
     R = np.asarray(rotmat, np.float64)
     t = np.asarray(trans, np.float64)
-    if R.ndim != 4 or R.shape[1:] != (24, 3, 3) or t.shape != (len(R), 3):
+    if R.ndim != 4 or R.shape[1:] != (NUM_JOINTS, 3, 3) or t.shape != (len(R), 3):
         raise ValueError(f"{name}: expected rotmat (T,24,3,3) and trans (T,3), got {R.shape} and {t.shape}")
     if len(R) < 2:
         raise ValueError(f"{name}: needs at least 2 frames, got {len(R)}")
@@ -342,9 +342,10 @@ def motion_features(pos, name: str = "motion") -> dict:
 # ---------------------------------------------------------------- what a viewer sees
 #
 # Measures of what someone watching the dance notices, on world joints (T, 24, 3) from nonstop.fk at 60 fps, y up:
-# - jitter: per joint and frame t, |p_t+1 - p_t| / (|p_t+10 - p_t| / 10): the one-frame path over the mean one-frame
-#   share of the 10-frame chord. 1 for a joint moving on a straight line at constant speed, >> 1 for vibration. Pairs
-#   whose 10-frame chord is under 1 mm (a joint standing still, or turning back within 10 frames) are skipped.
+# - jitter (spec/motion.json "jitter": step s = 10 frames, min chord 1 mm): per joint and frame t,
+#   |p_t+1 - p_t| / (|p_t+s - p_t| / s): the one-frame path over the mean one-frame share of the s-frame chord. 1 for
+#   a joint moving on a straight line at constant speed, >> 1 for vibration. Pairs whose s-frame chord is under the
+#   min chord (a joint standing still, or turning back within s frames) are skipped.
 # - speed: per 1-s window (frames [60w, 60w+60), its 59 steps) the mean joint speed over joints and steps, in body
 #   heights per second; the median over windows. Body height = the rest skeleton's head joint y minus its lowest
 #   ankle/foot joint y (1.50 m on spec/skeleton.json; no head-top margin is added).
@@ -360,7 +361,7 @@ def motion_features(pos, name: str = "motion") -> dict:
 # - travel: the pelvis's horizontal path length (sum of |(dx, dz)| per frame) per minute of motion (m/min).
 
 FEET = ("left_ankle", "right_ankle", "left_foot", "right_foot")
-VIEW_WINDOW = 60  # frames: the 1-s windows of speed and grounding (as nonstop.metrics.window_deltas)
+VIEW_WINDOW = FPS  # frames: the 1-s windows of speed and grounding (as nonstop.metrics.window_deltas)
 FLOOR_BAND = (-0.03, 0.10)  # m: a window is grounded when its lowest foot point lies in this band around y = 0
 
 
@@ -376,7 +377,9 @@ def root_relative(pos) -> np.ndarray:
     return (pos - pos[:, :1]).reshape(len(pos), -1)
 
 
-def jitter_ratios(pos, step: int = 10, min_chord: float = 1e-3, name: str = "motion") -> np.ndarray:
+def jitter_ratios(
+    pos, step: int = JITTER_STEP, min_chord: float = JITTER_MIN_CHORD, name: str = "motion"
+) -> np.ndarray:
     """World joints (T,J,3) -> 1-D |p_t+1 - p_t| / (|p_t+step - p_t| / step) over joints and t < T - step, skipping
     pairs whose step-frame chord is below min_chord (m)."""
     pos = check_positions(pos, name)
@@ -388,7 +391,7 @@ def jitter_ratios(pos, step: int = 10, min_chord: float = 1e-3, name: str = "mot
     return one[keep] / (chord[keep] / step)
 
 
-def jitter(pos, step: int = 10, min_chord: float = 1e-3, name: str = "motion") -> float | None:
+def jitter(pos, step: int = JITTER_STEP, min_chord: float = JITTER_MIN_CHORD, name: str = "motion") -> float | None:
     """World joints (T,J,3) -> mean jitter ratio (1 = smooth straight motion); None when no pair is kept."""
     r = jitter_ratios(pos, step, min_chord, name)
     return float(r.mean()) if r.size else None

@@ -114,7 +114,9 @@ def sixd_to_matrix(d6):
 
 
 def orthonormalize(M):
-    """(..., 3, 3) noisy matrices -> nearest rotation (SVD, det +1). numpy or torch."""
+    """(..., 3, 3) noisy matrices -> nearest rotation (SVD, det +1), in the input's float precision (other numpy input:
+    float64). numpy or torch. The Python side's one SVD orthonormalisation; src/motion/rotations.ts orthonormalize gives
+    the same nearest rotation."""
     if isinstance(M, torch.Tensor):
         U, _, Vh = torch.linalg.svd(M)
         d = torch.sign(torch.det(U @ Vh))
@@ -122,11 +124,13 @@ def orthonormalize(M):
         D = torch.ones(M.shape[:-1], dtype=M.dtype, device=M.device)
         D = torch.cat([D[..., :2], d[..., None]], -1)
         return U @ (D[..., :, None] * Vh)
-    M = np.asarray(M, dtype=np.float64)
+    M = np.asarray(M)
+    if M.dtype not in (np.float32, np.float64):
+        M = M.astype(np.float64)
     U, _, Vh = np.linalg.svd(M)
     d = np.sign(np.linalg.det(U @ Vh))
-    d = np.where(d == 0, 1.0, d)
-    D = np.ones(M.shape[:-1])
+    d = np.where(d == 0, np.ones_like(d), d)
+    D = np.ones(M.shape[:-1], M.dtype)
     D[..., 2] = d
     return U @ (D[..., :, None] * Vh)
 

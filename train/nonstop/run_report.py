@@ -22,17 +22,19 @@ import torch
 
 from . import data as D
 from .checkpoint import VARIANTS, step_modules
-from .export import freezing_stats, load_run, make_seed, orthonormalise
+from .export import freezing_stats, load_run, make_seed
 from .metrics import freezing_rate
 from .model import MUSIC, PAST, ROT, K, rollout
 from .noise import take_noise
+from .rotations import orthonormalize
+from .skeleton import NUM_JOINTS
 
 # ---------------------------------------------------------------- errors
 
 
 def joint_angle_error(a, b) -> float:
     """model-space (...,T,219) a, b -> mean geodesic angle (degrees) between a's orthonormalised rotations and b's."""
-    ra = orthonormalise(a[..., :ROT].reshape(-1, 3, 3).astype(np.float64))
+    ra = orthonormalize(a[..., :ROT].reshape(-1, 3, 3).astype(np.float64))
     rb_ = b[..., :ROT].reshape(-1, 3, 3).astype(np.float64)
     rel = np.swapaxes(ra, -1, -2) @ rb_
     cos = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
@@ -155,13 +157,13 @@ def generation(ck, rb, tb, preds, win, seconds) -> dict:
                 seed,
                 s.feat[max(s.offset, 0) :],
                 st["feat_mean"],
-                seconds * 60,
+                seconds * D.FPS,
                 **step_modules(v, rb, tb, bank, keys, values),
             )
             if not np.isfinite(m).all():
                 raise ValueError(f"variant {v}: NaN in the generated dance of {s.name}")
             gen.append(m)
-        rt = [(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]) for m in gen]
+        rt = [(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]) for m in gen]
         out[v] = {
             "freezing_rate": freezing_rate(rt, fz["pose_threshold"], fz["trans_threshold"]),
             "speed_ratio": float(np.mean([np.abs(np.diff(m[PAST:, :ROT], axis=0)).mean() for m in gen]) / truth_speed),

@@ -27,6 +27,7 @@ from .checkpoint import load_checkpoint, step_modules, uses_tb
 from .export import freezing_stats, make_seed
 from .metrics import freezing_rate
 from .run_report import generate_dance
+from .skeleton import NUM_JOINTS
 from .spec import FPS, PAST, ROT, K
 
 
@@ -74,7 +75,7 @@ def segment_fids(seqs, songs, gen, frames) -> dict:
 def accelerations(m) -> dict:
     """world frames (T,219) -> per frame 1..T-2 the acceleration (m/s^2) centred on it: pelvis on the floor (x, z),
     pelvis height (y), and the joints relative to the pelvis (mean over joints)."""
-    p = Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:])
+    p = Q.positions(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:])
     a = (p[2:] - 2 * p[1:-1] + p[:-2]) * FPS**2
     return {
         "pelvis_floor": np.linalg.norm(a[:, 0, [0, 2]], axis=-1),
@@ -131,14 +132,14 @@ def main():
     bank, keys, values = ck["banks"][-1], ck["keys"][-1], ck["values"][-1]
     seed, _ = make_seed(rb, bank)
     mods = step_modules(a.modules or a.variant, rb, tb, bank, keys, values)
-    frames = a.seconds * 60
+    frames = a.seconds * FPS
     pos, truth, gen = [], [], []
     for s in songs:
         m = generate_dance(pred, seed, s.feat[max(s.offset, 0) :], st["feat_mean"], frames, take=a.take, **mods)
         gen.append(m[M.PAST :])
-        pos.append(Q.positions(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]))
+        pos.append(Q.positions(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]))
         t = s.motion[:frames]
-        truth.append(Q.positions(t[:, :ROT].reshape(-1, 24, 3, 3), t[:, ROT:]))
+        truth.append(Q.positions(t[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), t[:, ROT:]))
     if a.sheet:
         from .contact_sheet import plot_contact_sheet
 
@@ -157,15 +158,17 @@ def main():
     vt = Q.viewer_measures([Q.viewer_parts(p) for p in truth])
     fz = freezing_stats(ck["data_dir"])
     frozen = freezing_rate(
-        [(m[:, :ROT].reshape(-1, 24, 3, 3), m[:, ROT:]) for m in gen], fz["pose_threshold"], fz["trans_threshold"]
+        [(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]) for m in gen],
+        fz["pose_threshold"],
+        fz["trans_threshold"],
     )
     rot_speed = lambda ms: [
-        float(np.mean([np.abs(np.diff(m[i : i + 600, :ROT], axis=0)).mean() for m in ms]))
-        for i in range(0, min(len(m) for m in ms) - 599, 600)
+        float(np.mean([np.abs(np.diff(m[i : i + 10 * FPS, :ROT], axis=0)).mean() for m in ms]))
+        for i in range(0, min(len(m) for m in ms) - 10 * FPS + 1, 10 * FPS)
     ]
     gen_trans = [
-        float(np.mean([np.linalg.norm(np.diff(m[i : i + 600, ROT:], axis=0), axis=-1).mean() for m in gen]))
-        for i in range(0, min(len(m) for m in gen) - 599, 600)
+        float(np.mean([np.linalg.norm(np.diff(m[i : i + 10 * FPS, ROT:], axis=0), axis=-1).mean() for m in gen]))
+        for i in range(0, min(len(m) for m in gen) - 10 * FPS + 1, 10 * FPS)
     ]
     out = {
         "runs": a.run,

@@ -1,7 +1,8 @@
 """The shared numbers, read from spec/*.json (the only place they are written; TypeScript reads the same files).
 
 FPS, DIM, ROT, PAST, MUSIC, K, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
-GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order).
+GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order); JITTER_STEP, JITTER_MIN_CHORD:
+spec/motion.json "jitter". The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
 """
 
 import json
@@ -29,8 +30,16 @@ FEAT: int = int(_features["dim"])
 GROUND_JOINTS: tuple[int, ...] = tuple(_skeleton["joint_names"].index(n) for n in _motion["ground"]["joints"])
 GROUND_HEIGHT: float = float(_motion["ground"]["height_m"])
 GROUND_BAND: float = float(_motion["ground"]["band_m"])
+JITTER_STEP: int = int(_motion["jitter"]["step"])
+JITTER_MIN_CHORD: float = float(_motion["jitter"]["min_chord_m"])
 PHASE_CYCLES: tuple[int, ...] = tuple(int(c) for c in _features["beat_phase"]["cycles"])
 MUSIC_DIM: int = int(_features["music_dim"])  # the predictor's music input: FEAT features ++ beat phase
 BEAT_COLUMN: int = next(l["start"] for l in _features["layout"] if l["name"] == "beat")
 if MUSIC_DIM != FEAT + 2 * len(PHASE_CYCLES):
     raise ValueError("spec/features.json: music_dim must be dim + 2 * len(beat_phase.cycles)")
+if int(_features["fps"]) != FPS:
+    raise ValueError("spec/features.json: fps must be spec/motion.json's")
+if len(_skeleton["joint_names"]) != int(_motion["joints"]) or ROT != 9 * int(_motion["joints"]):
+    raise ValueError("spec/motion.json: joints must be spec/skeleton.json's count and rotation_dims 9 x joints")
+if DIM != ROT + int(_motion["translation_dims"]):
+    raise ValueError("spec/motion.json: dim must be rotation_dims + translation_dims")

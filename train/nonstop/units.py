@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .skeleton import NUM_JOINTS
 from .spec import DIM, FPS, ROT
 
 MUSIC_FPS = 25  # the annotations' start_pos / end_pos are 25-fps music frames
@@ -229,7 +230,7 @@ def body_frames(motion: np.ndarray) -> np.ndarray:
     """(T,219) -> (T,24,3) FK joints relative to the pelvis, each frame turned about y to face +z (the pose alone)."""
     from .fk import fk
 
-    p = fk(motion[:, :ROT].reshape(-1, 24, 3, 3), motion[:, ROT:])
+    p = fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])
     p = p - p[:, :1]
     R0 = motion[:, :9].reshape(-1, 3, 3)
     a = np.arctan2(R0[:, 0, 2], R0[:, 2, 2])
@@ -321,7 +322,7 @@ def unit_speed(u: Unit) -> np.ndarray:
     from .fk import fk
 
     x = u.frames[1:-1]
-    p = fk(x[:, :ROT].reshape(-1, 24, 3, 3), x[:, ROT:])
+    p = fk(x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), x[:, ROT:])
     return np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)
 
 

@@ -21,11 +21,12 @@ import numpy as np
 import torch
 
 from .checkpoint import VARIANTS, step_modules, uses_tb
+from .data import recentre
 from .fk import fk
 from .phase import beat_phase, music_input
 from .rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
 from .skeleton import NUM_JOINTS, SPEC_DIR
-from .spec import BEAT_COLUMN, FEAT, FREEZING_WINDOW, PHASE_CYCLES, ROT, K
+from .spec import BEAT_COLUMN, DIM, FEAT, FPS, FREEZING_WINDOW, MUSIC, MUSIC_DIM, PAST, PHASE_CYCLES, ROT, K
 
 SEED, COUNT = 20221, 50
 DIGITS = 12  # significant digits: far below the 1e-5 the TS test checks, a third smaller than full repr
@@ -96,8 +97,9 @@ def generate_config():
     """-> the vector model's Config: train/configs/tiny.json "model" (4 hypotheses drawn with a 1-wide noise input),
     n 4, seam 8."""
     from .model import Config
+    from .train import TrainConfig, load_config
 
-    tiny = json.loads((Path(__file__).resolve().parents[1] / "configs" / "tiny.json").read_text())["model"]
+    tiny = TrainConfig.from_dict(load_config(Path(__file__).resolve().parents[1] / "configs" / "tiny.json")).model
     return Config.from_dict({**tiny, "n": 4, "seam": 8.0})
 
 
@@ -116,13 +118,13 @@ def _r16(a) -> np.ndarray:
 def smooth_dance(rng, n: int, sway_hz: float, walk: float) -> np.ndarray:
     """rng, frames, the root's sideways sway (Hz) and walk (m/s) -> (n,219) smooth random joint rotations (a sine per
     axis about a random pose) and root translation (sway in x, 1.1 m up, a steady walk in z)."""
-    t = np.arange(n)[:, None] / 60.0
+    t = np.arange(n)[:, None] / FPS
     amp, freq, phase = (
-        rng.uniform(0.05, 0.4, (1, 24, 3)),
-        rng.uniform(0.3, 1.5, (1, 24, 3)),
-        rng.uniform(0, 6.3, (1, 24, 3)),
+        rng.uniform(0.05, 0.4, (1, NUM_JOINTS, 3)),
+        rng.uniform(0.3, 1.5, (1, NUM_JOINTS, 3)),
+        rng.uniform(0, 6.3, (1, NUM_JOINTS, 3)),
     )
-    aa = rng.normal(0, 0.15, (1, 24, 3)) + amp * np.sin(2 * np.pi * freq * t[..., None] + phase)
+    aa = rng.normal(0, 0.15, (1, NUM_JOINTS, 3)) + amp * np.sin(2 * np.pi * freq * t[..., None] + phase)
     trans = np.concatenate([0.3 * np.sin(2 * np.pi * sway_hz * t), 1.1 + 0 * t, walk * t], axis=1)
     return np.concatenate([axis_angle_to_matrix(aa).reshape(n, -1), trans], axis=1)
 
@@ -130,19 +132,17 @@ def smooth_dance(rng, n: int, sway_hz: float, walk: float) -> np.ndarray:
 def generate_inputs(seed: int = GEN_SEED):
     """-> (seed motion (120,219) float32: a smooth grounded dance, trans x,z from 0; features (300,35) float32), both
     exactly what their IN_DECIMALS-decimal JSON text reads back as."""
-    from .model import PAST, ground
+    from .model import ground
 
     rng = np.random.default_rng(seed)
-    x = smooth_dance(rng, PAST, 0.4, 0.25)
-    x[:, 216] -= x[0, 216]
-    x[:, 218] -= x[0, 218]
+    x = recentre(smooth_dance(rng, PAST, 0.4, 0.25))
     x = ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64)
     motion = _f32(x, IN_DECIMALS)
     i = np.arange(GEN_MUSIC_FRAMES)[:, None]
-    f = rng.normal(0, 1, (1, 35)) + rng.uniform(0.3, 1.5, (1, 35)) * np.sin(
-        i / rng.uniform(5, 60, (1, 35)) + rng.uniform(0, 6.3, (1, 35))
+    f = rng.normal(0, 1, (1, FEAT)) + rng.uniform(0.3, 1.5, (1, FEAT)) * np.sin(
+        i / rng.uniform(5, 60, (1, FEAT)) + rng.uniform(0, 6.3, (1, FEAT))
     )
-    f[:, 34] = i[:, 0] % 30 == 0  # a 2 Hz beat
+    f[:, BEAT_COLUMN] = i[:, 0] % 30 == 0  # a 2 Hz beat
     return motion, _f32(f, IN_DECIMALS)
 
 
@@ -167,7 +167,7 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     with torch.no_grad():
         for p in preds.values():
             if c.modes:  # poses near the rest pose, apart (drawing the wrong one shows)
-                eye = torch.eye(3).flatten().repeat(24)
+                eye = torch.eye(3).flatten().repeat(NUM_JOINTS)
                 p.anchors.copy_(
                     torch.cat(
                         [eye + 0.1 * torch.randn(c.modes, K, ROT), 0.01 * torch.randn(c.modes, K, 3).cumsum(1)], -1
@@ -248,7 +248,6 @@ def generate_variants(
 ) -> dict:
     """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (run_report.generate_dance) on the vector's inputs
     (features (T,35): their music input, features ++ beat phase, is what the predictors read)."""
-    from .model import PAST, K
     from .run_report import generate_dance
 
     return {
@@ -386,7 +385,6 @@ def beat_inputs(seed: int = GEN_SEED + 7):
     """-> (a synthetic annotated dance (900,219) and its annotation, 4 bars of 3 at 1.5 s, features (600,35), grid
     beats (frames) with a tempo change, seed motion (120,219)), each exactly what its JSON text reads back as."""
     from .model import ground
-    from .spec import PAST
 
     rng = np.random.default_rng(seed)
     x = smooth_dance(rng, 900, 0.3, 0.2)
@@ -400,8 +398,8 @@ def beat_inputs(seed: int = GEN_SEED + 7):
         "meter": 3,
     }
     i = np.arange(600)[:, None]
-    f = rng.normal(0, 1, (1, 35)) + rng.uniform(0.3, 1.5, (1, 35)) * np.sin(
-        i / rng.uniform(5, 60, (1, 35)) + rng.uniform(0, 6.3, (1, 35))
+    f = rng.normal(0, 1, (1, FEAT)) + rng.uniform(0.3, 1.5, (1, FEAT)) * np.sin(
+        i / rng.uniform(5, 60, (1, FEAT)) + rng.uniform(0, 6.3, (1, FEAT))
     )
     f[:, 0] = np.abs(f[:, 0])
     feat = _f32(f, IN_DECIMALS)
@@ -457,9 +455,9 @@ def write_beat(vectors_dir, log=print) -> dict:
     ]
     torch.manual_seed(GEN_SEED)
     stats = {
-        "motion": (np.zeros(219, np.float32), np.full(219, 0.5, np.float32)),
-        "vel": np.full(219, 0.05, np.float32),
-        "music": (np.zeros(43, np.float32), np.ones(43, np.float32)),
+        "motion": (np.zeros(DIM, np.float32), np.full(DIM, 0.5, np.float32)),
+        "vel": np.full(DIM, 0.05, np.float32),
+        "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
     }
     from . import beat_train
 
@@ -474,7 +472,11 @@ def write_beat(vectors_dir, log=print) -> dict:
         p_.data.normal_(0, 0.3)
     ch.eval()
     P, Dp = ch.pred.c.prior, ch.pred.c.d
-    ex = {"motion": torch.zeros(2, 120, 219), "music": torch.zeros(2, 240, 43), "prior": torch.zeros(2, P, Dp)}
+    ex = {
+        "motion": torch.zeros(2, PAST, DIM),
+        "music": torch.zeros(2, MUSIC, MUSIC_DIM),
+        "prior": torch.zeros(2, P, Dp),
+    }
     export_graph(ch, ["motion", "music", "prior"], "logits", ex, out / "chooser.onnx")
     _strip_metadata(out / "chooser.onnx")
     sess = ort.InferenceSession(str(out / "chooser.onnx"))
@@ -482,7 +484,7 @@ def write_beat(vectors_dir, log=print) -> dict:
     tb = ort.InferenceSession(str(g_dir / gen["tb"]))
     rb = ort.InferenceSession(str(g_dir / gen["rb"]))
     B, Kb, Vb = np.fromfile(g_dir / gen["genres"]["all"]["banks"], "<f4").reshape(3, gen["N"], gen["Z"])
-    seed_motion = np.fromfile(g_dir / gen["genres"]["all"]["seed"], "<f4").reshape(120, 219)
+    seed_motion = np.fromfile(g_dir / gen["genres"]["all"]["seed"], "<f4").reshape(PAST, DIM)
 
     def choose(past, music):
         prior = tb.run(["prior"], {"past": past[None], "keys": Kb, "values": Vb})[0]
@@ -490,7 +492,7 @@ def write_beat(vectors_dir, log=print) -> dict:
 
     from .noise import take_noise
 
-    take, frames = 3, 120 + BEAT_FRAMES
+    take, frames = 3, PAST + BEAT_FRAMES
     noise = take_noise(take, 64, 1)[:, 0]
     grid = Grid(beats, 3, 1)
     plan, drawn, probs = plan_dance(choose, units, feat, grid, seed_motion, frames, "all", noise, temperature=0.7)
@@ -553,7 +555,7 @@ def write_beat(vectors_dir, log=print) -> dict:
         "music_first": _sig(beat_music(feat, grid, 2)),
         "drawn": [[int(u), int(b)] for u, b, _ in drawn],
         "probs_first": [float(x) for x in probs[0]],
-        "clip": _sig(clip[120:frames], BEAT_DIGITS),
+        "clip": _sig(clip[PAST:frames], BEAT_DIGITS),
     }
     (vectors_dir / "beat.json").write_text(json.dumps(vec, separators=(",", ":")))
     log(f"wrote {vectors_dir / 'beat.json'}: {len(drawn)} units drawn, {len(units)} in the library")

@@ -52,9 +52,14 @@ def test_vector_figures_are_quality_jitter_of_its_inputs():
     assert v["windows"][JV.STILL[1] - 1]["pairs"] < full  # the still stretch's chords are skipped
 
 
-def test_spec_rule_is_quality_defaults():
+def test_quality_jitter_defaults_are_the_spec_rule():
+    # quality.jitter reads its step and min chord from nonstop.spec; the vector is written with the same rule
+    v = json.loads(VECTOR.read_text())
     assert JV.spec_jitter() == RULE
-    assert (RULE["step"], RULE["min_chord_m"]) == (10, 1e-3)
+    assert (v["step"], v["min_chord_m"]) == (RULE["step"], RULE["min_chord_m"])
+    pos = fk(axis_angle_to_matrix(np.array(v["axis_angle"])), np.array(v["trans"]))
+    assert Q.jitter(pos) == Q.jitter(pos, RULE["step"], RULE["min_chord_m"])
+    assert Q.jitter_ratios(pos).size == Q.jitter_ratios(pos, RULE["step"], RULE["min_chord_m"]).size
 
 
 def test_spec_truth_is_the_measured_ground_truth_jitter():

@@ -3,6 +3,7 @@ import pytest
 
 from nonstop.motion_io import Motion, MotionError, load_motion, put_on_floor, save_motion
 from nonstop.rotations import axis_angle_to_matrix
+from nonstop.spec import FPS
 
 
 def make(T=30, **kw):
@@ -74,7 +75,7 @@ def test_load_rejects_broken_files(tmp_path):
     R = m.rotmat.astype(np.float32)
     R[5, 3, 0, 0] = np.nan
     np.savez(
-        q, rotmat=R, trans=m.trans, fps=60, name="x", genre="g", source="s", split="train", audio="", audio_offset=0.0
+        q, rotmat=R, trans=m.trans, fps=FPS, name="x", genre="g", source="s", split="train", audio="", audio_offset=0.0
     )
     with pytest.raises(MotionError, match=r"nan.npz: rotmat has 1 non-finite.*frame 5"):
         load_motion(q)

@@ -7,8 +7,7 @@ from nonstop import metrics, quality
 from nonstop.fk import fk
 from nonstop.rotations import axis_angle_to_matrix
 from nonstop.skeleton import JOINT_INDEX, rest_joints
-
-FPS = 60
+from nonstop.spec import FPS
 
 
 def dance(T, rng, amp=0.4, trans_speed=0.3, freq=(0.5, 2.0)):

@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 
 from nonstop import quality as Q
-
-FPS = 60
+from nonstop.spec import FPS
 
 
 def beat_dance(beats, T, rng, joints=24, noise=0.0, moves=None):

@@ -12,8 +12,8 @@ from nonstop import quality as Q
 from nonstop.contact_sheet import bone_segments, front_view, plot_contact_sheet, sheet_frames
 from nonstop.fk import fk
 from nonstop.skeleton import JOINT_INDEX, rest_joints
+from nonstop.spec import FPS
 
-FPS = 60
 FEET = [JOINT_INDEX[j] for j in Q.FEET]
 
 

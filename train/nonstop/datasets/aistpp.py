@@ -14,6 +14,7 @@ import numpy as np
 
 from ..motion_io import FPS, Motion, put_on_floor
 from ..rotations import axis_angle_to_matrix
+from ..skeleton import NUM_JOINTS
 
 GENRES = {
     "gBR": "break",
@@ -52,11 +53,13 @@ def read_pkl(path) -> tuple[np.ndarray, np.ndarray]:
     poses = np.asarray(d["smpl_poses"], np.float64)
     trans = np.asarray(d["smpl_trans"], np.float64)
     scale = float(np.asarray(d["smpl_scaling"]).reshape(-1)[0])
-    if poses.ndim != 2 or poses.shape[1] != 72 or trans.shape != (len(poses), 3) or len(poses) == 0:
-        raise ValueError(f"{path}: smpl_poses {poses.shape} / smpl_trans {trans.shape}, expected (N,72) / (N,3)")
+    if poses.ndim != 2 or poses.shape[1] != 3 * NUM_JOINTS or trans.shape != (len(poses), 3) or len(poses) == 0:
+        raise ValueError(
+            f"{path}: smpl_poses {poses.shape} / smpl_trans {trans.shape}, expected (N,{3 * NUM_JOINTS}) / (N,3)"
+        )
     if not (np.isfinite(poses).all() and np.isfinite(trans).all()) or not np.isfinite(scale) or scale <= 0:
         raise ValueError(f"{path}: non-finite values or bad smpl_scaling {scale}")
-    return axis_angle_to_matrix(poses.reshape(-1, 24, 3)), trans / scale
+    return axis_angle_to_matrix(poses.reshape(-1, NUM_JOINTS, 3)), trans / scale
 
 
 def read_splits(splits_dir) -> tuple[set, set, set]:
