@@ -256,8 +256,7 @@ def refine(plan: np.ndarray, frames: int, rb=None, seams=(), blend: float = 8.0,
         if rb is not None and w.max() > 0:
             win = np.concatenate([clip[t - (PAST - K) : t], plan[t : t + K]]).astype(np.float32)
             wx, wz = float(win[0, ROT]), float(win[0, ROT + 2])
-            win[:, ROT] -= wx
-            win[:, ROT + 2] -= wz
+            win = recentre(win)
             ref = rb(win)[PAST - K : PAST - K + n].astype(np.float64)
             ref[:, ROT] += wx
             ref[:, ROT + 2] += wz
