@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .skeleton import NUM_JOINTS
-from .spec import FPS, ROT
+from .spec import ROT
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -37,12 +37,6 @@ def read_bvh(path) -> np.ndarray:
         rot[:, JOINT_INDEX[name]] = R
     trans = poss[b.names.index("pelvis")] / scale - OFFSETS[0]
     return np.concatenate([rot.reshape(n, ROT), trans], 1)
-
-
-def cli_flags(cli=REPO / "src" / "model" / "cli.ts") -> set[str]:
-    """Which of the paper protocol's options (--seed, --start, --frames) the CLI parses."""
-    text = Path(cli).read_text() if Path(cli).exists() else ""
-    return {f for f in ("--seed", "--start", "--frames", "--features") if f"'{f}'" in text or f'"{f}"' in text}
 
 
 def cli_command(
@@ -81,34 +75,6 @@ def cli_command(
     return cmd
 
 
-def excerpt(song, start: float, seconds: float, out_wav) -> Path:
-    """ffmpeg: song [start, start + seconds) -> mono 44.1 kHz WAV of exactly that many samples."""
-    n = int(round(seconds * 44100))
-    cmd = [
-        "ffmpeg",
-        "-v",
-        "error",
-        "-y",
-        "-ss",
-        f"{start:.6f}",
-        "-i",
-        str(song),
-        "-ac",
-        "1",
-        "-ar",
-        "44100",
-        "-af",
-        f"apad=whole_len={n}",
-        "-frames:a",
-        str(n),
-        str(out_wav),
-    ]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RuntimeError(f"{song}: ffmpeg could not cut [{start:.2f}, {start + seconds:.2f}) s: {r.stderr[-500:]}")
-    return Path(out_wav)
-
-
 def generate(song, variant: str, workdir, models=None, return_summary: bool = False, **kw):
     """One CLI call -> (N,219) frames read back from the BVH it writes [, the CLI's --json summary].
     Raises with the CLI's own message on failure."""
@@ -130,34 +96,27 @@ def generate(song, variant: str, workdir, models=None, return_summary: bool = Fa
 
 
 class Generator:
-    """Runs the CLI once per (song, variant, segment), caching what it reads back under `cache` (.npy).
-
-    The paper protocol needs the CLI's --seed/--start/--frames. Where the CLI lacks them, it falls back to cutting the
-    song to the segment's [start, start + frames) with ffmpeg and generating from the app's own seed (self.fallback).
-    """
+    """Runs the CLI once per (song, variant, segment), caching what it reads back under `cache` (.npy). The paper
+    protocol seeds each segment with its ground truth (the CLI's --seed/--start/--frames)."""
 
     def __init__(self, models, cache, log=print):
         self.models, self.cache, self.log = Path(models), Path(cache), log
-        self.calls, self.seconds, self.fallback = 0, 0.0, False
-        self.flags = cli_flags()
+        self.calls, self.seconds = 0, 0.0
 
     def __call__(self, song, variant, genre=None, seed=None, start=None, frames=None, tag="", features=None, take=0):
         """-> (N,219) frames. Without a seed: the whole song, or its first `frames` (from its features); take N
         (CLI --take) dances it another way (take 0: the key of earlier runs' cache)."""
-        seeded = seed is not None and {"--seed", "--start", "--frames"} <= self.flags
-        feats = features if features is not None and "--features" in self.flags and Path(features).exists() else None
-        mode = "song" if seed is None else ("seeded" if seeded else "cut")
+        feats = features if features is not None and Path(features).exists() else None
+        mode = "song" if seed is None else "seeded"
         tag = f"{tag}_take{int(take)}" if take else tag
         if feats is not None:  # features recomputed (another beat tracker, say) are another dance: another key
             tag = f"{tag}_f{hashlib.sha1(Path(feats).read_bytes()).hexdigest()[:10]}"
         hit = self.cache / f"{Path(song).stem}__{variant}__{tag}__{mode}.npy"
-        if seed is not None and not seeded:
-            self.fallback = True
         if hit.exists():
             return np.load(hit).astype(np.float64)
         t0 = time.time()
         with tempfile.TemporaryDirectory() as tmp:
-            if seeded:
+            if seed is not None:
                 np.save(Path(tmp) / "seed.npy", np.asarray(seed, np.float32))
                 x = generate(
                     None if feats else song,
@@ -171,9 +130,6 @@ class Generator:
                     features=feats,
                     take=take,
                 )
-            elif seed is not None:
-                wav = excerpt(song, start, frames / FPS, Path(tmp) / f"{Path(song).stem}_{tag}.wav")
-                x = generate(wav, variant, tmp, models=self.models, genre=genre, take=take)
             elif feats is not None:  # the song (or its first `frames`) from its precomputed features
                 n = int(np.load(feats, mmap_mode="r").shape[0])
                 x = generate(

@@ -376,12 +376,6 @@ def _rel(a, b):
 def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
     """Observations that follow from the run's own numbers (no judgement typed in by hand), as report lines."""
     out = []
-    if gen.fallback:
-        out.append(
-            "- The paper protocol here is **not** seeded from ground truth: the CLI has no --seed/--start/--frames, "
-            "so each segment is generated from the app's seed on the song cut 2 s before the segment. Numbers "
-            "measure 20 s of generation after a 2-s seed, on the right music, not continuation of the dancer."
-        )
     for e in entries:
         rows = {r["name"]: r for r in e["rows"]}
         b = rows.get("baseline")

@@ -378,12 +378,7 @@ def evaluate(
                 rows,
                 viewer=view,
                 description=f"{len(segs)} non-overlapping 20-s segments of {len(test)} test songs, "
-                + (
-                    "**each generated from the app's own seed on the song cut to [segment start - 2 s, segment end) "
-                    "(the CLI has no --seed/--start/--frames yet), not from its ground-truth frames**; "
-                    if gen.fallback
-                    else "each seeded with its own 120 ground-truth frames; "
-                )
+                + "each seeded with its own 120 ground-truth frames; "
                 + f"{SEG} generated frames scored against the music of the segment. FID reference: {len(ref)} "
                 "held-out ground-truth segments (the test songs only; "
                 + (

@@ -273,8 +273,8 @@ def test_generator_passes_the_take_and_keys_the_cache_by_it(tmp_path):
     np.save(tmp_path / "f.npy", np.zeros((5, 35), np.float32))
     key = f"s__full__tempo_f{hashlib.sha1((tmp_path / 'f.npy').read_bytes()).hexdigest()[:10]}__song"
     np.save(tmp_path / "cache" / f"{key}.npy", np.full((2, 219), 2, np.float32))
-    if "--features" in gen.flags:  # features in the key: recomputed features are not read from an older cache
-        assert gen("s.mp3", "full", tag="tempo", features=tmp_path / "f.npy")[0, 0] == 2 and gen.calls == 0
+    # features in the key: recomputed features are not read from an older cache
+    assert gen("s.mp3", "full", tag="tempo", features=tmp_path / "f.npy")[0, 0] == 2 and gen.calls == 0
 
 
 def tiny_chooser(path, output_probs=False):

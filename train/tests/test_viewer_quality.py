@@ -307,7 +307,7 @@ def test_view_rows_targets_and_markdown(tmp_path):
         "thresholds": {"pose_threshold": 0.01, "trans_threshold": 0.01},
         "gt_freeze_train": 0.1,
         "gt_freeze_test": 0.1,
-        "discussion": R.discussion([back], 3, SimpleNamespace(fallback=False, calls=0, seconds=0.0)),
+        "discussion": R.discussion([back], 3, SimpleNamespace(calls=0, seconds=0.0)),
         "dance_figure": "fig_dance.png",
         "dance_caption": "c",
     }
