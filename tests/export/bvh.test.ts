@@ -4,8 +4,8 @@ import { describe, expect, it } from 'vitest';
 import { rotationToEulerZXY, toBvh } from '../../src/export/bvh.ts';
 import { fkClip } from '../../src/motion/fk.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
 import { JOINT_NAMES } from '../../src/motion/skeleton.ts';
+import { axisAngleToMatrix } from '../motion/conversions.ts';
 import { maxAbsDiff, randomRotation, rng } from '../motion/helpers.ts';
 import { bvhTestMotion } from './write-bvh-fixture.ts';
 

@@ -8,7 +8,7 @@ import { pathToFileURL } from 'node:url';
 import { toBvh } from '../../src/export/bvh.ts';
 import { fkClip } from '../../src/motion/fk.ts';
 import { DIM, type MotionClip } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
+import { axisAngleToMatrix } from '../motion/conversions.ts';
 import { randomMotion, rng } from '../motion/helpers.ts';
 
 // z, x, y (radians) -> Rz Rx Ry written at out[o..o+9)

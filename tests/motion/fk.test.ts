@@ -3,8 +3,8 @@ import { describe, expect, it } from 'vitest';
 import skeletonJson from '../../spec/skeleton.json';
 import { fkClip, fkFrame, forwardKinematics } from '../../src/motion/fk.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
 import { CHILDREN, JOINT_NAMES, jointIndex, OFFSETS, PARENTS } from '../../src/motion/skeleton.ts';
+import { axisAngleToMatrix } from './conversions.ts';
 import { maxAbsDiff, randomMotion } from './helpers.ts';
 
 describe('skeleton', () => {

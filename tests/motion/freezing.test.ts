@@ -3,7 +3,7 @@ import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
 import { FreezingMeter, freezing, WINDOW } from '../../src/motion/freezing.ts';
 import { createClip, DIM, type MotionClip, ROT_DIMS } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
+import { axisAngleToMatrix } from './conversions.ts';
 import { randomMotion } from './helpers.ts';
 
 const thresholds = { poseThreshold: 0.005, transThreshold: 0.002 };

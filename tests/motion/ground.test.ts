@@ -6,8 +6,8 @@ import skeletonJson from '../../spec/skeleton.json';
 import { fkFrame, forwardKinematics } from '../../src/motion/fk.ts';
 import { GROUND, groundFrame, lowestGroundY, makeGround } from '../../src/motion/ground.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
 import { jointIndex } from '../../src/motion/skeleton.ts';
+import { axisAngleToMatrix } from './conversions.ts';
 import { randomMotion } from './helpers.ts';
 
 const rule = motionSpec.ground;

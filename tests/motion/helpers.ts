@@ -1,10 +1,9 @@
 // Test helpers: a seeded random generator and random rotations / plausible motions built with our own code.
 
 import { createClip, DIM, type MotionClip, ROT_DIMS } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
-
 /** Deterministic uniform [0, 1) generator: the one the audio fixtures use. */
 import { seededRandom as rng } from '../audio/synth.ts';
+import { axisAngleToMatrix } from './conversions.ts';
 
 export { rng };
 

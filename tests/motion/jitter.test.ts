@@ -7,7 +7,7 @@ import motionSpec from '../../spec/motion.json';
 import { forwardKinematics } from '../../src/motion/fk.ts';
 import { JITTER, JitterMeter, jitter } from '../../src/motion/jitter.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
+import { axisAngleToMatrix } from './conversions.ts';
 import { randomMotion } from './helpers.ts';
 
 const path = fileURLToPath(new URL('../../spec/vectors/jitter.json', import.meta.url));

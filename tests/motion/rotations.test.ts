@@ -1,16 +1,15 @@
 import { describe, expect, it } from 'vitest';
+import { geodesicAngle, orthonormalize } from '../../src/motion/rotations.ts';
 import {
   axisAngleToMatrix,
   axisAngleToQuat,
-  geodesicAngle,
   matrixToAxisAngle,
   matrixToQuat,
   matrixToSixD,
-  orthonormalize,
   quatToAxisAngle,
   quatToMatrix,
   sixDToMatrix,
-} from '../../src/motion/rotations.ts';
+} from './conversions.ts';
 import { maxAbsDiff, randomAxisAngle, randomRotation, rng } from './helpers.ts';
 
 const mul = (a: ArrayLike<number>, b: ArrayLike<number>) =>

@@ -14,7 +14,7 @@ import {
   quatToAxisAngle,
   quatToMatrix,
   sixDToMatrix,
-} from '../../src/motion/rotations.ts';
+} from './conversions.ts';
 import { maxAbsDiff } from './helpers.ts';
 
 interface Pose {

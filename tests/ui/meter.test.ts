@@ -5,8 +5,8 @@ import { readFileSync } from 'node:fs';
 import { describe, expect, it } from 'vitest';
 import { JITTER, jitter } from '../../src/motion/jitter.ts';
 import { createClip, DIM, ROT_DIMS } from '../../src/motion/motion.ts';
-import { axisAngleToMatrix } from '../../src/motion/rotations.ts';
 import { createMeter } from '../../src/ui/meter.ts';
+import { axisAngleToMatrix } from '../motion/conversions.ts';
 import { randomMotion } from '../motion/helpers.ts';
 
 const manifest = JSON.parse(readFileSync(new URL('../../models/manifest.json', import.meta.url), 'utf8'));
