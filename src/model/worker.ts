@@ -15,7 +15,9 @@ const post = (m: WorkerMessage, transfer: Transferable[] = []) => (self as unkno
 let giveFeatures: (f: Features) => void = () => {};
 const featuresArrive = new Promise<Features>((resolve) => (giveFeatures = resolve));
 
-// (nothing) -> the wasm build of onnxruntime-web with explicit file URLs (toolchain.md: else its pthread worker loads the app)
+// (nothing) -> the wasm build of onnxruntime-web with explicit file URLs: with a plain import, ORT's pthread worker
+// re-imports ORT's module URL, and the build puts shared helpers in the app's index.js, so that worker would run the app
+// and fail on "document is not defined". vite.config.ts keeps onnxruntime-web out of the dev server's pre-bundling.
 async function loadOrt(): Promise<Ort> {
   const ort = (await import('onnxruntime-web/wasm')) as unknown as Ort;
   ort.env.wasm.wasmPaths = { mjs: mjsUrl, wasm: wasmUrl };
