@@ -58,7 +58,7 @@ def load_motion(path: str | Path) -> tuple[np.ndarray, dict]:
 def load_feature_file(path: str | Path) -> np.ndarray:
     """data/features/<stem>.npy -> (T,35) float32; uses nonstop.features.load_features when it exists."""
     try:
-        from .features import load_features  # owned by the audio engineer
+        from .features import load_features  # the reader of the cache that npm run features writes
 
         f = np.asarray(load_features(path), dtype=np.float32)
     except ImportError:

@@ -1,6 +1,8 @@
 """The whole Nonstop model in one file, in the order data flows (Sun et al. 2022, "You Never Stop Dancing").
 
-1. Predictor: motion transformer + audio transformer -> cross-modal transformer -> next K frames (FACT-style).
+1. Predictor: motion transformer + audio transformer -> cross-modal transformer -> the next K frames: with modes (the
+   shipped predictors) one of `modes` training futures chosen by its logits and blended into from the past; with
+   modes = 0, regressed velocities. Chooser (beat time, the app's full variant) wraps it to choose whole units.
 2. RefineBank (RB): encoder E -> n latents over the window -> soft projection onto a bank B -> decoder D.
 3. TransitBank (TB): query encoder (a frozen copy of E) -> mean-pool -> read keys K / values V -> read decoder
    -> P extra tokens for the predictor.
@@ -152,11 +154,30 @@ def facing(R0):
 
 
 class Predictor(nn.Module):
-    """motion [B,120,219] + music [B,240,MUSIC_DIM] (+ prior [B,P,d]) -> future [B,20,219] (same reference as motion).
+    """motion [B,120,219] + music [B,240,MUSIC_DIM] (+ prior [B,P,d]) (+ noise [B,c.noise]) -> future [B,20,219]
+    (same reference as motion).
 
     The motion goes in as pose and velocity (each over its own std, so a frame's motion is as visible as its pose);
-    the future comes out as velocities (over the velocity std) added to the last frame's velocity and integrated
-    from the last frame: an untrained predictor keeps moving as the past did."""
+    motion, music (and TB's prior) tokens meet in the cross-modal transformer, whose K / motion_stride output tokens
+    stand for the next K frames.
+
+    c.modes > 0 (the shipped predictors: configs/ship.json has modes = 256): it chooses and regresses nothing. Its
+    anchors are `modes` real K-frame futures of training windows (data.match_anchors). mode_head on the mean output
+    token gives one logit per anchor, minus the price of blending the past into that anchor (match: the pose gap,
+    and the root's velocity gap on the floor); the step's noise draws one anchor from softmax(logits / temperature)
+    (the inverse CDF at Phi(noise[0])). The future is that anchor turned to the past's facing, its poses reached from
+    the past's last pose and velocity by a critically damped blend over about c.blend frames, its root travel added
+    to the past's last root position. In training every anchor is played this way, the one nearest the truth (pose
+    and velocity) is the target, and the logits learn it by cross-entropy (generation_step's pick loss).
+
+    c.modes = 0: it regresses. head gives per-frame velocity corrections (over the velocity std), added to the past's
+    last rotation velocity and integrated from the last frame (decode): an untrained predictor keeps moving as the
+    past did; c.noise, when set, modulates the output tokens (one draw, one future).
+
+    The paper's predictor, FACT (Li et al. 2021), regresses the next frames themselves with an L2 loss against the
+    truth; the shipped predictor never outputs a pose of its own, only a choice among training futures and the blend
+    into it. In beat time the app's full variant runs Chooser instead, which chooses whole units on the song's beat
+    grid from this predictor's choice_logits."""
 
     def __init__(self, c: Config, use_prior: bool):
         super().__init__()
