@@ -3,7 +3,7 @@ import { DIM, ROT_DIMS } from './motion.ts';
 import { NUM_JOINTS } from './skeleton.ts';
 
 /** y of the SMPL rest sole when trans = 0 (the floor sits at y = 0 for motions with feet on the floor). */
-export const SMPL_SOLE_Y = -1.1636852672391873; // lowest vertex of public/avatar.glb in its rest pose (its extras.soleY, written by tools/avatar/convert.py)
+export const SMPL_SOLE_Y = -1.1636852672391873; // lowest vertex of public/avatar.glb in its rest pose (its extras.soleY, written by train/research/avatar_convert.py)
 
 /** (root x, root z) -> one 219-float frame: identity rotations, trans (x, -SMPL_SOLE_Y, z), so the soles touch y = 0. */
 export function restFrame(x = 0, z = 0): Float32Array {

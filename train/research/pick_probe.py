@@ -1,7 +1,7 @@
 """How training's pick of a hypothesis would move, before any training: for random paired training windows, every
 hypothesis of a predictor that blends into real futures (model.Predictor.match), and the one each rule picks.
 
-    python -m nonstop.pick_probe --config configs/ship.json --modes 256 --blend 8
+    python -m research.pick_probe --config configs/ship.json --modes 256 --blend 8
 
 The hypotheses hold no learned part, so this needs no checkpoint. Prints, per rule, the picked future's rotation
 speed over the truth's (1 = the truth), its pose error over the motion std against the truth's future (a still pose
@@ -17,9 +17,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from .model import recentre
-from .spec import ROT
-from .train import Run, TrainConfig
+from nonstop.model import recentre
+from nonstop.spec import ROT
+from nonstop.train import Run, TrainConfig
 
 
 def main():

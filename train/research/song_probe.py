@@ -1,7 +1,7 @@
 """What a viewer sees, from a training checkpoint, before any export: dances of every held-out song from one seed
 through model.rollout (the PyTorch twin of the app's loop), scored with nonstop.quality.
 
-    python -m nonstop.song_probe --run runs/ship --run runs/probe_phase --variant baseline --seconds 60
+    python -m research.song_probe --run runs/ship --run runs/probe_phase --variant baseline --seconds 60
 
 Prints one JSON line: music sensitivity (mean over pairs of consecutive held-out songs, the same seed and take),
 speed and limb (root-relative) speed over the truth's, limb sustain (last quarter over first), the mean |frame
@@ -20,15 +20,15 @@ import time
 import numpy as np
 import torch
 
-from . import data as D
-from . import model as M
-from . import quality as Q
-from .checkpoint import load_checkpoint, step_modules, uses_tb
-from .export import freezing_stats, make_seed
-from .metrics import freezing_rate
-from .run_report import generate_dance
-from .skeleton import NUM_JOINTS
-from .spec import FPS, PAST, ROT, K
+from nonstop import data as D
+from nonstop import model as M
+from nonstop import quality as Q
+from nonstop.checkpoint import load_checkpoint, step_modules, uses_tb
+from nonstop.export import freezing_stats, make_seed
+from nonstop.metrics import freezing_rate
+from nonstop.run_report import generate_dance
+from nonstop.skeleton import NUM_JOINTS
+from nonstop.spec import FPS, PAST, ROT, K
 
 
 def load(run_dirs, variant):
@@ -54,7 +54,7 @@ def load(run_dirs, variant):
 def segment_fids(seqs, songs, gen, frames) -> dict:
     """all sequences, the probe's songs, their generated frames -> FID_k, FID_g of the generated 20-s segments and the
     FID_k of the same songs' truth cut the same way, each against every train and test truth 20-s segment."""
-    from .eval_score import SEG, record, segment_starts
+    from nonstop.eval_score import SEG, record, segment_starts
 
     cut = lambda m, n: [record(m[a : a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
     ref = [r for s in seqs if s.split in ("train", "test") for r in cut(s.motion, len(s.motion))]
@@ -141,7 +141,7 @@ def main():
         t = s.motion[:frames]
         truth.append(Q.positions(t[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), t[:, ROT:]))
     if a.sheet:
-        from .contact_sheet import plot_contact_sheet
+        from nonstop.contact_sheet import plot_contact_sheet
 
         rows = {}
         for i in range(min(3, len(songs))):
