@@ -35,6 +35,9 @@ if ! node_ok; then
   fi
 fi
 
+# package.json "allowScripts" (npm 11.16 and later list unreviewed install scripts; a later npm blocks them): esbuild's
+# postinstall runs (it checks, and if need be fetches, its platform binary); protobufjs's (a notice about its
+# dependents' version ranges) does not. `npm approve-scripts --allow-scripts-pending` lists any new one.
 if [ ! -d node_modules ] || [ package-lock.json -nt node_modules/.package-lock.json ]; then
   echo "setup-app: npm ci (Node $(node --version))"
   npm ci --no-audit --no-fund
