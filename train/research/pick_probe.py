@@ -19,7 +19,7 @@ import torch.nn.functional as F
 
 from nonstop.model import recentre
 from nonstop.spec import ROT
-from nonstop.train import Run, TrainConfig
+from nonstop.train import TrainConfig, build_models, load_config, load_data, open_run
 
 
 def main():
@@ -29,18 +29,18 @@ def main():
     ap.add_argument("--blend", type=float, default=8.0)
     ap.add_argument("--windows", type=int, default=256)
     a = ap.parse_args()
-    cfg = json.loads(open(a.config).read())
-    cfg["model"].update(modes=a.modes, blend=a.blend)
-    run = Run(TrainConfig.from_dict(cfg), "runs/pick_probe")
-    run.load_data()
-    run.build()
-    p = run.preds["baseline"]
+    cfg = load_config(a.config)
+    cfg["model"] = {**cfg.get("model", {}), "modes": a.modes, "blend": a.blend}
+    cfg = TrainConfig.from_dict(cfg)
+    run = open_run("runs/pick_probe")
+    data = load_data(cfg, run)
+    p = build_models(cfg, data, run.dev).preds["baseline"]
     mstd, vstd = p.mstats.std[:ROT], p.vstats.std[:ROT]
     rng = np.random.default_rng(5)
     rows, truth_speed, truth_acc, still = {}, [], [], []
     with torch.no_grad():
         for _ in range(a.windows // 32):
-            past, _, fut, _ = run.win.pred_batch(rng, 32, steps=1)
+            past, _, fut, _ = data.win.pred_batch(rng, 32, steps=1)
             past, fut = torch.as_tensor(past).float(), torch.as_tensor(fut).float()
             local, tl = recentre(past, past[:, :1]), recentre(fut, past[:, :1])
             vel = torch.cat([local[:, 1:2] - local[:, :1], local[:, 1:] - local[:, :-1]], 1)

@@ -18,7 +18,7 @@ TRAIN = Path(__file__).resolve().parents[1]
 
 
 def config() -> dict:
-    cfg = json.loads((TRAIN / "configs" / "tiny.json").read_text())
+    cfg = T.load_config(TRAIN / "configs" / "tiny.json")
     cfg["steps"] = {"ae": 3, "vq": 3, "s2": 3, "s3": 3}
     cfg["fixture"]["frames"] = 300
     # every step logged (so checked across ranks); no dead-code reset (its new codes come from rank 0's batch only)

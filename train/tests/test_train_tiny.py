@@ -13,7 +13,7 @@ import torch
 from nonstop import train as T
 
 TRAIN = Path(__file__).resolve().parents[1]
-TINY = json.loads((TRAIN / "configs" / "tiny.json").read_text())
+TINY = T.load_config(TRAIN / "configs" / "tiny.json")
 
 
 def test_tiny_chain_cli(tmp_path):
