@@ -2,7 +2,6 @@
 // Prints a table and writes bench/results.json. A script, not a test: run it on a quiet machine.
 //   npm run bench [-- --quick]   (--quick: 60 s songs instead of 3 and 10 minutes)
 
-import { execFileSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { createServer } from 'node:net';
 import { cpus, loadavg, tmpdir } from 'node:os';
@@ -16,6 +15,7 @@ import { parseManifest } from '../src/model/manifest.ts';
 import { type Ort, openModels } from '../src/model/sessions.ts';
 import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
 import { musicWav } from '../tests/fixtures/music.ts';
+import { nativeMsPerStep } from './native.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const QUICK = process.argv.includes('--quick');
@@ -232,17 +232,7 @@ async function main() {
     }
     process.stderr.write('node + native ...\n');
     const node = await benchNode(models);
-    let native: { error?: string; full?: number; baseline?: number };
-    try {
-      native = JSON.parse(
-        execFileSync(join(REPO, '.venv/bin/python'), [join(REPO, 'bench/native.py'), models, '100', '1'], { encoding: 'utf8' })
-          .trim()
-          .split('\n')
-          .pop()!,
-      );
-    } catch (e) {
-      native = { error: (e as Error).message.split('\n')[0] };
-    }
+    const native = nativeMsPerStep(models);
     const filmed = 'error' in app || 'error' in app.video ? null : app.video;
     const steps = (frames: number) => Math.ceil((frames - manifest.past) / manifest.future);
     const webMs = { full: w.full.generateMs / steps(w.full.frames), baseline: w.baseline.generateMs / steps(w.baseline.frames) };
