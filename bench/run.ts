@@ -1,6 +1,8 @@
 // npm run bench: the runtime in real headless Chromium on the production build, plus Node and native references.
-// Prints a table and writes bench/results.json. A script, not a test: run it on a quiet machine.
-//   npm run bench [-- --quick]   (--quick: 60 s songs instead of 3 and 10 minutes)
+// Prints a table, writes bench/results.json and README.md's bench section (bench/report.ts). A script, not a test:
+// run it on a quiet machine.
+//   npm run bench [-- --quick]      (--quick: 60 s songs instead of 3 and 10 minutes)
+//   npm run bench -- --report-only  (no run: the table and README.md's section from the bench/results.json there)
 
 import { mkdtempSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { createServer } from 'node:net';
@@ -16,12 +18,13 @@ import { type Ort, openModels } from '../src/model/sessions.ts';
 import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
 import { musicWav } from '../tests/fixtures/music.ts';
 import { nativeMsPerStep } from './native.ts';
+import { type BenchResults, benchRows, printedTable, songSeconds, writeBenchSection } from './report.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const QUICK = process.argv.includes('--quick');
-const SONG = QUICK ? 60 : 180,
-  LONG = QUICK ? 60 : 600,
-  APP_SONG = 40;
+const { song: SONG, long: LONG, app: APP_SONG } = songSeconds(QUICK);
+const RESULTS = join(REPO, 'bench/results.json'),
+  README = join(REPO, 'README.md');
 const CHROMIUM_ARGS = [...CHROMIUM_FLAGS, '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'];
 
 // (nothing) -> a free TCP port
@@ -233,7 +236,6 @@ async function main() {
     process.stderr.write('node + native ...\n');
     const node = await benchNode(models);
     const native = nativeMsPerStep(models);
-    const filmed = 'error' in app || 'error' in app.video ? null : app.video;
     const steps = (frames: number) => Math.ceil((frames - manifest.past) / manifest.future);
     const webMs = { full: w.full.generateMs / steps(w.full.frames), baseline: w.baseline.generateMs / steps(w.baseline.frames) };
     Object.assign(results, {
@@ -246,44 +248,11 @@ async function main() {
       bytes: modelBytes(models),
       pageErrors: errors,
     });
-    const n = native as Record<string, number>;
-    const rows: [string, string, string][] = [
-      [`decode ${SONG} s WAV (page)`, `${(w.dec.decodeMs / 1000).toFixed(2)} s`, ''],
-      [`features ${SONG} s (worker)`, `${(w.first.featuresMs! / 1000).toFixed(2)} s`, SONG === 180 ? 'target <= 2 s' : '(target: 180 s in <= 2 s)'],
-      ['start -> seed frames (worker)', `${(w.first.seedMs / 1000).toFixed(2)} s`, ''],
-      ['start -> first predicted frames (worker, cold)', `${(w.first.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
-      ['  same after prepare() 5 s before', `${(w.warm.firstGeneratedMs / 1000).toFixed(2)} s`, ''],
-      ['speed full (s of dance / s of compute)', `${(w.full.frames / 60 / (w.full.generateMs / 1000)).toFixed(1)}x`, 'target >= 20x'],
-      ['speed baseline', `${(w.baseline.frames / 60 / (w.baseline.generateMs / 1000)).toFixed(1)}x`, ''],
-      ['ms per step full / baseline (page)', `${webMs.full.toFixed(1)} / ${webMs.baseline.toFixed(1)}`, ''],
-      ['ms per step full / baseline (Node ort-web)', `${node.full.toFixed(1)} / ${node.baseline.toFixed(1)}`, ''],
-      ['ms per step full / baseline (native ort, 1 thr)', native.error ?? `${n.full.toFixed(1)} / ${n.baseline.toFixed(1)}`, ''],
-      ['page ms / native ms (full)', native.error ? '-' : `${(webMs.full / n.full).toFixed(2)}`, 'target <= 2.5'],
-      ['app: Dance -> first frames (models warm)', 'error' in app ? app.error : `${(app.firstFramesMs / 1000).toFixed(2)} s`, ''],
-      ['app: Dance -> first moving frame', 'error' in app ? '-' : `${(app.firstMovingMs / 1000).toFixed(2)} s`, 'target <= 2 s'],
-      ['app: drop -> song decoded, Dance enabled', 'error' in app ? '-' : `${(app.dropToReadyMs / 1000).toFixed(2)} s`, ''],
-      ['app: fps while Nonstop generates', 'error' in app ? '-' : `${app.renderFps.toFixed(1)} fps`, ''],
-      ['app: fps after generation', 'error' in app ? '-' : `${app.renderFpsQuiet.toFixed(1)} fps`, 'target >= 24 fps'],
-      [
-        `ms per drawn frame: GPU-skinned, floor plane / CPU-skinned, plane / the page (${drawn.size.join(' x ')}${drawn.software ? ', software WebGL' : ''})`,
-        `${drawn.gpuMs.toFixed(1)} / ${drawn.planeMs.toFixed(1)} / ${drawn.cpuMs.toFixed(1)}`,
-        `the page: ${drawn.cpuSkin ? `skinned on the CPU, ${Math.round(drawn.triangles * 100)}% of the triangles` : 'skinned on the GPU'}, floor as ${drawn.floor === 'rows' ? 'row clears' : 'a plane'}`,
-      ],
-      [
-        `app: Download video, the ${APP_SONG} s dance${filmed ? ` (the ${filmed.size.join(' x ')} view, ${filmed.file.split('.').pop()})` : ''}`,
-        filmed ? `${(filmed.seconds / filmed.madeInS).toFixed(2)}x real time` : 'error' in app ? '-' : String(app.video.error),
-        'target > 1x',
-      ],
-      ['app: load average (1 min) then: generating / after / video', 'error' in app ? '-' : app.loadavg.map((x) => x.toFixed(1)).join(' / '), ''],
-      [`peak memory, ${LONG} s song (page+worker)`, w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', ''],
-      [`  ${LONG} s song: generation total`, `${(w.long.totalMs / 1000).toFixed(1)} s`, ''],
-      ['model files (all genres) / ort wasm', `${(modelBytes(models).models / 1e6).toFixed(2)} MB / ${(modelBytes(models).ortWasm / 1e6).toFixed(1)} MB`, ''],
-    ];
-    const wdt = Math.max(...rows.map((r) => r[0].length));
-    const table = rows.map((r) => `| ${r[0].padEnd(wdt)} | ${r[1].padEnd(16)} | ${r[2].padEnd(13)} |`).join('\n');
+    const table = printedTable(benchRows(results as BenchResults));
     process.stdout.write(`models ${manifest.version}; ${results.machine}\n${table}\n`);
     results.table = table;
-    writeFileSync(join(REPO, 'bench/results.json'), JSON.stringify(results, null, 1));
+    writeFileSync(RESULTS, JSON.stringify(results, null, 1));
+    writeBenchSection(README, results as BenchResults);
   } finally {
     await ctx.close();
     await new Promise<void>((r) => server.httpServer.close(() => r()));
@@ -291,7 +260,15 @@ async function main() {
   }
 }
 
-main().then(
+// bench/results.json -> the printed table and README.md's bench section, without running anything
+function reportOnly() {
+  const results: BenchResults = JSON.parse(readFileSync(RESULTS, 'utf8'));
+  process.stdout.write(`models ${results.models}; ${results.machine}; ${results.date}\n${printedTable(benchRows(results))}\n`);
+  writeBenchSection(README, results);
+  process.stderr.write(`wrote the bench section of ${README} from ${RESULTS}\n`);
+}
+
+(process.argv.includes('--report-only') ? Promise.resolve().then(reportOnly) : main()).then(
   () => process.exit(0),
   (e) => {
     process.stderr.write(`bench failed: ${(e as Error).stack ?? e}\n`);

@@ -1,6 +1,7 @@
 """The evaluation's report: models/eval.json, models/EVAL.md and its figures, written whole from the scored entries."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -412,3 +413,162 @@ def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
         f"- Generation: {gen.calls} CLI calls ({gen.seconds:.0f} s) this run; cached outputs were reused for the rest.",
     ]
     return out
+
+
+# README.md's generated section: the figures of one run, between <!-- eval:begin ... --> and <!-- eval:end -->.
+
+README_SECTION = "eval"
+
+
+def _pct(v, nd=1):
+    return "n/a" if v is None else f"{100 * v:.{nd}f}%"
+
+
+def _signed_pct(v):
+    return "n/a" if v is None else f"{v:+.1f}%"
+
+
+def _bar(targets: list[dict], start: str, op: str = "", fmt=_fmt) -> str:
+    """The bar target whose text starts with `start` -> 'op bound: met' / '... **not met**' ('-' when absent)."""
+    t = next((t for t in targets if t["target"].startswith(start)), None)
+    if t is None:
+        return "-"
+    b = t["bound"]
+    bound = "-".join(fmt(x) for x in b) if isinstance(b, (list, tuple)) else fmt(b)
+    word = {True: "met", False: "**not met**", None: "n/a"}[t["pass"]]
+    return f"{op + ' ' if op else ''}{bound}: {word}"
+
+
+def readme_section(entries: list[dict], info: dict) -> str:
+    """eval.json entries + the run's machine, date and version -> README.md's section "The dance" (markdown): what a
+    viewer sees, freezing, the music's share, take agreement, periods, tempo ratio and beat locking of the app's
+    variant against the truth and the baseline, and the bars it misses."""
+    by = {e["protocol"]: e for e in entries}
+    paper, song = by.get("paper"), by.get("song")
+    if paper is None or song is None or not song.get("timing"):
+        raise ValueError("eval.json: README.md's section needs the paper and song protocols with the timing section")
+    v, base = TARGET_VARIANT, "baseline"
+    view = {r["name"]: r for r in paper["viewer"]}
+    rows_p = {r["name"]: r for r in paper["rows"]}
+    rows_s = {r["name"]: r for r in song["rows"]}
+    t = song["timing"]
+    timing = {r["name"]: r for r in t["rows"]}
+    songs = t["songs"].get(v, [])
+    slow, fast = t["tempo"]
+    gt_songs = {r["song"]: r for r in t["songs"].get("gt", [])}
+    names = ", ".join(r["song"] for r in songs)
+    pt, st, tt = paper.get("targets", []), song.get("targets", []), t.get("targets", [])
+
+    def cell(rows, name, key, fmt=_fmt):
+        r = rows.get(name)
+        return fmt(r.get(key)) if r else "-"
+
+    def x(val):
+        return "n/a" if val is None else f"{val:.2f}x"
+
+    def plv(r):
+        return " / ".join(_fmt(r.get(k)) for k in ("beat_plv", "beat_plv_control", "beat_plv_chance")) if r else "-"
+
+    lock = timing.get(v, {}).get("beat_lock_ratio")
+    lock_bar = _bar(tt, "beat phase-locking", ">=", lambda b: f"{b:g}x")
+    L = [
+        f"Models {info['version']}, scored by `npm run eval` on {info['machine']}, {info['date']}: every motion from the "
+        f"shipped ONNX graphs through `npm run generate`, on the held-out test songs {names} (train/split.json; whole "
+        f"songs, and the paper's protocol: {paper['count']} segments of 20 s from them, each seeded with the truth). "
+        f"{v} is what the page's Nonstop mode runs, {base} the predictor with neither bank, in the same run; truth is "
+        "the captured dance. Every table and bar: [models/EVAL.md](models/EVAL.md); every figure: "
+        "[models/eval.json](models/eval.json).",
+        "",
+        f"| what a viewer sees | {v} | truth | {base} | bar for {v} |",
+        "|---|---|---|---|---|",
+        f"| jitter (1: smooth), 20-s segments | {cell(view, v, 'jitter')} | {cell(view, 'gt', 'jitter')} | "
+        f"{cell(view, base, 'jitter')} | {_bar(pt, 'jitter', '<=')} |",
+        f"| limb speed / the truth's, 20-s segments | {cell(view, v, 'limb_speed_ratio', x)} | 1x | "
+        f"{cell(view, base, 'limb_speed_ratio', x)} | {_bar(pt, 'limb speed', fmt=lambda b: f'{b:.2f}x')} |",
+        f"| loop score, 20-s segments | {cell(view, v, 'loop_score')} | {cell(view, 'gt', 'loop_score')} | "
+        f"{cell(view, base, 'loop_score')} | {_bar(pt, 'loop score', '<=')} |",
+        f"| lowest foot on the floor (1-s windows), 20-s segments | {cell(view, v, 'grounding', _pct)} | "
+        f"{cell(view, 'gt', 'grounding', _pct)} | {cell(view, base, 'grounding', _pct)} | "
+        f"{_bar(pt, 'grounding', '>=', _pct)} |",
+        f"| frozen 1-s windows, 20-s segments | {cell(rows_p, v, 'freeze', _pct)} | "
+        f"{cell(rows_p, 'gt', 'freeze', _pct)} | {cell(rows_p, base, 'freeze', _pct)} | "
+        f"{_bar(pt, 'freeze <=', '<=', _pct)} |",
+        f"| frozen 1-s windows, whole songs | {cell(rows_s, v, 'freeze', _pct)} | "
+        f"{cell(rows_s, 'gt', 'freeze', _pct)} | {cell(rows_s, base, 'freeze', _pct)} | "
+        f"{_bar(st, 'freeze <=', '<=', _pct)} |",
+        "",
+        f"| in time with the music, whole songs | {v} | {base} | bar for {v} |",
+        "|---|---|---|---|",
+        f"| the music's share of the choice (0: the music does not move it) | {cell(timing, v, 'music_share')} | "
+        f"{cell(timing, base, 'music_share')} | - |",
+        f"| two takes share the timing (correlation of their speed signals, mean over songs) | "
+        f"{cell(timing, v, 'take_agreement')} | {cell(timing, base, 'take_agreement')} | {_bar(tt, 'timing agreement', '>=')} |",
+        f"| kinematic beats locked to the song's beats / to a {quality.CONTROL_SPACING}x-spaced control / chance (mean over songs) | "
+        f"{plv(timing.get(v))} | {plv(timing.get(base))} | {x(lock)} the larger; {lock_bar} |",
+        "",
+        f"| {v}, per song | the song's bar | period / the truth's (error) | periodicity strength / the truth's | "
+        f"tempo ratio at {slow}x / {fast}x (the tempo's: {fast / slow:.3f}) | takes agree | beats locked / control / "
+        "chance |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in songs:
+        gt_off = off_tempo_lines([gt_songs[r["song"]]]) if r["song"] in gt_songs else []
+        L.append(
+            f"| {r['song']} | {_fmt(r.get('song_bar_s'))} s | {_fmt(r.get('period_s'))} / "
+            f"{_fmt(r.get('gt_period_s'))} s ({_signed_pct(r.get('period_error_pct'))}"
+            f"{'; the truth is off its bar' if gt_off else ''}) | {_fmt(r.get('strength_ratio'), 2)} | "
+            f"{_fmt(r.get('tempo_ratio'))} ({_signed_pct(r.get('tempo_error_pct'))}) | "
+            f"{_fmt(r.get('take_agreement'))} | {plv(r)} |"
+        )
+    missed = [m for m in pt + st + tt if m["pass"] is False]
+    counted = [m for m in pt + st + tt if m["pass"] is not None]
+    L += [
+        "",
+        f"Bars for {v}: {len(counted) - len(missed)} of {len(counted)} met"
+        + ("; not met: " + "; ".join(f"{m['target']} ({_fmt(m['value'])})" for m in missed) + "." if missed else "."),
+    ]
+    return "\n".join(L)
+
+
+def replace_section(text: str, name: str, body: str, file="README.md") -> str:
+    """(markdown text, section name, body) -> the text with the body between <!-- name:begin ... --> and
+    <!-- name:end -->; raises, naming the file, when the markers are missing."""
+    b = re.search(rf"<!-- {name}:begin[^>]*-->\n", text)
+    end = f"<!-- {name}:end -->"
+    e = text.find(end)
+    if b is None or e < b.end():
+        raise ValueError(f"{file}: no <!-- {name}:begin --> ... {end} markers to write the {name} section between")
+    return text[: b.end()] + body + "\n" + text[e:]
+
+
+def write_readme(path, entries: list[dict], info: dict) -> None:
+    """Rewrites the eval section of README.md at `path` from eval.json entries and the run's info."""
+    p = Path(path)
+    p.write_text(replace_section(p.read_text(), README_SECTION, readme_section(entries, info), str(path)))
+
+
+def run_info(eval_md: str) -> dict:
+    """EVAL.md's text -> the machine, date and manifest version of the run that wrote it (its header line)."""
+    m = re.search(r"^Generated by `[^`]*` on (.+), (\d{4}-\d\d-\d\d \d\d:\d\d); took", eval_md, re.M)
+    v = re.search(r"manifest version `([^`]+)`", eval_md)
+    if m is None or v is None:
+        raise ValueError("EVAL.md: no 'Generated by `...` on MACHINE, DATE; took' header with a manifest version")
+    return {"machine": m.group(1), "date": m.group(2), "version": v.group(1)}
+
+
+def main(argv=None):
+    """README.md's eval section from the eval.json and EVAL.md already written (no evaluation is run)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description="Rewrite README.md's eval section from models/eval.json and EVAL.md.")
+    ap.add_argument("--eval", default="../models/eval.json")
+    ap.add_argument("--markdown", default="../models/EVAL.md", help="the EVAL.md of the same run (machine, date)")
+    ap.add_argument("--readme", default="../README.md")
+    a = ap.parse_args(argv)
+    entries = json.loads(Path(a.eval).read_text())
+    write_readme(a.readme, entries, run_info(Path(a.markdown).read_text()))
+    print(f"wrote the eval section of {a.readme} from {a.eval}")
+
+
+if __name__ == "__main__":
+    main()

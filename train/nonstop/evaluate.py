@@ -1,6 +1,7 @@
 """Score the shipped models like the paper: the "paper" and "song" protocols -> models/eval.json, EVAL.md, figure.
 
-    cd train && ../.venv/bin/python -m nonstop.evaluate --models ../models --data ../data --out ../models
+    cd train && ../.venv/bin/python -m nonstop.evaluate --models ../models --data ../data --out ../models \
+        --readme ../README.md   (= npm run eval; --readme: also README.md's generated section "The dance")
 
 Every generated motion comes from the shipped ONNX graphs through the app's own generation code, the Node CLI
 (`npm run generate`, src/model/cli.ts), and is read back from its output file; nothing is generated in PyTorch.
@@ -45,7 +46,7 @@ import numpy as np
 from . import data as D
 from . import quality
 from .eval_cli import Generator, choice_hook, stretched
-from .eval_report import discussion, plot_dance, plot_freezing, write_json, write_markdown
+from .eval_report import discussion, plot_dance, plot_freezing, write_json, write_markdown, write_readme
 from .eval_score import (
     SEED,
     SEG,
@@ -299,9 +300,10 @@ def evaluate(
     timing: bool = True,
     hook=None,
     log=print,
+    readme=None,
 ) -> list[dict]:
-    """Run the protocols; write eval.json, EVAL.md, fig_freezing.png and fig_dance.png into `out`; return the
-    eval.json entries."""
+    """Run the protocols; write eval.json, EVAL.md, fig_freezing.png and fig_dance.png into `out` (and, given
+    `readme`, that README.md's eval section: eval_report.readme_section); return the eval.json entries."""
     t0 = time.time()
     models, data, out = Path(models), Path(data), Path(out)
     mpath = models / "manifest.json"
@@ -515,9 +517,15 @@ def evaluate(
         "discussion": discussion(entries, len(ref), gen),
     }
     write_markdown(entries, out / "EVAL.md", info)
+    if readme:
+        try:
+            write_readme(readme, entries, info)
+        except ValueError as e:  # a partial run (one protocol, no timing) leaves the README's figures as they were
+            log(f"{readme} not written: {e}")
+            readme = None
     figs = "".join(f", {out / f}" for f in (fig, dance_fig) if f)
     log(
-        f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{figs} "
+        f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{figs}{f', {readme}' if readme else ''} "
         f"in {time.time() - t0:.0f} s ({gen.calls} CLI calls, {gen.seconds:.0f} s in the CLI)"
     )
     return entries
@@ -576,6 +584,9 @@ def main(argv=None):
         action="store_true",
         help="song protocol: skip the music-timing section (tempo versions, second take, music share)",
     )
+    ap.add_argument(
+        "--readme", default=None, help="also rewrite this README.md's eval section (npm run eval: ../README.md)"
+    )
     a = ap.parse_args(argv)
     evaluate(
         a.models,
@@ -591,6 +602,7 @@ def main(argv=None):
         music_swap=not a.no_music_swap,
         timing=not a.no_timing,
         log=lambda s: print(s, flush=True),
+        readme=a.readme,
     )
 
 
