@@ -30,7 +30,17 @@ from . import data as D
 from .beat_dance import Grid, allowed_units, beat_music, genre_bpm
 from .model import Chooser, Config, Predictor
 from .spec import DIM, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
-from .units import METER, Unit, align_phases, boundary_offsets, cau_frames, cut_units, load_annotations, unit_speed
+from .units import (
+    METER,
+    Unit,
+    align_phases,
+    boundary_offsets,
+    cau_frames,
+    cut_units,
+    load_annotations,
+    speed_pulse,
+    unit_speed,
+)
 
 CHOOSER = {
     "d": 96,
@@ -144,8 +154,24 @@ def speed_profile(u: Unit, beats: int = 12) -> np.ndarray:
     return np.concatenate([prof, np.zeros(beats - n)]).astype(np.float32)
 
 
+def bar_pulse(library: list[Unit]) -> np.ndarray:
+    """units -> (U,) how strongly each unit's mean joint speed repeats with its genre's bar (|units.speed_pulse| at
+    one cycle per bar), standardised over the genre's units (model.Chooser's `pulse`)."""
+    z = np.array([abs(speed_pulse(u, METER.get(u.genre, 4))) for u in library])
+    out = np.zeros(len(library))
+    for g in {u.genre for u in library}:
+        k = np.array([u.genre == g for u in library])
+        out[k] = (z[k] - z[k].mean()) / max(z[k].std(), 1e-9)
+    return out.astype(np.float32)
+
+
 def make_chooser(
-    library: list[Unit], stats: dict, rhythm: float = 0.0, energy: float = 0.0, temperature: float = 1.0
+    library: list[Unit],
+    stats: dict,
+    rhythm: float = 0.0,
+    energy: float = 0.0,
+    temperature: float = 1.0,
+    pulse: float = 0.0,
 ) -> Chooser:
     """units -> an untrained chooser: Predictor(modes = len(units), with the prior) whose anchors are the units'
     first K frames and starts their entry pose and velocity, normalisation from `stats`, and the units' speed
@@ -161,7 +187,10 @@ def make_chooser(
     p.fstats.set(*stats["music"])
     lively = np.array([unit_speed(u).mean() * u.period for u in library])  # m per beat: lively at any tempo
     lively = (lively - lively.mean()) / max(lively.std(), 1e-9)
-    return Chooser(p, np.stack([speed_profile(u) for u in library]), lively, rhythm, energy, temperature)
+    ch = Chooser(p, np.stack([speed_profile(u) for u in library]), lively, rhythm, energy, temperature)
+    ch.pulse.copy_(torch.as_tensor(bar_pulse(library)))
+    ch.pulse_weight.fill_(float(pulse))
+    return ch
 
 
 def beat_files(man: dict) -> tuple[str, str, dict]:
@@ -404,6 +433,93 @@ def train(args) -> dict:
     return scores
 
 
+def validation_songs(examples: list[dict]) -> list[str]:
+    """boundary examples -> the training songs held out of the chooser's fit (train's rule)."""
+    songs = sorted({e["name"] for e in examples if e["split"] == "train" and e["target"] >= 0})
+    return songs[:: max(2, len(songs) // 5)][:5]
+
+
+def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dict:
+    """The bar-pulse prior's weight, chosen on the validation songs: for each weight the chooser of the run in
+    args.out dances each validation song's first `seconds` (its tracked grid and features, the genre's seed, no
+    RefineBank: beat_dance.plan_dance) as takes 0 and 7; scored by the periodicity strength of its speed signal over
+    the truth's on the same song (quality.speed_period; capped at 1), and the agreement of the two takes. The shipped
+    weight is the one with the highest mean capped strength ratio whose validation music share stays at least
+    args.share; it is written into the run's weights (library.pt, scores.json "pulse")."""
+    from . import quality
+    from .beat_dance import plan_dance
+    from .fk import fk
+    from .noise import take_noise
+
+    run, models, data = Path(args.out), Path(args.models), Path(args.data)
+    library, examples, files, _ = build(args.data, args.shared)
+    lib = torch.load(run / "library.pt", weights_only=False)
+    assert [u.tag for u in lib["library"]] == [u.tag for u in library], "the run's library is not this data's"
+    library = lib["library"]
+    man = json.loads((models / "manifest.json").read_text())
+    stats = {
+        "motion": (np.zeros(DIM, np.float32), np.ones(DIM, np.float32)),
+        "vel": np.ones(DIM, np.float32),
+        "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
+    }
+    w0 = lib["weights"]
+    ch = make_chooser(library, stats, w0["rhythm"], w0["energy"], w0["temperature"])
+    ch.load_state_dict(torch.load(run / "chooser.pt"))
+    ch.eval()
+    tb = TB(models)
+    val_names = validation_songs(examples)
+    val = [e for e in examples if e["name"] in val_names and e["target"] >= 0]
+    frames = int(seconds * FPS)
+
+    def speed(x):
+        return quality.speed_signal(fk(x[:, :ROT].reshape(-1, 24, 3, 3).astype(np.float64), x[:, ROT:]))
+
+    def dance(name, take):
+        genre = files[name][4]
+        feat = np.load(data / "features" / f"{name}.npy")[:, :FEAT]
+        g = json.loads((data / "features" / f"{name}.grid.json").read_text())
+        grid = Grid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
+        seed = np.fromfile(models / man["genres"].get(genre, man["genres"]["all"])["seed"], "<f4").reshape(PAST, DIM)
+
+        def choose(past, music):
+            prior = tb(past[None], genre)
+            with torch.no_grad():
+                return ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), torch.as_tensor(prior))[0].numpy()
+
+        plan, _, _ = plan_dance(choose, library, feat, grid, seed, frames, genre, take_noise(take, 2000, 1)[:, 0])
+        return plan[:frames]
+
+    truth = {n: quality.speed_period(speed(files[n][0]))[1] for n in val_names}
+    table = []
+    for w in weights:
+        ch.pulse_weight.fill_(float(w))
+        ratios, agree = [], []
+        for n in val_names:
+            a, b = speed(dance(n, 0)), speed(dance(n, 7))
+            st = quality.speed_period(a)[1]
+            ratios.append(min((st or 0.0) / truth[n], 1.0) if truth[n] else 0.0)
+            agree.append(quality.timing_agreement(a, b) or 0.0)
+        share = music_share(ch, library, examples, files, tb, pool=val)["share"]
+        row = {
+            "pulse": w,
+            "val_strength_ratio": float(np.mean(ratios)),
+            "val_take_agreement": float(np.mean(agree)),
+            "val_share": share,
+            "per_song": {n: round(r, 3) for n, r in zip(val_names, ratios, strict=True)},
+        }
+        table.append(row)
+        print(json.dumps(row), flush=True)
+    ok = [r for r in table if r["val_share"] is not None and r["val_share"] >= args.share] or table[:1]
+    pick = max(ok, key=lambda r: r["val_strength_ratio"])
+    lib["weights"] = {**w0, "pulse": pick["pulse"]}
+    torch.save(lib, run / "library.pt")
+    sc = json.loads((run / "scores.json").read_text())
+    sc["weights"] = lib["weights"]
+    sc["pulse"] = {"songs": val_names, "seconds": seconds, "table": table, "chosen": pick["pulse"]}
+    (run / "scores.json").write_text(json.dumps(sc, indent=1))
+    return sc["pulse"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default="../data")
@@ -422,8 +538,11 @@ def main(argv=None):
     ap.add_argument("--version", default=None, help="with --export: the manifest's version")
     ap.add_argument("--machine", default="the project's shared 2-core CPU box, Debian 12, no GPU")
     ap.add_argument("--banks", help="export a training run's banks, RB and TB (its stages 1-2) into --models/beat")
+    ap.add_argument("--tune-pulse", action="store_true", help="choose the run's bar-pulse weight on validation songs")
     args = ap.parse_args(argv)
-    if args.banks:
+    if args.tune_pulse:
+        print(json.dumps(tune_pulse(args)))
+    elif args.banks:
         print(json.dumps(export_banks(Path(args.banks), Path(args.models))))
     elif args.export:
         print(json.dumps(export_beat(Path(args.out), Path(args.models), version=args.version)))
@@ -453,7 +572,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
         "vel": np.ones(DIM, np.float32),
         "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
     }
-    ch = make_chooser(library, stats)
+    ch = make_chooser(library, stats, pulse=weights.get("pulse", 0.0))
     ch.load_state_dict(torch.load(run / "chooser.pt"))
     ch.eval()
     P, Dp = man["P"], man["D"]
@@ -605,10 +724,34 @@ def write_report(run: Path, models: Path, machine: str) -> Path:
         "",
         f"Shipped: temperature {w['temperature']}, rhythm {w['rhythm']}, energy {w['energy']} (the likeliest with a "
         f"validation share of at least the target). On the held-out songs the music's share of the choice is "
-        f"**{h['share']:.3f}** over {h['pairs']} fixed pasts (perplexity {h['own_perplexity']:.1f}); the learned part "
-        f"alone: {hl['share']:.3f}.",
+        f"**{h['share']:.3f}** over {h['pairs']} fixed pasts (perplexity {h['own_perplexity']:.1f}; without the "
+        f"bar-pulse prior below); the learned part alone: {hl['share']:.3f}.",
         "",
     ]
+    if "pulse" in sc:
+        pu = sc["pulse"]
+        L += [
+            "## The bar-pulse prior",
+            "",
+            f"Each unit's bar pulse (how strongly its speed repeats with its genre's bar, standardised over the genre's "
+            f"units) is added to its logit times a weight, chosen by `python -m nonstop.beat_train --tune-pulse` on "
+            f"the validation songs ({', '.join(pu['songs'])}): each danced for its first {pu['seconds']:.0f} s as "
+            "takes 0 and 7 (its tracked grid and features, the genre's seed, beat_dance.plan_dance without "
+            "RefineBank); strength ratio = the periodicity strength of the dance's speed signal over the truth's on "
+            "the same song, capped at 1 (mean); takes = the two takes' speed-signal correlation (mean); share = the "
+            "music's share of the choice at the validation boundaries. The shipped weight has the highest strength "
+            "ratio with a share of at least the target.",
+            "",
+            "| weight | strength ratio | takes | share | per song |",
+            "|---|---|---|---|---|",
+        ]
+        for r in pu["table"]:
+            per = ", ".join(f"{n} {v}" for n, v in r["per_song"].items())
+            L.append(
+                f"| {r['pulse']} | {r['val_strength_ratio']:.3f} | {r['val_take_agreement']:.3f} | "
+                f"{r['val_share']:.3f} | {per} |"
+            )
+        L += ["", f"Shipped: bar-pulse weight **{pu['chosen']}**.", ""]
     path = Path(models) / "BEAT_TIME.md"
     path.write_text("\n".join(L))
     return path

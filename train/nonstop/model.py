@@ -333,7 +333,10 @@ class Chooser(nn.Module):
         after b (standardised over them) against the unit's own mean joint speed per beat (`profiles`, zero-mean and
         unit-norm over the unit's beats, 0 past its end or its 12th beat),
       + energy * the music's loudness over those 12 beats (mfcc 0, in the training songs' standard deviations) times
-        each unit's liveliness (`lively`: its mean joint speed, standardised over the units): loud music, big moves."""
+        each unit's liveliness (`lively`: its mean joint speed, standardised over the units): loud music, big moves,
+      + pulse_weight * each unit's bar pulse (`pulse`: how strongly its speed repeats with its genre's bar,
+        standardised over the genre's units; beat_train.bar_pulse): a prior for units that keep the bar. `pulse` is
+        derived from the units and `pulse_weight` set from the run's weights, so neither is in the state dict."""
 
     def __init__(
         self, pred: "Predictor", profiles, lively, rhythm: float = 0.0, energy: float = 0.0, temperature: float = 1.0
@@ -345,6 +348,8 @@ class Chooser(nn.Module):
         self.register_buffer("rhythm", torch.tensor(float(rhythm)))
         self.register_buffer("energy", torch.tensor(float(energy)))
         self.register_buffer("temperature", torch.tensor(float(temperature)))
+        self.register_buffer("pulse", torch.zeros(len(self.lively)), persistent=False)  # (U,)
+        self.register_buffer("pulse_weight", torch.tensor(0.0), persistent=False)
 
     def music_profile(self, music):
         # raw beat-time music (B,240,MUSIC_DIM) -> the mean onset envelope of each beat b .. b+11, standardised (B,12)
@@ -361,7 +366,12 @@ class Chooser(nn.Module):
     def forward(self, motion, music, prior):
         match = self.music_profile(music) @ self.profiles.T / math.sqrt(self.profiles.shape[1])
         learned = self.pred.choice_logits(motion, music, prior) / self.temperature
-        return learned + self.rhythm * match + self.energy * self.loudness(music) * self.lively
+        return (
+            learned
+            + self.rhythm * match
+            + self.energy * self.loudness(music) * self.lively
+            + self.pulse_weight * self.pulse
+        )
 
 
 # ---------------------------------------------------------------------------------------------------------------

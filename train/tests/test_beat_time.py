@@ -140,6 +140,22 @@ def test_plan_starts_on_the_count():
     assert [units[u].bar for u, b, _ in drawn] == [full.bar_position(b) for _, b, _ in drawn]
 
 
+def test_bar_pulse_favours_the_unit_whose_speed_keeps_the_bar():
+    from nonstop.beat_train import bar_pulse
+
+    def paced(depth, cycle_beats=3, beats=6, period=30.0):
+        u = _unit(beats=beats, period=period)
+        t = np.arange(len(u.frames))
+        speed = 0.01 * (1 + depth * np.cos(2 * np.pi * t / (cycle_beats * period)))
+        u.frames[:, 216] = np.cumsum(speed)
+        return u
+
+    units = [paced(0.8), paced(0.8, cycle_beats=2), paced(0.1), paced(0.0)]  # a 3/4 bar, a 2-beat sway, weak, none
+    z = bar_pulse(units)
+    assert abs(z.mean()) < 1e-6 and z.std() == pytest.approx(1.0, abs=1e-5)  # standardised over the genre
+    assert int(np.argmax(z)) == 0 and z[0] > z[1] and z[0] > z[2] > z[3]
+
+
 def test_boundary_offsets_find_a_shifted_copy():
     rng = np.random.default_rng(0)
     from nonstop.data import _axis_angle_to_matrix
