@@ -26,8 +26,8 @@ from nonstop.skeleton import NUM_JOINTS
 ROOT = Path(__file__).resolve().parents[2]
 NONSTOP = ROOT / "train" / "nonstop"
 
-# train.py is left out while its training loop is rewritten in plain locals; take it out of KNOWN_PY once that lands.
-KNOWN_PY = {NONSTOP / "train.py"}
+# Python modules left out of both checks (none: train.py, once left out, reads spec's numbers like the rest).
+KNOWN_PY: set[Path] = set()
 # src/main.ts and src/app/ are being split into the page's modules; the new modules read FPS from src/motion/motion.ts.
 KNOWN_TS = {ROOT / "src" / "main.ts"}
 KNOWN_TS_DIRS = (ROOT / "src" / "app",)
