@@ -28,9 +28,6 @@ NONSTOP = ROOT / "train" / "nonstop"
 
 # Python modules left out of both checks (none: train.py, once left out, reads spec's numbers like the rest).
 KNOWN_PY: set[Path] = set()
-# src/main.ts and src/app/ are being split into the page's modules; the new modules read FPS from src/motion/motion.ts.
-KNOWN_TS = {ROOT / "src" / "main.ts"}
-KNOWN_TS_DIRS = (ROOT / "src" / "app",)
 
 ANYWHERE = {spec.DIM, spec.ROT, spec.ROT + 1, spec.ROT + 2, spec.MUSIC, spec.FEAT, spec.MUSIC_DIM}
 AS_DIMENSION = {spec.FPS, spec.PAST, spec.WINDOW, spec.K, spec.FREEZING_WINDOW, NUM_JOINTS}
@@ -195,12 +192,7 @@ def test_no_fps_60_outside_the_spec_readers():
         for p in sorted((ROOT / d).rglob("*.py"))
         if p not in KNOWN_PY and p.name != "spec.py" and p != Path(__file__).resolve()
     ]
-    ts = [
-        p
-        for d in ("src", "tests", "bench")
-        for p in sorted((ROOT / d).rglob("*.ts"))
-        if p not in KNOWN_TS and not any(k in p.parents for k in KNOWN_TS_DIRS)
-    ]
+    ts = [p for d in ("src", "tests", "bench") for p in sorted((ROOT / d).rglob("*.ts"))]
     bad = _grep(py, FPS_PY) + _grep(ts, FPS_TS)
     assert not bad, "fps written as 60 (read it from spec: nonstop.spec.FPS, src/motion/motion.ts FPS):\n" + "\n".join(
         bad
