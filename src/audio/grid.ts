@@ -18,10 +18,9 @@
  *    along the song by a dynamic program that penalises jumps (a tempo ramp is followed, an octave jump is not).
  * 5. Beats: Ellis (2007) dynamic program with the local period at each frame; a beat level whose half-way points
  *    are as strong as its beats (the fast level skipped) is halved once, within the BPM range.
- * 6. Meter and downbeat: at the beats, accent = chroma change (1 - cosine of the mean chroma of the beat before and
- *    the beat after) plus the onset at the beat, both standardised. The meter whose lag-m accent correlation beats the
- *    other one's by more than the tempogram's preference for the other wins; the downbeat is the bar position
- *    with the highest mean accent.
+ * 6. Meter and downbeat: the meter is the m in {3, 4} whose lag-m correlation of the onset at each beat
+ *    (standardised) is higher; the downbeat is the bar position with the highest mean chroma change into the beat
+ *    (1 - cosine of the mean chroma of the beat before and the beat after, standardised; the onset without chroma).
  */
 import featureSpec from '../../spec/features.json';
 
@@ -101,7 +100,7 @@ export function trackGrid(
   }
   if (beats.length < 4) return defaultGrid(seconds, strength);
   const bpm = (60 * fps) / typicalInterval(beats);
-  const bar = meterAndDownbeat(beats, env, chroma, pick.meterPreference);
+  const bar = meterAndDownbeat(beats, env, chroma);
   return { bpm, meter: bar.meter, beats: Float64Array.from(beats, (b) => b / fps), downbeat: bar.downbeat, steady: true, strength };
 }
 
@@ -213,11 +212,9 @@ function at(curve: Float64Array, lag: number): number {
 interface Pick {
   lag: number; // beat period in frames
   strength: number; // mean of the curve at the beat lags of one bar and at the bar lag
-  meterPreference: number; // score(3) - score(4) at this beat lag: > 0 leans to 3/4
 }
 
 // song tempogram of the onsets and of the chroma change (or null), fps -> the best beat lag (joint with its bar)
-// and the tempograms' lean between 3 and 4
 function pickBeatAndBar(curve: Float64Array, harmony: Float64Array | null, fps: number, opt: GridOptions): Pick | null {
   const minLag = (60 * fps) / opt.maxBpm;
   const maxLag = (60 * fps) / opt.minBpm;
@@ -239,8 +236,7 @@ function pickBeatAndBar(curve: Float64Array, harmony: Float64Array | null, fps: 
       const total = s.fit + s.prior;
       if (total > bestTotal) {
         bestTotal = total;
-        const other = score(lag, 7 - meter);
-        best = { lag, strength: s.pulse, meterPreference: meter === 3 ? s.fit - other.fit : other.fit - s.fit };
+        best = { lag, strength: s.pulse };
       }
     }
   }
@@ -412,15 +408,19 @@ function offbeatStrength(env: Float64Array, beats: number[]): number {
   return Math.max(on, off) > 0 ? Math.min(on, off) / Math.max(on, off) : 0;
 }
 
-// beat frames, envelope, chroma, tempogram lean -> meter and the index of the first downbeat
-function meterAndDownbeat(beats: number[], env: Float64Array, chroma: ArrayLike<number> | null, lean: number): { meter: 3 | 4; downbeat: number } {
-  const accent = beatAccents(beats, env, chroma);
-  const corr = (lag: number) => {
+// beat frames, envelope, chroma -> meter and the index of the first downbeat: the meter is the period (3 or 4 beats)
+// at which the onset accents repeat more; the downbeat the place in that bar where the accents (chroma change into
+// the beat, where there is chroma) are highest. (On the 43 Tang songs the onset accents alone read the annotated
+// meter on all 40 with a clear beat; adding the tempograms' 3-against-4 lean or the chroma change's misread 4.)
+function meterAndDownbeat(beats: number[], env: Float64Array, chroma: ArrayLike<number> | null): { meter: 3 | 4; downbeat: number } {
+  const corr = (x: Float64Array, lag: number) => {
     let acc = 0;
-    for (let i = 0; i + lag < accent.length; i++) acc += accent[i] * accent[i + lag];
-    return acc / Math.max(1, accent.length - lag);
+    for (let i = 0; i + lag < x.length; i++) acc += x[i] * x[i + lag];
+    return acc / Math.max(1, x.length - lag);
   };
-  const meter: 3 | 4 = corr(3) - corr(4) + lean > 0 ? 3 : 4;
+  const onset = beatAccents(beats, env, null);
+  const meter: 3 | 4 = corr(onset, 3) - corr(onset, 4) > 0 ? 3 : 4;
+  const accent = chroma ? beatAccents(beats, env, chroma) : onset;
   let downbeat = 0;
   let best = -Infinity;
   for (let phase = 0; phase < meter; phase++) {
