@@ -1,10 +1,12 @@
-// Per-graph and whole-step timing of the shipped ONNX graphs in onnxruntime-web (wasm, Node, 1 thread, batch 1).
-// A step = tb + predictor_full + rb (the full variant, spec/README.md "One generation step"); its budget is 33 ms.
-//   npx tsx bench/steps.ts [models-dir] [calls]      prints one line per graph and for the whole step
+// Per-graph and whole-step timing of the shipped ONNX graphs in onnxruntime-web (wasm, Node, 1 thread, batch 1), the
+// graphs each step of the app runs (src/model/generate.ts): the app variant in beat time (manifest "beat_time") takes a
+// choice (its tb, then the chooser) and RefineBank (its rb) at a step by a seam, the most a step of it runs (the others
+// run RefineBank alone or no graph); baseline runs its predictor. The step's budget is 33 ms.
+//   npx tsx bench/steps.ts [models-dir] [calls]      prints one line per graph and for each whole step
 
 import { readFileSync } from 'node:fs';
 import * as ort from 'onnxruntime-web';
-import { parseManifest } from '../src/model/manifest.ts';
+import { parseManifest, stepGraph, usesBeatTime } from '../src/model/manifest.ts';
 
 const dir = process.argv[2] ?? 'models',
   calls = Number(process.argv[3] ?? 40);
@@ -48,19 +50,33 @@ const feeds: Record<string, ort.Tensor> = {
 };
 const open = (f: string) => ort.InferenceSession.create(readFileSync(`${dir}/${f}`), { executionProviders: ['wasm'] });
 const sessions: Record<string, ort.InferenceSession> = {};
-for (const f of ['tb.onnx', 'predictor_baseline.onnx', 'predictor_full.onnx', 'rb.onnx']) {
+// (graph file) -> its session, timed alone once
+async function graph(f: string): Promise<ort.InferenceSession> {
+  if (sessions[f]) return sessions[f];
   const s = (sessions[f] = await open(f));
   const fd = Object.fromEntries(s.inputNames.map((k) => [k, feeds[k]]));
   console.log(`${f.padEnd(24)} ${summary(await time(() => s.run(fd)))}`);
+  return s;
 }
-// whole step, chained: the prior feeds the predictor, the future fills the RB window's last 20 frames
+
+// whole steps, chained: the prior feeds the chooser or predictor, the future fills the RB window's last 20 frames
 const window = new Float32Array(120 * 219);
-const step = async () => {
-  const { prior } = await sessions['tb.onnx'].run({ past: feeds.past, keys: feeds.keys, values: feeds.values });
-  const fd: Record<string, ort.Tensor> = { motion: feeds.past, music: feeds.music, prior };
-  if (m.noise) fd.noise = feeds.noise;
-  const { future } = await sessions['predictor_full.onnx'].run(fd);
-  window.set(future.data as Float32Array, 100 * 219);
-  return sessions['rb.onnx'].run({ motion: new ort.Tensor('float32', window, [1, 120, 219]), bank: feeds.bank });
+const app = m.appVariant,
+  beat = usesBeatTime(m, app);
+const tb = await graph(beat ? m.beatTime!.tb : m.tb),
+  rb = await graph(beat ? m.beatTime!.rb : m.rb),
+  chooser = await graph(stepGraph(m, app)),
+  baseline = await graph(stepGraph(m, 'baseline'));
+const withNoise = (fd: Record<string, ort.Tensor>) => (m.noise && !beat ? { ...fd, noise: feeds.noise } : fd);
+const appStep = async () => {
+  const { prior } = await tb.run({ past: feeds.past, keys: feeds.keys, values: feeds.values });
+  const out = await chooser.run(withNoise({ motion: feeds.past, music: feeds.music, prior }));
+  if (!beat) window.set(out.future.data as Float32Array, 100 * 219);
+  return rb.run({ motion: new ort.Tensor('float32', window, [1, 120, 219]), bank: feeds.bank });
 };
-console.log(`${'step (tb+full+rb)'.padEnd(24)} ${summary(await time(step))}`);
+const what = beat ? `step ${app} (tb+chooser+rb)` : `step ${app} (tb+predictor+rb)`;
+console.log(`${what.padEnd(24)} ${summary(await time(appStep))}`);
+const baseFeeds: Record<string, ort.Tensor> = m.noise
+  ? { motion: feeds.past, music: feeds.music, noise: feeds.noise }
+  : { motion: feeds.past, music: feeds.music };
+console.log(`${'step baseline'.padEnd(24)} ${summary(await time(() => baseline.run(baseFeeds)))}`);

@@ -14,7 +14,7 @@ import { DIM, FPS, type MotionClip, ROT_DIMS } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
 import { NUM_JOINTS } from '../motion/skeleton.ts';
 import { dampInto, type Grid, Planner, seamWeight, type UnitLibrary } from './beat-time.ts';
-import { genreFiles, type Manifest, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
+import { genreFiles, type Manifest, stepGraph, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
 import { checkTake, TakeNoise } from './noise.ts';
 import type { ModelStore, Session } from './sessions.ts';
 
@@ -161,7 +161,7 @@ function loadAll(store: ModelStore, genre: string, variant: Variant) {
     g = genreFiles(m, genre);
   const bt = beat ? m.beatTime! : null;
   return Promise.all([
-    bt ? store.session(bt.chooser, 'chooser') : store.session(m.predictors[variant], use.tb ? 'predictorPrior' : 'predictor'),
+    store.session(stepGraph(m, variant), bt ? 'chooser' : use.tb ? 'predictorPrior' : 'predictor'),
     use.rb ? store.session(bt ? bt.rb : m.rb, 'rb') : null,
     use.tb ? store.session(bt ? bt.tb : m.tb, 'tb') : null,
     use.rb || use.tb ? store.banks(bt ? (bt.banks[genre] ?? g.bank) : g.bank) : null,
@@ -202,7 +202,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const take = checkTake(req.take ?? 0);
 
   // load everything first, so a missing or corrupt file fails before any frame is shown
-  const predFile = beat ? m.beatTime!.chooser : m.predictors[req.variant];
+  const predFile = stepGraph(m, req.variant);
   const [predictor, rb, tb, banks, seed, units] = await loadAll(store, req.genre, req.variant);
 
   // preallocated buffers and the tensors that wrap them (ort copies input data on every run)

@@ -42,7 +42,9 @@ export interface Manifest {
   genres: Record<string, GenreFiles>; // includes 'all'
   rb: string;
   tb: string;
-  predictors: Record<Variant, string>;
+  /** each frame-time variant's predictor; the app variant has none where "beat_time" is present (the chooser dances
+   * it: stepGraph) */
+  predictors: Partial<Record<Variant, string>>;
   featureMean: Float32Array; // musicDim values: padding past the song's end
   freezing: { poseThreshold: number; transThreshold: number; groundTruthRate: number | null };
   /** the beat-time dance of the app variant (src/model/beat-time.ts), or null: the variant's predictor steps */
@@ -186,9 +188,21 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
 
   const rb = file(source, 'rb', m.rb);
   const tb = file(source, 'tb', m.tb);
+  const version = String(m.version ?? 'unknown');
+  const appVariant = (m.app_variant ?? 'full') as Variant;
+  if (!VARIANTS.includes(appVariant)) throw new ManifestError(source, `"app_variant" must be one of ${VARIANTS.join(', ')}, got ${String(m.app_variant)}`);
+  const hasBeatTime = m.beat_time !== undefined && m.beat_time !== null;
   const vraw = obj(source, 'variants', m.variants);
-  const predictors = {} as Record<Variant, string>;
+  const predictors: Partial<Record<Variant, string>> = {};
   for (const v of VARIANTS) {
+    // the app variant danced in beat time never runs a frame-time predictor: its entry may be left out
+    if (vraw[v] === undefined && hasBeatTime && v === appVariant) continue;
+    if (vraw[v] === undefined) {
+      throw new ManifestError(
+        source,
+        `"variants.${v}" is missing: every variant needs its predictor, except the app variant ("app_variant": ${appVariant}) where "beat_time" is present`,
+      );
+    }
     const entry = obj(source, `variants.${v}`, vraw[v]);
     predictors[v] = file(source, `variants.${v}.predictor`, entry.predictor);
     for (const mod of ['rb', 'tb'] as const) {
@@ -217,9 +231,6 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   const groundTruthRate = fz.ground_truth_rate == null ? null : num(source, 'freezing.ground_truth_rate', fz.ground_truth_rate);
   if (fz.window !== undefined && fz.window !== fps) throw new ManifestError(source, `"freezing.window" must be ${fps} frames (spec), got ${fz.window}`);
 
-  const version = String(m.version ?? 'unknown');
-  const appVariant = (m.app_variant ?? 'full') as Variant;
-  if (!VARIANTS.includes(appVariant)) throw new ManifestError(source, `"app_variant" must be one of ${VARIANTS.join(', ')}, got ${String(m.app_variant)}`);
   return {
     version,
     appVariant,
@@ -255,7 +266,16 @@ export function filesFor(m: Manifest, genre: string, variant: Variant): string[]
     const bt = m.beatTime!;
     return [bt.chooser, bt.units, g.seed, bt.banks[genre] ?? g.bank, bt.rb, bt.tb];
   }
-  return [m.predictors[variant], g.seed, ...(use.rb || use.tb ? [g.bank] : []), ...(use.rb ? [m.rb] : []), ...(use.tb ? [m.tb] : [])];
+  return [stepGraph(m, variant), g.seed, ...(use.rb || use.tb ? [g.bank] : []), ...(use.rb ? [m.rb] : []), ...(use.tb ? [m.tb] : [])];
+}
+
+/** The graph a variant steps with: the beat-time chooser for the app variant where the manifest has "beat_time",
+ * else the variant's predictor (parseManifest makes sure it has one). */
+export function stepGraph(m: Pick<Manifest, 'beatTime' | 'appVariant' | 'predictors'>, variant: Variant): string {
+  if (usesBeatTime(m, variant)) return m.beatTime!.chooser;
+  const p = m.predictors[variant];
+  if (p === undefined) throw new Error(`models/manifest.json: variant "${variant}" has no predictor ("variants.${variant}")`);
+  return p;
 }
 
 /** Files of one genre, or a clear error listing the known genres. */

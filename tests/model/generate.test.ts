@@ -16,13 +16,15 @@ import { type LoadFile, openModels } from '../../src/model/sessions.ts';
 import { forwardKinematics } from '../../src/motion/fk.ts';
 import { orthonormalize } from '../../src/motion/rotations.ts';
 import { jointIndex } from '../../src/motion/skeleton.ts';
+import { frameTimeJson } from './frame-time.ts';
 
 const BEAT = featureSpec.layout.find((l) => l.name === 'beat')!.start;
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
 // the predictor loop of spec/README.md (every variant steps its predictor): the shipped manifest without "beat_time"
-// (the app variant's beat-time loop: tests/model/beat-time.test.ts, beat-time-song.test.ts)
-const manifest = { ...parseManifest(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'))), beatTime: null };
+// (frame-time.ts; the app variant's beat-time loop: tests/model/beat-time.test.ts, beat-time-song.test.ts)
+const manifest = parseManifest(frameTimeJson(JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'))));
+const FULL = manifest.predictors.full!;
 const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODELS, f)));
 const store = openModels(ort as any, manifest, fromDisk);
 
@@ -134,7 +136,7 @@ describe('generate (real models)', () => {
       STEP_TOL = 5e-5;
     const clip = (await generateClip(store, { features: f, frames, genre: 'all', variant: 'full', take })).data;
     const s = (file: string, kind: any) => store.session(file, kind);
-    const [tb, pred, rb] = [await s(manifest.tb, 'tb'), await s(manifest.predictors.full, 'predictorPrior'), await s(manifest.rb, 'rb')];
+    const [tb, pred, rb] = [await s(manifest.tb, 'tb'), await s(FULL, 'predictorPrior'), await s(manifest.rb, 'rb')];
     const banks = await store.banks(manifest.genres.all.bank);
     const T = (d: Float32Array, dims: number[]) => new ort.Tensor('float32', d, dims);
     const rel = (d: Float32Array, x: number, z: number) => {
@@ -236,13 +238,11 @@ describe('generate (real models)', () => {
       return fromDisk(f);
     });
     await expect(generateClip(missing, req)).rejects.toThrow(`models/${manifest.rb}: cannot be read (ENOENT)`);
-    const corrupt = openModels(ort as any, manifest, async (f) => (f === manifest.predictors.full ? new Uint8Array(5000).fill(7) : fromDisk(f)));
-    await expect(generateClip(corrupt, req)).rejects.toThrow(`models/${manifest.predictors.full}: not a loadable ONNX model`);
-    const wrongGraph = openModels(ort as any, manifest, async (f) => fromDisk(f === manifest.predictors.full ? manifest.rb : f));
+    const corrupt = openModels(ort as any, manifest, async (f) => (f === FULL ? new Uint8Array(5000).fill(7) : fromDisk(f)));
+    await expect(generateClip(corrupt, req)).rejects.toThrow(`models/${FULL}: not a loadable ONNX model`);
+    const wrongGraph = openModels(ort as any, manifest, async (f) => fromDisk(f === FULL ? manifest.rb : f));
     const want = ['motion', 'music', 'prior', ...(manifest.noise > 0 ? ['noise'] : [])].join(', '); // spec: + noise when D_n > 0
-    await expect(generateClip(wrongGraph, req)).rejects.toThrow(
-      `models/${manifest.predictors.full}: graph inputs [motion, bank] -> [refined], expected [${want}] -> [future]`,
-    );
+    await expect(generateClip(wrongGraph, req)).rejects.toThrow(`models/${FULL}: graph inputs [motion, bank] -> [refined], expected [${want}] -> [future]`);
     const huge = openModels(ort as any, manifest, async (f) => {
       if (f !== manifest.genres.all.bank) return fromDisk(f);
       return new Uint8Array(new Float32Array(3 * manifest.N * manifest.Z).fill(3e38).buffer);

@@ -3,7 +3,7 @@
 import { existsSync, readFileSync, statSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { describe, expect, it } from 'vitest';
-import { filesFor, ManifestError, parseManifest, VARIANTS } from '../../src/model/manifest.ts';
+import { filesFor, ManifestError, parseManifest, stepGraph, VARIANTS } from '../../src/model/manifest.ts';
 import { readBanks, readSeed } from '../../src/model/seed.ts';
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
@@ -26,7 +26,7 @@ describe('shipped manifest', () => {
       expect(seed[216]).toBe(0); // trans x, z start at 0
       expect(seed[218]).toBe(0);
     }
-    for (const v of VARIANTS) expect(statSync(join(MODELS, m.predictors[v])).size).toBeGreaterThan(1000);
+    for (const v of VARIANTS) expect(statSync(join(MODELS, stepGraph(m, v))).size).toBeGreaterThan(1000);
   });
 });
 
@@ -60,9 +60,15 @@ describe('bad manifests', () => {
     ).toThrow(/genres.all.banks.*relative file name/);
     expect(
       bad((j) => {
-        delete j.variants.full;
+        delete j.variants.rb;
       }),
-    ).toThrow(/variants.full/);
+    ).toThrow(/"variants.rb" is missing/);
+    expect(
+      bad((j) => {
+        delete j.variants.full;
+        delete j.beat_time;
+      }),
+    ).toThrow(/"variants.full" is missing/);
     expect(
       bad((j) => {
         j.variants.rb.tb = true;
@@ -79,6 +85,17 @@ describe('bad manifests', () => {
       }),
     ).toThrow(/dims.music_frames/);
     expect(() => parseManifest(raw(), 'x')).not.toThrow(ManifestError);
+  });
+  it('the app variant danced in beat time needs no frame-time predictor; every other variant does', () => {
+    const j = raw();
+    if (!j.beat_time) return; // frame-time models: every variant has its predictor (checked above)
+    delete j.variants[j.app_variant ?? 'full'];
+    const m = parseManifest(j);
+    expect(m.predictors[m.appVariant]).toBeUndefined();
+    expect(stepGraph(m, m.appVariant)).toBe(m.beatTime!.chooser);
+    expect(filesFor(m, 'all', m.appVariant)).not.toContain(undefined);
+    const other = VARIANTS.find((v) => v !== m.appVariant)!;
+    expect(() => parseManifest({ ...j, app_variant: other }, 'x/manifest.json')).toThrow(`"variants.${m.appVariant}" is missing`);
   });
   it('"noise" (the size of the predictors random input): absent or 0 = none, a non-negative integer, else a clear error', () => {
     const withNoise = (v: unknown) => {

@@ -12,14 +12,16 @@ import { type Features, generate, generateClip, stepFeeds } from '../../src/mode
 import { type Manifest, parseManifest, VARIANT_MODULES, VARIANTS, type Variant } from '../../src/model/manifest.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
 import { checkGraph, graphContract, type LoadFile, type ModelStore, openModels, type Session } from '../../src/model/sessions.ts';
+import { frameTimeJson } from './frame-time.ts';
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
 const raw = () => JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
 const manifestWith = (noise: number | undefined): Manifest => {
-  const j = raw();
+  // the predictors' noise input, on the frame-time loop (frame-time.ts; the beat-time loop's takes:
+  // tests/model/beat-time-song.test.ts)
+  const j = frameTimeJson(raw());
   if (noise === undefined) delete j.noise;
   else j.noise = noise;
-  delete j.beat_time; // the predictors' noise input (the beat-time loop's takes: tests/model/beat-time-song.test.ts)
   return parseManifest(j);
 };
 const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODELS, f)));
@@ -159,13 +161,13 @@ describe('graph contract with "noise"', () => {
       // the shipped predictors take "noise"; a manifest saying "noise": 0 (or none) does not expect it
       for (const m of [manifestWith(0), manifestWith(undefined)]) {
         await expect(run(m)).rejects.toThrow(
-          `models/${m.predictors.full}: graph inputs [motion, music, prior, noise] -> [future], expected [motion, music, prior] -> [future]: unexpected input "noise" (manifest "noise" is 0 or absent)`,
+          `models/${m.predictors.full!}: graph inputs [motion, music, prior, noise] -> [future], expected [motion, music, prior] -> [future]: unexpected input "noise" (manifest "noise" is 0 or absent)`,
         );
       }
     } else {
       const m = manifestWith(8);
       await expect(run(m)).rejects.toThrow(
-        `models/${m.predictors.full}: graph inputs [motion, music, prior] -> [future], expected [motion, music, prior, noise] -> [future]: missing input "noise" (manifest "noise" is 8)`,
+        `models/${m.predictors.full!}: graph inputs [motion, music, prior] -> [future], expected [motion, music, prior, noise] -> [future]: missing input "noise" (manifest "noise" is 8)`,
       );
     }
   });

@@ -602,6 +602,9 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
         man["version"] = version
     man["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
     man_path.write_text(json.dumps(man, indent=1) + "\n")
+    from .ship import drop_beat_time_predictor
+
+    drop_beat_time_predictor(models)  # the app variant now dances in beat time: its frame-time predictor is dead
     return man["beat_time"]
 
 
