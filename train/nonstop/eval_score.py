@@ -315,7 +315,7 @@ def timing_song(
     bar_s: float | None = None,
 ) -> dict:
     """One song's dances (T,219) at 1.0x take 0 (x1; its song's beat frames on its clock) [, the truth's timing_song
-    on the same song, the dance at 0.85x and 1.15x, take 7, another song's dance from the same start, the song's bar
+    on the same song, the dance at 0.85x and 1.15x (each one motion or a list of takes, pooled), take 7, another song's dance from the same start, the song's bar
     in s (its tracked grid)] -> per-song figures (None where a piece is missing). take/other are compared with x1 over [10 s, span frames)."""
     sig = quality.speed_signal(fk(*split_motion(x1)))
     period, strength = quality.speed_period(sig)
@@ -336,9 +336,8 @@ def timing_song(
         out["period_error_pct"] = None if period is None or not gp else 100.0 * (period / gp - 1.0)
         out["strength_ratio"] = None if strength is None or not gs or gs <= 0 else strength / gs
     if slow is not None and fast is not None:
-        ps, pf = quality.tempo_periods(
-            quality.speed_signal(fk(*split_motion(slow))), quality.speed_signal(fk(*split_motion(fast)))
-        )
+        takes = lambda x: [quality.speed_signal(fk(*split_motion(y))) for y in (x if isinstance(x, list) else [x])]
+        ps, pf = quality.tempo_periods(takes(slow), takes(fast))
         t = quality.tempo_following(ps, pf)
         out |= {"period_slow_s": ps, "period_fast_s": pf, "tempo_ratio": t["ratio"], "tempo_error_pct": t["error_pct"]}
     cut = lambda s: s[:span] if span else s

@@ -23,7 +23,8 @@ stick figures on one test song).
 - in time with the music (song protocol; quality.py "in time with the music"): the speed period and periodicity
   strength of every 1.0x take-0 song against the truth's on the same song; the first TIMING_S s of every test song
   played at 0.85x and 1.15x (ffmpeg atempo into <cache>/tempo, features by `npm run features`) and generated through
-  the CLI: the slow/fast period ratio against 1.353; the same first TIMING_S s as take TAKE (CLI --take): timing
+  the CLI as takes TEMPO_TAKES: the slow/fast ratio of the pooled takes' periods against 1.353; the same first
+  TIMING_S s as take TAKE (CLI --take): timing
   agreement with take 0, two different songs as the control; beat locking of the kinematic beats against the song's
   beats and a 1.15x-spaced control; the music share of the chooser's probabilities at fixed ground-truth pasts (the
   hook nonstop.eval_cli.choice_hook: a graph's probs/logits output, or models 0.7.0's choice softmax exposed).
@@ -155,6 +156,7 @@ def repeat_check(gen, index: dict, data, manifest: dict, songs: list, variants: 
 
 TIMING_S = 45.0  # s: the length of each extra generation of the timing section (tempo versions, the second take)
 TAKE = 7  # the second take (CLI --take) timing agreement compares with take 0
+TEMPO_TAKES = (0, 1, 2)  # takes of each tempo version, their autocorrelations pooled (one 45-s take flips its peak)
 SHARE_EVERY_S, SHARE_PER_SONG = 10.0, 6  # music share: a fixed past every 10 s of the captured dance, at most 6 a song
 
 
@@ -221,7 +223,7 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
     """The song protocol's music-timing measures (quality.py "in time with the music") -> {rows, songs, targets,
     tempo, take, seconds, shares}: the gt row on the captured dances (no tempo versions, no second take); every
     variant on its 1.0x take-0 songs (already generated), the first TIMING_S s of each song at 0.85x and 1.15x
-    (ffmpeg atempo, features by npm run features, cached under `cache`) and again as take TAKE."""
+    (ffmpeg atempo, features by npm run features, cached under `cache`) as takes TEMPO_TAKES, and again as take TAKE."""
     n = int(TIMING_S * FPS)
     other = lambda i: next(
         ((i + k) % len(songs) for k in range(1, len(songs)) if songs[(i + k) % len(songs)].name != songs[i].name), None
@@ -251,7 +253,10 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
         for i, s in enumerate(songs):
             g = genre_for(s, manifest)
             feats = feature_file(data, index[s.name])
-            slow, fast = (gen(wav, v, genre=g, features=npy, tag="tempo") for wav, npy in versions[s.name])
+            slow, fast = (
+                [gen(wav, v, genre=g, features=npy, tag="tempo", take=k) for k in TEMPO_TAKES]
+                for wav, npy in versions[s.name]
+            )
             take = gen(index[s.name]["audio"], v, genre=g, features=feats, frames=n, tag=f"{n}f", take=TAKE)
             j = other(i)
             per[v].append(
@@ -280,6 +285,7 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
         "targets": timing_targets(rows, per),
         "tempo": [quality.TEMPO_SLOW, quality.TEMPO_FAST],
         "take": TAKE,
+        "tempo_takes": list(TEMPO_TAKES),
         "seconds": TIMING_S,
         "share_source": source,
     }

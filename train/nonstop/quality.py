@@ -653,16 +653,17 @@ def autocorrelation(x, max_lag: int) -> np.ndarray:
 def speed_period(
     sig, fps: int = FPS, lo_s: float = PERIOD_RANGE_S[0], hi_s: float = PERIOD_RANGE_S[1], octave: float = 0.9
 ):
-    """(T,) speed signal -> (lag in s of the highest local maximum of its autocorrelation within lo_s..hi_s and at
-    most half the signal, parabola-refined; its autocorrelation, the periodicity strength); (None, None) without a
-    positive local maximum there. The highest peak defers to a peak at an integer fraction of its lag (1/2, 1/3, ...)
-    that reaches `octave` x its height (a lower peak beside it, at a ratio near 1, is a ripple of the same peak and
-    does not count)."""
-    sig = np.asarray(sig, np.float64)
-    lo, hi = max(int(round(lo_s * fps)), 1), min(int(round(hi_s * fps)), len(sig) // 2)
+    """(T,) speed signal, or a list of them (takes of one dance: their autocorrelations averaged) -> (lag in s of the
+    highest local maximum of the autocorrelation within lo_s..hi_s and at most half the shortest signal,
+    parabola-refined; the autocorrelation there, the periodicity strength); (None, None) without a positive local
+    maximum there. The highest peak defers to a peak at an integer fraction of its lag (1/2, 1/3, ...) that reaches
+    `octave` x its height (a lower peak beside it, at a ratio near 1, is a ripple of the same peak and does not
+    count)."""
+    sigs = [np.asarray(x, np.float64) for x in (sig if isinstance(sig, (list, tuple)) else [sig])]
+    lo, hi = max(int(round(lo_s * fps)), 1), min(int(round(hi_s * fps)), min(len(x) for x in sigs) // 2)
     if hi < lo:
         return None, None
-    ac = autocorrelation(sig, hi + 1)
+    ac = np.mean([autocorrelation(x, hi + 1) for x in sigs], axis=0)
     lags = np.arange(lo, hi + 1)
     peak = lags[(ac[lags] > ac[lags - 1]) & (ac[lags] >= ac[lags + 1])]
     if not len(peak) or ac[peak].max() <= 0:
@@ -691,8 +692,8 @@ def dance_period(pos, fps: int = FPS, name: str = "motion"):
 
 
 def tempo_periods(sig_slow, sig_fast, fps: int = FPS, slow: float = TEMPO_SLOW, fast: float = TEMPO_FAST):
-    """Speed signals of one song's dance at tempo `slow` and `fast` (x the original) -> (period_slow, period_fast),
-    each speed_period over the same span of the music: PERIOD_RANGE_S at `slow`, the same lags times slow / fast at
+    """Speed signals (or lists of them: takes, pooled by speed_period) of one song's dance at tempo `slow` and `fast`
+    (x the original) -> (period_slow, period_fast), each speed_period over the same span of the music: PERIOD_RANGE_S at `slow`, the same lags times slow / fast at
     `fast`. (With one range in seconds for both, a dance whose two-bar peak is about its one-bar peak's height reads
     one bar where two bars lie past the range, at the slower tempo, and two bars at the faster one: a period ratio of
     about half the tempo ratio for a dance that follows the tempo exactly.)"""

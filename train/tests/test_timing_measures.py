@@ -144,6 +144,23 @@ def test_a_dance_in_beat_time_follows_the_tempo_and_a_fixed_tempo_dance_does_not
     assert Q.tempo_following(None, 2.0)["error_pct"] is None
 
 
+def test_takes_pooled_read_the_period_one_take_misses():
+    # three takes of one 2-s bar, each with its own strong off-bar wobble: one take alone can read its wobble, the
+    # takes' autocorrelations averaged read the bar they share
+    t = np.arange(60 * 45) / FPS
+    rng = np.random.default_rng(11)
+    takes = [
+        np.cos(2 * np.pi * t / 2.0)
+        + 1.3 * np.cos(2 * np.pi * t / w + rng.uniform(0, 6))
+        + 0.1 * rng.standard_normal(len(t))
+        for w in (2.45, 1.6, 3.15)
+    ]
+    alone = [Q.speed_period(x)[0] for x in takes]
+    assert any(abs(p - 2.0) > 0.2 for p in alone)
+    assert Q.speed_period(takes)[0] == pytest.approx(2.0, abs=0.05)
+    assert Q.speed_period(takes[:1]) == Q.speed_period(takes[0])  # a list of one is that signal
+
+
 def test_tempo_periods_search_the_same_span_of_the_music():
     # one dance stretched exactly to 0.85x and 1.15x, whose two-bar peak outweighs its bar (alternate bars differ):
     # two bars lie within 4 s only at 1.15x, so one range in seconds for both reads a bar at 0.85x and two bars at
