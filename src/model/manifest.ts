@@ -53,7 +53,10 @@ export interface Manifest {
 
 export interface BeatTime {
   chooser: string; // chooser.onnx: motion, music (beat time), prior -> logits over the units
-  units: string; // units.bin: every unit's frames, float32, in table order
+  units: string; // units.bin: every unit's frames in table order, stored as unitsDtype says
+  /** "units_dtype": the file holds every frame's 216 rotations, then every frame's 3 translations, in these types;
+   * null (absent): float32 frames of 219 (models 0.8.1) */
+  unitsDtype: { rotations: FloatType; translation: FloatType } | null;
   table: { tag: string; genre: string; beats: number; bar: number; period: number; offset: number; frames: number }[];
   temperature: number;
   genreBpm: Record<string, number>;
@@ -61,6 +64,14 @@ export interface BeatTime {
   rb: string; // RefineBank and TransitBank of the beat-time dance (trained on its training list)
   tb: string;
   banks: Record<string, string>; // genre -> its bank file for them
+}
+
+export type FloatType = 'float16' | 'float32';
+
+// value -> a stored float type, or ManifestError naming the field
+function floatType(source: string, field: string, v: unknown): FloatType {
+  if (v !== 'float16' && v !== 'float32') throw new ManifestError(source, `"${field}" must be "float16" or "float32", got ${JSON.stringify(v)}`);
+  return v;
 }
 
 // value (absent = none) -> the beat-time entry, or ManifestError naming the bad field
@@ -91,6 +102,7 @@ function beatTime(source: string, v: unknown, top: { rb: string; tb: string; ban
   return {
     chooser: file(source, 'beat_time.chooser', b.chooser),
     units: file(source, 'beat_time.units', b.units),
+    unitsDtype: unitsDtype(source, b.units_dtype),
     table,
     temperature: num(source, 'beat_time.temperature', b.temperature),
     genreBpm: numbers('genre_bpm'),
@@ -101,6 +113,16 @@ function beatTime(source: string, v: unknown, top: { rb: string; tb: string; ban
       b.banks === undefined
         ? top.banks
         : Object.fromEntries(Object.entries(obj(source, 'beat_time.banks', b.banks)).map(([g, f]) => [g, file(source, `beat_time.banks.${g}`, f)])),
+  };
+}
+
+// value (absent = float32 frames) -> the units' stored types, or ManifestError naming the field
+function unitsDtype(source: string, v: unknown): BeatTime['unitsDtype'] {
+  if (v === undefined || v === null) return null;
+  const d = obj(source, 'beat_time.units_dtype', v);
+  return {
+    rotations: floatType(source, 'beat_time.units_dtype.rotations', d.rotations),
+    translation: floatType(source, 'beat_time.units_dtype.translation', d.translation),
   };
 }
 

@@ -1,8 +1,10 @@
 // Bank and seed files (spec/README.md): raw float32 little-endian, checked for size and finiteness.
 // readBanks(bytes, manifest, file) -> { B, K, V } each [N,Z]; readSeed(bytes, manifest, file) -> [past*219] world space;
-// readUnits(bytes, manifest, file) -> every beat-time unit's frames [sum of the table's frames * 219].
+// readUnits(bytes, manifest, file) -> every beat-time unit's frames [sum of the table's frames * 219], float32 (stored
+// as manifest beat_time.units_dtype says: float16 rotations are decoded here).
 
-import type { Manifest } from './manifest.ts';
+import { ROT_DIMS } from '../motion/motion.ts';
+import type { FloatType, Manifest } from './manifest.ts';
 
 export interface Banks {
   B: Float32Array; // RefineBank codes [N,Z]
@@ -35,10 +37,49 @@ export function readSeed(bytes: Uint8Array, m: Manifest, file: string): Float32A
   return floats(bytes, m.past * m.dim, file, `a seed motion ([${m.past}, ${m.dim}])`);
 }
 
-/** The beat-time units (manifest "beat_time"): every unit's frames in table order. */
+/** IEEE 754 half-precision bits -> their value (exact in float32). */
+export function halfToFloat(h: number): number {
+  const sign = h & 0x8000 ? -1 : 1,
+    e = (h >> 10) & 0x1f,
+    f = h & 0x3ff;
+  if (e === 0) return sign * f * 2 ** -24; // zero and subnormals
+  if (e === 31) return f ? NaN : sign * Infinity;
+  return sign * (1024 + f) * 2 ** (e - 25);
+}
+
+// (little-endian bytes of rows x width values of `type`) -> out[start + r * stride + k] = value r * width + k
+function scatter(bytes: Uint8Array, type: FloatType, rows: number, width: number, stride: number, start: number, out: Float32Array): void {
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  let i = 0;
+  for (let r = 0; r < rows; r++) {
+    const o = start + r * stride;
+    for (let k = 0; k < width; k++, i++) out[o + k] = type === 'float16' ? halfToFloat(view.getUint16(2 * i, true)) : view.getFloat32(4 * i, true);
+  }
+}
+
+/** The beat-time units (manifest "beat_time"): every unit's frames in table order [frames * 219], float32. Stored as
+ * "units_dtype" says: every frame's rotations, then every frame's translations (float16 or float32 each); absent:
+ * float32 frames. */
 export function readUnits(bytes: Uint8Array, m: Manifest, file: string): Float32Array {
   const table = m.beatTime?.table ?? [];
   const last = table[table.length - 1];
   const frames = last ? last.offset + last.frames : 0;
-  return floats(bytes, frames * m.dim, file, `the units (${table.length} units, ${frames} frames x ${m.dim})`);
+  const what = `the units (${table.length} units, ${frames} frames x ${m.dim})`;
+  const dtype = m.beatTime?.unitsDtype;
+  if (!dtype) return floats(bytes, frames * m.dim, file, what);
+  const size = (t: FloatType) => (t === 'float16' ? 2 : 4);
+  const rot = frames * ROT_DIMS * size(dtype.rotations),
+    expected = rot + frames * (m.dim - ROT_DIMS) * size(dtype.translation);
+  if (bytes.byteLength !== expected) {
+    throw new Error(
+      `models/${file}: ${what} must be ${expected} bytes (rotations as ${dtype.rotations}, then translations as ${dtype.translation}), the file has ${bytes.byteLength} bytes`,
+    );
+  }
+  const out = new Float32Array(frames * m.dim);
+  scatter(bytes.subarray(0, rot), dtype.rotations, frames, ROT_DIMS, m.dim, 0, out);
+  scatter(bytes.subarray(rot), dtype.translation, frames, m.dim - ROT_DIMS, m.dim, ROT_DIMS, out);
+  for (let i = 0; i < out.length; i++) {
+    if (!Number.isFinite(out[i])) throw new Error(`models/${file}: ${what} holds a non-finite value at frame ${Math.floor(i / m.dim)}, column ${i % m.dim}`);
+  }
+  return out;
 }

@@ -4,7 +4,7 @@ import { existsSync, readFileSync, statSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { describe, expect, it } from 'vitest';
 import { filesFor, ManifestError, parseManifest, stepGraph, VARIANTS } from '../../src/model/manifest.ts';
-import { readBanks, readSeed } from '../../src/model/seed.ts';
+import { halfToFloat, readBanks, readSeed, readUnits } from '../../src/model/seed.ts';
 
 const MODELS = process.env.NONSTOP_MODELS_DIR ?? resolve(__dirname, '../../models');
 const raw = () => JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
@@ -27,6 +27,21 @@ describe('shipped manifest', () => {
       expect(seed[218]).toBe(0);
     }
     for (const v of VARIANTS) expect(statSync(join(MODELS, stepGraph(m, v))).size).toBeGreaterThan(1000);
+  });
+  it("the beat-time units decode to finite frames whose rotations are orthonormal to the units' storage (1e-3)", () => {
+    const m = parseManifest(raw());
+    if (!m.beatTime) return;
+    const u = readUnits(new Uint8Array(readFileSync(join(MODELS, m.beatTime.units))), m, m.beatTime.units);
+    let worst = 0;
+    for (let o = 0; o < u.length; o += 219)
+      for (let j = 0; j < 24; j++)
+        for (let a = 0; a < 3; a++)
+          for (let b = 0; b < 3; b++) {
+            const r = o + j * 9;
+            const dot = u[r + a * 3] * u[r + b * 3] + u[r + a * 3 + 1] * u[r + b * 3 + 1] + u[r + a * 3 + 2] * u[r + b * 3 + 2];
+            worst = Math.max(worst, Math.abs(dot - (a === b ? 1 : 0)));
+          }
+    expect(worst).toBeLessThan(1e-3);
   });
 });
 
@@ -112,6 +127,32 @@ describe('bad manifests', () => {
         `x/manifest.json: "noise" must be a non-negative integer (0 or absent: none), got ${JSON.stringify(v)}`,
       );
     }
+  });
+  it('units: float16 rotations decode exactly (IEEE 754 half), then float32 translations; wrong sizes are named', () => {
+    expect([0x3c00, 0xc000, 0x3555, 0x7bff, 0x0001, 0x8000, 0x7c00].map(halfToFloat)).toEqual([1, -2, 0.333251953125, 65504, 2 ** -24, -0, Infinity]);
+    expect(halfToFloat(0x7e00)).toBeNaN();
+    const m = parseManifest(raw());
+    if (!m.beatTime) return;
+    const unit = { tag: 'a', genre: 'waltz', beats: 1, bar: 0, period: 1, offset: 0, frames: 2 };
+    const two = { ...m, beatTime: { ...m.beatTime, table: [unit], unitsDtype: { rotations: 'float16' as const, translation: 'float32' as const } } };
+    const bytes = new Uint8Array(2 * 216 * 2 + 2 * 3 * 4);
+    const view = new DataView(bytes.buffer);
+    for (let i = 0; i < 2 * 216; i++) view.setUint16(2 * i, i % 2 ? 0xbc00 : 0x3800, true); // -1, 0.5
+    for (let i = 0; i < 6; i++) view.setFloat32(2 * 216 * 2 + 4 * i, 0.1 * (i + 1), true);
+    const u = readUnits(bytes, two, 'units.bin');
+    expect([u[0], u[1], u[215], u[216], u[218], u[219], u[219 + 216], u[437]]).toEqual([
+      0.5,
+      -1,
+      -1,
+      Math.fround(0.1),
+      Math.fround(0.3),
+      0.5,
+      Math.fround(0.4),
+      Math.fround(0.6),
+    ]);
+    expect(() => readUnits(bytes.subarray(2), two, 'units.bin')).toThrow(
+      'models/units.bin: the units (1 units, 2 frames x 219) must be 888 bytes (rotations as float16, then translations as float32), the file has 886 bytes',
+    );
   });
   it('rejects bank and seed files of the wrong size or with NaN', () => {
     const m = parseManifest(raw());

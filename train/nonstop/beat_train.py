@@ -559,9 +559,10 @@ def main(argv=None):
 def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str | None = None) -> dict:
     """a beat_train run -> the shipped beat-time files in `models` and the manifest's "beat_time" entry:
     chooser.onnx (motion [B,120,219], music [B,240,MUSIC_DIM], prior [B,P,D] -> logits [B,U]), units.bin (every
-    unit's frames, float32 little-endian, in the order of the table) and the table in the manifest (one row per unit:
-    tag, genre, beats, bar, period, offset and frames into units.bin)."""
+    unit's frames in the order of the table, stored as beat_time.units_dtype says: ship.write_units) and the table in
+    the manifest (one row per unit: tag, genre, beats, bar, period, offset and frames into units.bin)."""
     from .export import export_graph
+    from .ship import write_units
     from .units import pack
 
     lib = torch.load(run / "library.pt", weights_only=False)
@@ -584,12 +585,13 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     }
     export_graph(ch, ["motion", "music", "prior"], "logits", ex, models / "chooser.onnx")
     frames, table = pack(library)
-    frames.astype("<f4").tofile(models / "units.bin")
+    units_dtype = write_units(models / "units.bin", frames)
     bpm = {g: round(genre_bpm(library, g), 3) for g in [*sorted({u.genre for u in library}), "all"]}
     man["beat_time"] = {
         **{k: v for k, v in man.get("beat_time", {}).items() if k in ("rb", "tb", "banks", "banks_data_hash")},
         "chooser": "chooser.onnx",
         "units": "units.bin",
+        "units_dtype": units_dtype,
         "table": [[u["tag"], u["genre"], u["beats"], u["bar"], u["period"], u["offset"], u["frames"]] for u in table],
         "table_columns": ["tag", "genre", "beats", "bar", "period", "offset", "frames"],
         "count": len(library),

@@ -17,7 +17,8 @@ import numpy as np
 from . import quality
 from .beat_dance import Grid, allowed_units, beat_music, level_grid
 from .data import recentre
-from .spec import DIM, FEAT, FPS, PAST
+from .ship import read_units
+from .spec import FEAT, FPS, PAST
 from .units import Unit
 
 
@@ -42,7 +43,7 @@ class BeatChooser:
 
         _, tb, self.banks = beat_files(manifest)
         self.tb = ort.InferenceSession(str(self.models / tb), opts)
-        data = np.fromfile(self.models / bt["units"], "<f4").reshape(-1, DIM)
+        data = read_units(self.models / bt["units"], bt.get("units_dtype"))
         self.units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in bt["table"]]
         self.genre_bpm = bt["genre_bpm"]
         self.source = bt["chooser"]

@@ -437,6 +437,7 @@ def write_beat(vectors_dir, log=print) -> dict:
     from .beat_dance import Grid, plan_dance
     from .beat_train import make_chooser
     from .export import export_graph
+    from .ship import read_units, write_units
     from .units import cut_units, pack
 
     vectors_dir = Path(vectors_dir)
@@ -448,7 +449,9 @@ def write_beat(vectors_dir, log=print) -> dict:
     units += [replace(u, tag=u.tag + "t", genre="tango") for u in units[:2]]
     frames_all, table = pack(units)
     frames_all = np.round(frames_all.astype(np.float64), IN_DECIMALS).astype(np.float32)
-    frames_all.astype("<f4").tofile(out / "units.bin")
+    # stored as the shipped units are (ship.write_units); the plan below dances what both languages read back
+    units_dtype = write_units(out / "units.bin", frames_all)
+    frames_all = read_units(out / "units.bin", units_dtype)
     units = [
         replace(u, period=float(r["period"]), frames=frames_all[r["offset"] : r["offset"] + r["frames"]])
         for u, r in zip(units, table, strict=True)
@@ -514,9 +517,12 @@ def write_beat(vectors_dir, log=print) -> dict:
         "version": gen["version"] + "-beat",
         "description": "the beat-time vector (train/nonstop/vectors.py --beat): the generate vector's models with an "
         "untrained chooser over 7 units; rb, tb, banks and seed are read from ../generate/",
+        # the app variant dances in beat time: no frame-time predictor for it, as in models/ (ship.py)
+        "variants": {v: e for v, e in gen["variants"].items() if v != gen["app_variant"]},
         "beat_time": {
             "chooser": "chooser.onnx",
             "units": "units.bin",
+            "units_dtype": units_dtype,
             "table": [
                 [r["tag"], u.genre, r["beats"], r["bar"], r["period"], r["offset"], r["frames"]]
                 for u, r in zip(units, table, strict=True)

@@ -8,6 +8,7 @@ import pytest
 
 from nonstop.beat_dance import Grid, allowed_units, count_in, draw, join_count, level_grid, pick_genre, plan_dance
 from nonstop.noise import take_noise
+from nonstop.ship import read_units
 from nonstop.units import Unit, attach, boundary_offsets, warp
 
 VECTORS = Path(__file__).resolve().parents[2] / "spec" / "vectors"
@@ -20,7 +21,7 @@ def test_vector_replays():
     v = json.loads((VECTORS / "beat.json").read_text())
     man = json.loads((VECTORS / "beat" / "manifest.json").read_text())
     bt = man["beat_time"]
-    data = np.fromfile(VECTORS / "beat" / "units.bin", dtype="<f4").reshape(-1, 219)
+    data = read_units(VECTORS / "beat" / "units.bin", bt["units_dtype"])
     units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in bt["table"]]
     gdir = VECTORS / "generate"
     sess = ort.InferenceSession(str(VECTORS / "beat" / "chooser.onnx"))
@@ -46,6 +47,25 @@ def test_vector_replays():
     assert np.abs(clip[120:] - np.array(v["clip"])).max() < 1e-4
     _, other = dance(v["take"] + 1)  # another take: other units, the comparison can fail
     assert np.abs(other[120:] - np.array(v["clip"])).max() > 1e-2
+
+
+def test_units_file_roundtrip(tmp_path):
+    """ship.write_units / read_units: rotations as float16 (exact halves come back as they were), translations float32,
+    the rotations block first; float32 frames where the manifest names no units_dtype."""
+    from nonstop.ship import UNITS_DTYPE, write_units
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(0, 1, (5, 219)).astype(np.float32)
+    dtype = write_units(tmp_path / "u.bin", x)
+    assert dtype == UNITS_DTYPE and (tmp_path / "u.bin").stat().st_size == 5 * (216 * 2 + 3 * 4)
+    y = read_units(tmp_path / "u.bin", dtype)
+    assert np.array_equal(y[:, :216], x[:, :216].astype(np.float16).astype(np.float32))
+    assert np.array_equal(y[:, 216:], x[:, 216:])
+    x.astype("<f4").tofile(tmp_path / "f.bin")
+    assert np.array_equal(read_units(tmp_path / "f.bin", None), x)
+    with pytest.raises(ValueError, match="u.bin: 2218 bytes"):
+        (tmp_path / "u.bin").write_bytes((tmp_path / "u.bin").read_bytes()[:-2])
+        read_units(tmp_path / "u.bin", dtype)
 
 
 def _unit(beats=2, period=30.0, genre="waltz", bar=0, tag="a"):
