@@ -48,7 +48,12 @@ const feeds: Record<string, ort.Tensor> = {
   keys: tensor([m.N, m.Z]),
   values: tensor([m.N, m.Z]),
 };
-const open = (f: string) => ort.InferenceSession.create(readFileSync(`${dir}/${f}`), { executionProviders: ['wasm'] });
+// (graph file) -> its session, with the initializers it reads from the predictors' shared file (manifest "anchors")
+const open = (f: string) =>
+  ort.InferenceSession.create(readFileSync(`${dir}/${f}`), {
+    executionProviders: ['wasm'],
+    externalData: m.anchors?.graphs.includes(f) ? [{ path: m.anchors.file, data: new Uint8Array(readFileSync(`${dir}/${m.anchors.file}`)) }] : undefined,
+  });
 const sessions: Record<string, ort.InferenceSession> = {};
 // (graph file) -> its session, timed alone once
 async function graph(f: string): Promise<ort.InferenceSession> {

@@ -49,6 +49,34 @@ export interface Manifest {
   freezing: { poseThreshold: number; transThreshold: number; groundTruthRate: number | null };
   /** the beat-time dance of the app variant (src/model/beat-time.ts), or null: the variant's predictor steps */
   beatTime: BeatTime | null;
+  /** "anchors": initializers the predictors share (their anchor futures and starts), stored once in `file` as ONNX
+   * external data that each of `graphs` reads (train/nonstop/ship.py); null: every graph holds its own */
+  anchors: Anchors | null;
+}
+
+export interface Anchors {
+  file: string; // anchors.bin, float32 little-endian
+  graphs: string[]; // the graph files that read it
+  bytes: number; // its size: the tensors' float32 values one after another
+}
+
+// value (absent = none) -> the shared initializers' file, or ManifestError naming the bad field
+function anchors(source: string, v: unknown): Anchors | null {
+  if (v === undefined || v === null) return null;
+  const a = obj(source, 'anchors', v);
+  if (a.dtype !== 'float32') throw new ManifestError(source, `"anchors.dtype" must be "float32", got ${JSON.stringify(a.dtype)}`);
+  if (!Array.isArray(a.graphs) || a.graphs.length === 0) throw new ManifestError(source, '"anchors.graphs" must be a non-empty list of graph files');
+  if (!Array.isArray(a.tensors) || a.tensors.length === 0)
+    throw new ManifestError(source, '"anchors.tensors" must be a non-empty list of {name, shape, offset}');
+  let bytes = 0;
+  a.tensors.forEach((t, i) => {
+    const e = obj(source, `anchors.tensors[${i}]`, t);
+    if (typeof e.name !== 'string' || !Array.isArray(e.shape)) throw new ManifestError(source, `"anchors.tensors[${i}]" must have a name and a shape`);
+    const offset = count(source, `anchors.tensors[${i}].offset`, e.offset);
+    if (offset !== bytes) throw new ManifestError(source, `"anchors.tensors[${i}].offset" must be ${bytes} (the tensors follow one another), got ${offset}`);
+    bytes += 4 * e.shape.reduce((n: number, d: unknown, k: number) => n * int(source, `anchors.tensors[${i}].shape[${k}]`, d), 1);
+  });
+  return { file: file(source, 'anchors.file', a.file), graphs: a.graphs.map((g, i) => file(source, `anchors.graphs[${i}]`, g)), bytes };
 }
 
 export interface BeatTime {
@@ -277,6 +305,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
     featureMean,
     freezing: { poseThreshold, transThreshold, groundTruthRate },
     beatTime: beatTime(source, m.beat_time, { rb, tb, banks: Object.fromEntries(Object.entries(genres).map(([g, f]) => [g, f.bank])) }),
+    anchors: anchors(source, m.anchors),
   };
 }
 
@@ -288,7 +317,15 @@ export function filesFor(m: Manifest, genre: string, variant: Variant): string[]
     const bt = m.beatTime!;
     return [bt.chooser, bt.units, g.seed, bt.banks[genre] ?? g.bank, bt.rb, bt.tb];
   }
-  return [stepGraph(m, variant), g.seed, ...(use.rb || use.tb ? [g.bank] : []), ...(use.rb ? [m.rb] : []), ...(use.tb ? [m.tb] : [])];
+  const pred = stepGraph(m, variant);
+  return [
+    pred,
+    ...(m.anchors?.graphs.includes(pred) ? [m.anchors.file] : []),
+    g.seed,
+    ...(use.rb || use.tb ? [g.bank] : []),
+    ...(use.rb ? [m.rb] : []),
+    ...(use.tb ? [m.tb] : []),
+  ];
 }
 
 /** The graph a variant steps with: the beat-time chooser for the app variant where the manifest has "beat_time",

@@ -66,7 +66,17 @@ async function fetchBytes(load: LoadFile, file: string): Promise<Uint8Array> {
   return bytes;
 }
 
-/** Memoising store: each file is read and each session created at most once. */
+// file (manifest "anchors") -> its bytes, with an error naming it when its size is not the manifest's
+async function sharedBytes(load: LoadFile, file: string, expected: number): Promise<Uint8Array> {
+  const bytes = await fetchBytes(load, file);
+  if (bytes.byteLength !== expected) {
+    throw new Error(`models/${file}: the predictors' shared initializers (manifest "anchors") must be ${expected} bytes, the file has ${bytes.byteLength}`);
+  }
+  return bytes;
+}
+
+/** Memoising store: each file is read and each session created at most once (the shared initializers of manifest
+ * "anchors" too, handed to every graph that reads them). */
 export function openModels(ort: Ort, manifest: Manifest, load: LoadFile): ModelStore {
   const cache = new Map<string, Promise<unknown>>();
   const once = <T>(key: string, make: () => Promise<T>): Promise<T> => {
@@ -79,9 +89,14 @@ export function openModels(ort: Ort, manifest: Manifest, load: LoadFile): ModelS
     session: (file, kind) =>
       once(`s:${file}`, async () => {
         const bytes = await fetchBytes(load, file);
+        // the initializers this graph reads from the shared file (manifest "anchors"), fetched once for all of them
+        const a = manifest.anchors;
+        const externalData = a?.graphs.includes(file)
+          ? [{ path: a.file, data: await once(`a:${a.file}`, () => sharedBytes(load, a.file, a.bytes)) }]
+          : undefined;
         let s: Session;
         try {
-          s = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+          s = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all', externalData });
         } catch (e) {
           throw new Error(`models/${file}: not a loadable ONNX model (${(e as Error).message ?? e})`);
         }

@@ -243,6 +243,13 @@ describe('generate (real models)', () => {
     const wrongGraph = openModels(ort as any, manifest, async (f) => fromDisk(f === FULL ? manifest.rb : f));
     const want = ['motion', 'music', 'prior', ...(manifest.noise > 0 ? ['noise'] : [])].join(', '); // spec: + noise when D_n > 0
     await expect(generateClip(wrongGraph, req)).rejects.toThrow(`models/${FULL}: graph inputs [motion, bank] -> [refined], expected [${want}] -> [future]`);
+    const shared = manifest.anchors;
+    if (shared) {
+      const cut = openModels(ort as any, manifest, async (f) => (f === shared.file ? (await fromDisk(f)).subarray(8) : fromDisk(f)));
+      await expect(generateClip(cut, req)).rejects.toThrow(
+        `models/${shared.file}: the predictors' shared initializers (manifest "anchors") must be ${shared.bytes} bytes, the file has ${shared.bytes - 8}`,
+      );
+    }
     const huge = openModels(ort as any, manifest, async (f) => {
       if (f !== manifest.genres.all.bank) return fromDisk(f);
       return new Uint8Array(new Float32Array(3 * manifest.N * manifest.Z).fill(3e38).buffer);

@@ -28,6 +28,16 @@ describe('shipped manifest', () => {
     }
     for (const v of VARIANTS) expect(statSync(join(MODELS, stepGraph(m, v))).size).toBeGreaterThan(1000);
   });
+  it('the predictors read their shared anchors file (manifest "anchors"): the size it states, fetched with them', () => {
+    const m = parseManifest(raw());
+    if (!m.anchors) return;
+    expect(statSync(join(MODELS, m.anchors.file)).size).toBe(m.anchors.bytes);
+    for (const g of m.anchors.graphs) expect(existsSync(join(MODELS, g)), `models/${g}`).toBe(true);
+    for (const v of VARIANTS) {
+      const files = filesFor(m, 'all', v);
+      expect(files.includes(m.anchors.file)).toBe(m.anchors.graphs.includes(files[0]));
+    }
+  });
   it("the beat-time units decode to finite frames whose rotations are orthonormal to the units' storage (1e-3)", () => {
     const m = parseManifest(raw());
     if (!m.beatTime) return;
@@ -99,6 +109,13 @@ describe('bad manifests', () => {
         j.dims.music_frames = 200;
       }),
     ).toThrow(/dims.music_frames/);
+    if (raw().anchors) {
+      expect(
+        bad((j) => {
+          j.anchors.tensors[1].offset = 4;
+        }),
+      ).toThrow(/"anchors.tensors\[1\].offset" must be \d+ \(the tensors follow one another\), got 4/);
+    }
     expect(() => parseManifest(raw(), 'x')).not.toThrow(ManifestError);
   });
   it('the app variant danced in beat time needs no frame-time predictor; every other variant does', () => {

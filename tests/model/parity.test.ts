@@ -24,6 +24,7 @@ interface Manifest {
   noise?: number;
   variants: Record<string, { predictor: string; rb: boolean; tb: boolean }>;
   genres: Record<string, { banks: string; seed: string }>;
+  anchors?: { file: string; graphs: string[] }; // initializers the predictors read from one shared file
 }
 
 // little-endian float32 file -> Float32Array (copied, so it is aligned)
@@ -49,7 +50,9 @@ function banks(file: string): { bank: ort.Tensor; keys: ort.Tensor; values: ort.
 }
 
 async function run(file: string, feeds: Record<string, ort.Tensor>): Promise<ort.Tensor> {
-  const s = await ort.InferenceSession.create(fs.readFileSync(path.join(MODELS, file)), { executionProviders: ['wasm'] });
+  const a = manifest.anchors;
+  const externalData = a?.graphs.includes(file) ? [{ path: a.file, data: new Uint8Array(fs.readFileSync(path.join(MODELS, a.file))) }] : undefined;
+  const s = await ort.InferenceSession.create(fs.readFileSync(path.join(MODELS, file)), { executionProviders: ['wasm'], externalData });
   const out = await s.run(feeds);
   return out[s.outputNames[0]];
 }

@@ -208,7 +208,7 @@ def check_finite(name: str, arr: np.ndarray) -> None:
 
 
 def export(run_dir: str | Path | Sequence[str | Path], out_dir: str | Path, log: Callable[[str], None] = print) -> dict:
-    """run dir -> out_dir/{*.onnx, banks/, seeds/, manifest.json}."""
+    """run dir -> out_dir/{*.onnx, banks/, seeds/, manifest.json}; the predictors' shared anchors in anchors.bin."""
     t0 = time.time()
     out_dir = Path(out_dir)
     ck, c, rb, tb, preds = load_run(run_dir)
@@ -254,6 +254,11 @@ def export(run_dir: str | Path | Sequence[str | Path], out_dir: str | Path, log:
     for k in ("feature_norm", "motion_norm"):
         check_finite(f"manifest {k}", np.array(manifest[k]["mean"] + manifest[k]["std"]))
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    from .ship import share_anchors
+
+    shared = share_anchors(out_dir, log=log)  # the predictors' one anchor table, in one file
+    if shared:
+        manifest["anchors"] = shared
     total = sum(p.stat().st_size for p in out_dir.rglob("*") if p.is_file())
     log(
         f"export {run_dir} -> {out_dir}: {len(graphs(c))} graphs, {len(names)} banks/seeds, {total / 1e6:.2f} MB, "

@@ -5,6 +5,11 @@
 2. units.bin holds the units' rotations as float16 (the loop orthonormalises every frame) and their root translations
    as float32 (a float16 step of up to 1 mm a frame shows as jitter), manifest beat_time.units_dtype (write_units,
    read_units; TypeScript twin src/model/seed.ts readUnits).
+3. The frame-time predictors' anchor futures and their starts (model.Predictor's buffers, the same table in each:
+   data.match_anchors) are one file, anchors.bin, that every predictor_<variant>.onnx reads as ONNX external data
+   (manifest "anchors": the file, the graphs and each tensor's name, shape and offset; share_anchors). The graphs'
+   inputs and arithmetic do not change; onnxruntime finds the file beside the graph (Python: by the graph's path,
+   src/model/sessions.ts: as the session's externalData).
 
 Run on a folder that is already so, it changes nothing.
 """
@@ -16,6 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from .spec import DIM, ROT
+
+ANCHORS_FILE = "anchors.bin"
+SHARED = ("pred.anchors", "pred.starts")  # initializer names of model.Predictor's anchors and starts buffers
 
 # beat_time.units_dtype: the file is every frame's rotations [frames, 216], then every frame's translation [frames, 3]
 UNITS_DTYPE = {"rotations": "float16", "translation": "float32"}
@@ -96,6 +104,48 @@ def units_to_half(models, log=print) -> bool:
     return True
 
 
+def share_anchors(models, log=print) -> dict | None:
+    """models dir -> the manifest's "anchors" entry after moving the SHARED initializers that every predictor named in
+    "variants" holds with the same values into models/anchors.bin (float32, little-endian, one after another), each
+    graph reading them from there; None where there is nothing to share (or it is shared already)."""
+    import onnx
+    from onnx import external_data_helper, numpy_helper
+
+    models = Path(models)
+    man = _read(models)
+    if man.get("anchors"):
+        return None
+    graphs = sorted({e["predictor"] for e in man["variants"].values()})
+    protos = {g: onnx.load(str(models / g)) for g in graphs}
+    inits = {g: {t.name: t for t in p.graph.initializer} for g, p in protos.items()}
+    values = {}
+    for name in SHARED:
+        arrays = [numpy_helper.to_array(inits[g][name]) for g in graphs if name in inits[g]]
+        if graphs and len(arrays) == len(graphs) and all(a.dtype == np.float32 for a in arrays):
+            if all(np.array_equal(a, arrays[0]) for a in arrays):
+                values[name] = arrays[0]
+    if not values:
+        return None
+    tensors, blob = [], bytearray()
+    for name, a in values.items():
+        tensors.append({"name": name, "shape": list(a.shape), "offset": len(blob)})
+        blob += a.astype("<f4").tobytes()
+    (models / ANCHORS_FILE).write_bytes(bytes(blob))
+    for g, proto in protos.items():
+        for t in tensors:
+            init = inits[g][t["name"]]
+            init.CopyFrom(numpy_helper.from_array(values[t["name"]], t["name"]))  # raw_data, as set_external_data needs
+            n = len(init.raw_data)
+            external_data_helper.set_external_data(init, ANCHORS_FILE, offset=t["offset"], length=n)
+            init.ClearField("raw_data")  # the values now live in the file alone
+        onnx.save(proto, str(models / g))
+    entry = {"file": ANCHORS_FILE, "dtype": "float32", "graphs": graphs, "tensors": tensors}
+    man["anchors"] = entry
+    _write(models, man)
+    log(f"{models}: {', '.join(values)} ({len(blob) / 1e6:.2f} MB) once in {ANCHORS_FILE} for {', '.join(graphs)}")
+    return entry
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("models", help="the models folder to rewrite in place (e.g. ../models)")
@@ -104,6 +154,7 @@ def main() -> None:
     before = sum(p.stat().st_size for p in models.rglob("*") if p.is_file())
     drop_beat_time_predictor(models)
     units_to_half(models)
+    share_anchors(models)
     after = sum(p.stat().st_size for p in models.rglob("*") if p.is_file())
     print(f"{models}: {before / 1e6:.2f} MB -> {after / 1e6:.2f} MB")
 

@@ -88,6 +88,7 @@ GEN_TAKE = 3  # the take whose noise the predictors are fed
 GEN_STEPS = 4  # generation steps after the seed: frames 120 + 4 * 20
 GEN_MUSIC_FRAMES = 300  # feature frames: exactly what the 4 steps read ([t-120, t+120) for t = 120..180)
 HEAD_STD = 0.1  # predictor heads: small random weights (a zero head only continues the past's velocity)
+MODE_STD = 1.0  # mode heads: weights large enough that the variants, blending into one anchor table, choose apart
 IN_DECIMALS = 5  # seed and music are written with this many decimals; both languages read them as float32
 OUT_DECIMALS = 6  # generated frames: rounding error 5e-7, far below the 1e-4 the tests allow
 TOLERANCE = 1e-4
@@ -165,21 +166,18 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     rb, tb = RefineBank(c), TransitBank(c)
     preds = {v: Predictor(c, uses_tb(v)) for v in VARIANTS}
     with torch.no_grad():
+        if c.modes:  # poses near the rest pose, apart (drawing the wrong one shows); one table for every predictor,
+            # as the shipped ones share theirs (data.match_anchors; ship.share_anchors stores it once)
+            eye = torch.eye(3).flatten().repeat(NUM_JOINTS)
+            anchors = torch.cat(
+                [eye + 0.1 * torch.randn(c.modes, K, ROT), 0.01 * torch.randn(c.modes, K, 3).cumsum(1)], -1
+            )
+            starts = torch.cat([eye + 0.1 * torch.randn(c.modes, ROT), 0.005 * torch.randn(c.modes, ROT)], -1)
         for p in preds.values():
-            if c.modes:  # poses near the rest pose, apart (drawing the wrong one shows)
-                eye = torch.eye(3).flatten().repeat(NUM_JOINTS)
-                p.anchors.copy_(
-                    torch.cat(
-                        [eye + 0.1 * torch.randn(c.modes, K, ROT), 0.01 * torch.randn(c.modes, K, 3).cumsum(1)], -1
-                    )
-                    .half()
-                    .float()
-                )
-                p.starts.copy_(
-                    torch.cat([eye + 0.1 * torch.randn(c.modes, ROT), 0.005 * torch.randn(c.modes, ROT)], -1)
-                    .half()
-                    .float()
-                )
+            if c.modes:
+                p.anchors.copy_(anchors.half().float())
+                p.starts.copy_(starts.half().float())
+                torch.nn.init.normal_(p.mode_head.weight, std=MODE_STD)
             else:
                 torch.nn.init.normal_(p.head.weight, std=HEAD_STD)
                 torch.nn.init.normal_(p.head.bias, std=HEAD_STD)
@@ -309,9 +307,14 @@ def write_generate(vectors_dir, log=print) -> dict:
             "ground_truth_rate": None,
         },
         "weights": "weights.npz",
-        "config": {"model": c.to_dict(), "seed": GEN_SEED, "head_std": HEAD_STD},
+        "config": {"model": c.to_dict(), "seed": GEN_SEED, "head_std": HEAD_STD, "mode_std": MODE_STD},
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    from .ship import share_anchors
+
+    shared = share_anchors(out, log=log)  # the predictors read their one anchor table from generate/anchors.bin
+    if shared:
+        manifest["anchors"] = shared
     frames = generate_variants(rb, tb, preds, bank, keys, values, motion, features, st["feat_mean"])
     for v, f in frames.items():
         if not np.isfinite(f).all():

@@ -73,6 +73,16 @@ def test_parity_files_replay_in_onnxruntime(exported):
         got = sess.run(None, {k: feeds[k] for k in inputs})[0]
         key = output if output != "future" else f"future_{name[len('predictor_') : -5]}"
         assert np.abs(got - arr[key]).max() <= 1e-4, name
+    # the predictors' one anchor table (the same in each: data.match_anchors) is stored once (ship.share_anchors)
+    shared = man["anchors"]
+    assert shared["graphs"] == sorted(f"predictor_{v}.onnx" for v in man["variants"])
+    assert (m / shared["file"]).stat().st_size == sum(4 * np.prod(t["shape"]) for t in shared["tensors"])
+    for g in shared["graphs"]:
+        external = onnx.load(str(m / g), load_external_data=False).graph.initializer
+        assert {t.name for t in external if t.data_location == onnx.TensorProto.EXTERNAL} == {
+            "pred.anchors",
+            "pred.starts",
+        }
 
 
 def test_corrupt_manifest_is_named(tmp_path):
