@@ -3,8 +3,8 @@ python bench/native.py MODELS_DIR STEPS THREADS [CALLS] -> one JSON line {varian
 
 The step of each variant is the graphs src/model/generate.ts runs: baseline its predictor; the app variant in beat time
 (manifest "beat_time") its tb and the chooser (a choice) and its rb. CALLS, a JSON object {variant: {graph file:
-calls per step}} (bench/run.ts counts them in the page's loop), weighs each graph by how often a step runs it (in beat
-time a choice is made once a unit and RefineBank runs only by a seam); without it each runs once a step."""
+calls per step}} (bench/run.ts counts them in generate()'s loop), weighs each graph by how often a step runs it (in
+beat time a choice is made once a unit and RefineBank runs only by a seam); without it each runs once a step."""
 import json, sys, time
 from pathlib import Path
 import numpy as np
@@ -57,7 +57,7 @@ out = {}
 for v in ("baseline", app):
     graphs, state = step_graphs(v)
     sessions = {f: sess(f) for f, _, _ in graphs}
-    weight = calls.get(v, {})
+    weight = calls.get(v)  # None: each graph once a step
 
     def call(f, feeds, keep):
         y = sessions[f].run(None, feeds())[0]
@@ -72,5 +72,5 @@ for v in ("baseline", app):
         for _ in range(steps):
             call(f, feeds, keep)
         per[f] = 1000 * (time.perf_counter() - t0) / steps
-    out[v] = sum(ms * float(weight.get(f, 1.0)) for f, ms in per.items())
+    out[v] = sum(ms * (1.0 if weight is None else float(weight.get(f, 0.0))) for f, ms in per.items())
 print(json.dumps(out))

@@ -19,11 +19,12 @@ export interface NativeMs {
   error?: string;
 }
 
-/** (models dir, steps, threads, python) -> ms per generation step of bench/native.py, or why there is none. */
-export function nativeMsPerStep(models: string, steps = 100, threads = 1, python = PYTHON): NativeMs {
+/** (models dir, steps, threads, python, {variant: {graph file: calls per step}} as the page's loop ran them) -> ms per
+ * generation step of bench/native.py, or why there is none. */
+export function nativeMsPerStep(models: string, steps = 100, threads = 1, python = PYTHON, calls: Record<string, Record<string, number>> = {}): NativeMs {
   if (!existsSync(python)) return { error: `no ${relative(REPO, python)} (the Python environment with onnxruntime): run ${SETUP}` };
   try {
-    const out = execFileSync(python, [join(REPO, 'bench/native.py'), models, String(steps), String(threads)], {
+    const out = execFileSync(python, [join(REPO, 'bench/native.py'), models, String(steps), String(threads), JSON.stringify(calls)], {
       encoding: 'utf8',
       stdio: ['ignore', 'pipe', 'pipe'],
     });

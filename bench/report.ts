@@ -42,7 +42,9 @@ export type BenchResults = {
   native_ms_per_step: { full?: number; baseline?: number; error?: string };
   web_ms_per_step: { full: number; baseline: number };
   draw: { gpuMs: number; planeMs: number; cpuMs: number; size: number[]; software: boolean; cpuSkin: boolean; triangles: number; floor: string };
-  bytes: { models: number; ortWasm: number };
+  /** models: every model file the build ships; firstFrame: what the page fetches of them before its first moving frame
+   * (bench/bytes.ts; absent in results of models before 0.8.2); goal: the most each should be */
+  bytes: { models: number; ortWasm: number; firstFrame?: number; goal?: number };
 };
 
 // one printed row: what was measured, the figure, its target ('' for none), and whether the figure meets it
@@ -111,9 +113,23 @@ export function benchRows(r: BenchResults): Row[] {
     { what: 'app: load average (1 min) then: generating / after / video', value: app ? app.loadavg.map((x) => x.toFixed(1)).join(' / ') : '-', target: '' },
     { what: `peak memory, ${long} s song (page+worker)`, value: w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', target: '' },
     { what: `  ${long} s song: generation total`, value: `${(w.long.totalMs / 1000).toFixed(1)} s`, target: '' },
-    { what: 'model files (all genres) / ort wasm', value: `${(r.bytes.models / 1e6).toFixed(2)} MB / ${(r.bytes.ortWasm / 1e6).toFixed(1)} MB`, target: '' },
+    {
+      what: 'model files fetched before the first moving frame (app variant, one genre)',
+      value: r.bytes.firstFrame === undefined ? '-' : mb(r.bytes.firstFrame),
+      target: r.bytes.goal === undefined ? '' : `<= ${mb(r.bytes.goal)}`,
+      met: r.bytes.firstFrame === undefined || r.bytes.goal === undefined ? undefined : r.bytes.firstFrame <= r.bytes.goal,
+    },
+    {
+      what: 'model files the build ships (all genres and variants) / ort wasm',
+      value: `${mb(r.bytes.models)} / ${(r.bytes.ortWasm / 1e6).toFixed(1)} MB`,
+      target: r.bytes.goal === undefined ? '' : `<= ${mb(r.bytes.goal)} (models)`,
+      met: r.bytes.goal === undefined ? undefined : r.bytes.models <= r.bytes.goal,
+    },
   ];
 }
+
+// bytes -> "12.34 MB"
+const mb = (n: number) => `${(n / 1e6).toFixed(2)} MB`;
 
 const targetCell = (row: Row) => (row.target ? `${row.target}${row.met === undefined ? '' : row.met ? ': met' : ': **not met**'}` : '');
 

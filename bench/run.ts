@@ -14,9 +14,10 @@ import { chromium, type Page } from 'playwright-core';
 import { build, preview } from 'vite';
 import { generateClip, preload } from '../src/model/generate.ts';
 import { parseManifest } from '../src/model/manifest.ts';
-import { type Ort, openModels } from '../src/model/sessions.ts';
+import { type GraphKind, type Ort, openModels, type Session } from '../src/model/sessions.ts';
 import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
 import { musicWav } from '../tests/fixtures/music.ts';
+import { GOAL_BYTES, modelBytes } from './bytes.ts';
 import { nativeMsPerStep } from './native.ts';
 import { type BenchResults, benchRows, printedTable, songSeconds, writeBenchSection } from './report.ts';
 
@@ -157,38 +158,61 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   };
 }
 
-// (models dir, manifest) -> Node onnxruntime-web ms per step for baseline and full (60 s of dance)
+// (models dir, manifest) -> Node onnxruntime-web ms per step for baseline and full (60 s of dance), and how often a
+// step ran each graph (bench/native.py weighs its graphs so: in beat time a choice is made once a unit and RefineBank
+// runs only by a seam)
 async function benchNode(models: string) {
   ort.env.wasm.numThreads = 1; // as the page gets on 2 cores (onnxruntime-web: half the cores)
   const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
   const store = openModels(ort as unknown as Ort, m, async (f) => new Uint8Array(readFileSync(join(models, f))));
   const F = m.featureDim,
-    frames = 120 + 20 * 150,
+    steps = 150,
+    frames = 120 + 20 * steps,
     features = { frames, data: new Float32Array(frames * F) };
   for (let i = 0; i < frames; i++) features.data.set(m.featureMean.subarray(0, F), i * F); // the features' mean (the beat phase follows)
-  const out: Record<string, number> = {};
+  const ms: Record<string, number> = {},
+    calls: Record<string, Record<string, number>> = {};
   for (const variant of ['baseline', 'full'] as const) {
     await preload(store, 'all', variant);
+    const runs: Record<string, number> = {};
+    const counted = {
+      ...store,
+      session: async (file: string, kind: GraphKind) => {
+        const s = await store.session(file, kind);
+        return {
+          inputNames: s.inputNames,
+          outputNames: s.outputNames,
+          run: (f: Parameters<Session['run']>[0]) => {
+            runs[file] = (runs[file] ?? 0) + 1;
+            return s.run(f);
+          },
+        } as Session;
+      },
+    };
     const t = performance.now();
-    await generateClip(store, { features, frames, genre: 'all', variant });
-    out[variant] = (performance.now() - t) / 150;
+    await generateClip(counted, { features, frames, genre: 'all', variant });
+    ms[variant] = (performance.now() - t) / steps;
+    calls[variant] = Object.fromEntries(Object.entries(runs).map(([f, n]) => [f, n / steps]));
   }
-  return out;
+  return { ms, calls };
 }
 
-// manifest -> bytes of every shipped model file, and of onnxruntime-web's wasm
-function modelBytes(models: string): { models: number; ortWasm: number } {
-  const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
-  const files = new Set([m.rb, m.tb, ...Object.values(m.predictors), ...Object.values(m.genres).flatMap((g) => [g.bank, g.seed]), 'manifest.json']);
-  let models_ = 0;
-  for (const f of files) models_ += statSync(join(models, f)).size;
-  return { models: models_, ortWasm: statSync(join(REPO, 'node_modules/onnxruntime-web/dist/ort-wasm-simd-threaded.wasm')).size };
+// models dir -> bytes the page fetches before its first moving frame, of every model file the build ships, and of
+// onnxruntime-web's wasm
+function bytes(models: string) {
+  const b = modelBytes(models);
+  return { ...b, ortWasm: statSync(join(REPO, 'node_modules/onnxruntime-web/dist/ort-wasm-simd-threaded.wasm')).size };
 }
 
 async function main() {
   const models = join(REPO, 'models');
   const manifest = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')));
   const genre = 'all';
+  const b = bytes(models);
+  process.stdout.write(
+    `models ${manifest.version}: the page fetches ${(b.firstFrame / 1e6).toFixed(2)} MB of models/ before its first moving frame ` +
+      `(${b.firstFrameFiles.join(', ')}); the build ships ${(b.models / 1e6).toFixed(2)} MB of model files; goal <= ${GOAL_BYTES / 1e6} MB each\n`,
+  );
   const out = mkdtempSync(join(tmpdir(), 'nonstop-bench-'));
   const dist = join(out, 'dist');
   const configFile = join(REPO, 'vite.config.ts');
@@ -235,17 +259,18 @@ async function main() {
     }
     process.stderr.write('node + native ...\n');
     const node = await benchNode(models);
-    const native = nativeMsPerStep(models);
+    const native = nativeMsPerStep(models, 100, 1, undefined, node.calls);
     const steps = (frames: number) => Math.ceil((frames - manifest.past) / manifest.future);
     const webMs = { full: w.full.generateMs / steps(w.full.frames), baseline: w.baseline.generateMs / steps(w.baseline.frames) };
     Object.assign(results, {
       worker: w,
       app,
-      node_ms_per_step: node,
+      node_ms_per_step: node.ms,
+      graph_calls_per_step: node.calls,
       native_ms_per_step: native,
       web_ms_per_step: webMs,
       draw: drawn,
-      bytes: modelBytes(models),
+      bytes: b,
       pageErrors: errors,
     });
     const table = printedTable(benchRows(results as BenchResults));

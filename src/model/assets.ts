@@ -3,8 +3,13 @@
 
 import { type Manifest, parseManifest } from './manifest.ts';
 
-// '?url&no-inline': always a same-origin file, never a data: URL (the page's CSP allows connect-src 'self' only)
-const urls = import.meta.glob('../../models/**/*.{onnx,bin}', { query: '?url&no-inline', import: 'default', eager: true }) as Record<string, string>;
+// '?url&no-inline': always a same-origin file, never a data: URL (the page's CSP allows connect-src 'self' only);
+// models/parity/ (export.py's PyTorch outputs for tests/model/parity.test.ts) is not the page's
+const urls = import.meta.glob(['../../models/**/*.{onnx,bin}', '!../../models/parity/**'], {
+  query: '?url&no-inline',
+  import: 'default',
+  eager: true,
+}) as Record<string, string>;
 const manifests = import.meta.glob('../../models/manifest.json', { import: 'default', eager: true }) as Record<string, unknown>;
 
 /** models/<file> -> URL of the emitted asset. */

@@ -55,6 +55,14 @@ describe('bench report', () => {
     );
   });
 
+  it('the model bytes: fetched before the first moving frame and shipped, beside the goal (none in older results)', () => {
+    const row = (r: BenchResults, what: string) => benchRows(r).find((x) => x.what.startsWith(what))!;
+    const withBytes = { ...results, bytes: { models: 29e6, ortWasm: 14848852, firstFrame: 14.66e6, goal: 15e6 } };
+    expect(row(withBytes, 'model files fetched before the first moving frame')).toMatchObject({ value: '14.66 MB', target: '<= 15.00 MB', met: true });
+    expect(row(withBytes, 'model files the build ships')).toMatchObject({ value: '29.00 MB / 14.8 MB', target: '<= 15.00 MB (models)', met: false });
+    expect(row(results, 'model files fetched before the first moving frame')).toMatchObject({ value: '-', target: '', met: undefined });
+  });
+
   it('writes only between its markers, and names the file when they are missing', () => {
     const text = 'intro\n<!-- bench:begin (generated) -->\nold figures\n<!-- bench:end -->\nafter\n';
     expect(replaceSection(text, 'bench', 'new figures')).toBe('intro\n<!-- bench:begin (generated) -->\nnew figures\n<!-- bench:end -->\nafter\n');
