@@ -292,8 +292,10 @@ class Windows:
         self, s: Seq, rng: np.random.Generator, aug: bool, steps: int = 1
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # paired sequence -> past (120,219), music (240+(steps-1)K,MUSIC_DIM), future (steps*K,219), relative to past frame 0
-        step = self.stretch(rng, aug)
         n = PAST + steps * K
+        # a training range of train/split.json can be too short for a stretched window of several steps: its stretch is
+        # capped so the window fits (the range keeps its share of the batch)
+        step = min(self.stretch(rng, aug), (len(s.motion) - 1) / (n - 1))
         t0 = rng.uniform(0, len(s.motion) - 1 - step * (n - 1))
         x = resample(s.motion, t0, step, n)
         music = music_window(s.feat, s.offset + t0, step, MUSIC + (steps - 1) * K, self.feat_mean)
