@@ -38,7 +38,11 @@ def barrier() -> None:
 
 
 def close() -> None:
+    """leaves the process group together: every rank waits for the others first (a rank that tore its group down while
+    another was still writing its last checkpoint was seen to abort under load)."""
     if dist.is_initialized():
+        if world() > 1:
+            dist.barrier()
         dist.destroy_process_group()
 
 
