@@ -328,8 +328,7 @@ def train(args) -> dict:
     library, examples, files, boundary = build(args.data, args.shared)
     say(f"boundaries checked against the motion: {json.dumps(boundary)}")
     train_ex = [e for e in examples if e["split"] == "train" and e["target"] >= 0]
-    songs = sorted({e["name"] for e in train_ex})
-    val_songs = set(songs[:: max(2, len(songs) // 5)][:5]) if args.val else set()
+    val_songs = set(validation_songs(examples)) if args.val else set()
     val = [e for e in train_ex if e["name"] in val_songs]
     fit = [e for e in train_ex if e["name"] not in val_songs]
     say(
@@ -434,8 +433,21 @@ def train(args) -> dict:
     return scores
 
 
+def run_chooser(run: Path, library: list[Unit], pulse: float = 0.0) -> Chooser:
+    """a beat_train run + its units -> its trained chooser (chooser.pt: the network, normalisation, temperature,
+    rhythm and energy) in eval mode, with the bar-pulse weight `pulse` (not in the state dict)."""
+    stats = {  # placeholders: chooser.pt holds the normalisation
+        "motion": (np.zeros(DIM, np.float32), np.ones(DIM, np.float32)),
+        "vel": np.ones(DIM, np.float32),
+        "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
+    }
+    ch = make_chooser(library, stats, pulse=pulse)
+    ch.load_state_dict(torch.load(Path(run) / "chooser.pt"))
+    return ch.eval()
+
+
 def validation_songs(examples: list[dict]) -> list[str]:
-    """boundary examples -> the training songs held out of the chooser's fit (train's rule)."""
+    """boundary examples -> the training songs held out of the chooser's fit: every fifth or so, at most 5."""
     songs = sorted({e["name"] for e in examples if e["split"] == "train" and e["target"] >= 0})
     return songs[:: max(2, len(songs) // 5)][:5]
 
@@ -458,15 +470,8 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     assert [u.tag for u in lib["library"]] == [u.tag for u in library], "the run's library is not this data's"
     library = lib["library"]
     man = json.loads((models / "manifest.json").read_text())
-    stats = {
-        "motion": (np.zeros(DIM, np.float32), np.ones(DIM, np.float32)),
-        "vel": np.ones(DIM, np.float32),
-        "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
-    }
     w0 = lib["weights"]
-    ch = make_chooser(library, stats, w0["rhythm"], w0["energy"], w0["temperature"])
-    ch.load_state_dict(torch.load(run / "chooser.pt"))
-    ch.eval()
+    ch = run_chooser(run, library)
     tb = TB(models)
     val_names = validation_songs(examples)
     val = [e for e in examples if e["name"] in val_names and e["target"] >= 0]
@@ -569,14 +574,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     library, weights = lib["library"], lib["weights"]
     man_path = models / "manifest.json"
     man = json.loads(man_path.read_text())
-    stats = {
-        "motion": (np.zeros(DIM, np.float32), np.ones(DIM, np.float32)),
-        "vel": np.ones(DIM, np.float32),
-        "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
-    }
-    ch = make_chooser(library, stats, pulse=weights.get("pulse", 0.0))
-    ch.load_state_dict(torch.load(run / "chooser.pt"))
-    ch.eval()
+    ch = run_chooser(run, library, pulse=weights.get("pulse", 0.0))
     P, Dp = man["P"], man["D"]
     ex = {
         "motion": torch.zeros(2, PAST, DIM),
