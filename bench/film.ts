@@ -7,18 +7,16 @@
 // 2. film:  the production build (vite build + preview), headless Debian chromium: drop the song, Dance, pause,
 //           Download video -> <out>/song-nonstop.webm, exactly what a user downloads
 // 3. beats: the song's grid as the page reads it (decode-node, computeFeatures, gridFromFeatures)
-// 4. score: the film's motion energy (mean absolute change of 320 x 180 grey pixels from one video frame to the next),
-//           its local minima over +-1/6 s from 3 s on (the dancer's still moments: the film's kinematic beats, as
-//           quality.py's), their
-//           phase in the song's beats, phase locking |mean e^(2 pi i phase)|, against the same minima in beats at
-//           1.15x spacing (the control) and the level random phases exceed 1% of the time (sqrt(ln 100 / n))
+// 4. score: the film's motion energy (mean absolute change of 320 x 180 grey pixels from one video frame to the next)
+//           through quality.py's beat locking (nonstop.film_score): its local minima over +-1/6 s from 3 s on (the
+//           dancer's still moments), their phase locking to the song's beats, to the same beats at 1.15x spacing (the
+//           control), and the level random phases exceed 1% of the time
 // 5. look:  <out>/beats.png: the frames at 12 consecutive beats from 10 s on (the middle third, where the camera
 //           keeps the dancer), in one strip
-// Writes <out>/film.json and prints it. Needs /usr/bin/chromium and ffmpeg (tools/setup.sh installs both).
+// Writes <out>/film.json and prints it. Needs /usr/bin/chromium, ffmpeg and .venv (tools/setup.sh installs them).
 
 import { execFileSync } from 'node:child_process';
-import { mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
-import { createServer } from 'node:net';
+import { existsSync, mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { basename, dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -28,12 +26,12 @@ import { decodeAudioFile } from '../src/audio/decode-node.ts';
 import { computeFeatures } from '../src/audio/features.ts';
 import { gridFromFeatures } from '../src/audio/grid.ts';
 import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
+import { freePort } from './net.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const FILM_FPS = 30; // the page's video frame rate
 const W = 320,
   H = 180; // the grey frames the motion energy is read from
-const CONTROL = 1.15; // the control's beat spacing, times the song's (as quality.py's beat locking)
 
 interface Args {
   song: string;
@@ -58,16 +56,6 @@ function parseArgs(argv: string[]): Args {
   if (!a.song || !a.out || !(a.seconds >= 8) || !(a.start >= 0))
     throw new Error('usage: npm run film -- SONG [--seconds S >= 8] [--start S] [--out DIR] [--video FILM]');
   return a;
-}
-
-// (nothing) -> a free TCP port on 127.0.0.1
-function freePort(): Promise<number> {
-  return new Promise((done) => {
-    const s = createServer().listen(0, '127.0.0.1', () => {
-      const p = (s.address() as { port: number }).port;
-      s.close(() => done(p));
-    });
-  });
 }
 
 /** 1. song, start, seconds, out -> <out>/song.wav, that stretch of the song (44.1 kHz stereo PCM) */
@@ -137,33 +125,18 @@ function motionEnergy(video: string): Float64Array {
   return e;
 }
 
-/** 4b. motion energy, from (s) -> times (s) of its local minima over +-1/6 s (the film's kinematic beats) */
-function stillMoments(e: Float64Array, from: number): number[] {
-  const r = Math.round(FILM_FPS / 6),
-    out: number[] = [];
-  for (let i = Math.max(r, Math.round(from * FILM_FPS)); i < e.length - r; i++) {
-    let min = true;
-    for (let k = -r; k <= r && min; k++) if (k !== 0 && e[i + k] <= e[i]) min = false;
-    if (min) out.push(i / FILM_FPS);
-  }
-  return out;
-}
-
-/** 4c. times, beat times -> phase locking of the times' phases in the beats (those inside the beats' span) and n */
-function locking(times: number[], beats: ArrayLike<number>): { plv: number; n: number } {
-  let c = 0,
-    s = 0,
-    n = 0,
-    j = 0;
-  for (const t of times) {
-    if (t < beats[0] || t >= beats[beats.length - 1]) continue;
-    while (beats[j + 1] <= t) j++;
-    const ph = (t - beats[j]) / (beats[j + 1] - beats[j]);
-    c += Math.cos(2 * Math.PI * ph);
-    s += Math.sin(2 * Math.PI * ph);
-    n++;
-  }
-  return { plv: n ? Math.hypot(c, s) / n : 0, n };
+/** 4b. motion energy, beat times (s) -> quality.py's beat locking of its still moments from 3 s on (its local minima
+ * over +-1/6 s; nonstop.film_score): {plv, plv_control, plv_chance, beats, lock_ratio} */
+function locking(
+  e: Float64Array,
+  beats: ArrayLike<number>,
+  out: string,
+): { plv: number; plv_control: number; plv_chance: number; beats: number; lock_ratio: number } {
+  const path = join(out, 'energy.json');
+  writeFileSync(path, JSON.stringify({ fps: FILM_FPS, energy: Array.from(e.subarray(1)), beats: Array.from(beats), from_s: 3 }));
+  const python = join(REPO, '.venv/bin/python');
+  if (!existsSync(python)) throw new Error('no .venv/bin/python (the Python environment): run bash tools/setup.sh');
+  return JSON.parse(execFileSync(python, ['-m', 'nonstop.film_score', path], { cwd: join(REPO, 'train'), encoding: 'utf8' }));
 }
 
 /** 5. video, beat times, out -> <out>/beats.png: the middle third of the frames at 12 consecutive beats from 10 s on */
@@ -201,12 +174,8 @@ async function main() {
   const { video, status } = args.video ? { video: args.video, status: 'scored an existing film' } : await film(wav, args.out);
   const filmS = (Date.now() - t0) / 1000;
   const grid = await songBeats(wav);
-  const stills = stillMoments(motionEnergy(video), 3);
   const b = grid.beats;
-  const control = Array.from(b, (x) => b[0] + (x - b[0]) * CONTROL).filter((x) => x <= b[b.length - 1]);
-  const onBeat = locking(stills, b),
-    offBeat = locking(stills, control);
-  const chance = Math.sqrt(Math.log(100) / Math.max(onBeat.n, 1));
+  const lock = locking(motionEnergy(video), b, args.out);
   const result = {
     song: basename(args.song),
     start_s: args.start,
@@ -214,11 +183,11 @@ async function main() {
     video: basename(video),
     page_status: status,
     grid: { bpm: Math.round(grid.bpm * 10) / 10, meter: grid.meter, steady: grid.steady, beats: b.length },
-    still_moments: onBeat.n,
-    plv: round(onBeat.plv),
-    plv_control: round(offBeat.plv),
-    plv_chance: round(chance),
-    lock_ratio: round(onBeat.plv / Math.max(offBeat.plv, chance)),
+    still_moments: lock.beats,
+    plv: round(lock.plv),
+    plv_control: round(lock.plv_control),
+    plv_chance: round(lock.plv_chance),
+    lock_ratio: round(lock.lock_ratio),
     strip: basename(beatStrip(video, b, args.out)),
     film_s: Math.round(filmS),
     date: new Date().toISOString(),

@@ -5,7 +5,6 @@
 //   npm run bench -- --report-only  (no run: the table and README.md's section from the bench/results.json there)
 
 import { mkdtempSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
-import { createServer } from 'node:net';
 import { cpus, loadavg, tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -19,6 +18,7 @@ import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
 import { musicWav } from '../tests/fixtures/music.ts';
 import { GOAL_BYTES, modelBytes } from './bytes.ts';
 import { nativeMsPerStep } from './native.ts';
+import { freePort } from './net.ts';
 import { type BenchResults, benchRows, printedTable, songSeconds, writeBenchSection } from './report.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
@@ -27,16 +27,6 @@ const { song: SONG, long: LONG, app: APP_SONG } = songSeconds(QUICK);
 const RESULTS = join(REPO, 'bench/results.json'),
   README = join(REPO, 'README.md');
 const CHROMIUM_ARGS = [...CHROMIUM_FLAGS, '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'];
-
-// (nothing) -> a free TCP port
-function freePort(): Promise<number> {
-  return new Promise((done) => {
-    const s = createServer().listen(0, () => {
-      const p = (s.address() as { port: number }).port;
-      s.close(() => done(p));
-    });
-  });
-}
 
 // (page, fn, ms) -> polls fn in the page until it returns truthy (a function, not a string: the app's CSP forbids eval)
 async function until(page: Page, fn: () => unknown, ms: number): Promise<void> {

@@ -14,11 +14,11 @@
  */
 import { type ChildProcess, spawn } from 'node:child_process';
 import { existsSync, mkdtempSync } from 'node:fs';
-import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import { type BrowserContext, chromium, type Page } from 'playwright-core';
 import { afterAll, beforeAll } from 'vitest';
+import { freePort } from '../../bench/net.ts';
 import { CHROMIUM_FLAGS } from './chromium.ts';
 
 export const ROOT = resolve(import.meta.dirname, '../..');
@@ -94,18 +94,6 @@ export async function startVite(mode: 'dev' | 'preview'): Promise<Server> {
   }
   await server.stop();
   throw new Error(`vite ${mode} did not answer on ${url} within 30 s`);
-}
-
-/** (nothing) -> a free TCP port on 127.0.0.1 */
-export function freePort(): Promise<number> {
-  return new Promise((ok, bad) => {
-    const s = createServer();
-    s.once('error', bad);
-    s.listen(0, '127.0.0.1', () => {
-      const { port } = s.address() as { port: number };
-      s.close(() => ok(port));
-    });
-  });
 }
 
 // detached child -> its process group killed, resolved when it has exited
