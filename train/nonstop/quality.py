@@ -686,11 +686,6 @@ def speed_period(
     return (k + float(np.clip(off, -0.5, 0.5))) / fps, float(b)
 
 
-def dance_period(pos, fps: int = FPS, name: str = "motion"):
-    """World joints (T,J,3) -> speed_period(speed_signal(pos)): (dominant period s, periodicity strength)."""
-    return speed_period(speed_signal(pos, fps, name=name), fps)
-
-
 def tempo_periods(sig_slow, sig_fast, fps: int = FPS, slow: float = TEMPO_SLOW, fast: float = TEMPO_FAST):
     """Speed signals (or lists of them: takes, pooled by speed_period) of one song's dance at tempo `slow` and `fast`
     (x the original) -> (period_slow, period_fast), each speed_period over the same span of the music: PERIOD_RANGE_S at `slow`, the same lags times slow / fast at

@@ -84,7 +84,7 @@ def test_speed_period_finds_the_bar_not_the_beat():
     T = 60 * 90
     beats = grid(0.7, T)  # 86 bpm waltz: beats 0.7 s, bars 2.1 s
     pos = beat_dance(beats, T, rng)
-    period, strength = Q.dance_period(pos)
+    period, strength = Q.speed_period(Q.speed_signal(pos))
     assert period == pytest.approx(2.1, abs=0.02)  # the accent makes the bar the highest peak
     assert strength > 0.6
     lo, _ = Q.speed_period(Q.speed_signal(pos), lo_s=0.3, hi_s=1.0)
@@ -113,7 +113,7 @@ def test_a_pure_pulse_has_strength_one_and_noise_has_little():
     period, strength = Q.speed_period(np.sin(2 * np.pi * t / 1.37))
     assert period == pytest.approx(1.37, abs=0.005) and strength == pytest.approx(1.0, abs=0.02)
     rng = np.random.default_rng(1)
-    _, weak = Q.dance_period(ou_dance(60 * 60, rng))
+    _, weak = Q.speed_period(Q.speed_signal(ou_dance(60 * 60, rng)))
     assert weak is None or weak < 0.15
     assert Q.speed_period(np.zeros(600)) == (None, None)
     assert Q.speed_period(np.sin(np.arange(30))) == (None, None)  # too short for 0.3 s of lag at half the signal
@@ -134,12 +134,12 @@ def test_a_dance_in_beat_time_follows_the_tempo_and_a_fixed_tempo_dance_does_not
     rng = np.random.default_rng(3)
     T = 60 * 70
     bar = 2.1
-    slow = Q.dance_period(beat_dance(grid(bar / 3 / Q.TEMPO_SLOW, T), T, rng))[0]
-    fast = Q.dance_period(beat_dance(grid(bar / 3 / Q.TEMPO_FAST, T), T, rng))[0]
+    slow = Q.speed_period(Q.speed_signal(beat_dance(grid(bar / 3 / Q.TEMPO_SLOW, T), T, rng)))[0]
+    fast = Q.speed_period(Q.speed_signal(beat_dance(grid(bar / 3 / Q.TEMPO_FAST, T), T, rng)))[0]
     ok = Q.tempo_following(slow, fast)
     assert ok["expected"] == pytest.approx(1.15 / 0.85) and ok["expected"] == pytest.approx(1.353, abs=1e-3)
     assert abs(ok["error_pct"]) < 2
-    stuck = Q.tempo_following(*(Q.dance_period(beat_dance(grid(0.7, T), T, rng))[0] for _ in range(2)))
+    stuck = Q.tempo_following(*(Q.speed_period(Q.speed_signal(beat_dance(grid(0.7, T), T, rng)))[0] for _ in range(2)))
     assert stuck["ratio"] == pytest.approx(1.0, abs=0.01) and stuck["error_pct"] < -20  # fails the +-8% bar
     assert Q.tempo_following(None, 2.0)["error_pct"] is None
 
