@@ -29,7 +29,6 @@ import torch.nn.functional as F
 from . import data as D
 from .beat_dance import Grid, allowed_units, beat_music, genre_bpm
 from .model import Chooser, Config, Predictor
-from .skeleton import NUM_JOINTS
 from .spec import DIM, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
 from .units import (
     METER,
@@ -461,6 +460,7 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     args.share; it is written into the run's weights (library.pt, scores.json "pulse")."""
     from . import quality
     from .beat_dance import plan_dance
+    from .eval_score import split_motion
     from .fk import fk
     from .noise import take_noise
 
@@ -478,7 +478,7 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     frames = int(seconds * FPS)
 
     def speed(x):
-        return quality.speed_signal(fk(x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3).astype(np.float64), x[:, ROT:]))
+        return quality.speed_signal(fk(*split_motion(x)))
 
     def dance(name, take):
         genre = files[name][4]
