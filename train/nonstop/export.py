@@ -207,8 +207,14 @@ def check_finite(name: str, arr: np.ndarray) -> None:
         raise ValueError(f"{name}: NaN or Inf in the exported values")
 
 
-def export(run_dir: str | Path | Sequence[str | Path], out_dir: str | Path, log: Callable[[str], None] = print) -> dict:
-    """run dir -> out_dir/{*.onnx, banks/, seeds/, manifest.json}; the predictors' shared anchors in anchors.bin."""
+def export(
+    run_dir: str | Path | Sequence[str | Path],
+    out_dir: str | Path,
+    log: Callable[[str], None] = print,
+    version: str = VERSION,
+) -> dict:
+    """run dir -> out_dir/{*.onnx, banks/, seeds/, manifest.json}; the predictors' shared anchors in anchors.bin.
+    `version`: the manifest's version (models/fact, the paper's FACT, is exported with the shipped models' one)."""
     t0 = time.time()
     out_dir = Path(out_dir)
     ck, c, rb, tb, preds = load_run(run_dir)
@@ -237,7 +243,7 @@ def export(run_dir: str | Path | Sequence[str | Path], out_dir: str | Path, log:
     fixture = ck["cfg"]["data"] == "fixture"
     st = {k: np.asarray(v, dtype=np.float64) for k, v in ck["stats"].items()}
     manifest = {
-        "version": VERSION
+        "version": version
         + ("-fixture-placeholder" if fixture else "")
         + ("" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
         "app_variant": ck["cfg"].get("app_variant", "full"),  # what the page's Nonstop mode and the CLI run
@@ -319,9 +325,10 @@ def main() -> None:
         help="run dir; give it again for a run that trained some predictors beside the first",
     )
     ap.add_argument("--out", required=True)
+    ap.add_argument("--version", default=VERSION, help=f"the manifest's version (default {VERSION})")
     a = ap.parse_args()
     torch.set_num_threads(1)
-    export([Path(r) for r in a.run], a.out)
+    export([Path(r) for r in a.run], a.out, version=a.version)
 
 
 if __name__ == "__main__":
