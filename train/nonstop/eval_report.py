@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics, quality
-from .eval_score import ROW_KEYS, TARGET_VARIANT, TIMING_KEYS, VIEW_KEYS, split_motion
+from .eval_score import FACT_ROWS, ROW_KEYS, TARGET_VARIANT, TIMING_KEYS, VIEW_KEYS, split_motion
 from .spec import FPS
 
 
@@ -202,6 +202,17 @@ def aims(entries: list[dict]) -> list[str]:
                 f"[{p}] BeatAlign >= baseline (full vs baseline)", f["beat_align"], b["beat_align"], lambda x, y: x >= y
             )
         )
+    for p, rows in by.items():  # the paper's own aim, on its own predictor
+        if "fact" in rows and "fact_full" in rows:
+            f, b = rows["fact_full"], rows["fact"]
+            out.append(
+                cmp(
+                    f"[{p}] FACT+RB+TB freezes >= 24% less than FACT, the paper's cut (fact_full vs fact)",
+                    f["freeze"],
+                    b["freeze"],
+                    lambda x, y: (y == 0 and x == 0) or (y > 0 and x <= 0.76 * y),
+                )
+            )
     song = next((e for e in entries if e["protocol"] == "song"), None)
     if song and "full" in song.get("freeze_per_minute", {}):
         pm = song["freeze_per_minute"]["full"]
@@ -213,6 +224,84 @@ def aims(entries: list[dict]) -> list[str]:
                 line = line[:-1] + ", but only because full is frozen from its first minute on)."
             out.append(line)
     return out
+
+
+# The paper's figures (Sun et al. 2022, AIST++, 20-s segments): FACT's frozen share and FID_k, and with both banks.
+PAPER_FREEZE = {"fact": 0.390, "fact_full": 0.296}
+PAPER_FID_K = {"fact": 35.35, "fact_full": 25.96}
+PAPER_LABELS = {"fact": "FACT", "fact_rb": "FACT+RB", "fact_tb": "FACT+TB", "fact_full": "FACT+RB+TB"}
+
+
+def fact_table(e: dict) -> str:
+    """One protocol entry -> the paper's ablation as a markdown table: every FACT row's frozen share (and its change
+    against FACT), FID_k, Dist_k, BeatAlign, jitter and limb speed against the truth, beside full and gt."""
+    rows = {r["name"]: r for r in e["rows"]}
+    view = {r["name"]: r for r in e.get("viewer") or []}
+    fact = (rows.get("fact") or {}).get("freeze")
+    L = [
+        "| row | freeze | freeze vs FACT | FID_k | Dist_k | BeatAlign | jitter | limb speed / truth's |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in ("gt", *FACT_ROWS.values(), TARGET_VARIANT):
+        r, v = rows.get(name), view.get(name, {})
+        if r is None:
+            continue
+        label = PAPER_LABELS.get(name, name if name == "gt" else f"{name} (Nonstop)")
+        L.append(
+            f"| {label} | {_pct(r['freeze'])} | {_rel(r['freeze'], fact) if name in PAPER_LABELS else '-'} | "
+            f"{_fmt(r['fid_k'])} | {_fmt(r['dist_k'])} | {_fmt(r['beat_align'])} | {_fmt(v.get('jitter'))} | "
+            f"{_fmt(v.get('limb_speed_ratio'), 2)} |"
+        )
+    return "\n".join(L)
+
+
+def fact_lines(entries: list[dict]) -> list[str]:
+    """eval.json entries -> EVAL.md's section on the paper's experiment (FACT with and without the banks), its
+    sentences read off the rows; [] when the run has no FACT rows."""
+    if not any(r["name"] == "fact" for e in entries for r in e["rows"]):
+        return []
+    L = [
+        "## The paper's experiment: FACT with and without RefineBank and TransitBank",
+        "",
+        "The rows fact, fact_rb, fact_tb and fact_full are the paper's regressing FACT predictor (models/fact: L2 on "
+        "the next 20 frames with its velocity and acceleration terms, on its own rollouts; no choice, no noise input, "
+        "so every take is the same dance) without banks, with RefineBank, with TransitBank and with both, trained on "
+        "the same split and danced through the same CLI and generation loop as the shipped variants. The paper, on "
+        f"AIST++ at 20 s: FACT freezes {_pct(PAPER_FREEZE['fact'])}, FACT+RB+TB {_pct(PAPER_FREEZE['fact_full'])} "
+        f"({_rel(PAPER_FREEZE['fact_full'], PAPER_FREEZE['fact'])}); FID_k {PAPER_FID_K['fact']} -> "
+        f"{PAPER_FID_K['fact_full']}.",
+        "",
+    ]
+    for e in entries:
+        rows = {r["name"]: r for r in e["rows"]}
+        view = {r["name"]: r for r in e.get("viewer") or []}
+        f = rows.get("fact")
+        if f is None:
+            continue
+        L += [f"Protocol `{e['protocol']}`:", "", fact_table(e), ""]
+        for name in ("fact_rb", "fact_tb", "fact_full"):
+            r = rows.get(name)
+            if r is None or f["freeze"] is None or r["freeze"] is None:
+                continue
+            cut = f["freeze"] - r["freeze"]
+            L.append(
+                f"- [{e['protocol']}] {PAPER_LABELS[name]} freezes {_pct(r['freeze'])} against FACT's "
+                f"{_pct(f['freeze'])}: {'a cut of ' if cut > 0 else ''}{abs(100 * cut):.1f} points"
+                f"{'' if cut > 0 else ' more'} ({_rel(r['freeze'], f['freeze'])}); FID_k {_fmt(f['fid_k'])} -> {_fmt(r['fid_k'])} "
+                f"({_rel(r['fid_k'], f['fid_k'])}), jitter {_fmt(view.get('fact', {}).get('jitter'))} -> "
+                f"{_fmt(view.get(name, {}).get('jitter'))}."
+            )
+        L.append("")
+    song = next((e for e in entries if e["protocol"] == "song"), None)
+    pm = (song or {}).get("freeze_per_minute", {})
+    if "fact" in pm:
+        L += [
+            "Frozen share per song minute, FACT rows: "
+            + "; ".join(f"{PAPER_LABELS[n]} " + " ".join(_fmt(x, 2) for x in pm[n]) for n in PAPER_LABELS if n in pm)
+            + ".",
+            "",
+        ]
+    return L
 
 
 def repeat_line(r: dict) -> str:
@@ -284,6 +373,7 @@ def write_markdown(entries: list[dict], path, info: dict) -> None:
     for e in entries:
         if e.get("timing"):
             L += timing_lines(e["timing"])
+    L += fact_lines(entries)
     L += [
         "## Ground truth's own freezing",
         "",
@@ -322,6 +412,7 @@ def plot_freezing(curves: dict, th: dict, path, title: str) -> None:
     import matplotlib.pyplot as plt
 
     colors = {"baseline": "tab:red", "full": "tab:blue", "rb": "tab:green", "tb": "tab:orange", "gt": "black"}
+    colors |= {"fact": "tab:purple", "fact_full": "tab:brown", "fact_rb": "tab:olive", "fact_tb": "tab:cyan"}
     fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
     band = 1.0 / max(len(curves), 1)
     for i, (v, m) in enumerate(curves.items()):
@@ -375,7 +466,7 @@ def _rel(a, b):
     return f"{100 * (a - b) / b:+.0f}%"
 
 
-def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
+def discussion(entries: list[dict], n_ref: int, calls: int, seconds: float) -> list[str]:
     """Observations that follow from the run's own numbers (no judgement typed in by hand), as report lines."""
     out = []
     for e in entries:
@@ -411,7 +502,7 @@ def discussion(entries: list[dict], n_ref: int, gen) -> list[str]:
         f"- Scale: the FID reference holds {n_ref} held-out ground-truth 20-s segments (test songs only) for 72 "
         "kinetic and 32 geometric dimensions, so the covariances are rank-deficient and FID differences of a few units are within noise; "
         "compare rows with each other, not with the paper's AIST++ numbers.",
-        f"- Generation: {gen.calls} CLI calls ({gen.seconds:.0f} s) this run; cached outputs were reused for the rest.",
+        f"- Generation: {calls} CLI calls ({seconds:.0f} s) this run; cached outputs were reused for the rest.",
     ]
     return out
 
@@ -521,6 +612,19 @@ def readme_section(entries: list[dict], info: dict) -> str:
             f"{_fmt(r.get('tempo_ratio'))} ({_signed_pct(r.get('tempo_error_pct'))}) | "
             f"{_fmt(r.get('take_agreement'))} | {plv(r)} |"
         )
+    if "fact" in rows_s:
+        fr = [
+            (PAPER_LABELS[n], rows_s[n]["freeze"], rows_p.get(n, {}).get("freeze")) for n in PAPER_LABELS if n in rows_s
+        ]
+        L += [
+            "",
+            "The paper's regressing FACT (models/fact, the same split, loop and CLI), frozen 1-s windows on whole songs "
+            "(20-s segments): "
+            + ", ".join(f"{label} {_pct(w)} ({_pct(p)})" for label, w, p in fr)
+            + "; the paper on AIST++ at 20 s: FACT "
+            + f"{_pct(PAPER_FREEZE['fact'])}, FACT+RB+TB {_pct(PAPER_FREEZE['fact_full'])}. The ablation: "
+            "[models/EVAL.md](models/EVAL.md#the-papers-experiment-fact-with-and-without-refinebank-and-transitbank).",
+        ]
     missed = [m for m in pt + st + tt if m["pass"] is False]
     counted = [m for m in pt + st + tt if m["pass"] is not None]
     L += [

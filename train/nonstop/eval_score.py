@@ -12,6 +12,8 @@ from .skeleton import NUM_JOINTS
 from .spec import DIM, FPS, FREEZING_WINDOW, PAST, ROT
 
 VARIANTS = ("baseline", "rb", "tb", "full")
+# the rows of the paper's FACT (models/fact, the same variants of a regressing predictor): variant -> row name
+FACT_ROWS = {"baseline": "fact", "rb": "fact_rb", "tb": "fact_tb", "full": "fact_full"}
 
 
 ROW_KEYS = (

@@ -40,6 +40,7 @@ import math
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,7 @@ from . import quality
 from .eval_cli import Generator, choice_hook, stretched
 from .eval_report import discussion, plot_dance, plot_freezing, write_json, write_markdown, write_readme
 from .eval_score import (
+    FACT_ROWS,
     SEED,
     SEG,
     VARIANTS,
@@ -104,6 +106,34 @@ def song_bar_s(npy: Path) -> float | None:
 def genre_for(seq, manifest: dict) -> str:
     """A motion's genre if the models have a bank for it, else 'all'."""
     return seq.genre if seq.genre in (manifest.get("genres") or {}) else "all"
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One row of the tables: `variant` of one model set, danced through the CLI by `gen` on that set's models."""
+
+    name: str  # the row's name: the variant for models/, FACT_ROWS[variant] for the paper's FACT (models/fact)
+    variant: str  # the CLI's --variant in that set
+    gen: Generator
+    manifest: dict
+
+    @property
+    def takes(self) -> bool:
+        """Whether another take dances another way (a predictor with a noise input, or the beat-time dance)."""
+        return bool(self.manifest.get("noise")) or (
+            bool(self.manifest.get("beat_time")) and self.variant == self.manifest.get("app_variant")
+        )
+
+
+def model_set(models: Path, cache: Path | None, data: Path, prefix: str, log) -> tuple[dict, Generator]:
+    """A models folder -> (its manifest, a Generator caching under `cache` or data/eval_cache/<prefix><version>_<created>)."""
+    mpath = models / "manifest.json"
+    if not mpath.exists():
+        raise FileNotFoundError(f"{mpath}: no manifest (export the models first: python -m nonstop.export)")
+    manifest = json.loads(mpath.read_text())
+    stamp = f"{prefix}{manifest.get('version', 'unknown')}_{manifest.get('created', '')}"
+    stamp = stamp.replace(":", "").replace("/", "_")
+    return manifest, Generator(models, Path(cache or (data / "eval_cache" / stamp)), log)
 
 
 def paper_segment(gen, index: dict, data, manifest: dict, variant: str, s, a: int, music=None) -> np.ndarray:
@@ -192,38 +222,47 @@ def choice_inputs(songs: list, manifest: dict, every_s: float = SHARE_EVERY_S, p
     return genres, np.stack(pasts), np.stack(same), np.stack(other)
 
 
-def music_shares(models, manifest: dict, songs: list, variants, hook, data=None) -> tuple[dict, dict]:
-    """-> ({variant: music share or None}, {variant: where the probabilities came from, or why there are none}).
+def music_shares(songs: list, arms: list, hook, data=None) -> tuple[dict, dict]:
+    """-> ({arm name: music share or None}, {arm name: where the probabilities came from, or why there are none}).
     The beat-time chooser (manifest "beat_time", the app variant) is read at beats of the songs' tracked grids in
-    `data`/features (eval_beat.beat_music_share)."""
-    genres, past, same, other = choice_inputs(songs, manifest)
-    shares, source = {}, {}
-    for v in variants:
+    `data`/features (eval_beat.beat_music_share); a regressing predictor (its config's modes 0) has no choice."""
+    shares, source, pasts = {}, {}, 0
+    for arm in arms:
+        v, manifest, models, name = arm.variant, arm.manifest, arm.gen.models, arm.name
+        genres, past, same, other = choice_inputs(songs, manifest)
+        pasts = len(past)
         if manifest.get("beat_time") and v == manifest.get("app_variant"):  # music in beat time: its own pasts
             from .eval_beat import beat_music_share
 
-            shares[v], n = beat_music_share(models, manifest, data, songs)
-            source[v] = f"{manifest['beat_time']['chooser']} (beat time, {n} pasts at beats)"
+            shares[name], n = beat_music_share(models, manifest, data, songs)
+            source[name] = f"{manifest['beat_time']['chooser']} (beat time, {n} pasts at beats)"
+            continue
+        if (manifest.get("config") or {}).get("model", {}).get("modes") == 0:
+            shares[name], source[name] = (
+                None,
+                f"{manifest['variants'][v]['predictor']}: regresses its future, no choice",
+            )
             continue
         probe, why = hook(models, manifest, v)
         if probe is None:
-            shares[v], source[v] = None, why
+            shares[name], source[name] = None, why
             continue
         ps, po = [], []
         for g in sorted(set(genres)):  # one batch per genre bank
             k = [i for i, x in enumerate(genres) if x == g]
             ps.append(probe(past[k], same[k], g))
             po.append(probe(past[k], other[k], g))
-        shares[v] = quality.music_share(np.concatenate(ps), np.concatenate(po))
-        source[v] = getattr(probe, "source", "hook")
-    return shares, {"pasts": len(past), **source}
+        shares[name] = quality.music_share(np.concatenate(ps), np.concatenate(po))
+        source[name] = getattr(probe, "source", "hook")
+    return shares, {"pasts": pasts, **source}
 
 
-def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: dict, cache, hook, log) -> dict:
+def timing_section(index: dict, data, songs: list, arms: list, wholes: dict, cache, hook, log) -> dict:
     """The song protocol's music-timing measures (quality.py "in time with the music") -> {rows, songs, targets,
     tempo, take, seconds, shares}: the gt row on the captured dances (no tempo versions, no second take); every
-    variant on its 1.0x take-0 songs (already generated), the first TIMING_S s of each song at 0.85x and 1.15x
-    (ffmpeg atempo, features by npm run features, cached under `cache`) as takes TEMPO_TAKES, and again as take TAKE."""
+    arm on its 1.0x take-0 songs (already generated, wholes[arm.name]), the first TIMING_S s of each song at 0.85x and
+    1.15x (ffmpeg atempo, features by npm run features, cached under `cache`) as takes TEMPO_TAKES, and again as take
+    TAKE (an arm without takes, Arm.takes, dances each once: every take of it is the same dance)."""
     n = int(TIMING_S * FPS)
     other = lambda i: next(
         ((i + k) % len(songs) for k in range(1, len(songs)) if songs[(i + k) % len(songs)].name != songs[i].name), None
@@ -248,18 +287,24 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
         versions[s.name] = [
             stretched(audio, t, TIMING_S, Path(cache) / "tempo") for t in (quality.TEMPO_SLOW, quality.TEMPO_FAST)
         ]
-    for v, whole in wholes.items():
-        per[v] = []
+    for arm in arms:
+        v, gen, whole = arm.variant, arm.gen, wholes[arm.name]
+        takes = TEMPO_TAKES if arm.takes else TEMPO_TAKES[:1]
+        per[arm.name] = []
         for i, s in enumerate(songs):
-            g = genre_for(s, manifest)
+            g = genre_for(s, arm.manifest)
             feats = feature_file(data, index[s.name])
             slow, fast = (
-                [gen(wav, v, genre=g, features=npy, tag="tempo", take=k) for k in TEMPO_TAKES]
+                [gen(wav, v, genre=g, features=npy, tag="tempo", take=k) for k in takes]
                 for wav, npy in versions[s.name]
             )
-            take = gen(index[s.name]["audio"], v, genre=g, features=feats, frames=n, tag=f"{n}f", take=TAKE)
+            take = (
+                gen(index[s.name]["audio"], v, genre=g, features=feats, frames=n, tag=f"{n}f", take=TAKE)
+                if arm.takes
+                else None
+            )
             j = other(i)
-            per[v].append(
+            per[arm.name].append(
                 timing_song(
                     s.name,
                     whole[i],
@@ -273,12 +318,12 @@ def timing_section(gen, index: dict, data, manifest: dict, songs: list, wholes: 
                     bar_s=bars[i],
                 )
             )
-        log(f"timing {v}: {len(songs)} songs, {gen.calls} CLI calls")
+        log(f"timing {arm.name}: {len(songs)} songs, {gen.calls} CLI calls")
     for g in per["gt"]:  # the truth against itself, so its row reads 0% and 1.0
         g["period_error_pct"] = 0.0 if g["period_s"] else None
         g["strength_ratio"] = 1.0 if g["period_strength"] else None
-    shares, source = music_shares(gen.models, manifest, songs, list(wholes), hook, data)
-    rows = [timing_row("gt", per["gt"])] + [timing_row(v, per[v], shares.get(v)) for v in wholes]
+    shares, source = music_shares(songs, arms, hook, data)
+    rows = [timing_row("gt", per["gt"])] + [timing_row(a.name, per[a.name], shares.get(a.name)) for a in arms]
     return {
         "rows": rows,
         "songs": per,
@@ -307,16 +352,24 @@ def evaluate(
     hook=None,
     log=print,
     readme=None,
+    fact=None,
+    fact_variants=VARIANTS,
 ) -> list[dict]:
     """Run the protocols; write eval.json, EVAL.md, fig_freezing.png and fig_dance.png into `out` (and, given
-    `readme`, that README.md's eval section: eval_report.readme_section); return the eval.json entries."""
+    `readme`, that README.md's eval section: eval_report.readme_section); return the eval.json entries.
+    `fact`: the paper's FACT (models/fact), its `fact_variants` scored as the rows FACT_ROWS beside `variants`."""
     t0 = time.time()
     models, data, out = Path(models), Path(data), Path(out)
     mpath = models / "manifest.json"
-    if not mpath.exists():
-        raise FileNotFoundError(f"{mpath}: no manifest (export the models first: python -m nonstop.export)")
-    manifest = json.loads(mpath.read_text())
+    manifest, gen = model_set(models, cache, data, "", log)
     th = load_thresholds(manifest, mpath)
+    arms = [Arm(v, v, gen, manifest) for v in variants]
+    if fact is not None:
+        fact_manifest, fact_gen = model_set(Path(fact), None, data, "fact_", log)
+        if load_thresholds(fact_manifest, Path(fact) / "manifest.json") != th:
+            log(f"{fact}: other freezing thresholds than {mpath}; every row is scored under {mpath}'s")
+        arms += [Arm(FACT_ROWS[v], v, fact_gen, fact_manifest) for v in fact_variants]
+    gens = list({id(a.gen): a.gen for a in arms}.values()) or [gen]
     version = str(manifest.get("version", "unknown"))
     index = {e["name"]: e for e in json.loads((data / "motion" / "index.json").read_text())}
     seqs = D.load_dataset(data, min_frames=60)
@@ -324,9 +377,6 @@ def evaluate(
     if not test:
         raise ValueError(f"{data}: no test song with features (run npm run data)")
     test = test[:max_songs] if max_songs else test
-    stamp = f"{version}_{manifest.get('created', '')}".replace(":", "").replace("/", "_")
-    cache_root = Path(cache or (data / "eval_cache" / stamp))
-    gen = Generator(models, cache_root, log)
 
     # FID reference: the held-out truth only (every test song's dance cut into the same 20-s segments); the training
     # truth cut the same way is the gt_train row, real dance that is not the reference
@@ -364,21 +414,25 @@ def evaluate(
             ),
         )
         view = [gt_view]
-        for v in variants:
+        for arm in arms:
+            v, g, m = arm.variant, arm.gen, arm.manifest
             recs, motions, twins = [], [], []
             for i, (s, a) in enumerate(segs):
-                x = paper_segment(gen, index, data, manifest, v, s, a)
+                x = paper_segment(g, index, data, m, v, s, a)
                 motions.append(x)
-                recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{v}"))
+                recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{arm.name}"))
                 if partner[i] is not None:  # the same seed on another song's music
-                    twins.append((x, paper_segment(gen, index, data, manifest, v, s, a, music=segs[partner[i]])))
-            rows.append(score_row(v, recs, ref_k, ref_g, freeze_rate(motions, th)))
+                    twins.append((x, paper_segment(g, index, data, m, v, s, a, music=segs[partner[i]])))
+            rows.append(score_row(arm.name, recs, ref_k, ref_g, freeze_rate(motions, th)))
             view.append(
                 view_row(
-                    v, [view_parts(m) for m in motions], *sensitivity_over_pairs(twins, end_s=SEG / FPS), gt=gt_view
+                    arm.name,
+                    [view_parts(m) for m in motions],
+                    *sensitivity_over_pairs(twins, end_s=SEG / FPS),
+                    gt=gt_view,
                 )
             )
-            log(f"paper {v}: {len(recs)} segments, {gen.calls} CLI calls, {time.time() - t0:.0f} s")
+            log(f"paper {arm.name}: {len(recs)} segments, {g.calls} CLI calls, {time.time() - t0:.0f} s")
         entries.append(
             protocol_entry(
                 "paper",
@@ -426,31 +480,32 @@ def evaluate(
         )
         view = [gt_view]
         wholes = {}
-        for v in song_variants or variants:
+        song_arms = [a for a in arms if a.gen is not gen or not song_variants or a.name in song_variants]
+        for arm in song_arms:
+            v, g, m = arm.variant, arm.gen, arm.manifest
             whole, recs = [], []
             for s in song_test:
-                x = gen(
-                    index[s.name]["audio"], v, genre=genre_for(s, manifest), features=feature_file(data, index[s.name])
-                )
+                x = g(index[s.name]["audio"], v, genre=genre_for(s, m), features=feature_file(data, index[s.name]))
                 whole.append(x)
                 recs += [
-                    record(x[a : a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{v}")
+                    record(x[a : a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{arm.name}")
                     for a in segment_starts(len(x))
                 ]
-                curves.setdefault(s.name, {})[v] = x.astype(np.float32)  # what the cache holds, half the memory
-            wholes[v] = whole
-            rows.append(score_row(v, recs, ref_k, ref_g, freeze_rate(whole, th)))
-            per_minute[v] = freeze_per_minute(whole, th)
+                curves.setdefault(s.name, {})[arm.name] = x.astype(np.float32)  # what the cache holds, half the memory
+            wholes[arm.name] = whole
+            rows.append(score_row(arm.name, recs, ref_k, ref_g, freeze_rate(whole, th)))
+            per_minute[arm.name] = freeze_per_minute(whole, th)
             view.append(
                 view_row(
-                    v,
+                    arm.name,
                     [view_parts(m) for m in whole],
                     *sensitivity_over_pairs([(whole[i], whole[j]) for i, j in pairs]),
                     gt=gt_view,
                 )
             )
-            log(f"song {v}: {len(whole)} songs, {gen.calls} CLI calls, {time.time() - t0:.0f} s")
-        repeat = repeat_check(gen, index, data, manifest, song_test, tuple(song_variants or variants), curves)
+            log(f"song {arm.name}: {len(whole)} songs, {g.calls} CLI calls, {time.time() - t0:.0f} s")
+        own = tuple(a.name for a in song_arms if a.gen is gen)
+        repeat = repeat_check(gen, index, data, manifest, song_test, own, curves)
         entries.append(
             protocol_entry(
                 "song",
@@ -472,19 +527,20 @@ def evaluate(
         sheet_song = max(song_test, key=lambda s: len(s.motion))
         if timing:
             entries[-1]["timing"] = timing_section(
-                gen, index, data, manifest, song_test, wholes, cache_root, hook or choice_hook, log
+                index, data, song_test, song_arms, wholes, gen.cache, hook or choice_hook, log
             )
-            log(f"timing: {gen.calls} CLI calls, {time.time() - t0:.0f} s")
+            log(f"timing: {sum(g.calls for g in gens)} CLI calls, {time.time() - t0:.0f} s")
 
     out.mkdir(parents=True, exist_ok=True)
     write_json(entries, out / "eval.json")
     fig = dance_fig = None
     if curves:
         song = max(curves, key=lambda n: len(next(iter(curves[n].values()))))
-        pick = {v: curves[song][v] for v in ("baseline", "full") if v in curves[song]}
+        shown = ("fact", "fact_full", "full") if "fact" in curves[song] else ("baseline", "full")
+        pick = {v: curves[song][v] for v in shown if v in curves[song]}
         if pick:
             fig = "fig_freezing.png"
-            plot_freezing(pick, th, out / fig, f"{song}: per-window change, baseline vs full")
+            plot_freezing(pick, th, out / fig, f"{song}: per-window change, {' vs '.join(pick)}")
         dance_fig = "fig_dance.png"
         plot_dance(sheet_song, curves[sheet_song.name], out / dance_fig)
     info = {
@@ -520,7 +576,7 @@ def evaluate(
             )
             if x
         ),
-        "discussion": discussion(entries, len(ref), gen),
+        "discussion": discussion(entries, len(ref), sum(g.calls for g in gens), sum(g.seconds for g in gens)),
     }
     write_markdown(entries, out / "EVAL.md", info)
     if readme:
@@ -532,7 +588,8 @@ def evaluate(
     figs = "".join(f", {out / f}" for f in (fig, dance_fig) if f)
     log(
         f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{figs}{f', {readme}' if readme else ''} "
-        f"in {time.time() - t0:.0f} s ({gen.calls} CLI calls, {gen.seconds:.0f} s in the CLI)"
+        f"in {time.time() - t0:.0f} s ({sum(g.calls for g in gens)} CLI calls, "
+        f"{sum(g.seconds for g in gens):.0f} s in the CLI)"
     )
     return entries
 
@@ -593,7 +650,17 @@ def main(argv=None):
     ap.add_argument(
         "--readme", default=None, help="also rewrite this README.md's eval section (npm run eval: ../README.md)"
     )
+    ap.add_argument(
+        "--fact",
+        default=None,
+        help="the paper's FACT model set, scored as the rows " + ", ".join(FACT_ROWS.values()) + " "
+        "(default <models>/fact when it has a manifest; 'none': leave them out)",
+    )
+    ap.add_argument("--fact-variants", default=",".join(VARIANTS), help="which of its variants")
     a = ap.parse_args(argv)
+    fact = None if a.fact == "none" else Path(a.fact or Path(a.models) / "fact")
+    if a.fact is None and not (fact / "manifest.json").exists():
+        fact = None  # no FACT beside these models: their own rows only
     evaluate(
         a.models,
         a.data,
@@ -609,6 +676,8 @@ def main(argv=None):
         timing=not a.no_timing,
         log=lambda s: print(s, flush=True),
         readme=a.readme,
+        fact=fact,
+        fact_variants=tuple(a.fact_variants.split(",")),
     )
 
 

@@ -365,10 +365,28 @@ def test_music_shares_call_the_model_hook_at_fixed_ground_truth_pasts():
         return np.stack([p1, 1 - p1], -1)
 
     hook = lambda models, manifest, v: (listens, None) if v == "full" else (None, f"{v}: no choice output")
-    shares, source = E.music_shares(None, manifest, songs, ["full", "rb"], hook)
+    gen = SimpleNamespace(models=None)
+    arms = lambda *vs, m=manifest: [E.Arm(v, v, gen, m) for v in vs]
+    shares, source = E.music_shares(songs, arms("full", "rb"), hook)
     assert shares["full"] > 0 and shares["rb"] is None and source["rb"] == "rb: no choice output"
+    assert source["pasts"] == 5
     deaf = lambda models, manifest, v: (lambda p, m, g: np.full((len(p), 4), 0.25), None)
-    assert E.music_shares(None, manifest, songs, ["full"], deaf)[0]["full"] == 0.0
+    assert E.music_shares(songs, arms("full"), deaf)[0]["full"] == 0.0
+    # a regressing predictor (the paper's FACT: modes 0) has no choice to read, whatever the hook says
+    fact = {**manifest, "config": {"model": {"modes": 0}}, "variants": {"baseline": {"predictor": "p.onnx"}}}
+    shares, source = E.music_shares(songs, [E.Arm("fact", "baseline", gen, fact)], hook)
+    assert shares["fact"] is None and "regresses" in source["fact"]
+
+
+def test_an_arm_has_takes_when_its_predictor_draws_or_it_dances_in_beat_time():
+    from types import SimpleNamespace
+
+    from nonstop import evaluate as E
+
+    g = SimpleNamespace(models=None)
+    beat = {"noise": 0, "beat_time": {"chooser": "c.onnx"}, "app_variant": "full"}
+    assert E.Arm("full", "full", g, beat).takes and not E.Arm("baseline", "baseline", g, beat).takes
+    assert E.Arm("rb", "rb", g, {"noise": 1}).takes and not E.Arm("fact", "baseline", g, {"noise": 0}).takes
 
 
 def test_the_default_hook_reads_no_beat_time_chooser_with_frame_time_music():

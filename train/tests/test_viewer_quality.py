@@ -1,7 +1,6 @@
 """Known answers for the "what a viewer sees" measures (quality.py) and their place in the evaluation report."""
 
 import json
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -307,7 +306,7 @@ def test_view_rows_targets_and_markdown(tmp_path):
         "thresholds": {"pose_threshold": 0.01, "trans_threshold": 0.01},
         "gt_freeze_train": 0.1,
         "gt_freeze_test": 0.1,
-        "discussion": R.discussion([back], 3, SimpleNamespace(calls=0, seconds=0.0)),
+        "discussion": R.discussion([back], 3, 0, 0.0),
         "dance_figure": "fig_dance.png",
         "dance_caption": "c",
     }
@@ -330,3 +329,24 @@ def test_contact_sheet_draws_every_2_s_with_the_floor(tmp_path):
     m = {"gt": canonical(lambda t: 0.3 * t, 900, rng), "full": standing(700)}
     frames = plot_contact_sheet(m, tmp_path / "d.png", "t", seconds=12)
     assert frames == [0, 120, 240, 360, 480, 600] and (tmp_path / "d.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_papers_experiment_is_read_off_the_fact_rows():
+    row = {k: 1.0 for k in S.ROW_KEYS}
+    rows = [
+        dict(row, name="gt", freeze=0.02, fid_k=0.0),
+        dict(row, name="full", freeze=0.01, fid_k=300.0),
+        dict(row, name="fact", freeze=0.80, fid_k=900.0),
+        dict(row, name="fact_rb", freeze=0.90, fid_k=800.0),
+        dict(row, name="fact_full", freeze=0.02, fid_k=600.0),
+    ]
+    view = [{"name": r["name"], "jitter": 1.1, "limb_speed_ratio": 0.5} for r in rows]
+    entry = S.protocol_entry("song", 3, rows, viewer=view, freeze_per_minute={"fact": [0.7, 0.9]})
+    md = "\n".join(R.fact_lines([entry]))
+    assert "| FACT | 80.0% | +0% | 900.000 |" in md and "| full (Nonstop) | 1.0% | - |" in md
+    assert "FACT+RB+TB freezes 2.0% against FACT's 80.0%: a cut of 78.0 points (-98%)" in md
+    assert "FACT+RB freezes 90.0% against FACT's 80.0%: 10.0 points more (+12%)" in md
+    assert "FACT 0.70 0.90" in md and "FACT+TB" not in md  # only the rows the run has
+    aims = "\n".join(R.aims([entry]))
+    assert "[song] FACT+RB+TB freezes >= 24% less than FACT, the paper's cut (fact_full vs fact): **met**" in aims
+    assert R.fact_lines([S.protocol_entry("song", 3, rows[:2], viewer=view[:2])]) == []  # no FACT rows: no section
