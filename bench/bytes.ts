@@ -1,5 +1,6 @@
 // What the page downloads of models/: the files it fetches before its first moving frame, and every model file the
-// production build ships (src/model/assets.ts bundles them; the manifest itself is inside the bundle).
+// production build ships, of every model set (src/model/assets.ts bundles them; the manifests are inside the bundle).
+// The A/B's comparison (models/fact/ by default) is fetched only after that frame, so it is not in the first figure.
 //   firstFrameFiles(manifest, genre) -> the files generate() loads for the app variant and one genre (filesFor, as
 //   loadAll reads them); modelBytes(models dir, genre) -> their bytes, the shipped total, and the goal.
 
@@ -16,15 +17,15 @@ export function firstFrameFiles(m: Manifest, genre: string): string[] {
   return [...new Set(filesFor(m, genre, m.appVariant))];
 }
 
-/** models dir -> every file the production build bundles: *.onnx and *.bin under it but parity/ (src/model/assets.ts),
- * relative to it */
+/** models dir -> every file the production build bundles: *.onnx and *.bin under it (models/fact/ too) but any set's
+ * parity/ (src/model/assets.ts), relative to it */
 export function shippedFiles(models: string): string[] {
   const out: string[] = [];
   const walk = (dir: string) => {
     for (const e of readdirSync(dir, { withFileTypes: true })) {
       const p = join(dir, e.name);
       if (e.isDirectory()) {
-        if (relative(models, p) !== 'parity') walk(p);
+        if (e.name !== 'parity') walk(p);
       } else if (/\.(onnx|bin)$/.test(e.name)) out.push(relative(models, p));
     }
   };

@@ -1,5 +1,6 @@
 // Bench page: the app's own decode + worker (src/audio/decode-browser.ts, src/model/client.ts), timed, driven by bench/run.ts.
-// window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings; window.bench.memory() -> bytes;
+// window.bench.decode(url) -> ms; window.bench.generate(variant, genre, reuse) -> timings of a variant of models/;
+// window.bench.prepare(genre, variant) -> that worker warm; window.bench.memory() -> bytes;
 // window.bench.draw(url, frames) -> ms per drawn frame three ways: the avatar skinned on the GPU on a floor plane, the
 // page's software avatar (skinned on the CPU, its share of triangles) on a floor plane, and the page's own settings.
 
@@ -43,7 +44,7 @@ function generate(variant: Variant, genre: string, reuse: boolean): Promise<GenT
       firstGen = 0,
       genStart = 0;
     startGeneration(
-      { ...s, genre, variant, name: 'bench.wav', features: reuse ? features : undefined },
+      { ...s, genre, set: 'models', variant, name: 'bench.wav', features: reuse ? features : undefined },
       {
         onProgress(phase: Phase) {
           if (phase === 'generate' && !genStart) genStart = performance.now();
@@ -134,4 +135,11 @@ async function draw(url: string, frames: number) {
   return { ...sums, size, software: q.software, cpuSkin: q.cpuSkin, triangles: q.triangles, floor: q.floor };
 }
 
-(window as unknown as { bench: unknown }).bench = { decode, generate, memory, prepare, draw, ready: true };
+(window as unknown as { bench: unknown }).bench = {
+  decode,
+  generate,
+  memory,
+  prepare: (genre: string, variant: Variant) => prepare(genre, 'models', variant),
+  draw,
+  ready: true,
+};

@@ -70,7 +70,8 @@ const rafRate = (page: Page, ms: number): Promise<number> =>
 })`);
 
 // the app page, models warm (as after a few seconds on the page) -> drop / Dance click to first frames and first
-// moving frame, render fps while Nonstop generates and after both variants are done, main-thread cost per frame
+// moving frame, render fps while Nonstop generates and after it and its comparison are done, main-thread cost per
+// frame
 async function benchApp(page: Page, base: string, wavPath: string) {
   await page.goto(`${base}/`);
   await until(page, () => (window as any).__nonstop && (window as any).__nonstop.phase !== 'loading', 30000);
@@ -97,7 +98,7 @@ async function benchApp(page: Page, base: string, wavPath: string) {
     page,
     () => {
       const n = (window as any).__nonstop;
-      return (n.done.nonstop && n.done.baseline) || n.error;
+      return (n.done.nonstop && n.done.compare) || n.error;
     },
     120000,
   );
@@ -117,7 +118,7 @@ async function benchApp(page: Page, base: string, wavPath: string) {
     panelDrawsPerS: c.panelDraws / c.seconds,
   });
   const quality = await page.evaluate(() => (window as any).__nonstop.quality);
-  // Download video: the whole dance filmed at the page's view, with both variants done and playback paused
+  // Download video: the whole dance filmed at the page's view, with Nonstop and its comparison done and playback paused
   await page.evaluate(() => (window as any).__nonstop.pause());
   const load3 = loadavg()[0];
   await page.click('#dl-video');

@@ -1,6 +1,7 @@
-// Nonstop page: drop a song -> decode here -> features + generation in a worker (Nonstop and Baseline) -> the avatar
-// dances in sync with the audio, the freezing meter runs live -> download BVH / GLB / video. Each job is a module of
-// src/app/ that owns its state; this file builds them in order, each given the ones it uses. Test hook: window.__nonstop.
+// Nonstop page: drop a song -> decode here -> features + generation in a worker (Nonstop and the dance its A/B compares
+// it with) -> the avatar dances in sync with the audio, the freezing meter runs live -> download BVH / GLB / video. Each
+// job is a module of src/app/ that owns its state; this file builds them in order, each given the ones it uses. Test
+// hook: window.__nonstop.
 import { pageElements } from './app/dom.ts';
 import { createDownloads } from './app/downloads.ts';
 import { installHook } from './app/hook.ts';

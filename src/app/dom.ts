@@ -1,10 +1,18 @@
-// The page's elements: pageElements() -> every element of index.html the app drives, by id (throws naming a missing id).
+// The page's elements: pageElements() -> every element of index.html the app drives, by id or class (throws naming a
+// missing one).
 
 // id -> element (throws if the page lacks it)
 function byId<T extends HTMLElement>(id: string): T {
   const el = document.getElementById(id);
   if (!el) throw new Error(`page: #${id} is missing`);
   return el as T;
+}
+
+// class -> every element of it (throws if the page has none)
+function byClass(name: string): HTMLElement[] {
+  const els = [...document.getElementsByClassName(name)] as HTMLElement[];
+  if (!els.length) throw new Error(`page: no .${name}`);
+  return els;
 }
 
 /** Every element the app uses, looked up once. */
@@ -26,13 +34,16 @@ export function pageElements() {
     dance: byId<HTMLButtonElement>('dance'),
     bar: byId('bar'),
     phase: byId('phase'),
+    compare: byId<HTMLSelectElement>('compare'),
+    /** every place that names the comparison (the switch, the meter's rates) */
+    compareNames: byClass('compare-name'),
     showNonstop: byId<HTMLButtonElement>('show-nonstop'),
-    showBaseline: byId<HTMLButtonElement>('show-baseline'),
+    showCompare: byId<HTMLButtonElement>('show-compare'),
     rateNonstop: byId('rate-nonstop'),
-    rateBaseline: byId('rate-baseline'),
+    rateCompare: byId('rate-compare'),
     meter: byId<HTMLCanvasElement>('meter'),
     jitterNonstop: byId('jitter-nonstop'),
-    jitterBaseline: byId('jitter-baseline'),
+    jitterCompare: byId('jitter-compare'),
     dlBvh: byId<HTMLButtonElement>('dl-bvh'),
     dlGlb: byId<HTMLButtonElement>('dl-glb'),
     avatarFile: byId<HTMLInputElement>('avatar-file'),

@@ -20,10 +20,10 @@ function createHook({ status, stageView, playback, session, song }: HookParts) {
   const pelvis = new Vector3();
   return {
     get generated() {
-      return { nonstop: session.run('nonstop')?.generated ?? 0, baseline: session.run('baseline')?.generated ?? 0 };
+      return { nonstop: session.run('nonstop')?.generated ?? 0, compare: session.run('compare')?.generated ?? 0 };
     },
     get done() {
-      return { nonstop: !!session.run('nonstop')?.done, baseline: !!session.run('baseline')?.done };
+      return { nonstop: !!session.run('nonstop')?.done, compare: !!session.run('compare')?.done };
     },
     get time() {
       return playback.time;
@@ -39,8 +39,8 @@ function createHook({ status, stageView, playback, session, song }: HookParts) {
       return meter
         ? {
             nonstop: meter.rate('nonstop'),
-            baseline: meter.rate('baseline'),
-            windows: { nonstop: meter.windows('nonstop').length, baseline: meter.windows('baseline').length },
+            compare: meter.rate('compare'),
+            windows: { nonstop: meter.windows('nonstop').length, compare: meter.windows('compare').length },
           }
         : null;
     },
@@ -78,6 +78,11 @@ function createHook({ status, stageView, playback, session, song }: HookParts) {
       playback.seek(s);
     },
     show: session.show,
+    /** what the A/B's other track dances (src/app/comparisons.ts), and a control to change it */
+    get comparison() {
+      return session.comparison;
+    },
+    compareWith: session.compareWith,
     get phase() {
       return status.phase;
     },

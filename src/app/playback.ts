@@ -81,7 +81,7 @@ function setText(el: HTMLElement, text: string): void {
   if (el.textContent !== text) el.textContent = text;
 }
 
-type Elements = Pick<PageElements, 'play' | 'seek' | 'marks' | 'clock' | 'rateNonstop' | 'rateBaseline' | 'jitterNonstop' | 'jitterBaseline'>;
+type Elements = Pick<PageElements, 'play' | 'seek' | 'marks' | 'clock' | 'rateNonstop' | 'rateCompare' | 'jitterNonstop' | 'jitterCompare'>;
 
 /** Playback driving `els`, showing frames on `stageView`; the label under the progress bar through `status`. */
 export function createPlayback(els: Elements, status: Status, stageView: StageView): Playback {
@@ -161,8 +161,8 @@ export function createPlayback(els: Elements, status: Status, stageView: StageVi
     const meter = dance.meter;
     const t = player?.time() ?? 0;
     const duration = dance.duration;
-    const nw = meter ? `${meter.windows('nonstop').length},${meter.windows('baseline').length}` : '';
-    const key = `${Math.round(t * 10)}|${duration}|${run?.generated ?? -1}|${dance.shown}|${!!dance.run('baseline')}|${nw}|${dance.frames}`;
+    const nw = meter ? `${meter.windows('nonstop').length},${meter.windows('compare').length}` : '';
+    const key = `${Math.round(t * 10)}|${duration}|${run?.generated ?? -1}|${dance.shown}|${!!dance.run('compare')}|${nw}|${dance.frames}`;
     if (key === panelKey) return;
     panelKey = key;
     cost.panelDraws++;
@@ -170,12 +170,12 @@ export function createPlayback(els: Elements, status: Status, stageView: StageVi
     timeline.setTime(t, duration || 1);
     if (run) timeline.draw(run.generated / Math.max(1, dance.frames), meter?.windows(dance.shown) ?? [], dance.frames);
     if (!meter) return;
-    meter.draw(t, dance.shown, !!dance.run('baseline'));
+    meter.draw(t, dance.shown, !!dance.run('compare'));
     for (const tr of TRACKS) {
-      const el = tr === 'nonstop' ? els.rateNonstop : els.rateBaseline;
+      const el = tr === 'nonstop' ? els.rateNonstop : els.rateCompare;
       setText(el, meter.windows(tr).length ? `${(meter.rate(tr) * 100).toFixed(1)}%` : '–');
       // jitter over the last seconds up to the playhead; red above the ground truth's band
-      const jel = tr === 'nonstop' ? els.jitterNonstop : els.jitterBaseline,
+      const jel = tr === 'nonstop' ? els.jitterNonstop : els.jitterCompare,
         j = meter.jitter(tr, t);
       setText(jel, j === null ? '–' : j.toFixed(2));
       jel.classList.toggle('rough', j !== null && j > JITTER.truthBand[1]);

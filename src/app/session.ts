@@ -1,13 +1,16 @@
-// The dance session: the manifest's genres in the picker and its thresholds in the live meter, workers warmed for the
-// picked genre, and on Dance: Nonstop generating through src/model/client.ts, then Baseline (at once when Baseline is
-// chosen), each run filling its frame buffer and feeding the meter, the progress bar following Nonstop, playback
-// starting once Nonstop's first steps are there. createSession(elements, status, playback, onDanced) -> Session.
+// The dance session: the manifest's genres in the picker and its thresholds in the live meter, the comparisons of the
+// A/B in theirs (src/app/comparisons.ts), workers warmed for the picked genre, and on Dance: Nonstop generating
+// through src/model/client.ts, then the comparison (see dance() for when), each run filling its frame buffer and
+// feeding the meter, the progress bar following Nonstop, playback starting once Nonstop's first steps are there.
+// createSession(elements, status, playback, onDanced) -> Session.
+import type { ModelSet } from '../model/assets.ts';
 import { loadManifest, prepare, startGeneration } from '../model/client.ts';
 import { type Features, framesForSong, type GridInfo } from '../model/generate.ts';
 import type { Manifest, Variant } from '../model/manifest.ts';
 import { DIM, FPS, type MotionClip } from '../motion/motion.ts';
 import { createMeter, type Meter, TRACKS, type Track } from '../ui/meter.ts';
 import { audioContext, type Song } from '../ui/song.ts';
+import { COMPARISONS, type ComparisonId, DEFAULT_COMPARISON, isComparison } from './comparisons.ts';
 import type { PageElements } from './dom.ts';
 import type { DanceView, Playback, Run } from './playback.ts';
 import { beatMessage, type TakenSong } from './song.ts';
@@ -28,19 +31,23 @@ export interface Session extends DanceView {
   readonly grid: GridInfo | null;
   /** prepared workers waiting for a Dance */
   readonly warm: Readonly<Record<Track, boolean>>;
+  /** what the A/B's other track dances */
+  readonly comparison: ComparisonId;
   /** (nothing) -> the manifest loaded: genres in the picker, the meter, workers warming; a clear message when models are missing */
   setUp(): Promise<void>;
   /** a decoded song with its features (computing) -> what Dance dances, workers warming; null: no song, the runs stop */
   offer(taken: TakenSong | null): void;
-  /** track -> shown on the stage (choosing Baseline starts its run) */
+  /** track -> shown on the stage (choosing the comparison may start its run: see dance()) */
   show(track: Track): void;
+  /** comparison -> the A/B's other track dances it (the current dance's comparison afresh) */
+  compareWith(id: ComparisonId): void;
   /** (nothing) -> the shown track's whole clip; throws when it is not finished */
   clip(): MotionClip;
-  /** (nothing) -> a file name for the shown dance, without extension: <song>-<track> */
+  /** (nothing) -> a file name for the shown dance, without extension: <song>-nonstop or <song>-<comparison id> */
   stem(): string;
 }
 
-type Elements = Pick<PageElements, 'genre' | 'dance' | 'showNonstop' | 'showBaseline' | 'meter'>;
+type Elements = Pick<PageElements, 'genre' | 'dance' | 'compare' | 'compareNames' | 'showNonstop' | 'showCompare' | 'meter'>;
 
 /** The session behind `els`; `onDanced(done)` hears when a dance starts (false) and when Nonstop's is whole (true). */
 export function createSession(els: Elements, status: Status, playback: Playback, onDanced: (done: boolean) => void): Session {
@@ -50,15 +57,22 @@ export function createSession(els: Elements, status: Status, playback: Playback,
   let runs: Partial<Record<Track, Job>> = {};
   let frames = 0;
   let shown: Track = 'nonstop';
-  const warm: Record<Track, boolean> = { nonstop: false, baseline: false };
+  let comparison: ComparisonId = DEFAULT_COMPARISON;
+  const warm: Record<Track, boolean> = { nonstop: false, compare: false };
   let grid: GridInfo | null = null;
   let danceAt: number | null = null;
   let firstFramesAt: number | null = null;
   let autoPlayed = false;
-  let startBaseline: () => void = () => {}; // the current dance's Baseline run, unless it has started
+  let startCompare: () => void = () => {}; // the current dance's comparison run, once it may start (see dance())
+  // Nonstop's first moving frame has been on the stage (or a Nonstop dance is whole): until then no file of the
+  // comparison is fetched, so Nonstop's first moving frame waits for its own files alone
+  let compareMayLoad = false;
+  const mayLoadCompare = () => (compareMayLoad ||= playback.firstMovingFrameAt !== null);
 
-  // track -> the variant it runs: Nonstop runs the manifest's app_variant (the banks that keep the dance alive)
-  const variantOf = (track: Track): Variant => (track === 'nonstop' ? (manifest?.appVariant ?? 'full') : 'baseline');
+  // track -> the model set and variant it runs: Nonstop runs models/ app_variant (the banks that keep the dance
+  // alive), the other track the chosen comparison
+  const modelOf = (track: Track): { set: ModelSet; variant: Variant } =>
+    track === 'nonstop' ? { set: 'models', variant: manifest?.appVariant ?? 'full' } : COMPARISONS[comparison];
 
   // (nothing) -> Dance usable when there is a song and the models
   const refreshDance = () => {
@@ -78,8 +92,9 @@ export function createSession(els: Elements, status: Status, playback: Playback,
     playback.stop();
   }
 
-  // (nothing) -> Nonstop's, then Baseline's worker loading this genre's models in the background, so a Dance starts
-  // at once (not while a dance is generating: the runs call it again when they end)
+  // (nothing) -> Nonstop's, then the comparison's worker loading this genre's models in the background, so a Dance
+  // starts at once (not while a dance is generating: the runs call it again when they end); the comparison's only
+  // once Nonstop has moved on the stage
   function warmUp(): void {
     if (
       !manifest ||
@@ -89,19 +104,21 @@ export function createSession(els: Elements, status: Status, playback: Playback,
       })
     )
       return;
-    const genre = els.genre.value || 'all';
+    const genre = els.genre.value || 'all',
+      compared = comparison;
     const ready = (t: Track) => () => {
-      if (els.genre.value === genre) warm[t] = true;
+      if (els.genre.value === genre && (t === 'nonstop' || comparison === compared)) warm[t] = true;
     };
-    warm.nonstop = warm.baseline = false;
-    prepare(genre, variantOf('nonstop'))
-      .then(ready('nonstop'))
-      .then(() => prepare(genre, 'baseline'))
-      .then(ready('baseline'))
-      .catch(() => {}); // a failure shows on Dance
+    const load = (t: Track) => () => {
+      const m = modelOf(t);
+      return prepare(genre, m.set, m.variant).then(ready(t));
+    };
+    warm.nonstop = warm.compare = false;
+    const nonstop = load('nonstop')();
+    (mayLoadCompare() ? nonstop.then(load('compare')) : nonstop).catch(() => {}); // a failure shows on Dance
   }
 
-  // (nothing) -> Nonstop generating, then Baseline; playback starts once Nonstop's first steps are there
+  // (nothing) -> Nonstop generating, then the comparison; playback starts once Nonstop's first steps are there
   function dance(): void {
     if (!offered || !manifest) return;
     const { song, features: songFeatures } = offered;
@@ -109,7 +126,7 @@ export function createSession(els: Elements, status: Status, playback: Playback,
     stop();
     status.clear();
     danceAt = performance.now();
-    warm.nonstop = warm.baseline = false; // the runs take the prepared workers
+    warm.nonstop = warm.compare = false; // the runs take the prepared workers
     firstFramesAt = null;
     autoPlayed = false;
     playback.rewind();
@@ -119,24 +136,20 @@ export function createSession(els: Elements, status: Status, playback: Playback,
     const genre = els.genre.value || 'all';
     status.phase = 'features';
     status.progress('Listening to the music…', 0.03);
-    // Baseline starts when Nonstop has danced the whole song, so that Nonstop has the CPU to itself beside the stage
-    // (on two cores both at once drew the stage at a third of the frame rate), or at once when Baseline is chosen
+    // The comparison starts when Nonstop has danced the whole song, so that Nonstop has the CPU to itself beside the
+    // stage (on two cores both at once drew the stage at a third of the frame rate), or at once when it is shown, but
+    // never before Nonstop's first moving frame has been on the stage: its files wait for that frame
     let features: Features | null = null;
-    let baselineStarted = false;
-    const begin = () => {
-      if (baselineStarted || !features || runs.nonstop !== nonstop) return;
-      baselineStarted = true;
-      runs.baseline = launch(song, 'baseline', genre, features);
-    };
-    const nonstop = launch(song, 'nonstop', genre, songFeatures, () => {
-      if (nonstop.done) begin();
-    });
+    const nonstop = launch(song, 'nonstop', genre, songFeatures, () => startCompare());
     runs.nonstop = nonstop;
-    startBaseline = begin;
+    startCompare = () => {
+      if (runs.compare || !features || runs.nonstop !== nonstop) return;
+      if (nonstop.done || (shown === 'compare' && mayLoadCompare())) runs.compare = launch(song, 'compare', genre, features);
+    };
     songFeatures.then(
       (f) => {
         features = f;
-        if (shown === 'baseline' || nonstop.done) begin();
+        startCompare();
       },
       () => {},
     );
@@ -145,8 +158,10 @@ export function createSession(els: Elements, status: Status, playback: Playback,
   // song, track, genre, features -> a worker run filling its frame buffer (onStep after each chunk)
   function launch(song: Song, track: Track, genre: string, features: Features | Promise<Features>, onStep: () => void = () => {}): Job {
     const run: Job = { data: new Float32Array(frames * DIM), generated: 0, done: false, error: null, cancel: () => {} };
+    const { set, variant } = modelOf(track),
+      label = track === 'nonstop' ? 'Nonstop' : COMPARISONS[comparison].label;
     const job = startGeneration(
-      { samples: song.audio.samples, sampleRate: song.audio.sampleRate, genre, variant: variantOf(track), name: song.name, features },
+      { samples: song.audio.samples, sampleRate: song.audio.sampleRate, genre, set, variant, name: song.name, features },
       {
         onProgress(phase, done, total) {
           if (track !== 'nonstop') return;
@@ -188,6 +203,7 @@ export function createSession(els: Elements, status: Status, playback: Playback,
           run.done = true;
           run.generated = frames;
           if (track === 'nonstop') {
+            compareMayLoad = true;
             status.phase = 'ready';
             status.progress('Done: the whole song is danced.', 1);
             onDanced(true);
@@ -199,7 +215,7 @@ export function createSession(els: Elements, status: Status, playback: Playback,
         onError(err) {
           run.error = err.message;
           if (track === 'nonstop' || shown === track) fail(err);
-          else status.say(`Baseline: ${err.message}`, 'info');
+          else status.say(`${label}: ${err.message}`, 'info');
           warmUp();
         },
       },
@@ -208,20 +224,49 @@ export function createSession(els: Elements, status: Status, playback: Playback,
     return run;
   }
 
-  // track -> shown on the stage and marked in the Nonstop/Baseline switch (Baseline's run starts if it has not)
+  // track -> shown on the stage and marked in the A/B switch (the comparison's run starts if it may: see dance())
   function show(track: Track): void {
     shown = track;
-    if (track === 'baseline') startBaseline();
+    if (track === 'compare') startCompare();
     els.showNonstop.classList.toggle('on', track === 'nonstop');
-    els.showBaseline.classList.toggle('on', track === 'baseline');
+    els.showCompare.classList.toggle('on', track === 'compare');
     els.showNonstop.setAttribute('aria-checked', String(track === 'nonstop'));
-    els.showBaseline.setAttribute('aria-checked', String(track === 'baseline'));
+    els.showCompare.setAttribute('aria-checked', String(track === 'compare'));
+  }
+
+  // comparison -> picked in the A/B's list and named on the page; the current dance's comparison run and its meter
+  // track dropped and started afresh (when it may), its worker warming
+  function compareWith(id: ComparisonId): void {
+    comparison = id;
+    els.compare.value = id;
+    for (const el of els.compareNames) el.textContent = COMPARISONS[id].label;
+    runs.compare?.cancel();
+    delete runs.compare;
+    meter?.forget('compare');
+    warm.compare = false;
+    startCompare();
+    warmUp();
+  }
+
+  // (nothing) -> the comparisons listed in the A/B's picker, the default picked
+  function listComparisons(): void {
+    for (const [id, c] of Object.entries(COMPARISONS)) {
+      const o = document.createElement('option');
+      o.value = id;
+      o.textContent = c.label;
+      els.compare.append(o);
+    }
+    compareWith(comparison);
   }
 
   els.dance.addEventListener('click', dance);
   els.genre.addEventListener('change', warmUp);
+  els.compare.addEventListener('change', () => {
+    if (isComparison(els.compare.value)) compareWith(els.compare.value);
+  });
   els.showNonstop.addEventListener('click', () => show('nonstop'));
-  els.showBaseline.addEventListener('click', () => show('baseline'));
+  els.showCompare.addEventListener('click', () => show('compare'));
+  listComparisons();
 
   return {
     get fps() {
@@ -255,6 +300,9 @@ export function createSession(els: Elements, status: Status, playback: Playback,
     get warm() {
       return warm;
     },
+    get comparison() {
+      return comparison;
+    },
     async setUp() {
       try {
         manifest = await loadManifest();
@@ -280,11 +328,12 @@ export function createSession(els: Elements, status: Status, playback: Playback,
       refreshDance();
     },
     show,
+    compareWith,
     clip() {
       const run = runs[shown];
       if (!run?.done) throw new Error('The dance is not finished yet.');
       return { frames, fps: FPS, data: run.data };
     },
-    stem: () => `${(offered?.song.name ?? 'song').replace(/\.[^.]+$/, '')}-${shown}`,
+    stem: () => `${(offered?.song.name ?? 'song').replace(/\.[^.]+$/, '')}-${shown === 'nonstop' ? 'nonstop' : comparison}`,
   };
 }

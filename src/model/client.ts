@@ -1,8 +1,9 @@
-// The page's side of the generation workers: a tiny API over postMessage.
-// startGeneration(input, callbacks) -> { cancel() }; prepare(genre, variant) -> Promise (models warm);
-// songFeatures(samples, rate, name) -> { features, cancel() }; loadManifest() -> Promise<Manifest>.
+// The page's side of the generation workers: a tiny API over postMessage. A worker dances one variant of one model set
+// (src/model/assets.ts: models/, or models/fact/ for the A/B).
+// startGeneration(input, callbacks) -> { cancel() }; prepare(genre, set, variant) -> Promise (models warm);
+// songFeatures(samples, rate, name) -> { features, cancel() }; loadManifest() -> Promise<Manifest> (models/).
 
-import { bundledManifest } from './assets.ts';
+import { bundledManifest, type ModelSet } from './assets.ts';
 import { checkSong, type Features, framesForSong } from './generate.ts';
 import type { Manifest, Variant } from './manifest.ts';
 import { checkTake } from './noise.ts';
@@ -13,9 +14,10 @@ export interface GenerationInput {
   samples: Float32Array; // mono, decoded in the page
   sampleRate: number;
   genre: string; // a manifest genre or 'all'
-  variant: Variant;
+  set: ModelSet; // the model set that dances
+  variant: Variant; // a variant of that set
   name?: string; // file name for error messages
-  features?: Features | Promise<Features>; // features computed earlier (songFeatures, or the other variant's run)
+  features?: Features | Promise<Features>; // features computed earlier (songFeatures, or another run's)
   take?: number; // which take of the dance (0..2^32-1, default 0): another take is another dance of the same song
 }
 
@@ -39,54 +41,64 @@ export interface GenerateMessage {
   type: 'generate';
   frames: number;
   genre: string;
+  set: ModelSet;
   variant: Variant;
   take: number;
 }
-export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; features: Features } | { type: 'load'; genre: string; variant: Variant };
+export interface LoadMessage {
+  type: 'load';
+  genre: string;
+  set: ModelSet;
+  variant: Variant;
+}
+export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; features: Features } | LoadMessage;
 
 export type WorkerMessage =
   | { type: 'progress'; phase: Phase; done: number; total: number }
-  | { type: 'loaded'; genre: string; variant: Variant }
+  | { type: 'loaded'; genre: string; set: ModelSet; variant: Variant }
   | { type: 'features'; data: Float32Array; frames: number }
   | { type: 'frames'; start: number; data: Float32Array }
   | { type: 'done'; frames: number }
   | { type: 'grid'; bpm: number; meter: number; steady: boolean }
   | { type: 'error'; message: string };
 
-/** The manifest shipped in this build (genres, fps, freezing thresholds, ...). */
+/** The manifest of models/, the set the page dances as Nonstop (genres, fps, freezing thresholds, ...). */
 export async function loadManifest(): Promise<Manifest> {
-  return bundledManifest();
+  return bundledManifest('models');
 }
 
 const spawn = () => new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
-const warm = new Map<Variant, Worker>(); // one prepared worker per variant (any genre: sessions are genre-free)
+const warm = new Map<string, Worker>(); // one prepared worker per set and variant (any genre: sessions are genre-free)
+const warmKey = (set: ModelSet, variant: Variant) => `${set}:${variant}`;
 
-/** Optional: start (or reuse) this variant's generation worker now, so onnxruntime, the sessions and the genre's
- * banks and seed are loaded before the song arrives; the next startGeneration of that variant takes it. Call it on
- * page load and on genre change. Resolves once loaded; rejects (and drops the worker) when loading fails. */
-export function prepare(genre: string, variant: Variant): Promise<void> {
-  let w = warm.get(variant);
+/** Optional: start (or reuse) the generation worker of this set's variant now, so onnxruntime, the sessions and the
+ * genre's banks and seed are loaded before the song arrives; the next startGeneration of that set and variant takes
+ * it. Call it on page load and on genre change. Resolves once loaded; rejects (and drops the worker) when loading
+ * fails. */
+export function prepare(genre: string, set: ModelSet, variant: Variant): Promise<void> {
+  const key = warmKey(set, variant);
+  let w = warm.get(key);
   if (!w) {
     w = spawn();
-    warm.set(variant, w);
+    warm.set(key, w);
   }
   const worker = w;
   return new Promise((resolve, reject) => {
     const drop = (message: string) => {
-      if (warm.get(variant) === worker) warm.delete(variant);
+      if (warm.get(key) === worker) warm.delete(key);
       worker.terminate();
       reject(new Error(message));
     };
     worker.onmessage = (e: MessageEvent<WorkerMessage>) => {
       const m = e.data;
-      if (m.type === 'loaded' && m.genre === genre && m.variant === variant) resolve();
+      if (m.type === 'loaded' && m.genre === genre && m.set === set && m.variant === variant) resolve();
       else if (m.type === 'error') drop(m.message);
     };
     worker.onerror = (e: ErrorEvent) => {
       e.preventDefault();
       drop(`generation worker failed: ${e.message || 'script error'}`);
     };
-    worker.postMessage({ type: 'load', genre, variant } satisfies ToWorker);
+    worker.postMessage({ type: 'load', genre, set, variant } satisfies ToWorker);
   });
 }
 
@@ -163,14 +175,15 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
   try {
     take = checkTake(input.take ?? 0);
     if (!input.features) checkSong(input.samples, input.sampleRate, input.name ?? 'song'); // fail before any frame shows
-    frames = framesForSong(input.samples.length, input.sampleRate, bundledManifest().fps);
+    frames = framesForSong(input.samples.length, input.sampleRate, bundledManifest(input.set).fps);
   } catch (e) {
     queueMicrotask(() => fail((e as Error).message));
     return { cancel: stop };
   }
-  const gen = listen(warm.get(input.variant) ?? spawn());
-  warm.delete(input.variant);
-  gen.postMessage({ type: 'generate', frames, genre: input.genre, variant: input.variant, take } satisfies ToWorker);
+  const key = warmKey(input.set, input.variant);
+  const gen = listen(warm.get(key) ?? spawn());
+  warm.delete(key);
+  gen.postMessage({ type: 'generate', frames, genre: input.genre, set: input.set, variant: input.variant, take } satisfies ToWorker);
   if (input.features) {
     Promise.resolve(input.features).then(
       (features) => {

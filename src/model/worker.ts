@@ -1,11 +1,12 @@
 // Web Worker for features and generation, so the page never blocks. The page decodes (OfflineAudioContext is not
 // available in workers) and client.ts runs two of these: one computes features while the other loads the models and
-// posts the seed, then generates from the features it is handed. Messages: see client.ts (ToWorker / WorkerMessage).
+// posts the seed, then generates from the features it is handed. It opens a model set (src/model/assets.ts) only when
+// a message names it, one ModelStore per set. Messages: see client.ts (ToWorker / WorkerMessage).
 
 import mjsUrl from 'onnxruntime-web/ort-wasm-simd-threaded.mjs?url';
 import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
 import { computeFeatures } from '../audio/features.ts';
-import { bundledManifest, modelUrls } from './assets.ts';
+import { bundledManifest, type ModelSet, modelUrls } from './assets.ts';
 import type { ComputeMessage, GenerateMessage, ToWorker, WorkerMessage } from './client.ts';
 import { checkSong, type Features, generate, preload } from './generate.ts';
 import { genreFiles, type Variant } from './manifest.ts';
@@ -32,30 +33,39 @@ function computeJob(msg: ComputeMessage): void {
   post({ type: 'features', data: f.data, frames: f.frames }, [f.data.buffer]);
 }
 
-let storeP: Promise<ModelStore> | null = null;
+let ortP: Promise<Ort> | null = null;
+const stores = new Map<ModelSet, Promise<ModelStore>>(); // one per model set, opened by the first message naming it
 
-// (genre, variant) -> the store with that variant's sessions loading (started once per worker: 'load' or 'generate')
-function load(genre: string, variant: Variant): { store: Promise<ModelStore>; loading: Promise<void> } {
-  if (!storeP) {
-    storeP = loadOrt().then((ort) => openModels(ort, bundledManifest(), urlLoader(modelUrls())));
-    storeP.catch(() => {}); // awaited by generateJob
+// set -> its store (opened once: onnxruntime loaded, nothing of the set fetched until a variant is preloaded)
+function storeOf(set: ModelSet): Promise<ModelStore> {
+  let store = stores.get(set);
+  if (!store) {
+    ortP ??= loadOrt();
+    store = ortP.then((ort) => openModels(ort, bundledManifest(set), urlLoader(modelUrls(set))));
+    store.catch(() => {}); // awaited by generateJob
+    stores.set(set, store);
   }
-  const loading = storeP.then((s) => preload(s, genre, variant));
+  return store;
+}
+
+// (set, genre, variant) -> the set's store with that variant's sessions loading ('load', then 'generate', ask alike)
+function load({ set, genre, variant }: { set: ModelSet; genre: string; variant: Variant }): { store: Promise<ModelStore>; loading: Promise<void> } {
+  const store = storeOf(set);
+  const loading = store.then((s) => preload(s, genre, variant));
   loading.catch(() => {}); // awaited by generateJob (or reported by the 'load' message)
-  return { store: storeP, loading };
+  return { store, loading };
 }
 
 // generate message -> models loaded, seed posted at once, then (once features arrive) every chunk, then done
 async function generateJob(msg: GenerateMessage): Promise<void> {
-  const manifest = bundledManifest();
-  const job = load(msg.genre, msg.variant);
+  const job = load(msg);
   const store = await job.store;
   let loaded = false;
   const loading = job.loading.then(() => {
     loaded = true;
   });
   // the seed is the first 2 s of the dance and needs no music: show it while features are computed
-  post({ type: 'frames', start: 0, data: (await store.seed(genreFiles(manifest, msg.genre).seed)).slice() });
+  post({ type: 'frames', start: 0, data: (await store.seed(genreFiles(store.manifest, msg.genre).seed)).slice() });
   const features = await featuresArrive;
   if (!loaded) post({ type: 'progress', phase: 'models', done: 0, total: 1 });
   await loading;
@@ -83,7 +93,7 @@ self.onmessage = (e: MessageEvent<ToWorker>) => {
     if (m.type === 'compute') computeJob(m);
     else if (m.type === 'generate') generateJob(m).catch(fail);
     else if (m.type === 'features') giveFeatures(m.features);
-    else if (m.type === 'load') load(m.genre, m.variant).loading.then(() => post({ type: 'loaded', genre: m.genre, variant: m.variant }), fail);
+    else if (m.type === 'load') load(m).loading.then(() => post({ type: 'loaded', genre: m.genre, set: m.set, variant: m.variant }), fail);
   } catch (err) {
     fail(err);
   }

@@ -1,19 +1,23 @@
 // Live meter: per 60-frame window delta_pose and delta_trans (src/motion/freezing.ts) against the manifest's
 // thresholds, and the jitter over the last seconds (src/motion/jitter.ts, sampled once a window) against the ground
-// truth's band (spec/motion.json "jitter"), plotted over song time for Nonstop and Baseline, with the running frozen rate.
-// Vibration keeps delta_pose above its threshold, so the freezing rate alone can be fooled; the jitter figure cannot.
+// truth's band (spec/motion.json "jitter"), plotted over song time for Nonstop and the dance it is compared with (the
+// A/B's other track), with the running frozen rate. Both tracks are judged by the same thresholds. Vibration keeps
+// delta_pose above its threshold, so the freezing rate alone can be fooled; the jitter figure cannot.
 
 import { FreezingMeter, type FreezingThresholds, type FreezingWindow, WINDOW } from '../motion/freezing.ts';
 import { JITTER, JitterMeter } from '../motion/jitter.ts';
 import { DIM, FPS } from '../motion/motion.ts';
 
-export type Track = 'nonstop' | 'baseline';
-export const TRACKS: readonly Track[] = ['nonstop', 'baseline'];
-export const TRACK_COLOR: Record<Track, string> = { nonstop: '#3b5bdb', baseline: '#e8590c' };
+/** The A/B's two tracks: Nonstop, and the dance it is compared with (src/app/comparisons.ts). */
+export type Track = 'nonstop' | 'compare';
+export const TRACKS: readonly Track[] = ['nonstop', 'compare'];
+export const TRACK_COLOR: Record<Track, string> = { nonstop: '#3b5bdb', compare: '#e8590c' };
 
 export interface Meter {
   /** forget everything (new song); `duration` sets the time axis */
   reset(duration: number): void;
+  /** forget one track's frames (it is danced anew) */
+  forget(track: Track): void;
   /** feed frames [from, to) of a track's flat 219-vector array */
   add(track: Track, data: Float32Array, from: number, to: number): void;
   windows(track: Track): readonly FreezingWindow[];
@@ -29,21 +33,24 @@ export interface Meter {
 
 /** A meter drawing into `canvas`. */
 export function createMeter(canvas: HTMLCanvasElement, thresholds: FreezingThresholds): Meter {
-  const meters: Record<Track, FreezingMeter> = { nonstop: new FreezingMeter(thresholds), baseline: new FreezingMeter(thresholds) };
-  const jitters: Record<Track, JitterMeter> = { nonstop: new JitterMeter(), baseline: new JitterMeter() };
-  const smooth: Record<Track, (number | null)[]> = { nonstop: [], baseline: [] }; // jitter after each window, in order
-  const fed: Record<Track, number> = { nonstop: 0, baseline: 0 };
+  const meters: Record<Track, FreezingMeter> = { nonstop: new FreezingMeter(thresholds), compare: new FreezingMeter(thresholds) };
+  const jitters: Record<Track, JitterMeter> = { nonstop: new JitterMeter(), compare: new JitterMeter() };
+  const smooth: Record<Track, (number | null)[]> = { nonstop: [], compare: [] }; // jitter after each window, in order
+  const fed: Record<Track, number> = { nonstop: 0, compare: 0 };
   let duration = 1;
+  // track -> its windows, jitter samples and frames fed forgotten
+  const forget = (t: Track) => {
+    meters[t].reset();
+    jitters[t].reset();
+    smooth[t].length = 0;
+    fed[t] = 0;
+  };
   return {
     reset(d) {
       duration = Math.max(d, 1);
-      for (const t of TRACKS) {
-        meters[t].reset();
-        jitters[t].reset();
-        smooth[t].length = 0;
-        fed[t] = 0;
-      }
+      for (const t of TRACKS) forget(t);
     },
+    forget,
     add(track, data, from, to) {
       // frames arrive in order; only frames not yet fed count
       for (let f = Math.max(from, fed[track]); f < to; f++) {
@@ -102,7 +109,7 @@ function drawPlot(
     bottom = 16;
   const ph = (h - top - bottom - 2 * gap) / 3;
   const xOf = (s: number) => left + (s / duration) * (w - left - right);
-  const order: Track[] = both ? [shown === 'nonstop' ? 'baseline' : 'nonstop', shown] : [shown];
+  const order: Track[] = both ? [shown === 'nonstop' ? 'compare' : 'nonstop', shown] : [shown];
   const panels = [
     { label: 'Δpose', unit: 'rad', key: 'deltaPose' as const, thr: th.poseThreshold, y0: top },
     { label: 'Δtrans', unit: 'm', key: 'deltaTrans' as const, thr: th.transThreshold, y0: top + ph + gap },

@@ -1,7 +1,7 @@
 // bench/bytes.ts: what the page fetches of models/ before its first moving frame is what generate() loads for the app
-// variant and one genre; what the build ships is every model file but parity/.
+// variant and one genre; what the build ships is every model file of every set (models/fact/ too) but their parity/.
 
-import { readFileSync, statSync } from 'node:fs';
+import { existsSync, readFileSync, statSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { describe, expect, it } from 'vitest';
 import { firstFrameFiles, GOAL_BYTES, modelBytes, shippedFiles } from '../../bench/bytes.ts';
@@ -27,7 +27,8 @@ describe('model bytes', () => {
     expect(b.firstFrame).toBe(firstFrameFiles(m, 'all').reduce((n, f) => n + size(f), 0));
     const shipped = shippedFiles(MODELS);
     expect(shipped).toEqual(expect.arrayContaining(filesFor(m, 'all', 'baseline')));
-    expect(shipped.some((f) => f.startsWith('parity/'))).toBe(false);
+    expect(shipped.some((f) => f.split('/').includes('parity'))).toBe(false);
+    if (existsSync(join(MODELS, 'fact/manifest.json'))) expect(shipped).toContain('fact/predictor_baseline.onnx');
     expect(b.models).toBe(shipped.reduce((n, f) => n + size(f), 0));
     expect(b.firstFrame).toBeLessThan(b.models);
     expect(b.goal).toBe(GOAL_BYTES);

@@ -158,9 +158,9 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
       expect(shown.value).toBeGreaterThan(0.5);
       expect(shown.value).toBeLessThan(5);
       expect(shown.rough).toBe(shown.value > motionSpec.jitter.truth_band[1]);
-      await page.click('#show-baseline');
-      expect(await page.evaluate(() => window.__nonstop.shown)).toBe('baseline');
-      await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-baseline')!.textContent ?? ''), null, { polling: 100, timeout: 90_000 });
+      await page.click('#show-compare');
+      expect(await page.evaluate(() => window.__nonstop.shown)).toBe('compare');
+      await page.waitForFunction(() => /\d%$/.test(document.getElementById('rate-compare')!.textContent ?? ''), null, { polling: 100, timeout: 90_000 });
       await page.click('#show-nonstop');
 
       // BVH: 60 x 40 s frames (+-1), finite numbers, 3 + 24 x 3 channels per frame

@@ -55,7 +55,7 @@ describe.skipIf(!HAS_BUILD || !HAS_MODELS)('privacy (production build, headless 
       await page.setInputFiles('#file', wav);
       await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled, null, { polling: 100, timeout: 20_000 });
       await page.click('#dance');
-      await page.waitForFunction(() => (window.__nonstop.done.nonstop && window.__nonstop.done.baseline) || window.__nonstop.error, null, {
+      await page.waitForFunction(() => (window.__nonstop.done.nonstop && window.__nonstop.done.compare) || window.__nonstop.error, null, {
         polling: 100,
         timeout: 180_000,
       });

@@ -98,9 +98,9 @@ describe.skipIf(!HAS_BUILD || !HAS_MODELS || !HAS_FFMPEG)('Download video (produ
     await page.waitForFunction(() => window.__nonstop.phase === 'ready' || window.__nonstop.error, null, { polling: 100, timeout: 120_000 });
     expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
     await page.evaluate(() => window.__nonstop.pause());
-    // Baseline generates once Nonstop is done; for a song of minutes that is its first seconds of filming, for this
+    // the comparison generates once Nonstop is done; for a song of minutes that is its first seconds of filming, for this
     // 4-s song it would be the whole video, so the speed printed is the video's own
-    await page.waitForFunction(() => window.__nonstop.done.baseline, null, { polling: 100, timeout: 60_000 });
+    await page.waitForFunction(() => window.__nonstop.done.compare, null, { polling: 100, timeout: 60_000 });
     return page;
   }
 

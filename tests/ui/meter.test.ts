@@ -1,6 +1,7 @@
 // The live meter's numbers (src/ui/meter.ts; drawing is left to the browser): a dance that trembles in place is not
 // frozen, so the freezing rate alone calls it lively, but its jitter lies far above the ground truth's band; a smooth
-// dance's jitter lies inside it. The jitter shown at a song time is the sample of the last window ending by then.
+// dance's jitter lies inside it. The jitter shown at a song time is the sample of the last window ending by then; a
+// track forgotten (another comparison chosen) starts again from nothing.
 import { readFileSync } from 'node:fs';
 import { describe, expect, it } from 'vitest';
 import { JITTER, jitter } from '../../src/motion/jitter.ts';
@@ -30,10 +31,10 @@ describe('live meter', () => {
     const meter = createMeter(canvas, thresholds);
     meter.reset(10);
     const shaky = trembling(600);
-    meter.add('baseline', shaky, 0, 600);
-    expect(meter.windows('baseline')).toHaveLength(10);
-    expect(meter.rate('baseline')).toBe(0);
-    const j = meter.jitter('baseline', 10)!;
+    meter.add('compare', shaky, 0, 600);
+    expect(meter.windows('compare')).toHaveLength(10);
+    expect(meter.rate('compare')).toBe(0);
+    const j = meter.jitter('compare', 10)!;
     expect(j).toBeGreaterThan(3 * JITTER.truthBand[1]);
 
     const smooth = randomMotion(600, 4, 0.6);
@@ -44,6 +45,14 @@ describe('live meter', () => {
     // the figure at 10 s is the jitter of the last window_s seconds, seconds 6-10
     const last = { frames: JITTER.window, data: smooth.data.subarray((600 - JITTER.window) * DIM) };
     expect(s).toBeCloseTo(jitter(last)!, 5);
+
+    // another comparison: its track is forgotten, Nonstop's kept
+    meter.forget('compare');
+    expect(meter.windows('compare')).toHaveLength(0);
+    expect(meter.jitter('compare', 10)).toBeNull();
+    expect(meter.windows('nonstop')).toHaveLength(10);
+    meter.add('compare', shaky, 0, 600);
+    expect(meter.windows('compare')).toHaveLength(10);
   });
 
   it('shows the sample of the last window ending by the playhead, the latest past the generated end, and resets', () => {
@@ -53,7 +62,7 @@ describe('live meter', () => {
       data = new Float32Array(clip.data);
     meter.add('nonstop', data, 0, 300); // 5 s generated
     expect(meter.jitter('nonstop', 0.99)).toBeNull(); // no window has ended yet
-    expect(meter.jitter('baseline', 3)).toBeNull(); // nothing generated
+    expect(meter.jitter('compare', 3)).toBeNull(); // nothing generated
     // at 3.5 s: the window ending at 3 s, over frames [0, 180) (under window_s seconds so far)
     expect(meter.jitter('nonstop', 3.5)).toBeCloseTo(jitter({ frames: 180, data: clip.data.subarray(0, 180 * DIM) })!, 5);
     const at5 = meter.jitter('nonstop', 5)!;
