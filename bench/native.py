@@ -17,7 +17,7 @@ opt = ort.SessionOptions()
 opt.intra_op_num_threads = threads
 opt.inter_op_num_threads = 1
 sess = lambda f: ort.InferenceSession(str(models / f), opt, providers=["CPUExecutionProvider"])
-N, Z = m["N"], m["Z"]
+codes, width = m["bank"]["codes"], m["bank"]["latent_width"]
 bt = m.get("beat_time")
 app = m.get("app_variant", "full")
 
@@ -27,7 +27,7 @@ def step_graphs(v):
     beat = bt is not None and v == app
     rb_f, tb_f = (bt.get("rb", m["rb"]), bt.get("tb", m["tb"])) if beat else (m["rb"], m["tb"])
     banks = bt.get("banks", {}).get("all", m["genres"]["all"]["banks"]) if beat else m["genres"]["all"]["banks"]
-    blob = np.fromfile(models / banks, "<f4").reshape(3, N, Z)
+    blob = np.fromfile(models / banks, "<f4").reshape(3, codes, width)
     seed = np.fromfile(models / m["genres"]["all"]["seed"], "<f4").reshape(1, 120, 219)
     mdim = m["dims"].get("music_input", m["dims"]["music"])
     music = np.zeros((1, 240, mdim), np.float32)

@@ -43,10 +43,10 @@ const feeds: Record<string, ort.Tensor> = {
   past: tensor([1, 120, 219]),
   music: tensor([1, 240, m.musicDim]),
   noise: tensor([1, m.noise || 1]),
-  prior: tensor([1, m.P, m.D]),
-  bank: tensor([m.N, m.Z]),
-  keys: tensor([m.N, m.Z]),
-  values: tensor([m.N, m.Z]),
+  prior: tensor([1, m.priorTokens, m.priorD]),
+  bank: tensor([m.codes, m.latentWidth]),
+  keys: tensor([m.codes, m.latentWidth]),
+  values: tensor([m.codes, m.latentWidth]),
 };
 // (graph file) -> its session, with the initializers it reads from the predictors' shared file (manifest "anchors")
 const open = (f: string) =>

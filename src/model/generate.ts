@@ -216,9 +216,9 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const pastT = new ort.Tensor('float32', past, [1, T, D]);
   const musicT = new ort.Tensor('float32', music, [1, m.music, F]);
   const winT = new ort.Tensor('float32', win, [1, L, D]);
-  const bankT = banks && new ort.Tensor('float32', banks.B, [m.N, m.Z]);
-  const keysT = banks && new ort.Tensor('float32', banks.K, [m.N, m.Z]);
-  const valuesT = banks && new ort.Tensor('float32', banks.V, [m.N, m.Z]);
+  const bankT = banks && new ort.Tensor('float32', banks.B, [m.codes, m.latentWidth]);
+  const keysT = banks && new ort.Tensor('float32', banks.K, [m.codes, m.latentWidth]);
+  const valuesT = banks && new ort.Tensor('float32', banks.V, [m.codes, m.latentWidth]);
   // one PRNG per call, seeded with the take; each step (in order, from the first after the seed) takes the next D_n
   const noiseData = m.noise > 0 && !beat ? new Float32Array(m.noise) : null; // beat time: the plan draws the take
   const noise = noiseData && { tensor: new ort.Tensor('float32', noiseData, [1, m.noise]), data: noiseData, source: new TakeNoise(take) };

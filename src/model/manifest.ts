@@ -1,4 +1,5 @@
-// Load and validate models/manifest.json: the one place the runtime learns N, Z, P, D, file names and thresholds.
+// Load and validate models/manifest.json: the one place the runtime learns the window sizes, the bank's and the prior's
+// shapes, file names and thresholds.
 // parseManifest(json, source) -> Manifest, or a ManifestError naming the source and the bad field.
 
 import { DIM } from '../motion/motion.ts';
@@ -27,16 +28,16 @@ export interface Manifest {
   dim: number; // 219
   past: number; // motion frames given to the predictor (120)
   music: number; // music frames given to the predictor (240)
-  future: number; // K, frames predicted per step (20)
-  window: number; // l, RefineBank window (120)
+  future: number; // dims.future: frames predicted per step (20)
+  window: number; // bank.window: RefineBank's window (120)
   featureDim: number; // 35: the song features the app computes (spec/features.json)
   /** cycles of the beat-phase channels appended to the features (spec/features.json "beat_phase"); [] for none */
   beatPhase: number[];
   musicDim: number; // the predictor's music input per frame: featureDim + 2 * beatPhase.length
-  N: number;
-  Z: number;
-  P: number;
-  D: number;
+  codes: number; // bank.codes: rows of each bank matrix (RB codes, TB keys, TB values)
+  latentWidth: number; // bank.latent_width: width of a latent and of a bank code
+  priorTokens: number; // dims.prior_tokens: tokens of TransitBank's prior [B, priorTokens, priorD]
+  priorD: number; // dims.prior_d: width of a prior token
   /** D_n: size of the predictors' per-step random input "noise" [B, D_n] (spec/README.md "Takes"); 0: none */
   noise: number;
   genres: Record<string, GenreFiles>; // includes 'all'
@@ -207,21 +208,38 @@ function obj(source: string, field: string, v: unknown): Obj {
   return v as Obj;
 }
 
+// the one-letter keys earlier exporters wrote at the top level -> where each lives now
+const OLD_KEYS: Record<string, string> = {
+  K: '"dims.future"',
+  l: '"bank.window"',
+  n: '"bank.latents"',
+  N: '"bank.codes"',
+  Z: '"bank.latent_width"',
+  P: '"dims.prior_tokens"',
+  D: '"dims.prior_d"',
+};
+
 /** Validate a parsed manifest.json (as train/nonstop/export.py writes it) and return the runtime's view of it. */
 export function parseManifest(json: unknown, source = 'models/manifest.json'): Manifest {
   const m = obj(source, '(root)', json);
+  const old = Object.keys(OLD_KEYS).filter((k) => k in m);
+  if (old.length > 0) {
+    const now = old.map((k) => `"${k}" (now ${OLD_KEYS[k]})`).join(', ');
+    throw new ManifestError(source, `one-letter keys of an older exporter: ${now}; export the models again`);
+  }
   const dims = obj(source, 'dims', m.dims);
   const fps = int(source, 'fps', m.fps);
   const dim = int(source, 'dims.motion', dims.motion);
   const featureDim = int(source, 'dims.music', dims.music);
   const past = int(source, 'dims.past', dims.past);
   const music = int(source, 'dims.music_frames', dims.music_frames);
-  const future = int(source, 'K', m.K);
-  const window = int(source, 'l', m.l);
-  const N = int(source, 'N', m.N),
-    Z = int(source, 'Z', m.Z),
-    P = int(source, 'P', m.P),
-    D = int(source, 'D', m.D);
+  const future = int(source, 'dims.future', dims.future);
+  const priorTokens = int(source, 'dims.prior_tokens', dims.prior_tokens);
+  const priorD = int(source, 'dims.prior_d', dims.prior_d);
+  const bank = obj(source, 'bank', m.bank);
+  const window = int(source, 'bank.window', bank.window);
+  const codes = int(source, 'bank.codes', bank.codes);
+  const latentWidth = int(source, 'bank.latent_width', bank.latent_width);
   const noise = count(source, 'noise', m.noise);
   const beatPhase = cycles(source, m.beat_phase);
   const musicDim = dims.music_input === undefined ? featureDim : int(source, 'dims.music_input', dims.music_input);
@@ -233,7 +251,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   }
   if (dim !== DIM) throw new ManifestError(source, `"dims.motion" must be ${DIM} (spec/motion.json), got ${dim}`);
   if (window !== past || future >= window)
-    throw new ManifestError(source, `window sizes do not fit the generation step: past ${past}, l ${window}, K ${future}`);
+    throw new ManifestError(source, `window sizes do not fit the generation step: dims.past ${past}, bank.window ${window}, dims.future ${future}`);
   if (music !== 2 * past) throw new ManifestError(source, `"dims.music_frames" must be twice "dims.past" (frames [t-${past}, t+${past})), got ${music}`);
 
   const rb = file(source, 'rb', m.rb);
@@ -293,10 +311,10 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
     featureDim,
     beatPhase,
     musicDim,
-    N,
-    Z,
-    P,
-    D,
+    codes,
+    latentWidth,
+    priorTokens,
+    priorD,
     noise,
     genres,
     rb,

@@ -1,5 +1,6 @@
 // Bank and seed files (spec/README.md): raw float32 little-endian, checked for size and finiteness.
-// readBanks(bytes, manifest, file) -> { B, K, V } each [N,Z]; readSeed(bytes, manifest, file) -> [past*219] world space;
+// readBanks(bytes, manifest, file) -> { B, K, V } each [codes, latentWidth] (manifest "bank");
+// readSeed(bytes, manifest, file) -> [past*219] world space;
 // readUnits(bytes, manifest, file) -> every beat-time unit's frames [sum of the table's frames * 219], float32 (stored
 // as manifest beat_time.units_dtype says: float16 rotations are decoded here).
 
@@ -7,9 +8,9 @@ import { ROT_DIMS } from '../motion/motion.ts';
 import type { FloatType, Manifest } from './manifest.ts';
 
 export interface Banks {
-  B: Float32Array; // RefineBank codes [N,Z]
-  K: Float32Array; // TransitBank keys [N,Z]
-  V: Float32Array; // TransitBank values [N,Z]
+  B: Float32Array; // RefineBank codes [codes, latentWidth]
+  K: Float32Array; // TransitBank keys [codes, latentWidth]
+  V: Float32Array; // TransitBank values [codes, latentWidth]
 }
 
 // bytes -> float32 view (copied when unaligned); throws naming the file if the size is wrong or a value is not finite
@@ -25,10 +26,10 @@ function floats(bytes: Uint8Array, expected: number, file: string, what: string)
   return f;
 }
 
-/** Three [N,Z] matrices in a row: B, K, V. */
+/** Three [codes, latentWidth] matrices in a row (manifest "bank"): B, K, V. */
 export function readBanks(bytes: Uint8Array, m: Manifest, file: string): Banks {
-  const nz = m.N * m.Z;
-  const all = floats(bytes, 3 * nz, file, `a bank file (3 x [N=${m.N}, Z=${m.Z}])`);
+  const nz = m.codes * m.latentWidth;
+  const all = floats(bytes, 3 * nz, file, `a bank file (3 x [bank.codes ${m.codes}, bank.latent_width ${m.latentWidth}])`);
   return { B: all.subarray(0, nz), K: all.subarray(nz, 2 * nz), V: all.subarray(2 * nz) };
 }
 

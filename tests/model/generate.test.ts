@@ -159,8 +159,13 @@ describe('generate (real models)', () => {
         song = musicInput(f.data, frames, manifest.featureDim, BEAT, manifest.beatPhase);
       const music = new Float32Array(240 * M);
       for (let i = 0; i < 240; i++) music.set(t - 120 + i < frames ? song.subarray((t - 120 + i) * M, (t - 119 + i) * M) : manifest.featureMean, i * M);
-      const prior = (await tb.run({ past: T(past, [1, 120, 219]), keys: T(banks.K, [manifest.N, manifest.Z]), values: T(banks.V, [manifest.N, manifest.Z]) }))
-        .prior;
+      const prior = (
+        await tb.run({
+          past: T(past, [1, 120, 219]),
+          keys: T(banks.K, [manifest.codes, manifest.latentWidth]),
+          values: T(banks.V, [manifest.codes, manifest.latentWidth]),
+        })
+      ).prior;
       const feeds: Record<string, ort.Tensor> = { motion: T(past, [1, 120, 219]), music: T(music, [1, 240, M]), prior };
       if (manifest.noise > 0) feeds.noise = T(takeNoise.fill(new Float32Array(manifest.noise)), [1, manifest.noise]);
       const future = (await pred.run(feeds)).future.data as Float32Array;
@@ -179,7 +184,7 @@ describe('generate (real models)', () => {
       w0.set(past.subarray(20 * 219));
       w0.set(future, 100 * 219);
       const win = rel(w0, w0[216], w0[218]);
-      const refined = (await rb.run({ motion: T(win, [1, 120, 219]), bank: T(banks.B, [manifest.N, manifest.Z]) })).refined.data as Float32Array;
+      const refined = (await rb.run({ motion: T(win, [1, 120, 219]), bank: T(banks.B, [manifest.codes, manifest.latentWidth]) })).refined.data as Float32Array;
       // expected frame: refined, rotations orthonormalised, x,z back in world space, then root y shifted so the lowest
       // ground joint (fk.ts) is neither under the floor nor above the band
       const want = new Float32Array(219);
@@ -252,7 +257,7 @@ describe('generate (real models)', () => {
     }
     const huge = openModels(ort as any, manifest, async (f) => {
       if (f !== manifest.genres.all.bank) return fromDisk(f);
-      return new Uint8Array(new Float32Array(3 * manifest.N * manifest.Z).fill(3e38).buffer);
+      return new Uint8Array(new Float32Array(3 * manifest.codes * manifest.latentWidth).fill(3e38).buffer);
     });
     await expect(generateClip(huge, req)).rejects.toThrow(/gave a non-finite value at the step for frames \[120, 140\)/);
     const sr = 8000,

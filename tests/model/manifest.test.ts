@@ -21,7 +21,7 @@ describe('shipped manifest', () => {
       for (const v of VARIANTS) for (const f of filesFor(m, g, v)) expect(existsSync(join(MODELS, f)), `models/${f}`).toBe(true);
       const bank = new Uint8Array(readFileSync(join(MODELS, m.genres[g].bank)));
       const b = readBanks(bank, m, m.genres[g].bank);
-      expect(b.B.length).toBe(m.N * m.Z);
+      expect(b.B.length).toBe(m.codes * m.latentWidth);
       const seed = readSeed(new Uint8Array(readFileSync(join(MODELS, m.genres[g].seed))), m, m.genres[g].seed);
       expect(seed[216]).toBe(0); // trans x, z start at 0
       expect(seed[218]).toBe(0);
@@ -109,6 +109,22 @@ describe('bad manifests', () => {
         j.dims.music_frames = 200;
       }),
     ).toThrow(/dims.music_frames/);
+    expect(
+      bad((j) => {
+        delete j.bank.latent_width;
+      }),
+    ).toThrow(/x\/manifest.json: "bank.latent_width" must be a positive integer/);
+    expect(
+      bad((j) => {
+        delete j.dims.prior_tokens;
+      }),
+    ).toThrow(/"dims.prior_tokens" must be a positive integer/);
+    expect(
+      bad((j) => {
+        j.N = j.bank.codes;
+        j.K = j.dims.future;
+      }),
+    ).toThrow(/one-letter keys of an older exporter: "K" \(now "dims.future"\), "N" \(now "bank.codes"\)/);
     if (raw().anchors) {
       expect(
         bad((j) => {

@@ -15,10 +15,8 @@ interface ParityIndex {
   arrays: Record<string, { file: string; shape: number[] }>;
 }
 interface Manifest {
-  N: number;
-  Z: number;
-  P: number;
-  D: number;
+  dims: { prior_tokens: number; prior_d: number };
+  bank: { codes: number; latent_width: number };
   rb: string;
   tb: string;
   noise?: number;
@@ -40,12 +38,12 @@ const arr = (name: string): ort.Tensor => {
   return new ort.Tensor('float32', readF32(path.join(MODELS, 'parity', a.file)), a.shape);
 };
 
-// banks/<genre>.bin -> the three [N,Z] matrices B, K, V
+// banks/<genre>.bin -> the three [codes, latent_width] matrices B, K, V
 function banks(file: string): { bank: ort.Tensor; keys: ort.Tensor; values: ort.Tensor } {
-  const { N, Z } = manifest;
+  const { codes, latent_width: width } = manifest.bank;
   const all = readF32(path.join(MODELS, file));
-  expect(all.length).toBe(3 * N * Z);
-  const m = (i: number) => new ort.Tensor('float32', all.slice(i * N * Z, (i + 1) * N * Z), [N, Z]);
+  expect(all.length).toBe(3 * codes * width);
+  const m = (i: number) => new ort.Tensor('float32', all.slice(i * codes * width, (i + 1) * codes * width), [codes, width]);
   return { bank: m(0), keys: m(1), values: m(2) };
 }
 
@@ -76,7 +74,7 @@ describe('exported graphs in onnxruntime-web match PyTorch', () => {
 
   it('tb.onnx', async () => {
     const prior = await run(manifest.tb, { past: motion, keys: b.keys, values: b.values });
-    expect(prior.dims).toEqual([1, manifest.P, manifest.D]);
+    expect(prior.dims).toEqual([1, manifest.dims.prior_tokens, manifest.dims.prior_d]);
     expect(maxAbsDiff(prior, arr('prior'))).toBeLessThanOrEqual(TOL);
   });
 

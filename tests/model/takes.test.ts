@@ -53,14 +53,14 @@ function fakeStore(m: Manifest) {
       return { future: T(out, [1, m.future, 219]) };
     },
   };
-  const tb = { run: async () => ({ prior: T(new Float32Array(m.P * m.D), [1, m.P, m.D]) }) };
+  const tb = { run: async () => ({ prior: T(new Float32Array(m.priorTokens * m.priorD), [1, m.priorTokens, m.priorD]) }) };
   const rb = { run: async (f: Record<string, ort.Tensor>) => ({ refined: T((f.motion.data as Float32Array).slice(), [1, m.window, 219]) }) };
   const seed = new Float32Array(m.past * 219);
   for (let f = 0; f < m.past; f++) {
     for (const c of [0, 4, 8]) for (let j = 0; j < 24; j++) seed[f * 219 + j * 9 + c] = 1;
     seed[f * 219 + 217] = 0.9;
   }
-  const nz = new Float32Array(m.N * m.Z);
+  const nz = new Float32Array(m.codes * m.latentWidth);
   const store: ModelStore = {
     manifest: m,
     ort: ort as any,

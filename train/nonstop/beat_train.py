@@ -202,14 +202,14 @@ def beat_files(man: dict) -> tuple[str, str, dict]:
 
 class TB:
     """The shipped TransitBank of the beat-time dance (beat_files) with each genre's keys and values:
-    past (B,120,219) -> prior (B,P,D)."""
+    past (B,120,219) -> prior (B, prior_tokens, prior_d)."""
 
     def __init__(self, models: Path):
         import onnxruntime as ort
 
         self.models = Path(models)
         man = json.loads((self.models / "manifest.json").read_text())
-        self.N, self.Z = man["N"], man["Z"]
+        self.shape = (3, man["bank"]["codes"], man["bank"]["latent_width"])  # bank ++ keys ++ values
         _, tb, self.files = beat_files(man)
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = 1
@@ -219,7 +219,7 @@ class TB:
     def bank(self, genre: str):
         g = genre if genre in self.files else "all"
         if g not in self.banks:
-            b = np.fromfile(self.models / self.files[g], dtype="<f4").reshape(3, self.N, self.Z)
+            b = np.fromfile(self.models / self.files[g], dtype="<f4").reshape(self.shape)
             self.banks[g] = (b[1].copy(), b[2].copy())
         return self.banks[g]
 
@@ -563,9 +563,10 @@ def main(argv=None):
 
 def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str | None = None) -> dict:
     """a beat_train run -> the shipped beat-time files in `models` and the manifest's "beat_time" entry:
-    chooser.onnx (motion [B,120,219], music [B,240,MUSIC_DIM], prior [B,P,D] -> logits [B,U]), units.bin (every
-    unit's frames in the order of the table, stored as beat_time.units_dtype says: ship.write_units) and the table in
-    the manifest (one row per unit: tag, genre, beats, bar, period, offset and frames into units.bin)."""
+    chooser.onnx (motion [B,120,219], music [B,240,MUSIC_DIM], prior [B,prior_tokens,prior_d] -> logits [B,U]),
+    units.bin (every unit's frames in the order of the table, stored as beat_time.units_dtype says: ship.write_units)
+    and the table in the manifest (one row per unit: tag, genre, beats, bar, period, offset and frames into
+    units.bin)."""
     from .export import export_graph
     from .ship import write_units
     from .units import pack
@@ -575,7 +576,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
     man_path = models / "manifest.json"
     man = json.loads(man_path.read_text())
     ch = run_chooser(run, library, pulse=weights.get("pulse", 0.0))
-    P, Dp = man["P"], man["D"]
+    P, Dp = man["dims"]["prior_tokens"], man["dims"]["prior_d"]
     ex = {
         "motion": torch.zeros(2, PAST, DIM),
         "music": torch.zeros(2, MUSIC, MUSIC_DIM),

@@ -50,8 +50,8 @@ class BeatChooser:
 
     def __call__(self, past, music, genre: str) -> np.ndarray:
         g = genre if genre in self.banks else "all"
-        N, Z = int(self.m["N"]), int(self.m["Z"])
-        _, keys, values = np.fromfile(self.models / self.banks[g], "<f4").reshape(3, N, Z)
+        codes, width = int(self.m["bank"]["codes"]), int(self.m["bank"]["latent_width"])
+        _, keys, values = np.fromfile(self.models / self.banks[g], "<f4").reshape(3, codes, width)
         prior = self.tb.run(["prior"], {"past": past[None], "keys": keys, "values": values})[0]
         return self.chooser.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 

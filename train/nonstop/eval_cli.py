@@ -228,9 +228,11 @@ class ChoiceProbe:
         self.source = f"{path.name}:{self.tensor}"
 
     def bank(self, genre: str):
-        # genre -> (keys, values) (N,Z) float32 of banks/<genre>.bin (bank ++ keys ++ values, export.py)
-        N, Z = int(self.manifest["N"]), int(self.manifest["Z"])
-        blob = np.fromfile(self.models / self.manifest["genres"][genre]["banks"], "<f4").reshape(3, N, Z)
+        # genre -> (keys, values) (codes, latent_width) float32 of banks/<genre>.bin (bank ++ keys ++ values, export.py)
+        bank = self.manifest["bank"]
+        blob = np.fromfile(self.models / self.manifest["genres"][genre]["banks"], "<f4").reshape(
+            3, int(bank["codes"]), int(bank["latent_width"])
+        )
         return blob[1], blob[2]
 
     def __call__(self, past, music, genre: str) -> np.ndarray:

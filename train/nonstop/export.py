@@ -275,7 +275,8 @@ def export(
 
 def model_entries(c: Config) -> dict:
     """model config -> the manifest entries that describe the graphs (the shipped models' and the test vector's):
-    dims, the beat-phase cycles, fps, sizes, opset, the noise input, the graph files and the variants."""
+    dims (the graphs' sizes, the prior [B, prior_tokens, prior_d] among them), the beat-phase cycles, fps, the bank's
+    shape, opset, the noise input, the graph files and the variants."""
     return {
         "dims": {
             "motion": DIM,
@@ -284,18 +285,14 @@ def model_entries(c: Config) -> dict:
             "past": PAST,
             "music_frames": MUSIC,
             "future": K,
+            "prior_tokens": c.prior,
             "prior_d": c.d,
         },
         # the cycles of the beat-phase channels after the features (spec/features.json)
         "beat_phase": list(PHASE_CYCLES),
         "fps": FPS,
-        "K": K,
-        "l": PAST,
-        "n": c.n,
-        "N": c.bank,
-        "Z": c.z,
-        "P": c.prior,
-        "D": c.d,
+        # RefineBank's window, the latents it encodes a window into, and the banks' [codes, latent_width] matrices
+        "bank": {"window": PAST, "latents": c.n, "codes": c.bank, "latent_width": c.z},
         "opset": OPSET,
         "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
         "rb": "rb.onnx",
@@ -310,9 +307,16 @@ def load_manifest(path: str | Path) -> dict:
         m = json.loads(Path(path).read_text())
     except Exception as e:
         raise ValueError(f"{path}: corrupt or unreadable manifest ({e})") from e
-    need = {"version", "dims", "genres", "variants", "feature_norm", "motion_norm", "freezing", "N", "Z", "P", "D"}
+    need = {"version", "dims", "bank", "genres", "variants", "feature_norm", "motion_norm", "freezing"}
     if not isinstance(m, dict) or not need <= set(m):
         raise ValueError(f"{path}: manifest lacks {sorted(need - set(m) if isinstance(m, dict) else need)}")
+    for block, keys in (
+        ("dims", ("future", "prior_tokens", "prior_d")),
+        ("bank", ("window", "latents", "codes", "latent_width")),
+    ):
+        lacks = [f"{block}.{k}" for k in keys if not isinstance(m[block], dict) or k not in m[block]]
+        if lacks:
+            raise ValueError(f"{path}: manifest lacks {lacks}")
     return m
 
 

@@ -24,7 +24,7 @@ from .spec import DIM, GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS, MUSIC, MUSIC_D
 
 @dataclass
 class Config:
-    d: int = 96  # transformer width (predictor, RB, TB)
+    d: int = 96  # transformer width (predictor, RB, TB); the prior's token width, manifest dims.prior_d
     heads: int = 4
     ff: int = 192  # MLP hidden width
     motion_layers: int = 1
@@ -34,10 +34,10 @@ class Config:
     music_stride: int = 4  # music frames per token
     rb_layers: int = 1  # layers in E
     rb_dec_layers: int = 2  # layers in D (a transformer over the 120 frame tokens)
-    z: int = 64  # latent size Z (RB bank, TB keys/values)
-    n: int = 4  # latents per l=120 window
-    bank: int = 256  # N codes per bank
-    prior: int = 4  # P extra tokens from TB
+    z: int = 64  # latent width Z (RB bank, TB keys/values): manifest bank.latent_width
+    n: int = 4  # latents per l=120 window: manifest bank.latents (l: bank.window)
+    bank: int = 256  # N codes per bank: manifest bank.codes
+    prior: int = 4  # P extra tokens from TB: manifest dims.prior_tokens
     seam: float = 8.0  # RB: the kept frames start from the last kept input frame's pose and velocity and blend
     # into the decoded ones over about this many frames (critically damped; 0: off)
     proj: str = "cosine"  # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)

@@ -468,7 +468,8 @@ def write_beat(vectors_dir, log=print) -> dict:
     from . import beat_train
 
     gen = json.loads((vectors_dir / "generate" / "manifest.json").read_text())
-    small = {**beat_train.CHOOSER, "d": gen["D"], "ff": 2 * gen["D"], "heads": 2, "prior": gen["P"]}
+    d, prior = gen["dims"]["prior_d"], gen["dims"]["prior_tokens"]
+    small = {**beat_train.CHOOSER, "d": d, "ff": 2 * d, "heads": 2, "prior": prior}
     saved, beat_train.CHOOSER = beat_train.CHOOSER, small
     try:
         ch = make_chooser(units, stats, rhythm=1.5, energy=0.5)
@@ -489,7 +490,8 @@ def write_beat(vectors_dir, log=print) -> dict:
     g_dir = vectors_dir / "generate"
     tb = ort.InferenceSession(str(g_dir / gen["tb"]))
     rb = ort.InferenceSession(str(g_dir / gen["rb"]))
-    B, Kb, Vb = np.fromfile(g_dir / gen["genres"]["all"]["banks"], "<f4").reshape(3, gen["N"], gen["Z"])
+    shape = (3, gen["bank"]["codes"], gen["bank"]["latent_width"])
+    B, Kb, Vb = np.fromfile(g_dir / gen["genres"]["all"]["banks"], "<f4").reshape(shape)
     seed_motion = np.fromfile(g_dir / gen["genres"]["all"]["seed"], "<f4").reshape(PAST, DIM)
 
     def choose(past, music):

@@ -26,7 +26,8 @@ def test_vector_replays():
     gdir = VECTORS / "generate"
     sess = ort.InferenceSession(str(VECTORS / "beat" / "chooser.onnx"))
     tb, rb = ort.InferenceSession(str(gdir / man["tb"])), ort.InferenceSession(str(gdir / man["rb"]))
-    B, Kb, Vb = np.fromfile(gdir / man["genres"]["all"]["banks"], "<f4").reshape(3, man["N"], man["Z"])
+    shape = (3, man["bank"]["codes"], man["bank"]["latent_width"])
+    B, Kb, Vb = np.fromfile(gdir / man["genres"]["all"]["banks"], "<f4").reshape(shape)
     seed = np.fromfile(gdir / man["genres"]["all"]["seed"], "<f4").reshape(120, 219)
 
     def choose(past, music):

@@ -331,7 +331,8 @@ def test_the_shipped_graphs_choice_is_the_distribution_the_step_draws_from():
     seed = np.fromfile(models / manifest["genres"]["all"]["seed"], "<f4").reshape(1, 120, 219)
     music = np.random.default_rng(0).normal(0, 1, (1, 240, manifest["dims"]["music_input"])).astype(np.float32)
     p = probe(seed, music, "all")[0]
-    assert p.shape == (manifest["N"],) and p.sum() == pytest.approx(1, abs=1e-5) and (p >= 0).all()
+    options = manifest["config"]["model"]["modes"]  # the predictor's anchor futures
+    assert p.shape == (options,) and p.sum() == pytest.approx(1, abs=1e-5) and (p >= 0).all()
     # noise values inside one anchor's slice of the CDF give one future; the next anchor's slice gives another
     c = np.concatenate([[0], np.cumsum(p)])
     a = int(np.argmax(p[:-1]))

@@ -54,8 +54,8 @@ def test_parity_files_replay_in_onnxruntime(exported):
     idx = json.loads((m / "parity" / "index.json").read_text())["arrays"]
     arr = {k: np.fromfile(m / "parity" / v["file"], "<f4").reshape(v["shape"]) for k, v in idx.items()}
     man = E.load_manifest(m / "manifest.json")
-    N, Z = man["N"], man["Z"]
-    bank, keys, values = np.fromfile(m / "banks" / "all.bin", "<f4").reshape(3, N, Z)
+    shape = (3, man["bank"]["codes"], man["bank"]["latent_width"])
+    bank, keys, values = np.fromfile(m / "banks" / "all.bin", "<f4").reshape(shape)
     feeds = {
         "motion": arr["motion"],
         "past": arr["motion"],
@@ -91,4 +91,13 @@ def test_corrupt_manifest_is_named(tmp_path):
         E.load_manifest(tmp_path / "manifest.json")
     (tmp_path / "manifest.json").write_text("{}")
     with pytest.raises(ValueError, match="manifest lacks"):
+        E.load_manifest(tmp_path / "manifest.json")
+    whole = {k: {} for k in ("version", "genres", "variants", "feature_norm", "motion_norm", "freezing")}
+    (tmp_path / "manifest.json").write_text(json.dumps({**whole, "dims": {"future": 20}, "bank": {"codes": 16}}))
+    with pytest.raises(ValueError, match=r"manifest lacks \['dims.prior_tokens', 'dims.prior_d'\]"):
+        E.load_manifest(tmp_path / "manifest.json")
+    (tmp_path / "manifest.json").write_text(
+        json.dumps({**whole, "dims": {"future": 20, "prior_tokens": 2, "prior_d": 32}, "bank": {"codes": 16}})
+    )
+    with pytest.raises(ValueError, match=r"manifest lacks \['bank.window', 'bank.latents', 'bank.latent_width'\]"):
         E.load_manifest(tmp_path / "manifest.json")

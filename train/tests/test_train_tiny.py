@@ -54,9 +54,11 @@ def test_tiny_chain_cli(tmp_path):
     for f in ["rb.onnx", "tb.onnx"] + [v["predictor"] for v in m["variants"].values()]:
         assert (ex / f).stat().st_size > 10000, f
     assert set(m["genres"]) == {"tango", "waltz", "all"}
-    N, Z = m["N"], m["Z"]
+    bank = m["bank"]
+    assert bank == {"window": 120, "latents": 4, "codes": 16, "latent_width": 16}  # configs/tiny.json's sizes
+    assert (m["dims"]["future"], m["dims"]["prior_tokens"], m["dims"]["prior_d"]) == (20, 2, 32)
     for g in m["genres"].values():
-        assert (ex / g["banks"]).stat().st_size == 3 * N * Z * 4
+        assert (ex / g["banks"]).stat().st_size == 3 * bank["codes"] * bank["latent_width"] * 4
         seed = np.fromfile(ex / g["seed"], "<f4").reshape(120, 219)
         assert np.isfinite(seed).all() and seed[0, 216] == 0 and seed[0, 218] == 0
         R = seed[:, :216].reshape(120, 24, 3, 3)
