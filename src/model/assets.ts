@@ -16,10 +16,11 @@ const urls = import.meta.glob(['../../models/**/*.{onnx,bin}', '!../../models/**
   import: 'default',
   eager: true,
 }) as Record<string, string>;
-const manifests = import.meta.glob(['../../models/manifest.json', '../../models/fact/manifest.json'], { import: 'default', eager: true }) as Record<
-  string,
-  unknown
->;
+// one manifest per set of MODEL_SETS (vite needs the paths written out)
+const manifests = import.meta.glob<unknown>(['../../models/manifest.json', '../../models/fact/manifest.json'], {
+  import: 'default',
+  eager: true,
+});
 
 // glob key ('../../models/fact/rb.onnx') -> the set holding that file (the deepest folder of MODEL_SETS it lies in)
 // and its path inside the set
