@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .frames import recentre  # (T,219) window -> the same with trans x,z relative to frame 0
 from .phase import music_input
 from .skeleton import NUM_JOINTS
 from .spec import FEAT, FPS, MUSIC, PAST, ROT, K
@@ -190,14 +191,6 @@ def data_hash(data_dir: str | Path) -> str:
 
 # ---------------------------------------------------------------------------------------------------------------
 # windows and augmentation
-
-
-def recentre(x: np.ndarray) -> np.ndarray:
-    """(T,219) window -> same with trans x,z relative to frame 0."""
-    x = x.copy()
-    x[:, ROT] -= x[0, ROT]
-    x[:, ROT + 2] -= x[0, ROT + 2]
-    return x
 
 
 def mirror_tables() -> tuple[np.ndarray, np.ndarray]:

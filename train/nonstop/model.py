@@ -18,6 +18,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .frames import recentre  # (B,T,219) with trans x,z relative to ref (B,1,219)'s
 from .skeleton import NUM_JOINTS
 from .spec import DIM, GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS, MUSIC, MUSIC_DIM, PAST, ROT, K
 
@@ -121,14 +122,6 @@ class Stats(nn.Module):
 
     def denorm(self, x):
         return x * self.std + self.mean
-
-
-def recentre(x, ref):
-    """(B,T,219) with trans x,z made relative to ref (B,1,219)'s trans x,z."""
-    off = torch.zeros_like(x[:, :1])
-    off[..., ROT] = ref[..., ROT]
-    off[..., ROT + 2] = ref[..., ROT + 2]
-    return x - off
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -547,7 +540,9 @@ def code_halves(rb: RefineBank, enc: Encoder, bank):
 
 def orthonormalise(x, iters=8):
     """(...,219) frames -> the same with each 3x3 rotation replaced by its nearest rotation (polar factor by
-    Frobenius-scaled Newton iterations X <- (g X + (g X)^-T) / 2, differentiable; the app uses the exact polar factor)."""
+    Frobenius-scaled Newton iterations X <- (g X + (g X)^-T) / 2, differentiable; the app uses the exact polar factor).
+    Not rotations.orthonormalize (SVD, the spec's rule, which the numpy loops use): the SVD's gradient is NaN at an
+    exact rotation (three equal singular values), and training rolls out through this step."""
     R = x[..., :ROT].reshape(*x.shape[:-1], NUM_JOINTS, 3, 3)
     for _ in range(iters):
         inv_t = torch.linalg.inv(R).transpose(-1, -2)

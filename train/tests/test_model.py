@@ -116,6 +116,16 @@ def test_code_halves_shapes_and_recentre():
     assert torch.allclose(r[:, 0, [216, 218]], torch.zeros(2, 2)) and torch.equal(r[..., 217], x[..., 217])
 
 
+def test_recentre_is_one_function_for_numpy_windows_and_torch_batches():
+    x = rand_motion(2, 30)
+    assert D.recentre is recentre  # data's windows and the model's batches use frames.recentre
+    r = recentre(x[0])  # a (T,219) window, on its first frame
+    assert np.array_equal(r, recentre(torch.as_tensor(x))[0].numpy())
+    assert np.array_equal(r[0, [216, 218]], [0, 0]) and np.array_equal(r[:, :216], x[0, :, :216])
+    assert np.array_equal(r[:, 217], x[0, :, 217]) and np.array_equal(r[:, 216], x[0, :, 216] - x[0, 0, 216])
+    assert np.allclose(recentre(r, -x[0, :1]), x[0], atol=1e-6)  # undone with the negated reference
+
+
 def test_mirror_is_an_involution_and_keeps_rotations():
     x = rand_motion(1, 10)[0]
     m = D.mirror(x)
