@@ -239,8 +239,8 @@ def fact_table(e: dict) -> str:
     view = {r["name"]: r for r in e.get("viewer") or []}
     fact = (rows.get("fact") or {}).get("freeze")
     L = [
-        "| row | freeze | freeze vs FACT | FID_k | Dist_k | BeatAlign | jitter | limb speed / truth's |",
-        "|---|---|---|---|---|---|---|---|",
+        "| row | freeze | freeze vs FACT | pose still | FID_k | Dist_k | BeatAlign | jitter | limb speed / truth's |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name in ("gt", *FACT_ROWS.values(), TARGET_VARIANT):
         r, v = rows.get(name), view.get(name, {})
@@ -249,7 +249,7 @@ def fact_table(e: dict) -> str:
         label = PAPER_LABELS.get(name, name if name == "gt" else f"{name} (Nonstop)")
         L.append(
             f"| {label} | {_pct(r['freeze'])} | {_rel(r['freeze'], fact) if name in PAPER_LABELS else '-'} | "
-            f"{_fmt(r['fid_k'])} | {_fmt(r['dist_k'])} | {_fmt(r['beat_align'])} | {_fmt(v.get('jitter'))} | "
+            f"{_pct(r.get('still_pose'))} | {_fmt(r['fid_k'])} | {_fmt(r['dist_k'])} | {_fmt(r['beat_align'])} | {_fmt(v.get('jitter'))} | "
             f"{_fmt(v.get('limb_speed_ratio'), 2)} |"
         )
     return "\n".join(L)
@@ -289,7 +289,9 @@ def fact_lines(entries: list[dict]) -> list[str]:
                 f"{_pct(f['freeze'])}: {'a cut of ' if cut > 0 else ''}{abs(100 * cut):.1f} points"
                 f"{'' if cut > 0 else ' more'} ({_rel(r['freeze'], f['freeze'])}); FID_k {_fmt(f['fid_k'])} -> {_fmt(r['fid_k'])} "
                 f"({_rel(r['fid_k'], f['fid_k'])}), jitter {_fmt(view.get('fact', {}).get('jitter'))} -> "
-                f"{_fmt(view.get(name, {}).get('jitter'))}."
+                f"{_fmt(view.get(name, {}).get('jitter'))}; the pose alone is still in {_pct(r.get('still_pose'))} "
+                f"of its windows (FACT {_pct(f.get('still_pose'))}), its limbs move at "
+                f"{_fmt(view.get(name, {}).get('limb_speed_ratio'), 2)}x the truth's speed."
             )
         L.append("")
     song = next((e for e in entries if e["protocol"] == "song"), None)
@@ -326,7 +328,9 @@ def write_markdown(entries: list[dict], path, info: dict) -> None:
         "features, normalised by the reference set's mean and std; Dist = mean pairwise distance inside the set; "
         "BeatAlign = FACT's score (sigma 3 frames); beat_align_shifted = the same motions against their music's beats "
         "shifted 2-10 frames (a control: alignment above it is real); delta_pose (rad/frame), delta_trans "
-        "(m/frame); freeze = frozen fraction of 60-frame windows under the manifest thresholds "
+        "(m/frame); freeze = frozen fraction of 60-frame windows under the manifest thresholds (both changes at or under "
+        "them); still_pose = the fraction whose pose change alone is, so a body that holds still while its root "
+        "slides counts "
         f"(pose {info['thresholds']['pose_threshold']:.5f} rad, trans {info['thresholds']['trans_threshold']:.5f} m).",
         "",
         "What a viewer sees (quality.py, on FK joints at 60 fps): jitter = mean over joints and frames of the "

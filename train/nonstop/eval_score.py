@@ -26,6 +26,7 @@ ROW_KEYS = (
     "delta_pose",
     "delta_trans",
     "freeze",
+    "still_pose",
 )
 
 
@@ -113,9 +114,16 @@ def _safe(fn, *a):
 
 
 def score_row(
-    name: str, recs: list[dict], ref_k: np.ndarray, ref_g: np.ndarray, freeze: float | None, shift_seed: int = 0
+    name: str,
+    recs: list[dict],
+    ref_k: np.ndarray,
+    ref_g: np.ndarray,
+    freeze: float | None,
+    shift_seed: int = 0,
+    still: float | None = None,
 ) -> dict:
-    """One set of motion records -> a table row (every key of ROW_KEYS; None where undefined, never NaN)."""
+    """One set of motion records [, its still_pose_rate] -> a table row (every key of ROW_KEYS; None where undefined,
+    never NaN)."""
     k = np.stack([r["kinetic"] for r in recs])
     g = np.stack([r["geometric"] for r in recs])
     rng = np.random.default_rng(shift_seed)  # the same shifts, in the same order, for every row
@@ -134,6 +142,7 @@ def score_row(
         "delta_pose": _mean([r["delta_pose"] for r in recs]),
         "delta_trans": _mean([r["delta_trans"] for r in recs]),
         "freeze": freeze,
+        "still_pose": still,
     }
 
 
@@ -149,6 +158,14 @@ def freeze_rate(motions: list[np.ndarray], th: dict) -> float | None:
     flags = [freeze_flags(m, th) for m in motions]
     flags = np.concatenate(flags) if flags else np.zeros(0, bool)
     return float(flags.mean()) if len(flags) else None
+
+
+def still_pose_rate(motions: list[np.ndarray], th: dict) -> float | None:
+    """[(T,219)] -> fraction of their 60-frame windows whose pose change alone is at or below the pose threshold: a
+    body that holds still while its root slides counts (the freezing rule needs both still); None with no window."""
+    dp = [metrics.window_deltas(*split_motion(m))[0] for m in motions]
+    dp = np.concatenate(dp) if dp else np.zeros(0)
+    return float((dp <= th["pose_threshold"]).mean()) if len(dp) else None
 
 
 def freeze_per_minute(motions: list[np.ndarray], th: dict) -> list[float]:

@@ -67,6 +67,7 @@ from .eval_score import (
     segment_starts,
     sensitivity_over_pairs,
     split_motion,
+    still_pose_rate,
     timing_row,
     timing_song,
     timing_targets,
@@ -388,7 +389,9 @@ def evaluate(
     train_gt = [s.motion for s in seqs if s.split == "train"]
     train_recs = [seg_rec(s, a) for s in seqs if s.split == "train" for a in segment_starts(len(s.motion))]
     gt_train_row = (
-        score_row("gt_train", train_recs, ref_k, ref_g, freeze_rate(train_gt, th)) if len(train_recs) >= 2 else None
+        score_row("gt_train", train_recs, ref_k, ref_g, freeze_rate(train_gt, th), still=still_pose_rate(train_gt, th))
+        if len(train_recs) >= 2
+        else None
     )
     log(f"reference: {len(ref)} held-out ground-truth segments of {SEG} frames ({len(train_recs)} training ones)")
 
@@ -403,7 +406,9 @@ def evaluate(
             ]
         }
         gt_motion = [s.motion[a : a + SEG] for s, a in segs]
-        rows = [score_row("gt", sets["gt"], ref_k, ref_g, freeze_rate(gt_motion, th))]
+        rows = [
+            score_row("gt", sets["gt"], ref_k, ref_g, freeze_rate(gt_motion, th), still=still_pose_rate(gt_motion, th))
+        ]
         rows += [gt_train_row] if gt_train_row else []
         partner = music_partners([s.name for s, _ in segs]) if music_swap else [None] * len(segs)
         gt_view = view_row(
@@ -423,7 +428,9 @@ def evaluate(
                 recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{arm.name}"))
                 if partner[i] is not None:  # the same seed on another song's music
                     twins.append((x, paper_segment(g, index, data, m, v, s, a, music=segs[partner[i]])))
-            rows.append(score_row(arm.name, recs, ref_k, ref_g, freeze_rate(motions, th)))
+            rows.append(
+                score_row(arm.name, recs, ref_k, ref_g, freeze_rate(motions, th), still=still_pose_rate(motions, th))
+            )
             view.append(
                 view_row(
                     arm.name,
@@ -469,7 +476,7 @@ def evaluate(
             for s in song_test
             for a in segment_starts(len(s.motion))
         ]
-        rows = [score_row("gt", gt_recs, ref_k, ref_g, freeze_rate(gt_whole, th))]
+        rows = [score_row("gt", gt_recs, ref_k, ref_g, freeze_rate(gt_whole, th), still=still_pose_rate(gt_whole, th))]
         rows += [gt_train_row] if gt_train_row else []
         per_minute = {"gt": freeze_per_minute(gt_whole, th)}
         pairs = same_key_pairs([genre_for(s, manifest) for s in song_test])  # songs of one genre share its seed
@@ -493,7 +500,9 @@ def evaluate(
                 ]
                 curves.setdefault(s.name, {})[arm.name] = x.astype(np.float32)  # what the cache holds, half the memory
             wholes[arm.name] = whole
-            rows.append(score_row(arm.name, recs, ref_k, ref_g, freeze_rate(whole, th)))
+            rows.append(
+                score_row(arm.name, recs, ref_k, ref_g, freeze_rate(whole, th), still=still_pose_rate(whole, th))
+            )
             per_minute[arm.name] = freeze_per_minute(whole, th)
             view.append(
                 view_row(

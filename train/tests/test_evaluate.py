@@ -116,6 +116,19 @@ def test_read_bvh_names_the_file_on_bad_input(tmp_path):
         C.read_bvh(tmp_path / "c.bvh")
 
 
+def test_a_statue_sliding_on_the_floor_is_not_frozen_but_its_pose_is_still():
+    T = 600
+    statue = np.tile(np.eye(3).reshape(1, 9).repeat(24, 0).reshape(1, 216), (T, 1))
+    slide = np.stack([0.01 * np.arange(T), np.full(T, 0.9), np.zeros(T)], 1)  # 0.6 m/s along x
+    x = np.concatenate([statue, slide], 1)
+    th = {"pose_threshold": 0.005, "trans_threshold": 0.005}
+    assert S.freeze_rate([x], th) == 0.0 and S.still_pose_rate([x], th) == 1.0
+    x[:, 216:] = slide[:1]  # the same statue in one place: frozen, and still
+    assert S.freeze_rate([x], th) == 1.0 and S.still_pose_rate([x], th) == 1.0
+    rng = np.random.default_rng(4)
+    assert S.still_pose_rate([clip(T, rng)], th) == 0.0 and S.still_pose_rate([], th) is None
+
+
 # ---------------------------------------------------------------- table assembly and the JSON schema
 
 

@@ -343,7 +343,7 @@ def test_the_papers_experiment_is_read_off_the_fact_rows():
     view = [{"name": r["name"], "jitter": 1.1, "limb_speed_ratio": 0.5} for r in rows]
     entry = S.protocol_entry("song", 3, rows, viewer=view, freeze_per_minute={"fact": [0.7, 0.9]})
     md = "\n".join(R.fact_lines([entry]))
-    assert "| FACT | 80.0% | +0% | 900.000 |" in md and "| full (Nonstop) | 1.0% | - |" in md
+    assert "| FACT | 80.0% | +0% | 100.0% | 900.000 |" in md and "| full (Nonstop) | 1.0% | - |" in md
     assert "FACT+RB+TB freezes 2.0% against FACT's 80.0%: a cut of 78.0 points (-98%)" in md
     assert "FACT+RB freezes 90.0% against FACT's 80.0%: 10.0 points more (+12%)" in md
     assert "FACT 0.70 0.90" in md and "FACT+TB" not in md  # only the rows the run has
