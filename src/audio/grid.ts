@@ -8,14 +8,20 @@
  *
  * 1. Novelty: the envelope minus its 1-s moving average, negative parts dropped.
  * 2. Tempogram: autocorrelation of the novelty in 10-s windows (hop 1 s), each normalised at lag 0; the global
- *    curve is their mean. Strength (beat clarity) is the global curve at the chosen beat and bar lags; below
- *    spec "grid".steady_threshold the song has no clear beat and gets a steady default grid.
+ *    curve is their mean.
  * 3. Beat and bar lag jointly: every beat lag L in the BPM range and meter m in {3, 4} is scored by the mean of the
  *    curve at L, 2L .. mL (every beat of a bar a pulse) plus its value at the bar lag mL and 2mL (the bar repeats),
  *    plus log-normal priors on beat rate and bar length. This is what resolves octave and 3:2 errors: a waltz read
  *    at 4/3 of its tempo has no peak at 4 of those beats.
  * 4. Local period: per window, the lag within +-35% of L that scores best on its own curve at l and 2l, smoothed
  *    along the song by a dynamic program that penalises jumps (a tempo ramp is followed, an octave jump is not).
+ *    Clear beat or not: strength (beat clarity) is the mean over windows of the autocorrelation at the local period.
+ *    A song has a clear beat when something starts (onset level at least spec "grid".min_onset_db) and either its
+ *    clarity reaches steady_threshold or its bars repeat over the whole song: the novelty's autocorrelation over
+ *    the song at 1 .. repeat_bars bars (bar = 3 or 4 median local periods, each lag within +-repeat_tolerance)
+ *    exceeds that half a bar off by repeat_threshold. A quiet waltz whose beat is soft in every 8-s window still
+ *    repeats its bar for minutes; speech, noise and random onsets repeat nothing at a fixed lag. Otherwise the song
+ *    gets a steady default grid.
  * 5. Beats: Ellis (2007) dynamic program with the local period at each frame; a beat level whose half-way points
  *    are as strong as its beats (the fast level skipped) is halved once, within the BPM range.
  * 6. Meter and downbeat: the meter is the m in {3, 4} whose lag-m correlation of the onset at each beat
@@ -30,7 +36,7 @@ export interface SongGrid {
   beats: Float64Array; // beat times in seconds, ascending; they follow tempo changes and rubato
   downbeat: number; // index into beats of the first downbeat
   steady: boolean; // false when the song has no clear beat: then beats is a steady default grid
-  strength: number; // the beat clarity measure that decided `steady`
+  strength: number; // beat clarity (step 4); a song under steady_threshold is steady when its bars repeat
 }
 
 export interface GridOptions {
@@ -90,8 +96,10 @@ export function trackGrid(
   const localLags = Math.ceil(2 * (1 + opt.localRange) * pick.lag) + 2;
   const gram = tempogram(x, Math.round(opt.windowSeconds * fps), Math.round(opt.hopSeconds * fps), localLags);
   let period = localPeriods(gram, pick.lag, env.length, opt);
-  const strength = onsetLevel(env) >= spec.min_onset_db ? clarity(gram, period) : 0;
-  if (!(strength >= spec.steady_threshold)) return defaultGrid(seconds, strength);
+  const starts = onsetLevel(env) >= spec.min_onset_db;
+  const strength = starts ? clarity(gram, period) : 0;
+  const clear = strength >= spec.steady_threshold || (starts && barRepetition(x, period) >= spec.repeat_threshold);
+  if (!clear) return defaultGrid(seconds, strength);
   let beats = beatFrames(env, period, opt.tightness);
   const doubledBpm = (2 * 60 * fps) / pick.lag;
   if (doubledBpm <= opt.maxBpm && offbeatStrength(env, beats) >= opt.offbeatRatio) {
@@ -312,6 +320,56 @@ function clarity(gram: Tempogram, period: Float64Array): number {
   let acc = 0;
   for (let w = 0; w < gram.local.length; w++) acc += at(gram.local[w], period[Math.min(period.length - 1, Math.round(gram.centres[w]))]);
   return acc / Math.max(1, gram.local.length);
+}
+
+// novelty, beat period per frame -> how much more the whole song's novelty repeats at 1 .. repeat_bars bars than
+// half a bar off them: mean over bars k of (best autocorrelation within +-repeat_tolerance of k bars) minus (the same
+// at k - 1/2 bars), the bar 3 or 4 times the median period, the larger of the two; 0 when no bar fits in half the song
+function barRepetition(x: Float64Array, period: Float64Array): number {
+  const ac = songCorrelation(x);
+  const beat = median(period);
+  const tol = spec.repeat_tolerance;
+  const near = (lag: number) => {
+    let best = -Infinity;
+    for (let l = Math.floor(lag * (1 - tol)); l <= Math.ceil(lag * (1 + tol)); l++) best = Math.max(best, ac(l));
+    return best;
+  };
+  let best = 0;
+  for (const meter of [3, 4]) {
+    const bar = meter * beat;
+    let sum = 0;
+    let count = 0;
+    for (let k = 1; k <= spec.repeat_bars && k * bar * (1 + tol) <= x.length / 2; k++) {
+      sum += near(k * bar) - near((k - 0.5) * bar);
+      count++;
+    }
+    if (count) best = Math.max(best, sum / count);
+  }
+  return best;
+}
+
+// signal -> lag (frames) -> its autocorrelation over the whole signal (mean removed, unbiased, 1 at lag 0)
+function songCorrelation(x: Float64Array): (lag: number) => number {
+  const n = x.length;
+  let mean = 0;
+  for (const v of x) mean += v;
+  mean /= Math.max(1, n);
+  const w = Float64Array.from(x, (v) => v - mean);
+  let zero = 0;
+  for (const v of w) zero += v * v;
+  zero /= Math.max(1, n);
+  return (lag) => {
+    if (!(zero > 0) || lag < 0 || lag >= n) return 0;
+    let acc = 0;
+    for (let i = 0; i + lag < n; i++) acc += w[i] * w[i + lag];
+    return acc / (n - lag) / zero;
+  };
+}
+
+// values -> their median (upper middle)
+function median(v: Float64Array): number {
+  const s = Float64Array.from(v).sort();
+  return s[s.length >> 1] ?? 0;
 }
 
 // envelope, period per frame, tightness -> beat frames (Ellis DP with a local period)

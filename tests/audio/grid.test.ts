@@ -1,10 +1,11 @@
 // Known answers for the song's grid (grid.ts) through the full feature pipeline: synthetic bands in 3/4 and 4/4
-// from 60 to 200 BPM, a tempo ramp, and three sounds without a beat; plus the time the grid adds to a 3-min song.
+// from 60 to 200 BPM, a tempo ramp, a quiet waltz whose beat clarity is under steady_threshold, and sounds without a
+// beat (two of them with a clarity near steady_threshold); plus the time the grid adds to a 3-min song.
 import { describe, expect, it } from 'vitest';
 import featureSpec from '../../spec/features.json';
 import { computeFeatures } from '../../src/audio/features.ts';
 import { gridFromFeatures, type SongGrid, trackGrid } from '../../src/audio/grid.ts';
-import { beatTimes, chord, drumSong, fMeasure, pinkNoise, speechLike } from './synth.ts';
+import { beatTimes, chord, drumSong, fMeasure, pinkNoise, quietWaltz, randomOnsets, speechLike } from './synth.ts';
 
 const TOLERANCE = 0.07; // s, as mir_eval
 
@@ -62,6 +63,18 @@ describe('grid on synthetic bands (kick, bass and chord per bar, snare and hat o
     }
   });
 
+  it('a quiet steady waltz at 87.6 BPM (soft onsets under hiss): clarity under steady_threshold, yet its bars repeat, so it gets its tempo, meter and beats', () => {
+    const song = quietWaltz({ bpm: 87.6, seconds: 60, seed: 2 });
+    const g = computeFeatures(song.samples, song.sampleRate).grid;
+    const what = `read ${g.bpm.toFixed(1)} BPM ${g.meter}/4, strength ${g.strength.toFixed(3)}`;
+    expect(g.strength, what).toBeLessThan(featureSpec.grid.steady_threshold); // clarity alone would call it no clear beat
+    expect(g.steady, what).toBe(true);
+    expect(Math.abs(g.bpm / 87.6 - 1), what).toBeLessThan(0.04);
+    expect(g.meter, what).toBe(3);
+    expect(fMeasure(song.beatTimes, Array.from(g.beats), TOLERANCE), what).toBeGreaterThanOrEqual(0.9);
+    expect(downbeatHits(g, song.beatTimes, 3), what).toBeGreaterThanOrEqual(0.9);
+  });
+
   it('the scoring would fail a wrong answer: the same band read at 3/2 of its tempo or a beat late', () => {
     const beats = beatTimes({ from: 0.5, startBpm: 100, seconds: 30 });
     const wrongTempo = beatTimes({ from: 0.5, startBpm: 150, seconds: 30 });
@@ -72,16 +85,31 @@ describe('grid on synthetic bands (kick, bass and chord per bar, snare and hat o
 });
 
 describe('no clear beat: steady default grid', () => {
-  const cases: [string, () => Float32Array][] = [
-    ['speech-like noise', () => speechLike(30, 3)],
-    ['pink noise', () => pinkNoise(30, 4)],
-    ['one held chord', () => chord([220, 277.18, 329.63], 30)],
+  const cases: [string, number, () => Float32Array][] = [
+    ['speech-like noise', 30, () => speechLike(30, 3)],
+    ['pink noise', 30, () => pinkNoise(30, 4)],
+    ['one held chord', 30, () => chord([220, 277.18, 329.63], 30)],
   ];
-  for (const [name, make] of cases) {
+  for (const [name, seconds, make] of cases) {
     it(`${name}: steady false, 120 BPM 4/4 from 0 s to the end`, () => {
       const g = computeFeatures(make(), 44100).grid;
       expect(g.strength).toBeLessThan(featureSpec.grid.steady_threshold);
-      expect(isDefault(g, 30), `bpm ${g.bpm}, strength ${g.strength}`).toBe(true);
+      expect(isDefault(g, seconds), `bpm ${g.bpm}, strength ${g.strength}`).toBe(true);
+    });
+  }
+
+  // clarity within 0.04 of steady_threshold (more than the quiet waltz above has), and still no clear beat: the
+  // bars of speech and of random onsets do not repeat
+  const nearThreshold: [string, number, () => Float32Array][] = [
+    ['speech-like noise, 90 s', 90, () => speechLike(90, 3)],
+    ['soft tones at random times, 2 a second', 30, () => randomOnsets(30, 2, 2)],
+  ];
+  for (const [name, seconds, make] of nearThreshold) {
+    it(`${name}: clarity near steady_threshold, yet steady false, 120 BPM 4/4 from 0 s to the end`, () => {
+      const g = computeFeatures(make(), 44100).grid;
+      expect(g.strength).toBeLessThan(featureSpec.grid.steady_threshold);
+      expect(g.strength).toBeGreaterThan(featureSpec.grid.steady_threshold - 0.04);
+      expect(isDefault(g, seconds), `bpm ${g.bpm}, strength ${g.strength}`).toBe(true);
     });
   }
 

@@ -170,3 +170,54 @@ export function speechLike(seconds: number, seed = 1, sampleRate = 44100): Float
   }
   return out;
 }
+
+/**
+ * bpm, length, seed -> a quiet steady waltz: a soft bass note on each downbeat and a softer chord on beats 2 and 3
+ * (slow attacks, onsets within +-20 ms of the beat), under a steady hiss; its beats are `beatTimes`, meter 3
+ */
+export function quietWaltz(o: { bpm: number; seconds: number; seed?: number; sampleRate?: number }): Song {
+  const sr = o.sampleRate ?? 44100;
+  const rand = seededRandom(o.seed ?? 1);
+  const out = new Float32Array(Math.round(o.seconds * sr));
+  for (let i = 0; i < out.length; i++) out[i] = 0.01 * (2 * rand() - 1); // hiss
+  const beats = beatTimes({ from: 0.6, startBpm: o.bpm, seconds: o.seconds });
+  const roots = [110, 146.83, 164.81, 123.47];
+  const attack = 0.06 * sr;
+  const beatLength = Math.round((60 / o.bpm) * sr);
+  beats.forEach((time, i) => {
+    const s = Math.round((time + 0.02 * (2 * rand() - 1)) * sr);
+    const root = roots[Math.floor(i / 3) % roots.length];
+    const rise = (k: number) => Math.min(1, k / attack);
+    if (i % 3 === 0) {
+      add(out, s, 3 * beatLength, (k) => 0.06 * rise(k) * Math.exp(-k / (0.5 * sr)) * Math.sin((2 * Math.PI * (root / 2) * k) / sr)); // bass
+      add(out, s, 3 * beatLength, (k) => {
+        const a = 0.03 * Math.sin((Math.PI * k) / (3 * beatLength));
+        return a * (Math.sin((2 * Math.PI * root * 2 * k) / sr) + Math.sin((2 * Math.PI * root * 2.52 * k) / sr));
+      }); // a pad held through the bar
+    } else {
+      add(out, s, Math.round(0.8 * beatLength), (k) => {
+        const a = 0.012 * rise(k) * Math.exp(-k / (0.2 * sr));
+        return a * (Math.sin((2 * Math.PI * root * 2 * k) / sr) + Math.sin((2 * Math.PI * root * 2.52 * k) / sr) + Math.sin((2 * Math.PI * root * 3 * k) / sr));
+      }); // soft chord
+    }
+  });
+  return { samples: out, sampleRate: sr, beatTimes: beats, meter: 3 };
+}
+
+/** length, onsets per second, seed -> soft tone bursts (150-550 Hz, 30 ms attack) at random (Poisson) times over a faint hiss */
+export function randomOnsets(seconds: number, rate: number, seed = 1, sampleRate = 44100): Float32Array {
+  const rand = seededRandom(seed);
+  const out = new Float32Array(Math.round(seconds * sampleRate));
+  for (let i = 0; i < out.length; i++) out[i] = 0.003 * (2 * rand() - 1);
+  for (let t = 0.2; t < seconds - 0.5; t += -Math.log(1 - rand()) / rate) {
+    const f = 150 + 400 * rand();
+    const amp = 0.05 + 0.1 * rand();
+    const len = Math.round((0.2 + 0.3 * rand()) * sampleRate);
+    const attack = 0.03 * sampleRate;
+    add(out, Math.round(t * sampleRate), len, (k) => {
+      const env = amp * Math.min(1, k / attack) * Math.exp(-k / (0.15 * sampleRate));
+      return env * (Math.sin((2 * Math.PI * f * k) / sampleRate) + 0.5 * Math.sin((4 * Math.PI * f * k) / sampleRate));
+    });
+  }
+  return out;
+}
