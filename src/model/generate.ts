@@ -23,6 +23,8 @@ const BEAT_COLUMN = featureSpec.layout.find((l) => l.name === 'beat')!.start;
 /** root translation x and z within a frame (spec/motion.json: the rotations, then trans x, y, z) */
 const TX = ROT_DIMS,
   TZ = ROT_DIMS + 2;
+/** one joint's rotation channels (its 3x3); the root's are a frame's first JOINT */
+const JOINT = ROT_DIMS / NUM_JOINTS;
 
 /** Shortest song: the seed alone covers the first 2 s. */
 export const MIN_SECONDS = 2;
@@ -296,7 +298,8 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       from = 0;
     // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L). In beat
     // time the plan plays from the clip's last pose and velocity, and only frames within K of a seam take RefineBank's
-    // frames, by seamWeight's share (beat_dance.refine)
+    // body (the joints below the root), by seamWeight's share; the root's rotation and translation stay the plan's
+    // (beat_dance.refine)
     let share = 0;
     if (plan) for (let k = 0; k < n; k++) share = Math.max(share, (seamShare[k] = seamWeight(plan, t + k, K)));
     if (rb && (!plan || share > 0)) {
@@ -317,7 +320,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
           const w = seamShare[k],
             o = k * D,
             r = (keep + k) * D;
-          for (let d = 0; d < D; d++) fresh[o + d] = w * (refined[r + d] + (d === TX ? wx : d === TZ ? wz : 0)) + (1 - w) * fresh[o + d];
+          for (let d = JOINT; d < ROT_DIMS; d++) fresh[o + d] = w * refined[r + d] + (1 - w) * fresh[o + d];
         }
       } else {
         fresh = refined;

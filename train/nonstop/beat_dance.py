@@ -28,6 +28,7 @@ from .units import METER, Unit, attach, warp
 BEFORE = 4  # beats of music before the boundary in the chooser's music input
 PER_BEAT = MUSIC // 16  # 15 music frames per beat: the input covers beats [b - 4, b + 12)
 PHRASE_BARS = 4
+JOINT = ROT // NUM_JOINTS  # one joint's rotation channels (its 3x3): the root's are the first JOINT
 
 
 @dataclass
@@ -234,9 +235,12 @@ def refine(plan: np.ndarray, frames: int, rb=None, seams=(), blend: float = 8.0,
     critically damped offset from the clip's last pose and velocity to the plan's, gone within about `blend` frames.
     Where a step's frames lie within `reach` frames of a seam, RefineBank refines [clip's last 100 ++ plan's next K]
     (recentred on its first frame; rb's own seam blend starts its last K at the clip's last pose and velocity), and
-    each frame is seam_weight parts RefineBank's and the rest the plan's: RefineBank shapes the third of a second
-    around each seam and leaves the units' bodies (and their timing) as they are. Then orthonormalised, the recentring
-    undone, grounded (the 0.7.0 loop's steps 3-4 with the plan in the predictor's place)."""
+    each frame's body (the joints' rotations below the root) is seam_weight parts RefineBank's and the rest the plan's:
+    RefineBank shapes the third of a second around each seam and leaves the units' bodies (and their timing) as they
+    are. The root's rotation and translation stay the plan's: RefineBank's heading can sit far from the unit's (129
+    degrees on one rumba seam), and mixing the two rotation matrices turned the body round at up to 20 m/s. Then
+    orthonormalised, the recentring undone, grounded (the 0.7.0 loop's steps 3-4 with the plan in the predictor's
+    place)."""
     import torch
 
     from .model import ground
@@ -254,13 +258,10 @@ def refine(plan: np.ndarray, frames: int, rb=None, seams=(), blend: float = 8.0,
         fresh[:, :ROT] += c[:, :1] * x0 + c[:, 1:] * v0
         w = seam_weight(t + np.arange(n), seams, reach)
         if rb is not None and w.max() > 0:
-            win = np.concatenate([clip[t - (PAST - K) : t], plan[t : t + K]]).astype(np.float32)
-            wx, wz = float(win[0, ROT]), float(win[0, ROT + 2])
-            win = recentre(win)
+            win = recentre(np.concatenate([clip[t - (PAST - K) : t], plan[t : t + K]]).astype(np.float32))
             ref = rb(win)[PAST - K : PAST - K + n].astype(np.float64)
-            ref[:, ROT] += wx
-            ref[:, ROT + 2] += wz
-            fresh = w[:, None] * ref + (1 - w[:, None]) * fresh
+            body = slice(JOINT, ROT)  # the joints below the root; the root's rotation and translation stay the plan's
+            fresh[:, body] = w[:, None] * ref[:, body] + (1 - w[:, None]) * fresh[:, body]
         R = orthonormalize(fresh[:, :ROT].reshape(n, NUM_JOINTS, 3, 3))
         fresh[:, :ROT] = R.reshape(n, ROT)
         clip[t : t + n] = ground(torch.as_tensor(fresh.astype(np.float32))).numpy()

@@ -226,3 +226,30 @@ def test_shipped_chooser_listens_to_the_music():
     for p in ps:
         assert abs(p.sum() - 1) < 1e-9 and p[~waltz].max() == 0
     assert 0.5 * np.abs(ps[0] - ps[1]).sum() > 0.05
+
+
+def test_refinebank_shapes_the_body_at_seams_and_never_turns_the_root():
+    """beat_dance.refine: a RefineBank that turns every window half round and moves it 1 m changes only the joints
+    below the root, only within reach of a seam; the root's rotation and path over the floor are the plan's either way."""
+    from nonstop.beat_dance import JOINT, refine
+    from nonstop.rotations import orthonormalize
+
+    rng = np.random.default_rng(3)
+    T = 240
+    R = orthonormalize(np.eye(3) + 0.05 * rng.normal(0, 1, (T, 24, 3, 3)))
+    walk = np.stack([np.linspace(0, 2, T), np.full(T, 0.9), np.zeros(T)], 1)
+    plan = np.concatenate([R.reshape(T, 216), walk], 1).astype(np.float32)
+    half_turn = np.diag([-1.0, 1.0, -1.0])
+
+    def turned(win):  # every joint turned half round about the vertical, the window moved 1 m
+        out = win.copy()
+        out[:, :216] = (half_turn @ win[:, :216].reshape(-1, 3, 3)).reshape(len(win), 216)
+        out[:, 216] += 1.0
+        return out
+
+    alone, refined = refine(plan, 200, None, seams=[160]), refine(plan, 200, turned, seams=[160])
+    assert np.array_equal(refined[:, :JOINT], alone[:, :JOINT])  # the root's heading
+    assert np.array_equal(refined[:, [216, 218]], alone[:, [216, 218]])  # its path (its height: the grounded feet's)
+    body = np.abs(refined[:, JOINT:216] - alone[:, JOINT:216]).max(1)
+    assert body[:140].max() == 0.0 and body[140:180].max() > 0.5  # nothing before the seam's reach, then its body
+    assert body[-1] < 0.1 * body.max()  # past the reach, the clip damps back onto the plan
