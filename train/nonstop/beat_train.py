@@ -603,10 +603,11 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
         man["version"] = version
     man["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
     man_path.write_text(json.dumps(man, indent=1) + "\n")
-    from .ship import drop_beat_time_predictor
+    from .ship import drop_beat_time_predictor, weights_to_half
 
     drop_beat_time_predictor(models)  # the app variant now dances in beat time: its frame-time predictor is dead
-    return man["beat_time"]
+    weights_to_half(models)  # the chooser's weights as float16, its arithmetic float32
+    return json.loads(man_path.read_text())["beat_time"]
 
 
 def export_banks(run: Path, models: Path, sub: str = "beat") -> dict:

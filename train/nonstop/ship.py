@@ -10,6 +10,9 @@
    (manifest "anchors": the file, the graphs and each tensor's name, shape and offset; share_anchors). The graphs'
    inputs and arithmetic do not change; onnxruntime finds the file beside the graph (Python: by the graph's path,
    src/model/sessions.ts: as the session's externalData).
+4. The beat-time chooser's weights are stored as float16 and cast to float32 where the graph starts, so its
+   arithmetic stays float32 (weights_to_half; manifest beat_time.chooser_weights). Its logits move by rounding alone,
+   and the units it picks on the held-out songs are the same (models/NOTES.md "What ships").
 
 Run on a folder that is already so, it changes nothing.
 """
@@ -104,6 +107,51 @@ def units_to_half(models, log=print) -> bool:
     return True
 
 
+HALF_MIN = 1024  # initializers of at least this many float32 values are stored as float16 by weights_to_half
+
+
+def half_graph(proto, min_size: int = HALF_MIN) -> int:
+    """onnx ModelProto -> (in place) every float32 initializer of at least min_size values stored as float16, with a
+    Cast back to float32 at the graph's start under its old name; returns how many it stored so."""
+    import onnx
+    from onnx import helper, numpy_helper
+
+    g, casts, n = proto.graph, [], 0
+    for init in list(g.initializer):
+        if init.data_type != onnx.TensorProto.FLOAT or int(np.prod(init.dims)) < min_size:
+            continue
+        a = numpy_helper.to_array(init)
+        half = numpy_helper.from_array(a.astype(np.float16), f"{init.name}__f16")
+        casts.append(helper.make_node("Cast", [half.name], [init.name], to=onnx.TensorProto.FLOAT))
+        g.initializer.remove(init)
+        g.initializer.append(half)
+        n += 1
+    for node in reversed(casts):
+        g.node.insert(0, node)
+    return n
+
+
+def weights_to_half(models, log=print) -> bool:
+    """models dir -> True when it stored the beat-time chooser's weights as float16 (half_graph; manifest
+    beat_time.chooser_weights "float16")."""
+    import onnx
+
+    models = Path(models)
+    man = _read(models)
+    bt = man.get("beat_time")
+    if not bt or bt.get("chooser_weights") == "float16":
+        return False
+    path = models / bt["chooser"]
+    proto = onnx.load(str(path))
+    n = half_graph(proto)
+    onnx.checker.check_model(proto)
+    onnx.save(proto, str(path))
+    bt["chooser_weights"] = "float16"
+    _write(models, man)
+    log(f"{path}: {n} weights as float16 ({path.stat().st_size / 1e6:.2f} MB)")
+    return True
+
+
 def share_anchors(models, log=print) -> dict | None:
     """models dir -> the manifest's "anchors" entry after moving the SHARED initializers that every predictor named in
     "variants" holds with the same values into models/anchors.bin (float32, little-endian, one after another), each
@@ -155,6 +203,7 @@ def main() -> None:
     drop_beat_time_predictor(models)
     units_to_half(models)
     share_anchors(models)
+    weights_to_half(models)
     after = sum(p.stat().st_size for p in models.rglob("*") if p.is_file())
     print(f"{models}: {before / 1e6:.2f} MB -> {after / 1e6:.2f} MB")
 

@@ -101,3 +101,35 @@ def test_corrupt_manifest_is_named(tmp_path):
     )
     with pytest.raises(ValueError, match=r"manifest lacks \['bank.window', 'bank.latents', 'bank.latent_width'\]"):
         E.load_manifest(tmp_path / "manifest.json")
+
+
+def test_half_weights_keep_float32_arithmetic_and_halve_the_file(tmp_path):
+    """ship.half_graph: the large float32 initializers become float16 with a Cast back at the graph's start (small
+    ones stay float32); onnxruntime runs it, the outputs move by the weights' rounding alone, the file halves."""
+    from onnx import TensorProto, helper, numpy_helper
+
+    from nonstop.ship import HALF_MIN, half_graph
+
+    rng = np.random.default_rng(7)
+    W = rng.normal(0, 1, (64, 256)).astype(np.float32)  # 16384 values: stored as float16
+    b = rng.normal(0, 1, (256,)).astype(np.float32)  # 256 values: under HALF_MIN, stays float32
+    assert b.size < HALF_MIN <= W.size
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", ["x", "W"], ["h"]), helper.make_node("Add", ["h", "b"], ["y"])],
+        "g",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, [4, 64])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, [4, 256])],
+        [numpy_helper.from_array(W, "W"), numpy_helper.from_array(b, "b")],
+    )
+    proto = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 18)])
+    onnx.save(proto, str(tmp_path / "f32.onnx"))
+    assert half_graph(proto) == 1
+    onnx.checker.check_model(proto)
+    onnx.save(proto, str(tmp_path / "f16.onnx"))
+    kinds = {t.name: t.data_type for t in proto.graph.initializer}
+    assert kinds == {"b": TensorProto.FLOAT, "W__f16": TensorProto.FLOAT16}
+    x = rng.normal(0, 1, (4, 64)).astype(np.float32)
+    run = lambda f: ort.InferenceSession(str(tmp_path / f)).run(["y"], {"x": x})[0]  # noqa: E731
+    want = x @ W.astype(np.float16).astype(np.float32) + b  # float32 arithmetic on the rounded weights
+    assert np.allclose(run("f16.onnx"), want, atol=1e-4) and not np.array_equal(run("f16.onnx"), run("f32.onnx"))
+    assert (tmp_path / "f16.onnx").stat().st_size < 0.6 * (tmp_path / "f32.onnx").stat().st_size
