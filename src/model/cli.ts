@@ -8,7 +8,7 @@
 
 import { existsSync } from 'node:fs';
 import { readFile, writeFile } from 'node:fs/promises';
-import { basename, dirname, join, resolve } from 'node:path';
+import { basename, dirname, isAbsolute, join, relative, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import * as ort from 'onnxruntime-web';
 import { decodeAudioFile } from '../audio/decode-node.ts';
@@ -229,7 +229,10 @@ async function main(args: Args) {
   if (frames > MAX_SECONDS * fps) throw new Error(`--frames ${frames}: the limit is ${MAX_SECONDS * fps} (${MAX_SECONDS / 60} min)`);
   const features = fromFrame(all!, first, manifest.featureDim);
 
-  const store = openModels(ort as unknown as Ort, manifest, async (f) => new Uint8Array(await readFile(join(args.models, f))));
+  // messages name a file by its path from the repository (models/..., models/fact/...), or by its absolute path
+  const rel = relative(REPO, args.models);
+  const folder = rel && !rel.startsWith('..') && !isAbsolute(rel) ? rel : args.models;
+  const store = openModels(ort as unknown as Ort, manifest, async (f) => new Uint8Array(await readFile(join(args.models, f))), folder);
   show('models', 0, 1);
   const tLoad = performance.now();
   const variant = args.variant ?? manifest.appVariant;

@@ -101,10 +101,10 @@ function checkSeed(seed: Float32Array, m: Manifest): void {
   }
 }
 
-// (buffer, label) -> throws if any value is not finite
+// (buffer, the graph's path for the message) -> throws if any value is not finite
 function checkFinite(x: Float32Array, file: string, t: number, frames: number): void {
   for (let i = 0; i < x.length; i++) {
-    if (!Number.isFinite(x[i])) throw new Error(`models/${file} gave a non-finite value at the step for frames [${t}, ${t + frames}); generation stopped`);
+    if (!Number.isFinite(x[i])) throw new Error(`${file} gave a non-finite value at the step for frames [${t}, ${t + frames}); generation stopped`);
   }
 }
 
@@ -246,7 +246,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       choiceMusic.set(music);
       const prior = (await tb!.run({ past: choicePastT, keys: keysT!, values: valuesT! })).prior;
       const logits = await run(predictor, { motion: choicePastT, music: choiceMusicT, prior }, 'logits');
-      checkFinite(logits, predFile, plan!.frames, 0);
+      checkFinite(logits, `${store.folder}/${predFile}`, plan!.frames, 0);
       return logits;
     };
     const sg = req.grid ? { grid: req.grid, bpm: 0, meter: req.grid.meter, steady: true } : songGrid(req.features, m.fps);
@@ -287,11 +287,11 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       let prior: unknown = null;
       if (tb) {
         const out = await tb.run({ past: pastT, keys: keysT!, values: valuesT! });
-        checkFinite(out.prior.data as Float32Array, m.tb, t, n);
+        checkFinite(out.prior.data as Float32Array, `${store.folder}/${m.tb}`, t, n);
         prior = out.prior;
       }
       fresh = await run(predictor, stepFeeds<unknown>(pastT, musicT, prior, noise), 'future'); // [K, D] relative to frame t-T
-      checkFinite(fresh, predFile, t, n);
+      checkFinite(fresh, `${store.folder}/${predFile}`, t, n);
     }
     let ox = rx,
       oz = rz,
@@ -313,7 +313,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
         win[f * D + TZ] -= wz;
       }
       const refined = await run(rb, { motion: winT, bank: bankT! }, 'refined');
-      checkFinite(refined, m.rb, t, n);
+      checkFinite(refined, `${store.folder}/${m.rb}`, t, n);
       if (plan) {
         dampInto(clip, plan.data, t, n, fresh);
         for (let k = 0; k < n; k++) {

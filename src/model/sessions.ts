@@ -1,5 +1,6 @@
 // onnxruntime-web sessions, banks and seeds for Node and the browser, loaded once and checked against spec/README.md.
-// openModels(ort, manifest, load) -> ModelStore; load(file) returns the bytes of models/<file> (fs in Node, fetch in a page).
+// openModels(ort, manifest, load, folder) -> ModelStore; load(file) returns the bytes of <folder>/<file> (fs in Node, fetch
+// in a page).
 
 import type * as OrtModule from 'onnxruntime-web';
 import type { Manifest } from './manifest.ts';
@@ -23,6 +24,8 @@ export type GraphKind = keyof typeof GRAPH_INPUTS;
 export interface ModelStore {
   manifest: Manifest;
   ort: Ort;
+  /** the model set's folder (models, models/fact), which messages name a file by */
+  folder: string;
   session(file: string, kind: GraphKind): Promise<Session>;
   banks(file: string): Promise<Banks>;
   seed(file: string): Promise<Float32Array>;
@@ -38,7 +41,13 @@ export function graphContract(kind: GraphKind, manifest: Pick<Manifest, 'noise'>
 
 /** Session (its input/output names) + expected graph kind -> throws naming the file, the missing and the unexpected
  * inputs if they differ from the contract. */
-export function checkGraph(s: Pick<Session, 'inputNames' | 'outputNames'>, file: string, kind: GraphKind, manifest: Pick<Manifest, 'noise'>): void {
+export function checkGraph(
+  s: Pick<Session, 'inputNames' | 'outputNames'>,
+  file: string,
+  kind: GraphKind,
+  manifest: Pick<Manifest, 'noise'>,
+  folder = 'models',
+): void {
   const want = graphContract(kind, manifest);
   const missing = want.inputs.filter((x) => !s.inputNames.includes(x));
   const extra = s.inputNames.filter((x) => !want.inputs.includes(x));
@@ -49,35 +58,35 @@ export function checkGraph(s: Pick<Session, 'inputNames' | 'outputNames'>, file:
       ...(s.outputNames.includes(want.output) ? [] : [`missing output "${want.output}"`]),
     ];
     throw new Error(
-      `models/${file}: graph inputs [${s.inputNames.join(', ')}] -> [${s.outputNames.join(', ')}], expected [${want.inputs.join(', ')}] -> [${want.output}]: ${why.join(', ')}`,
+      `${folder}/${file}: graph inputs [${s.inputNames.join(', ')}] -> [${s.outputNames.join(', ')}], expected [${want.inputs.join(', ')}] -> [${want.output}]: ${why.join(', ')}`,
     );
   }
 }
 
 // file -> its bytes, with an error naming the file when it is missing or empty
-async function fetchBytes(load: LoadFile, file: string): Promise<Uint8Array> {
+async function fetchBytes(load: LoadFile, file: string, folder: string): Promise<Uint8Array> {
   let bytes: Uint8Array;
   try {
     bytes = await load(file);
   } catch (e) {
-    throw new Error(`models/${file}: cannot be read (${(e as Error).message})`);
+    throw new Error(`${folder}/${file}: cannot be read (${(e as Error).message})`);
   }
-  if (bytes.byteLength === 0) throw new Error(`models/${file}: the file is empty`);
+  if (bytes.byteLength === 0) throw new Error(`${folder}/${file}: the file is empty`);
   return bytes;
 }
 
 // file (manifest "anchors") -> its bytes, with an error naming it when its size is not the manifest's
-async function sharedBytes(load: LoadFile, file: string, expected: number): Promise<Uint8Array> {
-  const bytes = await fetchBytes(load, file);
+async function sharedBytes(load: LoadFile, file: string, expected: number, folder: string): Promise<Uint8Array> {
+  const bytes = await fetchBytes(load, file, folder);
   if (bytes.byteLength !== expected) {
-    throw new Error(`models/${file}: the predictors' shared initializers (manifest "anchors") must be ${expected} bytes, the file has ${bytes.byteLength}`);
+    throw new Error(`${folder}/${file}: the predictors' shared initializers (manifest "anchors") must be ${expected} bytes, the file has ${bytes.byteLength}`);
   }
   return bytes;
 }
 
 /** Memoising store: each file is read and each session created at most once (the shared initializers of manifest
- * "anchors" too, handed to every graph that reads them). */
-export function openModels(ort: Ort, manifest: Manifest, load: LoadFile): ModelStore {
+ * "anchors" too, handed to every graph that reads them); `folder` is the model set's, for the messages. */
+export function openModels(ort: Ort, manifest: Manifest, load: LoadFile, folder = 'models'): ModelStore {
   const cache = new Map<string, Promise<unknown>>();
   const once = <T>(key: string, make: () => Promise<T>): Promise<T> => {
     if (!cache.has(key)) cache.set(key, make());
@@ -86,26 +95,27 @@ export function openModels(ort: Ort, manifest: Manifest, load: LoadFile): ModelS
   return {
     manifest,
     ort,
+    folder,
     session: (file, kind) =>
       once(`s:${file}`, async () => {
-        const bytes = await fetchBytes(load, file);
+        const bytes = await fetchBytes(load, file, folder);
         // the initializers this graph reads from the shared file (manifest "anchors"), fetched once for all of them
         const a = manifest.anchors;
         const externalData = a?.graphs.includes(file)
-          ? [{ path: a.file, data: await once(`a:${a.file}`, () => sharedBytes(load, a.file, a.bytes)) }]
+          ? [{ path: a.file, data: await once(`a:${a.file}`, () => sharedBytes(load, a.file, a.bytes, folder)) }]
           : undefined;
         let s: Session;
         try {
           s = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all', externalData });
         } catch (e) {
-          throw new Error(`models/${file}: not a loadable ONNX model (${(e as Error).message ?? e})`);
+          throw new Error(`${folder}/${file}: not a loadable ONNX model (${(e as Error).message ?? e})`);
         }
-        checkGraph(s, file, kind, manifest);
+        checkGraph(s, file, kind, manifest, folder);
         return s;
       }),
-    banks: (file) => once(`b:${file}`, async () => readBanks(await fetchBytes(load, file), manifest, file)),
-    seed: (file) => once(`z:${file}`, async () => readSeed(await fetchBytes(load, file), manifest, file)),
-    units: (file) => once(`u:${file}`, async () => readUnits(await fetchBytes(load, file), manifest, file)),
+    banks: (file) => once(`b:${file}`, async () => readBanks(await fetchBytes(load, file, folder), manifest, file, folder)),
+    seed: (file) => once(`z:${file}`, async () => readSeed(await fetchBytes(load, file, folder), manifest, file, folder)),
+    units: (file) => once(`u:${file}`, async () => readUnits(await fetchBytes(load, file, folder), manifest, file, folder)),
   };
 }
 

@@ -41,7 +41,7 @@ function storeOf(set: ModelSet): Promise<ModelStore> {
   let store = stores.get(set);
   if (!store) {
     ortP ??= loadOrt();
-    store = ortP.then((ort) => openModels(ort, bundledManifest(set), urlLoader(modelUrls(set))));
+    store = ortP.then((ort) => openModels(ort, bundledManifest(set), urlLoader(modelUrls(set)), set));
     store.catch(() => {}); // awaited by generateJob
     stores.set(set, store);
   }

@@ -243,6 +243,9 @@ describe('generate (real models)', () => {
       return fromDisk(f);
     });
     await expect(generateClip(missing, req)).rejects.toThrow(`models/${manifest.rb}: cannot be read (ENOENT)`);
+    // another model set's store names its own folder (the page's comparison from models/fact, say)
+    const elsewhere = openModels(ort as any, manifest, async () => new Uint8Array(0), 'models/fact');
+    await expect(generateClip(elsewhere, req)).rejects.toThrow(/^models\/fact\/[^ ]+: the file is empty$/);
     const corrupt = openModels(ort as any, manifest, async (f) => (f === FULL ? new Uint8Array(5000).fill(7) : fromDisk(f)));
     await expect(generateClip(corrupt, req)).rejects.toThrow(`models/${FULL}: not a loadable ONNX model`);
     const wrongGraph = openModels(ort as any, manifest, async (f) => fromDisk(f === FULL ? manifest.rb : f));

@@ -64,6 +64,7 @@ function fakeStore(m: Manifest) {
   const store: ModelStore = {
     manifest: m,
     ort: ort as any,
+    folder: 'models',
     session: async (file) => (file === m.rb ? rb : file === m.tb ? tb : predictor) as unknown as Session,
     banks: async () => ({ B: nz, K: nz, V: nz }),
     seed: async () => seed,
