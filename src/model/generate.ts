@@ -205,6 +205,10 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
 
   // load everything first, so a missing or corrupt file fails before any frame is shown
   const predFile = stepGraph(m, req.variant);
+  // each graph's path for the messages (its model set's folder; the beat-time dance's own RefineBank and
+  // TransitBank, as loadAll opens them), named once rather than every step
+  const bt = beat ? m.beatTime! : null;
+  const named = { pred: `${store.folder}/${predFile}`, rb: `${store.folder}/${bt?.rb ?? m.rb}`, tb: `${store.folder}/${bt?.tb ?? m.tb}` };
   const [predictor, rb, tb, banks, seed, units] = await loadAll(store, req.genre, req.variant);
 
   // preallocated buffers and the tensors that wrap them (ort copies input data on every run)
@@ -246,7 +250,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       choiceMusic.set(music);
       const prior = (await tb!.run({ past: choicePastT, keys: keysT!, values: valuesT! })).prior;
       const logits = await run(predictor, { motion: choicePastT, music: choiceMusicT, prior }, 'logits');
-      checkFinite(logits, `${store.folder}/${predFile}`, plan!.frames, 0);
+      checkFinite(logits, named.pred, plan!.frames, 0);
       return logits;
     };
     const sg = req.grid ? { grid: req.grid, bpm: 0, meter: req.grid.meter, steady: true } : songGrid(req.features, m.fps);
@@ -287,11 +291,11 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
       let prior: unknown = null;
       if (tb) {
         const out = await tb.run({ past: pastT, keys: keysT!, values: valuesT! });
-        checkFinite(out.prior.data as Float32Array, `${store.folder}/${m.tb}`, t, n);
+        checkFinite(out.prior.data as Float32Array, named.tb, t, n);
         prior = out.prior;
       }
       fresh = await run(predictor, stepFeeds<unknown>(pastT, musicT, prior, noise), 'future'); // [K, D] relative to frame t-T
-      checkFinite(fresh, `${store.folder}/${predFile}`, t, n);
+      checkFinite(fresh, named.pred, t, n);
     }
     let ox = rx,
       oz = rz,
@@ -313,7 +317,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
         win[f * D + TZ] -= wz;
       }
       const refined = await run(rb, { motion: winT, bank: bankT! }, 'refined');
-      checkFinite(refined, `${store.folder}/${m.rb}`, t, n);
+      checkFinite(refined, named.rb, t, n);
       if (plan) {
         dampInto(clip, plan.data, t, n, fresh);
         for (let k = 0; k < n; k++) {

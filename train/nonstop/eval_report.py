@@ -202,15 +202,17 @@ def aims(entries: list[dict]) -> list[str]:
                 f"[{p}] BeatAlign >= baseline (full vs baseline)", f["beat_align"], b["beat_align"], lambda x, y: x >= y
             )
         )
+    keep = PAPER_FREEZE["fact_full"] / PAPER_FREEZE["fact"]  # the share of FACT's freezing the paper's banks kept
     for p, rows in by.items():  # the paper's own aim, on its own predictor
         if "fact" in rows and "fact_full" in rows:
             f, b = rows["fact_full"], rows["fact"]
             out.append(
                 cmp(
-                    f"[{p}] FACT+RB+TB freezes >= 24% less than FACT, the paper's cut (fact_full vs fact)",
+                    f"[{p}] FACT+RB+TB freezes >= {100 * (1 - keep):.0f}% less than FACT, the paper's cut "
+                    "(fact_full vs fact)",
                     f["freeze"],
                     b["freeze"],
-                    lambda x, y: (y == 0 and x == 0) or (y > 0 and x <= 0.76 * y),
+                    lambda x, y: (y == 0 and x == 0) or (y > 0 and x <= keep * y),
                 )
             )
     song = next((e for e in entries if e["protocol"] == "song"), None)

@@ -119,11 +119,11 @@ def score_row(
     ref_k: np.ndarray,
     ref_g: np.ndarray,
     freeze: float | None,
-    shift_seed: int = 0,
     still: float | None = None,
+    shift_seed: int = 0,
 ) -> dict:
-    """One set of motion records [, its still_pose_rate] -> a table row (every key of ROW_KEYS; None where undefined,
-    never NaN)."""
+    """One set of motion records + its frozen and still-pose shares (frozen_shares) -> a table row (every key of
+    ROW_KEYS; None where undefined, never NaN)."""
     k = np.stack([r["kinetic"] for r in recs])
     g = np.stack([r["geometric"] for r in recs])
     rng = np.random.default_rng(shift_seed)  # the same shifts, in the same order, for every row
@@ -153,19 +153,27 @@ def freeze_flags(m: np.ndarray, th: dict) -> np.ndarray:
     return metrics.frozen_flags(dp, dt, th["pose_threshold"], th["trans_threshold"])
 
 
+def frozen_shares(motions: list[np.ndarray], th: dict) -> tuple[float | None, float | None]:
+    """[(T,219)] -> (freeze, still_pose) over all their 60-frame windows: the frozen fraction (both changes at or below
+    their thresholds), and the fraction whose pose change alone is, so a body that holds still while its root slides
+    counts; (None, None) with no window."""
+    deltas = [metrics.window_deltas(*split_motion(m)) for m in motions]
+    dp = np.concatenate([d[0] for d in deltas]) if deltas else np.zeros(0)
+    dt = np.concatenate([d[1] for d in deltas]) if deltas else np.zeros(0)
+    if not len(dp):
+        return None, None
+    frozen = metrics.frozen_flags(dp, dt, th["pose_threshold"], th["trans_threshold"])
+    return float(frozen.mean()), float((dp <= th["pose_threshold"]).mean())
+
+
 def freeze_rate(motions: list[np.ndarray], th: dict) -> float | None:
     """[(T,219)] -> fraction of all their windows that are frozen (None with no window)."""
-    flags = [freeze_flags(m, th) for m in motions]
-    flags = np.concatenate(flags) if flags else np.zeros(0, bool)
-    return float(flags.mean()) if len(flags) else None
+    return frozen_shares(motions, th)[0]
 
 
 def still_pose_rate(motions: list[np.ndarray], th: dict) -> float | None:
-    """[(T,219)] -> fraction of their 60-frame windows whose pose change alone is at or below the pose threshold: a
-    body that holds still while its root slides counts (the freezing rule needs both still); None with no window."""
-    dp = [metrics.window_deltas(*split_motion(m))[0] for m in motions]
-    dp = np.concatenate(dp) if dp else np.zeros(0)
-    return float((dp <= th["pose_threshold"]).mean()) if len(dp) else None
+    """[(T,219)] -> fraction of their windows whose pose change alone is still (frozen_shares; None with no window)."""
+    return frozen_shares(motions, th)[1]
 
 
 def freeze_per_minute(motions: list[np.ndarray], th: dict) -> list[float]:

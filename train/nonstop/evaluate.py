@@ -57,6 +57,7 @@ from .eval_score import (
     bar_targets,
     freeze_per_minute,
     freeze_rate,
+    frozen_shares,
     music_beats_in,
     music_partners,
     protocol_entry,
@@ -67,7 +68,6 @@ from .eval_score import (
     segment_starts,
     sensitivity_over_pairs,
     split_motion,
-    still_pose_rate,
     timing_row,
     timing_song,
     timing_targets,
@@ -230,8 +230,6 @@ def music_shares(songs: list, arms: list, hook, data=None) -> tuple[dict, dict]:
     shares, source, pasts = {}, {}, 0
     for arm in arms:
         v, manifest, models, name = arm.variant, arm.manifest, arm.gen.models, arm.name
-        genres, past, same, other = choice_inputs(songs, manifest)
-        pasts = len(past)
         if manifest.get("beat_time") and v == manifest.get("app_variant"):  # music in beat time: its own pasts
             from .eval_beat import beat_music_share
 
@@ -248,6 +246,8 @@ def music_shares(songs: list, arms: list, hook, data=None) -> tuple[dict, dict]:
         if probe is None:
             shares[name], source[name] = None, why
             continue
+        genres, past, same, other = choice_inputs(songs, manifest)
+        pasts = len(past)
         ps, po = [], []
         for g in sorted(set(genres)):  # one batch per genre bank
             k = [i for i, x in enumerate(genres) if x == g]
@@ -389,9 +389,7 @@ def evaluate(
     train_gt = [s.motion for s in seqs if s.split == "train"]
     train_recs = [seg_rec(s, a) for s in seqs if s.split == "train" for a in segment_starts(len(s.motion))]
     gt_train_row = (
-        score_row("gt_train", train_recs, ref_k, ref_g, freeze_rate(train_gt, th), still=still_pose_rate(train_gt, th))
-        if len(train_recs) >= 2
-        else None
+        score_row("gt_train", train_recs, ref_k, ref_g, *frozen_shares(train_gt, th)) if len(train_recs) >= 2 else None
     )
     log(f"reference: {len(ref)} held-out ground-truth segments of {SEG} frames ({len(train_recs)} training ones)")
 
@@ -406,9 +404,7 @@ def evaluate(
             ]
         }
         gt_motion = [s.motion[a : a + SEG] for s, a in segs]
-        rows = [
-            score_row("gt", sets["gt"], ref_k, ref_g, freeze_rate(gt_motion, th), still=still_pose_rate(gt_motion, th))
-        ]
+        rows = [score_row("gt", sets["gt"], ref_k, ref_g, *frozen_shares(gt_motion, th))]
         rows += [gt_train_row] if gt_train_row else []
         partner = music_partners([s.name for s, _ in segs]) if music_swap else [None] * len(segs)
         gt_view = view_row(
@@ -428,9 +424,7 @@ def evaluate(
                 recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{arm.name}"))
                 if partner[i] is not None:  # the same seed on another song's music
                     twins.append((x, paper_segment(g, index, data, m, v, s, a, music=segs[partner[i]])))
-            rows.append(
-                score_row(arm.name, recs, ref_k, ref_g, freeze_rate(motions, th), still=still_pose_rate(motions, th))
-            )
+            rows.append(score_row(arm.name, recs, ref_k, ref_g, *frozen_shares(motions, th)))
             view.append(
                 view_row(
                     arm.name,
@@ -476,7 +470,7 @@ def evaluate(
             for s in song_test
             for a in segment_starts(len(s.motion))
         ]
-        rows = [score_row("gt", gt_recs, ref_k, ref_g, freeze_rate(gt_whole, th), still=still_pose_rate(gt_whole, th))]
+        rows = [score_row("gt", gt_recs, ref_k, ref_g, *frozen_shares(gt_whole, th))]
         rows += [gt_train_row] if gt_train_row else []
         per_minute = {"gt": freeze_per_minute(gt_whole, th)}
         pairs = same_key_pairs([genre_for(s, manifest) for s in song_test])  # songs of one genre share its seed
@@ -487,6 +481,7 @@ def evaluate(
         )
         view = [gt_view]
         wholes = {}
+        # --song-variants picks among models/' own variants; the paper's FACT rows are danced either way
         song_arms = [a for a in arms if a.gen is not gen or not song_variants or a.name in song_variants]
         for arm in song_arms:
             v, g, m = arm.variant, arm.gen, arm.manifest
@@ -500,9 +495,7 @@ def evaluate(
                 ]
                 curves.setdefault(s.name, {})[arm.name] = x.astype(np.float32)  # what the cache holds, half the memory
             wholes[arm.name] = whole
-            rows.append(
-                score_row(arm.name, recs, ref_k, ref_g, freeze_rate(whole, th), still=still_pose_rate(whole, th))
-            )
+            rows.append(score_row(arm.name, recs, ref_k, ref_g, *frozen_shares(whole, th)))
             per_minute[arm.name] = freeze_per_minute(whole, th)
             view.append(
                 view_row(
