@@ -5,14 +5,17 @@
 //
 // 1. levelGrid: the beat level (every other beat, every beat, half beats) nearest the genre's own tempo.
 //    The grid is counted in the genre's meter, and the first boundary is the seed's last beat where a unit can start.
-// 2. At each unit boundary (beat b): choose(past, music) -> logits over the units; the genre's units that start at
-//    b's place in the bar are allowed; the take's next normal draws one.
+// 2. At each unit boundary (beat b): choose(past, music) -> logits over the units, plus the bar echo (how well each
+//    unit's first beats keep the rhythm of the plan's last bar) times the manifest's weight; the genre's units that
+//    start at b's place in the bar, other than the unit drawn last, are allowed; the take's next normal draws one.
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
 //    facing, its floor travel added, a critically damped offset from the plan's last pose and velocity. b += L.
 
 import spec from '../../spec/motion.json';
 import { median } from '../audio/phase.ts';
+import { forwardKinematics } from '../motion/fk.ts';
 import { DIM as D, FPS, ROT_DIMS as ROT } from '../motion/motion.ts';
+import { NUM_JOINTS } from '../motion/skeleton.ts';
 
 const PAST = spec.past_frames; // the chooser's past frames (120)
 const MUSIC = spec.music_frames; // its music frames (240)
@@ -20,6 +23,7 @@ const K = spec.future_frames; // frames per generation step (20)
 export const PER_BEAT = MUSIC / 16; // music frames per beat in the chooser's input (15): beats [b - 4, b + 12)
 export const BEFORE = 4;
 const PHRASE_BARS = 4;
+const ECHO_BINS = spec.echo.bins_per_beat; // bins per beat of the bar echo's speed profiles
 
 export interface Unit {
   tag: string;
@@ -37,6 +41,7 @@ export interface UnitLibrary {
   genreBpm: Record<string, number>; // each genre's tempo (and 'all')
   meter: Record<string, number>;
   temperature: number;
+  echo: number; // the bar echo's weight in the logits (manifest beat_time.echo)
 }
 
 export interface Grid {
@@ -305,6 +310,83 @@ export function attach(plan: Float32Array, end: number, w: Float32Array, r: numb
   }
 }
 
+/** world frames (219 each) f0 - 1 .. f1 - 1 of data -> the mean joint speed of each frame step into f0 .. f1 - 1
+ * (FK world joints, m per frame; units.step_speeds) */
+export function stepSpeeds(data: ArrayLike<number>, f0: number, f1: number): Float64Array {
+  const out = new Float64Array(Math.max(f1 - f0, 0));
+  let prev = forwardKinematics(data, data, new Float64Array(NUM_JOINTS * 3), (f0 - 1) * D, (f0 - 1) * D + ROT);
+  let cur = new Float64Array(NUM_JOINTS * 3);
+  for (let f = f0; f < f1; f++) {
+    forwardKinematics(data, data, cur, f * D, f * D + ROT);
+    let s = 0;
+    for (let j = 0; j < NUM_JOINTS; j++) s += Math.hypot(cur[3 * j] - prev[3 * j], cur[3 * j + 1] - prev[3 * j + 1], cur[3 * j + 2] - prev[3 * j + 2]);
+    out[f - f0] = s / NUM_JOINTS;
+    [prev, cur] = [cur, prev];
+  }
+  return out;
+}
+
+/** speeds of the steps into a span's frames (it starts on a beat), its frames per beat, its beats n -> (n x ECHO_BINS)
+ * the mean speed in each bin of 1 / ECHO_BINS beat (0 where none falls), zero-mean and unit-norm (zeros when flat):
+ * the rhythm the bar echo compares (units.echo_profile) */
+export function echoProfile(speed: ArrayLike<number>, perBeat: number, beats: number): Float64Array {
+  const n = beats * ECHO_BINS;
+  const sum = new Float64Array(n),
+    count = new Float64Array(n);
+  for (let i = 0; i < speed.length; i++) {
+    const k = Math.floor((i / perBeat) * ECHO_BINS);
+    if (k < n) {
+      sum[k] += speed[i];
+      count[k]++;
+    }
+  }
+  let mean = 0;
+  for (let k = 0; k < n; k++) {
+    sum[k] = count[k] > 0 ? sum[k] / count[k] : 0;
+    mean += sum[k] / n;
+  }
+  let norm = 0;
+  for (let k = 0; k < n; k++) {
+    sum[k] -= mean;
+    norm += sum[k] * sum[k];
+  }
+  norm = Math.sqrt(norm);
+  for (let k = 0; k < n; k++) sum[k] = norm > 1e-12 ? sum[k] / norm : 0;
+  return sum;
+}
+
+/** library -> each unit's echo profile over its first min(beats, bar) beats: the steps into its frames from its first
+ * beat on (units.unit_echo) */
+export function unitEchoes(lib: UnitLibrary): Float64Array[] {
+  return lib.units.map((u) => {
+    const n = Math.min(u.beats, cycleOf(u, lib));
+    const m = Math.floor(n * u.period + 0.5);
+    return echoProfile(stepSpeeds(lib.data.subarray(u.offset * D), 1, m + 1), u.period, n);
+  });
+}
+
+/** world frames (the first `frames` of data), the last bar's first and last beat as frames, its beats, the units'
+ * echo profiles -> each unit's cosine with the same first beats of that bar (beat_dance.bar_echo); zeros where the
+ * bar does not lie inside the frames */
+export function barEcho(data: ArrayLike<number>, frames: number, start: number, end: number, meter: number, profiles: Float64Array[]): Float64Array {
+  const f0 = Math.floor(start + 0.5),
+    f1 = Math.floor(end + 0.5);
+  const out = new Float64Array(profiles.length);
+  if (f0 < 1 || f1 > frames || f1 - f0 < meter) return out;
+  const per = (end - start) / meter;
+  const sp = stepSpeeds(data, f0, f1);
+  const last = new Map<number, Float64Array>();
+  profiles.forEach((prof, i) => {
+    const n = prof.length / ECHO_BINS;
+    if (!last.has(n)) last.set(n, echoProfile(sp.subarray(0, Math.floor(n * per + 0.5)), per, n));
+    const l = last.get(n)!;
+    let c = 0;
+    for (let k = 0; k < prof.length; k++) c += l[k] * prof[k];
+    out[i] = c;
+  });
+  return out;
+}
+
 /** The chooser: past (120 x 219, recentred on its first frame) and beat-time music (240 x 43) -> logits over the units. */
 export type Choose = (past: Float32Array, music: Float32Array) => Promise<ArrayLike<number>>;
 
@@ -349,6 +431,7 @@ export class Planner {
   private readonly genre: string;
   private readonly past = new Float32Array(PAST * D);
   private readonly music: Float32Array;
+  private readonly echoes: Float64Array[] | null; // the units' echo profiles, with a bar echo weight
 
   constructor(
     private readonly lib: UnitLibrary,
@@ -394,6 +477,7 @@ export class Planner {
     this.grid = grid;
     [this.b, this.back] = joinCount(lib, this.genre, grid, b);
     this.music = new Float32Array(MUSIC * (featDim + 8));
+    this.echoes = lib.echo ? unitEchoes(lib) : null;
   }
 
   /** draws and attaches units until the plan holds at least `frames` frames */
@@ -411,11 +495,19 @@ export class Planner {
         this.past[f * D + ROT + 2] -= rz;
       }
       beatMusic(this.feat, this.featFrames, this.featDim, g, this.b, this.music);
-      const logits = await this.choose(this.past, this.music);
+      let logits: ArrayLike<number> = await this.choose(this.past, this.music);
+      if (this.echoes) {
+        const e = barEcho(this.data, T, gridFrame(g, this.b - g.meter), gridFrame(g, this.b), g.meter, this.echoes);
+        for (let u = 0; u < e.length; u++) e[u] = logits[u] + lib.echo * e[u];
+        logits = e;
+      }
       const allowed = allowedUnits(lib, this.genre, mod(this.b - g.downbeat, g.meter));
       // the first unit starts `back` beats inside the seed: it must reach past the seed's end
       for (let u = 0; u < allowed.length && this.back > 0; u++) if (lib.units[u].beats <= this.back) allowed[u] = 0;
       this.back = 0;
+      // no unit twice in a row (the Tang 2018 dances repeat a CAU at 0.8% of their boundaries)
+      const last = this.drawn.length ? this.drawn[this.drawn.length - 1].unit : -1;
+      if (last >= 0 && allowed.reduce((a, x) => a + x, 0) > 1) allowed[last] = 0;
       const { pick } = draw(logits, allowed, this.noise(), lib.temperature);
       const u = lib.units[pick];
       const beats = new Float64Array(u.beats + 1);

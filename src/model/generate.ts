@@ -238,7 +238,7 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   let plan: Planner | null = null;
   if (beat) {
     const bt = m.beatTime!;
-    const lib: UnitLibrary = { units: bt.table, data: units!, genreBpm: bt.genreBpm, meter: bt.meter, temperature: bt.temperature };
+    const lib: UnitLibrary = { units: bt.table, data: units!, genreBpm: bt.genreBpm, meter: bt.meter, temperature: bt.temperature, echo: bt.echo };
     const choicePast = new Float32Array(T * D),
       choiceMusic = new Float32Array(m.music * F);
     const choicePastT = new ort.Tensor('float32', choicePast, [1, T, D]);

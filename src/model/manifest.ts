@@ -88,6 +88,7 @@ export interface BeatTime {
   unitsDtype: { rotations: FloatType; translation: FloatType } | null;
   table: { tag: string; genre: string; beats: number; bar: number; period: number; offset: number; frames: number }[];
   temperature: number;
+  echo: number; // the bar echo's weight in the logits (spec/motion.json "echo")
   genreBpm: Record<string, number>;
   meter: Record<string, number>;
   rb: string; // RefineBank and TransitBank of the beat-time dance (trained on its training list)
@@ -134,6 +135,7 @@ function beatTime(source: string, v: unknown, top: { rb: string; tb: string; ban
     unitsDtype: unitsDtype(source, b.units_dtype),
     table,
     temperature: num(source, 'beat_time.temperature', b.temperature),
+    echo: num(source, 'beat_time.echo', b.echo),
     genreBpm: numbers('genre_bpm'),
     meter: numbers('meter'),
     rb: b.rb === undefined ? top.rb : file(source, 'beat_time.rb', b.rb),

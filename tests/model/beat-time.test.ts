@@ -7,7 +7,7 @@ import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
-import { beatMusic, draw, type Grid, gridFrame, levelGrid, type UnitLibrary, warp } from '../../src/model/beat-time.ts';
+import { barEcho, beatMusic, draw, echoProfile, type Grid, gridFrame, levelGrid, type UnitLibrary, unitEchoes, warp } from '../../src/model/beat-time.ts';
 import { generateClip } from '../../src/model/generate.ts';
 import { parseManifest } from '../../src/model/manifest.ts';
 import { type LoadFile, openModels } from '../../src/model/sessions.ts';
@@ -110,6 +110,7 @@ describe('beat-time parts', () => {
       genreBpm: { x: 120 },
       meter: { x: 4 },
       temperature: 1,
+      echo: 0,
     };
     const w = warp(l, l.units[0], Float64Array.from([100, 120, 140]));
     expect(w.first).toBe(98);
@@ -127,5 +128,55 @@ describe('beat-time parts', () => {
     expect(low.probs[1]).toBe(0);
     expect(low.pick).toBe(0);
     expect(high.pick).toBe(2);
+  });
+
+  it('barEcho: the unit that keeps the rhythm of the last bar scores 1, its opposite -1 (beat_dance.bar_echo)', () => {
+    const ramp = echoProfile(
+      Float64Array.from({ length: 60 }, (_, i) => 1 + Math.floor(i / 15)),
+      30,
+      2,
+    );
+    const want = [-3, -1, 1, 3].map((x) => x / Math.sqrt(20));
+    want.forEach((x, k) => expect(ramp[k]).toBeCloseTo(x, 12));
+    expect(Array.from(echoProfile(new Float64Array(60).fill(1), 30, 2)).every((x) => x === 0)).toBe(true);
+    // units fast in the first (or second) half of every beat, 30 frames a beat; the step into unit frame k has phase k - 1
+    const paced = (early: boolean, beats: number) => {
+      const n = 2 + beats * 30 + 1;
+      const d = new Float32Array(n * 219);
+      let x = 0;
+      for (let f = 0; f < n; f++) {
+        for (let j = 0; j < 24; j++) for (let a = 0; a < 3; a++) d[f * 219 + j * 9 + a * 4] = 1;
+        x += (f - 1 + 30) % 30 < 15 === early ? 0.02 : 0.005;
+        d[f * 219 + 216] = x;
+        d[f * 219 + 217] = 0.9;
+      }
+      return d;
+    };
+    const parts = [paced(true, 4), paced(false, 4), paced(true, 2)];
+    const data = new Float32Array(parts.reduce((a, p) => a + p.length, 0));
+    let o = 0;
+    const units = parts.map((p, i) => {
+      data.set(p, o);
+      const u = { tag: `u${i}`, genre: 'rumba', beats: i === 2 ? 2 : 4, bar: 0, period: 30, offset: o / 219, frames: p.length / 219 };
+      o += p.length;
+      return u;
+    });
+    const lib: UnitLibrary = { units, data, genreBpm: { rumba: 120 }, meter: { rumba: 4 }, temperature: 1, echo: 1 };
+    const profiles = unitEchoes(lib);
+    expect(profiles.map((p) => p.length)).toEqual([8, 8, 4]);
+    // a dance whose last bar (frames 120 .. 240) moved like the first unit
+    const motion = new Float32Array(240 * 219);
+    let x = 0;
+    for (let f = 0; f < 240; f++) {
+      for (let j = 0; j < 24; j++) for (let a = 0; a < 3; a++) motion[f * 219 + j * 9 + a * 4] = 1;
+      x += f % 30 < 15 ? 0.02 : 0.005;
+      motion[f * 219 + 216] = x;
+      motion[f * 219 + 217] = 0.9;
+    }
+    const e = barEcho(motion, 240, 120, 240, 4, profiles);
+    expect(e[0]).toBeGreaterThan(0.99);
+    expect(e[1]).toBeLessThan(-0.99);
+    expect(e[2]).toBeGreaterThan(0.99);
+    expect(Array.from(barEcho(motion, 240, 200, 320, 4, profiles)).every((v) => v === 0)).toBe(true);
   });
 });

@@ -8,9 +8,10 @@ attached to the plan, and RefineBank refines every K frames (the same step as sr
 1. Level: the beat level (every beat, every other beat, or half beats) nearest the genre's own tempo, counted in
    the genre's meter (count_in); the first boundary is the seed's last beat where a unit can start (join_count).
 2. Plan: from the seed, at each unit boundary (a beat b) the chooser scores every unit from the plan's last 120
-   frames, the music around b in beat time, and TransitBank's prior; units of other genres, and units whose first
-   beat is not the bar position of b, are masked; the take's next normal draws one (inverse CDF, as the anchors'
-   draw); the unit is warped onto beats b .. b + L and attached (units.attach). b += L.
+   frames, the music around b in beat time, and TransitBank's prior, plus the bar echo (how well a unit's first beats
+   keep the rhythm of the plan's last bar, bar_echo) times the manifest's weight; units of other genres, units whose
+   first beat is not the bar position of b, and the unit drawn last are masked; the take's next normal draws one
+   (inverse CDF, as the anchors' draw); the unit is warped onto beats b .. b + L and attached (units.attach). b += L.
 3. Refine: every K frames, the plan's next K from the clip's last pose; within K frames of a seam blended with RB
    over [clip's last 100 ++ plan's next K] (recentred); orthonormalised, grounded, appended (the 0.7.0 loop's steps
    3-4 with the plan in the predictor's place).
@@ -22,8 +23,8 @@ import numpy as np
 
 from .data import recentre
 from .skeleton import NUM_JOINTS
-from .spec import FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
-from .units import METER, Unit, attach, warp
+from .spec import ECHO_BINS, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
+from .units import METER, Unit, attach, echo_profile, step_speeds, unit_echo, warp
 
 BEFORE = 4  # beats of music before the boundary in the chooser's music input
 PER_BEAT = MUSIC // 16  # 15 music frames per beat: the input covers beats [b - 4, b + 12)
@@ -162,6 +163,30 @@ def genre_bpm(library: list[Unit], genre: str) -> float:
     return 60.0 * FPS / float(np.median(per))
 
 
+def bar_echo(motion: np.ndarray, start: float, end: float, meter: int, profiles: list) -> np.ndarray:
+    """world frames, the last bar's first and last beat as (float) frames of them, its beats, each unit's echo profile
+    (units.unit_echo) -> (U,) the cosine of each unit's profile with the same first beats of that bar (spec/motion.json
+    "echo"); zeros where the bar does not lie inside the frames."""
+    f0, f1 = int(np.floor(start + 0.5)), int(np.floor(end + 0.5))
+    out = np.zeros(len(profiles))
+    if f0 < 1 or f1 > len(motion) or f1 - f0 < meter:
+        return out
+    per = (end - start) / meter
+    sp = step_speeds(motion[f0 - 1 : f1])
+    last = {}
+    for i, prof in enumerate(profiles):
+        n = len(prof) // ECHO_BINS
+        if n not in last:
+            last[n] = echo_profile(sp[: int(np.floor(n * per + 0.5))], per, n)
+        out[i] = float(last[n] @ prof)
+    return out
+
+
+def echo_profiles(library: list[Unit]) -> list[np.ndarray]:
+    """units -> each one's echo profile over its first bar (or all of it, if shorter)."""
+    return [unit_echo(u, cycle_of(u)) for u in library]
+
+
 def plan_dance(
     choose,
     library: list[Unit],
@@ -172,10 +197,12 @@ def plan_dance(
     genre: str,
     noise: np.ndarray,
     temperature: float = 1.0,
+    echo: float = 0.0,
 ):
     """choose(past (120,219) recentred, music (240,MUSIC_DIM)) -> logits (U,); seed (120,219) world frames ->
     (plan (>= frames + K, 219) world frames, the units drawn as (unit, first beat, first frame in the plan), each
-    choice's probabilities)."""
+    choice's probabilities). `echo` weighs the bar echo (bar_echo) into the logits; the unit drawn last is not drawn
+    at the next boundary when another is allowed."""
     if genre == "all":
         genre = pick_genre(grid, {g: genre_bpm(library, g) for g in {u.genre for u in library}})
     grid = count_in(level_grid(grid, genre_bpm(library, genre)), METER.get(genre))
@@ -198,13 +225,19 @@ def plan_dance(
             grid.downbeat,
         )
     b, back = join_count(library, genre, grid, b)
+    profiles = echo_profiles(library) if echo else None
     drawn, probs, step_i = [], [], 0
     while len(plan) < frames + K:
         logits = choose(recentre(plan[-PAST:]), beat_music(feat, grid, b))
+        if echo:
+            start, end = grid.frame(np.array([b - grid.meter, b], np.float64))
+            logits = logits + echo * bar_echo(plan, start, end, grid.meter, profiles)
         allowed = allowed_units(library, genre, grid.bar_position(b))
         if back:  # the first unit starts `back` beats inside the seed: it must reach past the seed's end
             allowed &= np.array([u.beats > back for u in library])
             back = 0
+        if drawn and allowed.sum() > 1:  # no unit twice in a row (the Tang dances: 0.8% of their boundaries)
+            allowed[drawn[-1][0]] = False
         u, p = draw(logits, allowed, float(noise[step_i]), temperature)
         step_i += 1
         unit = library[u]

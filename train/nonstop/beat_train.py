@@ -27,7 +27,7 @@ import torch
 import torch.nn.functional as F
 
 from . import data as D
-from .beat_dance import Grid, allowed_units, beat_music, genre_bpm
+from .beat_dance import Grid, allowed_units, bar_echo, beat_music, echo_profiles, genre_bpm
 from .model import Chooser, Config, Predictor
 from .spec import DIM, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
 from .units import (
@@ -279,12 +279,16 @@ def smoothed_ce(logits, target, mask, eps: float):
     return ((1 - eps) * nll + eps * spread).mean()
 
 
-def music_share(pred, library, examples, files, tb, max_pairs: int = 200, rng=None, pool=None) -> dict:
+def music_share(
+    pred, library, examples, files, tb, max_pairs: int = 200, rng=None, pool=None, echo: float = 0.0
+) -> dict:
     """The music's share of the choice: at fixed pasts of held-out boundaries, the total-variation distance between
     the choice under the song's own music and under another held-out song's music at a boundary of the same bar
-    position (the same genre's units allowed). -> {share, pairs, own_entropy}."""
+    position (the same genre's units allowed; with `echo`, the bar echo of the bar before the boundary, the same
+    under both). -> {share, pairs, own_entropy}."""
     rng = rng or np.random.default_rng(0)
     held = pool if pool is not None else [e for e in examples if e["split"] == "test"]
+    profiles = echo_profiles(library) if echo else None
     tvs, ents = [], []
     if len(held) < 2:
         return {"share": None, "pairs": 0}
@@ -305,10 +309,21 @@ def music_share(pred, library, examples, files, tb, max_pairs: int = 200, rng=No
                 prior.repeat(2, 1, 1),
                 mask.repeat(2, 1),
             )
+        if echo:
+            lg = lg.double() + echo * torch.as_tensor(boundary_echo(e, files, profiles))[None]
         p = torch.softmax(lg.double(), -1).numpy()
         tvs.append(0.5 * np.abs(p[0] - p[1]).sum())
         ents.append(float(-(p[0] * np.log(np.maximum(p[0], 1e-12))).sum()))
     return {"share": float(np.mean(tvs)), "pairs": len(tvs), "own_perplexity": float(np.exp(np.mean(ents)))}
+
+
+def boundary_echo(ex: dict, files: dict, profiles: list) -> np.ndarray:
+    """boundary example -> (U,) the bar echo of the captured bar before it (its annotated bar's length, ending at the
+    boundary frame) against every unit's echo profile (beat_dance.bar_echo)."""
+    full = files[ex["name"]][0]
+    g, b = ex["grid"], ex["beat"]
+    length = float(np.diff(g.frame(np.array([b - g.meter, b], np.float64)))[0])
+    return bar_echo(full, ex["frame"] - length, float(ex["frame"]), g.meter, profiles)
 
 
 def train(args) -> dict:
@@ -451,6 +466,29 @@ def validation_songs(examples: list[dict]) -> list[str]:
     return songs[:: max(2, len(songs) // 5)][:5]
 
 
+def validation_dance(ch, tb, library, files, data, models, man, name, take, frames=None, echo=0.0):
+    """the run's chooser dances a song of the data (its tracked grid and features, the genre's seed, no RefineBank:
+    beat_dance.plan_dance) -> (its first `frames` world frames (None: the whole song), its grid)."""
+    from .beat_dance import plan_dance
+    from .noise import take_noise
+
+    genre = files[name][4]
+    feat = np.load(data / "features" / f"{name}.npy")[:, :FEAT]
+    g = json.loads((data / "features" / f"{name}.grid.json").read_text())
+    grid = Grid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
+    seed = np.fromfile(models / man["genres"].get(genre, man["genres"]["all"])["seed"], "<f4").reshape(PAST, DIM)
+    frames = len(feat) if frames is None else frames
+
+    def choose(past, music):
+        prior = tb(past[None], genre)
+        with torch.no_grad():
+            return ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), torch.as_tensor(prior))[0].numpy()
+
+    noise = take_noise(take, 2000, 1)[:, 0]
+    plan, _, _ = plan_dance(choose, library, feat, grid, seed, frames, genre, noise, echo=echo)
+    return plan[:frames], grid
+
+
 def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dict:
     """The bar-pulse prior's weight, chosen on the validation songs: for each weight the chooser of the run in
     args.out dances each validation song's first `seconds` (its tracked grid and features, the genre's seed, no
@@ -459,10 +497,8 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     weight is the one with the highest mean capped strength ratio whose validation music share stays at least
     args.share; it is written into the run's weights (library.pt, scores.json "pulse")."""
     from . import quality
-    from .beat_dance import plan_dance
     from .eval_score import split_motion
     from .fk import fk
-    from .noise import take_noise
 
     run, models, data = Path(args.out), Path(args.models), Path(args.data)
     library, examples, files, _ = build(args.data, args.shared)
@@ -481,19 +517,7 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
         return quality.speed_signal(fk(*split_motion(x)))
 
     def dance(name, take):
-        genre = files[name][4]
-        feat = np.load(data / "features" / f"{name}.npy")[:, :FEAT]
-        g = json.loads((data / "features" / f"{name}.grid.json").read_text())
-        grid = Grid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
-        seed = np.fromfile(models / man["genres"].get(genre, man["genres"]["all"])["seed"], "<f4").reshape(PAST, DIM)
-
-        def choose(past, music):
-            prior = tb(past[None], genre)
-            with torch.no_grad():
-                return ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), torch.as_tensor(prior))[0].numpy()
-
-        plan, _, _ = plan_dance(choose, library, feat, grid, seed, frames, genre, take_noise(take, 2000, 1)[:, 0])
-        return plan[:frames]
+        return validation_dance(ch, tb, library, files, data, models, man, name, take, frames)[0]
 
     truth = {n: quality.speed_period(speed(files[n][0]))[1] for n in val_names}
     table = []
@@ -526,6 +550,78 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     return sc["pulse"]
 
 
+def tune_echo(args, weights=(0.0, 1.0, 2.0, 4.0), second_s: float = 45.0) -> dict:
+    """The bar echo's weight, chosen on the validation songs: for each weight the chooser of the run in args.out (with
+    its bar-pulse weight) dances each validation song whole as take 0 and its first `second_s` as take 7
+    (validation_dance: no RefineBank); scored by the autocorrelation of the speed signal at the song's bar (meter x
+    its tracked grid's median beat; quality.autocorrelation), mean over songs and the two takes; the takes'
+    agreement, and how often a unit follows itself, are shown beside it. The shipped weight is the one with the
+    highest mean bar autocorrelation whose validation music share (with the echo) stays at least args.share; it is
+    written into the run's weights (library.pt, scores.json "echo")."""
+    from . import quality
+    from .eval_score import split_motion
+    from .fk import fk
+
+    run, models, data = Path(args.out), Path(args.models), Path(args.data)
+    library, examples, files, _ = build(args.data, args.shared)
+    lib = torch.load(run / "library.pt", weights_only=False)
+    assert [u.tag for u in lib["library"]] == [u.tag for u in library], "the run's library is not this data's"
+    library = lib["library"]
+    man = json.loads((models / "manifest.json").read_text())
+    w0 = lib["weights"]
+    ch = run_chooser(run, library, pulse=w0.get("pulse", 0.0))
+    tb = TB(models)
+    val_names = validation_songs(examples)
+    val = [e for e in examples if e["name"] in val_names and e["target"] >= 0]
+
+    def at_bar(x, grid):
+        s = quality.speed_signal(fk(*split_motion(x)))
+        lag = int(round(grid.meter * float(np.median(np.diff(grid.beats)))))
+        return s, float(quality.autocorrelation(s, lag)[lag])
+
+    truth = {}
+    for n in val_names:
+        _, grid = validation_dance(ch, tb, library, files, data, models, man, n, 0, PAST + K, 0.0)
+        truth[n] = at_bar(files[n][0], grid)[1]
+    table = []
+    for w in weights:
+        bars, agree, per_song = [], [], {}
+        for n in val_names:
+            (a, grid), (b, _) = (
+                validation_dance(ch, tb, library, files, data, models, man, n, 0, None, w),
+                validation_dance(ch, tb, library, files, data, models, man, n, 7, int(second_s * FPS), w),
+            )
+            (sa, ba), (sb, bb) = at_bar(a, grid), at_bar(b, grid)
+            bars += [ba, bb]
+            agree.append(quality.timing_agreement(sa, sb) or 0.0)
+            per_song[n] = [round(ba, 3), round(bb, 3)]
+        share = music_share(ch, library, examples, files, tb, pool=val, echo=w)["share"]
+        row = {
+            "echo": w,
+            "val_bar_autocorrelation": float(np.mean(bars)),
+            "val_take_agreement": float(np.mean(agree)),
+            "val_share": share,
+            "per_song": per_song,
+        }
+        table.append(row)
+        print(json.dumps(row), flush=True)
+    ok = [r for r in table if r["val_share"] is not None and r["val_share"] >= args.share] or table[:1]
+    pick = max(ok, key=lambda r: r["val_bar_autocorrelation"])
+    lib["weights"] = {**w0, "echo": pick["echo"]}
+    torch.save(lib, run / "library.pt")
+    sc = json.loads((run / "scores.json").read_text())
+    sc["weights"] = lib["weights"]
+    sc["echo"] = {
+        "songs": val_names,
+        "second_s": second_s,
+        "truth_bar_autocorrelation": {n: round(v, 3) for n, v in truth.items()},
+        "table": table,
+        "chosen": pick["echo"],
+    }
+    (run / "scores.json").write_text(json.dumps(sc, indent=1))
+    return sc["echo"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default="../data")
@@ -545,9 +641,12 @@ def main(argv=None):
     ap.add_argument("--machine", default="the project's shared 2-core CPU box, Debian 12, no GPU")
     ap.add_argument("--banks", help="export a training run's banks, RB and TB (its stages 1-2) into --models/beat")
     ap.add_argument("--tune-pulse", action="store_true", help="choose the run's bar-pulse weight on validation songs")
+    ap.add_argument("--tune-echo", action="store_true", help="choose the run's bar-echo weight on validation songs")
     args = ap.parse_args(argv)
     if args.tune_pulse:
         print(json.dumps(tune_pulse(args)))
+    elif args.tune_echo:
+        print(json.dumps(tune_echo(args)))
     elif args.banks:
         print(json.dumps(export_banks(Path(args.banks), Path(args.models))))
     elif args.export:
@@ -595,6 +694,7 @@ def export_beat(run: Path, models: Path, temperature: float = 1.0, version: str 
         "table_columns": ["tag", "genre", "beats", "bar", "period", "offset", "frames"],
         "count": len(library),
         "temperature": temperature,
+        "echo": float(weights.get("echo", 0.0)),
         "weights": weights,
         "genre_bpm": bpm,
         "meter": {g: METER[g] for g in bpm if g in METER},
@@ -758,6 +858,35 @@ def write_report(run: Path, models: Path, machine: str) -> Path:
                 f"{r['val_share']:.3f} | {per} |"
             )
         L += ["", f"Shipped: bar-pulse weight **{pu['chosen']}**.", ""]
+    if "echo" in sc:
+        ec = sc["echo"]
+        tr = ", ".join(f"{n} {v}" for n, v in ec["truth_bar_autocorrelation"].items())
+        L += [
+            "## The bar echo",
+            "",
+            "At each boundary every unit's logit gains a weight times the cosine of its first beats' speed profile "
+            "(half-beat bins, zero-mean, unit-norm) with the plan's over the same beats of the bar before the boundary "
+            '(beat_dance.bar_echo; spec/motion.json "echo"): a dancer keeps the last bar\'s rhythm in the next. The '
+            "unit drawn last is not drawn again (the dances repeat a CAU at 0.8% of their boundaries). The weight is "
+            f"chosen by `python -m nonstop.beat_train --tune-echo` on the validation songs ({', '.join(ec['songs'])}): "
+            f"each danced whole as take 0 and for its first {ec['second_s']:.0f} s as take 7 (its tracked grid and "
+            "features, the genre's seed, the shipped bar-pulse weight, beat_dance.plan_dance without RefineBank); "
+            "bar autocorrelation = the autocorrelation of the dance's speed signal at the song's bar (meter x the "
+            "median beat of its tracked grid), mean over songs and both takes; takes = the two takes' speed-signal "
+            "correlation (mean); share = the music's share of the choice at the validation boundaries, the echo of "
+            "the captured bar before each boundary included. The shipped weight has the highest bar autocorrelation "
+            f"with a share of at least the target. The truth's own bar autocorrelation there: {tr}.",
+            "",
+            "| weight | bar autocorrelation | takes | share | per song (take 0, take 7) |",
+            "|---|---|---|---|---|",
+        ]
+        for r in ec["table"]:
+            per = ", ".join(f"{n} {v[0]} / {v[1]}" for n, v in r["per_song"].items())
+            L.append(
+                f"| {r['echo']} | {r['val_bar_autocorrelation']:.3f} | {r['val_take_agreement']:.3f} | "
+                f"{r['val_share']:.3f} | {per} |"
+            )
+        L += ["", f"Shipped: bar-echo weight **{ec['chosen']}**.", ""]
     path = Path(models) / "BEAT_TIME.md"
     path.write_text("\n".join(L))
     return path

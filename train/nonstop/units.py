@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .skeleton import NUM_JOINTS
-from .spec import DIM, FPS, ROT
+from .spec import DIM, ECHO_BINS, FPS, ROT
 
 MUSIC_FPS = 25  # the annotations' start_pos / end_pos are 25-fps music frames
 GENRES = {"C": "cha-cha", "R": "rumba", "T": "tango", "W": "waltz"}
@@ -317,13 +317,40 @@ def boundary_offsets(
 # 7. every unit's beats at one phase of its motion
 
 
-def unit_speed(u: Unit) -> np.ndarray:
-    """unit -> (n - 1,) its mean joint speed per frame step (FK world joints) over its own frames."""
+def step_speeds(x: np.ndarray) -> np.ndarray:
+    """(m, 219) world frames -> (m - 1,) the mean joint speed of each frame step (FK world joints, m per frame)."""
     from .fk import fk
 
-    x = u.frames[1:-1]
-    p = fk(x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), x[:, ROT:])
+    x = np.asarray(x, np.float64)
+    p = fk(x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), x[:, ROT:DIM])
     return np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)
+
+
+def unit_speed(u: Unit) -> np.ndarray:
+    """unit -> (n - 1,) its mean joint speed per frame step (FK world joints) over its own frames."""
+    return step_speeds(u.frames[1:-1])
+
+
+def echo_profile(speed: np.ndarray, per_beat: float, beats: int) -> np.ndarray:
+    """(m,) speeds of the frame steps into frames 0..m-1 of a span that starts on a beat, its frames per beat, its
+    beats n -> (n * ECHO_BINS,) the mean speed in each bin of 1 / ECHO_BINS beat (0 where a bin holds no step),
+    zero-mean and unit-norm (zeros for a flat profile): the rhythm the bar echo compares (spec/motion.json "echo")."""
+    n = beats * ECHO_BINS
+    k = np.minimum(np.floor(np.arange(len(speed)) / per_beat * ECHO_BINS).astype(int), n)
+    sums = np.bincount(k, weights=speed, minlength=n + 1)[:n]
+    counts = np.bincount(k, minlength=n + 1)[:n]
+    prof = np.where(counts > 0, sums / np.maximum(counts, 1), 0.0)
+    prof = prof - prof.mean()
+    norm = float(np.linalg.norm(prof))
+    return prof / norm if norm > 1e-12 else np.zeros(n)
+
+
+def unit_echo(u: Unit, meter: int) -> np.ndarray:
+    """unit + its genre's bar -> its echo profile over its first min(beats, meter) beats (the steps into its frames
+    from its first beat on: its context frame, then its own frames)."""
+    n = min(u.beats, meter)
+    m = int(np.floor(n * u.period + 0.5))
+    return echo_profile(step_speeds(u.frames[: m + 1]), u.period, n)
 
 
 def speed_pulse(u: Unit, cycle: int = 1) -> complex:

@@ -382,6 +382,7 @@ def make_phase_vectors() -> dict:
 # the beat-time plan (spec/vectors/beat.json + beat/chooser.onnx): beat_dance.plan_dance against src/model/beat-time.ts
 
 BEAT_FRAMES = 200  # plan frames after the seed in the vector
+BEAT_ECHO = 3.0  # the vector's bar-echo weight: large beside the untrained chooser's logits, so the echo decides draws
 
 
 def beat_inputs(seed: int = GEN_SEED + 7):
@@ -503,7 +504,9 @@ def write_beat(vectors_dir, log=print) -> dict:
     take, frames = 3, PAST + BEAT_FRAMES
     noise = take_noise(take, 64, 1)[:, 0]
     grid = Grid(beats, 3, 1)
-    plan, drawn, probs = plan_dance(choose, units, feat, grid, seed_motion, frames, "all", noise, temperature=0.7)
+    plan, drawn, probs = plan_dance(
+        choose, units, feat, grid, seed_motion, frames, "all", noise, temperature=0.7, echo=BEAT_ECHO
+    )
     from .beat_dance import beat_music, refine
 
     clip = refine(
@@ -535,6 +538,7 @@ def write_beat(vectors_dir, log=print) -> dict:
             "table_columns": ["tag", "genre", "beats", "bar", "period", "offset", "frames"],
             "count": len(units),
             "temperature": 0.7,
+            "echo": BEAT_ECHO,
             "genre_bpm": genre_bpm,
             "meter": {"waltz": 3, "tango": 4},
         },

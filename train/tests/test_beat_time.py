@@ -39,7 +39,9 @@ def test_vector_replays():
 
     def dance(take):
         noise = take_noise(take, 64, 1)[:, 0]
-        plan, drawn, _ = plan_dance(choose, units, feat, grid, seed, v["frames"], v["genre"], noise, bt["temperature"])
+        plan, drawn, _ = plan_dance(
+            choose, units, feat, grid, seed, v["frames"], v["genre"], noise, bt["temperature"], bt["echo"]
+        )
         rbf = lambda w: rb.run(["refined"], {"motion": w[None], "bank": B})[0][0]  # noqa: E731
         return drawn, refine(plan, v["frames"], rbf, seams=[f for _, _, f in drawn])
 
@@ -175,6 +177,44 @@ def test_bar_pulse_favours_the_unit_whose_speed_keeps_the_bar():
     z = bar_pulse(units)
     assert abs(z.mean()) < 1e-6 and z.std() == pytest.approx(1.0, abs=1e-5)  # standardised over the genre
     assert int(np.argmax(z)) == 0 and z[0] > z[1] and z[0] > z[2] > z[3]
+
+
+def test_bar_echo_favours_the_unit_that_keeps_the_last_bars_rhythm():
+    from nonstop.beat_dance import bar_echo, echo_profiles
+    from nonstop.units import echo_profile
+
+    # the profile: half-beat bin means, zero-mean, unit-norm; a flat speed has none
+    ramp = echo_profile(np.repeat([1.0, 2.0, 3.0, 4.0], 15), 30.0, 2)
+    assert ramp == pytest.approx(np.array([-3, -1, 1, 3]) / np.sqrt(20))
+    assert not echo_profile(np.ones(60), 30.0, 2).any()
+
+    def paced(early: bool, beats=4, period=30.0):  # fast in the first (or second) half of every beat
+        u = _unit(beats=beats, period=period, genre="rumba")
+        t = np.arange(len(u.frames)) - 1  # frame 1 is the first beat
+        fast = (np.mod(t, period) < period / 2) == early
+        u.frames[:, 216] = np.cumsum(np.where(fast, 0.02, 0.005))
+        return u
+
+    early, late, short = paced(True), paced(False), paced(True, beats=2)
+    profiles = echo_profiles([early, late, short])
+    assert [len(p) for p in profiles] == [8, 8, 4]  # its first bar (4/4), or all of a shorter unit
+    # a dance whose last bar (frames 120 .. 240, 30 frames a beat) moved like `early`: it echoes early, not late
+    motion = np.concatenate([early.frames[:1]] * 240)
+    motion[:, 216] = np.cumsum(np.where(np.mod(np.arange(240), 30) < 15, 0.02, 0.005))  # the step into frame f
+    e = bar_echo(motion, 120.0, 240.0, 4, profiles)
+    assert e[0] > 0.99 and e[1] < -0.99 and e[2] > 0.99
+    # a bar that does not lie inside the frames scores nothing
+    assert not bar_echo(motion, 200.0, 320.0, 4, profiles).any()
+
+
+def test_plan_never_draws_a_unit_twice_in_a_row():
+    units = [_unit(beats=4, genre="rumba", bar=0, tag="a"), _unit(beats=4, genre="rumba", bar=0, tag="b")]
+    grid = Grid(24 + 30 * np.arange(40.0), 4, 0)
+    choose = lambda past, music: np.array([50.0, 0.0])  # noqa: E731  (unit a, always, if it could)
+    seed = np.concatenate([units[0].frames] * 2)[:120]
+    _, drawn, _ = plan_dance(choose, units, np.zeros((1300, 35), np.float32), grid, seed, 600, "rumba", np.zeros(64))
+    picks = [u for u, _, _ in drawn]
+    assert picks[:4] == [0, 1, 0, 1]
 
 
 def test_boundary_offsets_find_a_shifted_copy():
