@@ -4,7 +4,8 @@
 
 At fixed pasts (the ground-truth 120 frames before a beat of a held-out song, every `every_s` seconds), the
 choice distribution (softmax of the chooser's logits over the manifest's temperature, over the units the loop allows
-there: the genre's, starting at that place in the bar, beat_dance.allowed_units: what the loop draws from) under the song's own music in beat time (its features and the grid
+there: the genre's, starting at that place in the bar, beat_dance.allowed_units: what the loop draws from; the
+logits with the bar echo of the captured bar before the beat, as the loop adds it) under the song's own music in beat time (its features and the grid
 `npm run features` tracked) is compared with the one under another held-out song's music at a beat of the same bar
 position: the total-variation distance, averaged (quality.music_share).
 """
@@ -15,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from . import quality
-from .beat_dance import Grid, allowed_units, beat_music, level_grid
+from .beat_dance import Grid, allowed_units, bar_echo, beat_music, echo_profiles, level_grid
 from .data import recentre
 from .ship import read_units
 from .spec import FEAT, FPS, PAST
-from .units import Unit
+from .units import METER, Unit
 
 
 def load_grid(path: Path) -> Grid:
@@ -47,6 +48,8 @@ class BeatChooser:
         self.units = [Unit(t, g, "", b, bar, p, data[o : o + n]) for t, g, b, bar, p, o, n in bt["table"]]
         self.genre_bpm = bt["genre_bpm"]
         self.source = bt["chooser"]
+        self.echo = float(bt["echo"])
+        self.profiles = echo_profiles(self.units) if self.echo else None
 
     def __call__(self, past, music, genre: str) -> np.ndarray:
         g = genre if genre in self.banks else "all"
@@ -88,8 +91,13 @@ def beat_music_share(models, manifest: dict, data, songs: list, every_s: float =
             if not bo:
                 continue
             k = bo[len(bo) // 2 + (b % max(1, len(bo) // 2))] if len(bo) > 1 else bo[0]
-            same.append(ch.probs(ch(past, beat_music(feats[s.name], g, b), genre), genre, bar))
-            other.append(ch.probs(ch(past, beat_music(feats[o.name], go, k), genre), genre, bar))
+            echo = 0.0
+            if ch.echo:  # the bar echo of the captured bar before the boundary: the same under both musics
+                m = METER.get(genre, g.meter)
+                start, end = g.frame(np.array([b - m, b], np.float64)) - s.offset
+                echo = ch.echo * bar_echo(s.motion, start, end, m, ch.profiles)
+            same.append(ch.probs(ch(past, beat_music(feats[s.name], g, b), genre) + echo, genre, bar))
+            other.append(ch.probs(ch(past, beat_music(feats[o.name], go, k), genre) + echo, genre, bar))
     if not same:
         return None, 0
     return quality.music_share(np.stack(same), np.stack(other)), len(same)
