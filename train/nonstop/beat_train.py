@@ -461,9 +461,19 @@ def run_chooser(run: Path, library: list[Unit], pulse: float = 0.0) -> Chooser:
 
 
 def validation_songs(examples: list[dict]) -> list[str]:
-    """boundary examples -> the training songs held out of the chooser's fit: every fifth or so, at most 5."""
+    """boundary examples -> the training songs held out of the chooser's fit: every fifth or so, at most 5, and one
+    of every genre with at least 3 songs there (its middle one, in place of the last pick of the genre picked most),
+    so that each genre's weights can be chosen on a song of that genre."""
     songs = sorted({e["name"] for e in examples if e["split"] == "train" and e["target"] >= 0})
-    return songs[:: max(2, len(songs) // 5)][:5]
+    genre = {e["name"]: e["genre"] for e in examples}
+    picks = songs[:: max(2, len(songs) // 5)][:5]
+    for g in sorted({genre[n] for n in songs}):
+        own = [n for n in songs if genre[n] == g]
+        if len(own) >= 3 and not any(genre[n] == g for n in picks):
+            most = max({genre[n] for n in picks}, key=lambda x: sum(genre[n] == x for n in picks))
+            picks.remove(next(n for n in reversed(picks) if genre[n] == most))
+            picks.append(own[len(own) // 2])
+    return sorted(picks)
 
 
 def validation_dance(ch, tb, library, files, data, models, man, name, take, frames=None, echo=0.0):
