@@ -164,8 +164,8 @@ def genre_bpm(library: list[Unit], genre: str) -> float:
 
 
 def bar_echo(motion: np.ndarray, start: float, end: float, meter: int, profiles: list) -> np.ndarray:
-    """world frames, the last bar's first and last beat as (float) frames of them, its beats, each unit's echo profile
-    (units.unit_echo) -> (U,) the cosine of each unit's profile with the same first beats of that bar (spec/motion.json
+    """world frames, the (float) frames in them of the last bar's first beat and of the boundary that ends it, its
+    beats, each unit's echo profile (units.unit_echo) -> (U,) the cosine of each unit's profile with the same first beats of that bar (spec/motion.json
     "echo"); zeros where the bar does not lie inside the frames."""
     f0, f1 = int(np.floor(start + 0.5)), int(np.floor(end + 0.5))
     out = np.zeros(len(profiles))
