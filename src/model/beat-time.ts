@@ -6,7 +6,8 @@
 // 1. levelGrid: the beat level (every other beat, every beat, half beats) nearest the genre's own tempo.
 //    The grid is counted in the genre's meter, and the first boundary is the seed's last beat where a unit can start.
 // 2. At each unit boundary (beat b): choose(past, music) -> logits over the units, plus the bar echo (how well each
-//    unit's first beats keep the rhythm of the plan's last bar) times the manifest's weight; the genre's units that
+//    unit's first beats keep the rhythm of the plan's last bar) times the manifest's weight times how much the music's
+//    next bar repeats its last (musicRepeat); the genre's units that
 //    start at b's place in the bar, other than the unit drawn last, are allowed; the take's next normal draws one.
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
 //    facing, its floor travel added, a critically damped offset from the plan's last pose and velocity. b += L.
@@ -144,6 +145,33 @@ export function beatMusic(feat: Float32Array, frames: number, dim: number, g: Gr
     out[o + dim + 6] = g.meter === 3 ? 1 : 0;
     out[o + dim + 7] = g.meter === 3 ? 0 : 1;
   }
+}
+
+/** the chooser's music input at a boundary (beatMusic, rows of dim + 8) + the bar's beats -> how much the music's next
+ * bar repeats its last: the correlation of the onset envelope (feature 0) over the min(meter, BEFORE) beats before the
+ * boundary with the same beats after it, 0 where negative or flat (beat_dance.music_repeat) */
+export function musicRepeat(music: ArrayLike<number>, dim: number, meter: number): number {
+  const F = dim + 8,
+    n = Math.min(meter, BEFORE) * PER_BEAT,
+    c = BEFORE * PER_BEAT;
+  let ma = 0,
+    mb = 0;
+  for (let i = 0; i < n; i++) {
+    ma += music[(c - n + i) * F] / n;
+    mb += music[(c + i) * F] / n;
+  }
+  let ab = 0,
+    aa = 0,
+    bb = 0;
+  for (let i = 0; i < n; i++) {
+    const a = music[(c - n + i) * F] - ma,
+      b = music[(c + i) * F] - mb;
+    ab += a * b;
+    aa += a * a;
+    bb += b * b;
+  }
+  const den = Math.sqrt(aa * bb);
+  return den > 1e-12 ? Math.max(ab / den, 0) : 0;
 }
 
 /** the count a unit's first beat keeps: its genre's bar (3 or 4 beats) */
@@ -419,7 +447,8 @@ export class Planner {
       let logits: ArrayLike<number> = await this.choose(this.past, this.music);
       if (this.echoes) {
         const e = barEcho(this.data, T, gridFrame(g, this.b - g.meter), gridFrame(g, this.b), g.meter, this.echoes);
-        for (let u = 0; u < e.length; u++) e[u] = logits[u] + lib.echo * e[u];
+        const w = lib.echo * musicRepeat(this.music, this.featDim, g.meter);
+        for (let u = 0; u < e.length; u++) e[u] = logits[u] + w * e[u];
         logits = e;
       }
       const allowed = allowedUnits(lib, this.genre, mod(this.b - g.downbeat, g.meter));

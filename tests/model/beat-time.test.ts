@@ -8,7 +8,7 @@ import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import { barEcho, echoProfile, unitEchoes } from '../../src/model/bar-echo.ts';
-import { beatMusic, draw, type Grid, gridFrame, levelGrid, type UnitLibrary, warp } from '../../src/model/beat-time.ts';
+import { beatMusic, draw, type Grid, gridFrame, levelGrid, musicRepeat, type UnitLibrary, warp } from '../../src/model/beat-time.ts';
 import { generateClip } from '../../src/model/generate.ts';
 import { parseManifest } from '../../src/model/manifest.ts';
 import { type LoadFile, openModels } from '../../src/model/sessions.ts';
@@ -179,5 +179,22 @@ describe('beat-time parts', () => {
     expect(e[1]).toBeLessThan(-0.99);
     expect(e[2]).toBeGreaterThan(0.99);
     expect(Array.from(barEcho(motion, 240, 200, 320, 4, profiles)).every((v) => v === 0)).toBe(true);
+  });
+
+  it('musicRepeat: 1 for accented bars that repeat, 0 where the next bar is the last turned over (beat_dance.music_repeat)', () => {
+    const F = 43;
+    const music = new Float32Array(240 * F);
+    const pulse = (i: number) => {
+      const t = i / 15 - 4;
+      const m = ((t % 1) + 1) % 1;
+      return Math.exp(-0.5 * (m / 0.1) ** 2) * (1 + (((t % 4) + 4) % 4 < 1 ? 1 : 0));
+    };
+    for (let i = 0; i < 240; i++) music[i * F] = pulse(i);
+    expect(musicRepeat(music, 35, 4)).toBeCloseTo(1, 6);
+    let mx = 0;
+    for (let i = 60; i < 240; i++) mx = Math.max(mx, music[i * F]);
+    for (let i = 60; i < 240; i++) music[i * F] = mx - music[i * F];
+    expect(musicRepeat(music, 35, 4)).toBe(0);
+    expect(musicRepeat(new Float32Array(240 * F), 35, 3)).toBe(0);
   });
 });

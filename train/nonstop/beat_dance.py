@@ -9,7 +9,8 @@ attached to the plan, and RefineBank refines every K frames (the same step as sr
    the genre's meter (count_in); the first boundary is the seed's last beat where a unit can start (join_count).
 2. Plan: from the seed, at each unit boundary (a beat b) the chooser scores every unit from the plan's last 120
    frames, the music around b in beat time, and TransitBank's prior, plus the bar echo (how well a unit's first beats
-   keep the rhythm of the plan's last bar, bar_echo) times the manifest's weight; units of other genres, units whose
+   keep the rhythm of the plan's last bar, bar_echo) times the manifest's weight times how much the music's next bar
+   repeats its last (music_repeat); units of other genres, units whose
    first beat is not the bar position of b, and the unit drawn last are masked; the take's next normal draws one
    (inverse CDF, as the anchors' draw); the unit is warped onto beats b .. b + L and attached (units.attach). b += L.
 3. Refine: every K frames, the plan's next K from the clip's last pose; within K frames of a seam blended with RB
@@ -182,6 +183,19 @@ def bar_echo(motion: np.ndarray, start: float, end: float, meter: int, profiles:
     return out
 
 
+def music_repeat(music: np.ndarray, meter: int) -> float:
+    """the chooser's music input at a boundary (beat_music) + the bar's beats -> how much the music's next bar repeats
+    its last: the correlation of the onset envelope over the min(meter, BEFORE) beats before the boundary with the
+    same beats after it, 0 where negative or flat (the bar echo's weight follows it: where the music repeats its bar
+    the dance repeats its rhythm)."""
+    n = min(meter, BEFORE) * PER_BEAT
+    a = music[BEFORE * PER_BEAT - n : BEFORE * PER_BEAT, 0].astype(np.float64)
+    b = music[BEFORE * PER_BEAT : BEFORE * PER_BEAT + n, 0].astype(np.float64)
+    a, b = a - a.mean(), b - b.mean()
+    den = float(np.sqrt((a * a).sum() * (b * b).sum()))
+    return max(float((a * b).sum()) / den, 0.0) if den > 1e-12 else 0.0
+
+
 def echo_profiles(library: list[Unit]) -> list[np.ndarray]:
     """units -> each one's echo profile over its first bar (or all of it, if shorter)."""
     return [unit_echo(u, cycle_of(u)) for u in library]
@@ -201,7 +215,7 @@ def plan_dance(
 ):
     """choose(past (120,219) recentred, music (240,MUSIC_DIM)) -> logits (U,); seed (120,219) world frames ->
     (plan (>= frames + K, 219) world frames, the units drawn as (unit, first beat, first frame in the plan), each
-    choice's probabilities). `echo` weighs the bar echo (bar_echo) into the logits; the unit drawn last is not drawn
+    choice's probabilities). `echo` weighs the bar echo (bar_echo, times music_repeat) into the logits; the unit drawn last is not drawn
     at the next boundary when another is allowed."""
     if genre == "all":
         genre = pick_genre(grid, {g: genre_bpm(library, g) for g in {u.genre for u in library}})
@@ -228,10 +242,12 @@ def plan_dance(
     profiles = echo_profiles(library) if echo else None
     drawn, probs, step_i = [], [], 0
     while len(plan) < frames + K:
-        logits = choose(recentre(plan[-PAST:]), beat_music(feat, grid, b))
+        music = beat_music(feat, grid, b)
+        logits = choose(recentre(plan[-PAST:]), music)
         if echo:
             start, end = grid.frame(np.array([b - grid.meter, b], np.float64))
-            logits = logits + echo * bar_echo(plan, start, end, grid.meter, profiles)
+            repeat = music_repeat(music, grid.meter)
+            logits = logits + echo * repeat * bar_echo(plan, start, end, grid.meter, profiles)
         allowed = allowed_units(library, genre, grid.bar_position(b))
         if back:  # the first unit starts `back` beats inside the seed: it must reach past the seed's end
             allowed &= np.array([u.beats > back for u in library])

@@ -27,7 +27,7 @@ import torch
 import torch.nn.functional as F
 
 from . import data as D
-from .beat_dance import Grid, allowed_units, bar_echo, beat_music, echo_profiles, genre_bpm
+from .beat_dance import Grid, allowed_units, bar_echo, beat_music, echo_profiles, genre_bpm, music_repeat
 from .model import Chooser, Config, Predictor
 from .spec import DIM, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
 from .units import (
@@ -284,8 +284,8 @@ def music_share(
 ) -> dict:
     """The music's share of the choice: at fixed pasts of held-out boundaries, the total-variation distance between
     the choice under the song's own music and under another held-out song's music at a boundary of the same bar
-    position (the same genre's units allowed; with `echo`, the bar echo of the bar before the boundary, the same
-    under both). -> {share, pairs, own_entropy}."""
+    position (the same genre's units allowed; with `echo`, the bar echo of the captured bar before the boundary, the
+    same under both, times how much each music repeats its bar there). -> {share, pairs, own_entropy}."""
     rng = rng or np.random.default_rng(0)
     held = pool if pool is not None else [e for e in examples if e["split"] == "test"]
     profiles = echo_profiles(library) if echo else None
@@ -309,8 +309,9 @@ def music_share(
                 prior.repeat(2, 1, 1),
                 mask.repeat(2, 1),
             )
-        if echo:
-            lg = lg.double() + echo * torch.as_tensor(boundary_echo(e, files, profiles))[None]
+        if echo:  # the same captured bar under both, weighed by how much each music repeats its bar there
+            rep = torch.as_tensor([music_repeat(m, e["grid"].meter) for m in (own, other)], dtype=torch.float64)
+            lg = lg.double() + echo * rep[:, None] * torch.as_tensor(boundary_echo(e, files, profiles))[None]
         p = torch.softmax(lg.double(), -1).numpy()
         tvs.append(0.5 * np.abs(p[0] - p[1]).sum())
         ents.append(float(-(p[0] * np.log(np.maximum(p[0], 1e-12))).sum()))
@@ -560,7 +561,7 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     return sc["pulse"]
 
 
-def tune_echo(args, weights=(0.0, 1.0, 2.0, 4.0), second_s: float = 45.0) -> dict:
+def tune_echo(args, weights=(0.0, 2.0, 4.0, 8.0, 16.0), second_s: float = 45.0) -> dict:
     """The bar echo's weight, chosen on the validation songs: for each weight the chooser of the run in args.out (with
     its bar-pulse weight) dances each validation song whole as take 0 and its first `second_s` as take 7
     (validation_dance: no RefineBank); scored by the autocorrelation of the speed signal at the song's bar (meter x
@@ -876,7 +877,9 @@ def write_report(run: Path, models: Path, machine: str) -> Path:
             "",
             "At each boundary every unit's logit gains a weight times the cosine of its first beats' speed profile "
             "(half-beat bins, zero-mean, unit-norm) with the plan's over the same beats of the bar before the boundary "
-            '(beat_dance.bar_echo; spec/motion.json "echo"): a dancer keeps the last bar\'s rhythm in the next. The '
+            '(beat_dance.bar_echo; spec/motion.json "echo"), times how much the music\'s next bar repeats its last '
+            "(beat_dance.music_repeat: the onset envelope's correlation over the bar before and after the boundary, 0 "
+            "where negative): where the music repeats its bar a dancer keeps the last bar's rhythm in the next. The "
             "unit drawn last is not drawn again (the dances repeat a CAU at 0.8% of their boundaries). The weight is "
             f"chosen by `python -m nonstop.beat_train --tune-echo` on the validation songs ({', '.join(ec['songs'])}): "
             f"each danced whole as take 0 and for its first {ec['second_s']:.0f} s as take 7 (its tracked grid and "
@@ -884,7 +887,8 @@ def write_report(run: Path, models: Path, machine: str) -> Path:
             "bar autocorrelation = the autocorrelation of the dance's speed signal at the song's bar (meter x the "
             "median beat of its tracked grid), mean over songs and both takes; takes = the two takes' speed-signal "
             "correlation (mean); share = the music's share of the choice at the validation boundaries, the echo of "
-            "the captured bar before each boundary included. The shipped weight has the highest bar autocorrelation "
+            "the captured bar before each boundary included (weighed by each music's repeat). The shipped weight has "
+            "the highest bar autocorrelation "
             f"with a share of at least the target. The truth's own bar autocorrelation there: {tr}.",
             "",
             "| weight | bar autocorrelation | takes | share | per song (take 0, take 7) |",

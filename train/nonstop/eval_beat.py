@@ -5,7 +5,8 @@
 At fixed pasts (the ground-truth 120 frames before a beat of a held-out song, every `every_s` seconds), the
 choice distribution (softmax of the chooser's logits over the manifest's temperature, over the units the loop allows
 there: the genre's, starting at that place in the bar, beat_dance.allowed_units: what the loop draws from; the
-logits with the bar echo of the captured bar before the beat, as the loop adds it) under the song's own music in beat time (its features and the grid
+logits with the bar echo of the captured bar before the beat times how much that music repeats its bar, as the loop
+adds it) under the song's own music in beat time (its features and the grid
 `npm run features` tracked) is compared with the one under another held-out song's music at a beat of the same bar
 position: the total-variation distance, averaged (quality.music_share).
 """
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import quality
-from .beat_dance import Grid, allowed_units, bar_echo, beat_music, echo_profiles, level_grid
+from .beat_dance import Grid, allowed_units, bar_echo, beat_music, echo_profiles, level_grid, music_repeat
 from .data import recentre
 from .ship import read_units
 from .spec import FEAT, FPS, PAST
@@ -91,13 +92,14 @@ def beat_music_share(models, manifest: dict, data, songs: list, every_s: float =
             if not bo:
                 continue
             k = bo[len(bo) // 2 + (b % max(1, len(bo) // 2))] if len(bo) > 1 else bo[0]
-            echo = 0.0
-            if ch.echo:  # the bar echo of the captured bar before the boundary: the same under both musics
-                m = METER.get(genre, g.meter)
+            m = METER.get(genre, g.meter)
+            own, alt = beat_music(feats[s.name], g, b), beat_music(feats[o.name], go, k)
+            echo = np.zeros(len(ch.units))
+            if ch.echo:  # the bar echo of the captured bar before the boundary, weighed by each music's repeat
                 start, end = g.frame(np.array([b - m, b], np.float64)) - s.offset
                 echo = ch.echo * bar_echo(s.motion, start, end, m, ch.profiles)
-            same.append(ch.probs(ch(past, beat_music(feats[s.name], g, b), genre) + echo, genre, bar))
-            other.append(ch.probs(ch(past, beat_music(feats[o.name], go, k), genre) + echo, genre, bar))
+            same.append(ch.probs(ch(past, own, genre) + echo * music_repeat(own, m), genre, bar))
+            other.append(ch.probs(ch(past, alt, genre) + echo * music_repeat(alt, m), genre, bar))
     if not same:
         return None, 0
     return quality.music_share(np.stack(same), np.stack(other)), len(same)

@@ -405,11 +405,14 @@ def beat_inputs(seed: int = GEN_SEED + 7):
     f = rng.normal(0, 1, (1, FEAT)) + rng.uniform(0.3, 1.5, (1, FEAT)) * np.sin(
         i / rng.uniform(5, 60, (1, FEAT)) + rng.uniform(0, 6.3, (1, FEAT))
     )
-    f[:, 0] = np.abs(f[:, 0])
-    feat = _f32(f, IN_DECIMALS)
     beats = [100.0]
     while beats[-1] < 560:  # 24 frames a beat, speeding up to 18
         beats.append(beats[-1] + max(18.0, 24.0 - 0.03 * (beats[-1] - 100)))
+    # the onset envelope: a pulse on every beat, louder on the bar's first (so the music repeats its bar, and the bar
+    # echo counts), over the rest of the envelope
+    pulse = sum((1.0 + (k % 3 == 1)) * np.exp(-0.5 * ((i[:, 0] - b) / 3.0) ** 2) for k, b in enumerate(beats))
+    f[:, 0] = 0.2 * np.abs(f[:, 0]) + pulse
+    feat = _f32(f, IN_DECIMALS)
     seed_motion = _f32(
         ground(torch.as_tensor(x[300 : 300 + PAST], dtype=torch.float32)).numpy().astype(np.float64), IN_DECIMALS
     )

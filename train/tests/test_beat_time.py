@@ -207,6 +207,18 @@ def test_bar_echo_favours_the_unit_that_keeps_the_last_bars_rhythm():
     assert not bar_echo(motion, 200.0, 320.0, 4, profiles).any()
 
 
+def test_music_repeat_reads_how_much_the_next_bar_repeats_the_last():
+    from nonstop.beat_dance import BEFORE, PER_BEAT, music_repeat
+
+    t = np.arange(240) / PER_BEAT - BEFORE  # beats from the boundary
+    music = np.zeros((240, 43), np.float32)
+    music[:, 0] = np.exp(-0.5 * (np.mod(t, 1.0) / 0.1) ** 2) * (1 + (np.mod(t, 4) < 1))  # accented bars of 4
+    assert music_repeat(music, 4) == pytest.approx(1.0, abs=1e-6)
+    music[BEFORE * PER_BEAT :, 0] = music[BEFORE * PER_BEAT :, 0].max() - music[BEFORE * PER_BEAT :, 0]  # turned over
+    assert music_repeat(music, 4) == 0.0
+    assert music_repeat(np.zeros((240, 43), np.float32), 3) == 0.0  # flat: no repeat
+
+
 def test_plan_never_draws_a_unit_twice_in_a_row():
     units = [_unit(beats=4, genre="rumba", bar=0, tag="a"), _unit(beats=4, genre="rumba", bar=0, tag="b")]
     grid = Grid(24 + 30 * np.arange(40.0), 4, 0)
