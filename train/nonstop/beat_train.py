@@ -21,6 +21,7 @@ import argparse
 import json
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -481,12 +482,12 @@ def validation_dance(ch, tb, library, files, data, models, man, name, take, fram
     """the run's chooser dances a song of the data (its tracked grid and features, the genre's seed, no RefineBank:
     beat_dance.plan_dance) -> (its first `frames` world frames (None: the whole song), its grid)."""
     from .beat_dance import plan_dance
+    from .eval_beat import load_grid
     from .noise import take_noise
 
     genre = files[name][4]
     feat = np.load(data / "features" / f"{name}.npy")[:, :FEAT]
-    g = json.loads((data / "features" / f"{name}.grid.json").read_text())
-    grid = Grid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
+    grid = load_grid(data / "features" / f"{name}.grid.json")
     seed = np.fromfile(models / man["genres"].get(genre, man["genres"]["all"])["seed"], "<f4").reshape(PAST, DIM)
     frames = len(feat) if frames is None else frames
 
@@ -500,6 +501,43 @@ def validation_dance(ch, tb, library, files, data, models, man, name, take, fram
     return plan[:frames], grid
 
 
+def tuning(args) -> SimpleNamespace:
+    """args (--out run, --models, --data, --shared) -> what a weight's tuning reads: the run, its library (checked
+    against the data's), examples, files, the manifest, the run's chooser (bar-pulse weight 0), TransitBank and the
+    validation songs with their boundaries."""
+    run, models, data = Path(args.out), Path(args.models), Path(args.data)
+    library, examples, files, _ = build(args.data, args.shared)
+    lib = torch.load(run / "library.pt", weights_only=False)
+    assert [u.tag for u in lib["library"]] == [u.tag for u in library], "the run's library is not this data's"
+    val_names = validation_songs(examples)
+    return SimpleNamespace(
+        run=run,
+        models=models,
+        data=data,
+        lib=lib,
+        library=lib["library"],
+        examples=examples,
+        files=files,
+        man=json.loads((models / "manifest.json").read_text()),
+        ch=run_chooser(run, lib["library"]),
+        tb=TB(models),
+        val_names=val_names,
+        val=[e for e in examples if e["name"] in val_names and e["target"] >= 0],
+    )
+
+
+def keep_choice(t: SimpleNamespace, key: str, record: dict) -> dict:
+    """a tuning + the weight's name + its record ({..., "chosen"}) -> the record, with the chosen weight written into
+    the run's weights (library.pt) and the record into its scores.json under `key`."""
+    t.lib["weights"] = {**t.lib["weights"], key: record["chosen"]}
+    torch.save(t.lib, t.run / "library.pt")
+    sc = json.loads((t.run / "scores.json").read_text())
+    sc["weights"] = t.lib["weights"]
+    sc[key] = record
+    (t.run / "scores.json").write_text(json.dumps(sc, indent=1))
+    return record
+
+
 def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dict:
     """The bar-pulse prior's weight, chosen on the validation songs: for each weight the chooser of the run in
     args.out dances each validation song's first `seconds` (its tracked grid and features, the genre's seed, no
@@ -511,17 +549,10 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     from .eval_score import split_motion
     from .fk import fk
 
-    run, models, data = Path(args.out), Path(args.models), Path(args.data)
-    library, examples, files, _ = build(args.data, args.shared)
-    lib = torch.load(run / "library.pt", weights_only=False)
-    assert [u.tag for u in lib["library"]] == [u.tag for u in library], "the run's library is not this data's"
-    library = lib["library"]
-    man = json.loads((models / "manifest.json").read_text())
-    w0 = lib["weights"]
-    ch = run_chooser(run, library)
-    tb = TB(models)
-    val_names = validation_songs(examples)
-    val = [e for e in examples if e["name"] in val_names and e["target"] >= 0]
+    t = tuning(args)
+    models, data, library, examples, files, man = t.models, t.data, t.library, t.examples, t.files, t.man
+    ch, tb = t.ch, t.tb
+    val_names, val = t.val_names, t.val
     frames = int(seconds * FPS)
 
     def speed(x):
@@ -552,13 +583,7 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
         print(json.dumps(row), flush=True)
     ok = [r for r in table if r["val_share"] is not None and r["val_share"] >= args.share] or table[:1]
     pick = max(ok, key=lambda r: r["val_strength_ratio"])
-    lib["weights"] = {**w0, "pulse": pick["pulse"]}
-    torch.save(lib, run / "library.pt")
-    sc = json.loads((run / "scores.json").read_text())
-    sc["weights"] = lib["weights"]
-    sc["pulse"] = {"songs": val_names, "seconds": seconds, "table": table, "chosen": pick["pulse"]}
-    (run / "scores.json").write_text(json.dumps(sc, indent=1))
-    return sc["pulse"]
+    return keep_choice(t, "pulse", {"songs": val_names, "seconds": seconds, "table": table, "chosen": pick["pulse"]})
 
 
 def tune_echo(args, weights=(0.0, 2.0, 4.0, 8.0, 16.0), second_s: float = 45.0) -> dict:
@@ -566,34 +591,26 @@ def tune_echo(args, weights=(0.0, 2.0, 4.0, 8.0, 16.0), second_s: float = 45.0) 
     its bar-pulse weight) dances each validation song whole as take 0 and its first `second_s` as take 7
     (validation_dance: no RefineBank); scored by the autocorrelation of the speed signal at the song's bar (meter x
     its tracked grid's median beat; quality.autocorrelation), mean over songs and the two takes; the takes'
-    agreement, and how often a unit follows itself, are shown beside it. The shipped weight is the one with the
+    agreement is shown beside it. The shipped weight is the one with the
     highest mean bar autocorrelation whose validation music share (with the echo) stays at least args.share; it is
     written into the run's weights (library.pt, scores.json "echo")."""
     from . import quality
+    from .eval_beat import load_grid
     from .eval_score import split_motion
     from .fk import fk
 
-    run, models, data = Path(args.out), Path(args.models), Path(args.data)
-    library, examples, files, _ = build(args.data, args.shared)
-    lib = torch.load(run / "library.pt", weights_only=False)
-    assert [u.tag for u in lib["library"]] == [u.tag for u in library], "the run's library is not this data's"
-    library = lib["library"]
-    man = json.loads((models / "manifest.json").read_text())
-    w0 = lib["weights"]
-    ch = run_chooser(run, library, pulse=w0.get("pulse", 0.0))
-    tb = TB(models)
-    val_names = validation_songs(examples)
-    val = [e for e in examples if e["name"] in val_names and e["target"] >= 0]
+    t = tuning(args)
+    models, data, library, examples, files, man = t.models, t.data, t.library, t.examples, t.files, t.man
+    ch, tb = t.ch, t.tb
+    val_names, val = t.val_names, t.val
+    ch.pulse_weight.fill_(float(t.lib["weights"].get("pulse", 0.0)))
 
     def at_bar(x, grid):
         s = quality.speed_signal(fk(*split_motion(x)))
         lag = int(round(grid.meter * float(np.median(np.diff(grid.beats)))))
         return s, float(quality.autocorrelation(s, lag)[lag])
 
-    truth = {}
-    for n in val_names:
-        _, grid = validation_dance(ch, tb, library, files, data, models, man, n, 0, PAST + K, 0.0)
-        truth[n] = at_bar(files[n][0], grid)[1]
+    truth = {n: at_bar(files[n][0], load_grid(data / "features" / f"{n}.grid.json"))[1] for n in val_names}
     table = []
     for w in weights:
         bars, agree, per_song = [], [], {}
@@ -618,19 +635,14 @@ def tune_echo(args, weights=(0.0, 2.0, 4.0, 8.0, 16.0), second_s: float = 45.0) 
         print(json.dumps(row), flush=True)
     ok = [r for r in table if r["val_share"] is not None and r["val_share"] >= args.share] or table[:1]
     pick = max(ok, key=lambda r: r["val_bar_autocorrelation"])
-    lib["weights"] = {**w0, "echo": pick["echo"]}
-    torch.save(lib, run / "library.pt")
-    sc = json.loads((run / "scores.json").read_text())
-    sc["weights"] = lib["weights"]
-    sc["echo"] = {
+    record = {
         "songs": val_names,
         "second_s": second_s,
         "truth_bar_autocorrelation": {n: round(v, 3) for n, v in truth.items()},
         "table": table,
         "chosen": pick["echo"],
     }
-    (run / "scores.json").write_text(json.dumps(sc, indent=1))
-    return sc["echo"]
+    return keep_choice(t, "echo", record)
 
 
 def main(argv=None):
