@@ -16,4 +16,4 @@ $PY -m nonstop.beat_train --banks runs/banks --models ../models
 $PY -m nonstop.beat_train --data ../data --shared ../../shared/data --models ../models --out runs/beat --steps 600
 $PY -m nonstop.beat_train --tune-pulse --out runs/beat --models ../models
 $PY -m nonstop.beat_train --tune-echo --out runs/beat --models ../models
-$PY -m nonstop.beat_train --export --out runs/beat --models ../models --version 0.8.2
+$PY -m nonstop.beat_train --export --out runs/beat --models ../models --version 0.8.3

@@ -23,6 +23,7 @@ const K = spec.future_frames; // frames per generation step (20)
 export const PER_BEAT = MUSIC / 16; // music frames per beat in the chooser's input (15): beats [b - 4, b + 12)
 export const BEFORE = 4;
 const PHRASE_BARS = 4;
+const ECHO_FLOOR = spec.echo.repeat_floor; // the music's repeat counts above it (musicRepeat)
 
 export interface Unit {
   tag: string;
@@ -148,8 +149,9 @@ export function beatMusic(feat: Float32Array, frames: number, dim: number, g: Gr
 }
 
 /** the chooser's music input at a boundary (beatMusic, rows of dim + 8) + the bar's beats -> how much the music's next
- * bar repeats its last: the correlation of the onset envelope (feature 0) over the min(meter, BEFORE) beats before the
- * boundary with the same beats after it, 0 where negative or flat (beat_dance.music_repeat) */
+ * bar repeats its last: the correlation c of the onset envelope (feature 0) over the min(meter, BEFORE) beats before
+ * the boundary with the same beats after it, read above spec "echo".repeat_floor: max(c - floor, 0) / (1 - floor), 0
+ * where flat (beat_dance.music_repeat) */
 export function musicRepeat(music: ArrayLike<number>, dim: number, meter: number): number {
   const F = dim + 8,
     n = Math.min(meter, BEFORE) * PER_BEAT,
@@ -171,7 +173,7 @@ export function musicRepeat(music: ArrayLike<number>, dim: number, meter: number
     bb += b * b;
   }
   const den = Math.sqrt(aa * bb);
-  return den > 1e-12 ? Math.max(ab / den, 0) : 0;
+  return den > 1e-12 ? Math.max(ab / den - ECHO_FLOOR, 0) / (1 - ECHO_FLOOR) : 0;
 }
 
 /** the count a unit's first beat keeps: its genre's bar (3 or 4 beats) */

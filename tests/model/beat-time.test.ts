@@ -7,6 +7,7 @@ import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
+import motionSpec from '../../spec/motion.json';
 import { barEcho, echoProfile, unitEchoes } from '../../src/model/bar-echo.ts';
 import { beatMusic, draw, type Grid, gridFrame, levelGrid, musicRepeat, type UnitLibrary, warp } from '../../src/model/beat-time.ts';
 import { generateClip } from '../../src/model/generate.ts';
@@ -196,5 +197,44 @@ describe('beat-time parts', () => {
     for (let i = 60; i < 240; i++) music[i * F] = mx - music[i * F];
     expect(musicRepeat(music, 35, 4)).toBe(0);
     expect(musicRepeat(new Float32Array(240 * F), 35, 3)).toBe(0);
+  });
+
+  it('musicRepeat counts the correlation only above spec "echo".repeat_floor: (c - floor) / (1 - floor), else 0', () => {
+    const F = 43;
+    const floor = motionSpec.echo.repeat_floor;
+    const n = 60;
+    const last = Array.from({ length: n }, (_, i) => Math.sin(i * 0.7) + Math.cos(i * 1.9));
+    const noise = Array.from({ length: n }, (_, i) => Math.sin(i * 2.3 + 1) * Math.cos(i * 0.31));
+    const corr = (a: number[], b: number[]) => {
+      const ma = a.reduce((x, y) => x + y, 0) / a.length;
+      const mb = b.reduce((x, y) => x + y, 0) / b.length;
+      let ab = 0;
+      let aa = 0;
+      let bb = 0;
+      for (let i = 0; i < a.length; i++) {
+        ab += (a[i] - ma) * (b[i] - mb);
+        aa += (a[i] - ma) ** 2;
+        bb += (b[i] - mb) ** 2;
+      }
+      return ab / Math.sqrt(aa * bb);
+    };
+    const seen: number[] = [];
+    for (const mix of [0.5, 6]) {
+      const next = last.map((v, i) => v + mix * noise[i]);
+      const music = new Float32Array(240 * F);
+      for (let i = 0; i < n; i++) {
+        music[i * F] = 0;
+        music[(60 - n + i) * F] = last[i];
+        music[(60 + i) * F] = next[i];
+      }
+      const c = corr(
+        Array.from({ length: n }, (_, i) => music[(60 - n + i) * F]),
+        Array.from({ length: n }, (_, i) => music[(60 + i) * F]),
+      );
+      seen.push(c);
+      expect(musicRepeat(music, 35, 4)).toBeCloseTo(Math.max(c - floor, 0) / (1 - floor), 5);
+    }
+    expect(seen[0]).toBeGreaterThan(floor); // one case above the floor, one under it
+    expect(seen[1]).toBeLessThan(floor);
   });
 });

@@ -24,7 +24,7 @@ import numpy as np
 
 from .data import recentre
 from .skeleton import NUM_JOINTS
-from .spec import ECHO_BINS, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
+from .spec import ECHO_BINS, ECHO_FLOOR, FEAT, FPS, MUSIC, MUSIC_DIM, PAST, ROT, K
 from .units import METER, Unit, attach, echo_profile, step_speeds, unit_echo, warp
 
 BEFORE = 4  # beats of music before the boundary in the chooser's music input
@@ -185,15 +185,15 @@ def bar_echo(motion: np.ndarray, start: float, end: float, meter: int, profiles:
 
 def music_repeat(music: np.ndarray, meter: int) -> float:
     """the chooser's music input at a boundary (beat_music) + the bar's beats -> how much the music's next bar repeats
-    its last: the correlation of the onset envelope over the min(meter, BEFORE) beats before the boundary with the
-    same beats after it, 0 where negative or flat (the bar echo's weight follows it: where the music repeats its bar
-    the dance repeats its rhythm)."""
+    its last: the correlation c of the onset envelope over the min(meter, BEFORE) beats before the boundary with the
+    same beats after it, read above spec "echo".repeat_floor: max(c - floor, 0) / (1 - floor), 0 where flat (the bar
+    echo's weight follows it: where the music clearly repeats its bar the dance repeats its rhythm)."""
     n = min(meter, BEFORE) * PER_BEAT
     a = music[BEFORE * PER_BEAT - n : BEFORE * PER_BEAT, 0].astype(np.float64)
     b = music[BEFORE * PER_BEAT : BEFORE * PER_BEAT + n, 0].astype(np.float64)
     a, b = a - a.mean(), b - b.mean()
     den = float(np.sqrt((a * a).sum() * (b * b).sum()))
-    return max(float((a * b).sum()) / den, 0.0) if den > 1e-12 else 0.0
+    return max(float((a * b).sum()) / den - ECHO_FLOOR, 0.0) / (1.0 - ECHO_FLOOR) if den > 1e-12 else 0.0
 
 
 def echo_profiles(library: list[Unit]) -> list[np.ndarray]:

@@ -538,6 +538,30 @@ def keep_choice(t: SimpleNamespace, key: str, record: dict) -> dict:
     return record
 
 
+class TorchBeatChooser:
+    """a tuning + an echo weight -> the run's chooser behind eval_beat.BeatChooser's interface (called (past, music,
+    genre) -> logits; probs; units, genre_bpm, echo, profiles), so that a tuning reads the music's share as EVAL.md
+    does through the shipped graphs."""
+
+    def __init__(self, t: SimpleNamespace, echo: float):
+        self.t, self.units, self.echo = t, t.library, float(echo)
+        self.genre_bpm = {g: genre_bpm(t.library, g) for g in {u.genre for u in t.library} | {"all"}}
+        self.profiles = echo_profiles(t.library) if echo else None
+        self.temperature = float(t.lib["weights"].get("temperature", 1.0))
+
+    def __call__(self, past, music, genre: str) -> np.ndarray:
+        prior = self.t.tb(past[None], genre)
+        with torch.no_grad():
+            return self.t.ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), torch.as_tensor(prior))[
+                0
+            ].numpy()
+
+    def probs(self, logits, genre: str, bar: int) -> np.ndarray:
+        from .eval_beat import choice_probs
+
+        return choice_probs(self.units, logits, genre, bar, self.temperature)
+
+
 def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dict:
     """The bar-pulse prior's weight, chosen on the validation songs: for each weight the chooser of the run in
     args.out dances each validation song's first `seconds` (its tracked grid and features, the genre's seed, no
@@ -586,16 +610,17 @@ def tune_pulse(args, weights=(0.0, 0.5, 1.0, 2.0), seconds: float = 60.0) -> dic
     return keep_choice(t, "pulse", {"songs": val_names, "seconds": seconds, "table": table, "chosen": pick["pulse"]})
 
 
-def tune_echo(args, weights=(0.0, 2.0, 4.0, 8.0, 16.0), second_s: float = 45.0) -> dict:
+def tune_echo(args, weights=(0.0, 4.0, 8.0, 16.0, 32.0, 64.0), second_s: float = 45.0) -> dict:
     """The bar echo's weight, chosen on the validation songs: for each weight the chooser of the run in args.out (with
     its bar-pulse weight) dances each validation song whole as take 0 and its first `second_s` as take 7
     (validation_dance: no RefineBank); scored by the autocorrelation of the speed signal at the song's bar (meter x
     its tracked grid's median beat; quality.autocorrelation), mean over songs and the two takes; the takes'
     agreement is shown beside it. The shipped weight is the one with the
-    highest mean bar autocorrelation whose validation music share (with the echo) stays at least args.share; it is
-    written into the run's weights (library.pt, scores.json "echo")."""
+    highest mean bar autocorrelation whose validation music share (with the echo) stays at least args.share, both at
+    the annotated boundaries (music_share) and at beats every 4 s as EVAL.md reads it (eval_beat.share_at_beats); it
+    is written into the run's weights (library.pt, scores.json "echo")."""
     from . import quality
-    from .eval_beat import load_grid
+    from .eval_beat import load_grid, share_at_beats
     from .eval_score import split_motion
     from .fk import fk
 
@@ -611,6 +636,11 @@ def tune_echo(args, weights=(0.0, 2.0, 4.0, 8.0, 16.0), second_s: float = 45.0) 
         return s, float(quality.autocorrelation(s, lag)[lag])
 
     truth = {n: at_bar(files[n][0], load_grid(data / "features" / f"{n}.grid.json"))[1] for n in val_names}
+    # the validation songs' captured dance, for the music's share at their beats as EVAL.md reads it on the held-out
+    # songs (eval_beat.share_at_beats: pasts every 4 s, not only at annotated boundaries)
+    val_seqs = [
+        s for s in D.load_dataset(data, min_frames=60) if s.feat is not None and s.name.split("@")[0] in val_names
+    ]
     table = []
     for w in weights:
         bars, agree, per_song = [], [], {}
@@ -624,16 +654,19 @@ def tune_echo(args, weights=(0.0, 2.0, 4.0, 8.0, 16.0), second_s: float = 45.0) 
             agree.append(quality.timing_agreement(sa, sb) or 0.0)
             per_song[n] = [round(ba, 3), round(bb, 3)]
         share = music_share(ch, library, examples, files, tb, pool=val, echo=w)["share"]
+        at_beats, _ = share_at_beats(TorchBeatChooser(t, w), data, val_seqs)
         row = {
             "echo": w,
             "val_bar_autocorrelation": float(np.mean(bars)),
             "val_take_agreement": float(np.mean(agree)),
             "val_share": share,
+            "val_share_at_beats": at_beats,
             "per_song": per_song,
         }
         table.append(row)
         print(json.dumps(row), flush=True)
-    ok = [r for r in table if r["val_share"] is not None and r["val_share"] >= args.share] or table[:1]
+    shares = ("val_share", "val_share_at_beats")
+    ok = [r for r in table if all(r[k] is not None and r[k] >= args.share for k in shares)] or table[:1]
     pick = max(ok, key=lambda r: r["val_bar_autocorrelation"])
     record = {
         "songs": val_names,
@@ -890,8 +923,9 @@ def write_report(run: Path, models: Path, machine: str) -> Path:
             "At each boundary every unit's logit gains a weight times the cosine of its first beats' speed profile "
             "(half-beat bins, zero-mean, unit-norm) with the plan's over the same beats of the bar before the boundary "
             '(beat_dance.bar_echo; spec/motion.json "echo"), times how much the music\'s next bar repeats its last '
-            "(beat_dance.music_repeat: the onset envelope's correlation over the bar before and after the boundary, 0 "
-            "where negative): where the music repeats its bar a dancer keeps the last bar's rhythm in the next. The "
+            "(beat_dance.music_repeat: the onset envelope's correlation over the bar before and after the boundary, "
+            'read above its floor, spec/motion.json "echo".repeat_floor): where the music clearly repeats its bar '
+            "a dancer keeps the last bar's rhythm in the next. The "
             "unit drawn last is not drawn again (the dances repeat a CAU at 0.8% of their boundaries). The weight is "
             f"chosen by `python -m nonstop.beat_train --tune-echo` on the validation songs ({', '.join(ec['songs'])}): "
             f"each danced whole as take 0 and for its first {ec['second_s']:.0f} s as take 7 (its tracked grid and "
@@ -899,18 +933,20 @@ def write_report(run: Path, models: Path, machine: str) -> Path:
             "bar autocorrelation = the autocorrelation of the dance's speed signal at the song's bar (meter x the "
             "median beat of its tracked grid), mean over songs and both takes; takes = the two takes' speed-signal "
             "correlation (mean); share = the music's share of the choice at the validation boundaries, the echo of "
-            "the captured bar before each boundary included (weighed by each music's repeat). The shipped weight has "
-            "the highest bar autocorrelation "
-            f"with a share of at least the target. The truth's own bar autocorrelation there: {tr}.",
+            "the captured bar before each boundary included (weighed by each music's repeat); share at beats = the same "
+            "at the captured dance's beats every 4 s, as EVAL.md reads it on the held-out songs "
+            "(eval_beat.share_at_beats). The shipped weight has the highest bar autocorrelation "
+            f"with both shares at least the target. The truth's own bar autocorrelation there: {tr}.",
             "",
-            "| weight | bar autocorrelation | takes | share | per song (take 0, take 7) |",
-            "|---|---|---|---|---|",
+            "| weight | bar autocorrelation | takes | share | share at beats | per song (take 0, take 7) |",
+            "|---|---|---|---|---|---|",
         ]
         for r in ec["table"]:
             per = ", ".join(f"{n} {v[0]} / {v[1]}" for n, v in r["per_song"].items())
+            beats = r.get("val_share_at_beats")
             L.append(
                 f"| {r['echo']} | {r['val_bar_autocorrelation']:.3f} | {r['val_take_agreement']:.3f} | "
-                f"{r['val_share']:.3f} | {per} |"
+                f"{r['val_share']:.3f} | {'-' if beats is None else f'{beats:.3f}'} | {per} |"
             )
         L += ["", f"Shipped: bar-echo weight **{ec['chosen']}**.", ""]
     path = Path(models) / "BEAT_TIME.md"

@@ -60,24 +60,37 @@ class BeatChooser:
         return self.chooser.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 
     def probs(self, logits, genre: str, bar: int) -> np.ndarray:
-        allowed = allowed_units(self.units, genre, bar)
-        z = np.where(allowed, logits.astype(np.float64) / float(self.m["beat_time"].get("temperature", 1.0)), -np.inf)
-        p = np.exp(z - z.max())
-        return p / p.sum()
+        return choice_probs(self.units, logits, genre, bar, float(self.m["beat_time"].get("temperature", 1.0)))
+
+
+def choice_probs(units: list, logits, genre: str, bar: int, temperature: float) -> np.ndarray:
+    """units, logits (U,), genre, bar position, temperature -> softmax(logits / T) over the units the loop allows
+    there (beat_dance.allowed_units)."""
+    allowed = allowed_units(units, genre, bar)
+    z = np.where(allowed, np.asarray(logits, np.float64) / temperature, -np.inf)
+    p = np.exp(z - z.max())
+    return p / p.sum()
 
 
 def beat_music_share(models, manifest: dict, data, songs: list, every_s: float = 4.0, per_song: int = 20):
-    """held-out Seqs (whole songs with features) -> (music share, pasts used)."""
-    ch = BeatChooser(models, manifest)
+    """held-out Seqs (whole songs with features) -> (music share, pasts used), through the shipped graphs."""
+    return share_at_beats(BeatChooser(models, manifest), data, songs, every_s, per_song)
+
+
+def share_at_beats(ch, data, songs: list, every_s: float = 4.0, per_song: int = 20):
+    """a chooser (BeatChooser's interface: called (past, music, genre) -> logits, probs(logits, genre, bar), units,
+    genre_bpm, echo, profiles) + Seqs with features (whole songs, or pieces named <song>@a-b) -> (music share, pasts
+    used). Each piece is paired with the next piece of another song."""
+    name = lambda s: s.name.split("@")[0]  # noqa: E731  (the song a piece is cut from: its features and grid)
     grids, feats = {}, {}
     for s in songs:
-        grids[s.name] = load_grid(Path(data) / "features" / f"{s.name}.grid.json")  # Tang: the song is named so
+        grids[s.name] = load_grid(Path(data) / "features" / f"{name(s)}.grid.json")  # Tang: the song is named so
         feats[s.name] = s.feat[:, :FEAT]
     same, other = [], []
     for i, s in enumerate(songs):
         genre = s.genre
         g = level_grid(grids[s.name], ch.genre_bpm.get(genre, ch.genre_bpm["all"]))
-        others = [o for o in songs if o.name != s.name]
+        others = [o for o in songs if name(o) != name(s)]
         if not others:
             continue
         o = others[i % len(others)]

@@ -366,8 +366,9 @@ def write_markdown(entries: list[dict], path, info: dict) -> None:
             pm = e["freeze_per_minute"]
             n = max(len(v) for v in pm.values()) if pm else 0
             L += [
-                "Frozen fraction per song minute (all test songs that reach that minute; gt: minutes of the "
-                "captured dance):",
+                "Frozen fraction per song minute (all test songs that reach that minute while their music plays: "
+                "windows that start one beat after a song's last beat are left out, eval_score.sounding_end; gt: "
+                "minutes of the captured dance):",
                 "",
                 "| variant | " + " | ".join(f"min {i + 1}" for i in range(n)) + " |",
                 "|---|" + "---|" * n,

@@ -99,6 +99,15 @@ def music_beats_in(feat, first: int, n: int) -> np.ndarray:
     return b.astype(np.int64)
 
 
+def sounding_end(beats, n: int) -> int:
+    """beat frames of a motion's music (its own clock), its length -> the frame one beat interval (the median) after
+    its last beat, at most n: where the music has ended (n without two beats)."""
+    b = np.asarray(beats, np.float64)
+    if len(b) < 2:
+        return n
+    return int(min(n, np.ceil(b[-1] + np.median(np.diff(b)))))
+
+
 def _mean(xs):
     xs = [x for x in xs if x is not None]
     return float(np.mean(xs)) if xs else None
@@ -176,9 +185,15 @@ def still_pose_rate(motions: list[np.ndarray], th: dict) -> float | None:
     return frozen_shares(motions, th)[1]
 
 
-def freeze_per_minute(motions: list[np.ndarray], th: dict) -> list[float]:
-    """[(T,219)] -> frozen fraction per song minute (the minute's freezing windows, of every song that reaches it)."""
+def freeze_per_minute(motions: list[np.ndarray], th: dict, ends=None) -> list[float]:
+    """[(T,219)] [, per motion the frame where its music ends (sounding_end; None: it plays throughout)] -> frozen
+    fraction per song minute (the minute's freezing windows, of every song that reaches it). A window that starts
+    after its music has ended is left out: a dance that holds its last pose when the song stops has not frozen."""
     flags = [freeze_flags(m, th) for m in motions]
+    if ends is not None:
+        flags = [
+            f[: int(np.ceil(e / FREEZING_WINDOW))] if e is not None else f for f, e in zip(flags, ends, strict=True)
+        ]
     n = max((len(f) for f in flags), default=0)
     per = 60 * FPS // FREEZING_WINDOW  # freezing windows per minute
     out = []

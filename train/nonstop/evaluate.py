@@ -67,6 +67,7 @@ from .eval_score import (
     seed_frames,
     segment_starts,
     sensitivity_over_pairs,
+    sounding_end,
     split_motion,
     timing_row,
     timing_song,
@@ -472,7 +473,9 @@ def evaluate(
         ]
         rows = [score_row("gt", gt_recs, ref_k, ref_g, *frozen_shares(gt_whole, th))]
         rows += [gt_train_row] if gt_train_row else []
-        per_minute = {"gt": freeze_per_minute(gt_whole, th)}
+        # per minute, the windows while each song's music plays (the truth's captured span lies inside it)
+        gt_ends = [sounding_end(music_beats_in(s.feat, s.offset, len(s.motion)), len(s.motion)) for s in song_test]
+        per_minute = {"gt": freeze_per_minute(gt_whole, th, gt_ends)}
         pairs = same_key_pairs([genre_for(s, manifest) for s in song_test])  # songs of one genre share its seed
         gt_view = view_row(
             "gt",
@@ -496,7 +499,10 @@ def evaluate(
                 curves.setdefault(s.name, {})[arm.name] = x.astype(np.float32)  # what the cache holds, half the memory
             wholes[arm.name] = whole
             rows.append(score_row(arm.name, recs, ref_k, ref_g, *frozen_shares(whole, th)))
-            per_minute[arm.name] = freeze_per_minute(whole, th)
+            ends = [
+                sounding_end(music_beats_in(s.feat, 0, len(x)), len(x)) for s, x in zip(song_test, whole, strict=True)
+            ]
+            per_minute[arm.name] = freeze_per_minute(whole, th, ends)
             view.append(
                 view_row(
                     arm.name,

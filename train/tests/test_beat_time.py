@@ -219,6 +219,25 @@ def test_music_repeat_reads_how_much_the_next_bar_repeats_the_last():
     assert music_repeat(np.zeros((240, 43), np.float32), 3) == 0.0  # flat: no repeat
 
 
+def test_music_repeat_counts_only_above_its_floor():
+    from nonstop.beat_dance import BEFORE, PER_BEAT, music_repeat
+    from nonstop.spec import ECHO_FLOOR
+
+    n, c = 4 * PER_BEAT, BEFORE * PER_BEAT
+    rng = np.random.default_rng(3)
+    bar = rng.standard_normal(n)
+    other = rng.standard_normal(n)
+    for mix, expect_zero in ((0.3, False), (1.5, True)):  # the next bar: the last one plus noise
+        music = np.zeros((240, 43), np.float32)
+        music[c - n : c, 0] = bar
+        music[c : c + n, 0] = bar + mix * other
+        corr = float(np.corrcoef(music[c - n : c, 0], music[c : c + n, 0])[0, 1])
+        assert (corr < ECHO_FLOOR) == expect_zero, corr
+        want = max(corr - ECHO_FLOOR, 0.0) / (1 - ECHO_FLOOR)
+        assert music_repeat(music, 4) == pytest.approx(want, abs=1e-6)
+    assert ECHO_FLOOR == 0.5  # spec/motion.json "echo".repeat_floor, which beat-time.ts reads too
+
+
 def test_plan_never_draws_a_unit_twice_in_a_row():
     units = [_unit(beats=4, genre="rumba", bar=0, tag="a"), _unit(beats=4, genre="rumba", bar=0, tag="b")]
     grid = Grid(24 + 30 * np.arange(40.0), 4, 0)

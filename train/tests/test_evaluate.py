@@ -178,6 +178,20 @@ def test_freezing_per_minute_follows_the_song(tmp_path):
     assert S.freeze_rate([m], th) == pytest.approx(90 / 150)  # windows 60..149 of 150
 
 
+def test_freezing_per_minute_leaves_out_windows_after_the_music_ends():
+    rng = np.random.default_rng(5)
+    m = clip(60 * 150, rng, still_from=60 * 125)  # 2.5 min, still from 125 s on
+    dp, dt = metrics.window_deltas(*S.split_motion(clip(600, rng)))
+    th = {"pose_threshold": 0.2 * dp.min(), "trans_threshold": 0.2 * dt.min()}
+    assert S.freeze_per_minute([m], th)[2] == pytest.approx(25 / 30)  # 125..150 s still: frozen as the song plays
+    beats = np.arange(30, 60 * 124, 30)  # the music's beats end at 123.5 s, so it has ended by 124 s
+    end = S.sounding_end(beats, len(m))
+    assert end == beats[-1] + 30
+    pm = S.freeze_per_minute([m], th, [end])
+    assert pm[:2] == [0.0, 0.0] and pm[2] == 0.0  # the minute holds only 120..124 s, all moving
+    assert S.sounding_end([10], 500) == 500 and S.sounding_end(beats, 1000) == 1000  # one beat; or past the end
+
+
 def test_plot_writes_a_png(tmp_path):
     rng = np.random.default_rng(4)
     th = {"pose_threshold": 0.002, "trans_threshold": 0.001}
