@@ -550,11 +550,10 @@ class TorchBeatChooser:
         self.temperature = float(t.lib["weights"].get("temperature", 1.0))
 
     def __call__(self, past, music, genre: str) -> np.ndarray:
-        prior = self.t.tb(past[None], genre)
+        prior = torch.as_tensor(self.t.tb(past[None], genre))
         with torch.no_grad():
-            return self.t.ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), torch.as_tensor(prior))[
-                0
-            ].numpy()
+            logits = self.t.ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), prior)
+        return logits[0].numpy()
 
     def probs(self, logits, genre: str, bar: int) -> np.ndarray:
         from .eval_beat import choice_probs
