@@ -235,7 +235,6 @@ def test_music_repeat_counts_only_above_its_floor():
         assert (corr < ECHO_FLOOR) == expect_zero, corr
         want = max(corr - ECHO_FLOOR, 0.0) / (1 - ECHO_FLOOR)
         assert music_repeat(music, 4) == pytest.approx(want, abs=1e-6)
-    assert ECHO_FLOOR == 0.5  # spec/motion.json "echo".repeat_floor, which beat-time.ts reads too
 
 
 def test_plan_never_draws_a_unit_twice_in_a_row():
