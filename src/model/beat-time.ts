@@ -447,10 +447,11 @@ export class Planner {
       }
       beatMusic(this.feat, this.featFrames, this.featDim, g, this.b, this.music);
       let logits: ArrayLike<number> = await this.choose(this.past, this.music);
-      if (this.echoes) {
-        const e = barEcho(this.data, T, gridFrame(g, this.b - g.meter), gridFrame(g, this.b), g.meter, this.echoes);
-        const w = lib.echo * musicRepeat(this.music, this.featDim, g.meter);
-        for (let u = 0; u < e.length; u++) e[u] = logits[u] + w * e[u];
+      const echoW = this.echoes ? lib.echo * musicRepeat(this.music, this.featDim, g.meter) : 0;
+      if (echoW > 0) {
+        // the echo's FK over the last bar only where the music repeats it (under the floor its weight is 0)
+        const e = barEcho(this.data, T, gridFrame(g, this.b - g.meter), gridFrame(g, this.b), g.meter, this.echoes!);
+        for (let u = 0; u < e.length; u++) e[u] = logits[u] + echoW * e[u];
         logits = e;
       }
       const allowed = allowedUnits(lib, this.genre, mod(this.b - g.downbeat, g.meter));

@@ -244,10 +244,10 @@ def plan_dance(
     while len(plan) < frames + K:
         music = beat_music(feat, grid, b)
         logits = choose(recentre(plan[-PAST:]), music)
-        if echo:
+        w = echo * music_repeat(music, grid.meter) if echo else 0.0
+        if w > 0:  # the echo's FK over the last bar only where the music repeats it (under the floor w is 0)
             start, end = grid.frame(np.array([b - grid.meter, b], np.float64))
-            repeat = music_repeat(music, grid.meter)
-            logits = logits + echo * repeat * bar_echo(plan, start, end, grid.meter, profiles)
+            logits = logits + w * bar_echo(plan, start, end, grid.meter, profiles)
         allowed = allowed_units(library, genre, grid.bar_position(b))
         if back:  # the first unit starts `back` beats inside the seed: it must reach past the seed's end
             allowed &= np.array([u.beats > back for u in library])

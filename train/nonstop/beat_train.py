@@ -478,6 +478,14 @@ def validation_songs(examples: list[dict]) -> list[str]:
     return sorted(picks)
 
 
+def torch_logits(ch, tb, past, music, genre: str) -> np.ndarray:
+    """a chooser in eval mode, TransitBank (TB), past (120,219) recentred, music (240,MUSIC_DIM), genre -> its logits
+    (U,) with the genre's prior, as chooser.onnx gives them."""
+    prior = torch.as_tensor(tb(past[None], genre))
+    with torch.no_grad():
+        return ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), prior)[0].numpy()
+
+
 def validation_dance(ch, tb, library, files, data, models, man, name, take, frames=None, echo=0.0):
     """the run's chooser dances a song of the data (its tracked grid and features, the genre's seed, no RefineBank:
     beat_dance.plan_dance) -> (its first `frames` world frames (None: the whole song), its grid)."""
@@ -492,9 +500,7 @@ def validation_dance(ch, tb, library, files, data, models, man, name, take, fram
     frames = len(feat) if frames is None else frames
 
     def choose(past, music):
-        prior = tb(past[None], genre)
-        with torch.no_grad():
-            return ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), torch.as_tensor(prior))[0].numpy()
+        return torch_logits(ch, tb, past, music, genre)
 
     noise = take_noise(take, 2000, 1)[:, 0]
     plan, _, _ = plan_dance(choose, library, feat, grid, seed, frames, genre, noise, echo=echo)
@@ -547,13 +553,12 @@ class TorchBeatChooser:
         self.t, self.units, self.echo = t, t.library, float(echo)
         self.genre_bpm = {g: genre_bpm(t.library, g) for g in {u.genre for u in t.library} | {"all"}}
         self.profiles = echo_profiles(t.library) if echo else None
-        self.temperature = float(t.lib["weights"].get("temperature", 1.0))
+        # the loop's draw temperature (the manifest's, as BeatChooser reads it); the weights' "temperature" is the
+        # chooser's own, inside its logits already
+        self.temperature = float((t.man.get("beat_time") or {}).get("temperature", 1.0))
 
     def __call__(self, past, music, genre: str) -> np.ndarray:
-        prior = torch.as_tensor(self.t.tb(past[None], genre))
-        with torch.no_grad():
-            logits = self.t.ch(torch.as_tensor(past[None]), torch.as_tensor(music[None]), prior)
-        return logits[0].numpy()
+        return torch_logits(self.t.ch, self.t.tb, past, music, genre)
 
     def probs(self, logits, genre: str, bar: int) -> np.ndarray:
         from .eval_beat import choice_probs

@@ -186,14 +186,12 @@ def still_pose_rate(motions: list[np.ndarray], th: dict) -> float | None:
 
 
 def freeze_per_minute(motions: list[np.ndarray], th: dict, ends=None) -> list[float]:
-    """[(T,219)] [, per motion the frame where its music ends (sounding_end; None: it plays throughout)] -> frozen
+    """[(T,219)] [, per motion the frame where its music ends (sounding_end)] -> frozen
     fraction per song minute (the minute's freezing windows, of every song that reaches it). A window that starts
     after its music has ended is left out: a dance that holds its last pose when the song stops has not frozen."""
     flags = [freeze_flags(m, th) for m in motions]
     if ends is not None:
-        flags = [
-            f[: int(np.ceil(e / FREEZING_WINDOW))] if e is not None else f for f, e in zip(flags, ends, strict=True)
-        ]
+        flags = [f[: int(np.ceil(e / FREEZING_WINDOW))] for f, e in zip(flags, ends, strict=True)]
     n = max((len(f) for f in flags), default=0)
     per = 60 * FPS // FREEZING_WINDOW  # freezing windows per minute
     out = []
