@@ -8,7 +8,7 @@
 //           Download video -> <out>/song-nonstop.webm, exactly what a user downloads
 // 3. beats: the song's grid as the page reads it (decode-node, computeFeatures, gridFromFeatures)
 // 4. score: the film's motion energy (mean absolute change of 320 x 180 grey pixels from one video frame to the next)
-//           through quality.py's beat locking (nonstop.film_score): its local minima over +-1/6 s from 3 s on (the
+//           through quality.py's beat locking (nonstop.eval.film_score): its local minima over +-1/6 s from 3 s on (the
 //           dancer's still moments), their phase locking to the song's beats, to the same beats at 1.15x spacing (the
 //           control), and the level random phases exceed 1% of the time
 // 5. look:  <out>/beats.png: the frames at 12 consecutive beats from 10 s on (the middle third, where the camera
@@ -126,7 +126,7 @@ function motionEnergy(video: string): Float64Array {
 }
 
 /** 4b. motion energy, beat times (s) -> quality.py's beat locking of its still moments from 3 s on (its local minima
- * over +-1/6 s; nonstop.film_score): {plv, plv_control, plv_chance, beats, lock_ratio} */
+ * over +-1/6 s; nonstop.eval.film_score): {plv, plv_control, plv_chance, beats, lock_ratio} */
 function locking(
   e: Float64Array,
   beats: ArrayLike<number>,
@@ -136,7 +136,7 @@ function locking(
   writeFileSync(path, JSON.stringify({ fps: FILM_FPS, energy: Array.from(e.subarray(1)), beats: Array.from(beats), from_s: 3 }));
   const python = join(REPO, '.venv/bin/python');
   if (!existsSync(python)) throw new Error('no .venv/bin/python (the Python environment): run bash tools/setup.sh');
-  return JSON.parse(execFileSync(python, ['-m', 'nonstop.film_score', path], { cwd: join(REPO, 'train'), encoding: 'utf8' }));
+  return JSON.parse(execFileSync(python, ['-m', 'nonstop.eval.film_score', path], { cwd: join(REPO, 'train'), encoding: 'utf8' }));
 }
 
 /** 5. video, beat times, out -> <out>/beats.png: the middle third of the frames at 12 consecutive beats from 10 s on */

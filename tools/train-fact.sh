@@ -13,7 +13,7 @@ mkdir -p runs
 PY=../.venv/bin/python
 export OMP_NUM_THREADS=1
 test -f runs/banks/ckpt.pt || { echo "runs/banks/ckpt.pt missing: run npm run train:beat first (its stages 1-2)" >&2; exit 1; }
-run() { nice -n 10 $PY -m nonstop.train --config "configs/$1.json" --out "runs/$1" --no-export >> "runs/$1.out" 2>&1; }
+run() { nice -n 10 $PY -m nonstop.train.train --config "configs/$1.json" --out "runs/$1" --no-export >> "runs/$1.out" 2>&1; }
 run fact & a=$!
 run fact_side & b=$!
 wait $a; wait $b

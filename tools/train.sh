@@ -10,9 +10,9 @@ cd "$(dirname "$0")/../train"
 mkdir -p runs
 PY=../.venv/bin/python
 export OMP_NUM_THREADS=1
-run() { $PY -m nonstop.train --config "configs/$1.json" --out "runs/$1" --no-export >> "runs/$1.out" 2>&1; }
+run() { $PY -m nonstop.train.train --config "configs/$1.json" --out "runs/$1" --no-export >> "runs/$1.out" 2>&1; }
 run ship & a=$!
 run ship_side & b=$!
 wait $a; wait $b
-$PY -m nonstop.export --run runs/ship --run runs/ship_side --out ../models
-$PY -m nonstop.run_report --run runs/ship --run runs/ship_side --out ../models
+$PY -m nonstop.ship.export --run runs/ship --run runs/ship_side --out ../models
+$PY -m nonstop.eval.run_report --run runs/ship --run runs/ship_side --out ../models

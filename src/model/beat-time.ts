@@ -1,4 +1,4 @@
-// The beat-time dance (the Python twin is train/nonstop/beat_dance.py + units.py, pinned by spec/vectors/beat.json):
+// The beat-time dance (the Python twin is train/nonstop/beat/dance.py + units.py, pinned by spec/vectors/beat.json):
 // a plan of units laid on the song's beat grid, each chosen by the chooser graph and time-warped onto its beats.
 //   const plan = new Planner(units, features, grid, seed, genre, take, choose);   await plan.extend(frames);
 //   plan.data holds world frames [0, plan.frames); generate.ts feeds them through RefineBank K frames at a time.

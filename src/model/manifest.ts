@@ -51,7 +51,7 @@ export interface Manifest {
   /** the beat-time dance of the app variant (src/model/beat-time.ts), or null: the variant's predictor steps */
   beatTime: BeatTime | null;
   /** "anchors": initializers the predictors share (their anchor futures and starts), stored once in `file` as ONNX
-   * external data that each of `graphs` reads (train/nonstop/ship.py); null: every graph holds its own */
+   * external data that each of `graphs` reads (train/nonstop/ship/store.py); null: every graph holds its own */
   anchors: Anchors | null;
 }
 
@@ -221,7 +221,7 @@ const OLD_KEYS: Record<string, string> = {
   D: '"dims.prior_d"',
 };
 
-/** Validate a parsed manifest.json (as train/nonstop/export.py writes it) and return the runtime's view of it. */
+/** Validate a parsed manifest.json (as train/nonstop/ship/export.py writes it) and return the runtime's view of it. */
 export function parseManifest(json: unknown, source = 'models/manifest.json'): Manifest {
   const m = obj(source, '(root)', json);
   const old = Object.keys(OLD_KEYS).filter((k) => k in m);

@@ -1,4 +1,4 @@
-// Jitter (spec/motion.json "jitter", the same as train/nonstop/quality.py jitter_ratios / jitter): on FK world joint
+// Jitter (spec/motion.json "jitter", the same as train/nonstop/eval/quality.py jitter_ratios / jitter): on FK world joint
 // positions (src/motion/fk.ts), for every joint and frame t with t + step in the span, the ratio
 // |p(t+1) - p(t)| / (|p(t+step) - p(t)| / step); pairs whose chord |p(t+step) - p(t)| is under min_chord_m are
 // skipped; the figure is the mean over every kept (joint, t) pair. 1 for smooth straight motion, >> 1 for vibration.

@@ -1,6 +1,6 @@
 // spec/vectors/beat.json: the app's loop in beat time (generate() with src/model/beat-time.ts, onnxruntime-web in
 // Node) on the vector's chooser, units, grid (a tempo change) and features reproduces the clip beat_dance.plan_dance +
-// refine made in Python (train/nonstop/vectors.py --beat), and the plan's parts do what they say on known cases.
+// refine made in Python (train/nonstop/ship/vectors.py --beat), and the plan's parts do what they say on known cases.
 
 import { existsSync, readFileSync } from 'node:fs';
 import { readFile } from 'node:fs/promises';

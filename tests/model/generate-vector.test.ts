@@ -1,6 +1,6 @@
 // spec/vectors/generate.json: the app's generate() (onnxruntime-web, wasm, Node) on the fixed model in
 // spec/vectors/generate/ reproduces, for every variant, the frames the PyTorch loop generated for the same seed, music
-// and take (train/nonstop/vectors.py --generate; train/tests/test_vector_generate.py replays them in PyTorch).
+// and take (train/nonstop/ship/vectors.py --generate; train/tests/test_vector_generate.py replays them in PyTorch).
 
 import { readFileSync } from 'node:fs';
 import { readFile } from 'node:fs/promises';
@@ -36,7 +36,7 @@ const seed = flat(vec.seed);
 
 describe('generation-loop vector (PyTorch loop == app loop)', () => {
   it("the vector: a hypotheses model, the take's noise as Python drew it, the seed file = the JSON seed", async () => {
-    expect(manifest.noise).toBe(1); // one normal per step draws the hypothesis (train/nonstop/model.py modes)
+    expect(manifest.noise).toBe(1); // one normal per step draws the hypothesis (train/nonstop/model/networks.py modes)
     const steps = (vec.frames - manifest.past) / manifest.future;
     expect(vec.noise.length).toBe(steps);
     const n = new TakeNoise(vec.take),

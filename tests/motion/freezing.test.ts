@@ -82,7 +82,7 @@ interface VectorMotion {
 }
 const vectorsPath = fileURLToPath(new URL('../../spec/vectors/freezing.json', import.meta.url));
 
-describe('spec/vectors/freezing.json (written by train/nonstop/metrics.py)', () => {
+describe('spec/vectors/freezing.json (written by train/nonstop/eval/freezing.py)', () => {
   it('per-window delta_pose, delta_trans and flags match to 1e-6', () => {
     expect(existsSync(vectorsPath), `${vectorsPath} is missing: the model side must write it`).toBe(true);
     const v = JSON.parse(readFileSync(vectorsPath, 'utf8'));

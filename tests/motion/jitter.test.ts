@@ -36,7 +36,7 @@ function frames(n: number, at: (f: number) => [number[][], number[]]): Float64Ar
 
 describe('spec/vectors/jitter.json', () => {
   it('uses the spec rule, and jitter.ts matches quality.jitter on the whole clip and after every frame of a sliding window', () => {
-    expect(existsSync(path), `${path} is missing: run cd train && ../.venv/bin/python -m nonstop.jitter_vector`).toBe(true);
+    expect(existsSync(path), `${path} is missing: run cd train && ../.venv/bin/python -m nonstop.ship.jitter_vector`).toBe(true);
     const v: Vector = JSON.parse(readFileSync(path, 'utf8'));
     expect([v.step, v.min_chord_m]).toEqual([motionSpec.jitter.step, motionSpec.jitter.min_chord_m]);
     const T = v.trans.length;

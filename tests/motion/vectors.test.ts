@@ -39,7 +39,7 @@ const quatDiff = (a: ArrayLike<number>, b: number[]) => {
 
 describe('spec/vectors/fk.json', () => {
   it('exists and holds at least 50 poses of the agreed schema', () => {
-    expect(existsSync(path), `${path} is missing: the Python side (train/nonstop/vectors.py) must write it`).toBe(true);
+    expect(existsSync(path), `${path} is missing: the Python side (train/nonstop/ship/vectors.py) must write it`).toBe(true);
     const poses: Pose[] = JSON.parse(readFileSync(path, 'utf8')).poses;
     expect(poses.length).toBeGreaterThanOrEqual(50);
     for (const p of poses) {

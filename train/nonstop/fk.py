@@ -6,7 +6,7 @@ G_0 = R_0, p_0 = trans + offset_0; for j > 0: G_j = G_parent R_j, p_j = p_parent
 import numpy as np
 import torch
 
-from .skeleton import OFFSETS, PARENTS
+from nonstop.skeleton import OFFSETS, PARENTS
 
 
 def fk(

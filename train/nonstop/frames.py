@@ -7,7 +7,7 @@ TypeScript one. numpy only at import: torch is imported where a tensor comes in.
 
 import numpy as np
 
-from .spec import ROT
+from nonstop.spec import ROT
 
 
 def recentre(x, ref=None):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spec import BEAT_COLUMN, FEAT, MUSIC_DIM, PHASE_CYCLES
+from nonstop.spec import BEAT_COLUMN, FEAT, MUSIC_DIM, PHASE_CYCLES
 
 
 def beat_grid(beat: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:

@@ -1,6 +1,6 @@
 """The shared numbers, read from spec/*.json (the only place they are written; TypeScript reads the same files).
 
-FPS, DIM, ROT, PAST, MUSIC, K, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
+FPS, DIM, ROT, PAST, MUSIC, FUTURE, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
 GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order); JITTER_STEP, JITTER_MIN_CHORD:
 spec/motion.json "jitter"; ECHO_BINS, ECHO_FLOOR: spec/motion.json "echo". The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
 """
@@ -23,7 +23,7 @@ DIM: int = int(_motion["dim"])
 ROT: int = int(_motion["rotation_dims"])
 PAST: int = int(_motion["past_frames"])
 MUSIC: int = int(_motion["music_frames"])
-K: int = int(_motion["future_frames"])
+FUTURE: int = int(_motion["future_frames"])
 WINDOW: int = int(_motion["window"])
 FREEZING_WINDOW: int = int(_motion["freezing_window"])
 FEAT: int = int(_features["dim"])

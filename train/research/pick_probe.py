@@ -17,9 +17,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from nonstop.model import recentre
+from nonstop.model.networks import recentre
 from nonstop.spec import ROT
-from nonstop.train import TrainConfig, build_models, load_config, load_data, open_run
+from nonstop.train.train import TrainConfig, build_models, load_config, load_data, open_run
 
 
 def main():

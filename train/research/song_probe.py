@@ -1,5 +1,5 @@
 """What a viewer sees, from a training checkpoint, before any export: dances of every held-out song from one seed
-through model.rollout (the PyTorch twin of the app's loop), scored with nonstop.quality.
+through model.rollout (the PyTorch twin of the app's loop), scored with nonstop.eval.quality.
 
     python -m research.song_probe --run runs/ship --run runs/probe_phase --variant baseline --seconds 60
 
@@ -20,15 +20,15 @@ import time
 import numpy as np
 import torch
 
-from nonstop import data as D
-from nonstop import model as M
-from nonstop import quality as Q
-from nonstop.checkpoint import load_checkpoint, step_modules, uses_tb
-from nonstop.export import freezing_stats, make_seed
-from nonstop.metrics import freezing_rate
-from nonstop.run_report import generate_dance
+from nonstop.data import windows
+from nonstop.eval import quality as Q
+from nonstop.eval.freezing import freezing_rate
+from nonstop.eval.run_report import generate_dance
+from nonstop.model import networks as M
+from nonstop.ship.export import freezing_stats, make_seed
 from nonstop.skeleton import NUM_JOINTS
-from nonstop.spec import FPS, PAST, ROT, K
+from nonstop.spec import FPS, FUTURE, PAST, ROT
+from nonstop.train.checkpoint import load_checkpoint, step_modules, uses_tb
 
 
 def load(run_dirs, variant):
@@ -54,7 +54,7 @@ def load(run_dirs, variant):
 def segment_fids(seqs, songs, gen, frames) -> dict:
     """all sequences, the probe's songs, their generated frames -> FID_k, FID_g of the generated 20-s segments and the
     FID_k of the same songs' truth cut the same way, each against every train and test truth 20-s segment."""
-    from nonstop.eval_score import SEG, record, segment_starts
+    from nonstop.eval.score import SEG, record, segment_starts
 
     cut = lambda m, n: [record(m[a : a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
     ref = [r for s in seqs if s.split in ("train", "test") for r in cut(s.motion, len(s.motion))]
@@ -87,14 +87,14 @@ def accelerations(m) -> dict:
 def step_accel(dances, start=PAST) -> dict:
     """world frames (T,219) each, generated from frame `start` in K-frame steps -> per step position k (0..K-1) the
     mean of each of accelerations() over the frames at step frame k."""
-    sums, n = {}, np.zeros(K)
+    sums, n = {}, np.zeros(FUTURE)
     for m in dances:
         t = np.arange(1, len(m) - 1)
         keep = t >= start
-        k = (t[keep] - start) % K
+        k = (t[keep] - start) % FUTURE
         for name, v in accelerations(m).items():
-            sums[name] = sums.get(name, 0) + np.bincount(k, v[keep], K)
-        n += np.bincount(k, None, K)
+            sums[name] = sums.get(name, 0) + np.bincount(k, v[keep], FUTURE)
+        n += np.bincount(k, None, FUTURE)
     return {name: [round(float(x), 2) for x in v / np.maximum(n, 1)] for name, v in sums.items()}
 
 
@@ -126,7 +126,7 @@ def main():
         pred.c.temperature = a.temperature
     with torch.no_grad():
         rb.log_scale += float(np.log(a.rb_sharpen))
-    seqs = D.load_dataset(ck["data_dir"])
+    seqs = windows.load_dataset(ck["data_dir"])
     songs = [s for s in seqs if s.split == "test" and s.feat is not None][:8]
     st = {k: np.asarray(v) for k, v in src["stats"].items()}
     bank, keys, values = ck["banks"][-1], ck["keys"][-1], ck["values"][-1]
@@ -141,7 +141,7 @@ def main():
         t = s.motion[:frames]
         truth.append(Q.positions(t[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), t[:, ROT:]))
     if a.sheet:
-        from nonstop.contact_sheet import plot_contact_sheet
+        from nonstop.eval.contact_sheet import plot_contact_sheet
 
         rows = {}
         for i in range(min(3, len(songs))):

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.datasets import aistpp
+from nonstop.data.datasets import aistpp
+from nonstop.data.motion_io import load_motion, save_motion
 from nonstop.fk import fk
-from nonstop.motion_io import load_motion, save_motion
 from nonstop.skeleton import JOINT_INDEX as J
 
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", Path(__file__).resolve().parents[2] / ".." / "shared" / "data"))

@@ -1,4 +1,4 @@
-"""nonstop.beat_score: the scoring on a synthetic case with known answers, and on the real Tang 2018 songs (skipped
+"""nonstop.beat.grid_score: the scoring on a synthetic case with known answers, and on the real Tang 2018 songs (skipped
 with a message when <NONSTOP_SHARED_DATA> or the grids are absent). Grids come from data/features/<stem>.grid.json
 when every song has one newer than its mp3, else the Node features CLI computes them into a temp dir.
 """
@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop import beat_score as bs
+from nonstop.beat import grid_score as bs
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", REPO.parent / "shared" / "data"))

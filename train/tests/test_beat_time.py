@@ -1,4 +1,4 @@
-"""Beat time (nonstop.units, nonstop.beat_dance): the shared vector replayed in Python, and known answers."""
+"""Beat time (nonstop.beat.units, nonstop.beat.dance): the shared vector replayed in Python, and known answers."""
 
 import json
 from pathlib import Path
@@ -6,17 +6,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.beat_dance import Grid, allowed_units, count_in, draw, join_count, level_grid, pick_genre, plan_dance
+from nonstop.beat.dance import Grid, allowed_units, count_in, draw, join_count, level_grid, pick_genre, plan_dance
+from nonstop.beat.units import Unit, attach, boundary_offsets, warp
 from nonstop.noise import take_noise
-from nonstop.ship import read_units
-from nonstop.units import Unit, attach, boundary_offsets, warp
+from nonstop.ship.store import read_units
 
 VECTORS = Path(__file__).resolve().parents[2] / "spec" / "vectors"
 
 
 def test_vector_replays():
     ort = pytest.importorskip("onnxruntime")
-    from nonstop.beat_dance import refine
+    from nonstop.beat.dance import refine
 
     v = json.loads((VECTORS / "beat.json").read_text())
     man = json.loads((VECTORS / "beat" / "manifest.json").read_text())
@@ -55,7 +55,7 @@ def test_vector_replays():
 def test_units_file_roundtrip(tmp_path):
     """ship.write_units / read_units: rotations as float16 (exact halves come back as they were), translations float32,
     the rotations block first; float32 frames where the manifest names no units_dtype."""
-    from nonstop.ship import UNITS_DTYPE, write_units
+    from nonstop.ship.store import UNITS_DTYPE, write_units
 
     rng = np.random.default_rng(0)
     x = rng.normal(0, 1, (5, 219)).astype(np.float32)
@@ -164,7 +164,7 @@ def test_plan_starts_on_the_count():
 
 
 def test_bar_pulse_favours_the_unit_whose_speed_keeps_the_bar():
-    from nonstop.beat_train import bar_pulse
+    from nonstop.beat.chooser import bar_pulse
 
     def paced(depth, cycle_beats=3, beats=6, period=30.0):
         u = _unit(beats=beats, period=period)
@@ -180,8 +180,8 @@ def test_bar_pulse_favours_the_unit_whose_speed_keeps_the_bar():
 
 
 def test_bar_echo_favours_the_unit_that_keeps_the_last_bars_rhythm():
-    from nonstop.beat_dance import bar_echo, echo_profiles
-    from nonstop.units import echo_profile
+    from nonstop.beat.dance import bar_echo, echo_profiles
+    from nonstop.beat.units import echo_profile
 
     # the profile: half-beat bin means, zero-mean, unit-norm; a flat speed has none
     ramp = echo_profile(np.repeat([1.0, 2.0, 3.0, 4.0], 15), 30.0, 2)
@@ -208,7 +208,7 @@ def test_bar_echo_favours_the_unit_that_keeps_the_last_bars_rhythm():
 
 
 def test_music_repeat_reads_how_much_the_next_bar_repeats_the_last():
-    from nonstop.beat_dance import BEFORE, PER_BEAT, music_repeat
+    from nonstop.beat.dance import BEFORE, PER_BEAT, music_repeat
 
     t = np.arange(240) / PER_BEAT - BEFORE  # beats from the boundary
     music = np.zeros((240, 43), np.float32)
@@ -220,7 +220,7 @@ def test_music_repeat_reads_how_much_the_next_bar_repeats_the_last():
 
 
 def test_music_repeat_counts_only_above_its_floor():
-    from nonstop.beat_dance import BEFORE, PER_BEAT, music_repeat
+    from nonstop.beat.dance import BEFORE, PER_BEAT, music_repeat
     from nonstop.spec import ECHO_FLOOR
 
     n, c = 4 * PER_BEAT, BEFORE * PER_BEAT
@@ -249,7 +249,7 @@ def test_plan_never_draws_a_unit_twice_in_a_row():
 
 def test_boundary_offsets_find_a_shifted_copy():
     rng = np.random.default_rng(0)
-    from nonstop.data import _axis_angle_to_matrix
+    from nonstop.data.windows import _axis_angle_to_matrix
 
     n = 900
     t = np.arange(n)[:, None, None] / 60.0
@@ -274,8 +274,8 @@ def test_shipped_chooser_listens_to_the_music():
     # the shipped beat-time chooser (models/, with its TransitBank) through eval_beat: a distribution over the
     # waltz's units only, moved by the music (two songs' music at one past: the music's share of this choice > 0.05)
     pytest.importorskip("onnxruntime")
-    from nonstop.beat_dance import beat_music
-    from nonstop.eval_beat import BeatChooser
+    from nonstop.beat.dance import beat_music
+    from nonstop.eval.share import BeatChooser
 
     models = VECTORS.parents[1] / "models"
     man = json.loads((models / "manifest.json").read_text())
@@ -301,7 +301,7 @@ def test_shipped_chooser_listens_to_the_music():
 def test_refinebank_shapes_the_body_at_seams_and_never_turns_the_root():
     """beat_dance.refine: a RefineBank that turns every window half round and moves it 1 m changes only the joints
     below the root, only within reach of a seam; the root's rotation and path over the floor are the plan's either way."""
-    from nonstop.beat_dance import JOINT, refine
+    from nonstop.beat.dance import JOINT, refine
     from nonstop.rotations import orthonormalize
 
     rng = np.random.default_rng(3)

@@ -1,6 +1,6 @@
 """Our beats (the grid of src/audio/grid.ts, via the feature cache) and librosa.beat.beat_track, both scored against
-the ChoreoNet derived truth grid of the Tang 2018 songs (nonstop.beat_score), plus the cache reader
-nonstop.features.load_features.
+the ChoreoNet derived truth grid of the Tang 2018 songs (nonstop.beat.grid_score), plus the cache reader
+nonstop.data.features.load_features.
 
 librosa doubles most waltzes (172 for 86 BPM), so agreement with librosa no longer measures our beats; both are
 scored against the truth instead. Songs: every <NONSTOP_SHARED_DATA>/tang2018/*.mp3 with an annotation (skipped with
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.features import feature_slices, feature_spec, load_features
+from nonstop.data.features import feature_slices, feature_spec, load_features
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", REPO.parent / "shared" / "data"))
@@ -35,7 +35,7 @@ def run_cli(args):
 def test_beats_against_truth_with_librosa_reference(tmp_path):
     from test_beat_score import grids_dir
 
-    from nonstop import beat_score
+    from nonstop.beat import grid_score as beat_score
 
     rows = beat_score.score(SHARED, grids_dir(tmp_path), with_librosa=True)
     s = beat_score.summary(rows)
@@ -50,7 +50,7 @@ def test_beats_against_truth_with_librosa_reference(tmp_path):
     assert s["f"] >= s["librosa_f"] - 0.05
 
 
-# ---- the cache reader (nonstop.features) on real CLI output and on bad files ----
+# ---- the cache reader (nonstop.data.features) on real CLI output and on bad files ----
 
 
 def test_layout_from_spec():

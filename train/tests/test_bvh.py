@@ -4,9 +4,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.datasets import bvh
+from nonstop.data.datasets import bvh
+from nonstop.data.motion_io import validate
 from nonstop.fk import fk
-from nonstop.motion_io import validate
 from nonstop.rotations import axis_angle_to_matrix
 from nonstop.skeleton import JOINT_INDEX as J
 
@@ -93,7 +93,7 @@ def _check_retarget(path, mp, step, rep, frames):
     ids = [J[s] for s in mp]
     pts = pos[:, [b.names.index(n) for n in mp.values()]]
     R60, trans, R, tr, off, mk = bvh.retarget_positions(pts, ids, round(1 / (b.frame_time * step), 2))
-    from nonstop.datasets.ik import marker_positions
+    from nonstop.data.datasets.ik import marker_positions
 
     err = np.linalg.norm(marker_positions(R, tr, mk, off) - pts, axis=-1).mean()
     leg = np.linalg.norm(off[J["left_knee"]]) + np.linalg.norm(off[J["left_ankle"]])

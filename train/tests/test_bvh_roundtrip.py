@@ -35,26 +35,28 @@ def ts_joints(fixture_dir):
 
 
 def test_evaluate_reader_then_python_fk_matches_typescript_fk(fixture_dir):
-    from nonstop.eval_cli import read_bvh  # BVH -> (T, 219) canonical frames
+    from nonstop.eval.app_cli import read_bvh  # BVH -> (T, 219) canonical frames
 
     frames = read_bvh(fixture_dir / "fixture.bvh")
     assert frames.shape == (FRAMES, 219) and np.isfinite(frames).all()
     got = fkm.fk(frames[:, :216].reshape(FRAMES, 24, 3, 3), frames[:, 216:])
     err = np.abs(got - ts_joints(fixture_dir)).max()
-    print(f"nonstop.eval_cli.read_bvh + nonstop.fk.fk: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
+    print(
+        f"nonstop.eval.app_cli.read_bvh + nonstop.fk.fk: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames"
+    )
     assert err < 1e-3
 
 
 def test_datasets_reader_matches_typescript_fk(fixture_dir):
     try:
-        bvh = importlib.import_module("nonstop.datasets.bvh")
+        bvh = importlib.import_module("nonstop.data.datasets.bvh")
     except ModuleNotFoundError:
-        pytest.skip("nonstop.datasets.bvh (read_bvh + bvh_fk, the dataset BVH reader) is not written yet")
+        pytest.skip("nonstop.data.datasets.bvh (read_bvh + bvh_fk, the dataset BVH reader) is not written yet")
     parsed = bvh.read_bvh(fixture_dir / "fixture.bvh")  # uses the file's own OFFSETs and channel order
     assert abs(parsed.frame_time - 1 / 60) < 1e-6 and parsed.motion.shape == (FRAMES, 6 + 23 * 3)
     pos = np.asarray(bvh.bvh_fk(parsed), dtype=np.float64)
     order = [parsed.names.index(n) for n in json.loads((REPO / "spec" / "skeleton.json").read_text())["joint_names"]]
     got = pos[:, order] / 100.0  # the BVH is in centimetres
     err = np.abs(got - ts_joints(fixture_dir)).max()
-    print(f"nonstop.datasets.bvh: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
+    print(f"nonstop.data.datasets.bvh: worst joint difference {err * 1000:.2e} mm over {FRAMES} frames")
     assert err < 1e-3

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from nonstop.model import Config
-from nonstop.train import TrainConfig, load_config
+from nonstop.model.networks import Config
+from nonstop.train.train import TrainConfig, load_config
 
 TRAIN = Path(__file__).resolve().parents[1]
 CONFIGS = TRAIN / "configs"
@@ -82,7 +82,7 @@ SHIP = {
     "full_trains_read": True,
     "app_variant": "full",
 }
-# configs/tiny.json's model as it resolved before (spec/vectors/generate is built from it: nonstop.vectors)
+# configs/tiny.json's model as it resolved before (spec/vectors/generate is built from it: nonstop.ship.vectors)
 TINY_MODEL = {
     **SHIP["model"],
     **{"d": 32, "heads": 2, "ff": 64, "cross_layers": 1, "motion_stride": 2, "music_stride": 4, "z": 16, "n": 4},

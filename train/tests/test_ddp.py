@@ -1,4 +1,4 @@
-"""Training on 2 gloo processes on CPU (torchrun --standalone --nproc_per_node 2 -m nonstop.train): both ranks hold
+"""Training on 2 gloo processes on CPU (torchrun --standalone --nproc_per_node 2 -m nonstop.train.train): both ranks hold
 the same weights after every step, each step's loss and the final weights equal those of one process trained on the
 two ranks' batches together, and a run resumes mid-stage with another number of processes."""
 
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from nonstop import train as T
+from nonstop.train import train as T
 
 TRAIN = Path(__file__).resolve().parents[1]
 
@@ -30,7 +30,7 @@ def torchrun(cfg: dict, out: Path, n: int) -> str:
     out.parent.mkdir(parents=True, exist_ok=True)
     (out.parent / "cfg.json").write_text(json.dumps(cfg))
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", str(n)]
-    cmd += ["-m", "nonstop.train", "--config", str(out.parent / "cfg.json"), "--out", str(out), "--no-export"]
+    cmd += ["-m", "nonstop.train.train", "--config", str(out.parent / "cfg.json"), "--out", str(out), "--no-export"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     r = subprocess.run(cmd, cwd=TRAIN, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-4000:]

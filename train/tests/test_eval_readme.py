@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from nonstop import eval_report as R
+from nonstop.eval import report as R
 
 
 def row(name, freeze):

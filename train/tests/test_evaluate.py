@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop import eval_cli as C
-from nonstop import eval_report as R
-from nonstop import eval_score as S
-from nonstop import metrics, quality
+from nonstop.eval import app_cli as C
+from nonstop.eval import freezing as metrics
+from nonstop.eval import quality
+from nonstop.eval import report as R
+from nonstop.eval import score as S
 from nonstop.rotations import axis_angle_to_matrix
 from nonstop.skeleton import JOINT_NAMES, OFFSETS
 
@@ -374,7 +375,7 @@ def test_the_shipped_graphs_choice_is_the_distribution_the_step_draws_from():
 def test_music_shares_call_the_model_hook_at_fixed_ground_truth_pasts():
     from types import SimpleNamespace
 
-    from nonstop import evaluate as E
+    from nonstop.eval import evaluate as E
 
     rng = np.random.default_rng(6)
     manifest = {"feature_norm": {"mean": [0.5] * 43}, "genres": {"waltz": {}}}
@@ -409,7 +410,7 @@ def test_music_shares_call_the_model_hook_at_fixed_ground_truth_pasts():
 def test_an_arm_has_takes_when_its_predictor_draws_or_it_dances_in_beat_time():
     from types import SimpleNamespace
 
-    from nonstop import evaluate as E
+    from nonstop.eval import evaluate as E
 
     g = SimpleNamespace(models=None)
     beat = {"noise": 0, "beat_time": {"chooser": "c.onnx"}, "app_variant": "full"}
@@ -427,7 +428,7 @@ def test_the_default_hook_reads_no_beat_time_chooser_with_frame_time_music():
 
 
 def test_split_note_names_what_was_trained_on_which_list():
-    from nonstop.evaluate import split_note
+    from nonstop.eval.evaluate import split_note
 
     assert split_note({"data_hash": "a" * 64}, "a" * 64) == ""
     other = split_note({"data_hash": "b" * 64}, "a" * 64)

@@ -9,9 +9,9 @@ import pytest
 import torch
 from test_train_tiny import tiny_cfg
 
-from nonstop import export as E
-from nonstop import train as T
+from nonstop.ship import export as E
 from nonstop.spec import MUSIC_DIM
+from nonstop.train import train as T
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +108,7 @@ def test_half_weights_keep_float32_arithmetic_and_halve_the_file(tmp_path):
     ones stay float32); onnxruntime runs it, the outputs move by the weights' rounding alone, the file halves."""
     from onnx import TensorProto, helper, numpy_helper
 
-    from nonstop.ship import HALF_MIN, half_graph
+    from nonstop.ship.store import HALF_MIN, half_graph
 
     rng = np.random.default_rng(7)
     W = rng.normal(0, 1, (64, 256)).astype(np.float32)  # 16384 values: stored as float16

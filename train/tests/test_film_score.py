@@ -1,8 +1,8 @@
-"""nonstop.film_score: a film's motion energy against its song's beats, on the film's clock."""
+"""nonstop.eval.film_score: a film's motion energy against its song's beats, on the film's clock."""
 
 import numpy as np
 
-from nonstop.film_score import score
+from nonstop.eval.film_score import score
 
 
 def test_still_on_the_beat_locks_and_off_the_tempo_does_not():

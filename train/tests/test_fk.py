@@ -5,8 +5,8 @@ import torch
 
 from nonstop import fk as fkm
 from nonstop import skeleton as sk
-from nonstop import vectors
 from nonstop.rotations import axis_angle_to_matrix, quat_to_matrix, sixd_to_matrix
+from nonstop.ship import vectors
 
 
 def test_skeleton_reads_spec():

@@ -1,5 +1,5 @@
 """Jitter (spec/motion.json "jitter") and the shared vector spec/vectors/jitter.json: the vector is what
-nonstop.jitter_vector writes and what quality.jitter gives on its inputs; the spec's rule is quality.py's, and its
+nonstop.ship.jitter_vector writes and what quality.jitter gives on its inputs; the spec's rule is quality.py's, and its
 ground-truth figure is the one models/eval.json measured."""
 
 import json
@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop import jitter_vector as JV
-from nonstop import quality as Q
+from nonstop.eval import quality as Q
 from nonstop.fk import fk
 from nonstop.rotations import axis_angle_to_matrix
+from nonstop.ship import jitter_vector as JV
 
 ROOT = Path(__file__).resolve().parents[2]
 VECTOR = ROOT / "spec" / "vectors" / "jitter.json"
@@ -24,7 +24,7 @@ def test_vector_file_is_what_jitter_vector_writes():
     # inputs exactly (they are written rounded), figures to float noise
     for k in ("seed", "step", "min_chord_m", "window_frames", "axis_angle", "trans", "description"):
         assert have[k] == want[k], (
-            f"spec/vectors/jitter.json {k} differs: run cd train && ../.venv/bin/python -m nonstop.jitter_vector"
+            f"spec/vectors/jitter.json {k} differs: run cd train && ../.venv/bin/python -m nonstop.ship.jitter_vector"
         )
     assert have["clip"]["pairs"] == want["clip"]["pairs"]
     assert have["clip"]["jitter"] == pytest.approx(want["clip"]["jitter"], abs=1e-12)

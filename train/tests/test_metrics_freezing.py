@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop import metrics
+from nonstop.eval import freezing as metrics
 
 VECTORS = Path(__file__).resolve().parents[2] / "spec" / "vectors" / "freezing.json"
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from nonstop import data as D
-from nonstop.model import (
+from nonstop.data import windows
+from nonstop.model.networks import (
     Config,
     Predictor,
     RefineBank,
@@ -23,7 +23,7 @@ C = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0)
 
 
 def rand_motion(B=3, T=120):
-    rot = D._axis_angle_to_matrix(np.random.default_rng(0).normal(0, 0.4, (B, T, 24, 3)))
+    rot = windows._axis_angle_to_matrix(np.random.default_rng(0).normal(0, 0.4, (B, T, 24, 3)))
     trans = np.random.default_rng(1).normal(0, 0.3, (B, T, 3))
     return np.concatenate([rot.reshape(B, T, 216), trans], -1).astype(np.float32)
 
@@ -85,7 +85,7 @@ def test_hypotheses_are_drawn_by_their_probabilities_with_the_noise():
             for b in range(2):
                 assert torch.allclose(got[b], futs[b, want[b]], atol=1e-6)
     # training: the hypothesis closest to the truth wins and is fed on; its probability is learned (cross-entropy)
-    from nonstop.model import generation_step
+    from nonstop.model.networks import generation_step
 
     truth = futs[:, 2].detach()
     pick = lambda w: ((w[..., :216] - truth[:, None, :, :216]) ** 2).mean((2, 3)).argmin(1)
@@ -118,7 +118,7 @@ def test_code_halves_shapes_and_recentre():
 
 def test_recentre_is_one_function_for_numpy_windows_and_torch_batches():
     x = rand_motion(2, 30)
-    assert D.recentre is recentre  # data's windows and the model's batches use frames.recentre
+    assert windows.recentre is recentre  # data's windows and the model's batches use frames.recentre
     r = recentre(x[0])  # a (T,219) window, on its first frame
     assert np.array_equal(r, recentre(torch.as_tensor(x))[0].numpy())
     assert np.array_equal(r[0, [216, 218]], [0, 0]) and np.array_equal(r[:, :216], x[0, :, :216])
@@ -128,12 +128,12 @@ def test_recentre_is_one_function_for_numpy_windows_and_torch_batches():
 
 def test_mirror_is_an_involution_and_keeps_rotations():
     x = rand_motion(1, 10)[0]
-    m = D.mirror(x)
-    assert np.allclose(D.mirror(m), x, atol=1e-6)
+    m = windows.mirror(x)
+    assert np.allclose(windows.mirror(m), x, atol=1e-6)
     R = m[:, :216].reshape(10, 24, 3, 3)
     assert np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-5)
     assert np.allclose(np.linalg.det(R), 1, atol=1e-5)
-    names = json.loads(D.SKELETON.read_text())["joint_names"]
+    names = json.loads(windows.SKELETON.read_text())["joint_names"]
     l, r = names.index("left_wrist"), names.index("right_wrist")
     Rl = x[:, :216].reshape(10, 24, 3, 3)[:, l]
     M = np.diag([-1.0, 1, 1])
@@ -146,31 +146,31 @@ def test_tempo_stretch_keeps_one_hots_one_hot():
     feat[::25, 34] = 1
     feat[:, 0] = np.arange(300)
     pad = np.full(35, -1, np.float32)
-    out = D.music_window(feat, 10, 1.1, 240, pad)
+    out = windows.music_window(feat, 10, 1.1, 240, pad)
     assert set(np.unique(out[:, 34])) <= {0.0, 1.0}
     assert out[:, 34].sum() == ((np.arange(0, 300, 25) >= 10) & (np.arange(0, 300, 25) <= 10 + 1.1 * 239 + 0.55)).sum()
     assert np.allclose(out[:5, 0], 10 + 1.1 * np.arange(5), atol=1e-4)
-    tail = D.music_window(feat, 200, 1.0, 240, pad)  # past the song's end: padded
+    tail = windows.music_window(feat, 200, 1.0, 240, pad)  # past the song's end: padded
     assert (tail[100:, 0] == -1).all() and tail[99, 0] == 299
 
 
 def test_bad_data_gets_a_clear_error(tmp_path):
-    d = D.make_fixture(tmp_path / "d", genres=("waltz",), per_genre=2, frames=200)
+    d = windows.make_fixture(tmp_path / "d", genres=("waltz",), per_genre=2, frames=200)
     z = dict(np.load(d / "motion" / "fixture_waltz_0.npz"))
     z["trans"][5, 1] = np.nan
     np.savez(d / "motion" / "fixture_waltz_0.npz", **z)
     with pytest.raises(ValueError, match="fixture_waltz_0.npz: motion has NaN"):
-        D.load_dataset(d)
+        windows.load_dataset(d)
     (d / "motion" / "index.json").write_text("[]")
     with pytest.raises(ValueError, match="index.json: the motion list is empty"):
-        D.load_dataset(d)
+        windows.load_dataset(d)
     np.save(d / "features" / "bad.npy", np.zeros((10, 7), np.float32))
     with pytest.raises(ValueError, match=r"bad.npy: .*expected"):
-        D.load_feature_file(d / "features" / "bad.npy")
+        windows.load_feature_file(d / "features" / "bad.npy")
 
 
 def test_affinity_centres_find_the_clusters_and_survive_duplicates():
-    from nonstop.train import affinity_centres
+    from nonstop.train.train import affinity_centres
 
     rng = np.random.default_rng(0)
     centres = rng.normal(0, 10, (6, 20))
@@ -182,7 +182,7 @@ def test_affinity_centres_find_the_clusters_and_survive_duplicates():
 
 
 def test_decoder_interpolates_latents_and_can_move():
-    from nonstop.model import interp_matrix
+    from nonstop.model.networks import interp_matrix
 
     w = interp_matrix(4)
     assert w.shape == (120, 4) and torch.allclose(w.sum(1), torch.ones(120))
@@ -199,7 +199,7 @@ def test_decoder_interpolates_latents_and_can_move():
 
 
 def test_recon_loss_has_one_right_answer_per_frame():
-    from nonstop.train import dim_weights, recon_loss
+    from nonstop.train.train import dim_weights, recon_loss
 
     x = torch.as_tensor(rand_motion(2))
     std = torch.full((219,), 0.3)
@@ -232,7 +232,7 @@ def test_recon_loss_has_one_right_answer_per_frame():
 
 
 def test_strict_configs_name_the_unknown_key():
-    from nonstop.train import TrainConfig
+    from nonstop.train.train import TrainConfig
 
     with pytest.raises(ValueError, match="speed_weight"):
         TrainConfig.from_dict({"speed_weight": 1.0})
@@ -248,7 +248,7 @@ def test_strict_configs_name_the_unknown_key():
 
 def test_generation_step_orthonormalises_grounds_and_undoes_the_recentring():
     from nonstop.fk import fk_torch
-    from nonstop.model import generation_step
+    from nonstop.model.networks import generation_step
     from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
 
     torch.manual_seed(0)
@@ -294,7 +294,7 @@ def test_seam_starts_the_kept_frames_at_the_real_past_and_its_velocity():
     # the offset from the decoded frames is critically damped (model.blend_weights(f)); frames before 99 are untouched
     from dataclasses import replace
 
-    from nonstop.model import blend_weights
+    from nonstop.model.networks import blend_weights
 
     torch.manual_seed(0)
     x, bank = torch.as_tensor(rand_motion(2)), torch.randn(16, 16)
@@ -317,7 +317,7 @@ def test_seam_starts_the_kept_frames_at_the_real_past_and_its_velocity():
 
 def test_the_ground_band_lifts_what_is_under_the_floor_lowers_what_floats_and_leaves_the_rest():
     from nonstop.fk import fk_torch
-    from nonstop.model import ground
+    from nonstop.model.networks import ground
     from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
 
     assert GROUND_BAND > 0
@@ -358,11 +358,11 @@ class _OneDance:
 
 
 def _blend_predictor(dance, modes=3):
-    from nonstop.model import Predictor
+    from nonstop.model.networks import Predictor
 
     c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, modes=modes, noise=1, blend=4.0)
     p = Predictor(c, False).eval()
-    anchors, starts = D.match_anchors(_OneDance(dance), modes, np.random.default_rng(0))
+    anchors, starts = windows.match_anchors(_OneDance(dance), modes, np.random.default_rng(0))
     with torch.no_grad():
         p.anchors.copy_(torch.as_tensor(anchors))
         p.starts.copy_(torch.as_tensor(starts))
@@ -394,7 +394,7 @@ def test_blended_hypotheses_continue_a_past_that_is_their_own_start_exactly_whic
 def test_blended_hypotheses_start_from_the_past_and_end_near_the_anchors_poses():
     # a past from another dance: frame k is the anchor's pose plus the critically damped offset (weights
     # model.blend_weights); the offset's pose weight falls from 1 to near 0 within the step, its cost is positive
-    from nonstop.model import blend_weights
+    from nonstop.model.networks import blend_weights
 
     dance = rand_motion(1, 140)[0]
     p, anchors, starts = _blend_predictor(dance, modes=1)
@@ -414,7 +414,7 @@ def test_blended_hypotheses_start_from_the_past_and_end_near_the_anchors_poses()
 def test_without_the_velocity_price_a_blend_costs_its_pose_distance_alone():
     import dataclasses
 
-    from nonstop.model import Predictor
+    from nonstop.model.networks import Predictor
 
     dance = rand_motion(1, 140)[0]
     q, anchors, starts = _blend_predictor(dance, modes=1)
@@ -432,7 +432,7 @@ def test_the_root_starts_with_the_pasts_step_and_the_logits_pay_for_a_different_
     # two anchors with the same poses: one travels as the past does, one the other way. The root's first step is
     # (nearly) the past's for both (critically damped velocity offset, model.blend_weights(trans_blend)); by the end
     # of the step the offset has mostly gone, and the logits price the mismatch (trans_price x the pose price)
-    from nonstop.model import blend_weights
+    from nonstop.model.networks import blend_weights
 
     dance = rand_motion(1, 140)[0]
     dance[:, 216:] = np.cumsum(np.tile([0.0, 0.0, 0.01], (140, 1)), 0)  # walks forward 0.6 m/s

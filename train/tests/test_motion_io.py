@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from nonstop.motion_io import Motion, MotionError, load_motion, put_on_floor, save_motion
+from nonstop.data.motion_io import Motion, MotionError, load_motion, put_on_floor, save_motion
 from nonstop.rotations import axis_angle_to_matrix
 from nonstop.spec import FPS
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from nonstop import metrics, quality
+from nonstop.eval import freezing as metrics
+from nonstop.eval import quality
 from nonstop.fk import fk
 from nonstop.rotations import axis_angle_to_matrix
 from nonstop.skeleton import JOINT_INDEX, rest_joints

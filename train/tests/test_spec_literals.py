@@ -30,7 +30,7 @@ NONSTOP = ROOT / "train" / "nonstop"
 KNOWN_PY: set[Path] = set()
 
 ANYWHERE = {spec.DIM, spec.ROT, spec.ROT + 1, spec.ROT + 2, spec.MUSIC, spec.FEAT, spec.MUSIC_DIM}
-AS_DIMENSION = {spec.FPS, spec.PAST, spec.WINDOW, spec.K, spec.FREEZING_WINDOW, NUM_JOINTS}
+AS_DIMENSION = {spec.FPS, spec.PAST, spec.WINDOW, spec.FUTURE, spec.FREEZING_WINDOW, NUM_JOINTS}
 SHAPE_CALLS = {
     "reshape", "view", "zeros", "ones", "empty", "full", "tile", "repeat", "expand", "randn", "rand",
     "broadcast_to", "new_zeros", "new_ones", "new_empty", "new_full", "Tensor",

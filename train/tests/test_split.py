@@ -1,4 +1,4 @@
-"""The honest split (train/split.json, nonstop.audit): no test window within 2 cm of a training window.
+"""The honest split (train/split.json, nonstop.data.audit): no test window within 2 cm of a training window.
 
 The real-data test recomputes the distances from data/motion (it does not trust the json's "checked"); the synthetic
 test builds two sequences that share a copied clip and checks that the audit finds it and the split cuts it."""
@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop import audit as A
-from nonstop import data as D
-from nonstop.data import _axis_angle_to_matrix
+from nonstop.data import audit as A
+from nonstop.data import windows
+from nonstop.data.windows import _axis_angle_to_matrix
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", REPO / ".." / "shared" / "data"))
@@ -81,7 +81,7 @@ def test_audit_finds_a_copied_clip_and_the_split_cuts_it():
 
 
 def test_load_dataset_cuts_training_files_to_their_ranges(tmp_path):
-    d = D.make_fixture(tmp_path / "fx", genres=("waltz",), per_genre=3, frames=900)
+    d = windows.make_fixture(tmp_path / "fx", genres=("waltz",), per_genre=3, frames=900)
     split = {
         "test": ["fixture_waltz_2"],
         "train": [
@@ -94,17 +94,19 @@ def test_load_dataset_cuts_training_files_to_their_ranges(tmp_path):
     }
     sp = tmp_path / "split.json"
     sp.write_text(json.dumps(split))
-    whole = {s.name: s for s in D.load_dataset(d, split=False)}
-    seqs = {s.name: s for s in D.load_dataset(d, split=sp)}
+    whole = {s.name: s for s in windows.load_dataset(d, split=False)}
+    seqs = {s.name: s for s in windows.load_dataset(d, split=sp)}
     assert set(seqs) == {"fixture_waltz_0@0-300", "fixture_waltz_0@650-900", "fixture_waltz_2"}
     s = seqs["fixture_waltz_0@650-900"]
     w = whole["fixture_waltz_0"]
     assert s.split == "train" and np.array_equal(s.motion, w.motion[650:900]) and s.offset == w.offset + 650
     assert np.array_equal(s.feat, w.feat)  # the whole song: offsets index into it
     assert seqs["fixture_waltz_2"].split == "test" and len(seqs["fixture_waltz_2"].motion) == 900
-    assert D.train_ranges("fixture_waltz_0", split) == [(0, 300), (500, 600), (650, 900)]
-    assert D.train_ranges("fixture_waltz_1", split) == [] and D.train_ranges("fixture_waltz_2", split) is None
-    assert D.split_of("fixture_waltz_1", split) == "train" and D.split_of("elsewhere", split) is None
+    assert windows.train_ranges("fixture_waltz_0", split) == [(0, 300), (500, 600), (650, 900)]
+    assert (
+        windows.train_ranges("fixture_waltz_1", split) == [] and windows.train_ranges("fixture_waltz_2", split) is None
+    )
+    assert windows.split_of("fixture_waltz_1", split) == "train" and windows.split_of("elsewhere", split) is None
 
 
 need_real = pytest.mark.skipif(
@@ -125,7 +127,7 @@ def test_no_test_window_within_2cm_of_training():
     for i, n in enumerate(names):
         if i in test:
             continue
-        r = D.train_ranges(n, sp)
+        r = windows.train_ranges(n, sp)
         ranges[i] = [(0, seqs[i]["frames"])] if r is None else r
     res = A.check_split(seqs, test, ranges, stride=10)
     assert res["windows"] > 1000
@@ -133,7 +135,7 @@ def test_no_test_window_within_2cm_of_training():
     assert res["min_cm"] > A.RADIUS, res
     # every Tang file is listed, and its split in load_dataset is the json's
     tang = [s for s in seqs if s["source"] == "tang2018"]
-    assert all(D.split_of(s["name"], sp) is not None for s in tang)
+    assert all(windows.split_of(s["name"], sp) is not None for s in tang)
     genres = {seqs[i]["genre"] for i in test}
     assert {"cha-cha", "rumba", "waltz"} <= genres, genres
     assert sum(seqs[i]["genre"] == "waltz" for i in test) >= 1
@@ -142,7 +144,7 @@ def test_no_test_window_within_2cm_of_training():
 @need_real
 def test_load_dataset_follows_the_split():
     sp = json.loads(SPLIT.read_text())
-    seqs = D.load_dataset(DATA)
+    seqs = windows.load_dataset(DATA)
     test = sorted(s.name for s in seqs if s.split == "test" and s.source == "tang2018")
     assert test == sorted(sp["test"])
     for s in seqs:

@@ -4,11 +4,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.datasets import tang2018 as tg
-from nonstop.datasets.ik import marker_positions, unwrap_twist
-from nonstop.datasets.ik_report import metrics, source_joint_speed
+from nonstop.data.datasets import tang2018 as tg
+from nonstop.data.datasets.ik import marker_positions, unwrap_twist
+from nonstop.data.datasets.ik_report import metrics, source_joint_speed
+from nonstop.data.motion_io import validate
 from nonstop.fk import fk
-from nonstop.motion_io import validate
 from nonstop.rotations import axis_angle_to_matrix, geodesic_angle
 from nonstop.skeleton import JOINT_INDEX as J
 from nonstop.skeleton import OFFSETS

@@ -4,7 +4,7 @@ pass them, random dances and dances that ignore the tempo fail them."""
 import numpy as np
 import pytest
 
-from nonstop import quality as Q
+from nonstop.eval import quality as Q
 from nonstop.spec import FPS
 
 

@@ -1,4 +1,4 @@
-"""The whole chain on fixtures: python -m nonstop.train --config configs/tiny.json --out <tmp> (all stages + export),
+"""The whole chain on fixtures: python -m nonstop.train.train --config configs/tiny.json --out <tmp> (all stages + export),
 resume from a mid-stage checkpoint, and clear errors for bad data and corrupt checkpoints."""
 
 import json
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from nonstop import train as T
+from nonstop.train import train as T
 
 TRAIN = Path(__file__).resolve().parents[1]
 TINY = T.load_config(TRAIN / "configs" / "tiny.json")
@@ -19,7 +19,7 @@ TINY = T.load_config(TRAIN / "configs" / "tiny.json")
 def test_tiny_chain_cli(tmp_path):
     out = tmp_path / "run"
     r = subprocess.run(
-        [sys.executable, "-m", "nonstop.train", "--config", "configs/tiny.json", "--out", str(out)],
+        [sys.executable, "-m", "nonstop.train.train", "--config", "configs/tiny.json", "--out", str(out)],
         cwd=TRAIN,
         capture_output=True,
         text=True,
@@ -70,7 +70,16 @@ def test_tiny_chain_cli(tmp_path):
     assert m["beat_phase"] == [1, 2, 3, 4] and m["dims"]["music"] == 35
     # a second run finds everything done and trains nothing
     r2 = subprocess.run(
-        [sys.executable, "-m", "nonstop.train", "--config", "configs/tiny.json", "--out", str(out), "--no-export"],
+        [
+            sys.executable,
+            "-m",
+            "nonstop.train.train",
+            "--config",
+            "configs/tiny.json",
+            "--out",
+            str(out),
+            "--no-export",
+        ],
         cwd=TRAIN,
         capture_output=True,
         text=True,
@@ -86,21 +95,21 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
     predictor-only variants frozen in at most half of the 1-s windows. (The tiny RefineBank, 30 steps per stage,
     slows every window it refines, so rb and full are not held to the freezing bound here; models/EVAL.md measures
     the shipped ones.)"""
-    from nonstop import data as D
-    from nonstop.checkpoint import step_modules
-    from nonstop.export import freezing_stats, load_run
+    from nonstop.data import windows
+    from nonstop.eval.freezing import freezing_rate
+    from nonstop.eval.run_report import generate_dance
     from nonstop.fk import fk
-    from nonstop.metrics import freezing_rate
-    from nonstop.run_report import generate_dance
+    from nonstop.ship.export import freezing_stats, load_run
     from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
+    from nonstop.train.checkpoint import step_modules
 
     out = tmp_path / "run"
     T.train(TINY, out)
     ck, c, rb, tb, preds = load_run(out)
-    song = next(s for s in D.load_dataset(out / "fixture_data") if s.split == "test")
+    song = next(s for s in windows.load_dataset(out / "fixture_data") if s.split == "test")
     th = freezing_stats(ck["data_dir"])
     bank, keys, values = ck["banks"][-1], ck["keys"][-1], ck["values"][-1]
-    seed = D.recentre(song.motion[:120])
+    seed = windows.recentre(song.motion[:120])
     feat_mean = np.asarray(ck["stats"]["feat_mean"])
     for v, p in preds.items():
         m = generate_dance(
@@ -141,9 +150,9 @@ def test_corrupt_checkpoint_and_nan_data_stop_with_the_file_named(tmp_path):
     (tmp_path / "ckpt.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="ckpt.pt: corrupt or unreadable checkpoint"):
         T.train(tiny_cfg(), tmp_path)
-    from nonstop import data as D
+    from nonstop.data import windows
 
-    d = D.make_fixture(tmp_path / "d", genres=("waltz",), per_genre=2, frames=200)
+    d = windows.make_fixture(tmp_path / "d", genres=("waltz",), per_genre=2, frames=200)
     f = np.load(d / "features" / "fixture_waltz_0.npy")
     f[3, 3] = np.nan
     np.save(d / "features" / "fixture_waltz_0.npy", f)

@@ -1,7 +1,7 @@
 """spec/vectors/generate.json: the fixed model in spec/vectors/generate/, rebuilt from weights.npz, reproduces every
 variant's stored frames through model.rollout (and run_report.generate_dance), fed the take's noise from
 nonstop.noise; its ONNX graphs are the same model. tests/model/generate-vector.test.ts holds the app's generate() to
-the same frames. Rewrite: cd train && ../.venv/bin/python -m nonstop.vectors --generate ../spec/vectors"""
+the same frames. Rewrite: cd train && ../.venv/bin/python -m nonstop.ship.vectors --generate ../spec/vectors"""
 
 import json
 
@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import torch
 
-from nonstop import vectors as V
-from nonstop.checkpoint import VARIANTS, step_modules
-from nonstop.model import MUSIC, PAST, K, rollout
+from nonstop.eval.run_report import generate_dance
+from nonstop.model.networks import MUSIC, PAST, K, rollout
 from nonstop.noise import take_noise
 from nonstop.phase import music_input
-from nonstop.run_report import generate_dance
+from nonstop.ship import vectors as V
 from nonstop.skeleton import SPEC_DIR
 from nonstop.spec import MUSIC_DIM
+from nonstop.train.checkpoint import VARIANTS, step_modules
 
 VEC = SPEC_DIR / "vectors" / "generate.json"
 DIR = SPEC_DIR / "vectors" / "generate"
@@ -102,7 +102,7 @@ def test_onnx_graphs_are_the_stored_modules(vec):
     """the ONNX files the TS test runs hold the same weights as weights.npz (onnxruntime vs PyTorch, batch 1)."""
     import onnxruntime as ort
 
-    from nonstop.export import graph_module, graphs
+    from nonstop.ship.export import graph_module, graphs
 
     c = vec["c"]
     g = torch.Generator().manual_seed(3)

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from nonstop import eval_report as R
-from nonstop import eval_score as S
-from nonstop import quality as Q
-from nonstop.contact_sheet import bone_segments, front_view, plot_contact_sheet, sheet_frames
+from nonstop.eval import quality as Q
+from nonstop.eval import report as R
+from nonstop.eval import score as S
+from nonstop.eval.contact_sheet import bone_segments, front_view, plot_contact_sheet, sheet_frames
 from nonstop.fk import fk
 from nonstop.skeleton import JOINT_INDEX, rest_joints
 from nonstop.spec import FPS

@@ -1,0 +1,1 @@
+"""Data: read the datasets, build the motion cache, cut training windows, audit the split."""

@@ -1,0 +1,1 @@
+"""Training: the three stages (train.py), data parallelism (dist.py), and the checkpoint every command reads."""
