@@ -6,7 +6,7 @@
 // 1. cut:   [start, start + seconds) of the song -> <out>/song.wav (ffmpeg)
 // 2. film:  the production build (vite build + preview), headless Debian chromium: drop the song, Dance, pause,
 //           Download video -> <out>/song-nonstop.webm, exactly what a user downloads
-// 3. beats: the song's grid as the page reads it (decode-node, computeFeatures, gridFromFeatures)
+// 3. beats: the song's grid as the page reads it (decode-node, computeFeatures: its grid)
 // 4. score: the film's motion energy (mean absolute change of 320 x 180 grey pixels from one video frame to the next)
 //           through quality.py's beat locking (nonstop.eval.film_score): its local minima over +-1/6 s from 3 s on (the
 //           dancer's still moments), their phase locking to the song's beats, to the same beats at 1.15x spacing (the
@@ -24,7 +24,6 @@ import { chromium } from 'playwright-core';
 import { build, preview } from 'vite';
 import { decodeAudioFile } from '../src/audio/decode-node.ts';
 import { computeFeatures } from '../src/audio/features.ts';
-import { gridFromFeatures } from '../src/audio/grid.ts';
 import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
 import { freePort } from './net.ts';
 
@@ -103,11 +102,10 @@ async function film(wav: string, out: string): Promise<{ video: string; status: 
 }
 
 /** 3. wav -> the song's beat times (s) and the grid's tempo and meter, as the page reads them */
-async function songBeats(wav: string): Promise<{ beats: Float64Array; bpm: number; meter: number; steady: boolean }> {
+async function songBeats(wav: string): Promise<{ beats: Float64Array; bpm: number; meter: number; clearBeat: boolean }> {
   const a = await decodeAudioFile(wav);
-  const f = computeFeatures(a.samples, a.sampleRate);
-  const g = gridFromFeatures(f.data, f.frames);
-  return { beats: g.beats, bpm: g.bpm, meter: g.meter, steady: g.steady };
+  const g = computeFeatures(a.samples, a.sampleRate).grid;
+  return { beats: g.beats, bpm: g.bpm, meter: g.meter, clearBeat: g.clearBeat };
 }
 
 /** 4a. video -> motion energy per video frame (index i: the change from frame i-1 to i; entry 0 is 0) */
@@ -182,7 +180,7 @@ async function main() {
     seconds: args.seconds,
     video: basename(video),
     page_status: status,
-    grid: { bpm: Math.round(grid.bpm * 10) / 10, meter: grid.meter, steady: grid.steady, beats: b.length },
+    grid: { bpm: Math.round(grid.bpm * 10) / 10, meter: grid.meter, clear_beat: grid.clearBeat, beats: b.length },
     still_moments: lock.beats,
     plv: round(lock.plv),
     plv_control: round(lock.plv_control),

@@ -5,13 +5,14 @@
 // page's software avatar (skinned on the CPU, its share of triangles) on a floor plane, and the page's own settings.
 
 import { decodeAudioBytes } from '../src/audio/decode-browser.ts';
+import type { Features } from '../src/audio/features.ts';
 import { type Phase, prepare, startGeneration } from '../src/model/client.ts';
 import type { Variant } from '../src/model/manifest.ts';
 import { loadAvatar } from '../src/render/avatar.ts';
 import { createStage, type Quality } from '../src/render/stage.ts';
 
 let song: { samples: Float32Array; sampleRate: number } | null = null;
-let features: { data: Float32Array; frames: number } | undefined;
+let features: Features | undefined;
 
 export interface GenTimings {
   frames: number;
@@ -49,9 +50,9 @@ function generate(variant: Variant, genre: string, reuse: boolean): Promise<GenT
         onProgress(phase: Phase) {
           if (phase === 'generate' && !genStart) genStart = performance.now();
         },
-        onFeatures(data, frames) {
+        onFeatures(f) {
           featAt = performance.now();
-          features = { data, frames };
+          features = f;
         },
         onFrames(start) {
           if (!seedAt) seedAt = performance.now();

@@ -11,6 +11,7 @@ import { fileURLToPath } from 'node:url';
 import * as ort from 'onnxruntime-web';
 import { chromium, type Page } from 'playwright-core';
 import { build, preview } from 'vite';
+import { featuresFrom } from '../src/audio/features.ts';
 import { generateClip, preload } from '../src/model/generate.ts';
 import { parseManifest } from '../src/model/manifest.ts';
 import { type GraphKind, type Ort, openModels, type Session } from '../src/model/sessions.ts';
@@ -159,8 +160,9 @@ async function benchNode(models: string) {
   const F = m.featureDim,
     steps = 150,
     frames = 120 + 20 * steps,
-    features = { frames, data: new Float32Array(frames * F) };
-  for (let i = 0; i < frames; i++) features.data.set(m.featureMean.subarray(0, F), i * F); // the features' mean (the beat phase follows)
+    data = new Float32Array(frames * F);
+  for (let i = 0; i < frames; i++) data.set(m.featureMean.subarray(0, F), i * F); // the features' mean (the beat phase follows)
+  const features = featuresFrom(data, frames); // its grid tracked once, before the timing, as the page's features come
   const ms: Record<string, number> = {},
     calls: Record<string, Record<string, number>> = {};
   for (const variant of ['baseline', 'full'] as const) {

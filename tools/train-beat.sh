@@ -13,7 +13,7 @@ PY=../.venv/bin/python
 export OMP_NUM_THREADS=1
 $PY -m nonstop.train.train --config configs/banks.json --out runs/banks --no-export >> runs/banks.out 2>&1
 $PY -m nonstop.beat.chooser --banks runs/banks --models ../models
-$PY -m nonstop.beat.chooser --data ../data --shared ../../shared/data --models ../models --out runs/beat --steps 600
+$PY -m nonstop.beat.chooser --data ../data --shared ../../shared/data --models ../models --out runs/beat
 $PY -m nonstop.beat.chooser --tune-pulse --out runs/beat --models ../models
 $PY -m nonstop.beat.chooser --tune-echo --out runs/beat --models ../models
 $PY -m nonstop.beat.chooser --export --out runs/beat --models ../models --version 0.8.3

@@ -1,25 +1,25 @@
 // The dance session: the manifest's genres in the picker and its thresholds in the live meter, the comparisons of the
 // A/B in theirs (src/app/comparisons.ts), workers warmed for the picked genre, and on Dance: Nonstop generating
-// through src/model/client.ts, then the comparison (see dance() for when), each run filling its frame buffer and
-// feeding the meter, the progress bar following Nonstop, playback starting once Nonstop's first steps are there.
+// through src/model/client.ts, then the comparison (see dance() for when), each run (src/app/track-run.ts) filling its
+// frame buffer and feeding the meter, the progress bar following Nonstop, playback starting once Nonstop's first steps are there.
 // createSession(elements, status, playback, onDanced) -> Session.
+
+import type { Features } from '../audio/features.ts';
+import type { BeatGrid } from '../audio/grid.ts';
 import type { ModelSet } from '../model/assets.ts';
-import { loadManifest, prepare, startGeneration } from '../model/client.ts';
-import { type Features, framesForSong, type GridInfo } from '../model/generate.ts';
+import { loadManifest, prepare } from '../model/client.ts';
+import { framesForSong } from '../model/generate.ts';
 import type { Manifest, Variant } from '../model/manifest.ts';
-import { DIM, FPS, type MotionClip } from '../motion/motion.ts';
+import { FPS, type MotionClip } from '../motion/motion.ts';
 import { createMeter, type Meter, TRACKS, type Track } from '../ui/meter.ts';
 import { audioContext, type Song } from '../ui/song.ts';
 import { COMPARISONS, type ComparisonId, DEFAULT_COMPARISON, isComparison } from './comparisons.ts';
+import type { DanceView } from './dance-view.ts';
 import type { PageElements } from './dom.ts';
-import type { DanceView, Playback, Run } from './playback.ts';
-import { beatMessage, type TakenSong } from './song.ts';
+import type { Playback } from './playback.ts';
+import type { TakenSong } from './song.ts';
 import type { Status } from './status.ts';
-
-/** A run of one track: its frames as they arrive, and how to stop its workers. */
-interface Job extends Run {
-  cancel: () => void;
-}
+import { type Job, launchRun, type RunContext } from './track-run.ts';
 
 export interface Session extends DanceView {
   /** the song Dance dances (null while there is none) */
@@ -28,7 +28,7 @@ export interface Session extends DanceView {
   /** when Nonstop's first frames arrived */
   readonly firstFramesAt: number | null;
   /** what Nonstop's dance follows (beat time), from its last run */
-  readonly grid: GridInfo | null;
+  readonly grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null;
   /** prepared workers waiting for a Dance */
   readonly warm: Readonly<Record<Track, boolean>>;
   /** what the A/B's other track dances */
@@ -49,291 +49,265 @@ export interface Session extends DanceView {
 
 type Elements = Pick<PageElements, 'genre' | 'dance' | 'compare' | 'compareNames' | 'showNonstop' | 'showCompare' | 'meter'>;
 
+/** The session's state: what its steps read and change, and what each run reads of it (RunContext). */
+interface State extends RunContext {
+  els: Elements;
+  manifest: Manifest | null;
+  meter: Meter | null;
+  offered: TakenSong | null;
+  runs: Partial<Record<Track, Job>>;
+  frames: number;
+  shown: Track;
+  comparison: ComparisonId;
+  warm: Record<Track, boolean>;
+  danceAt: number | null;
+  startCompare: () => void; // the current dance's comparison run, once it may start (see dance())
+}
+
 /** The session behind `els`; `onDanced(done)` hears when a dance starts (false) and when Nonstop's is whole (true). */
 export function createSession(els: Elements, status: Status, playback: Playback, onDanced: (done: boolean) => void): Session {
-  let manifest: Manifest | null = null;
-  let meter: Meter | null = null;
-  let offered: TakenSong | null = null;
-  let runs: Partial<Record<Track, Job>> = {};
-  let frames = 0;
-  let shown: Track = 'nonstop';
-  let comparison: ComparisonId = DEFAULT_COMPARISON;
-  const warm: Record<Track, boolean> = { nonstop: false, compare: false };
-  let grid: GridInfo | null = null;
-  let danceAt: number | null = null;
-  let firstFramesAt: number | null = null;
-  let autoPlayed = false;
-  let startCompare: () => void = () => {}; // the current dance's comparison run, once it may start (see dance())
-  // Nonstop's first moving frame has been on the stage (or a Nonstop dance is whole): until then no file of the
-  // comparison is fetched, so Nonstop's first moving frame waits for its own files alone
-  let compareMayLoad = false;
-  const mayLoadCompare = () => (compareMayLoad ||= playback.firstMovingFrameAt !== null);
-
-  // track -> the model set and variant it runs: Nonstop runs models/ app_variant (the banks that keep the dance
-  // alive), the other track the chosen comparison
-  const modelOf = (track: Track): { set: ModelSet; variant: Variant } =>
-    track === 'nonstop' ? { set: 'models', variant: manifest?.appVariant ?? 'full' } : COMPARISONS[comparison];
-
-  // (nothing) -> Dance usable when there is a song and the models
-  const refreshDance = () => {
-    els.dance.disabled = !offered || !manifest;
+  const st: State = {
+    els,
+    status,
+    playback,
+    onDanced,
+    manifest: null,
+    meter: null,
+    offered: null,
+    runs: {},
+    frames: 0,
+    shown: 'nonstop',
+    comparison: DEFAULT_COMPARISON,
+    warm: { nonstop: false, compare: false },
+    grid: null,
+    danceAt: null,
+    firstFramesAt: null,
+    autoPlayed: false,
+    startCompare: () => {},
+    // Nonstop's first moving frame has been on the stage (or a Nonstop dance is whole): until then no file of the
+    // comparison is fetched, so Nonstop's first moving frame waits for its own files alone
+    compareMayLoad: false,
+    warmUp: () => warmUp(st),
+    fail: (err) => fail(st, err),
   };
-
-  // error -> the page stopped with its message
-  const fail = (err: unknown) => {
-    status.fail(err);
-    refreshDance();
-  };
-
-  // (nothing) -> every run cancelled, playback stopped
-  function stop(): void {
-    for (const t of TRACKS) runs[t]?.cancel();
-    runs = {};
-    playback.stop();
-  }
-
-  // (nothing) -> Nonstop's, then the comparison's worker loading this genre's models in the background, so a Dance
-  // starts at once (not while a dance is generating: the runs call it again when they end); the comparison's only
-  // once Nonstop has moved on the stage
-  function warmUp(): void {
-    if (
-      !manifest ||
-      TRACKS.some((t) => {
-        const r = runs[t];
-        return r && !r.done && !r.error;
-      })
-    )
-      return;
-    const genre = els.genre.value || 'all',
-      compared = comparison;
-    const ready = (t: Track) => () => {
-      if (els.genre.value === genre && (t === 'nonstop' || comparison === compared)) warm[t] = true;
-    };
-    const load = (t: Track) => () => {
-      const m = modelOf(t);
-      return prepare(genre, m.set, m.variant).then(ready(t));
-    };
-    warm.nonstop = warm.compare = false;
-    const nonstop = load('nonstop')();
-    (mayLoadCompare() ? nonstop.then(load('compare')) : nonstop).catch(() => {}); // a failure shows on Dance
-  }
-
-  // (nothing) -> Nonstop generating, then the comparison; playback starts once Nonstop's first steps are there
-  function dance(): void {
-    if (!offered || !manifest) return;
-    const { song, features: songFeatures } = offered;
-    audioContext(); // resume inside the click, so audio may start later
-    stop();
-    status.clear();
-    danceAt = performance.now();
-    warm.nonstop = warm.compare = false; // the runs take the prepared workers
-    firstFramesAt = null;
-    autoPlayed = false;
-    playback.rewind();
-    frames = framesForSong(song.audio.samples.length, song.audio.sampleRate, manifest.fps);
-    meter?.reset(song.audio.duration);
-    onDanced(false);
-    const genre = els.genre.value || 'all';
-    status.phase = 'features';
-    status.progress('Listening to the music…', 0.03);
-    // The comparison starts when Nonstop has danced the whole song, so that Nonstop has the CPU to itself beside the
-    // stage (on two cores both at once drew the stage at a third of the frame rate), or at once when it is shown, but
-    // never before Nonstop's first moving frame has been on the stage: its files wait for that frame
-    let features: Features | null = null;
-    const nonstop = launch(song, 'nonstop', genre, songFeatures, () => startCompare());
-    runs.nonstop = nonstop;
-    startCompare = () => {
-      if (runs.compare || !features || runs.nonstop !== nonstop) return;
-      if (nonstop.done || (shown === 'compare' && mayLoadCompare())) runs.compare = launch(song, 'compare', genre, features);
-    };
-    songFeatures.then(
-      (f) => {
-        features = f;
-        startCompare();
-      },
-      () => {},
-    );
-  }
-
-  // song, track, genre, features -> a worker run filling its frame buffer (onStep after each chunk)
-  function launch(song: Song, track: Track, genre: string, features: Features | Promise<Features>, onStep: () => void = () => {}): Job {
-    const run: Job = { data: new Float32Array(frames * DIM), generated: 0, done: false, error: null, cancel: () => {} };
-    const { set, variant } = modelOf(track),
-      label = track === 'nonstop' ? 'Nonstop' : COMPARISONS[comparison].label;
-    const job = startGeneration(
-      { samples: song.audio.samples, sampleRate: song.audio.sampleRate, genre, set, variant, name: song.name, features },
-      {
-        onProgress(phase, done, total) {
-          if (track !== 'nonstop') return;
-          if (phase === 'features') {
-            status.phase = 'features';
-            status.progress('Listening to the music…', 0.03 + 0.27 * (total ? done / total : 0));
-          }
-          if (phase === 'models') {
-            status.phase = 'models';
-            status.progress('Loading the dance models…', 0.32);
-          }
-          if (phase === 'generate') {
-            status.phase = 'generate';
-            status.progress(`Dancing ahead: ${Math.round((100 * done) / Math.max(1, total))}%`, 0.35 + 0.65 * (total ? done / total : 0));
-          }
-        },
-        onGrid(g) {
-          if (track !== 'nonstop') return;
-          grid = g;
-          const note = beatMessage(g);
-          if (note) status.say(note, 'info');
-        },
-        onFrames(start, data) {
-          const n = Math.min(data.length / DIM, frames - start);
-          if (n <= 0) return;
-          run.data.set(data.subarray(0, n * DIM), start * DIM);
-          run.generated = Math.max(run.generated, start + n);
-          meter?.add(track, run.data, 0, run.generated);
-          if (track === 'nonstop' && firstFramesAt === null) firstFramesAt = performance.now();
-          // start playing once the first generated step (past the seed) is there
-          if (track === 'nonstop' && !autoPlayed && run.generated > (manifest?.past ?? 0)) {
-            autoPlayed = true;
-            playback.resume();
-          }
-          playback.enable();
-          onStep();
-        },
-        onDone() {
-          run.done = true;
-          run.generated = frames;
-          if (track === 'nonstop') {
-            compareMayLoad = true;
-            status.phase = 'ready';
-            status.progress('Done: the whole song is danced.', 1);
-            onDanced(true);
-            if (!autoPlayed && playback.resume()) autoPlayed = true;
-          }
-          onStep();
-          warmUp();
-        },
-        onError(err) {
-          run.error = err.message;
-          if (track === 'nonstop' || shown === track) fail(err);
-          else status.say(`${label}: ${err.message}`, 'info');
-          warmUp();
-        },
-      },
-    );
-    run.cancel = job.cancel;
-    return run;
-  }
-
-  // track -> shown on the stage and marked in the A/B switch (the comparison's run starts if it may: see dance())
-  function show(track: Track): void {
-    shown = track;
-    if (track === 'compare') startCompare();
-    els.showNonstop.classList.toggle('on', track === 'nonstop');
-    els.showCompare.classList.toggle('on', track === 'compare');
-    els.showNonstop.setAttribute('aria-checked', String(track === 'nonstop'));
-    els.showCompare.setAttribute('aria-checked', String(track === 'compare'));
-  }
-
-  // comparison -> picked in the A/B's list and named on the page; the current dance's comparison run and its meter
-  // track dropped and started afresh (when it may), its worker warming
-  function compareWith(id: ComparisonId): void {
-    comparison = id;
-    els.compare.value = id;
-    for (const el of els.compareNames) el.textContent = COMPARISONS[id].label;
-    runs.compare?.cancel();
-    delete runs.compare;
-    meter?.forget('compare');
-    warm.compare = false;
-    startCompare();
-    warmUp();
-  }
-
-  // (nothing) -> the comparisons listed in the A/B's picker, the default picked
-  function listComparisons(): void {
-    for (const [id, c] of Object.entries(COMPARISONS)) {
-      const o = document.createElement('option');
-      o.value = id;
-      o.textContent = c.label;
-      els.compare.append(o);
-    }
-    compareWith(comparison);
-  }
-
-  els.dance.addEventListener('click', dance);
-  els.genre.addEventListener('change', warmUp);
+  els.dance.addEventListener('click', () => dance(st));
+  els.genre.addEventListener('change', () => warmUp(st));
   els.compare.addEventListener('change', () => {
-    if (isComparison(els.compare.value)) compareWith(els.compare.value);
+    if (isComparison(els.compare.value)) compareWith(st, els.compare.value);
   });
-  els.showNonstop.addEventListener('click', () => show('nonstop'));
-  els.showCompare.addEventListener('click', () => show('compare'));
-  listComparisons();
+  els.showNonstop.addEventListener('click', () => show(st, 'nonstop'));
+  els.showCompare.addEventListener('click', () => show(st, 'compare'));
+  listComparisons(st);
+  return sessionOf(st);
+}
 
+// state -> whether the comparison's files may load now (once Nonstop has moved on the stage, it stays so)
+const mayLoadCompare = (st: State) => (st.compareMayLoad ||= st.playback.firstMovingFrameAt !== null);
+
+// (state, track) -> the model set and variant it runs: Nonstop runs models/ app_variant (the banks that keep the
+// dance alive), the other track the chosen comparison
+function modelOf(st: State, track: Track): { set: ModelSet; variant: Variant } {
+  return track === 'nonstop' ? { set: 'models', variant: st.manifest?.appVariant ?? 'full' } : COMPARISONS[st.comparison];
+}
+
+// state -> Dance usable when there is a song and the models
+function refreshDance(st: State): void {
+  st.els.dance.disabled = !st.offered || !st.manifest;
+}
+
+// (state, error) -> the page stopped with its message
+function fail(st: State, err: unknown): void {
+  st.status.fail(err);
+  refreshDance(st);
+}
+
+// state -> every run cancelled, playback stopped
+function stop(st: State): void {
+  for (const t of TRACKS) st.runs[t]?.cancel();
+  st.runs = {};
+  st.playback.stop();
+}
+
+// state -> Nonstop's, then the comparison's worker loading this genre's models in the background, so a Dance
+// starts at once (not while a dance is generating: the runs call it again when they end); the comparison's only
+// once Nonstop has moved on the stage
+function warmUp(st: State): void {
+  if (
+    !st.manifest ||
+    TRACKS.some((t) => {
+      const r = st.runs[t];
+      return r && !r.done && !r.error;
+    })
+  )
+    return;
+  const { els, warm } = st;
+  const genre = els.genre.value || 'all',
+    compared = st.comparison;
+  const ready = (t: Track) => () => {
+    if (els.genre.value === genre && (t === 'nonstop' || st.comparison === compared)) warm[t] = true;
+  };
+  const load = (t: Track) => () => {
+    const m = modelOf(st, t);
+    return prepare(genre, m.set, m.variant).then(ready(t));
+  };
+  warm.nonstop = warm.compare = false;
+  const nonstop = load('nonstop')();
+  (mayLoadCompare(st) ? nonstop.then(load('compare')) : nonstop).catch(() => {}); // a failure shows on Dance
+}
+
+// state -> Nonstop generating, then the comparison; playback starts once Nonstop's first steps are there
+function dance(st: State): void {
+  if (!st.offered || !st.manifest) return;
+  const { song, features: songFeatures } = st.offered;
+  audioContext(); // resume inside the click, so audio may start later
+  stop(st);
+  st.status.clear();
+  st.danceAt = performance.now();
+  st.warm.nonstop = st.warm.compare = false; // the runs take the prepared workers
+  st.firstFramesAt = null;
+  st.autoPlayed = false;
+  st.playback.rewind();
+  st.frames = framesForSong(song.audio.samples.length, song.audio.sampleRate, st.manifest.fps);
+  st.meter?.reset(song.audio.duration);
+  st.onDanced(false);
+  const genre = st.els.genre.value || 'all';
+  st.status.phase = 'features';
+  st.status.progress('Listening to the music…', 0.03);
+  // The comparison starts when Nonstop has danced the whole song, so that Nonstop has the CPU to itself beside the
+  // stage (on two cores both at once drew the stage at a third of the frame rate), or at once when it is shown, but
+  // never before Nonstop's first moving frame has been on the stage: its files wait for that frame
+  let features: Features | null = null;
+  const nonstop = launch(st, song, 'nonstop', genre, songFeatures, () => st.startCompare());
+  st.runs.nonstop = nonstop;
+  st.startCompare = () => {
+    if (st.runs.compare || !features || st.runs.nonstop !== nonstop) return;
+    if (nonstop.done || (st.shown === 'compare' && mayLoadCompare(st))) st.runs.compare = launch(st, song, 'compare', genre, features);
+  };
+  songFeatures.then(
+    (f) => {
+      features = f;
+      st.startCompare();
+    },
+    () => {},
+  );
+}
+
+// (state, song, track, genre, features) -> a worker run of that track's models filling its frame buffer
+function launch(st: State, song: Song, track: Track, genre: string, features: Features | Promise<Features>, onStep?: () => void): Job {
+  const { set, variant } = modelOf(st, track),
+    label = track === 'nonstop' ? 'Nonstop' : COMPARISONS[st.comparison].label;
+  return launchRun(st, song, { track, genre, set, variant, label }, features, onStep);
+}
+
+// (state, track) -> shown on the stage and marked in the A/B switch (the comparison's run starts if it may: see dance())
+function show(st: State, track: Track): void {
+  const { els } = st;
+  st.shown = track;
+  if (track === 'compare') st.startCompare();
+  els.showNonstop.classList.toggle('on', track === 'nonstop');
+  els.showCompare.classList.toggle('on', track === 'compare');
+  els.showNonstop.setAttribute('aria-checked', String(track === 'nonstop'));
+  els.showCompare.setAttribute('aria-checked', String(track === 'compare'));
+}
+
+// (state, comparison) -> picked in the A/B's list and named on the page; the current dance's comparison run and its
+// meter track dropped and started afresh (when it may), its worker warming
+function compareWith(st: State, id: ComparisonId): void {
+  const { els } = st;
+  st.comparison = id;
+  els.compare.value = id;
+  for (const el of els.compareNames) el.textContent = COMPARISONS[id].label;
+  st.runs.compare?.cancel();
+  delete st.runs.compare;
+  st.meter?.forget('compare');
+  st.warm.compare = false;
+  st.startCompare();
+  warmUp(st);
+}
+
+// state -> the comparisons listed in the A/B's picker, the default picked
+function listComparisons(st: State): void {
+  for (const [id, c] of Object.entries(COMPARISONS)) {
+    const o = document.createElement('option');
+    o.value = id;
+    o.textContent = c.label;
+    st.els.compare.append(o);
+  }
+  compareWith(st, st.comparison);
+}
+
+// state -> the manifest loaded: genres in the picker, the meter, workers warming; a clear message when models are missing
+async function setUp(st: State): Promise<void> {
+  let manifest: Manifest;
+  try {
+    manifest = st.manifest = await loadManifest();
+  } catch (e) {
+    fail(st, new Error(`The dance models could not be loaded: ${(e as Error).message}`));
+    return;
+  }
+  for (const g of Object.keys(manifest.genres)
+    .filter((g) => g !== 'all')
+    .sort()) {
+    const o = document.createElement('option');
+    o.value = g;
+    o.textContent = g;
+    st.els.genre.append(o);
+  }
+  st.meter = createMeter(st.els.meter, manifest.freezing);
+  warmUp(st);
+}
+
+// state -> the Session over it
+function sessionOf(st: State): Session {
   return {
     get fps() {
-      return manifest?.fps ?? FPS;
+      return st.manifest?.fps ?? FPS;
     },
     get frames() {
-      return frames;
+      return st.frames;
     },
     get duration() {
-      return offered?.song.audio.duration ?? 0;
+      return st.offered?.song.audio.duration ?? 0;
     },
     get shown() {
-      return shown;
+      return st.shown;
     },
     get meter() {
-      return meter;
+      return st.meter;
     },
-    run: (track) => runs[track],
+    run: (track) => st.runs[track],
     get song() {
-      return offered?.song ?? null;
+      return st.offered?.song ?? null;
     },
     get danceAt() {
-      return danceAt;
+      return st.danceAt;
     },
     get firstFramesAt() {
-      return firstFramesAt;
+      return st.firstFramesAt;
     },
     get grid() {
-      return grid;
+      return st.grid;
     },
     get warm() {
-      return warm;
+      return st.warm;
     },
     get comparison() {
-      return comparison;
+      return st.comparison;
     },
-    async setUp() {
-      try {
-        manifest = await loadManifest();
-      } catch (e) {
-        fail(new Error(`The dance models could not be loaded: ${(e as Error).message}`));
-        return;
-      }
-      for (const g of Object.keys(manifest.genres)
-        .filter((g) => g !== 'all')
-        .sort()) {
-        const o = document.createElement('option');
-        o.value = g;
-        o.textContent = g;
-        els.genre.append(o);
-      }
-      meter = createMeter(els.meter, manifest.freezing);
-      warmUp();
-    },
+    setUp: () => setUp(st),
     offer(taken) {
-      if (!taken) stop();
-      offered = taken;
-      if (taken) warmUp();
-      refreshDance();
+      if (!taken) stop(st);
+      st.offered = taken;
+      if (taken) warmUp(st);
+      refreshDance(st);
     },
-    show,
-    compareWith,
+    show: (track) => show(st, track),
+    compareWith: (id) => compareWith(st, id),
     clip() {
-      const run = runs[shown];
+      const run = st.runs[st.shown];
       if (!run?.done) throw new Error('The dance is not finished yet.');
-      return { frames, fps: FPS, data: run.data };
+      return { frames: st.frames, fps: FPS, data: run.data };
     },
-    stem: () => `${(offered?.song.name ?? 'song').replace(/\.[^.]+$/, '')}-${shown === 'nonstop' ? 'nonstop' : comparison}`,
+    stem: () => `${(st.offered?.song.name ?? 'song').replace(/\.[^.]+$/, '')}-${st.shown === 'nonstop' ? 'nonstop' : st.comparison}`,
   };
 }

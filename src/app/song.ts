@@ -2,11 +2,14 @@
 // features started in a worker at once, handed to the session and to playback; an avatar file dropped goes to the
 // downloads. beatMessage(grid) is what the page says of a song without a clear beat.
 // createSongIntake(elements, status, takers) -> SongIntake.
+
+import type { Features } from '../audio/features.ts';
+import type { BeatGrid } from '../audio/grid.ts';
 import { songFeatures } from '../model/client.ts';
-import { checkSong, type Features, MAX_SECONDS, MIN_SECONDS } from '../model/generate.ts';
+import { checkSong, MAX_SECONDS, MIN_SECONDS } from '../model/generate.ts';
 import { decodeSong, SONG_TYPES, type Song } from '../ui/song.ts';
 import type { PageElements } from './dom.ts';
-import { mmss } from './playback.ts';
+import { mmss } from './panel.ts';
 import type { Status } from './status.ts';
 
 const AVATAR_FILE = /\.(glb|gltf|vrm|fbx)$/i; // dropped files read as an avatar, not a song
@@ -35,8 +38,8 @@ export interface SongIntake {
 }
 
 /** Nonstop's beat time for a song -> the message the page shows for it (null when the song has a clear beat). */
-export function beatMessage(grid: { steady: boolean }): string | null {
-  return grid.steady ? null : 'No clear beat in this song: Nonstop dances to a steady 120 BPM instead.';
+export function beatMessage(grid: Pick<BeatGrid, 'clearBeat'>): string | null {
+  return grid.clearBeat ? null : 'No clear beat in this song: Nonstop dances to a steady 120 BPM instead.';
 }
 
 type Elements = Pick<PageElements, 'drop' | 'file' | 'dropTitle' | 'dropSub' | 'limits'>;

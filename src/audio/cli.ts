@@ -1,6 +1,7 @@
 /**
  * Feature cache: audio files -> data/features/<stem>.npy, float32 (T, 35) (spec/features.json), and beside it
- * <stem>.grid.json: the song's grid (grid.ts) as {bpm, meter, beats (s, 4 decimals), downbeat, steady, strength}.
+ * <stem>.grid.json: the song's grid (grid.ts) as {bpm, meter, beats (s, 4 decimals), downbeat, clear_beat, strength}
+ * "clear_beat" is the grid's clearBeat (true: the song has a clear beat).
  *
  *   npm run features -- --shared ../shared/data --out data/features   # every <shared>/tang2018/*.mp3
  *   npm run features -- --music DIR --out data/features               # every audio file in DIR
@@ -13,7 +14,7 @@ import { existsSync, mkdirSync, readdirSync, renameSync, statSync, writeFileSync
 import { basename, extname, join } from 'node:path';
 import { decodeAudioFile } from './decode-node.ts';
 import { computeFeatures, FEATURE_DIM } from './features.ts';
-import type { SongGrid } from './grid.ts';
+import type { BeatGrid } from './grid.ts';
 import { encodeNpy } from './npy.ts';
 
 const AUDIO_EXTENSIONS = new Set(['.wav', '.mp3', '.ogg', '.oga', '.flac', '.m4a', '.aac', '.opus', '.webm', '.aiff', '.aif']);
@@ -89,15 +90,15 @@ function gridPath(npy: string): string {
   return `${npy.replace(/\.npy$/, '')}.grid.json`;
 }
 
-// grid -> its JSON file text (beats in s, 4 decimals)
-function gridJson(g: SongGrid): string {
+// grid -> its JSON file text (beats in s, 4 decimals; clearBeat written as "clear_beat")
+function gridJson(g: BeatGrid): string {
   const beats = Array.from(g.beats, (t) => Math.round(t * 1e4) / 1e4);
-  return `${JSON.stringify({ bpm: Math.round(g.bpm * 100) / 100, meter: g.meter, beats, downbeat: g.downbeat, steady: g.steady, strength: Math.round(g.strength * 1e4) / 1e4 })}\n`;
+  return `${JSON.stringify({ bpm: Math.round(g.bpm * 100) / 100, meter: g.meter, beats, downbeat: g.downbeat, clear_beat: g.clearBeat, strength: Math.round(g.strength * 1e4) / 1e4 })}\n`;
 }
 
 // grid -> "87.3 BPM, 3/4" or the no-clear-beat message
-function describeGrid(g: SongGrid): string {
-  if (!g.steady) return `no clear beat: steady ${g.bpm} BPM grid (strength ${g.strength.toFixed(3)})`;
+function describeGrid(g: BeatGrid): string {
+  if (!g.clearBeat) return `no clear beat: steady ${g.bpm} BPM grid (strength ${g.strength.toFixed(3)})`;
   return `${g.bpm.toFixed(1)} BPM, ${g.meter}/4, first downbeat ${g.beats[g.downbeat].toFixed(2)} s`;
 }
 

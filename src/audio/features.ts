@@ -15,14 +15,14 @@
 import Meyda from 'meyda';
 import spec from '../../spec/features.json';
 import { createAmplitudeSpectrum } from './fft.ts';
-import { gridFromFeatures, type SongGrid } from './grid.ts';
+import { type BeatGrid, gridFromFeatures } from './grid.ts';
 import { createMelBank, onsetEnvelope, onsetPeaks } from './onset.ts';
 
+/** A song's features and its beat grid, tracked once (here, or by featuresFrom) and passed along to generate(). */
 export interface Features {
   frames: number;
-  data: Float32Array; // frames x dim, row-major
-  bpm: number; // the grid's tempo
-  grid: SongGrid; // tempo, meter, downbeat and beat times (s); the beat column is its beats
+  data: Float32Array; // frames x dim, row-major, raw (normalisation is inside the graphs)
+  grid: BeatGrid; // tempo, meter, downbeat and beat times (s); the beat column is its beats
 }
 
 export const FPS: number = spec.fps;
@@ -65,7 +65,12 @@ export function computeFeatures(samples: Float32Array, sampleRate: number, onPro
     Array.from(grid.beats, (t) => Math.round(t * FPS)),
   );
   onProgress?.(1);
-  return { frames, data, bpm: grid.bpm, grid };
+  return { frames, data, grid };
+}
+
+/** features read back (a .npy cache, a slice of a song's) -> with their grid, tracked from them as computeFeatures does */
+export function featuresFrom(data: Float32Array, frames: number): Features {
+  return { frames, data, grid: gridFromFeatures(data, frames) };
 }
 
 /** number of frames whose centre falls inside the song: centres round(i * rate / fps) < n */

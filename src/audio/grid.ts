@@ -17,7 +17,7 @@
  *    along the song by a dynamic program that penalises jumps (a tempo ramp is followed, an octave jump is not).
  *    Clear beat or not: strength (beat clarity) is the mean over windows of the autocorrelation at the local period.
  *    A song has a clear beat when something starts (onset level at least spec "grid".min_onset_db) and either its
- *    clarity reaches steady_threshold or its bars repeat over the whole song: the novelty's autocorrelation over
+ *    clarity reaches clarity_threshold or its bars repeat over the whole song: the novelty's autocorrelation over
  *    the song at 1 .. repeat_bars bars (bar = 3 or 4 median local periods, each lag within +-repeat_tolerance)
  *    exceeds that half a bar off by repeat_threshold. A quiet waltz whose beat is soft in every 8-s window still
  *    repeats its bar for minutes; speech, noise and random onsets repeat nothing at a fixed lag. Otherwise the song
@@ -30,13 +30,28 @@
  */
 import featureSpec from '../../spec/features.json';
 
-export interface SongGrid {
+/** The song's beat grid as tracked: its tempo and meter, its beat times in seconds, its first downbeat, and whether
+ * the song has a clear beat (<stem>.grid.json writes `clearBeat` as "clear_beat", see src/audio/cli.ts). */
+export interface BeatGrid {
   bpm: number; // tempo of the beat level
-  meter: 3 | 4; // beats per bar
+  meter: number; // beats per bar: 3 or 4
   beats: Float64Array; // beat times in seconds, ascending; they follow tempo changes and rubato
   downbeat: number; // index into beats of the first downbeat
-  steady: boolean; // false when the song has no clear beat: then beats is a steady default grid
-  strength: number; // beat clarity (step 4); a song under steady_threshold is steady when its bars repeat
+  clearBeat: boolean; // false when the song has no clear beat: then beats is the steady default grid
+  strength: number; // beat clarity (step 4); a song under clarity_threshold has a clear beat when its bars repeat
+}
+
+/** A beat grid in frames: what the beat-time dance is planned on (src/model/beat-time.ts; the Python twin is
+ * train/nonstop/beat/dance.py's grid). Its meter may be another than the tracker's once levelled (2, 6, 8). */
+export interface FrameGrid {
+  beats: Float64Array; // beat frames at 60 fps, ascending
+  meter: number;
+  downbeat: number; // index of the first downbeat
+}
+
+/** a tracked grid, fps -> the same grid in frames (beat times x fps) */
+export function inFrames(g: BeatGrid, fps: number): FrameGrid {
+  return { beats: Float64Array.from(g.beats, (s) => s * fps), meter: g.meter, downbeat: g.downbeat };
 }
 
 export interface GridOptions {
@@ -84,7 +99,7 @@ export function trackGrid(
   seconds: number,
   chroma: ArrayLike<number> | null = null,
   options: Partial<GridOptions> = {},
-): SongGrid {
+): BeatGrid {
   const opt = { ...defaultGridOptions, ...options };
   const x = novelty(env, fps);
   const maxLag = (60 * fps) / opt.minBpm;
@@ -98,7 +113,7 @@ export function trackGrid(
   let period = localPeriods(gram, pick.lag, env.length, opt);
   const starts = onsetLevel(env) >= spec.min_onset_db;
   const strength = starts ? clarity(gram, period) : 0;
-  const clear = strength >= spec.steady_threshold || (starts && barRepetition(x, period) >= spec.repeat_threshold);
+  const clear = strength >= spec.clarity_threshold || (starts && barRepetition(x, period) >= spec.repeat_threshold);
   if (!clear) return defaultGrid(seconds, strength);
   let beats = beatFrames(env, period, opt.tightness);
   const doubledBpm = (2 * 60 * fps) / pick.lag;
@@ -109,11 +124,11 @@ export function trackGrid(
   if (beats.length < 4) return defaultGrid(seconds, strength);
   const bpm = (60 * fps) / typicalInterval(beats);
   const bar = meterAndDownbeat(beats, env, chroma);
-  return { bpm, meter: bar.meter, beats: Float64Array.from(beats, (b) => b / fps), downbeat: bar.downbeat, steady: true, strength };
+  return { bpm, meter: bar.meter, beats: Float64Array.from(beats, (b) => b / fps), downbeat: bar.downbeat, clearBeat: true, strength };
 }
 
 /** features (frames x dim, the layout of spec/features.json) -> the grid of that song */
-export function gridFromFeatures(data: Float32Array, frames: number): SongGrid {
+export function gridFromFeatures(data: Float32Array, frames: number): BeatGrid {
   const dim = featureSpec.dim;
   const slot = (name: string) => featureSpec.layout.find((l) => l.name === name)!;
   const onset = slot('onset_envelope').start;
@@ -125,10 +140,10 @@ export function gridFromFeatures(data: Float32Array, frames: number): SongGrid {
 }
 
 /** song length (s), strength -> the steady default grid: spec "grid" BPM and meter, from 0 s to the end */
-export function defaultGrid(seconds: number, strength: number): SongGrid {
+export function defaultGrid(seconds: number, strength: number): BeatGrid {
   const step = 60 / spec.default_bpm;
   const beats = Float64Array.from({ length: Math.max(1, Math.floor(seconds / step) + 1) }, (_, i) => i * step);
-  return { bpm: spec.default_bpm, meter: spec.default_meter as 3 | 4, beats, downbeat: 0, steady: false, strength };
+  return { bpm: spec.default_bpm, meter: spec.default_meter as 3 | 4, beats, downbeat: 0, clearBeat: false, strength };
 }
 
 // envelope, fps -> envelope minus its centred 1-s moving average, clipped at 0

@@ -9,13 +9,13 @@
  * sin and cos of 2 pi ((beat index mod M) + phase) / M. Fewer than 2 beats: all zero.
  */
 
-export interface BeatGrid {
+export interface BeatPositions {
   index: Int32Array; // beat index of each frame (negative before the first beat)
   phase: Float64Array; // position between that beat and the next, in [0, 1)
 }
 
 // beat column (frames) -> beat index and phase per frame, or null with fewer than 2 beats
-export function beatGrid(beat: ArrayLike<number>): BeatGrid | null {
+export function beatPositions(beat: ArrayLike<number>): BeatPositions | null {
   const b: number[] = [];
   for (let t = 0; t < beat.length; t++) if (beat[t] > 0.5) b.push(t);
   if (b.length < 2) return null;
@@ -44,7 +44,7 @@ export function beatPhase(features: Float32Array, frames: number, dim: number, b
     out = new Float32Array(frames * C);
   const beat = new Float32Array(frames);
   for (let t = 0; t < frames; t++) beat[t] = features[t * dim + beatCol];
-  const grid = beatGrid(beat);
+  const grid = beatPositions(beat);
   if (!grid) return out;
   for (let t = 0; t < frames; t++) {
     cycles.forEach((M, i) => {

@@ -1,4 +1,4 @@
-// The bar echo of the beat-time plan (Python twin: beat_dance.bar_echo + units.echo_profile, pinned by
+// The bar echo of the beat-time plan (Python twin: beat.dance.bar_echo + units.echo_profile, pinned by
 // spec/vectors/beat.json; spec/motion.json "echo"): a dancer keeps the rhythm of the last bar in the next.
 //   const profiles = unitEchoes(lib);                                        // once per dance
 //   const e = barEcho(plan, frames, frameOf(b - meter), frameOf(b), meter, profiles);   // at boundary b: (U,)
@@ -12,7 +12,7 @@ import spec from '../../spec/motion.json';
 import { forwardKinematics } from '../motion/fk.ts';
 import { DIM as D, ROT_DIMS as ROT } from '../motion/motion.ts';
 import { NUM_JOINTS } from '../motion/skeleton.ts';
-import type { UnitLibrary } from './beat-time.ts';
+import type { UnitLibrary } from './units.ts';
 
 const ECHO_BINS = spec.echo.bins_per_beat; // bins per beat of the speed profiles
 
@@ -72,7 +72,7 @@ export function unitEchoes(lib: UnitLibrary): Float64Array[] {
 }
 
 /** world frames (the first `frames` of data), the last bar's first and last beat as frames, its beats, the units'
- * echo profiles -> each unit's cosine with the same first beats of that bar (beat_dance.bar_echo); zeros where the
+ * echo profiles -> each unit's cosine with the same first beats of that bar (beat.dance.bar_echo); zeros where the
  * bar does not lie inside the frames */
 export function barEcho(data: ArrayLike<number>, frames: number, start: number, end: number, meter: number, profiles: Float64Array[]): Float64Array {
   const f0 = Math.floor(start + 0.5),

@@ -12,10 +12,13 @@
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
 //    facing, its floor travel added, a critically damped offset from the plan's last pose and velocity. b += L.
 
+import genreSpec from '../../spec/genres.json';
 import spec from '../../spec/motion.json';
+import type { FrameGrid } from '../audio/grid.ts';
 import { median } from '../audio/phase.ts';
 import { DIM as D, FPS, ROT_DIMS as ROT } from '../motion/motion.ts';
 import { barEcho, unitEchoes } from './bar-echo.ts';
+import type { Unit, UnitLibrary } from './units.ts';
 
 const PAST = spec.past_frames; // the chooser's past frames (120)
 const MUSIC = spec.music_frames; // its music frames (240)
@@ -25,33 +28,8 @@ export const BEFORE = 4;
 const PHRASE_BARS = 4;
 const ECHO_FLOOR = spec.echo.repeat_floor; // the music's repeat counts above it (musicRepeat)
 
-export interface Unit {
-  tag: string;
-  genre: string;
-  beats: number; // length in beats
-  bar: number; // bar position of its first beat
-  period: number; // its own frames per beat
-  offset: number; // first frame in the library's data
-  frames: number; // stored frames: entry, the unit, one after
-}
-
-export interface UnitLibrary {
-  units: Unit[];
-  data: Float32Array; // all units' frames * 219
-  genreBpm: Record<string, number>; // each genre's tempo (and 'all')
-  meter: Record<string, number>;
-  temperature: number;
-  echo: number; // the bar echo's weight in the logits (manifest beat_time.echo)
-}
-
-export interface Grid {
-  beats: Float64Array; // beat frames at 60 fps, ascending
-  meter: number;
-  downbeat: number; // index of the first downbeat
-}
-
 /** grid + beat coordinate -> frame: piecewise linear in the beats, extended by the first / last interval */
-export function gridFrame(g: Grid, beta: number): number {
+export function gridFrame(g: FrameGrid, beta: number): number {
   const b = g.beats;
   const i = Math.min(Math.max(Math.floor(beta), 0), b.length - 2);
   return b[i] + (beta - i) * (b[i + 1] - b[i]);
@@ -63,14 +41,14 @@ function mod(x: number, m: number): number {
 }
 
 /** grid -> its tempo in BPM (median interval) */
-export function gridBpm(g: Grid, fps = FPS): number {
+export function gridBpm(g: FrameGrid, fps = FPS): number {
   const d = new Float64Array(g.beats.length - 1);
   for (let i = 0; i < d.length; i++) d[i] = g.beats[i + 1] - g.beats[i];
   return (60 * fps) / median(d);
 }
 
 /** grid + target tempo -> the grid at the beat level nearest it (every other beat, half beats, or as it is) */
-export function levelGrid(g: Grid, bpmTarget: number): Grid {
+export function levelGrid(g: FrameGrid, bpmTarget: number): FrameGrid {
   const r = gridBpm(g) / bpmTarget;
   if (r > Math.SQRT2 && g.beats.length >= 4) {
     const start = g.downbeat % 2;
@@ -90,11 +68,11 @@ export function levelGrid(g: Grid, bpmTarget: number): Grid {
 
 /** grid + each genre's tempo and meter -> the genre for "all": waltz in 3/4, else the 4/4 genre nearest the song's
  * tempo at any beat level (x 1/2, 1, 2) */
-export function pickGenre(g: Grid, lib: UnitLibrary): string {
+export function pickGenre(g: FrameGrid, lib: UnitLibrary): string {
   const genres = Object.keys(lib.genreBpm)
     .filter((x) => x !== 'all')
     .sort();
-  if (g.meter === 3 && genres.includes('waltz')) return 'waltz';
+  if (g.meter === 3 && genres.includes(genreSpec.in_three)) return genreSpec.in_three; // the waltz rule (spec/genres.json)
   const song = gridBpm(g);
   const four = genres.filter((x) => (lib.meter[x] ?? 4) === 4);
   let best = '',
@@ -108,14 +86,14 @@ export function pickGenre(g: Grid, lib: UnitLibrary): string {
 
 /** levelled grid + the genre's meter (undefined: the grid's) -> the grid counted in the genre's bars from its
  * downbeat: a cha-cha is counted in 4 where the tracker heard 3, a halved 4/4 grid (2 beats a bar) in 4 */
-export function countIn(g: Grid, meter: number | undefined): Grid {
+export function countIn(g: FrameGrid, meter: number | undefined): FrameGrid {
   return meter === undefined || meter === g.meter ? g : { beats: g.beats, meter, downbeat: g.downbeat };
 }
 
 /** the seed's last beat b -> [the latest beat b' <= b, at most a bar back, where one of the genre's units starts at
- * its place in the bar; b - b'] (beat_dance.join_count): the seed's place in the bar is chance, and a 4/4 dance whose
+ * its place in the bar; b - b'] (beat.dance.join_count): the seed's place in the bar is chance, and a 4/4 dance whose
  * seed ends on beat 2 or 4 would otherwise find no unit there, draw from every place in the bar and stay off the count */
-export function joinCount(lib: UnitLibrary, genre: string, g: Grid, b: number): [number, number] {
+export function joinCount(lib: UnitLibrary, genre: string, g: FrameGrid, b: number): [number, number] {
   const starts = new Set<number>();
   for (const u of lib.units) if (genre === 'all' || u.genre === genre) starts.add(u.bar % cycleOf(u, lib));
   const meter = lib.meter[genre] ?? g.meter;
@@ -126,7 +104,7 @@ export function joinCount(lib: UnitLibrary, genre: string, g: Grid, b: number): 
 /** song features (frames x dim, raw), grid, beat b -> out (240 x (35 + 8)): the 35 features at beats [b - 4, b + 12)
  * in steps of 1/15 beat (linear, clamped to the song), then sin/cos of the beat, bar and 4-bar phrase phases and the
  * meter as two flags (3, other) */
-export function beatMusic(feat: Float32Array, frames: number, dim: number, g: Grid, b: number, out: Float32Array): void {
+export function beatMusic(feat: Float32Array, frames: number, dim: number, g: FrameGrid, b: number, out: Float32Array): void {
   const F = dim + 8;
   const cycles = [1, g.meter, PHRASE_BARS * g.meter];
   for (let i = 0; i < MUSIC; i++) {
@@ -151,7 +129,7 @@ export function beatMusic(feat: Float32Array, frames: number, dim: number, g: Gr
 /** the chooser's music input at a boundary (beatMusic, rows of dim + 8) + the bar's beats -> how much the music's next
  * bar repeats its last: the correlation c of the onset envelope (feature 0) over the min(meter, BEFORE) beats before
  * the boundary with the same beats after it, read above spec "echo".repeat_floor: max(c - floor, 0) / (1 - floor), 0
- * where flat (beat_dance.music_repeat) */
+ * where flat (beat.dance.music_repeat) */
 export function musicRepeat(music: ArrayLike<number>, dim: number, meter: number): number {
   const F = dim + 8,
     n = Math.min(meter, BEFORE) * PER_BEAT,
@@ -212,7 +190,7 @@ function damped(k: number, frames: number): [number, number] {
   return [(1 + k / frames) * e, k * e];
 }
 
-/** erf by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7), as beat_dance._erf */
+/** erf by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7), as beat.dance._erf */
 export function erf(x: number): number {
   const sign = x < 0 ? -1 : 1;
   const ax = Math.abs(x);
@@ -342,7 +320,7 @@ export function attach(plan: Float32Array, end: number, w: Float32Array, r: numb
 export type Choose = (past: Float32Array, music: Float32Array) => Promise<ArrayLike<number>>;
 
 /** plan, frame f, reach -> RefineBank's share of frame f: 1 on a seam (a unit's first frame), falling as a raised
- * cosine to 0 at `reach` frames from the nearest seam, 0 beyond (beat_dance.seam_weight); the plan must hold the
+ * cosine to 0 at `reach` frames from the nearest seam, 0 beyond (beat.dance.seam_weight); the plan must hold the
  * seams up to f + reach */
 export function seamWeight(plan: Planner, f: number, reach: number): number {
   let d = Infinity;
@@ -376,7 +354,7 @@ export class Planner {
   readonly data: Float32Array;
   frames: number;
   readonly drawn: { unit: number; beat: number; frame: number }[] = []; // frame: where it joins the plan
-  private grid: Grid;
+  private grid: FrameGrid;
   private b: number;
   private back: number;
   private readonly genre: string;
@@ -389,7 +367,7 @@ export class Planner {
     private readonly feat: Float32Array,
     private readonly featFrames: number,
     private readonly featDim: number,
-    grid: Grid,
+    grid: FrameGrid,
     seed: Float32Array,
     capacity: number,
     genre: string,

@@ -12,11 +12,12 @@ import { basename, dirname, isAbsolute, join, relative, resolve } from 'node:pat
 import { fileURLToPath } from 'node:url';
 import * as ort from 'onnxruntime-web';
 import { decodeAudioFile } from '../audio/decode-node.ts';
-import { computeFeatures } from '../audio/features.ts';
+import { computeFeatures, type Features, featuresFrom } from '../audio/features.ts';
+import type { BeatGrid } from '../audio/grid.ts';
 import { decodeNpy } from '../audio/npy.ts';
 import { toBvh } from '../export/bvh.ts';
 import { freezing } from '../motion/freezing.ts';
-import { checkSong, type Features, framesForSong, type GridInfo, generateClip, MAX_SECONDS, preload } from './generate.ts';
+import { checkSong, framesForSong, generateClip, MAX_SECONDS, preload } from './generate.ts';
 import { isVariant, type Manifest, ManifestError, parseManifest, type Variant } from './manifest.ts';
 import { MAX_TAKE } from './noise.ts';
 import { type Ort, openModels } from './sessions.ts';
@@ -140,7 +141,7 @@ async function readFeaturesNpy(path: string, m: Manifest): Promise<Features> {
   }
   const bad = data.findIndex((x) => !Number.isFinite(x));
   if (bad >= 0) throw new Error(`${path}: the features hold a non-finite value at frame ${Math.floor(bad / m.featureDim)}`);
-  return { frames: shape[0], data };
+  return featuresFrom(data, shape[0]);
 }
 
 // (path, what) -> bytes, or an error naming the file
@@ -149,10 +150,15 @@ async function readBytes(path: string, what: string): Promise<Uint8Array> {
   return new Uint8Array(await readFile(path));
 }
 
-// (features, first frame) -> the features from that frame on (a view)
+// (features, first frame) -> the features from that frame on (a view), with the grid of that part of the song
 function fromFrame(f: Features, first: number, dim: number): Features {
   const k = Math.min(first, f.frames);
-  return { frames: f.frames - k, data: f.data.subarray(k * dim) };
+  return k === 0 ? f : featuresFrom(f.data.subarray(k * dim), f.frames - k);
+}
+
+// the grid generate() danced to -> the summary's "grid": {bpm, meter, clear_beat}
+function summaryGrid(g: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null): { bpm: number; meter: number; clear_beat: boolean } | null {
+  return g && { bpm: g.bpm, meter: g.meter, clear_beat: g.clearBeat };
 }
 
 // (label, done, total) -> a progress bar on stderr (redrawn in place on a terminal, a line per phase otherwise)
@@ -239,7 +245,7 @@ async function main(args: Args) {
   await preload(store, args.genre, variant);
   show('models', 1, 1);
   const tGen = performance.now();
-  let grid: GridInfo | null = null;
+  let grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null = null;
   const clip = await generateClip(store, {
     features,
     frames,
@@ -275,7 +281,7 @@ async function main(args: Args) {
     features: args.features,
     take: args.take,
     noise: manifest.noise,
-    grid: grid as GridInfo | null,
+    grid: summaryGrid(grid),
     frames: clip.frames,
     fps,
     freeze_rate: fz.rate,
@@ -301,7 +307,11 @@ main(args).then(
       `${s.frames} frames (${s.seconds.toFixed(2)} s${s.start ? ` from ${s.start.toFixed(2)} s` : ''}) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
         `${s.variant}, genre ${s.genre}${s.take ? `, take ${s.take}${s.noise ? '' : ' (these models have no noise input: every take is the same dance)'}` : ''}; ${s.realtime_factor.toFixed(1)}x real time\n` +
         `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n` +
-        (s.grid ? (s.grid.steady ? `beat time: ${s.grid.bpm.toFixed(1)} BPM, ${s.grid.meter}/4\n` : 'no clear beat: danced to a steady 120 BPM grid\n') : ''),
+        (s.grid
+          ? s.grid.clear_beat
+            ? `beat time: ${s.grid.bpm.toFixed(1)} BPM, ${s.grid.meter}/4\n`
+            : 'no clear beat: danced to a steady 120 BPM grid\n'
+          : ''),
     );
     if (args.json) process.stdout.write(`${JSON.stringify(s)}\n`);
     process.exit(0);

@@ -3,8 +3,10 @@
 // startGeneration(input, callbacks) -> { cancel() }; prepare(genre, set, variant) -> Promise (models warm);
 // songFeatures(samples, rate, name) -> { features, cancel() }; loadManifest() -> Promise<Manifest> (models/).
 
+import type { Features } from '../audio/features.ts';
+import type { BeatGrid } from '../audio/grid.ts';
 import { bundledManifest, type ModelSet } from './assets.ts';
-import { checkSong, type Features, framesForSong } from './generate.ts';
+import { checkSong, framesForSong } from './generate.ts';
 import type { Manifest, Variant } from './manifest.ts';
 import { checkTake } from './noise.ts';
 
@@ -23,11 +25,11 @@ export interface GenerationInput {
 
 export interface GenerationCallbacks {
   onProgress?(phase: Phase, done: number, total: number): void;
-  onFeatures?(data: Float32Array, frames: number): void;
+  onFeatures?(features: Features): void; // the song's features and grid, as computed in the features worker
   onFrames?(start: number, data: Float32Array /* n * 219 world-space frames */): void;
   onDone?(frames: number): void;
   /** beat time: the song's tempo and meter, and whether it has a clear beat */
-  onGrid?(grid: { bpm: number; meter: number; steady: boolean }): void;
+  onGrid?(grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'>): void;
   onError?(err: Error): void;
 }
 
@@ -56,10 +58,10 @@ export type ToWorker = ComputeMessage | GenerateMessage | { type: 'features'; fe
 export type WorkerMessage =
   | { type: 'progress'; phase: Phase; done: number; total: number }
   | { type: 'loaded'; genre: string; set: ModelSet; variant: Variant }
-  | { type: 'features'; data: Float32Array; frames: number }
+  | { type: 'features'; data: Float32Array; frames: number; grid: BeatGrid }
   | { type: 'frames'; start: number; data: Float32Array }
   | { type: 'done'; frames: number }
-  | { type: 'grid'; bpm: number; meter: number; steady: boolean }
+  | ({ type: 'grid' } & Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'>)
   | { type: 'error'; message: string };
 
 /** The manifest of models/, the set the page dances as Nonstop (genres, fps, freezing thresholds, ...). */
@@ -119,7 +121,7 @@ export function songFeatures(samples: Float32Array, sampleRate: number, name: st
   };
   w.onmessage = (e: MessageEvent<WorkerMessage>) => {
     const m = e.data;
-    if (m.type === 'features') end({ data: m.data, frames: m.frames });
+    if (m.type === 'features') end({ data: m.data, frames: m.frames, grid: m.grid });
     else if (m.type === 'error') end(new Error(m.message));
   };
   w.onerror = (e: ErrorEvent) => {
@@ -154,9 +156,10 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
       const m = e.data;
       if (m.type === 'progress') cb.onProgress?.(m.phase, m.done, m.total);
       else if (m.type === 'features') {
-        gen.postMessage({ type: 'features', features: { data: m.data, frames: m.frames } } satisfies ToWorker);
+        const features: Features = { data: m.data, frames: m.frames, grid: m.grid };
+        gen.postMessage({ type: 'features', features } satisfies ToWorker);
         if (w !== gen) w.terminate(); // the features worker is done
-        cb.onFeatures?.(m.data, m.frames);
+        cb.onFeatures?.(features);
       } else if (m.type === 'frames') cb.onFrames?.(m.start, m.data);
       else if (m.type === 'grid') cb.onGrid?.(m);
       else if (m.type === 'done') {

@@ -7,16 +7,19 @@
 // generate(store, request) -> AsyncGenerator<{ start, data }>; generateClip(store, request) -> MotionClip.
 
 import featureSpec from '../../spec/features.json';
-import { gridFromFeatures } from '../audio/grid.ts';
+import type { Features } from '../audio/features.ts';
+import { type BeatGrid, type FrameGrid, inFrames } from '../audio/grid.ts';
 import { musicInput } from '../audio/phase.ts';
 import { groundFrame } from '../motion/ground.ts';
 import { DIM, FPS, type MotionClip, ROT_DIMS } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
 import { NUM_JOINTS } from '../motion/skeleton.ts';
-import { dampInto, type Grid, Planner, seamWeight, type UnitLibrary } from './beat-time.ts';
+import { type Choose, dampInto, Planner, seamWeight } from './beat-time.ts';
 import { genreFiles, type Manifest, stepGraph, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
 import { checkTake, TakeNoise } from './noise.ts';
-import type { ModelStore, Session } from './sessions.ts';
+import type { Banks } from './seed.ts';
+import type { ModelStore, Ort, Session } from './sessions.ts';
+import type { UnitLibrary } from './units.ts';
 
 /** the beat column of a feature row (spec/features.json) */
 const BEAT_COLUMN = featureSpec.layout.find((l) => l.name === 'beat')!.start;
@@ -33,31 +36,19 @@ export const MAX_SECONDS = 15 * 60;
 /** Peak below this (-80 dBFS) is silence: there is nothing to dance to. */
 export const SILENCE_PEAK = 1e-4;
 
-export interface Features {
-  frames: number;
-  data: Float32Array; // frames * featureDim, raw (normalisation is inside the graphs)
-}
-
 export interface GenerateRequest {
   features: Features;
   frames: number; // output length: ceil(duration * fps)
   genre: string; // a manifest genre, or 'all'
   variant: Variant;
   seed?: Float32Array; // optional [past*219] world-space frames used instead of the genre's seed (e.g. ground truth)
-  grid?: Grid; // beat time: the beat grid (frames) used instead of the one tracked from the features
+  grid?: FrameGrid; // beat time: the beat grid (frames) used instead of the one tracked from the features
   take?: number; // which take (0..2^32-1, default 0): seeds the predictor's noise input; ignored by models without one
   onProgress?: (done: number, total: number) => void;
   /** beat time: called once with the song's grid (a song without a clear beat is danced on a steady default grid) */
-  onGrid?: (grid: GridInfo) => void;
+  onGrid?: (grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'>) => void;
   signal?: AbortSignal;
   out?: Float32Array; // optional frames * 219 buffer to write the clip into
-}
-
-/** What the dance follows: the song's tempo and meter, and whether it has a clear beat. */
-export interface GridInfo {
-  bpm: number;
-  meter: number;
-  steady: boolean;
 }
 
 export interface FrameChunk {
@@ -172,10 +163,10 @@ function loadAll(store: ModelStore, genre: string, variant: Variant) {
   ]);
 }
 
-/** The song's beat grid in frames (audio/grid.ts on the features) and whether it has a clear beat. */
-export function songGrid(f: Features, fps: number): { grid: Grid; steady: boolean; bpm: number; meter: number } {
-  const g = gridFromFeatures(f.data, f.frames);
-  return { grid: { beats: Float64Array.from(g.beats, (s) => s * fps), meter: g.meter, downbeat: g.downbeat }, steady: g.steady, bpm: g.bpm, meter: g.meter };
+/** The song's beat grid in frames (the features' grid, audio/grid.ts) and whether it has a clear beat. */
+export function songGrid(f: Features, fps: number): { grid: FrameGrid; clearBeat: boolean; bpm: number; meter: number } {
+  const g = f.grid;
+  return { grid: inFrames(g, fps), clearBeat: g.clearBeat, bpm: g.bpm, meter: g.meter };
 }
 
 /** Loads (once) what generate() will need for this genre and variant. */
@@ -185,6 +176,97 @@ export async function preload(store: ModelStore, genre: string, variant: Variant
 
 /** Generates `frames` frames: the genre's seed (or `req.seed`), then K-frame steps. Yields each chunk as soon as it is ready. */
 export async function* generate(store: ModelStore, req: GenerateRequest): AsyncGenerator<FrameChunk> {
+  const m = store.manifest;
+  const beat = usesBeatTime(checkRequest(m, req), req.variant);
+  // the predictor's music input: the features followed by their beat phase (spec/features.json "beat_phase"); in beat
+  // time the plan reads the features in beat time instead
+  const song = beat ? null : musicInput(req.features.data, req.features.frames, m.featureDim, BEAT_COLUMN, m.beatPhase);
+  if (req.seed) checkSeed(req.seed, m);
+  const take = checkTake(req.take ?? 0);
+  // load everything first, so a missing or corrupt file fails before any frame is shown
+  const named = graphNames(store, req.variant, beat);
+  const [predictor, rb, tb, banks, seed, units] = await loadAll(store, req.genre, req.variant);
+  const s = stepper(store, req, { predictor, rb, tb, banks, beat, take, song, named });
+  const clip = s.clip;
+  clip.set(req.seed ?? seed, 0);
+  req.onProgress?.(m.past, req.frames);
+  yield { start: 0, data: clip.subarray(0, m.past * m.dim) };
+  if (beat) s.plan = beatPlan(s, seed, units!, take);
+  for (let t = m.past; t < req.frames; t += m.future) {
+    if (req.signal?.aborted) throw new Error('generation cancelled');
+    const n = Math.min(m.future, req.frames - t);
+    await step(s, t, n);
+    req.onProgress?.(t + n, req.frames);
+    yield { start: t, data: clip.subarray(t * m.dim, (t + n) * m.dim) };
+  }
+}
+
+// (manifest, request) -> the manifest, once the variant, genre, length and features are known good (throws otherwise)
+function checkRequest(m: Manifest, req: GenerateRequest): Manifest {
+  if (!VARIANT_MODULES[req.variant]) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
+  genreFiles(m, req.genre); // an unknown genre fails here, before any file is read
+  const T = m.past;
+  if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
+  checkFeatures(req.features, m);
+  return m;
+}
+
+// (store, variant, beat time?) -> each graph's path for the messages (its model set's folder; the beat-time dance's
+// own RefineBank and TransitBank, as loadAll opens them), named once rather than every step
+function graphNames(store: ModelStore, variant: Variant, beat: boolean): GraphNames {
+  const m = store.manifest;
+  const bt = beat ? m.beatTime! : null;
+  return { pred: `${store.folder}/${stepGraph(m, variant)}`, rb: `${store.folder}/${bt?.rb ?? m.rb}`, tb: `${store.folder}/${bt?.tb ?? m.tb}` };
+}
+
+interface GraphNames {
+  pred: string;
+  rb: string;
+  tb: string;
+}
+
+type Tensor = InstanceType<Ort['Tensor']>;
+
+/** One generate() call's graphs and its preallocated buffers with the tensors that wrap them (ort copies input data
+ * on every run); `plan` is the beat-time plan (null otherwise). */
+interface Stepper {
+  m: Manifest;
+  ort: Ort;
+  req: GenerateRequest;
+  clip: Float32Array;
+  song: Float32Array | null; // the predictor's music input (null in beat time)
+  named: GraphNames;
+  predictor: Session;
+  rb: Session | null;
+  tb: Session | null;
+  past: Float32Array;
+  music: Float32Array;
+  win: Float32Array;
+  future: Float32Array;
+  seamShare: Float64Array; // beat time: RefineBank's share of each of the step's frames
+  pastT: Tensor;
+  musicT: Tensor;
+  winT: Tensor;
+  bankT: Tensor | null;
+  keysT: Tensor | null;
+  valuesT: Tensor | null;
+  noise: StepNoise<Tensor> | null;
+  plan: Planner | null;
+}
+
+interface Loaded {
+  predictor: Session;
+  rb: Session | null;
+  tb: Session | null;
+  banks: Banks | null;
+  beat: boolean;
+  take: number;
+  song: Float32Array | null;
+  named: GraphNames;
+}
+
+// (store, request, what loadAll gave) -> the call's stepper: the clip buffer (req.out, checked) and the step buffers
+function stepper(store: ModelStore, req: GenerateRequest, l: Loaded): Stepper {
   const m = store.manifest,
     ort = store.ort;
   const D = m.dim,
@@ -192,160 +274,199 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     K = m.future,
     L = m.window,
     F = m.musicDim;
-  if (!VARIANT_MODULES[req.variant]) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
-  const beat = usesBeatTime(m, req.variant);
-  genreFiles(m, req.genre); // an unknown genre fails here, before any file is read
-  if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
-  checkFeatures(req.features, m);
-  // the predictor's music input: the features followed by their beat phase (spec/features.json "beat_phase"); in beat
-  // time the plan reads the features in beat time instead
-  const song = beat ? null : musicInput(req.features.data, req.features.frames, m.featureDim, BEAT_COLUMN, m.beatPhase);
-  if (req.seed) checkSeed(req.seed, m);
-  const take = checkTake(req.take ?? 0);
-
-  // load everything first, so a missing or corrupt file fails before any frame is shown
-  const predFile = stepGraph(m, req.variant);
-  // each graph's path for the messages (its model set's folder; the beat-time dance's own RefineBank and
-  // TransitBank, as loadAll opens them), named once rather than every step
-  const bt = beat ? m.beatTime! : null;
-  const named = { pred: `${store.folder}/${predFile}`, rb: `${store.folder}/${bt?.rb ?? m.rb}`, tb: `${store.folder}/${bt?.tb ?? m.tb}` };
-  const [predictor, rb, tb, banks, seed, units] = await loadAll(store, req.genre, req.variant);
-
-  // preallocated buffers and the tensors that wrap them (ort copies input data on every run)
   const clip = req.out ?? new Float32Array(req.frames * D);
   if (clip.length !== req.frames * D) throw new Error(`output buffer holds ${clip.length} floats, expected ${req.frames} x ${D}`);
   const past = new Float32Array(T * D),
     music = new Float32Array(m.music * F),
-    win = new Float32Array(L * D),
-    future = new Float32Array(K * D),
-    seamShare = new Float64Array(K); // beat time: RefineBank's share of each of the step's frames
-  const pastT = new ort.Tensor('float32', past, [1, T, D]);
-  const musicT = new ort.Tensor('float32', music, [1, m.music, F]);
-  const winT = new ort.Tensor('float32', win, [1, L, D]);
-  const bankT = banks && new ort.Tensor('float32', banks.B, [m.codes, m.latentWidth]);
-  const keysT = banks && new ort.Tensor('float32', banks.K, [m.codes, m.latentWidth]);
-  const valuesT = banks && new ort.Tensor('float32', banks.V, [m.codes, m.latentWidth]);
+    win = new Float32Array(L * D);
+  const banks = l.banks;
+  const bank = (x: Float32Array) => new ort.Tensor('float32', x, [m.codes, m.latentWidth]);
   // one PRNG per call, seeded with the take; each step (in order, from the first after the seed) takes the next D_n
-  const noiseData = m.noise > 0 && !beat ? new Float32Array(m.noise) : null; // beat time: the plan draws the take
-  const noise = noiseData && { tensor: new ort.Tensor('float32', noiseData, [1, m.noise]), data: noiseData, source: new TakeNoise(take) };
+  const noiseData = m.noise > 0 && !l.beat ? new Float32Array(m.noise) : null; // beat time: the plan draws the take
+  return {
+    m,
+    ort,
+    req,
+    clip,
+    song: l.song,
+    named: l.named,
+    predictor: l.predictor,
+    rb: l.rb,
+    tb: l.tb,
+    past,
+    music,
+    win,
+    future: new Float32Array(K * D),
+    seamShare: new Float64Array(K),
+    pastT: new ort.Tensor('float32', past, [1, T, D]),
+    musicT: new ort.Tensor('float32', music, [1, m.music, F]),
+    winT: new ort.Tensor('float32', win, [1, L, D]),
+    bankT: banks && bank(banks.B),
+    keysT: banks && bank(banks.K),
+    valuesT: banks && bank(banks.V),
+    noise: noiseData && { tensor: new ort.Tensor('float32', noiseData, [1, m.noise]), data: noiseData, source: new TakeNoise(l.take) },
+    plan: null,
+  };
+}
 
-  clip.set(req.seed ?? seed, 0);
-  req.onProgress?.(T, req.frames);
-  yield { start: 0, data: clip.subarray(0, T * D) };
+// (stepper, the genre's seed, the units' frames, take) -> the beat-time plan of units on the song's grid; each unit is
+// chosen from the plan's past (with TB's prior) and the music around its first beat
+function beatPlan(s: Stepper, seed: Float32Array, units: Float32Array, take: number): Planner {
+  const { m, req } = s;
+  const bt = m.beatTime!;
+  const lib: UnitLibrary = { units: bt.table, data: units, genreBpm: bt.genreBpm, meter: bt.meter, temperature: bt.temperature, echo: bt.echo };
+  const normal = new Float32Array(1),
+    takeNoise = new TakeNoise(take);
+  const sg = req.grid ? { grid: req.grid, bpm: 0, meter: req.grid.meter, clearBeat: true } : songGrid(req.features, m.fps);
+  req.onGrid?.({ bpm: sg.bpm, meter: sg.meter, clearBeat: sg.clearBeat });
+  const plan: Planner = new Planner(
+    lib,
+    req.features.data,
+    req.features.frames,
+    m.featureDim,
+    sg.grid,
+    req.seed ?? seed,
+    req.frames,
+    req.genre,
+    () => {
+      takeNoise.fill(normal);
+      return normal[0];
+    },
+    chooser(s, () => plan.frames),
+  );
+  return plan;
+}
 
-  // beat time: the plan of units on the song's grid; each unit is chosen from the plan's past (with TB's prior) and
-  // the music around its first beat
-  let plan: Planner | null = null;
-  if (beat) {
-    const bt = m.beatTime!;
-    const lib: UnitLibrary = { units: bt.table, data: units!, genreBpm: bt.genreBpm, meter: bt.meter, temperature: bt.temperature, echo: bt.echo };
-    const choicePast = new Float32Array(T * D),
-      choiceMusic = new Float32Array(m.music * F);
-    const choicePastT = new ort.Tensor('float32', choicePast, [1, T, D]);
-    const choiceMusicT = new ort.Tensor('float32', choiceMusic, [1, m.music, F]);
-    const normal = new Float32Array(1),
-      takeNoise = new TakeNoise(take);
-    const choose = async (p: Float32Array, music: Float32Array) => {
-      choicePast.set(p);
-      choiceMusic.set(music);
-      const prior = (await tb!.run({ past: choicePastT, keys: keysT!, values: valuesT! })).prior;
-      const logits = await run(predictor, { motion: choicePastT, music: choiceMusicT, prior }, 'logits');
-      checkFinite(logits, named.pred, plan!.frames, 0);
-      return logits;
-    };
-    const sg = req.grid ? { grid: req.grid, bpm: 0, meter: req.grid.meter, steady: true } : songGrid(req.features, m.fps);
-    req.onGrid?.({ bpm: sg.bpm, meter: sg.meter, steady: sg.steady });
-    plan = new Planner(
-      lib,
-      req.features.data,
-      req.features.frames,
-      m.featureDim,
-      sg.grid,
-      req.seed ?? seed,
-      req.frames,
-      req.genre,
-      () => {
-        takeNoise.fill(normal);
-        return normal[0];
-      },
-      choose,
-    );
+// (stepper, the plan's length now) -> the plan's choice of the next unit: TB's prior on the plan's past, then the
+// chooser's logits on that past and the music around the unit's first beat
+function chooser(s: Stepper, planFrames: () => number): Choose {
+  const { m, tb, predictor, named } = s;
+  const T = m.past,
+    D = m.dim,
+    F = m.musicDim;
+  const choicePast = new Float32Array(T * D),
+    choiceMusic = new Float32Array(m.music * F);
+  const choicePastT = new s.ort.Tensor('float32', choicePast, [1, T, D]);
+  const choiceMusicT = new s.ort.Tensor('float32', choiceMusic, [1, m.music, F]);
+  return async (p: Float32Array, music: Float32Array) => {
+    choicePast.set(p);
+    choiceMusic.set(music);
+    const prior = (await tb!.run({ past: choicePastT, keys: s.keysT!, values: s.valuesT! })).prior;
+    const logits = await run(predictor, { motion: choicePastT, music: choiceMusicT, prior }, 'logits');
+    checkFinite(logits, named.pred, planFrames(), 0);
+    return logits;
+  };
+}
+// (stepper, first frame t, frames n) -> clip frames [t, t + n): steps 1 to 4 of spec/README.md's loop
+async function step(s: Stepper, t: number, n: number): Promise<void> {
+  const { m, req, clip } = s;
+  const D = m.dim,
+    T = m.past;
+  // 1. past = frames [t-T, t) recentred on frame t-T; music = music input [t-T, t+T)
+  const rx = clip[(t - T) * D + TX],
+    rz = clip[(t - T) * D + TZ];
+  recentre(clip, t - T, T, s.past, 0, rx, rz);
+  if (s.song) fillMusic(s.song, req.features.frames, t - T, s.music, m);
+  // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise"); in beat time, the
+  // plan's next K frames in the same reference
+  const fresh = s.plan ? await planned(s, s.plan, t, rx, rz) : await predicted(s, t, n);
+  // 3. rb/full (in beat time, near a seam), 4. append
+  const out = await refine(s, t, n, fresh, rx, rz);
+  append(clip, out.fresh, out.from, t, n, out.ox, out.oz, D);
+}
+
+// (stepper, plan, t, reference) -> the plan's frames [t, t + K) recentred on the reference, in the future buffer
+async function planned(s: Stepper, plan: Planner, t: number, rx: number, rz: number): Promise<Float32Array> {
+  const K = s.m.future;
+  await plan.extend(t + 2 * K); // the seams within K frames of this step's are drawn
+  recentre(plan.data, t, K, s.future, 0, rx, rz);
+  return s.future;
+}
+
+// (stepper, t, n) -> the predictor's K frames relative to frame t-T, after TB's prior (tb/full)
+async function predicted(s: Stepper, t: number, n: number): Promise<Float32Array> {
+  let prior: unknown = null;
+  if (s.tb) {
+    const out = await s.tb.run({ past: s.pastT, keys: s.keysT!, values: s.valuesT! });
+    checkFinite(out.prior.data as Float32Array, s.named.tb, t, n);
+    prior = out.prior;
   }
+  const fresh = await run(s.predictor, stepFeeds<unknown>(s.pastT, s.musicT, prior, s.noise), 'future'); // [K, D] relative to frame t-T
+  checkFinite(fresh, s.named.pred, t, n);
+  return fresh;
+}
 
-  for (let t = T; t < req.frames; t += K) {
-    if (req.signal?.aborted) throw new Error('generation cancelled');
-    const n = Math.min(K, req.frames - t);
-    // 1. past = frames [t-T, t) recentred on frame t-T; music = music input [t-T, t+T)
-    const rx = clip[(t - T) * D + TX],
-      rz = clip[(t - T) * D + TZ];
-    recentre(clip, t - T, T, past, 0, rx, rz);
-    if (song) fillMusic(song, req.features.frames, t - T, music, m);
-    // 2. prior (tb/full), then the predictor (+ this step's noise when the manifest has "noise"); in beat time, the
-    // plan's next K frames in the same reference
-    let fresh: Float32Array;
-    if (plan) {
-      await plan.extend(t + 2 * K); // the seams within K frames of this step's are drawn
-      fresh = future;
-      recentre(plan.data, t, K, fresh, 0, rx, rz);
-    } else {
-      let prior: unknown = null;
-      if (tb) {
-        const out = await tb.run({ past: pastT, keys: keysT!, values: valuesT! });
-        checkFinite(out.prior.data as Float32Array, named.tb, t, n);
-        prior = out.prior;
-      }
-      fresh = await run(predictor, stepFeeds<unknown>(pastT, musicT, prior, noise), 'future'); // [K, D] relative to frame t-T
-      checkFinite(fresh, named.pred, t, n);
-    }
-    let ox = rx,
-      oz = rz,
-      from = 0;
-    // 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L). In beat
-    // time the plan plays from the clip's last pose and velocity, and only frames within K of a seam take RefineBank's
-    // body (the joints below the root), by seamWeight's share; the root's rotation and translation stay the plan's
-    // (beat_dance.refine)
-    let share = 0;
-    if (plan) for (let k = 0; k < n; k++) share = Math.max(share, (seamShare[k] = seamWeight(plan, t + k, K)));
-    if (rb && (!plan || share > 0)) {
-      const keep = L - K;
-      win.set(past.subarray((T - keep) * D, T * D), 0);
-      win.set(fresh.subarray(0, K * D), keep * D);
-      const wx = win[TX],
-        wz = win[TZ];
-      for (let f = 0; f < L; f++) {
-        win[f * D + TX] -= wx;
-        win[f * D + TZ] -= wz;
-      }
-      const refined = await run(rb, { motion: winT, bank: bankT! }, 'refined');
-      checkFinite(refined, named.rb, t, n);
-      if (plan) {
-        dampInto(clip, plan.data, t, n, fresh);
-        for (let k = 0; k < n; k++) {
-          const w = seamShare[k],
-            o = k * D,
-            r = (keep + k) * D;
-          for (let d = JOINT; d < ROT_DIMS; d++) fresh[o + d] = w * refined[r + d] + (1 - w) * fresh[o + d];
-        }
-      } else {
-        fresh = refined;
-        ox += wx;
-        oz += wz;
-        from = keep;
-      }
-    } else if (plan) dampInto(clip, plan.data, t, n, fresh);
-    // 4. orthonormalise, undo the recentring, ground (lowest foot joint at the floor), append the first n of the K new
-    // frames; the next step reads its past back from the clip, so it sees the grounded frames
-    const dst = t * D;
-    clip.set(fresh.subarray(from * D, (from + n) * D), dst);
-    for (let f = 0; f < n; f++) {
-      const o = dst + f * D;
-      for (let j = 0; j < NUM_JOINTS; j++) orthonormalize(clip, clip, o + j * 9, o + j * 9);
-      clip[o + TX] += ox;
-      clip[o + TZ] += oz;
-      groundFrame(clip, o);
-    }
-    req.onProgress?.(t + n, req.frames);
-    yield { start: t, data: clip.subarray(dst, dst + n * D) };
+// 3. rb/full: window = frames [t-(L-K), t) ++ future, recentred on its first frame; keep refined[L-K, L). In beat
+// time the plan plays from the clip's last pose and velocity, and only frames within K of a seam take RefineBank's
+// body (the joints below the root), by seamWeight's share; the root's rotation and translation stay the plan's
+// (beat.dance.refine). (stepper, t, n, fresh frames, their reference) -> the frames to append from `from` on, and
+// the reference (ox, oz) to undo
+async function refine(s: Stepper, t: number, n: number, fresh: Float32Array, rx: number, rz: number): Promise<Refined> {
+  const { m, plan, clip } = s;
+  const K = m.future;
+  let share = 0;
+  if (plan) for (let k = 0; k < n; k++) share = Math.max(share, (s.seamShare[k] = seamWeight(plan, t + k, K)));
+  if (!s.rb || (plan && !(share > 0))) {
+    if (plan) dampInto(clip, plan.data, t, n, fresh);
+    return { fresh, from: 0, ox: rx, oz: rz };
+  }
+  const keep = m.window - K;
+  const w = await refineWindow(s, s.rb, t, n, fresh, keep);
+  if (!plan) return { fresh: w.refined, from: keep, ox: rx + w.wx, oz: rz + w.wz };
+  dampInto(clip, plan.data, t, n, fresh);
+  blendBody(fresh, w.refined, s.seamShare, n, keep, m.dim);
+  return { fresh, from: 0, ox: rx, oz: rz };
+}
+
+interface Refined {
+  fresh: Float32Array;
+  from: number;
+  ox: number;
+  oz: number;
+}
+
+// (stepper, RefineBank, t, n, fresh, frames kept from the past) -> RefineBank's output on the window past[T-keep, T)
+// ++ fresh recentred on its first frame, and that frame's x, z
+async function refineWindow(s: Stepper, rb: Session, t: number, n: number, fresh: Float32Array, keep: number) {
+  const { m, win } = s;
+  const D = m.dim,
+    T = m.past,
+    K = m.future;
+  win.set(s.past.subarray((T - keep) * D, T * D), 0);
+  win.set(fresh.subarray(0, K * D), keep * D);
+  const wx = win[TX],
+    wz = win[TZ];
+  for (let f = 0; f < m.window; f++) {
+    win[f * D + TX] -= wx;
+    win[f * D + TZ] -= wz;
+  }
+  const refined = await run(rb, { motion: s.winT, bank: s.bankT! }, 'refined');
+  checkFinite(refined, s.named.rb, t, n);
+  return { refined, wx, wz };
+}
+
+// (plan's frames, RefineBank's window output, each frame's share, n, window offset) -> fresh's body joints (not the
+// root's rotation, nor the translation) blended towards RefineBank's by each frame's share
+function blendBody(fresh: Float32Array, refined: Float32Array, share: Float64Array, n: number, keep: number, D: number): void {
+  for (let k = 0; k < n; k++) {
+    const w = share[k],
+      o = k * D,
+      r = (keep + k) * D;
+    for (let d = JOINT; d < ROT_DIMS; d++) fresh[o + d] = w * refined[r + d] + (1 - w) * fresh[o + d];
+  }
+}
+
+// 4. orthonormalise, undo the recentring, ground (lowest foot joint at the floor), append the first n of the K new
+// frames; the next step reads its past back from the clip, so it sees the grounded frames
+function append(clip: Float32Array, fresh: Float32Array, from: number, t: number, n: number, ox: number, oz: number, D: number): void {
+  const dst = t * D;
+  clip.set(fresh.subarray(from * D, (from + n) * D), dst);
+  for (let f = 0; f < n; f++) {
+    const o = dst + f * D;
+    for (let j = 0; j < NUM_JOINTS; j++) orthonormalize(clip, clip, o + j * 9, o + j * 9);
+    clip[o + TX] += ox;
+    clip[o + TZ] += oz;
+    groundFrame(clip, o);
   }
 }
 

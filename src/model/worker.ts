@@ -5,10 +5,10 @@
 
 import mjsUrl from 'onnxruntime-web/ort-wasm-simd-threaded.mjs?url';
 import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
-import { computeFeatures } from '../audio/features.ts';
+import { computeFeatures, type Features } from '../audio/features.ts';
 import { bundledManifest, type ModelSet, modelUrls } from './assets.ts';
 import type { ComputeMessage, GenerateMessage, ToWorker, WorkerMessage } from './client.ts';
-import { checkSong, type Features, generate, preload } from './generate.ts';
+import { checkSong, generate, preload } from './generate.ts';
 import { genreFiles, type Variant } from './manifest.ts';
 import { type ModelStore, type Ort, openModels, urlLoader } from './sessions.ts';
 
@@ -25,12 +25,12 @@ async function loadOrt(): Promise<Ort> {
   return ort;
 }
 
-// samples -> checked, features posted (transferred: this worker is done with them)
+// samples -> checked, features and their grid posted (transferred: this worker is done with them)
 function computeJob(msg: ComputeMessage): void {
   checkSong(msg.samples, msg.sampleRate, msg.name);
   post({ type: 'progress', phase: 'features', done: 0, total: 1 });
   const f = computeFeatures(msg.samples, msg.sampleRate, (done: number) => post({ type: 'progress', phase: 'features', done, total: 1 }));
-  post({ type: 'features', data: f.data, frames: f.frames }, [f.data.buffer]);
+  post({ type: 'features', data: f.data, frames: f.frames, grid: f.grid }, [f.data.buffer, f.grid.beats.buffer]);
 }
 
 let ortP: Promise<Ort> | null = null;

@@ -22,8 +22,8 @@ describe('beat channel on click tracks', () => {
       const f = computeFeatures(track.samples, track.sampleRate);
       const beats = eventTimes(f, 'beat');
       const score = fMeasure(track.clickTimes, beats, TOLERANCE);
-      expect(score, `beats ${beats.length} vs clicks ${track.clickTimes.length}, tempo ${f.bpm}`).toBeGreaterThanOrEqual(0.95);
-      expect(Math.abs(f.bpm / bpm - 1)).toBeLessThan(0.02);
+      expect(score, `beats ${beats.length} vs clicks ${track.clickTimes.length}, tempo ${f.grid.bpm}`).toBeGreaterThanOrEqual(0.95);
+      expect(Math.abs(f.grid.bpm / bpm - 1)).toBeLessThan(0.02);
     });
   }
 
@@ -41,11 +41,11 @@ describe('beat channel on click tracks', () => {
 
   it('a flat envelope and silence have no clear beat: the beat column is the steady 120 BPM default grid', () => {
     const flat = trackGrid(new Float64Array(600), FPS, 10);
-    expect(flat.steady).toBe(false);
+    expect(flat.clearBeat).toBe(false);
     expect(Array.from(flat.beats.slice(0, 3))).toEqual([0, 0.5, 1]);
     const quiet = new Float32Array(44100 * 5);
     const f = computeFeatures(quiet, 44100);
-    expect(f.grid.steady).toBe(false);
+    expect(f.grid.clearBeat).toBe(false);
     expect(eventTimes(f, 'beat')).toEqual([0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5]);
     expect(eventTimes(f, 'onset_peak')).toEqual([]);
   });

@@ -61,7 +61,7 @@ describe('feature layout and shape', () => {
     const a = clickTrack({ bpm: 120, seconds: 10, sampleRate: 22050 });
     const f = computeFeatures(a.samples, 22050);
     expect(f.frames).toBe(600);
-    expect(Math.abs(f.bpm - 120)).toBeLessThan(2);
+    expect(Math.abs(f.grid.bpm - 120)).toBeLessThan(2);
   });
 });
 

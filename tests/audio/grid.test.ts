@@ -1,16 +1,16 @@
 // Known answers for the song's grid (grid.ts) through the full feature pipeline: synthetic bands in 3/4 and 4/4
-// from 60 to 200 BPM, a tempo ramp, a quiet waltz whose beat clarity is under steady_threshold, and sounds without a
-// beat (two of them with a clarity near steady_threshold); plus the time the grid adds to a 3-min song.
+// from 60 to 200 BPM, a tempo ramp, a quiet waltz whose beat clarity is under clarity_threshold, and sounds without a
+// beat (two of them with a clarity near clarity_threshold); plus the time the grid adds to a 3-min song.
 import { describe, expect, it } from 'vitest';
 import featureSpec from '../../spec/features.json';
 import { computeFeatures } from '../../src/audio/features.ts';
-import { gridFromFeatures, type SongGrid, trackGrid } from '../../src/audio/grid.ts';
+import { type BeatGrid, gridFromFeatures, trackGrid } from '../../src/audio/grid.ts';
 import { beatTimes, chord, drumSong, fMeasure, pinkNoise, quietWaltz, randomOnsets, speechLike } from './synth.ts';
 
 const TOLERANCE = 0.07; // s, as mir_eval
 
 // grid, true beat times (downbeats at 0, meter, 2 meter, ...) -> how many of our downbeats are true downbeats / all
-function downbeatHits(g: SongGrid, truth: number[], meter: number): number {
+function downbeatHits(g: BeatGrid, truth: number[], meter: number): number {
   const ours = Array.from(g.beats).filter((_, i) => (((i - g.downbeat) % g.meter) + g.meter) % g.meter === 0);
   const downs = truth.filter((_, i) => i % meter === 0);
   const hits = ours.filter((t) => downs.some((d) => Math.abs(d - t) <= TOLERANCE)).length;
@@ -18,10 +18,10 @@ function downbeatHits(g: SongGrid, truth: number[], meter: number): number {
 }
 
 // grid -> is it the spec's steady default (120 BPM, 4/4, beats every 0.5 s from 0 s)?
-function isDefault(g: SongGrid, seconds: number): boolean {
+function isDefault(g: BeatGrid, seconds: number): boolean {
   const step = 60 / featureSpec.grid.default_bpm;
   return (
-    !g.steady &&
+    !g.clearBeat &&
     g.bpm === featureSpec.grid.default_bpm &&
     g.meter === featureSpec.grid.default_meter &&
     g.beats[0] === 0 &&
@@ -40,7 +40,7 @@ describe('grid on synthetic bands (kick, bass and chord per bar, snare and hat o
         const song = drumSong({ beats, meter, seconds: 30, seed: bpm + meter });
         const g = computeFeatures(song.samples, song.sampleRate).grid;
         const what = `read ${g.bpm.toFixed(1)} BPM ${g.meter}/4, strength ${g.strength.toFixed(2)}`;
-        expect(g.steady, what).toBe(true);
+        expect(g.clearBeat, what).toBe(true);
         expect(Math.abs(g.bpm / bpm - 1), what).toBeLessThan(0.04);
         expect(g.meter, what).toBe(meter);
         expect(fMeasure(beats, Array.from(g.beats), TOLERANCE), what).toBeGreaterThanOrEqual(0.9);
@@ -63,12 +63,12 @@ describe('grid on synthetic bands (kick, bass and chord per bar, snare and hat o
     }
   });
 
-  it('a quiet steady waltz at 87.6 BPM (soft onsets under hiss): clarity under steady_threshold, yet its bars repeat, so it gets its tempo, meter and beats', () => {
+  it('a quiet steady waltz at 87.6 BPM (soft onsets under hiss): clarity under clarity_threshold, yet its bars repeat, so it gets its tempo, meter and beats', () => {
     const song = quietWaltz({ bpm: 87.6, seconds: 60, seed: 2 });
     const g = computeFeatures(song.samples, song.sampleRate).grid;
     const what = `read ${g.bpm.toFixed(1)} BPM ${g.meter}/4, strength ${g.strength.toFixed(3)}`;
-    expect(g.strength, what).toBeLessThan(featureSpec.grid.steady_threshold); // clarity alone would call it no clear beat
-    expect(g.steady, what).toBe(true);
+    expect(g.strength, what).toBeLessThan(featureSpec.grid.clarity_threshold); // clarity alone would call it no clear beat
+    expect(g.clearBeat, what).toBe(true);
     expect(Math.abs(g.bpm / 87.6 - 1), what).toBeLessThan(0.04);
     expect(g.meter, what).toBe(3);
     expect(fMeasure(song.beatTimes, Array.from(g.beats), TOLERANCE), what).toBeGreaterThanOrEqual(0.9);
@@ -79,7 +79,7 @@ describe('grid on synthetic bands (kick, bass and chord per bar, snare and hat o
     const beats = beatTimes({ from: 0.5, startBpm: 100, seconds: 30 });
     const wrongTempo = beatTimes({ from: 0.5, startBpm: 150, seconds: 30 });
     expect(fMeasure(beats, wrongTempo, TOLERANCE)).toBeLessThan(0.9);
-    const late: SongGrid = { bpm: 100, meter: 4, beats: Float64Array.from(beats), downbeat: 1, steady: true, strength: 1 };
+    const late: BeatGrid = { bpm: 100, meter: 4, beats: Float64Array.from(beats), downbeat: 1, clearBeat: true, strength: 1 };
     expect(downbeatHits(late, beats, 4)).toBeLessThan(0.9);
   });
 });
@@ -91,24 +91,24 @@ describe('no clear beat: steady default grid', () => {
     ['one held chord', 30, () => chord([220, 277.18, 329.63], 30)],
   ];
   for (const [name, seconds, make] of cases) {
-    it(`${name}: steady false, 120 BPM 4/4 from 0 s to the end`, () => {
+    it(`${name}: clearBeat false, 120 BPM 4/4 from 0 s to the end`, () => {
       const g = computeFeatures(make(), 44100).grid;
-      expect(g.strength).toBeLessThan(featureSpec.grid.steady_threshold);
+      expect(g.strength).toBeLessThan(featureSpec.grid.clarity_threshold);
       expect(isDefault(g, seconds), `bpm ${g.bpm}, strength ${g.strength}`).toBe(true);
     });
   }
 
-  // clarity within 0.04 of steady_threshold (more than the quiet waltz above has), and still no clear beat: the
+  // clarity within 0.04 of clarity_threshold (more than the quiet waltz above has), and still no clear beat: the
   // bars of speech and of random onsets do not repeat
   const nearThreshold: [string, number, () => Float32Array][] = [
     ['speech-like noise, 90 s', 90, () => speechLike(90, 3)],
     ['soft tones at random times, 2 a second', 30, () => randomOnsets(30, 2, 2)],
   ];
   for (const [name, seconds, make] of nearThreshold) {
-    it(`${name}: clarity near steady_threshold, yet steady false, 120 BPM 4/4 from 0 s to the end`, () => {
+    it(`${name}: clarity near clarity_threshold, yet clearBeat false, 120 BPM 4/4 from 0 s to the end`, () => {
       const g = computeFeatures(make(), 44100).grid;
-      expect(g.strength).toBeLessThan(featureSpec.grid.steady_threshold);
-      expect(g.strength).toBeGreaterThan(featureSpec.grid.steady_threshold - 0.04);
+      expect(g.strength).toBeLessThan(featureSpec.grid.clarity_threshold);
+      expect(g.strength).toBeGreaterThan(featureSpec.grid.clarity_threshold - 0.04);
       expect(isDefault(g, seconds), `bpm ${g.bpm}, strength ${g.strength}`).toBe(true);
     });
   }

@@ -8,7 +8,8 @@ import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import { computeFeatures } from '../../src/audio/features.ts';
-import { type GridInfo, generateClip, songGrid } from '../../src/model/generate.ts';
+import type { BeatGrid } from '../../src/audio/grid.ts';
+import { generateClip, songGrid } from '../../src/model/generate.ts';
 import { parseManifest } from '../../src/model/manifest.ts';
 import { type LoadFile, openModels } from '../../src/model/sessions.ts';
 import { forwardKinematics } from '../../src/motion/fk.ts';
@@ -82,10 +83,10 @@ describe.skipIf(!manifest.beatTime)('beat time on the shipped models', () => {
     const song = drumSong({ beats, meter: 3, seconds });
     const f = computeFeatures(song.samples, song.sampleRate);
     const sg = songGrid(f, 60);
-    let info: GridInfo | null = null;
+    let info: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null = null;
     const clip = await generateClip(store, { features: f, frames: seconds * 60, genre: 'waltz', variant: manifest.appVariant, onGrid: (g) => (info = g) });
     expect(info).not.toBeNull();
-    expect(info!.steady).toBe(true);
+    expect(info!.clearBeat).toBe(true);
     // the grid follows the ramp: its beats within 70 ms of the song's own
     const near = beats.filter((t) => t > 3 && t < seconds - 3).map((t) => Math.min(...Array.from(sg.grid.beats, (b) => Math.abs(b / 60 - t))));
     expect(near.filter((d) => d < 0.07).length / near.length).toBeGreaterThan(0.9);
@@ -119,9 +120,9 @@ describe.skipIf(!manifest.beatTime)('beat time on the shipped models', () => {
   it('a held chord (no clear beat): a whole dance on the steady default grid, and the grid says so', async () => {
     const seconds = 12;
     const f = computeFeatures(chord([220, 277.2, 329.6], seconds), 44100);
-    let info: GridInfo | null = null;
+    let info: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null = null;
     const clip = await generateClip(store, { features: f, frames: seconds * 60, genre: 'all', variant: manifest.appVariant, onGrid: (g) => (info = g) });
-    expect(info!.steady).toBe(false);
+    expect(info!.clearBeat).toBe(false);
     expect(info!.bpm).toBe(120);
     expect(clip.frames).toBe(seconds * 60);
     const x = speed(clip.data, clip.frames);

@@ -1,5 +1,5 @@
 // spec/vectors/beat.json: the app's loop in beat time (generate() with src/model/beat-time.ts, onnxruntime-web in
-// Node) on the vector's chooser, units, grid (a tempo change) and features reproduces the clip beat_dance.plan_dance +
+// Node) on the vector's chooser, units, grid (a tempo change) and features reproduces the clip beat.dance.plan_dance +
 // refine made in Python (train/nonstop/ship/vectors.py --beat), and the plan's parts do what they say on known cases.
 
 import { existsSync, readFileSync } from 'node:fs';
@@ -8,11 +8,14 @@ import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import motionSpec from '../../spec/motion.json';
+import { featuresFrom } from '../../src/audio/features.ts';
+import type { FrameGrid } from '../../src/audio/grid.ts';
 import { barEcho, echoProfile, unitEchoes } from '../../src/model/bar-echo.ts';
-import { beatMusic, draw, type Grid, gridFrame, levelGrid, musicRepeat, type UnitLibrary, warp } from '../../src/model/beat-time.ts';
+import { beatMusic, draw, gridFrame, levelGrid, musicRepeat, warp } from '../../src/model/beat-time.ts';
 import { generateClip } from '../../src/model/generate.ts';
 import { parseManifest } from '../../src/model/manifest.ts';
 import { type LoadFile, openModels } from '../../src/model/sessions.ts';
+import type { UnitLibrary } from '../../src/model/units.ts';
 
 interface Vector {
   features: number[][];
@@ -34,7 +37,7 @@ const load: LoadFile = async (f) => new Uint8Array(await readFile(existsSync(joi
 const manifest = parseManifest(JSON.parse(readFileSync(join(DIR, 'manifest.json'), 'utf8')), 'spec/vectors/beat/manifest.json');
 const flat = (rows: number[][]) => Float32Array.from(rows.flat());
 const feat = flat(vec.features);
-const grid: Grid = { beats: Float64Array.from(vec.beats), meter: vec.meter_song, downbeat: vec.downbeat };
+const grid: FrameGrid = { beats: Float64Array.from(vec.beats), meter: vec.meter_song, downbeat: vec.downbeat };
 
 function maxDiff(a: ArrayLike<number>, b: ArrayLike<number>): number {
   let e = 0;
@@ -43,11 +46,11 @@ function maxDiff(a: ArrayLike<number>, b: ArrayLike<number>): number {
 }
 
 describe('beat-time vector (Python loop == app loop)', () => {
-  it('generate() in beat time: the clip beat_dance.plan_dance + refine made, to 1e-4', async () => {
+  it('generate() in beat time: the clip beat.dance.plan_dance + refine made, to 1e-4', async () => {
     expect(manifest.beatTime?.table.length).toBe(7);
     const store = openModels(ort as any, manifest, load);
     const clip = await generateClip(store, {
-      features: { frames: vec.features.length, data: feat },
+      features: featuresFrom(feat, vec.features.length),
       frames: vec.frames,
       genre: vec.genre,
       variant: 'full',
@@ -60,7 +63,7 @@ describe('beat-time vector (Python loop == app loop)', () => {
     expect(maxDiff(got, want)).toBeLessThan(1e-4);
     // another take draws other units: the comparison can fail
     const other = await generateClip(store, {
-      features: { frames: vec.features.length, data: feat },
+      features: featuresFrom(feat, vec.features.length),
       frames: vec.frames,
       genre: vec.genre,
       variant: 'full',
@@ -78,7 +81,7 @@ describe('beat-time vector (Python loop == app loop)', () => {
 });
 
 describe('beat-time parts', () => {
-  const steady = (period: number, n: number, meter = 4, downbeat = 0): Grid => ({
+  const steady = (period: number, n: number, meter = 4, downbeat = 0): FrameGrid => ({
     beats: Float64Array.from({ length: n }, (_, i) => 10 + i * period),
     meter,
     downbeat,
@@ -96,7 +99,7 @@ describe('beat-time parts', () => {
   });
 
   it('gridFrame extends the grid past both ends by its end intervals', () => {
-    const g: Grid = { beats: Float64Array.from([0, 10, 30]), meter: 3, downbeat: 0 };
+    const g: FrameGrid = { beats: Float64Array.from([0, 10, 30]), meter: 3, downbeat: 0 };
     expect(gridFrame(g, -1)).toBe(-10);
     expect(gridFrame(g, 1.5)).toBe(20);
     expect(gridFrame(g, 3)).toBe(50);
@@ -132,7 +135,7 @@ describe('beat-time parts', () => {
     expect(high.pick).toBe(2);
   });
 
-  it('barEcho: the unit that keeps the rhythm of the last bar scores 1, its opposite -1 (beat_dance.bar_echo)', () => {
+  it('barEcho: the unit that keeps the rhythm of the last bar scores 1, its opposite -1 (beat.dance.bar_echo)', () => {
     const ramp = echoProfile(
       Float64Array.from({ length: 60 }, (_, i) => 1 + Math.floor(i / 15)),
       30,
@@ -182,7 +185,7 @@ describe('beat-time parts', () => {
     expect(Array.from(barEcho(motion, 240, 200, 320, 4, profiles)).every((v) => v === 0)).toBe(true);
   });
 
-  it('musicRepeat: 1 for accented bars that repeat, 0 where the next bar is the last turned over (beat_dance.music_repeat)', () => {
+  it('musicRepeat: 1 for accented bars that repeat, 0 where the next bar is the last turned over (beat.dance.music_repeat)', () => {
     const F = 43;
     const music = new Float32Array(240 * F);
     const pulse = (i: number) => {

@@ -7,6 +7,7 @@ import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
+import { featuresFrom } from '../../src/audio/features.ts';
 import { generateClip } from '../../src/model/generate.ts';
 import { parseManifest, VARIANTS } from '../../src/model/manifest.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
@@ -31,7 +32,7 @@ const manifest = parseManifest(JSON.parse(readFileSync(join(DIR, 'manifest.json'
 const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(DIR, f)));
 const store = openModels(ort as any, manifest, fromDisk);
 const flat = (rows: number[][]) => Float32Array.from(rows.flat());
-const features = { frames: vec.features.length, data: flat(vec.features) };
+const features = featuresFrom(flat(vec.features), vec.features.length);
 const seed = flat(vec.seed);
 
 describe('generation-loop vector (PyTorch loop == app loop)', () => {

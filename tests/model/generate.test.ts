@@ -8,8 +8,9 @@ import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import featureSpec from '../../spec/features.json';
 import motionSpec from '../../spec/motion.json';
+import { type Features, featuresFrom } from '../../src/audio/features.ts';
 import { musicInput } from '../../src/audio/phase.ts';
-import { checkSong, type Features, framesForSong, generate, generateClip } from '../../src/model/generate.ts';
+import { checkSong, framesForSong, generate, generateClip } from '../../src/model/generate.ts';
 import { parseManifest, VARIANTS } from '../../src/model/manifest.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
 import { type LoadFile, openModels } from '../../src/model/sessions.ts';
@@ -32,7 +33,7 @@ const store = openModels(ort as any, manifest, fromDisk);
 function features(frames: number): Features {
   const data = new Float32Array(frames * 35);
   for (let i = 0; i < frames; i++) for (let k = 0; k < 35; k++) data[i * 35 + k] = k === 34 ? +(i % 30 === 0) : Math.sin(i / 40 + k);
-  return { frames, data };
+  return featuresFrom(data, frames);
 }
 
 // clip data -> largest |R R^T - I| entry and smallest det over all joints of all frames

@@ -8,7 +8,8 @@ import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
-import { type Features, generate, generateClip, stepFeeds } from '../../src/model/generate.ts';
+import { type Features, featuresFrom } from '../../src/audio/features.ts';
+import { generate, generateClip, stepFeeds } from '../../src/model/generate.ts';
 import { type Manifest, parseManifest, VARIANT_MODULES, VARIANTS, type Variant } from '../../src/model/manifest.ts';
 import { TakeNoise } from '../../src/model/noise.ts';
 import { checkGraph, graphContract, type LoadFile, type ModelStore, openModels, type Session } from '../../src/model/sessions.ts';
@@ -30,7 +31,7 @@ const fromDisk: LoadFile = async (f) => new Uint8Array(await readFile(join(MODEL
 function features(frames: number): Features {
   const data = new Float32Array(frames * 35);
   for (let i = 0; i < frames; i++) for (let k = 0; k < 35; k++) data[i * 35 + k] = Math.sin(i / 40 + k);
-  return { frames, data };
+  return featuresFrom(data, frames);
 }
 
 // (manifest) -> a store whose sessions are fakes: the predictor records its feed names and noise vector, and moves the

@@ -16,7 +16,7 @@ def recentre(x, ref=None):
     if isinstance(x, np.ndarray):
         off = np.zeros_like(x[..., :1, :])
     else:
-        import torch
+        import torch  # numpy only at import (see above): torch only when a tensor comes in
 
         off = torch.zeros_like(x[..., :1, :])
     if ref is None:

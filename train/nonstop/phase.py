@@ -13,7 +13,7 @@ import numpy as np
 from nonstop.spec import BEAT_COLUMN, FEAT, MUSIC_DIM, PHASE_CYCLES
 
 
-def beat_grid(beat: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def beat_positions(beat: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """beat column (T,) of 0/1 -> (beat index (T,) int, phase in [0, 1) (T,)), or None with fewer than 2 beats."""
     b = np.nonzero(beat > 0.5)[0]
     if len(b) < 2:
@@ -41,7 +41,7 @@ def beat_phase(features: np.ndarray) -> np.ndarray:
     if features.ndim != 2 or features.shape[1] != FEAT:
         raise ValueError(f"beat_phase: features must be (T, {FEAT}), got {features.shape}")
     out = np.zeros((len(features), 2 * len(PHASE_CYCLES)), np.float32)
-    grid = beat_grid(features[:, BEAT_COLUMN])
+    grid = beat_positions(features[:, BEAT_COLUMN])
     if grid is None:
         return out
     idx, ph = grid

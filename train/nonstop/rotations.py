@@ -21,12 +21,12 @@ def axis_angle_to_matrix(aa: np.ndarray) -> np.ndarray:
     """(..., 3) rotation vectors -> (..., 3, 3) by Rodrigues (Taylor series near 0)."""
     aa = np.asarray(aa, dtype=np.float64)
     theta = np.linalg.norm(aa, axis=-1)[..., None, None]
-    K = _skew(aa)
+    skew = _skew(aa)
     small = theta < 1e-6
     t = np.where(small, 1.0, theta)
     a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(t) / t)
     b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(t)) / t**2)
-    return np.eye(3) + a * K + b * (K @ K)
+    return np.eye(3) + a * skew + b * (skew @ skew)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -121,18 +121,18 @@ def orthonormalize(M):
         U, _, Vh = torch.linalg.svd(M)
         d = torch.sign(torch.det(U @ Vh))
         d = torch.where(d == 0, torch.ones_like(d), d)
-        D = torch.ones(M.shape[:-1], dtype=M.dtype, device=M.device)
-        D = torch.cat([D[..., :2], d[..., None]], -1)
-        return U @ (D[..., :, None] * Vh)
+        flip = torch.ones(M.shape[:-1], dtype=M.dtype, device=M.device)
+        flip = torch.cat([flip[..., :2], d[..., None]], -1)
+        return U @ (flip[..., :, None] * Vh)
     M = np.asarray(M)
     if M.dtype not in (np.float32, np.float64):
         M = M.astype(np.float64)
     U, _, Vh = np.linalg.svd(M)
     d = np.sign(np.linalg.det(U @ Vh))
     d = np.where(d == 0, np.ones_like(d), d)
-    D = np.ones(M.shape[:-1], M.dtype)
-    D[..., 2] = d
-    return U @ (D[..., :, None] * Vh)
+    flip = np.ones(M.shape[:-1], M.dtype)
+    flip[..., 2] = d
+    return U @ (flip[..., :, None] * Vh)
 
 
 def geodesic_angle(R1, R2=None):
@@ -217,9 +217,9 @@ def axis_angle_to_matrix_torch(aa: torch.Tensor) -> torch.Tensor:
     theta = torch.sqrt(theta2 + 1e-16)
     x, y, z = aa[..., 0], aa[..., 1], aa[..., 2]
     o = torch.zeros_like(x)
-    K = torch.stack([torch.stack([o, -z, y], -1), torch.stack([z, o, -x], -1), torch.stack([-y, x, o], -1)], -2)
+    skew = torch.stack([torch.stack([o, -z, y], -1), torch.stack([z, o, -x], -1), torch.stack([-y, x, o], -1)], -2)
     small = theta2 < 1e-8
     a = torch.where(small, 1 - theta2 / 6, torch.sin(theta) / theta)
     b = torch.where(small, 0.5 - theta2 / 24, (1 - torch.cos(theta)) / (theta2 + 1e-16))
     eye = torch.eye(3, dtype=aa.dtype, device=aa.device)
-    return eye + a * K + b * (K @ K)
+    return eye + a * skew + b * (skew @ skew)

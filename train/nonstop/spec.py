@@ -2,7 +2,7 @@
 
 FPS, DIM, ROT, PAST, MUSIC, FUTURE, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
 GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order); JITTER_STEP, JITTER_MIN_CHORD:
-spec/motion.json "jitter"; ECHO_BINS, ECHO_FLOOR: spec/motion.json "echo". The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
+spec/motion.json "jitter"; ECHO_BINS, ECHO_FLOOR: spec/motion.json "echo"; GENRES, METER, IN_THREE: spec/genres.json. The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
 """
 
 import json
@@ -17,6 +17,7 @@ def read(name: str) -> dict:
 
 
 _motion, _features, _skeleton = read("motion.json"), read("features.json"), read("skeleton.json")
+_genres = read("genres.json")
 
 FPS: int = int(_motion["fps"])
 DIM: int = int(_motion["dim"])
@@ -37,6 +38,11 @@ ECHO_FLOOR: float = float(_motion["echo"]["repeat_floor"])
 PHASE_CYCLES: tuple[int, ...] = tuple(int(c) for c in _features["beat_phase"]["cycles"])
 MUSIC_DIM: int = int(_features["music_dim"])  # the predictor's music input: FEAT features ++ beat phase
 BEAT_COLUMN: int = next(l["start"] for l in _features["layout"] if l["name"] == "beat")
+GENRES: dict[str, str] = {k: g["name"] for k, g in _genres["genres"].items()}  # one-letter code -> genre
+METER: dict[str, int] = {g["name"]: int(g["meter"]) for g in _genres["genres"].values()}  # genre -> beats a bar
+IN_THREE: str = _genres["in_three"]  # the genre "all" dances where the song's grid is in 3/4 (the waltz rule)
+if IN_THREE not in METER:
+    raise ValueError("spec/genres.json: in_three must name one of its genres")
 if MUSIC_DIM != FEAT + 2 * len(PHASE_CYCLES):
     raise ValueError("spec/features.json: music_dim must be dim + 2 * len(beat_phase.cycles)")
 if int(_features["fps"]) != FPS:

@@ -22,9 +22,11 @@ import torch
 
 from nonstop.data import windows
 from nonstop.eval import quality as Q
+from nonstop.eval.contact_sheet import plot_contact_sheet
 from nonstop.eval.freezing import freezing_rate
-from nonstop.eval.run_report import generate_dance
+from nonstop.eval.score import SEG, record, segment_starts
 from nonstop.model import networks as M
+from nonstop.model.rollout import generate_dance
 from nonstop.ship.export import freezing_stats, make_seed
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import FPS, FUTURE, PAST, ROT
@@ -54,8 +56,6 @@ def load(run_dirs, variant):
 def segment_fids(seqs, songs, gen, frames) -> dict:
     """all sequences, the probe's songs, their generated frames -> FID_k, FID_g of the generated 20-s segments and the
     FID_k of the same songs' truth cut the same way, each against every train and test truth 20-s segment."""
-    from nonstop.eval.score import SEG, record, segment_starts
-
     cut = lambda m, n: [record(m[a : a + SEG], [], "probe") for a in segment_starts(min(len(m), n))]
     ref = [r for s in seqs if s.split in ("train", "test") for r in cut(s.motion, len(s.motion))]
     got = [r for g in gen for r in cut(g, len(g))]
@@ -85,7 +85,7 @@ def accelerations(m) -> dict:
 
 
 def step_accel(dances, start=PAST) -> dict:
-    """world frames (T,219) each, generated from frame `start` in K-frame steps -> per step position k (0..K-1) the
+    """world frames (T,219) each, generated from frame `start` in FUTURE-frame steps -> per step position k (0..FUTURE-1) the
     mean of each of accelerations() over the frames at step frame k."""
     sums, n = {}, np.zeros(FUTURE)
     for m in dances:
@@ -136,13 +136,11 @@ def main():
     pos, truth, gen = [], [], []
     for s in songs:
         m = generate_dance(pred, seed, s.feat[max(s.offset, 0) :], st["feat_mean"], frames, take=a.take, **mods)
-        gen.append(m[M.PAST :])
+        gen.append(m[PAST:])
         pos.append(Q.positions(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]))
         t = s.motion[:frames]
         truth.append(Q.positions(t[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), t[:, ROT:]))
     if a.sheet:
-        from nonstop.eval.contact_sheet import plot_contact_sheet
-
         rows = {}
         for i in range(min(3, len(songs))):
             rows[songs[i].name[:12]] = gen[i]

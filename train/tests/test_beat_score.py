@@ -37,7 +37,7 @@ def write_case(tmp: Path, grid: dict, truth_beats: int = 48, meter: int = 3):
 
 
 def grid(bpm, beats, downbeat=0, meter=3):
-    return {"bpm": bpm, "meter": meter, "beats": list(beats), "downbeat": downbeat, "steady": True, "strength": 0.5}
+    return {"bpm": bpm, "meter": meter, "beats": list(beats), "downbeat": downbeat, "clear_beat": True, "strength": 0.5}
 
 
 def test_scoring_on_a_known_case(tmp_path):

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.beat.dance import Grid, allowed_units, count_in, draw, join_count, level_grid, pick_genre, plan_dance
+from nonstop.beat.dance import FrameGrid, allowed_units, count_in, draw, join_count, level_grid, pick_genre, plan_dance
 from nonstop.beat.units import Unit, attach, boundary_offsets, warp
 from nonstop.noise import take_noise
 from nonstop.ship.store import read_units
@@ -34,7 +34,7 @@ def test_vector_replays():
         prior = tb.run(["prior"], {"past": past[None], "keys": Kb, "values": Vb})[0]
         return sess.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 
-    grid = Grid(np.array(v["beats"]), v["meter_song"], v["downbeat"])
+    grid = FrameGrid(np.array(v["beats"]), v["meter_song"], v["downbeat"])
     feat = np.array(v["features"], np.float32)
 
     def dance(take):
@@ -110,15 +110,15 @@ def test_attach_continues_position_facing_and_pose():
 
 
 def test_level_grid_and_genre():
-    g = Grid(10 + 30 * np.arange(20.0), 4, 1)  # 120 BPM
+    g = FrameGrid(10 + 30 * np.arange(20.0), 4, 1)  # 120 BPM
     fast = level_grid(g, 60.0)
     assert np.diff(fast.beats)[0] == 60 and fast.meter == 2 and fast.beats[0] == g.beats[1]
     assert np.diff(level_grid(g, 240.0).beats)[0] == 15
     assert level_grid(g, 110.0) is g
     bpm = {"waltz": 86.0, "cha-cha": 124.0, "rumba": 100.0}
-    assert pick_genre(Grid(g.beats, 3, 0), bpm) == "waltz"
+    assert pick_genre(FrameGrid(g.beats, 3, 0), bpm) == "waltz"
     assert pick_genre(g, bpm) == "cha-cha"
-    assert pick_genre(Grid(10 + 36 * np.arange(20.0), 4, 0), bpm) == "rumba"
+    assert pick_genre(FrameGrid(10 + 36 * np.arange(20.0), 4, 0), bpm) == "rumba"
 
 
 def test_draw_and_mask():
@@ -134,7 +134,7 @@ def test_draw_and_mask():
 
 def test_count_in_and_join_count():
     # the genre's meter counts the grid: a cha-cha where the tracker heard 3/4 is counted in 4 from the same downbeat
-    g3 = Grid(10 + 30 * np.arange(20.0), 3, 2)
+    g3 = FrameGrid(10 + 30 * np.arange(20.0), 3, 2)
     g4 = count_in(g3, 4)
     assert g4.meter == 4 and g4.downbeat == 2 and g4.beats is g3.beats
     assert count_in(g3, 3) is g3 and count_in(g3, None) is g3
@@ -146,7 +146,7 @@ def test_count_in_and_join_count():
     assert join_count(units, "rumba", g4, 0) == (0, 0)  # no beat before: stays
     # a waltz whose units all start on the downbeat steps back to it, at most a bar
     waltz = [_unit(beats=3, bar=0)]
-    assert join_count(waltz, "waltz", Grid(g3.beats, 3, 0), 8) == (6, 2)
+    assert join_count(waltz, "waltz", FrameGrid(g3.beats, 3, 0), 8) == (6, 2)
 
 
 def test_plan_starts_on_the_count():
@@ -155,16 +155,16 @@ def test_plan_starts_on_the_count():
     units = [_unit(beats=4, genre="rumba", bar=0, tag="a"), _unit(beats=2, genre="rumba", bar=2, tag="b")]
     seed = units[0].frames[:120].copy()
     seed = np.concatenate([seed] * 2)[:120]
-    grid = Grid(24 + 30 * np.arange(40.0), 4, 0)  # beat 3 (position 3) at frame 114, the last one before 120
+    grid = FrameGrid(24 + 30 * np.arange(40.0), 4, 0)  # beat 3 (position 3) at frame 114, the last one before 120
     choose = lambda past, music: np.zeros(len(units))  # noqa: E731
     _, drawn, _ = plan_dance(choose, units, np.zeros((1300, 35), np.float32), grid, seed, 600, "rumba", np.zeros(64))
-    full = Grid(np.concatenate([grid.beats[0] - 30 * np.arange(4, 0, -1), grid.beats]), 4, 4)
+    full = FrameGrid(np.concatenate([grid.beats[0] - 30 * np.arange(4, 0, -1), grid.beats]), 4, 4)
     assert [full.bar_position(b) % 2 for _, b, _ in drawn] == [0] * len(drawn)
     assert [units[u].bar for u, b, _ in drawn] == [full.bar_position(b) for _, b, _ in drawn]
 
 
 def test_bar_pulse_favours_the_unit_whose_speed_keeps_the_bar():
-    from nonstop.beat.chooser import bar_pulse
+    from nonstop.beat.network import bar_pulse
 
     def paced(depth, cycle_beats=3, beats=6, period=30.0):
         u = _unit(beats=beats, period=period)
@@ -239,7 +239,7 @@ def test_music_repeat_counts_only_above_its_floor():
 
 def test_plan_never_draws_a_unit_twice_in_a_row():
     units = [_unit(beats=4, genre="rumba", bar=0, tag="a"), _unit(beats=4, genre="rumba", bar=0, tag="b")]
-    grid = Grid(24 + 30 * np.arange(40.0), 4, 0)
+    grid = FrameGrid(24 + 30 * np.arange(40.0), 4, 0)
     choose = lambda past, music: np.array([50.0, 0.0])  # noqa: E731  (unit a, always, if it could)
     seed = np.concatenate([units[0].frames] * 2)[:120]
     _, drawn, _ = plan_dance(choose, units, np.zeros((1300, 35), np.float32), grid, seed, 600, "rumba", np.zeros(64))
@@ -286,7 +286,7 @@ def test_shipped_chooser_listens_to_the_music():
     seed[:, 216] -= seed[0, 216]
     seed[:, 218] -= seed[0, 218]
     rng = np.random.default_rng(0)
-    grid = Grid(30.0 * np.arange(40), 3, 0)
+    grid = FrameGrid(30.0 * np.arange(40), 3, 0)
     ps = []
     for k in range(2):
         feat = rng.normal(0, 1, (1300, 35)).astype(np.float32)
@@ -299,7 +299,7 @@ def test_shipped_chooser_listens_to_the_music():
 
 
 def test_refinebank_shapes_the_body_at_seams_and_never_turns_the_root():
-    """beat_dance.refine: a RefineBank that turns every window half round and moves it 1 m changes only the joints
+    """beat.dance.refine: a RefineBank that turns every window half round and moves it 1 m changes only the joints
     below the root, only within reach of a seam; the root's rotation and path over the floor are the plan's either way."""
     from nonstop.beat.dance import JOINT, refine
     from nonstop.rotations import orthonormalize

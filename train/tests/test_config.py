@@ -134,7 +134,7 @@ def test_a_shipped_config_names_only_keys_the_code_reads(name):
 
 
 def test_every_training_key_is_read_by_code():
-    code = "\n".join(p.read_text() for p in (TRAIN / "nonstop").glob("*.py"))
+    code = "\n".join(p.read_text() for p in (TRAIN / "nonstop").rglob("*.py"))
     unread = [
         f.name
         for f in fields(TrainConfig)

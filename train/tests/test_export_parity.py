@@ -1,6 +1,7 @@
 """Exported graphs: PyTorch vs onnxruntime (Python) <= 1e-4 on fixed inputs, any batch size; parity files; manifest."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import onnx
@@ -10,8 +11,11 @@ import torch
 from test_train_tiny import tiny_cfg
 
 from nonstop.ship import export as E
+from nonstop.ship import manifest
 from nonstop.spec import MUSIC_DIM
 from nonstop.train import train as T
+
+TRAIN = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +57,7 @@ def test_parity_files_replay_in_onnxruntime(exported):
     m = exported / "models"
     idx = json.loads((m / "parity" / "index.json").read_text())["arrays"]
     arr = {k: np.fromfile(m / "parity" / v["file"], "<f4").reshape(v["shape"]) for k, v in idx.items()}
-    man = E.load_manifest(m / "manifest.json")
+    man = manifest.read(m)
     shape = (3, man["bank"]["codes"], man["bank"]["latent_width"])
     bank, keys, values = np.fromfile(m / "banks" / "all.bin", "<f4").reshape(shape)
     feeds = {
@@ -86,21 +90,56 @@ def test_parity_files_replay_in_onnxruntime(exported):
 
 
 def test_corrupt_manifest_is_named(tmp_path):
+    """ship.manifest.read: a file that does not parse, or lacks a key the readers need, is named with the field."""
     (tmp_path / "manifest.json").write_text("{not json")
-    with pytest.raises(ValueError, match="manifest.json: corrupt or unreadable manifest"):
-        E.load_manifest(tmp_path / "manifest.json")
+    with pytest.raises(manifest.ManifestError, match="manifest.json: corrupt or unreadable manifest"):
+        manifest.read(tmp_path)
     (tmp_path / "manifest.json").write_text("{}")
     with pytest.raises(ValueError, match="manifest lacks"):
-        E.load_manifest(tmp_path / "manifest.json")
+        manifest.read(tmp_path / "manifest.json")
     whole = {k: {} for k in ("version", "genres", "variants", "feature_norm", "motion_norm", "freezing")}
-    (tmp_path / "manifest.json").write_text(json.dumps({**whole, "dims": {"future": 20}, "bank": {"codes": 16}}))
+    dims = {"motion": 219, "music": 35, "past": 120, "music_frames": 240, "future": 20}
+    (tmp_path / "manifest.json").write_text(json.dumps({**whole, "dims": dims, "bank": {"codes": 16}}))
     with pytest.raises(ValueError, match=r"manifest lacks \['dims.prior_tokens', 'dims.prior_d'\]"):
-        E.load_manifest(tmp_path / "manifest.json")
+        manifest.read(tmp_path)
     (tmp_path / "manifest.json").write_text(
-        json.dumps({**whole, "dims": {"future": 20, "prior_tokens": 2, "prior_d": 32}, "bank": {"codes": 16}})
+        json.dumps({**whole, "dims": {**dims, "prior_tokens": 2, "prior_d": 32}, "bank": {"codes": 16}})
     )
     with pytest.raises(ValueError, match=r"manifest lacks \['bank.window', 'bank.latents', 'bank.latent_width'\]"):
-        E.load_manifest(tmp_path / "manifest.json")
+        manifest.read(tmp_path)
+
+
+def test_the_shipped_manifests_parse_and_their_bad_fields_are_named():
+    """every manifest.json in the repository parses as src/model/manifest.ts parses it; a bad field is named."""
+    root = TRAIN.parent
+    for folder in ("models", "models/fact", "spec/vectors/generate", "spec/vectors/beat"):
+        manifest.read(root / folder)
+    good = manifest.read(root / "spec/vectors/beat")
+    bad = json.loads(json.dumps(good))
+    del bad["beat_time"]["temperature"]
+    with pytest.raises(manifest.ManifestError, match='"beat_time.temperature" must be a finite number'):
+        manifest.parse(bad, "beat")
+    bad = {**json.loads(json.dumps(good)), "K": 20}
+    with pytest.raises(manifest.ManifestError, match="one-letter keys of an older exporter"):
+        manifest.parse(bad, "old")
+    bad = json.loads(json.dumps(good))
+    del bad["beat_time"]
+    with pytest.raises(manifest.ManifestError, match='"variants.full" is missing'):
+        manifest.parse(bad, "no beat time")
+    bad = json.loads(json.dumps(good))
+    bad["feature_norm"]["mean"] = bad["feature_norm"]["mean"][:-1]
+    with pytest.raises(manifest.ManifestError, match='"feature_norm.mean" must be 43 numbers'):
+        manifest.parse(bad, "short")
+
+
+def test_every_manifest_writer_keeps_its_bytes(tmp_path):
+    """ship.manifest.write: indent 1, a trailing newline unless asked for none (export's and the vectors' first
+    write), byte for byte what the shipped files hold."""
+    root = TRAIN.parent
+    for folder, newline in (("models", True), ("models/fact", False), ("spec/vectors/beat", True)):
+        path = root / folder / "manifest.json"
+        manifest.write(tmp_path, json.loads(path.read_text()), newline=newline)
+        assert (tmp_path / "manifest.json").read_bytes() == path.read_bytes(), folder
 
 
 def test_half_weights_keep_float32_arithmetic_and_halve_the_file(tmp_path):

@@ -19,7 +19,10 @@ from nonstop.model.networks import (
 )
 from nonstop.spec import MUSIC_DIM
 
-C = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0)
+# the strides, latents and draw these tests were written at (model.Config's defaults were these before they became
+# the shipped models'); the modes' tests set modes and noise themselves
+SMALL = {"motion_stride": 2, "music_stride": 4, "n": 4, "noise": 0, "modes": 0, "temperature": 1.0}
+C = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, **SMALL)
 
 
 def rand_motion(B=3, T=120):
@@ -62,7 +65,7 @@ def test_fresh_predictor_keeps_the_last_velocity():
 
 def test_hypotheses_are_drawn_by_their_probabilities_with_the_noise():
     torch.manual_seed(0)
-    c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, modes=4, noise=1)
+    c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, **{**SMALL, "modes": 4, "noise": 1})
     p = Predictor(c, False).eval()
     with torch.no_grad():
         p.anchors.normal_(0, 0.5)  # training sets them to real futures (data.match_anchors)
@@ -93,7 +96,7 @@ def test_hypotheses_are_drawn_by_their_probabilities_with_the_noise():
     assert out.shape == (2, 20, 219) and torch.allclose(raw, futs[:, 2], atol=1e-5)
     assert torch.allclose(ce, torch.nn.functional.cross_entropy(logits, torch.tensor([2, 2])), atol=1e-5)
     with pytest.raises(ValueError, match="modes needs a noise input"):
-        Config.from_dict({"modes": 4})
+        Config.from_dict({"modes": 4, "noise": 0})
 
 
 def test_soft_projection_is_a_convex_mix_and_nearest_finds_the_code():
@@ -360,7 +363,7 @@ class _OneDance:
 def _blend_predictor(dance, modes=3):
     from nonstop.model.networks import Predictor
 
-    c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, modes=modes, noise=1, blend=4.0)
+    c = Config(d=32, heads=2, ff=64, z=16, bank=16, prior=2, seam=0, **{**SMALL, "modes": modes, "noise": 1}, blend=4.0)
     p = Predictor(c, False).eval()
     anchors, starts = windows.match_anchors(_OneDance(dance), modes, np.random.default_rng(0))
     with torch.no_grad():

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from nonstop.phase import beat_grid, beat_phase, music_input
+from nonstop.phase import beat_phase, beat_positions, music_input
 from nonstop.skeleton import SPEC_DIR
 from nonstop.spec import BEAT_COLUMN, FEAT, MUSIC_DIM, PHASE_CYCLES
 
@@ -28,7 +28,7 @@ def test_vector_cases_reproduce():
 
 
 def test_phase_runs_from_beat_to_beat_and_the_grid_continues_outside():
-    idx, ph = beat_grid(features(100, [10, 30, 70])[:, BEAT_COLUMN])
+    idx, ph = beat_positions(features(100, [10, 30, 70])[:, BEAT_COLUMN])
     assert (idx[10], ph[10]) == (0, 0.0) and ph[20] == pytest.approx(0.5) and (idx[30], ph[30]) == (1, 0.0)
     assert ph[50] == pytest.approx(0.5)  # 20 of the 40 frames from beat 1 to beat 2
     # median interval 30: before the first beat and after the last the grid goes on at 30 frames a beat

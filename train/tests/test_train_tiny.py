@@ -97,8 +97,8 @@ def test_tiny_models_dance_without_nan_or_freezing(tmp_path):
     the shipped ones.)"""
     from nonstop.data import windows
     from nonstop.eval.freezing import freezing_rate
-    from nonstop.eval.run_report import generate_dance
     from nonstop.fk import fk
+    from nonstop.model.rollout import generate_dance
     from nonstop.ship.export import freezing_stats, load_run
     from nonstop.spec import GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS
     from nonstop.train.checkpoint import step_modules

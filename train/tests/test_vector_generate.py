@@ -1,5 +1,5 @@
 """spec/vectors/generate.json: the fixed model in spec/vectors/generate/, rebuilt from weights.npz, reproduces every
-variant's stored frames through model.rollout (and run_report.generate_dance), fed the take's noise from
+variant's stored frames through model.rollout (rollout, and generate_dance), fed the take's noise from
 nonstop.noise; its ONNX graphs are the same model. tests/model/generate-vector.test.ts holds the app's generate() to
 the same frames. Rewrite: cd train && ../.venv/bin/python -m nonstop.ship.vectors --generate ../spec/vectors"""
 
@@ -9,13 +9,12 @@ import numpy as np
 import pytest
 import torch
 
-from nonstop.eval.run_report import generate_dance
-from nonstop.model.networks import MUSIC, PAST, K, rollout
+from nonstop.model.rollout import generate_dance, rollout
 from nonstop.noise import take_noise
 from nonstop.phase import music_input
 from nonstop.ship import vectors as V
 from nonstop.skeleton import SPEC_DIR
-from nonstop.spec import MUSIC_DIM
+from nonstop.spec import FUTURE, MUSIC, MUSIC_DIM, PAST
 from nonstop.train.checkpoint import VARIANTS, step_modules
 
 VEC = SPEC_DIR / "vectors" / "generate.json"
@@ -52,16 +51,16 @@ def test_vector_shape_and_files(vec):
         assert np.asarray(frames).shape == (v["frames"] - PAST, 219) and v["frames"] - PAST >= 60
     # the seed file the app reads is the JSON's seed, the noise the take's
     assert np.array_equal(np.fromfile(DIR / "seeds" / "all.bin", "<f4").reshape(PAST, 219), vec["seed"])
-    steps = (v["frames"] - PAST) // K
+    steps = (v["frames"] - PAST) // FUTURE
     assert np.array_equal(take_noise(v["take"], steps, c.noise), np.asarray(v["noise"], dtype=np.float32))
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_rollout_reproduces_the_stored_frames(vec, variant):
     v, c = vec["json"], vec["c"]
-    steps = (v["frames"] - PAST) // K
+    steps = (v["frames"] - PAST) // FUTURE
     mods = step_modules(variant, vec["rb"], vec["tb"], vec["bank"], vec["keys"], vec["values"])
-    music = torch.as_tensor(vec["music"][None, : (steps - 1) * K + MUSIC])
+    music = torch.as_tensor(vec["music"][None, : (steps - 1) * FUTURE + MUSIC])
     noise = torch.as_tensor(take_noise(v["take"], steps, c.noise)[None])
     with torch.no_grad():
         got = rollout(vec["preds"][variant], torch.as_tensor(vec["seed"][None]), music, steps, noise=noise, **mods)[0]
@@ -93,9 +92,9 @@ def test_variants_and_takes_differ(vec):
                 assert np.abs(g[a] - g[b]).max() > 1e-2, (a, b)
     p = vec["preds"]["baseline"]
     other = generate_dance(
-        p, vec["seed"], vec["music"], np.zeros(MUSIC_DIM), PAST + 2 * K, take=vec["json"]["take"] + 1
+        p, vec["seed"], vec["music"], np.zeros(MUSIC_DIM), PAST + 2 * FUTURE, take=vec["json"]["take"] + 1
     )
-    assert np.abs(other[PAST:] - g["baseline"][: 2 * K]).max() > 1e-3  # another take, another dance
+    assert np.abs(other[PAST:] - g["baseline"][: 2 * FUTURE]).max() > 1e-3  # another take, another dance
 
 
 def test_onnx_graphs_are_the_stored_modules(vec):

@@ -1,7 +1,7 @@
 """The beat-time dance: a chooser picks the next unit on the song's beat grid, the unit is warped onto the beats,
 attached to the plan, and RefineBank refines every FUTURE frames (the same step as src/model/beat-time.ts).
 
-    grid = Grid(beats, meter, downbeat)                      # beat frames at 60 fps (the song's beat tracker)
+    grid = FrameGrid(beats, meter, downbeat)                      # beat frames at 60 fps (the song's beat tracker)
     music = beat_music(feat35, grid, b)                      # (240, MUSIC_DIM): the music around beat b, in beat time
     clip = dance(graphs, library, feat35, grid, frames, genre, take)
 
@@ -21,11 +21,14 @@ attached to the plan, and RefineBank refines every FUTURE frames (the same step 
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
-from nonstop.beat.units import METER, Unit, attach, echo_profile, step_speeds, unit_echo, warp
+from nonstop.beat.units import METER, Unit, attach, blend_curve, echo_profile, step_speeds, unit_echo, warp
 from nonstop.data.windows import recentre
+from nonstop.model.networks import ground
+from nonstop.rotations import orthonormalize
 from nonstop.skeleton import NUM_JOINTS
-from nonstop.spec import ECHO_BINS, ECHO_FLOOR, FEAT, FPS, FUTURE, MUSIC, MUSIC_DIM, PAST, ROT
+from nonstop.spec import ECHO_BINS, ECHO_FLOOR, FEAT, FPS, FUTURE, IN_THREE, MUSIC, MUSIC_DIM, PAST, ROT
 
 BEFORE = 4  # beats of music before the boundary in the chooser's music input
 PER_BEAT = MUSIC // 16  # 15 music frames per beat: the input covers beats [b - 4, b + 12)
@@ -34,7 +37,9 @@ JOINT = ROT // NUM_JOINTS  # one joint's rotation channels (its 3x3): the root's
 
 
 @dataclass
-class Grid:
+class FrameGrid:
+    """A beat grid in frames, what the beat-time dance is planned on (the twin of src/audio/grid.ts FrameGrid)."""
+
     beats: np.ndarray  # (n,) float frames at 60 fps, ascending
     meter: int
     downbeat: int  # index of the first downbeat
@@ -50,7 +55,7 @@ class Grid:
         return int((b - self.downbeat) % self.meter)
 
 
-def level_grid(grid: Grid, bpm_target: float) -> Grid:
+def level_grid(grid: FrameGrid, bpm_target: float) -> FrameGrid:
     """grid + the genre's tempo -> the grid at the beat level nearest it: every other beat (the song twice as fast),
     half beats (twice as slow), or as it is."""
     bpm = 60.0 * FPS / float(np.median(np.diff(grid.beats)))
@@ -58,23 +63,23 @@ def level_grid(grid: Grid, bpm_target: float) -> Grid:
     if r > np.sqrt(2) and len(grid.beats) >= 4:
         start = grid.downbeat % 2
         meter = grid.meter // 2 if grid.meter % 2 == 0 else grid.meter
-        return Grid(grid.beats[start::2].copy(), meter, (grid.downbeat - start) // 2)
+        return FrameGrid(grid.beats[start::2].copy(), meter, (grid.downbeat - start) // 2)
     if r < 1 / np.sqrt(2):
         b = grid.beats
         mid = (b[:-1] + b[1:]) / 2
         out = np.empty(2 * len(b) - 1)
         out[0::2], out[1::2] = b, mid
-        return Grid(out, grid.meter * 2, grid.downbeat * 2)
+        return FrameGrid(out, grid.meter * 2, grid.downbeat * 2)
     return grid
 
 
-def count_in(grid: Grid, meter: int | None) -> Grid:
+def count_in(grid: FrameGrid, meter: int | None) -> FrameGrid:
     """levelled grid + the genre's meter (None: the grid's) -> the grid counted in the genre's bars from its
     downbeat: a cha-cha is counted in 4 where the tracker heard 3, a halved 4/4 grid (2 beats a bar) in 4."""
-    return grid if meter is None or meter == grid.meter else Grid(grid.beats, int(meter), grid.downbeat)
+    return grid if meter is None or meter == grid.meter else FrameGrid(grid.beats, int(meter), grid.downbeat)
 
 
-def join_count(library: list[Unit], genre: str, grid: Grid, b: int) -> tuple[int, int]:
+def join_count(library: list[Unit], genre: str, grid: FrameGrid, b: int) -> tuple[int, int]:
     """the seed's last beat b -> (the latest beat b' <= b, at most a bar back, where one of the genre's units starts
     at its place in the bar; b - b'). The seed's place in the bar is chance; without this step a 4/4 dance whose seed
     ends on beat 2 or 4 would find no unit there, draw from every place in the bar, and stay off the count."""
@@ -85,7 +90,7 @@ def join_count(library: list[Unit], genre: str, grid: Grid, b: int) -> tuple[int
     return b, 0
 
 
-def beat_music(feat: np.ndarray, grid: Grid, b: int) -> np.ndarray:
+def beat_music(feat: np.ndarray, grid: FrameGrid, b: int) -> np.ndarray:
     """song features (T,35) + grid + boundary beat b -> (240, MUSIC_DIM) float32: the features at beats
     [b - 4, b + 12) in steps of 1/15 beat (linear interpolation, clamped to the song), followed by sin/cos of the beat
     phase, the bar phase and the 4-bar phrase phase, and the meter (1 for 3, 0 for 4... as two flags)."""
@@ -130,11 +135,11 @@ def _erf(x: float) -> float:
     return sign * float(y)
 
 
-def pick_genre(grid: Grid, bpm: dict) -> str:
+def pick_genre(grid: FrameGrid, bpm: dict) -> str:
     """grid + each genre's tempo -> the genre for "all": waltz in 3/4, else the 4/4 genre whose tempo is nearest the
-    song's at any beat level (x 1/2, 1, 2)."""
-    if grid.meter == 3 and "waltz" in bpm:
-        return "waltz"
+    song's at any beat level (x 1/2, 1, 2). The waltz rule's genre: spec/genres.json "in_three"."""
+    if grid.meter == 3 and IN_THREE in bpm:
+        return IN_THREE
     song = 60.0 * FPS / float(np.median(np.diff(grid.beats)))
     four = [g for g in sorted(bpm) if g != "all" and METER.get(g, 4) == 4] or [g for g in sorted(bpm) if g != "all"]
     return min(four, key=lambda g: min(abs(np.log2(song * 2.0**k / bpm[g])) for k in (-1, 0, 1)))
@@ -205,7 +210,7 @@ def plan_dance(
     choose,
     library: list[Unit],
     feat: np.ndarray,
-    grid: Grid,
+    grid: FrameGrid,
     seed: np.ndarray,
     frames: int,
     genre: str,
@@ -226,14 +231,14 @@ def plan_dance(
         step = grid.beats[1] - grid.beats[0]
         # and a bar of beats before the seed's end, for join_count
         k = max(int(np.ceil((grid.beats[0] - len(plan)) / step)), 0) + grid.meter
-        grid = Grid(
+        grid = FrameGrid(
             np.concatenate([grid.beats[0] - step * np.arange(k, 0, -1), grid.beats]), grid.meter, grid.downbeat + k
         )
         b = int(np.searchsorted(grid.beats, len(plan), side="right") - 1)
     need_beats = int(np.ceil((frames + FUTURE + 1 - grid.beats[-1]) / (grid.beats[-1] - grid.beats[-2]))) + 20
     if need_beats > 0:  # extend the grid past the song's end by its last interval
         step = grid.beats[-1] - grid.beats[-2]
-        grid = Grid(
+        grid = FrameGrid(
             np.concatenate([grid.beats, grid.beats[-1] + step * np.arange(1, need_beats + 1)]),
             grid.meter,
             grid.downbeat,
@@ -290,12 +295,6 @@ def refine(plan: np.ndarray, frames: int, rb=None, seams=(), blend: float = 8.0,
     degrees on one rumba seam), and mixing the two rotation matrices turned the body round at up to 20 m/s. Then
     orthonormalised, the recentring undone, grounded (the 0.7.0 loop's steps 3-4 with the plan in the predictor's
     place)."""
-    import torch
-
-    from nonstop.beat.units import blend_curve
-    from nonstop.model.networks import ground
-    from nonstop.rotations import orthonormalize
-
     clip = np.zeros((frames, plan.shape[1]), np.float32)
     clip[:PAST] = plan[:PAST]
     for t in range(PAST, frames, FUTURE):

@@ -7,7 +7,8 @@ annotations of the Tang 2018 songs, with librosa.beat.beat_track as a reference 
 Truth (a derived grid; the annotations hold no per-beat times): choreography/<G>.json gives each dance's start_pos and
 end_pos in 25-fps music frames and its CAU lengths in beats, which tile the span; so the beat period is
 (end_pos - start_pos) / 25 / sum(durations) s, the beats are start + k * period over the span, and the first is a
-downbeat. Meter: waltz (W) 3, the others 4, checked against the CAU lengths (waltz CAUs are multiples of 3 beats).
+downbeat. Meter: spec/genres.json (waltz, W, 3, the others 4), checked against the CAU lengths (waltz CAUs are multiples
+of 3 beats).
 Per song: Acc1 (tempo within 4%), Acc2 (also at 2x, 3x, 1/2, 1/3), meter, downbeat phase (most of our downbeats in
 the span within 70 ms of a truth downbeat), beat F-measure (mir_eval, +-70 ms) over the span.
 Truth check: the onset envelope's autocorrelation at the truth period over the span (the .npy's column 0). Where it
@@ -22,13 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from nonstop.spec import read
+from nonstop.spec import GENRES, METER, read  # GENRES, METER: spec/genres.json
 
 TOLERANCE = 0.07  # s
 ACC = 0.04
 MUSIC_FPS = 25  # choreography start_pos / end_pos
 TRUTH_PERIODICITY = 0.1
-GENRES = "CRTW"
 
 
 @dataclass
@@ -61,7 +61,7 @@ def load_truth(shared: Path, names: set) -> dict:
                 continue
             start, end = d["start_pos"] / MUSIC_FPS, d["end_pos"] / MUSIC_FPS
             out[d["name"]] = Truth(
-                d["name"], start, end, (end - start) / sum(d["durations"]), 3 if g == "W" else 4, d["durations"]
+                d["name"], start, end, (end - start) / sum(d["durations"]), METER[GENRES[g]], d["durations"]
             )
     return out
 
@@ -85,7 +85,7 @@ def downbeat_right(beats: np.ndarray, downbeat: int, meter: int, truth: Truth) -
 
 def beat_f(beats: np.ndarray, truth: Truth) -> float:
     """our beats (s), truth -> mir_eval F-measure (+-70 ms) against the derived grid over the annotated span."""
-    import mir_eval
+    import mir_eval  # heavy, optional: only the beat F-measure reads it
 
     est = beats[(beats >= truth.start - TOLERANCE) & (beats <= truth.end + TOLERANCE)]
     return float(mir_eval.beat.f_measure(truth.beats(), est, TOLERANCE))
@@ -105,7 +105,7 @@ def truth_periodicity(onset: np.ndarray, fps: float, truth: Truth) -> float:
 
 def librosa_row(mp3: Path, truth: Truth) -> tuple:
     """song, truth -> librosa.beat.beat_track's tempo and beats (s) on the annotated span (+-2 s), sr 22050."""
-    import librosa
+    import librosa  # heavy, optional: only the reference row (librosa.beat.beat_track) reads it
 
     offset = max(0.0, truth.start - 2.0)
     y, sr = librosa.load(mp3, sr=22050, offset=offset, duration=truth.end - offset + 2.0)
@@ -131,7 +131,7 @@ def score(shared: Path, features: Path, with_librosa: bool = True) -> list:
             "truth_periodicity": truth_periodicity(np.load(npy)[:, 0], fps, t) if npy.is_file() else float("nan"),
             "bpm": float(g["bpm"]),
             "meter": int(g["meter"]),
-            "steady": bool(g["steady"]),
+            "clear_beat": bool(g["clear_beat"]),
             "acc1": tempo_right(g["bpm"], t.bpm),
             "acc2": tempo_right(g["bpm"], t.bpm, (1, 2, 3, 0.5, 1 / 3)),
             "meter_right": int(g["meter"]) == t.meter,
@@ -202,7 +202,7 @@ def report(rows: list) -> str:
         "|---|---|---|---|---|---|---|---|---" + ("|---|---|---" if lib else "") + "|",
     ]
     for r in rows:
-        ours = f"{r['bpm']:.1f}" + ("" if r["steady"] else " (no clear beat)")
+        ours = f"{r['bpm']:.1f}" + ("" if r["clear_beat"] else " (no clear beat)")
         line = (
             f"| {r['song']} | {r['truth_bpm']:.1f} | {r['truth_periodicity']:.2f} | {ours} | {yes(r['acc1'])} | "
             f"{yes(r['acc2'])} | {r['meter']} ({r['truth_meter']}) | {yes(r['downbeat_right'])} | {r['f']:.3f}"

@@ -21,12 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
+from nonstop.fk import fk
 from nonstop.skeleton import NUM_JOINTS
-from nonstop.spec import DIM, ECHO_BINS, FPS, ROT
+from nonstop.spec import DIM, ECHO_BINS, FPS, GENRES, METER, ROT  # GENRES, METER: spec/genres.json
 
 MUSIC_FPS = 25  # the annotations' start_pos / end_pos are 25-fps music frames
-GENRES = {"C": "cha-cha", "R": "rumba", "T": "tango", "W": "waltz"}
-METER = {"cha-cha": 4, "rumba": 4, "tango": 4, "waltz": 3}
 
 
 @dataclass
@@ -228,8 +227,6 @@ def pack(units: list[Unit]) -> tuple[np.ndarray, list[dict]]:
 
 def body_frames(motion: np.ndarray) -> np.ndarray:
     """(T,219) -> (T,24,3) FK joints relative to the pelvis, each frame turned about y to face +z (the pose alone)."""
-    from nonstop.fk import fk
-
     p = fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])
     p = p - p[:, :1]
     R0 = motion[:, :9].reshape(-1, 3, 3)
@@ -319,8 +316,6 @@ def boundary_offsets(
 
 def step_speeds(x: np.ndarray) -> np.ndarray:
     """(m, 219) world frames -> (m - 1,) the mean joint speed of each frame step (FK world joints, m per frame)."""
-    from nonstop.fk import fk
-
     x = np.asarray(x, np.float64)
     p = fk(x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), x[:, ROT:DIM])
     return np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(-1)

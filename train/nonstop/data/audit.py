@@ -22,14 +22,16 @@ runs on the first PCS principal components (a projection never lengthens a dista
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
+from nonstop.data.windows import load_motion
 from nonstop.fk import fk
 from nonstop.skeleton import JOINT_INDEX, NUM_JOINTS
-from nonstop.spec import FPS, ROT
+from nonstop.spec import FPS, GENRES, ROT
 
 TRAIN = Path(__file__).resolve().parents[2]
 REPO = TRAIN.parent
@@ -64,7 +66,7 @@ CAND = 6.0  # cm RMS: candidate bound for the mean distance
 BLOCK = 256  # query windows per matrix product
 PCS = 48  # principal components the search runs on
 CHUNK = 20000  # candidate pairs per exact distance batch
-GENRE_ORDER = ("cha-cha", "rumba", "tango", "waltz")
+GENRE_ORDER = tuple(sorted(GENRES.values()))  # the report's genre rows (spec/genres.json)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -193,8 +195,6 @@ class Db:
 
 def load_all(data_dir: Path, log=print) -> list[dict]:
     """data/motion/index.json -> [{name, genre, source, split, frames, audio_offset, feats (every start)}]."""
-    from nonstop.data.windows import load_motion
-
     entries = json.loads((data_dir / "motion" / "index.json").read_text())
     out = []
     for e in entries:
@@ -426,20 +426,20 @@ def cau_check(seqs: list[dict], rows: list[dict], db: Db, rng: np.random.Generat
 
 def cau_summary(cc: dict) -> dict:
     P = cc["pairs"]
-    S = [p for p in P if p["same"]]
-    D = [p for p in P if not p["same"]]
+    same = [p for p in P if p["same"]]
+    control = [p for p in P if not p["same"]]
     med = lambda v: float(np.median(v)) if len(v) else float("nan")
     q = lambda v, x: float(np.mean(np.asarray(v) < x)) if len(v) else float("nan")
     res = {
         "occurrences": cc["occurrences"],
         "tags": cc["tags"],
-        "same_pairs": len(S),
-        "control_pairs": len(D),
+        "same_pairs": len(same),
+        "control_pairs": len(control),
         "same": {},
         "control": {},
         "by_time": [],
     }
-    for key, L in (("same", S), ("control", D)):
+    for key, L in (("same", same), ("control", control)):
         res[key] = {
             "scaled_median_cm": med([p["scaled_cm"] for p in L]),
             "best_median_cm": med([p["best_cm"] for p in L]),
@@ -448,7 +448,7 @@ def cau_summary(cc: dict) -> dict:
         }
     per_genre = {}
     for g in GENRE_ORDER:
-        L = [p for p in S if p["genre"] == g]
+        L = [p for p in same if p["genre"] == g]
         if L:
             per_genre[g] = {
                 "pairs": len(L),
@@ -459,9 +459,9 @@ def cau_summary(cc: dict) -> dict:
             }
     res["same_per_genre"] = per_genre
     # the uniform grid along the dance: copies found (best < 2 cm), by the later of the two occurrences' start
-    M = [p for p in S if p["best_cm"] < RADIUS]
+    M = [p for p in same if p["best_cm"] < RADIUS]
     for a, b in ((0, 15), (15, 30), (30, 45), (45, 60), (60, 90), (90, 1e9)):
-        L = [p for p in S if a <= max(p["t_a"], p["t_b"]) < b]
+        L = [p for p in same if a <= max(p["t_a"], p["t_b"]) < b]
         Lm = [p for p in M if a <= max(p["t_a"], p["t_b"]) < b]
         if not L:
             continue
@@ -646,13 +646,22 @@ def _fc(x, d=2):
 
 def write_report(path: Path, R: dict) -> None:
     S, C, P = R["sharing"], R["cau"], R["split"]
+    L = [
+        "# Split report: clip reuse in the Tang 2018 dances, and the honest split",
+        "",
+        f"Written whole by `{R['command']}` ({R['seconds']:.0f} s on this machine); the split it chose is",
+        "`train/split.json`. Nothing here is typed by hand.",
+        "",
+    ]
+    L += _method_lines(S) + _unique_lines(S) + _shared_lines(S) + _cau_lines(C, R["cau_reading"])
+    L += _split_lines(P) + _split_tables(P)
+    path.write_text("\n".join(L) + "\n")
+
+
+def _method_lines(S: dict) -> list[str]:
+    # how windows are cut, measured and searched
     L = []
     w = L.append
-    w("# Split report: clip reuse in the Tang 2018 dances, and the honest split")
-    w("")
-    w(f"Written whole by `{R['command']}` ({R['seconds']:.0f} s on this machine); the split it chose is")
-    w("`train/split.json`. Nothing here is typed by hand.")
-    w("")
     w("## Method")
     w(f"- Every motion in `data/motion/index.json` ({len(S['per_seq'])} sequences) is cut into 1-s windows")
     w(
@@ -669,6 +678,13 @@ def write_report(path: Path, R: dict) -> None:
     w(f"  the {CAND} cm bound.")
     w(f"- Same motion: a mean distance under {RADIUS} cm.")
     w("")
+    return L
+
+
+def _unique_lines(S: dict) -> list[str]:
+    # unique minutes, per genre and per sequence
+    L = []
+    w = L.append
     w("## Unique minutes")
     w(
         f"- Tang 2018 (paired and motion-only): {S['minutes_tang']:.1f} min of windows. Windows with no match in any other"
@@ -695,6 +711,13 @@ def write_report(path: Path, R: dict) -> None:
             f"{_fc(r['median_nearest_cm'])} |"
         )
     w("")
+    return L
+
+
+def _shared_lines(S: dict) -> list[str]:
+    # the pairs of sequences that share clips, and their groups
+    L = []
+    w = L.append
     w("## Sequences that share clips")
     w(f"{len(S['pairs'])} pairs share at least one window. share a / share b: the share of a's windows with a match in")
     w("b, and of b's in a. The pairs with at least 10% either way:")
@@ -713,6 +736,13 @@ def write_report(path: Path, R: dict) -> None:
         for g in big:
             w(f"  - {len(g)}: {', '.join(g)}")
     w("")
+    return L
+
+
+def _cau_lines(C: dict, reading: str) -> list[str]:
+    # the CAU annotations against the motion, and what they say
+    L = []
+    w = L.append
     w("## The CAU annotations against the motion")
     w("ChoreoNet's `choreography/{C,R,T,W}.json`: CAU i of a dance spans beats [B_i, B_i+1); with a uniform beat")
     w(
@@ -754,8 +784,15 @@ def write_report(path: Path, R: dict) -> None:
             f"{100 * r['found']:.0f}% | {_f(r['median_abs_shift_s'])} | {_f(r['p90_abs_shift_s'])} |"
         )
     w("")
-    w(R["cau_reading"])
+    w(reading)
     w("")
+    return L
+
+
+def _split_lines(P: dict) -> list[str]:
+    # the split chosen, against the old one
+    L = []
+    w = L.append
     w("## The split")
     w(f"Rule: {P['rule']}")
     w("")
@@ -787,6 +824,13 @@ def write_report(path: Path, R: dict) -> None:
     w(f"  group at once ({', '.join(P['leave_group_out'][0]['genres'])}) and keep")
     w(f"  {P['leave_group_out'][0]['train_minutes']:.1f} training minutes, none of that genre.")
     w("")
+    return L
+
+
+def _split_tables(P: dict) -> list[str]:
+    # the check of the split written, how it was chosen, its trade-offs and its ranges
+    L = []
+    w = L.append
     w("Check (recomputed from the ranges written): test windows against every window inside the training ranges")
     w("(paired and motion-only, every start):")
     w("")
@@ -835,7 +879,7 @@ def write_report(path: Path, R: dict) -> None:
     for r in P["train_rows"]:
         w(f"| {r['name']} | {r['frames']} | {100 * r['kept']:.0f}% | {r['ranges']} |")
     w("")
-    path.write_text("\n".join(L) + "\n")
+    return L
 
 
 def cau_reading(C: dict) -> str:
@@ -876,11 +920,9 @@ def cau_reading(C: dict) -> str:
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path, want: dict, min_frames: int,
-        stride: int, log=print) -> dict:  # fmt: skip
-    t0 = time.time()
-    seqs = load_all(data, log)
-    old = original_split(shared)
+def mark_old_split(seqs, old: dict) -> None:
+    """sequences, tang2018/split.json -> each sequence's "split_old": its Tang split (test, train, else
+    motion_only), another source's own split; motion-only data stays motion_only."""
     for s in seqs:
         if s["source"] == "tang2018":
             s["split_old"] = (
@@ -894,6 +936,75 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
             s["split_old"] = s.get("split", "train")
         if s.get("split") == "motion_only":
             s["split_old"] = "motion_only"
+
+
+def split_file(seqs, want: dict, stride: int, test, train_like, mo_like, ranges: dict, checked: dict) -> dict:
+    """-> train/split.json: the rule, the test songs, the training and motion-only ranges, what the cut left empty,
+    every listed sequence's frames and the check of the ranges."""
+    names = [s["name"] for s in seqs]
+    return {
+        "rule": (
+            f"test songs chosen per genre ({', '.join(f'{g} {n}' for g, n in want.items() if n)}) greedily to leave the "
+            f"most training motion; every window (1 s, every start) of any other sequence within {RADIUS} cm (mean joint "
+            f"distance of root-relative, facing-normalised joints; nonstop.data.audit) of a test window (every {stride} "
+            f"frames) is cut out; training is what is left, as frame ranges [start, end) of {FPS}-fps motion frames"
+        ),
+        "test": [names[i] for i in test],
+        "train": [{"name": names[i], "start": a, "end": b} for i in train_like for a, b in ranges.get(i, [])],
+        "motion_only": [{"name": names[i], "start": a, "end": b} for i in mo_like for a, b in ranges.get(i, [])],
+        "excluded": {
+            "train": [names[i] for i in train_like if not ranges.get(i)],
+            "motion_only": [names[i] for i in mo_like if not ranges.get(i)],
+        },
+        "frames": {names[i]: seqs[i]["frames"] for i in test + train_like + mo_like},
+        "checked": {
+            "max_test_windows_within_2cm": max(c["within_radius"] for c in checked.values()),
+            "radius_cm": RADIUS,
+            "nearest_training_window_cm": min(c["min_cm"] for c in checked.values()),
+            "test_window_strides": [int(k) for k in checked],
+            "window_frames": WIN,
+            "measure": (
+                f"mean distance over {NF} frames (every {FSUB}th) x {len(JOINTS)} joints of pelvis-relative joints, "
+                "turned so that the pelvis faces +z at the window's first frame (nonstop.data.audit.mean_dist)"
+            ),
+        },
+    }
+
+
+def split_rows(seqs, test, listed, ranges: dict, match_t, qseq) -> tuple[list[dict], list[dict]]:
+    """-> (per test song: minutes and the share of its windows that match another test song; per listed sequence not
+    in test: frames, the share kept and its ranges)."""
+    names = [s["name"] for s in seqs]
+    test_rows = []
+    for i in test:
+        m = match_t[qseq == i][:, [t for t in test if t != i]]
+        test_rows.append(
+            {
+                "name": names[i],
+                "genre": seqs[i]["genre"],
+                "minutes": seqs[i]["frames"] / (FPS * 60),
+                "shared_test": float(m.any(1).mean()) if m.size else 0.0,
+            }
+        )
+    train_rows = [
+        {
+            "name": names[i],
+            "frames": seqs[i]["frames"],
+            "kept": sum(b - a for a, b in ranges.get(i, [])) / seqs[i]["frames"],
+            "ranges": ", ".join(f"{a}-{b}" for a, b in ranges.get(i, [])) or "(none)",
+        }
+        for i in listed
+        if i not in test
+    ]
+    return test_rows, train_rows
+
+
+def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path, want: dict, min_frames: int,
+        stride: int, log=print) -> dict:  # fmt: skip
+    t0 = time.time()
+    seqs = load_all(data, log)
+    old = original_split(shared)
+    mark_old_split(seqs, old)
     db = Db([s["feats"] for s in seqs])
     ap = all_pairs(seqs, db, log)
     S = sharing(seqs, ap)
@@ -921,61 +1032,14 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
     _, old_ranges = make_split(seqs, old_test, min_frames, stride)
     old_train = [i for i in paired if i not in old_test]
     tm = lambda idx: sum(seqs[i]["frames"] for i in idx) / (FPS * 60)
-    match_t = ap["near"] < RADIUS
     # listed: every Tang file, and any other sequence the cut touched (the rest stays whole, unlisted)
     touched = lambda i: seqs[i]["source"] == "tang2018" or ranges.get(i) != [(0, seqs[i]["frames"])]
     is_train = lambda i: i in paired or (seqs[i]["source"] != "tang2018" and seqs[i]["split_old"] == "train")
     train_like = [i for i in range(len(seqs)) if i not in test and touched(i) and is_train(i)]
     mo_like = [i for i in range(len(seqs)) if i not in test and touched(i) and not is_train(i)]
-    split = {
-        "rule": (
-            f"test songs chosen per genre ({', '.join(f'{g} {n}' for g, n in want.items() if n)}) greedily to leave the "
-            f"most training motion; every window (1 s, every start) of any other sequence within {RADIUS} cm (mean joint "
-            f"distance of root-relative, facing-normalised joints; nonstop.data.audit) of a test window (every {stride} "
-            f"frames) is cut out; training is what is left, as frame ranges [start, end) of {FPS}-fps motion frames"
-        ),
-        "test": [names[i] for i in test],
-        "train": [{"name": names[i], "start": a, "end": b} for i in train_like for a, b in ranges.get(i, [])],
-        "motion_only": [{"name": names[i], "start": a, "end": b} for i in mo_like for a, b in ranges.get(i, [])],
-        "excluded": {
-            "train": [names[i] for i in train_like if not ranges.get(i)],
-            "motion_only": [names[i] for i in mo_like if not ranges.get(i)],
-        },
-        "frames": {names[i]: seqs[i]["frames"] for i in test + train_like + mo_like},
-        "checked": {
-            "max_test_windows_within_2cm": max(c["within_radius"] for c in checked.values()),
-            "radius_cm": RADIUS,
-            "nearest_training_window_cm": min(c["min_cm"] for c in checked.values()),
-            "test_window_strides": [int(k) for k in checked],
-            "window_frames": WIN,
-            "measure": (
-                f"mean distance over {NF} frames (every {FSUB}th) x {len(JOINTS)} joints of pelvis-relative joints, "
-                "turned so that the pelvis faces +z at the window's first frame (nonstop.data.audit.mean_dist)"
-            ),
-        },
-    }
+    split = split_file(seqs, want, stride, test, train_like, mo_like, ranges, checked)
     split_out.write_text(json.dumps(split, indent=1) + "\n")
-    test_rows = []
-    for i in test:
-        m = match_t[ap["qseq"] == i][:, [t for t in test if t != i]]
-        test_rows.append(
-            {
-                "name": names[i],
-                "genre": seqs[i]["genre"],
-                "minutes": seqs[i]["frames"] / (FPS * 60),
-                "shared_test": float(m.any(1).mean()) if m.size else 0.0,
-            }
-        )
-    train_rows = [
-        {
-            "name": names[i],
-            "frames": seqs[i]["frames"],
-            "kept": sum(b - a for a, b in ranges.get(i, [])) / seqs[i]["frames"],
-            "ranges": ", ".join(f"{a}-{b}" for a, b in ranges.get(i, [])) or "(none)",
-        }
-        for i in paired + mo
-        if i not in test
-    ]
+    test_rows, train_rows = split_rows(seqs, test, paired + mo, ranges, ap["near"] < RADIUS, ap["qseq"])
     P = {
         "rule": split["rule"],
         "test": split["test"],
@@ -1035,8 +1099,6 @@ def run(data: Path, shared: Path, split_out: Path, report: Path, json_out: Path,
 
 
 def main(argv=None) -> None:
-    import os
-
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, default=REPO / "data")
     ap.add_argument(

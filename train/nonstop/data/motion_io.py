@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nonstop.fk import fk
 from nonstop.rotations import is_rotation
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import FPS  # spec/motion.json
@@ -131,8 +132,6 @@ def load_motion(path, check: bool = True) -> Motion:
 
 def put_on_floor(rotmat: np.ndarray, trans: np.ndarray, foot_joints=(7, 8, 10, 11)) -> np.ndarray:
     """Shift trans y so the lowest foot joint (ankles and feet) over the whole sequence sits at y = 0."""
-    from nonstop.fk import fk
-
     pos = fk(rotmat, trans)
     low = pos[:, list(foot_joints), 1].min()
     out = np.array(trans, dtype=np.float64)

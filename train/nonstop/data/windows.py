@@ -4,14 +4,18 @@ Model-space motion (spec/README.md): (T,219) = 216 rotation-matrix entries + 3 t
 translation x,z is relative to the window's first frame. Motion frame i <-> feature frame round(audio_offset*60) + i.
 """
 
+import hashlib
 import json
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import torch
 
+from nonstop.data.features import load_features  # the reader of the cache that npm run features writes
 from nonstop.frames import recentre  # (T,219) window -> the same with trans x,z relative to frame 0
+from nonstop.model.networks import facing  # match_anchors turns the anchors as the predictor turns them back
 from nonstop.phase import music_input
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import FEAT, FPS, FUTURE, MUSIC, PAST, ROT
@@ -57,13 +61,8 @@ def load_motion(path: str | Path) -> tuple[np.ndarray, dict]:
 
 
 def load_feature_file(path: str | Path) -> np.ndarray:
-    """data/features/<stem>.npy -> (T,35) float32; uses nonstop.data.features.load_features when it exists."""
-    try:
-        from nonstop.data.features import load_features  # the reader of the cache that npm run features writes
-
-        f = np.asarray(load_features(path), dtype=np.float32)
-    except ImportError:
-        f = np.load(path).astype(np.float32)
+    """data/features/<stem>.npy -> (T,35) float32, read by nonstop.data.features.load_features."""
+    f = np.asarray(load_features(path), dtype=np.float32)
     if f.ndim != 2 or f.shape[1] != FEAT:
         raise ValueError(f"{path}: expected features (T,{FEAT}), got {f.shape}")
     if not np.isfinite(f).all():
@@ -177,8 +176,6 @@ def load_dataset(data_dir: str | Path, min_frames: int = 160, split: str | Path 
 def data_hash(data_dir: str | Path) -> str:
     """sha256 of the sorted training data list (name, frames, split, and the split's training ranges) in index.json
     and train/split.json."""
-    import hashlib
-
     entries = json.loads((Path(data_dir) / "motion" / "index.json").read_text())
     sp = load_split()
     rows = []
@@ -335,10 +332,6 @@ def match_anchors(win: Windows, modes: int, rng: np.random.Generator) -> tuple[n
     (model.Predictor.match): the futures of `modes` random paired training windows, turned about y so that the root
     faces +z at the window's last past frame. anchors: the future's poses, and its root translation as offsets from
     that frame's; starts: that frame's rotations and their velocity (mean of the last 4 frame differences)."""
-    import torch
-
-    from nonstop.model.networks import facing  # the predictor turns the anchors back with the same function
-
     futs, starts = [], []
     for i in rng.integers(0, len(win.paired), modes):
         past, _, fut = win.pred_sample(win.paired[i], rng, False)

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nonstop.skeleton import NUM_JOINTS
+from nonstop.data.datasets import bvh as bvh_io
+from nonstop.skeleton import JOINT_INDEX, NUM_JOINTS, OFFSETS
 from nonstop.spec import ROT
 
 REPO = Path(__file__).resolve().parents[3]
@@ -21,9 +22,6 @@ def read_bvh(path) -> np.ndarray:
 
     Parsed by nonstop.data.datasets.bvh; the root position is the pelvis, so trans = position - offset_0.
     """
-    from nonstop.data.datasets import bvh as bvh_io
-    from nonstop.skeleton import JOINT_INDEX, OFFSETS
-
     b = bvh_io.read_bvh(path)
     unknown = [j for j in b.names if j not in JOINT_INDEX]
     if unknown or len(b.names) != NUM_JOINTS:
@@ -203,8 +201,8 @@ class ChoiceProbe:
     feeds it); raises ValueError naming the graph when it has no choice tensor."""
 
     def __init__(self, models, manifest: dict, variant: str):
-        import onnx
-        import onnxruntime as ort
+        import onnx  # heavy: onnx and onnxruntime only when a graph's choice is probed
+        import onnxruntime as ort  # heavy: as onnx
 
         self.models, self.manifest, self.variant = Path(models), manifest, variant
         v = manifest["variants"][variant]

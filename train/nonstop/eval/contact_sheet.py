@@ -43,11 +43,11 @@ def plot_contact_sheet(
 ) -> list[int]:
     """{row name: (T,219) frames} -> PNG at path with one row per motion, a figure every every_s for the first
     `seconds`; start_s labels the columns with song time. Returns the frames drawn (of the longest row)."""
-    import matplotlib
+    import matplotlib  # heavy: matplotlib only when a sheet is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection
+    import matplotlib.pyplot as plt  # after use("Agg"): no display needed
+    from matplotlib.collections import LineCollection  # heavy: with pyplot
 
     n = max((len(m) for m in motions.values()), default=0)
     frames = sheet_frames(n, every_s, seconds, fps)

@@ -75,11 +75,13 @@ from nonstop.eval.score import (
     view_parts,
     view_row,
 )
+from nonstop.eval.share import beat_music_share
 from nonstop.fk import fk
+from nonstop.ship import manifest as manifest_file
 from nonstop.spec import FPS
 
 
-def load_thresholds(manifest: dict, path="manifest.json") -> dict:
+def load_thresholds(manifest: dict, path=manifest_file.FILE) -> dict:
     """manifest -> {pose_threshold, trans_threshold} (either key spelling of src/model/manifest.ts)."""
     fz = manifest.get("freezing") or {}
     p = fz.get("pose_threshold", fz.get("delta_pose"))
@@ -129,10 +131,10 @@ class Arm:
 
 def model_set(models: Path, cache: Path | None, data: Path, prefix: str, log) -> tuple[dict, Generator]:
     """A models folder -> (its manifest, a Generator caching under `cache` or data/eval_cache/<prefix><version>_<created>)."""
-    mpath = models / "manifest.json"
+    mpath = manifest_file.path_of(models)
     if not mpath.exists():
         raise FileNotFoundError(f"{mpath}: no manifest (export the models first: python -m nonstop.ship.export)")
-    manifest = json.loads(mpath.read_text())
+    manifest = manifest_file.read(mpath)
     stamp = f"{prefix}{manifest.get('version', 'unknown')}_{manifest.get('created', '')}"
     stamp = stamp.replace(":", "").replace("/", "_")
     return manifest, Generator(models, Path(cache or (data / "eval_cache" / stamp)), log)
@@ -227,13 +229,11 @@ def choice_inputs(songs: list, manifest: dict, every_s: float = SHARE_EVERY_S, p
 def music_shares(songs: list, arms: list, hook, data=None) -> tuple[dict, dict]:
     """-> ({arm name: music share or None}, {arm name: where the probabilities came from, or why there are none}).
     The beat-time chooser (manifest "beat_time", the app variant) is read at beats of the songs' tracked grids in
-    `data`/features (eval_beat.beat_music_share); a regressing predictor (its config's modes 0) has no choice."""
+    `data`/features (eval.share.beat_music_share); a regressing predictor (its config's modes 0) has no choice."""
     shares, source, pasts = {}, {}, 0
     for arm in arms:
         v, manifest, models, name = arm.variant, arm.manifest, arm.gen.models, arm.name
         if manifest.get("beat_time") and v == manifest.get("app_variant"):  # music in beat time: its own pasts
-            from nonstop.eval.share import beat_music_share
-
             shares[name], n = beat_music_share(models, manifest, data, songs)
             source[name] = f"{manifest['beat_time']['chooser']} (beat time, {n} pasts at beats)"
             continue
@@ -362,176 +362,34 @@ def evaluate(
     `fact`: the paper's FACT (models/fact), its `fact_variants` scored as the rows FACT_ROWS beside `variants`."""
     t0 = time.time()
     models, data, out = Path(models), Path(data), Path(out)
-    mpath = models / "manifest.json"
+    mpath = manifest_file.path_of(models)
     manifest, gen = model_set(models, cache, data, "", log)
     th = load_thresholds(manifest, mpath)
-    arms = [Arm(v, v, gen, manifest) for v in variants]
-    if fact is not None:
-        fact_manifest, fact_gen = model_set(Path(fact), None, data, "fact_", log)
-        if load_thresholds(fact_manifest, Path(fact) / "manifest.json") != th:
-            log(f"{fact}: other freezing thresholds than {mpath}; every row is scored under {mpath}'s")
-        arms += [Arm(FACT_ROWS[v], v, fact_gen, fact_manifest) for v in fact_variants]
+    arms = model_arms(variants, gen, manifest, th, mpath, fact, fact_variants, data, log)
     gens = list({id(a.gen): a.gen for a in arms}.values()) or [gen]
-    version = str(manifest.get("version", "unknown"))
     index = {e["name"]: e for e in json.loads((data / "motion" / "index.json").read_text())}
     seqs = windows.load_dataset(data, min_frames=60)
     test = [s for s in seqs if s.split == "test" and s.feat is not None and index[s.name].get("audio")]
     if not test:
         raise ValueError(f"{data}: no test song with features (run npm run data)")
     test = test[:max_songs] if max_songs else test
-
-    # FID reference: the held-out truth only (every test song's dance cut into the same 20-s segments); the training
-    # truth cut the same way is the gt_train row, real dance that is not the reference
-    seg_rec = lambda s, a: record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
-    ref = [seg_rec(s, a) for s in seqs if s.split == "test" for a in segment_starts(len(s.motion))]
-    if len(ref) < 2:
-        raise ValueError(f"{data}: only {len(ref)} held-out ground-truth 20-s segments; FID needs at least 2")
-    ref_k, ref_g = np.stack([r["kinetic"] for r in ref]), np.stack([r["geometric"] for r in ref])
-    train_gt = [s.motion for s in seqs if s.split == "train"]
-    train_recs = [seg_rec(s, a) for s in seqs if s.split == "train" for a in segment_starts(len(s.motion))]
-    gt_train_row = (
-        score_row("gt_train", train_recs, ref_k, ref_g, *frozen_shares(train_gt, th)) if len(train_recs) >= 2 else None
+    ref = Reference.of(seqs, th, data)
+    log(
+        f"reference: {len(ref.recs)} held-out ground-truth segments of {SEG} frames ({len(ref.train_recs)} training ones)"
     )
-    log(f"reference: {len(ref)} held-out ground-truth segments of {SEG} frames ({len(train_recs)} training ones)")
 
-    entries, curves = [], {}
+    entries, curves, sheet_song = [], {}, None
+    ctx = Run(index, data, th, ref, arms, t0, log)
     if "paper" in protocols:
-        segs = [(s, a) for s in test for a in segment_starts(len(s.motion))]
-        segs = segs[:max_segments] if max_segments else segs
-        sets = {
-            "gt": [
-                record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
-                for s, a in segs
-            ]
-        }
-        gt_motion = [s.motion[a : a + SEG] for s, a in segs]
-        rows = [score_row("gt", sets["gt"], ref_k, ref_g, *frozen_shares(gt_motion, th))]
-        rows += [gt_train_row] if gt_train_row else []
-        partner = music_partners([s.name for s, _ in segs]) if music_swap else [None] * len(segs)
-        gt_view = view_row(
-            "gt",
-            [view_parts(m) for m in gt_motion],
-            *sensitivity_over_pairs(
-                [(gt_motion[i], gt_motion[j]) for i, j in enumerate(partner) if j is not None], end_s=SEG / FPS
-            ),
-        )
-        view = [gt_view]
-        for arm in arms:
-            v, g, m = arm.variant, arm.gen, arm.manifest
-            recs, motions, twins = [], [], []
-            for i, (s, a) in enumerate(segs):
-                x = paper_segment(g, index, data, m, v, s, a)
-                motions.append(x)
-                recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{arm.name}"))
-                if partner[i] is not None:  # the same seed on another song's music
-                    twins.append((x, paper_segment(g, index, data, m, v, s, a, music=segs[partner[i]])))
-            rows.append(score_row(arm.name, recs, ref_k, ref_g, *frozen_shares(motions, th)))
-            view.append(
-                view_row(
-                    arm.name,
-                    [view_parts(m) for m in motions],
-                    *sensitivity_over_pairs(twins, end_s=SEG / FPS),
-                    gt=gt_view,
-                )
-            )
-            log(f"paper {arm.name}: {len(recs)} segments, {g.calls} CLI calls, {time.time() - t0:.0f} s")
-        entries.append(
-            protocol_entry(
-                "paper",
-                len(segs),
-                rows,
-                viewer=view,
-                description=f"{len(segs)} non-overlapping 20-s segments of {len(test)} test songs, "
-                + "each seeded with its own 120 ground-truth frames; "
-                + f"{SEG} generated frames scored against the music of the segment. FID reference: {len(ref)} "
-                "held-out ground-truth segments (the test songs only; "
-                + (
-                    "the gt row is the reference itself, so its FID is 0"
-                    if len(segs) == len(ref)
-                    else f"the gt row's {len(segs)} segments are among them"
-                )
-                + f"; gt_train: the {len(train_recs)} training segments against it). Music sensitivity: "
-                + (
-                    "each segment generated again from the same seed on the music of the next segment of another "
-                    "test song, the two compared 10-20 s into the segment (gt: the two ground-truth segments)."
-                    if music_swap
-                    else "not measured (--no-music-swap)."
-                ),
-            )
-        )
-        entries[-1]["targets"] = bar_targets(entries[-1])
-
+        entries.append(paper_protocol(ctx, test, max_segments, music_swap))
     if "song" in protocols:
         song_test = [s for s in test if not songs or s.name in songs]
         if not song_test:
             raise ValueError(f"--songs {sorted(songs)}: none of them is a test song with features")
-        gt_whole = [s.motion for s in song_test]
-        gt_recs = [
-            record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
-            for s in song_test
-            for a in segment_starts(len(s.motion))
-        ]
-        rows = [score_row("gt", gt_recs, ref_k, ref_g, *frozen_shares(gt_whole, th))]
-        rows += [gt_train_row] if gt_train_row else []
-        # per minute, the windows while each song's music plays (the truth's captured span lies inside it)
-        gt_ends = [sounding_end(music_beats_in(s.feat, s.offset, len(s.motion)), len(s.motion)) for s in song_test]
-        per_minute = {"gt": freeze_per_minute(gt_whole, th, gt_ends)}
-        pairs = same_key_pairs([genre_for(s, manifest) for s in song_test])  # songs of one genre share its seed
-        gt_view = view_row(
-            "gt",
-            [view_parts(m) for m in gt_whole],
-            *sensitivity_over_pairs([(gt_whole[i], gt_whole[j]) for i, j in pairs]),
-        )
-        view = [gt_view]
-        wholes = {}
         # --song-variants picks among models/' own variants; the paper's FACT rows are danced either way
         song_arms = [a for a in arms if a.gen is not gen or not song_variants or a.name in song_variants]
-        for arm in song_arms:
-            v, g, m = arm.variant, arm.gen, arm.manifest
-            whole, recs = [], []
-            for s in song_test:
-                x = g(index[s.name]["audio"], v, genre=genre_for(s, m), features=feature_file(data, index[s.name]))
-                whole.append(x)
-                recs += [
-                    record(x[a : a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{arm.name}")
-                    for a in segment_starts(len(x))
-                ]
-                curves.setdefault(s.name, {})[arm.name] = x.astype(np.float32)  # what the cache holds, half the memory
-            wholes[arm.name] = whole
-            rows.append(score_row(arm.name, recs, ref_k, ref_g, *frozen_shares(whole, th)))
-            ends = [
-                sounding_end(music_beats_in(s.feat, 0, len(x)), len(x)) for s, x in zip(song_test, whole, strict=True)
-            ]
-            per_minute[arm.name] = freeze_per_minute(whole, th, ends)
-            view.append(
-                view_row(
-                    arm.name,
-                    [view_parts(m) for m in whole],
-                    *sensitivity_over_pairs([(whole[i], whole[j]) for i, j in pairs]),
-                    gt=gt_view,
-                )
-            )
-            log(f"song {arm.name}: {len(whole)} songs, {g.calls} CLI calls, {time.time() - t0:.0f} s")
-        own = tuple(a.name for a in song_arms if a.gen is gen)
-        repeat = repeat_check(gen, index, data, manifest, song_test, own, curves)
-        entries.append(
-            protocol_entry(
-                "song",
-                len(song_test),
-                rows,
-                freeze_per_minute=per_minute,
-                viewer=view,
-                repeat=repeat,
-                description=f"{len(song_test)} whole test songs ({', '.join(s.name for s in song_test)}) from start "
-                "to end with the app's own seed (its genre's, or all); freeze over whole songs, the other "
-                "columns over their 20-s segments. The gt row covers only the span the dancers were "
-                f"captured (part of each song). FID reference: the {len(ref)} held-out ground-truth segments, as in "
-                "the paper protocol. Music sensitivity: every pair of test songs sharing a seed "
-                f"(the same genre; {len(pairs)} pairs), compared 10-60 s into the song; gt: the captured "
-                "dances of the same pairs.",
-            )
-        )
-        entries[-1]["targets"] = bar_targets(entries[-1])
+        entry, wholes = song_protocol(ctx, song_test, song_arms, gen, manifest, curves)
+        entries.append(entry)
         sheet_song = max(song_test, key=lambda s: len(s.motion))
         if timing:
             entries[-1]["timing"] = timing_section(
@@ -541,6 +399,228 @@ def evaluate(
 
     out.mkdir(parents=True, exist_ok=True)
     write_json(entries, out / "eval.json")
+    fig, dance_fig = write_figures(curves, th, out, sheet_song)
+    info = run_info(models, manifest, th, data, seqs, test, ref, entries, gens, fig, dance_fig, sheet_song, t0)
+    write_markdown(entries, out / "EVAL.md", info)
+    if readme:
+        try:
+            write_readme(readme, entries, info)
+        except ValueError as e:  # a partial run (one protocol, no timing) leaves the README's figures as they were
+            log(f"{readme} not written: {e}")
+            readme = None
+    figs = "".join(f", {out / f}" for f in (fig, dance_fig) if f)
+    log(
+        f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{figs}{f', {readme}' if readme else ''} "
+        f"in {time.time() - t0:.0f} s ({sum(g.calls for g in gens)} CLI calls, "
+        f"{sum(g.seconds for g in gens):.0f} s in the CLI)"
+    )
+    return entries
+
+
+def model_arms(variants, gen, manifest: dict, th: dict, mpath, fact, fact_variants, data, log) -> list[Arm]:
+    """-> the rows danced: `variants` of models/, then (given `fact`) the paper's FACT's `fact_variants` as
+    FACT_ROWS (scored under models/' freezing thresholds either way)."""
+    arms = [Arm(v, v, gen, manifest) for v in variants]
+    if fact is not None:
+        fact_manifest, fact_gen = model_set(Path(fact), None, data, "fact_", log)
+        if load_thresholds(fact_manifest, manifest_file.path_of(fact)) != th:
+            log(f"{fact}: other freezing thresholds than {mpath}; every row is scored under {mpath}'s")
+        arms += [Arm(FACT_ROWS[v], v, fact_gen, fact_manifest) for v in fact_variants]
+    return arms
+
+
+def _segment_record(s, a: int) -> dict:
+    # motion s's ground-truth 20-s segment from frame a, scored against its music
+    return record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The FID reference: the held-out truth only (every test song's dance cut into the same 20-s segments); the
+    training truth cut the same way is the gt_train row, real dance that is not the reference."""
+
+    recs: list  # the held-out segments' records
+    k: np.ndarray  # their kinetic features
+    g: np.ndarray  # their geometric features
+    train_gt: list  # the training motions
+    train_recs: list  # their segments' records
+    gt_train_row: dict | None  # the gt_train row (None under 2 training segments)
+
+    @staticmethod
+    def of(seqs, th: dict, data) -> "Reference":
+        ref = [_segment_record(s, a) for s in seqs if s.split == "test" for a in segment_starts(len(s.motion))]
+        if len(ref) < 2:
+            raise ValueError(f"{data}: only {len(ref)} held-out ground-truth 20-s segments; FID needs at least 2")
+        ref_k, ref_g = np.stack([r["kinetic"] for r in ref]), np.stack([r["geometric"] for r in ref])
+        train_gt = [s.motion for s in seqs if s.split == "train"]
+        train_recs = [_segment_record(s, a) for s in seqs if s.split == "train" for a in segment_starts(len(s.motion))]
+        row = (
+            score_row("gt_train", train_recs, ref_k, ref_g, *frozen_shares(train_gt, th))
+            if len(train_recs) >= 2
+            else None
+        )
+        return Reference(ref, ref_k, ref_g, train_gt, train_recs, row)
+
+    def score(self, name: str, recs: list, motions: list, th: dict) -> dict:
+        # a set's records and motions -> its row against this reference
+        return score_row(name, recs, self.k, self.g, *frozen_shares(motions, th))
+
+    def gt_rows(self, recs: list, motions: list, th: dict) -> list[dict]:
+        # the truth's records and motions -> the gt row, then the gt_train row when there is one
+        return [self.score("gt", recs, motions, th)] + ([self.gt_train_row] if self.gt_train_row else [])
+
+
+@dataclass(frozen=True)
+class Run:
+    """What both protocols read: the data index and dir, the thresholds, the reference, the rows, the start time and
+    the log."""
+
+    index: dict
+    data: Path
+    th: dict
+    ref: Reference
+    arms: list
+    t0: float
+    log: object
+
+
+def paper_protocol(ctx: Run, test: list, max_segments, music_swap: bool) -> dict:
+    """The paper protocol's entry: every test song's 20-s segments, each seeded with its own 120 ground-truth frames
+    (and, with music_swap, danced again on the next segment's music of another song), scored and with its bars."""
+    index, data, th, ref = ctx.index, ctx.data, ctx.th, ctx.ref
+    segs = [(s, a) for s in test for a in segment_starts(len(s.motion))]
+    segs = segs[:max_segments] if max_segments else segs
+    sets = {
+        "gt": [
+            record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}") for s, a in segs
+        ]
+    }
+    gt_motion = [s.motion[a : a + SEG] for s, a in segs]
+    rows = ref.gt_rows(sets["gt"], gt_motion, th)
+    partner = music_partners([s.name for s, _ in segs]) if music_swap else [None] * len(segs)
+    gt_view = view_row(
+        "gt",
+        [view_parts(m) for m in gt_motion],
+        *sensitivity_over_pairs(
+            [(gt_motion[i], gt_motion[j]) for i, j in enumerate(partner) if j is not None], end_s=SEG / FPS
+        ),
+    )
+    view = [gt_view]
+    for arm in ctx.arms:
+        v, g, m = arm.variant, arm.gen, arm.manifest
+        recs, motions, twins = [], [], []
+        for i, (s, a) in enumerate(segs):
+            x = paper_segment(g, index, data, m, v, s, a)
+            motions.append(x)
+            recs.append(record(x, music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}:{arm.name}"))
+            if partner[i] is not None:  # the same seed on another song's music
+                twins.append((x, paper_segment(g, index, data, m, v, s, a, music=segs[partner[i]])))
+        rows.append(ref.score(arm.name, recs, motions, th))
+        view.append(
+            view_row(
+                arm.name,
+                [view_parts(m) for m in motions],
+                *sensitivity_over_pairs(twins, end_s=SEG / FPS),
+                gt=gt_view,
+            )
+        )
+        ctx.log(f"paper {arm.name}: {len(recs)} segments, {g.calls} CLI calls, {time.time() - ctx.t0:.0f} s")
+    entry = protocol_entry(
+        "paper",
+        len(segs),
+        rows,
+        viewer=view,
+        description=f"{len(segs)} non-overlapping 20-s segments of {len(test)} test songs, "
+        + "each seeded with its own 120 ground-truth frames; "
+        + f"{SEG} generated frames scored against the music of the segment. FID reference: {len(ref.recs)} "
+        "held-out ground-truth segments (the test songs only; "
+        + (
+            "the gt row is the reference itself, so its FID is 0"
+            if len(segs) == len(ref.recs)
+            else f"the gt row's {len(segs)} segments are among them"
+        )
+        + f"; gt_train: the {len(ref.train_recs)} training segments against it). Music sensitivity: "
+        + (
+            "each segment generated again from the same seed on the music of the next segment of another "
+            "test song, the two compared 10-20 s into the segment (gt: the two ground-truth segments)."
+            if music_swap
+            else "not measured (--no-music-swap)."
+        ),
+    )
+    entry["targets"] = bar_targets(entry)
+    return entry
+
+
+def song_protocol(ctx: Run, song_test: list, song_arms: list, gen, manifest: dict, curves: dict) -> tuple[dict, dict]:
+    """The song protocol's entry (whole test songs from the app's own seed: rows, freezing per minute, viewer rows,
+    the repeat check, bars) and {arm name: its whole songs}; fills curves[song][arm name] with each dance."""
+    index, data, th, ref = ctx.index, ctx.data, ctx.th, ctx.ref
+    gt_whole = [s.motion for s in song_test]
+    gt_recs = [
+        record(s.motion[a : a + SEG], music_beats_in(s.feat, s.offset + a, SEG), f"{s.name}@{a}")
+        for s in song_test
+        for a in segment_starts(len(s.motion))
+    ]
+    rows = ref.gt_rows(gt_recs, gt_whole, th)
+    # per minute, the windows while each song's music plays (the truth's captured span lies inside it)
+    gt_ends = [sounding_end(music_beats_in(s.feat, s.offset, len(s.motion)), len(s.motion)) for s in song_test]
+    per_minute = {"gt": freeze_per_minute(gt_whole, th, gt_ends)}
+    pairs = same_key_pairs([genre_for(s, manifest) for s in song_test])  # songs of one genre share its seed
+    gt_view = view_row(
+        "gt",
+        [view_parts(m) for m in gt_whole],
+        *sensitivity_over_pairs([(gt_whole[i], gt_whole[j]) for i, j in pairs]),
+    )
+    view = [gt_view]
+    wholes = {}
+    for arm in song_arms:
+        v, g, m = arm.variant, arm.gen, arm.manifest
+        whole, recs = [], []
+        for s in song_test:
+            x = g(index[s.name]["audio"], v, genre=genre_for(s, m), features=feature_file(data, index[s.name]))
+            whole.append(x)
+            recs += [
+                record(x[a : a + SEG], music_beats_in(s.feat, a, SEG), f"{s.name}@{a}:{arm.name}")
+                for a in segment_starts(len(x))
+            ]
+            curves.setdefault(s.name, {})[arm.name] = x.astype(np.float32)  # what the cache holds, half the memory
+        wholes[arm.name] = whole
+        rows.append(ref.score(arm.name, recs, whole, th))
+        ends = [sounding_end(music_beats_in(s.feat, 0, len(x)), len(x)) for s, x in zip(song_test, whole, strict=True)]
+        per_minute[arm.name] = freeze_per_minute(whole, th, ends)
+        view.append(
+            view_row(
+                arm.name,
+                [view_parts(m) for m in whole],
+                *sensitivity_over_pairs([(whole[i], whole[j]) for i, j in pairs]),
+                gt=gt_view,
+            )
+        )
+        ctx.log(f"song {arm.name}: {len(whole)} songs, {g.calls} CLI calls, {time.time() - ctx.t0:.0f} s")
+    own = tuple(a.name for a in song_arms if a.gen is gen)
+    repeat = repeat_check(gen, index, data, manifest, song_test, own, curves)
+    entry = protocol_entry(
+        "song",
+        len(song_test),
+        rows,
+        freeze_per_minute=per_minute,
+        viewer=view,
+        repeat=repeat,
+        description=f"{len(song_test)} whole test songs ({', '.join(s.name for s in song_test)}) from start "
+        "to end with the app's own seed (its genre's, or all); freeze over whole songs, the other "
+        "columns over their 20-s segments. The gt row covers only the span the dancers were "
+        f"captured (part of each song). FID reference: the {len(ref.recs)} held-out ground-truth segments, as in "
+        "the paper protocol. Music sensitivity: every pair of test songs sharing a seed "
+        f"(the same genre; {len(pairs)} pairs), compared 10-60 s into the song; gt: the captured "
+        "dances of the same pairs.",
+    )
+    entry["targets"] = bar_targets(entry)
+    return entry, wholes
+
+
+def write_figures(curves: dict, th: dict, out: Path, sheet_song) -> tuple[str | None, str | None]:
+    """The song protocol's dances -> (fig_freezing.png of the longest song's baseline/full or FACT rows, fig_dance.png
+    the contact sheet of sheet_song), each None when not drawn (no song protocol)."""
     fig = dance_fig = None
     if curves:
         song = max(curves, key=lambda n: len(next(iter(curves[n].values()))))
@@ -551,7 +631,15 @@ def evaluate(
             plot_freezing(pick, th, out / fig, f"{song}: per-window change, {' vs '.join(pick)}")
         dance_fig = "fig_dance.png"
         plot_dance(sheet_song, curves[sheet_song.name], out / dance_fig)
-    info = {
+    return fig, dance_fig
+
+
+def run_info(models, manifest, th, data, seqs, test, ref, entries, gens, fig, dance_fig, sheet_song, t0) -> dict:
+    """-> EVAL.md's run information: command, machine, date, seconds, models and version, thresholds, the truth's
+    freezing, the figures and their captions, the label (placeholder models, another training list) and the
+    discussion."""
+    version = str(manifest.get("version", "unknown"))
+    return {
         "command": "cd train && ../.venv/bin/python -m nonstop.eval.evaluate " + " ".join(sys.argv[1:]),
         "machine": os.environ.get("NONSTOP_MACHINE", "2-core CPU, Debian 12"),
         "date": time.strftime("%Y-%m-%d %H:%M"),
@@ -559,7 +647,7 @@ def evaluate(
         "models": str(models),
         "version": version,
         "thresholds": th,
-        "gt_freeze_train": freeze_rate(train_gt, th),
+        "gt_freeze_train": freeze_rate(ref.train_gt, th),
         "gt_freeze_test": freeze_rate([s.motion for s in test], th),
         "figure": fig,
         "figure_caption": "Per 1-s window: mean joint rotation change and root translation change per frame "
@@ -584,22 +672,8 @@ def evaluate(
             )
             if x
         ),
-        "discussion": discussion(entries, len(ref), sum(g.calls for g in gens), sum(g.seconds for g in gens)),
+        "discussion": discussion(entries, len(ref.recs), sum(g.calls for g in gens), sum(g.seconds for g in gens)),
     }
-    write_markdown(entries, out / "EVAL.md", info)
-    if readme:
-        try:
-            write_readme(readme, entries, info)
-        except ValueError as e:  # a partial run (one protocol, no timing) leaves the README's figures as they were
-            log(f"{readme} not written: {e}")
-            readme = None
-    figs = "".join(f", {out / f}" for f in (fig, dance_fig) if f)
-    log(
-        f"wrote {out / 'eval.json'}, {out / 'EVAL.md'}{figs}{f', {readme}' if readme else ''} "
-        f"in {time.time() - t0:.0f} s ({sum(g.calls for g in gens)} CLI calls, "
-        f"{sum(g.seconds for g in gens):.0f} s in the CLI)"
-    )
-    return entries
 
 
 def split_note(manifest: dict, data_hash: str) -> str:
@@ -667,7 +741,7 @@ def main(argv=None):
     ap.add_argument("--fact-variants", default=",".join(VARIANTS), help="which of its variants")
     a = ap.parse_args(argv)
     fact = None if a.fact == "none" else Path(a.fact or Path(a.models) / "fact")
-    if a.fact is None and not (fact / "manifest.json").exists():
+    if a.fact is None and not manifest_file.path_of(fact).exists():
         fact = None  # no FACT beside these models: their own rows only
     evaluate(
         a.models,

@@ -1,5 +1,7 @@
 """Freezing metric (spec/README.md "Freezing"): per-window pose and translation speed, thresholds, frozen rate."""
 
+import argparse
+import json
 from collections.abc import Sequence
 
 import numpy as np
@@ -94,8 +96,6 @@ def vector_motions() -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 def write_vectors(path: str, pose_threshold: float = 0.005, trans_threshold: float = 0.002) -> None:
     """spec/vectors/freezing.json: motions + expected per-window delta_pose, delta_trans, frozen for given thresholds."""
-    import json
-
     out = {
         "description": "Freezing test vectors (spec/README.md Freezing), written by train/nonstop/eval/freezing.py "
         "write_vectors. angle per joint = atan2(|v|/2, (trace-1)/2), v = (r21-r12, r02-r20, r10-r01) of "
@@ -123,8 +123,6 @@ def write_vectors(path: str, pose_threshold: float = 0.005, trans_threshold: flo
 
 
 def main() -> None:
-    import argparse
-
     ap = argparse.ArgumentParser(
         description="writes spec/vectors/freezing.json (run evaluation: nonstop.eval.run_report)"
     )

@@ -1,5 +1,6 @@
 """The evaluation's report: models/eval.json, models/EVAL.md and its figures, written whole from the scored entries."""
 
+import argparse
 import json
 import re
 from pathlib import Path
@@ -8,7 +9,8 @@ import numpy as np
 
 from nonstop.eval import freezing as metrics
 from nonstop.eval import quality
-from nonstop.eval.score import FACT_ROWS, ROW_KEYS, TARGET_VARIANT, TIMING_KEYS, VIEW_KEYS, split_motion
+from nonstop.eval.contact_sheet import plot_contact_sheet
+from nonstop.eval.score import FACT_ROWS, PLV_KEYS, ROW_KEYS, TARGET_VARIANT, TIMING_KEYS, VIEW_KEYS, split_motion
 from nonstop.spec import FPS
 
 
@@ -45,9 +47,7 @@ SONG_KEYS = (
     "tempo_error_pct",
     "take_agreement",
     "other_song_agreement",
-    "beat_plv",
-    "beat_plv_control",
-    "beat_plv_chance",
+    *PLV_KEYS,
 )
 
 
@@ -414,10 +414,10 @@ def write_markdown(entries: list[dict], path, info: dict) -> None:
 
 def plot_freezing(curves: dict, th: dict, path, title: str) -> None:
     """{variant: (T,219)} for one song -> Figure-5-style plot: per-window delta_pose, delta_trans; frozen shaded."""
-    import matplotlib
+    import matplotlib  # heavy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # after use("Agg"): no display needed
 
     colors = {"baseline": "tab:red", "full": "tab:blue", "rb": "tab:green", "tb": "tab:orange", "gt": "black"}
     colors |= {"fact": "tab:purple", "fact_full": "tab:brown", "fact_rb": "tab:olive", "fact_tb": "tab:cyan"}
@@ -455,8 +455,6 @@ def plot_freezing(curves: dict, th: dict, path, title: str) -> None:
 def plot_dance(s, generated: dict, path, seconds: float = 36.0) -> None:
     """Test motion s + {variant: (T,219) its whole generated song} -> the contact sheet PNG: gt first, every row
     in song time from the capture's start."""
-    from nonstop.eval.contact_sheet import plot_contact_sheet
-
     motions = {"gt": s.motion, **{v: x[s.offset :] for v, x in generated.items()}}
     plot_contact_sheet(
         motions,
@@ -567,7 +565,7 @@ def readme_section(entries: list[dict], info: dict) -> str:
         return "n/a" if val is None else f"{val:.2f}x"
 
     def plv(r):
-        return " / ".join(_fmt(r.get(k)) for k in ("beat_plv", "beat_plv_control", "beat_plv_chance")) if r else "-"
+        return " / ".join(_fmt(r.get(k)) for k in PLV_KEYS) if r else "-"
 
     lock = timing.get(v, {}).get("beat_lock_ratio")
     lock_bar = _bar(tt, "beat phase-locking", ">=", lambda b: f"{b:g}x")
@@ -671,8 +669,6 @@ def run_info(eval_md: str) -> dict:
 
 def main(argv=None):
     """README.md's eval section from the eval.json and EVAL.md already written (no evaluation is run)."""
-    import argparse
-
     ap = argparse.ArgumentParser(description="Rewrite README.md's eval section from models/eval.json and EVAL.md.")
     ap.add_argument("--eval", default="../models/eval.json")
     ap.add_argument("--markdown", default="../models/EVAL.md", help="the EVAL.md of the same run (machine, date)")

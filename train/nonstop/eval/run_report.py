@@ -22,11 +22,11 @@ import torch
 
 from nonstop.data import windows
 from nonstop.eval.freezing import freezing_rate
-from nonstop.model.networks import FUTURE, MUSIC, PAST, ROT, rollout
-from nonstop.noise import take_noise
+from nonstop.model.rollout import generate_dance
 from nonstop.rotations import orthonormalize
 from nonstop.ship.export import freezing_stats, load_run, make_seed
 from nonstop.skeleton import NUM_JOINTS
+from nonstop.spec import FUTURE, PAST, ROT
 from nonstop.train.checkpoint import VARIANTS, step_modules
 
 # ---------------------------------------------------------------- errors
@@ -50,25 +50,6 @@ def motion_ratio(a, b, frames=slice(PAST - FUTURE, PAST)) -> float:
     """windows a, b (B,T,219) -> mean |frame-to-frame change| of a's rotations over b's, in the given frames."""
     da = np.abs(np.diff(a[:, frames, :ROT], axis=1)).mean()
     return float(da / max(np.abs(np.diff(b[:, frames, :ROT], axis=1)).mean(), 1e-12))
-
-
-# ---------------------------------------------------------------- generation
-
-
-def generate_dance(pred, seed, feat, feat_mean, frames, take: int = 0, **modules) -> np.ndarray:
-    """seed (120,219) world frames, song music input (Tf,MUSIC_DIM: features ++ beat phase, nonstop.phase) ->
-    (frames,219): model.rollout one step at a time, the music
-    window padded with the feature mean past the song's end (as the app does). A predictor with a noise input
-    (pred.c.noise > 0) is fed take `take`'s normals (nonstop.noise, the twin of src/model/noise.ts), one row per step,
-    so the dance is the app's dance of the same take."""
-    steps = -(-(frames - PAST) // FUTURE)
-    need = steps * FUTURE + MUSIC
-    pad = np.tile(feat_mean, (max(0, need - len(feat)), 1))
-    music = torch.as_tensor(np.concatenate([feat[:need], pad]).astype(np.float32)[None])
-    noise = torch.as_tensor(take_noise(take, steps, pred.c.noise)[None]) if pred.c.noise else None
-    with torch.no_grad():
-        out = rollout(pred, torch.as_tensor(seed[None].astype(np.float32)), music, steps, noise=noise, **modules)
-    return np.concatenate([seed, out[0].numpy()])[:frames]
 
 
 # ---------------------------------------------------------------- measurements
@@ -264,7 +245,14 @@ def _f(x, nd=3):
 
 def write_report(res: dict, path, info: dict) -> None:
     """measurements + {command, machine, date, seconds} -> REPORT.md, whole."""
-    L = [
+    L = _header_lines(res, info) + _stage_lines(res) + _rb_lines(res) + _held_lines(res["held"])
+    L += _probe_lines(res["probes"]) + _generation_lines(res["generation"])
+    Path(path).write_text("\n".join(L))
+
+
+def _header_lines(res: dict, info: dict) -> list[str]:
+    # the title, where the numbers come from, the data and the config
+    return [
         "# models/: how the shipped models were trained, and what the run measures",
         "",
         f"Written by `{info['command']}` on {info['machine']}, {info['date']} ({info['seconds']:.0f} s). "
@@ -285,6 +273,12 @@ def write_report(res: dict, path, info: dict) -> None:
         json.dumps(res["config"], indent=1),
         "```",
         "",
+    ]
+
+
+def _stage_lines(res: dict) -> list[str]:
+    # the stages table and the total training time
+    L = [
         "## Stages",
         "",
         "| run | stage | steps | wall s | s/step |",
@@ -295,11 +289,17 @@ def write_report(res: dict, path, info: dict) -> None:
         for r in res["stages"]
     ]
     total = sum(r["seconds"] for r in res["stages"])
-    L += [
+    return L + [
         "",
         f"Total {total / 60:.0f} min of training over all stages and runs (the runs ran side by side, one "
         "torch thread each).",
         "",
+    ]
+
+
+def _rb_lines(res: dict) -> list[str]:
+    # RefineBank: reconstruction, kept-frame speed, projection, denoising and bank usage
+    L = [
         "## RefineBank (held-out windows, all-genre bank)",
         "",
     ]
@@ -335,35 +335,44 @@ def write_report(res: dict, path, info: dict) -> None:
         "| bank | codes used (of N) | perplexity | assignment entropy (nats) | mean largest weight |",
         "|---|---|---|---|---|",
     ]
-    L += [
+    return L + [
         f"| {n} | {b['codes_used']} / {b['N']} | {b['perplexity']:.1f} | {b['entropy_nats']:.2f} | "
         f"{b['mean_max_weight']:.3f} |"
         for n, b in res["banks"].items()
     ]
-    held = res["held"]
-    if held:
-        L += [
-            "",
-            "Held-out reconstruction logged during training (64 windows, the decoder's own output, rotations; "
-            "after the bank exists, through the all-genre bank):",
-            "",
-            "| stage | step | deg | last-20 speed / truth | mean largest weight | entropy (nats) | codes used |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for stage, rows in held.items():
-            for k, part in enumerate(passes(rows)):
-                merged = {}
-                for r in part:
-                    merged.setdefault(r["step"], {}).update(r)
-                for step, r in merged.items():
-                    if "recon_deg" not in r:
-                        continue
-                    L.append(
-                        f"| {pass_name(stage[:-5], k)} | {step} | {r['recon_deg']:.2f} | "
-                        f"{r['last20_motion_ratio']:.2f} | {_f(r.get('top_weight'))} | {_f(r.get('entropy'), 2)} "
-                        f"| {_f(r.get('codes_used'))} |"
-                    )
-    L += [
+
+
+def _held_lines(held: dict) -> list[str]:
+    # the held-out reconstruction logged during training, one row per logged step of each pass (none: no lines)
+    if not held:
+        return []
+    L = [
+        "",
+        "Held-out reconstruction logged during training (64 windows, the decoder's own output, rotations; "
+        "after the bank exists, through the all-genre bank):",
+        "",
+        "| stage | step | deg | last-20 speed / truth | mean largest weight | entropy (nats) | codes used |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for stage, rows in held.items():
+        for k, part in enumerate(passes(rows)):
+            merged = {}
+            for r in part:
+                merged.setdefault(r["step"], {}).update(r)
+            for step, r in merged.items():
+                if "recon_deg" not in r:
+                    continue
+                L.append(
+                    f"| {pass_name(stage[:-5], k)} | {step} | {r['recon_deg']:.2f} | "
+                    f"{r['last20_motion_ratio']:.2f} | {_f(r.get('top_weight'))} | {_f(r.get('entropy'), 2)} "
+                    f"| {_f(r.get('codes_used'))} |"
+                )
+    return L
+
+
+def _probe_lines(probes: dict) -> list[str]:
+    # the predictor probes logged during training
+    L = [
         "",
         "## Predictor probes during training",
         "",
@@ -376,14 +385,18 @@ def write_report(res: dict, path, info: dict) -> None:
         "| stage | step | music probe | rollout speed / truth | jitter | music sensitivity | truth jitter |",
         "|---|---|---|---|---|---|---|",
     ]
-    for stage, rows in res["probes"].items():
+    for stage, rows in probes.items():
         for r in rows:
             L.append(
                 f"| {stage[:-6]} | {r['step']} | {r['music_probe']:.3f} | {r['roll_speed_ratio']:.2f} | "
                 f"{r['roll_jitter']:.2f} | {r['music_sensitivity']:.2f} | {r['gt_jitter']:.2f} |"
             )
-    g = res["generation"]
-    L += [
+    return L
+
+
+def _generation_lines(g: dict) -> list[str]:
+    # the PyTorch loop's dances per variant, and where the app's measurements are
+    L = [
         "",
         f"## {g['seconds']}-s dances (PyTorch loop, all-genre seed and bank, {len(g['songs'])} held-out songs)",
         "",
@@ -393,21 +406,20 @@ def write_report(res: dict, path, info: dict) -> None:
         "|---|---|---|",
     ]
     L += [f"| {v} | {g[v]['freezing_rate']:.3f} | {g[v]['speed_ratio']:.2f} |" for v in VARIANTS if v in g]
-    L += [
+    return L + [
         "",
         "The app's measurements (whole songs through the shipped ONNX graphs and `npm run generate`) are in "
         "[EVAL.md](EVAL.md).",
         "",
     ]
-    Path(path).write_text("\n".join(L))
 
 
 def plot_losses(run_dirs, png) -> None:
     """losses.jsonl of each run -> one PNG with a panel per stage (log-scale loss vs step)."""
-    import matplotlib
+    import matplotlib  # heavy: matplotlib only for the loss plot
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # after use("Agg"): no display needed
 
     rows = [json.loads(line) for r in run_dirs for line in (Path(r) / "losses.jsonl").read_text().splitlines()]
     stages = [s for s in dict.fromkeys(r["stage"] for r in rows) if not s.endswith(("_held", "_probe"))]

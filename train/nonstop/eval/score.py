@@ -326,21 +326,31 @@ def protocol_entry(protocol: str, count: int, rows: list[dict], **extra) -> dict
 
 # ---------------------------------------------------------------- in time with the music (quality.py's timing measures)
 
-TIMING_KEYS = (
-    "period_s",
-    "period_strength",
-    "period_error_pct",
-    "strength_ratio",
-    "tempo_ratio",
-    "tempo_error_pct",
-    "take_agreement",
-    "other_song_agreement",
-    "beat_plv",
-    "beat_plv_control",
-    "beat_plv_chance",
-    "beat_lock_ratio",
-    "music_share",
-)
+
+def _med(xs):
+    xs = [x for x in xs if x is not None]
+    return float(np.median(xs)) if xs else None
+
+
+def _worst(xs):
+    # the value of largest magnitude (signed), None without any
+    xs = [x for x in xs if x is not None]
+    return float(max(xs, key=abs)) if xs else None
+
+
+PLV_KEYS = ("beat_plv", "beat_plv_control", "beat_plv_chance")  # beat locking: the dance's, its control's, chance
+TIMING_POOL = {  # a timing row's columns pooled from its songs' figures, each with how it pools them
+    "period_s": _med,
+    "period_strength": _med,
+    "period_error_pct": _worst,
+    "strength_ratio": _med,
+    "tempo_ratio": _mean,
+    "tempo_error_pct": _worst,
+    "take_agreement": _mean,
+    "other_song_agreement": _mean,
+    **dict.fromkeys(PLV_KEYS, _mean),
+}
+TIMING_KEYS = (*TIMING_POOL, "beat_lock_ratio", "music_share")  # every column of a timing row, in order
 
 
 def timing_song(
@@ -388,40 +398,15 @@ def timing_song(
     return out
 
 
-def _med(xs):
-    xs = [x for x in xs if x is not None]
-    return float(np.median(xs)) if xs else None
-
-
-def _worst(xs):
-    # the value of largest magnitude (signed), None without any
-    xs = [x for x in xs if x is not None]
-    return float(max(xs, key=abs)) if xs else None
-
-
 def timing_row(name: str, songs: list[dict], share: float | None = None) -> dict:
     """Per-song timing_song dicts of one variant (or gt) + its music share -> a timing row (every TIMING_KEYS key):
     period_s / period_strength / strength_ratio: medians over songs; period_error_pct / tempo_error_pct: the worst
-    song's (signed); tempo_ratio, agreements, phase locking: means; beat_lock_ratio = quality.lock_ratio of the
-    means (plv over the larger of its control and chance level)."""
-    col = lambda k: [s.get(k) for s in songs]
-    plv, ctl, chance = _mean(col("beat_plv")), _mean(col("beat_plv_control")), _mean(col("beat_plv_chance"))
-    return {
-        "name": name,
-        "period_s": _med(col("period_s")),
-        "period_strength": _med(col("period_strength")),
-        "period_error_pct": _worst(col("period_error_pct")),
-        "strength_ratio": _med(col("strength_ratio")),
-        "tempo_ratio": _mean(col("tempo_ratio")),
-        "tempo_error_pct": _worst(col("tempo_error_pct")),
-        "take_agreement": _mean(col("take_agreement")),
-        "other_song_agreement": _mean(col("other_song_agreement")),
-        "beat_plv": plv,
-        "beat_plv_control": ctl,
-        "beat_plv_chance": chance,
-        "beat_lock_ratio": quality.lock_ratio(plv, ctl, chance),
-        "music_share": share,
-    }
+    song's (signed); tempo_ratio, agreements, phase locking: means (TIMING_POOL); beat_lock_ratio = quality.lock_ratio
+    of the means (plv over the larger of its control and chance level)."""
+    row = {"name": name, **{k: pool([s.get(k) for s in songs]) for k, pool in TIMING_POOL.items()}}
+    row["beat_lock_ratio"] = quality.lock_ratio(*(row[k] for k in PLV_KEYS))
+    row["music_share"] = share
+    return row
 
 
 def timing_targets(rows: list[dict], songs: dict, variant: str = TARGET_VARIANT) -> list[dict]:

@@ -4,7 +4,7 @@
 
 At fixed pasts (the ground-truth 120 frames before a beat of a held-out song, every `every_s` seconds), the
 choice distribution (softmax of the chooser's logits over the manifest's temperature, over the units the loop allows
-there: the genre's, starting at that place in the bar, beat_dance.allowed_units: what the loop draws from; the
+there: the genre's, starting at that place in the bar, beat.dance.allowed_units: what the loop draws from; the
 logits with the bar echo of the captured bar before the beat times how much that music repeats its bar, as the loop
 adds it) under the song's own music in beat time (its features and the grid
 `npm run features` tracked) is compared with the one under another held-out song's music at a beat of the same bar
@@ -15,34 +15,32 @@ import json
 from pathlib import Path
 
 import numpy as np
+import onnxruntime as ort
 
-from nonstop.beat.dance import Grid, allowed_units, bar_echo, beat_music, echo_profiles, level_grid, music_repeat
+from nonstop.beat.dance import FrameGrid, allowed_units, bar_echo, beat_music, echo_profiles, level_grid, music_repeat
 from nonstop.beat.units import METER, Unit
 from nonstop.data.windows import recentre
 from nonstop.eval import quality
+from nonstop.ship.manifest import beat_files
 from nonstop.ship.store import read_units
 from nonstop.spec import FEAT, FPS, PAST
 
 
-def load_grid(path: Path) -> Grid:
-    """<stem>.grid.json (npm run features) -> Grid in FPS frames."""
+def load_grid(path: Path) -> FrameGrid:
+    """<stem>.grid.json (npm run features) -> FrameGrid in FPS frames."""
     g = json.loads(Path(path).read_text())
-    return Grid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
+    return FrameGrid(np.asarray(g["beats"], np.float64) * FPS, int(g["meter"]), int(g["downbeat"]))
 
 
 class BeatChooser:
     """models dir + manifest -> callable (past (120,219) recentred, music (240,MUSIC_DIM), genre) -> logits (U,)."""
 
     def __init__(self, models, manifest: dict):
-        import onnxruntime as ort
-
         self.models, self.m = Path(models), manifest
         bt = manifest["beat_time"]
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = 1
         self.chooser = ort.InferenceSession(str(self.models / bt["chooser"]), opts)
-        from nonstop.beat.chooser import beat_files
-
         _, tb, self.banks = beat_files(manifest)
         self.tb = ort.InferenceSession(str(self.models / tb), opts)
         data = read_units(self.models / bt["units"], bt.get("units_dtype"))
@@ -60,12 +58,12 @@ class BeatChooser:
         return self.chooser.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 
     def probs(self, logits, genre: str, bar: int) -> np.ndarray:
-        return choice_probs(self.units, logits, genre, bar, float(self.m["beat_time"].get("temperature", 1.0)))
+        return choice_probs(self.units, logits, genre, bar, float(self.m["beat_time"]["temperature"]))
 
 
 def choice_probs(units: list, logits, genre: str, bar: int, temperature: float) -> np.ndarray:
     """units, logits (U,), genre, bar position, temperature -> softmax(logits / T) over the units the loop allows
-    there (beat_dance.allowed_units)."""
+    there (beat.dance.allowed_units)."""
     allowed = allowed_units(units, genre, bar)
     z = np.where(allowed, np.asarray(logits, np.float64) / temperature, -np.inf)
     p = np.exp(z - z.max())

@@ -18,6 +18,8 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from nonstop.beat.units import blend_curve
+from nonstop.fk import fk_torch
 from nonstop.frames import recentre  # (B,T,219) with trans x,z relative to ref (B,1,219)'s
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import DIM, FUTURE, GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS, MUSIC, MUSIC_DIM, PAST, ROT
@@ -25,30 +27,33 @@ from nonstop.spec import DIM, FUTURE, GROUND_BAND, GROUND_HEIGHT, GROUND_JOINTS,
 
 @dataclass
 class Config:
+    """The frame-time models' sizes and options, each default the shipped value (models/manifest.json
+    "config.model", TrainConfig.model; the beat-time chooser states its own: beat.network.CHOOSER)."""
+
     d: int = 96  # transformer width (predictor, RB, TB); the prior's token width, manifest dims.prior_d
     heads: int = 4
     ff: int = 192  # MLP hidden width
     motion_layers: int = 1
     audio_layers: int = 1
     cross_layers: int = 2
-    motion_stride: int = 2  # past motion frames per token
-    music_stride: int = 4  # music frames per token
+    motion_stride: int = 4  # past motion frames per token
+    music_stride: int = 8  # music frames per token
     rb_layers: int = 1  # layers in E
     rb_dec_layers: int = 2  # layers in D (a transformer over the 120 frame tokens)
     z: int = 64  # latent width Z (RB bank, TB keys/values): manifest bank.latent_width
-    n: int = 4  # latents per l=120 window: manifest bank.latents (l: bank.window)
+    n: int = 8  # latents per l=120 window: manifest bank.latents (l: bank.window)
     bank: int = 256  # N codes per bank: manifest bank.codes
     prior: int = 4  # P extra tokens from TB: manifest dims.prior_tokens
     seam: float = 8.0  # RB: the kept frames start from the last kept input frame's pose and velocity and blend
     # into the decoded ones over about this many frames (critically damped; 0: off)
     proj: str = "cosine"  # RB/bank projection: "cosine" (softmax of scale * cosine similarity) or "dot" (B^T z)
     proj_scale: float = 10.0  # initial learned inverse temperature of the cosine projection
-    noise: int = 0  # predictor: size of the per-step random input (FiLM on the output tokens; 0: deterministic)
-    modes: int = 0  # predictor: choose the next FUTURE frames among this many real futures of the training data
+    noise: int = 1  # predictor: size of the per-step random input (FiLM on the output tokens; 0: deterministic)
+    modes: int = 256  # predictor: choose the next FUTURE frames among this many real futures of the training data
     # (anchors, data.match_anchors), each with a learned probability: training scores the one
     # closest to the truth; generation draws one with the step's noise. 0: regress one future
     # (the noise, if any, modulates it)
-    temperature: float = 1.0  # modes: generation draws from softmax(logits / temperature) (> 1: more varied choices)
+    temperature: float = 2.0  # modes: generation draws from softmax(logits / temperature) (> 1: more varied choices)
     blend: float = 8.0  # modes: the past blends into the drawn anchor's poses over about this many frames (a
     # critically damped offset), and the logits pay for the distance from the past's last pose
     # to each anchor's start
@@ -61,19 +66,22 @@ class Config:
 
     @staticmethod
     def from_dict(d):
+        """a dict of model.Config fields (the others at their defaults) -> the config, or a ValueError naming the
+        unknown or inconsistent keys."""
         unknown = sorted(set(d) - set(Config.__dataclass_fields__))
         if unknown:
             raise ValueError(f"model config: unknown key(s) {unknown}; known: {sorted(Config.__dataclass_fields__)}")
-        if d.get("modes", 0) and not d.get("noise", 0):
+        c = Config(**d)
+        if c.modes and not c.noise:
             raise ValueError("model config: modes needs a noise input (noise >= 1) to draw the hypothesis with")
-        if d.get("modes", 0) and (d.get("blend", 8.0) <= 0 or d.get("trans_blend", 16.0) <= 0):
+        if c.modes and (c.blend <= 0 or c.trans_blend <= 0):
             raise ValueError(
                 "model config: modes needs blend > 0 and trans_blend > 0 (the frames over which the past "
                 "blends into an anchor)"
             )
-        if d.get("proj", "cosine") not in ("cosine", "dot"):
-            raise ValueError(f"model config: proj must be 'cosine' or 'dot', got {d['proj']!r}")
-        return Config(**d)
+        if c.proj not in ("cosine", "dot"):
+            raise ValueError(f"model config: proj must be 'cosine' or 'dot', got {c.proj!r}")
+        return c
 
     def to_dict(self):
         return asdict(self)
@@ -131,8 +139,6 @@ class Stats(nn.Module):
 def blend_weights(frames: float) -> np.ndarray:
     """-> (FUTURE,2) float32: per future frame k = 1..FUTURE, the weights of the past's pose offset and velocity offset in a
     critically damped blend at rate 1/frames: x(k) = (x0 (1 + k/f) + v0 k) exp(-k/f), so x(0) = x0, x'(0) = v0."""
-    from nonstop.beat.units import blend_curve
-
     return blend_curve(FUTURE, frames).astype(np.float32)
 
 
@@ -318,7 +324,7 @@ class Predictor(nn.Module):
 
 class Chooser(nn.Module):
     """Beat time: motion [B,120,219] + music in beat time [B,240,MUSIC_DIM] (the beats b-4 .. b+12 around the
-    boundary beat b, 15 frames each; beat_dance.beat_music) + prior [B,P,d] -> logits [B,U], one per unit.
+    boundary beat b, 15 frames each; beat.dance.beat_music) + prior [B,P,d] -> logits [B,U], one per unit.
 
     logits = the predictor's say (past, music, prior; Predictor.choice_logits, which also prices the blend into each
     unit's entry), all over `temperature`,
@@ -328,7 +334,7 @@ class Chooser(nn.Module):
       + energy * the music's loudness over those 12 beats (mfcc 0, in the training songs' standard deviations) times
         each unit's liveliness (`lively`: its mean joint speed, standardised over the units): loud music, big moves,
       + pulse_weight * each unit's bar pulse (`pulse`: how strongly its speed repeats with its genre's bar,
-        standardised over the genre's units; beat_train.bar_pulse): a prior for units that keep the bar. `pulse` is
+        standardised over the genre's units; beat.network.bar_pulse): a prior for units that keep the bar. `pulse` is
         derived from the units and `pulse_weight` set from the run's weights, so neither is in the state dict."""
 
     def __init__(
@@ -535,7 +541,7 @@ def code_halves(rb: RefineBank, enc: Encoder, bank):
 
 # ---------------------------------------------------------------------------------------------------------------
 # 4. The generation step (spec/README.md; the same step as src/model/generate.ts), for training rollouts and any
-#    Python-side generation
+#    Python-side generation (the loop of steps: model.rollout)
 
 
 def orthonormalise(x, iters=8):
@@ -554,8 +560,6 @@ def orthonormalise(x, iters=8):
 def ground(x):
     """(...,219) world frames -> the same with root y shifted so the lowest of spec's ground joints is not below the
     ground height nor above it plus the band (spec/motion.json "ground"); a frame already in the band is unchanged."""
-    from nonstop.fk import fk_torch
-
     pos = fk_torch(x[..., :ROT].reshape(*x.shape[:-1], NUM_JOINTS, 3, 3), x[..., ROT:])
     low = pos[..., list(GROUND_JOINTS), 1].min(dim=-1).values - GROUND_HEIGHT
     shift = torch.zeros_like(x[..., ROT:])
@@ -601,18 +605,6 @@ def _offset(ref):
     off[..., ROT] = ref[..., ROT]
     off[..., ROT + 2] = ref[..., ROT + 2]
     return off
-
-
-def rollout(pred, past, music, steps, noise=None, **modules):
-    """past (B,120,219) world frames, music (B,240+(steps-1)FUTURE,MUSIC_DIM) (+ noise (B,steps,c.noise)) ->
-    (B,steps*FUTURE,219): `steps` generation steps, each fed the frames before it (its own output after the first step)."""
-    frames, outs = past, []
-    for r in range(steps):
-        nz = None if noise is None else noise[:, r]
-        new = generation_step(pred, frames[:, -PAST:], music[:, r * FUTURE : r * FUTURE + MUSIC], noise=nz, **modules)
-        outs.append(new)
-        frames = torch.cat([frames, new], dim=1)
-    return torch.cat(outs, dim=1)
 
 
 def count_params(m):

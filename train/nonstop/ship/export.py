@@ -17,13 +17,15 @@ from torch.export import Dim
 
 from nonstop.data import windows
 from nonstop.eval import freezing as metrics
-from nonstop.model.networks import Config, Predictor, RefineBank, TransitBank
+from nonstop.model.networks import Config, Predictor, RefineBank, TransitBank, ground
 from nonstop.rotations import orthonormalize
+from nonstop.ship import manifest as manifest_file
+from nonstop.ship.manifest import OPSET
+from nonstop.ship.store import share_anchors
 from nonstop.skeleton import NUM_JOINTS
-from nonstop.spec import DIM, FEAT, FPS, FUTURE, MUSIC, MUSIC_DIM, PAST, PHASE_CYCLES, ROT
-from nonstop.train.checkpoint import VARIANTS, load_checkpoint, uses_rb, uses_tb
+from nonstop.spec import DIM, MUSIC, MUSIC_DIM, PAST, ROT
+from nonstop.train.checkpoint import VARIANTS, load_checkpoint, uses_tb
 
-OPSET = 18
 VERSION = "0.7.0"
 
 
@@ -142,10 +144,7 @@ def make_seed(rb: RefineBank, bank: torch.Tensor) -> tuple[np.ndarray, float]:
     m = motion[pick].copy()
     m[:, :ROT] = orthonormalize(m[:, :ROT].reshape(PAST, -1, 3, 3)).reshape(PAST, ROT)
     m = windows.recentre(m)  # trans x, z from 0
-    from nonstop.model.networks import (
-        ground,  # the seed stands on the floor like every generated frame (spec/motion.json "ground")
-    )
-
+    # the seed stands on the floor like every generated frame (spec/motion.json "ground")
     m = ground(torch.as_tensor(m, dtype=torch.float64)).numpy()
     return m.astype(np.float32), float(energy[pick])
 
@@ -244,26 +243,23 @@ def export(
     data_dir = Path(ck["data_dir"])
     fixture = ck["cfg"]["data"] == "fixture"
     st = {k: np.asarray(v, dtype=np.float64) for k, v in ck["stats"].items()}
-    manifest = {
-        "version": version
+    manifest = manifest_file.models_manifest(
+        version
         + ("-fixture-placeholder" if fixture else "")
         + ("" if all(f"s3_{v}" in ck["done"] for v in VARIANTS) else "-partial"),
-        "app_variant": ck["cfg"].get("app_variant", "full"),  # what the page's Nonstop mode and the CLI run
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
-        **model_entries(c),
-        "genres": genres,
-        "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
-        "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
-        "freezing": freezing_stats(data_dir),
-        "data_hash": windows.data_hash(data_dir),
-        "training": {"done": ck["done"], "in_progress": ck["cur"] and {k: ck["cur"][k] for k in ("stage", "step")}},
-        "config": ck["cfg"],
-    }
+        ck["cfg"].get("app_variant", "full"),
+        time.strftime("%Y-%m-%dT%H:%M:%S"),
+        c,
+        genres,
+        st,
+        freezing=freezing_stats(data_dir),
+        data_hash=windows.data_hash(data_dir),
+        training={"done": ck["done"], "in_progress": ck["cur"] and {k: ck["cur"][k] for k in ("stage", "step")}},
+        config=ck["cfg"],
+    )
     for k in ("feature_norm", "motion_norm"):
         check_finite(f"manifest {k}", np.array(manifest[k]["mean"] + manifest[k]["std"]))
-    (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=1))
-    from nonstop.ship.store import share_anchors
-
+    manifest_file.write(out_dir, manifest, newline=False)  # share_anchors rewrites it with a trailing newline
     shared = share_anchors(out_dir, log=log)  # the predictors' one anchor table, in one file
     if shared:
         manifest["anchors"] = shared
@@ -273,53 +269,6 @@ def export(
         f"{time.time() - t0:.0f} s"
     )
     return manifest
-
-
-def model_entries(c: Config) -> dict:
-    """model config -> the manifest entries that describe the graphs (the shipped models' and the test vector's):
-    dims (the graphs' sizes, the prior [B, prior_tokens, prior_d] among them), the beat-phase cycles, fps, the bank's
-    shape, opset, the noise input, the graph files and the variants."""
-    return {
-        "dims": {
-            "motion": DIM,
-            "music": FEAT,
-            "music_input": MUSIC_DIM,
-            "past": PAST,
-            "music_frames": MUSIC,
-            "future": FUTURE,
-            "prior_tokens": c.prior,
-            "prior_d": c.d,
-        },
-        # the cycles of the beat-phase channels after the features (spec/features.json)
-        "beat_phase": list(PHASE_CYCLES),
-        "fps": FPS,
-        # RefineBank's window, the latents it encodes a window into, and the banks' [codes, latent_width] matrices
-        "bank": {"window": PAST, "latents": c.n, "codes": c.bank, "latent_width": c.z},
-        "opset": OPSET,
-        "noise": c.noise,  # size of the predictors' per-step random input (spec/README.md "Takes"); 0: none
-        "rb": "rb.onnx",
-        "tb": "tb.onnx",
-        "variants": {v: {"predictor": f"predictor_{v}.onnx", "rb": uses_rb(v), "tb": uses_tb(v)} for v in VARIANTS},
-    }
-
-
-def load_manifest(path: str | Path) -> dict:
-    """manifest.json -> dict; a clear error when missing, corrupt or incomplete."""
-    try:
-        m = json.loads(Path(path).read_text())
-    except Exception as e:
-        raise ValueError(f"{path}: corrupt or unreadable manifest ({e})") from e
-    need = {"version", "dims", "bank", "genres", "variants", "feature_norm", "motion_norm", "freezing"}
-    if not isinstance(m, dict) or not need <= set(m):
-        raise ValueError(f"{path}: manifest lacks {sorted(need - set(m) if isinstance(m, dict) else need)}")
-    for block, keys in (
-        ("dims", ("future", "prior_tokens", "prior_d")),
-        ("bank", ("window", "latents", "codes", "latent_width")),
-    ):
-        lacks = [f"{block}.{k}" for k in keys if not isinstance(m[block], dict) or k not in m[block]]
-        if lacks:
-            raise ValueError(f"{path}: manifest lacks {lacks}")
-    return m
 
 
 def main() -> None:

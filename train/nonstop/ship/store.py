@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nonstop.ship import manifest
 from nonstop.spec import DIM, ROT
 
 ANCHORS_FILE = "anchors.bin"
@@ -33,34 +34,28 @@ UNITS_DTYPE = {"rotations": "float16", "translation": "float32"}
 _NUMPY = {"float16": "<f2", "float32": "<f4"}
 
 
-def _read(models: Path) -> dict:
-    return json.loads((models / "manifest.json").read_text())
-
-
-def _write(models: Path, man: dict) -> None:
-    (models / "manifest.json").write_text(json.dumps(man, indent=1) + "\n")
-
-
 def drop_beat_time_predictor(models, log=print) -> list[str]:
     """models dir -> the files removed: where the manifest has "beat_time", the app variant's frame-time predictor,
     its "variants" entry and parity/future_<variant>.bin with its index entry (the chooser dances that variant)."""
     models = Path(models)
-    man = _read(models)
-    v = man.get("app_variant", "full")
-    if not man.get("beat_time") or v not in man["variants"]:
+    man = manifest.read(models)
+    # the app variant ("full" in the manifest, its written name) is the beat-time dance here, not the frame-time
+    # predictor train.train.FRAME_FULL that shares the name: that predictor is what goes
+    beat_app = manifest.app_variant(man)
+    if not man.get("beat_time") or beat_app not in man["variants"]:
         return []
-    gone = [man["variants"].pop(v)["predictor"]]
+    gone = [man["variants"].pop(beat_app)["predictor"]]
     index_path = models / "parity" / "index.json"
     if index_path.exists():
         index = json.loads(index_path.read_text())
-        entry = index["arrays"].pop(f"future_{v}", None)
+        entry = index["arrays"].pop(f"future_{beat_app}", None)
         if entry:
             gone.append(f"parity/{entry['file']}")
             index_path.write_text(json.dumps(index, indent=1))
     for f in gone:
         (models / f).unlink(missing_ok=True)
-    _write(models, man)
-    log(f"{models}: variant {v} dances in beat time; removed {', '.join(gone)}")
+    manifest.write(models, man)
+    log(f"{models}: variant {beat_app} dances in beat time; removed {', '.join(gone)}")
     return gone
 
 
@@ -95,14 +90,14 @@ def read_units(path, dtype: dict | None) -> np.ndarray:
 def units_to_half(models, log=print) -> bool:
     """models dir -> True when it rewrote units.bin from float32 frames to UNITS_DTYPE (same table, same offsets)."""
     models = Path(models)
-    man = _read(models)
+    man = manifest.read(models)
     bt = man.get("beat_time")
     if not bt or bt.get("units_dtype") == UNITS_DTYPE:
         return False
     path = models / bt["units"]
     frames = read_units(path, bt.get("units_dtype"))
     bt["units_dtype"] = write_units(path, frames)
-    _write(models, man)
+    manifest.write(models, man)
     log(f"{path}: {len(frames)} frames as {UNITS_DTYPE}")
     return True
 
@@ -113,8 +108,8 @@ HALF_MIN = 1024  # initializers of at least this many float32 values are stored 
 def half_graph(proto, min_size: int = HALF_MIN) -> int:
     """onnx ModelProto -> (in place) every float32 initializer of at least min_size values stored as float16, with a
     Cast back to float32 at the graph's start under its old name; returns how many it stored so."""
-    import onnx
-    from onnx import helper, numpy_helper
+    import onnx  # onnx only where a graph is rewritten: eval.share reads units.bin through this module alone
+    from onnx import helper, numpy_helper  # with onnx above
 
     g, casts, n = proto.graph, [], 0
     for init in list(g.initializer):
@@ -134,10 +129,10 @@ def half_graph(proto, min_size: int = HALF_MIN) -> int:
 def weights_to_half(models, log=print) -> bool:
     """models dir -> True when it stored the beat-time chooser's weights as float16 (half_graph; manifest
     beat_time.chooser_weights "float16")."""
-    import onnx
+    import onnx  # onnx only where a graph is rewritten (half_graph)
 
     models = Path(models)
-    man = _read(models)
+    man = manifest.read(models)
     bt = man.get("beat_time")
     if not bt or bt.get("chooser_weights") == "float16":
         return False
@@ -147,7 +142,7 @@ def weights_to_half(models, log=print) -> bool:
     onnx.checker.check_model(proto)
     onnx.save(proto, str(path))
     bt["chooser_weights"] = "float16"
-    _write(models, man)
+    manifest.write(models, man)
     log(f"{path}: {n} weights as float16 ({path.stat().st_size / 1e6:.2f} MB)")
     return True
 
@@ -156,11 +151,11 @@ def share_anchors(models, log=print) -> dict | None:
     """models dir -> the manifest's "anchors" entry after moving the SHARED initializers that every predictor named in
     "variants" holds with the same values into models/anchors.bin (float32, little-endian, one after another), each
     graph reading them from there; None where there is nothing to share (or it is shared already)."""
-    import onnx
-    from onnx import external_data_helper, numpy_helper
+    import onnx  # onnx only where a graph is rewritten (share_anchors)
+    from onnx import external_data_helper, numpy_helper  # with onnx above
 
     models = Path(models)
-    man = _read(models)
+    man = manifest.read(models)
     if man.get("anchors"):
         return None
     graphs = sorted({e["predictor"] for e in man["variants"].values()})
@@ -189,7 +184,7 @@ def share_anchors(models, log=print) -> dict | None:
         onnx.save(proto, str(models / g))
     entry = {"file": ANCHORS_FILE, "dtype": "float32", "graphs": graphs, "tensors": tensors}
     man["anchors"] = entry
-    _write(models, man)
+    manifest.write(models, man)
     log(f"{models}: {', '.join(values)} ({len(blob) / 1e6:.2f} MB) once in {ANCHORS_FILE} for {', '.join(graphs)}")
     return entry
 

@@ -3,9 +3,10 @@
 - spec/vectors/fk.json: random poses with every rotation form and FK joints (tests/motion/fk.test.ts).
 - spec/vectors/generate.json + spec/vectors/generate/: the generation loop pinned across languages. A small fixed model
   (train/configs/tiny.json's sizes, a noise input) exported like a real run (ONNX graphs, banks, seed, manifest) plus its
-  weights; a seed, music and a take; and every variant's frames from the PyTorch loop (run_report.generate_dance ->
-  model.rollout). train/tests/test_vector_generate.py replays them in PyTorch, tests/model/generate-vector.test.ts
-  through the app's generate() on the ONNX graphs.
+  weights; a seed, music and a take; and every variant's frames from the PyTorch loop (model.rollout.generate_dance;
+  generate.json's description, an output kept byte-identical, still names it by its old home run_report).
+  train/tests/test_vector_generate.py replays them in PyTorch, tests/model/generate-vector.test.ts through the app's
+  generate() on the ONNX graphs.
 
 Run from train/:
     ../.venv/bin/python -m nonstop.ship.vectors                            # fk.json
@@ -15,18 +16,30 @@ Run from train/:
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from nonstop.beat import network as chooser_network
+from nonstop.beat.dance import FrameGrid, beat_music, plan_dance, refine
+from nonstop.beat.network import make_chooser
+from nonstop.beat.units import cut_units, pack
 from nonstop.data.windows import recentre
 from nonstop.fk import fk
+from nonstop.model.networks import Config, Predictor, RefineBank, TransitBank, ground
+from nonstop.model.rollout import generate_dance
+from nonstop.noise import take_noise
 from nonstop.phase import beat_phase, music_input
 from nonstop.rotations import axis_angle_to_matrix, axis_angle_to_quat, matrix_to_6d
+from nonstop.ship import manifest as manifest_file
+from nonstop.ship.export import VERSION, example_inputs, export_graph, graph_module, graphs
+from nonstop.ship.store import read_units, share_anchors, write_units
 from nonstop.skeleton import NUM_JOINTS, SPEC_DIR
 from nonstop.spec import BEAT_COLUMN, DIM, FEAT, FPS, FREEZING_WINDOW, FUTURE, MUSIC, MUSIC_DIM, PAST, PHASE_CYCLES, ROT
 from nonstop.train.checkpoint import VARIANTS, step_modules, uses_tb
+from nonstop.train.train import TrainConfig, load_config
 
 SEED, COUNT = 20221, 50
 DIGITS = 12  # significant digits: far below the 1e-5 the TS test checks, a third smaller than full repr
@@ -97,9 +110,6 @@ TOLERANCE = 1e-4
 def generate_config():
     """-> the vector model's Config: train/configs/tiny.json "model" (4 hypotheses drawn with a 1-wide noise input),
     n 4, seam 8."""
-    from nonstop.model.networks import Config
-    from nonstop.train.train import TrainConfig, load_config
-
     tiny = TrainConfig.from_dict(load_config(Path(__file__).resolve().parents[2] / "configs" / "tiny.json")).model
     return Config.from_dict({**tiny, "n": 4, "seam": 8.0})
 
@@ -133,8 +143,6 @@ def smooth_dance(rng, n: int, sway_hz: float, walk: float) -> np.ndarray:
 def generate_inputs(seed: int = GEN_SEED):
     """-> (seed motion (120,219) float32: a smooth grounded dance, trans x,z from 0; features (300,35) float32), both
     exactly what their IN_DECIMALS-decimal JSON text reads back as."""
-    from nonstop.model.networks import ground
-
     rng = np.random.default_rng(seed)
     x = recentre(smooth_dance(rng, PAST, 0.4, 0.25))
     x = ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64)
@@ -157,8 +165,6 @@ def build_generate_model(c=None, seed: int = GEN_SEED, motion=None, features=Non
     """-> (Config, rb, tb, {variant: predictor}, bank, keys, values, stats): the fixed vector model, deterministic
     (torch.manual_seed); stats buffers from the vector's seed motion and music; predictor heads small and random;
     random all-genre codes; every parameter, stats buffer and code exactly float16-representable."""
-    from nonstop.model.networks import Predictor, RefineBank, TransitBank
-
     c = c or generate_config()
     if motion is None:
         motion, features = generate_inputs(seed)
@@ -224,10 +230,8 @@ def save_weights(path, rb, tb, preds) -> None:
 def load_generate_model(folder):
     """spec/vectors/generate/ -> (manifest, Config, rb, tb, {variant: predictor}, bank, keys, values): the modules
     rebuilt from weights.npz (strict state dicts), the codes from banks/all.bin."""
-    from nonstop.model.networks import Config, Predictor, RefineBank, TransitBank
-
     folder = Path(folder)
-    man = json.loads((folder / "manifest.json").read_text())
+    man = manifest_file.read(folder)
     c = Config.from_dict(man["config"]["model"])
     rb, tb = RefineBank(c), TransitBank(c)
     preds = {v: Predictor(c, uses_tb(v)) for v in VARIANTS}
@@ -244,10 +248,8 @@ def load_generate_model(folder):
 def generate_variants(
     rb, tb, preds, bank, keys, values, motion, features, feat_mean, take=GEN_TAKE, steps=GEN_STEPS
 ) -> dict:
-    """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (run_report.generate_dance) on the vector's inputs
-    (features (T,35): their music input, features ++ beat phase, is what the predictors read)."""
-    from nonstop.eval.run_report import generate_dance
-
+    """-> {variant: (120 + steps*20, 219) float32}: the PyTorch loop (model.rollout.generate_dance) on the vector's
+    inputs (features (T,35): their music input, features ++ beat phase, is what the predictors read)."""
     return {
         v: generate_dance(
             p,
@@ -264,7 +266,7 @@ def generate_variants(
 
 def _strip_metadata(path) -> None:
     # ONNX file -> the same graph without the exporter's per-node metadata (FX node text, stack info: ~30% of a tiny file)
-    import onnx
+    import onnx  # heavy: onnx only for the ONNX vectors (--generate, --beat), not fk.json or phase.json
 
     m = onnx.load(str(path))
     for node in m.graph.node:
@@ -274,10 +276,6 @@ def _strip_metadata(path) -> None:
 
 def write_generate(vectors_dir, log=print) -> dict:
     """-> writes <vectors_dir>/generate/ (a models/-like folder) and <vectors_dir>/generate.json; returns the JSON."""
-    from nonstop.noise import take_noise
-    from nonstop.ship.export import VERSION, example_inputs, export_graph, graph_module, graphs, model_entries
-    from nonstop.spec import FUTURE, PAST
-
     vectors_dir = Path(vectors_dir)
     out = vectors_dir / "generate"
     (out / "banks").mkdir(parents=True, exist_ok=True)
@@ -296,7 +294,7 @@ def write_generate(vectors_dir, log=print) -> dict:
         "app_variant": "full",
         "description": "the fixed model of spec/vectors/generate.json (train/nonstop/ship/vectors.py): tiny sizes, "
         "untrained (deterministic random weights), for the cross-language generation-loop test",
-        **model_entries(c),
+        **manifest_file.model_entries(c),
         "genres": {"all": {"banks": "banks/all.bin", "seed": "seeds/all.bin"}},
         "feature_norm": {"mean": st["feat_mean"].tolist(), "std": st["feat_std"].tolist()},
         "motion_norm": {"mean": st["motion_mean"].tolist(), "std": st["motion_std"].tolist()},
@@ -309,9 +307,7 @@ def write_generate(vectors_dir, log=print) -> dict:
         "weights": "weights.npz",
         "config": {"model": c.to_dict(), "seed": GEN_SEED, "head_std": HEAD_STD, "mode_std": MODE_STD},
     }
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
-    from nonstop.ship.store import share_anchors
-
+    manifest_file.write(out, manifest, newline=False)
     shared = share_anchors(out, log=log)  # the predictors read their one anchor table from generate/anchors.bin
     if shared:
         manifest["anchors"] = shared
@@ -326,8 +322,8 @@ def write_generate(vectors_dir, log=print) -> dict:
         "description": "The generation loop pinned across languages (train/nonstop/ship/vectors.py --generate): the model in "
         "generate/ (ONNX graphs for the app, weights.npz for PyTorch), genre 'all', the seed (world "
         "frames, = generate/seeds/all.bin), music features, the take, and per variant the frames "
-        f"[{PAST}, {PAST + GEN_STEPS * FUTURE}) generated by the PyTorch loop (run_report.generate_dance -> "
-        f"model.rollout). Inputs are float32 of the numbers written; frames rounded to {OUT_DECIMALS} "
+        f"[{PAST}, {PAST + GEN_STEPS * FUTURE}) generated by the PyTorch loop (model.rollout.generate_dance -> "
+        f"rollout). Inputs are float32 of the numbers written; frames rounded to {OUT_DECIMALS} "
         f"decimals; both languages must match them to {TOLERANCE}.",
         "models": "generate",
         "genre": "all",
@@ -379,7 +375,7 @@ def make_phase_vectors() -> dict:
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# the beat-time plan (spec/vectors/beat.json + beat/chooser.onnx): beat_dance.plan_dance against src/model/beat-time.ts
+# the beat-time plan (spec/vectors/beat.json + beat/chooser.onnx): beat.dance.plan_dance against src/model/beat-time.ts
 
 BEAT_FRAMES = 200  # plan frames after the seed in the vector
 BEAT_ECHO = 3.0  # the vector's bar-echo weight: large beside the untrained chooser's logits, so the echo decides draws
@@ -388,8 +384,6 @@ BEAT_ECHO = 3.0  # the vector's bar-echo weight: large beside the untrained choo
 def beat_inputs(seed: int = GEN_SEED + 7):
     """-> (a synthetic annotated dance (900,219) and its annotation, 4 bars of 3 at 1.5 s, features (600,35), grid
     beats (frames) with a tempo change, seed motion (120,219)), each exactly what its JSON text reads back as."""
-    from nonstop.model.networks import ground
-
     rng = np.random.default_rng(seed)
     x = smooth_dance(rng, 900, 0.3, 0.2)
     x = _f32(ground(torch.as_tensor(x, dtype=torch.float32)).numpy().astype(np.float64), IN_DECIMALS)
@@ -432,25 +426,10 @@ def _sig(a, digits: int = 7) -> list:
 BEAT_DIGITS = 6
 
 
-def write_beat(vectors_dir, log=print) -> dict:
-    """-> writes <vectors_dir>/beat/ (chooser.onnx, units.bin and a manifest with "beat_time"; RefineBank,
-    TransitBank, banks and seed are the generate vector's, <vectors_dir>/generate/) and <vectors_dir>/beat.json
-    (the grid, features, take, the plan beat_dance.plan_dance makes with that chooser and TransitBank's prior, and
-    the clip beat_dance.refine makes of it with that RefineBank); returns the JSON."""
-    from dataclasses import replace
-
-    import onnxruntime as ort
-
-    from nonstop.beat.chooser import make_chooser
-    from nonstop.beat.dance import Grid, plan_dance
-    from nonstop.beat.units import cut_units, pack
-    from nonstop.ship.export import export_graph
-    from nonstop.ship.store import read_units, write_units
-
-    vectors_dir = Path(vectors_dir)
-    out = vectors_dir / "beat"
-    out.mkdir(parents=True, exist_ok=True)
-    motion, ann, feat, beats, seed_motion = beat_inputs()
+def beat_units(out: Path, motion, ann: dict) -> tuple[list, list[dict], str]:
+    """the annotated dance and its annotation -> (the vector's units, their table, the units.bin dtype): the dance's
+    units plus two of them again as tango (so the genre mask is pinned too), packed, stored in out/units.bin as the
+    shipped units are (ship.write_units) and read back, so the plan dances what both languages read."""
     units = cut_units(motion, ann, "vector")
     # a second genre, so the genre mask is pinned too
     units += [replace(u, tag=u.tag + "t", genre="tango") for u in units[:2]]
@@ -463,35 +442,51 @@ def write_beat(vectors_dir, log=print) -> dict:
         replace(u, period=float(r["period"]), frames=frames_all[r["offset"] : r["offset"] + r["frames"]])
         for u, r in zip(units, table, strict=True)
     ]
+    return units, table, units_dtype
+
+
+def beat_chooser(units, d: int, prior: int):
+    """units, the generate vector's prior width and tokens -> an untrained chooser over them (torch.manual_seed
+    GEN_SEED; chooser_network.CHOOSER's sizes made small; weights N(0, 0.3)), in eval mode."""
     torch.manual_seed(GEN_SEED)
     stats = {
         "motion": (np.zeros(DIM, np.float32), np.full(DIM, 0.5, np.float32)),
         "vel": np.full(DIM, 0.05, np.float32),
         "music": (np.zeros(MUSIC_DIM, np.float32), np.ones(MUSIC_DIM, np.float32)),
     }
-    from nonstop.beat import chooser as beat_train
-
-    gen = json.loads((vectors_dir / "generate" / "manifest.json").read_text())
-    d, prior = gen["dims"]["prior_d"], gen["dims"]["prior_tokens"]
-    small = {**beat_train.CHOOSER, "d": d, "ff": 2 * d, "heads": 2, "prior": prior}
-    saved, beat_train.CHOOSER = beat_train.CHOOSER, small
+    small = {**chooser_network.CHOOSER, "d": d, "ff": 2 * d, "heads": 2, "prior": prior}
+    saved, chooser_network.CHOOSER = chooser_network.CHOOSER, small
     try:
         ch = make_chooser(units, stats, rhythm=1.5, energy=0.5)
     finally:
-        beat_train.CHOOSER = saved
+        chooser_network.CHOOSER = saved
     for p_ in ch.parameters():
         p_.data.normal_(0, 0.3)
     ch.eval()
+    return ch
+
+
+def export_chooser(ch, path: Path) -> tuple[int, int]:
+    """chooser -> its ONNX graph at path (motion, music, prior -> logits; no per-node metadata); returns the prior's
+    (tokens, width)."""
     P, Dp = ch.pred.c.prior, ch.pred.c.d
     ex = {
         "motion": torch.zeros(2, PAST, DIM),
         "music": torch.zeros(2, MUSIC, MUSIC_DIM),
         "prior": torch.zeros(2, P, Dp),
     }
-    export_graph(ch, ["motion", "music", "prior"], "logits", ex, out / "chooser.onnx")
-    _strip_metadata(out / "chooser.onnx")
-    sess = ort.InferenceSession(str(out / "chooser.onnx"))
-    g_dir = vectors_dir / "generate"
+    export_graph(ch, ["motion", "music", "prior"], "logits", ex, path)
+    _strip_metadata(path)
+    return P, Dp
+
+
+def onnx_loop(chooser: Path, g_dir: Path, gen: dict):
+    """the chooser graph, the generate vector's folder and manifest -> (choose(past, music) -> logits with tb.onnx's
+    prior on the all-genre bank, refine(window) -> rb.onnx's refined window, the all-genre seed (120,219)), all
+    through onnxruntime as the app runs them."""
+    import onnxruntime as ort  # heavy: onnxruntime only for the beat vector
+
+    sess = ort.InferenceSession(str(chooser))
     tb = ort.InferenceSession(str(g_dir / gen["tb"]))
     rb = ort.InferenceSession(str(g_dir / gen["rb"]))
     shape = (3, gen["bank"]["codes"], gen["bank"]["latent_width"])
@@ -502,27 +497,40 @@ def write_beat(vectors_dir, log=print) -> dict:
         prior = tb.run(["prior"], {"past": past[None], "keys": Kb, "values": Vb})[0]
         return sess.run(["logits"], {"motion": past[None], "music": music[None], "prior": prior})[0][0]
 
-    from nonstop.noise import take_noise
+    return choose, lambda w: rb.run(["refined"], {"motion": w[None], "bank": B})[0][0], seed_motion
 
-    take, frames = 3, PAST + BEAT_FRAMES
-    noise = take_noise(take, 64, 1)[:, 0]
-    grid = Grid(beats, 3, 1)
-    plan, drawn, probs = plan_dance(
-        choose, units, feat, grid, seed_motion, frames, "all", noise, temperature=0.7, echo=BEAT_ECHO
-    )
-    from nonstop.beat.dance import beat_music, refine
 
-    clip = refine(
-        plan,
-        frames,
-        lambda w: rb.run(["refined"], {"motion": w[None], "bank": B})[0][0],
-        seams=[f for _, _, f in drawn],
-    )
-    genre_bpm = {
+def units_bpm(units) -> dict:
+    # units -> {waltz, tango, all: beats per minute of the median unit period (frames a beat)}
+    return {
         "waltz": 3600.0 / float(np.median([u.period for u in units if u.genre == "waltz"])),
         "tango": 3600.0 / float(np.median([u.period for u in units if u.genre == "tango"])),
         "all": 3600.0 / float(np.median([u.period for u in units])),
     }
+
+
+def write_beat(vectors_dir, log=print) -> dict:
+    """-> writes <vectors_dir>/beat/ (chooser.onnx, units.bin and a manifest with "beat_time"; RefineBank,
+    TransitBank, banks and seed are the generate vector's, <vectors_dir>/generate/) and <vectors_dir>/beat.json
+    (the grid, features, take, the plan beat.dance.plan_dance makes with that chooser and TransitBank's prior, and
+    the clip beat.dance.refine makes of it with that RefineBank); returns the JSON."""
+    vectors_dir = Path(vectors_dir)
+    out = vectors_dir / "beat"
+    out.mkdir(parents=True, exist_ok=True)
+    motion, ann, feat, beats, _ = beat_inputs()
+    units, table, units_dtype = beat_units(out, motion, ann)
+    gen = manifest_file.read(vectors_dir / "generate")
+    ch = beat_chooser(units, gen["dims"]["prior_d"], gen["dims"]["prior_tokens"])
+    P, Dp = export_chooser(ch, out / "chooser.onnx")
+    choose, refine_window, seed_motion = onnx_loop(out / "chooser.onnx", vectors_dir / "generate", gen)
+    take, frames = 3, PAST + BEAT_FRAMES
+    noise = take_noise(take, 64, 1)[:, 0]
+    grid = FrameGrid(beats, 3, 1)
+    plan, drawn, probs = plan_dance(
+        choose, units, feat, grid, seed_motion, frames, "all", noise, temperature=0.7, echo=BEAT_ECHO
+    )
+    clip = refine(plan, frames, refine_window, seams=[f for _, _, f in drawn])
+    genre_bpm = units_bpm(units)
     manifest = {
         **gen,
         "version": gen["version"] + "-beat",
@@ -546,10 +554,10 @@ def write_beat(vectors_dir, log=print) -> dict:
             "meter": {"waltz": 3, "tango": 4},
         },
     }
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    manifest_file.write(out, manifest)
 
     vec = {
-        "description": "the beat-time plan pinned across languages: beat_dance.plan_dance (Python, onnxruntime) and "
+        "description": "the beat-time plan pinned across languages: beat.dance.plan_dance (Python, onnxruntime) and "
         "src/model/beat-time.ts Planner (onnxruntime-web) on the same chooser (beat/chooser.onnx, untrained, a "
         "prior from the generate vector's tb), units, grid (a tempo change from 24 to 18 frames a beat), features, "
         "the generate vector's seed, take 3; and the clip the loop makes of the plan (RB at the seams, the "

@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 import torch
 import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel
 
 
 def setup() -> tuple[int, int, torch.device]:
@@ -64,8 +65,6 @@ def wrap(params: list[torch.nn.Parameter], fn: Callable, dev: torch.device) -> C
     else fn under DDP (its construction copies rank 0's weights to every rank; backward averages the gradients)."""
     if world() == 1:
         return fn
-    from torch.nn.parallel import DistributedDataParallel
-
     ids = [dev.index] if dev.type == "cuda" else None
     return DistributedDataParallel(Step(params, fn), device_ids=ids, find_unused_parameters=False)
 

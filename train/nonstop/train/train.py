@@ -45,6 +45,7 @@ from nonstop.data.windows import (
     velocity_stats,
 )
 from nonstop.data.windows import recentre as recentre_window
+from nonstop.eval.run_report import joint_angle_error, trans_error_cm
 from nonstop.model.networks import (
     Config,
     Predictor,
@@ -55,8 +56,9 @@ from nonstop.model.networks import (
     generation_step,
     nearest_project,
     recentre,
-    rollout,
 )
+from nonstop.model.rollout import rollout
+from nonstop.ship.export import export
 from nonstop.spec import (
     FPS,
     FUTURE,  # spec/motion.json "future_frames": the frames one generation step adds
@@ -73,6 +75,13 @@ BANK_STAGES = ("s1_ae", "s1_init", "s1_vq", "s1_tb", "s2")  # what a run with ba
 # config
 
 
+# the frame-time predictor with RefineBank and TransitBank around it, which trains TB's read decoder (stage s3_full,
+# predictor_full.onnx): the variant this module calls "full". Not the app variant "full" that models/ ships since
+# 0.8.0, which the beat-time chooser dances (ship.store.drop_beat_time_predictor drops this predictor there). The
+# written name stays "full" (configs, checkpoints, the manifest): only the code's name is its own.
+FRAME_FULL = "full"
+
+
 @dataclass
 class TrainConfig:
     """The training config: every hyper-parameter, its default the shipped run's value (configs/ship.json states
@@ -83,11 +92,7 @@ class TrainConfig:
     fixture: dict = field(default_factory=dict)  # make_fixture arguments when data is "fixture"
     seed: int = 0
     threads: int = 1  # torch CPU threads
-    model: dict = field(  # model.Config fields: its defaults, but these
-        default_factory=lambda: asdict(
-            Config(motion_stride=4, music_stride=8, n=8, noise=1, modes=256, temperature=2.0)
-        )
-    )
+    model: dict = field(default_factory=lambda: asdict(Config()))  # model.Config fields: its defaults, shipped
     batch: dict = field(default_factory=lambda: {"rb": 32, "pred": 16})  # windows per rank and step
     steps: dict = field(
         default_factory=lambda: {"ae": 1200, "vq": 500, "s2": 1600, "s3": {"full": 1000, "tb": 500}}
@@ -658,8 +663,6 @@ def soft_project_weights(rb: RefineBank, x: torch.Tensor, bank: torch.Tensor) ->
 def held_recon(run: Run, models: Models, stage: str, step: int, held: np.ndarray) -> None:
     """logs RB reconstruction (deg, cm) of the fixed held-out windows held through the all-genre bank (soft
     projection; before the banks exist, through the continuous latents)."""
-    from nonstop.eval.run_report import joint_angle_error, trans_error_cm
-
     banked = "s1_init" in run.done
     with torch.no_grad():
         (x,) = tensors(run.dev, held)
@@ -706,7 +709,7 @@ def stage_ae(cfg: TrainConfig, run: Run, data: Data, models: Models, recon: Call
 def affinity_centres(x: np.ndarray, n_target: int, rng: np.random.Generator, tries: int = 8) -> np.ndarray:
     """windows (M,F) -> indices of about n_target affinity-propagation exemplars (bisection on the preference,
     as a percentile of the off-diagonal similarities)."""
-    from sklearn.cluster import AffinityPropagation
+    from sklearn.cluster import AffinityPropagation  # heavy: sklearn only for the bank init (s1_init)
 
     x = x.astype(np.float64)
     sq = (x**2).sum(1)
@@ -959,7 +962,7 @@ def stage_s3(
     B, pred, c = cfg.batch["pred"], models.preds[v], models.config
     for p in list(models.rb.parameters()) + list(models.tb.E.parameters()):
         p.requires_grad_(False)
-    read = v == "full" and cfg.full_trains_read
+    read = v == FRAME_FULL and cfg.full_trains_read
     for p in models.tb.read.parameters():
         p.requires_grad_(read)
     params = list(pred.parameters()) + (list(models.tb.read.parameters()) if read else [])
@@ -1031,7 +1034,7 @@ def train(cfg: dict | TrainConfig, out: str | Path, draw_ranks: tuple[int, ...] 
     log(
         run,
         f"params: predictor {count_params(models.preds['baseline'])} (with prior "
-        f"{count_params(models.preds['full'])}), RB {count_params(models.rb)}, TB {count_params(models.tb)}; "
+        f"{count_params(models.preds[FRAME_FULL])}), RB {count_params(models.rb)}, TB {count_params(models.tb)}; "
         f"device {run.dev}, threads {torch.get_num_threads()}, ranks {run.world}",
     )
     resume(run, models)
@@ -1051,7 +1054,8 @@ def train(cfg: dict | TrainConfig, out: str | Path, draw_ranks: tuple[int, ...] 
     probes = probe_inputs(data.win) if cfg.probe_every and cfg.variants else None
     for v in [v for v in VARIANTS if v in cfg.variants]:
         if cfg.banks_from and v != "baseline" and f"s3_{v}" not in run.done:  # baseline needs no bank
-            need = ("s3_full",) if v == "tb" and "full" not in cfg.variants else ()  # tb reuses full's read decoder
+            # tb reuses FRAME_FULL's read decoder
+            need = (f"s3_{FRAME_FULL}",) if v == "tb" and FRAME_FULL not in cfg.variants else ()
             if "s2" not in run.done or not set(need) <= set(run.imported):
                 import_banks(cfg, run, data, models, need)
         stage_s3(cfg, run, data, models, recon, probes, v)
@@ -1079,8 +1083,6 @@ def main() -> None:
     dist.barrier()  # the redo is written before any rank reads the checkpoint
     run = train(cfg, a.out)
     if not a.no_export and run.lead:
-        from nonstop.ship.export import export
-
         export([Path(a.out)], Path(a.out) / "export", log=partial(log, run))
     dist.close()
 

@@ -22,10 +22,10 @@ from nonstop.fk import fk
 from nonstop.rotations import matrix_to_quat, quat_to_matrix, resample_linear, resample_rotations, slerp_quat
 from nonstop.skeleton import JOINT_INDEX as J
 from nonstop.skeleton import OFFSETS, PARENTS, rest_joints
+from nonstop.spec import GENRES  # one-letter genre code -> genre (spec/genres.json)
 
 SRC_FPS = 25
 ITERS = 40  # LBFGS iterations of pass 1 (pass 2 gets half): 2.0 cm on DANCE_W_3 against 1.7 cm at 150, 3x faster
-GENRES = {"C": "cha-cha", "R": "rumba", "T": "tango", "W": "waltz"}
 FOOT_JOINTS = (J["left_ankle"], J["right_ankle"], J["left_foot"], J["right_foot"])
 
 # source point index -> SMPL joint it marks (the inferred table in tang2018/README.md)
