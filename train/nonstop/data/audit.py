@@ -653,15 +653,18 @@ def write_report(path: Path, R: dict) -> None:
         "`train/split.json`. Nothing here is typed by hand.",
         "",
     ]
-    L += _method_lines(S) + _unique_lines(S) + _shared_lines(S) + _cau_lines(C, R["cau_reading"])
-    L += _split_lines(P) + _split_tables(P)
+    w = L.append
+    _method_lines(S, w)
+    _unique_lines(S, w)
+    _shared_lines(S, w)
+    _cau_lines(C, R["cau_reading"], w)
+    _split_lines(P, w)
+    _split_tables(P, w)
     path.write_text("\n".join(L) + "\n")
 
 
-def _method_lines(S: dict) -> list[str]:
+def _method_lines(S: dict, w) -> None:
     # how windows are cut, measured and searched
-    L = []
-    w = L.append
     w("## Method")
     w(f"- Every motion in `data/motion/index.json` ({len(S['per_seq'])} sequences) is cut into 1-s windows")
     w(
@@ -678,13 +681,10 @@ def _method_lines(S: dict) -> list[str]:
     w(f"  the {CAND} cm bound.")
     w(f"- Same motion: a mean distance under {RADIUS} cm.")
     w("")
-    return L
 
 
-def _unique_lines(S: dict) -> list[str]:
+def _unique_lines(S: dict, w) -> None:
     # unique minutes, per genre and per sequence
-    L = []
-    w = L.append
     w("## Unique minutes")
     w(
         f"- Tang 2018 (paired and motion-only): {S['minutes_tang']:.1f} min of windows. Windows with no match in any other"
@@ -711,13 +711,10 @@ def _unique_lines(S: dict) -> list[str]:
             f"{_fc(r['median_nearest_cm'])} |"
         )
     w("")
-    return L
 
 
-def _shared_lines(S: dict) -> list[str]:
+def _shared_lines(S: dict, w) -> None:
     # the pairs of sequences that share clips, and their groups
-    L = []
-    w = L.append
     w("## Sequences that share clips")
     w(f"{len(S['pairs'])} pairs share at least one window. share a / share b: the share of a's windows with a match in")
     w("b, and of b's in a. The pairs with at least 10% either way:")
@@ -736,13 +733,10 @@ def _shared_lines(S: dict) -> list[str]:
         for g in big:
             w(f"  - {len(g)}: {', '.join(g)}")
     w("")
-    return L
 
 
-def _cau_lines(C: dict, reading: str) -> list[str]:
+def _cau_lines(C: dict, reading: str, w) -> None:
     # the CAU annotations against the motion, and what they say
-    L = []
-    w = L.append
     w("## The CAU annotations against the motion")
     w("ChoreoNet's `choreography/{C,R,T,W}.json`: CAU i of a dance spans beats [B_i, B_i+1); with a uniform beat")
     w(
@@ -786,13 +780,10 @@ def _cau_lines(C: dict, reading: str) -> list[str]:
     w("")
     w(reading)
     w("")
-    return L
 
 
-def _split_lines(P: dict) -> list[str]:
+def _split_lines(P: dict, w) -> None:
     # the split chosen, against the old one
-    L = []
-    w = L.append
     w("## The split")
     w(f"Rule: {P['rule']}")
     w("")
@@ -824,13 +815,10 @@ def _split_lines(P: dict) -> list[str]:
     w(f"  group at once ({', '.join(P['leave_group_out'][0]['genres'])}) and keep")
     w(f"  {P['leave_group_out'][0]['train_minutes']:.1f} training minutes, none of that genre.")
     w("")
-    return L
 
 
-def _split_tables(P: dict) -> list[str]:
+def _split_tables(P: dict, w) -> None:
     # the check of the split written, how it was chosen, its trade-offs and its ranges
-    L = []
-    w = L.append
     w("Check (recomputed from the ranges written): test windows against every window inside the training ranges")
     w("(paired and motion-only, every start):")
     w("")
@@ -879,7 +867,6 @@ def _split_tables(P: dict) -> list[str]:
     for r in P["train_rows"]:
         w(f"| {r['name']} | {r['frames']} | {100 * r['kept']:.0f}% | {r['ranges']} |")
     w("")
-    return L
 
 
 def cau_reading(C: dict) -> str:

@@ -278,16 +278,11 @@ def _header_lines(res: dict, info: dict) -> list[str]:
 
 def _stage_lines(res: dict) -> list[str]:
     # the stages table and the total training time
-    L = [
-        "## Stages",
-        "",
-        "| run | stage | steps | wall s | s/step |",
-        "|---|---|---|---|---|",
-    ]
-    L += [
+    rows = [
         f"| {r['run']} | {r['stage']} | {r['steps']} | {r['seconds']:.0f} | {r['s_per_step']:.2f} |"
         for r in res["stages"]
     ]
+    L = ["## Stages", "", "| run | stage | steps | wall s | s/step |", "|---|---|---|---|---|", *rows]
     total = sum(r["seconds"] for r in res["stages"])
     return L + [
         "",
@@ -299,11 +294,7 @@ def _stage_lines(res: dict) -> list[str]:
 
 def _rb_lines(res: dict) -> list[str]:
     # RefineBank: reconstruction, kept-frame speed, projection, denoising and bank usage
-    L = [
-        "## RefineBank (held-out windows, all-genre bank)",
-        "",
-    ]
-    rb = res["rb"]
+    L, rb = ["## RefineBank (held-out windows, all-genre bank)", ""], res["rb"]
     ae = [r for r in res["held"].get("s1_ae_held", []) if "recon_deg" in r]
     ae_deg = ae[-1]["recon_deg"] if ae else None
     L += [
@@ -372,7 +363,14 @@ def _held_lines(held: dict) -> list[str]:
 
 def _probe_lines(probes: dict) -> list[str]:
     # the predictor probes logged during training
-    L = [
+    rows = [
+        f"| {stage[:-6]} | {r['step']} | {r['music_probe']:.3f} | {r['roll_speed_ratio']:.2f} | "
+        f"{r['roll_jitter']:.2f} | {r['music_sensitivity']:.2f} | {r['gt_jitter']:.2f} |"
+        for stage, logged in probes.items()
+        for r in logged
+    ]
+    head = "| stage | step | music probe | rollout speed / truth | jitter | music sensitivity | truth jitter |"
+    return [
         "",
         "## Predictor probes during training",
         "",
@@ -382,16 +380,10 @@ def _probe_lines(probes: dict) -> list[str]:
         "10-frame distance; truth in the last column), and music sensitivity (the same pasts with the songs "
         "swapped: distance between the two dances in the second 5 s over the distance between random moments).",
         "",
-        "| stage | step | music probe | rollout speed / truth | jitter | music sensitivity | truth jitter |",
+        head,
         "|---|---|---|---|---|---|---|",
+        *rows,
     ]
-    for stage, rows in probes.items():
-        for r in rows:
-            L.append(
-                f"| {stage[:-6]} | {r['step']} | {r['music_probe']:.3f} | {r['roll_speed_ratio']:.2f} | "
-                f"{r['roll_jitter']:.2f} | {r['music_sensitivity']:.2f} | {r['gt_jitter']:.2f} |"
-            )
-    return L
 
 
 def _generation_lines(g: dict) -> list[str]:
