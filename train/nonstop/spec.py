@@ -2,7 +2,7 @@
 
 FPS, DIM, ROT, PAST, MUSIC, FUTURE, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
 GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order); JITTER_STEP, JITTER_MIN_CHORD:
-spec/motion.json "jitter"; ECHO_BINS, ECHO_FLOOR: spec/motion.json "echo"; GENRES, METER, IN_THREE: spec/genres.json. The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
+spec/motion.json "jitter"; ECHO_BINS, ECHO_FLOOR: spec/motion.json "echo"; GENRES, METER, IN_THREE: spec/genres.json; AISTPP_GENRES, AISTPP_TEST_MUSIC, AISTPP_METER: spec/aistpp.json. The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
 """
 
 import json
@@ -18,6 +18,7 @@ def read(name: str) -> dict:
 
 _motion, _features, _skeleton = read("motion.json"), read("features.json"), read("skeleton.json")
 _genres = read("genres.json")
+_aistpp = read("aistpp.json")
 
 FPS: int = int(_motion["fps"])
 DIM: int = int(_motion["dim"])
@@ -41,8 +42,13 @@ BEAT_COLUMN: int = next(l["start"] for l in _features["layout"] if l["name"] == 
 GENRES: dict[str, str] = {k: g["name"] for k, g in _genres["genres"].items()}  # one-letter code -> genre
 METER: dict[str, int] = {g["name"]: int(g["meter"]) for g in _genres["genres"].values()}  # genre -> beats a bar
 IN_THREE: str = _genres["in_three"]  # the genre "all" dances where the song's grid is in 3/4 (the waltz rule)
+AISTPP_GENRES: dict[str, str] = dict(_aistpp["genres"])  # AIST++ genre code (gBR) -> genre name (break)
+AISTPP_TEST_MUSIC: tuple[str, ...] = tuple(_aistpp["test_music"])  # the official AIST++ test music IDs
+AISTPP_METER: int = int(_aistpp["meter"])  # beats a bar of the AIST++ music
 if IN_THREE not in METER:
     raise ValueError("spec/genres.json: in_three must name one of its genres")
+if sorted(m[1:3] for m in AISTPP_TEST_MUSIC) != sorted(c[1:] for c in AISTPP_GENRES):
+    raise ValueError("spec/aistpp.json: test_music must name one music ID for each genre code")
 if MUSIC_DIM != FEAT + 2 * len(PHASE_CYCLES):
     raise ValueError("spec/features.json: music_dim must be dim + 2 * len(beat_phase.cycles)")
 if int(_features["fps"]) != FPS:

@@ -19,7 +19,10 @@ need = pytest.mark.skipif(
 
 def test_names():
     assert aistpp.parse_name("gBR_sBM_cAll_d04_mBR2_ch08") == ("break", "mBR2")
-    assert aistpp.parse_name("gJS_sFM_cAll_d02_mJS4_ch09") == ("jazz", "mJS4")
+    assert aistpp.parse_name("gJS_sFM_cAll_d02_mJS4_ch09") == ("street jazz", "mJS4")
+    assert aistpp.choreography("gJS_sFM_cAll_d02_mJS4_ch09") == "gJS_sFM_d02_ch09"
+    with pytest.raises(ValueError, match="gXX"):
+        aistpp.parse_name("gXX_sBM_cAll_d04_mXX2_ch08")
     with pytest.raises(ValueError, match="DANCE_W_1: not an AIST"):
         aistpp.parse_name("DANCE_W_1")
 

@@ -93,3 +93,12 @@ def test_put_on_floor():
 
     feet = fk(m.rotmat, t)[:, [7, 8, 10, 11], 1]
     assert abs(feet.min()) < 1e-9
+
+
+def test_extra_metadata_round_trips_and_is_absent_when_empty(tmp_path):
+    m = make(extra={"bpm": 120.0, "music": "mJS4"})
+    assert load_motion(save_motion(tmp_path / "a.npz", m)).extra == {"bpm": 120.0, "music": "mJS4"}
+    p = save_motion(tmp_path / "b.npz", make())
+    assert "extra" not in np.load(p).files and load_motion(p).extra == {}
+    with pytest.raises(MotionError, match="c.npz: extra is not JSON"):
+        save_motion(tmp_path / "c.npz", make(extra={"x": object()}))

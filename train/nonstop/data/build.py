@@ -2,8 +2,13 @@
 
 Run from train/: ../.venv/bin/python -m nonstop.data.build [--shared DIR] [--out DIR] [--aistpp DIR]
     [--aistpp-music DIR] [--only tang2018,aistpp,cmu,bandai] [--limit N]
-Defaults: --shared $NONSTOP_SHARED_DATA or <repo>/../shared/data, --out <repo>/data/motion. --aistpp points at an
-official AIST++ release (a motions/ folder of .pkl, optional splits/) to use instead of the shared copy.
+Defaults: --shared $NONSTOP_SHARED_DATA or <repo>/../shared/data, --out <repo>/data/motion.
+AIST++: the whole motion release <shared>/aistpp_motion (1408 sequences; split and left-out rule in
+nonstop.data.datasets.aistpp) where it exists, else the official .pkl files of <shared>/aistpp (never both: they hold
+the same sequences). --aistpp points at an official AIST++ folder (a motions/ folder of .pkl, optional splits/) to
+use instead. Every source's motions go to <out>/<name>.npz, where the loaders look for them.
+--only builds some sources: index.json keeps the rows of the other sources from an earlier build (where their files
+are still there) and replaces those of the sources built.
 """
 
 import argparse
@@ -15,8 +20,8 @@ from pathlib import Path
 import torch
 
 from nonstop.data import windows
-from nonstop.data.datasets import aistpp, bvh, ik_report, tang2018
-from nonstop.data.motion_io import Motion, load_motion, save_motion
+from nonstop.data.datasets import aistpp, aistpp_grid, bvh, ik_report, tang2018
+from nonstop.data.motion_io import SOURCES, Motion, load_motion, save_motion
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -71,7 +76,7 @@ def build_tang(root: Path, out: Path, limit: int) -> tuple[list, list]:
 
 
 def build_aistpp(root: Path, music: Path | None, out: Path, limit: int) -> list:
-    """AIST++ folder -> saved motions."""
+    """official AIST++ folder (motions/*.pkl) -> saved motions."""
     entries = []
     for path, split in aistpp.list_files(root)[: limit or None]:
         m = aistpp.convert(path, split, music)
@@ -79,6 +84,38 @@ def build_aistpp(root: Path, music: Path | None, out: Path, limit: int) -> list:
         entries.append(_entry(m))
         print(f"  aistpp {m.name}: {m.frames} frames, {m.genre}, {split}", flush=True)
     return entries
+
+
+def build_aistpp_release(root: Path, music: Path | None, out: Path, limit: int) -> list:
+    """aistpp_motion/ (the whole release) -> saved motions of every sequence not left out (known bad fits)."""
+    rows = aistpp.read_index(root)
+    counts = aistpp.count_splits(rows, aistpp.assign_splits(rows))
+    entries = []
+    for m in aistpp.release(root, limit, music):
+        save_motion(out / f"{m.name}.npz", m)
+        entries.append(_entry(m))
+        print(f"  aistpp {m.name}: {m.frames} frames, {m.genre}, {m.split}", flush=True)
+    total = {k: sum(c[k] for c in counts.values()) for k in (aistpp.TRAIN, aistpp.TEST, aistpp.LEFT_OUT, "total")}
+    print(f"  aistpp: {total} of index.tsv; built {len(entries)}", flush=True)
+    return entries
+
+
+def build_aistpp_any(a: argparse.Namespace) -> list:
+    """--aistpp folder (.pkl) if given, else <shared>/aistpp_motion if there, else <shared>/aistpp (.pkl)."""
+    release = a.shared / "aistpp_motion"
+    if a.aistpp is None and (release / "index.tsv").exists():
+        return build_aistpp_release(release, a.aistpp_music, a.out, a.limit)
+    root = a.aistpp or a.shared / "aistpp"
+    return build_aistpp(root, a.aistpp_music, a.out, a.limit) if root.is_dir() else []
+
+
+def kept_entries(out: Path, only: set) -> list:
+    """rows of <out>/index.json from an earlier build whose source is not being built and whose file is there."""
+    index = out / "index.json"
+    if not index.exists():
+        return []
+    rows = json.loads(index.read_text())
+    return [e for e in rows if e.get("source") not in only and (out / f"{e['name']}.npz").exists()]
 
 
 def build_bvh(shared: Path, out: Path, limit: int, only: set) -> list:
@@ -106,14 +143,21 @@ def main(argv=None) -> None:
         "--shared", type=Path, default=Path(os.environ.get("NONSTOP_SHARED_DATA", REPO / ".." / "shared" / "data"))
     )
     ap.add_argument("--out", type=Path, default=REPO / "data" / "motion")
-    ap.add_argument("--aistpp", type=Path, default=None, help="official AIST++ folder (default: <shared>/aistpp)")
+    ap.add_argument(
+        "--aistpp",
+        type=Path,
+        default=None,
+        help="official AIST++ .pkl folder (default: <shared>/aistpp_motion, else <shared>/aistpp)",
+    )
     ap.add_argument("--aistpp-music", type=Path, default=None, help="folder of AIST music files named <music id>.wav")
-    ap.add_argument("--only", default="tang2018,aistpp,cmu,bandai")
+    ap.add_argument("--only", default="tang2018,aistpp,cmu,bandai", help="comma-separated sources to build")
     ap.add_argument("--limit", type=int, default=0, help="at most N files per source (0 = all)")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
     only = set(a.only.split(","))
+    if not only <= set(SOURCES):
+        raise SystemExit(f"--only {a.only}: sources are {','.join(SOURCES)}")
     if not a.shared.exists() and a.aistpp is None:
         raise SystemExit(f"{a.shared}: shared data folder not found (set --shared or NONSTOP_SHARED_DATA)")
     a.out.mkdir(parents=True, exist_ok=True)
@@ -122,14 +166,20 @@ def main(argv=None) -> None:
     if "tang2018" in only and (a.shared / "tang2018").is_dir():
         e, rows = build_tang(a.shared / "tang2018", a.out, a.limit)
         entries += e
-    aroot = a.aistpp or a.shared / "aistpp"
-    if "aistpp" in only and aroot.is_dir():
-        entries += build_aistpp(aroot, a.aistpp_music, a.out, a.limit)
+    if "aistpp" in only:
+        entries += build_aistpp_any(a)
     entries += build_bvh(a.shared, a.out, a.limit, only)
     if not entries:
-        raise SystemExit(f"{a.shared}: no dataset found (tang2018/, aistpp/, cmu_bvh/, bandai_dance/)")
+        raise SystemExit(f"{a.shared}: no dataset found (tang2018/, aistpp_motion/, aistpp/, cmu_bvh/, bandai_dance/)")
+    kept = kept_entries(a.out, only)
+    if kept:
+        print(f"  kept {len(kept)} index rows of sources not built this time", flush=True)
+    order = {s: i for i, s in enumerate(SOURCES)}
+    entries = sorted(kept + entries, key=lambda e: order.get(e["source"], len(order)))  # stable: tang2018, aistpp, ..
     with open(a.out / "index.json", "w") as f:
         json.dump(entries, f, indent=1)
+    if "aistpp" in only and a.aistpp is None and (a.shared / "aistpp_motion" / "index.tsv").exists():
+        aistpp_grid.fit_release(a.out)  # beat grids need every sequence's BPM: the release's, not the .pkl files'
     if rows:
         with open(a.out / "tang2018_ik.json", "w") as f:
             json.dump(rows, f, indent=1)

@@ -1,9 +1,11 @@
 """The canonical motion file (.npz, spec/README.md): save, load, validate.
 
 Keys: rotmat float32 (T,24,3,3) local rotations, trans float32 (T,3) metres (SMPL transl, feet on y=0), fps (spec's),
-name, genre, source, split, audio, audio_offset.
+name, genre, source, split, audio, audio_offset; and `extra` (a JSON object as a string: source metadata such as
+AIST++'s bpm and music ID) only where Motion.extra is not empty, so files without metadata are written as before.
 """
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -81,6 +83,10 @@ def save_motion(path, m: Motion) -> Path:
     """Validate then write the canonical .npz; returns the path."""
     path = Path(path)
     validate(m, str(path))
+    try:
+        extra = {"extra": np.str_(json.dumps(m.extra, sort_keys=True))} if m.extra else {}
+    except TypeError as e:
+        raise MotionError(f"{path}: extra is not JSON ({e})") from None
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "wb") as f:
         np.savez_compressed(
@@ -94,6 +100,7 @@ def save_motion(path, m: Motion) -> Path:
             split=np.str_(m.split),
             audio=np.str_(m.audio),
             audio_offset=np.float64(m.audio_offset),
+            **extra,
         )
     return path
 
@@ -102,7 +109,8 @@ REQUIRED = ("rotmat", "trans", "fps", "name", "genre", "source", "split", "audio
 
 
 def load_motion(path, check: bool = True) -> Motion:
-    """Read a canonical .npz (validated unless check=False); errors name the file."""
+    """Read a canonical .npz (validated unless check=False; Motion.extra from its `extra` key, else {}); errors name
+    the file."""
     path = Path(path)
     try:
         z = np.load(path, allow_pickle=False)
@@ -124,6 +132,7 @@ def load_motion(path, check: bool = True) -> Motion:
             split=str(z["split"]),
             audio=str(z["audio"]),
             audio_offset=float(z["audio_offset"]),
+            extra=json.loads(str(z["extra"])) if "extra" in z.files else {},
         )
     if check:
         validate(m, str(path))

@@ -1,0 +1,117 @@
+"""AIST++ motion cut into beat-time units on its fitted grids, and the check that matters: a dance composed of them.
+
+    units = cut(motion, grid, name, genre)      # 8-counts from each fitted downbeat (aistpp_grid), a bar at the end
+    r = compose_check(units, bpm, rng)          # units laid on a steady song grid: do the dance's stops hit its beats?
+
+A unit starts on a fitted downbeat and lasts COUNT beats (an 8-count), or a bar where less is left; consecutive units
+do not overlap, so no two units share a frame. Each unit keeps one frame of context before its first beat and one
+after its last (beat.units.Unit), faces +z, and knows its genre, its beats, its bar position (0: it starts on "one")
+and its own tempo (period: frames a beat).
+
+compose_check lays units of one genre end to end on a steady grid at the song's BPM (beat.units.warp and attach,
+each unit at the song's tempo), scores the composed dance's kinematic beats against the grid (eval.quality
+.beat_locking: phase locking, its 1.15x-spacing control and chance), and does the same with every unit's cut moved
+by a random fraction of a beat (a grid deaf to the dance's phase). The first must beat the second for the phase
+fit to mean anything.
+"""
+
+import numpy as np
+
+from nonstop.beat.units import Unit, attach, normalise_facing, warp
+from nonstop.eval.quality import beat_locking, kinematic_beats, lock_ratio, speed_signal
+from nonstop.fk import fk
+from nonstop.skeleton import NUM_JOINTS
+from nonstop.spec import AISTPP_METER, FPS, ROT
+
+COUNT = 8  # beats a unit: an 8-count
+
+
+def own_phase(sig: np.ndarray, lo: float, per: float, beats: int) -> tuple[float, float, int]:
+    """speed signal of a sequence, a unit's first beat frame, period, beats -> (circular mean phase in (-0.5, 0.5] of
+    its kinematic beats relative to its beats, their resultant length, how many)."""
+    kb = kinematic_beats(sig)
+    kb = kb[(kb >= lo - per / 2) & (kb < lo + (beats - 0.5) * per)]
+    if len(kb) < 2:
+        return 0.0, 0.0, len(kb)
+    z = np.exp(2j * np.pi * (kb - lo) / per).mean()
+    return float(np.angle(z) / (2 * np.pi)), float(abs(z)), len(kb)
+
+
+def cut(motion: np.ndarray, grid: dict, name: str, genre: str, jitter: float = 0.0, settle: float = 0.0) -> list[Unit]:
+    """(T, 219) world motion + its grid (aistpp_grid: period_s, bar0_s) -> its units, in order; `jitter` moves the
+    downbeat by that many beats (the control); settle > 0 moves each unit by its own kinematic beats' mean phase where
+    they agree at least that much (resultant length)."""
+    per = grid["period_s"] * FPS
+    sig = speed_signal(fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])) if settle else None
+    d = grid["bar0_s"] * FPS + jitter * per
+    bar = AISTPP_METER * per
+    d -= np.floor(d / bar) * bar  # the first downbeat at or after frame 0
+    while d < 1:
+        d += bar
+    units = []
+    while True:
+        left = (len(motion) - 3 - d) / per  # beats that fit with a frame of context after
+        beats = COUNT if left >= COUNT else AISTPP_METER if left >= AISTPP_METER else 0
+        if not beats:
+            return units
+        at = d
+        if settle:
+            mu, R, _ = own_phase(sig, d, per, beats)
+            if R >= settle and 1 <= d + mu * per and d + (mu + beats) * per < len(motion) - 2:
+                at = d + mu * per
+        lo, hi = int(round(at)), int(round(at + beats * per))
+        units.append(
+            Unit(
+                tag=f"{name}@{len(units) * COUNT}",
+                genre=genre,
+                source=name,
+                beats=beats,
+                bar=0,
+                period=float((hi - lo) / beats),
+                frames=normalise_facing(motion[lo - 1 : hi + 2], ref=0),
+                start=lo,
+            )
+        )
+        d += beats * per
+
+
+def song_grid(bpm: float, beats: int, start: float = 30.0) -> np.ndarray:
+    """-> the frames of `beats` + 1 steady beats at bpm from frame `start`."""
+    return start + np.arange(beats + 1) * 60.0 * FPS / bpm
+
+
+def compose(units: list[Unit], grid: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """units, song beat frames -> (T, 219) world motion: random units (never the same twice running) laid on the
+    grid's beats end to end, from the first unit's entry."""
+    u = units[int(rng.integers(len(units)))]
+    w, f0 = warp(u, grid[: u.beats + 1])
+    plan, b, last = w, u.beats, u
+    while b + AISTPP_METER <= len(grid) - 1:
+        pick = [x for x in units if x is not last and b + x.beats <= len(grid) - 1]
+        if not pick:
+            break
+        u = pick[int(rng.integers(len(pick)))]
+        w, g0 = warp(u, grid[b : b + u.beats + 1])
+        r = len(plan) + f0 - g0  # the warped frame that continues the plan
+        plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
+        b, last = b + u.beats, u
+    return plan
+
+
+def locking(motion: np.ndarray, grid: np.ndarray, f0: int) -> float | None:
+    """composed motion (first frame at song frame f0), the song's beats -> lock_ratio of its speed to them."""
+    pos = fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])
+    r = beat_locking(speed_signal(pos), grid - f0)
+    return lock_ratio(r["plv"], r["plv_control"], r["plv_chance"])
+
+
+def compose_check(units: list[Unit], control: list[Unit], bpm: float, rng, songs: int = 8, beats: int = 256) -> dict:
+    """one genre's units (cut on the fitted grids) and the same cut at random phases -> {fitted, random}: the median
+    lock ratio over `songs` composed dances of `beats` beats at `bpm`."""
+    grid = song_grid(bpm, beats)
+    f0 = int(np.ceil(grid[0])) - 2
+    out = {}
+    for key, lib in (("fitted", units), ("random", control)):
+        r = [locking(compose(lib, grid, rng), grid, f0) for _ in range(songs)]
+        out[key] = float(np.median([x for x in r if x is not None])) if any(x is not None for x in r) else None
+    return out

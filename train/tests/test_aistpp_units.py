@@ -1,0 +1,48 @@
+"""AIST++ units: 8-counts cut on the fitted downbeats, and a composed dance that keeps the beat (and one that does not)."""
+
+import numpy as np
+
+from nonstop.data.datasets import aistpp_units as U
+from nonstop.rotations import axis_angle_to_matrix
+from nonstop.spec import FPS
+
+
+def stepping(bpm: float, beats: int, beat0: float) -> np.ndarray:
+    """(T, 219): arms and legs that swing each beat and stop dead on it (speed ~ 1 - cos), from frame beat0."""
+    per = 60.0 * FPS / bpm
+    t = np.arange(int(beat0 + beats * per + 4))
+    b = (t - beat0) / per
+    ang = 0.6 * (2 * np.pi * b - np.sin(2 * np.pi * b)) / (2 * np.pi)  # rises 0.6 rad a beat, still on each beat
+    aa = np.zeros((len(t), 24, 3))
+    for j, axis in ((16, 0), (17, 0), (1, 0), (2, 0), (18, 2), (19, 2)):
+        aa[:, j, axis] = np.sin(ang * np.pi) * (1 if j % 2 else -1)
+    R = axis_angle_to_matrix(aa).reshape(len(t), -1)
+    trans = np.zeros((len(t), 3))
+    trans[:, 1] = 0.9
+    return np.concatenate([R, trans], 1).astype(np.float32)
+
+
+def test_cut_gives_8_counts_from_each_downbeat_without_overlap():
+    per = 60.0 * FPS / 120
+    m = stepping(120, 40, 7.0)
+    grid = {"period_s": 0.5, "beat0_s": 7.0 / FPS, "bar0_s": (7.0 + 2 * per) / FPS}
+    us = U.cut(m, grid, "seq", "pop")
+    starts = [u.start for u in us]
+    assert starts[0] == round(7 + 2 * per) and [u.beats for u in us] == [8, 8, 8, 8, 4]
+    assert all(b - a == round(8 * per) for a, b in zip(starts, starts[1:-1], strict=False))
+    assert all(u.genre == "pop" and u.bar == 0 and abs(u.period - per) < 0.01 for u in us)
+    assert all(len(u.frames) == round(u.beats * u.period) + 3 for u in us)
+    assert len({u.tag for u in us}) == len(us)
+
+
+def test_composed_dance_locks_on_the_fitted_phase_and_not_at_random_ones():
+    rng = np.random.default_rng(0)
+    units, control = [], []
+    for i, bpm in enumerate([100, 110, 120, 120, 130]):
+        b0 = float(rng.uniform(2, 20))
+        m = stepping(bpm, 34, b0)
+        g = {"period_s": 60.0 / bpm, "beat0_s": b0 / FPS, "bar0_s": b0 / FPS}
+        units += U.cut(m, g, f"s{i}", "pop")
+        control += U.cut(m, g, f"s{i}", "pop", jitter=float(rng.uniform(0.25, 0.75)))
+    r = U.compose_check(units, control, 120, rng, songs=3, beats=64)
+    assert r["fitted"] > 2.0 and r["random"] < 1.2
