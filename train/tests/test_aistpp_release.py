@@ -21,8 +21,20 @@ RELEASE = SHARED / "aistpp_motion"
 need = pytest.mark.skipif(
     not (RELEASE / "index.tsv").exists(), reason=f"AIST++ release not found at {RELEASE} (set NONSTOP_SHARED_DATA)"
 )
-COLUMNS = ["name", "genre", "situation", "dancer", "music", "bpm", "frames_60fps_source", "frames_30fps_here",
-           "seconds", "smpl_scaling", "known_bad_fit", "source_sha256"]
+COLUMNS = [
+    "name",
+    "genre",
+    "situation",
+    "dancer",
+    "music",
+    "bpm",
+    "frames_60fps_source",
+    "frames_30fps_here",
+    "seconds",
+    "smpl_scaling",
+    "known_bad_fit",
+    "source_sha256",
+]
 
 
 def write_release(root: Path, seqs: dict, bad=()) -> None:
@@ -35,8 +47,22 @@ def write_release(root: Path, seqs: dict, bad=()) -> None:
         for name, arr in seqs.items():
             code, sit, _, dancer, music, _ = name.split("_")
             bpm = 80 + 10 * int(music[-1])
-            w.writerow([name, code[1:], sit, dancer, music, bpm, 2 * len(arr), len(arr), f"{len(arr) / 30:.2f}", 93.0,
-                        name in bad, "0" * 64])
+            w.writerow(
+                [
+                    name,
+                    code[1:],
+                    sit,
+                    dancer,
+                    music,
+                    bpm,
+                    2 * len(arr),
+                    len(arr),
+                    f"{len(arr) / 30:.2f}",
+                    93.0,
+                    name in bad,
+                    "0" * 64,
+                ]
+            )
             by_code.setdefault(code, {})[name] = arr.astype(np.float16)
     for code, arrs in by_code.items():
         np.savez(root / f"{code}.npz", **arrs)
@@ -86,8 +112,13 @@ def test_release_to_motion_at_60_fps_on_the_floor(tmp_path):
     assert [m.name for m in ms] == [n for n in SEQS if n != SEQS[4]]
     m = load_motion(save_motion(tmp_path / "m.npz", ms[3]))
     assert m.fps == FPS and m.frames == 2 * 40 - 1 and m.genre == "house" and m.split == "train"
-    assert m.extra == {"bpm": 110.0, "choreography": "gHO_sFM_d19_ch05", "dancer": "d19", "music": "mHO3",
-                       "situation": "sFM"}
+    assert m.extra == {
+        "bpm": 110.0,
+        "choreography": "gHO_sFM_d19_ch05",
+        "dancer": "d19",
+        "music": "mHO3",
+        "situation": "sFM",
+    }
     src = seqs[SEQS[3]].astype(np.float16).astype(np.float64)
     R = axis_angle_to_matrix(src[:, :72].reshape(-1, 24, 3))
     assert np.abs(m.rotmat[::2] - R).max() < 1e-5  # source frames kept as they are
@@ -128,12 +159,17 @@ def test_build_uses_the_release_and_keeps_other_sources(tmp_path):
     out.mkdir()
     first = next(aistpp.release(shared / "aistpp_motion", 1))
     save_motion(out / "old_cmu.npz", dataclasses.replace(first, name="old_cmu", source="cmu", genre="none"))
-    old = [{"name": "old_cmu", "source": "cmu", "split": "train", "genre": "none"},
-           {"name": "gone", "source": "cmu", "split": "train", "genre": "none"}]  # its file is not there
+    old = [
+        {"name": "old_cmu", "source": "cmu", "split": "train", "genre": "none"},
+        {"name": "gone", "source": "cmu", "split": "train", "genre": "none"},
+    ]  # its file is not there
     (out / "index.json").write_text(json.dumps(old))
     build.main(["--shared", str(shared), "--out", str(out), "--only", "aistpp"])
     grids = json.loads((out / "aistpp_grids.json").read_text())
-    assert sorted(grids["sequences"]) == sorted(n for n in SEQS if n != SEQS[4]) and set(grids["check"]) == {"break", "house"}
+    assert sorted(grids["sequences"]) == sorted(n for n in SEQS if n != SEQS[4]) and set(grids["check"]) == {
+        "break",
+        "house",
+    }
     idx = json.loads((out / "index.json").read_text())
     assert [e["name"] for e in idx if e["source"] == "aistpp"] == [n for n in SEQS if n != SEQS[4]]
     assert [e["name"] for e in idx if e["source"] == "cmu"] == ["old_cmu"]
@@ -153,7 +189,7 @@ def test_the_real_release_every_sequence_accounted_for():
     assert not [r for r in rows if s[r.name] == aistpp.TRAIN and r.choreo in test_choreo]
     assert all(s[r.name] == aistpp.TEST for r in rows if r.music in AISTPP_TEST_MUSIC and not r.bad_fit)
     one = [r for r in rows if r.name == "gJS_sFM_cAll_d02_mJS4_ch09"]
-    (r, arr), = aistpp.read_sequences(RELEASE, one)
+    ((r, arr),) = aistpp.read_sequences(RELEASE, one)
     m = aistpp.to_motion(r, arr, s[r.name])
     assert m.frames == 2 * len(arr) - 1 and m.extra["bpm"] == 120.0
     pos = fk(m.rotmat, m.trans)

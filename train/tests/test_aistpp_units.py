@@ -26,7 +26,9 @@ def test_cut_gives_8_counts_from_each_downbeat_without_overlap():
     per = 60.0 * FPS / 120
     m = stepping(120, 40, 7.0)
     grid = {"period_s": 0.5, "beat0_s": 7.0 / FPS, "bar0_s": (7.0 + 2 * per) / FPS}
-    us = U.cut(m, grid, "seq", "pop")
+    us = U.cut(m, grid, "seq", "pop", settle=0)
+    settled = U.cut(m, grid, "seq", "pop")  # the stops are on the beats: settling moves a unit by a frame at most
+    assert max(abs(a.start - b.start) for a, b in zip(us, settled, strict=True)) <= 1
     starts = [u.start for u in us]
     assert starts[0] == round(7 + 2 * per) and [u.beats for u in us] == [8, 8, 8, 8, 4]
     assert all(b - a == round(8 * per) for a, b in zip(starts, starts[1:-1], strict=False))
@@ -43,6 +45,6 @@ def test_composed_dance_locks_on_the_fitted_phase_and_not_at_random_ones():
         m = stepping(bpm, 34, b0)
         g = {"period_s": 60.0 / bpm, "beat0_s": b0 / FPS, "bar0_s": b0 / FPS}
         units += U.cut(m, g, f"s{i}", "pop")
-        control += U.cut(m, g, f"s{i}", "pop", jitter=float(rng.uniform(0.25, 0.75)))
+        control += U.cut(m, g, f"s{i}", "pop", jitter=float(rng.uniform(0.25, 0.75)), settle=0)
     r = U.compose_check(units, control, 120, rng, songs=3, beats=64)
-    assert r["fitted"] > 2.0 and r["random"] < 1.2
+    assert r["fitted"]["beat"] > 2.0 and r["random"]["beat"] < 1.2

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nonstop.data.datasets import aistpp, aistpp_grid
+from nonstop.data import windows
+from nonstop.data.datasets import aistpp, aistpp_grid, aistpp_units
 from nonstop.data.motion_io import load_motion
 from nonstop.fk import fk
 from nonstop.skeleton import JOINT_INDEX
@@ -354,14 +355,65 @@ def grid_section(data: Path, per: dict) -> list[str]:
         fit = np.median([v["fit"] for v in mine.values()])
         bfit = np.median([v["bar_fit"] for v in mine.values()])
         sbm = [v for n, v in mine.items() if "_sBM_" in n]
-        at0 = np.mean([round((v["bar0_s"] - v["beat0_s"]) / v["period_s"]) % aistpp_grid.AISTPP_METER == 0 for v in sbm])
+        at0 = np.mean(
+            [round((v["bar0_s"] - v["beat0_s"]) / v["period_s"]) % aistpp_grid.AISTPP_METER == 0 for v in sbm]
+        )
 
-        def row(k):
+        def row(k, c=c):
             return " / ".join(fmt(c[k][x], 3) for x in ("fitted", "frame0", "random"))
 
         out.append(
             f"| {genre} | {len(names)} | {fit:.2f} | {bfit:.2f} | {row('train')} | {row('test')} | "
             f"{c['train']['beats'] + c['test']['beats']} | {fmt(at0, 2)} |"
+        )
+    return out
+
+
+def levels(d: dict) -> str:
+    """{beat, half} lock ratios -> "beat / half" text."""
+    return f"{fmt(d['beat'], 2)} / {fmt(d['half'], 2)}"
+
+
+def units_section(data: Path, songs: int = 6, seed: int = 0) -> list[str]:
+    """per genre: the training sequences cut into units on their grids, and dances composed of them on a steady
+    grid, locked to its beats and half beats, against the same units cut at random phases."""
+    path = data / aistpp_grid.GRIDS
+    if not path.exists():
+        return []
+    grids = json.loads(path.read_text())["sequences"]
+    rows = [
+        e for e in json.loads((data / "index.json").read_text()) if e["source"] == "aistpp" and e["split"] == "train"
+    ]
+    rng = np.random.default_rng(seed)
+    out = [
+        "## Units and a dance composed of them (nonstop.data.datasets.aistpp_units)",
+        f"- Units: each training sequence cut into {aistpp_units.COUNT}-counts from its fitted downbeats (a bar where "
+        f"less is left), each moved onto its own stops' mean phase where they agree at least {aistpp_units.SETTLE} "
+        "(at the half beat where they agree better there).",
+        f"- Composed: {songs} dances of 256 beats per genre on a steady grid at the genre's median training BPM, "
+        "random units end to end (beat.units warp and attach), scored by eval.quality.beat_locking: lock ratio = "
+        "phase locking over the larger of its 1.15x-spacing control and chance (p 0.01), at the song's beats and at "
+        "its half beats (a bounce stops twice a beat). Control: the same units cut at a random phase each.",
+        "",
+        "| genre | units | minutes | BPM | composed: beat / half beat | control (random phases): beat / half beat |",
+        "|---|---|---|---|---|---|",
+    ]
+    for genre in AISTPP_GENRES.values():
+        es = [e for e in rows if e["genre"] == genre]
+        units, control = [], []
+        for e in es:
+            m, _ = windows.load_motion(data / f"{e['name']}.npz")
+            units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre)
+            control += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0)
+        if not units:
+            out.append(f"| {genre} | 0 |" + " - |" * 4)
+            continue
+        bpms = [grids[e["name"]]["bpm"] for e in es]
+        r = aistpp_units.compose_check(units, control, float(np.median(bpms)), rng, songs=songs)
+        mins = sum(len(u.frames) - 3 for u in units) / FPS / SECONDS_A_MINUTE
+        out.append(
+            f"| {genre} | {len(units)} | {mins:.1f} | {min(bpms):.0f}-{max(bpms):.0f} (median {np.median(bpms):.0f}) "
+            f"| {levels(r['fitted'])} | {levels(r['random'])} |"
         )
     return out
 
@@ -399,7 +451,8 @@ def write_report(a: argparse.Namespace) -> str:
         "",
     ]
     body = counts_section(rows, splits, entries) + [""] + minutes_section(per) + [""]
-    body += quality_section(per) + [""] + grid_section(a.data, per) + [""] + upsampling_section(err, truth)
+    body += quality_section(per) + [""] + grid_section(a.data, per) + [""] + units_section(a.data) + [""]
+    body += upsampling_section(err, truth)
     return "\n".join(head + body) + "\n"
 
 

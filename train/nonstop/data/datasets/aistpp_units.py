@@ -3,8 +3,8 @@
     units = cut(motion, grid, name, genre)      # 8-counts from each fitted downbeat (aistpp_grid), a bar at the end
     r = compose_check(units, bpm, rng)          # units laid on a steady song grid: do the dance's stops hit its beats?
 
-A unit starts on a fitted downbeat and lasts COUNT beats (an 8-count), or a bar where less is left; consecutive units
-do not overlap, so no two units share a frame. Each unit keeps one frame of context before its first beat and one
+A unit starts on a fitted downbeat and lasts COUNT beats (an 8-count), or a bar where less is left, moved onto its
+own stops where they agree (SETTLE); consecutive units share at most half a beat. Each unit keeps one frame of context before its first beat and one
 after its last (beat.units.Unit), faces +z, and knows its genre, its beats, its bar position (0: it starts on "one")
 and its own tempo (period: frames a beat).
 
@@ -24,23 +24,30 @@ from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import AISTPP_METER, FPS, ROT
 
 COUNT = 8  # beats a unit: an 8-count
+SETTLE = 0.3  # a unit moves onto its own kinematic beats' mean phase where they agree at least this much
 
 
 def own_phase(sig: np.ndarray, lo: float, per: float, beats: int) -> tuple[float, float, int]:
-    """speed signal of a sequence, a unit's first beat frame, period, beats -> (circular mean phase in (-0.5, 0.5] of
-    its kinematic beats relative to its beats, their resultant length, how many)."""
+    """speed signal of a sequence, a unit's first beat frame, period, beats -> (circular mean phase of its kinematic
+    beats relative to its beats, in beats, their resultant length, how many). Where they agree better at the half
+    beat (a bounce that stops twice a beat) the phase is the half-beat one, in (-0.25, 0.25]."""
     kb = kinematic_beats(sig)
     kb = kb[(kb >= lo - per / 2) & (kb < lo + (beats - 0.5) * per)]
     if len(kb) < 2:
         return 0.0, 0.0, len(kb)
-    z = np.exp(2j * np.pi * (kb - lo) / per).mean()
-    return float(np.angle(z) / (2 * np.pi)), float(abs(z)), len(kb)
+    z1, z2 = (np.exp(2j * np.pi * k * (kb - lo) / per).mean() for k in (1, 2))
+    if abs(z2) > abs(z1):
+        return float(np.angle(z2) / (4 * np.pi)), float(abs(z2)), len(kb)
+    return float(np.angle(z1) / (2 * np.pi)), float(abs(z1)), len(kb)
 
 
-def cut(motion: np.ndarray, grid: dict, name: str, genre: str, jitter: float = 0.0, settle: float = 0.0) -> list[Unit]:
+def cut(
+    motion: np.ndarray, grid: dict, name: str, genre: str, jitter: float = 0.0, settle: float = SETTLE
+) -> list[Unit]:
     """(T, 219) world motion + its grid (aistpp_grid: period_s, bar0_s) -> its units, in order; `jitter` moves the
-    downbeat by that many beats (the control); settle > 0 moves each unit by its own kinematic beats' mean phase where
-    they agree at least that much (resultant length)."""
+    downbeat by that many beats (the control); settle > 0 moves each unit by its own kinematic beats' mean phase
+    (own_phase) where they agree at least that much (resultant length): the genre's template places the beat, the
+    unit's own stops refine it; consecutive units then overlap or part by at most half a beat."""
     per = grid["period_s"] * FPS
     sig = speed_signal(fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])) if settle else None
     d = grid["bar0_s"] * FPS + jitter * per
@@ -98,20 +105,29 @@ def compose(units: list[Unit], grid: np.ndarray, rng: np.random.Generator) -> np
     return plan
 
 
-def locking(motion: np.ndarray, grid: np.ndarray, f0: int) -> float | None:
-    """composed motion (first frame at song frame f0), the song's beats -> lock_ratio of its speed to them."""
+def locking(motion: np.ndarray, grid: np.ndarray, f0: int) -> dict:
+    """composed motion (first frame at song frame f0), the song's beats -> {beat, half}: lock_ratio of its speed to
+    the beats and to the half beats (the grid with a beat between each two)."""
     pos = fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])
-    r = beat_locking(speed_signal(pos), grid - f0)
-    return lock_ratio(r["plv"], r["plv_control"], r["plv_chance"])
+    sig = speed_signal(pos)
+    half = np.sort(np.concatenate([grid, (grid[1:] + grid[:-1]) / 2]))
+    out = {}
+    for key, g in (("beat", grid), ("half", half)):
+        r = beat_locking(sig, g - f0)
+        out[key] = lock_ratio(r["plv"], r["plv_control"], r["plv_chance"])
+    return out
 
 
 def compose_check(units: list[Unit], control: list[Unit], bpm: float, rng, songs: int = 8, beats: int = 256) -> dict:
-    """one genre's units (cut on the fitted grids) and the same cut at random phases -> {fitted, random}: the median
-    lock ratio over `songs` composed dances of `beats` beats at `bpm`."""
+    """one genre's units (cut on the fitted grids) and the same cut at random phases -> {fitted: {beat, half},
+    random: {beat, half}}: the median lock ratios over `songs` composed dances of `beats` beats at `bpm`."""
     grid = song_grid(bpm, beats)
     f0 = int(np.ceil(grid[0])) - 2
     out = {}
     for key, lib in (("fitted", units), ("random", control)):
         r = [locking(compose(lib, grid, rng), grid, f0) for _ in range(songs)]
-        out[key] = float(np.median([x for x in r if x is not None])) if any(x is not None for x in r) else None
+        out[key] = {}
+        for level in ("beat", "half"):
+            x = [v[level] for v in r if v[level] is not None]
+            out[key][level] = float(np.median(x)) if x else None
     return out
