@@ -1,7 +1,6 @@
 """The whole AIST++ motion release (shared aistpp_motion: index.tsv + g??.npz at 30 fps) -> canonical motion."""
 
 import csv
-import dataclasses
 import json
 import os
 from pathlib import Path
@@ -151,28 +150,22 @@ def test_decode_names_bad_arrays():
         aistpp.decode(bad, "seqY")
 
 
-def test_build_uses_the_release_and_keeps_other_sources(tmp_path):
+def test_build_puts_the_release_apart_with_its_grids(tmp_path):
     rng = np.random.default_rng(2)
     shared = tmp_path / "shared"
     write_release(shared / "aistpp_motion", {n: dance(rng) for n in SEQS}, bad={SEQS[4]})
-    out = tmp_path / "motion"
+    out, rel = tmp_path / "motion", tmp_path / "aistpp"
     out.mkdir()
-    first = next(aistpp.release(shared / "aistpp_motion", 1))
-    save_motion(out / "old_cmu.npz", dataclasses.replace(first, name="old_cmu", source="cmu", genre="none"))
-    old = [
-        {"name": "old_cmu", "source": "cmu", "split": "train", "genre": "none"},
-        {"name": "gone", "source": "cmu", "split": "train", "genre": "none"},
-    ]  # its file is not there
-    (out / "index.json").write_text(json.dumps(old))
-    build.main(["--shared", str(shared), "--out", str(out), "--only", "aistpp"])
-    grids = json.loads((out / "aistpp_grids.json").read_text())
-    assert sorted(grids["sequences"]) == sorted(n for n in SEQS if n != SEQS[4]) and set(grids["check"]) == {
-        "break",
-        "house",
-    }
-    idx = json.loads((out / "index.json").read_text())
-    assert [e["name"] for e in idx if e["source"] == "aistpp"] == [n for n in SEQS if n != SEQS[4]]
-    assert [e["name"] for e in idx if e["source"] == "cmu"] == ["old_cmu"]
+    (out / "index.json").write_text('[{"name": "x", "source": "cmu"}]')
+    build.main(["--shared", str(shared), "--out", str(out), "--release-out", str(rel), "--only", "release"])
+    assert (out / "index.json").read_text() == '[{"name": "x", "source": "cmu"}]'  # data/motion as it was
+    idx = json.loads((rel / "index.json").read_text())
+    assert [e["name"] for e in idx] == [n for n in SEQS if n != SEQS[4]]
+    assert [e["split"] for e in idx] == ["test", "test", "train", "train", "test"]
+    grids = json.loads((rel / "aistpp_grids.json").read_text())
+    assert sorted(grids["sequences"]) == sorted(e["name"] for e in idx) and set(grids["check"]) == {"break", "house"}
+    g = grids["sequences"][SEQS[3]]
+    assert g["bpm"] == 110.0 and 0 <= g["beat0_s"] < g["period_s"] and 0 <= g["bar0_s"] < 4 * g["period_s"]
     with pytest.raises(SystemExit, match="sources are"):
         build.main(["--shared", str(shared), "--out", str(out), "--only", "aist"])
 

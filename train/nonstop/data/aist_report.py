@@ -1,8 +1,8 @@
 """AIST++ data report: the counts, the split and the quality of the converted motion, written whole to a markdown file.
 
-Run from train/ after the motion build (python -m nonstop.data.build, `--only aistpp` for this source alone):
-    ../.venv/bin/python -m nonstop.data.aist_report --data DIR [--out AIST_REPORT.md] [--aist RELEASE] [--pkl DIR]
-DIR holds index.json and <name>.npz; RELEASE is the shared aistpp_motion (index.tsv, g??.npz at 30 fps); --pkl the
+Run from train/ after the motion build (npm run data; python -m nonstop.data.build --only release for this alone):
+    ../.venv/bin/python -m nonstop.data.aist_report [--data DIR] [--out AIST_REPORT.md] [--aist RELEASE] [--pkl DIR]
+DIR (default <repo>/data/aistpp) holds index.json and <name>.npz; RELEASE is the shared aistpp_motion (index.tsv, g??.npz at 30 fps); --pkl the
 official 60-fps .pkl files of a few of its sequences (the truth for the upsampling check), skipped where absent.
 
 Measures (positions by nonstop.fk on the spec skeleton, joints by name from nonstop.skeleton):
@@ -445,7 +445,7 @@ def write_report(a: argparse.Namespace) -> str:
         f"- Command: `{cmd}`",
         f"- Machine: {machine()}; the report took {time.time() - t0:.0f} s.",
         f"- Data: the release {a.aist.resolve()} (index.tsv, 30 fps) converted to canonical motion in {a.data.resolve()} "
-        "(`python -m nonstop.data.build`; `--only aistpp` builds this source alone).",
+        "(`npm run data`, or `python -m nonstop.data.build --only release` for the release alone).",
         "- Attribution: AIST++ (Li, Yang, Ross and Kanazawa, ICCV 2021), Google LLC, CC BY 4.0; dances from the AIST "
         "Dance Video Database (Tsuchida et al., ISMIR 2019).",
         "",
@@ -458,7 +458,7 @@ def write_report(a: argparse.Namespace) -> str:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", type=Path, required=True, help="built motion dir (index.json + <name>.npz)")
+    ap.add_argument("--data", type=Path, default=REPO / "data" / "aistpp", help="built release (index.json, <name>.npz)")
     ap.add_argument("--out", type=Path, default=Path("AIST_REPORT.md"))
     ap.add_argument("--aist", type=Path, default=SHARED / "aistpp_motion", help="the release (index.tsv, g??.npz)")
     ap.add_argument("--pkl", type=Path, default=SHARED / "aistpp" / "motions", help="official 60-fps .pkl files")

@@ -1,14 +1,15 @@
 """Converts every dataset present to canonical motion files plus index.json (spec/README.md).
 
-Run from train/: ../.venv/bin/python -m nonstop.data.build [--shared DIR] [--out DIR] [--aistpp DIR]
-    [--aistpp-music DIR] [--only tang2018,aistpp,cmu,bandai] [--limit N]
-Defaults: --shared $NONSTOP_SHARED_DATA or <repo>/../shared/data, --out <repo>/data/motion.
-AIST++: the whole motion release <shared>/aistpp_motion (1408 sequences; split and left-out rule in
-nonstop.data.datasets.aistpp) where it exists, else the official .pkl files of <shared>/aistpp (never both: they hold
-the same sequences). --aistpp points at an official AIST++ folder (a motions/ folder of .pkl, optional splits/) to
-use instead. Every source's motions go to <out>/<name>.npz, where the loaders look for them.
---only builds some sources: index.json keeps the rows of the other sources from an earlier build (where their files
-are still there) and replaces those of the sources built.
+Run from train/: ../.venv/bin/python -m nonstop.data.build [--shared DIR] [--out DIR] [--release-out DIR] [--aistpp DIR]
+    [--aistpp-music DIR] [--only tang2018,aistpp,cmu,bandai,release] [--limit N]
+Defaults: --shared $NONSTOP_SHARED_DATA or <repo>/../shared/data, --out <repo>/data/motion, --release-out
+<repo>/data/aistpp. --aistpp points at an official AIST++ release (a motions/ folder of .pkl, optional splits/) to
+use instead of the shared copy's four .pkl files.
+The whole AIST++ motion release (<shared>/aistpp_motion, 1408 sequences; split and left-out rule in
+nonstop.data.datasets.aistpp) is built apart, into --release-out with its own index.json and beat grids
+(aistpp_grids.json, nonstop.data.datasets.aistpp_grid), so data/motion and what reads it stay as they are.
+--only builds some sources (tang2018, aistpp, cmu, bandai into --out; release): index.json keeps the rows of the
+other sources from an earlier build (where their files are still there) and replaces those of the sources built.
 """
 
 import argparse
@@ -24,6 +25,8 @@ from nonstop.data.datasets import aistpp, aistpp_grid, bvh, ik_report, tang2018
 from nonstop.data.motion_io import SOURCES, Motion, load_motion, save_motion
 
 REPO = Path(__file__).resolve().parents[3]
+RELEASE = "release"  # the whole AIST++ motion release (shared aistpp_motion), built into its own folder
+BUILT = (*SOURCES, RELEASE)
 
 
 def _entry(m: Motion) -> dict:
@@ -100,13 +103,16 @@ def build_aistpp_release(root: Path, music: Path | None, out: Path, limit: int) 
     return entries
 
 
-def build_aistpp_any(a: argparse.Namespace) -> list:
-    """--aistpp folder (.pkl) if given, else <shared>/aistpp_motion if there, else <shared>/aistpp (.pkl)."""
-    release = a.shared / "aistpp_motion"
-    if a.aistpp is None and (release / "index.tsv").exists():
-        return build_aistpp_release(release, a.aistpp_music, a.out, a.limit)
-    root = a.aistpp or a.shared / "aistpp"
-    return build_aistpp(root, a.aistpp_music, a.out, a.limit) if root.is_dir() else []
+def build_release(a: argparse.Namespace) -> int:
+    """<shared>/aistpp_motion -> --release-out: its motions, index.json and beat grids (aistpp_grid); -> how many."""
+    root = a.shared / "aistpp_motion"
+    if not (root / "index.tsv").exists():
+        return 0
+    a.release_out.mkdir(parents=True, exist_ok=True)
+    entries = build_aistpp_release(root, a.aistpp_music, a.release_out, a.limit)
+    (a.release_out / "index.json").write_text(json.dumps(entries, indent=1))
+    aistpp_grid.fit_release(a.release_out)
+    return len(entries)
 
 
 def kept_entries(out: Path, only: set) -> list:
@@ -143,21 +149,17 @@ def main(argv=None) -> None:
         "--shared", type=Path, default=Path(os.environ.get("NONSTOP_SHARED_DATA", REPO / ".." / "shared" / "data"))
     )
     ap.add_argument("--out", type=Path, default=REPO / "data" / "motion")
-    ap.add_argument(
-        "--aistpp",
-        type=Path,
-        default=None,
-        help="official AIST++ .pkl folder (default: <shared>/aistpp_motion, else <shared>/aistpp)",
-    )
+    ap.add_argument("--release-out", type=Path, default=REPO / "data" / "aistpp", help="the AIST++ release's motions")
+    ap.add_argument("--aistpp", type=Path, default=None, help="official AIST++ .pkl folder (default: <shared>/aistpp)")
     ap.add_argument("--aistpp-music", type=Path, default=None, help="folder of AIST music files named <music id>.wav")
-    ap.add_argument("--only", default="tang2018,aistpp,cmu,bandai", help="comma-separated sources to build")
+    ap.add_argument("--only", default=",".join(BUILT), help="comma-separated sources to build")
     ap.add_argument("--limit", type=int, default=0, help="at most N files per source (0 = all)")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
     only = set(a.only.split(","))
-    if not only <= set(SOURCES):
-        raise SystemExit(f"--only {a.only}: sources are {','.join(SOURCES)}")
+    if not only <= set(BUILT):
+        raise SystemExit(f"--only {a.only}: sources are {','.join(BUILT)}")
     if not a.shared.exists() and a.aistpp is None:
         raise SystemExit(f"{a.shared}: shared data folder not found (set --shared or NONSTOP_SHARED_DATA)")
     a.out.mkdir(parents=True, exist_ok=True)
@@ -166,20 +168,21 @@ def main(argv=None) -> None:
     if "tang2018" in only and (a.shared / "tang2018").is_dir():
         e, rows = build_tang(a.shared / "tang2018", a.out, a.limit)
         entries += e
-    if "aistpp" in only:
-        entries += build_aistpp_any(a)
+    aroot = a.aistpp or a.shared / "aistpp"
+    if "aistpp" in only and aroot.is_dir():
+        entries += build_aistpp(aroot, a.aistpp_music, a.out, a.limit)
     entries += build_bvh(a.shared, a.out, a.limit, only)
-    if not entries:
-        raise SystemExit(f"{a.shared}: no dataset found (tang2018/, aistpp_motion/, aistpp/, cmu_bvh/, bandai_dance/)")
-    kept = kept_entries(a.out, only)
-    if kept:
-        print(f"  kept {len(kept)} index rows of sources not built this time", flush=True)
-    order = {s: i for i, s in enumerate(SOURCES)}
-    entries = sorted(kept + entries, key=lambda e: order.get(e["source"], len(order)))  # stable: tang2018, aistpp, ..
-    with open(a.out / "index.json", "w") as f:
-        json.dump(entries, f, indent=1)
-    if "aistpp" in only and a.aistpp is None and (a.shared / "aistpp_motion" / "index.tsv").exists():
-        aistpp_grid.fit_release(a.out)  # beat grids need every sequence's BPM: the release's, not the .pkl files'
+    released = build_release(a) if RELEASE in only else 0
+    if not entries and not released:
+        raise SystemExit(f"{a.shared}: no dataset found (tang2018/, aistpp/, cmu_bvh/, bandai_dance/, aistpp_motion/)")
+    if entries:
+        kept = kept_entries(a.out, only)
+        if kept:
+            print(f"  kept {len(kept)} index rows of sources not built this time", flush=True)
+        order = {s: i for i, s in enumerate(SOURCES)}
+        entries = sorted(kept + entries, key=lambda e: order.get(e["source"], len(order)))  # tang2018, aistpp, ..
+        with open(a.out / "index.json", "w") as f:
+            json.dump(entries, f, indent=1)
     if rows:
         with open(a.out / "tang2018_ik.json", "w") as f:
             json.dump(rows, f, indent=1)
@@ -188,7 +191,11 @@ def main(argv=None) -> None:
             for p, _, _ in tang2018.list_files(a.shared / "tang2018")[: a.limit or None]
         ]
         ik_report.print_report(rows, time.time() - t0, spreads)
-    print(f"wrote {len(entries)} motions and {a.out / 'index.json'} in {time.time() - t0:.0f} s")
+    if entries:
+        print(f"wrote {len(entries)} motions and {a.out / 'index.json'}", flush=True)
+    if released:
+        print(f"wrote {released} AIST++ release motions, {a.release_out / 'index.json'} and its beat grids", flush=True)
+    print(f"built in {time.time() - t0:.0f} s")
 
 
 if __name__ == "__main__":
