@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonstop.data import build
+from nonstop.data import aist_report, build
 from nonstop.data.datasets import aistpp
 from nonstop.data.motion_io import load_motion, save_motion
 from nonstop.fk import fk
@@ -168,6 +168,30 @@ def test_build_puts_the_release_apart_with_its_grids(tmp_path):
     assert g["bpm"] == 110.0 and 0 <= g["beat0_s"] < g["period_s"] and 0 <= g["bar0_s"] < 4 * g["period_s"]
     with pytest.raises(SystemExit, match="sources are"):
         build.main(["--shared", str(shared), "--out", str(out), "--only", "aist"])
+
+
+def test_the_split_check_finds_a_held_out_copy_of_a_training_motion(tmp_path):
+    rng = np.random.default_rng(3)
+    seqs = {n: dance(rng, n=90) for n in SEQS}
+    seqs[SEQS[0]] = seqs[SEQS[2]].copy()  # a held-out break sequence that is a training one
+    write_release(tmp_path / "shared" / "aistpp_motion", seqs, bad={SEQS[4]})
+    rel = tmp_path / "aistpp"
+    build.main(
+        [
+            "--shared",
+            str(tmp_path / "shared"),
+            "--out",
+            str(tmp_path / "m"),
+            "--release-out",
+            str(rel),
+            "--only",
+            "release",
+        ]
+    )
+    r = aist_report.split_check(rel)
+    assert r["break"]["within_radius"] > 0 and r["break"]["min_cm"] < 0.01
+    assert r["house"]["windows"] > 0 and r["house"]["within_radius"] == 0
+    assert r["all"]["windows"] == sum(r[g]["windows"] for g in AISTPP_GENRES.values())
 
 
 @need

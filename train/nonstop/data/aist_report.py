@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nonstop.data import windows
+from nonstop.data import audit, windows
 from nonstop.data.datasets import aistpp, aistpp_grid, aistpp_units
 from nonstop.data.motion_io import load_motion
 from nonstop.fk import fk
@@ -369,6 +369,53 @@ def grid_section(data: Path, per: dict) -> list[str]:
     return out
 
 
+def split_check(data: Path, stride: int = audit.QSTRIDE) -> dict:
+    """every held-out window (1 s, every `stride` frames) against every training window (every start), by the clip
+    audit's distance (nonstop.data.audit: root-relative, facing-normalised joints, mean over 16 joints and 12 frames)
+    -> {genre: {windows, within_radius, min_cm, median_nearest_cm}} and "all"."""
+    rows = [e for e in json.loads((data / "index.json").read_text()) if e["source"] == "aistpp"]
+    feats = {}
+    for e in rows:
+        m = load_motion(data / f"{e['name']}.npz")
+        feats[e["name"]] = audit.window_features(*audit.root_relative(m.rotmat, m.trans))
+    train = [e["name"] for e in rows if e["split"] == "train"]
+    db = audit.Db([feats[n] for n in train])
+    out = {}
+    for genre in [*AISTPP_GENRES.values(), "all"]:
+        test = [e["name"] for e in rows if e["split"] == "test" and genre in (e["genre"], "all")]
+        Q = np.concatenate([feats[n][::stride] for n in test]) if test else np.zeros((0, audit.NP * 3), np.float32)
+        near = db.search(Q)["near"].min(1) if len(Q) else np.zeros(0)
+        out[genre] = {
+            "windows": int(len(Q)),
+            "within_radius": int((near < audit.RADIUS).sum()),
+            "min_cm": float(near.min()) if len(Q) else float("inf"),
+            "median_nearest_cm": float(np.median(np.minimum(near, audit.CAND))) if len(Q) else audit.CAND,
+        }
+    return out
+
+
+def split_check_section(r: dict) -> list[str]:
+    """the held-out windows' nearest training windows, per genre."""
+    out = [
+        "## Held out means held out (the clip audit's distance)",
+        f"- Every held-out 1-s window (every {audit.QSTRIDE} frames) against every training window (every start): "
+        "joints relative to the pelvis, turned to face +z at the window's first frame, the mean joint-to-joint "
+        f"distance over 16 joints and 12 frames (nonstop.data.audit). Within {audit.RADIUS:.0f} cm is the same "
+        f"motion; nearest distances over {audit.CAND:.0f} cm read as {audit.CAND:.0f}.",
+        "",
+        f"| genre | held-out windows | within {audit.RADIUS:.0f} cm of a training window | nearest, cm | "
+        "median nearest, cm |",
+        "|---|---|---|---|---|",
+    ]
+    for g, v in r.items():
+        name = "**all**" if g == "all" else g
+        out.append(
+            f"| {name} | {v['windows']} | {v['within_radius']} | {fmt(min(v['min_cm'], audit.CAND), 2)} | "
+            f"{fmt(v['median_nearest_cm'], 2)} |"
+        )
+    return out
+
+
 def levels(d: dict) -> str:
     """{beat, half} lock ratios -> "beat / half" text."""
     return f"{fmt(d['beat'], 2)} / {fmt(d['half'], 2)}"
@@ -450,7 +497,8 @@ def write_report(a: argparse.Namespace) -> str:
         "Dance Video Database (Tsuchida et al., ISMIR 2019).",
         "",
     ]
-    body = counts_section(rows, splits, entries) + [""] + minutes_section(per) + [""]
+    body = counts_section(rows, splits, entries) + [""] + split_check_section(split_check(a.data)) + [""]
+    body += minutes_section(per) + [""]
     body += quality_section(per) + [""] + grid_section(a.data, per) + [""] + units_section(a.data) + [""]
     body += upsampling_section(err, truth)
     return "\n".join(head + body) + "\n"
@@ -458,7 +506,9 @@ def write_report(a: argparse.Namespace) -> str:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", type=Path, default=REPO / "data" / "aistpp", help="built release (index.json, <name>.npz)")
+    ap.add_argument(
+        "--data", type=Path, default=REPO / "data" / "aistpp", help="built release (index.json, <name>.npz)"
+    )
     ap.add_argument("--out", type=Path, default=Path("AIST_REPORT.md"))
     ap.add_argument("--aist", type=Path, default=SHARED / "aistpp_motion", help="the release (index.tsv, g??.npz)")
     ap.add_argument("--pkl", type=Path, default=SHARED / "aistpp" / "motions", help="official 60-fps .pkl files")
