@@ -379,17 +379,19 @@ def split_check(data: Path, stride: int = audit.QSTRIDE) -> dict:
         m = load_motion(data / f"{e['name']}.npz")
         feats[e["name"]] = audit.window_features(*audit.root_relative(m.rotmat, m.trans))
     train = [e["name"] for e in rows if e["split"] == "train"]
+    test = [e for e in rows if e["split"] == "test"]
     db = audit.Db([feats[n] for n in train])
+    Q = [feats[e["name"]][::stride] for e in test]
+    genre = np.concatenate([[e["genre"]] * len(q) for e, q in zip(test, Q, strict=True)]) if test else np.zeros(0)
+    near = db.search(np.concatenate(Q))["near"].min(1) if test else np.zeros(0)
     out = {}
-    for genre in [*AISTPP_GENRES.values(), "all"]:
-        test = [e["name"] for e in rows if e["split"] == "test" and genre in (e["genre"], "all")]
-        Q = np.concatenate([feats[n][::stride] for n in test]) if test else np.zeros((0, audit.NP * 3), np.float32)
-        near = db.search(Q)["near"].min(1) if len(Q) else np.zeros(0)
-        out[genre] = {
-            "windows": int(len(Q)),
-            "within_radius": int((near < audit.RADIUS).sum()),
-            "min_cm": float(near.min()) if len(Q) else float("inf"),
-            "median_nearest_cm": float(np.median(np.minimum(near, audit.CAND))) if len(Q) else audit.CAND,
+    for g in [*AISTPP_GENRES.values(), "all"]:
+        x = near[(genre == g) | (g == "all")]
+        out[g] = {
+            "windows": int(len(x)),
+            "within_radius": int((x < audit.RADIUS).sum()),
+            "min_cm": float(x.min()) if len(x) else float("inf"),
+            "median_nearest_cm": float(np.median(np.minimum(x, audit.CAND))) if len(x) else audit.CAND,
         }
     return out
 
