@@ -18,6 +18,7 @@ fit to mean anything.
 import numpy as np
 
 from nonstop.beat.units import Unit, attach, normalise_facing, warp
+from nonstop.data.datasets.aistpp_grid import period_frames
 from nonstop.eval.quality import beat_locking, kinematic_beats, lock_ratio, speed_signal
 from nonstop.fk import fk
 from nonstop.skeleton import NUM_JOINTS
@@ -84,7 +85,7 @@ def cut(
 
 def song_grid(bpm: float, beats: int, start: float = 30.0) -> np.ndarray:
     """-> the frames of `beats` + 1 steady beats at bpm from frame `start`."""
-    return start + np.arange(beats + 1) * 60.0 * FPS / bpm
+    return start + np.arange(beats + 1) * period_frames(bpm)
 
 
 def compose(units: list[Unit], grid: np.ndarray, rng: np.random.Generator) -> np.ndarray:
