@@ -6,8 +6,8 @@ DIR (default <repo>/data/aistpp) holds index.json and <name>.npz; RELEASE is the
 official 60-fps .pkl files of a few of its sequences (the truth for the upsampling check), skipped where absent.
 
 Measures (positions by nonstop.fk on the spec skeleton, joints by name from nonstop.skeleton):
-- a foot is planted where its lowest joint (ankle or foot) is within CONTACT_M of the floor and moves up or down under
-  CONTACT_VSPEED; its horizontal speed is that joint's;
+- a foot is planted as nonstop.eval.feet says (its lowest joint within CONTACT_M of the floor, moving up or down
+  under CONTACT_VSPEED); its horizontal speed is that joint's;
 - floor penetration: frames whose lowest foot joint is below PENETRATION_M (and, apart, any joint);
 - joint flips: a joint's local rotation turning more than FLIP_DEG between consecutive 60-fps frames (and between
   consecutive source frames, which the slerp halves);
@@ -30,17 +30,15 @@ import numpy as np
 from nonstop.data import audit, windows
 from nonstop.data.datasets import aistpp, aistpp_grid, aistpp_units
 from nonstop.data.motion_io import load_motion
+from nonstop.eval.feet import CONTACT_M, CONTACT_VSPEED, SEAM_REACH, feet
+from nonstop.eval.replay import GAP_S, RADIUS_CM, WINDOW_S, replays
 from nonstop.fk import fk
-from nonstop.skeleton import JOINT_INDEX
 from nonstop.spec import AISTPP_GENRES, AISTPP_TEST_MUSIC, FPS
 
 REPO = Path(__file__).resolve().parents[3]
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", REPO / ".." / "shared" / "data"))
-CONTACT_M = 0.04
-CONTACT_VSPEED = 0.15  # m/s
 PENETRATION_M = -0.01
 FLIP_DEG = 90.0
-FEET = (("left_ankle", "left_foot"), ("right_ankle", "right_foot"))
 SECONDS_A_MINUTE = 60.0
 
 
@@ -58,30 +56,12 @@ def steps_over(R: np.ndarray, deg: float) -> int:
     return int((tr < 1 + 2 * np.cos(np.radians(deg))).any(-1).sum())
 
 
-def feet(pos: np.ndarray) -> dict:
-    """(T, 24, 3) joints at FPS -> planted mask (T, 2), planted horizontal speeds (m/s), lowest foot joint (T,)."""
-    T = len(pos)
-    planted, speeds, lowest = [], [], []
-    for names in FEET:
-        idx = [JOINT_INDEX[n] for n in names]
-        y = pos[:, idx, 1]  # (T, 2)
-        pick = y.argmin(-1)
-        low = y[np.arange(T), pick]
-        vy = np.gradient(low) * FPS if T > 1 else np.zeros(T)
-        vxz = np.gradient(pos[:, idx][..., [0, 2]], axis=0) * FPS if T > 1 else np.zeros((T, 2, 2))
-        h = np.linalg.norm(vxz[np.arange(T), pick], axis=-1)
-        p = (low < CONTACT_M) & (np.abs(vy) < CONTACT_VSPEED)
-        planted.append(p)
-        speeds.append(h[p])
-        lowest.append(low)
-    return {"planted": np.stack(planted, -1), "speeds": np.concatenate(speeds), "lowest": np.min(lowest, 0)}
-
-
 def quality(m) -> dict:
     """one converted Motion -> its quality figures (counts and pooled arrays)."""
     R = np.asarray(m.rotmat, np.float64)
     pos = fk(R, m.trans)
     f = feet(pos)
+    f["speeds"] = f["speed"][f["planted"]]
     return {
         "frames": m.frames,
         "planted": int(f["planted"].sum()),
@@ -418,21 +398,26 @@ def split_check_section(r: dict) -> list[str]:
     return out
 
 
+def truth_replays(path: Path) -> float:
+    """motion file -> its replay share (eval.replay)."""
+    m = load_motion(path)
+    return replays(m.rotmat, m.trans)["share"]
+
+
 def levels(d: dict) -> str:
     """{beat, half} lock ratios -> "beat / half" text."""
     return f"{fmt(d['beat'], 2)} / {fmt(d['half'], 2)}"
 
 
-def units_section(data: Path, songs: int = 6, seed: int = 0) -> list[str]:
+def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[str]:
     """per genre: the training sequences cut into units on their grids, and dances composed of them on a steady
     grid, locked to its beats and half beats, against the same units cut at random phases."""
     path = data / aistpp_grid.GRIDS
     if not path.exists():
         return []
     grids = json.loads(path.read_text())["sequences"]
-    rows = [
-        e for e in json.loads((data / "index.json").read_text()) if e["source"] == "aistpp" and e["split"] == "train"
-    ]
+    all_rows = [e for e in json.loads((data / "index.json").read_text()) if e["source"] == "aistpp"]
+    rows = [e for e in all_rows if e["split"] == "train"]
     rng = np.random.default_rng(seed)
     out = [
         "## Units and a dance composed of them (nonstop.data.datasets.aistpp_units)",
@@ -443,9 +428,18 @@ def units_section(data: Path, songs: int = 6, seed: int = 0) -> list[str]:
         "random units end to end (beat.units warp and attach), scored by eval.quality.beat_locking: lock ratio = "
         "phase locking over the larger of its 1.15x-spacing control and chance (p 0.01), at the song's beats and at "
         "its half beats (a bounce stops twice a beat). Control: the same units cut at a random phase each.",
+        f"- Replays (eval.replay): the share of {WINDOW_S:.0f}-s windows within {RADIUS_CM:.0f} cm (RMS over joints and "
+        f"frames, pelvis-relative, facing-normalised) of a window at least {GAP_S:.0f} s earlier, median over the "
+        "composed dances, and the longest run over all of them; the truth: the genre's advanced (sFM) training and "
+        "held-out sequences, each scored alone.",
+        "- Foot skating (eval.feet): the median horizontal speed of a planted foot in the composed dances, over all "
+        f"frames and within {SEAM_REACH} frames of a seam, against the genre's advanced truth (the quality table's "
+        "sFM column).",
         "",
-        "| genre | units | minutes | BPM | composed: beat / half beat | control (random phases): beat / half beat |",
-        "|---|---|---|---|---|---|",
+        "| genre | units | minutes | BPM | composed: beat / half beat | control (random phases): beat / half beat | "
+        "composed replay share / longest s | truth (sFM) replay share, median / max | planted foot cm/s: composed / "
+        "at seams / truth (sFM) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for genre in AISTPP_GENRES.values():
         es = [e for e in rows if e["genre"] == genre]
@@ -455,14 +449,23 @@ def units_section(data: Path, songs: int = 6, seed: int = 0) -> list[str]:
             units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre)
             control += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0)
         if not units:
-            out.append(f"| {genre} | 0 |" + " - |" * 4)
+            out.append(f"| {genre} | 0 |" + " - |" * 7)
             continue
         bpms = [grids[e["name"]]["bpm"] for e in es]
         r = aistpp_units.compose_check(units, control, float(np.median(bpms)), rng, songs=songs)
         mins = sum(len(u.frames) - 3 for u in units) / FPS / SECONDS_A_MINUTE
+        truth = [
+            truth_replays(data / f"{e['name']}.npz") for e in all_rows if e["genre"] == genre and "_sFM_" in e["name"]
+        ]
+        truth = truth or [np.nan]
+        sfm = [q["speeds"] for q in per.get(genre, []) if q["situation"] == "sFM"]
+        skate = np.median(np.concatenate(sfm)) if sfm else np.nan
+        f = r["fitted"]
+        cm = [fmt(x * 100 if x is not None else np.nan) for x in (f["skate"], f["seam_skate"], skate)]
         out.append(
             f"| {genre} | {len(units)} | {mins:.1f} | {min(bpms):.0f}-{max(bpms):.0f} (median {np.median(bpms):.0f}) "
-            f"| {levels(r['fitted'])} | {levels(r['random'])} |"
+            f"| {levels(r['fitted'])} | {levels(r['random'])} | {r['fitted']['share']:.3f} / "
+            f"{r['fitted']['longest_s']:.1f} | {fmt(np.median(truth), 3)} / {fmt(np.max(truth), 3)} | {' / '.join(cm)} |"
         )
     return out
 
@@ -501,7 +504,7 @@ def write_report(a: argparse.Namespace) -> str:
     ]
     body = counts_section(rows, splits, entries) + [""] + split_check_section(split_check(a.data)) + [""]
     body += minutes_section(per) + [""]
-    body += quality_section(per) + [""] + grid_section(a.data, per) + [""] + units_section(a.data) + [""]
+    body += quality_section(per) + [""] + grid_section(a.data, per) + [""] + units_section(a.data, per) + [""]
     body += upsampling_section(err, truth)
     return "\n".join(head + body) + "\n"
 

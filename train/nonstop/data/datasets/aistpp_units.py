@@ -19,7 +19,9 @@ import numpy as np
 
 from nonstop.beat.units import Unit, attach, normalise_facing, warp
 from nonstop.data.datasets.aistpp_grid import period_frames
+from nonstop.eval.feet import skating
 from nonstop.eval.quality import beat_locking, kinematic_beats, lock_ratio, speed_signal
+from nonstop.eval.replay import replays
 from nonstop.fk import fk
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import AISTPP_METER, FPS, ROT
@@ -88,12 +90,12 @@ def song_grid(bpm: float, beats: int, start: float = 30.0) -> np.ndarray:
     return start + np.arange(beats + 1) * period_frames(bpm)
 
 
-def compose(units: list[Unit], grid: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """units, song beat frames -> (T, 219) world motion: random units (never the same twice running) laid on the
-    grid's beats end to end, from the first unit's entry."""
+def compose(units: list[Unit], grid: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, list[int]]:
+    """units, song beat frames -> ((T, 219) world motion: random units (never the same twice running) laid on the
+    grid's beats end to end, from the first unit's entry; the frames where a unit joins)."""
     u = units[int(rng.integers(len(units)))]
     w, f0 = warp(u, grid[: u.beats + 1])
-    plan, b, last = w, u.beats, u
+    plan, b, last, seams = w, u.beats, u, []
     while b + AISTPP_METER <= len(grid) - 1:
         pick = [x for x in units if x is not last and b + x.beats <= len(grid) - 1]
         if not pick:
@@ -101,15 +103,20 @@ def compose(units: list[Unit], grid: np.ndarray, rng: np.random.Generator) -> np
         u = pick[int(rng.integers(len(pick)))]
         w, g0 = warp(u, grid[b : b + u.beats + 1])
         r = len(plan) + f0 - g0  # the warped frame that continues the plan
+        seams.append(len(plan))
         plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
         b, last = b + u.beats, u
-    return plan
+    return plan, seams
 
 
-def locking(motion: np.ndarray, grid: np.ndarray, f0: int) -> dict:
-    """composed motion (first frame at song frame f0), the song's beats -> {beat, half}: lock_ratio of its speed to
-    the beats and to the half beats (the grid with a beat between each two)."""
-    pos = fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])
+def positions(motion: np.ndarray) -> np.ndarray:
+    """(T, 219) -> (T, 24, 3) world joints."""
+    return fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])
+
+
+def locking(pos: np.ndarray, grid: np.ndarray, f0: int) -> dict:
+    """composed dance's joints (first frame at song frame f0), the song's beats -> {beat, half}: lock_ratio of its
+    speed to the beats and to the half beats (the grid with a beat between each two)."""
     sig = speed_signal(pos)
     half = np.sort(np.concatenate([grid, (grid[1:] + grid[:-1]) / 2]))
     out = {}
@@ -119,16 +126,32 @@ def locking(motion: np.ndarray, grid: np.ndarray, f0: int) -> dict:
     return out
 
 
+def median_of(rows: list[dict], key: str) -> float | None:
+    """-> the median of rows[i][key] over the rows where it is not None."""
+    x = [r[key] for r in rows if r[key] is not None]
+    return float(np.median(x)) if x else None
+
+
 def compose_check(units: list[Unit], control: list[Unit], bpm: float, rng, songs: int = 8, beats: int = 256) -> dict:
-    """one genre's units (cut on the fitted grids) and the same cut at random phases -> {fitted: {beat, half},
-    random: {beat, half}}: the median lock ratios over `songs` composed dances of `beats` beats at `bpm`."""
+    """one genre's units (cut on the fitted grids) and the same cut at random phases -> {fitted: {beat, half, share,
+    longest_s, skate, seam_skate}, random: {beat, half}}: median lock ratios over `songs` composed dances of `beats`
+    beats at `bpm`; the fitted dances' replays (eval.replay: median share, longest over all) and planted-foot speeds
+    (eval.feet.skating, m/s: all frames and at the seams)."""
     grid = song_grid(bpm, beats)
     f0 = int(np.ceil(grid[0])) - 2
     out = {}
     for key, lib in (("fitted", units), ("random", control)):
-        r = [locking(compose(lib, grid, rng), grid, f0) for _ in range(songs)]
-        out[key] = {}
-        for level in ("beat", "half"):
-            x = [v[level] for v in r if v[level] is not None]
-            out[key][level] = float(np.median(x)) if x else None
+        dances = [compose(lib, grid, rng) for _ in range(songs)]
+        pos = [positions(m) for m, _ in dances]
+        r = [locking(p, grid, f0) for p in pos]
+        out[key] = {level: median_of(r, level) for level in ("beat", "half")}
+        if key == "fitted":
+            rep = [replays(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]) for m, _ in dances]
+            sk = [skating(p, seams) for p, (_, seams) in zip(pos, dances, strict=True)]
+            out[key] |= {
+                "share": median_of(rep, "share"),
+                "longest_s": float(max(x["longest_s"] for x in rep)),
+                "skate": median_of(sk, "speed"),
+                "seam_skate": median_of(sk, "seam_speed"),
+            }
     return out
