@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from nonstop.eval.feet import CONTACT_M, feet, skating
+from nonstop.eval.viewer.feet import CONTACT_M, feet, skating
 from nonstop.skeleton import JOINT_INDEX as J
 from nonstop.spec import FPS
 

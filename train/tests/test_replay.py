@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from nonstop.eval.replay import replays
+from nonstop.eval.viewer.replay import replays
 from nonstop.rotations import axis_angle_to_matrix
 from nonstop.spec import FPS
 

@@ -6,7 +6,7 @@ DIR (default <repo>/data/aistpp) holds index.json and <name>.npz; RELEASE is the
 official 60-fps .pkl files of a few of its sequences (the truth for the upsampling check), skipped where absent.
 
 Measures (positions by nonstop.fk on the spec skeleton, joints by name from nonstop.skeleton):
-- a foot is planted as nonstop.eval.feet says (its lowest joint within CONTACT_M of the floor, moving up or down
+- a foot is planted as nonstop.eval.viewer.feet says (its lowest joint within CONTACT_M of the floor, moving up or down
   under CONTACT_VSPEED); its horizontal speed is that joint's;
 - floor penetration: frames whose lowest foot joint is below PENETRATION_M (and, apart, any joint);
 - joint flips: a joint's local rotation turning more than FLIP_DEG between consecutive 60-fps frames (and between
@@ -30,8 +30,8 @@ import numpy as np
 from nonstop.data import audit, windows
 from nonstop.data.datasets import aistpp, aistpp_grid, aistpp_units
 from nonstop.data.motion_io import load_motion
-from nonstop.eval.feet import CONTACT_M, CONTACT_VSPEED, SEAM_REACH, feet
-from nonstop.eval.replay import GAP_S, RADIUS_CM, WINDOW_S, replays
+from nonstop.eval.viewer.feet import CONTACT_M, CONTACT_VSPEED, SEAM_REACH, feet
+from nonstop.eval.viewer.replay import GAP_S, RADIUS_CM, WINDOW_S, replays
 from nonstop.fk import fk
 from nonstop.spec import AISTPP_GENRES, AISTPP_TEST_MUSIC, FPS
 
@@ -399,7 +399,7 @@ def split_check_section(r: dict) -> list[str]:
 
 
 def truth_replays(path: Path) -> float:
-    """motion file -> its replay share (eval.replay)."""
+    """motion file -> its replay share (eval.viewer.replay)."""
     m = load_motion(path)
     return replays(m.rotmat, m.trans)["share"]
 
@@ -428,11 +428,11 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         "random units end to end (beat.units warp and attach), scored by eval.quality.beat_locking: lock ratio = "
         "phase locking over the larger of its 1.15x-spacing control and chance (p 0.01), at the song's beats and at "
         "its half beats (a bounce stops twice a beat). Control: the same units cut at a random phase each.",
-        f"- Replays (eval.replay): the share of {WINDOW_S:.0f}-s windows within {RADIUS_CM:.0f} cm (RMS over joints and "
+        f"- Replays (eval.viewer.replay): the share of {WINDOW_S:.0f}-s windows within {RADIUS_CM:.0f} cm (RMS over joints and "
         f"frames, pelvis-relative, facing-normalised) of a window at least {GAP_S:.0f} s earlier, median over the "
         "composed dances, and the longest run over all of them; the truth: the genre's advanced (sFM) training and "
         "held-out sequences, each scored alone.",
-        "- Foot skating (eval.feet): the median horizontal speed of a planted foot in the composed dances, over all "
+        "- Foot skating (eval.viewer.feet): the median horizontal speed of a planted foot in the composed dances, over all "
         f"frames and within {SEAM_REACH} frames of a seam, against the genre's advanced truth (the quality table's "
         "sFM column).",
         "",

@@ -19,9 +19,9 @@ import numpy as np
 
 from nonstop.beat.units import Unit, attach, normalise_facing, warp
 from nonstop.data.datasets.aistpp_grid import period_frames
-from nonstop.eval.feet import skating
 from nonstop.eval.quality import beat_locking, kinematic_beats, lock_ratio, speed_signal
-from nonstop.eval.replay import replays
+from nonstop.eval.viewer.feet import skating
+from nonstop.eval.viewer.replay import replays
 from nonstop.fk import fk
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import AISTPP_METER, FPS, ROT
@@ -135,8 +135,8 @@ def median_of(rows: list[dict], key: str) -> float | None:
 def compose_check(units: list[Unit], control: list[Unit], bpm: float, rng, songs: int = 8, beats: int = 256) -> dict:
     """one genre's units (cut on the fitted grids) and the same cut at random phases -> {fitted: {beat, half, share,
     longest_s, skate, seam_skate}, random: {beat, half}}: median lock ratios over `songs` composed dances of `beats`
-    beats at `bpm`; the fitted dances' replays (eval.replay: median share, longest over all) and planted-foot speeds
-    (eval.feet.skating, m/s: all frames and at the seams)."""
+    beats at `bpm`; the fitted dances' replays (eval.viewer.replay: median share, longest over all) and planted-foot speeds
+    (eval.viewer.feet.skating, m/s: all frames and at the seams)."""
     grid = song_grid(bpm, beats)
     f0 = int(np.ceil(grid[0])) - 2
     out = {}
