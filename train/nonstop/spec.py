@@ -2,7 +2,7 @@
 
 FPS, DIM, ROT, PAST, MUSIC, FUTURE, WINDOW, FREEZING_WINDOW: spec/motion.json; FEAT: spec/features.json; GROUND_JOINTS, GROUND_HEIGHT,
 GROUND_BAND: spec/motion.json "ground" (joint indices into spec/skeleton.json's order); JITTER_STEP, JITTER_MIN_CHORD:
-spec/motion.json "jitter"; ECHO_BINS, ECHO_FLOOR: spec/motion.json "echo"; GENRES, METER, IN_THREE: spec/genres.json; AISTPP_GENRES, AISTPP_TEST_MUSIC, AISTPP_METER: spec/aistpp.json. The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
+spec/motion.json "jitter"; ECHO_BINS, ECHO_FLOOR: spec/motion.json "echo"; WARP_SLOWEST, WARP_FASTEST: spec/motion.json "warp"; GENRES, METER, IN_THREE: spec/genres.json; AISTPP_GENRES, AISTPP_TEST_MUSIC, AISTPP_METER: spec/aistpp.json. The joint count is nonstop.skeleton.NUM_JOINTS (spec/skeleton.json's joint_names).
 """
 
 import json
@@ -36,6 +36,8 @@ JITTER_STEP: int = int(_motion["jitter"]["step"])
 JITTER_MIN_CHORD: float = float(_motion["jitter"]["min_chord_m"])
 ECHO_BINS: int = int(_motion["echo"]["bins_per_beat"])
 ECHO_FLOOR: float = float(_motion["echo"]["repeat_floor"])
+WARP_SLOWEST: float = float(_motion["warp"]["slowest"])  # a unit plays at song tempo / its own in this range
+WARP_FASTEST: float = float(_motion["warp"]["fastest"])
 PHASE_CYCLES: tuple[int, ...] = tuple(int(c) for c in _features["beat_phase"]["cycles"])
 MUSIC_DIM: int = int(_features["music_dim"])  # the predictor's music input: FEAT features ++ beat phase
 BEAT_COLUMN: int = next(l["start"] for l in _features["layout"] if l["name"] == "beat")

@@ -1,6 +1,7 @@
 """AIST++ units: 8-counts cut on the fitted downbeats, and a composed dance that keeps the beat (and one that does not)."""
 
 import numpy as np
+import pytest
 
 from nonstop.data.datasets import aistpp_units as U
 from nonstop.rotations import axis_angle_to_matrix
@@ -40,7 +41,7 @@ def test_cut_gives_8_counts_from_each_downbeat_without_overlap():
 def test_composed_dance_locks_on_the_fitted_phase_and_not_at_random_ones():
     rng = np.random.default_rng(0)
     units, control = [], []
-    for i, bpm in enumerate([100, 110, 120, 120, 130]):
+    for i, bpm in enumerate([110, 115, 120, 125, 130] * 3):
         b0 = float(rng.uniform(2, 20))
         m = stepping(bpm, 34, b0)
         g = {"period_s": 60.0 / bpm, "beat0_s": b0 / FPS, "bar0_s": b0 / FPS}
@@ -48,3 +49,19 @@ def test_composed_dance_locks_on_the_fitted_phase_and_not_at_random_ones():
         control += U.cut(m, g, f"s{i}", "pop", jitter=float(rng.uniform(0.25, 0.75)), settle=0)
     r = U.compose_check(units, control, 120, rng, songs=3, beats=64)
     assert r["fitted"]["beat"] > 2.0 and r["random"]["beat"] < 1.2
+
+
+def test_a_unit_plays_at_the_beat_level_its_tempo_fits_and_nowhere_else():
+    assert U.beat_level(120, 120) == 1.0 and U.beat_level(130, 115) == 1.0
+    assert U.beat_level(62, 120) == 2.0  # a slow song danced on its half beats
+    assert U.beat_level(240, 125) == 0.5
+    assert U.beat_level(150, 100) is None  # 1.5x: at no level within the warp range
+    rng = np.random.default_rng(3)
+    m = stepping(120, 34, 5.0)
+    units = U.cut(m, {"period_s": 0.5, "beat0_s": 5.0 / FPS, "bar0_s": 5.0 / FPS}, "s", "pop")
+    grid = U.song_grid(62, 32)
+    dance, seams = U.compose(units, grid, rng, 62)
+    per_unit = np.diff([0, *seams])
+    assert len(seams) >= 6 and np.all(np.abs(per_unit[1:] - 4 * 60 * FPS / 62) < 2)  # an 8-count in 4 song beats
+    with pytest.raises(ValueError, match="no unit plays at 150"):
+        U.compose(units, U.song_grid(150, 32), rng, 150)

@@ -33,7 +33,7 @@ from nonstop.data.motion_io import load_motion
 from nonstop.eval.viewer.feet import CONTACT_M, CONTACT_VSPEED, SEAM_REACH, feet
 from nonstop.eval.viewer.replay import GAP_S, RADIUS_CM, WINDOW_S, replays
 from nonstop.fk import fk
-from nonstop.spec import AISTPP_GENRES, AISTPP_TEST_MUSIC, FPS
+from nonstop.spec import AISTPP_GENRES, AISTPP_TEST_MUSIC, FPS, WARP_FASTEST, WARP_SLOWEST
 
 REPO = Path(__file__).resolve().parents[3]
 SHARED = Path(os.environ.get("NONSTOP_SHARED_DATA", REPO / ".." / "shared" / "data"))
@@ -404,6 +404,15 @@ def truth_replays(path: Path) -> float:
     return replays(m.rotmat, m.trans)["share"]
 
 
+def test_bpm(grids: dict, genre: str) -> float:
+    """-> the tempo of the genre's held-out music ID (spec/aistpp.json test_music)."""
+    for name, g in grids.items():
+        g_name, music = aistpp.parse_name(name)
+        if g_name == genre and music in AISTPP_TEST_MUSIC:
+            return float(g["bpm"])
+    raise ValueError(f"{genre}: no sequence at its test music ID")
+
+
 def levels(d: dict) -> str:
     """{beat, half} lock ratios -> "beat / half" text."""
     return f"{fmt(d['beat'], 2)} / {fmt(d['half'], 2)}"
@@ -424,8 +433,9 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         f"- Units: each training sequence cut into {aistpp_units.COUNT}-counts from its fitted downbeats (a bar where "
         f"less is left), each moved onto its own stops' mean phase where they agree at least {aistpp_units.SETTLE} "
         "(at the half beat where they agree better there).",
-        f"- Composed: {songs} dances of 256 beats per genre on a steady grid at the genre's median training BPM, "
-        "random units end to end (beat.units warp and attach), scored by eval.quality.beat_locking: lock ratio = "
+        f"- Composed: {songs} dances of 256 beats per genre on a steady grid at the tempo of the genre's held-out "
+        "music ID (spec/aistpp.json test_music), random units end to end (beat.units warp and attach), each at the "
+        f"song's beat level its own tempo fits within {WARP_SLOWEST}-{WARP_FASTEST}x (spec/motion.json warp), scored by eval.quality.beat_locking: lock ratio = "
         "phase locking over the larger of its 1.15x-spacing control and chance (p 0.01), at the song's beats and at "
         "its half beats (a bounce stops twice a beat). Control: the same units cut at a random phase each.",
         f"- Replays (eval.viewer.replay): the share of {WINDOW_S:.0f}-s windows within {RADIUS_CM:.0f} cm (RMS over joints and "
@@ -436,10 +446,10 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         f"frames and within {SEAM_REACH} frames of a seam, against the genre's advanced truth (the quality table's "
         "sFM column).",
         "",
-        "| genre | units | minutes | BPM | composed: beat / half beat | control (random phases): beat / half beat | "
+        "| genre | units | minutes | their BPM | song BPM | composed: beat / half beat | control (random phases): beat / half beat | "
         "composed replay share / longest s | truth (sFM) replay share, median / max | planted foot cm/s: composed / "
         "at seams / truth (sFM) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for genre in AISTPP_GENRES.values():
         es = [e for e in rows if e["genre"] == genre]
@@ -449,10 +459,11 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
             units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre)
             control += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0)
         if not units:
-            out.append(f"| {genre} | 0 |" + " - |" * 7)
+            out.append(f"| {genre} | 0 |" + " - |" * 8)
             continue
         bpms = [grids[e["name"]]["bpm"] for e in es]
-        r = aistpp_units.compose_check(units, control, float(np.median(bpms)), rng, songs=songs)
+        song = test_bpm(grids, genre)
+        r = aistpp_units.compose_check(units, control, song, rng, songs=songs)
         mins = sum(len(u.frames) - 3 for u in units) / FPS / SECONDS_A_MINUTE
         truth = [
             truth_replays(data / f"{e['name']}.npz") for e in all_rows if e["genre"] == genre and "_sFM_" in e["name"]
@@ -463,7 +474,7 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         f = r["fitted"]
         cm = [fmt(x * 100 if x is not None else np.nan) for x in (f["skate"], f["seam_skate"], skate)]
         out.append(
-            f"| {genre} | {len(units)} | {mins:.1f} | {min(bpms):.0f}-{max(bpms):.0f} (median {np.median(bpms):.0f}) "
+            f"| {genre} | {len(units)} | {mins:.1f} | {min(bpms):.0f}-{max(bpms):.0f} | {song:.0f} "
             f"| {levels(r['fitted'])} | {levels(r['random'])} | {r['fitted']['share']:.3f} / "
             f"{r['fitted']['longest_s']:.1f} | {fmt(np.median(truth), 3)} / {fmt(np.max(truth), 3)} | {' / '.join(cm)} |"
         )

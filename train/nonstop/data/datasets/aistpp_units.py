@@ -24,7 +24,7 @@ from nonstop.eval.viewer.feet import skating
 from nonstop.eval.viewer.replay import replays
 from nonstop.fk import fk
 from nonstop.skeleton import NUM_JOINTS
-from nonstop.spec import AISTPP_METER, FPS, ROT
+from nonstop.spec import AISTPP_METER, FPS, ROT, WARP_FASTEST, WARP_SLOWEST  # spec/motion.json "warp"
 
 COUNT = 8  # beats a unit: an 8-count
 SETTLE = 0.3  # a unit moves onto its own kinematic beats' mean phase where they agree at least this much
@@ -85,27 +85,68 @@ def cut(
         d += beats * per
 
 
+def unit_bpm(u: Unit) -> float:
+    """-> the unit's own tempo (BPM)."""
+    return 60.0 * FPS / u.period
+
+
+def beat_level(song_bpm: float, bpm: float) -> float | None:
+    """song tempo, a unit's own tempo -> the song's beat level k in (1/2, 1, 2) the unit dances at (spec/motion.json
+    "warp": song_bpm k / bpm within [slowest, fastest], the nearest 1 in log), None where no level fits."""
+    fits = [k for k in (0.5, 1.0, 2.0) if WARP_SLOWEST <= song_bpm * k / bpm <= WARP_FASTEST]
+    return min(fits, key=lambda k: abs(np.log(song_bpm * k / bpm))) if fits else None
+
+
+def level_grid(grid: np.ndarray, k: float) -> np.ndarray:
+    """song beat frames -> the beats at level k: every other beat (1/2), the beats (1), the beats and half beats (2)."""
+    if k == 1.0:
+        return grid
+    if k == 0.5:
+        return grid[::2]
+    return np.sort(np.concatenate([grid, (grid[1:] + grid[:-1]) / 2]))
+
+
 def song_grid(bpm: float, beats: int, start: float = 30.0) -> np.ndarray:
     """-> the frames of `beats` + 1 steady beats at bpm from frame `start`."""
     return start + np.arange(beats + 1) * period_frames(bpm)
 
 
-def compose(units: list[Unit], grid: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, list[int]]:
-    """units, song beat frames -> ((T, 219) world motion: random units (never the same twice running) laid on the
-    grid's beats end to end, from the first unit's entry; the frames where a unit joins)."""
-    u = units[int(rng.integers(len(units)))]
-    w, f0 = warp(u, grid[: u.beats + 1])
-    plan, b, last, seams = w, u.beats, u, []
-    while b + AISTPP_METER <= len(grid) - 1:
-        pick = [x for x in units if x is not last and b + x.beats <= len(grid) - 1]
+def compose(
+    units: list[Unit], grid: np.ndarray, rng: np.random.Generator, song_bpm: float | None = None
+) -> tuple[np.ndarray, list[int]]:
+    """units, song beat frames (and its tempo: then each unit dances at its beat_level, and those that fit no level
+    are left out) -> ((T, 219) world motion: random units (never the same twice running) laid on the grid end to end,
+    from the first unit's entry; the frames where a unit joins)."""
+    levels = {id(u): 1.0 if song_bpm is None else beat_level(song_bpm, unit_bpm(u)) for u in units}
+    units = [u for u in units if levels[id(u)] is not None]
+    if not units:
+        raise ValueError(f"no unit plays at {song_bpm} BPM (spec/motion.json warp)")
+
+    def span(u, b):  # song beats the unit takes from song beat b, and its beats' frames (None: not whole)
+        k = levels[id(u)]
+        n = u.beats / k
+        if n != int(n) or b + n > len(grid) - 1:
+            return None, None
+        g = level_grid(grid[b : b + int(n) + 1], k)
+        return int(n), g
+
+    plan, seams, b, last = None, [], 0, None
+    while True:
+        pick = [u for u in units if u is not last and span(u, b)[0] is not None]
         if not pick:
             break
         u = pick[int(rng.integers(len(pick)))]
-        w, g0 = warp(u, grid[b : b + u.beats + 1])
-        r = len(plan) + f0 - g0  # the warped frame that continues the plan
-        seams.append(len(plan))
-        plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
-        b, last = b + u.beats, u
+        n, g = span(u, b)
+        w, g0 = warp(u, g)
+        if plan is None:
+            plan, f0 = w, g0
+        else:
+            r = len(plan) + f0 - g0  # the warped frame that continues the plan
+            seams.append(len(plan))
+            plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
+        b, last = b + n, u
+    if plan is None:
+        raise ValueError("no unit fits the song's grid")
     return plan, seams
 
 
@@ -133,7 +174,8 @@ def median_of(rows: list[dict], key: str) -> float | None:
 
 
 def compose_check(units: list[Unit], control: list[Unit], bpm: float, rng, songs: int = 8, beats: int = 256) -> dict:
-    """one genre's units (cut on the fitted grids) and the same cut at random phases -> {fitted: {beat, half, share,
+    """one genre's units (cut on the fitted grids) and the same cut at random phases, each unit at its beat_level of
+    `bpm` (those that fit none left out) -> {fitted: {beat, half, share,
     longest_s, skate, seam_skate}, random: {beat, half}}: median lock ratios over `songs` composed dances of `beats`
     beats at `bpm`; the fitted dances' replays (eval.viewer.replay: median share, longest over all) and planted-foot speeds
     (eval.viewer.feet.skating, m/s: all frames and at the seams)."""
@@ -141,7 +183,7 @@ def compose_check(units: list[Unit], control: list[Unit], bpm: float, rng, songs
     f0 = int(np.ceil(grid[0])) - 2
     out = {}
     for key, lib in (("fitted", units), ("random", control)):
-        dances = [compose(lib, grid, rng) for _ in range(songs)]
+        dances = [compose(lib, grid, rng, bpm) for _ in range(songs)]
         pos = [positions(m) for m, _ in dances]
         r = [locking(p, grid, f0) for p in pos]
         out[key] = {level: median_of(r, level) for level in ("beat", "half")}
