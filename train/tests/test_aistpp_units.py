@@ -63,5 +63,5 @@ def test_a_unit_plays_at_the_beat_level_its_tempo_fits_and_nowhere_else():
     dance, seams = U.compose(units, grid, rng, 62)
     per_unit = np.diff([0, *seams])
     assert len(seams) >= 6 and np.all(np.abs(per_unit[1:] - 4 * 60 * FPS / 62) < 2)  # an 8-count in 4 song beats
-    with pytest.raises(ValueError, match="no unit plays at 150"):
-        U.compose(units, U.song_grid(150, 32), rng, 150)
+    with pytest.raises(ValueError, match="no unit plays at 170"):
+        U.compose(units, U.song_grid(170, 32), rng, 170)

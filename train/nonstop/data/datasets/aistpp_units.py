@@ -21,7 +21,8 @@ from nonstop.beat.units import Unit, attach, normalise_facing, warp
 from nonstop.data.datasets.aistpp_grid import period_frames
 from nonstop.eval.quality import beat_locking, kinematic_beats, lock_ratio, speed_signal
 from nonstop.eval.viewer.feet import skating
-from nonstop.eval.viewer.replay import replays
+from nonstop.eval.viewer.replay import RADIUS_CM, replays
+from nonstop.eval.viewer.replay import windows as replay_windows
 from nonstop.fk import fk
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import AISTPP_METER, FPS, ROT, WARP_FASTEST, WARP_SLOWEST  # spec/motion.json "warp"
@@ -106,6 +107,34 @@ def level_grid(grid: np.ndarray, k: float) -> np.ndarray:
     return np.sort(np.concatenate([grid, (grid[1:] + grid[:-1]) / 2]))
 
 
+def at_tempo(u: Unit, bpm: float = 120.0) -> np.ndarray:
+    """-> (T, 219) the unit's frames from its first beat to its last, warped to `bpm` (for comparing moves danced at
+    different tempos)."""
+    w, _ = warp(u, 2 + np.arange(u.beats + 1) * period_frames(bpm))
+    return w[2:]
+
+
+def distinct(units: list[Unit], radius_cm: float = RADIUS_CM) -> list[Unit]:
+    """units -> those that are not a replay of one kept before them: a unit is dropped where over half of its
+    windows (eval.viewer.replay.windows, every unit at one tempo) lie within radius_cm of a kept unit's. A basic
+    dance repeats its 8-count, and a choreography is danced at several tempos and by several dancers."""
+    kept, bank = [], []
+    for u in units:
+        m = at_tempo(u)
+        X, _ = replay_windows(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:])
+        if not len(X):
+            continue
+        if bank:
+            B = np.concatenate(bank)
+            d2 = (X**2).sum(1)[:, None] + (B**2).sum(1)[None] - 2.0 * X @ B.T
+            near = d2.min(1) / (X.shape[1] // 3) < radius_cm**2
+            if near.mean() > 0.5:
+                continue
+        kept.append(u)
+        bank.append(X.astype(np.float64))
+    return kept
+
+
 def song_grid(bpm: float, beats: int, start: float = 30.0) -> np.ndarray:
     """-> the frames of `beats` + 1 steady beats at bpm from frame `start`."""
     return start + np.arange(beats + 1) * period_frames(bpm)
@@ -116,7 +145,8 @@ def compose(
 ) -> tuple[np.ndarray, list[int]]:
     """units, song beat frames (and its tempo: then each unit dances at its beat_level, and those that fit no level
     are left out) -> ((T, 219) world motion: random units (never the same twice running) laid on the grid end to end,
-    from the first unit's entry; the frames where a unit joins)."""
+    from the first unit's entry; the frames where a unit joins). A unit is not drawn again before every unit that fits
+    has been (nor twice running)."""
     levels = {id(u): 1.0 if song_bpm is None else beat_level(song_bpm, unit_bpm(u)) for u in units}
     units = [u for u in units if levels[id(u)] is not None]
     if not units:
@@ -130,11 +160,15 @@ def compose(
         g = level_grid(grid[b : b + int(n) + 1], k)
         return int(n), g
 
-    plan, seams, b, last = None, [], 0, None
+    plan, seams, b, last, used = None, [], 0, None, set()
     while True:
-        pick = [u for u in units if u is not last and span(u, b)[0] is not None]
-        if not pick:
+        fit = [u for u in units if u is not last and span(u, b)[0] is not None]
+        if not fit:
             break
+        pick = [u for u in fit if id(u) not in used]  # each unit once before any again
+        if not pick:
+            used.clear()
+            pick = fit
         u = pick[int(rng.integers(len(pick)))]
         n, g = span(u, b)
         w, g0 = warp(u, g)
@@ -145,6 +179,7 @@ def compose(
             seams.append(len(plan))
             plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
         b, last = b + n, u
+        used.add(id(u))
     if plan is None:
         raise ValueError("no unit fits the song's grid")
     return plan, seams
