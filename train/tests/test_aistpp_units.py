@@ -65,3 +65,13 @@ def test_a_unit_plays_at_the_beat_level_its_tempo_fits_and_nowhere_else():
     assert len(seams) >= 6 and np.all(np.abs(per_unit[1:] - 4 * 60 * FPS / 62) < 2)  # an 8-count in 4 song beats
     with pytest.raises(ValueError, match="no unit plays at 170"):
         U.compose(units, U.song_grid(170, 32), rng, 170)
+
+
+def test_distinct_drops_a_move_danced_again_at_another_tempo():
+    g = {"period_s": 0.5, "beat0_s": 5.0 / FPS, "bar0_s": 5.0 / FPS}
+    a = U.cut(stepping(120, 10, 5.0), g, "a", "pop", settle=0)[:1]
+    b = U.cut(stepping(100, 10, 5.0), {**g, "period_s": 0.6}, "b", "pop", settle=0)[:1]  # the same, slower
+    other = stepping(120, 10, 5.0)
+    other[:, 16 * 9 : 17 * 9] = stepping(120, 10, 5.0)[:, 18 * 9 : 19 * 9]  # the left shoulder moves as the elbow
+    c = U.cut(other, g, "c", "pop", settle=0)[:1]
+    assert [u.source for u in U.distinct(a + b + c)] == ["a", "c"]

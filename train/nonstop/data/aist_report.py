@@ -432,7 +432,8 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         "## Units and a dance composed of them (nonstop.data.datasets.aistpp_units)",
         f"- Units: each training sequence cut into {aistpp_units.COUNT}-counts from its fitted downbeats (a bar where "
         f"less is left), each moved onto its own stops' mean phase where they agree at least {aistpp_units.SETTLE} "
-        "(at the half beat where they agree better there).",
+        "(at the half beat where they agree better there); a unit that replays one kept before it is dropped "
+        "(aistpp_units.distinct: over half its windows within the replay radius, both at one tempo).",
         f"- Composed: {songs} dances of 256 beats per genre on a steady grid at the tempo of the genre's held-out "
         "music ID (spec/aistpp.json test_music), random units end to end (beat.units warp and attach), each at the "
         f"song's beat level its own tempo fits within {WARP_SLOWEST}-{WARP_FASTEST}x (spec/motion.json warp), scored by eval.quality.beat_locking: lock ratio = "
@@ -458,6 +459,7 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
             m, _ = windows.load_motion(data / f"{e['name']}.npz")
             units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre)
             control += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0)
+        units = aistpp_units.distinct(units)
         if not units:
             out.append(f"| {genre} | 0 |" + " - |" * 8)
             continue
