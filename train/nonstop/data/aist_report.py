@@ -33,6 +33,7 @@ from nonstop.data.motion_io import load_motion
 from nonstop.eval.viewer.feet import CONTACT_M, CONTACT_VSPEED, SEAM_REACH, feet
 from nonstop.eval.viewer.replay import GAP_S, RADIUS_CM, WINDOW_S, replays
 from nonstop.fk import fk
+from nonstop.ship import unit_pack
 from nonstop.spec import AISTPP_GENRES, AISTPP_TEST_MUSIC, FPS, WARP_FASTEST, WARP_SLOWEST
 
 REPO = Path(__file__).resolve().parents[3]
@@ -446,11 +447,13 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         "- Foot skating (eval.viewer.feet): the median horizontal speed of a planted foot in the composed dances, over all "
         f"frames and within {SEAM_REACH} frames of a seam, against the genre's advanced truth (the quality table's "
         "sFM column).",
+        f"- Stored (ship.unit_pack): at {FPS // unit_pack.STEP} fps, quaternions and the root in float16, blended "
+        f"back to {FPS} fps; the error is the round trip's FK joint position error over every frame of every unit.",
         "",
         "| genre | units | minutes | their BPM | song BPM | composed: beat / half beat | control (random phases): beat / half beat | "
         "composed replay share / longest s | truth (sFM) replay share, median / max | planted foot cm/s: composed / "
-        "at seams / truth (sFM) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "at seams / truth (sFM) | stored MB (float32 at 60 fps) | stored error cm, 99th / max |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for genre in AISTPP_GENRES.values():
         es = [e for e in rows if e["genre"] == genre]
@@ -461,7 +464,7 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
             control += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0)
         units = aistpp_units.distinct(units)
         if not units:
-            out.append(f"| {genre} | 0 |" + " - |" * 8)
+            out.append(f"| {genre} | 0 |" + " - |" * 10)
             continue
         bpms = [grids[e["name"]]["bpm"] for e in es]
         song = test_bpm(grids, genre)
@@ -474,11 +477,13 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         sfm = [q["speeds"] for q in per.get(genre, []) if q["situation"] == "sFM"]
         skate = np.median(np.concatenate(sfm)) if sfm else np.nan
         f = r["fitted"]
+        st = unit_pack.error(units)
+        store = f"{st['bytes'] / 1e6:.2f} ({st['bytes_full'] / 1e6:.1f}) | {st['cm'][1]:.2f} / {st['cm'][2]:.2f}"
         cm = [fmt(x * 100 if x is not None else np.nan) for x in (f["skate"], f["seam_skate"], skate)]
         out.append(
             f"| {genre} | {len(units)} | {mins:.1f} | {min(bpms):.0f}-{max(bpms):.0f} | {song:.0f} "
             f"| {levels(r['fitted'])} | {levels(r['random'])} | {r['fitted']['share']:.3f} / "
-            f"{r['fitted']['longest_s']:.1f} | {fmt(np.median(truth), 3)} / {fmt(np.max(truth), 3)} | {' / '.join(cm)} |"
+            f"{r['fitted']['longest_s']:.1f} | {fmt(np.median(truth), 3)} / {fmt(np.max(truth), 3)} | {' / '.join(cm)} | {store} |"
         )
     return out
 
