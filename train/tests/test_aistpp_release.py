@@ -170,10 +170,11 @@ def test_build_puts_the_release_apart_with_its_grids(tmp_path):
         build.main(["--shared", str(shared), "--out", str(out), "--only", "aist"])
 
 
-def test_the_split_check_finds_a_held_out_copy_of_a_training_motion(tmp_path):
+def test_a_held_out_copy_of_a_training_motion_is_cut_from_training_and_the_check_sees_it(tmp_path):
     rng = np.random.default_rng(3)
     seqs = {n: dance(rng, n=90) for n in SEQS}
     seqs[SEQS[0]] = seqs[SEQS[2]].copy()  # a held-out break sequence that is a training one
+    seqs[SEQS[0]][45:] = dance(rng, n=45)  # ... for its first 1.5 s
     write_release(tmp_path / "shared" / "aistpp_motion", seqs, bad={SEQS[4]})
     rel = tmp_path / "aistpp"
     build.main(
@@ -188,10 +189,15 @@ def test_the_split_check_finds_a_held_out_copy_of_a_training_motion(tmp_path):
             "release",
         ]
     )
+    kept = json.loads((rel / "aistpp_cut.json").read_text())
+    assert sorted(kept) == sorted([SEQS[2], SEQS[3]])
+    assert kept[SEQS[3]] == [[0, 179]]  # the house training dance shares nothing: whole
+    assert kept[SEQS[2]] and kept[SEQS[2]][0][0] > 60  # the copied start is gone, the rest kept
     r = aist_report.split_check(rel)
-    assert r["break"]["within_radius"] > 0 and r["break"]["min_cm"] < 0.01
-    assert r["house"]["windows"] > 0 and r["house"]["within_radius"] == 0
+    assert r["break"]["within_radius"] == 0 and r["house"]["windows"] > 0 and r["house"]["within_radius"] == 0
     assert r["all"]["windows"] == sum(r[g]["windows"] for g in AISTPP_GENRES.values())
+    (rel / "aistpp_cut.json").unlink()  # without the cut, the check finds the copy
+    assert aist_report.split_check(rel)["break"]["within_radius"] > 0
 
 
 @need

@@ -75,3 +75,14 @@ def test_distinct_drops_a_move_danced_again_at_another_tempo():
     other[:, 16 * 9 : 17 * 9] = stepping(120, 10, 5.0)[:, 18 * 9 : 19 * 9]  # the left shoulder moves as the elbow
     c = U.cut(other, g, "c", "pop", settle=0)[:1]
     assert [u.source for u in U.distinct(a + b + c)] == ["a", "c"]
+
+
+def test_units_only_inside_the_kept_ranges():
+    per = 60.0 * FPS / 120
+    m = stepping(120, 40, 7.0)
+    grid = {"period_s": 0.5, "beat0_s": 7.0 / FPS, "bar0_s": 7.0 / FPS}
+    every = U.cut(m, grid, "seq", "pop", settle=0)
+    keep = [(0, int(7 + 8 * per) + 2), (int(7 + 16 * per) - 1, len(m))]  # the second 8-count cut out
+    some = U.cut(m, grid, "seq", "pop", settle=0, ranges=keep)
+    assert [u.tag for u in some] == [u.tag for i, u in enumerate(every) if i != 1]
+    assert [u.tag for u in every][:3] == ["seq@0", "seq@8", "seq@16"]

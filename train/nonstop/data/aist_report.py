@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from nonstop.data import audit, windows
-from nonstop.data.datasets import aistpp, aistpp_grid, aistpp_units
+from nonstop.data.datasets import aistpp, aistpp_cut, aistpp_grid, aistpp_units
 from nonstop.data.motion_io import load_motion
 from nonstop.eval.viewer.feet import CONTACT_M, CONTACT_VSPEED, SEAM_REACH, feet
 from nonstop.eval.viewer.replay import GAP_S, RADIUS_CM, WINDOW_S, replays
@@ -350,25 +350,39 @@ def grid_section(data: Path, per: dict) -> list[str]:
     return out
 
 
+def inside(ranges: list | None, windows: int) -> np.ndarray:
+    """a sequence's kept frame ranges (None: all) and its window count -> which window starts lie wholly inside one."""
+    ok = np.zeros(windows, bool) if ranges is not None else np.ones(windows, bool)
+    for a, b in ranges or []:
+        ok[a : max(b - audit.WIN + 1, a)] = True
+    return ok
+
+
 def split_check(data: Path, stride: int = audit.QSTRIDE) -> dict:
-    """every held-out window (1 s, every `stride` frames) against every training window (every start), by the clip
+    """every held-out window (1 s, every `stride` frames) against every training window (every start inside the
+    frames aistpp_cut keeps), by the clip
     audit's distance (nonstop.data.audit: root-relative, facing-normalised joints, mean over 16 joints and 12 frames)
     -> {genre: {windows, within_radius, min_cm, median_nearest_cm}} and "all"."""
     rows = [e for e in json.loads((data / "index.json").read_text()) if e["source"] == "aistpp"]
-    feats = {}
-    for e in rows:
-        m = load_motion(data / f"{e['name']}.npz")
-        feats[e["name"]] = audit.window_features(*audit.root_relative(m.rotmat, m.trans))
+    kept = json.loads((data / aistpp_cut.CUT).read_text()) if (data / aistpp_cut.CUT).exists() else {}
+    feats = {e["name"]: aistpp_cut.window_features(data / f"{e['name']}.npz") for e in rows}
     train = [e["name"] for e in rows if e["split"] == "train"]
     test = [e for e in rows if e["split"] == "test"]
-    db = audit.Db([feats[n] for n in train])
+    db = audit.Db([feats[n] for n in train], [inside(kept.get(n), len(feats[n])) for n in train])
     Q = [feats[e["name"]][::stride] for e in test]
     genre = np.concatenate([[e["genre"]] * len(q) for e, q in zip(test, Q, strict=True)]) if test else np.zeros(0)
     near = db.search(np.concatenate(Q))["near"].min(1) if test else np.zeros(0)
+    lost = {}  # genre -> training frames cut
+    for e in rows:
+        if e["split"] == "train" and e["name"] in kept:
+            frames = len(feats[e["name"]]) + audit.WIN - 1
+            lost[e["genre"]] = lost.get(e["genre"], 0) + frames - sum(b - a for a, b in kept[e["name"]])
+    lost["all"] = sum(lost.values())
     out = {}
     for g in [*AISTPP_GENRES.values(), "all"]:
         x = near[(genre == g) | (g == "all")]
         out[g] = {
+            "cut_min": lost.get(g, 0) / FPS / SECONDS_A_MINUTE,
             "windows": int(len(x)),
             "within_radius": int((x < audit.RADIUS).sum()),
             "min_cm": float(x.min()) if len(x) else float("inf"),
@@ -381,20 +395,23 @@ def split_check_section(r: dict) -> list[str]:
     """the held-out windows' nearest training windows, per genre."""
     out = [
         "## Held out means held out (the clip audit's distance)",
-        f"- Every held-out 1-s window (every {audit.QSTRIDE} frames) against every training window (every start): "
+        f"- Every held-out 1-s window (every {audit.QSTRIDE} frames) against every training window (every start in "
+        "the frames the training sequences keep: nonstop.data.datasets.aistpp_cut cuts every training window within "
+        f"{audit.RADIUS:.0f} cm of a held-out one, held-out windows every {aistpp_cut.STRIDE} frames; the cut is "
+        "counted below): "
         "joints relative to the pelvis, turned to face +z at the window's first frame, the mean joint-to-joint "
         f"distance over 16 joints and 12 frames (nonstop.data.audit). Within {audit.RADIUS:.0f} cm is the same "
         f"motion; nearest distances over {audit.CAND:.0f} cm read as {audit.CAND:.0f}.",
         "",
         f"| genre | held-out windows | within {audit.RADIUS:.0f} cm of a training window | nearest, cm | "
-        "median nearest, cm |",
-        "|---|---|---|---|---|",
+        "median nearest, cm | training minutes cut |",
+        "|---|---|---|---|---|---|",
     ]
     for g, v in r.items():
         name = "**all**" if g == "all" else g
         out.append(
             f"| {name} | {v['windows']} | {v['within_radius']} | {fmt(min(v['min_cm'], audit.CAND), 2)} | "
-            f"{fmt(v['median_nearest_cm'], 2)} |"
+            f"{fmt(v['median_nearest_cm'], 2)} | {v['cut_min']:.2f} |"
         )
     return out
 
@@ -426,6 +443,8 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
     if not path.exists():
         return []
     grids = json.loads(path.read_text())["sequences"]
+    cut_path = data / aistpp_cut.CUT
+    kept_ranges = json.loads(cut_path.read_text()) if cut_path.exists() else {}
     all_rows = [e for e in json.loads((data / "index.json").read_text()) if e["source"] == "aistpp"]
     rows = [e for e in all_rows if e["split"] == "train"]
     rng = np.random.default_rng(seed)
@@ -460,8 +479,11 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         units, control = [], []
         for e in es:
             m, _ = windows.load_motion(data / f"{e['name']}.npz")
-            units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre)
-            control += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0)
+            r = kept_ranges.get(e["name"])
+            units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, ranges=r)
+            control += aistpp_units.cut(
+                m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0, ranges=r
+            )
         units = aistpp_units.distinct(units)
         if not units:
             out.append(f"| {genre} | 0 |" + " - |" * 10)
@@ -506,7 +528,11 @@ def write_report(a: argparse.Namespace) -> str:
     splits = aistpp.assign_splits(rows)
     per, err, entries = collect(a.data, a.aist, rows)
     truth = truth_error(a.pkl, a.aist, rows) if a.pkl.is_dir() else []
-    cmd = "cd train && ../.venv/bin/python -m nonstop.data.aist_report " + " ".join(shlex.quote(x) for x in a.argv)
+    body = counts_section(rows, splits, entries) + [""] + split_check_section(split_check(a.data)) + [""]
+    body += minutes_section(per) + [""]
+    body += quality_section(per) + [""] + grid_section(a.data, per) + [""] + units_section(a.data, per) + [""]
+    body += upsampling_section(err, truth)
+    cmd = " ".join(["cd train && ../.venv/bin/python -m nonstop.data.aist_report", *map(shlex.quote, a.argv)])
     head = [
         "# AIST++ data report",
         "",
@@ -520,10 +546,6 @@ def write_report(a: argparse.Namespace) -> str:
         "Dance Video Database (Tsuchida et al., ISMIR 2019).",
         "",
     ]
-    body = counts_section(rows, splits, entries) + [""] + split_check_section(split_check(a.data)) + [""]
-    body += minutes_section(per) + [""]
-    body += quality_section(per) + [""] + grid_section(a.data, per) + [""] + units_section(a.data, per) + [""]
-    body += upsampling_section(err, truth)
     return "\n".join(head + body) + "\n"
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 
 from nonstop.data import windows
-from nonstop.data.datasets import aistpp, aistpp_grid, bvh, ik_report, tang2018
+from nonstop.data.datasets import aistpp, aistpp_cut, aistpp_grid, bvh, ik_report, tang2018
 from nonstop.data.motion_io import SOURCES, Motion, load_motion, save_motion
 
 REPO = Path(__file__).resolve().parents[3]
@@ -104,7 +104,8 @@ def build_aistpp_release(root: Path, music: Path | None, out: Path, limit: int) 
 
 
 def build_release(a: argparse.Namespace) -> int:
-    """<shared>/aistpp_motion -> --release-out: its motions, index.json and beat grids (aistpp_grid); -> how many."""
+    """<shared>/aistpp_motion -> --release-out: its motions, index.json, beat grids (aistpp_grid) and the training
+    frames kept (aistpp_cut); -> how many."""
     root = a.shared / "aistpp_motion"
     if not (root / "index.tsv").exists():
         return 0
@@ -112,6 +113,7 @@ def build_release(a: argparse.Namespace) -> int:
     entries = build_aistpp_release(root, a.aistpp_music, a.release_out, a.limit)
     (a.release_out / "index.json").write_text(json.dumps(entries, indent=1))
     aistpp_grid.fit_release(a.release_out)
+    aistpp_cut.main(["--data", str(a.release_out)])
     return len(entries)
 
 

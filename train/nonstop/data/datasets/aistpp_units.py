@@ -46,12 +46,19 @@ def own_phase(sig: np.ndarray, lo: float, per: float, beats: int) -> tuple[float
 
 
 def cut(
-    motion: np.ndarray, grid: dict, name: str, genre: str, jitter: float = 0.0, settle: float = SETTLE
+    motion: np.ndarray,
+    grid: dict,
+    name: str,
+    genre: str,
+    jitter: float = 0.0,
+    settle: float = SETTLE,
+    ranges: list | None = None,
 ) -> list[Unit]:
     """(T, 219) world motion + its grid (aistpp_grid: period_s, bar0_s) -> its units, in order; `jitter` moves the
     downbeat by that many beats (the control); settle > 0 moves each unit by its own kinematic beats' mean phase
     (own_phase) where they agree at least that much (resultant length): the genre's template places the beat, the
-    unit's own stops refine it; consecutive units then overlap or part by at most half a beat."""
+    unit's own stops refine it; consecutive units then overlap or part by at most half a beat. With `ranges` (the
+    frames aistpp_cut keeps) only units whose frames lie wholly inside one range are kept."""
     per = grid["period_s"] * FPS
     sig = speed_signal(fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])) if settle else None
     d = grid["bar0_s"] * FPS + jitter * per
@@ -59,7 +66,7 @@ def cut(
     d -= np.floor(d / bar) * bar  # the first downbeat at or after frame 0
     while d < 1:
         d += bar
-    units = []
+    units, beat = [], 0
     while True:
         left = (len(motion) - 3 - d) / per  # beats that fit with a frame of context after
         beats = COUNT if left >= COUNT else AISTPP_METER if left >= AISTPP_METER else 0
@@ -71,9 +78,12 @@ def cut(
             if R >= settle and 1 <= d + mu * per and d + (mu + beats) * per < len(motion) - 2:
                 at = d + mu * per
         lo, hi = int(round(at)), int(round(at + beats * per))
+        if ranges is not None and not any(a <= lo - 1 and hi + 2 <= b for a, b in ranges):
+            d, beat = d + beats * per, beat + beats
+            continue
         units.append(
             Unit(
-                tag=f"{name}@{len(units) * COUNT}",
+                tag=f"{name}@{beat}",
                 genre=genre,
                 source=name,
                 beats=beats,
@@ -83,7 +93,7 @@ def cut(
                 start=lo,
             )
         )
-        d += beats * per
+        d, beat = d + beats * per, beat + beats
 
 
 def unit_bpm(u: Unit) -> float:
