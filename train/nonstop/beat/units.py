@@ -200,23 +200,26 @@ def attach(plan: np.ndarray, warped: np.ndarray, entry: np.ndarray, blend: float
 # 5. the unit library file (models/units.bin + its manifest entry)
 
 
+def table_row(u: Unit, offset: int) -> dict:
+    """unit, where its frames start in the packed file -> its row of the unit table."""
+    return {
+        "tag": u.tag,
+        "genre": u.genre,
+        "source": u.source,
+        "beats": u.beats,
+        "bar": u.bar,
+        "period": round(u.period, 6),
+        "offset": offset,
+        "frames": len(u.frames),
+    }
+
+
 def pack(units: list[Unit]) -> tuple[np.ndarray, list[dict]]:
     """units -> (all frames (sum n_i + 2, 219) float32, one entry each: tag, genre, beats, bar, period, offset, frames)."""
     rows, table, off = [], [], 0
     for u in units:
         rows.append(u.frames)
-        table.append(
-            {
-                "tag": u.tag,
-                "genre": u.genre,
-                "source": u.source,
-                "beats": u.beats,
-                "bar": u.bar,
-                "period": round(u.period, 6),
-                "offset": off,
-                "frames": len(u.frames),
-            }
-        )
+        table.append(table_row(u, off))
         off += len(u.frames)
     return np.concatenate(rows).astype(np.float32).reshape(-1, DIM), table
 

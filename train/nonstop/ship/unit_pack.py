@@ -14,7 +14,7 @@ one included. 99 float16 a stored frame against 219 float32 a frame: about 9x sm
 
 import numpy as np
 
-from nonstop.beat.units import Unit
+from nonstop.beat.units import Unit, table_row
 from nonstop.fk import fk
 from nonstop.rotations import matrix_to_quat, quat_to_matrix
 from nonstop.skeleton import NUM_JOINTS
@@ -67,20 +67,7 @@ def pack(units: list[Unit], step: int = STEP) -> tuple[bytes, list[dict]]:
         phase = source_phase(u, step)
         e = encode(u.frames, step, phase)
         parts.append(e)
-        rows.append(
-            {
-                "tag": u.tag,
-                "genre": u.genre,
-                "source": u.source,
-                "beats": u.beats,
-                "bar": u.bar,
-                "period": round(u.period, 6),
-                "offset": off,
-                "stored": len(e),
-                "phase": phase,
-                "frames": len(u.frames),
-            }
-        )
+        rows.append(table_row(u, off) | {"stored": len(e), "phase": phase})
         off += len(e)
     blob = np.concatenate(parts).astype("<f2").tobytes() if parts else b""
     return blob, rows
