@@ -55,7 +55,8 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     r = cut(a.data)
     (a.data / CUT).write_text(json.dumps(r, indent=1))
-    lost = sum(1 for v in r.values() if len(v) != 1 or v[0][0] != 0)
+    frames = {e["name"]: e["frames"] for e in json.loads((a.data / "index.json").read_text())}
+    lost = sum(1 for n, v in r.items() if v != [[0, frames[n]]])
     print(f"wrote {a.data / CUT}: {len(r)} training sequences, {lost} of them cut")
 
 
