@@ -1,0 +1,54 @@
+"""Where a composed AIST++ dance slides its feet: planted share and planted-foot speed at frames around the seams.
+
+    ../.venv/bin/python -m research.seam_probe --genre house --genre "LA hip-hop" --bpm 120 [--data ../data/aistpp]
+
+One dance of 128 beats per genre from its training units (nonstop.data.datasets.aistpp_units.compose, each unit at
+its beat level of --bpm), then, at frames seam + d for d in -10..20 step 5: the share of feet planted and the median
+horizontal speed of the planted ones (nonstop.eval.viewer.feet). One line per genre.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from nonstop.data import windows
+from nonstop.data.datasets import aistpp_units
+from nonstop.eval.viewer.feet import feet
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def profile(data: Path, genre: str, bpm: float, rng) -> str:
+    grids = json.loads((data / "aistpp_grids.json").read_text())["sequences"]
+    kept = json.loads((data / "aistpp_cut.json").read_text())
+    rows = [e for e in json.loads((data / "index.json").read_text()) if e["split"] == "train" and e["genre"] == genre]
+    units = []
+    for e in rows:
+        m, _ = windows.load_motion(data / f"{e['name']}.npz")
+        units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, ranges=kept.get(e["name"]))
+    m, seams = aistpp_units.compose(units, aistpp_units.song_grid(bpm, 128), rng, bpm)
+    f = feet(aistpp_units.positions(m))
+    out = []
+    for d in range(-10, 25, 5):
+        idx = [s + d for s in seams if 0 <= s + d < len(m)]
+        p, v = f["planted"][idx], f["speed"][idx]
+        speed = f"{np.median(v[p]) * 100:.0f} cm/s" if p.any() else "-"
+        out.append(f"{d:+d}: {p.mean() * 100:.0f}% planted, {speed}")
+    return f"{genre} ({len(seams)} seams): " + " | ".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", type=Path, default=REPO / "data" / "aistpp")
+    ap.add_argument("--genre", action="append", required=True)
+    ap.add_argument("--bpm", type=float, default=120.0)
+    a = ap.parse_args()
+    rng = np.random.default_rng(0)
+    for g in a.genre:
+        print(profile(a.data, g, a.bpm, rng), flush=True)
+
+
+if __name__ == "__main__":
+    main()
