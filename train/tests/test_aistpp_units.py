@@ -46,7 +46,7 @@ def test_composed_dance_locks_on_the_fitted_phase_and_not_at_random_ones():
         m = stepping(bpm, 34, b0)
         g = {"period_s": 60.0 / bpm, "beat0_s": b0 / FPS, "bar0_s": b0 / FPS}
         units += U.cut(m, g, f"s{i}", "pop")
-        control += U.cut(m, g, f"s{i}", "pop", jitter=float(rng.uniform(0.25, 0.75)), settle=0)
+        control += U.cut(m, g, f"s{i}", "pop", jitter=float(rng.uniform(0.25, 0.75)), settle=0, agree=0)
     r = U.compose_check(units, control, 120, rng, songs=3, beats=64)
     assert r["fitted"]["beat"] > 2.0 and r["random"]["beat"] < 1.2
 
@@ -86,3 +86,18 @@ def test_units_only_inside_the_kept_ranges():
     some = U.cut(m, grid, "seq", "pop", settle=0, ranges=keep)
     assert [u.tag for u in some] == [u.tag for i, u in enumerate(every) if i != 1]
     assert [u.tag for u in every][:3] == ["seq@0", "seq@8", "seq@16"]
+
+
+def test_a_unit_whose_stops_do_not_read_on_the_beat_is_left_out():
+    rng = np.random.default_rng(4)
+    g = {"period_s": 0.5, "beat0_s": 5.0 / FPS, "bar0_s": 5.0 / FPS}
+    on = stepping(120, 18, 5.0)
+    off = on.copy()
+    n = len(off)
+    aa = np.cumsum(rng.normal(scale=0.05, size=(n, 24, 3)), 0)  # a wander with no beat, over the second 8-count
+    wander = axis_angle_to_matrix(np.apply_along_axis(lambda x: np.convolve(x, np.ones(9) / 9, "same"), 0, aa))
+    half = int(5 + 8 * 30)
+    off[half:, :216] = wander.reshape(n, -1)[half:]
+    tags = [u.tag for u in U.cut(off, g, "s", "pop")]
+    assert "s@0" in tags and "s@8" not in tags
+    assert "s@8" in [u.tag for u in U.cut(off, g, "s", "pop", agree=0)]

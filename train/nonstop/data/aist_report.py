@@ -482,7 +482,7 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
             r = kept_ranges.get(e["name"])
             units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, ranges=r)
             control += aistpp_units.cut(
-                m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0, ranges=r
+                m, grids[e["name"]], e["name"], genre, jitter=float(rng.random()), settle=0, agree=0, ranges=r
             )
         units = aistpp_units.distinct(units)
         if not units:

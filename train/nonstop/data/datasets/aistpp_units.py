@@ -29,6 +29,7 @@ from nonstop.spec import AISTPP_METER, FPS, ROT, WARP_FASTEST, WARP_SLOWEST  # s
 
 COUNT = 8  # beats a unit: an 8-count
 SETTLE = 0.3  # a unit moves onto its own kinematic beats' mean phase where they agree at least this much
+AGREE = 0.4  # and is kept where they agree at least this much there (its stops read on the beat)
 
 
 def own_phase(sig: np.ndarray, lo: float, per: float, beats: int) -> tuple[float, float, int]:
@@ -53,14 +54,17 @@ def cut(
     jitter: float = 0.0,
     settle: float = SETTLE,
     ranges: list | None = None,
+    agree: float = AGREE,
 ) -> list[Unit]:
     """(T, 219) world motion + its grid (aistpp_grid: period_s, bar0_s) -> its units, in order; `jitter` moves the
     downbeat by that many beats (the control); settle > 0 moves each unit by its own kinematic beats' mean phase
     (own_phase) where they agree at least that much (resultant length): the genre's template places the beat, the
     unit's own stops refine it; consecutive units then overlap or part by at most half a beat. With `ranges` (the
-    frames aistpp_cut keeps) only units whose frames lie wholly inside one range are kept."""
+    frames aistpp_cut keeps) only units whose frames lie wholly inside one range are kept; with agree > 0 only units
+    whose own kinematic beats agree at least that much once settled (own_phase's resultant): a unit whose stops do
+    not read on the beat makes a dance that does not either."""
     per = grid["period_s"] * FPS
-    sig = speed_signal(fk(motion[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), motion[:, ROT:])) if settle else None
+    sig = speed_signal(positions(motion)) if settle or agree else None
     d = grid["bar0_s"] * FPS + jitter * per
     bar = AISTPP_METER * per
     d -= np.floor(d / bar) * bar  # the first downbeat at or after frame 0
@@ -78,7 +82,8 @@ def cut(
             if R >= settle and 1 <= d + mu * per and d + (mu + beats) * per < len(motion) - 2:
                 at = d + mu * per
         lo, hi = int(round(at)), int(round(at + beats * per))
-        if ranges is not None and not any(a <= lo - 1 and hi + 2 <= b for a, b in ranges):
+        inside = ranges is None or any(a <= lo - 1 and hi + 2 <= b for a, b in ranges)
+        if not inside or (agree and own_phase(sig, lo, (hi - lo) / beats, beats)[1] < agree):
             d, beat = d + beats * per, beat + beats
             continue
         units.append(
