@@ -28,7 +28,7 @@ def profile(data: Path, genre: str, bpm: float, rng) -> str:
     for e in rows:
         m, _ = windows.load_motion(data / f"{e['name']}.npz")
         units += aistpp_units.cut(m, grids[e["name"]], e["name"], genre, ranges=kept.get(e["name"]))
-    m, seams = aistpp_units.compose(units, aistpp_units.song_grid(bpm, 128), rng, bpm)
+    m, seams, _ = aistpp_units.compose(units, aistpp_units.song_grid(bpm, 128), rng, bpm)
     f = feet(aistpp_units.positions(m))
     out = []
     for d in range(-10, 25, 5):

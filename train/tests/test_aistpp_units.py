@@ -60,7 +60,8 @@ def test_a_unit_plays_at_the_beat_level_its_tempo_fits_and_nowhere_else():
     m = stepping(120, 34, 5.0)
     units = U.cut(m, {"period_s": 0.5, "beat0_s": 5.0 / FPS, "bar0_s": 5.0 / FPS}, "s", "pop")
     grid = U.song_grid(62, 32)
-    dance, seams = U.compose(units, grid, rng, 62)
+    dance, seams, tags = U.compose(units, grid, rng, 62)
+    assert len(tags) == len(seams) + 1 and all(a != b for a, b in zip(tags, tags[1:], strict=False))
     per_unit = np.diff([0, *seams])
     assert len(seams) >= 6 and np.all(np.abs(per_unit[1:] - 4 * 60 * FPS / 62) < 2)  # an 8-count in 4 song beats
     with pytest.raises(ValueError, match="no unit plays at 170"):

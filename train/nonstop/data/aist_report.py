@@ -470,9 +470,9 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         f"back to {FPS} fps; the error is the round trip's FK joint position error over every frame of every unit.",
         "",
         "| genre | units | minutes | their BPM | song BPM | composed: beat / half beat | control (random phases): beat / half beat | "
-        "composed replay share / longest s | truth (sFM) replay share, median / max | planted foot cm/s: composed / "
+        "composed replay share / longest s | distinct units a minute | truth (sFM) replay share, median / max | planted foot cm/s: composed / "
         "at seams / truth (sFM) | stored MB (float32 at 60 fps) | stored error cm, 99th / max |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for genre in AISTPP_GENRES.values():
         es = [e for e in rows if e["genre"] == genre]
@@ -486,7 +486,7 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
             )
         units = aistpp_units.distinct(units)
         if not units:
-            out.append(f"| {genre} | 0 |" + " - |" * 10)
+            out.append(f"| {genre} | 0 |" + " - |" * 11)
             continue
         bpms = [grids[e["name"]]["bpm"] for e in es]
         song = test_bpm(grids, genre)
@@ -505,7 +505,7 @@ def units_section(data: Path, per: dict, songs: int = 6, seed: int = 0) -> list[
         out.append(
             f"| {genre} | {len(units)} | {mins:.1f} | {min(bpms):.0f}-{max(bpms):.0f} | {song:.0f} "
             f"| {levels(r['fitted'])} | {levels(r['random'])} | {r['fitted']['share']:.3f} / "
-            f"{r['fitted']['longest_s']:.1f} | {fmt(np.median(truth), 3)} / {fmt(np.max(truth), 3)} | {' / '.join(cm)} | {store} |"
+            f"{r['fitted']['longest_s']:.1f} | {r['fitted']['units_per_min']:.1f} | {fmt(np.median(truth), 3)} / {fmt(np.max(truth), 3)} | {' / '.join(cm)} | {store} |"
         )
     return out
 

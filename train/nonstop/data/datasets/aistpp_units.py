@@ -157,10 +157,10 @@ def song_grid(bpm: float, beats: int, start: float = 30.0) -> np.ndarray:
 
 def compose(
     units: list[Unit], grid: np.ndarray, rng: np.random.Generator, song_bpm: float | None = None
-) -> tuple[np.ndarray, list[int]]:
+) -> tuple[np.ndarray, list[int], list[str]]:
     """units, song beat frames (and its tempo: then each unit dances at its beat_level, and those that fit no level
     are left out) -> ((T, 219) world motion: random units (never the same twice running) laid on the grid end to end,
-    from the first unit's entry; the frames where a unit joins). A unit is not drawn again before every unit that fits
+    from the first unit's entry; the frames where a unit joins; the units' tags in order). A unit is not drawn again before every unit that fits
     has been (nor twice running)."""
     levels = {id(u): 1.0 if song_bpm is None else beat_level(song_bpm, unit_bpm(u)) for u in units}
     units = [u for u in units if levels[id(u)] is not None]
@@ -175,7 +175,7 @@ def compose(
         g = level_grid(grid[b : b + int(n) + 1], k)
         return int(n), g
 
-    plan, seams, b, last, used = None, [], 0, None, set()
+    plan, seams, b, last, used, tags = None, [], 0, None, set(), []
     while True:
         fit = [u for u in units if u is not last and span(u, b)[0] is not None]
         if not fit:
@@ -195,9 +195,10 @@ def compose(
             plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
         b, last = b + n, u
         used.add(id(u))
+        tags.append(u.tag)
     if plan is None:
         raise ValueError("no unit fits the song's grid")
-    return plan, seams
+    return plan, seams, tags
 
 
 def positions(motion: np.ndarray) -> np.ndarray:
@@ -226,24 +227,26 @@ def median_of(rows: list[dict], key: str) -> float | None:
 def compose_check(units: list[Unit], control: list[Unit], bpm: float, rng, songs: int = 8, beats: int = 256) -> dict:
     """one genre's units (cut on the fitted grids) and the same cut at random phases, each unit at its beat_level of
     `bpm` (those that fit none left out) -> {fitted: {beat, half, share,
-    longest_s, skate, seam_skate}, random: {beat, half}}: median lock ratios over `songs` composed dances of `beats`
-    beats at `bpm`; the fitted dances' replays (eval.viewer.replay: median share, longest over all) and planted-foot speeds
-    (eval.viewer.feet.skating, m/s: all frames and at the seams)."""
+    longest_s, skate, seam_skate, units_per_min}, random: {beat, half}}: median lock ratios over `songs` composed dances
+    of `beats` beats at `bpm`; the fitted dances' replays (eval.viewer.replay: median share, longest over all),
+    planted-foot speeds (eval.viewer.feet.skating, m/s: all frames and at the seams) and distinct units a minute."""
     grid = song_grid(bpm, beats)
     f0 = int(np.ceil(grid[0])) - 2
     out = {}
     for key, lib in (("fitted", units), ("random", control)):
         dances = [compose(lib, grid, rng, bpm) for _ in range(songs)]
-        pos = [positions(m) for m, _ in dances]
+        pos = [positions(m) for m, _, _ in dances]
         r = [locking(p, grid, f0) for p in pos]
         out[key] = {level: median_of(r, level) for level in ("beat", "half")}
         if key == "fitted":
-            rep = [replays(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]) for m, _ in dances]
-            sk = [skating(p, seams) for p, (_, seams) in zip(pos, dances, strict=True)]
+            rep = [replays(m[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3), m[:, ROT:]) for m, _, _ in dances]
+            sk = [skating(p, seams) for p, (_, seams, _) in zip(pos, dances, strict=True)]
+            per_min = [len(set(tags)) / (len(m) / FPS / 60.0) for m, _, tags in dances]
             out[key] |= {
                 "share": median_of(rep, "share"),
                 "longest_s": float(max(x["longest_s"] for x in rep)),
                 "skate": median_of(sk, "speed"),
                 "seam_skate": median_of(sk, "seam_speed"),
+                "units_per_min": float(np.median(per_min)),
             }
     return out
