@@ -1,18 +1,20 @@
 """AIST++ motion cut into beat-time units on its fitted grids, and the check that matters: a dance composed of them.
 
-    units = cut(motion, grid, name, genre)      # 8-counts from each fitted downbeat (aistpp_grid), a bar at the end
-    r = compose_check(units, bpm, rng)          # units laid on a steady song grid: do the dance's stops hit its beats?
+    units = cut(motion, grid, name, genre)            # 8-counts from each fitted downbeat (aistpp_grid)
+    r = compose_check(units, control, bpm, rng)      # units on a steady song grid: do the dance's stops hit its beats?
 
-A unit starts on a fitted downbeat and lasts COUNT beats (an 8-count), or a bar where less is left, moved onto its
-own stops where they agree (SETTLE); consecutive units share at most half a beat. Each unit keeps one frame of context before its first beat and one
-after its last (beat.units.Unit), faces +z, and knows its genre, its beats, its bar position (0: it starts on "one")
-and its own tempo (period: frames a beat).
+A unit starts on a fitted downbeat and lasts COUNT beats (an 8-count), or a bar where less is left. It is moved onto
+its own stops where they agree (SETTLE) and kept only where they then agree at AGREE; consecutive units share at
+most half a beat. Each unit keeps one frame of context before its first beat and one after its last
+(beat.units.Unit), faces +z, and knows its genre, its beats, its bar position (0: it starts on "one") and its own
+tempo (period: frames a beat). It plays only within spec/motion.json "warp" of its own tempo, at the song's beat
+level that fits (beat_level).
 
-compose_check lays units of one genre end to end on a steady grid at the song's BPM (beat.units.warp and attach,
-each unit at the song's tempo), scores the composed dance's kinematic beats against the grid (eval.quality
-.beat_locking: phase locking, its 1.15x-spacing control and chance), and does the same with every unit's cut moved
-by a random fraction of a beat (a grid deaf to the dance's phase). The first must beat the second for the phase
-fit to mean anything.
+compose_check lays units of one genre end to end on a steady grid at the song's BPM (beat.units.warp and attach),
+scores the composed dance's kinematic beats against the grid and its half beats (eval.quality.beat_locking: phase
+locking, its 1.15x-spacing control and chance), and does the same with units cut at a random phase (a cut deaf to
+the dance's phase). The first must beat the second for the phase fit to mean anything. It also scores the dance's
+replays, foot skating and distinct units a minute.
 """
 
 import numpy as np
