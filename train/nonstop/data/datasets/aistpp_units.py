@@ -158,12 +158,12 @@ def song_grid(bpm: float, beats: int, start: float = 30.0) -> np.ndarray:
 
 
 def compose(
-    units: list[Unit], grid: np.ndarray, rng: np.random.Generator, song_bpm: float | None = None
+    units: list[Unit], grid: np.ndarray, rng: np.random.Generator, song_bpm: float | None = None, **blends
 ) -> tuple[np.ndarray, list[int], list[str]]:
     """units, song beat frames (and its tempo: then each unit dances at its beat_level, and those that fit no level
     are left out) -> ((T, 219) world motion: random units (never the same twice running) laid on the grid end to end,
     from the first unit's entry; the frames where a unit joins; the units' tags in order). A unit is not drawn again before every unit that fits
-    has been (nor twice running)."""
+    has been (nor twice running). blends: beat.units.attach's blend and trans_blend (frames), where not its own."""
     levels = {id(u): 1.0 if song_bpm is None else beat_level(song_bpm, unit_bpm(u)) for u in units}
     units = [u for u in units if levels[id(u)] is not None]
     if not units:
@@ -194,7 +194,7 @@ def compose(
         else:
             r = len(plan) + f0 - g0  # the warped frame that continues the plan
             seams.append(len(plan))
-            plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r])])
+            plan = np.concatenate([plan, attach(plan, w[r:], w[r - 2 : r], **blends)])
         b, last = b + n, u
         used.add(id(u))
         tags.append(u.tag)
