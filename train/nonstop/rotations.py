@@ -151,6 +151,15 @@ def is_rotation(R: np.ndarray, tol: float = 1e-3) -> np.ndarray:
     return (err <= tol) & (np.linalg.det(R) > 0)
 
 
+def continuous_quats(R: np.ndarray) -> np.ndarray:
+    """(T, ..., 3, 3) -> (T, ..., 4) quaternions, each one's sign chosen so consecutive frames have dot >= 0 (so a
+    blend of neighbours takes the short way)."""
+    q = matrix_to_quat(R)
+    flip = np.where((q[1:] * q[:-1]).sum(-1) < 0, -1.0, 1.0)
+    q[1:] *= np.cumprod(flip, axis=0)[..., None]
+    return q
+
+
 def slerp_quat(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spherical interpolation of (..., 4) quaternions at weights t (...,) in [0, 1] (shortest path)."""
     q0 = q0 / np.linalg.norm(q0, axis=-1, keepdims=True)

@@ -16,7 +16,7 @@ import numpy as np
 
 from nonstop.beat.units import Unit, table_row
 from nonstop.fk import fk
-from nonstop.rotations import matrix_to_quat, quat_to_matrix
+from nonstop.rotations import continuous_quats, quat_to_matrix
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import DIM, ROT
 
@@ -33,21 +33,15 @@ def kept(n: int, step: int = STEP, phase: int = 0) -> np.ndarray:
 def encode(frames: np.ndarray, step: int = STEP, phase: int = 0) -> np.ndarray:
     """(n, 219) frames -> (m, FRAME) float16: the kept frames' quaternions (sign continuous) and translation."""
     x = np.asarray(frames, np.float64)[kept(len(frames), step, phase)]
-    q = matrix_to_quat(x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3))
-    flip = np.where((q[1:] * q[:-1]).sum(-1) < 0, -1.0, 1.0)
-    q[1:] *= np.cumprod(flip, axis=0)[..., None]
+    q = continuous_quats(x[:, :ROT].reshape(-1, NUM_JOINTS, 3, 3))
     return np.concatenate([q.reshape(len(x), -1), x[:, ROT:]], 1).astype(np.float16)
 
 
 def decode(stored: np.ndarray, n: int, step: int = STEP, phase: int = 0) -> np.ndarray:
     """(m, FRAME) float16, the unit's frame count -> (n, 219) float32 frames, blended between stored frames."""
     s = np.asarray(stored, np.float64)
-    at = kept(n, step, phase)
-    f = np.arange(n, dtype=np.float64)
-    i = np.clip(np.searchsorted(at, f, side="right") - 1, 0, len(at) - 2) if len(at) > 1 else np.zeros(n, int)
-    a = ((f - at[i]) / np.maximum(at[np.minimum(i + 1, len(at) - 1)] - at[i], 1))[:, None] if len(at) > 1 else 0
-    j = np.minimum(i + 1, len(at) - 1)
-    x = (1 - a) * s[i] + a * s[j]
+    at, f = kept(n, step, phase), np.arange(n, dtype=np.float64)
+    x = np.stack([np.interp(f, at, col) for col in s.T], 1)
     q = x[:, : 4 * NUM_JOINTS].reshape(n, NUM_JOINTS, 4)
     R = quat_to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True)).reshape(n, ROT)
     return np.concatenate([R, x[:, 4 * NUM_JOINTS :]], 1).astype(np.float32)

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from nonstop.data.motion_io import FPS, Motion, put_on_floor
-from nonstop.rotations import axis_angle_to_matrix, matrix_to_quat, quat_to_matrix, slerp_quat
+from nonstop.rotations import axis_angle_to_matrix, resample_linear, resample_rotations
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import AISTPP_GENRES, AISTPP_TEST_MUSIC  # spec/aistpp.json
 
@@ -119,31 +119,13 @@ def count_splits(rows: list[Row], splits: dict[str, str]) -> dict[str, dict[str,
     return out
 
 
-def continuous_quats(R: np.ndarray) -> np.ndarray:
-    """(T, J, 3, 3) -> (T, J, 4) quaternions with each joint's sign chosen so consecutive frames have dot >= 0."""
-    q = matrix_to_quat(R)
-    flip = np.where((q[1:] * q[:-1]).sum(-1) < 0, -1.0, 1.0)
-    q[1:] *= np.cumprod(flip, axis=0)[..., None]
-    return q
-
-
 def upsample(rotmat: np.ndarray, trans: np.ndarray, step: int = FPS // SRC_FPS) -> tuple[np.ndarray, np.ndarray]:
-    """(N, J, 3, 3), (N, 3) at SRC_FPS -> ((N - 1) * step + 1) frames at SRC_FPS * step: the source frames kept
-    as they are at every step-th frame, rotations between them by slerp (quaternions with sign continuity),
-    translation linearly. 30 -> 60 fps gives 2N - 1 frames: the last frame is the last source frame, not held."""
-    R = np.asarray(rotmat, np.float64)
-    t = np.asarray(trans, np.float64)
-    n = len(R)
-    out_R = np.empty(((n - 1) * step + 1,) + R.shape[1:])
-    out_t = np.empty(((n - 1) * step + 1, 3))
-    out_R[::step], out_t[::step] = R, t
-    if n > 1:
-        q = continuous_quats(R)
-        for k in range(1, step):
-            w = np.full(q.shape[:-1], k / step)[:-1]
-            out_R[k::step] = quat_to_matrix(slerp_quat(q[:-1], q[1:], w))
-            out_t[k::step] = (1 - k / step) * t[:-1] + (k / step) * t[1:]
-    return out_R, out_t
+    """(N, J, 3, 3), (N, 3) -> ((N - 1) * step + 1) frames at step times the rate: the source frames as they are at
+    every step-th frame, rotations between them by slerp (the short way), translation linearly
+    (rotations.resample_rotations, resample_linear). 30 -> 60 fps gives 2N - 1 frames: the last is the last source
+    frame, not held."""
+    R = resample_rotations(np.asarray(rotmat, np.float64), 1, step)
+    return R, resample_linear(np.asarray(trans, np.float64), 1, step)
 
 
 def decode(arr: np.ndarray, where: str = "<array>") -> tuple[np.ndarray, np.ndarray]:
