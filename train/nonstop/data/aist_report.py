@@ -62,12 +62,11 @@ def quality(m) -> dict:
     R = np.asarray(m.rotmat, np.float64)
     pos = fk(R, m.trans)
     f = feet(pos)
-    f["speeds"] = f["speed"][f["planted"]]
     return {
         "frames": m.frames,
         "planted": int(f["planted"].sum()),
         "either": int(f["planted"].any(-1).sum()),
-        "speeds": f["speeds"],
+        "speeds": f["speed"][f["planted"]],
         "lowest": f["lowest"],
         "pen": int((f["lowest"] < PENETRATION_M).sum()),
         "any_pen": int((pos[..., 1].min(-1) < PENETRATION_M).sum()),

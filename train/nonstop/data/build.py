@@ -8,8 +8,8 @@ use instead of the shared copy's four .pkl files.
 The whole AIST++ motion release (<shared>/aistpp_motion, 1408 sequences; split and left-out rule in
 nonstop.data.datasets.aistpp) is built apart, into --release-out with its own index.json and beat grids
 (aistpp_grids.json, nonstop.data.datasets.aistpp_grid), so data/motion and what reads it stay as they are.
---only builds some sources (tang2018, aistpp, cmu, bandai into --out; release): index.json keeps the rows of the
-other sources from an earlier build (where their files are still there) and replaces those of the sources built.
+--only builds some sources (tang2018, aistpp, cmu, bandai into --out, whose index.json then lists those alone;
+release into --release-out, leaving --out as it is).
 """
 
 import argparse
@@ -22,11 +22,11 @@ import torch
 
 from nonstop.data import windows
 from nonstop.data.datasets import aistpp, aistpp_cut, aistpp_grid, bvh, ik_report, tang2018
-from nonstop.data.motion_io import SOURCES, Motion, load_motion, save_motion
+from nonstop.data.motion_io import Motion, load_motion, save_motion
 
 REPO = Path(__file__).resolve().parents[3]
 RELEASE = "release"  # the whole AIST++ motion release (shared aistpp_motion), built into its own folder
-BUILT = (*SOURCES, RELEASE)
+BUILT = ("tang2018", "aistpp", "cmu", "bandai", RELEASE)  # what --only names
 
 
 def _entry(m: Motion) -> dict:
@@ -117,15 +117,6 @@ def build_release(a: argparse.Namespace) -> int:
     return len(entries)
 
 
-def kept_entries(out: Path, only: set) -> list:
-    """rows of <out>/index.json from an earlier build whose source is not being built and whose file is there."""
-    index = out / "index.json"
-    if not index.exists():
-        return []
-    rows = json.loads(index.read_text())
-    return [e for e in rows if e.get("source") not in only and (out / f"{e['name']}.npz").exists()]
-
-
 def build_bvh(shared: Path, out: Path, limit: int, only: set) -> list:
     """CMU and Bandai BVH -> saved motion-only motions."""
     jobs = []
@@ -178,11 +169,6 @@ def main(argv=None) -> None:
     if not entries and not released:
         raise SystemExit(f"{a.shared}: no dataset found (tang2018/, aistpp/, cmu_bvh/, bandai_dance/, aistpp_motion/)")
     if entries:
-        kept = kept_entries(a.out, only)
-        if kept:
-            print(f"  kept {len(kept)} index rows of sources not built this time", flush=True)
-        order = {s: i for i, s in enumerate(SOURCES)}
-        entries = sorted(kept + entries, key=lambda e: order.get(e["source"], len(order)))  # tang2018, aistpp, ..
         with open(a.out / "index.json", "w") as f:
             json.dump(entries, f, indent=1)
     if rows:

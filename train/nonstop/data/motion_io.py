@@ -16,7 +16,6 @@ from nonstop.rotations import is_rotation
 from nonstop.skeleton import NUM_JOINTS
 from nonstop.spec import FPS  # spec/motion.json
 
-SOURCES = ("tang2018", "aistpp", "cmu", "bandai")
 SPLITS = ("train", "test", "motion_only")
 
 

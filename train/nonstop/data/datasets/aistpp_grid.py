@@ -118,7 +118,8 @@ def mean_shift(T: np.ndarray, profiles: np.ndarray, step: int = 1) -> int:
 def fit_genre(sigs: list, periods: list, train: list) -> dict:
     """one genre's speed signals, periods (frames), which are training -> {beat0: first beat frame per sequence in
     [0, period), bar0: first downbeat frame in [0, meter x period), fit and bar_fit: each sequence's correlation
-    with the beat and the bar template, template: the beat template (the training profiles')}."""
+    with the beat and the bar template, template: the beat template (the training profiles'), mean_shift: the shift
+    that fits their mean profile to it}."""
     P = np.array([profile(s, p) for s, p in zip(sigs, periods, strict=True)])
     tr = np.asarray(train, bool)
     T, _ = template(P[tr] if tr.any() else P)
@@ -136,7 +137,7 @@ def fit_genre(sigs: list, periods: list, train: list) -> dict:
     bshift = [best_shift(b, TB, kb0, PRIOR, step=BINS) // BINS for b in B]
     bar0 = [(b0 + (j + one) * per) % (m * per) for b0, j, per in zip(beat0, bshift, periods, strict=True)]
     bar_fit = [float(fits(b, TB, BINS)[j]) for b, j in zip(B, bshift, strict=True)]
-    return {"beat0": beat0, "bar0": bar0, "fit": fit, "bar_fit": bar_fit, "template": T}
+    return {"beat0": beat0, "bar0": bar0, "fit": fit, "bar_fit": bar_fit, "template": T, "mean_shift": k0}
 
 
 def check_halves(sigs: list, periods: list, T: np.ndarray, k0: int, seed: int = 0) -> dict:
@@ -191,9 +192,7 @@ def fit_release(data: Path) -> dict:
                 "fit": round(q, 4),
                 "bar_fit": round(qb, 4),
             }
-        P = np.array([profile(s, p) for s, p, t in zip(sigs, pers, train, strict=True) if t])
-        T, _ = template(P)
-        k0 = mean_shift(T, P)
+        T, k0 = f["template"], f["mean_shift"]
         check[g] = {}
         for split in ("train", "test"):
             pick = [i for i, e in enumerate(es) if e["split"] == split]

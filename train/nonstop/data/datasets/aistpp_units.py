@@ -34,11 +34,11 @@ SETTLE = 0.3  # a unit moves onto its own kinematic beats' mean phase where they
 AGREE = 0.4  # and is kept where they agree at least this much there (its stops read on the beat)
 
 
-def own_phase(sig: np.ndarray, lo: float, per: float, beats: int) -> tuple[float, float, int]:
-    """speed signal of a sequence, a unit's first beat frame, period, beats -> (circular mean phase of its kinematic
-    beats relative to its beats, in beats, their resultant length, how many). Where they agree better at the half
-    beat (a bounce that stops twice a beat) the phase is the half-beat one, in (-0.25, 0.25]."""
-    kb = kinematic_beats(sig)
+def own_phase(kb: np.ndarray, lo: float, per: float, beats: int) -> tuple[float, float, int]:
+    """a sequence's kinematic beats (eval.quality.kinematic_beats of its speed signal), a unit's first beat frame,
+    period, beats -> (circular mean phase of the unit's kinematic beats relative to its beats, in beats, their
+    resultant length, how many). Where they agree better at the half beat (a bounce that stops twice a beat) the phase
+    is the half-beat one, in (-0.25, 0.25]."""
     kb = kb[(kb >= lo - per / 2) & (kb < lo + (beats - 0.5) * per)]
     if len(kb) < 2:
         return 0.0, 0.0, len(kb)
@@ -66,7 +66,7 @@ def cut(
     whose own kinematic beats agree at least that much once settled (own_phase's resultant): a unit whose stops do
     not read on the beat makes a dance that does not either."""
     per = grid["period_s"] * FPS
-    sig = speed_signal(positions(motion)) if settle or agree else None
+    kb = kinematic_beats(speed_signal(positions(motion))) if settle or agree else None
     d = grid["bar0_s"] * FPS + jitter * per
     bar = AISTPP_METER * per
     d -= np.floor(d / bar) * bar  # the first downbeat at or after frame 0
@@ -80,12 +80,12 @@ def cut(
             return units
         at = d
         if settle:
-            mu, R, _ = own_phase(sig, d, per, beats)
+            mu, R, _ = own_phase(kb, d, per, beats)
             if R >= settle and 1 <= d + mu * per and d + (mu + beats) * per < len(motion) - 2:
                 at = d + mu * per
         lo, hi = int(round(at)), int(round(at + beats * per))
         inside = ranges is None or any(a <= lo - 1 and hi + 2 <= b for a, b in ranges)
-        if not inside or (agree and own_phase(sig, lo, (hi - lo) / beats, beats)[1] < agree):
+        if not inside or (agree and own_phase(kb, lo, (hi - lo) / beats, beats)[1] < agree):
             d, beat = d + beats * per, beat + beats
             continue
         units.append(
@@ -212,9 +212,8 @@ def locking(pos: np.ndarray, grid: np.ndarray, f0: int) -> dict:
     """composed dance's joints (first frame at song frame f0), the song's beats -> {beat, half}: lock_ratio of its
     speed to the beats and to the half beats (the grid with a beat between each two)."""
     sig = speed_signal(pos)
-    half = np.sort(np.concatenate([grid, (grid[1:] + grid[:-1]) / 2]))
     out = {}
-    for key, g in (("beat", grid), ("half", half)):
+    for key, g in (("beat", grid), ("half", level_grid(grid, 2.0))):
         r = beat_locking(sig, g - f0)
         out[key] = lock_ratio(r["plv"], r["plv_control"], r["plv_chance"])
     return out
