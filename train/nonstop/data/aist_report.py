@@ -254,8 +254,8 @@ def upsampling_section(err: dict, truth: list) -> list[str]:
     kept = np.array(err["kept"]).reshape(-1, 2)
     out = [
         "## 30 -> 60 fps upsampling error",
-        "- Method: rotations by slerp between neighbouring source frames (quaternions, sign made continuous per "
-        "joint), root translation linearly; 2N - 1 frames from N (the last frame is the last source frame).",
+        "- Method: rotations by slerp between neighbouring source frames (quaternions, the short way; "
+        "rotations.resample_rotations), root translation linearly; 2N - 1 frames from N (the last frame is the last source frame).",
         f"- Source frames kept: the even 60-fps frames against the release's frames (float32 storage): at most "
         f"{fmt(kept[:, 0].max() if len(kept) else np.nan, 5)} deg per joint and "
         f"{fmt(kept[:, 1].max() if len(kept) else np.nan, 4)} mm of translation (less the floor shift), over "
