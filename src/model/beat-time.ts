@@ -18,6 +18,7 @@ import type { FrameGrid } from '../audio/grid.ts';
 import { median } from '../audio/phase.ts';
 import { DIM as D, FPS, ROT_DIMS as ROT } from '../motion/motion.ts';
 import { barEcho, unitEchoes } from './bar-echo.ts';
+import { energyLogits, entryLogits, loudness, type PackLevel, packLevel } from './pack-rules.ts';
 import type { Unit, UnitLibrary } from './units.ts';
 
 const PAST = spec.past_frames; // the chooser's past frames (120)
@@ -50,13 +51,18 @@ export function gridBpm(g: FrameGrid, fps = FPS): number {
 /** grid + target tempo -> the grid at the beat level nearest it (every other beat, half beats, or as it is) */
 export function levelGrid(g: FrameGrid, bpmTarget: number): FrameGrid {
   const r = gridBpm(g) / bpmTarget;
-  if (r > Math.SQRT2 && g.beats.length >= 4) {
+  return atLevel(g, r > Math.SQRT2 && g.beats.length >= 4 ? 0.5 : r < Math.SQRT1_2 ? 2 : 1);
+}
+
+/** grid, level k -> every other beat (1/2, counted from the downbeat), half beats (2), or the grid (1) */
+export function atLevel(g: FrameGrid, k: number): FrameGrid {
+  if (k === 0.5 && g.beats.length >= 4) {
     const start = g.downbeat % 2;
     const beats = new Float64Array(Math.ceil((g.beats.length - start) / 2));
     for (let i = 0; i < beats.length; i++) beats[i] = g.beats[start + 2 * i];
     return { beats, meter: g.meter % 2 === 0 ? g.meter / 2 : g.meter, downbeat: Math.floor((g.downbeat - start) / 2) };
   }
-  if (r < Math.SQRT1_2) {
+  if (k === 2) {
     const n = g.beats.length;
     const beats = new Float64Array(2 * n - 1);
     for (let i = 0; i < n; i++) beats[2 * i] = g.beats[i];
@@ -361,6 +367,10 @@ export class Planner {
   private readonly past = new Float32Array(PAST * D);
   private readonly music: Float32Array;
   private readonly echoes: Float64Array[] | null; // the units' echo profiles, with a bar echo weight
+  /** a pack's library (lib.energy set): the level it dances at and the units that fit it; null otherwise */
+  readonly level: PackLevel | null = null;
+  private readonly used = new Set<number>(); // a pack's units drawn since each was last drawn
+  private readonly loud: ((f0: number, f1: number) => number) | null = null;
 
   constructor(
     private readonly lib: UnitLibrary,
@@ -372,10 +382,14 @@ export class Planner {
     capacity: number,
     genre: string,
     private readonly noise: () => number,
-    private readonly choose: Choose,
+    private readonly choose: Choose | null,
   ) {
     this.genre = genre === 'all' ? pickGenre(grid, lib) : genre;
-    grid = countIn(levelGrid(grid, lib.genreBpm[this.genre] ?? lib.genreBpm.all), lib.meter[this.genre]);
+    if (lib.energy) {
+      this.level = packLevel(gridBpm(grid), lib.units);
+      grid = countIn(atLevel(grid, this.level.k), lib.meter[this.genre]);
+    } else grid = countIn(levelGrid(grid, lib.genreBpm[this.genre] ?? lib.genreBpm.all), lib.meter[this.genre]);
+    if (!lib.energy && !choose) throw new Error('the beat-time plan needs a chooser for units without a pack');
     const T = seed.length / D;
     let maxLen = 0;
     for (const u of lib.units) maxLen = Math.max(maxLen, u.frames);
@@ -407,6 +421,44 @@ export class Planner {
     [this.b, this.back] = joinCount(lib, this.genre, grid, b);
     this.music = new Float32Array(MUSIC * (featDim + 8));
     this.echoes = lib.echo ? unitEchoes(lib) : null;
+    if (lib.energy) {
+      const bars: number[] = [];
+      for (let i = grid.downbeat; i < grid.beats.length; i += grid.meter) bars.push(grid.beats[i]);
+      this.loud = loudness(feat, featFrames, featDim, bars);
+    }
+  }
+
+  // a pack's rules at the boundary (pack-rules.ts): entry and energy logits over its units
+  private packLogits(T: number): Float64Array {
+    const lib = this.lib,
+      g = this.grid;
+    const out = new Float64Array(lib.units.length);
+    const perBeat = gridFrame(g, this.b + 1) - gridFrame(g, this.b);
+    entryLogits(this.data, T, perBeat, lib.units, lib.data, out);
+    const z = new Map<number, number>();
+    for (const u of lib.units) if (!z.has(u.beats)) z.set(u.beats, this.loud!(gridFrame(g, this.b), gridFrame(g, this.b + u.beats)));
+    const e = new Float64Array(lib.units.length);
+    for (const [beats, zb] of z) {
+      e.fill(0);
+      energyLogits(zb, lib.energy!, e);
+      for (let u = 0; u < e.length; u++) if (lib.units[u].beats === beats) out[u] += e[u];
+    }
+    return out;
+  }
+
+  // a pack's allowed units: those that fit its level, each once before any again
+  private packAllowed(allowed: Uint8Array): void {
+    const fits = this.level!.fits;
+    let fresh = 0;
+    for (let u = 0; u < allowed.length; u++) {
+      allowed[u] &= fits[u];
+      if (allowed[u] && !this.used.has(u)) fresh++;
+    }
+    if (fresh === 0) {
+      for (let u = 0; u < allowed.length; u++) if (allowed[u]) this.used.delete(u);
+      return;
+    }
+    for (let u = 0; u < allowed.length; u++) if (this.used.has(u)) allowed[u] = 0;
   }
 
   /** draws and attaches units until the plan holds at least `frames` frames */
@@ -424,7 +476,7 @@ export class Planner {
         this.past[f * D + ROT + 2] -= rz;
       }
       beatMusic(this.feat, this.featFrames, this.featDim, g, this.b, this.music);
-      let logits: ArrayLike<number> = await this.choose(this.past, this.music);
+      let logits: ArrayLike<number> = this.level ? this.packLogits(T) : await this.choose!(this.past, this.music);
       const echoW = this.echoes ? lib.echo * musicRepeat(this.music, this.featDim, g.meter) : 0;
       if (echoW > 0) {
         // the echo's FK over the last bar only where the music repeats it (under the floor its weight is 0)
@@ -433,6 +485,7 @@ export class Planner {
         logits = e;
       }
       const allowed = allowedUnits(lib, this.genre, mod(this.b - g.downbeat, g.meter));
+      if (this.level) this.packAllowed(allowed);
       // the first unit starts `back` beats inside the seed: it must reach past the seed's end
       for (let u = 0; u < allowed.length && this.back > 0; u++) if (lib.units[u].beats <= this.back) allowed[u] = 0;
       this.back = 0;
@@ -449,6 +502,7 @@ export class Planner {
       attach(this.data, T, w.data, r, rows, this.data);
       this.frames = T + rows;
       this.drawn.push({ unit: pick, beat: this.b, frame: T });
+      this.used.add(pick);
       this.b += u.beats;
     }
   }

@@ -17,7 +17,8 @@ import type { BeatGrid } from '../audio/grid.ts';
 import { decodeNpy } from '../audio/npy.ts';
 import { toBvh } from '../export/bvh.ts';
 import { freezing } from '../motion/freezing.ts';
-import { checkSong, framesForSong, generateClip, MAX_SECONDS, preload } from './generate.ts';
+import { checkGenre, checkSong, frameGenre, framesForSong, type GenreChoice, generateClip, MAX_SECONDS, preload } from './generate.ts';
+import { AUTO } from './genres.ts';
 import { isVariant, type Manifest, ManifestError, parseManifest, type Variant } from './manifest.ts';
 import { MAX_TAKE } from './noise.ts';
 import { type Ort, openModels } from './sessions.ts';
@@ -25,9 +26,11 @@ import { type Ort, openModels } from './sessions.ts';
 // one wasm thread: on the 2-core machine 2 threads measured slower (41 vs 27 ms per full step)
 ort.env.wasm.numThreads = 1;
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
-const USAGE = `usage: npm run generate -- SONG --out dance.bvh [--genre all|<genre>] [--glb dance.glb]
+const USAGE = `usage: npm run generate -- SONG --out dance.bvh [--genre auto|all|<genre>] [--glb dance.glb]
                             [--no-banks | --variant baseline|rb|tb|full] [--json] [--models DIR] [--quiet]
                             [--seed seed.npy] [--start SECONDS] [--frames N] [--features song.npy] [--take N]
+  --genre     auto (default): the song picks one by spec/genres.json's rule; all: the Tang ballroom genres by tempo;
+              or a genre with units, e.g. house, krump, "middle hip-hop", waltz (a wrong name lists them)
   --variant   default: the manifest's app_variant (what the page's Nonstop mode runs)
   --take      which take of the dance, 0..4294967295 (default 0): same song + same take = the same dance
               (models with a noise input only; others dance every take alike)
@@ -58,7 +61,7 @@ class UsageError extends Error {}
 function parseArgs(argv: string[]): Args {
   const a: Partial<Args> = {
     song: null,
-    genre: 'all',
+    genre: AUTO,
     variant: null,
     json: false,
     quiet: false,
@@ -192,7 +195,7 @@ async function main(args: Args) {
     throw new ManifestError(manifestPath, `not valid JSON (${(e as Error).message})`);
   }
   const manifest = parseManifest(json, manifestPath);
-  if (!manifest.genres[args.genre]) throw new Error(`unknown genre "${args.genre}": choose one of ${Object.keys(manifest.genres).join(', ')}`);
+  checkGenre(manifest, args.genre, args.variant ?? manifest.appVariant);
 
   const fps = manifest.fps;
   const seed = args.seed ? await readSeedNpy(args.seed, manifest) : undefined;
@@ -246,6 +249,7 @@ async function main(args: Args) {
   show('models', 1, 1);
   const tGen = performance.now();
   let grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null = null;
+  let danced: GenreChoice | null = null;
   const clip = await generateClip(store, {
     features,
     frames,
@@ -255,6 +259,7 @@ async function main(args: Args) {
     variant,
     onProgress: (d, t) => show('dance', d, t),
     onGrid: (g) => (grid = g),
+    onGenre: (g) => (danced = g),
   });
   const tDone = performance.now();
 
@@ -271,7 +276,11 @@ async function main(args: Args) {
     song: args.song,
     out: args.out,
     glb: args.glb,
-    genre: args.genre,
+    genre: (danced as GenreChoice | null)?.genre ?? frameGenre(manifest, args.genre, variant),
+    genre_asked: args.genre,
+    genre_why: (danced as GenreChoice | null)?.why ?? null,
+    beat_level: (danced as GenreChoice | null)?.level ?? null,
+    outside_warp: (danced as GenreChoice | null)?.outside ?? false,
     variant,
     models: manifest.version,
     seconds,
@@ -293,6 +302,12 @@ async function main(args: Args) {
   };
 }
 
+// a pack's beat level, outside the warp or not -> the words the summary gives it ('' for the song's own beats)
+function levelWords(level: number | null, outside: boolean): string {
+  const at = level === 0.5 ? ', danced at half time (every other beat)' : level === 2 ? ', danced at double time (half beats)' : '';
+  return at + (outside ? ', its units warped past their tempo range (no unit fits this tempo)' : '');
+}
+
 let args: Args;
 try {
   args = parseArgs(process.argv.slice(2));
@@ -305,7 +320,7 @@ main(args).then(
   (s) => {
     process.stderr.write(
       `${s.frames} frames (${s.seconds.toFixed(2)} s${s.start ? ` from ${s.start.toFixed(2)} s` : ''}) -> ${s.out}${s.glb ? ` and ${s.glb}` : ''}; ` +
-        `${s.variant}, genre ${s.genre}${s.take ? `, take ${s.take}${s.noise ? '' : ' (these models have no noise input: every take is the same dance)'}` : ''}; ${s.realtime_factor.toFixed(1)}x real time\n` +
+        `${s.variant}, genre ${s.genre}${s.genre_why && s.genre_asked === AUTO ? ` (auto: ${s.genre_why})` : ''}${levelWords(s.beat_level, s.outside_warp)}${s.take ? `, take ${s.take}${s.noise ? '' : ' (these models have no noise input: every take is the same dance)'}` : ''}; ${s.realtime_factor.toFixed(1)}x real time\n` +
         `freezing rate ${(100 * s.freeze_rate).toFixed(1)}% (${s.frozen_windows} of ${s.windows.length} one-second windows)\n` +
         (s.grid
           ? s.grid.clear_beat

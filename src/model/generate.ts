@@ -14,8 +14,10 @@ import { groundFrame } from '../motion/ground.ts';
 import { DIM, FPS, type MotionClip, ROT_DIMS } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
 import { NUM_JOINTS } from '../motion/skeleton.ts';
-import { type Choose, dampInto, Planner, seamWeight } from './beat-time.ts';
+import { type Choose, dampInto, gridBpm, Planner, seamWeight } from './beat-time.ts';
+import { AUTO, autoGenre, danceGenres, isPack, songTraits } from './genres.ts';
 import { genreFiles, type Manifest, stepGraph, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
+import { PACK_ECHO } from './pack-rules.ts';
 import { checkTake, TakeNoise } from './noise.ts';
 import type { Banks } from './seed.ts';
 import type { ModelStore, Ort, Session } from './sessions.ts';
@@ -39,7 +41,7 @@ export const SILENCE_PEAK = 1e-4;
 export interface GenerateRequest {
   features: Features;
   frames: number; // output length: ceil(duration * fps)
-  genre: string; // a manifest genre, or 'all'
+  genre: string; // a genre with units (genres.ts danceGenres), 'auto' (spec/genres.json "auto"), or 'all' (the Tang genres by tempo)
   variant: Variant;
   seed?: Float32Array; // optional [past*219] world-space frames used instead of the genre's seed (e.g. ground truth)
   grid?: FrameGrid; // beat time: the beat grid (frames) used instead of the one tracked from the features
@@ -47,8 +49,20 @@ export interface GenerateRequest {
   onProgress?: (done: number, total: number) => void;
   /** beat time: called once with the song's grid (a song without a clear beat is danced on a steady default grid) */
   onGrid?: (grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'>) => void;
+  /** beat time: called once with the genre danced (Auto's pick and why), and for a pack the song's beat level */
+  onGenre?: (g: GenreChoice) => void;
   signal?: AbortSignal;
   out?: Float32Array; // optional frames * 219 buffer to write the clip into
+}
+
+/** The genre a dance takes: as asked, or Auto's pick and why; a pack's beat level (1: the song's beats, 1/2: every
+ * other beat, 2: half beats) and whether its units had to play outside the warp range. */
+export interface GenreChoice {
+  asked: string;
+  genre: string;
+  why: string;
+  level: number | null;
+  outside: boolean;
 }
 
 export interface FrameChunk {
@@ -149,7 +163,14 @@ export function stepFeeds<T>(motion: T, music: T, prior: T | null, noise: StepNo
 // the chooser takes the predictor's place and the units come too
 function loadAll(store: ModelStore, genre: string, variant: Variant) {
   const m = store.manifest,
-    beat = usesBeatTime(m, variant),
+    beat = usesBeatTime(m, variant);
+  if (beat && isPack(m, genre)) {
+    // a pack's genre: its units and seed; its rules choose (pack-rules.ts), and no RefineBank or TransitBank has
+    // learned its motion
+    const p = m.packs!.genres[genre];
+    return Promise.all([null, null, null, null, store.seed(p.seed), null, store.pack(genre)]);
+  }
+  const
     use = beat ? { rb: true, tb: true } : VARIANT_MODULES[variant],
     g = genreFiles(m, genre);
   const bt = beat ? m.beatTime! : null;
@@ -160,6 +181,7 @@ function loadAll(store: ModelStore, genre: string, variant: Variant) {
     use.rb || use.tb ? store.banks(bt ? (bt.banks[genre] ?? g.bank) : g.bank) : null,
     store.seed(g.seed),
     beat ? store.units(m.beatTime!.units) : null,
+    null,
   ]);
 }
 
@@ -171,7 +193,21 @@ export function songGrid(f: Features, fps: number): { grid: FrameGrid; clearBeat
 
 /** Loads (once) what generate() will need for this genre and variant. */
 export async function preload(store: ModelStore, genre: string, variant: Variant): Promise<void> {
-  await loadAll(store, genre, variant);
+  if (genre === AUTO && usesBeatTime(store.manifest, variant)) return; // Auto's genre is known once the song is
+  await loadAll(store, frameGenre(store.manifest, genre, variant), variant);
+}
+
+/** manifest, genre asked, variant -> the genre whose files a frame-time variant loads (its own bank where it has
+ * one, else the all-genre bank: those models have no units); the beat-time variant's genre as asked */
+export function frameGenre(m: Manifest, genre: string, variant: Variant): string {
+  if (usesBeatTime(m, variant)) return genre;
+  return m.genres[genre] ? genre : 'all';
+}
+
+/** manifest, genre asked ('auto' included), song -> the genre danced and why (beat time) */
+export function resolveGenre(m: Manifest, asked: string, f: Features, sg: { bpm: number; meter: number; clearBeat: boolean }): { genre: string; why: string } {
+  if (asked !== AUTO) return { genre: asked, why: asked === 'all' ? 'the Tang genres by tempo' : 'picked' };
+  return autoGenre(songTraits(f, sg), danceGenres(m));
 }
 
 /** Generates `frames` frames: the genre's seed (or `req.seed`), then K-frame steps. Yields each chunk as soon as it is ready. */
@@ -185,13 +221,19 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   const take = checkTake(req.take ?? 0);
   // load everything first, so a missing or corrupt file fails before any frame is shown
   const named = graphNames(store, req.variant, beat);
-  const [predictor, rb, tb, banks, seed, units] = await loadAll(store, req.genre, req.variant);
+  const sg = beat ? (req.grid ? { grid: req.grid, bpm: gridBpm(req.grid), meter: req.grid.meter, clearBeat: true } : songGrid(req.features, m.fps)) : null;
+  const pick = sg ? resolveGenre(m, req.genre, req.features, sg) : { genre: frameGenre(m, req.genre, req.variant), why: '' };
+  const [predictor, rb, tb, banks, seed, units, pack] = await loadAll(store, pick.genre, req.variant);
   const s = stepper(store, req, { predictor, rb, tb, banks, beat, take, song, named });
   const clip = s.clip;
   clip.set(req.seed ?? seed, 0);
   req.onProgress?.(m.past, req.frames);
   yield { start: 0, data: clip.subarray(0, m.past * m.dim) };
-  if (beat) s.plan = beatPlan(s, seed, units!, take);
+  if (sg) {
+    req.onGrid?.({ bpm: req.grid ? 0 : sg.bpm, meter: sg.meter, clearBeat: sg.clearBeat });
+    s.plan = beatPlan(s, sg.grid, pick.genre, seed, pack ? { ...pack, genreBpm: { [pick.genre]: m.packs!.genres[pick.genre].bpm }, meter: { [pick.genre]: m.packs!.genres[pick.genre].meter }, temperature: 1, echo: PACK_ECHO } : null, units, take);
+    req.onGenre?.({ asked: req.genre, ...pick, level: s.plan.level?.k ?? null, outside: s.plan.level?.outside ?? false });
+  }
   for (let t = m.past; t < req.frames; t += m.future) {
     if (req.signal?.aborted) throw new Error('generation cancelled');
     const n = Math.min(m.future, req.frames - t);
@@ -204,11 +246,23 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
 // (manifest, request) -> the manifest, once the variant, genre, length and features are known good (throws otherwise)
 function checkRequest(m: Manifest, req: GenerateRequest): Manifest {
   if (!VARIANT_MODULES[req.variant]) throw new Error(`unknown variant "${req.variant}": choose baseline, rb, tb or full`);
-  genreFiles(m, req.genre); // an unknown genre fails here, before any file is read
+  checkGenre(m, req.genre, req.variant); // an unknown genre fails here, before any file is read
   const T = m.past;
   if (!Number.isInteger(req.frames) || req.frames < T) throw new Error(`cannot generate ${req.frames} frames: the seed alone is ${T} frames (${T / m.fps} s)`);
   checkFeatures(req.features, m);
   return m;
+}
+
+/** manifest, genre, variant -> throws a clear error listing the genres for an unknown one: those with units (and
+ * auto, all) in beat time, the manifest's genres for a frame-time variant (any of those too: they dance it on the
+ * all-genre bank) */
+export function checkGenre(m: Manifest, genre: string, variant: Variant): void {
+  if (!usesBeatTime(m, variant)) {
+    if (genre !== AUTO && !m.genres[genre] && !danceGenres(m).includes(genre)) genreFiles(m, genre);
+    return;
+  }
+  const known = [AUTO, 'all', ...danceGenres(m)];
+  if (!known.includes(genre)) throw new Error(`unknown genre "${genre}": choose one of ${known.join(', ')}`);
 }
 
 // (store, variant, beat time?) -> each graph's path for the messages (its model set's folder; the beat-time dance's
@@ -236,7 +290,7 @@ interface Stepper {
   clip: Float32Array;
   song: Float32Array | null; // the predictor's music input (null in beat time)
   named: GraphNames;
-  predictor: Session;
+  predictor: Session | null; // null: a pack's rules choose
   rb: Session | null;
   tb: Session | null;
   past: Float32Array;
@@ -255,7 +309,7 @@ interface Stepper {
 }
 
 interface Loaded {
-  predictor: Session;
+  predictor: Session | null;
   rb: Session | null;
   tb: Session | null;
   banks: Banks | null;
@@ -309,30 +363,29 @@ function stepper(store: ModelStore, req: GenerateRequest, l: Loaded): Stepper {
   };
 }
 
-// (stepper, the genre's seed, the units' frames, take) -> the beat-time plan of units on the song's grid; each unit is
-// chosen from the plan's past (with TB's prior) and the music around its first beat
-function beatPlan(s: Stepper, seed: Float32Array, units: Float32Array, take: number): Planner {
+// (stepper, grid, genre, the genre's seed, a pack's library or the beat-time table's frames, take) -> the beat-time
+// plan of units on the song's grid; each unit is chosen from the plan's past (with TB's prior) and the music around
+// its first beat by the chooser graph, or by the pack's rules
+function beatPlan(s: Stepper, grid: FrameGrid, genre: string, seed: Float32Array, pack: UnitLibrary | null, units: Float32Array | null, take: number): Planner {
   const { m, req } = s;
   const bt = m.beatTime!;
-  const lib: UnitLibrary = { units: bt.table, data: units, genreBpm: bt.genreBpm, meter: bt.meter, temperature: bt.temperature, echo: bt.echo };
+  const lib: UnitLibrary = pack ?? { units: bt.table, data: units!, genreBpm: bt.genreBpm, meter: bt.meter, temperature: bt.temperature, echo: bt.echo };
   const normal = new Float32Array(1),
     takeNoise = new TakeNoise(take);
-  const sg = req.grid ? { grid: req.grid, bpm: 0, meter: req.grid.meter, clearBeat: true } : songGrid(req.features, m.fps);
-  req.onGrid?.({ bpm: sg.bpm, meter: sg.meter, clearBeat: sg.clearBeat });
   const plan: Planner = new Planner(
     lib,
     req.features.data,
     req.features.frames,
     m.featureDim,
-    sg.grid,
+    grid,
     req.seed ?? seed,
     req.frames,
-    req.genre,
+    genre,
     () => {
       takeNoise.fill(normal);
       return normal[0];
     },
-    chooser(s, () => plan.frames),
+    pack ? null : chooser(s, () => plan.frames),
   );
   return plan;
 }
@@ -352,7 +405,7 @@ function chooser(s: Stepper, planFrames: () => number): Choose {
     choicePast.set(p);
     choiceMusic.set(music);
     const prior = (await tb!.run({ past: choicePastT, keys: s.keysT!, values: s.valuesT! })).prior;
-    const logits = await run(predictor, { motion: choicePastT, music: choiceMusicT, prior }, 'logits');
+    const logits = await run(predictor!, { motion: choicePastT, music: choiceMusicT, prior }, 'logits');
     checkFinite(logits, named.pred, planFrames(), 0);
     return logits;
   };
@@ -391,7 +444,7 @@ async function predicted(s: Stepper, t: number, n: number): Promise<Float32Array
     checkFinite(out.prior.data as Float32Array, s.named.tb, t, n);
     prior = out.prior;
   }
-  const fresh = await run(s.predictor, stepFeeds<unknown>(s.pastT, s.musicT, prior, s.noise), 'future'); // [K, D] relative to frame t-T
+  const fresh = await run(s.predictor!, stepFeeds<unknown>(s.pastT, s.musicT, prior, s.noise), 'future'); // [K, D] relative to frame t-T
   checkFinite(fresh, s.named.pred, t, n);
   return fresh;
 }

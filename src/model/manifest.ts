@@ -53,6 +53,65 @@ export interface Manifest {
   /** "anchors": initializers the predictors share (their anchor futures and starts), stored once in `file` as ONNX
    * external data that each of `graphs` reads (train/nonstop/ship/store.py); null: every graph holds its own */
   anchors: Anchors | null;
+  /** "packs": the genres whose units are fetched apart, when the genre is picked (unit-pack.ts); null: none */
+  packs: Packs | null;
+}
+
+/** One genre's pack: its units' file and table, its seed, tempo and meter (train/nonstop/ship/aist_units.py). */
+export interface PackGenre {
+  units: string; // packs/<genre>.bin
+  seed: string; // packs/<genre>.seed.bin, a [past, 219] float32 seed as the genres' seeds
+  bpm: number; // the units' median tempo
+  meter: number;
+  source: string; // where the motion comes from, for the credits
+  table: { tag: string; beats: number; bar: number; period: number; offset: number; stored: number; phase: number; frames: number; energy: number }[];
+}
+
+export interface Packs {
+  step: number; // stored frames: every step-th
+  frame: number; // float16 values a stored frame (24 quaternions + the root)
+  genres: Record<string, PackGenre>;
+}
+
+const PACK_COLUMNS = ['tag', 'beats', 'bar', 'period', 'offset', 'stored', 'phase', 'frames', 'energy'];
+
+// value (absent = none) -> the packs, or ManifestError naming the bad field (a genre without units among them)
+function packs(source: string, v: unknown): Packs | null {
+  if (v === undefined || v === null) return null;
+  const p = obj(source, 'packs', v);
+  if (p.dtype !== 'float16') throw new ManifestError(source, `"packs.dtype" must be "float16", got ${JSON.stringify(p.dtype)}`);
+  if (JSON.stringify(p.columns) !== JSON.stringify(PACK_COLUMNS)) throw new ManifestError(source, `"packs.columns" must be ${JSON.stringify(PACK_COLUMNS)}`);
+  const genres: Record<string, PackGenre> = {};
+  for (const [g, e] of Object.entries(obj(source, 'packs.genres', p.genres))) {
+    const ge = obj(source, `packs.genres.${g}`, e);
+    const rows = ge.table;
+    if (!Array.isArray(rows) || rows.length === 0) throw new ManifestError(source, `"packs.genres.${g}.table" must be a non-empty list of units: the genre "${g}" has none`);
+    const table = rows.map((r, i) => {
+      const at = `packs.genres.${g}.table[${i}]`;
+      if (!Array.isArray(r) || r.length !== PACK_COLUMNS.length || typeof r[0] !== 'string') throw new ManifestError(source, `"${at}" must be [${PACK_COLUMNS.join(', ')}]`);
+      const [tag, beats, bar, period, offset, stored, phase, frames, energy] = r;
+      return {
+        tag,
+        beats: int(source, `${at}.beats`, beats),
+        bar: count(source, `${at}.bar`, bar),
+        period: num(source, `${at}.period`, period),
+        offset: count(source, `${at}.offset`, offset),
+        stored: int(source, `${at}.stored`, stored),
+        phase: count(source, `${at}.phase`, phase),
+        frames: int(source, `${at}.frames`, frames),
+        energy: num(source, `${at}.energy`, energy),
+      };
+    });
+    genres[g] = {
+      units: file(source, `packs.genres.${g}.units`, ge.units),
+      seed: file(source, `packs.genres.${g}.seed`, ge.seed),
+      bpm: num(source, `packs.genres.${g}.bpm`, ge.bpm),
+      meter: int(source, `packs.genres.${g}.meter`, ge.meter),
+      source: typeof ge.source === 'string' ? ge.source : '',
+      table,
+    };
+  }
+  return { step: int(source, 'packs.step', p.step), frame: int(source, 'packs.frame', p.frame), genres };
 }
 
 export interface Anchors {
@@ -326,6 +385,7 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
     freezing: { poseThreshold, transThreshold, groundTruthRate },
     beatTime: beatTime(source, m.beat_time, { rb, tb, banks: Object.fromEntries(Object.entries(genres).map(([g, f]) => [g, f.bank])) }),
     anchors: anchors(source, m.anchors),
+    packs: packs(source, m.packs),
   };
 }
 

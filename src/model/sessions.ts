@@ -5,6 +5,7 @@
 import type * as OrtModule from 'onnxruntime-web';
 import type { Manifest } from './manifest.ts';
 import { type Banks, readBanks, readSeed, readUnits } from './seed.ts';
+import { type PackLibrary, readPack } from './unit-pack.ts';
 
 export type Ort = typeof OrtModule;
 export type Session = OrtModule.InferenceSession;
@@ -30,6 +31,8 @@ export interface ModelStore {
   banks(file: string): Promise<Banks>;
   seed(file: string): Promise<Float32Array>;
   units(file: string): Promise<Float32Array>;
+  /** a pack genre's units (manifest "packs"), fetched and decoded once */
+  pack(genre: string): Promise<PackLibrary>;
 }
 
 /** (graph kind, manifest) -> the input names and output name that graph must have. */
@@ -116,6 +119,12 @@ export function openModels(ort: Ort, manifest: Manifest, load: LoadFile, folder 
     banks: (file) => once(`b:${file}`, async () => readBanks(await fetchBytes(load, file, folder), manifest, file, folder)),
     seed: (file) => once(`z:${file}`, async () => readSeed(await fetchBytes(load, file, folder), manifest, file, folder)),
     units: (file) => once(`u:${file}`, async () => readUnits(await fetchBytes(load, file, folder), manifest, file, folder)),
+    pack: (genre) =>
+      once(`p:${genre}`, async () => {
+        const g = manifest.packs?.genres[genre];
+        if (!g) throw new Error(`${folder}/manifest.json: the genre "${genre}" has no unit pack ("packs.genres")`);
+        return readPack(await fetchBytes(load, g.units, folder), manifest.packs!, genre, g, `${folder}/${g.units}`);
+      }),
   };
 }
 

@@ -18,5 +18,8 @@ export interface UnitLibrary {
   genreBpm: Record<string, number>; // each genre's tempo (and 'all')
   meter: Record<string, number>;
   temperature: number;
-  echo: number; // the bar echo's weight in the logits (manifest beat_time.echo)
+  echo: number; // the bar echo's weight in the logits (manifest beat_time.echo; a pack's: spec/motion.json packs)
+  /** a pack's units (unit-pack.ts): each one's mean joint speed; set, the plan chooses by the pack's rules
+   * (pack-rules.ts) rather than a chooser graph */
+  energy?: Float64Array;
 }

@@ -70,6 +70,9 @@ function fakeStore(m: Manifest) {
     banks: async () => ({ B: nz, K: nz, V: nz }),
     seed: async () => seed,
     units: async () => new Float32Array(0),
+    pack: async () => {
+      throw new Error('no packs in this store');
+    },
   };
   return { store, calls };
 }

@@ -60,8 +60,8 @@ def cli_command(
         cmd += ["--features", absolute(features)]
     if models is not None:
         cmd += ["--models", str(Path(models).resolve())]
-    if genre:
-        cmd += ["--genre", genre]
+    # the Tang evaluation dances the Tang genres by tempo ("all", as models 0.8 did), not the CLI's Auto
+    cmd += ["--genre", genre or "all"]
     if seed is not None:
         cmd += ["--seed", absolute(seed)]
     if start is not None:

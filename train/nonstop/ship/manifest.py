@@ -101,6 +101,8 @@ def parse(m, source="models/manifest.json") -> dict:
         _beat_time(source, m["beat_time"])
     if m.get("anchors") is not None:
         _anchors(source, m["anchors"])
+    if m.get("packs") is not None:
+        _packs(source, m["packs"])
     return m
 
 
@@ -337,6 +339,31 @@ def _beat_time(source, v) -> None:
     for field in ("genre_bpm", "meter"):
         for k, x in _obj(source, f"beat_time.{field}", b.get(field)).items():
             _num(source, f"beat_time.{field}.{k}", x)
+
+
+PACK_COLUMNS = ["tag", "beats", "bar", "period", "offset", "stored", "phase", "frames", "energy"]  # ship.aist_units
+
+
+def _packs(source, v) -> None:
+    p = _obj(source, "packs", v)
+    _int(source, "packs.step", p.get("step"))
+    _int(source, "packs.frame", p.get("frame"))
+    if p.get("dtype") != "float16":
+        raise ManifestError(source, f'"packs.dtype" must be "float16", got {json.dumps(p.get("dtype"))}')
+    if p.get("columns") != PACK_COLUMNS:
+        raise ManifestError(source, f'"packs.columns" must be {PACK_COLUMNS}')
+    for g, e in _obj(source, "packs.genres", p.get("genres")).items():
+        e = _obj(source, f"packs.genres.{g}", e)
+        for k in ("units", "seed"):
+            _file(source, f"packs.genres.{g}.{k}", e.get(k))
+        _num(source, f"packs.genres.{g}.bpm", e.get("bpm"))
+        _int(source, f"packs.genres.{g}.meter", e.get("meter"))
+        rows = e.get("table")
+        if not isinstance(rows, list) or not rows:
+            raise ManifestError(source, f'"packs.genres.{g}.table" must be a non-empty list of units: the genre has none')
+        for i, r in enumerate(rows):
+            if not isinstance(r, list) or len(r) != len(PACK_COLUMNS) or not isinstance(r[0], str):
+                raise ManifestError(source, f'"packs.genres.{g}.table[{i}]" must be [{", ".join(PACK_COLUMNS)}]')
 
 
 def _anchors(source, v) -> None:

@@ -1,0 +1,114 @@
+// The rules that choose among a pack's units (the AIST++ genres: manifest "packs", spec/motion.json "packs"): no
+// network scores these units yet, so every part of the choice is one of these rules, each named here.
+//   const lv = packLevel(songBpm, lib.units);             // the song's beat level and the units that play at it
+//   entryLogits(plan, T, framesPerBeat, lib, out);        // continuity: the plan's last pose and velocity vs each entry
+//   energyLogits(loudness, lib.energy, out);              // the music's part: loud bars get the genre's big units
+// The Planner (beat-time.ts) adds the bar echo and draws the take's next normal over them, each unit once before any
+// unit again.
+
+import spec from '../../spec/motion.json';
+import { DIM as D } from '../motion/motion.ts';
+import type { Unit } from './units.ts';
+
+const RULES = spec.packs;
+const SLOWEST = spec.warp.slowest,
+  FASTEST = spec.warp.fastest;
+/** the bar echo's weight among a pack's rules (spec/motion.json packs.echo_weight; the Tang units' is the manifest's) */
+export const PACK_ECHO: number = RULES.echo_weight;
+const LEVELS = [1, 0.5, 2]; // the song's beats, every other beat, half beats: ties go to the first
+
+/** the beat level a pack dances a song at: k (1/2, 1, 2), the units whose own tempo fits song BPM x k within the
+ * warp range (spec/motion.json "warp"), and whether none did and the nearest were taken instead */
+export interface PackLevel {
+  k: number;
+  fits: Uint8Array;
+  outside: boolean;
+}
+
+/** song tempo, units -> the level at which the most units fit the warp range (the beats first, then every other beat,
+ * then half beats, on a tie); where none fits at any level, the level and the quarter of the units nearest in tempo
+ * (outside: true) */
+export function packLevel(songBpm: number, units: Unit[], fps = 60): PackLevel {
+  const bpm = units.map((u) => (60 * fps) / u.period);
+  let best: PackLevel | null = null,
+    bestN = 0;
+  for (const k of LEVELS) {
+    const fits = Uint8Array.from(bpm, (b) => (SLOWEST <= (songBpm * k) / b && (songBpm * k) / b <= FASTEST ? 1 : 0));
+    const n = fits.reduce((a, x) => a + x, 0);
+    if (n > bestN) [best, bestN] = [{ k, fits, outside: false }, n];
+  }
+  if (best) return best;
+  // nothing fits: the level whose tempo is nearest the units' median, and the quarter of units nearest it
+  const sorted = [...bpm].sort((a, b) => a - b);
+  const mid = sorted[Math.floor(sorted.length / 2)];
+  const k = LEVELS.reduce((a, x) => (Math.abs(Math.log((songBpm * x) / mid)) < Math.abs(Math.log((songBpm * a) / mid)) ? x : a));
+  const dist = bpm.map((b) => Math.abs(Math.log((songBpm * k) / b)));
+  const cut = [...dist].sort((a, b) => a - b)[Math.max(Math.floor(dist.length / 4) - 1, 0)];
+  return { k, fits: Uint8Array.from(dist, (d) => (d <= cut ? 1 : 0)), outside: true };
+}
+
+// frame data at frame f (its offset o = f * D) -> the pose the entry rule compares: the root's tilt (its rotation's
+// middle row, unchanged by a turn about y) and the 23 body joints' rotations
+function poseDistance(a: Float32Array, oa: number, b: Float32Array, ob: number): number {
+  let s = 0;
+  for (let d = 3; d < 6; d++) s += (a[oa + d] - b[ob + d]) ** 2;
+  for (let d = 9; d < D - 3; d++) s += (a[oa + d] - b[ob + d]) ** 2;
+  return s;
+}
+
+// the same on velocities: (a[f] - a[f-1]) x pa against (b[g] - b[g-1]) x pb, each per beat
+function velocityDistance(a: Float32Array, oa: number, pa: number, b: Float32Array, ob: number, pb: number): number {
+  let s = 0;
+  const one = (d: number) => ((a[oa + d] - a[oa - D + d]) * pa - (b[ob + d] - b[ob - D + d]) * pb) ** 2;
+  for (let d = 3; d < 6; d++) s += one(d);
+  for (let d = 9; d < D - 3; d++) s += one(d);
+  return s;
+}
+
+/** plan frames, its length T, its frames a beat now, the units and their frames -> out[u] = -(pose distance +
+ * velocity_weight x velocity distance) / entry_temperature between the plan's last frame and unit u's first beat
+ * (its frame 1): a unit that starts where the dance is and moving as it moves needs the least blend at the seam */
+export function entryLogits(plan: Float32Array, T: number, perBeat: number, units: Unit[], data: Float32Array, out: Float64Array): void {
+  const o = (T - 1) * D;
+  for (let u = 0; u < units.length; u++) {
+    const e = (units[u].offset + 1) * D;
+    const d = poseDistance(plan, o, data, e) + RULES.velocity_weight * velocityDistance(plan, o, perBeat, data, e, units[u].period);
+    out[u] = -d / RULES.entry_temperature;
+  }
+}
+
+/** each unit's energy (its mean joint speed), the music's loudness over the coming unit as a z-score against the
+ * song's bars -> out[u] += energy_weight x z x the unit's z-score among the pack's units: a loud stretch draws the
+ * genre's bigger moves and a quiet one its calmer ones */
+export function energyLogits(z: number, energy: Float64Array, out: Float64Array): void {
+  let m = 0,
+    v = 0;
+  for (const e of energy) m += e / energy.length;
+  for (const e of energy) v += (e - m) ** 2 / energy.length;
+  const sd = Math.sqrt(v) || 1;
+  for (let u = 0; u < energy.length; u++) out[u] += RULES.energy_weight * z * ((energy[u] - m) / sd);
+}
+
+/** song features (frames x dim), the loudness column, the frames of each bar's first beat -> each bar's mean
+ * loudness, and a function from a frame span to its loudness as a z-score against those bars */
+export function loudness(feat: Float32Array, frames: number, dim: number, barFrames: ArrayLike<number>): (f0: number, f1: number) => number {
+  const col = RULES.loudness_column;
+  const mean = (f0: number, f1: number) => {
+    const a = Math.max(Math.floor(f0), 0),
+      b = Math.min(Math.ceil(f1), frames);
+    let s = 0;
+    for (let f = a; f < b; f++) s += feat[f * dim + col];
+    return b > a ? s / (b - a) : NaN;
+  };
+  const bars: number[] = [];
+  for (let i = 0; i + 1 < barFrames.length; i++) {
+    const x = mean(barFrames[i], barFrames[i + 1]);
+    if (Number.isFinite(x)) bars.push(x);
+  }
+  const m = bars.reduce((a, x) => a + x, 0) / Math.max(bars.length, 1);
+  const sd = Math.sqrt(bars.reduce((a, x) => a + (x - m) ** 2, 0) / Math.max(bars.length, 1)) || 1;
+  return (f0, f1) => {
+    const x = mean(f0, f1);
+    return Number.isFinite(x) ? Math.max(Math.min((x - m) / sd, RULES.z_clip), -RULES.z_clip) : 0;
+  };
+}
