@@ -6,10 +6,13 @@
 
 import { readdirSync, readFileSync, statSync } from 'node:fs';
 import { join, relative } from 'node:path';
+import { danceGenres } from '../src/model/genres.ts';
 import { filesFor, type Manifest, parseManifest } from '../src/model/manifest.ts';
 
-/** The most the page should fetch of models/ before its first moving frame, and the most models/ should ship. */
-export const GOAL_BYTES = 15e6;
+/** The most the page should fetch of models/ before its first moving frame, for any genre (issue 28: each genre's
+ * files are fetched when it is picked, so the build may ship more than this; it ships no file the page cannot
+ * fetch). */
+export const GOAL_BYTES = 10e6;
 
 /** (manifest, genre) -> the files the page fetches before the app variant's first moving frame, relative to models/:
  * its graphs, the genre's seed and banks, and in beat time the units (and any file a graph reads as external data). */
@@ -36,6 +39,7 @@ export function shippedFiles(models: string): string[] {
 export interface ModelBytes {
   firstFrame: number; // bytes of firstFrameFiles
   firstFrameFiles: string[];
+  largest: { genre: string; bytes: number }; // the genre whose first moving frame needs the most
   models: number; // bytes of shippedFiles
   goal: number; // GOAL_BYTES
 }
@@ -45,9 +49,12 @@ export function modelBytes(models: string, genre = 'all'): ModelBytes {
   const m = parseManifest(JSON.parse(readFileSync(join(models, 'manifest.json'), 'utf8')), join(models, 'manifest.json'));
   const size = (f: string) => statSync(join(models, f)).size;
   const files = firstFrameFiles(m, genre);
+  const bytesOf = (g: string) => firstFrameFiles(m, g).reduce((n, f) => n + size(f), 0);
+  const largest = ['all', ...danceGenres(m)].map((g) => ({ genre: g, bytes: bytesOf(g) })).reduce((a, b) => (b.bytes > a.bytes ? b : a));
   return {
-    firstFrame: files.reduce((n, f) => n + size(f), 0),
+    firstFrame: bytesOf(genre),
     firstFrameFiles: files,
+    largest,
     models: shippedFiles(models).reduce((n, f) => n + size(f), 0),
     goal: GOAL_BYTES,
   };

@@ -44,7 +44,7 @@ export type BenchResults = {
   draw: { gpuMs: number; planeMs: number; cpuMs: number; size: number[]; software: boolean; cpuSkin: boolean; triangles: number; floor: string };
   /** models: every model file the build ships; firstFrame: what the page fetches of them before its first moving frame
    * (bench/bytes.ts; absent in results of models before 0.8.2); goal: the most each should be */
-  bytes: { models: number; ortWasm: number; firstFrame?: number; goal?: number };
+  bytes: { models: number; ortWasm: number; firstFrame?: number; goal?: number; largest?: { genre: string; bytes: number } };
 };
 
 // one printed row: what was measured, the figure, its target ('' for none), and whether the figure meets it
@@ -114,16 +114,19 @@ export function benchRows(r: BenchResults): Row[] {
     { what: `peak memory, ${long} s song (page+worker)`, value: w.peakBytes ? `${(w.peakBytes / 2 ** 20).toFixed(0)} MiB` : 'n/a', target: '' },
     { what: `  ${long} s song: generation total`, value: `${(w.long.totalMs / 1000).toFixed(1)} s`, target: '' },
     {
-      what: 'model files fetched before the first moving frame (app variant, one genre)',
-      value: r.bytes.firstFrame === undefined ? '-' : mb(r.bytes.firstFrame),
+      what: 'model files fetched before the first moving frame (app variant, the Tang genres / the largest genre)',
+      value:
+        r.bytes.firstFrame === undefined
+          ? '-'
+          : `${mb(r.bytes.firstFrame)} / ${r.bytes.largest ? `${mb(r.bytes.largest.bytes)} (${r.bytes.largest.genre})` : '-'}`,
       target: r.bytes.goal === undefined ? '' : `<= ${mb(r.bytes.goal)}`,
-      met: r.bytes.firstFrame === undefined || r.bytes.goal === undefined ? undefined : r.bytes.firstFrame <= r.bytes.goal,
+      met:
+        r.bytes.firstFrame === undefined || r.bytes.goal === undefined ? undefined : Math.max(r.bytes.firstFrame, r.bytes.largest?.bytes ?? 0) <= r.bytes.goal,
     },
     {
-      what: 'model files the build ships (all genres and variants) / ort wasm',
+      what: 'model files the build ships (all genres and variants, each fetched when picked) / ort wasm',
       value: `${mb(r.bytes.models)} / ${(r.bytes.ortWasm / 1e6).toFixed(1)} MB`,
-      target: r.bytes.goal === undefined ? '' : `<= ${mb(r.bytes.goal)} (models)`,
-      met: r.bytes.goal === undefined ? undefined : r.bytes.models <= r.bytes.goal,
+      target: '',
     },
   ];
 }

@@ -204,7 +204,7 @@ async function main() {
   const b = bytes(models);
   process.stdout.write(
     `models ${manifest.version}: the page fetches ${(b.firstFrame / 1e6).toFixed(2)} MB of models/ before its first moving frame ` +
-      `(${b.firstFrameFiles.join(', ')}); the build ships ${(b.models / 1e6).toFixed(2)} MB of model files; goal <= ${GOAL_BYTES / 1e6} MB each\n`,
+      `(${b.firstFrameFiles.join(', ')}); the build ships ${(b.models / 1e6).toFixed(2)} MB of model files; the largest genre's first moving frame needs ${(b.largest.bytes / 1e6).toFixed(2)} MB (${b.largest.genre}); goal <= ${GOAL_BYTES / 1e6} MB before it\n`,
   );
   const out = mkdtempSync(join(tmpdir(), 'nonstop-bench-'));
   const dist = join(out, 'dist');

@@ -116,6 +116,9 @@ function createHook({ status, stageView, playback, session, song }: HookParts) {
     get grid() {
       return session.grid;
     },
+    get genre() {
+      return session.genre;
+    },
   };
 }
 

@@ -8,7 +8,8 @@ import type { Features } from '../audio/features.ts';
 import type { BeatGrid } from '../audio/grid.ts';
 import type { ModelSet } from '../model/assets.ts';
 import { loadManifest, prepare } from '../model/client.ts';
-import { framesForSong } from '../model/generate.ts';
+import { framesForSong, type GenreChoice } from '../model/generate.ts';
+import { AUTO, danceGenres } from '../model/genres.ts';
 import type { Manifest, Variant } from '../model/manifest.ts';
 import { FPS, type MotionClip } from '../motion/motion.ts';
 import { createMeter, type Meter, TRACKS, type Track } from '../ui/meter.ts';
@@ -29,6 +30,8 @@ export interface Session extends DanceView {
   readonly firstFramesAt: number | null;
   /** what Nonstop's dance follows (beat time), from its last run */
   readonly grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null;
+  /** the genre Nonstop's last run danced (Auto's pick and why) */
+  readonly genre: GenreChoice | null;
   /** prepared workers waiting for a Dance */
   readonly warm: Readonly<Record<Track, boolean>>;
   /** what the A/B's other track dances */
@@ -80,6 +83,7 @@ export function createSession(els: Elements, status: Status, playback: Playback,
     comparison: DEFAULT_COMPARISON,
     warm: { nonstop: false, compare: false },
     grid: null,
+    genre: null,
     danceAt: null,
     firstFramesAt: null,
     autoPlayed: false,
@@ -141,7 +145,7 @@ function warmUp(st: State): void {
   )
     return;
   const { els, warm } = st;
-  const genre = els.genre.value || 'all',
+  const genre = els.genre.value || AUTO,
     compared = st.comparison;
   const ready = (t: Track) => () => {
     if (els.genre.value === genre && (t === 'nonstop' || st.comparison === compared)) warm[t] = true;
@@ -170,7 +174,7 @@ function dance(st: State): void {
   st.frames = framesForSong(song.audio.samples.length, song.audio.sampleRate, st.manifest.fps);
   st.meter?.reset(song.audio.duration);
   st.onDanced(false);
-  const genre = st.els.genre.value || 'all';
+  const genre = st.els.genre.value || AUTO;
   st.status.phase = 'features';
   st.status.progress('Listening to the music…', 0.03);
   // The comparison starts when Nonstop has danced the whole song, so that Nonstop has the CPU to itself beside the
@@ -245,9 +249,8 @@ async function setUp(st: State): Promise<void> {
     fail(st, new Error(`The dance models could not be loaded: ${(e as Error).message}`));
     return;
   }
-  for (const g of Object.keys(manifest.genres)
-    .filter((g) => g !== 'all')
-    .sort()) {
+  // exactly the genres that have units (Auto, the first option, is in the page already)
+  for (const g of danceGenres(manifest)) {
     const o = document.createElement('option');
     o.value = g;
     o.textContent = g;
@@ -287,6 +290,9 @@ function sessionOf(st: State): Session {
     },
     get grid() {
       return st.grid;
+    },
+    get genre() {
+      return st.genre;
     },
     get warm() {
       return st.warm;

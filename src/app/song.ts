@@ -6,7 +6,8 @@
 import type { Features } from '../audio/features.ts';
 import type { BeatGrid } from '../audio/grid.ts';
 import { songFeatures } from '../model/client.ts';
-import { checkSong, MAX_SECONDS, MIN_SECONDS } from '../model/generate.ts';
+import { checkSong, type GenreChoice, MAX_SECONDS, MIN_SECONDS } from '../model/generate.ts';
+import { AUTO } from '../model/genres.ts';
 import { decodeSong, SONG_TYPES, type Song } from '../ui/song.ts';
 import type { PageElements } from './dom.ts';
 import { mmss } from './panel.ts';
@@ -40,6 +41,16 @@ export interface SongIntake {
 /** Nonstop's beat time for a song -> the message the page shows for it (null when the song has a clear beat). */
 export function beatMessage(grid: Pick<BeatGrid, 'clearBeat'>): string | null {
   return grid.clearBeat ? null : 'No clear beat in this song: Nonstop dances to a steady 120 BPM instead.';
+}
+
+/** What the page says of the genre danced: Auto's pick and why, and a beat level other than the song's own. */
+export function genreMessage(g: Pick<GenreChoice, 'asked' | 'genre' | 'why' | 'level' | 'outside'>): string | null {
+  const parts: string[] = [];
+  if (g.asked === AUTO) parts.push(`Auto picked ${g.genre}: ${g.why}.`);
+  if (g.level === 0.5) parts.push(`The song is fast for ${g.genre}: it is danced at half time, on every other beat.`);
+  if (g.level === 2) parts.push(`The song is slow for ${g.genre}: it is danced at double time, on half beats.`);
+  if (g.outside) parts.push(`No ${g.genre} unit fits this tempo: the nearest play faster or slower than they were danced.`);
+  return parts.length ? parts.join(' ') : null;
 }
 
 type Elements = Pick<PageElements, 'drop' | 'file' | 'dropTitle' | 'dropSub' | 'limits'>;

@@ -5,13 +5,14 @@ import type { Features } from '../audio/features.ts';
 import type { BeatGrid } from '../audio/grid.ts';
 import type { ModelSet } from '../model/assets.ts';
 import { type GenerationCallbacks, type Phase, startGeneration } from '../model/client.ts';
+import type { GenreChoice } from '../model/generate.ts';
 import type { Manifest, Variant } from '../model/manifest.ts';
 import { DIM } from '../motion/motion.ts';
 import type { Meter, Track } from '../ui/meter.ts';
 import type { Song } from '../ui/song.ts';
 import type { Run } from './dance-view.ts';
 import type { Playback } from './playback.ts';
-import { beatMessage } from './song.ts';
+import { beatMessage, genreMessage } from './song.ts';
 import type { Status } from './status.ts';
 
 /** A run of one track: its frames as they arrive, and how to stop its workers. */
@@ -28,6 +29,7 @@ export interface RunContext {
   readonly frames: number;
   readonly shown: Track;
   grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null;
+  genre: GenreChoice | null; // the genre Nonstop danced (Auto's pick), once the song is known
   firstFramesAt: number | null;
   autoPlayed: boolean;
   compareMayLoad: boolean;
@@ -66,6 +68,13 @@ function runCallbacks(ctx: RunContext, run: Job, { track, label }: RunOf, onStep
       if (track !== 'nonstop') return;
       ctx.grid = g;
       const note = beatMessage(g);
+      if (note) ctx.status.say(note, 'info');
+    },
+    onGenre(g) {
+      if (track !== 'nonstop') return;
+      ctx.genre = g;
+      // after the grid's note, which it keeps
+      const note = [ctx.grid && beatMessage(ctx.grid), genreMessage(g)].filter(Boolean).join(' ');
       if (note) ctx.status.say(note, 'info');
     },
     onFrames(start, data) {

@@ -373,7 +373,7 @@ export class Planner {
   private readonly loud: ((f0: number, f1: number) => number) | null = null;
 
   constructor(
-    private readonly lib: UnitLibrary,
+    readonly lib: UnitLibrary,
     private readonly feat: Float32Array,
     private readonly featFrames: number,
     private readonly featDim: number,

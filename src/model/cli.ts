@@ -17,7 +17,7 @@ import type { BeatGrid } from '../audio/grid.ts';
 import { decodeNpy } from '../audio/npy.ts';
 import { toBvh } from '../export/bvh.ts';
 import { freezing } from '../motion/freezing.ts';
-import { checkGenre, checkSong, frameGenre, framesForSong, type GenreChoice, generateClip, MAX_SECONDS, preload } from './generate.ts';
+import { checkGenre, checkSong, type DancedUnit, frameGenre, framesForSong, type GenreChoice, generateClip, MAX_SECONDS, preload } from './generate.ts';
 import { AUTO } from './genres.ts';
 import { isVariant, type Manifest, ManifestError, parseManifest, type Variant } from './manifest.ts';
 import { MAX_TAKE } from './noise.ts';
@@ -250,6 +250,7 @@ async function main(args: Args) {
   const tGen = performance.now();
   let grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'> | null = null;
   let danced: GenreChoice | null = null;
+  let units: DancedUnit[] = [];
   const clip = await generateClip(store, {
     features,
     frames,
@@ -260,6 +261,7 @@ async function main(args: Args) {
     onProgress: (d, t) => show('dance', d, t),
     onGrid: (g) => (grid = g),
     onGenre: (g) => (danced = g),
+    onUnits: (u) => (units = u),
   });
   const tDone = performance.now();
 
@@ -281,6 +283,7 @@ async function main(args: Args) {
     genre_why: (danced as GenreChoice | null)?.why ?? null,
     beat_level: (danced as GenreChoice | null)?.level ?? null,
     outside_warp: (danced as GenreChoice | null)?.outside ?? false,
+    units,
     variant,
     models: manifest.version,
     seconds,

@@ -6,7 +6,7 @@
 import type { Features } from '../audio/features.ts';
 import type { BeatGrid } from '../audio/grid.ts';
 import { bundledManifest, type ModelSet } from './assets.ts';
-import { checkSong, framesForSong } from './generate.ts';
+import { checkSong, framesForSong, type GenreChoice } from './generate.ts';
 import type { Manifest, Variant } from './manifest.ts';
 import { checkTake } from './noise.ts';
 
@@ -15,7 +15,7 @@ export type Phase = 'features' | 'models' | 'generate';
 export interface GenerationInput {
   samples: Float32Array; // mono, decoded in the page
   sampleRate: number;
-  genre: string; // a manifest genre or 'all'
+  genre: string; // a genre with units, 'auto', or 'all' (generate.ts GenerateRequest)
   set: ModelSet; // the model set that dances
   variant: Variant; // a variant of that set
   name?: string; // file name for error messages
@@ -30,6 +30,8 @@ export interface GenerationCallbacks {
   onDone?(frames: number): void;
   /** beat time: the song's tempo and meter, and whether it has a clear beat */
   onGrid?(grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'>): void;
+  /** beat time: the genre danced (Auto's pick and why) and a pack's beat level */
+  onGenre?(g: GenreChoice): void;
   onError?(err: Error): void;
 }
 
@@ -62,6 +64,7 @@ export type WorkerMessage =
   | { type: 'frames'; start: number; data: Float32Array }
   | { type: 'done'; frames: number }
   | ({ type: 'grid' } & Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'>)
+  | ({ type: 'genre' } & GenreChoice)
   | { type: 'error'; message: string };
 
 /** The manifest of models/, the set the page dances as Nonstop (genres, fps, freezing thresholds, ...). */
@@ -162,6 +165,7 @@ export function startGeneration(input: GenerationInput, cb: GenerationCallbacks)
         cb.onFeatures?.(features);
       } else if (m.type === 'frames') cb.onFrames?.(m.start, m.data);
       else if (m.type === 'grid') cb.onGrid?.(m);
+      else if (m.type === 'genre') cb.onGenre?.(m);
       else if (m.type === 'done') {
         stop();
         cb.onDone?.(m.frames);

@@ -17,8 +17,8 @@ import { NUM_JOINTS } from '../motion/skeleton.ts';
 import { type Choose, dampInto, gridBpm, Planner, seamWeight } from './beat-time.ts';
 import { AUTO, autoGenre, danceGenres, isPack, songTraits } from './genres.ts';
 import { genreFiles, type Manifest, stepGraph, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
-import { PACK_ECHO } from './pack-rules.ts';
 import { checkTake, TakeNoise } from './noise.ts';
+import { PACK_ECHO } from './pack-rules.ts';
 import type { Banks } from './seed.ts';
 import type { ModelStore, Ort, Session } from './sessions.ts';
 import type { UnitLibrary } from './units.ts';
@@ -51,6 +51,9 @@ export interface GenerateRequest {
   onGrid?: (grid: Pick<BeatGrid, 'bpm' | 'meter' | 'clearBeat'>) => void;
   /** beat time: called once with the genre danced (Auto's pick and why), and for a pack the song's beat level */
   onGenre?: (g: GenreChoice) => void;
+  /** beat time: called once the dance is whole, with every unit it danced in order (its genre, and the song frame
+   * where it joined) */
+  onUnits?: (units: DancedUnit[]) => void;
   signal?: AbortSignal;
   out?: Float32Array; // optional frames * 219 buffer to write the clip into
 }
@@ -63,6 +66,14 @@ export interface GenreChoice {
   why: string;
   level: number | null;
   outside: boolean;
+}
+
+/** A unit in a dance: its tag, its genre, the beat of the (levelled) grid it starts on and the frame it joins at. */
+export interface DancedUnit {
+  tag: string;
+  genre: string;
+  beat: number;
+  frame: number;
 }
 
 export interface FrameChunk {
@@ -170,8 +181,7 @@ function loadAll(store: ModelStore, genre: string, variant: Variant) {
     const p = m.packs!.genres[genre];
     return Promise.all([null, null, null, null, store.seed(p.seed), null, store.pack(genre)]);
   }
-  const
-    use = beat ? { rb: true, tb: true } : VARIANT_MODULES[variant],
+  const use = beat ? { rb: true, tb: true } : VARIANT_MODULES[variant],
     g = genreFiles(m, genre);
   const bt = beat ? m.beatTime! : null;
   return Promise.all([
@@ -204,6 +214,14 @@ export function frameGenre(m: Manifest, genre: string, variant: Variant): string
   return m.genres[genre] ? genre : 'all';
 }
 
+/** manifest, genre, variant -> the seed file a dance of it starts from (a pack's own, else the genre's); null for
+ * Auto in beat time, whose genre is known once the song is */
+export function seedFile(m: Manifest, genre: string, variant: Variant): string | null {
+  if (usesBeatTime(m, variant) && genre === AUTO) return null;
+  if (usesBeatTime(m, variant) && isPack(m, genre)) return m.packs!.genres[genre].seed;
+  return genreFiles(m, frameGenre(m, genre, variant)).seed;
+}
+
 /** manifest, genre asked ('auto' included), song -> the genre danced and why (beat time) */
 export function resolveGenre(m: Manifest, asked: string, f: Features, sg: { bpm: number; meter: number; clearBeat: boolean }): { genre: string; why: string } {
   if (asked !== AUTO) return { genre: asked, why: asked === 'all' ? 'the Tang genres by tempo' : 'picked' };
@@ -231,7 +249,23 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
   yield { start: 0, data: clip.subarray(0, m.past * m.dim) };
   if (sg) {
     req.onGrid?.({ bpm: req.grid ? 0 : sg.bpm, meter: sg.meter, clearBeat: sg.clearBeat });
-    s.plan = beatPlan(s, sg.grid, pick.genre, seed, pack ? { ...pack, genreBpm: { [pick.genre]: m.packs!.genres[pick.genre].bpm }, meter: { [pick.genre]: m.packs!.genres[pick.genre].meter }, temperature: 1, echo: PACK_ECHO } : null, units, take);
+    s.plan = beatPlan(
+      s,
+      sg.grid,
+      pick.genre,
+      seed,
+      pack
+        ? {
+            ...pack,
+            genreBpm: { [pick.genre]: m.packs!.genres[pick.genre].bpm },
+            meter: { [pick.genre]: m.packs!.genres[pick.genre].meter },
+            temperature: 1,
+            echo: PACK_ECHO,
+          }
+        : null,
+      units,
+      take,
+    );
     req.onGenre?.({ asked: req.genre, ...pick, level: s.plan.level?.k ?? null, outside: s.plan.level?.outside ?? false });
   }
   for (let t = m.past; t < req.frames; t += m.future) {
@@ -240,6 +274,13 @@ export async function* generate(store: ModelStore, req: GenerateRequest): AsyncG
     await step(s, t, n);
     req.onProgress?.(t + n, req.frames);
     yield { start: t, data: clip.subarray(t * m.dim, (t + n) * m.dim) };
+  }
+  const plan = s.plan;
+  if (plan) {
+    const units = plan.lib.units;
+    req.onUnits?.(
+      plan.drawn.filter((d) => d.frame < req.frames).map((d) => ({ tag: units[d.unit].tag, genre: units[d.unit].genre, beat: d.beat, frame: d.frame })),
+    );
   }
 }
 

@@ -3,9 +3,9 @@
 //   const t = songTraits(features, grid);  // meter, clear beat, tempo at a dancer's level, density, brightness, loudness
 //   autoGenre(t, danceGenres(m))           // -> { genre, why }: the first rule of spec/genres.json that holds
 
-import genreSpec from '../../spec/genres.json';
 import featureSpec from '../../spec/features.json';
-import { FPS, type Features } from '../audio/features.ts';
+import genreSpec from '../../spec/genres.json';
+import { type Features, FPS } from '../audio/features.ts';
 import type { Manifest } from './manifest.ts';
 
 const RULE = genreSpec.auto;

@@ -85,10 +85,12 @@ function packs(source: string, v: unknown): Packs | null {
   for (const [g, e] of Object.entries(obj(source, 'packs.genres', p.genres))) {
     const ge = obj(source, `packs.genres.${g}`, e);
     const rows = ge.table;
-    if (!Array.isArray(rows) || rows.length === 0) throw new ManifestError(source, `"packs.genres.${g}.table" must be a non-empty list of units: the genre "${g}" has none`);
+    if (!Array.isArray(rows) || rows.length === 0)
+      throw new ManifestError(source, `"packs.genres.${g}.table" must be a non-empty list of units: the genre "${g}" has none`);
     const table = rows.map((r, i) => {
       const at = `packs.genres.${g}.table[${i}]`;
-      if (!Array.isArray(r) || r.length !== PACK_COLUMNS.length || typeof r[0] !== 'string') throw new ManifestError(source, `"${at}" must be [${PACK_COLUMNS.join(', ')}]`);
+      if (!Array.isArray(r) || r.length !== PACK_COLUMNS.length || typeof r[0] !== 'string')
+        throw new ManifestError(source, `"${at}" must be [${PACK_COLUMNS.join(', ')}]`);
       const [tag, beats, bar, period, offset, stored, phase, frames, energy] = r;
       return {
         tag,
@@ -389,9 +391,12 @@ export function parseManifest(json: unknown, source = 'models/manifest.json'): M
   };
 }
 
-/** Every file a variant + genre needs, relative to models/. */
+/** Every file a variant + genre needs, relative to models/: in beat time a pack's genre needs its units and seed
+ * alone; a frame-time variant dances a genre without its own bank on the all-genre bank. */
 export function filesFor(m: Manifest, genre: string, variant: Variant): string[] {
-  const g = genreFiles(m, genre);
+  const pack = m.packs?.genres[genre];
+  if (pack && usesBeatTime(m, variant)) return [pack.units, pack.seed];
+  const g = genreFiles(m, m.genres[genre] || !pack ? genre : 'all');
   const use = VARIANT_MODULES[variant];
   if (usesBeatTime(m, variant)) {
     const bt = m.beatTime!;

@@ -8,8 +8,8 @@ import wasmUrl from 'onnxruntime-web/ort-wasm-simd-threaded.wasm?url';
 import { computeFeatures, type Features } from '../audio/features.ts';
 import { bundledManifest, type ModelSet, modelUrls } from './assets.ts';
 import type { ComputeMessage, GenerateMessage, ToWorker, WorkerMessage } from './client.ts';
-import { checkSong, generate, preload } from './generate.ts';
-import { genreFiles, type Variant } from './manifest.ts';
+import { checkSong, generate, preload, seedFile } from './generate.ts';
+import type { Variant } from './manifest.ts';
 import { type ModelStore, type Ort, openModels, urlLoader } from './sessions.ts';
 
 const post = (m: WorkerMessage, transfer: Transferable[] = []) => (self as unknown as Worker).postMessage(m, transfer);
@@ -64,8 +64,10 @@ async function generateJob(msg: GenerateMessage): Promise<void> {
   const loading = job.loading.then(() => {
     loaded = true;
   });
-  // the seed is the first 2 s of the dance and needs no music: show it while features are computed
-  post({ type: 'frames', start: 0, data: (await store.seed(genreFiles(store.manifest, msg.genre).seed)).slice() });
+  // the seed is the first 2 s of the dance and needs no music: show it while features are computed (Auto's genre,
+  // and so its seed, is known only once the song is: it comes with the dance)
+  const seed = seedFile(store.manifest, msg.genre, msg.variant);
+  if (seed) post({ type: 'frames', start: 0, data: (await store.seed(seed)).slice() });
   const features = await featuresArrive;
   if (!loaded) post({ type: 'progress', phase: 'models', done: 0, total: 1 });
   await loading;
@@ -77,9 +79,10 @@ async function generateJob(msg: GenerateMessage): Promise<void> {
     take: msg.take ?? 0,
     onProgress: (done, total) => post({ type: 'progress', phase: 'generate', done, total }),
     onGrid: (g) => post({ type: 'grid', ...g }),
+    onGenre: (g) => post({ type: 'genre', ...g }),
   });
   for await (const c of chunks) {
-    if (c.start === 0) continue; // the seed, posted above
+    if (c.start === 0 && seed) continue; // the seed, posted above
     const data = c.data.slice();
     post({ type: 'frames', start: c.start, data }, [data.buffer]);
   }

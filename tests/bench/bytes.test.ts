@@ -20,6 +20,8 @@ describe('model bytes', () => {
       for (const p of Object.values(m.predictors)) expect(files).not.toContain(p);
     }
     expect(firstFrameFiles(m, 'waltz')).toContain(m.genres.waltz.seed);
+    // a pack's genre: its units and seed alone, no graph
+    for (const [g, p] of Object.entries(m.packs?.genres ?? {})) expect(firstFrameFiles(m, g)).toEqual([p.units, p.seed]);
   });
 
   it('counts those files and every model file the build ships (parity/ stays out of it)', () => {
@@ -32,6 +34,7 @@ describe('model bytes', () => {
     expect(b.models).toBe(shipped.reduce((n, f) => n + size(f), 0));
     expect(b.firstFrame).toBeLessThan(b.models);
     expect(b.goal).toBe(GOAL_BYTES);
+    expect(b.largest.bytes).toBeGreaterThanOrEqual(b.firstFrame);
     console.log(
       `before the first moving frame ${(b.firstFrame / 1e6).toFixed(2)} MB (${b.firstFrameFiles.join(', ')}); shipped ${(b.models / 1e6).toFixed(2)} MB`,
     );

@@ -57,9 +57,17 @@ describe('bench report', () => {
 
   it('the model bytes: fetched before the first moving frame and shipped, beside the goal (none in older results)', () => {
     const row = (r: BenchResults, what: string) => benchRows(r).find((x) => x.what.startsWith(what))!;
-    const withBytes = { ...results, bytes: { models: 29e6, ortWasm: 14848852, firstFrame: 14.66e6, goal: 15e6 } };
-    expect(row(withBytes, 'model files fetched before the first moving frame')).toMatchObject({ value: '14.66 MB', target: '<= 15.00 MB', met: true });
-    expect(row(withBytes, 'model files the build ships')).toMatchObject({ value: '29.00 MB / 14.8 MB', target: '<= 15.00 MB (models)', met: false });
+    const largest = { genre: 'house', bytes: 3.05e6 };
+    const withBytes = { ...results, bytes: { models: 64e6, ortWasm: 14848852, firstFrame: 9.66e6, goal: 10e6, largest } };
+    expect(row(withBytes, 'model files fetched before the first moving frame')).toMatchObject({
+      value: '9.66 MB / 3.05 MB (house)',
+      target: '<= 10.00 MB',
+      met: true,
+    });
+    const over = { ...withBytes, bytes: { ...withBytes.bytes, largest: { genre: 'pop', bytes: 12e6 } } };
+    expect(row(over, 'model files fetched before the first moving frame').met).toBe(false);
+    // what the build ships is fetched a genre at a time: a figure, not a target
+    expect(row(withBytes, 'model files the build ships')).toMatchObject({ value: '64.00 MB / 14.8 MB', target: '' });
     expect(row(results, 'model files fetched before the first moving frame')).toMatchObject({ value: '-', target: '', met: undefined });
   });
 

@@ -84,13 +84,16 @@ describe.skipIf(!HAS_BUILD || !HAS_MODELS)("the A/B's comparison (production bui
     });
     expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
 
-    // before Nonstop's first moving frame: the app variant's files for genre 'all', each once, and nothing of FACT
+    // before Nonstop's first moving frame: the app variant's files for the genre Auto picked, each once, and nothing
+    // of FACT
     const files = await Promise.all(fetched);
     app.ctx.off('response', onResponse);
     const before = files.filter((f) => f.at < movingAt),
       after = files.filter((f) => f.at >= movingAt);
-    const want = modelBytes(MODELS, 'all');
-    expect(new Set(before.map((f) => ours.get(f.hash) ?? fact.get(f.hash)))).toEqual(new Set(firstFrameFiles(manifestOf(MODELS), 'all')));
+    const picked = await page.evaluate(() => window.__nonstop.genre);
+    expect(picked?.asked).toBe('auto');
+    const want = modelBytes(MODELS, picked!.genre);
+    expect(new Set(before.map((f) => ours.get(f.hash) ?? fact.get(f.hash)))).toEqual(new Set(firstFrameFiles(manifestOf(MODELS), picked!.genre)));
     const beforeBytes = before.reduce((n, f) => n + f.bytes, 0);
     console.log(`model bytes fetched before Nonstop's first moving frame: ${(beforeBytes / 1e6).toFixed(2)} MB in ${before.length} files`);
     expect(beforeBytes).toBe(want.firstFrame);

@@ -360,7 +360,9 @@ def _packs(source, v) -> None:
         _int(source, f"packs.genres.{g}.meter", e.get("meter"))
         rows = e.get("table")
         if not isinstance(rows, list) or not rows:
-            raise ManifestError(source, f'"packs.genres.{g}.table" must be a non-empty list of units: the genre has none')
+            raise ManifestError(
+                source, f'"packs.genres.{g}.table" must be a non-empty list of units: the genre has none'
+            )
         for i, r in enumerate(rows):
             if not isinstance(r, list) or len(r) != len(PACK_COLUMNS) or not isinstance(r[0], str):
                 raise ManifestError(source, f'"packs.genres.{g}.table[{i}]" must be [{", ".join(PACK_COLUMNS)}]')
