@@ -92,6 +92,7 @@ export function createSession(els: Elements, status: Status, playback: Playback,
     // comparison is fetched, so Nonstop's first moving frame waits for its own files alone
     compareMayLoad: false,
     warmUp: () => warmUp(st),
+    showGenre: (g) => showGenre(els.genre, g),
     fail: (err) => fail(st, err),
   };
   els.dance.addEventListener('click', () => dance(st));
@@ -238,6 +239,14 @@ function listComparisons(st: State): void {
     st.els.compare.append(o);
   }
   compareWith(st, st.comparison);
+}
+
+// picker, the genre a run dances -> Auto's option names Auto's last pick, and its title says why
+function showGenre(picker: HTMLSelectElement, g: GenreChoice): void {
+  const auto = picker.querySelector<HTMLOptionElement>(`option[value="${AUTO}"]`);
+  if (!auto || g.asked !== AUTO) return;
+  auto.textContent = `Auto (${g.genre})`;
+  auto.title = `Auto picked ${g.genre}: ${g.why}`;
 }
 
 // state -> the manifest loaded: genres in the picker, the meter, workers warming; a clear message when models are missing

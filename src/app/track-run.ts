@@ -35,6 +35,8 @@ export interface RunContext {
   compareMayLoad: boolean;
   onDanced(done: boolean): void;
   warmUp(): void;
+  /** the genre a Nonstop run dances, once it is known (the picker's Auto names it) */
+  showGenre(g: GenreChoice): void;
   fail(err: unknown): void;
 }
 
@@ -73,6 +75,7 @@ function runCallbacks(ctx: RunContext, run: Job, { track, label }: RunOf, onStep
     onGenre(g) {
       if (track !== 'nonstop') return;
       ctx.genre = g;
+      ctx.showGenre(g);
       // after the grid's note, which it keeps
       const note = [ctx.grid && beatMessage(ctx.grid), genreMessage(g)].filter(Boolean).join(' ');
       if (note) ctx.status.say(note, 'info');

@@ -186,15 +186,7 @@ function progress(quiet: boolean) {
 async function main(args: Args) {
   const t0 = performance.now();
   const show = progress(args.quiet);
-  const manifestPath = join(args.models, 'manifest.json');
-  if (!existsSync(manifestPath)) throw new Error(`${manifestPath}: missing (export the models first: see train/)`);
-  let json: unknown;
-  try {
-    json = JSON.parse(await readFile(manifestPath, 'utf8'));
-  } catch (e) {
-    throw new ManifestError(manifestPath, `not valid JSON (${(e as Error).message})`);
-  }
-  const manifest = parseManifest(json, manifestPath);
+  const manifest = await readManifest(args.models);
   checkGenre(manifest, args.genre, args.variant ?? manifest.appVariant);
 
   const fps = manifest.fps;
@@ -303,6 +295,19 @@ async function main(args: Args) {
     realtime_factor: seconds / ((tDone - tGen) / 1000),
     windows: fz.windows.map((w) => ({ delta_pose: w.deltaPose, delta_trans: w.deltaTrans, frozen: w.frozen })),
   };
+}
+
+// models folder -> its manifest, parsed, or an error naming the file
+async function readManifest(models: string): Promise<Manifest> {
+  const manifestPath = join(models, 'manifest.json');
+  if (!existsSync(manifestPath)) throw new Error(`${manifestPath}: missing (export the models first: see train/)`);
+  let json: unknown;
+  try {
+    json = JSON.parse(await readFile(manifestPath, 'utf8'));
+  } catch (e) {
+    throw new ManifestError(manifestPath, `not valid JSON (${(e as Error).message})`);
+  }
+  return parseManifest(json, manifestPath);
 }
 
 // a pack's beat level, outside the warp or not -> the words the summary gives it ('' for the song's own beats)

@@ -7,7 +7,7 @@
 // unit again.
 
 import spec from '../../spec/motion.json';
-import { DIM as D } from '../motion/motion.ts';
+import { DIM as D, FPS } from '../motion/motion.ts';
 import type { Unit } from './units.ts';
 
 const RULES = spec.packs;
@@ -28,8 +28,8 @@ export interface PackLevel {
 /** song tempo, units -> the level at which the most units fit the warp range (the beats first, then every other beat,
  * then half beats, on a tie); where none fits at any level, the level and the quarter of the units nearest in tempo
  * (outside: true) */
-export function packLevel(songBpm: number, units: Unit[], fps = 60): PackLevel {
-  const bpm = units.map((u) => (60 * fps) / u.period);
+export function packLevel(songBpm: number, units: Unit[]): PackLevel {
+  const bpm = units.map((u) => (60 * FPS) / u.period);
   let best: PackLevel | null = null,
     bestN = 0;
   for (const k of LEVELS) {

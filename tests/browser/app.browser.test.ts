@@ -9,6 +9,8 @@ import type { BrowserContext, Page, Route } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import motionSpec from '../../spec/motion.json';
 import { avatarScene, toGlb } from '../../src/export/glb.ts';
+import { danceGenres } from '../../src/model/genres.ts';
+import { parseManifest } from '../../src/model/manifest.ts';
 import { createClip } from '../../src/motion/motion.ts';
 import { qualityFor } from '../../src/render/stage.ts';
 import { musicWav } from '../fixtures/music.ts';
@@ -17,6 +19,7 @@ import { hasChromium, launchChromium, ROOT, type Server, startVite } from './har
 const HAS_MODELS = existsSync(join(ROOT, 'models/manifest.json'));
 const HAS_BUILD = existsSync(join(ROOT, 'dist/index.html')) && hasChromium;
 const tmp = mkdtempSync(join(tmpdir(), 'nonstop-app-'));
+const manifestOf = () => parseManifest(JSON.parse(readFileSync(join(ROOT, 'models/manifest.json'), 'utf8')));
 
 if (!HAS_BUILD) console.warn('app.browser.test: skipped, needs /usr/bin/chromium and a dist/ build (`npm run test:browser` builds first)');
 if (!HAS_MODELS) console.warn('app.browser.test: dance tests skipped, models/manifest.json is missing (export the models first)');
@@ -109,6 +112,16 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
       await page.click('#dance');
       await page.waitForFunction(() => window.__nonstop.firstMovingFrameAt !== null || window.__nonstop.error, null, { polling: 100, timeout: 90_000 });
       expect(await page.evaluate(() => window.__nonstop.error)).toBeNull();
+      // the picker: Auto, then exactly the genres with units; Auto names the genre it picked, and why
+      const options = await page.$$eval('#genre option', (os) =>
+        os.map((o) => [(o as HTMLOptionElement).value, o.textContent ?? '', (o as HTMLOptionElement).title]),
+      );
+      expect(options.map((o) => o[0])).toEqual(['auto', ...danceGenres(manifestOf())]);
+      expect(options).toHaveLength(15);
+      const picked = await page.evaluate(() => window.__nonstop.genre);
+      expect(picked?.asked).toBe('auto');
+      expect(options[0][1]).toBe(`Auto (${picked!.genre})`);
+      expect(options[0][2]).toBe(`Auto picked ${picked!.genre}: ${picked!.why}`);
       // warm models: the seed is on the stage well within a second of Dance (about 0.1 s measured under load)
       const seedMs = await page.evaluate(() => window.__nonstop.firstFramesAt! - window.__nonstop.danceAt!);
       expect(seedMs).toBeLessThan(1500);
@@ -218,16 +231,17 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     await page.close();
   }, 120_000);
 
-  // (what every .onnx request gets, a name) -> the page's message after Dance on a 5-s song
-  async function danceWithModels(reply: (r: Route) => Promise<void>, name: string): Promise<string> {
+  // (what every request of `files` gets, a name, the genre picked) -> the page's message after Dance on a 5-s song
+  async function danceWithModels(reply: (r: Route) => Promise<void>, name: string, files = /\.onnx$/, genre = 'waltz'): Promise<string> {
     const page = await ctx.newPage();
-    await page.route(/\.onnx$/, reply);
+    await page.route(files, reply);
     await page.goto(url);
     await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', null, { polling: 100, timeout: 30_000 });
     const wav = join(tmp, `${name}.wav`);
     writeFileSync(wav, musicWav(5));
     await page.setInputFiles('#file', wav);
     await page.waitForFunction(() => !(document.getElementById('dance') as HTMLButtonElement).disabled, null, { polling: 100, timeout: 15_000 });
+    await page.selectOption('#genre', genre);
     await page.click('#dance');
     await page.waitForFunction(() => window.__nonstop.error, null, { polling: 100, timeout: 60_000 });
     const message = await messageOf(page);
@@ -248,6 +262,18 @@ describe.skipIf(!HAS_BUILD)('Nonstop page (production build, headless chromium)'
     'names the model file when a model file is missing',
     async () => {
       expect(await danceWithModels((r: Route) => r.fulfill({ status: 404, body: 'not found' }), 'five-missing')).toMatch(/\.onnx/);
+    },
+    90_000,
+  );
+
+  it.skipIf(!HAS_MODELS)(
+    "names the genre's unit pack when it is corrupt (a pack genre runs no graph)",
+    async () => {
+      // the build names it assets/house-<hash>.bin (its seed house.seed-<hash>.bin)
+      const corrupt = (r: Route) => r.fulfill({ status: 200, contentType: 'application/octet-stream', body: Buffer.from('not a pack') });
+      expect(await danceWithModels(corrupt, 'five-pack', /\/house-[\w-]+\.bin$/, 'house')).toMatch(
+        /models\/packs\/house\.bin: the house units must be \d+ bytes/,
+      );
     },
     90_000,
   );

@@ -8,6 +8,7 @@ import { readFile } from 'node:fs/promises';
 import { join, resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
+import genreSpec from '../../spec/genres.json';
 import { computeFeatures, type Features } from '../../src/audio/features.ts';
 import { type DancedUnit, type GenreChoice, generateClip } from '../../src/model/generate.ts';
 import { autoGenre, danceGenres, type SongTraits } from '../../src/model/genres.ts';
@@ -121,6 +122,16 @@ describe.skipIf(!manifest.packs)('the unit packs on the shipped models', () => {
     expect(lyrical.choice).toMatchObject({ asked: 'auto', genre: 'ballet jazz' });
     for (const u of lyrical.units) expect(u.genre).toBe('ballet jazz');
   }, 60_000);
+
+  it("the README's Auto table is spec/genres.json's rules, in order", () => {
+    const readme = readFileSync(resolve(__dirname, '../../README.md'), 'utf8');
+    const table = readme.split('<!-- auto-rules')[1].split('\n\n')[0];
+    const rows = table
+      .split('\n')
+      .filter((l) => l.startsWith('| ') && !l.startsWith('| genre'))
+      .map((l) => l.split('|').map((c) => c.trim()));
+    expect(rows.map((r) => [r[1], r[3]])).toEqual(genreSpec.auto.rules.map((r) => [r.genre, r.why]));
+  });
 
   it('an unknown genre lists the genres; a missing or corrupt pack names its file, and the other genres still dance', async () => {
     await expect(generateClip(store, { features: f120, frames: 600, genre: 'polka', variant: manifest.appVariant })).rejects.toThrow(

@@ -1,6 +1,7 @@
 """Units stored compactly: the round trip keeps the frames to within millimetres, at a ninth of the bytes."""
 
 import numpy as np
+import pytest
 
 from nonstop.beat.units import Unit
 from nonstop.rotations import axis_angle_to_matrix
@@ -38,3 +39,51 @@ def test_quaternion_signs_blend_the_short_way():
     back = P.decode(P.encode(frames, step=2), 3, step=2)
     mid = back[1, :9].reshape(3, 3)
     assert np.allclose(mid, axis_angle_to_matrix(np.array([0, 0, (3.1 + 2 * np.pi - 3.0) / 2])), atol=2e-3)  # not via 0
+
+
+def test_pack_vector_is_what_pack_vector_writes_and_unpacks_to_its_frames():
+    """spec/vectors/pack.json (read by tests/model/unit-pack.test.ts) is ship.pack_vector's, and its bits unpack to
+    its frames here too: both languages decode the same bytes to the same frames."""
+    import json
+    from pathlib import Path
+
+    from nonstop.ship import pack_vector
+
+    path = Path(__file__).resolve().parents[2] / "spec" / "vectors" / "pack.json"
+    have, want = json.loads(path.read_text()), pack_vector.make_vector()
+    for k in ("step", "frame", "columns", "table", "bits"):
+        assert have[k] == want[k], (
+            f"spec/vectors/pack.json {k} differs: run cd train && ../.venv/bin/python -m nonstop.ship.pack_vector"
+        )
+    blob = np.asarray(have["bits"], "<u2").tobytes()
+    for r, frames in zip(have["table"], have["frames"], strict=True):
+        row = dict(zip(have["columns"], r, strict=True))
+        np.testing.assert_allclose(P.unpack(blob, row), np.asarray(frames), atol=1e-6)
+    assert {r[have["columns"].index("phase")] for r in have["table"]} == {0, 1}
+
+
+def test_manifest_packs_are_checked_and_name_the_genre():
+    """ship.manifest.parse checks "packs" as src/model/manifest.ts does: a genre without units is named."""
+    from nonstop.ship import manifest
+
+    good = {
+        "step": 2,
+        "frame": P.FRAME,
+        "dtype": "float16",
+        "columns": manifest.PACK_COLUMNS,
+        "genres": {
+            "house": {
+                "units": "packs/house.bin",
+                "seed": "packs/house.seed.bin",
+                "bpm": 120,
+                "meter": 4,
+                "table": [["t", 8, 0, 30.0, 0, 10, 0, 19, 1.0]],
+            }
+        },
+    }
+    manifest._packs("m.json", good)
+    bad = {**good, "genres": {"house": {**good["genres"]["house"], "table": []}}}
+    with pytest.raises(manifest.ManifestError, match=r"packs\.genres\.house\.table.*the genre has none"):
+        manifest._packs("m.json", bad)
+    with pytest.raises(manifest.ManifestError, match=r"packs\.genres\.house\.units"):
+        manifest._packs("m.json", {**good, "genres": {"house": {**good["genres"]["house"], "units": "/abs.bin"}}})

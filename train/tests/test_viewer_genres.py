@@ -137,3 +137,19 @@ def test_bars_and_their_marks():
     row = G.table_row("pop", g | {"bars": G.bars(g)})
     assert row.startswith("| pop | 100 |") and row.count("not met") == 3 and row.endswith("| 7 of 10 |")
     assert "half met" in row
+
+
+def test_a_song_tracked_at_half_tempo_is_brought_to_the_octave():
+    slow = song(np.ones(12), np.ones(3), period=2 * PERIOD) | {"grid": {"bpm": 50.0, "downbeat": 1}}
+    m = G.octave_matched(slow, 100.0)
+    assert np.allclose(np.diff(m["beats"]), PERIOD) and len(m["beats"]) == 2 * len(slow["beats"]) - 1
+    assert m["grid"]["downbeat"] == 2 and m["beats"][2] == slow["beats"][1] and m["grid"]["bpm"] == 100.0
+    back = G.octave_matched(m, 50.0)
+    assert np.allclose(back["beats"], slow["beats"]) and back["grid"]["downbeat"] == 1
+    assert G.octave_matched(slow, 55.0) is slow  # within the octave: as it is
+    report = {
+        "genres": {
+            "house": {"tempo": 100.0, "songs": [{"song": "s", "factor": 1.0, "tracked_bpm": 50.0, "beat_level": 2}]}
+        }
+    }
+    assert "reads 50.0 BPM" in "\n".join(G.notes(report))

@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from nonstop.data.aist_report import test_bpm
-from nonstop.data.datasets.aistpp_units import locking
+from nonstop.data.datasets.aistpp_units import level_grid, locking
 from nonstop.data.windows import load_motion
 from nonstop.eval import app_cli
 from nonstop.eval.quality import (
@@ -65,6 +65,7 @@ from nonstop.eval.quality import (
 from nonstop.eval.score import split_motion
 from nonstop.eval.viewer.feet import feet
 from nonstop.eval.viewer.replay import replays
+from nonstop.ship import manifest as manifest_file
 from nonstop.spec import AISTPP_GENRES, FPS, PAST
 
 REPO = app_cli.REPO
@@ -78,6 +79,7 @@ HELD_OUT = ("DANCE_C_7", "DANCE_R_2")  # the Tang test songs among them
 DEFAULT_SONGS = 4
 DEFAULT_SECONDS = 90.0
 TEMPO_RANGE = (0.5, 2.0)  # atempo factors used as they are; outside, the octave nearest 1
+TEMPO_NOTE = 0.03  # a stretched song whose tracked tempo is this far off the target is listed in the report's notes
 TAKE_CHECK = 1  # the second take danced on the first song
 SEGMENT_S = 5.0  # s: the FID segments
 FID_DRAWS = 20  # random subsets of the training truth for its own FID and Dist (their median)
@@ -149,6 +151,20 @@ def control_grid(beats: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     if len(beats) < 2:
         return beats
     return beats + rng.random() * float(np.median(np.diff(beats)))
+
+
+def octave_matched(other: dict, bpm: float) -> dict:
+    """another song, this song's tracked BPM -> the other song with its tracked beats doubled (a beat between each
+    two) or halved (every other beat) until its tempo is within an octave's half of `bpm` (the tracker reads some
+    songs at half tempo), its downbeat index moved with them."""
+    beats, down, tempo = other["beats"], int(other["grid"]["downbeat"]), float(other["grid"]["bpm"])
+    while tempo < bpm / np.sqrt(2) and len(beats) >= 2:
+        beats, down, tempo = level_grid(beats, 2.0), 2 * down, 2 * tempo
+    while tempo > bpm * np.sqrt(2) and len(beats) >= 4:
+        beats, down, tempo = beats[down % 2 :: 2], down // 2, tempo / 2
+    if beats is other["beats"]:
+        return other
+    return other | {"beats": beats, "grid": other["grid"] | {"downbeat": down, "bpm": tempo}}
 
 
 # ---------------------------------------------------------------- per beat and per bar
@@ -319,7 +335,7 @@ def genre_truth(rows: list[dict], genre: str, data=DATA) -> dict:
 
 def app_variant(models=REPO / "models") -> str:
     """-> the manifest's app_variant (what the CLI dances without --variant)."""
-    return json.loads((Path(models) / "manifest.json").read_text())["app_variant"]
+    return manifest_file.app_variant(manifest_file.read(models))
 
 
 def dance(song: dict, genre: str, variant: str, take: int = 0) -> tuple[np.ndarray, dict]:
@@ -331,10 +347,11 @@ def dance(song: dict, genre: str, variant: str, take: int = 0) -> tuple[np.ndarr
 
 
 def dance_row(m: np.ndarray, summary: dict, song: dict, other: dict, rng: np.random.Generator) -> dict:
-    """one dance, its song, another song at the same tempo -> its figures (motion_figures, lock ratios on the song's
-    grid and on the control grid, accent and energy following)."""
+    """one dance, its song, another song at the same tempo (its beats brought to this song's tracked octave) -> its
+    figures (motion_figures, lock ratios on the song's grid and on the control grid, accent and energy following)."""
     f = motion_figures(m)
     v = joint_speed(f["pos"])
+    other = octave_matched(other, float(song["grid"]["bpm"]))
     f["lock"] = locking(f["pos"], song["beats"], 0)
     f["lock_control"] = locking(f["pos"], control_grid(other["beats"], rng), 0)
     f["accent"] = following(v, song, other, ONSET, per_bar=False)
@@ -507,6 +524,23 @@ HEADER = (
 )
 
 
+def notes(report: dict, off: float = TEMPO_NOTE) -> list[str]:
+    """-> the report's notes: each stretched song whose tracked tempo is over `off` from the genre's target, and
+    each dance the CLI danced at another beat level than 1."""
+    out = []
+    for name, g in report["genres"].items():
+        for s in g["songs"]:
+            tracked, level = s["tracked_bpm"], s["beat_level"]
+            if abs(tracked / g["tempo"] - 1) > off:
+                out.append(
+                    f"- {name}: {s['song']} at x{s['factor']:.3f} should be {g['tempo']:.0f} BPM; the app's tracker "
+                    f"reads {tracked:.1f} BPM and dances it at beat level {level}."
+                )
+            elif level != 1:
+                out.append(f"- {name}: {s['song']} ({tracked:.1f} BPM) danced at beat level {level}.")
+    return ["", "Notes:", *out] if out else []
+
+
 def markdown(report: dict) -> str:
     """the whole report -> GENRES.md."""
     b, s = BARS, report["settings"]
@@ -546,6 +580,7 @@ def markdown(report: dict) -> str:
         "|" + "---|" * (HEADER.count("|") - 1),
     ]
     lines += [table_row(name, g) for name, g in report["genres"].items()]
+    lines += notes(report)
     paper = "; ".join(f"{n} {' / '.join(fmt(x) if x is not None else '-' for x in v)}" for n, *v in PAPER)
     lines += [
         "",
@@ -601,7 +636,7 @@ def main(argv=None) -> None:
     grids = json.loads((DATA / "aistpp_grids.json").read_text())["sequences"]
     rows = aist_rows()
     variant = app_variant()
-    manifest = json.loads((REPO / "models" / "manifest.json").read_text())
+    manifest = manifest_file.read(REPO / "models")
     report = {
         "command": " ".join(["cd train && ../.venv/bin/python -m nonstop.eval.viewer.genres", *args]),
         "date": datetime.date.today().isoformat(),
