@@ -18,7 +18,7 @@ import type { FrameGrid } from '../audio/grid.ts';
 import { median } from '../audio/phase.ts';
 import { DIM as D, FPS, ROT_DIMS as ROT } from '../motion/motion.ts';
 import { barEcho, unitEchoes } from './bar-echo.ts';
-import { energyLogits, entryLogits, loudness, type PackLevel, packLevel } from './pack-rules.ts';
+import { accentLogits, energyLogits, entryLogits, loudness, musicAccents, type PackLevel, packLevel, unitAccents } from './pack-rules.ts';
 import type { Unit, UnitLibrary } from './units.ts';
 
 const PAST = spec.past_frames; // the chooser's past frames (120)
@@ -371,6 +371,7 @@ export class Planner {
   readonly level: PackLevel | null = null;
   private readonly used = new Set<number>(); // a pack's units drawn since each was last drawn
   private readonly loud: ((f0: number, f1: number) => number) | null = null;
+  private readonly accents: Float64Array[] | null = null; // a pack's units' accent profiles
 
   constructor(
     readonly lib: UnitLibrary,
@@ -425,6 +426,7 @@ export class Planner {
       const bars: number[] = [];
       for (let i = grid.downbeat; i < grid.beats.length; i += grid.meter) bars.push(grid.beats[i]);
       this.loud = loudness(feat, featFrames, featDim, bars);
+      this.accents = unitAccents(lib.units, lib.data);
     }
   }
 
@@ -435,8 +437,15 @@ export class Planner {
     const out = new Float64Array(lib.units.length);
     const perBeat = gridFrame(g, this.b + 1) - gridFrame(g, this.b);
     entryLogits(this.data, T, perBeat, lib.units, lib.data, out);
-    const z = new Map<number, number>();
-    for (const u of lib.units) if (!z.has(u.beats)) z.set(u.beats, this.loud!(gridFrame(g, this.b), gridFrame(g, this.b + u.beats)));
+    const z = new Map<number, number>(),
+      hits = new Map<number, Float64Array>();
+    for (const u of lib.units) {
+      if (z.has(u.beats)) continue;
+      z.set(u.beats, this.loud!(gridFrame(g, this.b), gridFrame(g, this.b + u.beats)));
+      const beats = Array.from({ length: u.beats + 1 }, (_, k) => gridFrame(g, this.b + k));
+      hits.set(u.beats, musicAccents(this.feat, this.featFrames, this.featDim, beats));
+    }
+    accentLogits(hits, this.accents!, out);
     const e = new Float64Array(lib.units.length);
     for (const [beats, zb] of z) {
       e.fill(0);

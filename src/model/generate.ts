@@ -10,7 +10,7 @@ import featureSpec from '../../spec/features.json';
 import type { Features } from '../audio/features.ts';
 import { type BeatGrid, type FrameGrid, inFrames } from '../audio/grid.ts';
 import { musicInput } from '../audio/phase.ts';
-import { groundFrame } from '../motion/ground.ts';
+import { GROUND, type Ground, groundFrame } from '../motion/ground.ts';
 import { DIM, FPS, type MotionClip, ROT_DIMS } from '../motion/motion.ts';
 import { orthonormalize } from '../motion/rotations.ts';
 import { NUM_JOINTS } from '../motion/skeleton.ts';
@@ -18,7 +18,7 @@ import { type Choose, dampInto, gridBpm, Planner, seamWeight } from './beat-time
 import { AUTO, autoGenre, danceGenres, isPack, songTraits } from './genres.ts';
 import { genreFiles, type Manifest, stepGraph, usesBeatTime, VARIANT_MODULES, type Variant } from './manifest.ts';
 import { checkTake, TakeNoise } from './noise.ts';
-import { PACK_ECHO } from './pack-rules.ts';
+import { PACK_ECHO, PACK_GROUND } from './pack-rules.ts';
 import type { Banks } from './seed.ts';
 import type { ModelStore, Ort, Session } from './sessions.ts';
 import type { UnitLibrary } from './units.ts';
@@ -466,7 +466,7 @@ async function step(s: Stepper, t: number, n: number): Promise<void> {
   const fresh = s.plan ? await planned(s, s.plan, t, rx, rz) : await predicted(s, t, n);
   // 3. rb/full (in beat time, near a seam), 4. append
   const out = await refine(s, t, n, fresh, rx, rz);
-  append(clip, out.fresh, out.from, t, n, out.ox, out.oz, D);
+  append(clip, out.fresh, out.from, t, n, out.ox, out.oz, D, s.plan?.level ? PACK_GROUND : GROUND);
 }
 
 // (stepper, plan, t, reference) -> the plan's frames [t, t + K) recentred on the reference, in the future buffer
@@ -552,7 +552,7 @@ function blendBody(fresh: Float32Array, refined: Float32Array, share: Float64Arr
 
 // 4. orthonormalise, undo the recentring, ground (lowest foot joint at the floor), append the first n of the K new
 // frames; the next step reads its past back from the clip, so it sees the grounded frames
-function append(clip: Float32Array, fresh: Float32Array, from: number, t: number, n: number, ox: number, oz: number, D: number): void {
+function append(clip: Float32Array, fresh: Float32Array, from: number, t: number, n: number, ox: number, oz: number, D: number, ground: Ground = GROUND): void {
   const dst = t * D;
   clip.set(fresh.subarray(from * D, (from + n) * D), dst);
   for (let f = 0; f < n; f++) {
@@ -560,7 +560,7 @@ function append(clip: Float32Array, fresh: Float32Array, from: number, t: number
     for (let j = 0; j < NUM_JOINTS; j++) orthonormalize(clip, clip, o + j * 9, o + j * 9);
     clip[o + TX] += ox;
     clip[o + TZ] += oz;
-    groundFrame(clip, o);
+    groundFrame(clip, o, ground);
   }
 }
 

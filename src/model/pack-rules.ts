@@ -3,16 +3,24 @@
 //   const lv = packLevel(songBpm, lib.units);             // the song's beat level and the units that play at it
 //   entryLogits(plan, T, framesPerBeat, lib, out);        // continuity: the plan's last pose and velocity vs each entry
 //   energyLogits(loudness, lib.energy, out);              // the music's part: loud bars get the genre's big units
+//   accentLogits(music, accents, out);                    // and its accents: a unit that moves most on the beats
+//                                                         // the song hits hardest
 // The Planner (beat-time.ts) adds the bar echo and draws the take's next normal over them, each unit once before any
 // unit again.
 
 import spec from '../../spec/motion.json';
+import { GROUND, type Ground } from '../motion/ground.ts';
 import { DIM as D, FPS } from '../motion/motion.ts';
+import { stepSpeeds } from './bar-echo.ts';
 import type { Unit } from './units.ts';
 
 const RULES = spec.packs;
 const SLOWEST = spec.warp.slowest,
   FASTEST = spec.warp.fastest;
+/** a pack's dance is grounded only where a foot would go below the floor: its units keep their own height, so a jump
+ * stays a jump (spec/motion.json packs.keep_jumps; the Tang genres' loop pulls a frame back to within ground.band_m) */
+export const PACK_GROUND: Ground = RULES.keep_jumps ? { ...GROUND, band: Infinity } : GROUND;
+
 /** the bar echo's weight among a pack's rules (spec/motion.json packs.echo_weight; the Tang units' is the manifest's) */
 export const PACK_ECHO: number = RULES.echo_weight;
 const LEVELS = [1, 0.5, 2]; // the song's beats, every other beat, half beats: ties go to the first
@@ -87,6 +95,58 @@ export function energyLogits(z: number, energy: Float64Array, out: Float64Array)
   for (const e of energy) v += (e - m) ** 2 / energy.length;
   const sd = Math.sqrt(v) || 1;
   for (let u = 0; u < energy.length; u++) out[u] += RULES.energy_weight * z * ((energy[u] - m) / sd);
+}
+
+// values -> the same zero-mean and unit-norm (zeros when flat)
+function unitNorm(x: Float64Array): Float64Array {
+  const m = x.reduce((a, v) => a + v, 0) / Math.max(x.length, 1);
+  let n = 0;
+  for (let i = 0; i < x.length; i++) n += (x[i] - m) ** 2;
+  n = Math.sqrt(n);
+  return x.map((v) => (n > 1e-12 ? (v - m) / n : 0));
+}
+
+/** units and their frames -> each unit's accent profile: its mean joint speed in each of its beats (FK world
+ * joints), zero-mean and unit-norm */
+export function unitAccents(units: Unit[], data: Float32Array): Float64Array[] {
+  return units.map((u) => {
+    const sp = stepSpeeds(data, u.offset + 1, u.offset + u.frames - 1); // the steps into frames 1 .. n - 2
+    const out = new Float64Array(u.beats);
+    for (let k = 0; k < u.beats; k++) {
+      const a = Math.round(k * u.period),
+        b = Math.min(Math.round((k + 1) * u.period), sp.length);
+      let s = 0;
+      for (let i = a; i < b; i++) s += sp[i];
+      out[k] = b > a ? s / (b - a) : 0;
+    }
+    return unitNorm(out);
+  });
+}
+
+/** song features (frames x dim), the frames of the coming beats (beats + 1) -> the song's accent profile over them:
+ * its mean onset envelope (feature 0) in each beat, zero-mean and unit-norm */
+export function musicAccents(feat: Float32Array, frames: number, dim: number, beatFrames: ArrayLike<number>): Float64Array {
+  const out = new Float64Array(beatFrames.length - 1);
+  for (let k = 0; k < out.length; k++) {
+    const a = Math.max(Math.floor(beatFrames[k]), 0),
+      b = Math.min(Math.floor(beatFrames[k + 1]), frames);
+    let s = 0;
+    for (let f = a; f < b; f++) s += feat[f * dim];
+    out[k] = b > a ? s / (b - a) : 0;
+  }
+  return unitNorm(out);
+}
+
+/** the song's accent profile over the coming beats, each unit's -> out[u] += accent_weight x their cosine over the
+ * unit's beats (the music's profile taken over as many beats as the unit has) */
+export function accentLogits(music: Map<number, Float64Array>, accents: Float64Array[], out: Float64Array): void {
+  for (let u = 0; u < accents.length; u++) {
+    const m = music.get(accents[u].length);
+    if (!m) continue;
+    let c = 0;
+    for (let k = 0; k < m.length; k++) c += m[k] * accents[u][k];
+    out[u] += RULES.accent_weight * c;
+  }
 }
 
 /** song features (frames x dim), the loudness column, the frames of each bar's first beat -> each bar's mean
