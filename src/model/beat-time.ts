@@ -16,6 +16,7 @@ import genreSpec from '../../spec/genres.json';
 import spec from '../../spec/motion.json';
 import type { FrameGrid } from '../audio/grid.ts';
 import { median } from '../audio/phase.ts';
+import { lockFeet, plantedFeet } from '../motion/foot-lock.ts';
 import { DIM as D, FPS, ROT_DIMS as ROT } from '../motion/motion.ts';
 import { barEcho, unitEchoes } from './bar-echo.ts';
 import { accentLogits, energyLogits, entryLogits, loudness, musicAccents, type PackLevel, packLevel, unitAccents } from './pack-rules.ts';
@@ -509,6 +510,8 @@ export class Planner {
       const r = T - w.first;
       const rows = w.data.length / D - r;
       attach(this.data, T, w.data, r, rows, this.data);
+      // a pack's unit: its planted feet stay put through the blend into it (spec/motion.json "foot_lock")
+      if (this.level) lockFeet(this.data, T, rows, plantedFeet(w.data, r, rows, FPS));
       this.frames = T + rows;
       this.drawn.push({ unit: pick, beat: this.b, frame: T });
       this.used.add(pick);

@@ -33,9 +33,10 @@ export interface PackLevel {
   outside: boolean;
 }
 
-/** song tempo, units -> the level at which the most units fit the warp range (the beats first, then every other beat,
- * then half beats, on a tie); where none fits at any level, the level and the quarter of the units nearest in tempo
- * (outside: true) */
+/** song tempo, units -> the song's own beats where at least min_units units fit the warp range there, else every
+ * other beat, else half beats on the same terms (a dancer steps on the song's beat where the moves allow); where no
+ * level has that many, the level where the most fit; where none fits at any level, the level and the quarter of the
+ * units nearest in tempo (outside: true) */
 export function packLevel(songBpm: number, units: Unit[]): PackLevel {
   const bpm = units.map((u) => (60 * FPS) / u.period);
   let best: PackLevel | null = null,
@@ -43,6 +44,7 @@ export function packLevel(songBpm: number, units: Unit[]): PackLevel {
   for (const k of LEVELS) {
     const fits = Uint8Array.from(bpm, (b) => (SLOWEST <= (songBpm * k) / b && (songBpm * k) / b <= FASTEST ? 1 : 0));
     const n = fits.reduce((a, x) => a + x, 0);
+    if (n >= Math.min(RULES.min_units, units.length)) return { k, fits, outside: false };
     if (n > bestN) [best, bestN] = [{ k, fits, outside: false }, n];
   }
   if (best) return best;
