@@ -20,12 +20,9 @@ import { existsSync, mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { basename, dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
-import { build, preview } from 'vite';
 import { decodeAudioFile } from '../src/audio/decode-node.ts';
 import { computeFeatures } from '../src/audio/features.ts';
-import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
-import { freePort } from './net.ts';
+import { openBuiltPage } from './built-page.ts';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const FILM_FPS = 30; // the page's video frame rate
@@ -66,21 +63,11 @@ function cut(song: string, start: number, seconds: number, out: string): string 
 
 /** 2. wav, out -> the page's Download video of its dance, saved in out; and the page's status line */
 async function film(wav: string, out: string): Promise<{ video: string; status: string }> {
-  const work = mkdtempSync(join(tmpdir(), 'nonstop-film-'));
-  const dist = join(work, 'dist'),
-    configFile = join(REPO, 'vite.config.ts');
-  await build({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist, emptyOutDir: true } });
-  const port = await freePort();
-  const server = await preview({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist }, preview: { port, strictPort: true, host: '127.0.0.1' } });
-  const ctx = await chromium.launchPersistentContext(mkdtempSync(join(work, 'profile-')), {
-    executablePath: '/usr/bin/chromium',
-    headless: true,
-    args: CHROMIUM_FLAGS,
-  });
+  const built = await openBuiltPage('nonstop-film-');
   try {
-    const page = await ctx.newPage();
+    const page = await built.ctx.newPage();
     page.on('pageerror', (e) => console.error('pageerror:', e.message));
-    await page.goto(`http://127.0.0.1:${port}/`);
+    await page.goto(built.url);
     const until = (fn: () => unknown, ms: number) => page.waitForFunction(fn, undefined, { polling: 100, timeout: ms });
     await until(() => window.__nonstop && window.__nonstop.phase !== 'loading', 60_000);
     await page.setInputFiles('#file', wav);
@@ -96,8 +83,7 @@ async function film(wav: string, out: string): Promise<{ video: string; status: 
     const status = (await page.locator('#phase, #video-status').allTextContents()).join(' | ');
     return { video, status };
   } finally {
-    await ctx.close();
-    await new Promise<void>((done) => server.httpServer.close(() => done()));
+    await built.close();
   }
 }
 

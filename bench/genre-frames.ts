@@ -3,22 +3,17 @@
 //
 //   npm run genre-frames -- song.mp3 [--at 8] [--seconds 14] [--out docs/genres]
 //
-// 1. cut:   the first `seconds` of the song -> <out>/song.wav (ffmpeg)
+// 1. cut:   the first `seconds` of the song -> song.wav in a temporary folder (ffmpeg)
 // 2. dance: for each genre of the picker (not Auto): pick it, Dance, wait for the whole dance, pause, seek to `at` s
-// 3. frame: the stage canvas -> <out>/<genre>.png, and <out>/frames.json (each genre's file, the tempo, the level)
+// 3. frame: the middle of the stage -> <out>/<genre>.png, and <out>/frames.json (each genre's file, the tempo, the level)
 // Needs /usr/bin/chromium and ffmpeg (tools/setup.sh installs them).
 
 import { execFileSync } from 'node:child_process';
 import { mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { dirname, join, resolve } from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium, type Page } from 'playwright-core';
-import { build, preview } from 'vite';
-import { CHROMIUM_FLAGS } from '../tests/browser/chromium.ts';
-import { freePort } from './net.ts';
-
-const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
+import { basename, join } from 'node:path';
+import type { Page } from 'playwright-core';
+import { openBuiltPage } from './built-page.ts';
 
 interface Args {
   song: string;
@@ -57,31 +52,23 @@ async function frameOf(page: Page, genre: string, at: number): Promise<{ png: Bu
     window.__nonstop.seek(s);
   }, at);
   await page.waitForTimeout(500); // a few drawn frames at the new time
-  const png = await page.locator('#stage').screenshot();
+  // the middle of the stage, where the camera keeps the dancer
+  const box = (await page.locator('#stage').boundingBox())!;
+  const png = await page.screenshot({ clip: { x: box.x + 0.25 * box.width, y: box.y + 0.04 * box.height, width: 0.5 * box.width, height: 0.82 * box.height } });
   return { png, danced: await page.evaluate(() => window.__nonstop.genre) };
 }
 
 async function main(a: Args): Promise<void> {
   mkdirSync(a.out, { recursive: true });
-  const wav = join(a.out, 'song.wav');
+  const wav = join(mkdtempSync(join(tmpdir(), 'nonstop-frames-')), 'song.wav');
   execFileSync('ffmpeg', ['-v', 'error', '-y', '-t', String(a.seconds), '-i', a.song, '-ar', '44100', '-ac', '2', wav]);
-  const work = mkdtempSync(join(tmpdir(), 'nonstop-frames-'));
-  const dist = join(work, 'dist'),
-    configFile = join(REPO, 'vite.config.ts');
-  await build({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist, emptyOutDir: true } });
-  const port = await freePort();
-  const server = await preview({ configFile, root: REPO, logLevel: 'warn', build: { outDir: dist }, preview: { port, strictPort: true, host: '127.0.0.1' } });
-  const ctx = await chromium.launchPersistentContext(mkdtempSync(join(work, 'profile-')), {
-    executablePath: '/usr/bin/chromium',
-    headless: true,
-    args: CHROMIUM_FLAGS,
-  });
+  const built = await openBuiltPage('nonstop-frames-');
   const frames: Record<string, unknown> = {};
   try {
-    const page = await ctx.newPage();
+    const page = await built.ctx.newPage();
     page.on('pageerror', (e) => console.error('pageerror:', e.message));
     await page.setViewportSize({ width: 960, height: 720 });
-    await page.goto(`http://127.0.0.1:${port}/`);
+    await page.goto(built.url);
     await page.waitForFunction(() => window.__nonstop && window.__nonstop.phase !== 'loading', undefined, { polling: 100, timeout: 60_000 });
     await page.setInputFiles('#file', wav);
     const genres = (await page.$$eval('#genre option', (os) => os.map((o) => (o as HTMLOptionElement).value))).filter((g) => g !== 'auto');
@@ -93,10 +80,9 @@ async function main(a: Args): Promise<void> {
       process.stderr.write(`${g}: ${file}\n`);
     }
   } finally {
-    await ctx.close();
-    await new Promise<void>((done) => server.httpServer.close(() => done()));
+    await built.close();
   }
-  writeFileSync(join(a.out, 'frames.json'), `${JSON.stringify({ song: a.song, at_s: a.at, seconds: a.seconds, frames }, null, 1)}\n`);
+  writeFileSync(join(a.out, 'frames.json'), `${JSON.stringify({ song: basename(a.song), at_s: a.at, seconds: a.seconds, frames }, null, 1)}\n`);
 }
 
 let args: Args;

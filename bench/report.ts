@@ -24,6 +24,8 @@ export type BenchResults = {
     warm: Timing;
     long: Timing;
     peakBytes: number | null;
+    /** the same song danced in a pack genre (models 0.9.0 on): its own files, no graph */
+    pack?: Timing & { genre: string };
   };
   app:
     | { error: string }
@@ -71,6 +73,16 @@ export function benchRows(r: BenchResults): Row[] {
     { what: 'start -> first predicted frames (worker, cold)', value: s(w.first.firstGeneratedMs), target: '' },
     { what: '  same after prepare() 5 s before', value: s(w.warm.firstGeneratedMs), target: '' },
     { what: 'speed full (s of dance / s of compute)', value: `${speed(w.full).toFixed(1)}x`, target: '>= 20x', met: speed(w.full) >= 20 },
+    ...(w.pack
+      ? [
+          {
+            what: `speed full, ${w.pack.genre} (a pack genre) / its first moving frames (cold)`,
+            value: `${speed(w.pack).toFixed(1)}x / ${s(w.pack.firstGeneratedMs)}`,
+            target: '>= 40x',
+            met: speed(w.pack) >= 40,
+          },
+        ]
+      : []),
     { what: 'speed baseline', value: `${speed(w.baseline).toFixed(1)}x`, target: '' },
     { what: 'ms per step full / baseline (page)', value: `${web.full.toFixed(1)} / ${web.baseline.toFixed(1)}`, target: '' },
     {

@@ -35,6 +35,9 @@ async function until(page: Page, fn: () => unknown, ms: number): Promise<void> {
 }
 
 // the bench page -> features, generation speed, seed/first-frame latency, memory of a long song
+/** the pack genre the worker bench dances as well: the largest pack (bench/bytes.ts) */
+const PACK = 'middle hip-hop';
+
 async function benchWorker(page: Page, base: string, genre: string) {
   await page.goto(`${base}/bench/index.html`);
   await until(page, () => (window as any).bench?.ready, 30000);
@@ -58,7 +61,10 @@ async function benchWorker(page: Page, base: string, genre: string) {
   }
   const long = await run;
   const heap = await page.evaluate(() => (performance as any).memory?.usedJSHeapSize ?? null);
-  return { dec, first, full, baseline, warm, long, peakBytes: peak || null, pageHeapAfter: heap };
+  // the first song again in the largest pack genre, cold: its pack fetched and decoded, then danced by its rules
+  await page.evaluate((u) => (window as any).bench.decode(u), `${base}/song-${SONG}.wav`);
+  const pack = { ...(await page.evaluate((g) => (window as any).bench.generate('full', g, true), PACK)), genre: PACK };
+  return { dec, first, full, baseline, warm, long, pack, peakBytes: peak || null, pageHeapAfter: heap };
 }
 
 // (page, ms) -> requestAnimationFrame callbacks per second over that long (a string, so tsx adds no __name() helpers
