@@ -8,7 +8,7 @@ import type { Features } from '../audio/features.ts';
 import type { BeatGrid } from '../audio/grid.ts';
 import type { ModelSet } from '../model/assets.ts';
 import { loadManifest, prepare } from '../model/client.ts';
-import { framesForSong, type GenreChoice } from '../model/generate.ts';
+import { framesForSong, type GenreChoice, resolveGenre, songGrid } from '../model/generate.ts';
 import { AUTO, danceGenres } from '../model/genres.ts';
 import type { Manifest, Variant } from '../model/manifest.ts';
 import { FPS, type MotionClip } from '../motion/motion.ts';
@@ -151,13 +151,22 @@ function warmUp(st: State): void {
   const ready = (t: Track) => () => {
     if (els.genre.value === genre && (t === 'nonstop' || st.comparison === compared)) warm[t] = true;
   };
-  const load = (t: Track) => () => {
+  const load = (t: Track) => async () => {
     const m = modelOf(st, t);
-    return prepare(genre, m.set, m.variant).then(ready(t));
+    await prepare(t === 'nonstop' ? await autoPick(st, genre) : genre, m.set, m.variant);
+    ready(t)();
   };
   warm.nonstop = warm.compare = false;
   const nonstop = load('nonstop')();
   (mayLoadCompare(st) ? nonstop.then(load('compare')) : nonstop).catch(() => {}); // a failure shows on Dance
+}
+
+// state, genre picked -> the genre to warm: Auto's pick once the song's features are there (what the dance will
+// resolve it to, so its pack is fetched before Dance), else as picked
+async function autoPick(st: State, genre: string): Promise<string> {
+  if (genre !== AUTO || !st.offered || !st.manifest) return genre;
+  const f = await st.offered.features;
+  return resolveGenre(st.manifest, AUTO, f, songGrid(f, st.manifest.fps)).genre;
 }
 
 // state -> Nonstop generating, then the comparison; playback starts once Nonstop's first steps are there
