@@ -137,14 +137,7 @@ function stop(st: State): void {
 // starts at once (not while a dance is generating: the runs call it again when they end); the comparison's only
 // once Nonstop has moved on the stage
 function warmUp(st: State): void {
-  if (
-    !st.manifest ||
-    TRACKS.some((t) => {
-      const r = st.runs[t];
-      return r && !r.done && !r.error;
-    })
-  )
-    return;
+  if (!st.manifest || running(st)) return;
   const { els, warm } = st;
   const genre = els.genre.value || AUTO,
     compared = st.comparison;
@@ -153,12 +146,22 @@ function warmUp(st: State): void {
   };
   const load = (t: Track) => async () => {
     const m = modelOf(st, t);
-    await prepare(t === 'nonstop' ? await autoPick(st, genre) : genre, m.set, m.variant);
+    const g = t === 'nonstop' ? await autoPick(st, genre) : genre;
+    if (running(st)) return; // a Dance came first and took the worker: it loads what it needs itself
+    await prepare(g, m.set, m.variant);
     ready(t)();
   };
   warm.nonstop = warm.compare = false;
   const nonstop = load('nonstop')();
   (mayLoadCompare(st) ? nonstop.then(load('compare')) : nonstop).catch(() => {}); // a failure shows on Dance
+}
+
+// state -> whether a run is generating
+function running(st: State): boolean {
+  return TRACKS.some((t) => {
+    const r = st.runs[t];
+    return r && !r.done && !r.error;
+  });
 }
 
 // state, genre picked -> the genre to warm: Auto's pick once the song's features are there (what the dance will

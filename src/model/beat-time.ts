@@ -11,6 +11,10 @@
 //    start at b's place in the bar, other than the unit drawn last, are allowed; the take's next normal draws one.
 // 3. warp: the unit at every song frame from two frames before beat b to beat b + L; attach: turned to the plan's
 //    facing, its floor travel added, a critically damped offset from the plan's last pose and velocity. b += L.
+// A pack's library (the AIST++ genres: lib.energy set, TS only) takes three other steps: 1. packLevel picks the beat
+// level where its units fit the warp range; 2. the pack's rules score the units (pack-rules.ts) in place of the
+// chooser graph, and each unit is drawn once before any again; 3. after attach its planted feet are locked
+// (motion/foot-lock.ts).
 
 import genreSpec from '../../spec/genres.json';
 import spec from '../../spec/motion.json';

@@ -122,6 +122,7 @@ def figures(**over) -> dict:
         "accent": {"above_control": 1.0, "real": 0.3, "control": 0.0},
         "energy": {"above_control": 0.5, "real": 0.1, "control": 0.2},
         "takes": {"pose_distance": 0.9, "timing": 0.1},
+        "tempo_follow": {"error_pct": -5.0},
     }
     return g | over
 
@@ -131,11 +132,14 @@ def test_bars_and_their_marks():
     assert k["replay_share"] and k["longest_s"] and k["skate"] and k["fid_k"] and k["dist_k"] and k["accent"]
     assert k["lock"]  # the half beat, the better level, is over 2 though the beat is not
     assert not k["fid_g"] and not k["dist_g"] and not k["energy"]  # 2x the truth's FID; 0.875x its Dist; half
+    assert not k["takes"] and k["tempo"]  # timing 0.1 under 0.3; the period ratio 5% off, within 8%
+    assert G.bars(figures(tempo_follow={"error_pct": 9.0}))["tempo"] is False
+    assert G.bars(figures(tempo_follow={"error_pct": None}))["tempo"] is None
     k = G.bars(figures(replay_share=0.06, longest_s=6.5, skate_ratio=None, lock={"beat": None, "half": None}))
     assert not k["replay_share"] and not k["longest_s"] and k["skate"] is None and k["lock"] is None
     g = figures()
     row = G.table_row("pop", g | {"bars": G.bars(g)})
-    assert row.startswith("| pop | 100 |") and row.count("not met") == 3 and row.endswith("| 7 of 10 |")
+    assert row.startswith("| pop | 100 |") and row.count("not met") == 4 and row.endswith("| 8 of 12 |")
     assert "half met" in row
 
 

@@ -51,6 +51,8 @@ from nonstop.data.datasets.aistpp_units import level_grid, locking
 from nonstop.data.windows import load_motion
 from nonstop.eval import app_cli
 from nonstop.eval.quality import (
+    TEMPO_FAST,
+    TEMPO_SLOW,
     diversity,
     fid,
     geometric_features,
@@ -60,6 +62,8 @@ from nonstop.eval.quality import (
     positions,
     speed,
     speed_signal,
+    tempo_following,
+    tempo_periods,
     timing_agreement,
 )
 from nonstop.eval.score import split_motion
@@ -81,6 +85,7 @@ DEFAULT_SECONDS = 90.0
 TEMPO_RANGE = (0.5, 2.0)  # atempo factors used as they are; outside, the octave nearest 1
 TEMPO_NOTE = 0.03  # a stretched song whose tracked tempo is this far off the target is listed in the report's notes
 TAKE_CHECK = 1  # the second take danced on the first song
+TEMPO_SECONDS = 45.0  # s: the first song played at TEMPO_SLOW and TEMPO_FAST x the genre's tempo, danced this long
 SEGMENT_S = 5.0  # s: the FID segments
 FID_DRAWS = 20  # random subsets of the training truth for its own FID and Dist (their median)
 SEED = 0  # the control grids' phases and the FID subsets
@@ -94,6 +99,8 @@ BARS = {
     "fid": 1.5,  # FID at most this x the truth's own
     "dist": 0.9,  # Dist at least this x the truth's
     "share": 0.8,  # accent and energy: the real song above its control on at least this share of the songs
+    "takes": 0.3,  # two takes' timing agreement at least this
+    "tempo_pct": 8.0,  # the dance's period ratio at TEMPO_SLOW and TEMPO_FAST within this many % of the tempo ratio
 }
 PAPER = (  # Li et al. 2021 (AIST++), Table 1: FID_k, FID_g, Dist_k, Dist_g on 20-s segments, with their own music
     ("FACT", 35.35, 22.11, 5.94, 6.18),
@@ -391,6 +398,20 @@ def takes(first: dict, genre: str, variant: str, song: dict) -> dict:
     }
 
 
+def tempo_follow(name: str, target: float, genre: str, variant: str, seconds: float = TEMPO_SECONDS) -> dict:
+    """a song, the genre's tempo -> {slow, fast, ratio, expected, error_pct}: the song played at TEMPO_SLOW and
+    TEMPO_FAST x that tempo, each danced, and the ratio of the dances' speed periods against the tempos' (quality.
+    tempo_periods, tempo_following: what EVAL.md's timing section reads)."""
+    base = tempo_factor(target, song_bpm(name))
+    sig = {}
+    for k in (TEMPO_SLOW, TEMPO_FAST):
+        wav, npy = app_cli.stretched(TANG / f"{name}.mp3", base * k, seconds, CACHE)
+        m, _ = dance({"wav": wav, "npy": npy}, genre, variant)
+        sig[k] = speed_signal(motion_figures(m)["pos"])
+    t = tempo_following(*tempo_periods(sig[TEMPO_SLOW], sig[TEMPO_FAST]))
+    return {"song": name, "slow": TEMPO_SLOW, "fast": TEMPO_FAST} | t
+
+
 def lock_levels(rows: list[dict], key: str) -> dict:
     """-> {beat, half}: the median lock ratio over the dances."""
     return {level: median([r[key][level] for r in rows]) for level in ("beat", "half")}
@@ -435,6 +456,7 @@ def genre_figures(genre: str, names: list[str], seconds: float, grids: dict, tru
         }
     out |= fid_block(dance_feats, truth["train"], truth["ref"], rng)
     out["takes"] = takes(rows[0], genre, variant, songs[0]) if TAKE_CHECK else None
+    out["tempo_follow"] = tempo_follow(names[0], target, genre, variant)
     out["bars"] = bars(out)
     return out
 
@@ -470,6 +492,10 @@ def bars(g: dict, b: dict = BARS) -> dict:
         "dist_g": at_least(g["dist_g"], b["dist"] * g["truth_dist_g"]),
         "accent": at_least(g["accent"]["above_control"], b["share"]),
         "energy": at_least(g["energy"]["above_control"], b["share"]),
+        "takes": at_least((g.get("takes") or {}).get("timing"), b["takes"]),
+        "tempo": at_most(
+            None if (e := (g.get("tempo_follow") or {}).get("error_pct")) is None else abs(e), b["tempo_pct"]
+        ),
     }
 
 
@@ -509,7 +535,8 @@ def table_row(name: str, g: dict) -> str:
         f"{fmt(g['dist_g'])} / {fmt(g['truth_dist_g'])} {mark(k['dist_g'])}",
         follow(g["accent"], "accent"),
         follow(g["energy"], "energy"),
-        f"{fmt(t.get('pose_distance'))} / {fmt(t.get('timing'))}",
+        f"{fmt(t.get('pose_distance'))} / {fmt(t.get('timing'))} {mark(k['takes'])}",
+        f"{fmt((g.get('tempo_follow') or {}).get('error_pct'), 1)}% {mark(k['tempo'])}",
         f"{sum(v is True for v in k.values())} of {sum(v is not None for v in k.values())}",
     ]
     return "| " + " | ".join(cells) + " |"
@@ -520,7 +547,7 @@ HEADER = (
     "| jitter vs truth | speed vs truth | lock ratio beat / half: song; control; better level "
     "| FID_k: dances / truth | FID_g: dances / truth | Dist_k: dances / truth | Dist_g: dances / truth "
     "| accent: share above control (median r vs control) | energy: share above control (median r vs control) "
-    "| two takes: pose distance / timing | bars met |"
+    "| two takes: pose distance / timing | tempo at 0.85x / 1.15x: period ratio error | bars met |"
 )
 
 
@@ -563,7 +590,8 @@ def markdown(report: dict) -> str:
         f"- Bars: replay share <= truth + {100 * b['replay_points']:.0f} points; longest replay <= "
         f"{b['longest_s']:.0f} s; planted-foot speed <= {b['skate']}x truth; lock ratio >= {b['lock']:.0f} at the "
         f"better level; FID <= {b['fid']}x the truth's own; Dist >= {b['dist']}x the truth's; accent and energy "
-        f"following above their control on >= {100 * b['share']:.0f}% of the songs.",
+        f"following above their control on >= {100 * b['share']:.0f}% of the songs; two takes' timing >= "
+        f"{b['takes']}; tempo period ratio within +-{b['tempo_pct']:.0f}%.",
         "- Lock ratio: phase locking of the kinematic beats over the larger of its 1.15x-spacing control and chance, "
         "at the song's beats and half beats. Control: another of the genre's songs' grid at the same tempo, shifted by "
         "a random fraction of a beat. Phase locking ignores a constant shift, so the control reads as high as the song "
@@ -573,7 +601,11 @@ def markdown(report: dict) -> str:
         "the same over bars with the song's loudness (mfcc[0]). Control: the same dance against another of the "
         "genre's songs, beats (bars) aligned by index.",
         f"- Two takes: take 0 against take {TAKE_CHECK} on the first song: same-time pose distance over a random "
-        "moment's (1: unrelated dances, 0: the same dance) and the correlation of their speed signals (no bar).",
+        "moment's (1: unrelated dances, 0: the same dance) and the correlation of their speed signals (timing, "
+        "quality.timing_agreement).",
+        f"- Tempo: the first song played at {TEMPO_SLOW}x and {TEMPO_FAST}x the genre's tempo, the first "
+        f"{TEMPO_SECONDS:.0f} s danced; the error of the dances' speed-period ratio against the tempo ratio "
+        "(quality.tempo_periods, tempo_following, as EVAL.md's timing section).",
         "- Distinct units a minute are not visible in a BVH and are not measured.",
         "",
         HEADER,
