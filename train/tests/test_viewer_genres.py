@@ -122,7 +122,7 @@ def figures(**over) -> dict:
         "accent": {"above_control": 1.0, "real": 0.3, "control": 0.0},
         "energy": {"above_control": 0.5, "real": 0.1, "control": 0.2},
         "takes": {"pose_distance": 0.9, "timing": 0.1},
-        "tempo_follow": {"error_pct": -5.0},
+        "tempo_follow": {"error_pct": -5.0, "levels": [1.0, 1.0]},
     }
     return g | over
 
@@ -135,6 +135,9 @@ def test_bars_and_their_marks():
     assert not k["takes"] and k["tempo"]  # timing 0.1 under 0.3; the period ratio 5% off, within 8%
     assert G.bars(figures(tempo_follow={"error_pct": 9.0}))["tempo"] is False
     assert G.bars(figures(tempo_follow={"error_pct": None}))["tempo"] is None
+    # danced at double time when slowed: the cell says so
+    t = {"error_pct": -48.0, "levels": [2.0, 1.0]}
+    assert not G.bars(figures(tempo_follow=t))["tempo"] and "-48.0% (danced at levels 2 / 1)" in G.tempo_cell(t, False)
     k = G.bars(figures(replay_share=0.06, longest_s=6.5, skate_ratio=None, lock={"beat": None, "half": None}))
     assert not k["replay_share"] and not k["longest_s"] and k["skate"] is None and k["lock"] is None
     g = figures()

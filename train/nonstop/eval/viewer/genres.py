@@ -403,13 +403,15 @@ def tempo_follow(name: str, target: float, genre: str, variant: str, seconds: fl
     TEMPO_FAST x that tempo, each danced, and the ratio of the dances' speed periods against the tempos' (quality.
     tempo_periods, tempo_following: what EVAL.md's timing section reads)."""
     base = tempo_factor(target, song_bpm(name))
-    sig = {}
+    sig, level = {}, {}
     for k in (TEMPO_SLOW, TEMPO_FAST):
         wav, npy = app_cli.stretched(TANG / f"{name}.mp3", base * k, seconds, CACHE)
-        m, _ = dance({"wav": wav, "npy": npy}, genre, variant)
-        sig[k] = speed_signal(motion_figures(m)["pos"])
-    t = tempo_following(*tempo_periods(sig[TEMPO_SLOW], sig[TEMPO_FAST]))
-    return {"song": name, "slow": TEMPO_SLOW, "fast": TEMPO_FAST} | t
+        m, summary = dance({"wav": wav, "npy": npy}, genre, variant)
+        sig[k], level[k] = speed_signal(motion_figures(m)["pos"]), summary.get("beat_level") or 1.0
+    ps, pf = tempo_periods(sig[TEMPO_SLOW], sig[TEMPO_FAST])
+    t = tempo_following(ps, pf)
+    # a song slowed or sped past the genre's tempos is danced at another beat level (double or half time): said
+    return {"song": name, "slow": TEMPO_SLOW, "fast": TEMPO_FAST, "levels": [level[TEMPO_SLOW], level[TEMPO_FAST]]} | t
 
 
 def lock_levels(rows: list[dict], key: str) -> dict:
@@ -507,6 +509,13 @@ def mark(ok) -> str:
     return "n/a" if ok is None else ("met" if ok else "not met")
 
 
+def tempo_cell(t: dict, ok) -> str:
+    """tempo following -> its cell: the period ratio's error, and the beat levels where they differ."""
+    levels = t.get("levels") or [1.0, 1.0]
+    at = "" if levels[0] == levels[1] else f" (danced at levels {levels[0]:g} / {levels[1]:g})"
+    return f"{fmt(t.get('error_pct'), 1)}%{at} {mark(ok)}"
+
+
 def table_row(name: str, g: dict) -> str:
     """one genre -> its markdown table row."""
     k = g["bars"]
@@ -536,7 +545,7 @@ def table_row(name: str, g: dict) -> str:
         follow(g["accent"], "accent"),
         follow(g["energy"], "energy"),
         f"{fmt(t.get('pose_distance'))} / {fmt(t.get('timing'))} {mark(k['takes'])}",
-        f"{fmt((g.get('tempo_follow') or {}).get('error_pct'), 1)}% {mark(k['tempo'])}",
+        tempo_cell(g.get("tempo_follow") or {}, k["tempo"]),
         f"{sum(v is True for v in k.values())} of {sum(v is not None for v in k.values())}",
     ]
     return "| " + " | ".join(cells) + " |"
@@ -605,7 +614,9 @@ def markdown(report: dict) -> str:
         "quality.timing_agreement).",
         f"- Tempo: the first song played at {TEMPO_SLOW}x and {TEMPO_FAST}x the genre's tempo, the first "
         f"{TEMPO_SECONDS:.0f} s danced; the error of the dances' speed-period ratio against the tempo ratio "
-        "(quality.tempo_periods, tempo_following, as EVAL.md's timing section).",
+        "(quality.tempo_periods, tempo_following, as EVAL.md's timing section). A song slowed or sped past a genre's "
+        "tempos is danced at another beat level (double or half time), which the cell names; the speed period of "
+        "AIST++ moves often reads their bar whatever the level, so the error is given as measured.",
         "- Distinct units a minute are not visible in a BVH and are not measured.",
         "",
         HEADER,
