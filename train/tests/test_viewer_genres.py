@@ -123,6 +123,8 @@ def figures(**over) -> dict:
         "energy": {"above_control": 0.5, "real": 0.1, "control": 0.2},
         "takes": {"pose_distance": 0.9, "timing": 0.1},
         "tempo_follow": {"error_pct": -5.0, "levels": [1.0, 1.0]},
+        "units_per_min": 14.0,
+        "loop": {"share": 0.02, "longest_s": 2.5, "units_per_min": 12.0},
     }
     return g | over
 
@@ -142,7 +144,10 @@ def test_bars_and_their_marks():
     assert not k["replay_share"] and not k["longest_s"] and k["skate"] is None and k["lock"] is None
     g = figures()
     row = G.table_row("pop", g | {"bars": G.bars(g)})
-    assert row.startswith("| pop | 100 |") and row.count("not met") == 4 and row.endswith("| 8 of 12 |")
+    assert row.startswith("| pop | 100 |") and row.count("not met") == 4 and row.endswith("| 9 of 13 |")
+    assert "| 14.0 | 0.020 / 2.5 s, 12.0 a min met |" in row
+    assert G.bars(figures(loop={"share": 0.02, "longest_s": 7.0, "units_per_min": 3.0}))["loop"] is False
+    assert G.units_per_min({"units": [{"tag": "a"}, {"tag": "b"}, {"tag": "a"}]}, 3600) == 2.0
     assert "half met" in row
 
 

@@ -166,11 +166,17 @@ def stretched(song, tempo: float, seconds: float, folder) -> tuple[Path, Path]:
             raise RuntimeError(f"{song}: ffmpeg could not play it at {tempo}x: {r.stderr[-500:]}")
         tmp.rename(wav)
     if not npy.exists():
-        cmd = ["npm", "run", "-s", "features", "--", str(wav.resolve()), "--out", str(npy.resolve())]
-        r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
-        if r.returncode != 0 or not npy.exists():
-            raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr.strip()[-2000:]}")
+        features_of(wav, npy)
     return wav, npy
+
+
+def features_of(wav, npy) -> Path:
+    """a song -> its features at npy by `npm run features` (the app's own); an error with its output if it fails."""
+    cmd = ["npm", "run", "-s", "features", "--", str(Path(wav).resolve()), "--out", str(Path(npy).resolve())]
+    r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
+    if r.returncode != 0 or not Path(npy).exists():
+        raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr.strip()[-2000:]}")
+    return Path(npy)
 
 
 # ---------------------------------------------------------------- the chooser's probabilities (music share)

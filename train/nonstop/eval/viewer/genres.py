@@ -28,7 +28,7 @@ Measured per genre (bars in BARS):
   onset (beats aligned by index); the share of songs where the real one is higher;
 - energy following: the same per bar (METER beats from the tracked downbeat) with the song's mean loudness (features
   column LOUDNESS, mfcc[0]).
-Distinct units a minute are not visible in a BVH and are not measured here.
+Distinct units a minute come from the CLI's --json; a synthetic 3-min song whose every bar repeats is danced too.
 
 Writes OUT/genres.json (every figure, the songs and tempos used) and OUT/GENRES.md, whole, every run. The stretched
 songs and their features are cached under CACHE; the dances are generated again on every run.
@@ -42,6 +42,7 @@ import shlex
 import sys
 import tempfile
 import time
+import wave
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +87,8 @@ TEMPO_RANGE = (0.5, 2.0)  # atempo factors used as they are; outside, the octave
 TEMPO_NOTE = 0.03  # a stretched song whose tracked tempo is this far off the target is listed in the report's notes
 TAKE_CHECK = 1  # the second take danced on the first song
 TEMPO_SECONDS = 45.0  # s: the first song played at TEMPO_SLOW and TEMPO_FAST x the genre's tempo, danced this long
+LOOP_SECONDS = 180.0  # s: the synthetic song whose bars repeat (a drum loop at the genre's tempo), danced whole
+LOOP_SR = 22050  # its sample rate
 SEGMENT_S = 5.0  # s: the FID segments
 FID_DRAWS = 20  # random subsets of the training truth for its own FID and Dist (their median)
 SEED = 0  # the control grids' phases and the FID subsets
@@ -365,6 +368,7 @@ def dance_row(m: np.ndarray, summary: dict, song: dict, other: dict, rng: np.ran
     f["energy"] = following(v, song, other, LOUDNESS, per_bar=True)
     f["segments"] = segments(f["pos"], start=PAST)
     s = summary or {}
+    f["units_per_min"] = units_per_min(s, len(m))
     f["about"] = {
         "song": song["name"],
         "factor": round(song["factor"], 4),
@@ -395,6 +399,59 @@ def takes(first: dict, genre: str, variant: str, song: dict) -> dict:
         "song": song["name"],
         "pose_distance": music_sensitivity(first["pos"], pos),
         "timing": timing_agreement(speed_signal(first["pos"]), speed_signal(pos)),
+    }
+
+
+def units_per_min(summary: dict, frames: int) -> float | None:
+    """the CLI's --json summary (its "units": every unit danced), the dance's frames -> distinct units a minute."""
+    units = summary.get("units")
+    return None if not units or frames <= 0 else len({u["tag"] for u in units}) / (frames / FPS / 60.0)
+
+
+def loop_song(bpm: float, seconds: float = LOOP_SECONDS, cache=CACHE) -> dict:
+    """tempo -> {wav, npy, name}: a synthetic 4/4 song whose every bar is the same (kick on 1 and 3, snare on 2 and
+    4, closed hats on the eighths, a bass note a bar), cached with its features (npm run features)."""
+    folder = Path(cache)
+    folder.mkdir(parents=True, exist_ok=True)
+    wav = folder / f"loop_{bpm:.0f}bpm_{seconds:.0f}s.wav"
+    npy = wav.with_suffix(".npy")
+    if not wav.exists():
+        sr, beat = LOOP_SR, 60.0 / bpm
+        x = np.zeros(int(seconds * sr))
+        t = np.arange(int(0.25 * sr)) / sr
+        kick = np.sin(2 * np.pi * (50 + 90 * np.exp(-t / 0.02)) * t) * np.exp(-t / 0.08)
+        noise = np.random.default_rng(SEED).standard_normal(len(t))
+        snare, hat = 0.5 * noise * np.exp(-t / 0.05), 0.15 * noise * np.exp(-t / 0.01)
+        bass = 0.3 * np.sin(2 * np.pi * 55 * t) * np.exp(-t / 0.2)
+        for i in range(int(seconds / beat * 2)):
+            at = int(i * beat / 2 * sr)
+            parts = [hat] + ([kick, bass] if i % 4 == 0 else []) + ([snare] if i % 4 == 2 else [])
+            for p in parts:
+                n = min(len(p), len(x) - at)
+                if n > 0:
+                    x[at : at + n] += p[:n]
+        pcm = (np.clip(x / np.abs(x).max() * 0.8, -1, 1) * 32767).astype("<i2")
+        with wave.open(str(wav), "wb") as w:
+            w.setnchannels(1)
+            w.setsampwidth(2)
+            w.setframerate(sr)
+            w.writeframes(pcm.tobytes())
+    if not npy.exists():
+        app_cli.features_of(wav, npy)
+    return {"name": wav.stem, "wav": wav, "npy": npy}
+
+
+def loop_row(genre: str, target: float, variant: str) -> dict:
+    """the genre danced to its loop song -> {song, seconds, replay share, longest replay, distinct units a minute}."""
+    song = loop_song(target)
+    m, summary = dance(song, genre, variant)
+    f = motion_figures(m)
+    return {
+        "song": song["name"],
+        "seconds": len(m) / FPS,
+        "share": f["share"],
+        "longest_s": f["longest_s"],
+        "units_per_min": units_per_min(summary, len(m)),
     }
 
 
@@ -459,6 +516,8 @@ def genre_figures(genre: str, names: list[str], seconds: float, grids: dict, tru
     out |= fid_block(dance_feats, truth["train"], truth["ref"], rng)
     out["takes"] = takes(rows[0], genre, variant, songs[0]) if TAKE_CHECK else None
     out["tempo_follow"] = tempo_follow(names[0], target, genre, variant)
+    out["units_per_min"] = median([r["units_per_min"] for r in rows])
+    out["loop"] = loop_row(genre, target, variant)
     out["bars"] = bars(out)
     return out
 
@@ -495,6 +554,9 @@ def bars(g: dict, b: dict = BARS) -> dict:
         "accent": at_least(g["accent"]["above_control"], b["share"]),
         "energy": at_least(g["energy"]["above_control"], b["share"]),
         "takes": at_least((g.get("takes") or {}).get("timing"), b["takes"]),
+        "loop": None
+        if not g.get("loop") or truth_share is None
+        else bool(g["loop"]["share"] <= truth_share + b["replay_points"] and g["loop"]["longest_s"] <= b["longest_s"]),
         "tempo": at_most(
             None if (e := (g.get("tempo_follow") or {}).get("error_pct")) is None else abs(e), b["tempo_pct"]
         ),
@@ -507,6 +569,13 @@ def fmt(x, digits: int = 2) -> str:
 
 def mark(ok) -> str:
     return "n/a" if ok is None else ("met" if ok else "not met")
+
+
+def loop_cell(loop: dict | None, ok) -> str:
+    """the loop song's figures -> its cell: replay share / longest replay, distinct units a minute."""
+    if not loop:
+        return "-"
+    return f"{fmt(loop['share'], 3)} / {fmt(loop['longest_s'], 1)} s, {fmt(loop['units_per_min'], 1)} a min {mark(ok)}"
 
 
 def tempo_cell(t: dict, ok) -> str:
@@ -534,6 +603,8 @@ def table_row(name: str, g: dict) -> str:
         f"{g['tempo']:.0f}",
         f"{fmt(g['replay_share'], 3)} / {fmt(g['truth_replay_share'], 3)} {mark(k['replay_share'])}",
         f"{fmt(g['longest_s'], 1)} {mark(k['longest_s'])}",
+        fmt(g.get("units_per_min"), 1),
+        loop_cell(g.get("loop"), k.get("loop")),
         f"{fmt(cm(g['skate']), 1)} / {fmt(cm(g['truth_skate']), 1)} ({fmt(g['skate_ratio'])}x) {mark(k['skate'])}",
         f"{fmt(g['jitter_ratio'])}x",
         f"{fmt(g['speed_ratio'])}x",
@@ -552,7 +623,8 @@ def table_row(name: str, g: dict) -> str:
 
 
 HEADER = (
-    "| genre | song BPM | replay share: dances / truth | longest replay s | planted foot cm/s: dances / truth (ratio) "
+    "| genre | song BPM | replay share: dances / truth | longest replay s | distinct units a minute "
+    "| 3-min loop song: replay share / longest, units a minute | planted foot cm/s: dances / truth (ratio) "
     "| jitter vs truth | speed vs truth | lock ratio beat / half: song; control; better level "
     "| FID_k: dances / truth | FID_g: dances / truth | Dist_k: dances / truth | Dist_g: dances / truth "
     "| accent: share above control (median r vs control) | energy: share above control (median r vs control) "
@@ -617,7 +689,10 @@ def markdown(report: dict) -> str:
         "(quality.tempo_periods, tempo_following, as EVAL.md's timing section). A song slowed or sped past a genre's "
         "tempos is danced at another beat level (double or half time), which the cell names; the speed period of "
         "AIST++ moves often reads their bar whatever the level, so the error is given as measured.",
-        "- Distinct units a minute are not visible in a BVH and are not measured.",
+        "- Distinct units a minute: from the CLI's --json, which lists every unit danced (median over the songs).",
+        f"- Loop song: a synthetic {LOOP_SECONDS:.0f}-s 4/4 song at the genre's tempo whose every bar is the same (kick, "
+        "snare, hats, a bass note), danced whole: its replay share and longest replay against the same bars as the "
+        "songs (a song whose bars repeat gets a repeating rhythm, not the same unit again and again).",
         "",
         HEADER,
         "|" + "---|" * (HEADER.count("|") - 1),
