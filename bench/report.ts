@@ -33,6 +33,7 @@ export type BenchResults = {
         firstFramesMs: number;
         firstMovingMs: number;
         dropToReadyMs: number;
+        genreWarmMs?: number; // drop -> the genre the song dances (Auto's pick) warm in the worker
         renderFps: number;
         renderFpsQuiet: number;
         loadavg: number[];
@@ -98,12 +99,13 @@ export function benchRows(r: BenchResults): Row[] {
     { what: 'page ms / native ms (full)', value: ratio === null ? '-' : ratio.toFixed(2), target: '<= 2.5', met: ratio === null ? undefined : ratio <= 2.5 },
     { what: 'app: Dance -> first frames (models warm)', value: app ? s(app.firstFramesMs) : (r.app as { error: string }).error, target: '' },
     {
-      what: 'app: Dance -> first moving frame',
+      what: 'app: Dance -> first moving frame (models warm)',
       value: app ? s(app.firstMovingMs) : '-',
-      target: '<= 2 s',
-      met: app ? app.firstMovingMs <= 2000 : undefined,
+      target: '<= 0.3 s',
+      met: app ? app.firstMovingMs <= 300 : undefined,
     },
     { what: 'app: drop -> song decoded, Dance enabled', value: app ? s(app.dropToReadyMs) : '-', target: '' },
+    ...(app?.genreWarmMs === undefined ? [] : [{ what: "app: drop -> the song's genre warm (Auto's pick)", value: s(app.genreWarmMs), target: '' }]),
     { what: 'app: fps while Nonstop generates', value: app ? `${app.renderFps.toFixed(1)} fps` : '-', target: '' },
     {
       what: 'app: fps after generation',

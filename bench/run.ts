@@ -89,6 +89,9 @@ async function benchApp(page: Page, base: string, wavPath: string) {
   await page.setInputFiles('#file', wavPath);
   await until(page, () => !(document.querySelector('#dance') as HTMLButtonElement).disabled, 30000);
   const decodeMs = Date.now() - t0;
+  // models warm for this song: under Auto the page warms the genre the song picks once its features are in
+  await until(page, () => (window as any).__nonstop.warm.nonstop, 60000);
+  const genreWarmMs = Date.now() - t0;
   await page.click('#dance');
   await until(page, () => (window as any).__nonstop.firstMovingFrameAt !== null || (window as any).__nonstop.error, 60000);
   const h = await page.evaluate(() => {
@@ -142,6 +145,7 @@ async function benchApp(page: Page, base: string, wavPath: string) {
     warmMs,
     decodeMs,
     dropToReadyMs: h.ready - h.drop,
+    genreWarmMs,
     dropToMovingMs: h.moving - h.drop,
     firstFramesMs: h.frames - h.dance,
     firstMovingMs: h.moving - h.dance,
