@@ -30,7 +30,8 @@ Measured per genre (bars in BARS):
   column LOUDNESS, mfcc[0]).
 Distinct units a minute come from the CLI's --json; a synthetic 3-min song whose every bar repeats is danced too.
 
-Writes OUT/genres.json (every figure, the songs and tempos used) and OUT/GENRES.md, whole, every run. The stretched
+Writes OUT/genres.json (every figure, the songs and tempos used), OUT/GENRES.md and OUT/fig_genres.png (a contact
+sheet: each genre's dance of the first song after its seed, and its held-out truth), whole, every run. The stretched
 songs and their features are cached under CACHE; the dances are generated again on every run.
 """
 
@@ -51,6 +52,7 @@ from nonstop.data.aist_report import test_bpm
 from nonstop.data.datasets.aistpp_units import level_grid, locking
 from nonstop.data.windows import load_motion
 from nonstop.eval import app_cli
+from nonstop.eval.contact_sheet import plot_contact_sheet
 from nonstop.eval.quality import (
     TEMPO_FAST,
     TEMPO_SLOW,
@@ -89,6 +91,7 @@ TAKE_CHECK = 1  # the second take danced on the first song
 TEMPO_SECONDS = 45.0  # s: the first song played at TEMPO_SLOW and TEMPO_FAST x the genre's tempo, danced this long
 LOOP_SECONDS = 180.0  # s: the synthetic song whose bars repeat (a drum loop at the genre's tempo), danced whole
 LOOP_SR = 22050  # its sample rate
+SHEET = "fig_genres.png"  # the contact sheet: each genre's first dance and its truth, a figure a second
 SEGMENT_S = 5.0  # s: the FID segments
 FID_DRAWS = 20  # random subsets of the training truth for its own FID and Dist (their median)
 SEED = 0  # the control grids' phases and the FID subsets
@@ -319,10 +322,11 @@ def genre_truth(rows: list[dict], genre: str, data=DATA) -> dict:
     the held-out segments (sFM and sBM), train: the same of the training segments, counts}."""
     held = [e for e in rows if e["genre"] == genre and e["split"] == "test"]
     train = [e for e in rows if e["genre"] == genre and e["split"] == "train"]
-    advanced, ref, tr = [], [], []
+    advanced, ref, tr, first = [], [], [], None
     for e in held:
         m, _ = load_motion(Path(data) / f"{e['name']}.npz")
         if "_sFM_" in e["name"]:
+            first = m if first is None else first
             figures = motion_figures(m)
             advanced.append(figures)
             ref += segments(figures["pos"])
@@ -337,6 +341,7 @@ def genre_truth(rows: list[dict], genre: str, data=DATA) -> dict:
         "ref": segment_features(ref),
         "train": segment_features(tr),
         "counts": {"held_out_sequences": len(held), "held_out_segments": len(ref), "train_segments": len(tr)},
+        "first": first,  # the first held-out sFM sequence's frames, for the contact sheet
     }
 
 
@@ -476,8 +481,12 @@ def lock_levels(rows: list[dict], key: str) -> dict:
     return {level: median([r[key][level] for r in rows]) for level in ("beat", "half")}
 
 
-def genre_figures(genre: str, names: list[str], seconds: float, grids: dict, truth: dict, variant: str) -> dict:
-    """one genre, song names -> every figure of the dances and of the truth (see the module's docstring)."""
+def genre_figures(
+    genre: str, names: list[str], seconds: float, grids: dict, truth: dict, variant: str, sheet: dict | None = None
+) -> dict:
+    """one genre, song names -> every figure of the dances and of the truth (see the module's docstring); with
+    `sheet`, the first song's dance and the truth's first held-out advanced sequence are put in it for the contact
+    sheet."""
     rng = np.random.default_rng(SEED)
     target = test_bpm(grids, genre)
     songs = [song_at(n, target, seconds) for n in names]
@@ -485,6 +494,10 @@ def genre_figures(genre: str, names: list[str], seconds: float, grids: dict, tru
     for i, s in enumerate(songs):
         m, summary = dance(s, genre, variant)
         rows.append(dance_row(m, summary, s, songs[(i + 1) % len(songs)], rng))
+        if sheet is not None and i == 0:
+            sheet[genre] = m[PAST:]
+            if truth.get("first") is not None:
+                sheet[f"{genre} (truth)"] = truth["first"]
         log(f"  {genre}: {s['name']} x{s['factor']:.3f} -> {len(m)} frames")
     adv = truth["advanced"]
     dance_feats = segment_features([x for r in rows for x in r["segments"]])
@@ -694,6 +707,8 @@ def markdown(report: dict) -> str:
         "snare, hats, a bass note), danced whole: its replay share and longest replay against the same bars as the "
         "songs (a song whose bars repeat gets a repeating rhythm, not the same unit again and again).",
         "",
+        f"![each genre's dance of the first song and its held-out truth, a figure a second]({SHEET})",
+        "",
         HEADER,
         "|" + "---|" * (HEADER.count("|") - 1),
     ]
@@ -774,16 +789,24 @@ def main(argv=None) -> None:
         "paper": [{"row": n, "fid_k": v[0], "fid_g": v[1], "dist_k": v[2], "dist_g": v[3]} for n, *v in PAPER],
         "genres": {},
     }
+    sheet = {}
     for genre in a.genre_list:
         log(f"{genre}: truth")
         truth = genre_truth(rows, genre)
-        report["genres"][genre] = genre_figures(genre, names, a.seconds, grids, truth, variant)
+        report["genres"][genre] = genre_figures(genre, names, a.seconds, grids, truth, variant, sheet)
         k = report["genres"][genre]["bars"]
         log(f"{genre}: {sum(v is True for v in k.values())} of {len(k)} bars met ({time.time() - t0:.0f} s)")
     report["run_seconds"] = round(time.time() - t0, 1)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "genres.json").write_text(json.dumps(report, indent=1, default=float) + "\n")
     (a.out / "GENRES.md").write_text(markdown(report))
+    plot_contact_sheet(
+        sheet,
+        a.out / SHEET,
+        f"each genre on {names[0]} (after the seed) and its held-out truth",
+        every_s=1.0,
+        seconds=16,
+    )
     log(f"wrote {a.out / 'genres.json'} and {a.out / 'GENRES.md'} in {report['run_seconds']:.0f} s")
 
 
