@@ -74,6 +74,15 @@ describe.skipIf(!manifest.packs)('the unit packs on the shipped models', () => {
     }
   }, 120_000);
 
+  it("a genre picked on a song of another meter keeps its own units and count on the song's beats", async () => {
+    // house (4/4) on a band in 3/4, which Auto would waltz: house it stays, on the song's own beats
+    const waltzy = song(120, 30, 3);
+    const { units, choice } = await dance(store, waltzy, 'house', 30);
+    expect(choice).toMatchObject({ genre: 'house', level: 1 });
+    expect(units.length).toBeGreaterThan(3);
+    for (const u of units) expect(u.genre).toBe('house');
+  }, 60_000);
+
   it("a Tang genre's dance draws only that genre's units", async () => {
     const { units, choice } = await dance(store, song(100, 30), 'rumba', 30);
     expect(choice?.level).toBeNull();
