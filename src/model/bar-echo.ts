@@ -35,12 +35,12 @@ export function stepSpeeds(data: ArrayLike<number>, f0: number, f1: number): Flo
 /** speeds of the steps into a span's frames (it starts on a beat), its frames per beat, its beats n -> (n x ECHO_BINS)
  * the mean speed in each bin of 1 / ECHO_BINS beat (0 where none falls), zero-mean and unit-norm (zeros when flat):
  * the rhythm the bar echo compares (units.echo_profile) */
-export function echoProfile(speed: ArrayLike<number>, perBeat: number, beats: number): Float64Array {
-  const n = beats * ECHO_BINS;
+export function echoProfile(speed: ArrayLike<number>, perBeat: number, beats: number, bins = ECHO_BINS): Float64Array {
+  const n = beats * bins;
   const sum = new Float64Array(n),
     count = new Float64Array(n);
   for (let i = 0; i < speed.length; i++) {
-    const k = Math.floor((i / perBeat) * ECHO_BINS);
+    const k = Math.floor((i / perBeat) * bins);
     if (k < n) {
       sum[k] += speed[i];
       count[k]++;
@@ -62,13 +62,19 @@ export function echoProfile(speed: ArrayLike<number>, perBeat: number, beats: nu
 }
 
 /** library -> each unit's echo profile over its first min(beats, bar) beats: the steps into its frames from its first
- * beat on (units.unit_echo) */
-export function unitEchoes(lib: UnitLibrary): Float64Array[] {
-  return lib.units.map((u) => {
+ * beat on (units.unit_echo); `speeds` (unitSpeeds), where given, are read instead of computed again */
+export function unitEchoes(lib: UnitLibrary, speeds?: Float64Array[]): Float64Array[] {
+  return lib.units.map((u, i) => {
     const n = Math.min(u.beats, lib.meter[u.genre] ?? 4);
     const m = Math.floor(n * u.period + 0.5);
-    return echoProfile(stepSpeeds(lib.data.subarray(u.offset * D), 1, m + 1), u.period, n);
+    return echoProfile(speeds ? speeds[i].subarray(0, m) : stepSpeeds(lib.data.subarray(u.offset * D), 1, m + 1), u.period, n);
   });
+}
+
+/** library -> each unit's speeds of the steps into its frames from its first beat to its last stored frame but one
+ * (the frames the bar echo and a pack's accent rule read) */
+export function unitSpeeds(lib: UnitLibrary): Float64Array[] {
+  return lib.units.map((u) => stepSpeeds(lib.data, u.offset + 1, u.offset + u.frames - 1));
 }
 
 /** world frames (the first `frames` of data), the last bar's first and last beat as frames, its beats, the units'

@@ -22,7 +22,7 @@ import type { FrameGrid } from '../audio/grid.ts';
 import { median } from '../audio/phase.ts';
 import { lockFeet, plantedFeet } from '../motion/foot-lock.ts';
 import { DIM as D, FPS, ROT_DIMS as ROT } from '../motion/motion.ts';
-import { barEcho, unitEchoes } from './bar-echo.ts';
+import { barEcho, unitEchoes, unitSpeeds } from './bar-echo.ts';
 import { accentLogits, energyLogits, entryLogits, loudness, musicAccents, type PackLevel, packLevel, unitAccents } from './pack-rules.ts';
 import type { Unit, UnitLibrary } from './units.ts';
 
@@ -426,16 +426,18 @@ export class Planner {
     this.grid = grid;
     [this.b, this.back] = joinCount(lib, this.genre, grid, b);
     this.music = new Float32Array(MUSIC * (featDim + 8));
-    this.echoes = lib.echo ? unitEchoes(lib) : null;
-    if (lib.energy) {
+    // a pack's units' speeds serve both the bar echo and the accent rule (one FK pass over their frames)
+    const speeds = lib.energy ? unitSpeeds(lib) : undefined;
+    this.echoes = lib.echo ? unitEchoes(lib, speeds) : null;
+    if (speeds) {
       const bars: number[] = [];
       for (let i = grid.downbeat; i < grid.beats.length; i += grid.meter) bars.push(grid.beats[i]);
       this.loud = loudness(feat, featFrames, featDim, bars);
-      this.accents = unitAccents(lib.units, lib.data);
+      this.accents = unitAccents(lib.units, speeds);
     }
   }
 
-  // a pack's rules at the boundary (pack-rules.ts): entry and energy logits over its units
+  // a pack's rules at the boundary (pack-rules.ts): entry, accent and energy logits over its units
   private packLogits(T: number): Float64Array {
     const lib = this.lib,
       g = this.grid;

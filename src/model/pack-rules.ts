@@ -11,7 +11,7 @@
 import spec from '../../spec/motion.json';
 import { GROUND, type Ground } from '../motion/ground.ts';
 import { DIM as D, FPS } from '../motion/motion.ts';
-import { stepSpeeds } from './bar-echo.ts';
+import { echoProfile } from './bar-echo.ts';
 import type { Unit } from './units.ts';
 
 const RULES = spec.packs;
@@ -108,21 +108,10 @@ function unitNorm(x: Float64Array): Float64Array {
   return x.map((v) => (n > 1e-12 ? (v - m) / n : 0));
 }
 
-/** units and their frames -> each unit's accent profile: its mean joint speed in each of its beats (FK world
- * joints), zero-mean and unit-norm */
-export function unitAccents(units: Unit[], data: Float32Array): Float64Array[] {
-  return units.map((u) => {
-    const sp = stepSpeeds(data, u.offset + 1, u.offset + u.frames - 1); // the steps into frames 1 .. n - 2
-    const out = new Float64Array(u.beats);
-    for (let k = 0; k < u.beats; k++) {
-      const a = Math.round(k * u.period),
-        b = Math.min(Math.round((k + 1) * u.period), sp.length);
-      let s = 0;
-      for (let i = a; i < b; i++) s += sp[i];
-      out[k] = b > a ? s / (b - a) : 0;
-    }
-    return unitNorm(out);
-  });
+/** units, their speeds (bar-echo.ts unitSpeeds) -> each unit's accent profile: its mean joint speed in each of its
+ * beats, zero-mean and unit-norm (bar-echo.ts echoProfile at one bin a beat) */
+export function unitAccents(units: Unit[], speeds: Float64Array[]): Float64Array[] {
+  return units.map((u, i) => echoProfile(speeds[i], u.period, u.beats, 1));
 }
 
 /** song features (frames x dim), the frames of the coming beats (beats + 1) -> the song's accent profile over them:
